@@ -1,0 +1,76 @@
+//! `nmp`: feedforward and analysis for nonminimum-phase motion systems.
+
+mod commands;
+mod error;
+mod output;
+mod plot;
+
+use clap::{Parser, Subcommand};
+use error::CliError;
+
+const AFTER_HELP: &str = "\
+Plants are given by a spec: stage-case1 … stage-case8, stage-physical:lfx=0.3,lm=-0.09,
+gantry:lm=0.3, ch6, or the path of a TOML plant file (see `nmp plants`).
+
+Exit codes: 0 ok, 2 bad input, 1 internal failure.";
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "nmp",
+    version,
+    about = "High-precision motion control for nonminimum-phase systems",
+    after_help = AFTER_HELP
+)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+enum Command {
+    /// Zeros, poles and gain of a plant, continuous and ZOH-discretized.
+    #[command(after_help = "Example:\n  nmp plant --plant stage-case8 --ts 400e-6 --json")]
+    Plant(commands::plant::PlantArgs),
+    /// Frequency response of a plant as CSV or an SVG Bode plot.
+    #[command(
+        after_help = "Examples:\n  nmp bode --plant stage-case8 --ts 400e-6 --out bode.svg\n  nmp bode --plant gantry:lm=0.3 --delay 1e-3 --fmin 1 --fmax 2000 --out gantry.csv"
+    )]
+    Bode(commands::bode::BodeArgs),
+    /// The built-in plant library.
+    #[command(after_help = "Example:\n  nmp plants")]
+    Plants,
+}
+
+fn run(cli: Cli) -> Result<(), CliError> {
+    match cli.command {
+        Command::Plant(a) => commands::plant::run(&a),
+        Command::Bode(a) => commands::bode::run(&a),
+        Command::Plants => commands::plant::list(),
+    }
+}
+
+fn main() {
+    let cli = Cli::parse();
+    std::panic::set_hook(Box::new(|info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| info.payload().downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into());
+        let at = info
+            .location()
+            .map(|l| format!(" at {}:{}", l.file(), l.line()))
+            .unwrap_or_default();
+        eprintln!("nmp: internal error: {msg}{at}");
+    }));
+    let code = match std::panic::catch_unwind(|| run(cli)) {
+        Ok(Ok(())) => 0,
+        Ok(Err(e)) => {
+            eprintln!("nmp: {e}");
+            e.code()
+        }
+        Err(_) => 1,
+    };
+    std::process::exit(code);
+}

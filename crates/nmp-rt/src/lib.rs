@@ -1,0 +1,60 @@
+//! # nmp-rt — allocation-free runtime blocks for controllers
+//!
+//! `#![no_std]` blocks that run on a controller and inside the `nmp` simulator alike, so that
+//! what is simulated is what runs. This first release carries the second-order section
+//! (biquad, transposed direct form II); playback, PID, delay lines and the predictor blocks
+//! follow.
+
+#![no_std]
+#![forbid(unsafe_code)]
+
+/// A second-order IIR section `(b0 + b1 z⁻¹ + b2 z⁻²) / (1 + a1 z⁻¹ + a2 z⁻²)` in transposed
+/// direct form II: two states, five multiplies, no allocation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Biquad {
+    b: [f64; 3],
+    a: [f64; 2],
+    s: [f64; 2],
+}
+
+impl Biquad {
+    /// A section from normalized coefficients (`a0 = 1`).
+    pub const fn new(b0: f64, b1: f64, b2: f64, a1: f64, a2: f64) -> Self {
+        Biquad {
+            b: [b0, b1, b2],
+            a: [a1, a2],
+            s: [0.0, 0.0],
+        }
+    }
+
+    /// One sample in, one sample out.
+    #[inline]
+    pub fn step(&mut self, x: f64) -> f64 {
+        let y = self.b[0] * x + self.s[0];
+        self.s[0] = self.b[1] * x - self.a[0] * y + self.s[1];
+        self.s[1] = self.b[2] * x - self.a[1] * y;
+        y
+    }
+
+    /// Clears the state.
+    pub fn reset(&mut self) {
+        self.s = [0.0, 0.0];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn biquad_impulse_response_of_a_one_pole_filter() {
+        // y[k] = x[k] + 0.5 y[k-1]
+        let mut f = Biquad::new(1.0, 0.0, 0.0, -0.5, 0.0);
+        let mut expect = 1.0;
+        for k in 0..10 {
+            let y = f.step(if k == 0 { 1.0 } else { 0.0 });
+            assert!((y - expect).abs() < 1e-15);
+            expect *= 0.5;
+        }
+    }
+}

@@ -1,0 +1,277 @@
+//! Discretization: exact zero-order hold (2.5)-(2.6), Tustin, the classification of discrete
+//! zeros into intrinsic and discretization zeros, and the Euler-Frobenius limit (Table 1.1).
+
+use super::ss::numerator_by_interpolation;
+use super::{Continuous, Discrete, Domain, LtiError, Ss, Tf};
+use crate::poly::Poly;
+use nalgebra::{DMatrix, DVector};
+use num_complex::Complex64;
+use serde::Serialize;
+
+/// `(Φ, Γ) = (e^{Aτ}, ∫₀^τ e^{Aσ} dσ b)` from one matrix exponential of the augmented matrix
+/// `[[A, b], [0, 0]] τ` (2.6).
+pub fn zoh_matrices(a: &DMatrix<f64>, b: &DVector<f64>, tau: f64) -> (DMatrix<f64>, DVector<f64>) {
+    let n = a.nrows();
+    let mut m = DMatrix::zeros(n + 1, n + 1);
+    m.view_mut((0, 0), (n, n)).copy_from(&(a * tau));
+    m.view_mut((0, n), (n, 1)).copy_from(&(b * tau));
+    let e = m.exp();
+    (
+        e.view((0, 0), (n, n)).into_owned(),
+        e.view((0, n), (n, 1)).column(0).into_owned(),
+    )
+}
+
+impl Ss<Continuous> {
+    /// Exact ZOH discretization (2.5)-(2.6): `A_s = e^{A T}`, `b_s = ∫₀^T e^{Aτ} dτ b`,
+    /// `c_s = c`, `d_s = d`.
+    pub fn c2d_zoh(&self, ts: f64) -> Result<Ss<Discrete>, LtiError> {
+        let domain = Discrete::new(ts)?;
+        let (phi, gamma) = zoh_matrices(self.a(), self.b(), ts);
+        Ss::new(phi, gamma, self.c().clone(), self.d(), domain)
+    }
+}
+
+/// ZOH discretization of a transfer function (2.7): the poles map exactly to `e^{p T}`; the
+/// numerator is recovered from the discretized balanced realization by interpolation on the
+/// unit circle.
+pub fn c2d_zoh(tf: &Tf<Continuous>, ts: f64) -> Result<Tf<Discrete>, LtiError> {
+    let domain = Discrete::new(ts)?;
+    let poles = tf.poles()?;
+    let zpoles: Vec<Complex64> = poles.iter().map(|p| (p * ts).exp()).collect();
+    let den = Poly::from_roots(&zpoles)?;
+    let ss = Ss::from_tf(tf)?.c2d_zoh(ts)?;
+    let degree = if tf.is_strictly_proper() {
+        tf.order() - 1
+    } else {
+        tf.order()
+    };
+    let num = numerator_by_interpolation(|z| ss.eval(z), &den, degree, 1.0);
+    Tf::with_domain(num, den, domain)
+}
+
+/// Tustin (bilinear) discretization `s = (2/T)(z-1)/(z+1)`, optionally prewarped so that the
+/// response at `prewarp` [rad/s] is matched exactly. Meant for controllers.
+pub fn tustin(
+    tf: &Tf<Continuous>,
+    ts: f64,
+    prewarp: Option<f64>,
+) -> Result<Tf<Discrete>, LtiError> {
+    let domain = Discrete::new(ts)?;
+    let k = match prewarp {
+        None => 2.0 / ts,
+        Some(w) => {
+            if !(w > 0.0 && w * ts < std::f64::consts::PI) {
+                return Err(LtiError::InvalidArgument(format!(
+                    "Tustin prewarp frequency must lie in (0, π/T) = (0, {:.6e}) rad/s, got {w}",
+                    std::f64::consts::PI / ts
+                )));
+            }
+            w / (w * ts / 2.0).tan()
+        }
+    };
+    let n = tf.order();
+    let zm1 = Poly::from_descending(&[1.0, -1.0]);
+    let zp1 = Poly::from_descending(&[1.0, 1.0]);
+    let map = |p: &Poly| -> Poly {
+        let mut acc = Poly::zero();
+        for i in 0..=p.degree() {
+            let term = (&zm1.powi(i) * &zp1.powi(n - i)).scale(p.coeff(i) * k.powi(i as i32));
+            acc = &acc + &term;
+        }
+        acc
+    };
+    Tf::with_domain(map(tf.num()), map(tf.den()), domain)
+}
+
+/// Origin of a discrete zero.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[serde(tag = "kind", rename_all = "snake_case")]
+pub enum ZeroKind {
+    /// The image `e^{ζT}` of a continuous zero `ζ`.
+    Intrinsic {
+        /// The continuous zero `[re, im]`.
+        continuous: [f64; 2],
+    },
+    /// Created by the zero-order hold (relative degree above one); tends to a root of the
+    /// Euler-Frobenius polynomial as `T → 0`.
+    Discretization,
+}
+
+/// A discrete zero with its origin and stability.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DiscreteZero {
+    /// The zero `[re, im]`.
+    pub z: [f64; 2],
+    /// Intrinsic or discretization zero.
+    #[serde(flatten)]
+    pub kind: ZeroKind,
+    /// Outside the unit circle.
+    pub unstable: bool,
+}
+
+/// Classifies the zeros of a ZOH-discretized model: each continuous zero `ζ` claims the discrete
+/// zero nearest to `e^{ζT}` (closest pairs first); the remaining `n - m - 1` are discretization
+/// zeros.
+pub fn classify_discrete_zeros(
+    continuous_zeros: &[Complex64],
+    discrete_zeros: &[Complex64],
+    ts: f64,
+) -> Vec<DiscreteZero> {
+    let images: Vec<Complex64> = continuous_zeros.iter().map(|z| (z * ts).exp()).collect();
+    let mut pairs: Vec<(f64, usize, usize)> = Vec::new();
+    for (i, img) in images.iter().enumerate() {
+        for (j, zd) in discrete_zeros.iter().enumerate() {
+            pairs.push(((zd - img).norm() / img.norm().max(1e-12), i, j));
+        }
+    }
+    pairs.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut claimed_c = vec![false; images.len()];
+    let mut owner: Vec<Option<usize>> = vec![None; discrete_zeros.len()];
+    for (_, i, j) in pairs {
+        if !claimed_c[i] && owner[j].is_none() {
+            claimed_c[i] = true;
+            owner[j] = Some(i);
+        }
+    }
+    discrete_zeros
+        .iter()
+        .zip(owner)
+        .map(|(z, o)| DiscreteZero {
+            z: [z.re, z.im],
+            kind: match o {
+                Some(i) => ZeroKind::Intrinsic {
+                    continuous: [continuous_zeros[i].re, continuous_zeros[i].im],
+                },
+                None => ZeroKind::Discretization,
+            },
+            unstable: !Discrete::new(ts).map(|d| d.is_stable(*z)).unwrap_or(true),
+        })
+        .collect()
+}
+
+/// The Euler-Frobenius polynomial of relative degree `r` (degree `r - 1`, coefficients the
+/// Eulerian numbers), whose roots are the limits of the discretization zeros as `T → 0`
+/// (Table 1.1): `r = 2` → `-1`; `r = 3` → `-2 ± √3`; `r = 4` → `-1, -5 ± 2√6`.
+pub fn euler_frobenius(r: usize) -> Result<Poly, LtiError> {
+    if r == 0 {
+        return Err(LtiError::InvalidArgument(
+            "the Euler-Frobenius polynomial needs a relative degree of at least 1".into(),
+        ));
+    }
+    // Eulerian numbers by the positive recurrence A(n,m) = (n-m) A(n-1,m-1) + (m+1) A(n-1,m).
+    let mut row = vec![1.0];
+    for n in 2..=r {
+        let mut next = vec![0.0; n];
+        for m in 0..n {
+            let left = if m >= 1 {
+                (n - m) as f64 * row[m - 1]
+            } else {
+                0.0
+            };
+            let right = if m < row.len() {
+                (m + 1) as f64 * row[m]
+            } else {
+                0.0
+            };
+            next[m] = left + right;
+        }
+        row = next;
+    }
+    Ok(Poly::new(row))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn zoh_of_integrator_chain_has_closed_form() {
+        // 1/s^k: Φ = e^{J T} with J the shift; Γ_i = T^{k-i}/(k-i)! (1-based i).
+        for k in 1..=6usize {
+            let mut den = vec![0.0; k + 1];
+            den[0] = 1.0;
+            let tf = Tf::from_descending(&[1.0], &den).unwrap();
+            let ss = Ss::controllable_canonical(&tf).unwrap();
+            let t = 0.37;
+            let d = ss.c2d_zoh(t).unwrap();
+            let fact = |m: usize| (1..=m).map(|v| v as f64).product::<f64>();
+            for i in 0..k {
+                for j in 0..k {
+                    let expect = if j >= i {
+                        t.powi((j - i) as i32) / fact(j - i)
+                    } else {
+                        0.0
+                    };
+                    assert!((d.a()[(i, j)] - expect).abs() < 1e-14, "k={k} Φ[{i},{j}]");
+                }
+                let expect = t.powi((k - i) as i32) / fact(k - i);
+                assert!((d.b()[i] - expect).abs() < 1e-14, "k={k} Γ[{i}]");
+            }
+            // its discrete numerator is T^k/k! times the Euler-Frobenius polynomial
+            let dz = c2d_zoh(&tf, t).unwrap();
+            let ef = euler_frobenius(k)
+                .unwrap()
+                .scale(t.powi(k as i32) / fact(k));
+            for m in 0..k {
+                assert!(
+                    (dz.num().coeff(m) - ef.coeff(m)).abs()
+                        < 1e-10 * ef.coeff(m).abs().max(1e-300) + 1e-15,
+                    "k={k} m={m}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn euler_frobenius_matches_table_1_1() {
+        let r2 = euler_frobenius(2).unwrap().roots().unwrap();
+        assert!((r2[0].re + 1.0).abs() < 1e-15);
+        let r3 = euler_frobenius(3).unwrap().roots().unwrap();
+        let a = -2.0 - 3f64.sqrt();
+        assert!((r3[0].re - a).abs() < 1e-14 && (r3[1].re - 1.0 / a).abs() < 1e-14);
+        let r4 = euler_frobenius(4).unwrap().roots().unwrap();
+        let b = -5.0 - 2.0 * 6f64.sqrt();
+        assert!((r4[0].re - b).abs() < 1e-13);
+        assert!((r4[1].re + 1.0).abs() < 1e-13);
+        assert!((r4[2].re - 1.0 / b).abs() < 1e-13);
+        assert!(euler_frobenius(0).is_err());
+    }
+
+    #[test]
+    fn discretization_zeros_approach_euler_frobenius() {
+        // relative degree r plant 1/(s+1)^r: the zeros approach the limit as T → 0
+        for r in 2..=5usize {
+            let den = Poly::from_descending(&[1.0, 1.0]).powi(r);
+            let tf = Tf::new(Poly::constant(1.0), den).unwrap();
+            let limit = euler_frobenius(r).unwrap().roots().unwrap();
+            let mut last = f64::INFINITY;
+            for &t in &[1e-1, 1e-2, 1e-3] {
+                let zs = c2d_zoh(&tf, t).unwrap().zeros().unwrap();
+                let err = zs
+                    .iter()
+                    .zip(limit.iter())
+                    .map(|(a, b)| (a - b).norm() / b.norm())
+                    .fold(0.0, f64::max);
+                assert!(err < last, "r={r} T={t}: {err} !< {last}");
+                last = err;
+            }
+            assert!(last < 1e-2, "r={r}: {last}");
+        }
+    }
+
+    #[test]
+    fn tustin_of_integrator() {
+        let tf = Tf::from_descending(&[1.0], &[1.0, 0.0]).unwrap();
+        let d = tustin(&tf, 0.1, None).unwrap().normalized();
+        // T/2 (z+1)/(z-1)
+        assert!((d.num().coeff(1) - 0.05).abs() < 1e-15 && (d.num().coeff(0) - 0.05).abs() < 1e-15);
+        assert_eq!(d.den().coeffs_descending(), vec![1.0, -1.0]);
+        // prewarped: exact at the warp frequency
+        let lp = Tf::from_descending(&[10.0], &[1.0, 10.0]).unwrap();
+        let w = 20.0;
+        let dw = tustin(&lp, 0.05, Some(w)).unwrap();
+        assert!((dw.freq_response(w) - lp.freq_response(w)).norm() < 1e-12);
+        assert!(tustin(&lp, 0.05, Some(1e3)).is_err());
+    }
+}

@@ -1,0 +1,178 @@
+//! Linear time-invariant models: transfer functions ([`Tf`]), zero-pole-gain form ([`Zpk`]) and
+//! state space ([`Ss`]), kept apart by their time domain ([`Continuous`] in `s`, [`Discrete`] in
+//! `z` with its sampling period) at the type level, so that a continuous model can never be fed
+//! where a discrete one is expected.
+//!
+//! Submodules, one concept each (after python-control's layout):
+//! - [`tf`], [`zpk`], [`ss`]: the three representations and their conversions, including the
+//!   controllable canonical form (2.3)-(2.4) of the dissertation;
+//! - [`c2d`]: exact zero-order-hold discretization, Tustin, classification of discrete zeros
+//!   into intrinsic and discretization zeros, and the Euler-Frobenius limit (Table 1.1);
+//! - [`freq`]: frequency responses (with an optional pure delay), gain and phase margins and
+//!   closed-loop bandwidths;
+//! - [`sim`]: exact simulation of a continuous plant under a ZOH input, at the samples and on an
+//!   intersample grid.
+
+pub mod c2d;
+pub mod freq;
+pub mod sim;
+pub mod ss;
+pub mod tf;
+pub mod zpk;
+
+pub use c2d::{DiscreteZero, ZeroKind, c2d_zoh, classify_discrete_zeros, euler_frobenius, tustin};
+pub use freq::{Bandwidth, FrequencyResponse, Margins, bandwidth, logspace, margins};
+pub use sim::ZohSimulator;
+pub use ss::Ss;
+pub use tf::Tf;
+pub use zpk::Zpk;
+
+use crate::poly::PolyError;
+use num_complex::Complex64;
+use std::fmt::Debug;
+
+/// Errors of the LTI core.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LtiError {
+    /// A polynomial operation failed.
+    #[error(transparent)]
+    Poly(#[from] PolyError),
+    /// A number that must be finite is NaN or infinite.
+    #[error("{what} is not finite ({value})")]
+    NonFinite {
+        /// What the number is.
+        what: &'static str,
+        /// The value.
+        value: f64,
+    },
+    /// Numerator empty or identically zero.
+    #[error("the numerator is empty or identically zero: a plant needs a nonzero numerator")]
+    ZeroNumerator,
+    /// Denominator empty or identically zero.
+    #[error("the denominator is empty or identically zero")]
+    ZeroDenominator,
+    /// More zeros than poles.
+    #[error(
+        "improper transfer function: numerator degree {num_degree} exceeds denominator degree {den_degree}"
+    )]
+    Improper {
+        /// Numerator degree.
+        num_degree: usize,
+        /// Denominator degree.
+        den_degree: usize,
+    },
+    /// The ZPK gain is zero.
+    #[error("the gain is zero")]
+    ZeroGain,
+    /// Sampling period not strictly positive (or not finite).
+    #[error("sampling period must be positive and finite, got {0}")]
+    InvalidSamplingTime(f64),
+    /// The controllable canonical form (2.4) divides by `b0 = B(0)`.
+    #[error(
+        "the controllable canonical form (2.4) normalizes by b0 = B(0), but this plant has a zero at s = 0 (b0 = 0); remove the zero at the origin (e.g. model the differentiator separately)"
+    )]
+    CcfZeroAtOrigin,
+    /// A realization or method needs a strictly proper model.
+    #[error("{what} needs a strictly proper model (relative degree at least 1)")]
+    NotStrictlyProper {
+        /// What needed it.
+        what: &'static str,
+    },
+    /// A matrix that must be invertible is singular.
+    #[error("{what} is singular")]
+    Singular {
+        /// Which matrix.
+        what: &'static str,
+    },
+    /// Matrices of inconsistent sizes.
+    #[error("dimension mismatch: {0}")]
+    Dimension(String),
+    /// A parameter out of its range.
+    #[error("{0}")]
+    InvalidArgument(String),
+}
+
+/// The time domain of a model: continuous (`s`) or discrete (`z`, with a sampling period).
+pub trait Domain: Copy + PartialEq + Debug {
+    /// The complex point at which the frequency response at `omega` [rad/s] is evaluated:
+    /// `jω` or `e^{jωT}`.
+    fn point(&self, omega: f64) -> Complex64;
+    /// Whether a pole or zero at `r` is stable (open left half-plane, open unit disc).
+    fn is_stable(&self, r: Complex64) -> bool;
+    /// The sampling period, if discrete.
+    fn ts(&self) -> Option<f64>;
+    /// The name of the transform variable, `'s'` or `'z'`.
+    fn variable(&self) -> char;
+    /// Whether `r` lies on the stability boundary within `rel_tol`.
+    fn is_marginal(&self, r: Complex64, rel_tol: f64) -> bool;
+}
+
+/// Continuous time, Laplace variable `s`.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Continuous;
+
+/// Discrete time with sampling period `ts` [s], variable `z = e^{s ts}`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Discrete {
+    ts: f64,
+}
+
+impl Discrete {
+    /// A discrete domain; `ts` must be positive and finite.
+    pub fn new(ts: f64) -> Result<Self, LtiError> {
+        if ts.is_finite() && ts > 0.0 {
+            Ok(Discrete { ts })
+        } else {
+            Err(LtiError::InvalidSamplingTime(ts))
+        }
+    }
+    /// The sampling period [s].
+    pub fn period(&self) -> f64 {
+        self.ts
+    }
+}
+
+impl Domain for Continuous {
+    fn point(&self, omega: f64) -> Complex64 {
+        Complex64::new(0.0, omega)
+    }
+    fn is_stable(&self, r: Complex64) -> bool {
+        r.re < 0.0
+    }
+    fn ts(&self) -> Option<f64> {
+        None
+    }
+    fn variable(&self) -> char {
+        's'
+    }
+    fn is_marginal(&self, r: Complex64, rel_tol: f64) -> bool {
+        r.re.abs() <= rel_tol * r.norm().max(f64::MIN_POSITIVE)
+    }
+}
+
+impl Domain for Discrete {
+    fn point(&self, omega: f64) -> Complex64 {
+        Complex64::from_polar(1.0, omega * self.ts)
+    }
+    fn is_stable(&self, r: Complex64) -> bool {
+        r.norm() < 1.0
+    }
+    fn ts(&self) -> Option<f64> {
+        Some(self.ts)
+    }
+    fn variable(&self) -> char {
+        'z'
+    }
+    fn is_marginal(&self, r: Complex64, rel_tol: f64) -> bool {
+        (r.norm() - 1.0).abs() <= rel_tol
+    }
+}
+
+/// Checks a scalar for finiteness.
+pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64, LtiError> {
+    if value.is_finite() {
+        Ok(value)
+    } else {
+        Err(LtiError::NonFinite { what, value })
+    }
+}
