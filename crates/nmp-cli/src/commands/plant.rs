@@ -17,7 +17,7 @@ pub struct PlantArgs {
     #[arg(long)]
     pub plant: String,
     /// Sampling period [s] for the ZOH discretization.
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub ts: Option<f64>,
     /// Print JSON instead of text.
     #[arg(long)]

@@ -274,3 +274,24 @@ fn plant_files() {
         assert!(e.contains(needle), "{text:?}: {e}");
     }
 }
+
+#[test]
+fn example_plant_files_load() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples");
+    let case8 = from_spec(dir.join("stage-case8.toml").to_str().unwrap()).unwrap();
+    let builtin = stage_case(8).unwrap();
+    for (a, b) in case8
+        .tf()
+        .den()
+        .coeffs()
+        .iter()
+        .zip(builtin.tf().den().coeffs())
+    {
+        assert!((a - b).abs() <= 1e-9 * b.abs());
+    }
+    let gantry_file = from_spec(dir.join("gantry-tf.toml").to_str().unwrap()).unwrap();
+    let g = gantry(0.3).unwrap();
+    for (a, b) in gantry_file.zpk().zeros().iter().zip(g.zpk().zeros()) {
+        assert!((a - b).norm() <= 1e-6 * b.norm(), "{a} vs {b}");
+    }
+}

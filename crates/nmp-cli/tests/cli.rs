@@ -1,0 +1,272 @@
+//! End-to-end tests of the `nmp` binary: contracts, exit codes, files.
+
+use serde_json::Value;
+use std::process::{Command, Output};
+
+fn nmp(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_nmp"))
+        .args(args)
+        .output()
+        .expect("the nmp binary runs")
+}
+
+fn json(args: &[&str]) -> Value {
+    let out = nmp(args);
+    assert!(
+        out.status.success(),
+        "{args:?}: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    serde_json::from_slice(&out.stdout).expect("valid JSON")
+}
+
+/// Exit code 2, exactly one line on stderr, no panic.
+fn assert_bad_input(args: &[&str]) -> String {
+    let out = nmp(args);
+    let err = String::from_utf8_lossy(&out.stderr).to_string();
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+    assert!(!err.contains("panicked"), "{args:?}: {err}");
+    err
+}
+
+fn pairs(v: &Value) -> Vec<(f64, f64)> {
+    v.as_array()
+        .unwrap()
+        .iter()
+        .map(|p| (p[0].as_f64().unwrap(), p[1].as_f64().unwrap()))
+        .collect()
+}
+
+#[test]
+fn plant_json_contract() {
+    let v = json(&[
+        "plant",
+        "--plant",
+        "stage-case8",
+        "--ts",
+        "400e-6",
+        "--json",
+    ]);
+    let c = &v["continuous"];
+    let zeros = pairs(&c["zeros"]);
+    assert_eq!(zeros.len(), 2);
+    assert!((zeros[0].0 - 140.0).abs() < 1e-9 && (zeros[1].0 - 250.0).abs() < 1e-9);
+    assert_eq!(pairs(&c["poles"]).len(), 5);
+    assert!((c["gain"].as_f64().unwrap() - 470.0).abs() < 1e-9);
+    let d = &v["discrete"];
+    assert_eq!(d["ts"].as_f64().unwrap(), 400e-6);
+    assert_eq!(pairs(&d["zeros"]).len(), 4);
+    assert_eq!(pairs(&d["poles"]).len(), 5);
+    let g = d["gain"].as_f64().unwrap();
+    assert!((g - 2.213e-9).abs() < 0.05 * 2.213e-9, "{g}");
+    assert_eq!(d["unstable_zeros"].as_array().unwrap().len(), 3);
+    assert_eq!(d["discretization_zeros"].as_array().unwrap().len(), 2);
+    assert_eq!(d["intrinsic_zeros"].as_array().unwrap().len(), 2);
+    // without --ts there is no discrete part
+    let v = json(&["plant", "--plant", "ch6", "--json"]);
+    assert!(v.get("discrete").is_none());
+    assert!(v["continuous"]["dc_gain"].is_null());
+    assert_eq!(v["continuous"]["integrators"].as_u64(), Some(1));
+}
+
+#[test]
+fn plant_text_output_names_the_zero_kinds() {
+    let out = nmp(&["plant", "--plant", "stage-case8", "--ts", "400e-6"]);
+    assert!(out.status.success());
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(s.contains("discretization") && s.contains("intrinsic") && s.contains("UNSTABLE"));
+}
+
+#[test]
+fn bad_inputs_exit_2_with_one_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let write = |name: &str, text: &str| {
+        let p = dir.path().join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_string_lossy().to_string()
+    };
+    let improper = write("improper.toml", "num = [1.0, 2.0, 3.0]\nden = [1.0, 1.0]\n");
+    let zero_num = write("zero.toml", "num = [0.0]\nden = [1.0, 1.0]\n");
+    let empty_num = write("empty.toml", "num = []\nden = [1.0, 1.0]\n");
+    let nan = write("nan.toml", "num = [1.0]\nden = [1.0, nan]\n");
+    let common = write("common.toml", "num = [1.0, 1.0]\nden = [1.0, 3.0, 2.0]\n");
+    let malformed = write("malformed.toml", "num = [1.0\n");
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["plant", "--plant", "stage-case9"], "unknown plant"),
+        (vec!["plant", "--plant", "stage-case8", "--ts", "0"], "--ts"),
+        (
+            vec!["plant", "--plant", "stage-case8", "--ts", "-4e-4"],
+            "--ts",
+        ),
+        (
+            vec!["plant", "--plant", "stage-case8", "--ts", "nan"],
+            "--ts",
+        ),
+        (vec!["plant", "--plant", "gantry:height=1"], "no parameter"),
+        (vec!["plant", "--plant", &improper], "improper"),
+        (vec!["plant", "--plant", &zero_num], "zero"),
+        (vec!["plant", "--plant", &empty_num], "empty"),
+        (vec!["plant", "--plant", &nan], "not finite"),
+        (vec!["plant", "--plant", &common], "irreducible"),
+        (vec!["plant", "--plant", &malformed], "malformed TOML"),
+        (
+            vec!["plant", "--plant", "/no/such/plant.toml"],
+            "cannot read",
+        ),
+        (vec!["plant"], "--plant"),
+        (vec!["frobnicate"], "frobnicate"),
+    ];
+    for (args, needle) in cases {
+        let err = assert_bad_input(&args);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
+
+#[test]
+fn bode_writes_csv_and_svg_atomically() {
+    let dir = tempfile::tempdir().unwrap();
+    let csv = dir.path().join("b.csv");
+    let svg = dir.path().join("b.svg");
+    for p in [&csv, &svg] {
+        let out = nmp(&[
+            "bode",
+            "--plant",
+            "stage-case8",
+            "--ts",
+            "400e-6",
+            "--points",
+            "50",
+            "--out",
+            p.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "freq_hz,magnitude_db,phase_deg,magnitude_db_discrete,phase_deg_discrete"
+    );
+    assert_eq!(lines.count(), 50);
+    let s = std::fs::read_to_string(&svg).unwrap();
+    assert!(s.starts_with("<svg") && s.contains("</svg>") && s.contains("polyline"));
+    // only the two outputs: no temporary files left
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 2);
+
+    let d = dir.path().join("d.csv");
+    // --fmax equal to --fmin is refused
+    assert!(
+        assert_bad_input(&[
+            "bode",
+            "--plant",
+            "ch6",
+            "--fmin",
+            "10",
+            "--fmax",
+            "10",
+            "--out",
+            d.to_str().unwrap()
+        ])
+        .contains("--fmax")
+    );
+}
+
+#[test]
+fn bode_delay_is_exact() {
+    let dir = tempfile::tempdir().unwrap();
+    let read = |name: &str, delay: &str| -> f64 {
+        let p = dir.path().join(name);
+        let out = nmp(&[
+            "bode",
+            "--plant",
+            "ch6",
+            "--delay",
+            delay,
+            "--fmin",
+            "1",
+            "--fmax",
+            "2",
+            "--points",
+            "2",
+            "--out",
+            p.to_str().unwrap(),
+        ]);
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let t = std::fs::read_to_string(p).unwrap();
+        t.lines()
+            .nth(1)
+            .unwrap()
+            .split(',')
+            .nth(2)
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let without = read("a.csv", "0");
+    let with = read("b.csv", "0.01");
+    let expect = -(2.0 * std::f64::consts::PI * 1.0 * 0.01f64).to_degrees();
+    assert!(
+        (with - without - expect).abs() < 1e-6,
+        "{with} {without} {expect}"
+    );
+}
+
+#[test]
+fn bode_output_errors() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("no/such/dir/b.svg");
+    let err = assert_bad_input(&["bode", "--plant", "ch6", "--out", missing.to_str().unwrap()]);
+    assert!(err.contains("does not exist"), "{err}");
+    let wrong = dir.path().join("b.png");
+    assert!(
+        assert_bad_input(&["bode", "--plant", "ch6", "--out", wrong.to_str().unwrap()])
+            .contains(".csv or .svg")
+    );
+    let ok = dir.path().join("b.svg");
+    assert!(
+        assert_bad_input(&[
+            "bode",
+            "--plant",
+            "ch6",
+            "--delay",
+            "-1",
+            "--out",
+            ok.to_str().unwrap()
+        ])
+        .contains("--delay")
+    );
+    assert!(
+        assert_bad_input(&["bode", "--plant", "nope", "--out", ok.to_str().unwrap()])
+            .contains("unknown plant")
+    );
+    assert_eq!(
+        std::fs::read_dir(dir.path()).unwrap().count(),
+        0,
+        "nothing written on failure"
+    );
+}
+
+#[test]
+fn plants_lists_the_library() {
+    let out = nmp(&["plants"]);
+    assert!(out.status.success());
+    let s = String::from_utf8_lossy(&out.stdout);
+    for name in [
+        "stage-case1",
+        "stage-case8",
+        "stage-physical",
+        "gantry",
+        "ch6",
+    ] {
+        assert!(s.contains(name));
+    }
+}
