@@ -6,7 +6,7 @@ use crate::output::write_atomic;
 use crate::plot::{BodeSeries, bode_svg};
 use clap::Args;
 use nmp::lti::freq::unwrapped_phase_deg;
-use nmp::lti::{FrequencyResponse, c2d_zoh, logspace};
+use nmp::lti::{FrequencyResponse, c2d_zoh_zpk, logspace};
 use std::f64::consts::PI;
 use std::path::PathBuf;
 
@@ -110,7 +110,7 @@ pub fn run(a: &BodeArgs) -> CliResult {
         phase_deg: unwrapped_phase_deg(&cvals),
     }];
     if let Some(t) = ts {
-        let d = c2d_zoh(plant.tf(), t)?.to_zpk()?.with_delay(a.delay);
+        let d = c2d_zoh_zpk(zpk, t)?.with_delay(a.delay);
         let nyq = nyquist.unwrap_or(f64::INFINITY);
         let df: Vec<f64> = freqs
             .iter()

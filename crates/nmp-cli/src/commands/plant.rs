@@ -5,7 +5,7 @@ use crate::error::CliResult;
 use crate::output::{fmt_complex, print_json};
 use clap::Args;
 use nmp::Domain;
-use nmp::lti::{DiscreteZero, ZeroKind, c2d_zoh, classify_discrete_zeros};
+use nmp::lti::{DiscreteZero, ZeroKind, c2d_zoh, c2d_zoh_zpk, classify_discrete_zeros};
 use nmp::plants::complex_pairs;
 use num_complex::Complex64;
 use serde_json::json;
@@ -52,15 +52,16 @@ pub fn run(a: &PlantArgs) -> CliResult {
     let mut discrete_view = None;
     if let Some(ts) = ts {
         let d = c2d_zoh(tf, ts)?;
-        let zeros = d.zeros()?;
-        let poles = d.poles()?;
+        let dz = c2d_zoh_zpk(zpk, ts)?;
+        let zeros = dz.zeros().to_vec();
+        let poles = dz.poles().to_vec();
         let kinds = classify_discrete_zeros(zpk.zeros(), &zeros, ts);
         let unstable: Vec<[f64; 2]> = kinds.iter().filter(|z| z.unstable).map(|z| z.z).collect();
         out["discrete"] = json!({
             "ts": ts,
             "zeros": complex_pairs(&zeros),
             "poles": complex_pairs(&poles),
-            "gain": d.gain(),
+            "gain": dz.gain(),
             "zero_kinds": kinds,
             "unstable_zeros": unstable,
             "intrinsic_zeros": kinds.iter().filter(|z| matches!(z.kind, ZeroKind::Intrinsic { .. })).map(|z| z.z).collect::<Vec<_>>(),
@@ -68,7 +69,7 @@ pub fn run(a: &PlantArgs) -> CliResult {
             "num": d.num().coeffs_descending(),
             "den": d.den().coeffs_descending(),
         });
-        discrete_view = Some((ts, d.gain(), kinds, poles, d.domain()));
+        discrete_view = Some((ts, dz.gain(), kinds, poles, dz.domain()));
     }
     if a.json {
         return print_json(&out);

@@ -2,7 +2,7 @@
 //! zeros into intrinsic and discretization zeros, and the Euler-Frobenius limit (Table 1.1).
 
 use super::ss::numerator_by_interpolation;
-use super::{Continuous, Discrete, Domain, LtiError, Ss, Tf};
+use super::{Continuous, Discrete, Domain, LtiError, Ss, Tf, Zpk};
 use crate::poly::Poly;
 use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
@@ -35,9 +35,101 @@ impl Ss<Continuous> {
 /// ZOH discretization of a transfer function (2.7): the poles map exactly to `e^{p T}`; the
 /// numerator is recovered from the discretized balanced realization by interpolation on the
 /// unit circle.
+///
+/// When the sampling is much faster than the dynamics the discrete poles cluster near `z = 1`
+/// and any polynomial (`Tf`) form loses digits there (the denominator's value at `z ≈ 1` is a
+/// cancellation); [`c2d_zoh_zpk`] keeps the exact poles and evaluates accurately everywhere.
 pub fn c2d_zoh(tf: &Tf<Continuous>, ts: f64) -> Result<Tf<Discrete>, LtiError> {
+    let (num, zpoles, domain) = zoh_numerator(tf, &tf.poles()?, ts)?;
+    Tf::with_domain(num, Poly::from_roots(&zpoles)?, domain)
+}
+
+/// ZOH discretization in zero-pole-gain form: poles exactly `e^{p T}` of the given continuous
+/// poles, zeros the roots of the interpolated numerator, gain its leading coefficient.
+///
+/// Starting from a ZPK model matters for repeated poles: recomputed from polynomial
+/// coefficients, a `k`-fold root is only determined to about `ε^{1/k}`.
+///
+/// The zeros start as roots of the interpolated numerator and are then polished by Newton's
+/// method on the state-space `G(z)` itself, and the gain is `c γ` (or `d`): with fast sampling
+/// the intrinsic zeros cluster within `|ζ|T` of `z = 1`, where roots of a `z` polynomial lose
+/// digits, but `G(z)` does not.
+pub fn c2d_zoh_zpk(zpk: &Zpk<Continuous>, ts: f64) -> Result<Zpk<Discrete>, LtiError> {
+    let tf = zpk.to_tf()?;
+    let (num, zpoles, domain) = zoh_numerator(&tf, zpk.poles(), ts)?;
+    let ss = Ss::from_tf(&tf)?.c2d_zoh(ts)?;
+    let zeros: Vec<Complex64> = num
+        .roots()?
+        .into_iter()
+        .map(|z| polish_zero(&ss, z))
+        .collect();
+    let gain = if ss.d() != 0.0 {
+        ss.d()
+    } else {
+        (ss.c() * ss.b())[0]
+    };
+    Zpk::with_domain(crate::poly::symmetrize(zeros), zpoles, gain, domain)
+}
+
+/// Newton steps on `G(z) = c (zI - Φ)⁻¹ γ + d` itself (`G' = -c (zI - Φ)⁻² γ`), accepted only
+/// while `|G|` falls. `G` is evaluated without any polynomial, so zeros clustered at `z = 1` by
+/// fast sampling are recovered to the accuracy of the state-space model.
+fn polish_zero(ss: &Ss<Discrete>, z0: Complex64) -> Complex64 {
+    let n = ss.order();
+    let gamma =
+        DVector::<Complex64>::from_iterator(n, ss.b().iter().map(|v| Complex64::new(*v, 0.0)));
+    let eval = |z: Complex64| -> Option<(Complex64, Complex64)> {
+        let m = DMatrix::<Complex64>::from_fn(n, n, |i, j| {
+            let v = Complex64::new(-ss.a()[(i, j)], 0.0);
+            if i == j { v + z } else { v }
+        });
+        let lu = m.lu();
+        let x = lu.solve(&gamma)?;
+        let x2 = lu.solve(&x)?;
+        let mut g = Complex64::new(ss.d(), 0.0);
+        let mut dg = Complex64::new(0.0, 0.0);
+        for i in 0..n {
+            g += x[i] * ss.c()[i];
+            dg -= x2[i] * ss.c()[i];
+        }
+        Some((g, dg))
+    };
+    let mut z = z0;
+    let Some((mut g, mut dg)) = eval(z) else {
+        return z0;
+    };
+    for _ in 0..8 {
+        if dg.norm() == 0.0 || !g.norm().is_finite() {
+            break;
+        }
+        let step = g / dg;
+        let cand = if z.im == 0.0 {
+            Complex64::new((z - step).re, 0.0)
+        } else {
+            z - step
+        };
+        match eval(cand) {
+            Some((gc, dgc)) if gc.norm() < g.norm() => {
+                z = cand;
+                g = gc;
+                dg = dgc;
+            }
+            _ => break,
+        }
+        if step.norm() <= 4.0 * f64::EPSILON * z.norm() {
+            break;
+        }
+    }
+    z
+}
+
+/// The discrete numerator (monic denominator), the exact discrete poles and the domain.
+fn zoh_numerator(
+    tf: &Tf<Continuous>,
+    poles: &[Complex64],
+    ts: f64,
+) -> Result<(Poly, Vec<Complex64>, Discrete), LtiError> {
     let domain = Discrete::new(ts)?;
-    let poles = tf.poles()?;
     let zpoles: Vec<Complex64> = poles.iter().map(|p| (p * ts).exp()).collect();
     let den = Poly::from_roots(&zpoles)?;
     let ss = Ss::from_tf(tf)?.c2d_zoh(ts)?;
@@ -47,7 +139,7 @@ pub fn c2d_zoh(tf: &Tf<Continuous>, ts: f64) -> Result<Tf<Discrete>, LtiError> {
         tf.order()
     };
     let num = numerator_by_interpolation(|z| ss.eval(z), &den, degree, 1.0);
-    Tf::with_domain(num, den, domain)
+    Ok((num, zpoles, domain))
 }
 
 /// Tustin (bilinear) discretization `s = (2/T)(z-1)/(z+1)`, optionally prewarped so that the

@@ -20,7 +20,9 @@ pub mod ss;
 pub mod tf;
 pub mod zpk;
 
-pub use c2d::{DiscreteZero, ZeroKind, c2d_zoh, classify_discrete_zeros, euler_frobenius, tustin};
+pub use c2d::{
+    DiscreteZero, ZeroKind, c2d_zoh, c2d_zoh_zpk, classify_discrete_zeros, euler_frobenius, tustin,
+};
 pub use freq::{Bandwidth, FrequencyResponse, Margins, bandwidth, logspace, margins};
 pub use sim::ZohSimulator;
 pub use ss::Ss;

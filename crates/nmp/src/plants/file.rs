@@ -133,7 +133,11 @@ pub fn from_toml_str(text: &str, path: &str) -> Result<Plant, PlantError> {
     };
     let tf_form = f.num.is_some() || f.den.is_some();
     let zpk_form = f.zeros.is_some() || f.poles.is_some() || f.gain.is_some();
-    let tf = match (tf_form, zpk_form) {
+    enum Model {
+        Tf(Tf<crate::lti::Continuous>),
+        Zpk(Zpk<crate::lti::Continuous>),
+    }
+    let model = match (tf_form, zpk_form) {
         (true, true) => {
             return Err(file_err(
                 path,
@@ -163,7 +167,10 @@ pub fn from_toml_str(text: &str, path: &str) -> Result<Plant, PlantError> {
             if den.iter().all(|v| *v == 0.0) {
                 return Err(file_err(path, "den is empty or all zero"));
             }
-            Tf::new(Poly::from_descending(num), Poly::from_descending(den))?
+            Model::Tf(Tf::new(
+                Poly::from_descending(num),
+                Poly::from_descending(den),
+            )?)
         }
         (false, true) => {
             let poles = f
@@ -176,9 +183,7 @@ pub fn from_toml_str(text: &str, path: &str) -> Result<Plant, PlantError> {
             }
             let zeros = roots(path, "zeros", f.zeros.as_deref().unwrap_or(&[]))?;
             let poles = roots(path, "poles", poles)?;
-            Zpk::new(zeros, poles, gain)
-                .map_err(|e| file_err(path, e.to_string()))?
-                .to_tf()?
+            Model::Zpk(Zpk::new(zeros, poles, gain).map_err(|e| file_err(path, e.to_string()))?)
         }
     };
     let name = f.name.clone().unwrap_or_else(|| path.to_string());
@@ -186,5 +191,8 @@ pub fn from_toml_str(text: &str, path: &str) -> Result<Plant, PlantError> {
         .description
         .clone()
         .unwrap_or_else(|| format!("plant file {path}"));
-    Plant::new(name, description, units, tf)
+    match model {
+        Model::Tf(tf) => Plant::new(name, description, units, tf),
+        Model::Zpk(zpk) => Plant::from_zpk(name, description, units, zpk),
+    }
 }

@@ -138,6 +138,28 @@ impl Plant {
         })
     }
 
+    /// A plant from a ZPK model, which is kept as given (exact repeated poles, for instance).
+    pub fn from_zpk(
+        name: impl Into<String>,
+        description: impl Into<String>,
+        units: Units,
+        zpk: Zpk<Continuous>,
+    ) -> Result<Self, PlantError> {
+        if zpk.poles().is_empty() {
+            return Err(PlantError::NoDynamics);
+        }
+        if let Some(z) = common_roots(zpk.zeros(), zpk.poles(), COMMON_ROOT_TOLERANCE).first() {
+            return Err(PlantError::CommonPoleZero { re: z.re, im: z.im });
+        }
+        Ok(Plant {
+            name: name.into(),
+            description: description.into(),
+            units,
+            tf: zpk.to_tf()?,
+            zpk,
+        })
+    }
+
     /// Short name (the spec it came from).
     pub fn name(&self) -> &str {
         &self.name
