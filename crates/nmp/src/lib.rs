@@ -11,9 +11,11 @@
 //! on user input.
 
 pub mod delay;
+pub mod ff;
 pub mod lti;
 pub mod plants;
 pub mod poly;
+pub mod traj;
 
 pub use lti::{Continuous, Discrete, Domain, LtiError, Ss, Tf, Zpk};
 pub use plants::{Plant, PlantError};

@@ -1,0 +1,124 @@
+//! Continuous-time preactuated model inversion (CPMI, (2.16)-(2.22)), sampled by the ZOH.
+//!
+//! The continuous inverse is `u_o = A(ρ)/B(ρ) r = (1/b0) [a0 … a_{n-1} 1] [x1, ρx1, …, ρⁿx1]`
+//! with `x1 = r/B(ρ)` from the same stable inversion as PPTC (2.19). Sampling it,
+//! `u[k] = u_o(k T_u)`, ignores the hold: the output lags by about half a sample. `cpmi-shifted`
+//! samples `u_o(k T_u + δ)` with the `δ` that minimizes the largest intersample error (Fig. 2.22).
+
+use super::{
+    DEFAULT_TRUNCATION, Feedforward, FfError, Method, Problem, StableInverse, nominal_output,
+};
+use crate::lti::{LtiError, Ss, ZohSimulator};
+
+/// CPMI sampled at `t_k = k T_u + shift`.
+pub fn design(p: &Problem, shift: f64) -> Result<Feedforward, FfError> {
+    let tf = p.tf();
+    if !tf.is_strictly_proper() {
+        return Err(FfError::Lti(LtiError::NotStrictlyProper { what: "CPMI" }));
+    }
+    let n = tf.order();
+    p.reference.check_smooth(n, n)?;
+    let inv = StableInverse::new(tf, n + 1)?;
+    let t_pa = match (p.preactuation, inv.preactuation_rate()) {
+        (Some(t), _) => t,
+        (None, Some(sigma)) => (10.0 / DEFAULT_TRUNCATION).ln() / sigma,
+        (None, None) => 0.0,
+    };
+    let k0 = -((t_pa + shift.max(0.0)) / p.ts - 1e-9).ceil() as i64;
+    let k1 = p.sample_ceil(p.t_stop);
+    let len = (k1 - k0) as usize;
+    let grid = inv.evaluate(p.reference, k0 as f64 * p.ts + shift, p.ts, len, n + 1)?;
+    let den = tf.den().monic();
+    let b0 = tf.num().coeff(0) / tf.den().leading();
+    let u: Vec<f64> = (0..len)
+        .map(|k| {
+            let x = grid.at(k);
+            (0..=n).map(|i| den.coeff(i) * x[i]).sum::<f64>() / b0
+        })
+        .collect();
+    let y_nominal = nominal_output(tf, p.ts, &u)?;
+    Ok(Feedforward {
+        method: if shift == 0.0 {
+            Method::Cpmi
+        } else {
+            Method::CpmiShifted
+        },
+        ts: p.ts,
+        k0,
+        u,
+        u_final: p.final_input(),
+        y_nominal,
+        frame_samples: 1,
+        preactuation_time: -(k0 as f64) * p.ts,
+        preview_samples: 0,
+        lifted_condition_number: None,
+        lifted_condition_number_balanced: None,
+        shift: if shift == 0.0 { None } else { Some(shift) },
+        notes: vec![],
+    })
+}
+
+/// Largest intersample error `|r - y|` of the feedforward alone on the nominal plant.
+pub fn open_loop_intersample_error(
+    p: &Problem,
+    ff: &Feedforward,
+    substeps: usize,
+) -> Result<f64, FfError> {
+    let sim = ZohSimulator::new(&Ss::from_tf(p.tf())?, p.ts, substeps)?;
+    let resp = sim.simulate(&ff.u, None)?;
+    let mut worst: f64 = 0.0;
+    for (j, y) in resp.intersample.iter().enumerate() {
+        let t = (ff.k0 as f64 + j as f64 / substeps as f64) * p.ts;
+        worst = worst.max((p.reference.eval(t, 0) - y).abs());
+    }
+    Ok(worst)
+}
+
+/// CPMI with the shift `δ ∈ [0, 1.5 T_u]` minimizing the largest intersample error: a scan of
+/// 31 shifts, then golden-section refinement around the best.
+pub fn design_best_shift(p: &Problem) -> Result<Feedforward, FfError> {
+    let cost =
+        |d: f64| -> Result<f64, FfError> { open_loop_intersample_error(p, &design(p, d)?, 20) };
+    let span = 1.5 * p.ts;
+    let count = 31;
+    let mut best = (0.0, f64::INFINITY);
+    for i in 0..count {
+        let d = span * i as f64 / (count - 1) as f64;
+        let c = cost(d)?;
+        if c < best.1 {
+            best = (d, c);
+        }
+    }
+    let step = span / (count - 1) as f64;
+    let (mut a, mut b) = ((best.0 - step).max(0.0), best.0 + step);
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let mut x1 = b - g * (b - a);
+    let mut x2 = a + g * (b - a);
+    let (mut f1, mut f2) = (cost(x1)?, cost(x2)?);
+    for _ in 0..30 {
+        if f1 < f2 {
+            b = x2;
+            x2 = x1;
+            f2 = f1;
+            x1 = b - g * (b - a);
+            f1 = cost(x1)?;
+        } else {
+            a = x1;
+            x1 = x2;
+            f1 = f2;
+            x2 = a + g * (b - a);
+            f2 = cost(x2)?;
+        }
+    }
+    let (d, c) = if f1 < f2 { (x1, f1) } else { (x2, f2) };
+    let d = if c < best.1 { d } else { best.0 };
+    let mut ff = design(p, d.max(f64::MIN_POSITIVE))?;
+    ff.method = Method::CpmiShifted;
+    ff.shift = Some(d);
+    ff.notes.push(format!(
+        "best shift {:.4} samples ({:.3e} s) of the CPMI input",
+        d / p.ts,
+        d
+    ));
+    Ok(ff)
+}

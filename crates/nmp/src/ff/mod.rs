@@ -1,0 +1,306 @@
+//! Feedforward design: the classic single-rate inverses (NPZI, ZPETC, ZMETC, Table 2.1), the
+//! continuous-time preactuated inverse (CPMI, (2.16)-(2.22)) and the multirate methods (PTC,
+//! PPTC, (2.23)-(2.38)).
+//!
+//! Every method maps a [`Problem`] (plant, sampling period, reference, window, preactuation
+//! budget) to a [`Feedforward`]: the input sequence on the sample grid `t_k = k T_u` (with
+//! `t = 0` the start of the motion and a frame boundary), and the nominal output of the design
+//! model at the same samples, which the 2-DOF loop of Figs. 2.1/2.4 compares with the measured
+//! output.
+
+pub mod cpmi;
+pub mod lifted;
+pub mod pptc;
+pub mod single_rate;
+pub mod stateref;
+
+pub use lifted::LiftedPlant;
+pub use stateref::{DerivativeGrid, StableInverse};
+
+use crate::lti::{Continuous, LtiError, Tf};
+use crate::plants::Plant;
+use crate::traj::{PiecewisePolynomial, TrajError};
+use serde::Serialize;
+
+/// Errors of feedforward design.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FfError {
+    /// The LTI layer failed.
+    #[error(transparent)]
+    Lti(#[from] LtiError),
+    /// The reference does not suit the plant.
+    #[error(transparent)]
+    Traj(#[from] TrajError),
+    /// A zero on the imaginary axis has no stable inverse.
+    #[error(
+        "the plant has a zero on the imaginary axis at {re}{im:+}j: neither a causal nor an anti-causal inverse is bounded (move the zero off the axis)"
+    )]
+    ZeroOnImaginaryAxis {
+        /// Real part.
+        re: f64,
+        /// Imaginary part.
+        im: f64,
+    },
+    /// Plain PTC cannot invert unstable intrinsic zeros.
+    #[error(
+        "ptc needs a plant without unstable zeros (this one has {count}); its state trajectory would diverge: use pptc"
+    )]
+    UnstableZerosForPtc {
+        /// How many unstable zeros.
+        count: usize,
+    },
+    /// The lifted input matrix is singular.
+    #[error(
+        "the lifted input matrix is singular (condition number {condition:e}): the multirate inverse does not exist at this sampling period"
+    )]
+    SingularLiftedMatrix {
+        /// Its condition number.
+        condition: f64,
+    },
+    /// Unknown method name.
+    #[error("unknown method '{0}'; methods: {1}")]
+    UnknownMethod(String, String),
+    /// A parameter out of range.
+    #[error("{0}")]
+    InvalidArgument(String),
+    /// Should not happen.
+    #[error("internal: {0}")]
+    Internal(String),
+}
+
+impl From<crate::poly::PolyError> for FfError {
+    fn from(e: crate::poly::PolyError) -> Self {
+        FfError::Lti(LtiError::Poly(e))
+    }
+}
+
+/// The feedforward methods.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// No feedforward; the feedback acts on `r - y`.
+    FbOnly,
+    /// Nonminimum-phase zeros ignored (2.11).
+    Npzi,
+    /// Zero-phase-error tracking control (2.12)-(2.14).
+    Zpetc,
+    /// Zero-magnitude-error tracking control (2.15).
+    Zmetc,
+    /// Continuous-time preactuated model inversion, sampled (2.16)-(2.22).
+    Cpmi,
+    /// CPMI shifted by the best non-integer number of samples (Fig. 2.22).
+    CpmiShifted,
+    /// Multirate perfect tracking control, for plants without unstable zeros.
+    Ptc,
+    /// Preactuation perfect tracking control (2.23)-(2.38).
+    Pptc,
+}
+
+impl Method {
+    /// Every method, in the order of Table 2.2 (plus the shifted CPMI and plain PTC).
+    pub const ALL: [Method; 8] = [
+        Method::FbOnly,
+        Method::Npzi,
+        Method::Zmetc,
+        Method::Zpetc,
+        Method::Cpmi,
+        Method::CpmiShifted,
+        Method::Ptc,
+        Method::Pptc,
+    ];
+
+    /// The CLI name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Method::FbOnly => "fb-only",
+            Method::Npzi => "npzi",
+            Method::Zpetc => "zpetc",
+            Method::Zmetc => "zmetc",
+            Method::Cpmi => "cpmi",
+            Method::CpmiShifted => "cpmi-shifted",
+            Method::Ptc => "ptc",
+            Method::Pptc => "pptc",
+        }
+    }
+
+    /// Parses a CLI name.
+    pub fn parse(s: &str) -> Result<Method, FfError> {
+        let s = s.trim().to_ascii_lowercase();
+        Method::ALL
+            .iter()
+            .copied()
+            .find(|m| m.name() == s)
+            .ok_or_else(|| FfError::UnknownMethod(s, Method::ALL.map(|m| m.name()).join(", ")))
+    }
+
+    /// Whether the feedback acts on `r - y` (no nominal output to compare with).
+    pub fn feedback_on_reference(self) -> bool {
+        self == Method::FbOnly
+    }
+}
+
+/// A feedforward design problem.
+#[derive(Debug, Clone)]
+pub struct Problem<'a> {
+    /// The plant.
+    pub plant: &'a Plant,
+    /// The reference.
+    pub reference: &'a PiecewisePolynomial,
+    /// Sampling period `T_u` [s].
+    pub ts: f64,
+    /// Preactuation [s]: `None` for each method's default (PPTC: long enough that the
+    /// truncation stays below 1e-12 of the move).
+    pub preactuation: Option<f64>,
+    /// The last time [s] the feedforward table covers.
+    pub t_stop: f64,
+}
+
+/// The relative truncation level of the default PPTC preactuation.
+pub const DEFAULT_TRUNCATION: f64 = 1e-12;
+
+impl<'a> Problem<'a> {
+    /// A problem with the default window: the motion plus four times its duration, or the time
+    /// the postactuation of stable zeros needs to settle to 1e-12, whichever is longer.
+    pub fn new(
+        plant: &'a Plant,
+        reference: &'a PiecewisePolynomial,
+        ts: f64,
+        preactuation: Option<f64>,
+    ) -> Result<Self, FfError> {
+        let ts = crate::lti::Discrete::new(ts)?.period();
+        if let Some(p) = preactuation.filter(|p| !(p.is_finite() && *p >= 0.0)) {
+            return Err(FfError::InvalidArgument(format!(
+                "preactuation must be a non-negative number of seconds, got {p}"
+            )));
+        }
+        let duration = reference.end() - reference.start();
+        let mut post = 4.0 * duration;
+        let num = plant.tf().num();
+        if num.coeff(0) != 0.0 {
+            let inv = StableInverse::new(plant.tf(), 1)?;
+            if let Some(rate) = inv.postactuation_rate() {
+                post = post.max(1.2 * (1.0 / DEFAULT_TRUNCATION).ln() / rate);
+            }
+        }
+        Ok(Problem {
+            plant,
+            reference,
+            ts,
+            preactuation,
+            t_stop: reference.end() + post,
+        })
+    }
+
+    /// The plant's transfer function.
+    pub fn tf(&self) -> &Tf<Continuous> {
+        self.plant.tf()
+    }
+
+    /// Sample index of `t` rounded up.
+    pub fn sample_ceil(&self, t: f64) -> i64 {
+        (t / self.ts - 1e-9).ceil() as i64
+    }
+
+    /// The steady-state input holding the final value: `r_end · A(0)/B(0)` (0 with integrators).
+    pub fn final_input(&self) -> f64 {
+        let tf = self.tf();
+        self.reference.final_value() * tf.den().coeff(0) / tf.num().coeff(0)
+    }
+}
+
+/// A designed feedforward.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Feedforward {
+    /// The method.
+    pub method: Method,
+    /// Sampling period.
+    pub ts: f64,
+    /// Index of the first sample: `u[0]` acts on `[k0 T, (k0+1) T)`.
+    pub k0: i64,
+    /// Inputs.
+    pub u: Vec<f64>,
+    /// The input held after the table.
+    pub u_final: f64,
+    /// Nominal output of the design model at the same samples.
+    pub y_nominal: Vec<f64>,
+    /// Samples per frame (1 for single-rate methods).
+    pub frame_samples: usize,
+    /// Preactuation before `t = 0` [s] (positive).
+    pub preactuation_time: f64,
+    /// Preview of the reference [samples] beyond what preactuation implies.
+    pub preview_samples: usize,
+    /// Condition number of the CCF lifted input matrix, where a lifted model is used.
+    pub lifted_condition_number: Option<f64>,
+    /// Condition number of the matrix actually factorized (balanced coordinates).
+    pub lifted_condition_number_balanced: Option<f64>,
+    /// Shift of the CPMI input [s] (cpmi-shifted).
+    pub shift: Option<f64>,
+    /// Remarks on the design (defaults taken, truncation).
+    pub notes: Vec<String>,
+}
+
+impl Feedforward {
+    /// Time of table entry `i`.
+    pub fn time(&self, i: usize) -> f64 {
+        (self.k0 + i as i64) as f64 * self.ts
+    }
+
+    /// The input at sample index `k` (0 before the table, `u_final` after).
+    pub fn input_at(&self, k: i64) -> f64 {
+        if k < self.k0 {
+            0.0
+        } else {
+            self.u
+                .get((k - self.k0) as usize)
+                .copied()
+                .unwrap_or(self.u_final)
+        }
+    }
+}
+
+/// Designs the feedforward of `method` for `problem`.
+pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError> {
+    match method {
+        Method::FbOnly => Ok(zero_feedforward(problem)),
+        Method::Npzi | Method::Zpetc | Method::Zmetc => single_rate::design(method, problem),
+        Method::Cpmi => cpmi::design(problem, 0.0),
+        Method::CpmiShifted => cpmi::design_best_shift(problem),
+        Method::Ptc => pptc::design(problem, true),
+        Method::Pptc => pptc::design(problem, false),
+    }
+}
+
+fn zero_feedforward(p: &Problem) -> Feedforward {
+    let k1 = p.sample_ceil(p.t_stop);
+    Feedforward {
+        method: Method::FbOnly,
+        ts: p.ts,
+        k0: 0,
+        u: vec![0.0; k1.max(1) as usize],
+        u_final: 0.0,
+        y_nominal: vec![0.0; k1.max(1) as usize],
+        frame_samples: 1,
+        preactuation_time: 0.0,
+        preview_samples: 0,
+        lifted_condition_number: None,
+        lifted_condition_number_balanced: None,
+        shift: None,
+        notes: vec!["no feedforward: the feedback acts on r - y".into()],
+    }
+}
+
+/// The design-side discrete model (balanced, ZOH) and its nominal output from rest.
+pub(crate) fn nominal_output(
+    plant: &Tf<Continuous>,
+    ts: f64,
+    u: &[f64],
+) -> Result<Vec<f64>, FfError> {
+    let d = crate::lti::Ss::from_tf(plant)?.c2d_zoh(ts)?;
+    let mut x = nalgebra::DVector::zeros(d.order());
+    let mut y = Vec::with_capacity(u.len());
+    for &uk in u {
+        y.push((d.c() * &x)[0] + d.d() * uk);
+        x = d.a() * &x + d.b() * uk;
+    }
+    Ok(y)
+}

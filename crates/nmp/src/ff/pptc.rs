@@ -1,0 +1,144 @@
+//! Preactuation perfect tracking control (PPTC, Section 2.4) and plain multirate PTC.
+//!
+//! The state trajectory `x_d` (2.23)-(2.34) is sampled at the frames `t_i = i T_r`,
+//! `T_r = n T_u`, and the multirate feedforward (2.38) maps consecutive frame states to the `n`
+//! inputs of each frame. The output then equals the reference exactly at every frame.
+//!
+//! The default preactuation is the shortest whole number of frames for which truncating the
+//! input before it changes the output by at most [`super::DEFAULT_TRUNCATION`] of the move: the
+//! truncation error is the free response of the plant from `-x_d(-t_pa)`, computed exactly on
+//! the design model, and the window is lengthened by the decay rate of the slowest unstable
+//! zero until it is small enough.
+
+use super::{
+    DEFAULT_TRUNCATION, Feedforward, FfError, LiftedPlant, Method, Problem, StableInverse,
+};
+use crate::lti::LtiError;
+
+/// PPTC (or plain PTC when `plain` is set, which refuses unstable zeros).
+pub fn design(p: &Problem, plain: bool) -> Result<Feedforward, FfError> {
+    let tf = p.tf();
+    if !tf.is_strictly_proper() {
+        return Err(FfError::Lti(LtiError::NotStrictlyProper {
+            what: "the multirate feedforward",
+        }));
+    }
+    let n = tf.order();
+    p.reference.check_smooth(n, n)?;
+    let inv = StableInverse::new(tf, n)?;
+    let unstable = inv.zeros().iter().filter(|z| z.re > 0.0).count();
+    if plain && unstable > 0 {
+        return Err(FfError::UnstableZerosForPtc { count: unstable });
+    }
+    let lifted = LiftedPlant::new(tf, p.ts)?;
+    let tr = n as f64 * p.ts;
+    let i_stop = ((p.t_stop / tr) - 1e-9).ceil().max(1.0) as i64;
+    let height = p.reference.final_value().abs().max(p.reference.peak_abs());
+    let mut notes = Vec::new();
+    let frames_for = |t: f64| ((t / tr) - 1e-9).ceil().max(0.0) as i64;
+    let rate = inv.preactuation_rate();
+    let mut n_pa = match (p.preactuation, rate) {
+        (Some(t), _) => frames_for(t),
+        (None, None) => 0,
+        (None, Some(sigma)) => frames_for((10.0 / DEFAULT_TRUNCATION).ln() / sigma),
+    };
+    let build = |n_pa: i64| -> Result<(super::DerivativeGrid, i64), FfError> {
+        let i0 = -n_pa.max(0);
+        let len = (i_stop - i0 + 1) as usize;
+        Ok((inv.evaluate(p.reference, i0 as f64 * tr, tr, len, n)?, i0))
+    };
+    let (mut grid, mut i0) = build(n_pa)?;
+    if p.preactuation.is_none() {
+        if let Some(sigma) = rate {
+            for _ in 0..8 {
+                let x0 = lifted.to_balanced(grid.at(0));
+                let samples = ((i_stop - i0) as usize) * n;
+                let (free, _) = lifted.nominal_output(&vec![0.0; samples], x0);
+                let peak = free.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                if peak <= DEFAULT_TRUNCATION * height {
+                    notes.push(format!(
+                        "preactuation {n_pa} frames ({:.6} s): truncation error {peak:.2e} ≤ {DEFAULT_TRUNCATION:e} of the move",
+                        n_pa as f64 * tr
+                    ));
+                    break;
+                }
+                n_pa += frames_for((peak / (DEFAULT_TRUNCATION * height)).ln() / sigma) + 1;
+                (grid, i0) = build(n_pa)?;
+            }
+        }
+    } else if unstable > 0 {
+        notes.push(format!(
+            "preactuation truncated to {n_pa} frames ({:.6} s)",
+            n_pa as f64 * tr
+        ));
+    }
+    let frames = grid.len() - 1;
+    let mut u = Vec::with_capacity(frames * n);
+    for i in 0..frames {
+        u.extend(lifted.frame_inputs(grid.at(i), grid.at(i + 1)).iter());
+    }
+    let (y_nominal, _) = lifted.nominal_output(&u, nalgebra::DVector::zeros(n));
+    Ok(Feedforward {
+        method: if plain { Method::Ptc } else { Method::Pptc },
+        ts: p.ts,
+        k0: i0 * n as i64,
+        u,
+        u_final: p.final_input(),
+        y_nominal,
+        frame_samples: n,
+        preactuation_time: (-i0) as f64 * tr,
+        preview_samples: n,
+        lifted_condition_number: Some(lifted.condition_number()),
+        lifted_condition_number_balanced: Some(lifted.condition_number_balanced()),
+        shift: None,
+        notes,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lti::{Ss, ZohSimulator};
+    use crate::plants::from_spec;
+    use crate::traj::default_step;
+
+    /// Open-loop frame error of PPTC on the nominal plant, relative to the step height.
+    fn frame_error(spec: &str) -> (f64, Feedforward) {
+        let plant = from_spec(spec).unwrap();
+        let r = default_step();
+        let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+        let ff = design(&p, false).unwrap();
+        let sim = ZohSimulator::new(&Ss::from_tf(plant.tf()).unwrap(), p.ts, 1).unwrap();
+        let y = sim.simulate(&ff.u, None).unwrap().samples;
+        let n = ff.frame_samples;
+        let mut worst: f64 = 0.0;
+        for (i, yk) in y.iter().enumerate().step_by(n) {
+            let t = ff.time(i);
+            worst = worst.max((r.eval(t, 0) - yk).abs());
+        }
+        (worst / 1.6e-3, ff)
+    }
+
+    #[test]
+    fn pptc_is_exact_at_frames_on_the_eight_cases_and_the_gantry() {
+        for spec in [
+            "stage-case1",
+            "stage-case2",
+            "stage-case3",
+            "stage-case4",
+            "stage-case5",
+            "stage-case6",
+            "stage-case7",
+            "stage-case8",
+            "gantry:lm=0.3",
+        ] {
+            let (e, ff) = frame_error(spec);
+            assert!(e <= 1e-10, "{spec}: frame error {e:e} of the height");
+            eprintln!(
+                "{spec}: {e:e}, preactuation {} s, cond {:e}",
+                ff.preactuation_time,
+                ff.lifted_condition_number.unwrap()
+            );
+        }
+    }
+}

@@ -1,0 +1,450 @@
+//! State trajectory generation by stable inversion and time-axis reversal (2.23)-(2.34).
+//!
+//! With the controllable canonical form (2.4) the desired state is
+//! `x_d = [x1, ρ x1, …, ρ^{n-1} x1]` with `x1 = r / B(ρ)` (2.26), `B(0) = 1`. The filter
+//! `1/B(s)` is split (2.29) into a stable part `F^st = P/B_s` and an unstable part
+//! `F^ust = Q/B_u` by solving the Bezout identity `P B_u + Q B_s = 1` (a Sylvester system,
+//! solved in a scaled variable), which handles real, complex and repeated zeros alike without
+//! partial fractions. Each part is realized as `w' = A w + b r`, `y = c w`:
+//!
+//! - the stable part runs forward from rest before the motion (2.31)-(2.32);
+//! - the unstable part is the bounded (anti-causal) solution of the same equation, obtained by
+//!   integrating backward in time (2.33) from its exact steady state `-A⁻¹ b r_end` after the
+//!   motion, where the reference is constant. Backward, `e^{-A h}` is a contraction.
+//!
+//! Both integrations are exact and O(N): on each step the reference is one polynomial piece,
+//! whose derivative chain `z = [r, r', …, r^{(d)}]` obeys `z' = J z` exactly, so the augmented
+//! system `[[A, b e₁ᵀ], [0, J]]` is discretized once by a matrix exponential. No convolution.
+//! Derivatives of `x1` follow from the Markov parameters:
+//! `x1^{(i)} = Σ_parts c A^i w + Σ_{j<i} c A^{i-1-j} b r^{(j)}`.
+
+use super::FfError;
+use crate::lti::{Continuous, Domain, Ss, Tf};
+use crate::poly::Poly;
+use crate::traj::PiecewisePolynomial;
+use nalgebra::{DMatrix, DVector, RowDVector};
+use num_complex::Complex64;
+
+/// One part (stable or unstable) of `1/B(s)`.
+#[derive(Debug, Clone)]
+struct Part {
+    a: DMatrix<f64>,
+    b: DVector<f64>,
+    /// `c A^i`, `i = 0..=max_derivative`.
+    c_pows: Vec<RowDVector<f64>>,
+    /// `c A^k b`, `k = 0..max_derivative`.
+    markov: Vec<f64>,
+    anti_causal: bool,
+}
+
+/// The stable inversion of `1/B(s)` for the state trajectory.
+#[derive(Debug, Clone)]
+pub struct StableInverse {
+    parts: Vec<Part>,
+    /// `B_norm = beta · B_s · B_u` with monic factors.
+    beta: f64,
+    max_derivative: usize,
+    zeros: Vec<Complex64>,
+}
+
+/// Values of `x1, x1', …` on a uniform time grid `t_k = t0 + k h`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DerivativeGrid {
+    /// First grid time.
+    pub t0: f64,
+    /// Grid step.
+    pub h: f64,
+    /// Number of derivatives per point (`x1` … `x1^{(stride-1)}`).
+    pub stride: usize,
+    /// Point-major values.
+    pub data: Vec<f64>,
+}
+
+impl DerivativeGrid {
+    /// Number of grid points.
+    pub fn len(&self) -> usize {
+        self.data.len() / self.stride
+    }
+    /// Whether the grid is empty.
+    pub fn is_empty(&self) -> bool {
+        self.data.is_empty()
+    }
+    /// The values at point `k`.
+    pub fn at(&self, k: usize) -> &[f64] {
+        &self.data[k * self.stride..(k + 1) * self.stride]
+    }
+    /// Time of point `k`.
+    pub fn time(&self, k: usize) -> f64 {
+        self.t0 + k as f64 * self.h
+    }
+}
+
+/// Relative tolerance for a zero to count as lying on the imaginary axis.
+pub const IMAGINARY_AXIS_TOLERANCE: f64 = 1e-9;
+
+impl StableInverse {
+    /// The stable inversion of `1/B(s)` where `B` is the numerator of `plant` normalized to
+    /// `B(0) = 1` (2.2), providing derivatives of `x1` up to order `max_derivative - 1`.
+    pub fn new(plant: &Tf<Continuous>, max_derivative: usize) -> Result<Self, FfError> {
+        let num = plant.num();
+        let b0 = num.coeff(0);
+        if b0 == 0.0 {
+            return Err(FfError::Lti(crate::lti::LtiError::CcfZeroAtOrigin));
+        }
+        let bn = num.scale(1.0 / b0);
+        let zeros = bn.roots()?;
+        for z in &zeros {
+            if Continuous.is_marginal(*z, IMAGINARY_AXIS_TOLERANCE) {
+                return Err(FfError::ZeroOnImaginaryAxis { re: z.re, im: z.im });
+            }
+        }
+        let m = zeros.len();
+        let beta = bn.leading();
+        let mut parts = Vec::new();
+        if m > 0 {
+            let stable: Vec<Complex64> = zeros.iter().copied().filter(|z| z.re < 0.0).collect();
+            let unstable: Vec<Complex64> = zeros.iter().copied().filter(|z| z.re > 0.0).collect();
+            let sigma = crate::lti::ss::geometric_radius(&zeros);
+            let scaled =
+                |v: &[Complex64]| -> Vec<Complex64> { v.iter().map(|z| z / sigma).collect() };
+            let bs = Poly::from_roots(&scaled(&stable))?;
+            let bu = Poly::from_roots(&scaled(&unstable))?;
+            let (p, q) = bezout(&bs, &bu)?;
+            let ns = stable.len() as i32;
+            let nu = unstable.len() as i32;
+            let mi = m as i32;
+            // undo the scaling s = σ ŝ
+            let bs_s = bs.scale_variable(1.0 / sigma).scale(sigma.powi(ns));
+            let bu_s = bu.scale_variable(1.0 / sigma).scale(sigma.powi(nu));
+            if ns > 0 {
+                let p_s = p.scale_variable(1.0 / sigma).scale(sigma.powi(ns - mi));
+                parts.push(Part::new(&Tf::new(p_s, bs_s)?, false, max_derivative)?);
+            }
+            if nu > 0 {
+                let q_s = q.scale_variable(1.0 / sigma).scale(sigma.powi(nu - mi));
+                parts.push(Part::new(&Tf::new(q_s, bu_s)?, true, max_derivative)?);
+            }
+        }
+        Ok(StableInverse {
+            parts,
+            beta,
+            max_derivative,
+            zeros,
+        })
+    }
+
+    /// Zeros of `B(s)`.
+    pub fn zeros(&self) -> &[Complex64] {
+        &self.zeros
+    }
+
+    /// The slowest decay rate of the anti-causal part, `min Re ζ` over unstable zeros (the
+    /// preactuation decays as `e^{σ t}` for `t → -∞`); `None` without unstable zeros.
+    pub fn preactuation_rate(&self) -> Option<f64> {
+        self.zeros
+            .iter()
+            .filter(|z| z.re > 0.0)
+            .map(|z| z.re)
+            .min_by(|a, b| a.total_cmp(b))
+    }
+
+    /// The slowest decay of the causal part after the motion, `min |Re ζ|` over stable zeros.
+    pub fn postactuation_rate(&self) -> Option<f64> {
+        self.zeros
+            .iter()
+            .filter(|z| z.re < 0.0)
+            .map(|z| -z.re)
+            .min_by(|a, b| a.total_cmp(b))
+    }
+
+    /// `x1, x1', …, x1^{(count-1)}` (`count ≤ max_derivative`) on `t_k = t0 + k h`,
+    /// `k = 0..len`, for the reference `r`. Requires `t0 ≤ r.start()`.
+    pub fn evaluate(
+        &self,
+        r: &PiecewisePolynomial,
+        t0: f64,
+        h: f64,
+        len: usize,
+        count: usize,
+    ) -> Result<DerivativeGrid, FfError> {
+        if count > self.max_derivative {
+            return Err(FfError::Internal(format!(
+                "asked for {count} derivatives of x1, prepared for {}",
+                self.max_derivative
+            )));
+        }
+        if !(h > 0.0 && h.is_finite()) || len == 0 {
+            return Err(FfError::Internal("empty or invalid grid".into()));
+        }
+        if t0 > r.start() {
+            return Err(FfError::Internal(format!(
+                "grid starts at {t0} s, after the motion ({} s)",
+                r.start()
+            )));
+        }
+        let mut data = vec![0.0; len * count];
+        let d = r.degree() + 1;
+        // reference derivatives on the grid (r^{(j)}, j < count)
+        let mut rd = vec![0.0; len * count.max(1)];
+        for k in 0..len {
+            let t = t0 + k as f64 * h;
+            r.derivatives_on(r.piece_at(t), t, &mut rd[k * count..(k + 1) * count]);
+        }
+        for part in &self.parts {
+            let ws = part.integrate(r, t0, h, len, d);
+            for k in 0..len {
+                let w = &ws[k];
+                let out = &mut data[k * count..(k + 1) * count];
+                for (i, o) in out.iter_mut().enumerate() {
+                    let mut v = (&part.c_pows[i] * w)[0];
+                    for j in 0..i {
+                        v += part.markov[i - 1 - j] * rd[k * count + j];
+                    }
+                    *o += v;
+                }
+            }
+        }
+        if self.parts.is_empty() {
+            data.copy_from_slice(&rd[..len * count]);
+        } else {
+            for v in data.iter_mut() {
+                *v /= self.beta;
+            }
+        }
+        Ok(DerivativeGrid {
+            t0,
+            h,
+            stride: count,
+            data,
+        })
+    }
+}
+
+impl Part {
+    fn new(tf: &Tf<Continuous>, anti_causal: bool, max_derivative: usize) -> Result<Self, FfError> {
+        let ss = Ss::from_tf(tf)?;
+        let a = ss.a().clone();
+        let b = ss.b().clone();
+        let mut c_pows = Vec::with_capacity(max_derivative + 1);
+        let mut row = ss.c().clone();
+        for _ in 0..=max_derivative {
+            c_pows.push(row.clone());
+            row = &row * &a;
+        }
+        let markov = c_pows.iter().map(|c| (c * &b)[0]).collect();
+        Ok(Part {
+            a,
+            b,
+            c_pows,
+            markov,
+            anti_causal,
+        })
+    }
+
+    /// `(Φ, Ψ)` with `w(t + τ) = Φ w(t) + Ψ z(t)` for a polynomial input of `d` coefficients.
+    fn transition(&self, tau: f64, d: usize) -> (DMatrix<f64>, DMatrix<f64>) {
+        let p = self.a.nrows();
+        let mut m = DMatrix::zeros(p + d, p + d);
+        m.view_mut((0, 0), (p, p)).copy_from(&self.a);
+        m.view_mut((0, p), (p, 1)).copy_from(&self.b);
+        for i in 0..d.saturating_sub(1) {
+            m[(p + i, p + i + 1)] = 1.0;
+        }
+        let e = (m * tau).exp();
+        (
+            e.view((0, 0), (p, p)).into_owned(),
+            e.view((0, p), (p, d)).into_owned(),
+        )
+    }
+
+    /// The part's state at every grid point.
+    fn integrate(
+        &self,
+        r: &PiecewisePolynomial,
+        t0: f64,
+        h: f64,
+        len: usize,
+        d: usize,
+    ) -> Vec<DVector<f64>> {
+        let p = self.a.nrows();
+        let sign = if self.anti_causal { -1.0 } else { 1.0 };
+        let (phi, psi) = self.transition(sign * h, d);
+        let mut z = vec![0.0; d];
+        let snap = 1e-9 * h;
+        // one step from time `from` to `to` (|to - from| = h or less), splitting at knots
+        let step = |w: &DVector<f64>, from: f64, to: f64, z: &mut Vec<f64>| -> DVector<f64> {
+            let (lo, hi) = if from < to { (from, to) } else { (to, from) };
+            let mut cuts: Vec<f64> = r
+                .knots()
+                .iter()
+                .copied()
+                .filter(|k| *k > lo + snap && *k < hi - snap)
+                .collect();
+            if from > to {
+                cuts.reverse();
+            }
+            let mut t = from;
+            let mut w = w.clone();
+            for next in cuts.into_iter().chain(std::iter::once(to)) {
+                let mid = 0.5 * (t + next);
+                let piece = r.piece_at(mid);
+                r.derivatives_on(piece, t, z);
+                let zv = DVector::from_column_slice(z);
+                let full = ((next - t).abs() - h).abs() <= snap;
+                w = if full {
+                    &phi * &w + &psi * &zv
+                } else {
+                    let (f, g) = self.transition(next - t, d);
+                    &f * &w + &g * &zv
+                };
+                t = next;
+            }
+            w
+        };
+        let mut out = vec![DVector::zeros(p); len];
+        if !self.anti_causal {
+            // rest before the motion; the grid starts at or before it
+            let mut w = DVector::zeros(p);
+            for (k, slot) in out.iter_mut().enumerate().skip(1) {
+                let from = t0 + (k - 1) as f64 * h;
+                w = step(&w, from, from + h, &mut z);
+                *slot = w.clone();
+            }
+        } else {
+            // bounded solution: constant steady state after the motion, integrated backward
+            let t_last = t0 + (len - 1) as f64 * h;
+            let ss = match self.a.clone().lu().solve(&(&self.b * r.final_value())) {
+                Some(v) => -v,
+                None => DVector::zeros(p),
+            };
+            let mut w = ss;
+            let end = r.end();
+            if t_last < end {
+                // walk back from the end of the motion to the last grid point
+                let mut tt = end;
+                while tt - t_last > snap {
+                    let to = (tt - h).max(t_last);
+                    w = step(&w, tt, to, &mut z);
+                    tt = to;
+                }
+            }
+            out[len - 1] = w.clone();
+            for k in (0..len - 1).rev() {
+                let from = t0 + (k + 1) as f64 * h;
+                w = step(&w, from, from - h, &mut z);
+                out[k] = w.clone();
+            }
+        }
+        out
+    }
+}
+
+/// Solves `P B_u + Q B_s = 1` with `deg P < deg B_s`, `deg Q < deg B_u`.
+fn bezout(bs: &Poly, bu: &Poly) -> Result<(Poly, Poly), FfError> {
+    let ns = if bs.degree() == 0 { 0 } else { bs.degree() };
+    let nu = if bu.degree() == 0 { 0 } else { bu.degree() };
+    let n = ns + nu;
+    if ns == 0 {
+        return Ok((Poly::zero(), Poly::constant(1.0 / bs.coeff(0))));
+    }
+    if nu == 0 {
+        return Ok((Poly::constant(1.0 / bu.coeff(0)), Poly::zero()));
+    }
+    let mut m = DMatrix::<f64>::zeros(n, n);
+    for i in 0..ns {
+        for (j, &c) in bu.coeffs().iter().enumerate() {
+            if i + j < n {
+                m[(i + j, i)] += c;
+            }
+        }
+    }
+    for i in 0..nu {
+        for (j, &c) in bs.coeffs().iter().enumerate() {
+            if i + j < n {
+                m[(i + j, ns + i)] += c;
+            }
+        }
+    }
+    let mut rhs = DVector::zeros(n);
+    rhs[0] = 1.0;
+    let sol = m
+        .full_piv_lu()
+        .solve(&rhs)
+        .ok_or_else(|| FfError::Internal("stable and unstable zeros share a factor".into()))?;
+    let p = Poly::new(sol.iter().take(ns).copied().collect());
+    let q = Poly::new(sol.iter().skip(ns).copied().collect());
+    Ok((p, q))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::traj::default_step;
+
+    /// `B(ρ) x1 = r` must hold at every grid point, including preactuation and postactuation.
+    fn check_identity(num: &[f64], tol: f64) {
+        let den = Poly::from_descending(&[1.0, 1.0]).powi(num.len() + 2);
+        let tf = Tf::new(Poly::from_descending(num), den).unwrap();
+        let n = tf.order();
+        let inv = StableInverse::new(&tf, n + 1).unwrap();
+        let r = default_step();
+        let grid = inv.evaluate(&r, -0.2, 1e-3, 501, n + 1).unwrap();
+        let bn = tf.num().scale(1.0 / tf.num().coeff(0));
+        let scale = r.final_value();
+        let mut worst: f64 = 0.0;
+        for k in 0..grid.len() {
+            let x = grid.at(k);
+            let lhs: f64 = (0..=bn.degree()).map(|i| bn.coeff(i) * x[i]).sum();
+            let t = grid.time(k);
+            worst = worst.max((lhs - r.eval(t, 0)).abs());
+        }
+        assert!(worst <= tol * scale, "{num:?}: {worst:e}");
+    }
+
+    #[test]
+    fn x1_satisfies_b_of_rho_for_all_zero_placements() {
+        check_identity(&[1.0], 1e-14); // no zeros
+        check_identity(&[1.0, 140.0], 1e-12); // stable real
+        check_identity(&[-1.0, 140.0], 1e-12); // unstable real
+        check_identity(&[1.0, -390.0, 35000.0], 1e-11); // two unstable real (case 8)
+        check_identity(&[1.0, -28.0, 11000.0], 1e-11); // complex unstable (case 7)
+        check_identity(&[1.0, 16.0, 12000.0], 1e-11); // complex stable (case 3)
+        check_identity(&[-1.0, 20.0, 36000.0], 1e-11); // mixed (case 5 like)
+        check_identity(&[1.0, -400.0, 40000.0], 1e-10); // repeated unstable zero at 200
+        check_identity(&[1.0, 400.0, 40000.0], 1e-10); // repeated stable zero
+    }
+
+    #[test]
+    fn preactuation_decays_at_the_unstable_zero() {
+        let tf = Tf::new(
+            Poly::from_descending(&[-1.0, 140.0]),
+            Poly::from_descending(&[1.0, 1.0]).powi(3),
+        )
+        .unwrap();
+        let inv = StableInverse::new(&tf, 3).unwrap();
+        assert_eq!(inv.preactuation_rate(), Some(140.0));
+        let r = default_step();
+        let g = inv.evaluate(&r, -0.1, 1e-3, 101, 1).unwrap();
+        // x1 ~ e^{140 t} before the motion
+        let a = g.at(50)[0]; // t = -0.05
+        let b = g.at(60)[0]; // t = -0.04
+        assert!(
+            ((b / a).ln() / 0.01 - 140.0).abs() < 1e-6,
+            "{}",
+            (b / a).ln() / 0.01
+        );
+    }
+
+    #[test]
+    fn imaginary_axis_zeros_are_refused() {
+        let tf = Tf::new(
+            Poly::from_descending(&[1.0, 0.0, 100.0]),
+            Poly::from_descending(&[1.0, 1.0]).powi(3),
+        )
+        .unwrap();
+        assert!(matches!(
+            StableInverse::new(&tf, 3),
+            Err(FfError::ZeroOnImaginaryAxis { .. })
+        ));
+    }
+}

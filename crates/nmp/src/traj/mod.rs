@@ -1,0 +1,405 @@
+//! References: piecewise polynomials with exact derivatives of any order, the polynomial step
+//! used throughout the dissertation, spec strings and TOML files.
+//!
+//! Convention: `r(t) = 0` before the first knot (the start of the motion, `t = 0` by default)
+//! and `r(t)` is held at its final value after the last knot.
+
+mod file;
+
+pub use file::reference_from_toml_str;
+
+use crate::poly::Poly;
+
+/// Errors of the trajectory module.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrajError {
+    /// A malformed or out-of-range parameter.
+    #[error("reference '{spec}': {message}")]
+    BadSpec {
+        /// The spec or field.
+        spec: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// The pieces are not consistent (knots, continuity).
+    #[error("{0}")]
+    Invalid(String),
+    /// Not smooth enough for the plant.
+    #[error(
+        "the reference has {have} continuous derivatives, but an order-{order} plant needs {need} (r must be n-1 times differentiable, (2.28)); use a smoother reference, e.g. step:degree={suggest}"
+    )]
+    NotSmoothEnough {
+        /// Continuous derivatives of the reference.
+        have: usize,
+        /// Needed.
+        need: usize,
+        /// Plant order.
+        order: usize,
+        /// A step degree that would do.
+        suggest: usize,
+    },
+    /// A file could not be read.
+    #[error("reference file '{path}': {message}")]
+    File {
+        /// The file.
+        path: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+/// A piecewise-polynomial reference. Piece `i` covers `[knots[i], knots[i+1]]` and is a
+/// polynomial in the local time `τ = t - knots[i]`. Zero before `knots[0]`, constant after the
+/// last knot (at the last piece's end value).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PiecewisePolynomial {
+    knots: Vec<f64>,
+    pieces: Vec<Poly>,
+    final_value: f64,
+}
+
+impl PiecewisePolynomial {
+    /// Builds and validates a reference: increasing finite knots, one polynomial per interval,
+    /// continuous (value within `1e-9` relative) at every knot including the rest before and after.
+    pub fn new(knots: Vec<f64>, pieces: Vec<Poly>) -> Result<Self, TrajError> {
+        if pieces.is_empty() || knots.len() != pieces.len() + 1 {
+            return Err(TrajError::Invalid(format!(
+                "a piecewise polynomial needs one more knot than pieces (got {} knots, {} pieces)",
+                knots.len(),
+                pieces.len()
+            )));
+        }
+        if knots.iter().any(|k| !k.is_finite()) || knots.windows(2).any(|w| w[1] <= w[0]) {
+            return Err(TrajError::Invalid(
+                "knots must be finite and strictly increasing".into(),
+            ));
+        }
+        for (i, p) in pieces.iter().enumerate() {
+            if p.check_finite().is_err() {
+                return Err(TrajError::Invalid(format!(
+                    "piece {i} has a non-finite coefficient"
+                )));
+            }
+        }
+        let last = pieces.len() - 1;
+        let final_value = pieces[last].eval(knots[last + 1] - knots[last]);
+        let r = PiecewisePolynomial {
+            knots,
+            pieces,
+            final_value,
+        };
+        let scale = r.peak_abs().max(f64::MIN_POSITIVE);
+        if r.jump(0, 0).abs() > 1e-9 * scale {
+            return Err(TrajError::Invalid(
+                "the reference jumps in value at a knot (or does not start from 0): the plant cannot follow a jump".into(),
+            ));
+        }
+        Ok(r)
+    }
+
+    /// The polynomial step of odd degree `2k+1` from 0 to `height` over `[start, start+duration]`
+    /// with `k` derivatives zero at both ends: `r = h S((t-t0)/T)`,
+    /// `S(x) = C ∫₀^x σ^k (1-σ)^k dσ`, `C = (2k+1)!/(k!)²`. Degree 15 is the dissertation's.
+    pub fn step(height: f64, duration: f64, degree: usize, start: f64) -> Result<Self, TrajError> {
+        let bad = |m: String| TrajError::BadSpec {
+            spec: "step".into(),
+            message: m,
+        };
+        if !height.is_finite() || height == 0.0 {
+            return Err(bad(format!(
+                "height must be finite and nonzero, got {height}"
+            )));
+        }
+        if !(duration.is_finite() && duration > 0.0) {
+            return Err(bad(format!("duration must be positive, got {duration}")));
+        }
+        if !start.is_finite() {
+            return Err(bad(format!("start must be finite, got {start}")));
+        }
+        if degree.is_multiple_of(2) || !(1..=31).contains(&degree) {
+            return Err(bad(format!(
+                "degree must be odd, from 1 to 31, got {degree}"
+            )));
+        }
+        let k = (degree - 1) / 2;
+        let binom = |n: usize, r: usize| -> f64 {
+            (0..r).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
+        };
+        // C = (2k+1)!/(k!)² = (k+1)·binom(2k+1, k)
+        let c = (k + 1) as f64 * binom(2 * k + 1, k);
+        let mut coeffs = vec![0.0; degree + 1];
+        for j in 0..=k {
+            let sign = if j % 2 == 0 { 1.0 } else { -1.0 };
+            coeffs[k + j + 1] = c * sign * binom(k, j) / (k + j + 1) as f64;
+        }
+        // scale x = τ/T and multiply by the height
+        let s = Poly::new(coeffs)
+            .scale_variable(1.0 / duration)
+            .scale(height);
+        let mut r = PiecewisePolynomial::new(vec![start, start + duration], vec![s])?;
+        // S(1) = 1 exactly; the evaluated polynomial may be off in the last bit
+        r.final_value = height;
+        Ok(r)
+    }
+
+    /// Start of the motion (first knot).
+    pub fn start(&self) -> f64 {
+        self.knots[0]
+    }
+    /// End of the motion (last knot).
+    pub fn end(&self) -> f64 {
+        self.knots[self.knots.len() - 1]
+    }
+    /// The value held after the end.
+    pub fn final_value(&self) -> f64 {
+        self.final_value
+    }
+    /// Knots.
+    pub fn knots(&self) -> &[f64] {
+        &self.knots
+    }
+    /// Pieces (polynomials in local time).
+    pub fn pieces(&self) -> &[Poly] {
+        &self.pieces
+    }
+    /// Highest polynomial degree.
+    pub fn degree(&self) -> usize {
+        self.pieces.iter().map(Poly::degree).max().unwrap_or(0)
+    }
+
+    /// The index of the piece in force on `[t, t + ε)`, or `None` outside the motion.
+    pub fn piece_at(&self, t: f64) -> Option<usize> {
+        if t < self.start() || t >= self.end() {
+            return None;
+        }
+        let i = self.knots.partition_point(|k| *k <= t);
+        Some(i - 1)
+    }
+
+    /// `d^k r / dt^k` at `t`, taking the piece in force just after `t` at a knot.
+    pub fn eval(&self, t: f64, k: usize) -> f64 {
+        match self.piece_at(t) {
+            Some(i) => self.pieces[i].derivative_n(k).eval(t - self.knots[i]),
+            None if t >= self.end() && k == 0 => self.final_value,
+            None => 0.0,
+        }
+    }
+
+    /// `[r, r', …, r^(count-1)]` at `t` from the piece `piece` (or the rest value outside).
+    pub fn derivatives_on(&self, piece: Option<usize>, t: f64, out: &mut [f64]) {
+        match piece {
+            Some(i) => {
+                let mut p = self.pieces[i].clone();
+                let tau = t - self.knots[i];
+                for o in out.iter_mut() {
+                    *o = p.eval(tau);
+                    p = p.derivative();
+                }
+            }
+            None => {
+                out.fill(0.0);
+                if t >= self.end() && !out.is_empty() {
+                    out[0] = self.final_value;
+                }
+            }
+        }
+    }
+
+    /// `[r, r', …, r^(count-1)]` at `t`.
+    pub fn derivatives(&self, t: f64, count: usize) -> Vec<f64> {
+        let mut out = vec![0.0; count];
+        self.derivatives_on(self.piece_at(t), t, &mut out);
+        out
+    }
+
+    /// Largest `|r|` at the knots and piece extrema (sampled), for relative tolerances.
+    pub fn peak_abs(&self) -> f64 {
+        let mut m = self.final_value.abs();
+        for (i, p) in self.pieces.iter().enumerate() {
+            let len = self.knots[i + 1] - self.knots[i];
+            for j in 0..=64 {
+                m = m.max(p.eval(len * j as f64 / 64.0).abs());
+            }
+        }
+        m
+    }
+
+    /// Jump of the `k`-th derivative at knot `i` (right limit minus left limit), with rest
+    /// (`0`) before the first knot and the held final value after the last.
+    fn jump(&self, i: usize, k: usize) -> f64 {
+        let left = if i == 0 {
+            0.0
+        } else {
+            let len = self.knots[i] - self.knots[i - 1];
+            self.pieces[i - 1].derivative_n(k).eval(len)
+        };
+        let right = if i < self.pieces.len() {
+            self.pieces[i].derivative_n(k).eval(0.0)
+        } else if k == 0 {
+            self.final_value
+        } else {
+            0.0
+        };
+        right - left
+    }
+
+    fn continuous_derivatives_with(&self, scale: f64) -> usize {
+        let mut k = 0;
+        loop {
+            if k > self.degree() + 1 {
+                return usize::MAX;
+            }
+            // derivative scale: |r^(k)| ~ scale / len^k
+            let len = (self.end() - self.start()).max(f64::MIN_POSITIVE);
+            let tol = 1e-9 * scale / len.powi(k as i32);
+            let ok = (0..self.knots.len()).all(|i| self.jump(i, k).abs() <= tol);
+            if !ok {
+                return k;
+            }
+            k += 1;
+        }
+    }
+
+    /// The number of orders `0, 1, …, k-1` whose derivative has no jump at any knot (including
+    /// the start from rest and the end into rest): `r ∈ C^{k-1}`.
+    pub fn continuous_derivatives(&self) -> usize {
+        let scale = self.peak_abs().max(f64::MIN_POSITIVE);
+        self.continuous_derivatives_with(scale)
+    }
+
+    /// Refuses references not `n-1` times differentiable (the state trajectory (2.28) needs
+    /// `r, ρr, …, ρ^{n-1} r`); `need` is the number of continuous derivatives a method asks for.
+    pub fn check_smooth(&self, order: usize, need: usize) -> Result<(), TrajError> {
+        let have = self.continuous_derivatives();
+        // `have` counts orders 0..have-1 as continuous
+        if have < need {
+            return Err(TrajError::NotSmoothEnough {
+                have: have.saturating_sub(1),
+                need: need.saturating_sub(1),
+                order,
+                suggest: 2 * need.saturating_sub(1) + 1,
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Parses a reference spec: `step[:height=1.6e-3,duration=0.05,degree=15,start=0]` (these are
+/// the defaults), or the path of a TOML reference file (see [`reference_from_toml_str`]).
+pub fn from_spec(spec: &str) -> Result<PiecewisePolynomial, TrajError> {
+    let spec = spec.trim();
+    let path = std::path::Path::new(spec);
+    if spec.to_ascii_lowercase().ends_with(".toml") || path.is_file() {
+        let text = std::fs::read_to_string(path).map_err(|e| TrajError::File {
+            path: spec.into(),
+            message: format!("cannot read it: {e}"),
+        })?;
+        return reference_from_toml_str(&text, spec);
+    }
+    let (name, rest) = spec.split_once(':').unwrap_or((spec, ""));
+    if name.trim() != "step" {
+        return Err(TrajError::BadSpec {
+            spec: spec.into(),
+            message:
+                "unknown reference; use step:height=…,duration=…,degree=…,start=… or a .toml file"
+                    .into(),
+        });
+    }
+    let (mut h, mut d, mut deg, mut t0) = (1.6e-3, 0.05, 15usize, 0.0);
+    for part in rest.split(',').map(str::trim).filter(|p| !p.is_empty()) {
+        let (k, v) = part.split_once('=').ok_or_else(|| TrajError::BadSpec {
+            spec: spec.into(),
+            message: format!("expected key=value, got '{part}'"),
+        })?;
+        let num = |v: &str| -> Result<f64, TrajError> {
+            v.trim()
+                .parse::<f64>()
+                .ok()
+                .filter(|x| x.is_finite())
+                .ok_or_else(|| TrajError::BadSpec {
+                    spec: spec.into(),
+                    message: format!("'{k}' needs a finite number, got '{}'", v.trim()),
+                })
+        };
+        match k.trim() {
+            "height" => h = num(v)?,
+            "duration" => d = num(v)?,
+            "start" => t0 = num(v)?,
+            "degree" => {
+                deg = v.trim().parse().map_err(|_| TrajError::BadSpec {
+                    spec: spec.into(),
+                    message: format!("'degree' needs an odd whole number, got '{}'", v.trim()),
+                })?
+            }
+            other => {
+                return Err(TrajError::BadSpec {
+                    spec: spec.into(),
+                    message: format!(
+                        "step has no parameter '{other}' (height, duration, degree, start)"
+                    ),
+                });
+            }
+        }
+    }
+    PiecewisePolynomial::step(h, d, deg, t0)
+}
+
+/// The default reference of the dissertation: 1.6 mm in 0.05 s, degree 15.
+pub fn default_step() -> PiecewisePolynomial {
+    PiecewisePolynomial::step(1.6e-3, 0.05, 15, 0.0).expect("valid defaults")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn step_is_smooth_and_hits_its_ends() {
+        let r = default_step();
+        assert_eq!(r.eval(-1.0, 0), 0.0);
+        assert!((r.eval(0.05, 0) - 1.6e-3).abs() < 1e-18);
+        assert!((r.eval(0.025, 0) - 0.8e-3).abs() < 1e-15);
+        assert_eq!(r.eval(1.0, 0), 1.6e-3);
+        // seven derivatives continuous (zero at both ends), the eighth jumps
+        assert_eq!(r.continuous_derivatives(), 8);
+        for k in 1..=7 {
+            assert!(r.eval(0.0, k).abs() < 1e-9, "k={k}");
+        }
+        // peak velocity: h/T * (2k+1)!/(k!²) / 4^k = h/T * 51480/16384
+        let v = r.eval(0.025, 1);
+        assert!((v - 1.6e-3 / 0.05 * 51480.0 / 16384.0).abs() < 1e-12, "{v}");
+        assert!(r.check_smooth(5, 5).is_ok());
+        assert!(r.check_smooth(9, 9).is_err());
+    }
+
+    #[test]
+    fn spec_parsing() {
+        let r = from_spec("step:height=2e-3,duration=0.1,degree=7,start=0.01").unwrap();
+        assert_eq!(r.start(), 0.01);
+        assert!((r.end() - 0.11).abs() < 1e-15);
+        assert_eq!(r.final_value(), 2e-3);
+        assert_eq!(r.continuous_derivatives(), 4);
+        assert_eq!(from_spec("step").unwrap(), default_step());
+        for bad in [
+            "step:degree=14",
+            "step:height=0",
+            "step:duration=-1",
+            "ramp",
+            "step:foo=1",
+            "step:height=nan",
+            "step:degree",
+        ] {
+            assert!(from_spec(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn jumps_are_refused() {
+        let e = PiecewisePolynomial::new(vec![0.0, 1.0], vec![Poly::constant(1.0)]);
+        assert!(e.is_err());
+        // a ramp that is continuous in value but not in slope: 1 continuous order
+        let ramp = PiecewisePolynomial::new(vec![0.0, 1.0], vec![Poly::x()]).unwrap();
+        assert_eq!(ramp.continuous_derivatives(), 1);
+        assert!(ramp.check_smooth(2, 2).is_err());
+    }
+}
