@@ -18,6 +18,11 @@ pub struct Biquad {
 }
 
 impl Biquad {
+    /// A section from `[b0, b1, b2, a1, a2]`.
+    pub const fn from_array(c: [f64; 5]) -> Self {
+        Biquad::new(c[0], c[1], c[2], c[3], c[4])
+    }
+
     /// A section from normalized coefficients (`a0 = 1`).
     pub const fn new(b0: f64, b1: f64, b2: f64, a1: f64, a2: f64) -> Self {
         Biquad {
@@ -57,4 +62,10 @@ mod tests {
             expect *= 0.5;
         }
     }
+}
+
+/// Steps a cascade of sections: the output of each feeds the next.
+#[inline]
+pub fn cascade_step(sections: &mut [Biquad], x: f64) -> f64 {
+    sections.iter_mut().fold(x, |v, s| s.step(v))
 }

@@ -10,11 +10,13 @@
 //! ([`lti::Continuous`], [`lti::Discrete`]); library code returns typed errors and never panics
 //! on user input.
 
+pub mod control;
 pub mod delay;
 pub mod ff;
 pub mod lti;
 pub mod plants;
 pub mod poly;
+pub mod sim;
 pub mod traj;
 
 pub use lti::{Continuous, Discrete, Domain, LtiError, Ss, Tf, Zpk};

@@ -96,12 +96,16 @@ pub struct Margins {
     pub gain_margin_db: Option<f64>,
     /// Frequency of that phase crossover [rad/s].
     pub phase_crossover_rad_s: Option<f64>,
-    /// Phase margin [deg]: the smallest over all gain crossovers; `None` if `|L|` never
-    /// crosses 1.
+    /// Phase margin [deg]: the smallest over all gain crossovers of the angle between `L(jω_c)`
+    /// and `-1`, `180° - |∠L|` with `∠L ∈ (-180°, 180°]` (so a loop whose phase has been lifted
+    /// above 0° by a lead is not reported as negative); `None` if `|L|` never crosses 1.
+    /// Whether the closed loop is stable is a separate question (encirclements, or the
+    /// closed-loop poles).
     pub phase_margin_deg: Option<f64>,
     /// Frequency of that gain crossover [rad/s].
     pub gain_crossover_rad_s: Option<f64>,
-    /// Delay margin [s] at that gain crossover (phase margin over crossover frequency).
+    /// Delay margin [s] at that gain crossover: the phase lag `∠L + 180°` that would bring
+    /// `L(jω_c)` onto `-1`, over the crossover frequency.
     pub delay_margin_s: Option<f64>,
 }
 
@@ -126,19 +130,17 @@ fn bisect(mut lo: f64, mut hi: f64, f: impl Fn(f64) -> f64) -> f64 {
 pub fn margins(l: &impl FrequencyResponse, w_lo: f64, w_hi: f64, points: usize) -> Margins {
     let grid = logspace(w_lo, w_hi, points.max(2));
     let vals: Vec<Complex64> = grid.iter().map(|&w| l.response(w)).collect();
-    let mut pm: Option<(f64, f64)> = None;
+    let mut pm: Option<(f64, f64, f64)> = None;
     let mut gms: Vec<(f64, f64)> = Vec::new();
     for k in 0..grid.len() - 1 {
         let (a, b) = (vals[k], vals[k + 1]);
         let (ga, gb) = (a.norm().ln(), b.norm().ln());
         if ga.is_finite() && gb.is_finite() && (ga > 0.0) != (gb > 0.0) {
             let w = bisect(grid[k], grid[k + 1], |w| l.response(w).norm().ln());
-            let mut p = 180.0 + l.response(w).arg().to_degrees();
-            if p > 180.0 {
-                p -= 360.0;
-            }
-            if pm.is_none_or(|(best, _)| p < best) {
-                pm = Some((p, w));
+            let arg = l.response(w).arg().to_degrees();
+            let p = 180.0 - arg.abs();
+            if pm.is_none_or(|(best, _, _)| p < best) {
+                pm = Some((p, w, arg + 180.0));
             }
         }
         if (a.im > 0.0) != (b.im > 0.0) && a.re < 0.0 && b.re < 0.0 {
@@ -164,7 +166,7 @@ pub fn margins(l: &impl FrequencyResponse, w_lo: f64, w_hi: f64, points: usize) 
         phase_crossover_rad_s: gm.map(|g| g.1),
         phase_margin_deg: pm.map(|p| p.0),
         gain_crossover_rad_s: pm.map(|p| p.1),
-        delay_margin_s: pm.map(|(p, w)| p.to_radians() / w),
+        delay_margin_s: pm.map(|(_, w, lag)| lag.to_radians() / w),
     }
 }
 

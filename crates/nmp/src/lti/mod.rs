@@ -16,6 +16,7 @@
 pub mod c2d;
 pub mod freq;
 pub mod sim;
+pub mod sos;
 pub mod ss;
 pub mod tf;
 pub mod zpk;

@@ -69,6 +69,29 @@ impl ZohSimulator {
         self.sub.len()
     }
 
+    /// Number of states.
+    pub fn order(&self) -> usize {
+        self.phi.nrows()
+    }
+
+    /// `y(kT) = c x_k + d u_k`.
+    pub fn output(&self, x: &DVector<f64>, u: f64) -> f64 {
+        self.c.dot(&x.transpose()) + self.d * u
+    }
+
+    /// Appends the outputs on the intersample grid of the step from `x` under `u`.
+    pub fn intersample(&self, x: &DVector<f64>, u: f64, out: &mut Vec<f64>) {
+        for (cp, cg) in &self.sub {
+            out.push(cp.dot(&x.transpose()) + cg * u);
+        }
+    }
+
+    /// `x ← Φ x + Γ u`.
+    pub fn advance(&self, x: &mut DVector<f64>, u: f64) {
+        let next = &self.phi * &*x + &self.gamma * u;
+        *x = next;
+    }
+
     /// Simulates from `x0` (zero if `None`) under the held inputs `u`.
     pub fn simulate(&self, u: &[f64], x0: Option<&DVector<f64>>) -> Result<ZohResponse, LtiError> {
         let n = self.phi.nrows();

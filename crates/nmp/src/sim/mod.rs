@@ -1,0 +1,240 @@
+//! Exact sampled-data simulation of the 2-DOF loops of Figs. 2.1 and 2.4, and the metrics of
+//! Table 2.2.
+//!
+//! Per sample `k`: the plant output `y_k = y(kT)` is measured, the feedback error is
+//! `e_k = y_nominal,k - y_k` (the correct 2-DOF error of Figs. 2.1/2.4; with `fb-only`, or as an
+//! option the wrong error of Fig. 2.23, `e_k = r_k - y_k`), the feedback input
+//! `u_fb,k = C[z] e_k` is computed by the controller's biquads ([`nmp_rt::Biquad`], the same
+//! blocks a controller runs) and `u_k = u_ff,k + u_fb,k` is held over `[kT, (k+1)T)`. The
+//! continuous plant is propagated exactly (matrix exponentials), and its output is recorded on
+//! an intersample grid too.
+
+use crate::control::PidDesign;
+use crate::ff::{Feedforward, FfError, Problem};
+use crate::lti::{Continuous, Ss, ZohSimulator};
+use crate::plants::Plant;
+use nalgebra::DVector;
+use nmp_rt::{Biquad, cascade_step};
+use serde::Serialize;
+
+/// Intersample points per sample by default.
+pub const DEFAULT_SUBSTEPS: usize = 20;
+
+/// Which error the feedback acts on.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ErrorMode {
+    /// `y_nominal - y` (Figs. 2.1, 2.4).
+    Nominal,
+    /// `r - y` (Fig. 2.23; and the only choice without feedforward).
+    Reference,
+}
+
+/// Options of a closed-loop simulation.
+#[derive(Debug, Clone)]
+pub struct SimOptions<'a> {
+    /// The feedback controller; `None` runs the feedforward open loop.
+    pub feedback: Option<&'a PidDesign>,
+    /// The error the feedback acts on.
+    pub error_mode: ErrorMode,
+    /// The plant actually driven (model mismatch); `None`: the nominal plant.
+    pub true_plant: Option<&'a Plant>,
+    /// Intersample points per sample.
+    pub substeps: usize,
+}
+
+impl Default for SimOptions<'_> {
+    fn default() -> Self {
+        SimOptions {
+            feedback: None,
+            error_mode: ErrorMode::Nominal,
+            true_plant: None,
+            substeps: DEFAULT_SUBSTEPS,
+        }
+    }
+}
+
+/// A simulated run.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Trace {
+    /// Sampling period.
+    pub ts: f64,
+    /// First sample index.
+    pub k0: i64,
+    /// Samples per frame of the feedforward.
+    pub frame_samples: usize,
+    /// Reference at the samples.
+    pub r: Vec<f64>,
+    /// Output at the samples.
+    pub y: Vec<f64>,
+    /// Nominal output at the samples.
+    pub y_nominal: Vec<f64>,
+    /// Feedforward input.
+    pub u_ff: Vec<f64>,
+    /// Feedback input.
+    pub u_fb: Vec<f64>,
+    /// Intersample points per sample.
+    pub substeps: usize,
+    /// Output on the intersample grid, `substeps` per sample.
+    pub y_fine: Vec<f64>,
+    /// Reference on the intersample grid.
+    pub r_fine: Vec<f64>,
+}
+
+impl Trace {
+    /// Time of sample `i`.
+    pub fn time(&self, i: usize) -> f64 {
+        (self.k0 + i as i64) as f64 * self.ts
+    }
+}
+
+/// Runs the loop over the feedforward's window (from its first sample, or `t = 0` if later, to
+/// the problem's `t_stop`).
+pub fn simulate(p: &Problem, ff: &Feedforward, opts: &SimOptions) -> Result<Trace, FfError> {
+    let plant = opts.true_plant.unwrap_or(p.plant);
+    let ss: Ss<Continuous> = Ss::from_tf(plant.tf())?;
+    let sim = ZohSimulator::new(&ss, p.ts, opts.substeps.max(1))?;
+    let substeps = sim.substeps();
+    let k0 = ff.k0.min(0);
+    let k1 = p.sample_ceil(p.t_stop);
+    let len = (k1 - k0).max(1) as usize;
+    let mut biquads: Vec<Biquad> = opts
+        .feedback
+        .map(|d| d.sections.iter().map(|s| Biquad::from_array(*s)).collect())
+        .unwrap_or_default();
+    let mode = if ff.method.feedback_on_reference() {
+        ErrorMode::Reference
+    } else {
+        opts.error_mode
+    };
+    let mut x = DVector::zeros(sim.order());
+    let mut tr = Trace {
+        ts: p.ts,
+        k0,
+        frame_samples: ff.frame_samples,
+        r: Vec::with_capacity(len),
+        y: Vec::with_capacity(len),
+        y_nominal: Vec::with_capacity(len),
+        u_ff: Vec::with_capacity(len),
+        u_fb: Vec::with_capacity(len),
+        substeps,
+        y_fine: Vec::with_capacity(len * substeps),
+        r_fine: Vec::with_capacity(len * substeps),
+    };
+    let y_nom_final = ff.y_nominal.last().copied().unwrap_or(0.0);
+    for i in 0..len {
+        let k = k0 + i as i64;
+        let t = k as f64 * p.ts;
+        let r = p.reference.eval(t, 0);
+        let y = sim.output(&x, 0.0);
+        let yn = if k < ff.k0 {
+            0.0
+        } else {
+            ff.y_nominal
+                .get((k - ff.k0) as usize)
+                .copied()
+                .unwrap_or(y_nom_final)
+        };
+        let e = match mode {
+            ErrorMode::Nominal => yn - y,
+            ErrorMode::Reference => r - y,
+        };
+        let ufb = if opts.feedback.is_some() {
+            cascade_step(&mut biquads, e)
+        } else {
+            0.0
+        };
+        let uff = ff.input_at(k);
+        let u = uff + ufb;
+        tr.r.push(r);
+        tr.y.push(y + ss.d() * u);
+        tr.y_nominal.push(yn);
+        tr.u_ff.push(uff);
+        tr.u_fb.push(ufb);
+        sim.intersample(&x, u, &mut tr.y_fine);
+        for j in 0..substeps {
+            tr.r_fine
+                .push(p.reference.eval(t + p.ts * j as f64 / substeps as f64, 0));
+        }
+        sim.advance(&mut x, u);
+    }
+    Ok(tr)
+}
+
+/// The figures of Table 2.2 and the JSON contract of `nmp simulate`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Metrics {
+    /// Largest `|r - y|` at the frames `t = i T_r` (every sample for single-rate methods).
+    pub max_error_frames: f64,
+    /// Largest `|r - y|` at the samples.
+    pub max_error_samples: f64,
+    /// Largest `|r - y|` on the samples that are not frames (PPTC's ripple between frames);
+    /// equals `max_error_samples` for single-rate methods.
+    pub max_error_between_frames: f64,
+    /// Largest `|r - y|` on the intersample grid.
+    pub max_error_intersample: f64,
+    /// Largest `|r - y|` at the frames with `t ≥ 0`.
+    pub max_error_after_preactuation: f64,
+    /// Largest `|r - y|` on the intersample grid after the motion ends.
+    pub max_error_after_motion: f64,
+    /// Largest `|u|`.
+    pub max_abs_input: f64,
+    /// Largest `|u_fb|`.
+    pub max_abs_feedback: f64,
+    /// Largest excursion of `y` opposite to the move (on the intersample grid).
+    pub undershoot: f64,
+    /// RMS of `r - y` at the samples.
+    pub rms_error_samples: f64,
+}
+
+/// Computes the metrics of a trace for the reference `p.reference`.
+pub fn metrics(p: &Problem, tr: &Trace) -> Metrics {
+    let n = tr.frame_samples.max(1) as i64;
+    let mut m = Metrics {
+        max_error_frames: 0.0,
+        max_error_samples: 0.0,
+        max_error_between_frames: 0.0,
+        max_error_intersample: 0.0,
+        max_error_after_preactuation: 0.0,
+        max_error_after_motion: 0.0,
+        max_abs_input: 0.0,
+        max_abs_feedback: 0.0,
+        undershoot: 0.0,
+        rms_error_samples: 0.0,
+    };
+    let mut sq = 0.0;
+    for i in 0..tr.y.len() {
+        let k = tr.k0 + i as i64;
+        let e = (tr.r[i] - tr.y[i]).abs();
+        sq += e * e;
+        m.max_error_samples = m.max_error_samples.max(e);
+        if k.rem_euclid(n) == 0 {
+            m.max_error_frames = m.max_error_frames.max(e);
+            if k >= 0 {
+                m.max_error_after_preactuation = m.max_error_after_preactuation.max(e);
+            }
+        }
+        if n == 1 || k.rem_euclid(n) != 0 {
+            m.max_error_between_frames = m.max_error_between_frames.max(e);
+        }
+        let u = tr.u_ff[i] + tr.u_fb[i];
+        m.max_abs_input = m.max_abs_input.max(u.abs());
+        m.max_abs_feedback = m.max_abs_feedback.max(tr.u_fb[i].abs());
+    }
+    m.rms_error_samples = (sq / tr.y.len().max(1) as f64).sqrt();
+    let sign = p.reference.final_value().signum();
+    let end = p.reference.end();
+    for (j, (y, r)) in tr.y_fine.iter().zip(&tr.r_fine).enumerate() {
+        let e = (r - y).abs();
+        m.max_error_intersample = m.max_error_intersample.max(e);
+        let t = tr.k0 as f64 * tr.ts + j as f64 * tr.ts / tr.substeps as f64;
+        if t >= end {
+            m.max_error_after_motion = m.max_error_after_motion.max(e);
+        }
+        m.undershoot = m.undershoot.max(-sign * y);
+    }
+    m
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,195 @@
+use super::*;
+use crate::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
+use crate::ff::{Method, design};
+use crate::plants::from_spec;
+use crate::traj::default_step;
+
+const HEIGHT: f64 = 1.6e-3;
+
+fn run(spec: &str, method: Method) -> (Metrics, Feedforward) {
+    let plant = from_spec(spec).unwrap();
+    let r = default_step();
+    let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+    let ff = design(method, &p).unwrap();
+    let fb = design_pid(&plant, 400e-6, DEFAULT_PHASE_MARGIN_DEG).unwrap();
+    let opts = SimOptions {
+        feedback: Some(&fb),
+        ..Default::default()
+    };
+    let tr = simulate(&p, &ff, &opts).unwrap();
+    (metrics(&p, &tr), ff)
+}
+
+#[test]
+fn pptc_closed_loop_is_exact_and_the_feedback_stays_silent() {
+    for spec in [
+        "stage-case1",
+        "stage-case2",
+        "stage-case3",
+        "stage-case4",
+        "stage-case5",
+        "stage-case6",
+        "stage-case7",
+        "stage-case8",
+        "gantry:lm=0.3",
+    ] {
+        let (m, _) = run(spec, Method::Pptc);
+        assert!(
+            m.max_error_frames <= 1e-10 * HEIGHT,
+            "{spec}: frames {:e}",
+            m.max_error_frames
+        );
+        assert!(
+            m.max_abs_feedback <= 1e-9 * m.max_abs_input,
+            "{spec}: feedback {:e} of {:e}",
+            m.max_abs_feedback,
+            m.max_abs_input
+        );
+    }
+}
+
+#[test]
+fn table_2_2_on_stage_case8() {
+    let get = |m| run("stage-case8", m).0;
+    let fb = get(Method::FbOnly);
+    let npzi = get(Method::Npzi);
+    let zpetc = get(Method::Zpetc);
+    let zmetc = get(Method::Zmetc);
+    let cpmi = get(Method::Cpmi);
+    let pptc = get(Method::Pptc);
+    // the approximate inverses and FB only miss by at least 1 % of the move
+    for (name, m) in [
+        ("fb-only", &fb),
+        ("npzi", &npzi),
+        ("zpetc", &zpetc),
+        ("zmetc", &zmetc),
+    ] {
+        assert!(
+            m.max_error_samples >= 0.01 * HEIGHT,
+            "{name}: {:e}",
+            m.max_error_samples
+        );
+    }
+    // ZPETC < NPZI < ZMETC < FB only (Table 2.2, simulation row)
+    assert!(zpetc.max_error_samples < npzi.max_error_samples);
+    assert!(npzi.max_error_samples < zmetc.max_error_samples);
+    assert!(zmetc.max_error_samples < fb.max_error_samples);
+    // CPMI: the half-sample delay of the hold times the peak velocity, 20.0 µm in Table 2.2
+    let v_peak = HEIGHT / 0.05 * 51480.0 / 16384.0;
+    assert!((cpmi.max_error_samples - v_peak * 200e-6).abs() <= 0.05 * v_peak * 200e-6);
+    assert!(
+        (cpmi.max_error_samples - 20.0e-6).abs() <= 0.05 * 20.0e-6,
+        "{:e}",
+        cpmi.max_error_samples
+    );
+    // PPTC: the ripple on the samples between frames, 0.00491 µm in Table 2.2
+    assert!(
+        (pptc.max_error_between_frames - 0.00491e-6).abs() <= 0.05 * 0.00491e-6,
+        "{:e}",
+        pptc.max_error_between_frames
+    );
+    // CPMI's error is more than 100 times PPTC's intersample error
+    assert!(cpmi.max_error_samples >= 100.0 * pptc.max_error_intersample);
+}
+
+#[test]
+fn shifting_cpmi_does_not_make_it_exact() {
+    let (shifted, ff) = run("stage-case8", Method::CpmiShifted);
+    let (pptc, _) = run("stage-case8", Method::Pptc);
+    let (cpmi, _) = run("stage-case8", Method::Cpmi);
+    assert!(ff.shift.is_some());
+    // the best shift helps a lot, but the samples are not exact as PPTC's frames are
+    assert!(shifted.max_error_samples < 0.01 * cpmi.max_error_samples);
+    assert!(shifted.max_error_frames > 1e4 * pptc.max_error_frames);
+    assert!(shifted.max_error_intersample > pptc.max_error_intersample);
+}
+
+#[test]
+fn pptc_equals_ptc_without_unstable_zeros() {
+    for spec in [
+        "stage-case1",
+        "stage-case2",
+        "stage-case3",
+        "stage-case4",
+        "ch6",
+    ] {
+        let plant = from_spec(spec).unwrap();
+        let r = default_step();
+        let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+        let a = design(Method::Pptc, &p).unwrap();
+        let b = design(Method::Ptc, &p).unwrap();
+        assert_eq!(a.k0, b.k0, "{spec}");
+        assert_eq!(a.preactuation_time, 0.0);
+        let umax = a.u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+        for (x, y) in a.u.iter().zip(&b.u) {
+            assert!((x - y).abs() <= 1e-12 * umax, "{spec}");
+        }
+    }
+    let plant = from_spec("stage-case8").unwrap();
+    let r = default_step();
+    let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+    assert!(matches!(
+        design(Method::Ptc, &p),
+        Err(FfError::UnstableZerosForPtc { count: 2 })
+    ));
+}
+
+#[test]
+fn wrong_error_makes_the_feedback_track() {
+    // Fig. 2.23: with e = r - y the feedback reacts to the approximate inverse's error
+    let plant = from_spec("stage-case8").unwrap();
+    let r = default_step();
+    let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+    let ff = design(Method::Zpetc, &p).unwrap();
+    let fb = design_pid(&plant, 400e-6, DEFAULT_PHASE_MARGIN_DEG).unwrap();
+    let right = metrics(
+        &p,
+        &simulate(
+            &p,
+            &ff,
+            &SimOptions {
+                feedback: Some(&fb),
+                ..Default::default()
+            },
+        )
+        .unwrap(),
+    );
+    let wrong = metrics(
+        &p,
+        &simulate(
+            &p,
+            &ff,
+            &SimOptions {
+                feedback: Some(&fb),
+                error_mode: ErrorMode::Reference,
+                ..Default::default()
+            },
+        )
+        .unwrap(),
+    );
+    assert!(right.max_abs_feedback == 0.0);
+    assert!(wrong.max_abs_feedback > 0.0);
+}
+
+#[test]
+fn model_mismatch_wakes_the_feedback() {
+    let plant = from_spec("stage-case8").unwrap();
+    let truth = from_spec("stage-physical:lfx=0.30,lm=-0.090").unwrap();
+    let r = default_step();
+    let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+    let ff = design(Method::Pptc, &p).unwrap();
+    let fb = design_pid(&plant, 400e-6, DEFAULT_PHASE_MARGIN_DEG).unwrap();
+    let tr = simulate(
+        &p,
+        &ff,
+        &SimOptions {
+            feedback: Some(&fb),
+            true_plant: Some(&truth),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let m = metrics(&p, &tr);
+    assert!(m.max_abs_feedback > 1e-6 * m.max_abs_input);
+    assert!(m.max_error_frames > 1e-10 * HEIGHT);
+}
