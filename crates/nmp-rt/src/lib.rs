@@ -47,6 +47,12 @@ impl Biquad {
     }
 }
 
+/// Steps a cascade of sections: the output of each feeds the next.
+#[inline]
+pub fn cascade_step(sections: &mut [Biquad], x: f64) -> f64 {
+    sections.iter_mut().fold(x, |v, s| s.step(v))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -62,10 +68,4 @@ mod tests {
             expect *= 0.5;
         }
     }
-}
-
-/// Steps a cascade of sections: the output of each feeds the next.
-#[inline]
-pub fn cascade_step(sections: &mut [Biquad], x: f64) -> f64 {
-    sections.iter_mut().fold(x, |v, s| s.step(v))
 }

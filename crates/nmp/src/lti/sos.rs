@@ -54,10 +54,8 @@ pub fn to_sections(zpk: &Zpk<Discrete>) -> Result<Vec<Section>, LtiError> {
         }
         let dd = d.degree();
         let mut s = [0.0; 5];
-        for j in 0..=2usize {
-            if j <= dd {
-                s[j] = n.coeff(dd - j);
-            }
+        for (j, slot) in s.iter_mut().take(dd + 1).enumerate() {
+            *slot = n.coeff(dd - j);
         }
         s[3] = if dd >= 1 { d.coeff(dd - 1) } else { 0.0 };
         s[4] = if dd >= 2 { d.coeff(dd - 2) } else { 0.0 };
