@@ -209,7 +209,7 @@ mod tests {
         eprintln!(
             "{:?} crossover {:.2} Hz",
             d.margins,
-            d.crossover_rad_s / 6.283185
+            d.crossover_rad_s / std::f64::consts::TAU
         );
         // a slow unstable zero at 140 rad/s keeps the crossover low (ω_c < a/2, Section 1.2.2)
         assert!(d.crossover_rad_s < 140.0);
