@@ -29,6 +29,10 @@ pub struct LiftedPlant {
     cond_balanced: f64,
 }
 
+fn largest_singular_value(m: &DMatrix<f64>) -> f64 {
+    m.singular_values().iter().copied().fold(0.0, f64::max)
+}
+
 fn condition_number(m: &DMatrix<f64>) -> f64 {
     let sv = m.singular_values();
     let max = sv.iter().copied().fold(0.0, f64::max);
@@ -58,14 +62,20 @@ impl LiftedPlant {
             a_lift = &phi * &a_lift;
         }
         let cond_balanced = condition_number(&b_lift);
+        let lu = b_lift.clone().full_piv_lu();
+        let inv = match lu.try_inverse() {
+            Some(inv) if lu.is_invertible() && cond_balanced.is_finite() => inv,
+            _ => {
+                return Err(FfError::SingularLiftedMatrix {
+                    condition: cond_balanced,
+                });
+            }
+        };
+        // cond(D B̃) = σ_max(D B̃) σ_max(B̃⁻¹ D⁻¹): both largest singular values are accurate
+        // even when the smallest one of D B̃ is below ε σ_max (high orders in CCF coordinates)
         let b_ccf = DMatrix::from_fn(n, n, |i, j| d[i] * b_lift[(i, j)]);
-        let cond_ccf = condition_number(&b_ccf);
-        let lu = b_lift.full_piv_lu();
-        if !lu.is_invertible() || !cond_balanced.is_finite() {
-            return Err(FfError::SingularLiftedMatrix {
-                condition: cond_ccf,
-            });
-        }
+        let inv_ccf = DMatrix::from_fn(n, n, |i, j| inv[(i, j)] / d[j]);
+        let cond_ccf = largest_singular_value(&b_ccf) * largest_singular_value(&inv_ccf);
         Ok(LiftedPlant {
             n,
             ts,
