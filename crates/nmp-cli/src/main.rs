@@ -36,6 +36,22 @@ enum Command {
         after_help = "Examples:\n  nmp bode --plant stage-case8 --ts 400e-6 --out bode.svg\n  nmp bode --plant gantry:lm=0.3 --delay 1e-3 --fmin 1 --fmax 2000 --out gantry.csv"
     )]
     Bode(commands::bode::BodeArgs),
+    /// Design a feedforward and simulate the 2-DOF loop (Figs. 2.1, 2.4).
+    #[command(
+        after_help = "Examples:\n  nmp simulate --plant stage-case8 --method pptc\n  nmp simulate --plant gantry:lm=0.3 --method zpetc --json --out trace.csv"
+    )]
+    Simulate(commands::sim::SimulateArgs),
+    /// Design a feedforward and write it (t, u, y_nominal) as CSV.
+    #[command(after_help = "Example:\n  nmp design --plant stage-case8 --method pptc --out ff.csv")]
+    Design(commands::sim::DesignArgs),
+    /// Compare every feedforward method on one plant and move (Table 2.2).
+    #[command(
+        after_help = "Examples:\n  nmp compare\n  nmp compare --plant stage-case6 --methods zpetc,cpmi,pptc --json"
+    )]
+    Compare(commands::sim::CompareArgs),
+    /// Section 2.5: preview, preactuation and postactuation of the eight zero placements.
+    #[command(after_help = "Example:\n  nmp cases --json")]
+    Cases(commands::sim::CasesArgs),
     /// The built-in plant library.
     #[command(after_help = "Example:\n  nmp plants")]
     Plants,
@@ -46,6 +62,10 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Plant(a) => commands::plant::run(&a),
         Command::Bode(a) => commands::bode::run(&a),
         Command::Plants => commands::plant::list(),
+        Command::Simulate(a) => commands::sim::run_simulate(&a),
+        Command::Design(a) => commands::sim::run_design(&a),
+        Command::Compare(a) => commands::sim::run_compare(&a),
+        Command::Cases(a) => commands::sim::run_cases(&a),
     }
 }
 

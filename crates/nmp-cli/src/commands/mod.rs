@@ -2,6 +2,7 @@
 
 pub mod bode;
 pub mod plant;
+pub mod sim;
 
 use crate::error::{CliError, CliResult};
 

@@ -1,0 +1,694 @@
+//! `nmp simulate`, `nmp design`, `nmp compare` and `nmp cases`: feedforward design and the 2-DOF
+//! simulation of Chapter 2.
+
+use super::load_plant;
+use crate::error::{CliError, CliResult};
+use crate::output::{print_json, write_atomic};
+use clap::Args;
+use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, PidDesign, design_pid};
+use nmp::ff::{Feedforward, Method, Problem, design};
+use nmp::plants::Plant;
+use nmp::sim::{ErrorMode, Metrics, SimOptions, Trace, metrics, simulate};
+use nmp::traj::PiecewisePolynomial;
+use serde_json::{Value, json};
+use std::path::PathBuf;
+
+/// The default reference spec.
+pub const DEFAULT_TRAJ: &str = "step:height=1.6e-3,duration=0.05,degree=15";
+/// The default sampling period [s].
+pub const DEFAULT_TS: f64 = 400e-6;
+
+/// Options shared by `simulate` and `design`.
+#[derive(Args, Debug, Clone)]
+pub struct CommonArgs {
+    /// Plant spec (name[:key=value,…] or a .toml file).
+    #[arg(long)]
+    pub plant: String,
+    /// Reference: step[:height=…,duration=…,degree=…,start=…] or a .toml file.
+    #[arg(long, default_value = DEFAULT_TRAJ)]
+    pub traj: String,
+    /// Sampling period T_u [s].
+    #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
+    pub ts: f64,
+    /// Preactuation [s] (PPTC default: long enough that truncation stays below 1e-12 of the move).
+    #[arg(long, allow_hyphen_values = true)]
+    pub preactuation: Option<f64>,
+    /// End of the simulated window [s] (default: the motion plus four durations, or the
+    /// postactuation's settling time).
+    #[arg(long, allow_hyphen_values = true)]
+    pub until: Option<f64>,
+}
+
+/// Arguments of `nmp simulate`.
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub common: CommonArgs,
+    /// Method: fb-only, npzi, zpetc, zmetc, cpmi, cpmi-shifted, ptc, pptc.
+    #[arg(long)]
+    pub method: String,
+    /// Phase margin the PID feedback is designed for [deg].
+    #[arg(long, default_value_t = DEFAULT_PHASE_MARGIN_DEG, allow_hyphen_values = true)]
+    pub phase_margin: f64,
+    /// Run the feedforward alone, without feedback.
+    #[arg(long)]
+    pub no_feedback: bool,
+    /// Let the feedback act on r - y (the wrong 2-DOF error of Fig. 2.23).
+    #[arg(long)]
+    pub wrong_error: bool,
+    /// The plant actually driven (model mismatch), a plant spec.
+    #[arg(long)]
+    pub true_plant: Option<String>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the trace at the samples as CSV.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write the intersample output as CSV.
+    #[arg(long)]
+    pub out_intersample: Option<PathBuf>,
+}
+
+/// Arguments of `nmp design`.
+#[derive(Args, Debug)]
+pub struct DesignArgs {
+    #[command(flatten)]
+    pub common: CommonArgs,
+    /// Method: npzi, zpetc, zmetc, cpmi, cpmi-shifted, ptc, pptc.
+    #[arg(long)]
+    pub method: String,
+    /// Output CSV (t, u, y_nominal); standard output if absent.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// Arguments of `nmp compare`.
+#[derive(Args, Debug)]
+pub struct CompareArgs {
+    /// Plant spec.
+    #[arg(long, default_value = "stage-case8")]
+    pub plant: String,
+    /// Reference spec.
+    #[arg(long, default_value = DEFAULT_TRAJ)]
+    pub traj: String,
+    /// Sampling period [s].
+    #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
+    pub ts: f64,
+    /// Comma-separated methods (default: all that apply to the plant).
+    #[arg(long)]
+    pub methods: Option<String>,
+    /// Phase margin of the PID feedback [deg].
+    #[arg(long, default_value_t = DEFAULT_PHASE_MARGIN_DEG, allow_hyphen_values = true)]
+    pub phase_margin: f64,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Arguments of `nmp cases`.
+#[derive(Args, Debug)]
+pub struct CasesArgs {
+    /// Sampling period [s].
+    #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
+    pub ts: f64,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn load_traj(spec: &str) -> CliResult<PiecewisePolynomial> {
+    nmp::traj::from_spec(spec).map_err(|e| CliError::input(e.to_string()))
+}
+
+fn ff_err(e: nmp::ff::FfError) -> CliError {
+    match e {
+        nmp::ff::FfError::Internal(m) => CliError::Internal(m),
+        other => CliError::input(other.to_string()),
+    }
+}
+
+fn problem<'a>(
+    plant: &'a Plant,
+    r: &'a PiecewisePolynomial,
+    ts: f64,
+    pre: Option<f64>,
+    until: Option<f64>,
+) -> CliResult<Problem<'a>> {
+    let mut p = Problem::new(plant, r, ts, pre).map_err(ff_err)?;
+    if let Some(t) = until {
+        if !(t.is_finite() && t > r.end()) {
+            return Err(CliError::input(format!(
+                "--until must be after the end of the motion ({} s), got {t}",
+                r.end()
+            )));
+        }
+        p.t_stop = t;
+    }
+    Ok(p)
+}
+
+fn feedback(plant: &Plant, ts: f64, pm: f64) -> CliResult<PidDesign> {
+    design_pid(plant, ts, pm).map_err(|e| CliError::input(e.to_string()))
+}
+
+/// The JSON record of one simulated method (the keys of the `simulate` contract).
+pub fn record(ff: &Feedforward, m: &Metrics, fb: Option<&PidDesign>) -> Value {
+    let mut v = json!({
+        "method": ff.method.name(),
+        "ts": ff.ts,
+        "frame_samples": ff.frame_samples,
+        "preactuation_time": ff.preactuation_time,
+        "max_error_frames": m.max_error_frames,
+        "max_error_samples": m.max_error_samples,
+        "max_error_intersample": m.max_error_intersample,
+        "max_error_after_preactuation": m.max_error_after_preactuation,
+        "max_abs_input": m.max_abs_input,
+        "max_abs_feedback": m.max_abs_feedback,
+        "lifted_condition_number": ff.lifted_condition_number,
+        "lifted_condition_number_balanced": ff.lifted_condition_number_balanced,
+        "max_error_between_frames": m.max_error_between_frames,
+        "max_error_after_motion": m.max_error_after_motion,
+        "rms_error_samples": m.rms_error_samples,
+        "undershoot": m.undershoot,
+        "preview_samples": ff.preview_samples,
+        "shift": ff.shift,
+        "notes": ff.notes,
+    });
+    if let Some(fb) = fb {
+        v["feedback"] = json!({
+            "phase_margin_deg": fb.margins.phase_margin_deg,
+            "gain_margin_db": fb.margins.gain_margin_db,
+            "gain_crossover_hz": fb.margins.gain_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
+            "phase_crossover_hz": fb.margins.phase_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
+            "target_phase_margin_deg": fb.target_phase_margin_deg,
+        });
+    }
+    v
+}
+
+fn trace_csv(tr: &Trace) -> CliResult<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let enc = |e: csv::Error| CliError::Internal(format!("CSV encoding failed: {e}"));
+    w.write_record(["t", "r", "y", "y_nominal", "u_ff", "u_fb", "u", "error"])
+        .map_err(enc)?;
+    for i in 0..tr.y.len() {
+        let row = [
+            tr.time(i),
+            tr.r[i],
+            tr.y[i],
+            tr.y_nominal[i],
+            tr.u_ff[i],
+            tr.u_fb[i],
+            tr.u_ff[i] + tr.u_fb[i],
+            tr.r[i] - tr.y[i],
+        ];
+        w.write_record(row.iter().map(|v| format!("{v:.12e}")))
+            .map_err(enc)?;
+    }
+    w.into_inner()
+        .map_err(|e| CliError::Internal(e.to_string()))
+}
+
+fn intersample_csv(tr: &Trace) -> CliResult<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let enc = |e: csv::Error| CliError::Internal(format!("CSV encoding failed: {e}"));
+    w.write_record(["t", "r", "y", "error"]).map_err(enc)?;
+    for j in 0..tr.y_fine.len() {
+        let t = tr.k0 as f64 * tr.ts + j as f64 * tr.ts / tr.substeps as f64;
+        let row = [t, tr.r_fine[j], tr.y_fine[j], tr.r_fine[j] - tr.y_fine[j]];
+        w.write_record(row.iter().map(|v| format!("{v:.12e}")))
+            .map_err(enc)?;
+    }
+    w.into_inner()
+        .map_err(|e| CliError::Internal(e.to_string()))
+}
+
+/// Formats `v` with an SI prefix: `20.1 µm`.
+pub fn eng(v: f64, unit: &str) -> String {
+    if v == 0.0 || !v.is_finite() {
+        return format!("{v} {unit}");
+    }
+    let prefixes = [
+        (1e-15, "f"),
+        (1e-12, "p"),
+        (1e-9, "n"),
+        (1e-6, "µ"),
+        (1e-3, "m"),
+        (1.0, ""),
+        (1e3, "k"),
+        (1e6, "M"),
+    ];
+    let a = v.abs();
+    let (s, p) = prefixes
+        .iter()
+        .rev()
+        .find(|(s, _)| a >= *s)
+        .copied()
+        .unwrap_or((1e-15, "f"));
+    format!("{:.4} {p}{unit}", v / s)
+}
+
+/// Runs `nmp simulate`.
+pub fn run_simulate(a: &SimulateArgs) -> CliResult {
+    let c = &a.common;
+    let plant = load_plant(&c.plant)?;
+    let r = load_traj(&c.traj)?;
+    let method = Method::parse(&a.method).map_err(ff_err)?;
+    let truth = a.true_plant.as_deref().map(load_plant).transpose()?;
+    let p = problem(&plant, &r, c.ts, c.preactuation, c.until)?;
+    let ff = design(method, &p).map_err(ff_err)?;
+    let fb = if a.no_feedback {
+        None
+    } else {
+        Some(feedback(&plant, p.ts, a.phase_margin)?)
+    };
+    let opts = SimOptions {
+        feedback: fb.as_ref(),
+        error_mode: if a.wrong_error {
+            ErrorMode::Reference
+        } else {
+            ErrorMode::Nominal
+        },
+        true_plant: truth.as_ref(),
+        ..Default::default()
+    };
+    let tr = simulate(&p, &ff, &opts).map_err(ff_err)?;
+    let m = metrics(&p, &tr);
+    if let Some(path) = &a.out {
+        write_atomic(path, &trace_csv(&tr)?)?;
+    }
+    if let Some(path) = &a.out_intersample {
+        write_atomic(path, &intersample_csv(&tr)?)?;
+    }
+    let mut v = record(&ff, &m, fb.as_ref());
+    v["plant"] = json!(plant.name());
+    v["traj"] = json!(c.traj);
+    if a.json {
+        return print_json(&v);
+    }
+    let u = plant.units();
+    println!(
+        "{} on {} ({}), Ts = {} s",
+        method.name(),
+        plant.name(),
+        c.traj,
+        p.ts
+    );
+    println!(
+        "  frame: {} samples; preactuation {} s; preview {} samples",
+        ff.frame_samples, ff.preactuation_time, ff.preview_samples
+    );
+    println!(
+        "  max error at frames          {}",
+        eng(m.max_error_frames, &u.output)
+    );
+    println!(
+        "  max error at samples         {}",
+        eng(m.max_error_samples, &u.output)
+    );
+    println!(
+        "  max error between frames     {}",
+        eng(m.max_error_between_frames, &u.output)
+    );
+    println!(
+        "  max error intersample        {}",
+        eng(m.max_error_intersample, &u.output)
+    );
+    println!(
+        "  max error after preactuation {}",
+        eng(m.max_error_after_preactuation, &u.output)
+    );
+    println!(
+        "  undershoot                   {}",
+        eng(m.undershoot, &u.output)
+    );
+    println!(
+        "  max |u|                      {}",
+        eng(m.max_abs_input, &u.input)
+    );
+    println!(
+        "  max |u_fb|                   {}",
+        eng(m.max_abs_feedback, &u.input)
+    );
+    if let Some(cn) = ff.lifted_condition_number {
+        println!(
+            "  lifted condition number      {cn:.3e} (CCF), {:.3e} (balanced, solved)",
+            ff.lifted_condition_number_balanced.unwrap_or(f64::NAN)
+        );
+    }
+    if let Some(fb) = &fb {
+        println!(
+            "  feedback: PID + shaping filter, PM {:.1}° (asked {:.1}°), GM {} dB, crossover {:.2} Hz",
+            fb.margins.phase_margin_deg.unwrap_or(f64::NAN),
+            fb.target_phase_margin_deg,
+            fb.margins
+                .gain_margin_db
+                .map(|g| format!("{g:.1}"))
+                .unwrap_or("∞".into()),
+            fb.margins.gain_crossover_rad_s.unwrap_or(f64::NAN) / std::f64::consts::TAU
+        );
+    }
+    for n in &ff.notes {
+        println!("  note: {n}");
+    }
+    Ok(())
+}
+
+/// Runs `nmp design`.
+pub fn run_design(a: &DesignArgs) -> CliResult {
+    let c = &a.common;
+    let plant = load_plant(&c.plant)?;
+    let r = load_traj(&c.traj)?;
+    let method = Method::parse(&a.method).map_err(ff_err)?;
+    let p = problem(&plant, &r, c.ts, c.preactuation, c.until)?;
+    let ff = design(method, &p).map_err(ff_err)?;
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let enc = |e: csv::Error| CliError::Internal(format!("CSV encoding failed: {e}"));
+    w.write_record(["t", "u", "y_nominal"]).map_err(enc)?;
+    for i in 0..ff.u.len() {
+        w.write_record([
+            format!("{:.12e}", ff.time(i)),
+            format!("{:.15e}", ff.u[i]),
+            format!("{:.15e}", ff.y_nominal[i]),
+        ])
+        .map_err(enc)?;
+    }
+    let bytes = w
+        .into_inner()
+        .map_err(|e| CliError::Internal(e.to_string()))?;
+    match &a.out {
+        Some(path) => {
+            write_atomic(path, &bytes)?;
+            eprintln!(
+                "wrote {} ({} samples from t = {} s, then u = {} held)",
+                path.display(),
+                ff.u.len(),
+                ff.time(0),
+                ff.u_final
+            );
+        }
+        None => print!("{}", String::from_utf8_lossy(&bytes)),
+    }
+    Ok(())
+}
+
+/// One row of a comparison.
+pub struct Row {
+    /// The design.
+    pub ff: Feedforward,
+    /// Its metrics.
+    pub m: Metrics,
+}
+
+/// Designs and simulates every method of `methods` on one problem (methods that do not apply
+/// to the plant are reported, not run).
+pub fn compare_rows(
+    p: &Problem,
+    methods: &[Method],
+    fb: &PidDesign,
+) -> CliResult<(Vec<Row>, Vec<(Method, String)>)> {
+    let mut rows = Vec::new();
+    let mut skipped = Vec::new();
+    for &method in methods {
+        match design(method, p) {
+            Ok(ff) => {
+                let tr = simulate(
+                    p,
+                    &ff,
+                    &SimOptions {
+                        feedback: Some(fb),
+                        ..Default::default()
+                    },
+                )
+                .map_err(ff_err)?;
+                let m = metrics(p, &tr);
+                rows.push(Row { ff, m });
+            }
+            Err(e @ nmp::ff::FfError::UnstableZerosForPtc { .. }) => {
+                skipped.push((method, e.to_string()))
+            }
+            Err(e) => return Err(ff_err(e)),
+        }
+    }
+    Ok((rows, skipped))
+}
+
+/// The dissertation's Table 2.2 simulation row [m] (8th-order stage model, Tu = 400 µs).
+pub const TABLE_2_2_SIM: [(Method, f64); 6] = [
+    (Method::FbOnly, 1590e-6),
+    (Method::Npzi, 1020e-6),
+    (Method::Zmetc, 1360e-6),
+    (Method::Zpetc, 658e-6),
+    (Method::Cpmi, 20.0e-6),
+    (Method::Pptc, 0.00491e-6),
+];
+
+/// Runs `nmp compare`.
+pub fn run_compare(a: &CompareArgs) -> CliResult {
+    let plant = load_plant(&a.plant)?;
+    let r = load_traj(&a.traj)?;
+    let methods: Vec<Method> = match &a.methods {
+        Some(list) => list
+            .split(',')
+            .filter(|s| !s.trim().is_empty())
+            .map(|s| Method::parse(s).map_err(ff_err))
+            .collect::<CliResult<_>>()?,
+        None => Method::ALL.to_vec(),
+    };
+    if methods.is_empty() {
+        return Err(CliError::input("--methods is empty"));
+    }
+    let p = problem(&plant, &r, a.ts, None, None)?;
+    let fb = feedback(&plant, p.ts, a.phase_margin)?;
+    let (rows, skipped) = compare_rows(&p, &methods, &fb)?;
+    let ordering = ordering_check(&rows);
+    if a.json {
+        let v = json!({
+            "plant": plant.name(),
+            "traj": a.traj,
+            "ts": p.ts,
+            "methods": rows.iter().map(|row| record(&row.ff, &row.m, None)).collect::<Vec<_>>(),
+            "skipped": skipped.iter().map(|(m, why)| json!({"method": m.name(), "reason": why})).collect::<Vec<_>>(),
+            "feedback": record_feedback(&fb),
+            "table_2_2_ordering": ordering,
+        });
+        return print_json(&v);
+    }
+    let unit = &plant.units().output;
+    println!(
+        "{} — {}, Ts = {} s, PID feedback: PM {:.1}°, GM {} dB, crossover {:.2} Hz",
+        plant.name(),
+        a.traj,
+        p.ts,
+        fb.margins.phase_margin_deg.unwrap_or(f64::NAN),
+        fb.margins
+            .gain_margin_db
+            .map(|g| format!("{g:.1}"))
+            .unwrap_or("∞".into()),
+        fb.margins.gain_crossover_rad_s.unwrap_or(f64::NAN) / std::f64::consts::TAU
+    );
+    let default_setup =
+        plant.name() == "stage-case8" && a.traj == DEFAULT_TRAJ && p.ts == DEFAULT_TS;
+    println!();
+    println!(
+        "{:<13} {:>14} {:>14} {:>14} {:>14} {:>11} {:>12}{}",
+        "method",
+        "max |e| samples",
+        "between frames",
+        "intersample",
+        "at frames",
+        "preact [s]",
+        "max |u|",
+        if default_setup {
+            "   Table 2.2 (sim)"
+        } else {
+            ""
+        }
+    );
+    for row in &rows {
+        let diss = TABLE_2_2_SIM
+            .iter()
+            .find(|(m, _)| *m == row.ff.method)
+            .map(|(_, v)| *v);
+        let shown = if row.ff.method == Method::Pptc {
+            row.m.max_error_between_frames
+        } else {
+            row.m.max_error_samples
+        };
+        let cmp = match (default_setup, diss) {
+            (true, Some(d)) => format!(
+                "   {:>10} ({:+.1} %)",
+                eng(d, unit),
+                100.0 * (shown - d) / d
+            ),
+            _ => String::new(),
+        };
+        println!(
+            "{:<13} {:>14} {:>14} {:>14} {:>14} {:>11.4} {:>12}{}",
+            row.ff.method.name(),
+            eng(row.m.max_error_samples, unit),
+            eng(row.m.max_error_between_frames, unit),
+            eng(row.m.max_error_intersample, unit),
+            eng(row.m.max_error_frames, unit),
+            row.ff.preactuation_time,
+            eng(row.m.max_abs_input, &plant.units().input),
+            cmp
+        );
+    }
+    for (m, why) in &skipped {
+        println!("{:<13} not applicable: {why}", m.name());
+    }
+    if default_setup {
+        println!(
+            "\nTable 2.2 compares PPTC's error on the samples between frames (its error at frames is zero);"
+        );
+        println!(
+            "the dissertation's row comes from its identified 8th-order model, ours from (2.56)."
+        );
+    }
+    println!(
+        "\nTable 2.2 ordering ZPETC < NPZI < ZMETC < FB only: {}",
+        ordering["verdict"].as_str().unwrap_or("?")
+    );
+    Ok(())
+}
+
+fn record_feedback(fb: &PidDesign) -> Value {
+    json!({
+        "phase_margin_deg": fb.margins.phase_margin_deg,
+        "gain_margin_db": fb.margins.gain_margin_db,
+        "gain_crossover_hz": fb.margins.gain_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
+        "target_phase_margin_deg": fb.target_phase_margin_deg,
+        "sections": fb.sections,
+    })
+}
+
+/// Whether Table 2.2's ordering of the approximate inverses holds among the rows present.
+pub fn ordering_check(rows: &[Row]) -> Value {
+    let order = [Method::Zpetc, Method::Npzi, Method::Zmetc, Method::FbOnly];
+    let vals: Vec<(Method, f64)> = order
+        .iter()
+        .filter_map(|m| {
+            rows.iter()
+                .find(|r| r.ff.method == *m)
+                .map(|r| (*m, r.m.max_error_samples))
+        })
+        .collect();
+    let broken: Vec<String> = vals
+        .windows(2)
+        .filter(|w| w[0].1 >= w[1].1)
+        .map(|w| {
+            format!(
+                "{} ({:.3e}) is not below {} ({:.3e})",
+                w[0].0.name(),
+                w[0].1,
+                w[1].0.name(),
+                w[1].1
+            )
+        })
+        .collect();
+    let verdict = if vals.len() < 2 {
+        "not checked (fewer than two of these methods)".to_string()
+    } else if broken.is_empty() {
+        "holds".to_string()
+    } else {
+        format!("does not hold: {}", broken.join("; "))
+    };
+    json!({"holds": vals.len() >= 2 && broken.is_empty(), "verdict": verdict})
+}
+
+/// Runs `nmp cases`: Section 2.5's eight zero placements.
+pub fn run_cases(a: &CasesArgs) -> CliResult {
+    let r = load_traj(DEFAULT_TRAJ)?;
+    let mut out = Vec::new();
+    for case in 1..=8 {
+        let plant = nmp::plants::stage_case(case)?;
+        let p = problem(&plant, &r, a.ts, None, None)?;
+        let fb = feedback(&plant, p.ts, DEFAULT_PHASE_MARGIN_DEG)?;
+        let ff = design(Method::Pptc, &p).map_err(ff_err)?;
+        let tr = simulate(
+            &p,
+            &ff,
+            &SimOptions {
+                feedback: Some(&fb),
+                ..Default::default()
+            },
+        )
+        .map_err(ff_err)?;
+        let m = metrics(&p, &tr);
+        let umax = ff.u.iter().fold(0.0f64, |x, v| x.max(v.abs()));
+        let tol = 1e-9 * umax;
+        let first =
+            ff.u.iter()
+                .position(|v| v.abs() > tol)
+                .map(|i| ff.time(i))
+                .unwrap_or(0.0);
+        let last =
+            ff.u.iter()
+                .rposition(|v| (v - ff.u_final).abs() > tol)
+                .map(|i| ff.time(i + 1))
+                .unwrap_or(0.0);
+        let zeros = plant.zpk().zeros();
+        let stable = zeros.iter().filter(|z| z.re < 0.0).count();
+        let unstable = zeros.len() - stable;
+        let needs = match (stable, unstable) {
+            (0, 0) => "preview T_r only",
+            (_, 0) => "preview T_r + postactuation",
+            (0, _) => "infinite preview + preactuation",
+            _ => "infinite preview + preactuation + postactuation",
+        };
+        out.push(json!({
+            "case": case,
+            "plant": plant.name(),
+            "zeros": nmp::plants::complex_pairs(zeros),
+            "needs": needs,
+            "preview_samples": ff.preview_samples,
+            "preactuation_time": (-first).max(0.0),
+            "postactuation_time": (last - r.end()).max(0.0),
+            "max_error_frames": m.max_error_frames,
+            "max_error_samples": m.max_error_samples,
+            "max_abs_feedback": m.max_abs_feedback,
+        }));
+    }
+    if a.json {
+        return print_json(&json!({"ts": a.ts, "cases": out}));
+    }
+    println!(
+        "Section 2.5: the eight zero placements, PPTC on the default step, Ts = {} s",
+        a.ts
+    );
+    println!(
+        "{:<6} {:<44} {:<46} {:>9} {:>9} {:>13}",
+        "case", "continuous zeros", "needs", "pre [s]", "post [s]", "|e| frames"
+    );
+    for c in &out {
+        let zs: Vec<String> = c["zeros"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|z| crate::output::fmt_complex(z[0].as_f64().unwrap(), z[1].as_f64().unwrap()))
+            .collect();
+        let zs = if zs.is_empty() {
+            "none".to_string()
+        } else {
+            zs.join(", ")
+        };
+        println!(
+            "{:<6} {:<44} {:<46} {:>9.4} {:>9.4} {:>13.3e}",
+            c["case"],
+            zs.chars().take(44).collect::<String>(),
+            c["needs"].as_str().unwrap(),
+            c["preactuation_time"].as_f64().unwrap(),
+            c["postactuation_time"].as_f64().unwrap(),
+            c["max_error_frames"].as_f64().unwrap()
+        );
+    }
+    println!(
+        "\nPreactuation: the input starts before t = 0 (unstable zeros); postactuation: it settles after the motion (stable zeros),"
+    );
+    println!(
+        "both to 1e-9 of the peak input. The error at every frame is the tracking error of the closed loop, in m."
+    );
+    Ok(())
+}
