@@ -401,13 +401,16 @@ pub struct Row {
     pub m: Metrics,
 }
 
+/// A method that does not apply to the plant, with the reason.
+pub type Skipped = (Method, String);
+
 /// Designs and simulates every method of `methods` on one problem (methods that do not apply
 /// to the plant are reported, not run).
 pub fn compare_rows(
     p: &Problem,
     methods: &[Method],
     fb: &PidDesign,
-) -> CliResult<(Vec<Row>, Vec<(Method, String)>)> {
+) -> CliResult<(Vec<Row>, Vec<Skipped>)> {
     let mut rows = Vec::new();
     let mut skipped = Vec::new();
     for &method in methods {
