@@ -262,6 +262,15 @@ impl Poly {
         )
     }
 
+    /// `p(a + b x)` (Horner on polynomials).
+    pub fn compose_affine(&self, a: f64, b: f64) -> Self {
+        let lin = Poly::new(vec![a, b]);
+        self.c
+            .iter()
+            .rev()
+            .fold(Poly::zero(), |acc, &v| &(&acc * &lin) + &Poly::constant(v))
+    }
+
     /// `p(-x)`.
     pub fn mirror(&self) -> Self {
         self.scale_variable(-1.0)

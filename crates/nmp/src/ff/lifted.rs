@@ -120,6 +120,22 @@ impl LiftedPlant {
             .unwrap_or_else(|| DVector::zeros(self.n))
     }
 
+    /// The frame inputs written about an equilibrium `(x_eq, u_eq)` of the plant (CCF state,
+    /// constant input): `u = u_eq + B⁻¹ (δx[i+1] - A δx[i])`, `δx = x - x_eq`. Where the state
+    /// rests at `x_eq`, this gives `u_eq` exactly instead of the rounding of a difference of
+    /// two nearly equal states.
+    pub fn frame_inputs_about(
+        &self,
+        from_ccf: &[f64],
+        to_ccf: &[f64],
+        x_eq: &[f64],
+        u_eq: f64,
+    ) -> DVector<f64> {
+        let from: Vec<f64> = from_ccf.iter().zip(x_eq).map(|(a, b)| a - b).collect();
+        let to: Vec<f64> = to_ccf.iter().zip(x_eq).map(|(a, b)| a - b).collect();
+        self.frame_inputs(&from, &to).add_scalar(u_eq)
+    }
+
     /// Nominal output `y[k] = c x[k]` of the design model under the inputs `u`, from the
     /// balanced state `x0`; also returns the final state.
     pub fn nominal_output(&self, u: &[f64], x0: DVector<f64>) -> (Vec<f64>, DVector<f64>) {

@@ -74,8 +74,18 @@ pub fn design(p: &Problem, plain: bool) -> Result<Feedforward, FfError> {
     }
     let frames = grid.len() - 1;
     let mut u = Vec::with_capacity(frames * n);
+    // after the motion, write the inputs about the final equilibrium x1 = r_end, u = u_end
+    let mut x_end = vec![0.0; n];
+    x_end[0] = p.reference.final_value();
+    let u_end = p.final_input();
     for i in 0..frames {
-        u.extend(lifted.frame_inputs(grid.at(i), grid.at(i + 1)).iter());
+        let t = (i0 + i as i64) as f64 * tr;
+        let frame = if t >= p.reference.end() {
+            lifted.frame_inputs_about(grid.at(i), grid.at(i + 1), &x_end, u_end)
+        } else {
+            lifted.frame_inputs(grid.at(i), grid.at(i + 1))
+        };
+        u.extend(frame.iter());
     }
     let (y_nominal, _) = lifted.nominal_output(&u, nalgebra::DVector::zeros(n));
     Ok(Feedforward {

@@ -190,11 +190,21 @@ impl StableInverse {
             let t = t0 + k as f64 * h;
             r.derivatives_on(r.piece_at(t), t, &mut rd[k * count..(k + 1) * count]);
         }
+        let end = r.end();
+        let snap = 1e-9 * h;
         for part in &self.parts {
-            let ws = part.integrate(r, t0, h, len, d);
+            let (ws, static_out) = part.integrate(r, t0, h, len, d);
             for k in 0..len {
                 let w = &ws[k];
+                let t = t0 + k as f64 * h;
                 let out = &mut data[k * count..(k + 1) * count];
+                if t >= end - snap {
+                    // deviation form after the motion: x1^(i) = [i = 0] c w_ss + c A^i ε
+                    for (i, o) in out.iter_mut().enumerate() {
+                        *o += (&part.c_pows[i] * w)[0] + if i == 0 { static_out } else { 0.0 };
+                    }
+                    continue;
+                }
                 for (i, o) in out.iter_mut().enumerate() {
                     let mut v = (&part.c_pows[i] * w)[0];
                     for j in 0..i {
@@ -257,7 +267,10 @@ impl Part {
         )
     }
 
-    /// The part's state at every grid point.
+    /// The part's state at every grid point before the end of the motion, and its deviation
+    /// `ε = w - w_ss` from the final steady state `w_ss = -A⁻¹ b r_end` at and after it
+    /// (propagated as `ε ← Φ ε`, so that the derivatives of `x1`, which vanish there, are not
+    /// formed as differences of large terms); also returns `c w_ss`.
     fn integrate(
         &self,
         r: &PiecewisePolynomial,
@@ -265,8 +278,14 @@ impl Part {
         h: f64,
         len: usize,
         d: usize,
-    ) -> Vec<DVector<f64>> {
+    ) -> (Vec<DVector<f64>>, f64) {
         let p = self.a.nrows();
+        let w_ss = match self.a.clone().lu().solve(&(&self.b * r.final_value())) {
+            Some(v) => -v,
+            None => DVector::zeros(p),
+        };
+        let static_out = (&self.c_pows[0] * &w_ss)[0];
+        let end = r.end();
         let sign = if self.anti_causal { -1.0 } else { 1.0 };
         let (phi, psi) = self.transition(sign * h, d);
         let mut z = vec![0.0; d];
@@ -305,37 +324,41 @@ impl Part {
         if !self.anti_causal {
             // rest before the motion; the grid starts at or before it
             let mut w = DVector::zeros(p);
-            for (k, slot) in out.iter_mut().enumerate().skip(1) {
-                let from = t0 + (k - 1) as f64 * h;
-                w = step(&w, from, from + h, &mut z);
+            let mut deviation = false;
+            for (k, slot) in out.iter_mut().enumerate() {
+                let t = t0 + k as f64 * h;
+                if k > 0 {
+                    w = if deviation {
+                        &phi * &w
+                    } else {
+                        step(&w, t - h, t, &mut z)
+                    };
+                }
+                if !deviation && t >= end - snap {
+                    w -= &w_ss;
+                    deviation = true;
+                }
                 *slot = w.clone();
             }
         } else {
-            // bounded solution: constant steady state after the motion, integrated backward
-            let t_last = t0 + (len - 1) as f64 * h;
-            let ss = match self.a.clone().lu().solve(&(&self.b * r.final_value())) {
-                Some(v) => -v,
-                None => DVector::zeros(p),
-            };
-            let mut w = ss;
-            let end = r.end();
-            if t_last < end {
-                // walk back from the end of the motion to the last grid point
-                let mut tt = end;
-                while tt - t_last > snap {
-                    let to = (tt - h).max(t_last);
-                    w = step(&w, tt, to, &mut z);
-                    tt = to;
+            // bounded solution: constant steady state after the motion (ε = 0 there),
+            // integrated backward from the end of the motion through the grid points before it
+            let mut w = w_ss;
+            let mut t_cur = end;
+            for k in (0..len).rev() {
+                let t = t0 + k as f64 * h;
+                if t >= end - snap {
+                    continue;
                 }
-            }
-            out[len - 1] = w.clone();
-            for k in (0..len - 1).rev() {
-                let from = t0 + (k + 1) as f64 * h;
-                w = step(&w, from, from - h, &mut z);
+                while t_cur - t > snap {
+                    let to = (t_cur - h).max(t);
+                    w = step(&w, t_cur, to, &mut z);
+                    t_cur = to;
+                }
                 out[k] = w.clone();
             }
         }
-        out
+        (out, static_out)
     }
 }
 
@@ -396,7 +419,11 @@ mod tests {
             let x = grid.at(k);
             let lhs: f64 = (0..=bn.degree()).map(|i| bn.coeff(i) * x[i]).sum();
             let t = grid.time(k);
-            worst = worst.max((lhs - r.eval(t, 0)).abs());
+            let e = (lhs - r.eval(t, 0)).abs();
+            if e > worst && std::env::var("SHOWK").is_ok() {
+                eprintln!("k {k} t {t} e {e:e} x {:?}", x);
+            }
+            worst = worst.max(e);
         }
         assert!(worst <= tol * scale, "{num:?}: {worst:e}");
     }

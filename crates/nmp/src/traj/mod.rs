@@ -51,11 +51,28 @@ pub enum TrajError {
 /// A piecewise-polynomial reference. Piece `i` covers `[knots[i], knots[i+1]]` and is a
 /// polynomial in the local time `τ = t - knots[i]`. Zero before `knots[0]`, constant after the
 /// last knot (at the last piece's end value).
+///
+/// Evaluation uses each piece re-expressed in the centred variable `u = 2τ/L - 1 ∈ [-1, 1]`
+/// (`L` the piece's length), with its derivative polynomials precomputed: in the local-time
+/// monomial basis the degree-15 step has alternating coefficients up to 1.5e5 and loses ten
+/// digits near its end (`r(T) - h ≈ 2e-11 h`); centred, its coefficients stay below 110 and the
+/// error at the end is at the level of `ε h`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PiecewisePolynomial {
     knots: Vec<f64>,
     pieces: Vec<Poly>,
+    /// `centred[i][k]`: the `k`-th `u`-derivative of piece `i` in the centred variable.
+    centred: Vec<Vec<Poly>>,
     final_value: f64,
+}
+
+fn derivative_table(q: &Poly) -> Vec<Poly> {
+    let mut out = vec![q.clone()];
+    for _ in 0..q.degree() {
+        let next = out[out.len() - 1].derivative();
+        out.push(next);
+    }
+    out
 }
 
 impl PiecewisePolynomial {
@@ -81,11 +98,29 @@ impl PiecewisePolynomial {
                 )));
             }
         }
+        let centred: Vec<Vec<Poly>> = pieces
+            .iter()
+            .enumerate()
+            .map(|(i, p)| {
+                let half = 0.5 * (knots[i + 1] - knots[i]);
+                derivative_table(&p.compose_affine(half, half))
+            })
+            .collect();
+        Self::from_parts(knots, pieces, centred, None)
+    }
+
+    fn from_parts(
+        knots: Vec<f64>,
+        pieces: Vec<Poly>,
+        centred: Vec<Vec<Poly>>,
+        final_value: Option<f64>,
+    ) -> Result<Self, TrajError> {
         let last = pieces.len() - 1;
-        let final_value = pieces[last].eval(knots[last + 1] - knots[last]);
+        let final_value = final_value.unwrap_or_else(|| centred[last][0].eval(1.0));
         let r = PiecewisePolynomial {
             knots,
             pieces,
+            centred,
             final_value,
         };
         let scale = r.peak_abs().max(f64::MIN_POSITIVE);
@@ -164,7 +199,11 @@ impl PiecewisePolynomial {
     }
     /// Highest polynomial degree.
     pub fn degree(&self) -> usize {
-        self.pieces.iter().map(Poly::degree).max().unwrap_or(0)
+        self.centred
+            .iter()
+            .map(|q| q[0].degree())
+            .max()
+            .unwrap_or(0)
     }
 
     /// The index of the piece in force on `[t, t + ε)`, or `None` outside the motion.
@@ -179,8 +218,18 @@ impl PiecewisePolynomial {
     /// `d^k r / dt^k` at `t`, taking the piece in force just after `t` at a knot.
     pub fn eval(&self, t: f64, k: usize) -> f64 {
         match self.piece_at(t) {
-            Some(i) => self.pieces[i].derivative_n(k).eval(t - self.knots[i]),
+            Some(i) => self.centred_derivative(i, k, t),
             None if t >= self.end() && k == 0 => self.final_value,
+            None => 0.0,
+        }
+    }
+
+    /// `d^k r/dt^k` of piece `i` at `t` (extended beyond the piece as a polynomial).
+    fn centred_derivative(&self, i: usize, k: usize, t: f64) -> f64 {
+        let len = self.knots[i + 1] - self.knots[i];
+        let u = 2.0 * (t - self.knots[i]) / len - 1.0;
+        match self.centred[i].get(k) {
+            Some(q) => q.eval(u) * (2.0 / len).powi(k as i32),
             None => 0.0,
         }
     }
@@ -189,11 +238,12 @@ impl PiecewisePolynomial {
     pub fn derivatives_on(&self, piece: Option<usize>, t: f64, out: &mut [f64]) {
         match piece {
             Some(i) => {
-                let mut p = self.pieces[i].clone();
-                let tau = t - self.knots[i];
-                for o in out.iter_mut() {
-                    *o = p.eval(tau);
-                    p = p.derivative();
+                let len = self.knots[i + 1] - self.knots[i];
+                let u = 2.0 * (t - self.knots[i]) / len - 1.0;
+                let mut scale = 1.0;
+                for (k, o) in out.iter_mut().enumerate() {
+                    *o = self.centred[i].get(k).map_or(0.0, |q| q.eval(u) * scale);
+                    scale *= 2.0 / len;
                 }
             }
             None => {
@@ -215,10 +265,9 @@ impl PiecewisePolynomial {
     /// Largest `|r|` at the knots and piece extrema (sampled), for relative tolerances.
     pub fn peak_abs(&self) -> f64 {
         let mut m = self.final_value.abs();
-        for (i, p) in self.pieces.iter().enumerate() {
-            let len = self.knots[i + 1] - self.knots[i];
+        for q in &self.centred {
             for j in 0..=64 {
-                m = m.max(p.eval(len * j as f64 / 64.0).abs());
+                m = m.max(q[0].eval(-1.0 + 2.0 * j as f64 / 64.0).abs());
             }
         }
         m
@@ -230,11 +279,10 @@ impl PiecewisePolynomial {
         let left = if i == 0 {
             0.0
         } else {
-            let len = self.knots[i] - self.knots[i - 1];
-            self.pieces[i - 1].derivative_n(k).eval(len)
+            self.centred_derivative(i - 1, k, self.knots[i])
         };
         let right = if i < self.pieces.len() {
-            self.pieces[i].derivative_n(k).eval(0.0)
+            self.centred_derivative(i, k, self.knots[i])
         } else if k == 0 {
             self.final_value
         } else {
@@ -243,15 +291,32 @@ impl PiecewisePolynomial {
         right - left
     }
 
+    /// Scale of the `k`-th derivative: the largest `(2/L)^k Σ|coefficients|` of the centred
+    /// derivative polynomials (the size of what evaluating them can cancel).
+    fn derivative_scale(&self, k: usize) -> f64 {
+        self.centred
+            .iter()
+            .enumerate()
+            .map(|(i, q)| {
+                let len = self.knots[i + 1] - self.knots[i];
+                let norm: f64 = q
+                    .get(k)
+                    .map_or(0.0, |p| p.coeffs().iter().map(|c| c.abs()).sum());
+                norm * (2.0 / len).powi(k as i32)
+            })
+            .fold(0.0, f64::max)
+    }
+
     fn continuous_derivatives_with(&self, scale: f64) -> usize {
         let mut k = 0;
         loop {
             if k > self.degree() + 1 {
                 return usize::MAX;
             }
-            // derivative scale: |r^(k)| ~ scale / len^k
-            let len = (self.end() - self.start()).max(f64::MIN_POSITIVE);
-            let tol = 1e-9 * scale / len.powi(k as i32);
+            let tol = 1e-9
+                * self
+                    .derivative_scale(k)
+                    .max(if k == 0 { scale } else { 0.0 });
             let ok = (0..self.knots.len()).all(|i| self.jump(i, k).abs() <= tol);
             if !ok {
                 return k;
@@ -358,12 +423,18 @@ mod tests {
         let r = default_step();
         assert_eq!(r.eval(-1.0, 0), 0.0);
         assert!((r.eval(0.05, 0) - 1.6e-3).abs() < 1e-18);
+        // accurate up to the end of the motion (the monomial form is off by 2e-11 h there)
+        assert!((r.eval(0.05 - 1e-17, 0) - 1.6e-3).abs() < 64.0 * f64::EPSILON * 1.6e-3);
+        assert!((r.eval(0.01, 0) - r.pieces()[0].eval(0.01)).abs() < 1e-12 * 1.6e-3);
         assert!((r.eval(0.025, 0) - 0.8e-3).abs() < 1e-15);
         assert_eq!(r.eval(1.0, 0), 1.6e-3);
         // seven derivatives continuous (zero at both ends), the eighth jumps
         assert_eq!(r.continuous_derivatives(), 8);
         for k in 1..=7 {
-            assert!(r.eval(0.0, k).abs() < 1e-9, "k={k}");
+            let peak = (0..=100)
+                .map(|j| r.eval(0.0005 * j as f64, k).abs())
+                .fold(0.0, f64::max);
+            assert!(r.eval(0.0, k).abs() < 1e-12 * peak, "k={k}");
         }
         // peak velocity: h/T * (2k+1)!/(k!²) / 4^k = h/T * 51480/16384
         let v = r.eval(0.025, 1);
