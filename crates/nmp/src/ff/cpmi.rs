@@ -18,7 +18,7 @@ pub fn design(p: &Problem, shift: f64) -> Result<Feedforward, FfError> {
     }
     let n = tf.order();
     p.reference.check_smooth(n, n)?;
-    let inv = StableInverse::new(tf, n + 1)?;
+    let inv = StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n + 1)?;
     let t_pa = match (p.preactuation, inv.preactuation_rate()) {
         (Some(t), _) => t,
         (None, Some(sigma)) => (10.0 / DEFAULT_TRUNCATION).ln() / sigma,

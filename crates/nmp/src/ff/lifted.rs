@@ -4,14 +4,53 @@
 //! trajectory is generated. The ZOH discretization is computed on the CCF balanced by a diagonal
 //! similarity `x_c = D x̃` (powers of two, exact), and the lifted system is solved in the balanced
 //! coordinates: `u[i] = B̃⁻¹ (D⁻¹ x_d[i+1] - Ã D⁻¹ x_d[i])`, which is (2.38) with
-//! `B = D B̃`, `A = D Ã D⁻¹`. The solve uses one LU factorization with full pivoting, computed
-//! once. Both condition numbers are reported: that of the CCF lifted matrix `B` as the
+//! `B = D B̃`, `A = D Ã D⁻¹`. The solve uses one LU factorization with full pivoting of the
+//! row-equilibrated `B̃`, computed once; the frames are then solved with its factors, and
+//! (2.38) is applied to the design model's propagated state (see [`LiftedPlant::inputs`]). Both condition numbers are reported: that of the CCF lifted matrix `B` as the
 //! dissertation defines it (Table 6.2), and that of the matrix actually factorized.
 
 use super::FfError;
 use crate::lti::c2d::zoh_matrices;
 use crate::lti::{Continuous, Ss, Tf};
 use nalgebra::{DMatrix, DVector, RowDVector};
+
+/// `P M Q = L U` as row-major arrays: `x ← Q U⁻¹ L⁻¹ P x` with `y_i = x[row_perm[i]]` and
+/// `x[col_perm[i]] = z_i`.
+#[derive(Debug, Clone)]
+struct LuFactors {
+    lower: Vec<f64>,
+    upper: Vec<f64>,
+    inv_diag: Vec<f64>,
+    row_perm: Vec<usize>,
+    col_perm: Vec<usize>,
+}
+
+impl LuFactors {
+    fn of(lu: &nalgebra::linalg::FullPivLU<f64, nalgebra::Dyn, nalgebra::Dyn>, n: usize) -> Self {
+        let l = lu.l();
+        let u = lu.u();
+        let mut row_perm: Vec<usize> = (0..n).collect();
+        let mut col_perm: Vec<usize> = (0..n).collect();
+        // apply the permutation sequences to index vectors to read them off
+        let mut rp = DVector::from_iterator(n, (0..n).map(|i| i as f64));
+        lu.p().permute_rows(&mut rp);
+        for (i, v) in rp.iter().enumerate() {
+            row_perm[i] = *v as usize;
+        }
+        let mut cp = DVector::from_iterator(n, (0..n).map(|i| i as f64));
+        lu.q().inv_permute_rows(&mut cp);
+        for (i, v) in cp.iter().enumerate() {
+            col_perm[v.round() as usize] = i;
+        }
+        LuFactors {
+            lower: (0..n * n).map(|k| l[(k / n, k % n)]).collect(),
+            upper: (0..n * n).map(|k| u[(k / n, k % n)]).collect(),
+            inv_diag: (0..n).map(|i| 1.0 / u[(i, i)]).collect(),
+            row_perm,
+            col_perm,
+        }
+    }
+}
 
 /// The lifted ZOH model over frames of `n` samples.
 #[derive(Debug, Clone)]
@@ -24,7 +63,15 @@ pub struct LiftedPlant {
     gamma: DVector<f64>,
     c: RowDVector<f64>,
     a_lift: DMatrix<f64>,
-    lu: nalgebra::linalg::FullPivLU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    b_lift_flat: DMatrix<f64>,
+    /// `c Φ^j`, `j = 0..n`, row-major.
+    c_pows: Vec<f64>,
+    /// `c Φ^k Γ`, `k = 0..n`.
+    markov: Vec<f64>,
+    /// Row equilibration of the factorized matrix.
+    row_scale: Vec<f64>,
+    /// The same factors in plain arrays for the per-frame solve.
+    lu_factors: LuFactors,
     cond_ccf: f64,
     cond_balanced: f64,
 }
@@ -61,9 +108,34 @@ impl LiftedPlant {
         for _ in 0..n {
             a_lift = &phi * &a_lift;
         }
+        let mut c_pows = Vec::with_capacity(n * n);
+        let mut markov = Vec::with_capacity(n);
+        let mut row = c.clone();
+        for _ in 0..n {
+            c_pows.extend(row.iter());
+            markov.push((&row * &gamma)[0]);
+            row = &row * &phi;
+        }
         let cond_balanced = condition_number(&b_lift);
-        let lu = b_lift.clone().full_piv_lu();
-        let inv = match lu.try_inverse() {
+        // equilibrate the rows (powers of two) before factorizing: the rows of B̃ are the
+        // per-frame increments of states of very different sizes, and a backward-stable solve
+        // of the equilibrated system keeps each row's residual small on that row's own scale
+        let row_scale: Vec<f64> = (0..n)
+            .map(|i| {
+                let m = b_lift.row(i).iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                if m > 0.0 {
+                    2f64.powi(-(m.log2().round() as i32))
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let scaled = DMatrix::from_fn(n, n, |i, j| row_scale[i] * b_lift[(i, j)]);
+        let lu = scaled.full_piv_lu();
+        let inv = match lu
+            .try_inverse()
+            .map(|m| DMatrix::from_fn(n, n, |i, j| m[(i, j)] * row_scale[j]))
+        {
             Some(inv) if lu.is_invertible() && cond_balanced.is_finite() => inv,
             _ => {
                 return Err(FfError::SingularLiftedMatrix {
@@ -84,7 +156,11 @@ impl LiftedPlant {
             gamma,
             c,
             a_lift,
-            lu,
+            b_lift_flat: b_lift,
+            c_pows,
+            markov,
+            lu_factors: LuFactors::of(&lu, n),
+            row_scale,
             cond_ccf,
             cond_balanced,
         })
@@ -114,10 +190,8 @@ impl LiftedPlant {
 
     /// The `n` inputs of the frame from CCF states `x_d[i]` to `x_d[i+1]` (2.38).
     pub fn frame_inputs(&self, from_ccf: &[f64], to_ccf: &[f64]) -> DVector<f64> {
-        let rhs = self.to_balanced(to_ccf) - &self.a_lift * self.to_balanced(from_ccf);
-        self.lu
-            .solve(&rhs)
-            .unwrap_or_else(|| DVector::zeros(self.n))
+        let states: Vec<f64> = from_ccf.iter().chain(to_ccf).copied().collect();
+        DVector::from_vec(self.inputs(&states, usize::MAX, &[], 0.0))
     }
 
     /// The frame inputs written about an equilibrium `(x_eq, u_eq)` of the plant (CCF state,
@@ -131,20 +205,164 @@ impl LiftedPlant {
         x_eq: &[f64],
         u_eq: f64,
     ) -> DVector<f64> {
-        let from: Vec<f64> = from_ccf.iter().zip(x_eq).map(|(a, b)| a - b).collect();
-        let to: Vec<f64> = to_ccf.iter().zip(x_eq).map(|(a, b)| a - b).collect();
-        self.frame_inputs(&from, &to).add_scalar(u_eq)
+        let states: Vec<f64> = from_ccf.iter().chain(to_ccf).copied().collect();
+        DVector::from_vec(self.inputs(&states, 0, x_eq, u_eq))
+    }
+
+    /// The inputs of every frame from consecutive CCF frame states (`n` values per frame,
+    /// point-major), (2.38); frames from `first_eq` on are written about the equilibrium
+    /// `(x_eq, u_eq)` as in [`LiftedPlant::frame_inputs_about`]. One LU factorization, no
+    /// allocation per frame.
+    ///
+    /// Numerically, (2.38) is applied to the *design model's propagated state* `x̂_i` rather
+    /// than to `x_d[i]`: `u_i = B⁻¹ (x_d[i+1] - A x̂_i)`, `x̂_{i+1} = A x̂_i + B u_i`, starting
+    /// from `x̂ = x_d[0]`. In exact arithmetic `x̂_i = x_d[i]` and nothing changes; in floating
+    /// point, the rounding of each frame is corrected at the next one instead of being
+    /// integrated by the plant's slow modes (with poles at 10 rad/s and `T_u = 400 µs` the
+    /// plain form drifts to `2e-6` of the move within 0.25 s; this form stays at `1e-12`).
+    pub fn inputs(&self, states: &[f64], first_eq: usize, x_eq: &[f64], u_eq: f64) -> Vec<f64> {
+        let n = self.n;
+        let frames = (states.len() / n).saturating_sub(1);
+        let mut u = Vec::with_capacity(frames * n);
+        let inv_d: Vec<f64> = self.d.iter().map(|d| 1.0 / d).collect();
+        let xeq = |j: usize| x_eq.get(j).copied().unwrap_or(0.0);
+        let a = self.a_lift.as_slice();
+        let b = self.b_lift_flat.as_slice();
+        // x̂ in balanced coordinates, relative to the equilibrium in force
+        let mut xh: Vec<f64> = (0..n).map(|j| states[j] * inv_d[j]).collect();
+        let mut peak: Vec<f64> = xh.iter().map(|v| v.abs()).collect();
+        let mut rhs = vec![0.0; n];
+        let mut next = vec![0.0; n];
+        for i in 0..frames {
+            let in_eq = i >= first_eq;
+            if in_eq && i == first_eq {
+                for j in 0..n {
+                    xh[j] -= xeq(j) * inv_d[j];
+                }
+            }
+            let ueq = if in_eq { u_eq } else { 0.0 };
+            let target = &states[(i + 1) * n..(i + 2) * n];
+            let mut target_rest = true;
+            for j in 0..n {
+                let t = if in_eq { target[j] - xeq(j) } else { target[j] };
+                rhs[j] = t * inv_d[j];
+                target_rest &= rhs[j] == 0.0;
+            }
+            // resting exactly at the equilibrium: x̂ only carries rounding from the frames before
+            if target_rest && xh.iter().zip(&peak).all(|(x, p)| x.abs() <= 1e-14 * p) {
+                xh.fill(0.0);
+                u.extend(std::iter::repeat_n(ueq, n));
+                continue;
+            }
+            // rhs = x_d[i+1] - A x̂_i, row-equilibrated, solved by the stored LU factors
+            for (j, xj) in xh.iter().enumerate() {
+                for (r, p) in rhs.iter_mut().zip(&a[j * n..(j + 1) * n]) {
+                    *r -= p * xj;
+                }
+            }
+            for (r, s) in rhs.iter_mut().zip(&self.row_scale) {
+                *r *= s;
+            }
+            self.lu_solve(&mut rhs);
+            u.extend(rhs.iter().map(|v| v + ueq));
+            // x̂_{i+1} = A x̂_i + B u_i
+            next.fill(0.0);
+            for (j, xj) in xh.iter().enumerate() {
+                for (v, p) in next.iter_mut().zip(&a[j * n..(j + 1) * n]) {
+                    *v += p * xj;
+                }
+            }
+            for (j, uj) in rhs.iter().enumerate() {
+                for (v, p) in next.iter_mut().zip(&b[j * n..(j + 1) * n]) {
+                    *v += p * uj;
+                }
+            }
+            std::mem::swap(&mut xh, &mut next);
+            for (p, x) in peak.iter_mut().zip(&xh) {
+                *p = p.max(x.abs());
+            }
+        }
+        u
+    }
+
+    /// Solves `P (R B̃) Q = L U` in place: `x ← Q U⁻¹ L⁻¹ P x`.
+    fn lu_solve(&self, x: &mut [f64]) {
+        let n = self.n;
+        let f = &self.lu_factors;
+        let mut y: [f64; 64] = [0.0; 64];
+        let y = &mut y[..n];
+        for (i, yi) in y.iter_mut().enumerate() {
+            *yi = x[f.row_perm[i]];
+        }
+        for i in 0..n {
+            let row = &f.lower[i * n..i * n + i];
+            let v = y[i] - row.iter().zip(&y[..i]).map(|(l, yk)| l * yk).sum::<f64>();
+            y[i] = v;
+        }
+        for i in (0..n).rev() {
+            let row = &f.upper[i * n + i + 1..(i + 1) * n];
+            let v = y[i]
+                - row
+                    .iter()
+                    .zip(&y[i + 1..])
+                    .map(|(u, yk)| u * yk)
+                    .sum::<f64>();
+            y[i] = v * f.inv_diag[i];
+        }
+        for (i, yi) in y.iter().enumerate() {
+            x[f.col_perm[i]] = *yi;
+        }
     }
 
     /// Nominal output `y[k] = c x[k]` of the design model under the inputs `u`, from the
-    /// balanced state `x0`; also returns the final state.
+    /// balanced state `x0`; also returns the final state. Stepped a frame at a time through
+    /// the lifted matrices (`y` within a frame from `c Φ^j x_i` and the Markov parameters),
+    /// which shortens the chain of dependent operations `n` times.
     pub fn nominal_output(&self, u: &[f64], x0: DVector<f64>) -> (Vec<f64>, DVector<f64>) {
-        let mut x = x0;
+        let n = self.n;
+        let frames = u.len() / n;
+        let mut x: Vec<f64> = x0.iter().copied().collect();
+        let mut next = vec![0.0; n];
         let mut y = Vec::with_capacity(u.len());
-        for &uk in u {
-            y.push((&self.c * &x)[0]);
-            x = &self.phi * &x + &self.gamma * uk;
+        let a = self.a_lift.as_slice();
+        let b = self.b_lift_flat.as_slice();
+        for f in 0..frames {
+            let uf = &u[f * n..(f + 1) * n];
+            for j in 0..n {
+                let row = &self.c_pows[j * n..(j + 1) * n];
+                let mut v: f64 = row.iter().zip(&x).map(|(c, x)| c * x).sum();
+                for (l, ul) in uf.iter().enumerate().take(j) {
+                    v += self.markov[j - 1 - l] * ul;
+                }
+                y.push(v);
+            }
+            next.fill(0.0);
+            for (j, xj) in x.iter().enumerate() {
+                for (v, p) in next.iter_mut().zip(&a[j * n..(j + 1) * n]) {
+                    *v += p * xj;
+                }
+            }
+            for (j, uj) in uf.iter().enumerate() {
+                for (v, p) in next.iter_mut().zip(&b[j * n..(j + 1) * n]) {
+                    *v += p * uj;
+                }
+            }
+            std::mem::swap(&mut x, &mut next);
         }
-        (y, x)
+        // a partial last frame, sample by sample
+        let phi = self.phi.as_slice();
+        for &uk in &u[frames * n..] {
+            y.push(self.c.iter().zip(&x).map(|(c, x)| c * x).sum());
+            for (i, v) in next.iter_mut().enumerate() {
+                *v = self.gamma[i] * uk;
+            }
+            for (j, xj) in x.iter().enumerate() {
+                for (v, p) in next.iter_mut().zip(&phi[j * n..(j + 1) * n]) {
+                    *v += p * xj;
+                }
+            }
+            std::mem::swap(&mut x, &mut next);
+        }
+        (y, DVector::from_vec(x))
     }
 }

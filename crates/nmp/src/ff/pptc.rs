@@ -25,7 +25,7 @@ pub fn design(p: &Problem, plain: bool) -> Result<Feedforward, FfError> {
     }
     let n = tf.order();
     p.reference.check_smooth(n, n)?;
-    let inv = StableInverse::new(tf, n)?;
+    let inv = StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n)?;
     let unstable = inv.zeros().iter().filter(|z| z.re > 0.0).count();
     if plain && unstable > 0 {
         return Err(FfError::UnstableZerosForPtc { count: unstable });
@@ -72,21 +72,13 @@ pub fn design(p: &Problem, plain: bool) -> Result<Feedforward, FfError> {
             n_pa as f64 * tr
         ));
     }
-    let frames = grid.len() - 1;
-    let mut u = Vec::with_capacity(frames * n);
     // after the motion, write the inputs about the final equilibrium x1 = r_end, u = u_end
     let mut x_end = vec![0.0; n];
     x_end[0] = p.reference.final_value();
-    let u_end = p.final_input();
-    for i in 0..frames {
-        let t = (i0 + i as i64) as f64 * tr;
-        let frame = if t >= p.reference.end() {
-            lifted.frame_inputs_about(grid.at(i), grid.at(i + 1), &x_end, u_end)
-        } else {
-            lifted.frame_inputs(grid.at(i), grid.at(i + 1))
-        };
-        u.extend(frame.iter());
-    }
+    let first_eq = (0..grid.len())
+        .find(|&i| (i0 + i as i64) as f64 * tr >= p.reference.end())
+        .unwrap_or(grid.len());
+    let u = lifted.inputs(&grid.data, first_eq, &x_end, p.final_input());
     let (y_nominal, _) = lifted.nominal_output(&u, nalgebra::DVector::zeros(n));
     Ok(Feedforward {
         method: if plain { Method::Ptc } else { Method::Pptc },

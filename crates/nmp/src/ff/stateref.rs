@@ -22,7 +22,7 @@ use super::FfError;
 use crate::lti::{Continuous, Domain, Ss, Tf};
 use crate::poly::Poly;
 use crate::traj::PiecewisePolynomial;
-use nalgebra::{DMatrix, DVector, RowDVector};
+use nalgebra::{DMatrix, DVector};
 use num_complex::Complex64;
 
 /// One part (stable or unstable) of `1/B(s)`.
@@ -31,7 +31,7 @@ struct Part {
     a: DMatrix<f64>,
     b: DVector<f64>,
     /// `c A^i`, `i = 0..=max_derivative`.
-    c_pows: Vec<RowDVector<f64>>,
+    c_pows: Vec<Vec<f64>>,
     /// `c A^k b`, `k = 0..max_derivative`.
     markov: Vec<f64>,
     anti_causal: bool,
@@ -86,13 +86,25 @@ impl StableInverse {
     /// The stable inversion of `1/B(s)` where `B` is the numerator of `plant` normalized to
     /// `B(0) = 1` (2.2), providing derivatives of `x1` up to order `max_derivative - 1`.
     pub fn new(plant: &Tf<Continuous>, max_derivative: usize) -> Result<Self, FfError> {
+        let zeros = plant.num().roots()?;
+        Self::with_zeros(plant, &zeros, max_derivative)
+    }
+
+    /// As [`StableInverse::new`] with the zeros of `B` given (from a ZPK model, which keeps
+    /// repeated zeros exact; recomputed from coefficients, a `k`-fold zero is only known to
+    /// about `ε^{1/k}`).
+    pub fn with_zeros(
+        plant: &Tf<Continuous>,
+        zeros: &[Complex64],
+        max_derivative: usize,
+    ) -> Result<Self, FfError> {
         let num = plant.num();
         let b0 = num.coeff(0);
         if b0 == 0.0 {
             return Err(FfError::Lti(crate::lti::LtiError::CcfZeroAtOrigin));
         }
         let bn = num.scale(1.0 / b0);
-        let zeros = bn.roots()?;
+        let zeros = zeros.to_vec();
         for z in &zeros {
             if Continuous.is_marginal(*z, IMAGINARY_AXIS_TOLERANCE) {
                 return Err(FfError::ZeroOnImaginaryAxis { re: z.re, im: z.im });
@@ -185,28 +197,38 @@ impl StableInverse {
         let mut data = vec![0.0; len * count];
         let d = r.degree() + 1;
         // reference derivatives on the grid (r^{(j)}, j < count)
+        let end = r.end();
+        let snap = 1e-9 * h;
+        // zero before the motion; only used before its end
         let mut rd = vec![0.0; len * count.max(1)];
         for k in 0..len {
             let t = t0 + k as f64 * h;
-            r.derivatives_on(r.piece_at(t), t, &mut rd[k * count..(k + 1) * count]);
+            if t >= end - snap {
+                break;
+            }
+            if t >= r.start() {
+                r.derivatives_on(r.piece_at(t), t, &mut rd[k * count..(k + 1) * count]);
+            }
         }
-        let end = r.end();
-        let snap = 1e-9 * h;
         for part in &self.parts {
             let (ws, static_out) = part.integrate(r, t0, h, len, d);
+            let p = part.a.nrows();
             for k in 0..len {
-                let w = &ws[k];
+                let w = &ws[k * p..(k + 1) * p];
                 let t = t0 + k as f64 * h;
                 let out = &mut data[k * count..(k + 1) * count];
                 if t >= end - snap {
                     // deviation form after the motion: x1^(i) = [i = 0] c w_ss + c A^i ε
-                    for (i, o) in out.iter_mut().enumerate() {
-                        *o += (&part.c_pows[i] * w)[0] + if i == 0 { static_out } else { 0.0 };
+                    out[0] += static_out;
+                    if w.iter().any(|v| *v != 0.0) {
+                        for (i, o) in out.iter_mut().enumerate() {
+                            *o += dot(&part.c_pows[i], w);
+                        }
                     }
                     continue;
                 }
                 for (i, o) in out.iter_mut().enumerate() {
-                    let mut v = (&part.c_pows[i] * w)[0];
+                    let mut v = dot(&part.c_pows[i], w);
                     for j in 0..i {
                         v += part.markov[i - 1 - j] * rd[k * count + j];
                     }
@@ -215,10 +237,15 @@ impl StableInverse {
             }
         }
         if self.parts.is_empty() {
-            data.copy_from_slice(&rd[..len * count]);
+            // no zeros: x1 = r itself
+            for k in 0..len {
+                let t = t0 + k as f64 * h;
+                r.derivatives_on(r.piece_at(t), t, &mut data[k * count..(k + 1) * count]);
+            }
         } else {
+            let inv_beta = 1.0 / self.beta;
             for v in data.iter_mut() {
-                *v /= self.beta;
+                *v *= inv_beta;
             }
         }
         Ok(DerivativeGrid {
@@ -238,10 +265,13 @@ impl Part {
         let mut c_pows = Vec::with_capacity(max_derivative + 1);
         let mut row = ss.c().clone();
         for _ in 0..=max_derivative {
-            c_pows.push(row.clone());
+            c_pows.push(row.iter().copied().collect::<Vec<f64>>());
             row = &row * &a;
         }
-        let markov = c_pows.iter().map(|c| (c * &b)[0]).collect();
+        let markov = c_pows
+            .iter()
+            .map(|c| c.iter().zip(b.iter()).map(|(x, y)| x * y).sum())
+            .collect();
         Ok(Part {
             a,
             b,
@@ -270,7 +300,8 @@ impl Part {
     /// The part's state at every grid point before the end of the motion, and its deviation
     /// `ε = w - w_ss` from the final steady state `w_ss = -A⁻¹ b r_end` at and after it
     /// (propagated as `ε ← Φ ε`, so that the derivatives of `x1`, which vanish there, are not
-    /// formed as differences of large terms); also returns `c w_ss`.
+    /// formed as differences of large terms); also returns `c w_ss`. States are stored
+    /// point-major in one flat vector (`p` values per grid point).
     fn integrate(
         &self,
         r: &PiecewisePolynomial,
@@ -278,21 +309,46 @@ impl Part {
         h: f64,
         len: usize,
         d: usize,
-    ) -> (Vec<DVector<f64>>, f64) {
+    ) -> (Vec<f64>, f64) {
         let p = self.a.nrows();
         let w_ss = match self.a.clone().lu().solve(&(&self.b * r.final_value())) {
             Some(v) => -v,
             None => DVector::zeros(p),
         };
-        let static_out = (&self.c_pows[0] * &w_ss)[0];
+        let static_out = dot(&self.c_pows[0], w_ss.as_slice());
         let end = r.end();
         let sign = if self.anti_causal { -1.0 } else { 1.0 };
         let (phi, psi) = self.transition(sign * h, d);
-        let mut z = vec![0.0; d];
+        let psi0 = psi.column(0).into_owned();
         let snap = 1e-9 * h;
-        // one step from time `from` to `to` (|to - from| = h or less), splitting at knots
-        let step = |w: &DVector<f64>, from: f64, to: f64, z: &mut Vec<f64>| -> DVector<f64> {
+        let mut z = DVector::zeros(d);
+        let mut tmp = DVector::zeros(p);
+        // one step from `from` to `to` (|to - from| ≤ h), split at the knots inside
+        let mut step = |w: &mut DVector<f64>, from: f64, to: f64| {
             let (lo, hi) = if from < to { (from, to) } else { (to, from) };
+            let inside = r.knots().iter().any(|k| *k > lo + snap && *k < hi - snap);
+            let full = ((to - from).abs() - h).abs() <= snap;
+            if !inside && full {
+                match r.piece_at(0.5 * (from + to)) {
+                    // constant reference (rest before, final value after): only z[0] ≠ 0
+                    None => {
+                        let r0 = if from.min(to) >= end - snap {
+                            r.final_value()
+                        } else {
+                            0.0
+                        };
+                        tmp.gemv(1.0, &phi, w, 0.0);
+                        tmp.axpy(r0, &psi0, 1.0);
+                    }
+                    Some(piece) => {
+                        r.derivatives_on(Some(piece), from, z.as_mut_slice());
+                        tmp.gemv(1.0, &phi, w, 0.0);
+                        tmp.gemv(1.0, &psi, &z, 1.0);
+                    }
+                }
+                std::mem::swap(w, &mut tmp);
+                return;
+            }
             let mut cuts: Vec<f64> = r
                 .knots()
                 .iter()
@@ -303,42 +359,37 @@ impl Part {
                 cuts.reverse();
             }
             let mut t = from;
-            let mut w = w.clone();
             for next in cuts.into_iter().chain(std::iter::once(to)) {
-                let mid = 0.5 * (t + next);
-                let piece = r.piece_at(mid);
-                r.derivatives_on(piece, t, z);
-                let zv = DVector::from_column_slice(z);
-                let full = ((next - t).abs() - h).abs() <= snap;
-                w = if full {
-                    &phi * &w + &psi * &zv
-                } else {
-                    let (f, g) = self.transition(next - t, d);
-                    &f * &w + &g * &zv
-                };
+                let piece = r.piece_at(0.5 * (t + next));
+                r.derivatives_on(piece, t, z.as_mut_slice());
+                let (f, g) = self.transition(next - t, d);
+                tmp.gemv(1.0, &f, w, 0.0);
+                tmp.gemv(1.0, &g, &z, 1.0);
+                std::mem::swap(w, &mut tmp);
                 t = next;
             }
-            w
         };
-        let mut out = vec![DVector::zeros(p); len];
+        let mut out = vec![0.0; len * p];
         if !self.anti_causal {
             // rest before the motion; the grid starts at or before it
             let mut w = DVector::zeros(p);
             let mut deviation = false;
-            for (k, slot) in out.iter_mut().enumerate() {
+            let mut next = DVector::zeros(p);
+            for k in 0..len {
                 let t = t0 + k as f64 * h;
                 if k > 0 {
-                    w = if deviation {
-                        &phi * &w
+                    if deviation {
+                        next.gemv(1.0, &phi, &w, 0.0);
+                        std::mem::swap(&mut w, &mut next);
                     } else {
-                        step(&w, t - h, t, &mut z)
-                    };
+                        step(&mut w, t - h, t);
+                    }
                 }
                 if !deviation && t >= end - snap {
                     w -= &w_ss;
                     deviation = true;
                 }
-                *slot = w.clone();
+                out[k * p..(k + 1) * p].copy_from_slice(w.as_slice());
             }
         } else {
             // bounded solution: constant steady state after the motion (ε = 0 there),
@@ -352,14 +403,18 @@ impl Part {
                 }
                 while t_cur - t > snap {
                     let to = (t_cur - h).max(t);
-                    w = step(&w, t_cur, to, &mut z);
+                    step(&mut w, t_cur, to);
                     t_cur = to;
                 }
-                out[k] = w.clone();
+                out[k * p..(k + 1) * p].copy_from_slice(w.as_slice());
             }
         }
         (out, static_out)
     }
+}
+
+fn dot(row: &[f64], w: &[f64]) -> f64 {
+    row.iter().zip(w).map(|(a, b)| a * b).sum()
 }
 
 /// Solves `P B_u + Q B_s = 1` with `deg P < deg B_s`, `deg Q < deg B_u`.

@@ -52,17 +52,22 @@ pub enum TrajError {
 /// polynomial in the local time `τ = t - knots[i]`. Zero before `knots[0]`, constant after the
 /// last knot (at the last piece's end value).
 ///
-/// Evaluation uses each piece re-expressed in the centred variable `u = 2τ/L - 1 ∈ [-1, 1]`
-/// (`L` the piece's length), with its derivative polynomials precomputed: in the local-time
-/// monomial basis the degree-15 step has alternating coefficients up to 1.5e5 and loses ten
-/// digits near its end (`r(T) - h ≈ 2e-11 h`); centred, its coefficients stay below 110 and the
-/// error at the end is at the level of `ε h`.
+/// Evaluation uses two Taylor expansions of each piece, about its left end (in `τ`) on the
+/// first half and about its right end (in `σ = L - τ`) on the second, with their derivative
+/// polynomials precomputed. A single monomial form in `τ` loses ten digits near the far end of
+/// the degree-15 step (`r(T) - h ≈ 2e-11 h`: alternating coefficients up to 1.5e5); a centred
+/// form is accurate in value but leaves rounding (`~1e-9` in the 4th derivative) where the
+/// derivatives must vanish, which shows as a free response of the plant. The end expansions are
+/// exact at both ends (the step's right expansion is `h - p(σ)` by symmetry) and lose at most
+/// a few hundred ulps in the middle.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PiecewisePolynomial {
     knots: Vec<f64>,
     pieces: Vec<Poly>,
-    /// `centred[i][k]`: the `k`-th `u`-derivative of piece `i` in the centred variable.
-    centred: Vec<Vec<Poly>>,
+    /// `left[i][k]`: the `k`-th derivative of piece `i` in `τ = t - knots[i]`.
+    left: Vec<Vec<Poly>>,
+    /// `right[i][k]`: the `k`-th `σ`-derivative of piece `i` in `σ = knots[i+1] - t`.
+    right: Vec<Vec<Poly>>,
     final_value: f64,
 }
 
@@ -98,29 +103,27 @@ impl PiecewisePolynomial {
                 )));
             }
         }
-        let centred: Vec<Vec<Poly>> = pieces
+        let right: Vec<Poly> = pieces
             .iter()
             .enumerate()
-            .map(|(i, p)| {
-                let half = 0.5 * (knots[i + 1] - knots[i]);
-                derivative_table(&p.compose_affine(half, half))
-            })
+            .map(|(i, p)| p.compose_affine(knots[i + 1] - knots[i], -1.0))
             .collect();
-        Self::from_parts(knots, pieces, centred, None)
+        Self::from_parts(knots, pieces, right, None)
     }
 
     fn from_parts(
         knots: Vec<f64>,
         pieces: Vec<Poly>,
-        centred: Vec<Vec<Poly>>,
+        right: Vec<Poly>,
         final_value: Option<f64>,
     ) -> Result<Self, TrajError> {
         let last = pieces.len() - 1;
-        let final_value = final_value.unwrap_or_else(|| centred[last][0].eval(1.0));
+        let final_value = final_value.unwrap_or_else(|| right[last].coeff(0));
         let r = PiecewisePolynomial {
+            left: pieces.iter().map(derivative_table).collect(),
+            right: right.iter().map(derivative_table).collect(),
             knots,
             pieces,
-            centred,
             final_value,
         };
         let scale = r.peak_abs().max(f64::MIN_POSITIVE);
@@ -199,11 +202,7 @@ impl PiecewisePolynomial {
     }
     /// Highest polynomial degree.
     pub fn degree(&self) -> usize {
-        self.centred
-            .iter()
-            .map(|q| q[0].degree())
-            .max()
-            .unwrap_or(0)
+        self.left.iter().map(|q| q[0].degree()).max().unwrap_or(0)
     }
 
     /// The index of the piece in force on `[t, t + ε)`, or `None` outside the motion.
@@ -218,19 +217,22 @@ impl PiecewisePolynomial {
     /// `d^k r / dt^k` at `t`, taking the piece in force just after `t` at a knot.
     pub fn eval(&self, t: f64, k: usize) -> f64 {
         match self.piece_at(t) {
-            Some(i) => self.centred_derivative(i, k, t),
+            Some(i) => self.piece_derivative(i, k, t),
             None if t >= self.end() && k == 0 => self.final_value,
             None => 0.0,
         }
     }
 
-    /// `d^k r/dt^k` of piece `i` at `t` (extended beyond the piece as a polynomial).
-    fn centred_derivative(&self, i: usize, k: usize, t: f64) -> f64 {
-        let len = self.knots[i + 1] - self.knots[i];
-        let u = 2.0 * (t - self.knots[i]) / len - 1.0;
-        match self.centred[i].get(k) {
-            Some(q) => q.eval(u) * (2.0 / len).powi(k as i32),
-            None => 0.0,
+    /// `d^k r/dt^k` of piece `i` at `t` (extended beyond the piece as a polynomial), from the
+    /// expansion about the nearer end.
+    fn piece_derivative(&self, i: usize, k: usize, t: f64) -> f64 {
+        let tau = t - self.knots[i];
+        let sigma = self.knots[i + 1] - t;
+        if tau <= sigma {
+            self.left[i].get(k).map_or(0.0, |q| q.eval(tau))
+        } else {
+            let sign = if k.is_multiple_of(2) { 1.0 } else { -1.0 };
+            self.right[i].get(k).map_or(0.0, |q| sign * q.eval(sigma))
         }
     }
 
@@ -238,12 +240,8 @@ impl PiecewisePolynomial {
     pub fn derivatives_on(&self, piece: Option<usize>, t: f64, out: &mut [f64]) {
         match piece {
             Some(i) => {
-                let len = self.knots[i + 1] - self.knots[i];
-                let u = 2.0 * (t - self.knots[i]) / len - 1.0;
-                let mut scale = 1.0;
                 for (k, o) in out.iter_mut().enumerate() {
-                    *o = self.centred[i].get(k).map_or(0.0, |q| q.eval(u) * scale);
-                    scale *= 2.0 / len;
+                    *o = self.piece_derivative(i, k, t);
                 }
             }
             None => {
@@ -265,9 +263,13 @@ impl PiecewisePolynomial {
     /// Largest `|r|` at the knots and piece extrema (sampled), for relative tolerances.
     pub fn peak_abs(&self) -> f64 {
         let mut m = self.final_value.abs();
-        for q in &self.centred {
+        for i in 0..self.pieces.len() {
+            let len = self.knots[i + 1] - self.knots[i];
             for j in 0..=64 {
-                m = m.max(q[0].eval(-1.0 + 2.0 * j as f64 / 64.0).abs());
+                m = m.max(
+                    self.piece_derivative(i, 0, self.knots[i] + len * j as f64 / 64.0)
+                        .abs(),
+                );
             }
         }
         m
@@ -279,10 +281,10 @@ impl PiecewisePolynomial {
         let left = if i == 0 {
             0.0
         } else {
-            self.centred_derivative(i - 1, k, self.knots[i])
+            self.piece_derivative(i - 1, k, self.knots[i])
         };
         let right = if i < self.pieces.len() {
-            self.centred_derivative(i, k, self.knots[i])
+            self.piece_derivative(i, k, self.knots[i])
         } else if k == 0 {
             self.final_value
         } else {
@@ -291,20 +293,26 @@ impl PiecewisePolynomial {
         right - left
     }
 
-    /// Scale of the `k`-th derivative: the largest `(2/L)^k Σ|coefficients|` of the centred
-    /// derivative polynomials (the size of what evaluating them can cancel).
+    /// Scale of the `k`-th derivative: the largest `Σ|c_j| (L/2)^j` of the derivative
+    /// polynomials over the half-piece they are used on (the size of what evaluating them can
+    /// cancel).
     fn derivative_scale(&self, k: usize) -> f64 {
-        self.centred
-            .iter()
-            .enumerate()
-            .map(|(i, q)| {
-                let len = self.knots[i + 1] - self.knots[i];
-                let norm: f64 = q
-                    .get(k)
-                    .map_or(0.0, |p| p.coeffs().iter().map(|c| c.abs()).sum());
-                norm * (2.0 / len).powi(k as i32)
-            })
-            .fold(0.0, f64::max)
+        let mut m: f64 = 0.0;
+        for i in 0..self.pieces.len() {
+            let half = 0.5 * (self.knots[i + 1] - self.knots[i]);
+            for table in [&self.left[i], &self.right[i]] {
+                if let Some(p) = table.get(k) {
+                    let norm: f64 = p
+                        .coeffs()
+                        .iter()
+                        .enumerate()
+                        .map(|(j, c)| c.abs() * half.powi(j as i32))
+                        .sum();
+                    m = m.max(norm);
+                }
+            }
+        }
+        m
     }
 
     fn continuous_derivatives_with(&self, scale: f64) -> usize {

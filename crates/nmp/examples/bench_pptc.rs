@@ -1,0 +1,103 @@
+//! PPTC design for stage-case8 over 250 000 samples, nmp against the crate `dsmc` 0.27
+//! (`LiftedDiscretizedSystem::calculate_ptc_input_for_reference_output`) on the same plant,
+//! move, preactuation and sample grid, side by side in one run.
+//!
+//! `cargo run --release --example bench_pptc` prints the timings and, as its last line, JSON
+//! with `nmp_seconds`, `dsmc_seconds`, `ratio` (dsmc over nmp) and
+//! `max_input_difference_relative` (the two input sequences must agree).
+
+use dsmc::feedforward::ptc::LiftedDiscretizedSystem;
+use dsmc::laplace_transform::PiecewisePolynomial as DsmcPiecewise;
+use dsmc::{Continuous as DsmcContinuous, Polynomial, StateSpace, TransferFunction};
+use nmp::ff::{Method, Problem, design};
+use nmp::plants::from_spec;
+use nmp::traj::PiecewisePolynomial;
+use std::time::Instant;
+
+const SAMPLES: usize = 250_000;
+const TS: f64 = 400e-6;
+const HEIGHT: f64 = 1.6e-3;
+const DURATION: f64 = 0.05;
+const REPEATS: usize = 5;
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+fn main() {
+    let plant = from_spec("stage-case8").expect("built-in plant");
+    let n = plant.order();
+    let r = PiecewisePolynomial::step(HEIGHT, DURATION, 15, 0.0).expect("valid step");
+
+    // nmp's default preactuation (truncation below 1e-12 of the move), used by both
+    let probe = Problem::new(&plant, &r, TS, None).expect("problem");
+    let t_pa = design(Method::Pptc, &probe)
+        .expect("pptc")
+        .preactuation_time;
+    let frames_pa = (t_pa / (n as f64 * TS)).round() as i64;
+    let frames = (SAMPLES / n) as i64;
+    let mut problem = Problem::new(&plant, &r, TS, Some(t_pa)).expect("problem");
+    problem.t_stop = (frames - frames_pa) as f64 * n as f64 * TS;
+
+    let mut nmp_times = Vec::new();
+    let mut u_nmp = Vec::new();
+    for _ in 0..REPEATS {
+        let t = Instant::now();
+        let ff = design(Method::Pptc, &problem).expect("pptc");
+        nmp_times.push(t.elapsed().as_secs_f64());
+        u_nmp = ff.u;
+    }
+    assert_eq!(u_nmp.len(), SAMPLES, "nmp table length");
+
+    // dsmc: the same plant, the move starting at t = t_pa on its time axis t = k Ts
+    let num = plant.tf().num().coeffs_descending();
+    let den = plant.tf().den().coeffs_descending();
+    let tf =
+        TransferFunction::<f64, DsmcContinuous>::from_polynomials(Polynomial(num), Polynomial(den));
+    let ccf = StateSpace::normalized_controllable_canonical(&tf).expect("dsmc realization");
+    let y_d: DsmcPiecewise<f64> =
+        dsmc::trajectory::smoothstep::piecewise(HEIGHT, DURATION, t_pa, 7);
+    let mut dsmc_times = Vec::new();
+    let mut u_dsmc = Vec::new();
+    for _ in 0..REPEATS {
+        let t = Instant::now();
+        let lifted = LiftedDiscretizedSystem::new(&ccf, TS).expect("dsmc lift");
+        let u = lifted
+            .calculate_ptc_input_for_reference_output(&y_d, SAMPLES)
+            .expect("dsmc ptc");
+        dsmc_times.push(t.elapsed().as_secs_f64());
+        u_dsmc = u;
+    }
+    let umax = u_nmp.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let diff = u_nmp
+        .iter()
+        .zip(&u_dsmc)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0f64, f64::max)
+        / umax;
+    let nmp_s = median(nmp_times);
+    let dsmc_s = median(dsmc_times);
+    println!(
+        "stage-case8, {SAMPLES} samples at Ts = {TS} s, preactuation {t_pa} s, median of {REPEATS}"
+    );
+    println!(
+        "  nmp  PPTC design: {:.3} ms ({:.1} ns per sample)",
+        nmp_s * 1e3,
+        nmp_s / SAMPLES as f64 * 1e9
+    );
+    println!(
+        "  dsmc PTC input:   {:.3} ms ({:.1} ns per sample)",
+        dsmc_s * 1e3,
+        dsmc_s / SAMPLES as f64 * 1e9
+    );
+    println!(
+        "  inputs agree to {diff:.3e} of the peak input ({} and {} samples)",
+        u_nmp.len(),
+        u_dsmc.len()
+    );
+    println!(
+        "{{\"nmp_seconds\": {nmp_s:e}, \"dsmc_seconds\": {dsmc_s:e}, \"ratio\": {:.3}, \"max_input_difference_relative\": {diff:e}}}",
+        dsmc_s / nmp_s
+    );
+}
