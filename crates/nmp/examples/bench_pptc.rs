@@ -4,12 +4,16 @@
 //!
 //! `cargo run --release --example bench_pptc` prints the timings and, as its last line, JSON
 //! with `nmp_seconds`, `dsmc_seconds`, `ratio` (dsmc over nmp) and
-//! `max_input_difference_relative` (the two input sequences must agree).
+//! `max_input_difference_relative` (the two input sequences must agree), and the frame errors
+//! of both inputs on an exact ZOH simulation of the plant. The two differ most at the end of the
+//! move, where the monomial form of the degree-15 polynomial (which dsmc evaluates) loses about
+//! ten digits (see `nmp::traj::PiecewisePolynomial`); the frame errors tell which input tracks.
 
 use dsmc::feedforward::ptc::LiftedDiscretizedSystem;
 use dsmc::laplace_transform::PiecewisePolynomial as DsmcPiecewise;
 use dsmc::{Continuous as DsmcContinuous, Polynomial, StateSpace, TransferFunction};
 use nmp::ff::{Method, Problem, design};
+use nmp::lti::{Ss, ZohSimulator};
 use nmp::plants::from_spec;
 use nmp::traj::PiecewisePolynomial;
 use std::time::Instant;
@@ -76,6 +80,27 @@ fn main() {
         .map(|(a, b)| (a - b).abs())
         .fold(0.0f64, f64::max)
         / umax;
+    // both inputs on the exact ZOH plant (an independent realization): the error at the frames
+    let sim = ZohSimulator::new(&Ss::from_tf(plant.tf()).expect("realization"), TS, 1)
+        .expect("simulator");
+    let k0 = -((t_pa / TS).round() as i64);
+    let frame_error = |u: &[f64]| -> f64 {
+        let y = sim.simulate(u, None).expect("simulation").samples;
+        (0..y.len())
+            .step_by(n)
+            .map(|i| (r.eval((k0 + i as i64) as f64 * TS, 0) - y[i]).abs())
+            .fold(0.0, f64::max)
+            / HEIGHT
+    };
+    let e_nmp = frame_error(&u_nmp);
+    let e_dsmc = frame_error(&u_dsmc);
+    // where the two differ most
+    let (k_max, _) = u_nmp
+        .iter()
+        .zip(&u_dsmc)
+        .map(|(a, b)| (a - b).abs())
+        .enumerate()
+        .fold((0, 0.0), |m, (k, d)| if d > m.1 { (k, d) } else { m });
     let nmp_s = median(nmp_times);
     let dsmc_s = median(dsmc_times);
     println!(
@@ -97,7 +122,14 @@ fn main() {
         u_dsmc.len()
     );
     println!(
-        "{{\"nmp_seconds\": {nmp_s:e}, \"dsmc_seconds\": {dsmc_s:e}, \"ratio\": {:.3}, \"max_input_difference_relative\": {diff:e}}}",
+        "  largest difference at t = {:.4} s",
+        (k0 + k_max as i64) as f64 * TS
+    );
+    println!(
+        "  largest error at the frames, relative to the move: nmp {e_nmp:.3e}, dsmc {e_dsmc:.3e}"
+    );
+    println!(
+        "{{\"nmp_seconds\": {nmp_s:e}, \"dsmc_seconds\": {dsmc_s:e}, \"ratio\": {:.3}, \"max_input_difference_relative\": {diff:e}, \"nmp_frame_error_relative\": {e_nmp:e}, \"dsmc_frame_error_relative\": {e_dsmc:e}}}",
         dsmc_s / nmp_s
     );
 }

@@ -9,10 +9,23 @@
 //! (2.38) is applied to the design model's propagated state (see [`LiftedPlant::inputs`]). Both condition numbers are reported: that of the CCF lifted matrix `B` as the
 //! dissertation defines it (Table 6.2), and that of the matrix actually factorized.
 
-use super::FfError;
+use super::{DerivativeGrid, FfError};
 use crate::lti::c2d::zoh_matrices;
 use crate::lti::{Continuous, Ss, Tf};
 use nalgebra::{DMatrix, DVector, RowDVector};
+
+/// A two-point grid (for single frames).
+fn two_points(a: &[f64], b: &[f64]) -> DerivativeGrid {
+    DerivativeGrid {
+        t0: 0.0,
+        h: 1.0,
+        stride: a.len(),
+        data: a.iter().chain(b).copied().collect(),
+        points: 2,
+        rest_from: 2,
+        rest: vec![0.0; a.len()],
+    }
+}
 
 /// `P M Q = L U` as row-major arrays: `x ← Q U⁻¹ L⁻¹ P x` with `y_i = x[row_perm[i]]` and
 /// `x[col_perm[i]] = z_i`.
@@ -190,8 +203,7 @@ impl LiftedPlant {
 
     /// The `n` inputs of the frame from CCF states `x_d[i]` to `x_d[i+1]` (2.38).
     pub fn frame_inputs(&self, from_ccf: &[f64], to_ccf: &[f64]) -> DVector<f64> {
-        let states: Vec<f64> = from_ccf.iter().chain(to_ccf).copied().collect();
-        DVector::from_vec(self.inputs(&states, usize::MAX, &[], 0.0))
+        DVector::from_vec(self.inputs(&two_points(from_ccf, to_ccf), usize::MAX, &[], 0.0))
     }
 
     /// The frame inputs written about an equilibrium `(x_eq, u_eq)` of the plant (CCF state,
@@ -205,8 +217,7 @@ impl LiftedPlant {
         x_eq: &[f64],
         u_eq: f64,
     ) -> DVector<f64> {
-        let states: Vec<f64> = from_ccf.iter().chain(to_ccf).copied().collect();
-        DVector::from_vec(self.inputs(&states, 0, x_eq, u_eq))
+        DVector::from_vec(self.inputs(&two_points(from_ccf, to_ccf), 0, x_eq, u_eq))
     }
 
     /// The inputs of every frame from consecutive CCF frame states (`n` values per frame,
@@ -220,16 +231,22 @@ impl LiftedPlant {
     /// point, the rounding of each frame is corrected at the next one instead of being
     /// integrated by the plant's slow modes (with poles at 10 rad/s and `T_u = 400 µs` the
     /// plain form drifts to `2e-6` of the move within 0.25 s; this form stays at `1e-12`).
-    pub fn inputs(&self, states: &[f64], first_eq: usize, x_eq: &[f64], u_eq: f64) -> Vec<f64> {
+    pub fn inputs(
+        &self,
+        grid: &DerivativeGrid,
+        first_eq: usize,
+        x_eq: &[f64],
+        u_eq: f64,
+    ) -> Vec<f64> {
         let n = self.n;
-        let frames = (states.len() / n).saturating_sub(1);
+        let frames = grid.len().saturating_sub(1);
         let mut u = Vec::with_capacity(frames * n);
         let inv_d: Vec<f64> = self.d.iter().map(|d| 1.0 / d).collect();
         let xeq = |j: usize| x_eq.get(j).copied().unwrap_or(0.0);
         let a = self.a_lift.as_slice();
         let b = self.b_lift_flat.as_slice();
         // x̂ in balanced coordinates, relative to the equilibrium in force
-        let mut xh: Vec<f64> = (0..n).map(|j| states[j] * inv_d[j]).collect();
+        let mut xh: Vec<f64> = (0..n).map(|j| grid.at(0)[j] * inv_d[j]).collect();
         let mut peak: Vec<f64> = xh.iter().map(|v| v.abs()).collect();
         let mut rhs = vec![0.0; n];
         let mut next = vec![0.0; n];
@@ -241,7 +258,7 @@ impl LiftedPlant {
                 }
             }
             let ueq = if in_eq { u_eq } else { 0.0 };
-            let target = &states[(i + 1) * n..(i + 2) * n];
+            let target = grid.at(i + 1);
             let mut target_rest = true;
             for j in 0..n {
                 let t = if in_eq { target[j] - xeq(j) } else { target[j] };
@@ -251,6 +268,11 @@ impl LiftedPlant {
             // resting exactly at the equilibrium: x̂ only carries rounding from the frames before
             if target_rest && xh.iter().zip(&peak).all(|(x, p)| x.abs() <= 1e-14 * p) {
                 xh.fill(0.0);
+                if in_eq && i + 1 >= grid.rest_from {
+                    // the trajectory rests from here on: so do the inputs
+                    u.extend(std::iter::repeat_n(ueq, (frames - i) * n));
+                    break;
+                }
                 u.extend(std::iter::repeat_n(ueq, n));
                 continue;
             }
@@ -319,6 +341,19 @@ impl LiftedPlant {
     /// the lifted matrices (`y` within a frame from `c Φ^j x_i` and the Markov parameters),
     /// which shortens the chain of dependent operations `n` times.
     pub fn nominal_output(&self, u: &[f64], x0: DVector<f64>) -> (Vec<f64>, DVector<f64>) {
+        self.nominal_output_about(u, x0, None)
+    }
+
+    /// As [`LiftedPlant::nominal_output`], switching at frame `first_eq` to deviations from
+    /// the equilibrium `(x_eq, u_eq)` (CCF state, constant input). Where the inputs equal
+    /// `u_eq` and the state has come to rest on the equilibrium (to rounding), the model stays
+    /// there exactly and its output is the equilibrium's.
+    pub fn nominal_output_about(
+        &self,
+        u: &[f64],
+        x0: DVector<f64>,
+        eq: Option<(usize, &[f64], f64)>,
+    ) -> (Vec<f64>, DVector<f64>) {
         let n = self.n;
         let frames = u.len() / n;
         let mut x: Vec<f64> = x0.iter().copied().collect();
@@ -326,15 +361,54 @@ impl LiftedPlant {
         let mut y = Vec::with_capacity(u.len());
         let a = self.a_lift.as_slice();
         let b = self.b_lift_flat.as_slice();
+        let (first_eq, x_eq_bal, u_eq, y_eq) = match eq {
+            Some((f, xe, ue)) => {
+                let xb: Vec<f64> = (0..n)
+                    .map(|j| xe.get(j).copied().unwrap_or(0.0) / self.d[j])
+                    .collect();
+                // c_ccf x_eq with c_ccf = c̃ D⁻¹ (exact: D is a power of two)
+                let ye = (0..n).map(|j| self.c[j] * xb[j]).sum::<f64>();
+                (f, xb, ue, ye)
+            }
+            None => (usize::MAX, vec![0.0; n], 0.0, 0.0),
+        };
+        let mut peak: Vec<f64> = x.iter().map(|v| v.abs()).collect();
+        let mut du = vec![0.0; n];
+        let mut skip_to = 0;
         for f in 0..frames {
-            let uf = &u[f * n..(f + 1) * n];
+            if f < skip_to {
+                continue;
+            }
+            let in_eq = f >= first_eq;
+            if in_eq && f == first_eq {
+                for (v, e) in x.iter_mut().zip(&x_eq_bal) {
+                    *v -= e;
+                }
+            }
+            let (ueq, yeq) = if in_eq { (u_eq, y_eq) } else { (0.0, 0.0) };
+            for (d, v) in du.iter_mut().zip(&u[f * n..(f + 1) * n]) {
+                *d = v - ueq;
+            }
+            if in_eq
+                && du.iter().all(|d| *d == 0.0)
+                && x.iter().zip(&peak).all(|(v, p)| v.abs() <= 1e-14 * p)
+            {
+                x.fill(0.0);
+                // at rest: stays so while the inputs hold u_eq
+                let rest_until = (f..frames)
+                    .find(|&g| u[g * n..(g + 1) * n].iter().any(|v| *v != ueq))
+                    .unwrap_or(frames);
+                y.extend(std::iter::repeat_n(yeq, (rest_until - f) * n));
+                skip_to = rest_until;
+                continue;
+            }
             for j in 0..n {
                 let row = &self.c_pows[j * n..(j + 1) * n];
                 let mut v: f64 = row.iter().zip(&x).map(|(c, x)| c * x).sum();
-                for (l, ul) in uf.iter().enumerate().take(j) {
+                for (l, ul) in du.iter().enumerate().take(j) {
                     v += self.markov[j - 1 - l] * ul;
                 }
-                y.push(v);
+                y.push(v + yeq);
             }
             next.fill(0.0);
             for (j, xj) in x.iter().enumerate() {
@@ -342,14 +416,22 @@ impl LiftedPlant {
                     *v += p * xj;
                 }
             }
-            for (j, uj) in uf.iter().enumerate() {
+            for (j, uj) in du.iter().enumerate() {
                 for (v, p) in next.iter_mut().zip(&b[j * n..(j + 1) * n]) {
                     *v += p * uj;
                 }
             }
             std::mem::swap(&mut x, &mut next);
+            for (p, v) in peak.iter_mut().zip(&x) {
+                *p = p.max(v.abs());
+            }
         }
-        // a partial last frame, sample by sample
+        if frames >= first_eq {
+            for (v, e) in x.iter_mut().zip(&x_eq_bal) {
+                *v += e;
+            }
+        }
+        // a partial last frame, sample by sample (absolute coordinates)
         let phi = self.phi.as_slice();
         for &uk in &u[frames * n..] {
             y.push(self.c.iter().zip(&x).map(|(c, x)| c * x).sum());

@@ -78,8 +78,12 @@ pub fn design(p: &Problem, plain: bool) -> Result<Feedforward, FfError> {
     let first_eq = (0..grid.len())
         .find(|&i| (i0 + i as i64) as f64 * tr >= p.reference.end())
         .unwrap_or(grid.len());
-    let u = lifted.inputs(&grid.data, first_eq, &x_end, p.final_input());
-    let (y_nominal, _) = lifted.nominal_output(&u, nalgebra::DVector::zeros(n));
+    let u = lifted.inputs(&grid, first_eq, &x_end, p.final_input());
+    let (y_nominal, _) = lifted.nominal_output_about(
+        &u,
+        nalgebra::DVector::zeros(n),
+        Some((first_eq, &x_end, p.final_input())),
+    );
     Ok(Feedforward {
         method: if plain { Method::Ptc } else { Method::Pptc },
         ts: p.ts,

@@ -47,7 +47,8 @@ pub struct StableInverse {
     zeros: Vec<Complex64>,
 }
 
-/// Values of `x1, x1', …` on a uniform time grid `t_k = t0 + k h`.
+/// Values of `x1, x1', …` on a uniform time grid `t_k = t0 + k h`. From `rest_from` on, the
+/// trajectory rests exactly at `[r_end, 0, …, 0]` and is not stored point by point.
 #[derive(Debug, Clone, PartialEq)]
 pub struct DerivativeGrid {
     /// First grid time.
@@ -56,22 +57,32 @@ pub struct DerivativeGrid {
     pub h: f64,
     /// Number of derivatives per point (`x1` … `x1^{(stride-1)}`).
     pub stride: usize,
-    /// Point-major values.
+    /// Point-major values of the points before `rest_from`.
     pub data: Vec<f64>,
+    /// Number of grid points.
+    pub points: usize,
+    /// First point from which the trajectory rests.
+    pub rest_from: usize,
+    /// The resting value.
+    pub rest: Vec<f64>,
 }
 
 impl DerivativeGrid {
     /// Number of grid points.
     pub fn len(&self) -> usize {
-        self.data.len() / self.stride
+        self.points
     }
     /// Whether the grid is empty.
     pub fn is_empty(&self) -> bool {
-        self.data.is_empty()
+        self.points == 0
     }
     /// The values at point `k`.
     pub fn at(&self, k: usize) -> &[f64] {
-        &self.data[k * self.stride..(k + 1) * self.stride]
+        if k < self.rest_from {
+            &self.data[k * self.stride..(k + 1) * self.stride]
+        } else {
+            &self.rest
+        }
     }
     /// Time of point `k`.
     pub fn time(&self, k: usize) -> f64 {
@@ -194,32 +205,37 @@ impl StableInverse {
                 r.start()
             )));
         }
-        let mut data = vec![0.0; len * count];
-        let d = r.degree() + 1;
-        // reference derivatives on the grid (r^{(j)}, j < count)
         let end = r.end();
         let snap = 1e-9 * h;
-        // zero before the motion; only used before its end
-        let mut rd = vec![0.0; len * count.max(1)];
-        for k in 0..len {
+        let d = r.degree() + 1;
+        let k_end = (0..len)
+            .find(|&k| t0 + k as f64 * h >= end - snap)
+            .unwrap_or(len);
+        // integrate each part; it rests exactly from some index on
+        let integrated: Vec<(Vec<f64>, usize)> = self
+            .parts
+            .iter()
+            .map(|part| part.integrate(r, t0, h, len, d))
+            .collect();
+        let rest_from = integrated.iter().map(|(_, k)| *k).fold(k_end, usize::max);
+        let mut data = vec![0.0; rest_from * count];
+        // reference derivatives before the end of the motion (zero before it starts)
+        let mut rd = vec![0.0; k_end * count];
+        for k in 0..k_end {
             let t = t0 + k as f64 * h;
-            if t >= end - snap {
-                break;
-            }
             if t >= r.start() {
                 r.derivatives_on(r.piece_at(t), t, &mut rd[k * count..(k + 1) * count]);
             }
         }
-        for part in &self.parts {
-            let (ws, static_out) = part.integrate(r, t0, h, len, d);
+        for (part, (ws, part_rest)) in self.parts.iter().zip(&integrated) {
             let p = part.a.nrows();
-            for k in 0..len {
+            for k in 0..rest_from.min(*part_rest) {
                 let w = &ws[k * p..(k + 1) * p];
-                let t = t0 + k as f64 * h;
                 let out = &mut data[k * count..(k + 1) * count];
-                if t >= end - snap {
-                    // deviation form after the motion: x1^(i) = [i = 0] c w_ss + c A^i ε
-                    out[0] += static_out;
+                if k >= k_end {
+                    // deviation form after the motion: x1^(i) = [i = 0] r_end + c A^i ε / β
+                    // (the parts' static outputs sum to β r_end since B(0) = 1; r_end is added
+                    // exactly below)
                     if w.iter().any(|v| *v != 0.0) {
                         for (i, o) in out.iter_mut().enumerate() {
                             *o += dot(&part.c_pows[i], w);
@@ -238,7 +254,7 @@ impl StableInverse {
         }
         if self.parts.is_empty() {
             // no zeros: x1 = r itself
-            for k in 0..len {
+            for k in 0..rest_from {
                 let t = t0 + k as f64 * h;
                 r.derivatives_on(r.piece_at(t), t, &mut data[k * count..(k + 1) * count]);
             }
@@ -247,12 +263,22 @@ impl StableInverse {
             for v in data.iter_mut() {
                 *v *= inv_beta;
             }
+            for k in k_end..rest_from {
+                data[k * count] += r.final_value();
+            }
+        }
+        let mut rest = vec![0.0; count];
+        if count > 0 {
+            rest[0] = r.final_value();
         }
         Ok(DerivativeGrid {
             t0,
             h,
             stride: count,
             data,
+            points: len,
+            rest_from,
+            rest,
         })
     }
 }
@@ -300,8 +326,9 @@ impl Part {
     /// The part's state at every grid point before the end of the motion, and its deviation
     /// `ε = w - w_ss` from the final steady state `w_ss = -A⁻¹ b r_end` at and after it
     /// (propagated as `ε ← Φ ε`, so that the derivatives of `x1`, which vanish there, are not
-    /// formed as differences of large terms); also returns `c w_ss`. States are stored
-    /// point-major in one flat vector (`p` values per grid point).
+    /// formed as differences of large terms). Once `ε` falls below `1e-17` of the largest
+    /// state seen it is set to zero and the part rests exactly; returns the states up to that
+    /// point (point-major, `p` values per grid point) and its index.
     fn integrate(
         &self,
         r: &PiecewisePolynomial,
@@ -309,13 +336,12 @@ impl Part {
         h: f64,
         len: usize,
         d: usize,
-    ) -> (Vec<f64>, f64) {
+    ) -> (Vec<f64>, usize) {
         let p = self.a.nrows();
         let w_ss = match self.a.clone().lu().solve(&(&self.b * r.final_value())) {
             Some(v) => -v,
             None => DVector::zeros(p),
         };
-        let static_out = dot(&self.c_pows[0], w_ss.as_slice());
         let end = r.end();
         let sign = if self.anti_causal { -1.0 } else { 1.0 };
         let (phi, psi) = self.transition(sign * h, d);
@@ -369,12 +395,16 @@ impl Part {
                 t = next;
             }
         };
-        let mut out = vec![0.0; len * p];
+        let k_end = (0..len)
+            .find(|&k| t0 + k as f64 * h >= end - snap)
+            .unwrap_or(len);
         if !self.anti_causal {
             // rest before the motion; the grid starts at or before it
+            let mut out = Vec::with_capacity(k_end * p + p);
             let mut w = DVector::zeros(p);
             let mut deviation = false;
             let mut next = DVector::zeros(p);
+            let mut scale: f64 = 0.0;
             for k in 0..len {
                 let t = t0 + k as f64 * h;
                 if k > 0 {
@@ -385,22 +415,25 @@ impl Part {
                         step(&mut w, t - h, t);
                     }
                 }
+                scale = scale.max(w.amax());
                 if !deviation && t >= end - snap {
                     w -= &w_ss;
                     deviation = true;
                 }
-                out[k * p..(k + 1) * p].copy_from_slice(w.as_slice());
+                if deviation && w.amax() <= 1e-17 * scale {
+                    return (out, k);
+                }
+                out.extend_from_slice(w.as_slice());
             }
+            (out, len)
         } else {
             // bounded solution: constant steady state after the motion (ε = 0 there),
             // integrated backward from the end of the motion through the grid points before it
+            let mut out = vec![0.0; k_end * p];
             let mut w = w_ss;
             let mut t_cur = end;
-            for k in (0..len).rev() {
+            for k in (0..k_end).rev() {
                 let t = t0 + k as f64 * h;
-                if t >= end - snap {
-                    continue;
-                }
                 while t_cur - t > snap {
                     let to = (t_cur - h).max(t);
                     step(&mut w, t_cur, to);
@@ -408,8 +441,8 @@ impl Part {
                 }
                 out[k * p..(k + 1) * p].copy_from_slice(w.as_slice());
             }
+            (out, k_end)
         }
-        (out, static_out)
     }
 }
 
