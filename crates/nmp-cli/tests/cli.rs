@@ -270,3 +270,229 @@ fn plants_lists_the_library() {
         assert!(s.contains(name));
     }
 }
+
+#[test]
+fn simulate_json_contract() {
+    let v = json(&[
+        "simulate",
+        "--plant",
+        "stage-case8",
+        "--method",
+        "pptc",
+        "--json",
+    ]);
+    for key in [
+        "method",
+        "ts",
+        "frame_samples",
+        "preactuation_time",
+        "max_error_frames",
+        "max_error_samples",
+        "max_error_intersample",
+        "max_error_after_preactuation",
+        "max_abs_input",
+        "max_abs_feedback",
+        "lifted_condition_number",
+    ] {
+        assert!(v.get(key).is_some(), "missing {key}");
+    }
+    assert_eq!(v["method"], "pptc");
+    assert_eq!(v["ts"].as_f64(), Some(400e-6));
+    assert_eq!(v["frame_samples"].as_u64(), Some(5));
+    assert!(v["preactuation_time"].as_f64().unwrap() > 0.0);
+    assert!(v["max_error_frames"].as_f64().unwrap() <= 1e-10 * 1.6e-3);
+    assert!(v["max_abs_feedback"].as_f64().unwrap() <= 1e-9 * v["max_abs_input"].as_f64().unwrap());
+    assert!(v["lifted_condition_number"].as_f64().unwrap() > 1.0);
+    // single-rate methods have no lifted model
+    let z = json(&[
+        "simulate",
+        "--plant",
+        "stage-case8",
+        "--method",
+        "zpetc",
+        "--json",
+    ]);
+    assert!(z["lifted_condition_number"].is_null());
+    assert_eq!(z["frame_samples"].as_u64(), Some(1));
+}
+
+#[test]
+fn simulate_writes_traces_and_design_writes_the_feedforward() {
+    let dir = tempfile::tempdir().unwrap();
+    let trace = dir.path().join("trace.csv");
+    let fine = dir.path().join("fine.csv");
+    let out = nmp(&[
+        "simulate",
+        "--plant",
+        "stage-case6",
+        "--method",
+        "cpmi",
+        "--out",
+        trace.to_str().unwrap(),
+        "--out-intersample",
+        fine.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let t = std::fs::read_to_string(&trace).unwrap();
+    assert!(t.starts_with("t,r,y,y_nominal,u_ff,u_fb,u,error\n"));
+    let f = std::fs::read_to_string(&fine).unwrap();
+    assert!(f.lines().count() > 20 * (t.lines().count() - 1));
+    let ff = dir.path().join("ff.csv");
+    let out = nmp(&[
+        "design",
+        "--plant",
+        "stage-case8",
+        "--method",
+        "pptc",
+        "--out",
+        ff.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    let text = std::fs::read_to_string(&ff).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next(), Some("t,u,y_nominal"));
+    let first: Vec<f64> = lines
+        .next()
+        .unwrap()
+        .split(',')
+        .map(|x| x.parse().unwrap())
+        .collect();
+    assert!(first[0] < 0.0, "PPTC preactuates: {first:?}");
+}
+
+#[test]
+fn compare_reproduces_table_2_2_by_default() {
+    let v = json(&["compare", "--json"]);
+    assert_eq!(v["plant"], "stage-case8");
+    assert_eq!(v["table_2_2_ordering"]["holds"], true);
+    let methods = v["methods"].as_array().unwrap();
+    let get = |name: &str| methods.iter().find(|m| m["method"] == name).unwrap();
+    let cpmi = get("cpmi")["max_error_samples"].as_f64().unwrap();
+    assert!((cpmi - 20.0e-6).abs() < 0.05 * 20.0e-6);
+    let pptc = get("pptc")["max_error_between_frames"].as_f64().unwrap();
+    assert!((pptc - 0.00491e-6).abs() < 0.05 * 0.00491e-6);
+    assert_eq!(v["skipped"][0]["method"], "ptc");
+    let text = String::from_utf8_lossy(&nmp(&["compare"]).stdout).to_string();
+    assert!(text.contains("Table 2.2") && text.contains("holds"));
+}
+
+#[test]
+fn cases_report_section_2_5() {
+    let v = json(&["cases", "--json"]);
+    let cases = v["cases"].as_array().unwrap();
+    assert_eq!(cases.len(), 8);
+    for c in cases {
+        assert!(
+            c["max_error_frames"].as_f64().unwrap() <= 1e-10 * 1.6e-3,
+            "{c}"
+        );
+        let zeros = c["zeros"].as_array().unwrap();
+        let unstable = zeros.iter().any(|z| z[0].as_f64().unwrap() > 0.0);
+        assert_eq!(
+            c["preactuation_time"].as_f64().unwrap() > 0.0,
+            unstable,
+            "{c}"
+        );
+    }
+    assert!(cases[1]["postactuation_time"].as_f64().unwrap() > 0.0);
+    assert_eq!(cases[7]["postactuation_time"].as_f64().unwrap(), 0.0);
+}
+
+#[test]
+fn method_and_reference_errors_exit_2() {
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["simulate", "--plant", "stage-case8", "--method", "magic"],
+            "unknown method",
+        ),
+        (
+            vec!["simulate", "--plant", "stage-case8", "--method", "ptc"],
+            "use pptc",
+        ),
+        (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "pptc",
+                "--traj",
+                "step:degree=3",
+            ],
+            "continuous derivatives",
+        ),
+        (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "pptc",
+                "--traj",
+                "ramp",
+            ],
+            "unknown reference",
+        ),
+        (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "pptc",
+                "--preactuation",
+                "-1",
+            ],
+            "preactuation",
+        ),
+        (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "pptc",
+                "--ts",
+                "0",
+            ],
+            "sampling period",
+        ),
+        (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "pptc",
+                "--phase-margin",
+                "120",
+            ],
+            "phase margin",
+        ),
+        (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "pptc",
+                "--until",
+                "0.01",
+            ],
+            "--until",
+        ),
+        (vec!["compare", "--methods", "npzi,nope"], "unknown method"),
+        (
+            vec!["design", "--plant", "ch6:x=1", "--method", "pptc"],
+            "no parameter",
+        ),
+    ];
+    for (args, needle) in cases {
+        let err = assert_bad_input(&args);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}
