@@ -52,6 +52,11 @@ enum Command {
     /// Section 2.5: preview, preactuation and postactuation of the eight zero placements.
     #[command(after_help = "Example:\n  nmp cases --json")]
     Cases(commands::sim::CasesArgs),
+    /// Largest error against the preactuation time, with the fit of truncated PPTC (Figs. 3.7, 9.1).
+    #[command(
+        after_help = "Examples:\n  nmp sweep\n  nmp sweep --plant gantry:lm=0.3 --preactuation 0.5:6:12 --json"
+    )]
+    Sweep(commands::sweep::SweepArgs),
     /// The built-in plant library.
     #[command(after_help = "Example:\n  nmp plants")]
     Plants,
@@ -66,6 +71,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Design(a) => commands::sim::run_design(&a),
         Command::Compare(a) => commands::sim::run_compare(&a),
         Command::Cases(a) => commands::sim::run_cases(&a),
+        Command::Sweep(a) => commands::sweep::run(&a),
     }
 }
 

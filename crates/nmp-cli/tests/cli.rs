@@ -376,6 +376,17 @@ fn compare_reproduces_table_2_2_by_default() {
     let pptc = get("pptc")["max_error_between_frames"].as_f64().unwrap();
     assert!((pptc - 0.00491e-6).abs() < 0.05 * 0.00491e-6);
     assert_eq!(v["skipped"][0]["method"], "ptc");
+    assert_eq!(v["table_3_1_ordering"]["holds"], true);
+    let g = json(&[
+        "compare",
+        "--plant",
+        "gantry:lm=0.3",
+        "--methods",
+        "fpptc,pptc-truncated,tsa",
+        "--json",
+    ]);
+    let verdict = g["table_3_1_ordering"]["verdict"].as_str().unwrap();
+    assert!(g["table_3_1_ordering"]["holds"].is_boolean() && !verdict.is_empty());
     let text = String::from_utf8_lossy(&nmp(&["compare"]).stdout).to_string();
     assert!(text.contains("Table 2.2") && text.contains("holds"));
 }
@@ -495,4 +506,33 @@ fn method_and_reference_errors_exit_2() {
         let err = assert_bad_input(&args);
         assert!(err.contains(needle), "{args:?}: {err}");
     }
+}
+
+#[test]
+fn sweep_reports_the_truncation_curve_and_its_fit() {
+    let v = json(&["sweep", "--preactuation", "1:6:6", "--json"]);
+    assert!((v["tau"].as_f64().unwrap() - 1.0 / 140.0).abs() < 1e-9);
+    let methods = v["methods"].as_array().unwrap();
+    assert_eq!(methods.len(), 4);
+    let pptc = methods
+        .iter()
+        .find(|m| m["method"] == "pptc-truncated")
+        .unwrap();
+    let slope = pptc["fit"]["slope_per_tau"].as_f64().unwrap();
+    assert!((-1.1..-0.8).contains(&slope), "{slope}");
+    assert_eq!(pptc["max_error"].as_array().unwrap().len(), 6);
+    assert!(assert_bad_input(&["sweep", "--preactuation", "3:1:4"]).contains("FROM"));
+    assert!(assert_bad_input(&["sweep", "--plant", "stage-case1"]).contains("no unstable zero"));
+    assert!(
+        assert_bad_input(&[
+            "simulate",
+            "--plant",
+            "stage-case8",
+            "--method",
+            "fpptc",
+            "--preactuation",
+            "1e-4"
+        ])
+        .contains("too short")
+    );
 }

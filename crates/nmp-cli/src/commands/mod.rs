@@ -3,6 +3,7 @@
 pub mod bode;
 pub mod plant;
 pub mod sim;
+pub mod sweep;
 
 use crate::error::{CliError, CliResult};
 

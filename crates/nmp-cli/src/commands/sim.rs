@@ -466,6 +466,7 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
     let fb = feedback(&plant, p.ts, a.phase_margin)?;
     let (rows, skipped) = compare_rows(&p, &methods, &fb)?;
     let ordering = ordering_check(&rows);
+    let ordering_3_1 = ordering_check_3_1(&rows);
     if a.json {
         let v = json!({
             "plant": plant.name(),
@@ -475,6 +476,9 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
             "skipped": skipped.iter().map(|(m, why)| json!({"method": m.name(), "reason": why})).collect::<Vec<_>>(),
             "feedback": record_feedback(&fb),
             "table_2_2_ordering": ordering,
+            "table_3_1_ordering": ordering_3_1,
+            "finite_preactuation_time": p.finite_preactuation_frames() as f64 * plant.order() as f64 * p.ts,
+            "tau": p.dominant_time_constant(),
         });
         return print_json(&v);
     }
@@ -569,7 +573,19 @@ fn record_feedback(fb: &PidDesign) -> Value {
 
 /// Whether Table 2.2's ordering of the approximate inverses holds among the rows present.
 pub fn ordering_check(rows: &[Row]) -> Value {
-    let order = [Method::Zpetc, Method::Npzi, Method::Zmetc, Method::FbOnly];
+    ordering_of(
+        rows,
+        &[Method::Zpetc, Method::Npzi, Method::Zmetc, Method::FbOnly],
+    )
+}
+
+/// Whether Table 3.1's ordering FPPTC < truncated PPTC < TSA (same preactuation) holds.
+pub fn ordering_check_3_1(rows: &[Row]) -> Value {
+    ordering_of(rows, &[Method::Fpptc, Method::PptcTruncated, Method::Tsa])
+}
+
+/// Whether the largest errors increase along `order` among the rows present.
+fn ordering_of(rows: &[Row], order: &[Method]) -> Value {
     let vals: Vec<(Method, f64)> = order
         .iter()
         .filter_map(|m| {

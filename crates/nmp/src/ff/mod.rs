@@ -9,6 +9,7 @@
 //! output.
 
 pub mod cpmi;
+pub mod fpptc;
 pub mod lifted;
 pub mod pptc;
 pub mod single_rate;
@@ -94,11 +95,20 @@ pub enum Method {
     Ptc,
     /// Preactuation perfect tracking control (2.23)-(2.38).
     Pptc,
+    /// PPTC with its input truncated before `-t_pa` (3.2).
+    PptcTruncated,
+    /// CPMI with its input truncated before `-t_pa`.
+    CpmiTruncated,
+    /// Truncated series approximation of the unstable zeros (3.1).
+    Tsa,
+    /// Finite preactuation PTC: the state trajectory regenerated on `[-t_pa, 0]` by a
+    /// redundant polynomial (3.3)-(3.12).
+    Fpptc,
 }
 
 impl Method {
-    /// Every method, in the order of Table 2.2 (plus the shifted CPMI and plain PTC).
-    pub const ALL: [Method; 8] = [
+    /// Every method, in the order of Tables 2.2 and 3.1 (plus the shifted CPMI and plain PTC).
+    pub const ALL: [Method; 12] = [
         Method::FbOnly,
         Method::Npzi,
         Method::Zmetc,
@@ -107,6 +117,10 @@ impl Method {
         Method::CpmiShifted,
         Method::Ptc,
         Method::Pptc,
+        Method::CpmiTruncated,
+        Method::PptcTruncated,
+        Method::Tsa,
+        Method::Fpptc,
     ];
 
     /// The CLI name.
@@ -120,6 +134,10 @@ impl Method {
             Method::CpmiShifted => "cpmi-shifted",
             Method::Ptc => "ptc",
             Method::Pptc => "pptc",
+            Method::PptcTruncated => "pptc-truncated",
+            Method::CpmiTruncated => "cpmi-truncated",
+            Method::Tsa => "tsa",
+            Method::Fpptc => "fpptc",
         }
     }
 
@@ -131,6 +149,15 @@ impl Method {
             .copied()
             .find(|m| m.name() == s)
             .ok_or_else(|| FfError::UnknownMethod(s, Method::ALL.map(|m| m.name()).join(", ")))
+    }
+
+    /// Whether the method works with a finite preactuation budget (`--preactuation`, default
+    /// 2.4 τ as in Table 3.1).
+    pub fn finite_preactuation(self) -> bool {
+        matches!(
+            self,
+            Method::PptcTruncated | Method::CpmiTruncated | Method::Tsa | Method::Fpptc
+        )
     }
 
     /// Whether the feedback acts on `r - y` (no nominal output to compare with).
@@ -154,6 +181,9 @@ pub struct Problem<'a> {
     /// The last time [s] the feedforward table covers.
     pub t_stop: f64,
 }
+
+/// The default finite preactuation in units of τ (Table 3.1: `t_pa = -2.4 τ`).
+pub const DEFAULT_PREACTUATION_TAUS: f64 = 2.4;
 
 /// The relative truncation level of the default PPTC preactuation.
 pub const DEFAULT_TRUNCATION: f64 = 1e-12;
@@ -199,6 +229,35 @@ impl<'a> Problem<'a> {
     /// Sample index of `t` rounded up.
     pub fn sample_ceil(&self, t: f64) -> i64 {
         (t / self.ts - 1e-9).ceil() as i64
+    }
+
+    /// The time constant `τ = 1/σ` of the dominant (slowest) unstable zero, `σ = min Re ζ`.
+    pub fn dominant_time_constant(&self) -> Option<f64> {
+        self.plant
+            .zpk()
+            .zeros()
+            .iter()
+            .filter(|z| z.re > 0.0)
+            .map(|z| 1.0 / z.re)
+            .max_by(|a, b| a.total_cmp(b))
+    }
+
+    /// The preactuation budget of the finite-preactuation methods: `--preactuation`, or
+    /// `2.4 τ` (Table 3.1), or four frames without unstable zeros.
+    pub fn finite_preactuation(&self) -> f64 {
+        self.preactuation
+            .unwrap_or_else(|| match self.dominant_time_constant() {
+                Some(tau) => DEFAULT_PREACTUATION_TAUS * tau,
+                None => 4.0 * self.plant.order() as f64 * self.ts,
+            })
+    }
+
+    /// The finite preactuation budget rounded to the nearest whole number of frames
+    /// `T_r = n T_u`: every finite-preactuation method uses exactly this time, so that their
+    /// comparison is fair.
+    pub fn finite_preactuation_frames(&self) -> usize {
+        let tr = self.plant.order() as f64 * self.ts;
+        (self.finite_preactuation() / tr).round().max(0.0) as usize
     }
 
     /// The steady-state input holding the final value: `r_end · A(0)/B(0)` (0 with integrators).
@@ -265,8 +324,21 @@ pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError>
         Method::Npzi | Method::Zpetc | Method::Zmetc => single_rate::design(method, problem),
         Method::Cpmi => cpmi::design(problem, 0.0),
         Method::CpmiShifted => cpmi::design_best_shift(problem),
-        Method::Ptc => pptc::design(problem, true),
-        Method::Pptc => pptc::design(problem, false),
+        Method::Ptc => pptc::design(problem, pptc::Kind::Plain),
+        Method::Pptc => pptc::design(problem, pptc::Kind::Infinite),
+        Method::PptcTruncated => pptc::design(problem, pptc::Kind::Truncated),
+        Method::CpmiTruncated => {
+            let frames = problem.finite_preactuation_frames();
+            let p = Problem {
+                preactuation: Some(frames as f64 * problem.plant.order() as f64 * problem.ts),
+                ..problem.clone()
+            };
+            let mut ff = cpmi::design(&p, 0.0)?;
+            ff.method = Method::CpmiTruncated;
+            Ok(ff)
+        }
+        Method::Tsa => single_rate::design(method, problem),
+        Method::Fpptc => fpptc::design(problem),
     }
 }
 

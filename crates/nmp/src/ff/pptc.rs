@@ -15,8 +15,21 @@ use super::{
 };
 use crate::lti::LtiError;
 
-/// PPTC (or plain PTC when `plain` is set, which refuses unstable zeros).
-pub fn design(p: &Problem, plain: bool) -> Result<Feedforward, FfError> {
+/// Which variant of the multirate state-trajectory feedforward.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Kind {
+    /// Plain PTC: refuses unstable zeros.
+    Plain,
+    /// PPTC with the default (or given) preactuation.
+    Infinite,
+    /// PPTC truncated at the finite preactuation budget (3.2).
+    Truncated,
+}
+
+/// PPTC, plain PTC or truncated PPTC.
+pub fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
+    let plain = kind == Kind::Plain;
+    let truncated = kind == Kind::Truncated;
     let tf = p.tf();
     if !tf.is_strictly_proper() {
         return Err(FfError::Lti(LtiError::NotStrictlyProper {
@@ -37,8 +50,14 @@ pub fn design(p: &Problem, plain: bool) -> Result<Feedforward, FfError> {
     let mut notes = Vec::new();
     let frames_for = |t: f64| ((t / tr) - 1e-9).ceil().max(0.0) as i64;
     let rate = inv.preactuation_rate();
-    let mut n_pa = match (p.preactuation, rate) {
-        (Some(t), _) => frames_for(t),
+    let budget = if truncated {
+        Some(p.finite_preactuation_frames() as f64 * n as f64 * p.ts)
+    } else {
+        p.preactuation
+    };
+    let mut n_pa = match (budget, rate) {
+        // a given budget: the nearest whole number of frames
+        (Some(t), _) => (t / tr).round().max(0.0) as i64,
         (None, None) => 0,
         (None, Some(sigma)) => frames_for((10.0 / DEFAULT_TRUNCATION).ln() / sigma),
     };
@@ -48,7 +67,7 @@ pub fn design(p: &Problem, plain: bool) -> Result<Feedforward, FfError> {
         Ok((inv.evaluate(p.reference, i0 as f64 * tr, tr, len, n)?, i0))
     };
     let (mut grid, mut i0) = build(n_pa)?;
-    if p.preactuation.is_none() {
+    if budget.is_none() {
         if let Some(sigma) = rate {
             for _ in 0..8 {
                 let x0 = lifted.to_balanced(grid.at(0));
@@ -85,7 +104,11 @@ pub fn design(p: &Problem, plain: bool) -> Result<Feedforward, FfError> {
         Some((first_eq, &x_end, p.final_input())),
     );
     Ok(Feedforward {
-        method: if plain { Method::Ptc } else { Method::Pptc },
+        method: match kind {
+            Kind::Plain => Method::Ptc,
+            Kind::Infinite => Method::Pptc,
+            Kind::Truncated => Method::PptcTruncated,
+        },
         ts: p.ts,
         k0: i0 * n as i64,
         u,
@@ -113,7 +136,7 @@ mod tests {
         let plant = from_spec(spec).unwrap();
         let r = default_step();
         let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
-        let ff = design(&p, false).unwrap();
+        let ff = design(&p, Kind::Infinite).unwrap();
         let sim = ZohSimulator::new(&Ss::from_tf(plant.tf()).unwrap(), p.ts, 1).unwrap();
         let y = sim.simulate(&ff.u, None).unwrap().samples;
         let n = ff.frame_samples;

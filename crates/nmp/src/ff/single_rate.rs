@@ -13,12 +13,30 @@
 //! preview is `q - n_u`: with `B_f^ust` as printed in (2.13), the `z^{n_u}` it carries would
 //! otherwise make the previewed response lead by `n_u` samples instead of having zero phase
 //! (2.14). Every filter is applied to the previewed reference `r[k + preview]` from rest.
+//!
+//! TSA (3.1) replaces `1/B^ust` by its Taylor series about `z = 0` truncated at `m_T` terms,
+//! `Σ α_k z^k / (B^ust(1) Σ α_k)` (unit static gain), a non-causal FIR that needs `m_T` more
+//! samples of preview: `m_T` follows from the preactuation budget, `q + m_T` samples in all.
 
 use super::{Feedforward, FfError, Method, Problem, nominal_output};
 use crate::lti::{Discrete, Domain, Ss, Tf, c2d_zoh_zpk};
 use crate::poly::Poly;
 use nalgebra::DVector;
 use num_complex::Complex64;
+
+/// The first `count` Taylor coefficients about `z = 0` of `1/b(z)` (`b(0) ≠ 0`).
+fn inverse_series(b: &Poly, count: usize) -> Vec<f64> {
+    let b0 = b.coeff(0);
+    let mut a: Vec<f64> = Vec::with_capacity(count);
+    for k in 0..count {
+        let mut v = if k == 0 { 1.0 } else { 0.0 };
+        for j in 1..=k.min(b.degree()) {
+            v -= b.coeff(j) * a[k - j];
+        }
+        a.push(v / b0);
+    }
+    a
+}
 
 /// Zeros with `|z| ≥ 1 - UNIT_CIRCLE_MARGIN` count as unstable (not invertible).
 pub const UNIT_CIRCLE_MARGIN: f64 = 1e-9;
@@ -42,6 +60,17 @@ pub fn design(method: Method, p: &Problem) -> Result<Feedforward, FfError> {
         Method::Npzi => (a.clone(), bst.scale(k * b1), n - ns, n - ns),
         Method::Zpetc => (&a * &bf, bst.scale(k * b1 * b1), n + nu - ns, n - ns),
         Method::Zmetc => (a.clone(), (&bst * &bf).scale(k), n - ns - nu, n - ns - nu),
+        Method::Tsa => {
+            // (3.1): 1/B^ust ≈ Σ_{k ≤ m_T} α_k z^k / (B^ust(1) Σ α_k), the truncated Taylor
+            // series about z = 0 (an FIR in the future samples), m_T from the budget
+            let q = n - ns;
+            let total = p.finite_preactuation_frames() * n;
+            let m_t = total.saturating_sub(q);
+            let alpha = inverse_series(&bust, m_t + 1);
+            let sum: f64 = alpha.iter().sum();
+            let fir = Poly::new(alpha);
+            (&a * &fir, bst.scale(k * b1 * sum), q + m_t, q + m_t)
+        }
         _ => {
             return Err(FfError::Internal(format!(
                 "{} is not a single-rate inverse",

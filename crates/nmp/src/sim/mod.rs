@@ -187,6 +187,22 @@ pub struct Metrics {
     pub rms_error_samples: f64,
 }
 
+/// Largest `|r - y|` on the intersample grid within `[t_from, t_to]` (Table 3.1 reports
+/// `0.04 s ≤ t ≤ 0.06 s`).
+pub fn max_error_within(tr: &Trace, t_from: f64, t_to: f64) -> f64 {
+    let dt = tr.ts / tr.substeps as f64;
+    tr.y_fine
+        .iter()
+        .zip(&tr.r_fine)
+        .enumerate()
+        .filter(|(j, _)| {
+            let t = tr.k0 as f64 * tr.ts + *j as f64 * dt;
+            t >= t_from - 1e-12 && t <= t_to + 1e-12
+        })
+        .map(|(_, (y, r))| (r - y).abs())
+        .fold(0.0, f64::max)
+}
+
 /// Computes the metrics of a trace for the reference `p.reference`.
 pub fn metrics(p: &Problem, tr: &Trace) -> Metrics {
     let n = tr.frame_samples.max(1) as i64;

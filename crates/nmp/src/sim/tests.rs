@@ -193,3 +193,109 @@ fn model_mismatch_wakes_the_feedback() {
     assert!(m.max_abs_feedback > 1e-6 * m.max_abs_input);
     assert!(m.max_error_frames > 1e-10 * HEIGHT);
 }
+
+fn run_with(spec: &str, method: Method, pre: Option<f64>) -> (Metrics, Feedforward) {
+    let plant = from_spec(spec).unwrap();
+    let r = default_step();
+    let p = Problem::new(&plant, &r, 400e-6, pre).unwrap();
+    let ff = design(method, &p).unwrap();
+    let fb = design_pid(&plant, 400e-6, DEFAULT_PHASE_MARGIN_DEG).unwrap();
+    let tr = simulate(
+        &p,
+        &ff,
+        &SimOptions {
+            feedback: Some(&fb),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    (metrics(&p, &tr), ff)
+}
+
+#[test]
+fn fpptc_is_exact_after_its_finite_preactuation() {
+    for spec in ["stage-case8", "stage-case6", "stage-case7", "gantry:lm=0.3"] {
+        let (m, ff) = run_with(spec, Method::Fpptc, None);
+        assert!(
+            m.max_error_after_preactuation <= 1e-10 * HEIGHT,
+            "{spec}: {:e}",
+            m.max_error_after_preactuation
+        );
+        assert!(
+            m.max_error_samples > 1e-7 * HEIGHT,
+            "{spec}: the preactuation is not free"
+        );
+        // 2.4 τ of the dominant unstable zero, to the nearest frame
+        let tau = 1.0
+            / from_spec(spec)
+                .unwrap()
+                .zpk()
+                .zeros()
+                .iter()
+                .filter(|z| z.re > 0.0)
+                .map(|z| z.re)
+                .fold(f64::INFINITY, f64::min);
+        assert!(
+            (ff.preactuation_time - 2.4 * tau).abs() <= 0.5 * 5.0 * 400e-6 + 1e-12,
+            "{spec}: {}",
+            ff.preactuation_time
+        );
+    }
+}
+
+#[test]
+fn table_3_1_ordering() {
+    // t_pa = 2.4 τ (to the frame): FPPTC < truncated PPTC < TSA on stage-case8. On the gantry
+    // (8 frames, 16 ms) FPPTC is still far best, but TSA (162 µm) beats truncated PPTC
+    // (181 µm): the CLI reports that the ordering does not hold there.
+    let get = |spec, m| run_with(spec, m, None).0.max_error_samples;
+    let (f, p, t) = (
+        get("stage-case8", Method::Fpptc),
+        get("stage-case8", Method::PptcTruncated),
+        get("stage-case8", Method::Tsa),
+    );
+    assert!(
+        f < p && p < t,
+        "stage-case8: fpptc {f:e}, truncated pptc {p:e}, tsa {t:e}"
+    );
+    let (f, p, t) = (
+        get("gantry:lm=0.3", Method::Fpptc),
+        get("gantry:lm=0.3", Method::PptcTruncated),
+        get("gantry:lm=0.3", Method::Tsa),
+    );
+    assert!(
+        f < 0.2 * p && f < 0.2 * t,
+        "gantry: fpptc {f:e}, truncated pptc {p:e}, tsa {t:e}"
+    );
+}
+
+#[test]
+fn truncated_pptc_error_falls_exponentially_with_the_preactuation() {
+    let tau = 1.0 / 140.0;
+    let pts: Vec<(f64, f64)> = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0]
+        .iter()
+        .map(|k| {
+            let (m, ff) = run_with("stage-case8", Method::PptcTruncated, Some(k * tau));
+            (ff.preactuation_time / tau, m.max_error_samples.ln())
+        })
+        .collect();
+    let n = pts.len() as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let slope = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum::<f64>()
+        / pts.iter().map(|p| (p.0 - mx).powi(2)).sum::<f64>();
+    // the truncated part decays like e^{-t/τ} (Section 3.4 fits 0.94 per τ on its stage)
+    assert!((-1.1..-0.8).contains(&slope), "slope {slope}");
+    for w in pts.windows(2) {
+        assert!(w[1].1 < w[0].1);
+    }
+}
+
+#[test]
+fn fpptc_refuses_a_preactuation_below_one_frame() {
+    let plant = from_spec("stage-case8").unwrap();
+    let r = default_step();
+    let p = Problem::new(&plant, &r, 400e-6, Some(1e-4)).unwrap();
+    let e = design(Method::Fpptc, &p).unwrap_err().to_string();
+    assert!(e.contains("too short for FPPTC"), "{e}");
+}

@@ -1,0 +1,245 @@
+//! `nmp sweep`: the largest tracking error against the preactuation time (Figs. 3.7, 9.1), in
+//! parallel (rayon) with a progress bar (indicatif), and the exponential fit of the truncated
+//! PPTC error (Section 3.4).
+
+use super::load_plant;
+use super::sim::{DEFAULT_TRAJ, DEFAULT_TS};
+use crate::error::{CliError, CliResult};
+use crate::output::print_json;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
+use nmp::ff::{Method, Problem, design};
+use nmp::sim::{SimOptions, metrics, simulate};
+use rayon::prelude::*;
+use serde_json::json;
+
+/// Arguments of `nmp sweep`.
+#[derive(Args, Debug)]
+pub struct SweepArgs {
+    /// Plant spec.
+    #[arg(long, default_value = "stage-case8")]
+    pub plant: String,
+    /// Comma-separated methods.
+    #[arg(long, default_value = "pptc-truncated,cpmi-truncated,tsa,fpptc")]
+    pub methods: String,
+    /// Preactuation times FROM:TO:COUNT [s] (with --in-tau, in units of τ).
+    #[arg(long, default_value = "0.5:8:16")]
+    pub preactuation: String,
+    /// Read FROM and TO in units of τ, the time constant of the dominant unstable zero.
+    #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
+    pub in_tau: bool,
+    /// Reference spec.
+    #[arg(long, default_value = DEFAULT_TRAJ)]
+    pub traj: String,
+    /// Sampling period [s].
+    #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
+    pub ts: f64,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// One swept point: method, asked preactuation, largest error, largest error after the
+/// preactuation, preactuation actually used.
+type Point = (Method, f64, f64, f64, f64);
+
+/// Least-squares line `ln e = slope x + intercept` through the points with `e > floor`.
+pub fn exponential_fit(points: &[(f64, f64)], floor: f64) -> Option<(f64, f64, usize)> {
+    let pts: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|(_, e)| *e > floor && e.is_finite())
+        .map(|(x, e)| (*x, e.ln()))
+        .collect();
+    if pts.len() < 2 {
+        return None;
+    }
+    let n = pts.len() as f64;
+    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
+    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    if sxx == 0.0 {
+        return None;
+    }
+    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let slope = sxy / sxx;
+    Some((slope, my - slope * mx, pts.len()))
+}
+
+/// Runs `nmp sweep`.
+pub fn run(a: &SweepArgs) -> CliResult {
+    let plant = load_plant(&a.plant)?;
+    let r = nmp::traj::from_spec(&a.traj).map_err(|e| CliError::input(e.to_string()))?;
+    let methods: Vec<Method> = a
+        .methods
+        .split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| Method::parse(s).map_err(|e| CliError::input(e.to_string())))
+        .collect::<CliResult<_>>()?;
+    if methods.is_empty() {
+        return Err(CliError::input("--methods is empty"));
+    }
+    let parts: Vec<&str> = a.preactuation.split(':').collect();
+    let bad = || {
+        CliError::input(format!(
+            "--preactuation must be FROM:TO:COUNT, got '{}'",
+            a.preactuation
+        ))
+    };
+    if parts.len() != 3 {
+        return Err(bad());
+    }
+    let from: f64 = parts[0].trim().parse().map_err(|_| bad())?;
+    let to: f64 = parts[1].trim().parse().map_err(|_| bad())?;
+    let count: usize = parts[2].trim().parse().map_err(|_| bad())?;
+    if !(from.is_finite() && to.is_finite() && from > 0.0 && to >= from && count >= 1) {
+        return Err(CliError::input(format!(
+            "--preactuation needs 0 < FROM ≤ TO and COUNT ≥ 1, got {from}:{to}:{count}"
+        )));
+    }
+    let base = Problem::new(&plant, &r, a.ts, None).map_err(|e| CliError::input(e.to_string()))?;
+    let tau = base.dominant_time_constant();
+    let unit = if a.in_tau {
+        tau.ok_or_else(|| {
+            CliError::input(format!(
+                "{} has no unstable zero, so no τ: give the preactuation in seconds with --in-tau false",
+                plant.name()
+            ))
+        })?
+    } else {
+        1.0
+    };
+    let times: Vec<f64> = (0..count)
+        .map(|i| {
+            let x = if count == 1 {
+                from
+            } else {
+                from + (to - from) * i as f64 / (count - 1) as f64
+            };
+            x * unit
+        })
+        .collect();
+    let fb = design_pid(&plant, base.ts, DEFAULT_PHASE_MARGIN_DEG)
+        .map_err(|e| CliError::input(e.to_string()))?;
+    let jobs: Vec<(Method, f64)> = methods
+        .iter()
+        .flat_map(|m| times.iter().map(move |t| (*m, *t)))
+        .collect();
+    let bar = ProgressBar::new(jobs.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("sweep {bar:40} {pos}/{len} {elapsed}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    let results: Vec<Result<Point, String>> = jobs
+        .par_iter()
+        .map(|&(m, t)| {
+            let p = Problem {
+                preactuation: Some(t),
+                ..base.clone()
+            };
+            let out = design(m, &p)
+                .map_err(|e| format!("{} at {t} s: {e}", m.name()))
+                .and_then(|ff| {
+                    let tr = simulate(
+                        &p,
+                        &ff,
+                        &SimOptions {
+                            feedback: Some(&fb),
+                            ..Default::default()
+                        },
+                    )
+                    .map_err(|e| e.to_string())?;
+                    let x = metrics(&p, &tr);
+                    Ok((
+                        m,
+                        t,
+                        x.max_error_samples,
+                        x.max_error_after_preactuation,
+                        ff.preactuation_time,
+                    ))
+                });
+            bar.inc(1);
+            out
+        })
+        .collect();
+    bar.finish_and_clear();
+    let mut rows = Vec::new();
+    for r in results {
+        rows.push(r.map_err(CliError::input)?);
+    }
+    let height = r.final_value().abs();
+    let tau_or = |t: f64| tau.map(|tau| t / tau);
+    let mut per_method = Vec::new();
+    let mut fit_text = None;
+    for m in &methods {
+        let pts: Vec<&Point> = rows.iter().filter(|r| r.0 == *m).collect();
+        let mut entry = json!({
+            "method": m.name(),
+            "preactuation_time": pts.iter().map(|p| p.4).collect::<Vec<_>>(),
+            "preactuation_tau": pts.iter().map(|p| tau_or(p.4)).collect::<Vec<_>>(),
+            "max_error": pts.iter().map(|p| p.2).collect::<Vec<_>>(),
+            "max_error_after_preactuation": pts.iter().map(|p| p.3).collect::<Vec<_>>(),
+        });
+        if let (Method::PptcTruncated, Some(tau)) = (*m, tau) {
+            {
+                let data: Vec<(f64, f64)> = pts.iter().map(|p| (p.4 / tau, p.2)).collect();
+                if let Some((slope, intercept, used)) = exponential_fit(&data, 1e-12 * height) {
+                    entry["fit"] = json!({"slope_per_tau": slope, "intercept": intercept, "points": used,
+                        "model": "max_error ≈ exp(slope_per_tau · t_pa/τ + intercept)"});
+                    fit_text = Some(format!(
+                        "truncated PPTC: ‖e‖∞ ≈ exp({slope:.3} t_pa/τ {intercept:+.3}) (fit over {used} points; Section 3.4 reports e^(0.94 t_pa/τ - 7.45) with t_pa < 0, i.e. a slope of -0.94 per τ)"
+                    ));
+                }
+            }
+        }
+        per_method.push(entry);
+    }
+    if a.json {
+        return print_json(&json!({
+            "plant": plant.name(), "traj": a.traj, "ts": base.ts, "tau": tau, "methods": per_method
+        }));
+    }
+    let unit_s = plant.units().output.clone();
+    println!(
+        "{}: largest tracking error against the preactuation (τ = {} s)",
+        plant.name(),
+        tau.map(|t| format!("{t:.6}")).unwrap_or("n/a".into())
+    );
+    print!("{:>12} {:>8}", "t_pa [s]", "t_pa/τ");
+    for m in &methods {
+        print!(" {:>16}", m.name());
+    }
+    println!();
+    for (i, _) in times.iter().enumerate() {
+        let t_shown = rows
+            .iter()
+            .find(|r| r.0 == methods[0])
+            .map(|_| {
+                rows.iter()
+                    .filter(|r| r.0 == methods[0])
+                    .nth(i)
+                    .map(|r| r.4)
+                    .unwrap_or(0.0)
+            })
+            .unwrap_or(0.0);
+        print!(
+            "{:>12.5} {:>8.3}",
+            t_shown,
+            tau_or(t_shown).unwrap_or(f64::NAN)
+        );
+        for m in &methods {
+            let v = rows
+                .iter()
+                .filter(|r| r.0 == *m)
+                .nth(i)
+                .map(|r| r.2)
+                .unwrap_or(f64::NAN);
+            print!(" {:>16}", super::sim::eng(v, &unit_s));
+        }
+        println!();
+    }
+    if let Some(f) = fit_text {
+        println!("\n{f}");
+    }
+    Ok(())
+}
