@@ -37,6 +37,51 @@ pub struct CommonArgs {
     /// postactuation's settling time).
     #[arg(long, allow_hyphen_values = true)]
     pub until: Option<f64>,
+    #[command(flatten)]
+    pub limits: LimitArgs,
+}
+
+/// Bounds and objective of the constrained methods (mintime, optmrff).
+#[derive(Args, Debug, Clone, Default)]
+pub struct LimitArgs {
+    /// Upper input bound (mintime, optmrff).
+    #[arg(long, allow_hyphen_values = true)]
+    pub umax: Option<f64>,
+    /// Lower input bound (default: -umax).
+    #[arg(long, allow_hyphen_values = true)]
+    pub umin: Option<f64>,
+    /// Upper output bound.
+    #[arg(long, allow_hyphen_values = true)]
+    pub ymax: Option<f64>,
+    /// Lower output bound (stroke; e.g. the allowed undershoot).
+    #[arg(long, allow_hyphen_values = true)]
+    pub ymin: Option<f64>,
+    /// Largest |error| allowed (sets emin = -emax unless --emin is given).
+    #[arg(long, allow_hyphen_values = true)]
+    pub emax: Option<f64>,
+    /// Lower error bound.
+    #[arg(long, allow_hyphen_values = true)]
+    pub emin: Option<f64>,
+    /// Objective of the regeneration: e1, e2, einf, du.
+    #[arg(long, default_value = "einf")]
+    pub objective: String,
+}
+
+impl LimitArgs {
+    /// Applies the bounds and objective to a problem.
+    pub fn apply(&self, p: &mut Problem) -> CliResult {
+        p.constraints = nmp::ff::optimal::Constraints {
+            umax: self.umax,
+            umin: self.umin.or(self.umax.map(|u| -u)),
+            ymax: self.ymax,
+            ymin: self.ymin,
+            emax: self.emax,
+            emin: self.emin.or(self.emax.map(|e| -e)),
+        };
+        p.constraints.validate().map_err(ff_err)?;
+        p.objective = nmp::ff::optimal::Objective::parse(&self.objective).map_err(ff_err)?;
+        Ok(())
+    }
 }
 
 /// Arguments of `nmp simulate`.
@@ -101,6 +146,11 @@ pub struct CompareArgs {
     /// Phase margin of the PID feedback [deg].
     #[arg(long, default_value_t = DEFAULT_PHASE_MARGIN_DEG, allow_hyphen_values = true)]
     pub phase_margin: f64,
+    /// Preactuation budget of the finite-preactuation methods [s] (default 2.4 τ).
+    #[arg(long, allow_hyphen_values = true)]
+    pub preactuation: Option<f64>,
+    #[command(flatten)]
+    pub limits: LimitArgs,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -171,6 +221,8 @@ pub fn record(ff: &Feedforward, m: &Metrics, fb: Option<&PidDesign>) -> Value {
         "max_error_after_motion": m.max_error_after_motion,
         "rms_error_samples": m.rms_error_samples,
         "undershoot": m.undershoot,
+        "feasible": true,
+        "minimal_preactuation_time": if ff.method == Method::Mintime { Some(ff.preactuation_time) } else { None },
         "preview_samples": ff.preview_samples,
         "shift": ff.shift,
         "notes": ff.notes,
@@ -256,7 +308,8 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
     let r = load_traj(&c.traj)?;
     let method = Method::parse(&a.method).map_err(ff_err)?;
     let truth = a.true_plant.as_deref().map(load_plant).transpose()?;
-    let p = problem(&plant, &r, c.ts, c.preactuation, c.until)?;
+    let mut p = problem(&plant, &r, c.ts, c.preactuation, c.until)?;
+    c.limits.apply(&mut p)?;
     let ff = design(method, &p).map_err(ff_err)?;
     let fb = if a.no_feedback {
         None
@@ -361,7 +414,8 @@ pub fn run_design(a: &DesignArgs) -> CliResult {
     let plant = load_plant(&c.plant)?;
     let r = load_traj(&c.traj)?;
     let method = Method::parse(&a.method).map_err(ff_err)?;
-    let p = problem(&plant, &r, c.ts, c.preactuation, c.until)?;
+    let mut p = problem(&plant, &r, c.ts, c.preactuation, c.until)?;
+    c.limits.apply(&mut p)?;
     let ff = design(method, &p).map_err(ff_err)?;
     let mut w = csv::Writer::from_writer(Vec::new());
     let enc = |e: csv::Error| CliError::Internal(format!("CSV encoding failed: {e}"));
@@ -410,10 +464,21 @@ pub fn compare_rows(
     p: &Problem,
     methods: &[Method],
     fb: &PidDesign,
+    finite_preactuation: Option<f64>,
 ) -> CliResult<(Vec<Row>, Vec<Skipped>)> {
     let mut rows = Vec::new();
     let mut skipped = Vec::new();
     for &method in methods {
+        // the finite-preactuation methods share the budget; mintime searches its own
+        let pm = Problem {
+            preactuation: if method.finite_preactuation() {
+                finite_preactuation
+            } else {
+                None
+            },
+            ..p.clone()
+        };
+        let p = &pm;
         match design(method, p) {
             Ok(ff) => {
                 let tr = simulate(
@@ -462,9 +527,10 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
     if methods.is_empty() {
         return Err(CliError::input("--methods is empty"));
     }
-    let p = problem(&plant, &r, a.ts, None, None)?;
+    let mut p = problem(&plant, &r, a.ts, None, None)?;
+    a.limits.apply(&mut p)?;
     let fb = feedback(&plant, p.ts, a.phase_margin)?;
-    let (rows, skipped) = compare_rows(&p, &methods, &fb)?;
+    let (rows, skipped) = compare_rows(&p, &methods, &fb, a.preactuation)?;
     let ordering = ordering_check(&rows);
     let ordering_3_1 = ordering_check_3_1(&rows);
     if a.json {

@@ -87,6 +87,9 @@ pub struct LiftedPlant {
     lu_factors: LuFactors,
     cond_ccf: f64,
     cond_balanced: f64,
+    /// The continuous balanced CCF `(Ã, b̃)`, for intersample maps.
+    a_bal: DMatrix<f64>,
+    b_bal: DVector<f64>,
 }
 
 fn largest_singular_value(m: &DMatrix<f64>) -> f64 {
@@ -173,6 +176,8 @@ impl LiftedPlant {
             c_pows,
             markov,
             lu_factors: LuFactors::of(&lu, n),
+            a_bal: a.clone(),
+            b_bal: b.clone(),
             row_scale,
             cond_ccf,
             cond_balanced,
@@ -194,6 +199,47 @@ impl LiftedPlant {
     /// Condition number of the balanced lifted matrix that is factorized.
     pub fn condition_number_balanced(&self) -> f64 {
         self.cond_balanced
+    }
+
+    /// The balancing `d` of `x_c = D x̃`.
+    pub fn balancing(&self) -> &DVector<f64> {
+        &self.d
+    }
+    /// `Φ = e^{Ã T_u}` (balanced).
+    pub fn phi(&self) -> &DMatrix<f64> {
+        &self.phi
+    }
+    /// `Γ` (balanced).
+    pub fn gamma(&self) -> &DVector<f64> {
+        &self.gamma
+    }
+    /// `c̃` (balanced).
+    pub fn c(&self) -> &RowDVector<f64> {
+        &self.c
+    }
+    /// `Ã = Φⁿ` (balanced, lifted).
+    pub fn a_lift(&self) -> &DMatrix<f64> {
+        &self.a_lift
+    }
+    /// `(Φ(τ), Γ(τ))` of the balanced model over `τ ∈ [0, T_u]`.
+    pub fn transition(&self, tau: f64) -> (DMatrix<f64>, DVector<f64>) {
+        crate::lti::c2d::zoh_matrices(&self.a_bal, &self.b_bal, tau)
+    }
+    /// `B̃⁻¹ M`, column by column, with the stored factors.
+    pub fn solve_matrix(&self, m: &DMatrix<f64>) -> DMatrix<f64> {
+        let mut out = m.clone();
+        for mut col in out.column_iter_mut() {
+            let mut v: Vec<f64> = col
+                .iter()
+                .zip(&self.row_scale)
+                .map(|(x, s)| x * s)
+                .collect();
+            self.lu_solve(&mut v);
+            for (c, x) in col.iter_mut().zip(v) {
+                *c = x;
+            }
+        }
+        out
     }
 
     /// Converts a CCF state to the balanced coordinates.

@@ -11,6 +11,7 @@
 pub mod cpmi;
 pub mod fpptc;
 pub mod lifted;
+pub mod optimal;
 pub mod pptc;
 pub mod single_rate;
 pub mod stateref;
@@ -64,6 +65,9 @@ pub enum FfError {
     /// A parameter out of range.
     #[error("{0}")]
     InvalidArgument(String),
+    /// No trajectory meets the constraints.
+    #[error("infeasible: {0}")]
+    Infeasible(String),
     /// Should not happen.
     #[error("internal: {0}")]
     Internal(String),
@@ -104,11 +108,15 @@ pub enum Method {
     /// Finite preactuation PTC: the state trajectory regenerated on `[-t_pa, 0]` by a
     /// redundant polynomial (3.3)-(3.12).
     Fpptc,
+    /// Minimum-time preactuation under constraints (Chapter 4).
+    Mintime,
+    /// Optimal regeneration without preactuation (Chapter 5).
+    Optmrff,
 }
 
 impl Method {
     /// Every method, in the order of Tables 2.2 and 3.1 (plus the shifted CPMI and plain PTC).
-    pub const ALL: [Method; 12] = [
+    pub const ALL: [Method; 14] = [
         Method::FbOnly,
         Method::Npzi,
         Method::Zmetc,
@@ -121,6 +129,8 @@ impl Method {
         Method::PptcTruncated,
         Method::Tsa,
         Method::Fpptc,
+        Method::Mintime,
+        Method::Optmrff,
     ];
 
     /// The CLI name.
@@ -138,6 +148,8 @@ impl Method {
             Method::CpmiTruncated => "cpmi-truncated",
             Method::Tsa => "tsa",
             Method::Fpptc => "fpptc",
+            Method::Mintime => "mintime",
+            Method::Optmrff => "optmrff",
         }
     }
 
@@ -180,6 +192,10 @@ pub struct Problem<'a> {
     pub preactuation: Option<f64>,
     /// The last time [s] the feedforward table covers.
     pub t_stop: f64,
+    /// Bounds for the constrained regenerations (mintime, optmrff).
+    pub constraints: optimal::Constraints,
+    /// Objective of the constrained regenerations.
+    pub objective: optimal::Objective,
 }
 
 /// The default finite preactuation in units of τ (Table 3.1: `t_pa = -2.4 τ`).
@@ -218,6 +234,8 @@ impl<'a> Problem<'a> {
             ts,
             preactuation,
             t_stop: reference.end() + post,
+            constraints: optimal::Constraints::default(),
+            objective: optimal::Objective::default(),
         })
     }
 
@@ -339,6 +357,8 @@ pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError>
         }
         Method::Tsa => single_rate::design(method, problem),
         Method::Fpptc => fpptc::design(problem),
+        Method::Mintime => optimal::design_mintime(problem),
+        Method::Optmrff => optimal::design_optmrff(problem),
     }
 }
 

@@ -4,6 +4,7 @@
 //! Convention: `r(t) = 0` before the first knot (the start of the motion, `t = 0` by default)
 //! and `r(t)` is held at its final value after the last knot.
 
+pub mod bspline;
 mod file;
 
 pub use file::reference_from_toml_str;
