@@ -2,18 +2,27 @@
 //! (Chapter 4, `mintime`) and no preactuation at all (Chapter 5, `optmrff`).
 //!
 //! On a window of whole frames (`[-t_pa, 0]` for mintime (4.1), `[0, t_traj]` for optmrff
-//! (5.1)) `x̃1` is a spline of degree `n + 3`: its `n`-th derivative is a clamped cubic
-//! B-spline with uniform interior knots (as many as frames, between 4 and 16) and the lower
-//! derivatives its exact integrals from rest at the window's start, so that
-//! `x̃_d = [x̃1, …, x̃1^{(n-1)}]` (4.6) is continuous and linear in the spline coefficients.
-//! (Parametrizing `x̃1` itself and differentiating `n` times cancels about four digits at
-//! these time scales, enough to let an interior-point solution overshoot an input bound by
-//! 0.2 %.) Through the multirate feedforward (4.8)/(4.12) the frame
-//! inputs, the sampled outputs and the output on an intersample grid are linear in them too, so
-//! that every objective of (4.2)/(4.5) and (5.2)/(5.5) is a linear or quadratic program:
+//! (5.1)) the regenerated trajectory is parametrized by its **states at the frames** (in the
+//! balanced CCF coordinates of [`LiftedPlant`]), with the window's two ends fixed (4.3)/(5.3).
+//! Between frames the state follows the plant under the multirate inputs (4.8)/(4.12), which
+//! is exactly what the controller produces.
+//!
+//! Deviation from the dissertation (Sections 4.3.2, 5.3.2), on purpose: there `x̃1` is a
+//! B-spline of high degree. We implemented that too ([`crate::traj::bspline`], and a variant
+//! in which `x̃1^{(n)}` is a cubic B-spline and the lower derivatives its exact integrals), but
+//! the frame inputs are then `n`-th differences of spline coefficients over milliseconds:
+//! about four digits cancel, and the interior-point solver either stops on a singular system
+//! or returns inputs up to 0.2 % beyond their bound. The frame-state variables keep every
+//! constraint row well scaled (the lifted inverse in balanced coordinates has a condition
+//! number of 4e4 on `stage-case8`), and every problem solved. `USE_SPLINE` switches back.
+//!
+//! Through the multirate feedforward the frame inputs, the sampled outputs and the output on
+//! an intersample grid are linear in the variables, so that every objective of (4.2)/(4.5) and
+//! (5.2)/(5.5) is a linear or quadratic program:
 //! `‖e‖₁`, `‖e‖∞` and `‖u̇‖∞` through slack variables, `‖e‖₂` as a QP, solved by Clarabel.
 //! The boundary conditions (4.3)/(5.3) are equalities; the bounds (4.4)/(5.4) on `u`, `y` and
-//! `e` are imposed on every sample and on the 20-point intersample grid of the simulator. Outside the window
+//! `e` are imposed on every sample and on the 20-point intersample grid of the simulator,
+//! tightened by a small margin, and checked on the solution (1e-6 relative). Outside the window
 //! the PPTC trajectory is kept, so the tracking is exact after it.
 //!
 //! The minimum preactuation (4.2.4) is found by bisection over whole frames between a feasible
@@ -317,7 +326,8 @@ fn dense_to_csc(m: &DMatrix<f64>) -> CscMatrix<f64> {
 /// Builds and solves the regeneration LP/QP on `frames` frames from `t_from`, with `x̃` at the
 /// start `x_start` and at the end `x_end` (CCF). `None` when infeasible.
 /// [`regenerate_with_margin`] with the bound margin raised (1e-5, 1e-4, 1e-3 relative) until
-/// the solution meets the original bounds within 1e-6 relative on every sample and grid point.
+/// the solution meets the original bounds within 1e-6 relative on every sample and grid point;
+/// `None` (infeasible) if the solver finds none or no verified one.
 fn regenerate(
     lifted: &LiftedPlant,
     p: &Problem,
@@ -327,9 +337,8 @@ fn regenerate(
     x_end: &[f64],
     state_scale: &[f64],
 ) -> Result<Option<Solved>, FfError> {
-    let mut last = None;
     for margin in [BOUND_MARGIN, 10.0 * BOUND_MARGIN, 100.0 * BOUND_MARGIN] {
-        match regenerate_with_margin(
+        let out = regenerate_with_margin(
             lifted,
             p,
             t_from,
@@ -338,20 +347,16 @@ fn regenerate(
             x_end,
             state_scale,
             margin,
-        )? {
+        )?;
+        match out {
             None => return Ok(None),
-            Some((sol, violation)) => {
-                if violation <= 1e-6 {
-                    return Ok(Some(sol));
-                }
-                last = Some(violation);
-            }
+            Some((sol, violation)) if violation <= 1e-6 => return Ok(Some(sol)),
+            Some(_) => {}
         }
     }
-    Err(FfError::Internal(format!(
-        "the optimizer's solution misses the bounds by {:.1e} (relative) even with a margin",
-        last.unwrap_or(f64::NAN)
-    )))
+    // the solver reports a solution that misses the bounds whatever the margin: this happens at
+    // the edge of feasibility, and counts as infeasible (a feasible window is a verified one)
+    Ok(None)
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -299,3 +299,171 @@ fn fpptc_refuses_a_preactuation_below_one_frame() {
     let e = design(Method::Fpptc, &p).unwrap_err().to_string();
     assert!(e.contains("too short for FPPTC"), "{e}");
 }
+
+fn run_constrained(
+    spec: &str,
+    method: Method,
+    pre: Option<f64>,
+    c: crate::ff::optimal::Constraints,
+    obj: crate::ff::optimal::Objective,
+) -> Result<(Metrics, Feedforward, Trace, Problem<'static>), FfError> {
+    let plant: &'static crate::plants::Plant = Box::leak(Box::new(from_spec(spec).unwrap()));
+    let r: &'static crate::traj::PiecewisePolynomial = Box::leak(Box::new(default_step()));
+    let mut p = Problem::new(plant, r, 400e-6, pre).unwrap();
+    p.constraints = c;
+    p.objective = obj;
+    let ff = design(method, &p)?;
+    let fb = design_pid(plant, 400e-6, DEFAULT_PHASE_MARGIN_DEG).unwrap();
+    let tr = simulate(
+        &p,
+        &ff,
+        &SimOptions {
+            feedback: Some(&fb),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    Ok((metrics(&p, &tr), ff, tr, p))
+}
+
+#[test]
+fn mintime_is_minimal_exact_after_preactuation_and_within_its_bounds() {
+    use crate::ff::optimal::{Constraints, Objective};
+    let umax = 98.0;
+    let c = Constraints {
+        umax: Some(umax),
+        umin: Some(-umax),
+        ymin: Some(-5e-5),
+        ..Default::default()
+    };
+    let (m, ff, tr, _) =
+        run_constrained("stage-case8", Method::Mintime, None, c, Objective::Einf).unwrap();
+    assert!(
+        m.max_error_after_preactuation <= 1e-10 * HEIGHT,
+        "{:e}",
+        m.max_error_after_preactuation
+    );
+    assert!(
+        m.max_abs_input <= umax * (1.0 + 1e-6),
+        "{}",
+        m.max_abs_input
+    );
+    // the output bound holds on the intersample grid (the whole window)
+    let ymin = tr.y_fine.iter().fold(f64::INFINITY, |a, v| a.min(*v));
+    assert!(ymin >= -5e-5 - 1e-6 * HEIGHT, "{ymin:e}");
+    // one frame less is infeasible
+    let tr_frame = 5.0 * 400e-6;
+    let frames = (ff.preactuation_time / tr_frame).round();
+    let shorter = run_constrained(
+        "stage-case8",
+        Method::Mintime,
+        Some((frames - 1.0) * tr_frame),
+        c,
+        Objective::Einf,
+    );
+    assert!(
+        matches!(shorter, Err(FfError::Infeasible(_))),
+        "{:?}",
+        shorter.map(|x| x.1.preactuation_time)
+    );
+    assert!(ff.notes[0].contains("infeasible"));
+}
+
+#[test]
+fn mintime_needs_less_preactuation_than_truncated_pptc_for_the_same_error() {
+    use crate::ff::optimal::{Constraints, Objective};
+    // u_max = PPTC's peak input (the default bound)
+    let (m, ff, _, _) = run_constrained(
+        "stage-case8",
+        Method::Mintime,
+        None,
+        Constraints::default(),
+        Objective::Einf,
+    )
+    .unwrap();
+    let target = m.max_error_samples;
+    let tr_frame = 5.0 * 400e-6;
+    let needed = (1..80)
+        .map(|f| f as f64 * tr_frame)
+        .find(|&t| {
+            run_with("stage-case8", Method::PptcTruncated, Some(t))
+                .0
+                .max_error_samples
+                <= target
+        })
+        .expect("truncated PPTC reaches the bound eventually");
+    assert!(
+        ff.preactuation_time < needed,
+        "mintime {} s vs truncated PPTC {} s for {target:e}",
+        ff.preactuation_time,
+        needed
+    );
+}
+
+#[test]
+fn optmrff_beats_zpetc_in_error_and_zmetc_in_undershoot() {
+    use crate::ff::optimal::{Constraints, Objective};
+    let zpetc = run_with("stage-case8", Method::Zpetc, None).0;
+    let zmetc = run_with("stage-case8", Method::Zmetc, None).0;
+    // (5.5): least input steps with bounds on u (ZPETC's peak), the undershoot and the error
+    let c = Constraints {
+        umax: Some(zpetc.max_abs_input),
+        umin: Some(-zpetc.max_abs_input),
+        ymin: Some(-0.9 * zmetc.undershoot),
+        emax: Some(0.9 * zpetc.max_error_samples),
+        emin: Some(-0.9 * zpetc.max_error_samples),
+        ..Default::default()
+    };
+    let (m, ff, _, _) =
+        run_constrained("stage-case8", Method::Optmrff, None, c, Objective::Du).unwrap();
+    assert_eq!(ff.preactuation_time, 0.0);
+    assert_eq!(ff.k0, 0);
+    assert!(
+        m.max_error_after_motion <= 1e-10 * HEIGHT,
+        "{:e}",
+        m.max_error_after_motion
+    );
+    assert!(
+        m.max_error_samples < zpetc.max_error_samples,
+        "{:e} vs {:e}",
+        m.max_error_samples,
+        zpetc.max_error_samples
+    );
+    assert!(
+        m.undershoot < zmetc.undershoot,
+        "{:e} vs {:e}",
+        m.undershoot,
+        zmetc.undershoot
+    );
+    // the default objective (‖e‖∞ with ZPETC's input bound) is far better than ZPETC
+    let (d, _, _, _) = run_constrained(
+        "stage-case8",
+        Method::Optmrff,
+        None,
+        Constraints::default(),
+        Objective::Einf,
+    )
+    .unwrap();
+    assert!(d.max_error_samples < 0.5 * zpetc.max_error_samples);
+}
+
+#[test]
+fn infeasible_constraints_are_a_typed_error() {
+    use crate::ff::optimal::{Constraints, Objective};
+    let c = Constraints {
+        umax: Some(1.0),
+        umin: Some(-1.0),
+        ..Default::default()
+    };
+    let e = run_constrained("stage-case8", Method::Optmrff, None, c, Objective::Einf).unwrap_err();
+    assert!(matches!(e, FfError::Infeasible(_)), "{e}");
+    let bad = Constraints {
+        umax: Some(1.0),
+        umin: Some(2.0),
+        ..Default::default()
+    };
+    assert!(matches!(
+        run_constrained("stage-case8", Method::Mintime, None, bad, Objective::Einf),
+        Err(FfError::InvalidArgument(_))
+    ));
+}
