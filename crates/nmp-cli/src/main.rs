@@ -57,6 +57,9 @@ enum Command {
         after_help = "Examples:\n  nmp sweep\n  nmp sweep --plant gantry:lm=0.3 --preactuation 0.5:6:12 --json"
     )]
     Sweep(commands::sweep::SweepArgs),
+    /// Chapter 9's Tables 9.1-9.3 computed on one plant, beside the dissertation's figures.
+    #[command(after_help = "Example:\n  nmp tables --plant stage-case8 --json")]
+    Tables(commands::tables::TablesArgs),
     /// The built-in plant library.
     #[command(after_help = "Example:\n  nmp plants")]
     Plants,
@@ -72,6 +75,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Compare(a) => commands::sim::run_compare(&a),
         Command::Cases(a) => commands::sim::run_cases(&a),
         Command::Sweep(a) => commands::sweep::run(&a),
+        Command::Tables(a) => commands::tables::run(&a),
     }
 }
 

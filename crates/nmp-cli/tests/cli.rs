@@ -536,3 +536,77 @@ fn sweep_reports_the_truncation_curve_and_its_fit() {
         .contains("too short")
     );
 }
+
+#[test]
+fn tables_and_constrained_methods() {
+    let v = json(&["tables", "--json"]);
+    let rows = v["rows"].as_array().unwrap();
+    assert_eq!(rows.len(), 11);
+    let get = |m: &str| {
+        rows.iter().find(|r| r["method"] == m).unwrap()["max_error"]
+            .as_f64()
+            .unwrap()
+    };
+    assert!(get("fpptc") < get("pptc-truncated") && get("pptc-truncated") < get("tsa"));
+    assert!(get("optmrff") < get("zpetc"));
+    let m = json(&[
+        "simulate",
+        "--plant",
+        "stage-case8",
+        "--method",
+        "mintime",
+        "--umax",
+        "98",
+        "--json",
+    ]);
+    assert_eq!(m["feasible"], true);
+    let t = m["minimal_preactuation_time"].as_f64().unwrap();
+    assert!(t > 0.0 && t < 0.05, "{t}");
+    assert!(m["max_abs_input"].as_f64().unwrap() <= 98.0 * (1.0 + 1e-6));
+    assert!(m["max_error_after_preactuation"].as_f64().unwrap() <= 1e-10 * 1.6e-3);
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "optmrff",
+                "--umax",
+                "1",
+            ],
+            "infeasible",
+        ),
+        (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "mintime",
+                "--umin",
+                "5",
+                "--umax",
+                "1",
+            ],
+            "empty",
+        ),
+        (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "mintime",
+                "--objective",
+                "e7",
+            ],
+            "objective",
+        ),
+        (vec!["tables", "--plant", "stage-case1"], "no unstable zero"),
+    ];
+    for (args, needle) in cases {
+        let err = assert_bad_input(&args);
+        assert!(err.contains(needle), "{args:?}: {err}");
+    }
+}

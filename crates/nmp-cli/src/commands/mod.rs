@@ -4,6 +4,7 @@ pub mod bode;
 pub mod plant;
 pub mod sim;
 pub mod sweep;
+pub mod tables;
 
 use crate::error::{CliError, CliResult};
 
