@@ -34,16 +34,21 @@ fn main() {
         };
         let (single, ff) = best_of(3, || design(Method::Mintime, &fixed));
         let (bisect, ffb) = best_of(3, || design(Method::Mintime, &base));
-        let (opt, _) = best_of(3, || design(Method::Optmrff, &base));
+        let (opt, fo) = best_of(3, || design(Method::Optmrff, &base));
         let ffb = ffb.expect("mintime");
         println!(
-            "{spec:<14} order {}: one solve at 2.4 τ {:.1} ms ({}), bisection {:.1} ms (minimal {:.4} s), optmrff {:.1} ms",
+            "{spec:<14} order {}: one solve at 2.4 τ {:.1} ms ({}), bisection {:.1} ms (minimal {:.4} s), optmrff {:.1} ms ({})",
             plant.order(),
             single * 1e3,
             if ff.is_ok() { "feasible" } else { "infeasible" },
             bisect * 1e3,
             ffb.preactuation_time,
-            opt * 1e3
+            opt * 1e3,
+            if fo.is_ok() {
+                "feasible"
+            } else {
+                "infeasible with the default bound"
+            }
         );
         single_max = single_max.max(single);
         bisect_max = bisect_max.max(bisect);

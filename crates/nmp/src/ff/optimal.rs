@@ -863,6 +863,7 @@ pub fn design_optmrff(p: &Problem) -> Result<Feedforward, FfError> {
     let s = setup(p, "optmrff")?;
     // default input bound, where none is given: the peak input of ZPETC (Section 5.4)
     let owned;
+    let defaulted = p.constraints.umax.is_none() && p.constraints.umin.is_none();
     let p = if p.constraints.umax.is_none() && p.constraints.umin.is_none() {
         let z = super::single_rate::design(Method::Zpetc, p)?;
         let peak = z.u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
@@ -893,7 +894,12 @@ pub fn design_optmrff(p: &Problem) -> Result<Feedforward, FfError> {
         &component_peaks(&full, s.n),
     )?
     .ok_or_else(|| {
-        FfError::Infeasible("no trajectory without preactuation meets the constraints".into())
+        FfError::Infeasible(format!(
+            "no trajectory without preactuation meets the constraints (u from {} to {}{}); relax them, e.g. a larger --umax",
+            p.constraints.umin.map_or("-inf".to_string(), |v| format!("{v:.4e}")),
+            p.constraints.umax.map_or("inf".to_string(), |v| format!("{v:.4e}")),
+            if defaulted { ", ZPETC's peak input by default" } else { "" }
+        ))
     })?;
     // PPTC from the end of the window on
     let after = s.inv.evaluate(p.reference, 0.0, s.tr, i_stop + 1, s.n)?;
