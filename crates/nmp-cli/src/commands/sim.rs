@@ -624,6 +624,14 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
         "\nTable 2.2 ordering ZPETC < NPZI < ZMETC < FB only: {}",
         ordering["verdict"].as_str().unwrap_or("?")
     );
+    println!(
+        "Table 3.1 ordering FPPTC < truncated PPTC < TSA (t_pa = {:.4} s{}): {}",
+        p.finite_preactuation_frames() as f64 * plant.order() as f64 * p.ts,
+        p.dominant_time_constant()
+            .map(|t| format!(" ≈ 2.4 τ, τ = {t:.5} s"))
+            .unwrap_or_default(),
+        ordering_3_1["verdict"].as_str().unwrap_or("?")
+    );
     Ok(())
 }
 

@@ -204,36 +204,18 @@ pub fn design_with(p: &Problem, redundancy: usize) -> Result<Feedforward, FfErro
         rest_from: np + after.rest_from,
         rest: after.rest.clone(),
     };
-    let mut x_end = vec![0.0; n];
-    x_end[0] = p.reference.final_value();
-    let first_eq = (0..grid.len())
-        .find(|&i| grid.time(i) >= p.reference.end())
-        .unwrap_or(grid.len());
-    let u = lifted.inputs(&grid, first_eq, &x_end, p.final_input());
-    let (y_nominal, _) = lifted.nominal_output_about(
-        &u,
-        DVector::zeros(n),
-        Some((first_eq, &x_end, p.final_input())),
-    );
-    Ok(Feedforward {
-        method: Method::Fpptc,
-        ts: p.ts,
-        k0: -(np as i64) * n as i64,
-        u,
-        u_final: p.final_input(),
-        y_nominal,
-        frame_samples: n,
-        preactuation_time: t_pa,
-        preview_samples: n,
-        lifted_condition_number: Some(lifted.condition_number()),
-        lifted_condition_number_balanced: Some(lifted.condition_number_balanced()),
-        shift: None,
-        notes: vec![format!(
-            "trajectory regenerated on [-{t_pa:.6}, 0] s ({np} frames) by a degree-{} polynomial (n_r = {redundancy}), J = {:.3e}",
-            2 * n - 1 + redundancy,
-            regen.objective
-        )],
-    })
+    let notes = vec![format!(
+        "trajectory regenerated on [-{t_pa:.6}, 0] s ({np} frames) by a degree-{} polynomial (n_r = {redundancy}), J = {:.3e}",
+        2 * n - 1 + redundancy,
+        regen.objective
+    )];
+    Ok(super::pptc::multirate_feedforward(
+        p,
+        &lifted,
+        &grid,
+        Method::Fpptc,
+        notes,
+    ))
 }
 
 /// FPPTC with the default redundancy.

@@ -666,32 +666,7 @@ fn assemble(
         rest_from: regen_points - 1 + after.rest_from,
         rest: after.rest.clone(),
     };
-    let mut x_end = vec![0.0; n];
-    x_end[0] = p.reference.final_value();
-    let first_eq = (0..grid.len())
-        .find(|&i| grid.time(i) >= p.reference.end())
-        .unwrap_or(grid.len());
-    let u = lifted.inputs(&grid, first_eq, &x_end, p.final_input());
-    let (y_nominal, _) = lifted.nominal_output_about(
-        &u,
-        DVector::zeros(n),
-        Some((first_eq, &x_end, p.final_input())),
-    );
-    Feedforward {
-        method,
-        ts: p.ts,
-        k0: regen_from_frame.min(0) * n as i64,
-        u,
-        u_final: p.final_input(),
-        y_nominal,
-        frame_samples: n,
-        preactuation_time: (-regen_from_frame).max(0) as f64 * tr,
-        preview_samples: n,
-        lifted_condition_number: Some(lifted.condition_number()),
-        lifted_condition_number_balanced: Some(lifted.condition_number_balanced()),
-        shift: None,
-        notes,
-    }
+    super::pptc::multirate_feedforward(p, lifted, &grid, method, notes)
 }
 
 struct Setup {
@@ -755,6 +730,29 @@ fn component_peaks(g: &DerivativeGrid, n: usize) -> Vec<f64> {
     peaks
 }
 
+/// The problem with the input bounded by `±peak` where no input bound is given.
+fn with_default_input_bound<'a>(
+    p: &Problem<'a>,
+    peak: impl FnOnce() -> Result<f64, FfError>,
+) -> Result<Option<Problem<'a>>, FfError> {
+    if p.constraints.umax.is_some() || p.constraints.umin.is_some() {
+        return Ok(None);
+    }
+    let peak = peak()?;
+    Ok(Some(Problem {
+        constraints: Constraints {
+            umax: Some(peak),
+            umin: Some(-peak),
+            ..p.constraints
+        },
+        ..p.clone()
+    }))
+}
+
+fn peak_input(ff: &Feedforward) -> f64 {
+    ff.u.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
 /// Minimum-time preactuation PPTC (Chapter 4): with `--preactuation` the regeneration on that
 /// many frames, else the bisection (4.2.4) to the shortest feasible one. Reports in its notes
 /// that one frame less is infeasible.
@@ -762,8 +760,7 @@ pub fn design_mintime(p: &Problem) -> Result<Feedforward, FfError> {
     let s = setup(p, "mintime")?;
     // without an input bound the shortest preactuation is a single frame with huge inputs: the
     // default input bound is PPTC's own peak input
-    let owned;
-    let p = if p.constraints.umax.is_none() && p.constraints.umin.is_none() {
+    let bounded = with_default_input_bound(p, || {
         let pptc = super::pptc::design(
             &Problem {
                 preactuation: None,
@@ -771,19 +768,9 @@ pub fn design_mintime(p: &Problem) -> Result<Feedforward, FfError> {
             },
             super::pptc::Kind::Infinite,
         )?;
-        let peak = pptc.u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        owned = Problem {
-            constraints: Constraints {
-                umax: Some(peak),
-                umin: Some(-peak),
-                ..p.constraints
-            },
-            ..p.clone()
-        };
-        &owned
-    } else {
-        p
-    };
+        Ok(peak_input(&pptc))
+    })?;
+    let p = bounded.as_ref().unwrap_or(p);
     let i_stop = ((p.t_stop / s.tr) - 1e-9).ceil().max(1.0) as usize;
     let after = s.inv.evaluate(p.reference, 0.0, s.tr, i_stop + 1, s.n)?;
     let mut notes = Vec::new();
@@ -862,23 +849,11 @@ pub fn design_mintime(p: &Problem) -> Result<Feedforward, FfError> {
 pub fn design_optmrff(p: &Problem) -> Result<Feedforward, FfError> {
     let s = setup(p, "optmrff")?;
     // default input bound, where none is given: the peak input of ZPETC (Section 5.4)
-    let owned;
-    let defaulted = p.constraints.umax.is_none() && p.constraints.umin.is_none();
-    let p = if p.constraints.umax.is_none() && p.constraints.umin.is_none() {
-        let z = super::single_rate::design(Method::Zpetc, p)?;
-        let peak = z.u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-        owned = Problem {
-            constraints: Constraints {
-                umax: Some(peak),
-                umin: Some(-peak),
-                ..p.constraints
-            },
-            ..p.clone()
-        };
-        &owned
-    } else {
-        p
-    };
+    let bounded = with_default_input_bound(p, || {
+        Ok(peak_input(&super::single_rate::design(Method::Zpetc, p)?))
+    })?;
+    let defaulted = bounded.is_some();
+    let p = bounded.as_ref().unwrap_or(p);
     let frames = ((p.reference.end() / s.tr) - 1e-9).ceil().max(1.0) as usize;
     let i_stop = ((p.t_stop / s.tr) - 1e-9).ceil().max(frames as f64 + 1.0) as usize;
     let full = s.inv.evaluate(p.reference, 0.0, s.tr, i_stop + 1, s.n)?;

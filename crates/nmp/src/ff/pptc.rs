@@ -91,37 +91,53 @@ pub fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
             n_pa as f64 * tr
         ));
     }
-    // after the motion, write the inputs about the final equilibrium x1 = r_end, u = u_end
+    let method = match kind {
+        Kind::Plain => Method::Ptc,
+        Kind::Infinite => Method::Pptc,
+        Kind::Truncated => Method::PptcTruncated,
+    };
+    Ok(multirate_feedforward(p, &lifted, &grid, method, notes))
+}
+
+/// The multirate feedforward (2.38) of a state trajectory given at the frames of `grid` (which
+/// starts at a frame boundary `grid.t0 ≤ 0`), with the inputs after the motion written about
+/// the final equilibrium `x1 = r_end`, `u = u_end`, and the nominal output of the design
+/// model from rest. Shared by PPTC, FPPTC and the constrained regenerations.
+pub(crate) fn multirate_feedforward(
+    p: &Problem,
+    lifted: &LiftedPlant,
+    grid: &super::DerivativeGrid,
+    method: Method,
+    notes: Vec<String>,
+) -> Feedforward {
+    let n = lifted.frame_samples();
     let mut x_end = vec![0.0; n];
     x_end[0] = p.reference.final_value();
     let first_eq = (0..grid.len())
-        .find(|&i| (i0 + i as i64) as f64 * tr >= p.reference.end())
+        .find(|&i| grid.time(i) >= p.reference.end() - 1e-9 * grid.h)
         .unwrap_or(grid.len());
-    let u = lifted.inputs(&grid, first_eq, &x_end, p.final_input());
+    let u = lifted.inputs(grid, first_eq, &x_end, p.final_input());
     let (y_nominal, _) = lifted.nominal_output_about(
         &u,
         nalgebra::DVector::zeros(n),
         Some((first_eq, &x_end, p.final_input())),
     );
-    Ok(Feedforward {
-        method: match kind {
-            Kind::Plain => Method::Ptc,
-            Kind::Infinite => Method::Pptc,
-            Kind::Truncated => Method::PptcTruncated,
-        },
+    let first_frame = (grid.t0 / grid.h).round() as i64;
+    Feedforward {
+        method,
         ts: p.ts,
-        k0: i0 * n as i64,
+        k0: first_frame * n as i64,
         u,
         u_final: p.final_input(),
         y_nominal,
         frame_samples: n,
-        preactuation_time: (-i0) as f64 * tr,
+        preactuation_time: (-first_frame).max(0) as f64 * grid.h,
         preview_samples: n,
         lifted_condition_number: Some(lifted.condition_number()),
         lifted_condition_number_balanced: Some(lifted.condition_number_balanced()),
         shift: None,
         notes,
-    })
+    }
 }
 
 #[cfg(test)]
