@@ -60,6 +60,9 @@ enum Command {
     /// Chapter 9's Tables 9.1-9.3 computed on one plant, beside the dissertation's figures.
     #[command(after_help = "Example:\n  nmp tables --plant stage-case8 --json")]
     Tables(commands::tables::TablesArgs),
+    /// Multirate feedforward realizations (CCF, modal) and Table 6.1 (Chapter 6).
+    #[command(after_help = "Example:\n  nmp mrff --plant ch6 --json")]
+    Mrff(commands::mrff::MrffArgs),
     /// The built-in plant library.
     #[command(after_help = "Example:\n  nmp plants")]
     Plants,
@@ -76,6 +79,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Cases(a) => commands::sim::run_cases(&a),
         Command::Sweep(a) => commands::sweep::run(&a),
         Command::Tables(a) => commands::tables::run(&a),
+        Command::Mrff(a) => commands::mrff::run(&a),
     }
 }
 

@@ -610,3 +610,16 @@ fn tables_and_constrained_methods() {
         assert!(err.contains(needle), "{args:?}: {err}");
     }
 }
+
+#[test]
+fn mrff_json_contract() {
+    let v = json(&["mrff", "--plant", "ch6", "--json"]);
+    let r = v["realizations"].as_array().unwrap();
+    assert_eq!(r[0]["name"], "ccf");
+    assert_eq!(r[0]["frame_samples"].as_u64(), Some(4));
+    assert!((r[0]["condition_number"].as_f64().unwrap() - 1.36e11).abs() < 0.02 * 1.36e11);
+    assert_eq!(r[1]["name"], "modal");
+    assert_eq!(r[1]["frame_samples"].as_u64(), Some(2));
+    assert!((r[1]["condition_number"].as_f64().unwrap() - 5.00e3).abs() < 0.02 * 5.00e3);
+    assert_eq!(v["table_6_1"].as_array().unwrap().len(), 3);
+}

@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod bode;
+pub mod mrff;
 pub mod plant;
 pub mod sim;
 pub mod sweep;

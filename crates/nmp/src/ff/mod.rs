@@ -11,6 +11,7 @@
 pub mod cpmi;
 pub mod fpptc;
 pub mod lifted;
+pub mod modal;
 pub mod optimal;
 pub mod pptc;
 pub mod single_rate;
@@ -112,11 +113,19 @@ pub enum Method {
     Mintime,
     /// Optimal regeneration without preactuation (Chapter 5).
     Optmrff,
+    /// Full-order multirate feedforward on the CCF (Chapter 6; PPTC's trajectory).
+    MrffCcf,
+    /// Two-sample multirate feedforward on the slowest mode of the modal form (6.26)-(6.29).
+    MrffModal,
+    /// The slowest mode alone as the plant (Section 6.3.5).
+    Mrff2ndApprox,
+    /// PPTC's trajectory through the modal scheme.
+    PptcModal,
 }
 
 impl Method {
     /// Every method, in the order of Tables 2.2 and 3.1 (plus the shifted CPMI and plain PTC).
-    pub const ALL: [Method; 14] = [
+    pub const ALL: [Method; 18] = [
         Method::FbOnly,
         Method::Npzi,
         Method::Zmetc,
@@ -131,6 +140,10 @@ impl Method {
         Method::Fpptc,
         Method::Mintime,
         Method::Optmrff,
+        Method::MrffCcf,
+        Method::MrffModal,
+        Method::Mrff2ndApprox,
+        Method::PptcModal,
     ];
 
     /// The CLI name.
@@ -150,6 +163,10 @@ impl Method {
             Method::Fpptc => "fpptc",
             Method::Mintime => "mintime",
             Method::Optmrff => "optmrff",
+            Method::MrffCcf => "mrff-ccf",
+            Method::MrffModal => "mrff-modal",
+            Method::Mrff2ndApprox => "mrff-2nd-approx",
+            Method::PptcModal => "pptc-modal",
         }
     }
 
@@ -359,6 +376,14 @@ pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError>
         Method::Fpptc => fpptc::design(problem),
         Method::Mintime => optimal::design_mintime(problem),
         Method::Optmrff => optimal::design_optmrff(problem),
+        Method::MrffCcf => {
+            let mut ff = pptc::design(problem, pptc::Kind::Infinite)?;
+            ff.method = Method::MrffCcf;
+            Ok(ff)
+        }
+        Method::MrffModal | Method::Mrff2ndApprox | Method::PptcModal => {
+            modal::design(problem, method)
+        }
     }
 }
 

@@ -467,3 +467,45 @@ fn infeasible_constraints_are_a_typed_error() {
         Err(FfError::InvalidArgument(_))
     ));
 }
+
+#[test]
+fn table_6_1_findings_on_ch6() {
+    let plant = from_spec("ch6").unwrap();
+    let r = default_step();
+    let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+    let run = |m| {
+        let ff = design(m, &p).unwrap();
+        let tr = simulate(&p, &ff, &SimOptions::default()).unwrap();
+        let every = |k: i64| {
+            tr.y.iter()
+                .zip(&tr.r)
+                .enumerate()
+                .filter(|(i, _)| (tr.k0 + *i as i64).rem_euclid(k) == 0)
+                .map(|(_, (y, r))| (r - y).abs())
+                .fold(0.0, f64::max)
+        };
+        (metrics(&p, &tr), every(4), ff)
+    };
+    let (approx, _, _) = run(Method::Mrff2ndApprox);
+    let (ccf, ccf4, ffc) = run(Method::MrffCcf);
+    let (modal, _, ffm) = run(Method::MrffModal);
+    assert_eq!(ffc.frame_samples, 4);
+    assert_eq!(ffm.frame_samples, 2);
+    // the second-order approximation is far off; CCF exact every 4 T_u; modal better between
+    assert!(
+        approx.max_error_samples > 0.1 * HEIGHT,
+        "{:e}",
+        approx.max_error_samples
+    );
+    assert!(ccf4 <= 1e-10 * HEIGHT, "{ccf4:e}");
+    assert!(
+        modal.max_error_intersample < ccf.max_error_intersample,
+        "{:e} vs {:e}",
+        modal.max_error_intersample,
+        ccf.max_error_intersample
+    );
+    assert!(modal.max_error_samples < ccf.max_error_samples);
+    // Table 6.2
+    assert!((ffm.lifted_condition_number.unwrap() - 5.00e3).abs() < 0.02 * 5.00e3);
+    assert!((ffc.lifted_condition_number.unwrap() - 1.36e11).abs() < 0.02 * 1.36e11);
+}
