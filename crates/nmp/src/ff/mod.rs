@@ -54,7 +54,8 @@ pub enum FfError {
     },
     /// The lifted input matrix is singular.
     #[error(
-        "the lifted input matrix is singular (condition number {condition:e}): the multirate inverse does not exist at this sampling period"
+        "the lifted input matrix is numerically singular (condition number {}): the full-order multirate inverse cannot be computed in double precision at this sampling period; use the modal form (mrff-modal, pptc-modal) or a longer sampling period",
+        if condition.is_finite() { format!("{condition:.3e}") } else { "beyond 1e16".to_string() }
     )]
     SingularLiftedMatrix {
         /// Its condition number.

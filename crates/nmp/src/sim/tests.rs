@@ -509,3 +509,25 @@ fn table_6_1_findings_on_ch6() {
     assert!((ffm.lifted_condition_number.unwrap() - 5.00e3).abs() < 0.02 * 5.00e3);
     assert!((ffc.lifted_condition_number.unwrap() - 1.36e11).abs() < 0.02 * 1.36e11);
 }
+
+#[test]
+fn a_16th_order_plant_is_refused_by_the_ccf_route_and_kept_conditioned_by_the_modal_one() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/test16.toml");
+    let plant = from_spec(dir.to_str().unwrap()).unwrap();
+    assert_eq!(plant.order(), 16);
+    let r = crate::traj::from_spec("step:degree=31").unwrap();
+    let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+    // never a silently wrong answer: the 16-sample CCF lift is refused with its conditioning
+    let e = design(Method::Pptc, &p).unwrap_err();
+    assert!(matches!(e, FfError::SingularLiftedMatrix { .. }), "{e}");
+    assert!(e.to_string().contains("condition number"));
+    // the modal route keeps a 2×2 lift with a moderate condition number
+    let ff = design(Method::PptcModal, &p).unwrap();
+    assert!(ff.lifted_condition_number.unwrap() < 1e5);
+    // and the default degree-15 step is refused for a 16th-order plant (2.28)
+    let p15 = Problem::new(&plant, Box::leak(Box::new(default_step())), 400e-6, None).unwrap();
+    assert!(matches!(
+        design(Method::PptcModal, &p15),
+        Err(FfError::Traj(_))
+    ));
+}
