@@ -62,3 +62,16 @@ pub fn fmt_complex(re: f64, im: f64) -> String {
         )
     }
 }
+
+/// CSV with a header and rows of numbers (`%.15e`), in memory (written atomically by the caller).
+pub fn csv_bytes(header: &[&str], rows: impl Iterator<Item = Vec<f64>>) -> CliResult<Vec<u8>> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    let enc = |e: csv::Error| CliError::Internal(format!("CSV encoding failed: {e}"));
+    w.write_record(header).map_err(enc)?;
+    for row in rows {
+        w.write_record(row.iter().map(|v| format!("{v:.15e}")))
+            .map_err(enc)?;
+    }
+    w.into_inner()
+        .map_err(|e| CliError::Internal(format!("CSV encoding failed: {e}")))
+}

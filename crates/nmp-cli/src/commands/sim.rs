@@ -3,7 +3,7 @@
 
 use super::load_plant;
 use crate::error::{CliError, CliResult};
-use crate::output::{print_json, write_atomic};
+use crate::output::{csv_bytes, print_json, write_atomic};
 use clap::Args;
 use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, PidDesign, design_pid};
 use nmp::ff::{Feedforward, Method, Problem, design};
@@ -240,40 +240,31 @@ pub fn record(ff: &Feedforward, m: &Metrics, fb: Option<&PidDesign>) -> Value {
 }
 
 fn trace_csv(tr: &Trace) -> CliResult<Vec<u8>> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let enc = |e: csv::Error| CliError::Internal(format!("CSV encoding failed: {e}"));
-    w.write_record(["t", "r", "y", "y_nominal", "u_ff", "u_fb", "u", "error"])
-        .map_err(enc)?;
-    for i in 0..tr.y.len() {
-        let row = [
-            tr.time(i),
-            tr.r[i],
-            tr.y[i],
-            tr.y_nominal[i],
-            tr.u_ff[i],
-            tr.u_fb[i],
-            tr.u_ff[i] + tr.u_fb[i],
-            tr.r[i] - tr.y[i],
-        ];
-        w.write_record(row.iter().map(|v| format!("{v:.12e}")))
-            .map_err(enc)?;
-    }
-    w.into_inner()
-        .map_err(|e| CliError::Internal(e.to_string()))
+    csv_bytes(
+        &["t", "r", "y", "y_nominal", "u_ff", "u_fb", "u", "error"],
+        (0..tr.y.len()).map(|i| {
+            vec![
+                tr.time(i),
+                tr.r[i],
+                tr.y[i],
+                tr.y_nominal[i],
+                tr.u_ff[i],
+                tr.u_fb[i],
+                tr.u_ff[i] + tr.u_fb[i],
+                tr.r[i] - tr.y[i],
+            ]
+        }),
+    )
 }
 
 fn intersample_csv(tr: &Trace) -> CliResult<Vec<u8>> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let enc = |e: csv::Error| CliError::Internal(format!("CSV encoding failed: {e}"));
-    w.write_record(["t", "r", "y", "error"]).map_err(enc)?;
-    for j in 0..tr.y_fine.len() {
-        let t = tr.k0 as f64 * tr.ts + j as f64 * tr.ts / tr.substeps as f64;
-        let row = [t, tr.r_fine[j], tr.y_fine[j], tr.r_fine[j] - tr.y_fine[j]];
-        w.write_record(row.iter().map(|v| format!("{v:.12e}")))
-            .map_err(enc)?;
-    }
-    w.into_inner()
-        .map_err(|e| CliError::Internal(e.to_string()))
+    csv_bytes(
+        &["t", "r", "y", "error"],
+        (0..tr.y_fine.len()).map(|j| {
+            let t = tr.k0 as f64 * tr.ts + j as f64 * tr.ts / tr.substeps as f64;
+            vec![t, tr.r_fine[j], tr.y_fine[j], tr.r_fine[j] - tr.y_fine[j]]
+        }),
+    )
 }
 
 /// Formats `v` with an SI prefix: `20.1 µm`.
@@ -352,38 +343,26 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
         "  frame: {} samples; preactuation {} s; preview {} samples",
         ff.frame_samples, ff.preactuation_time, ff.preview_samples
     );
-    println!(
-        "  max error at frames          {}",
-        eng(m.max_error_frames, &u.output)
-    );
-    println!(
-        "  max error at samples         {}",
-        eng(m.max_error_samples, &u.output)
-    );
-    println!(
-        "  max error between frames     {}",
-        eng(m.max_error_between_frames, &u.output)
-    );
-    println!(
-        "  max error intersample        {}",
-        eng(m.max_error_intersample, &u.output)
-    );
-    println!(
-        "  max error after preactuation {}",
-        eng(m.max_error_after_preactuation, &u.output)
-    );
-    println!(
-        "  undershoot                   {}",
-        eng(m.undershoot, &u.output)
-    );
-    println!(
-        "  max |u|                      {}",
-        eng(m.max_abs_input, &u.input)
-    );
-    println!(
-        "  max |u_fb|                   {}",
-        eng(m.max_abs_feedback, &u.input)
-    );
+    for (label, value, unit) in [
+        ("max error at frames", m.max_error_frames, &u.output),
+        ("max error at samples", m.max_error_samples, &u.output),
+        (
+            "max error between frames",
+            m.max_error_between_frames,
+            &u.output,
+        ),
+        ("max error intersample", m.max_error_intersample, &u.output),
+        (
+            "max error after preactuation",
+            m.max_error_after_preactuation,
+            &u.output,
+        ),
+        ("undershoot", m.undershoot, &u.output),
+        ("max |u|", m.max_abs_input, &u.input),
+        ("max |u_fb|", m.max_abs_feedback, &u.input),
+    ] {
+        println!("  {label:<28} {}", eng(value, unit));
+    }
     if let Some(cn) = ff.lifted_condition_number {
         println!(
             "  lifted condition number      {cn:.3e} (CCF), {:.3e} (balanced, solved)",
@@ -417,20 +396,10 @@ pub fn run_design(a: &DesignArgs) -> CliResult {
     let mut p = problem(&plant, &r, c.ts, c.preactuation, c.until)?;
     c.limits.apply(&mut p)?;
     let ff = design(method, &p).map_err(ff_err)?;
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let enc = |e: csv::Error| CliError::Internal(format!("CSV encoding failed: {e}"));
-    w.write_record(["t", "u", "y_nominal"]).map_err(enc)?;
-    for i in 0..ff.u.len() {
-        w.write_record([
-            format!("{:.12e}", ff.time(i)),
-            format!("{:.15e}", ff.u[i]),
-            format!("{:.15e}", ff.y_nominal[i]),
-        ])
-        .map_err(enc)?;
-    }
-    let bytes = w
-        .into_inner()
-        .map_err(|e| CliError::Internal(e.to_string()))?;
+    let bytes = csv_bytes(
+        &["t", "u", "y_nominal"],
+        (0..ff.u.len()).map(|i| vec![ff.time(i), ff.u[i], ff.y_nominal[i]]),
+    )?;
     match &a.out {
         Some(path) => {
             write_atomic(path, &bytes)?;
