@@ -623,3 +623,31 @@ fn mrff_json_contract() {
     assert!((r[1]["condition_number"].as_f64().unwrap() - 5.00e3).abs() < 0.02 * 5.00e3);
     assert_eq!(v["table_6_1"].as_array().unwrap().len(), 3);
 }
+
+#[test]
+fn mrff_on_high_order_plants_reports_the_singular_ccf_lift() {
+    for (n, degree) in [(10, "19"), (12, "23")] {
+        let plant = format!("{}/../../examples/test{n}.toml", env!("CARGO_MANIFEST_DIR"));
+        let traj = format!("step:degree={degree}");
+        let v = json(&["mrff", "--plant", &plant, "--traj", &traj, "--json"]);
+        let r = v["realizations"].as_array().unwrap();
+        assert!(
+            r[0]["condition_number"].is_null() && r[0]["singular"] == true,
+            "{n}: {}",
+            r[0]
+        );
+        assert!(r[1]["condition_number"].as_f64().unwrap() < 1e5, "{n}");
+        let t = v["table_6_1"].as_array().unwrap();
+        assert!(
+            t[1]["refused"]
+                .as_str()
+                .unwrap()
+                .contains("condition number")
+        );
+        assert!(
+            t[2]["max_error_samples"].as_f64().unwrap() < 1e-6 * 1.6e-3,
+            "{n}: {}",
+            t[2]
+        );
+    }
+}

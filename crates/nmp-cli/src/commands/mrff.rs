@@ -34,18 +34,33 @@ pub fn run(a: &MrffArgs) -> CliResult {
     let r = nmp::traj::from_spec(&a.traj).map_err(|e| CliError::input(e.to_string()))?;
     let p = Problem::new(&plant, &r, a.ts, None).map_err(|e| CliError::input(e.to_string()))?;
     let err = |e: nmp::ff::FfError| CliError::input(e.to_string());
-    let lifted = LiftedPlant::new(plant.tf(), p.ts).map_err(err)?;
+    // the CCF lift may be numerically singular for high orders: reported, not fatal
+    let lifted = LiftedPlant::new(plant.tf(), p.ts);
     let mf = ModalForm::new(&p).map_err(err)?;
     let lift = lift_mode(&mf.modes[0], p.ts);
+    let ccf_entry = match &lifted {
+        Ok(l) => {
+            json!({"name": "ccf", "frame_samples": l.frame_samples(), "condition_number": l.condition_number(),
+            "condition_number_balanced": l.condition_number_balanced()})
+        }
+        Err(e) => json!({"name": "ccf", "frame_samples": plant.order(), "condition_number": null,
+            "singular": true, "reason": e.to_string()}),
+    };
     let realizations = json!([
-        {"name": "ccf", "frame_samples": lifted.frame_samples(), "condition_number": lifted.condition_number(),
-         "condition_number_balanced": lifted.condition_number_balanced()},
+        ccf_entry,
         {"name": "modal", "frame_samples": mf.modes[0].order, "condition_number": lift.condition,
          "transform_route": mf.route, "transform_residual": mf.residual},
     ]);
     let mut table = Vec::new();
     for m in [Method::Mrff2ndApprox, Method::MrffCcf, Method::MrffModal] {
-        let ff = design(m, &p).map_err(err)?;
+        let ff = match design(m, &p) {
+            Ok(ff) => ff,
+            Err(e @ nmp::ff::FfError::SingularLiftedMatrix { .. }) => {
+                table.push(json!({"method": m.name(), "refused": e.to_string()}));
+                continue;
+            }
+            Err(e) => return Err(err(e)),
+        };
         let tr = simulate(&p, &ff, &SimOptions::default()).map_err(err)?;
         let x = metrics(&p, &tr);
         // the error every 4 T_u (the CCF frames) and every 2 T_u, sample-wise
@@ -74,12 +89,15 @@ pub fn run(a: &MrffArgs) -> CliResult {
         plant.name(),
         p.ts
     );
-    println!(
-        "  ccf    frame {} samples, lifted condition number {:.3e} (balanced, as solved: {:.3e})",
-        lifted.frame_samples(),
-        lifted.condition_number(),
-        lifted.condition_number_balanced()
-    );
+    match &lifted {
+        Ok(l) => println!(
+            "  ccf    frame {} samples, lifted condition number {:.3e} (balanced, as solved: {:.3e})",
+            l.frame_samples(),
+            l.condition_number(),
+            l.condition_number_balanced()
+        ),
+        Err(e) => println!("  ccf    frame {} samples: {e}", plant.order()),
+    }
     println!(
         "  modal  frame {} samples, lifted condition number {:.3e} (T by {}, residual {:.1e})",
         mf.modes[0].order, lift.condition, mf.route, mf.residual
@@ -95,6 +113,13 @@ pub fn run(a: &MrffArgs) -> CliResult {
     );
     let unit = &plant.units().output;
     for row in &table {
+        if let Some(why) = row["refused"].as_str() {
+            println!(
+                "{:<16} refused: {why}",
+                row["method"].as_str().unwrap_or("")
+            );
+            continue;
+        }
         println!(
             "{:<16} {:>14} {:>14} {:>14} {:>14}",
             row["method"].as_str().unwrap_or(""),

@@ -155,9 +155,9 @@ impl PiecewisePolynomial {
         if !start.is_finite() {
             return Err(bad(format!("start must be finite, got {start}")));
         }
-        if degree.is_multiple_of(2) || !(1..=31).contains(&degree) {
+        if degree.is_multiple_of(2) || !(1..=MAX_STEP_DEGREE).contains(&degree) {
             return Err(bad(format!(
-                "degree must be odd, from 1 to 31, got {degree}"
+                "degree must be odd, from 1 to {MAX_STEP_DEGREE}, got {degree}"
             )));
         }
         let k = (degree - 1) / 2;
@@ -357,6 +357,11 @@ impl PiecewisePolynomial {
         Ok(())
     }
 }
+
+/// The highest degree of the polynomial step (enough for plants up to order 32; the
+/// coefficients grow like the central binomial, so the end expansions lose about
+/// `log10 C(degree, degree/2)` digits in the middle of the move).
+pub const MAX_STEP_DEGREE: usize = 63;
 
 /// Parses a reference spec: `step[:height=1.6e-3,duration=0.05,degree=15,start=0]` (these are
 /// the defaults), or the path of a TOML reference file (see [`reference_from_toml_str`]).
