@@ -652,3 +652,36 @@ fn mrff_on_high_order_plants_reports_the_singular_ccf_lift() {
         );
     }
 }
+
+#[test]
+fn compare_survives_a_method_whose_default_bounds_are_infeasible() {
+    let v = json(&["compare", "--plant", "gantry:lm=0.3", "--json"]);
+    let skipped = v["skipped"].as_array().unwrap();
+    assert!(
+        skipped
+            .iter()
+            .any(|s| s["method"] == "optmrff"
+                && s["reason"].as_str().unwrap().contains("infeasible"))
+    );
+    assert!(
+        v["methods"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|m| m["method"] == "fpptc")
+    );
+    let c1 = json(&[
+        "compare",
+        "--plant",
+        "stage-case1",
+        "--methods",
+        "fpptc,pptc-truncated,tsa",
+        "--json",
+    ]);
+    assert!(
+        c1["table_3_1_ordering"]["verdict"]
+            .as_str()
+            .unwrap()
+            .contains("not applicable")
+    );
+}

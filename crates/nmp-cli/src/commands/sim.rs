@@ -462,9 +462,13 @@ pub fn compare_rows(
                 let m = metrics(p, &tr);
                 rows.push(Row { ff, m });
             }
-            Err(e @ nmp::ff::FfError::UnstableZerosForPtc { .. }) => {
-                skipped.push((method, e.to_string()))
-            }
+            // a method that does not apply, or whose default bounds cannot be met on this
+            // plant, is reported beside the table instead of failing the comparison
+            Err(
+                e @ (nmp::ff::FfError::UnstableZerosForPtc { .. }
+                | nmp::ff::FfError::Infeasible(_)
+                | nmp::ff::FfError::SingularLiftedMatrix { .. }),
+            ) => skipped.push((method, e.to_string())),
             Err(e) => return Err(ff_err(e)),
         }
     }
@@ -501,7 +505,11 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
     let fb = feedback(&plant, p.ts, a.phase_margin)?;
     let (rows, skipped) = compare_rows(&p, &methods, &fb, a.preactuation)?;
     let ordering = ordering_check(&rows);
-    let ordering_3_1 = ordering_check_3_1(&rows);
+    let ordering_3_1 = if p.dominant_time_constant().is_some() {
+        ordering_check_3_1(&rows)
+    } else {
+        json!({"holds": null, "verdict": "not applicable: without unstable zeros the finite-preactuation methods need no preactuation and coincide"})
+    };
     if a.json {
         let v = json!({
             "plant": plant.name(),

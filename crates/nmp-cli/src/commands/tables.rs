@@ -152,8 +152,21 @@ pub fn run(a: &TablesArgs) -> CliResult {
             preactuation: taus.map(|k| k * tau),
             ..base.clone()
         };
-        let ff =
-            design(method, &p).map_err(|e| CliError::input(format!("{}: {e}", method.name())))?;
+        let ff = match design(method, &p) {
+            Ok(ff) => ff,
+            // a method whose default bounds cannot be met on this plant is reported, not fatal
+            Err(
+                e @ (nmp::ff::FfError::Infeasible(_)
+                | nmp::ff::FfError::SingularLiftedMatrix { .. }),
+            ) => {
+                rows.push(
+                    json!({"table": table, "method": method.name(), "refused": e.to_string(),
+                    "dissertation_max_error": diss}),
+                );
+                continue;
+            }
+            Err(e) => return Err(CliError::input(format!("{}: {e}", method.name()))),
+        };
         let tr = simulate(
             &p,
             &ff,
@@ -198,6 +211,13 @@ pub fn run(a: &TablesArgs) -> CliResult {
     let mut last = "";
     for row in &rows {
         let t = row["table"].as_str().unwrap_or("");
+        if let Some(why) = row["refused"].as_str() {
+            println!(
+                "{:<15} refused: {why}",
+                row["method"].as_str().unwrap_or("")
+            );
+            continue;
+        }
         if t != last {
             println!("\nTable {t}");
             println!(
