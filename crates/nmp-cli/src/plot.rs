@@ -6,11 +6,11 @@ use plotters::prelude::*;
 pub struct BodeSeries {
     /// Legend label.
     pub label: String,
-    /// Frequencies [Hz].
+    /// Frequencies \[Hz\].
     pub freq_hz: Vec<f64>,
-    /// Magnitude [dB].
+    /// Magnitude \[dB\].
     pub mag_db: Vec<f64>,
-    /// Unwrapped phase [deg].
+    /// Unwrapped phase \[deg\].
     pub phase_deg: Vec<f64>,
 }
 

@@ -16,16 +16,16 @@ pub struct BodeArgs {
     /// Plant spec (name[:key=value,…] or a .toml file).
     #[arg(long)]
     pub plant: String,
-    /// Also show the ZOH-discretized plant at this sampling period [s].
+    /// Also show the ZOH-discretized plant at this sampling period \[s\].
     #[arg(long, allow_hyphen_values = true)]
     pub ts: Option<f64>,
-    /// A pure input delay [s], applied exactly as e^{-jωτ}.
+    /// A pure input delay \[s\], applied exactly as e^{-jωτ}.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub delay: f64,
-    /// Lowest frequency [Hz] (default: a decade below the slowest nonzero pole or zero).
+    /// Lowest frequency \[Hz\] (default: a decade below the slowest nonzero pole or zero).
     #[arg(long, allow_hyphen_values = true)]
     pub fmin: Option<f64>,
-    /// Highest frequency [Hz] (default: the Nyquist frequency with --ts, else a decade above the
+    /// Highest frequency \[Hz\] (default: the Nyquist frequency with --ts, else a decade above the
     /// fastest pole or zero).
     #[arg(long, allow_hyphen_values = true)]
     pub fmax: Option<f64>,

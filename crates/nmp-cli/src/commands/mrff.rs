@@ -17,7 +17,7 @@ pub struct MrffArgs {
     /// Plant spec.
     #[arg(long, default_value = "ch6")]
     pub plant: String,
-    /// Sampling period [s].
+    /// Sampling period \[s\].
     #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
     pub ts: f64,
     /// Reference for Table 6.1.

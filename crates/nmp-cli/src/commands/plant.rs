@@ -16,7 +16,7 @@ pub struct PlantArgs {
     /// Plant spec (name[:key=value,…] or a .toml file).
     #[arg(long)]
     pub plant: String,
-    /// Sampling period [s] for the ZOH discretization.
+    /// Sampling period \[s\] for the ZOH discretization.
     #[arg(long, allow_hyphen_values = true)]
     pub ts: Option<f64>,
     /// Print JSON instead of text.

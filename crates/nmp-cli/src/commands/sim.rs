@@ -15,7 +15,7 @@ use std::path::PathBuf;
 
 /// The default reference spec.
 pub const DEFAULT_TRAJ: &str = "step:height=1.6e-3,duration=0.05,degree=15";
-/// The default sampling period [s].
+/// The default sampling period \[s\].
 pub const DEFAULT_TS: f64 = 400e-6;
 
 /// Options shared by `simulate` and `design`.
@@ -27,13 +27,13 @@ pub struct CommonArgs {
     /// Reference: step[:height=…,duration=…,degree=…,start=…] or a .toml file.
     #[arg(long, default_value = DEFAULT_TRAJ)]
     pub traj: String,
-    /// Sampling period T_u [s].
+    /// Sampling period T_u \[s\].
     #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
     pub ts: f64,
-    /// Preactuation [s] (PPTC default: long enough that truncation stays below 1e-12 of the move).
+    /// Preactuation \[s\] (PPTC default: long enough that truncation stays below 1e-12 of the move).
     #[arg(long, allow_hyphen_values = true)]
     pub preactuation: Option<f64>,
-    /// End of the simulated window [s] (default: the motion plus four durations, or the
+    /// End of the simulated window \[s\] (default: the motion plus four durations, or the
     /// postactuation's settling time).
     #[arg(long, allow_hyphen_values = true)]
     pub until: Option<f64>,
@@ -92,7 +92,7 @@ pub struct SimulateArgs {
     /// Method: fb-only, npzi, zpetc, zmetc, cpmi, cpmi-shifted, ptc, pptc.
     #[arg(long)]
     pub method: String,
-    /// Phase margin the PID feedback is designed for [deg].
+    /// Phase margin the PID feedback is designed for \[deg\].
     #[arg(long, default_value_t = DEFAULT_PHASE_MARGIN_DEG, allow_hyphen_values = true)]
     pub phase_margin: f64,
     /// Run the feedforward alone, without feedback.
@@ -137,16 +137,16 @@ pub struct CompareArgs {
     /// Reference spec.
     #[arg(long, default_value = DEFAULT_TRAJ)]
     pub traj: String,
-    /// Sampling period [s].
+    /// Sampling period \[s\].
     #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
     pub ts: f64,
     /// Comma-separated methods (default: all that apply to the plant).
     #[arg(long)]
     pub methods: Option<String>,
-    /// Phase margin of the PID feedback [deg].
+    /// Phase margin of the PID feedback \[deg\].
     #[arg(long, default_value_t = DEFAULT_PHASE_MARGIN_DEG, allow_hyphen_values = true)]
     pub phase_margin: f64,
-    /// Preactuation budget of the finite-preactuation methods [s] (default 2.4 τ).
+    /// Preactuation budget of the finite-preactuation methods \[s\] (default 2.4 τ).
     #[arg(long, allow_hyphen_values = true)]
     pub preactuation: Option<f64>,
     #[command(flatten)]
@@ -159,7 +159,7 @@ pub struct CompareArgs {
 /// Arguments of `nmp cases`.
 #[derive(Args, Debug)]
 pub struct CasesArgs {
-    /// Sampling period [s].
+    /// Sampling period \[s\].
     #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
     pub ts: f64,
     /// Print JSON.
@@ -475,7 +475,7 @@ pub fn compare_rows(
     Ok((rows, skipped))
 }
 
-/// The dissertation's Table 2.2 simulation row [m] (8th-order stage model, Tu = 400 µs).
+/// The dissertation's Table 2.2 simulation row \[m\] (8th-order stage model, Tu = 400 µs).
 pub const TABLE_2_2_SIM: [(Method, f64); 6] = [
     (Method::FbOnly, 1590e-6),
     (Method::Npzi, 1020e-6),

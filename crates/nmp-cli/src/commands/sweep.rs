@@ -23,7 +23,7 @@ pub struct SweepArgs {
     /// Comma-separated methods.
     #[arg(long, default_value = "pptc-truncated,cpmi-truncated,tsa,fpptc")]
     pub methods: String,
-    /// Preactuation times FROM:TO:COUNT [s] (with --in-tau, in units of τ).
+    /// Preactuation times FROM:TO:COUNT \[s\] (with --in-tau, in units of τ).
     #[arg(long, default_value = "0.5:8:16")]
     pub preactuation: String,
     /// Read FROM and TO in units of τ, the time constant of the dominant unstable zero.
@@ -32,7 +32,7 @@ pub struct SweepArgs {
     /// Reference spec.
     #[arg(long, default_value = DEFAULT_TRAJ)]
     pub traj: String,
-    /// Sampling period [s].
+    /// Sampling period \[s\].
     #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
     pub ts: f64,
     /// Print JSON.

@@ -19,7 +19,7 @@ pub struct TablesArgs {
     /// Reference spec.
     #[arg(long, default_value = DEFAULT_TRAJ)]
     pub traj: String,
-    /// Sampling period [s].
+    /// Sampling period \[s\].
     #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
     pub ts: f64,
     /// Print JSON.
@@ -27,7 +27,7 @@ pub struct TablesArgs {
     pub json: bool,
 }
 
-/// One row: table, method, preactuation in τ (None: the method's own), dissertation value [m],
+/// One row: table, method, preactuation in τ (None: the method's own), dissertation value \[m\],
 /// preview, preactuation, perfect-tracking period (the dissertation's qualitative columns).
 type Spec = (
     &'static str,

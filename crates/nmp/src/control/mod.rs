@@ -21,9 +21,9 @@ use crate::plants::Plant;
 use crate::poly::Poly;
 use serde::Serialize;
 
-/// Default phase margin [deg].
+/// Default phase margin \[deg\].
 pub const DEFAULT_PHASE_MARGIN_DEG: f64 = 37.0;
-/// Minimum gain margin accepted by the design [dB].
+/// Minimum gain margin accepted by the design \[dB\].
 pub const MIN_GAIN_MARGIN_DB: f64 = 6.0;
 
 /// Errors of feedback design.
@@ -39,9 +39,9 @@ pub enum ControlError {
     Unachievable {
         /// Requested phase margin.
         pm_deg: f64,
-        /// Lowest crossover tried [Hz].
+        /// Lowest crossover tried \[Hz\].
         lo_hz: f64,
-        /// Highest crossover tried [Hz].
+        /// Highest crossover tried \[Hz\].
         hi_hz: f64,
     },
     /// Bad request.
@@ -60,7 +60,7 @@ pub struct PidDesign {
     pub gain: f64,
     /// Achieved margins of the discrete loop.
     pub margins: Margins,
-    /// Requested phase margin [deg].
+    /// Requested phase margin \[deg\].
     pub target_phase_margin_deg: f64,
     /// Biquad sections of the discrete controller.
     pub sections: Vec<Section>,

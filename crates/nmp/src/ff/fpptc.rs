@@ -64,7 +64,7 @@ fn gauss_legendre(m: usize) -> Vec<(f64, f64)> {
 /// A regenerated trajectory on `[-t_pa, 0]`.
 #[derive(Debug, Clone)]
 pub struct Regeneration {
-    /// Preactuation `t_pa > 0` [s].
+    /// Preactuation `t_pa > 0` \[s\].
     pub t_pa: f64,
     /// Legendre coefficients of `x̃1` in `u = 2t/t_pa + 1`.
     pub coeffs: Vec<f64>,

@@ -203,12 +203,12 @@ pub struct Problem<'a> {
     pub plant: &'a Plant,
     /// The reference.
     pub reference: &'a PiecewisePolynomial,
-    /// Sampling period `T_u` [s].
+    /// Sampling period `T_u` \[s\].
     pub ts: f64,
-    /// Preactuation [s]: `None` for each method's default (PPTC: long enough that the
+    /// Preactuation \[s\]: `None` for each method's default (PPTC: long enough that the
     /// truncation stays below 1e-12 of the move).
     pub preactuation: Option<f64>,
-    /// The last time [s] the feedforward table covers.
+    /// The last time \[s\] the feedforward table covers.
     pub t_stop: f64,
     /// Bounds for the constrained regenerations (mintime, optmrff).
     pub constraints: optimal::Constraints,
@@ -320,15 +320,15 @@ pub struct Feedforward {
     pub y_nominal: Vec<f64>,
     /// Samples per frame (1 for single-rate methods).
     pub frame_samples: usize,
-    /// Preactuation before `t = 0` [s] (positive).
+    /// Preactuation before `t = 0` \[s\] (positive).
     pub preactuation_time: f64,
-    /// Preview of the reference [samples] beyond what preactuation implies.
+    /// Preview of the reference \[samples\] beyond what preactuation implies.
     pub preview_samples: usize,
     /// Condition number of the CCF lifted input matrix, where a lifted model is used.
     pub lifted_condition_number: Option<f64>,
     /// Condition number of the matrix actually factorized (balanced coordinates).
     pub lifted_condition_number_balanced: Option<f64>,
-    /// Shift of the CPMI input [s] (cpmi-shifted).
+    /// Shift of the CPMI input \[s\] (cpmi-shifted).
     pub shift: Option<f64>,
     /// Remarks on the design (defaults taken, truncation).
     pub notes: Vec<String>,

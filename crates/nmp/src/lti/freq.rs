@@ -91,12 +91,12 @@ pub fn unwrapped_phase_deg(values: &[Complex64]) -> Vec<f64> {
 /// Stability margins of a loop transfer function.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Margins {
-    /// Gain margin [dB]: the smallest positive one over all phase crossovers, or the one
+    /// Gain margin \[dB\]: the smallest positive one over all phase crossovers, or the one
     /// closest to 0 dB if there is no positive one; `None` if the phase never crosses -180°.
     pub gain_margin_db: Option<f64>,
     /// Frequency of that phase crossover [rad/s].
     pub phase_crossover_rad_s: Option<f64>,
-    /// Phase margin [deg]: the smallest over all gain crossovers of the angle between `L(jω_c)`
+    /// Phase margin \[deg\]: the smallest over all gain crossovers of the angle between `L(jω_c)`
     /// and `-1`, `180° - |∠L|` with `∠L ∈ (-180°, 180°]` (so a loop whose phase has been lifted
     /// above 0° by a lead is not reported as negative); `None` if `|L|` never crosses 1.
     /// Whether the closed loop is stable is a separate question (encirclements, or the
@@ -104,7 +104,7 @@ pub struct Margins {
     pub phase_margin_deg: Option<f64>,
     /// Frequency of that gain crossover [rad/s].
     pub gain_crossover_rad_s: Option<f64>,
-    /// Delay margin [s] at that gain crossover: the phase lag `∠L + 180°` that would bring
+    /// Delay margin \[s\] at that gain crossover: the phase lag `∠L + 180°` that would bring
     /// `L(jω_c)` onto `-1`, over the crossover frequency.
     pub delay_margin_s: Option<f64>,
 }

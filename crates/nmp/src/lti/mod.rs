@@ -114,7 +114,7 @@ pub trait Domain: Copy + PartialEq + Debug {
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Continuous;
 
-/// Discrete time with sampling period `ts` [s], variable `z = e^{s ts}`.
+/// Discrete time with sampling period `ts` \[s\], variable `z = e^{s ts}`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Discrete {
     ts: f64,
@@ -129,7 +129,7 @@ impl Discrete {
             Err(LtiError::InvalidSamplingTime(ts))
         }
     }
-    /// The sampling period [s].
+    /// The sampling period \[s\].
     pub fn period(&self) -> f64 {
         self.ts
     }

@@ -160,7 +160,7 @@ impl<D: Domain> Ss<D> {
     }
 
     /// The transfer function: poles from the eigenvalues of `A`, numerator by interpolation of
-    /// `G(x)·den(x)` on a circle (a well-conditioned DFT), see [`numerator_by_interpolation`].
+    /// `G(x)·den(x)` on a circle (a well-conditioned DFT), see `numerator_by_interpolation`.
     pub fn to_tf(&self) -> Result<Tf<D>, LtiError> {
         let poles = self.poles()?;
         let den = Poly::from_roots(&poles)?;

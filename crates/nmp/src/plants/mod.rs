@@ -4,7 +4,7 @@
 //!
 //! | spec | model |
 //! |---|---|
-//! | `stage-case1` … `stage-case8` | the eight zero placements (2.41), (2.44), (2.46), (2.48), (2.50), (2.52), (2.54), (2.56) over `A(s) = (s+1e4)(s²+83s+2100)(s²+25s+11000)`, input force [N], output position [m] |
+//! | `stage-case1` … `stage-case8` | the eight zero placements (2.41), (2.44), (2.46), (2.48), (2.50), (2.52), (2.54), (2.56) over `A(s) = (s+1e4)(s²+83s+2100)(s²+25s+11000)`, input force \[N\], output position \[m\] |
 //! | `stage-physical:lfx=<m>,lm=<m>` | the fine-stage model (A.15)/(A.19) with Table A.1 in series with the current loop `1e4/(s+1e4)`; see [`stage_physical`] |
 //! | `gantry:lm=<m>` | the gantry model (1.5) with measurement height `L_m` (default 0.3 m: unstable zero near +141 rad/s) |
 //! | `ch6` | the fourth-order plant (6.30) |
@@ -265,7 +265,7 @@ pub fn stage_case_numerator(case: usize) -> Option<Poly> {
     })
 }
 
-/// The `(L_fx, L_m)` pairs [m] of the eight cases of Section 2.5.
+/// The `(L_fx, L_m)` pairs \[m\] of the eight cases of Section 2.5.
 pub const STAGE_CASE_GEOMETRY: [(f64, f64); 8] = [
     (0.010, -0.36),
     (-0.025, -0.78),
@@ -305,13 +305,13 @@ pub fn stage_case(case: usize) -> Result<Plant, PlantError> {
 /// Parameters of the fine-stage model, Table A.1 (SI units).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct StageParameters {
-    /// Mass of the planar air bearing and the air gyro `M_x1` [kg].
+    /// Mass of the planar air bearing and the air gyro `M_x1` \[kg\].
     pub mx1: f64,
     /// Viscosity in the `x_g1` motion `C_x1` [N/(m/s)].
     pub cx1: f64,
     /// Spring in the `x_g1` motion `K_x1` [N/m].
     pub kx1: f64,
-    /// Mass of the fine stage `M_x2` [kg].
+    /// Mass of the fine stage `M_x2` \[kg\].
     pub mx2: f64,
     /// Moment of inertia `J_θy` [kg m²].
     pub jy: f64,
@@ -319,11 +319,11 @@ pub struct StageParameters {
     pub cy: f64,
     /// Rotational spring `K_θy` [N m/rad].
     pub ky: f64,
-    /// CoR to CoG of the fine stage `L_g2` [m].
+    /// CoR to CoG of the fine stage `L_g2` \[m\].
     pub lg2: f64,
-    /// CoR to actuation point `L_fx` [m].
+    /// CoR to actuation point `L_fx` \[m\].
     pub lfx: f64,
-    /// CoR to measurement point `L_m` [m].
+    /// CoR to measurement point `L_m` \[m\].
     pub lm: f64,
     /// Gravity `g` [m/s²].
     pub g: f64,
@@ -415,7 +415,7 @@ pub fn stage_physical(p: &StageParameters) -> Result<Plant, PlantError> {
     )
 }
 
-/// The gantry model (1.5) with measurement height `L_m` [m].
+/// The gantry model (1.5) with measurement height `L_m` \[m\].
 pub fn gantry(lm: f64) -> Result<Plant, PlantError> {
     let num = desc(&[0.1228 - lm, 0.4102, 3476.0]).scale(3.048e10);
     let den = &(&(&desc(&[1.0, 0.0]) * &desc(&[1.0, 10000.0])) * &desc(&[1.0, 1.846]))
