@@ -521,6 +521,18 @@ fn sweep_reports_the_truncation_curve_and_its_fit() {
     let slope = pptc["fit"]["slope_per_tau"].as_f64().unwrap();
     assert!((-1.1..-0.8).contains(&slope), "{slope}");
     assert_eq!(pptc["max_error"].as_array().unwrap().len(), 6);
+    // a window too short for the minimum-time design is a gap (null), not a failed sweep
+    let v = json(&[
+        "sweep",
+        "--methods",
+        "mintime",
+        "--preactuation",
+        "0.2:3:2",
+        "--json",
+    ]);
+    let e = v["methods"][0]["max_error"].as_array().unwrap();
+    assert!(e[0].is_null(), "{e:?}");
+    assert!(e[1].as_f64().unwrap() < 1e-4, "{e:?}");
     assert!(assert_bad_input(&["sweep", "--preactuation", "3:1:4"]).contains("FROM"));
     assert!(assert_bad_input(&["sweep", "--plant", "stage-case1"]).contains("no unstable zero"));
     assert!(

@@ -137,27 +137,30 @@ pub fn run(a: &SweepArgs) -> CliResult {
                 preactuation: Some(t),
                 ..base.clone()
             };
-            let out = design(m, &p)
-                .map_err(|e| format!("{} at {t} s: {e}", m.name()))
-                .and_then(|ff| {
-                    let tr = simulate(
-                        &p,
-                        &ff,
-                        &SimOptions {
-                            feedback: Some(&fb),
-                            ..Default::default()
-                        },
-                    )
-                    .map_err(|e| e.to_string())?;
+            let out = match design(m, &p) {
+                // an infeasible point (mintime with too short a window) is a gap in the curve
+                Err(nmp::ff::FfError::Infeasible(_)) => Ok((m, t, f64::NAN, f64::NAN, t)),
+                Err(e) => Err(format!("{} at {t} s: {e}", m.name())),
+                Ok(ff) => simulate(
+                    &p,
+                    &ff,
+                    &SimOptions {
+                        feedback: Some(&fb),
+                        ..Default::default()
+                    },
+                )
+                .map_err(|e| e.to_string())
+                .map(|tr| {
                     let x = metrics(&p, &tr);
-                    Ok((
+                    (
                         m,
                         t,
                         x.max_error_samples,
                         x.max_error_after_preactuation,
                         ff.preactuation_time,
-                    ))
-                });
+                    )
+                }),
+            };
             bar.inc(1);
             out
         })
@@ -234,7 +237,12 @@ pub fn run(a: &SweepArgs) -> CliResult {
                 .nth(i)
                 .map(|r| r.2)
                 .unwrap_or(f64::NAN);
-            print!(" {:>16}", super::sim::eng(v, &unit_s));
+            let shown = if v.is_nan() {
+                "infeasible".to_string()
+            } else {
+                super::sim::eng(v, &unit_s)
+            };
+            print!(" {shown:>16}");
         }
         println!();
     }
