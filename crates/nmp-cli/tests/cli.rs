@@ -498,6 +498,10 @@ fn method_and_reference_errors_exit_2() {
         ),
         (vec!["compare", "--methods", "npzi,nope"], "unknown method"),
         (
+            vec!["simulate", "--plant", "ch6", "--method", "pptc-modal"],
+            "use pptc",
+        ),
+        (
             vec!["design", "--plant", "ch6:x=1", "--method", "pptc"],
             "no parameter",
         ),

@@ -55,7 +55,10 @@ pub fn run(a: &MrffArgs) -> CliResult {
     for m in [Method::Mrff2ndApprox, Method::MrffCcf, Method::MrffModal] {
         let ff = match design(m, &p) {
             Ok(ff) => ff,
-            Err(e @ nmp::ff::FfError::SingularLiftedMatrix { .. }) => {
+            Err(
+                e @ (nmp::ff::FfError::SingularLiftedMatrix { .. }
+                | nmp::ff::FfError::InexactModalFrames { .. }),
+            ) => {
                 table.push(json!({"method": m.name(), "refused": e.to_string()}));
                 continue;
             }

@@ -467,7 +467,8 @@ pub fn compare_rows(
             Err(
                 e @ (nmp::ff::FfError::UnstableZerosForPtc { .. }
                 | nmp::ff::FfError::Infeasible(_)
-                | nmp::ff::FfError::SingularLiftedMatrix { .. }),
+                | nmp::ff::FfError::SingularLiftedMatrix { .. }
+                | nmp::ff::FfError::InexactModalFrames { .. }),
             ) => skipped.push((method, e.to_string())),
             Err(e) => return Err(ff_err(e)),
         }

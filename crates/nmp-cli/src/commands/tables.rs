@@ -157,7 +157,8 @@ pub fn run(a: &TablesArgs) -> CliResult {
             // a method whose default bounds cannot be met on this plant is reported, not fatal
             Err(
                 e @ (nmp::ff::FfError::Infeasible(_)
-                | nmp::ff::FfError::SingularLiftedMatrix { .. }),
+                | nmp::ff::FfError::SingularLiftedMatrix { .. }
+                | nmp::ff::FfError::InexactModalFrames { .. }),
             ) => {
                 rows.push(
                     json!({"table": table, "method": method.name(), "refused": e.to_string(),

@@ -54,12 +54,27 @@ pub enum FfError {
     },
     /// The lifted input matrix is singular.
     #[error(
-        "the lifted input matrix is numerically singular (condition number {}): the full-order multirate inverse cannot be computed in double precision at this sampling period; use the modal form (mrff-modal, pptc-modal) or a longer sampling period",
+        "the lifted input matrix is numerically singular (condition number {}): the full-order multirate inverse cannot be computed in double precision at this sampling period; use a longer sampling period, or the modal form (mrff-modal) where exactness of the selected mode alone suffices",
         if condition.is_finite() { format!("{condition:.3e}") } else { "beyond 1e16".to_string() }
     )]
     SingularLiftedMatrix {
         /// Its condition number.
         condition: f64,
+    },
+    /// The modal route could not keep the frame error of the full output within tolerance.
+    #[error(
+        "pptc-modal: the frame error of the full output on the design model is {error:.3e} ({:.1e} of the move), above the {:.0e} that PPTC promises; the modal route is exact for the selected mode only; {}",
+        error / height,
+        MODAL_FRAME_TOLERANCE,
+        match ccf_condition { Some(c) if c.is_finite() => format!("the full-order lift is solvable (condition number {c:.3e}): use pptc"), _ => "the full-order lift is numerically singular (condition number beyond 1e16): use a longer sampling period".to_string() }
+    )]
+    InexactModalFrames {
+        /// The largest frame error of the full output [output unit].
+        error: f64,
+        /// The move height it is measured against.
+        height: f64,
+        /// The condition number of the full-order (CCF) lift, `None` if singular.
+        ccf_condition: Option<f64>,
     },
     /// Unknown method name.
     #[error("unknown method '{0}'; methods: {1}")]
@@ -352,6 +367,10 @@ impl Feedforward {
         }
     }
 }
+
+/// The largest frame error of the full output, relative to the move, that `pptc-modal` accepts
+/// before refusing with [`FfError::InexactModalFrames`].
+pub const MODAL_FRAME_TOLERANCE: f64 = 1e-8;
 
 /// Designs the feedforward of `method` for `problem`.
 pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError> {

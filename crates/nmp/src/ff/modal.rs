@@ -11,7 +11,7 @@
 //! slowest pole) then gets the two-sample multirate feedforward (6.26)-(6.29), whose lifted
 //! input matrix is 2×2 and well conditioned whatever the plant order.
 
-use super::{Feedforward, FfError, Method, Problem, StableInverse, nominal_output};
+use super::{Feedforward, FfError, LiftedPlant, Method, Problem, StableInverse, nominal_output};
 use crate::lti::LtiError;
 use crate::lti::c2d::zoh_matrices;
 use crate::poly::Poly;
@@ -372,6 +372,9 @@ pub fn design(p: &Problem, method: Method) -> Result<Feedforward, FfError> {
         u.extend(sol.iter());
     }
     let y_nominal = nominal_output(tf, p.ts, &u)?;
+    if method == Method::PptcModal {
+        check_frames(p, &y_nominal, i0 * frame as i64, frame)?;
+    }
     Ok(Feedforward {
         method,
         ts: p.ts,
@@ -386,6 +389,34 @@ pub fn design(p: &Problem, method: Method) -> Result<Feedforward, FfError> {
         lifted_condition_number_balanced: None,
         shift: None,
         notes,
+    })
+}
+
+/// `pptc-modal` promises PPTC's exactness at the frames: the full output of the design model
+/// is checked at every frame against the reference, and the design refused with the measured
+/// error and the full-order lift's condition number when it exceeds
+/// [`super::MODAL_FRAME_TOLERANCE`] of the move. The modal scheme makes the *selected mode*
+/// exact every frame (Table 6.1); the other modes follow only approximately, which is
+/// negligible on `ch6` but not on high-order plants with strong flexible modes.
+fn check_frames(p: &Problem, y: &[f64], k0: i64, frame: usize) -> Result<(), FfError> {
+    let height = p.reference.final_value().abs().max(p.reference.peak_abs());
+    let error = y
+        .iter()
+        .enumerate()
+        .step_by(frame)
+        .map(|(i, yi)| (p.reference.eval((k0 + i as i64) as f64 * p.ts, 0) - yi).abs())
+        .fold(0.0, f64::max);
+    if error <= super::MODAL_FRAME_TOLERANCE * height {
+        return Ok(());
+    }
+    let ccf_condition = match LiftedPlant::new(p.tf(), p.ts) {
+        Ok(l) => Some(l.condition_number()),
+        Err(_) => None,
+    };
+    Err(FfError::InexactModalFrames {
+        error,
+        height,
+        ccf_condition,
     })
 }
 

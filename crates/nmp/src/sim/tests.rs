@@ -522,8 +522,22 @@ fn a_16th_order_plant_is_refused_by_the_ccf_route_and_kept_conditioned_by_the_mo
     assert!(matches!(e, FfError::SingularLiftedMatrix { .. }), "{e}");
     assert!(e.to_string().contains("condition number"));
     // the modal route keeps a 2×2 lift with a moderate condition number
-    let ff = design(Method::PptcModal, &p).unwrap();
+    let ff = design(Method::MrffModal, &p).unwrap();
     assert!(ff.lifted_condition_number.unwrap() < 1e5);
+    // but it is exact for the selected mode only: PPTC through it would miss the frames by
+    // far more than 1e-8 of the move, so pptc-modal refuses with the measured error
+    let e = design(Method::PptcModal, &p).unwrap_err();
+    match e {
+        FfError::InexactModalFrames {
+            error,
+            height,
+            ccf_condition,
+        } => {
+            assert!(error > 1e-8 * height, "{error} vs {height}");
+            assert!(ccf_condition.is_none());
+        }
+        e => panic!("{e}"),
+    }
     // and the default degree-15 step is refused for a 16th-order plant (2.28)
     let p15 = Problem::new(&plant, Box::leak(Box::new(default_step())), 400e-6, None).unwrap();
     assert!(matches!(
