@@ -54,7 +54,7 @@ pub enum FfError {
     },
     /// The lifted input matrix is singular.
     #[error(
-        "the lifted input matrix is numerically singular (condition number {}): the full-order multirate inverse cannot be computed in double precision at this sampling period; use a longer sampling period, or the modal form (mrff-modal) where exactness of the selected mode alone suffices",
+        "the lifted input matrix is numerically singular (condition number {}): the full-order multirate inverse, built from the transfer-function coefficients (controllable canonical form), cannot be computed in double precision for this plant and sampling period; use a lower-order design model or a longer sampling period, or the modal form (mrff-modal) where exactness of the selected mode alone suffices",
         if condition.is_finite() { format!("{condition:.3e}") } else { "beyond 1e16".to_string() }
     )]
     SingularLiftedMatrix {

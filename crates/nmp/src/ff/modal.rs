@@ -10,6 +10,19 @@
 //! same linear conditions (Kronecker form, SVD). The selected mode (default: the one with the
 //! slowest pole) then gets the two-sample multirate feedforward (6.26)-(6.29), whose lifted
 //! input matrix is 2×2 and well conditioned whatever the plant order.
+//!
+//! The two-sample scheme makes the *selected mode* exact every two samples; the other modes
+//! follow the same input only approximately. `pptc-modal` therefore checks the full output of
+//! the design model at every frame and refuses ([`FfError::InexactModalFrames`]) when it misses
+//! the reference by more than [`super::MODAL_FRAME_TOLERANCE`] of the move.
+//!
+//! Known limitation: the full-order lift is built from the CCF of the transfer function, whose
+//! coefficients lose the plant for orders above about 10 at fast sampling (`test10`-`test16`
+//! at 400 µs are refused as numerically singular). The plant itself is not that ill-posed: in
+//! eigen coordinates with equilibrated rows, `test16`'s 16-sample lift at 400 µs has a
+//! condition number of about 5e9, and a 32-sample (minimum-norm) frame about 2e3
+//! (`scripts/reachability_conditioning.py`). A full-order lift on a realization built from the
+//! ZPK form, with the state trajectory mapped into it, is the route to exact PPTC there.
 
 use super::{Feedforward, FfError, LiftedPlant, Method, Problem, StableInverse, nominal_output};
 use crate::lti::LtiError;
