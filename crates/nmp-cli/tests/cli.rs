@@ -513,6 +513,35 @@ fn method_and_reference_errors_exit_2() {
 }
 
 #[test]
+fn the_default_step_is_smooth_enough_for_a_16th_order_plant() {
+    let plant = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/test16.toml");
+    let v = json(&[
+        "simulate",
+        "--plant",
+        plant,
+        "--method",
+        "mrff-modal",
+        "--json",
+    ]);
+    assert!(
+        v["traj"].as_str().unwrap().contains("degree=31"),
+        "{}",
+        v["traj"]
+    );
+    // a reference the user gave is kept, and refused when too rough (2.28)
+    let err = assert_bad_input(&[
+        "simulate",
+        "--plant",
+        plant,
+        "--method",
+        "mrff-modal",
+        "--traj",
+        "step:degree=15",
+    ]);
+    assert!(err.contains("continuous derivatives"), "{err}");
+}
+
+#[test]
 fn sweep_reports_the_truncation_curve_and_its_fit() {
     let v = json(&["sweep", "--preactuation", "1:6:6", "--json"]);
     assert!((v["tau"].as_f64().unwrap() - 1.0 / 140.0).abs() < 1e-9);

@@ -20,7 +20,7 @@ pub struct MrffArgs {
     /// Sampling period \[s\].
     #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
     pub ts: f64,
-    /// Reference for Table 6.1.
+    /// Reference for Table 6.1 (the default step is raised to degree 2n-1 for a plant of order n > 8).
     #[arg(long, default_value = DEFAULT_TRAJ)]
     pub traj: String,
     /// Print JSON.
@@ -31,7 +31,8 @@ pub struct MrffArgs {
 /// Runs `nmp mrff`.
 pub fn run(a: &MrffArgs) -> CliResult {
     let plant = load_plant(&a.plant)?;
-    let r = nmp::traj::from_spec(&a.traj).map_err(|e| CliError::input(e.to_string()))?;
+    let traj = super::sim::traj_for(&a.traj, plant.order());
+    let r = nmp::traj::from_spec(&traj).map_err(|e| CliError::input(e.to_string()))?;
     let p = Problem::new(&plant, &r, a.ts, None).map_err(|e| CliError::input(e.to_string()))?;
     let err = |e: nmp::ff::FfError| CliError::input(e.to_string());
     // the CCF lift may be numerically singular for high orders: reported, not fatal

@@ -24,7 +24,8 @@ pub struct CommonArgs {
     /// Plant spec (name[:key=value,…] or a .toml file).
     #[arg(long)]
     pub plant: String,
-    /// Reference: step[:height=…,duration=…,degree=…,start=…] or a .toml file.
+    /// Reference: step[:height=…,duration=…,degree=…,start=…] or a .toml file. The default step
+    /// is raised to degree 2n-1 for a plant of order n > 8 (n-1 continuous derivatives, (2.28)).
     #[arg(long, default_value = DEFAULT_TRAJ)]
     pub traj: String,
     /// Sampling period T_u \[s\].
@@ -134,7 +135,7 @@ pub struct CompareArgs {
     /// Plant spec.
     #[arg(long, default_value = "stage-case8")]
     pub plant: String,
-    /// Reference spec.
+    /// Reference spec (the default step is raised to degree 2n-1 for a plant of order n > 8).
     #[arg(long, default_value = DEFAULT_TRAJ)]
     pub traj: String,
     /// Sampling period \[s\].
@@ -165,6 +166,18 @@ pub struct CasesArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+/// The reference spec actually used: the default step is raised from degree 15 to `2n - 1` for
+/// a plant of order `n > 8`, so that it has the `n - 1` continuous derivatives the multirate
+/// inverse needs (2.28); any spec the user gave is kept as given.
+pub fn traj_for(spec: &str, order: usize) -> String {
+    if spec == DEFAULT_TRAJ && order > 8 {
+        let degree = (2 * order - 1).min(nmp::traj::MAX_STEP_DEGREE);
+        DEFAULT_TRAJ.replace("degree=15", &format!("degree={degree}"))
+    } else {
+        spec.to_string()
+    }
 }
 
 fn load_traj(spec: &str) -> CliResult<PiecewisePolynomial> {
@@ -296,7 +309,8 @@ pub fn eng(v: f64, unit: &str) -> String {
 pub fn run_simulate(a: &SimulateArgs) -> CliResult {
     let c = &a.common;
     let plant = load_plant(&c.plant)?;
-    let r = load_traj(&c.traj)?;
+    let traj = traj_for(&c.traj, plant.order());
+    let r = load_traj(&traj)?;
     let method = Method::parse(&a.method).map_err(ff_err)?;
     let truth = a.true_plant.as_deref().map(load_plant).transpose()?;
     let mut p = problem(&plant, &r, c.ts, c.preactuation, c.until)?;
@@ -327,7 +341,7 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
     }
     let mut v = record(&ff, &m, fb.as_ref());
     v["plant"] = json!(plant.name());
-    v["traj"] = json!(c.traj);
+    v["traj"] = json!(traj);
     if a.json {
         return print_json(&v);
     }
@@ -336,7 +350,7 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
         "{} on {} ({}), Ts = {} s",
         method.name(),
         plant.name(),
-        c.traj,
+        traj,
         p.ts
     );
     println!(
@@ -391,7 +405,8 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
 pub fn run_design(a: &DesignArgs) -> CliResult {
     let c = &a.common;
     let plant = load_plant(&c.plant)?;
-    let r = load_traj(&c.traj)?;
+    let traj = traj_for(&c.traj, plant.order());
+    let r = load_traj(&traj)?;
     let method = Method::parse(&a.method).map_err(ff_err)?;
     let mut p = problem(&plant, &r, c.ts, c.preactuation, c.until)?;
     c.limits.apply(&mut p)?;
@@ -489,7 +504,8 @@ pub const TABLE_2_2_SIM: [(Method, f64); 6] = [
 /// Runs `nmp compare`.
 pub fn run_compare(a: &CompareArgs) -> CliResult {
     let plant = load_plant(&a.plant)?;
-    let r = load_traj(&a.traj)?;
+    let traj = traj_for(&a.traj, plant.order());
+    let r = load_traj(&traj)?;
     let methods: Vec<Method> = match &a.methods {
         Some(list) => list
             .split(',')
@@ -514,7 +530,7 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
     if a.json {
         let v = json!({
             "plant": plant.name(),
-            "traj": a.traj,
+            "traj": traj,
             "ts": p.ts,
             "methods": rows.iter().map(|row| record(&row.ff, &row.m, None)).collect::<Vec<_>>(),
             "skipped": skipped.iter().map(|(m, why)| json!({"method": m.name(), "reason": why})).collect::<Vec<_>>(),
@@ -530,7 +546,7 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
     println!(
         "{} — {}, Ts = {} s, PID feedback: PM {:.1}°, GM {} dB, crossover {:.2} Hz",
         plant.name(),
-        a.traj,
+        traj,
         p.ts,
         fb.margins.phase_margin_deg.unwrap_or(f64::NAN),
         fb.margins

@@ -29,7 +29,7 @@ pub struct SweepArgs {
     /// Read FROM and TO in units of τ, the time constant of the dominant unstable zero.
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     pub in_tau: bool,
-    /// Reference spec.
+    /// Reference spec (the default step is raised to degree 2n-1 for a plant of order n > 8).
     #[arg(long, default_value = DEFAULT_TRAJ)]
     pub traj: String,
     /// Sampling period \[s\].
@@ -69,7 +69,8 @@ pub fn exponential_fit(points: &[(f64, f64)], floor: f64) -> Option<(f64, f64, u
 /// Runs `nmp sweep`.
 pub fn run(a: &SweepArgs) -> CliResult {
     let plant = load_plant(&a.plant)?;
-    let r = nmp::traj::from_spec(&a.traj).map_err(|e| CliError::input(e.to_string()))?;
+    let traj = super::sim::traj_for(&a.traj, plant.order());
+    let r = nmp::traj::from_spec(&traj).map_err(|e| CliError::input(e.to_string()))?;
     let methods: Vec<Method> = a
         .methods
         .split(',')
@@ -199,7 +200,7 @@ pub fn run(a: &SweepArgs) -> CliResult {
     }
     if a.json {
         return print_json(&json!({
-            "plant": plant.name(), "traj": a.traj, "ts": base.ts, "tau": tau, "methods": per_method
+            "plant": plant.name(), "traj": traj, "ts": base.ts, "tau": tau, "methods": per_method
         }));
     }
     let unit_s = plant.units().output.clone();

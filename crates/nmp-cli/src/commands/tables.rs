@@ -16,7 +16,7 @@ pub struct TablesArgs {
     /// Plant spec (needs an unstable zero for τ).
     #[arg(long, default_value = "stage-case8")]
     pub plant: String,
-    /// Reference spec.
+    /// Reference spec (the default step is raised to degree 2n-1 for a plant of order n > 8).
     #[arg(long, default_value = DEFAULT_TRAJ)]
     pub traj: String,
     /// Sampling period \[s\].
@@ -136,7 +136,8 @@ const ROWS: [Spec; 11] = [
 /// Runs `nmp tables`.
 pub fn run(a: &TablesArgs) -> CliResult {
     let plant = load_plant(&a.plant)?;
-    let r = nmp::traj::from_spec(&a.traj).map_err(|e| CliError::input(e.to_string()))?;
+    let traj = super::sim::traj_for(&a.traj, plant.order());
+    let r = nmp::traj::from_spec(&traj).map_err(|e| CliError::input(e.to_string()))?;
     let base = Problem::new(&plant, &r, a.ts, None).map_err(|e| CliError::input(e.to_string()))?;
     let tau = base.dominant_time_constant().ok_or_else(|| {
         CliError::input(format!(
@@ -199,7 +200,7 @@ pub fn run(a: &TablesArgs) -> CliResult {
     }
     if a.json {
         return print_json(&json!({
-            "plant": plant.name(), "traj": a.traj, "ts": base.ts, "tau": tau, "rows": rows,
+            "plant": plant.name(), "traj": traj, "ts": base.ts, "tau": tau, "rows": rows,
             "note": "the dissertation's figures come from its identified 6th-order model (Fig. 4.1), which it does not print",
         }));
     }
