@@ -27,7 +27,8 @@ pub enum TrajError {
     Invalid(String),
     /// Not smooth enough for the plant.
     #[error(
-        "the reference has {have} continuous derivatives, but an order-{order} plant needs {need} (r must be n-1 times differentiable, (2.28)); use a smoother reference, e.g. step:degree={suggest}"
+        "the reference has {have} continuous derivatives, but an order-{order} plant needs {need} (r must be n-1 times differentiable, (2.28)); {}",
+        smoother_reference(*suggest)
     )]
     NotSmoothEnough {
         /// Continuous derivatives of the reference.
@@ -358,10 +359,22 @@ impl PiecewisePolynomial {
     }
 }
 
-/// The highest degree of the polynomial step (enough for plants up to order 32; the
-/// coefficients grow like the central binomial, so the end expansions lose about
-/// `log10 C(degree, degree/2)` digits in the middle of the move).
-pub const MAX_STEP_DEGREE: usize = 63;
+/// The highest degree of the polynomial step, enough for plants up to order 16. The monomial
+/// coefficients grow like the central binomial, so the step loses about
+/// `log10 C(degree, degree/2)` digits in the middle of the move: at degree 31 it still meets its
+/// own end conditions to 1e-9 of the move, at degree 39 it no longer does (its value jumps by
+/// more than that at the ends), so higher degrees are refused rather than silently rough.
+pub const MAX_STEP_DEGREE: usize = 31;
+
+fn smoother_reference(degree: usize) -> String {
+    if degree <= MAX_STEP_DEGREE {
+        format!("use a smoother reference, e.g. step:degree={degree}")
+    } else {
+        format!(
+            "the polynomial step would need degree {degree}, beyond the {MAX_STEP_DEGREE} it can represent in double precision: use a lower-order design model"
+        )
+    }
+}
 
 /// Parses a reference spec: `step[:height=1.6e-3,duration=0.05,degree=15,start=0]` (these are
 /// the defaults), or the path of a TOML reference file (see [`reference_from_toml_str`]).
@@ -486,5 +499,17 @@ mod tests {
         let ramp = PiecewisePolynomial::new(vec![0.0, 1.0], vec![Poly::x()]).unwrap();
         assert_eq!(ramp.continuous_derivatives(), 1);
         assert!(ramp.check_smooth(2, 2).is_err());
+    }
+
+    #[test]
+    fn the_highest_step_degree_keeps_its_end_conditions() {
+        let r = PiecewisePolynomial::step(1.6e-3, 0.05, MAX_STEP_DEGREE, 0.0).unwrap();
+        assert!(r.continuous_derivatives() >= MAX_STEP_DEGREE.div_ceil(2));
+        assert!(r.check_smooth(16, 16).is_ok());
+        assert!(PiecewisePolynomial::step(1.6e-3, 0.05, MAX_STEP_DEGREE + 2, 0.0).is_err());
+        // an order-20 plant cannot be served by the polynomial step: said so, not a bad hint
+        let e = r.check_smooth(20, 20).unwrap_err().to_string();
+        assert!(e.contains("would need degree 39"), "{e}");
+        assert!(!e.contains("step:degree="), "{e}");
     }
 }
