@@ -1,32 +1,45 @@
-"""Conditioning of the n-sample and longer lifted input matrices of examples/test16.toml,
-realization-independently (eigen coordinates, rows equilibrated), built as a cascade of
-first/second-order sections so that no high-degree polynomial is ever formed.
+"""Conditioning of the n-sample and longer lifted input matrices of a ZPK plant file
+(default examples/test16.toml) in modal (diagonal) coordinates with the rows equilibrated (a row-scaled Vandermonde matrix in the discrete poles; no polynomial is formed).
+Complex modes are kept complex: the conditioning is that of the real block-diagonal form up to
+a unitary change of each pair's coordinates.
 
-Diagnostic for issue 5: our controllable-canonical route reports the 16-sample lift as
-singular, while the plant itself admits a solvable one. Usage: python3 scripts/reachability_conditioning.py
-(needs numpy and scipy)."""
-import numpy as np, scipy.signal as sg, scipy.linalg as la
-zc=[(-15,499.77),(-30,999.55),(-48,1599.28),(-69,2298.96)]
-pc=[(-6,299.94),(-14,699.86),(-24,1199.76),(-38,1899.62),(-54,2699.46),(-72,3599.28)]
-secs=[([180,400],[0,-30])]
-for i in range(6):
-    zz=[complex(*zc[i]),np.conj(complex(*zc[i]))] if i<4 else []
-    secs.append((zz,[complex(*pc[i]),np.conj(complex(*pc[i]))]))
-secs.append(([],[-1e4,-5e3]))
-A=np.zeros((0,0));B=np.zeros((0,1));C=np.zeros((1,0));D=np.ones((1,1))
-for z,p in secs:
-    a,b,c,d=sg.zpk2ss(z,p,1.0)
-    # series: x' = [A 0; b C  a] ..., new output c x2 + d (C x1 + D u)
-    n1=A.shape[0];n2=a.shape[0]
-    A=np.block([[A,np.zeros((n1,n2))],[b@C,a]]); B=np.vstack([B,b@D]); C=np.hstack([d@C,c]); D=d@D
-n=A.shape[0]; print("order",n)
-w,V=la.eig(A)
-for Ts in [4e-4,1e-3,2e-3]:
-  M=np.zeros((n+1,n+1)); M[:n,:n]=A*Ts; M[:n,n:]=B*Ts
-  E=la.expm(M); Ad=E[:n,:n]; Bd=E[:n,n:]
-  for m in [16,24,32,48,64]:
-    R=np.hstack([np.linalg.matrix_power(Ad,m-1-j)@Bd for j in range(m)])
-    Rm=np.linalg.solve(V,R)
-    Rm=Rm/np.linalg.norm(Rm,axis=1,keepdims=True)
-    s=np.linalg.svd(Rm,compute_uv=False)
-    print(Ts, m, "%.3e"%(s[0]/s[-1]))
+Diagnostic for issue 5: our controllable-canonical route reports test16's 16-sample lift as
+numerically singular, while the plant itself admits a solvable one.
+
+Usage: python3 scripts/reachability_conditioning.py [PLANT.toml]   (needs numpy)
+"""
+import sys
+import tomllib
+
+import numpy as np
+
+
+def roots(items):
+    out = []
+    for v in items:
+        out.append(complex(v[0], v[1]) if isinstance(v, list) else complex(v))
+    return out
+
+
+def main(path):
+    with open(path, "rb") as f:
+        spec = tomllib.load(f)
+    poles = np.array(roots(spec["poles"]))
+    n = len(poles)
+    print(f"{spec.get('name', path)}: order {n}")
+    print(f"{'Ts [s]':>8} {'frame':>6} {'condition':>10}")
+    for ts in [4e-4, 1e-3, 2e-3]:
+        # in diagonal (modal) coordinates the m-sample lifted input matrix has the rows
+        # gamma_i [lam_i^(m-1), ..., lam_i, 1] with lam_i = exp(p_i Ts): a Vandermonde matrix in
+        # the discrete poles; the row scaling (gamma_i, the residues, any state scaling) is
+        # removed by equilibrating the rows, so the figure depends on the poles alone
+        lam = np.exp(poles * ts)
+        for m in [n, 3 * n // 2, 2 * n, 3 * n, 4 * n]:
+            R = lam[:, None] ** np.arange(m - 1, -1, -1)[None, :]
+            R = R / np.linalg.norm(R, axis=1, keepdims=True)
+            s = np.linalg.svd(R, compute_uv=False)
+            print(f"{ts:>8.0e} {m:>6} {s[0] / s[-1]:>10.3e}")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1] if len(sys.argv) > 1 else "examples/test16.toml")

@@ -19,7 +19,7 @@
 //! Known limitation: the full-order lift is built from the CCF of the transfer function, whose
 //! coefficients lose the plant for orders above about 10 at fast sampling (`test10`-`test16`
 //! at 400 µs are refused as numerically singular). The plant itself is not that ill-posed: in
-//! eigen coordinates with equilibrated rows, `test16`'s 16-sample lift at 400 µs has a
+//! modal (diagonal) coordinates with equilibrated rows, `test16`'s 16-sample lift at 400 µs has a
 //! condition number of about 5e9, and a 32-sample (minimum-norm) frame about 2e3
 //! (`scripts/reachability_conditioning.py`). A full-order lift on a realization built from the
 //! ZPK form, with the state trajectory mapped into it, is the route to exact PPTC there.
