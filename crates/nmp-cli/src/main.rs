@@ -63,6 +63,9 @@ enum Command {
     /// Multirate feedforward realizations (CCF, modal) and Table 6.1 (Chapter 6).
     #[command(after_help = "Example:\n  nmp mrff --plant ch6 --json")]
     Mrff(commands::mrff::MrffArgs),
+    /// The damped acoustic wave model of a chamber and its wave cancellation filter (Chapter 8).
+    #[command(after_help = "Example:\n  nmp wave --length 1.2 --position 0.12 --json")]
+    Wave(commands::wave::WaveArgs),
     /// The built-in plant library.
     #[command(after_help = "Example:\n  nmp plants")]
     Plants,
@@ -80,6 +83,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Sweep(a) => commands::sweep::run(&a),
         Command::Tables(a) => commands::tables::run(&a),
         Command::Mrff(a) => commands::mrff::run(&a),
+        Command::Wave(a) => commands::wave::run(&a),
     }
 }
 

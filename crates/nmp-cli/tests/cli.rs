@@ -513,6 +513,21 @@ fn method_and_reference_errors_exit_2() {
 }
 
 #[test]
+fn wave_reports_modes_and_the_filter_error() {
+    let v = json(&["wave", "--length", "1.2", "--position", "0.12", "--json"]);
+    let f = v["resonances_hz"].as_array().unwrap();
+    assert_eq!(f.len(), 3);
+    // k c0/(2L)
+    for (k, fk) in f.iter().enumerate() {
+        let want = (k + 1) as f64 * 343.4 / 2.4;
+        assert!((fk.as_f64().unwrap() - want).abs() < 1e-9 * want, "{fk}");
+    }
+    assert!(v["wcf_max_gain_error_db"].as_f64().unwrap() < 0.1);
+    assert!(v["wcf_max_phase_error_deg"].as_f64().unwrap() < 1.0);
+    assert!(assert_bad_input(&["wave", "--k1", "1.5"]).contains("k1"));
+}
+
+#[test]
 fn the_default_step_is_smooth_enough_for_a_16th_order_plant() {
     let plant = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/test16.toml");
     let v = json(&[

@@ -6,6 +6,7 @@ pub mod plant;
 pub mod sim;
 pub mod sweep;
 pub mod tables;
+pub mod wave;
 
 use crate::error::{CliError, CliResult};
 

@@ -1,0 +1,85 @@
+//! `nmp wave`: the damped acoustic wave model of a chamber and its wave cancellation filter
+//! (Chapter 8, (8.25)-(8.34)), in the frequency domain.
+
+use crate::error::{CliError, CliResult};
+use crate::output::print_json;
+use clap::Args;
+use nmp::delay::wave::{WaveModel, WaveParams};
+use serde_json::json;
+
+/// Arguments of `nmp wave`.
+#[derive(Args, Debug)]
+pub struct WaveArgs {
+    /// Chamber length L \[m\] (Table 8.2: 2.2).
+    #[arg(long, default_value_t = 2.2)]
+    pub length: f64,
+    /// Pressure-sensor position x from the valve end \[m\], 0 ≤ x ≤ L.
+    #[arg(long, default_value_t = 0.0)]
+    pub position: f64,
+    /// Reflection (damping) coefficient k1 (Table 8.2: 0.92).
+    #[arg(long, default_value_t = 0.92)]
+    pub k1: f64,
+    /// Reflection (damping) coefficient k2 (Table 8.2: 0.92).
+    #[arg(long, default_value_t = 0.92)]
+    pub k2: f64,
+    /// Speed of sound c0 \[m/s\] (Table 8.2: 343.4).
+    #[arg(long, default_value_t = 343.4)]
+    pub c0: f64,
+    /// How many modes to list.
+    #[arg(long, default_value_t = 3)]
+    pub modes: usize,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// Runs `nmp wave`.
+pub fn run(a: &WaveArgs) -> CliResult {
+    let params = WaveParams {
+        c0: a.c0,
+        length: a.length,
+        k1: a.k1,
+        k2: a.k2,
+        ..WaveParams::default()
+    };
+    let m = WaveModel::new(params, a.position).map_err(|e| CliError::input(e.to_string()))?;
+    let modes = m.modes(a.modes);
+    let shaping = m
+        .shaping_error(1.0, 500.0, 4000)
+        .map_err(|e| CliError::input(e.to_string()))?;
+    if a.json {
+        return print_json(&json!({
+            "length": a.length, "position": a.position, "params": params,
+            "resonances_hz": modes.iter().map(|md| md.damped_hz).collect::<Vec<_>>(),
+            "modes": modes,
+            "wcf_max_gain_error_db": shaping.max_gain_error_db,
+            "wcf_max_phase_error_deg": shaping.max_phase_error_deg,
+            "wcf_target": "exp(-s x/c0)/s",
+            "transport_delay_s": m.transport_delay(),
+        }));
+    }
+    println!(
+        "damped wave model (8.25): L = {} m, x = {} m, c0 = {} m/s, k1 = {}, k2 = {}",
+        a.length, a.position, a.c0, a.k1, a.k2
+    );
+    println!(
+        "{:>6} {:>14} {:>14} {:>10}",
+        "mode", "damped [Hz]", "natural [Hz]", "ζ"
+    );
+    for (k, md) in modes.iter().enumerate() {
+        println!(
+            "{:>6} {:>14.3} {:>14.3} {:>10.5}",
+            k + 1,
+            md.damped_hz,
+            md.natural_hz,
+            md.zeta
+        );
+    }
+    println!(
+        "wave cancellation filter (8.34): C_wcf·G_wv against e^(-s x/c0)/s over 1-500 Hz: {:.2e} dB, {:.2e}° (transport delay x/c0 = {:.3} ms, left by any causal filter)",
+        shaping.max_gain_error_db,
+        shaping.max_phase_error_deg,
+        m.transport_delay() * 1e3
+    );
+    Ok(())
+}
