@@ -525,6 +525,11 @@ fn wave_reports_modes_and_the_filter_error() {
     assert!(v["wcf_max_gain_error_db"].as_f64().unwrap() < 0.1);
     assert!(v["wcf_max_phase_error_deg"].as_f64().unwrap() < 1.0);
     assert!(assert_bad_input(&["wave", "--k1", "1.5"]).contains("k1"));
+    let v = json(&["wave", "--points", "50", "--json"]);
+    let r = v["response"].as_array().unwrap();
+    assert_eq!(r.len(), 50);
+    assert!((r[0]["hz"].as_f64().unwrap() - 1.0).abs() < 1e-12);
+    assert!((r[0]["shaped_deg"].as_f64().unwrap() + 90.0).abs() < 1e-6);
 }
 
 #[test]

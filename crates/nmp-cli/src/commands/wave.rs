@@ -28,6 +28,9 @@ pub struct WaveArgs {
     /// How many modes to list.
     #[arg(long, default_value_t = 3)]
     pub modes: usize,
+    /// Frequencies of the response (1-500 Hz, log-spaced) in the JSON `response` (0: none).
+    #[arg(long, default_value_t = 0)]
+    pub points: usize,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -48,7 +51,14 @@ pub fn run(a: &WaveArgs) -> CliResult {
         .shaping_error(1.0, 500.0, 4000)
         .map_err(|e| CliError::input(e.to_string()))?;
     if a.json {
+        let response = match a.points {
+            0 => Vec::new(),
+            n => m
+                .response(1.0, 500.0, n.max(2))
+                .map_err(|e| CliError::input(e.to_string()))?,
+        };
         return print_json(&json!({
+            "response": response,
             "length": a.length, "position": a.position, "params": params,
             "resonances_hz": modes.iter().map(|md| md.damped_hz).collect::<Vec<_>>(),
             "modes": modes,

@@ -220,6 +220,41 @@ impl WaveModel {
             .collect()
     }
 
+    /// The frequency responses of Figs. 8.5-8.14 on `points` logarithmically spaced frequencies
+    /// of `[f_lo, f_hi]` Hz: the wave model (8.25), the plant with the valve (8.30), the filter
+    /// (8.34) and the shaped model `C_wcf G_wv`, as gain \[dB\] and phase \[deg\].
+    pub fn response(
+        &self,
+        f_lo: f64,
+        f_hi: f64,
+        points: usize,
+    ) -> Result<Vec<WaveResponse>, DelayError> {
+        check_band(f_lo, f_hi, points)?;
+        let ratio = (f_hi / f_lo).ln();
+        let db_deg = |g: Complex64| (20.0 * g.norm().log10(), g.arg().to_degrees());
+        Ok((0..points)
+            .map(|i| {
+                let f = f_lo * (ratio * i as f64 / (points - 1) as f64).exp();
+                let s = Complex64::new(0.0, 2.0 * std::f64::consts::PI * f);
+                let (g_wv_db, g_wv_deg) = db_deg(self.g_wv(s));
+                let (plant_db, plant_deg) = db_deg(self.plant(s));
+                let (wcf_db, wcf_deg) = db_deg(self.wcf(s));
+                let (shaped_db, shaped_deg) = db_deg(self.wcf(s) * self.g_wv(s));
+                WaveResponse {
+                    hz: f,
+                    g_wv_db,
+                    g_wv_deg,
+                    plant_db,
+                    plant_deg,
+                    wcf_db,
+                    wcf_deg,
+                    shaped_db,
+                    shaped_deg,
+                }
+            })
+            .collect())
+    }
+
     /// The worst deviation of `C_wcf(jω) G_wv(jω)` from `e^{-jωx/c0}/(jω)` over `[f_lo, f_hi]`
     /// Hz, on `points` logarithmically spaced frequencies (Section 8.4).
     pub fn shaping_error(
@@ -228,11 +263,7 @@ impl WaveModel {
         f_hi: f64,
         points: usize,
     ) -> Result<ShapingError, DelayError> {
-        if !(f_lo.is_finite() && f_lo > 0.0 && f_hi.is_finite() && f_hi > f_lo) || points < 2 {
-            return Err(DelayError::InvalidParameter(format!(
-                "the band must satisfy 0 < f_lo < f_hi with at least 2 points, got [{f_lo}, {f_hi}] Hz and {points} points"
-            )));
-        }
+        check_band(f_lo, f_hi, points)?;
         let mut out = ShapingError {
             max_gain_error_db: 0.0,
             max_phase_error_deg: 0.0,
@@ -248,6 +279,38 @@ impl WaveModel {
         }
         Ok(out)
     }
+}
+
+fn check_band(f_lo: f64, f_hi: f64, points: usize) -> Result<(), DelayError> {
+    if !(f_lo.is_finite() && f_lo > 0.0 && f_hi.is_finite() && f_hi > f_lo) || points < 2 {
+        return Err(DelayError::InvalidParameter(format!(
+            "the band must satisfy 0 < f_lo < f_hi with at least 2 points, got [{f_lo}, {f_hi}] Hz and {points} points"
+        )));
+    }
+    Ok(())
+}
+
+/// One frequency of [`WaveModel::response`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct WaveResponse {
+    /// Frequency \[Hz\].
+    pub hz: f64,
+    /// `|G_wv|` \[dB\] (8.25).
+    pub g_wv_db: f64,
+    /// `∠G_wv` \[deg\], wrapped to (-180, 180].
+    pub g_wv_deg: f64,
+    /// `|G_wv G_lpf e^{-τ_in s}|` \[dB\] (8.30).
+    pub plant_db: f64,
+    /// Its phase \[deg\], wrapped.
+    pub plant_deg: f64,
+    /// `|C_wcf|` \[dB\] (8.34).
+    pub wcf_db: f64,
+    /// Its phase \[deg\], wrapped.
+    pub wcf_deg: f64,
+    /// `|C_wcf G_wv|` \[dB\]: an integrator (with the transport delay `x/c0`).
+    pub shaped_db: f64,
+    /// Its phase \[deg\], wrapped.
+    pub shaped_deg: f64,
 }
 
 #[cfg(test)]
@@ -340,6 +403,24 @@ mod tests {
                 "{f}"
             );
         }
+    }
+
+    #[test]
+    fn the_shaped_response_is_an_integrator() {
+        let r = model(2.2, 0.0).response(1.0, 500.0, 200).unwrap();
+        assert_eq!(r.len(), 200);
+        for p in &r {
+            // 1/(jω): -20 log10(2π f) dB, -90°
+            let want = -20.0 * (2.0 * std::f64::consts::PI * p.hz).log10();
+            assert!((p.shaped_db - want).abs() < 1e-9, "{p:?}");
+            assert!((p.shaped_deg + 90.0).abs() < 1e-9, "{p:?}");
+        }
+        // the raw model swings by tens of dB around the integrator (resonances, anti-resonances)
+        let swing = r
+            .iter()
+            .map(|p| p.g_wv_db - p.shaped_db)
+            .fold((f64::MAX, f64::MIN), |(lo, hi), v| (lo.min(v), hi.max(v)));
+        assert!(swing.1 - swing.0 > 30.0, "{swing:?}");
     }
 
     #[test]
