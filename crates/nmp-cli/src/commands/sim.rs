@@ -694,15 +694,7 @@ pub fn run_cases(a: &CasesArgs) -> CliResult {
         let p = problem(&plant, &r, a.ts, None, None)?;
         let fb = feedback(&plant, p.ts, DEFAULT_PHASE_MARGIN_DEG)?;
         let ff = design(Method::Pptc, &p).map_err(ff_err)?;
-        let tr = simulate(
-            &p,
-            &ff,
-            &SimOptions {
-                feedback: Some(&fb),
-                ..Default::default()
-            },
-        )
-        .map_err(ff_err)?;
+        let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb)).map_err(ff_err)?;
         let m = metrics(&p, &tr);
         let umax = ff.u.iter().fold(0.0f64, |x, v| x.max(v.abs()));
         let tol = 1e-9 * umax;

@@ -142,25 +142,18 @@ pub fn run(a: &SweepArgs) -> CliResult {
                 // an infeasible point (mintime with too short a window) is a gap in the curve
                 Err(nmp::ff::FfError::Infeasible(_)) => Ok((m, t, f64::NAN, f64::NAN, t)),
                 Err(e) => Err(format!("{} at {t} s: {e}", m.name())),
-                Ok(ff) => simulate(
-                    &p,
-                    &ff,
-                    &SimOptions {
-                        feedback: Some(&fb),
-                        ..Default::default()
-                    },
-                )
-                .map_err(|e| e.to_string())
-                .map(|tr| {
-                    let x = metrics(&p, &tr);
-                    (
-                        m,
-                        t,
-                        x.max_error_samples,
-                        x.max_error_after_preactuation,
-                        ff.preactuation_time,
-                    )
-                }),
+                Ok(ff) => simulate(&p, &ff, &SimOptions::with_feedback(&fb))
+                    .map_err(|e| e.to_string())
+                    .map(|tr| {
+                        let x = metrics(&p, &tr);
+                        (
+                            m,
+                            t,
+                            x.max_error_samples,
+                            x.max_error_after_preactuation,
+                            ff.preactuation_time,
+                        )
+                    }),
             };
             bar.inc(1);
             out

@@ -169,15 +169,8 @@ pub fn run(a: &TablesArgs) -> CliResult {
             }
             Err(e) => return Err(CliError::input(format!("{}: {e}", method.name()))),
         };
-        let tr = simulate(
-            &p,
-            &ff,
-            &SimOptions {
-                feedback: Some(&fb),
-                ..Default::default()
-            },
-        )
-        .map_err(|e| CliError::input(e.to_string()))?;
+        let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb))
+            .map_err(|e| CliError::input(e.to_string()))?;
         let m = metrics(&p, &tr);
         // PPTC's entry in the dissertation is its error between frames (it is exact at them)
         let ours = if method == Method::Pptc {

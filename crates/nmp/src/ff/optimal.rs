@@ -323,8 +323,6 @@ fn dense_to_csc(m: &DMatrix<f64>) -> CscMatrix<f64> {
     CscMatrix::new(m.nrows(), m.ncols(), colptr, rowval, nzval)
 }
 
-/// Builds and solves the regeneration LP/QP on `frames` frames from `t_from`, with `x̃` at the
-/// start `x_start` and at the end `x_end` (CCF). `None` when infeasible.
 /// [`regenerate_with_margin`] with the bound margin raised (1e-5, 1e-4, 1e-3 relative) until
 /// the solution meets the original bounds within 1e-6 relative on every sample and grid point;
 /// `None` (infeasible) if the solver finds none or no verified one.
@@ -359,6 +357,9 @@ fn regenerate(
     Ok(None)
 }
 
+/// Builds and solves the regeneration LP/QP on `frames` frames from `t_from`, with `x̃` at the
+/// start `x_start` and at the end `x_end` (CCF), the bounds tightened by `margin` (relative).
+/// `None` when infeasible; otherwise the solution and its worst violation of the original bounds.
 #[allow(clippy::too_many_arguments)]
 fn regenerate_with_margin(
     lifted: &LiftedPlant,

@@ -54,6 +54,16 @@ impl Default for SimOptions<'_> {
     }
 }
 
+impl<'a> SimOptions<'a> {
+    /// The default options with `fb` closing the 2-DOF loop.
+    pub fn with_feedback(fb: &'a PidDesign) -> Self {
+        SimOptions {
+            feedback: Some(fb),
+            ..Default::default()
+        }
+    }
+}
+
 /// A simulated run.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Trace {
