@@ -144,15 +144,7 @@ fn wrong_error_makes_the_feedback_track() {
     let fb = design_pid(&plant, 400e-6, DEFAULT_PHASE_MARGIN_DEG).unwrap();
     let right = metrics(
         &p,
-        &simulate(
-            &p,
-            &ff,
-            &SimOptions {
-                feedback: Some(&fb),
-                ..Default::default()
-            },
-        )
-        .unwrap(),
+        &simulate(&p, &ff, &SimOptions::with_feedback(&fb)).unwrap(),
     );
     let wrong = metrics(
         &p,
@@ -200,15 +192,7 @@ fn run_with(spec: &str, method: Method, pre: Option<f64>) -> (Metrics, Feedforwa
     let p = Problem::new(&plant, &r, 400e-6, pre).unwrap();
     let ff = design(method, &p).unwrap();
     let fb = design_pid(&plant, 400e-6, DEFAULT_PHASE_MARGIN_DEG).unwrap();
-    let tr = simulate(
-        &p,
-        &ff,
-        &SimOptions {
-            feedback: Some(&fb),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb)).unwrap();
     (metrics(&p, &tr), ff)
 }
 
@@ -314,15 +298,7 @@ fn run_constrained(
     p.objective = obj;
     let ff = design(method, &p)?;
     let fb = design_pid(plant, 400e-6, DEFAULT_PHASE_MARGIN_DEG).unwrap();
-    let tr = simulate(
-        &p,
-        &ff,
-        &SimOptions {
-            feedback: Some(&fb),
-            ..Default::default()
-        },
-    )
-    .unwrap();
+    let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb)).unwrap();
     Ok((metrics(&p, &tr), ff, tr, p))
 }
 
@@ -534,6 +510,12 @@ fn a_16th_order_plant_is_refused_by_the_ccf_route_and_kept_conditioned_by_the_mo
             ccf_condition,
         } => {
             assert!(error > 1e-8 * height, "{error} vs {height}");
+            // the README's figure: 8.1e-4 of the move
+            assert!(
+                (error / height - 8.1e-4).abs() < 0.05e-4,
+                "{}",
+                error / height
+            );
             assert!(ccf_condition.is_none());
         }
         e => panic!("{e}"),
@@ -544,4 +526,27 @@ fn a_16th_order_plant_is_refused_by_the_ccf_route_and_kept_conditioned_by_the_mo
         design(Method::PptcModal, &p15),
         Err(FfError::Traj(_))
     ));
+}
+
+#[test]
+fn pptc_modal_on_ch6_is_refused_with_its_measured_frame_miss() {
+    let plant = from_spec("ch6").unwrap();
+    let r = default_step();
+    let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+    match design(Method::PptcModal, &p).unwrap_err() {
+        FfError::InexactModalFrames {
+            error,
+            height,
+            ccf_condition,
+        } => {
+            // the README's figure: 7.0e-8 of the move; the CCF lift is solvable there
+            assert!(
+                (error / height - 7.0e-8).abs() < 0.05e-8,
+                "{}",
+                error / height
+            );
+            assert!(ccf_condition.is_some_and(|c| c.is_finite()));
+        }
+        e => panic!("{e}"),
+    }
 }
