@@ -1,12 +1,48 @@
 //! # nmp-rt — allocation-free runtime blocks for controllers
 //!
 //! `#![no_std]` blocks that run on a controller and inside the `nmp` simulator alike, so that
-//! what is simulated is what runs. This first release carries the second-order section
-//! (biquad, transposed direct form II); playback, PID, delay lines and the predictor blocks
-//! follow.
+//! what is simulated is what runs: the second-order section (biquad, transposed direct form
+//! II), delay lines with fractional (Lagrange) read-out ([`delay`]), the damped wave model and
+//! the wave cancellation filter of Chapter 8 ([`wave`]) and the modified Smith predictor of
+//! Chapter 7 ([`smith`]). Every block keeps its state inline (const-generic capacities): a step
+//! allocates nothing.
 
 #![no_std]
 #![forbid(unsafe_code)]
+
+pub mod delay;
+pub mod smith;
+pub mod wave;
+
+pub use delay::{DelayLine, FractionalDelay};
+pub use smith::SmithPredictor;
+pub use wave::{Chamber, WaveCancellation, WaveChamber};
+
+/// Why a block could not be built.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RtError {
+    /// A parameter out of range (the message says which).
+    InvalidParameter(&'static str),
+    /// A delay needs a longer line than the block's capacity.
+    CapacityExceeded {
+        /// Samples the delay needs.
+        needed: usize,
+        /// Samples the line holds.
+        capacity: usize,
+    },
+}
+
+impl core::fmt::Display for RtError {
+    fn fmt(&self, f: &mut core::fmt::Formatter<'_>) -> core::fmt::Result {
+        match self {
+            RtError::InvalidParameter(m) => f.write_str(m),
+            RtError::CapacityExceeded { needed, capacity } => write!(
+                f,
+                "a delay needs {needed} samples of line but the block holds {capacity}"
+            ),
+        }
+    }
+}
 
 /// A second-order IIR section `(b0 + b1 z⁻¹ + b2 z⁻²) / (1 + a1 z⁻¹ + a2 z⁻²)` in transposed
 /// direct form II: two states, five multiplies, no allocation.
