@@ -112,7 +112,10 @@ impl FractionalDelay {
     /// `None` if the delay is negative or not finite, or the order is even or out of range.
     /// An integer delay gives the single tap `1` (exact).
     pub fn lagrange(delay: f64, order: usize) -> Option<Self> {
-        if !(delay.is_finite() && delay >= 0.0) || order == 0 || order > MAX_ORDER || order % 2 == 0
+        if !(delay.is_finite() && delay >= 0.0)
+            || order == 0
+            || order > MAX_ORDER
+            || order.is_multiple_of(2)
         {
             return None;
         }
