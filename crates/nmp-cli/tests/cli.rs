@@ -530,6 +530,16 @@ fn wave_reports_modes_and_the_filter_error() {
     assert_eq!(r.len(), 50);
     assert!((r[0]["hz"].as_f64().unwrap() - 1.0).abs() < 1e-12);
     assert!((r[0]["shaped_deg"].as_f64().unwrap() + 90.0).abs() < 1e-6);
+    // the discrete-time loop: three modes attenuated, traces on request
+    let a = v["mode_attenuation_db"].as_array().unwrap();
+    assert_eq!(a.len(), 3);
+    assert!(a.iter().all(|x| x.as_f64().unwrap() >= 20.0), "{a:?}");
+    assert!(v["step_response"].is_null());
+    let v = json(&["wave", "--traces", "--crossover", "0.5", "--json"]);
+    assert!((v["pressure_loop"]["crossover_hz"].as_f64().unwrap() - 0.5).abs() < 1e-12);
+    assert_eq!(v["step_response"].as_array().unwrap().len(), 2000);
+    assert_eq!(v["error_spectrum"].as_array().unwrap().len(), 500);
+    assert!(assert_bad_input(&["wave", "--crossover", "400"]).contains("crossover"));
 }
 
 #[test]

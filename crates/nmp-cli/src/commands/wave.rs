@@ -1,10 +1,11 @@
 //! `nmp wave`: the damped acoustic wave model of a chamber and its wave cancellation filter
-//! (Chapter 8, (8.25)-(8.34)), in the frequency domain.
+//! (Chapter 8, (8.25)-(8.34)): frequency responses, and the discrete-time pressure loop of
+//! Fig. 8.15 with and without the filter (mode attenuation, step responses of Fig. 8.16).
 
 use crate::error::{CliError, CliResult};
 use crate::output::print_json;
 use clap::Args;
-use nmp::delay::wave::{WaveModel, WaveParams};
+use nmp::delay::wave::{LoopOptions, WaveModel, WaveParams};
 use serde_json::json;
 
 /// Arguments of `nmp wave`.
@@ -31,6 +32,14 @@ pub struct WaveArgs {
     /// Frequencies of the response (1-500 Hz, log-spaced) in the JSON `response` (0: none).
     #[arg(long, default_value_t = 0)]
     pub points: usize,
+    /// PI crossover of the pressure loop \[Hz\] (default: the highest that keeps 6 dB gain
+    /// margin without the filter).
+    #[arg(long)]
+    pub crossover: Option<f64>,
+    /// Include the step responses (decimated to 1 ms) and the error spectrum (1-500 Hz) in
+    /// the JSON (`step_response`, `error_spectrum`).
+    #[arg(long)]
+    pub traces: bool,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -50,7 +59,27 @@ pub fn run(a: &WaveArgs) -> CliResult {
     let shaping = m
         .shaping_error(1.0, 500.0, 4000)
         .map_err(|e| CliError::input(e.to_string()))?;
+    let lp = m
+        .pressure_loop(&LoopOptions {
+            crossover_hz: a.crossover,
+            ..LoopOptions::default()
+        })
+        .map_err(|e| CliError::input(e.to_string()))?;
+    let attenuation: Vec<f64> = lp.modes.iter().map(|md| md.attenuation_db).collect();
     if a.json {
+        let (step_response, error_spectrum) = if a.traces {
+            let every = ((1e-3 / lp.options.ts).round() as usize).max(1);
+            let rows: Vec<_> = (0..lp.t.len())
+                .step_by(every)
+                .map(|k| {
+                    json!({"t": lp.t[k], "reference": lp.reference[k],
+                        "with_wcf": lp.with_wcf[k], "without_wcf": lp.without_wcf[k]})
+                })
+                .collect();
+            (json!(rows), json!(lp.spectrum))
+        } else {
+            (json!(null), json!(null))
+        };
         let response = match a.points {
             0 => Vec::new(),
             n => m
@@ -66,6 +95,16 @@ pub fn run(a: &WaveArgs) -> CliResult {
             "wcf_max_phase_error_deg": shaping.max_phase_error_deg,
             "wcf_target": "exp(-s x/c0)/s",
             "transport_delay_s": m.transport_delay(),
+            "mode_attenuation_db": attenuation,
+            "pressure_loop": {
+                "crossover_hz": lp.crossover_hz,
+                "pi_gain": lp.pi_gain,
+                "without_wcf_gain_margin_db": lp.without_wcf_gain_margin_db,
+                "modes": lp.modes,
+                "options": lp.options,
+            },
+            "step_response": step_response,
+            "error_spectrum": error_spectrum,
         }));
     }
     println!(
@@ -91,5 +130,21 @@ pub fn run(a: &WaveArgs) -> CliResult {
         shaping.max_phase_error_deg,
         m.transport_delay() * 1e3
     );
+    println!(
+        "pressure loop (Fig. 8.15, {} kHz, PI crossover {:.2} Hz, gain margin without the filter {:.1} dB): error spectrum at the modes",
+        1e-3 / lp.options.ts,
+        lp.crossover_hz,
+        lp.without_wcf_gain_margin_db
+    );
+    println!(
+        "{:>6} {:>10} {:>16} {:>16} {:>16}",
+        "mode", "f [Hz]", "no WCF [dB Pa]", "WCF [dB Pa]", "attenuation [dB]"
+    );
+    for md in &lp.modes {
+        println!(
+            "{:>6} {:>10.2} {:>16.1} {:>16.1} {:>16.1}",
+            md.mode, md.hz, md.without_wcf_db, md.with_wcf_db, md.attenuation_db
+        );
+    }
     Ok(())
 }

@@ -281,6 +281,312 @@ impl WaveModel {
     }
 }
 
+/// Capacity of the runtime delay lines used by [`WaveModel::pressure_loop`] \[samples\].
+pub const LOOP_LINE_CAPACITY: usize = 4096;
+
+/// Options of the discrete-time pressure loop of Fig. 8.15.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LoopOptions {
+    /// Sampling period of controller and simulated plant \[s\].
+    pub ts: f64,
+    /// Length of the run \[s\].
+    pub duration: f64,
+    /// Height of the pressure step \[Pa\].
+    pub step_pa: f64,
+    /// Pole `α` of the first-order reference `r = step (1 - e^{-αt})` \[rad/s\].
+    pub alpha: f64,
+    /// PI crossover \[Hz\]; `None`: the highest at which the loop without the filter keeps
+    /// 6 dB of gain margin at every phase crossover.
+    pub crossover_hz: Option<f64>,
+}
+
+impl Default for LoopOptions {
+    /// 10 kHz, 2 s, a 10 kPa step with `α = 2π · 50 rad/s`, automatic crossover.
+    fn default() -> Self {
+        Self {
+            ts: 1e-4,
+            duration: 2.0,
+            step_pa: 1e4,
+            alpha: 2.0 * std::f64::consts::PI * 50.0,
+            crossover_hz: None,
+        }
+    }
+}
+
+/// One mode's peak in the spectrum of the pressure error, with and without the filter.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ModeAttenuation {
+    /// Mode number `k` (frequency `k c0/(2L)`).
+    pub mode: usize,
+    /// Frequency of the mode \[Hz\].
+    pub hz: f64,
+    /// Peak of `|E(f)|` within ±10 % of the mode, loop without the filter \[dB re 1 Pa\].
+    pub without_wcf_db: f64,
+    /// The same with the filter \[dB re 1 Pa\].
+    pub with_wcf_db: f64,
+    /// `without - with` \[dB\].
+    pub attenuation_db: f64,
+}
+
+/// One frequency of the pressure-error spectrum.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct SpectrumPoint {
+    /// Frequency \[Hz\].
+    pub hz: f64,
+    /// `|E(f)|` without the filter \[dB re 1 Pa\].
+    pub without_wcf_db: f64,
+    /// `|E(f)|` with the filter \[dB re 1 Pa\].
+    pub with_wcf_db: f64,
+}
+
+/// The step responses of Fig. 8.16 and what the filter does to the modes.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PressureLoop {
+    /// The options used.
+    pub options: LoopOptions,
+    /// PI crossover used \[Hz\].
+    pub crossover_hz: f64,
+    /// The PI `k (s + ω_c/4)/s`: gain `k` \[1/s\].
+    pub pi_gain: f64,
+    /// Smallest gain margin over all phase crossovers of the loop without the filter \[dB\].
+    pub without_wcf_gain_margin_db: f64,
+    /// The first three modes.
+    pub modes: Vec<ModeAttenuation>,
+    /// Sample times \[s\].
+    pub t: Vec<f64>,
+    /// Reference \[Pa\].
+    pub reference: Vec<f64>,
+    /// Pressure with the filter \[Pa\].
+    pub with_wcf: Vec<f64>,
+    /// Pressure without the filter \[Pa\].
+    pub without_wcf: Vec<f64>,
+    /// Spectrum of the pressure error, 1 Hz steps up to 500 Hz (Fig. 8.16(c)).
+    pub spectrum: Vec<SpectrumPoint>,
+}
+
+impl WaveModel {
+    fn chamber(&self) -> nmp_rt::Chamber {
+        nmp_rt::Chamber {
+            c0: self.params.c0,
+            length: self.params.length,
+            position: self.position,
+            k1: self.params.k1,
+            k2: self.params.k2,
+        }
+    }
+
+    /// The pressure loop of Fig. 8.15 in discrete time: PI feedback `k (s + ω_c/4)/s` (Tustin),
+    /// the nominal feedforward `s · r` (the nominal model is `1/s`), optionally the wave
+    /// cancellation filter (8.34), the valve (8.29) (ZOH sections and an input delay line) and
+    /// the wave model (8.25), both of the latter as `nmp-rt` blocks with fractional delay
+    /// lines ([`nmp_rt::WaveChamber`] with 5th-order, [`nmp_rt::WaveCancellation`] with
+    /// 3rd-order Lagrange read-out, so the filter is not a bit-exact inverse of the simulated
+    /// plant). The same PI runs with and without the filter; its crossover is chosen so that
+    /// the loop without the filter stays stable with 6 dB of gain margin at every phase
+    /// crossover (checked by the Nyquist criterion with the exact delays), which is what
+    /// limits the bandwidth without the filter (Section 8.5).
+    ///
+    /// The mode attenuation compares the peaks of the Hann-windowed spectrum of the pressure
+    /// error `r - P` near each mode `k c0/(2L)` (Fig. 8.16(c)).
+    pub fn pressure_loop(&self, opts: &LoopOptions) -> Result<PressureLoop, DelayError> {
+        let bad = |m: String| Err(DelayError::InvalidParameter(m));
+        if !(opts.ts.is_finite() && opts.ts > 0.0 && opts.ts <= 1e-3) {
+            return bad(format!(
+                "loop sampling period must lie in (0, 1 ms] to resolve the waves, got {} s",
+                opts.ts
+            ));
+        }
+        if !(opts.duration.is_finite() && opts.duration >= 0.2 && opts.duration <= 60.0) {
+            return bad(format!(
+                "loop duration must lie in [0.2, 60] s, got {} s",
+                opts.duration
+            ));
+        }
+        if !(opts.step_pa.is_finite() && opts.step_pa != 0.0) {
+            return bad(format!(
+                "pressure step must be finite and non-zero, got {}",
+                opts.step_pa
+            ));
+        }
+        if !(opts.alpha.is_finite() && opts.alpha > 0.0) {
+            return bad(format!(
+                "reference pole α must be positive, got {} rad/s",
+                opts.alpha
+            ));
+        }
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let pi = |wc: f64, s: Complex64| (s + wc / 4.0) / s * wc;
+        let w_lo = two_pi * 1e-3;
+        let w_hi = two_pi * 5000.0;
+        let worst_gm = |wc: f64| -> Result<Option<f64>, DelayError> {
+            let l0 = |w: f64| {
+                let s = Complex64::new(0.0, w);
+                pi(wc, s) * self.plant(s)
+            };
+            let l1 = |w: f64| {
+                let s = Complex64::new(0.0, w);
+                pi(wc, s) * (-s * self.transport_delay()).exp() / s * self.valve(s)
+            };
+            if !crate::lti::nyquist_stable(&l0, 2, w_lo, w_hi)?
+                || !crate::lti::nyquist_stable(&l1, 2, w_lo, w_hi)?
+            {
+                return Ok(None);
+            }
+            let crossings = crate::lti::phase_crossings(&l0, w_lo, w_hi, 20_000);
+            Ok(Some(
+                crossings
+                    .iter()
+                    .map(|&(_, g)| -20.0 * g.log10())
+                    .fold(f64::INFINITY, f64::min),
+            ))
+        };
+        let (wc, gm) = match opts.crossover_hz {
+            Some(f) => {
+                if !(f.is_finite() && f > 0.0 && f < 0.1 / opts.ts) {
+                    return bad(format!(
+                        "PI crossover must lie in (0, {}) Hz, got {f}",
+                        0.1 / opts.ts
+                    ));
+                }
+                let gm = worst_gm(two_pi * f)?.ok_or_else(|| {
+                    DelayError::InvalidParameter(format!(
+                        "the pressure loop with a {f} Hz PI crossover is unstable"
+                    ))
+                })?;
+                (two_pi * f, gm)
+            }
+            None => {
+                let mut best = None;
+                for f in crate::lti::logspace(0.1, 20.0, 60) {
+                    match worst_gm(two_pi * f)? {
+                        Some(gm) if gm >= 6.0 => best = Some((two_pi * f, gm)),
+                        _ => break,
+                    }
+                }
+                best.ok_or_else(|| {
+                    DelayError::InvalidParameter(
+                        "no PI crossover above 0.1 Hz keeps 6 dB gain margin without the filter"
+                            .into(),
+                    )
+                })?
+            }
+        };
+        let ts = opts.ts;
+        let pi_tf = crate::lti::Tf::from_descending(&[wc, wc * wc / 4.0], &[1.0, 0.0])?;
+        let pi_sections = super::tustin_biquads(&pi_tf, ts)?;
+        let valve_sections = super::zoh_biquads(
+            &super::valve_lowpass(self.params.valve_zeta, self.params.valve_hz)?,
+            ts,
+        )?;
+        let delay = nmp_rt::FractionalDelay::lagrange(self.params.input_delay / ts, 3)
+            .ok_or(DelayError::InvalidDelay(self.params.input_delay))?;
+        if delay.reach() >= LOOP_LINE_CAPACITY {
+            return Err(DelayError::InvalidParameter(format!(
+                "valve delay of {} s needs more than {LOOP_LINE_CAPACITY} samples at {ts} s",
+                self.params.input_delay
+            )));
+        }
+        let n = (opts.duration / ts).round() as usize;
+        let run = |with_wcf: bool| -> Result<Vec<f64>, DelayError> {
+            let mut c = pi_sections.clone();
+            let mut valve = valve_sections.clone();
+            let mut line = Box::new(nmp_rt::DelayLine::<LOOP_LINE_CAPACITY>::new());
+            let mut plant = Box::new(nmp_rt::WaveChamber::<LOOP_LINE_CAPACITY>::new(
+                self.chamber(),
+                ts,
+                5,
+            )?);
+            let mut wcf = Box::new(nmp_rt::WaveCancellation::<LOOP_LINE_CAPACITY>::new(
+                self.chamber(),
+                ts,
+                3,
+            )?);
+            let mut p = 0.0;
+            let mut out = Vec::with_capacity(n);
+            for k in 0..n {
+                let t = k as f64 * ts;
+                let r = opts.step_pa * (1.0 - (-opts.alpha * t).exp());
+                let ff = opts.step_pa * opts.alpha * (-opts.alpha * t).exp();
+                out.push(p);
+                let u = nmp_rt::cascade_step(&mut c, r - p) + ff;
+                let v = if with_wcf { wcf.step(u) } else { u };
+                line.push(nmp_rt::cascade_step(&mut valve, v));
+                p = plant.step(line.read(&delay));
+            }
+            Ok(out)
+        };
+        let with_wcf = run(true)?;
+        let without_wcf = run(false)?;
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * ts).collect();
+        let reference: Vec<f64> = t
+            .iter()
+            .map(|&t| opts.step_pa * (1.0 - (-opts.alpha * t).exp()))
+            .collect();
+        let err = |p: &[f64]| -> Vec<f64> { reference.iter().zip(p).map(|(r, p)| r - p).collect() };
+        let (e1, e0) = (err(&with_wcf), err(&without_wcf));
+        let db = |e: &[f64], f: f64| 20.0 * hann_dft(e, f, ts).log10();
+        let modes = self
+            .modes(3)
+            .iter()
+            .enumerate()
+            .map(|(i, m)| {
+                let peak = |e: &[f64]| {
+                    (0..=100)
+                        .map(|j| db(e, m.damped_hz * (0.9 + 0.2 * j as f64 / 100.0)))
+                        .fold(f64::NEG_INFINITY, f64::max)
+                };
+                let (a, b) = (peak(&e0), peak(&e1));
+                ModeAttenuation {
+                    mode: i + 1,
+                    hz: m.damped_hz,
+                    without_wcf_db: a,
+                    with_wcf_db: b,
+                    attenuation_db: a - b,
+                }
+            })
+            .collect();
+        let spectrum = (1..=500)
+            .map(|f| SpectrumPoint {
+                hz: f as f64,
+                without_wcf_db: db(&e0, f as f64),
+                with_wcf_db: db(&e1, f as f64),
+            })
+            .collect();
+        Ok(PressureLoop {
+            options: *opts,
+            crossover_hz: wc / two_pi,
+            pi_gain: wc,
+            without_wcf_gain_margin_db: gm,
+            modes,
+            t,
+            reference,
+            with_wcf,
+            without_wcf,
+            spectrum,
+        })
+    }
+}
+
+/// `|Σ e_n w_n e^{-j2πf n T}|` with the Hann window `w_n`, scaled by `2/Σ w_n` (a sinusoid of
+/// amplitude `A` reads `A`).
+fn hann_dft(e: &[f64], f: f64, ts: f64) -> f64 {
+    let n = e.len();
+    let step = Complex64::from_polar(1.0, -2.0 * std::f64::consts::PI * f * ts);
+    let mut rot = Complex64::new(1.0, 0.0);
+    let mut acc = Complex64::new(0.0, 0.0);
+    let mut wsum = 0.0;
+    for (k, v) in e.iter().enumerate() {
+        let w = 0.5 - 0.5 * (2.0 * std::f64::consts::PI * k as f64 / (n - 1).max(1) as f64).cos();
+        acc += rot * (v * w);
+        wsum += w;
+        rot *= step;
+        if k % 1024 == 1023 {
+            rot /= rot.norm();
+        }
+    }
+    2.0 * acc.norm() / wsum.max(f64::MIN_POSITIVE)
+}
+
 fn check_band(f_lo: f64, f_hi: f64, points: usize) -> Result<(), DelayError> {
     if !(f_lo.is_finite() && f_lo > 0.0 && f_hi.is_finite() && f_hi > f_lo) || points < 2 {
         return Err(DelayError::InvalidParameter(format!(
@@ -435,5 +741,36 @@ mod tests {
                 .shaping_error(5.0, 1.0, 10)
                 .is_err()
         );
+    }
+
+    #[test]
+    fn wcf_attenuates_the_first_three_modes_by_20_db() {
+        for l in [1.2, 2.2] {
+            for x in [0.0, 0.1 * l, l] {
+                let r = model(l, x).pressure_loop(&LoopOptions::default()).unwrap();
+                for m in &r.modes {
+                    assert!(m.attenuation_db >= 20.0, "L {l} x {x}: {m:?}");
+                }
+                assert!(r.without_wcf_gain_margin_db >= 6.0);
+                // both loops settle on the step
+                let last = |p: &[f64]| p[p.len() - 1];
+                assert!(
+                    (last(&r.with_wcf) - 1e4).abs() < 50.0,
+                    "{}",
+                    last(&r.with_wcf)
+                );
+                assert!((last(&r.without_wcf) - 1e4).abs() < 50.0);
+            }
+        }
+    }
+
+    #[test]
+    fn hann_dft_reads_a_sinusoid_amplitude() {
+        let ts = 1e-4;
+        let e: Vec<f64> = (0..20000)
+            .map(|k| 3.0 * (2.0 * std::f64::consts::PI * 78.0 * k as f64 * ts).sin())
+            .collect();
+        assert!((hann_dft(&e, 78.0, ts) - 3.0).abs() < 1e-3);
+        assert!(hann_dft(&e, 150.0, ts) < 1e-3);
     }
 }

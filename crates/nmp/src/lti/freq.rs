@@ -170,6 +170,95 @@ pub fn margins(l: &impl FrequencyResponse, w_lo: f64, w_hi: f64, points: usize) 
     }
 }
 
+/// Every crossing of the negative real axis by `L(jω)` on `[w_lo, w_hi]`: `(ω, |L(jω)|)`.
+///
+/// [`Margins`] keeps one gain margin; a loop with several phase crossovers (resonances, delays)
+/// is only safe if every crossing lies inside the unit circle, which this list shows.
+pub fn phase_crossings(
+    l: &impl FrequencyResponse,
+    w_lo: f64,
+    w_hi: f64,
+    points: usize,
+) -> Vec<(f64, f64)> {
+    let grid = logspace(w_lo, w_hi, points.max(2));
+    let vals: Vec<Complex64> = grid.iter().map(|&w| l.response(w)).collect();
+    let mut out = Vec::new();
+    for k in 0..grid.len() - 1 {
+        let (a, b) = (vals[k], vals[k + 1]);
+        if (a.im > 0.0) != (b.im > 0.0) && a.re < 0.0 && b.re < 0.0 {
+            let w = bisect(grid[k], grid[k + 1], |w| l.response(w).im);
+            out.push((w, l.response(w).norm()));
+        }
+    }
+    out
+}
+
+/// The Nyquist criterion for a loop `L` whose only open-loop poles in the closed right
+/// half-plane are `origin_poles` poles at `s = 0` (integrators; delays allowed anywhere):
+/// `Ok(true)` if the closed loop `1/(1+L)` is stable.
+///
+/// Along the indented imaginary axis the argument of `1 + L(jω)` must rise by
+/// `origin_poles · 90°` from `ω → 0⁺` (where `1 + L ≈ L ≈ K/(jω)^m`) to the frequency where
+/// `|L|` has fallen below one half for good: the winding number is zero. The argument is
+/// followed on a grid refined until successive samples differ by less than 10°, so the fast
+/// phase rotation of a delay is not missed. `w_lo` must lie where the integrators dominate and
+/// `w_hi` where `|L| < 1/2`; an `Err` names what was wrong.
+pub fn nyquist_stable(
+    l: &impl FrequencyResponse,
+    origin_poles: usize,
+    w_lo: f64,
+    w_hi: f64,
+) -> Result<bool, super::LtiError> {
+    if !(w_lo > 0.0 && w_hi > w_lo && w_hi.is_finite()) {
+        return Err(super::LtiError::InvalidArgument(format!(
+            "Nyquist band must satisfy 0 < w_lo < w_hi, got [{w_lo}, {w_hi}] rad/s"
+        )));
+    }
+    if l.response(w_hi).norm() >= 0.5 {
+        return Err(super::LtiError::InvalidArgument(format!(
+            "|L| is still {:.3} at the top of the Nyquist band ({w_hi:.4e} rad/s)",
+            l.response(w_hi).norm()
+        )));
+    }
+    let f = |w: f64| Complex64::new(1.0, 0.0) + l.response(w);
+    // the argument at the start, taken on the branch nearest the integrators' -m·90°
+    let target = -(origin_poles as f64) * std::f64::consts::FRAC_PI_2;
+    let mut arg = f(w_lo).arg();
+    arg += (((target - arg) / std::f64::consts::TAU).round()) * std::f64::consts::TAU;
+    let start = arg;
+    let mut w = w_lo;
+    let mut prev = f(w_lo).arg();
+    let max_step = 10f64.to_radians();
+    let mut ratio: f64 = 1.01;
+    let mut evaluations = 0usize;
+    while w < w_hi {
+        let next = (w * ratio).min(w_hi);
+        let v = f(next).arg();
+        let mut d = v - prev;
+        d -= (d / std::f64::consts::TAU).round() * std::f64::consts::TAU;
+        evaluations += 1;
+        if evaluations > 50_000_000 {
+            return Err(super::LtiError::InvalidArgument(
+                "Nyquist argument could not be followed (too fast a phase rotation)".into(),
+            ));
+        }
+        if d.abs() > max_step && ratio > 1.0 + 1e-9 {
+            ratio = 1.0 + (ratio - 1.0) / 4.0;
+            continue;
+        }
+        arg += d;
+        prev = v;
+        w = next;
+        if d.abs() < max_step / 4.0 {
+            ratio = (1.0 + (ratio - 1.0) * 2.0).min(1.05);
+        }
+    }
+    let rise = arg - start;
+    let winding =
+        (rise - (origin_poles as f64) * std::f64::consts::FRAC_PI_2) / std::f64::consts::TAU;
+    Ok(winding.abs() < 0.25)
+}
+
 /// Closed-loop bandwidths of a complementary sensitivity `T`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Bandwidth {
@@ -256,5 +345,38 @@ mod tests {
         let t2 = Tf::from_descending(&[wn * wn], &[1.0, 2.0 * 0.5 * wn, wn * wn]).unwrap();
         let b2 = bandwidth(&t2, 1e-3, 1e4, 2000);
         assert!((b2.minus_90deg_rad_s.unwrap() - wn).abs() < 1e-9);
+    }
+
+    #[test]
+    fn nyquist_with_delay() {
+        // L = k e^{-τs}/s: stable iff k τ < π/2
+        let tau = 0.01;
+        for (k, want) in [(100.0, true), (150.0, true), (160.0, false), (400.0, false)] {
+            let l = move |w: f64| {
+                Complex64::new(k, 0.0) / Complex64::new(0.0, w)
+                    * Complex64::from_polar(1.0, -w * tau)
+            };
+            // |L| falls below 1/2 at ω = 2k
+            let got = nyquist_stable(&l, 1, 1e-3, 4.0 * k).unwrap();
+            assert_eq!(got, want, "k {k}");
+        }
+        // PI on an integrator with delay: L = k (s + wi) e^{-τs}/s², the example whose phase at
+        // crossover (-215°) a wrapped margin reads as +35°
+        let wc = 2.0 * std::f64::consts::PI * 38.0;
+        let l = move |w: f64| {
+            let s = Complex64::new(0.0, w);
+            (s + 0.5 * wc) * (0.5 * wc) / (s * s) * (-s * 0.01).exp()
+        };
+        assert!(!nyquist_stable(&l, 2, 1e-2, 1e5).unwrap());
+        let l2 = move |w: f64| {
+            let s = Complex64::new(0.0, w);
+            (s + 5.0) * 20.0 / (s * s) * (-s * 0.01).exp()
+        };
+        assert!(nyquist_stable(&l2, 2, 1e-2, 1e4).unwrap());
+        // the stable one crosses the negative real axis inside the unit circle only
+        let crossings = phase_crossings(&l2, 1e-2, 1e4, 4000);
+        assert!(!crossings.is_empty());
+        assert!(crossings.iter().all(|&(_, g)| g < 0.5), "{crossings:?}");
+        assert!(nyquist_stable(&l2, 2, 1e-2, 10.0).is_err());
     }
 }

@@ -24,7 +24,10 @@ pub mod zpk;
 pub use c2d::{
     DiscreteZero, ZeroKind, c2d_zoh, c2d_zoh_zpk, classify_discrete_zeros, euler_frobenius, tustin,
 };
-pub use freq::{Bandwidth, FrequencyResponse, Margins, bandwidth, logspace, margins};
+pub use freq::{
+    Bandwidth, FrequencyResponse, Margins, bandwidth, logspace, margins, nyquist_stable,
+    phase_crossings,
+};
 pub use sim::ZohSimulator;
 pub use ss::Ss;
 pub use tf::Tf;
