@@ -68,6 +68,11 @@ impl Biquad {
         }
     }
 
+    /// The coefficients `[b0, b1, b2, a1, a2]`.
+    pub const fn coefficients(&self) -> [f64; 5] {
+        [self.b[0], self.b[1], self.b[2], self.a[0], self.a[1]]
+    }
+
     /// One sample in, one sample out.
     #[inline]
     pub fn step(&mut self, x: f64) -> f64 {

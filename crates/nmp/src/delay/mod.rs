@@ -1,10 +1,12 @@
-//! Delays: rational approximations of `e^{-τs}` (1.6)-(1.11), and the damped acoustic wave
-//! model with its wave cancellation filter (Chapter 8, [`wave`]).
+//! Delays: rational approximations of `e^{-τs}` (1.6)-(1.11), the Smith and modified Smith
+//! predictors (Chapter 7, [`smith`]), and the damped acoustic wave model with its wave
+//! cancellation filter (Chapter 8, [`wave`]).
 //!
 //! Exact delays in frequency-domain analysis need no approximation: see
 //! [`crate::lti::FrequencyResponse::with_delay`].
 
 pub mod approx;
+pub mod smith;
 pub mod wave;
 
 pub use approx::{kautz, laguerre, pade, series_coefficients};

@@ -1,0 +1,656 @@
+//! The Smith predictor (Fig. 7.5) and the modified Smith predictor for integrating plants
+//! (Fig. 7.6), with loop analysis on the exact delays.
+//!
+//! # Structure
+//!
+//! The plant is `P(s) e^{-τs}`; the controller `C(s)` acts on `r - y - p`, where the predictor
+//! signal `p` is computed from the plant input `u`:
+//!
+//! ```text
+//! p = K · HPF_ε(s) · P_n(s) · (1 - e^{-τ_n s}) u,        HPF_ε(s) = s/(s + ε).
+//! ```
+//!
+//! With `K = 1` and no high-pass filter this is the Smith predictor: for `P_n = P`, `τ_n = τ`
+//! the closed loop is `C P e^{-τs}/(1 + C P)` (7.2), the delay has left the characteristic
+//! equation. In general the closed loop is
+//!
+//! ```text
+//! y/r = C P e^{-τs} / (1 + C G_a),      G_a = K HPF_ε P_n (1 - e^{-τ_n s}) + P e^{-τs},
+//! ```
+//!
+//! so `L_a = C G_a` is the loop the controller sees (broken at its output), and
+//! `L_p = C P e^{-τs} / (1 + C K HPF_ε P_n (1 - e^{-τ_n s}))` the loop broken at the plant
+//! input. The margins reported are those of `L_a` (the loop the controller is designed on, as
+//! in Fig. 7.7); those of `L_p` are reported beside them. Stability is decided by the Nyquist
+//! criterion on `L_a` ([`crate::lti::nyquist_stable`]), whose only open-loop poles in the
+//! closed right half-plane are the integrators at the origin (`ε > 0`).
+//!
+//! # Why the high-pass filter removes the offset
+//!
+//! Let `P = P_n = g/s` (the pressure plant: an integrator) and let a constant disturbance
+//! `d0` enter at the plant input. From `y = P e^{-τs}(u + d)` and `u = -C (y + p)`,
+//!
+//! ```text
+//! y = P e^{-τs} M d / (M + C P e^{-τs}),      M = 1 + C K HPF_ε P_n (1 - e^{-τ_n s}).
+//! ```
+//!
+//! For the Smith predictor (`HPF = 1`), `P_n (1 - e^{-τ_n s}) = g (1 - e^{-τ_n s})/s → g τ_n`
+//! as `s → 0`: the predictor has a finite static gain. With a PI (`C ≈ k_i/s`), `M ≈ k_i K g
+//! τ_n/s` and `C P ≈ k_i g/s²`, and the final value of the step response is
+//! `lim s·y(s) = K g τ_n d0`: a steady offset proportional to the delay, whatever the
+//! controller's integral gain. The integrator inside `P_n` turns the delay difference into a
+//! constant the loop cannot tell from a real output. With the high-pass filter,
+//! `HPF_ε P_n (1 - e^{-τ_n s}) = g (1 - e^{-τ_n s})/(s + ε) → 0`, so `M → 1` and
+//! `lim s·y(s) = lim s P d0/(s (1 + C P)) = 0`: the offset vanishes. [`disturbance_offset`]
+//! measures both in discrete time with the runtime blocks.
+
+use super::DelayError;
+use crate::lti::freq::{Margins, bandwidth, margins};
+use crate::lti::{Tf, logspace, nyquist_stable};
+use num_complex::Complex64;
+use serde::Serialize;
+
+const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
+
+/// The linearised pressure plant of one chamber: pressure-rate command in, pressure out.
+///
+/// With the nonlinearity compensated (the mass-flow reference (7.8) through the inverse valve
+/// model), a chamber is the integrator `1/s` behind the valve: its input delay and the
+/// low-pass of (8.29).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PressurePlant {
+    /// Valve input delay `τ` \[s\] (Fig. 7.4: about 10 ms).
+    pub delay: f64,
+    /// Damping ratios of the valve low-pass (8.29).
+    pub valve_zeta: [f64; 2],
+    /// Cut-off frequencies of the valve low-pass \[Hz\] (8.29).
+    pub valve_hz: [f64; 2],
+}
+
+impl Default for PressurePlant {
+    /// A 10 ms input delay (Fig. 7.4) and the valve low-pass of Table 8.2 (90 and 170 Hz,
+    /// `ζ = 0.7`): the same poppet valves.
+    fn default() -> Self {
+        Self {
+            delay: 10e-3,
+            valve_zeta: [0.7, 0.7],
+            valve_hz: [90.0, 170.0],
+        }
+    }
+}
+
+impl PressurePlant {
+    fn lowpass(&self, s: Complex64) -> Complex64 {
+        let mut g = Complex64::new(1.0, 0.0);
+        for (z, f) in self.valve_zeta.iter().zip(&self.valve_hz) {
+            let w = TWO_PI * f;
+            g *= w * w / (s * s + 2.0 * z * w * s + w * w);
+        }
+        g
+    }
+
+    /// The delay-free nominal model `P_n(s) = G_lpf(s)/s`.
+    pub fn nominal(&self, s: Complex64) -> Complex64 {
+        self.lowpass(s) / s
+    }
+
+    /// The plant `P(s) e^{-τs}`.
+    pub fn response(&self, s: Complex64) -> Complex64 {
+        self.nominal(s) * (-s * self.delay).exp()
+    }
+
+    /// `G_lpf(s)/s` as a transfer function.
+    pub fn nominal_tf(&self) -> Result<Tf<crate::lti::Continuous>, DelayError> {
+        let lp = super::valve_lowpass(self.valve_zeta, self.valve_hz)?;
+        Ok(Tf::new(
+            lp.num().clone(),
+            &lp.den().clone() * &crate::poly::Poly::from_descending(&[1.0, 0.0]),
+        )?)
+    }
+
+    fn check(&self) -> Result<(), DelayError> {
+        if !(self.delay.is_finite() && self.delay >= 0.0) {
+            return Err(DelayError::InvalidDelay(self.delay));
+        }
+        for (z, f) in self.valve_zeta.iter().zip(&self.valve_hz) {
+            if !(z.is_finite() && *z > 0.0 && f.is_finite() && *f > 0.0) {
+                return Err(DelayError::InvalidParameter(format!(
+                    "valve low-pass needs positive damping and cut-off, got ζ = {z}, {f} Hz"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A (modified) Smith predictor: `K · HPF_ε · P_n · (1 - e^{-τ_n s})`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Predictor {
+    /// Gain `K`.
+    pub gain: f64,
+    /// High-pass cut-off `ε` \[rad/s\]; `None`: no filter (the Smith predictor).
+    pub hpf_rad_s: Option<f64>,
+    /// Nominal delay `τ_n` \[s\].
+    pub delay: f64,
+}
+
+impl Predictor {
+    /// The Smith predictor of Fig. 7.5 for a nominal delay `tau`.
+    pub fn smith(tau: f64) -> Self {
+        Self {
+            gain: 1.0,
+            hpf_rad_s: None,
+            delay: tau,
+        }
+    }
+
+    /// The modified predictor of Fig. 7.6 with Section 7.6.1's `τ_n = 10 ms`,
+    /// `ε = 2π rad/s` and gain `gain` (`K_1 = 0.3`, `K_2 = 0.4`).
+    pub fn modified(gain: f64) -> Self {
+        Self {
+            gain,
+            hpf_rad_s: Some(TWO_PI),
+            delay: 10e-3,
+        }
+    }
+
+    /// The predictor's response per unit plant input at `s`.
+    pub fn response(&self, plant: &PressurePlant, s: Complex64) -> Complex64 {
+        let hpf = match self.hpf_rad_s {
+            Some(e) => s / (s + e),
+            None => Complex64::new(1.0, 0.0),
+        };
+        plant.nominal(s) * (1.0 - (-s * self.delay).exp()) * hpf * self.gain
+    }
+
+    fn check(&self) -> Result<(), DelayError> {
+        if !(self.gain.is_finite() && self.gain >= 0.0) {
+            return Err(DelayError::InvalidParameter(format!(
+                "predictor gain K must be finite and non-negative, got {}",
+                self.gain
+            )));
+        }
+        if let Some(e) = self.hpf_rad_s
+            && !(e.is_finite() && e > 0.0)
+        {
+            return Err(DelayError::InvalidParameter(format!(
+                "high-pass cut-off ε must be positive, got {e} rad/s"
+            )));
+        }
+        if !(self.delay.is_finite() && self.delay >= 0.0) {
+            return Err(DelayError::InvalidDelay(self.delay));
+        }
+        Ok(())
+    }
+}
+
+/// A PI with an optional phase lead: `k (s + ω_i)/s · (1 + s√r/ω_l)/(1 + s/(√r ω_l))`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PiLead {
+    /// Gain `k`.
+    pub gain: f64,
+    /// Integral corner `ω_i` \[rad/s\].
+    pub integral_rad_s: f64,
+    /// Lead centre `ω_l` \[rad/s\] and ratio `r > 1`, if any.
+    pub lead: Option<(f64, f64)>,
+}
+
+impl PiLead {
+    /// `C(s)`.
+    pub fn response(&self, s: Complex64) -> Complex64 {
+        let mut c = (s + self.integral_rad_s) / s * self.gain;
+        if let Some((w, r)) = self.lead {
+            c *= (1.0 + s * r.sqrt() / w) / (1.0 + s / (w * r.sqrt()));
+        }
+        c
+    }
+
+    /// `C(s)` as a transfer function.
+    pub fn tf(&self) -> Result<Tf<crate::lti::Continuous>, DelayError> {
+        let p = crate::poly::Poly::from_descending;
+        let mut num = p(&[self.gain, self.gain * self.integral_rad_s]);
+        let mut den = p(&[1.0, 0.0]);
+        if let Some((w, r)) = self.lead {
+            num = &num * &p(&[r.sqrt() / w, 1.0]);
+            den = &den * &p(&[1.0 / (w * r.sqrt()), 1.0]);
+        }
+        Ok(Tf::new(num, den)?)
+    }
+}
+
+/// Frequency-domain figures of a loop (Tables 7.1 and 7.2).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct LoopFigures {
+    /// Closed-loop stable (Nyquist criterion with the exact delays).
+    pub stable: bool,
+    /// Phase margin of the loop the controller sees \[deg\].
+    pub phase_margin_deg: f64,
+    /// Its gain crossover \[Hz\].
+    pub phase_margin_hz: f64,
+    /// Gain margin \[dB\]: the smallest over all phase crossovers.
+    pub gain_margin_db: f64,
+    /// Its phase crossover \[Hz\].
+    pub gain_margin_hz: f64,
+    /// `-90°` bandwidth of `y/r` (the definition of Table 7.1) \[Hz\].
+    pub bandwidth_hz: f64,
+    /// `-3 dB` bandwidth of `y/r` \[Hz\].
+    pub minus_3db_hz: Option<f64>,
+    /// Peak of `|y/r|` \[dB\].
+    pub peak_db: f64,
+    /// Phase margin of the loop broken at the plant input \[deg\] (equal to the first
+    /// without a predictor).
+    pub plant_input_phase_margin_deg: Option<f64>,
+    /// Gain margin of the loop broken at the plant input \[dB\].
+    pub plant_input_gain_margin_db: Option<f64>,
+}
+
+/// Frequency band of the analysis \[rad/s\].
+const W_LO: f64 = TWO_PI * 1e-3;
+const W_HI: f64 = TWO_PI * 3000.0;
+const GRID: usize = 6000;
+
+fn at(f: &dyn Fn(Complex64) -> Complex64) -> impl Fn(f64) -> Complex64 + '_ {
+    move |w: f64| f(Complex64::new(0.0, w))
+}
+
+/// Margins, bandwidths and stability of a loop: `open(s)` is the loop the controller sees and
+/// `closed(s)` the reference-to-output response; `plant_input(s)` the loop broken at the plant
+/// input; `origin_poles` the integrators of `open`.
+pub fn loop_figures(
+    open: &impl Fn(Complex64) -> Complex64,
+    closed: &impl Fn(Complex64) -> Complex64,
+    plant_input: &impl Fn(Complex64) -> Complex64,
+    origin_poles: usize,
+) -> Result<LoopFigures, DelayError> {
+    let l = at(open);
+    let stable = nyquist_stable(&l, origin_poles, W_LO, W_HI)?;
+    let m: Margins = margins(&l, W_LO, W_HI, GRID);
+    let gms = crate::lti::phase_crossings(&l, W_LO, W_HI, GRID);
+    let worst = gms
+        .iter()
+        .map(|&(w, g)| (w, -20.0 * g.log10()))
+        .min_by(|a, b| a.1.total_cmp(&b.1));
+    let t = at(closed);
+    let bw = bandwidth(&t, W_LO, W_HI, GRID);
+    let peak = logspace(W_LO, W_HI, GRID)
+        .iter()
+        .map(|&w| t(w).norm())
+        .fold(0.0, f64::max);
+    let mp = margins(&at(plant_input), W_LO, W_HI, GRID);
+    let gp = crate::lti::phase_crossings(&at(plant_input), W_LO, W_HI, GRID)
+        .iter()
+        .map(|&(_, g)| -20.0 * g.log10())
+        .fold(f64::INFINITY, f64::min);
+    let none = |what: &str| DelayError::InvalidParameter(format!("the loop has no {what}"));
+    Ok(LoopFigures {
+        stable,
+        phase_margin_deg: m.phase_margin_deg.ok_or_else(|| none("gain crossover"))?,
+        phase_margin_hz: m.gain_crossover_rad_s.unwrap_or(0.0) / TWO_PI,
+        gain_margin_db: worst.map(|w| w.1).unwrap_or(f64::INFINITY),
+        gain_margin_hz: worst.map(|w| w.0 / TWO_PI).unwrap_or(f64::NAN),
+        bandwidth_hz: bw.minus_90deg_rad_s.ok_or_else(|| none("-90° crossing"))? / TWO_PI,
+        minus_3db_hz: bw.minus_3db_rad_s.map(|w| w / TWO_PI),
+        peak_db: 20.0 * peak.log10(),
+        plant_input_phase_margin_deg: mp.phase_margin_deg,
+        plant_input_gain_margin_db: gp.is_finite().then_some(gp),
+    })
+}
+
+/// The pressure loop's figures with controller `c` and predictor `pred` (`None`: none).
+pub fn pressure_figures(
+    plant: &PressurePlant,
+    c: &PiLead,
+    pred: Option<&Predictor>,
+) -> Result<LoopFigures, DelayError> {
+    plant.check()?;
+    if let Some(p) = pred {
+        p.check()?;
+    }
+    let pr = |s: Complex64| pred.map_or(Complex64::new(0.0, 0.0), |p| p.response(plant, s));
+    let open = |s: Complex64| c.response(s) * (pr(s) + plant.response(s));
+    let closed = |s: Complex64| {
+        c.response(s) * plant.response(s) / (1.0 + c.response(s) * (pr(s) + plant.response(s)))
+    };
+    let plant_input =
+        |s: Complex64| c.response(s) * plant.response(s) / (1.0 + c.response(s) * pr(s));
+    loop_figures(&open, &closed, &plant_input, 2)
+}
+
+/// A design: the controller and its figures.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Design {
+    /// The controller.
+    pub controller: PiLead,
+    /// Its loop figures.
+    pub figures: LoopFigures,
+}
+
+/// Integral corners tried, as fractions of the crossover.
+const RHO: [f64; 8] = [0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0];
+
+/// Designs a PI (+ lead) for a loop: `figures(c)` analyses a candidate. Over integral corners
+/// `ω_i = ρ ω_c` (`ρ` from 0.1 to 2) and lead ratios `leads` centred on `ω_c`, the
+/// crossover `ω_c` (with `|L_open(jω_c)| = 1` setting the gain) is found by bisection where
+/// the phase margin equals `pm_deg`; among the stable candidates with at least `gm_db` of gain
+/// margin at every phase crossover, the one with the highest `-90°` bandwidth is kept.
+pub fn design_pi_lead(
+    open_unit: &impl Fn(&PiLead, Complex64) -> Complex64,
+    figures: &impl Fn(&PiLead) -> Result<LoopFigures, DelayError>,
+    pm_deg: f64,
+    gm_db: f64,
+    leads: &[f64],
+    band_hz: (f64, f64),
+) -> Result<Design, DelayError> {
+    let make = |wc: f64, rho: f64, lead: f64| {
+        let mut c = PiLead {
+            gain: 1.0,
+            integral_rad_s: rho * wc,
+            lead: (lead > 1.0).then_some((wc, lead)),
+        };
+        let g = open_unit(&c, Complex64::new(0.0, wc)).norm();
+        c.gain = 1.0 / g;
+        c
+    };
+    let mut best: Option<Design> = None;
+    let pm_of = |c: &PiLead| {
+        let l = |w: f64| open_unit(c, Complex64::new(0.0, w));
+        margins(&l, W_LO, W_HI, GRID)
+            .phase_margin_deg
+            .map(|p| (p, ()))
+            .ok_or(())
+    };
+    for &rho in &RHO {
+        for &lead in leads {
+            let grid = logspace(TWO_PI * band_hz.0, TWO_PI * band_hz.1, 48);
+            let mut prev: Option<(f64, f64)> = None;
+            for &wc in &grid {
+                let (pm, _) = match pm_of(&make(wc, rho, lead)) {
+                    Ok(v) => v,
+                    Err(_) => {
+                        prev = None;
+                        continue;
+                    }
+                };
+                if let Some((w0, p0)) = prev
+                    && (p0 - pm_deg) * (pm - pm_deg) <= 0.0
+                {
+                    // bisection on the crossover for the target margin
+                    let (mut lo, mut hi) = (w0, wc);
+                    let rising = pm > p0;
+                    for _ in 0..40 {
+                        let mid = (lo * hi).sqrt();
+                        let p = pm_of(&make(mid, rho, lead))
+                            .map(|v| v.0)
+                            .unwrap_or(f64::NAN);
+                        if p.is_nan() {
+                            break;
+                        }
+                        if (p > pm_deg) != rising {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    let c = make((lo * hi).sqrt(), rho, lead);
+                    if let Ok(f) = figures(&c)
+                        && f.stable
+                        && (f.phase_margin_deg - pm_deg).abs() < 0.5
+                        && f.gain_margin_db >= gm_db
+                        && best.is_none_or(|b| f.bandwidth_hz > b.figures.bandwidth_hz)
+                    {
+                        best = Some(Design {
+                            controller: c,
+                            figures: f,
+                        });
+                    }
+                }
+                prev = Some((wc, pm));
+            }
+        }
+    }
+    best.ok_or_else(|| {
+        DelayError::InvalidParameter(format!(
+            "no PI/lead design between {} and {} Hz reaches {pm_deg}° phase margin with {gm_db} dB gain margin",
+            band_hz.0, band_hz.1
+        ))
+    })
+}
+
+/// Designs the pressure PI for `plant` with predictor `pred` (Table 7.1's conditions: Conv
+/// 35° and 13 dB, Prop 35° and 6.4 dB).
+pub fn design_pressure(
+    plant: &PressurePlant,
+    pred: Option<&Predictor>,
+    pm_deg: f64,
+    gm_db: f64,
+) -> Result<Design, DelayError> {
+    plant.check()?;
+    if let Some(p) = pred {
+        p.check()?;
+    }
+    let open = |c: &PiLead, s: Complex64| {
+        c.response(s)
+            * (pred.map_or(Complex64::new(0.0, 0.0), |p| p.response(plant, s)) + plant.response(s))
+    };
+    design_pi_lead(
+        &open,
+        &|c| pressure_figures(plant, c, pred),
+        pm_deg,
+        gm_db,
+        &[1.0],
+        (0.3, 100.0),
+    )
+}
+
+/// Steady offsets of the pressure under a constant input disturbance.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DisturbanceOffset {
+    /// The disturbance `d0` \[Pa/s\].
+    pub disturbance: f64,
+    /// Measured steady offset of `y` \[Pa\] (mean over the last second of the run).
+    pub offset: f64,
+    /// The final-value prediction `K g τ_n d0` (Smith) or 0 (with the high-pass filter) \[Pa\].
+    pub predicted: f64,
+    /// Largest `|y|` over the last second (how settled the run is) \[Pa\].
+    pub last_second_spread: f64,
+}
+
+/// Runs the pressure loop in discrete time (`ts`) with the runtime blocks
+/// ([`nmp_rt::SmithPredictor`], biquads, a delay line): reference zero, a constant
+/// disturbance `d0` entering at the plant input from `t = 0.5 s`, for `duration` seconds.
+pub fn disturbance_offset(
+    plant: &PressurePlant,
+    c: &PiLead,
+    pred: &Predictor,
+    d0: f64,
+    ts: f64,
+    duration: f64,
+) -> Result<DisturbanceOffset, DelayError> {
+    plant.check()?;
+    pred.check()?;
+    if !(ts.is_finite() && ts > 0.0 && duration.is_finite() && duration >= 2.0 && d0.is_finite()) {
+        return Err(DelayError::InvalidParameter(format!(
+            "disturbance run needs ts > 0, a duration of at least 2 s and a finite disturbance, got {ts} s, {duration} s, {d0}"
+        )));
+    }
+    let y = pressure_run(plant, c, pred, ts, duration, &|_| 0.0, &|t| {
+        if t >= 0.5 { d0 } else { 0.0 }
+    })?;
+    let last = (1.0 / ts).round() as usize;
+    let tail = &y[y.len() - last..];
+    let offset = tail.iter().sum::<f64>() / tail.len() as f64;
+    let spread = tail.iter().fold(0.0f64, |m, v| m.max((v - offset).abs()));
+    let predicted = match pred.hpf_rad_s {
+        Some(_) => 0.0,
+        None => pred.gain * pred.delay * d0,
+    };
+    Ok(DisturbanceOffset {
+        disturbance: d0,
+        offset,
+        predicted,
+        last_second_spread: spread,
+    })
+}
+
+/// The linear pressure loop in discrete time: returns `y` at every sample.
+pub(crate) fn pressure_run(
+    plant: &PressurePlant,
+    c: &PiLead,
+    pred: &Predictor,
+    ts: f64,
+    duration: f64,
+    reference: &dyn Fn(f64) -> f64,
+    disturbance: &dyn Fn(f64) -> f64,
+) -> Result<Vec<f64>, DelayError> {
+    let n = (duration / ts).round() as usize;
+    let mut ctrl = super::tustin_biquads(&c.tf()?, ts)?;
+    let mut model = super::zoh_biquads(&plant.nominal_tf()?, ts)?;
+    let mut predictor = SmithBlock::new(plant, pred, ts)?;
+    let delay = nmp_rt::FractionalDelay::lagrange(plant.delay / ts, 3)
+        .ok_or(DelayError::InvalidDelay(plant.delay))?;
+    let mut line = Box::new(nmp_rt::DelayLine::<SMITH_LINE>::new());
+    if delay.reach() >= SMITH_LINE {
+        return Err(DelayError::InvalidParameter(format!(
+            "plant delay {} s needs more than {SMITH_LINE} samples at {ts} s",
+            plant.delay
+        )));
+    }
+    let mut y = 0.0;
+    let mut u_prev = 0.0;
+    let mut out = Vec::with_capacity(n);
+    for k in 0..n {
+        let t = k as f64 * ts;
+        out.push(y);
+        let p = predictor.step(u_prev);
+        let u = nmp_rt::cascade_step(&mut ctrl, reference(t) - y - p);
+        // plant: ZOH model of G_lpf/s behind the input delay line
+        line.push(u + disturbance(t));
+        y = nmp_rt::cascade_step(&mut model, line.read(&delay));
+        u_prev = u;
+    }
+    Ok(out)
+}
+
+/// Delay-line capacity of the predictor and plant blocks \[samples\].
+pub const SMITH_LINE: usize = 1024;
+
+/// The runtime predictor fed with the previous sample's input: its nominal model is the ZOH
+/// model advanced by one sample (`z · P_n(z)`, proper because `P_n(z)` has no feedthrough), so
+/// the correction for sample `k` is known before `u_k` is computed.
+pub(crate) struct SmithBlock {
+    inner: Box<nmp_rt::SmithPredictor<SMITH_LINE, 3>>,
+}
+
+impl SmithBlock {
+    pub(crate) fn new(
+        plant: &PressurePlant,
+        pred: &Predictor,
+        ts: f64,
+    ) -> Result<Self, DelayError> {
+        let mut sections = super::zoh_biquads(&plant.nominal_tf()?, ts)?
+            .into_iter()
+            .map(|b| b.coefficients())
+            .collect::<Vec<_>>();
+        if sections.len() > 3 || sections.is_empty() {
+            return Err(DelayError::InvalidParameter(format!(
+                "the predictor holds up to 3 sections, the nominal model has {}",
+                sections.len()
+            )));
+        }
+        // advance: find a section with b0 = 0 and shift its numerator
+        let i = sections
+            .iter()
+            .position(|s| s[0].abs() <= 1e-14 * (s[1].abs() + s[2].abs()))
+            .ok_or_else(|| {
+                DelayError::InvalidParameter("nominal ZOH model has a feedthrough".into())
+            })?;
+        sections[i] = [
+            sections[i][1],
+            sections[i][2],
+            0.0,
+            sections[i][3],
+            sections[i][4],
+        ];
+        let mut arr = [nmp_rt::Biquad::new(1.0, 0.0, 0.0, 0.0, 0.0); 3];
+        for (slot, s) in arr.iter_mut().zip(&sections) {
+            *slot = nmp_rt::Biquad::from_array(*s);
+        }
+        let hpf = match pred.hpf_rad_s {
+            Some(e) => {
+                let tf = Tf::from_descending(&[1.0, 0.0], &[1.0, e])?;
+                Some(super::tustin_biquads(&tf, ts)?[0])
+            }
+            None => None,
+        };
+        Ok(Self {
+            inner: Box::new(nmp_rt::SmithPredictor::new(
+                arr,
+                pred.delay / ts,
+                pred.gain,
+                hpf,
+            )?),
+        })
+    }
+
+    pub(crate) fn step(&mut self, u_prev: f64) -> f64 {
+        self.inner.step(u_prev)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn modified_predictor_widens_the_pressure_loop_2_5_times_at_35_deg() {
+        let plant = PressurePlant::default();
+        let conv = design_pressure(&plant, None, 35.0, 13.0).unwrap();
+        let prop = design_pressure(&plant, Some(&Predictor::modified(0.4)), 35.0, 6.4).unwrap();
+        assert!((conv.figures.phase_margin_deg - 35.0).abs() <= 3.0);
+        assert!((prop.figures.phase_margin_deg - 35.0).abs() <= 3.0);
+        assert!(conv.figures.stable && prop.figures.stable);
+        let ratio = prop.figures.bandwidth_hz / conv.figures.bandwidth_hz;
+        assert!(
+            ratio >= 2.5,
+            "{} -> {} Hz",
+            conv.figures.bandwidth_hz,
+            prop.figures.bandwidth_hz
+        );
+    }
+
+    #[test]
+    fn the_smith_offset_is_k_g_tau_d0_and_the_hpf_removes_it() {
+        let plant = PressurePlant::default();
+        let smith = Predictor::smith(plant.delay);
+        let cs = design_pressure(&plant, Some(&smith), 35.0, 6.4).unwrap();
+        let d0 = 1e4;
+        let o = disturbance_offset(&plant, &cs.controller, &smith, d0, 1e-3, 20.0).unwrap();
+        assert!(
+            (o.offset - plant.delay * d0).abs() < 1e-3 * plant.delay * d0,
+            "{o:?}"
+        );
+        assert!(o.last_second_spread < 1e-3 * o.offset.abs());
+        let m = Predictor::modified(0.4);
+        let cm = design_pressure(&plant, Some(&m), 35.0, 6.4).unwrap();
+        let o = disturbance_offset(&plant, &cm.controller, &m, d0, 1e-3, 20.0).unwrap();
+        assert!(o.offset.abs() < 1e-6 * plant.delay * d0, "{o:?}");
+    }
+
+    #[test]
+    fn without_predictor_the_plant_input_loop_is_the_loop() {
+        let plant = PressurePlant::default();
+        let c = PiLead {
+            gain: 20.0,
+            integral_rad_s: 5.0,
+            lead: None,
+        };
+        let f = pressure_figures(&plant, &c, None).unwrap();
+        assert!((f.plant_input_phase_margin_deg.unwrap() - f.phase_margin_deg).abs() < 1e-9);
+        // L = 20 (s+5) e^{-0.01 s} G_lpf / s²: crossover near 20 rad/s, stable
+        assert!(f.stable);
+        assert!((f.phase_margin_hz * TWO_PI - 20.0).abs() < 2.0, "{f:?}");
+        // far too much gain: unstable, and said so
+        let c = PiLead { gain: 400.0, ..c };
+        assert!(!pressure_figures(&plant, &c, None).unwrap().stable);
+    }
+}
