@@ -66,6 +66,9 @@ enum Command {
     /// The damped acoustic wave model of a chamber and its wave cancellation filter (Chapter 8).
     #[command(after_help = "Example:\n  nmp wave --length 1.2 --position 0.12 --json")]
     Wave(commands::wave::WaveArgs),
+    /// The pneumatic scan stage with the modified Smith predictor (Chapter 7, Tables 7.1-7.3).
+    #[command(after_help = "Examples:\n  nmp pneumatic\n  nmp pneumatic --delay 0.008 --json")]
+    Pneumatic(commands::pneumatic::PneumaticArgs),
     /// The built-in plant library.
     #[command(after_help = "Example:\n  nmp plants")]
     Plants,
@@ -84,6 +87,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Tables(a) => commands::tables::run(&a),
         Command::Mrff(a) => commands::mrff::run(&a),
         Command::Wave(a) => commands::wave::run(&a),
+        Command::Pneumatic(a) => commands::pneumatic::run(&a),
     }
 }
 

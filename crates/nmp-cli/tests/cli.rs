@@ -760,3 +760,27 @@ fn compare_survives_a_method_whose_default_bounds_are_infeasible() {
             .contains("not applicable")
     );
 }
+
+#[test]
+fn pneumatic_reports_the_contract_keys() {
+    let v = json(&["pneumatic", "--json"]);
+    for c in ["conv", "prop"] {
+        for k in ["bandwidth_hz", "phase_margin_deg", "gain_margin_db"] {
+            assert!(v["pressure_loop"][c][k].as_f64().is_some(), "{c}.{k}");
+        }
+    }
+    let bw = |c: &str| v["pressure_loop"][c]["bandwidth_hz"].as_f64().unwrap();
+    assert!(bw("prop") >= 2.5 * bw("conv"));
+    let err = |c: &str| v["scan"][c]["max_error"].as_f64().unwrap();
+    for c in ["conv", "prop", "prop2"] {
+        assert!(v["scan"][c]["rms_error"].as_f64().unwrap() > 0.0);
+    }
+    assert!(err("conv") > err("prop") && err("prop") > err("prop2"));
+    let smith = v["disturbance_offset"]["smith"].as_f64().unwrap();
+    let modified = v["disturbance_offset"]["modified_smith"].as_f64().unwrap();
+    // 10 ms × 10 kPa/s
+    assert!((smith - 100.0).abs() < 0.1, "{smith}");
+    assert!(modified.abs() < 1e-6, "{modified}");
+    assert!(assert_bad_input(&["pneumatic", "--delay=-1"]).contains("delay"));
+    assert!(assert_bad_input(&["pneumatic", "--velocity", "1"]).contains("stroke"));
+}

@@ -6,6 +6,7 @@
 //! [`crate::lti::FrequencyResponse::with_delay`].
 
 pub mod approx;
+pub mod pneumatic;
 pub mod smith;
 pub mod wave;
 

@@ -227,7 +227,7 @@ pub struct LoopFigures {
     pub phase_margin_deg: f64,
     /// Its gain crossover \[Hz\].
     pub phase_margin_hz: f64,
-    /// Gain margin \[dB\]: the smallest over all phase crossovers.
+    /// Gain margin \[dB\]: the smallest over the phase crossovers inside the unit circle.
     pub gain_margin_db: f64,
     /// Its phase crossover \[Hz\].
     pub gain_margin_hz: f64,
@@ -266,8 +266,12 @@ pub fn loop_figures(
     let stable = nyquist_stable(&l, origin_poles, W_LO, W_HI)?;
     let m: Margins = margins(&l, W_LO, W_HI, GRID);
     let gms = crate::lti::phase_crossings(&l, W_LO, W_HI, GRID);
+    // the gain-increase margins: crossings inside the unit circle (a crossing outside it, as
+    // a type-3 position loop has at low frequency, is a gain-reduction margin; stability is the
+    // Nyquist test's business)
     let worst = gms
         .iter()
+        .filter(|&&(_, g)| g < 1.0)
         .map(|&(w, g)| (w, -20.0 * g.log10()))
         .min_by(|a, b| a.1.total_cmp(&b.1));
     let t = at(closed);
@@ -279,6 +283,7 @@ pub fn loop_figures(
     let mp = margins(&at(plant_input), W_LO, W_HI, GRID);
     let gp = crate::lti::phase_crossings(&at(plant_input), W_LO, W_HI, GRID)
         .iter()
+        .filter(|&&(_, g)| g < 1.0)
         .map(|&(_, g)| -20.0 * g.log10())
         .fold(f64::INFINITY, f64::min);
     let none = |what: &str| DelayError::InvalidParameter(format!("the loop has no {what}"));
@@ -332,7 +337,7 @@ const RHO: [f64; 8] = [0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0];
 /// `ω_i = ρ ω_c` (`ρ` from 0.1 to 2) and lead ratios `leads` centred on `ω_c`, the
 /// crossover `ω_c` (with `|L_open(jω_c)| = 1` setting the gain) is found by bisection where
 /// the phase margin equals `pm_deg`; among the stable candidates with at least `gm_db` of gain
-/// margin at every phase crossover, the one with the highest `-90°` bandwidth is kept.
+/// margin ([`LoopFigures::gain_margin_db`]), the one with the highest `-90°` bandwidth is kept.
 pub fn design_pi_lead(
     open_unit: &impl Fn(&PiLead, Complex64) -> Complex64,
     figures: &impl Fn(&PiLead) -> Result<LoopFigures, DelayError>,

@@ -1,0 +1,184 @@
+//! `nmp pneumatic`: the pneumatically actuated scan stage of Chapter 7 — pressure loops with and
+//! without the modified Smith predictor (Table 7.1), position loops (Table 7.2), the scan
+//! (Table 7.3) and the steady offset under a constant input disturbance.
+
+use crate::error::{CliError, CliResult};
+use crate::output::print_json;
+use clap::Args;
+use nmp::delay::pneumatic::{ScanSpec, StageParams, configurations, scan};
+use nmp::delay::smith::{Predictor, design_pressure, disturbance_offset};
+use serde_json::json;
+
+/// Arguments of `nmp pneumatic`.
+#[derive(Args, Debug)]
+pub struct PneumaticArgs {
+    /// Valve input delay \[s\] (Fig. 7.4: about 10 ms).
+    #[arg(long, default_value_t = 10e-3)]
+    pub delay: f64,
+    /// Scan velocity \[m/s\].
+    #[arg(long, default_value_t = 0.1)]
+    pub velocity: f64,
+    /// Constant input disturbance of the offset test \[Pa/s\] (a leak of 10 kPa/s).
+    #[arg(long, default_value_t = 1e4)]
+    pub disturbance: f64,
+    /// Include the scan traces (decimated to 5 ms) in the JSON (`traces`).
+    #[arg(long)]
+    pub traces: bool,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+fn bad(e: impl std::fmt::Display) -> CliError {
+    CliError::input(e.to_string())
+}
+
+/// Runs `nmp pneumatic`.
+pub fn run(a: &PneumaticArgs) -> CliResult {
+    let mut p = StageParams::default();
+    p.valve.delay = a.delay;
+    let spec = ScanSpec {
+        velocity: a.velocity,
+        ..ScanSpec::default()
+    };
+    let cfgs = configurations(&p).map_err(bad)?;
+    let runs = cfgs
+        .iter()
+        .map(|c| scan(&p, c, &spec))
+        .collect::<Result<Vec<_>, _>>()
+        .map_err(bad)?;
+    // the offset test on the integrating pressure plant: the plain Smith predictor (K = 1, no
+    // filter, its own PI at 35°) against the modified one of chamber 2 (K = 0.4)
+    let smith = Predictor::smith(a.delay);
+    let cs = design_pressure(&p.valve, Some(&smith), 35.0, 6.4).map_err(bad)?;
+    let modified = cfgs[1]
+        .predictors
+        .map(|x| x[1])
+        .unwrap_or(Predictor::modified(0.4));
+    let off_s = disturbance_offset(&p.valve, &cs.controller, &smith, a.disturbance, 1e-3, 20.0)
+        .map_err(bad)?;
+    let off_m = disturbance_offset(
+        &p.valve,
+        &cfgs[1].pressure[1].controller,
+        &modified,
+        a.disturbance,
+        1e-3,
+        20.0,
+    )
+    .map_err(bad)?;
+    let loop_json = |f: &nmp::delay::smith::LoopFigures| {
+        json!({
+            "bandwidth_hz": f.bandwidth_hz,
+            "phase_margin_deg": f.phase_margin_deg,
+            "phase_margin_hz": f.phase_margin_hz,
+            "gain_margin_db": f.gain_margin_db,
+            "gain_margin_hz": f.gain_margin_hz,
+            "minus_3db_hz": f.minus_3db_hz,
+            "peak_db": f.peak_db,
+            "plant_input_phase_margin_deg": f.plant_input_phase_margin_deg,
+            "plant_input_gain_margin_db": f.plant_input_gain_margin_db,
+            "stable": f.stable,
+        })
+    };
+    if a.json {
+        let mut scan_obj = serde_json::Map::new();
+        for r in &runs {
+            let mut o = json!({
+                "max_error": r.max_error, "rms_error": r.rms_error, "std_error": r.std_error,
+                "peak_valve_command": r.peak_valve_command,
+            });
+            if a.traces {
+                let every = ((5e-3 / p.ts).round() as usize).max(1);
+                let rows: Vec<_> = (0..r.t.len())
+                    .step_by(every)
+                    .map(|k| json!({"t": r.t[k], "x_ref": r.x_ref[k], "x": r.x[k], "p1": r.p1[k], "p2": r.p2[k]}))
+                    .collect();
+                o["traces"] = json!(rows);
+            }
+            scan_obj.insert(r.name.to_string(), o);
+        }
+        return print_json(&json!({
+            "pressure_loop": {
+                "conv": loop_json(&cfgs[0].pressure_loop),
+                "prop": loop_json(&cfgs[1].pressure_loop),
+            },
+            "position_loop": {
+                "conv": loop_json(&cfgs[0].position_loop),
+                "prop": loop_json(&cfgs[1].position_loop),
+                "prop2": loop_json(&cfgs[2].position_loop),
+            },
+            "scan": scan_obj,
+            "disturbance_offset": {
+                "smith": off_s.offset,
+                "modified_smith": off_m.offset,
+                "smith_predicted": off_s.predicted,
+                "disturbance": a.disturbance,
+            },
+            "controllers": cfgs.iter().map(|c| json!({
+                "name": c.name, "pressure": c.pressure.iter().map(|d| d.controller).collect::<Vec<_>>(),
+                "predictors": c.predictors, "position": c.position,
+            })).collect::<Vec<_>>(),
+            "params": p,
+            "scan_spec": spec,
+            "dissertation": {
+                "pressure_loop": {"conv": {"bandwidth_hz": 9.4, "phase_margin_deg": 35.0, "gain_margin_db": 13.0},
+                                   "prop": {"bandwidth_hz": 31.0, "phase_margin_deg": 35.0, "gain_margin_db": 6.4}},
+                "position_loop": {"conv": {"bandwidth_hz": 5.3, "phase_margin_deg": 22.0, "gain_margin_db": 7.0},
+                                   "prop": {"bandwidth_hz": 7.7, "phase_margin_deg": 53.0, "gain_margin_db": 17.0},
+                                   "prop2": {"bandwidth_hz": 11.0, "phase_margin_deg": 26.0, "gain_margin_db": 9.6}},
+                "scan": {"conv": {"max_error": 508e-6, "std_error": 114e-6},
+                          "prop": {"max_error": 418e-6, "std_error": 94.0e-6},
+                          "prop2": {"max_error": 135e-6, "std_error": 19.5e-6}},
+            },
+        }));
+    }
+    println!(
+        "pneumatic scan stage (Chapter 7): valve delay {:.1} ms, scan at {} m/s",
+        a.delay * 1e3,
+        a.velocity
+    );
+    println!("pressure loop f̂/f_ref (Table 7.1; dissertation in brackets):");
+    let row = |name: &str, f: &nmp::delay::smith::LoopFigures, d: (f64, f64, f64)| {
+        println!(
+            "  {name:<6} bandwidth {:6.2} Hz [{:4.1}]  PM {:5.1}° at {:5.2} Hz [{:4.1}°]  GM {:5.1} dB at {:5.2} Hz [{:4.1}]",
+            f.bandwidth_hz,
+            d.0,
+            f.phase_margin_deg,
+            f.phase_margin_hz,
+            d.1,
+            f.gain_margin_db,
+            f.gain_margin_hz,
+            d.2
+        );
+    };
+    row("conv", &cfgs[0].pressure_loop, (9.4, 35.0, 13.0));
+    row("prop", &cfgs[1].pressure_loop, (31.0, 35.0, 6.4));
+    println!(
+        "  bandwidth ratio prop/conv {:.2} (dissertation 3.30)",
+        cfgs[1].pressure_loop.bandwidth_hz / cfgs[0].pressure_loop.bandwidth_hz
+    );
+    println!("position loop x/x_ref (Table 7.2):");
+    row("conv", &cfgs[0].position_loop, (5.3, 22.0, 7.0));
+    row("prop", &cfgs[1].position_loop, (7.7, 53.0, 17.0));
+    row("prop2", &cfgs[2].position_loop, (11.0, 26.0, 9.6));
+    println!("scan (Table 7.3): max error, std of the error [dissertation]");
+    for (r, d) in runs
+        .iter()
+        .zip([(508.0, 114.0), (418.0, 94.0), (135.0, 19.5)])
+    {
+        println!(
+            "  {:<6} {:8.1} µm [{:5.1}]  {:7.1} µm [{:5.1}]  rms {:7.1} µm",
+            r.name,
+            r.max_error * 1e6,
+            d.0,
+            r.std_error * 1e6,
+            d.1,
+            r.rms_error * 1e6
+        );
+    }
+    println!(
+        "constant input disturbance {} Pa/s on the pressure plant: steady offset Smith {:.3} Pa (predicted K g τ d0 = {:.3}), modified Smith {:.2e} Pa",
+        a.disturbance, off_s.offset, off_s.predicted, off_m.offset
+    );
+    Ok(())
+}

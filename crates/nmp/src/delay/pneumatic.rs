@@ -1,0 +1,705 @@
+//! The pneumatically actuated scan stage of Chapter 7: two-chamber cylinder (7.3)-(7.7),
+//! poppet valves with input delay and an orifice flow model with its inverse, pressure loops
+//! with the pressure-derivative feedforward (7.8)-(7.9) and the modified Smith predictor, and a
+//! position loop; the configurations Conv, Prop and Prop2 of Tables 7.1-7.3 on a scan.
+//!
+//! # Model
+//!
+//! Chamber `i` holds `V_1 = A (l_0 + x) + V_d`, `V_2 = A (l_0 - x) + V_d`; isothermal gas
+//! (7.3) gives (7.5), `Ṗ_i = (ṁ_i R T - P_i V̇_i)/V_i`, and the stage obeys (7.6),
+//! `M ẍ = (P_1 - P_2) A` (air bearings: no friction). Each chamber has a supply and an exhaust
+//! poppet valve; the command `o ∈ [-1, 1]` opens the supply valve (`o > 0`) or the exhaust valve
+//! (`o < 0`) to `|o|` of its area. The dissertation fits polynomials to measured valve data it
+//! does not print (the `NL` block of Fig. 7.8); here the flow is the standard compressible
+//! orifice (ISO 6358 form with the ideal critical ratio `b = 0.528`),
+//!
+//! ```text
+//! ṁ = C_d A_v p_u sqrt(2γ/((γ-1) R T)) sqrt(π^{2/γ} - π^{(γ+1)/γ}),  π = p_d/p_u ≥ b,
+//! ṁ = C_d A_v p_u sqrt(γ/(R T)) (2/(γ+1))^{(γ+1)/(2(γ-1))},         π < b (choked),
+//! ```
+//!
+//! and `NL⁻¹` divides the mass-flow reference by the full-opening flow at the measured pressure.
+//! The valve command passes the input delay and the low-pass of (8.29) (the valves of both
+//! chapters are the same poppet valves) before it opens the valve; `NL⁻¹` sees the pressure
+//! at command time, the valve acts 10 ms later, so the compensation is not perfect.
+//!
+//! # Control (Figs. 7.8, 7.9)
+//!
+//! Position PI + lead `C_x` gives the force `f_ref`, to which the force feedforward `M ẍ_ref`
+//! is added; (7.7) splits it into `P_i^ref = P_set ± f_ref/(2A)`. Each pressure loop runs a PI
+//! on `P_i^ref - P_i` (minus the predictor's correction in Prop and Prop2) plus the feedforward
+//! `Ṗ_i^ff = ± M x⃛_ref/(2A)` (7.9; the printed (7.9) reads `ẍ`, but its own text says it
+//! comes from the jerk reference, and it is the derivative of (7.6)-(7.7)). The pressure-rate
+//! command becomes a mass-flow reference by (7.8) and a valve command by `NL⁻¹`. The
+//! controllers are designed on the linearised loops with the exact delays
+//! ([`super::smith`]): pressure loops at Table 7.1's margins (Conv 35° and 13 dB; Prop 35° and
+//! 6.4 dB with the predictor, `K_1 = 0.3`, `K_2 = 0.4`, `ε = 2π rad/s`, `τ_n = 10 ms`);
+//! position loops at Table 7.2's phase margins (Conv 22°; Prop2, redesigned on the faster
+//! pressure loop, 26°); Prop keeps Conv's position controller. The rigid model has no
+//! structural or acoustic resonance inside these loops' bands (a 0.16 m chamber's first
+//! acoustic mode lies near 1.1 kHz), so the notch filters of the dissertation's controllers
+//! have nothing to cancel here and are left out.
+//!
+//! # Parameters the text does not give
+//!
+//! All in [`StageParams::default`]: a 4 kg moving mass, a 32 mm bore (`A = 8.04 cm²`),
+//! 0.16 m chamber length at centre with 5 cm³ dead volume, supply 4 bar (Section 7.2), set
+//! pressure 2 bar (7.7), valves of 2 mm² effective area (`C_d = 0.8`), air at 20 °C; control
+//! at 2 kHz. The scan ([`ScanSpec::default`]) moves at 0.1 m/s for 1 s after a 0.2 s
+//! sin²-shaped acceleration.
+
+use super::DelayError;
+use super::smith::{
+    Design, LoopFigures, PiLead, Predictor, PressurePlant, SMITH_LINE, SmithBlock, design_pi_lead,
+    design_pressure, loop_figures, pressure_figures,
+};
+use num_complex::Complex64;
+use serde::Serialize;
+
+const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
+
+/// Physical parameters of the stage (the values the text does not give are documented in the
+/// module).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StageParams {
+    /// Moving mass `M` \[kg\].
+    pub mass: f64,
+    /// Pressurized area `A` \[m²\].
+    pub area: f64,
+    /// Chamber length at the centre position `l_0` \[m\].
+    pub half_length: f64,
+    /// Dead volume per chamber \[m³\].
+    pub dead_volume: f64,
+    /// Supply pressure \[Pa\] (Section 7.2: 4e5).
+    pub supply: f64,
+    /// Ambient pressure \[Pa\].
+    pub ambient: f64,
+    /// Set pressure `P_set` \[Pa\] (7.7: 2e5).
+    pub set_pressure: f64,
+    /// Gas temperature `T` \[K\].
+    pub temperature: f64,
+    /// Gas constant of air `R` \[J/(kg K)\].
+    pub gas_constant: f64,
+    /// Ratio of specific heats `γ`.
+    pub gamma: f64,
+    /// Discharge coefficient `C_d`.
+    pub discharge: f64,
+    /// Full-opening valve area `A_v` \[m²\].
+    pub valve_area: f64,
+    /// Valve delay and dynamics (the linearised pressure plant).
+    pub valve: PressurePlant,
+    /// Control sampling period \[s\].
+    pub ts: f64,
+}
+
+impl Default for StageParams {
+    fn default() -> Self {
+        Self {
+            mass: 4.0,
+            area: std::f64::consts::PI * 0.016 * 0.016,
+            half_length: 0.16,
+            dead_volume: 5e-6,
+            supply: 4e5,
+            ambient: 1.013e5,
+            set_pressure: 2e5,
+            temperature: 293.15,
+            gas_constant: 287.05,
+            gamma: 1.4,
+            discharge: 0.8,
+            valve_area: 2e-6,
+            valve: PressurePlant::default(),
+            ts: 5e-4,
+        }
+    }
+}
+
+impl StageParams {
+    fn check(&self) -> Result<(), DelayError> {
+        let pos = [
+            ("mass", self.mass),
+            ("area", self.area),
+            ("half_length", self.half_length),
+            ("supply", self.supply),
+            ("ambient", self.ambient),
+            ("set_pressure", self.set_pressure),
+            ("temperature", self.temperature),
+            ("gas_constant", self.gas_constant),
+            ("discharge", self.discharge),
+            ("valve_area", self.valve_area),
+            ("ts", self.ts),
+        ];
+        for (name, v) in pos {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(DelayError::InvalidParameter(format!(
+                    "stage parameter {name} must be positive, got {v}"
+                )));
+            }
+        }
+        if !(self.dead_volume.is_finite() && self.dead_volume >= 0.0) {
+            return Err(DelayError::InvalidParameter(format!(
+                "dead volume must be non-negative, got {}",
+                self.dead_volume
+            )));
+        }
+        if !(self.gamma > 1.0 && self.gamma.is_finite()) {
+            return Err(DelayError::InvalidParameter(format!(
+                "γ must exceed 1, got {}",
+                self.gamma
+            )));
+        }
+        if !(self.ambient < self.set_pressure && self.set_pressure < self.supply) {
+            return Err(DelayError::InvalidParameter(format!(
+                "pressures must satisfy ambient < set < supply, got {} < {} < {} Pa",
+                self.ambient, self.set_pressure, self.supply
+            )));
+        }
+        Ok(())
+    }
+
+    /// Mass flow through a fully open orifice from `p_up` to `p_dn` \[kg/s\] (zero if
+    /// `p_up ≤ p_dn`).
+    pub fn orifice_flow(&self, p_up: f64, p_dn: f64) -> f64 {
+        if p_up <= p_dn {
+            return 0.0;
+        }
+        let g = self.gamma;
+        let rt = self.gas_constant * self.temperature;
+        let ratio = p_dn / p_up;
+        let critical = (2.0 / (g + 1.0)).powf(g / (g - 1.0));
+        let psi = if ratio < critical {
+            (g / rt).sqrt() * (2.0 / (g + 1.0)).powf((g + 1.0) / (2.0 * (g - 1.0)))
+        } else {
+            (2.0 * g / ((g - 1.0) * rt)).sqrt()
+                * (ratio.powf(2.0 / g) - ratio.powf((g + 1.0) / g))
+                    .max(0.0)
+                    .sqrt()
+        };
+        self.discharge * self.valve_area * p_up * psi
+    }
+
+    /// `NL`: the mass flow into a chamber at pressure `p` for the valve opening `o ∈ [-1, 1]`.
+    pub fn valve_flow(&self, o: f64, p: f64) -> f64 {
+        let o = o.clamp(-1.0, 1.0);
+        if o >= 0.0 {
+            o * self.orifice_flow(self.supply, p)
+        } else {
+            o * self.orifice_flow(p, self.ambient)
+        }
+    }
+
+    /// `NL⁻¹`: the opening that gives the mass flow `mdot` at pressure `p`, clipped to
+    /// `[-1, 1]` (zero where the valve cannot deliver that sign of flow).
+    pub fn valve_command(&self, mdot: f64, p: f64) -> f64 {
+        let full = if mdot >= 0.0 {
+            self.orifice_flow(self.supply, p)
+        } else {
+            self.orifice_flow(p, self.ambient)
+        };
+        if full <= 0.0 {
+            return 0.0;
+        }
+        (mdot / full).clamp(-1.0, 1.0)
+    }
+}
+
+/// The scan reference: rest, sin²-shaped acceleration, constant velocity, deceleration, rest.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ScanSpec {
+    /// Start position \[m\].
+    pub start: f64,
+    /// Scan velocity \[m/s\].
+    pub velocity: f64,
+    /// Acceleration (and deceleration) time \[s\].
+    pub accel_time: f64,
+    /// Constant-velocity time \[s\].
+    pub scan_time: f64,
+    /// Rest before the move \[s\].
+    pub rest_before: f64,
+    /// Rest after the move \[s\].
+    pub rest_after: f64,
+}
+
+impl Default for ScanSpec {
+    fn default() -> Self {
+        Self {
+            start: -0.07,
+            velocity: 0.1,
+            accel_time: 0.2,
+            scan_time: 1.0,
+            rest_before: 0.3,
+            rest_after: 0.5,
+        }
+    }
+}
+
+impl ScanSpec {
+    /// Total duration \[s\].
+    pub fn duration(&self) -> f64 {
+        self.rest_before + 2.0 * self.accel_time + self.scan_time + self.rest_after
+    }
+
+    /// Travel \[m\].
+    pub fn travel(&self) -> f64 {
+        self.velocity * (self.accel_time + self.scan_time)
+    }
+
+    /// Position, velocity, acceleration and jerk at `t`.
+    pub fn at(&self, t: f64) -> [f64; 4] {
+        let ta = self.accel_time;
+        let am = 2.0 * self.velocity / ta;
+        let w = TWO_PI / ta;
+        // the acceleration phase from rest, τ ∈ [0, ta]
+        let acc = |tau: f64| -> [f64; 4] {
+            let tau = tau.clamp(0.0, ta);
+            [
+                am * (tau * tau / 4.0 + ((w * tau).cos() - 1.0) / (2.0 * w * w)),
+                am * (tau / 2.0 - (w * tau).sin() / (2.0 * w)),
+                am * (1.0 - (w * tau).cos()) / 2.0,
+                am * w * (w * tau).sin() / 2.0,
+            ]
+        };
+        let t1 = self.rest_before;
+        let t2 = t1 + ta;
+        let t3 = t2 + self.scan_time;
+        let t4 = t3 + ta;
+        let x_acc = acc(ta)[0];
+        if t < t1 {
+            [self.start, 0.0, 0.0, 0.0]
+        } else if t < t2 {
+            let a = acc(t - t1);
+            [self.start + a[0], a[1], a[2], a[3]]
+        } else if t < t3 {
+            [
+                self.start + x_acc + self.velocity * (t - t2),
+                self.velocity,
+                0.0,
+                0.0,
+            ]
+        } else if t < t4 {
+            // deceleration mirrors the acceleration
+            let a = acc(t - t3);
+            let x3 = self.start + x_acc + self.velocity * self.scan_time;
+            [
+                x3 + self.velocity * (t - t3) - a[0],
+                self.velocity - a[1],
+                -a[2],
+                -a[3],
+            ]
+        } else {
+            [self.start + self.travel(), 0.0, 0.0, 0.0]
+        }
+    }
+
+    fn check(&self, p: &StageParams) -> Result<(), DelayError> {
+        let vals = [
+            self.velocity,
+            self.accel_time,
+            self.scan_time,
+            self.rest_before,
+            self.rest_after,
+        ];
+        if !self.start.is_finite()
+            || vals.iter().any(|v| !(v.is_finite() && *v >= 0.0))
+            || self.accel_time <= 0.0
+        {
+            return Err(DelayError::InvalidParameter(
+                "scan needs finite, non-negative times and velocity and a positive acceleration time".into(),
+            ));
+        }
+        let reach = self.start.abs().max((self.start + self.travel()).abs());
+        if reach > 0.9 * p.half_length {
+            return Err(DelayError::InvalidParameter(format!(
+                "the scan reaches {reach:.3} m from the centre; the stroke allows ±{:.3} m",
+                0.9 * p.half_length
+            )));
+        }
+        if self.duration() > 60.0 {
+            return Err(DelayError::InvalidParameter(format!(
+                "scan lasts {} s; at most 60 s",
+                self.duration()
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// One configuration of Tables 7.1-7.3.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Configuration {
+    /// `conv`, `prop` or `prop2`.
+    pub name: &'static str,
+    /// Pressure controllers of chambers 1 and 2.
+    pub pressure: [Design; 2],
+    /// Predictors of chambers 1 and 2 (none in Conv).
+    pub predictors: Option<[Predictor; 2]>,
+    /// The pressure loop `f̂/f_ref = (T_1 + T_2)/2` (7.10): the worse margins of the two
+    /// chambers and the `-90°` bandwidth of the combined response.
+    pub pressure_loop: LoopFigures,
+    /// Position controller.
+    pub position: PiLead,
+    /// The position loop (Table 7.2).
+    pub position_loop: LoopFigures,
+}
+
+/// The scan run of one configuration (Table 7.3, Fig. 7.12).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ScanRun {
+    /// Configuration name.
+    pub name: &'static str,
+    /// Largest `|x_ref - x|` \[m\].
+    pub max_error: f64,
+    /// RMS of `x_ref - x` \[m\].
+    pub rms_error: f64,
+    /// Standard deviation of `x_ref - x` \[m\] (Table 7.3's figure).
+    pub std_error: f64,
+    /// Largest `|o|` commanded (1: a valve saturated).
+    pub peak_valve_command: f64,
+    /// Sample times \[s\].
+    pub t: Vec<f64>,
+    /// Reference \[m\].
+    pub x_ref: Vec<f64>,
+    /// Position \[m\].
+    pub x: Vec<f64>,
+    /// Chamber pressures \[Pa\].
+    pub p1: Vec<f64>,
+    /// Chamber pressures \[Pa\].
+    pub p2: Vec<f64>,
+}
+
+fn combine(a: &LoopFigures, b: &LoopFigures, bandwidth_hz: f64) -> LoopFigures {
+    let worse = if a.phase_margin_deg <= b.phase_margin_deg {
+        a
+    } else {
+        b
+    };
+    let gm = if a.gain_margin_db <= b.gain_margin_db {
+        a
+    } else {
+        b
+    };
+    LoopFigures {
+        stable: a.stable && b.stable,
+        gain_margin_db: gm.gain_margin_db,
+        gain_margin_hz: gm.gain_margin_hz,
+        bandwidth_hz,
+        ..*worse
+    }
+}
+
+/// The closed pressure loop `T_i(s)` of one chamber.
+fn pressure_t(
+    plant: &PressurePlant,
+    c: &PiLead,
+    pred: Option<&Predictor>,
+    s: Complex64,
+) -> Complex64 {
+    let pr = pred.map_or(Complex64::new(0.0, 0.0), |p| p.response(plant, s));
+    let cs = c.response(s);
+    cs * plant.response(s) / (1.0 + cs * (pr + plant.response(s)))
+}
+
+/// Builds the three configurations of Tables 7.1-7.3.
+pub fn configurations(p: &StageParams) -> Result<[Configuration; 3], DelayError> {
+    p.check()?;
+    let plant = p.valve;
+    let conv_p = design_pressure(&plant, None, 35.0, 13.0)?;
+    let preds = [Predictor::modified(0.3), Predictor::modified(0.4)];
+    let prop_p = [
+        design_pressure(&plant, Some(&preds[0]), 35.0, 6.4)?,
+        design_pressure(&plant, Some(&preds[1]), 35.0, 6.4)?,
+    ];
+    let pressure_loop = |d: &[Design; 2],
+                         pr: Option<&[Predictor; 2]>|
+     -> Result<LoopFigures, DelayError> {
+        let t = |s: Complex64| {
+            (pressure_t(&plant, &d[0].controller, pr.map(|x| &x[0]), s)
+                + pressure_t(&plant, &d[1].controller, pr.map(|x| &x[1]), s))
+                / 2.0
+        };
+        let bw = crate::lti::bandwidth(
+            &|w: f64| t(Complex64::new(0.0, w)),
+            TWO_PI * 1e-3,
+            TWO_PI * 3000.0,
+            6000,
+        )
+        .minus_90deg_rad_s
+        .ok_or_else(|| DelayError::InvalidParameter("pressure loop never reaches -90°".into()))?;
+        let f0 = pressure_figures(&plant, &d[0].controller, pr.map(|x| &x[0]))?;
+        let f1 = pressure_figures(&plant, &d[1].controller, pr.map(|x| &x[1]))?;
+        Ok(combine(&f0, &f1, bw / TWO_PI))
+    };
+    let mass = p.mass;
+    let position_open =
+        move |c: &PiLead, d: &[Design; 2], pr: Option<&[Predictor; 2]>, s: Complex64| {
+            let t = (pressure_t(&plant, &d[0].controller, pr.map(|x| &x[0]), s)
+                + pressure_t(&plant, &d[1].controller, pr.map(|x| &x[1]), s))
+                / 2.0;
+            c.response(s) * t / (s * s * mass)
+        };
+    let position_figures = |c: &PiLead, d: &[Design; 2], pr: Option<&[Predictor; 2]>| {
+        let open = |s: Complex64| position_open(c, d, pr, s);
+        let closed = |s: Complex64| {
+            let l = position_open(c, d, pr, s);
+            l / (1.0 + l)
+        };
+        loop_figures(&open, &closed, &open, 3)
+    };
+    let design_position = |d: &[Design; 2], pr: Option<&[Predictor; 2]>, pm: f64| {
+        design_pi_lead(
+            &|c: &PiLead, s: Complex64| position_open(c, d, pr, s),
+            &|c: &PiLead| position_figures(c, d, pr),
+            pm,
+            3.0,
+            &[4.0, 10.0],
+            (0.1, 30.0),
+        )
+    };
+    let conv_pair = [conv_p, conv_p];
+    let conv_x = design_position(&conv_pair, None, 22.0)?;
+    let prop2_x = design_position(&prop_p, Some(&preds), 26.0)?;
+    let conv_loop = pressure_loop(&conv_pair, None)?;
+    let prop_loop = pressure_loop(&prop_p, Some(&preds))?;
+    Ok([
+        Configuration {
+            name: "conv",
+            pressure: conv_pair,
+            predictors: None,
+            pressure_loop: conv_loop,
+            position: conv_x.controller,
+            position_loop: conv_x.figures,
+        },
+        Configuration {
+            name: "prop",
+            pressure: prop_p,
+            predictors: Some(preds),
+            pressure_loop: prop_loop,
+            position: conv_x.controller,
+            position_loop: position_figures(&conv_x.controller, &prop_p, Some(&preds))?,
+        },
+        Configuration {
+            name: "prop2",
+            pressure: prop_p,
+            predictors: Some(preds),
+            pressure_loop: prop_loop,
+            position: prop2_x.controller,
+            position_loop: prop2_x.figures,
+        },
+    ])
+}
+
+/// Runs the scan with the nonlinear stage (RK4, four steps per control period) under the
+/// configuration's controllers in discrete time (Tustin biquads and the runtime predictor).
+pub fn scan(p: &StageParams, cfg: &Configuration, spec: &ScanSpec) -> Result<ScanRun, DelayError> {
+    p.check()?;
+    spec.check(p)?;
+    let ts = p.ts;
+    let n = (spec.duration() / ts).round() as usize;
+    let mut cx = super::tustin_biquads(&cfg.position.tf()?, ts)?;
+    let mut cp = [
+        super::tustin_biquads(&cfg.pressure[0].controller.tf()?, ts)?,
+        super::tustin_biquads(&cfg.pressure[1].controller.tf()?, ts)?,
+    ];
+    let mut preds = match &cfg.predictors {
+        Some(pr) => Some([
+            SmithBlock::new(&p.valve, &pr[0], ts)?,
+            SmithBlock::new(&p.valve, &pr[1], ts)?,
+        ]),
+        None => None,
+    };
+    let delay = nmp_rt::FractionalDelay::lagrange(p.valve.delay / ts, 3)
+        .ok_or(DelayError::InvalidDelay(p.valve.delay))?;
+    if delay.reach() >= SMITH_LINE {
+        return Err(DelayError::InvalidParameter(format!(
+            "valve delay {} s needs more than {SMITH_LINE} samples at {ts} s",
+            p.valve.delay
+        )));
+    }
+    let mut lines = [
+        Box::new(nmp_rt::DelayLine::<SMITH_LINE>::new()),
+        Box::new(nmp_rt::DelayLine::<SMITH_LINE>::new()),
+    ];
+    let a = p.area;
+    let rt = p.gas_constant * p.temperature;
+    let wz: Vec<(f64, f64)> = p
+        .valve
+        .valve_zeta
+        .iter()
+        .zip(&p.valve.valve_hz)
+        .map(|(z, f)| (*z, TWO_PI * f))
+        .collect();
+    // state: x, v, P1, P2, then per chamber the two valve sections (value, rate) ×2
+    let mut st = [0.0f64; 12];
+    st[0] = spec.start;
+    st[2] = p.set_pressure;
+    st[3] = p.set_pressure;
+    let volumes = |x: f64| {
+        [
+            a * (p.half_length + x) + p.dead_volume,
+            a * (p.half_length - x) + p.dead_volume,
+        ]
+    };
+    let deriv = |s: &[f64; 12], cmd: [f64; 2]| -> [f64; 12] {
+        let (x, v) = (s[0], s[1]);
+        let vol = volumes(x);
+        let dvol = [a * v, -a * v];
+        let mut d = [0.0; 12];
+        d[0] = v;
+        d[1] = (s[2] - s[3]) * a / p.mass;
+        for i in 0..2 {
+            let b = 4 + 4 * i;
+            let o = s[b + 2].clamp(-1.0, 1.0);
+            let mdot = p.valve_flow(o, s[2 + i]);
+            d[2 + i] = (mdot * rt - s[2 + i] * dvol[i]) / vol[i];
+            let (z1, w1) = wz[0];
+            let (z2, w2) = wz[1];
+            d[b] = s[b + 1];
+            d[b + 1] = w1 * w1 * (cmd[i] - s[b]) - 2.0 * z1 * w1 * s[b + 1];
+            d[b + 2] = s[b + 3];
+            d[b + 3] = w2 * w2 * (s[b] - s[b + 2]) - 2.0 * z2 * w2 * s[b + 3];
+        }
+        d
+    };
+    let mut u_prev = [0.0f64; 2];
+    let mut out = ScanRun {
+        name: cfg.name,
+        max_error: 0.0,
+        rms_error: 0.0,
+        std_error: 0.0,
+        peak_valve_command: 0.0,
+        t: Vec::with_capacity(n),
+        x_ref: Vec::with_capacity(n),
+        x: Vec::with_capacity(n),
+        p1: Vec::with_capacity(n),
+        p2: Vec::with_capacity(n),
+    };
+    let sub = 4;
+    let h = ts / sub as f64;
+    for k in 0..n {
+        let t = k as f64 * ts;
+        let [xr, _vr, ar, jr] = spec.at(t);
+        let (x, v, p1, p2) = (st[0], st[1], st[2], st[3]);
+        if !(x.is_finite() && p1.is_finite() && p2.is_finite()) || x.abs() > p.half_length {
+            return Err(DelayError::InvalidParameter(format!(
+                "{}: the stage left its stroke or diverged at t = {t:.3} s",
+                cfg.name
+            )));
+        }
+        out.t.push(t);
+        out.x_ref.push(xr);
+        out.x.push(x);
+        out.p1.push(p1);
+        out.p2.push(p2);
+        let f_ref = nmp_rt::cascade_step(&mut cx, xr - x) + p.mass * ar;
+        let p_ref = [
+            p.set_pressure + f_ref / (2.0 * a),
+            p.set_pressure - f_ref / (2.0 * a),
+        ];
+        let pdot_ff = [p.mass * jr / (2.0 * a), -p.mass * jr / (2.0 * a)];
+        let vol = volumes(x);
+        let dvol = [a * v, -a * v];
+        let mut cmd = [0.0; 2];
+        for i in 0..2 {
+            let meas = [p1, p2][i];
+            let corr = preds.as_mut().map_or(0.0, |b| b[i].step(u_prev[i]));
+            let u = nmp_rt::cascade_step(&mut cp[i], p_ref[i] - meas - corr) + pdot_ff[i];
+            u_prev[i] = u;
+            // (7.8) and NL⁻¹
+            let mdot = (u * vol[i] + meas * dvol[i]) / rt;
+            let o = p.valve_command(mdot, meas);
+            out.peak_valve_command = out.peak_valve_command.max(o.abs());
+            lines[i].push(o);
+            cmd[i] = lines[i].read(&delay);
+        }
+        for _ in 0..sub {
+            let k1 = deriv(&st, cmd);
+            let s2 = add(&st, &k1, h / 2.0);
+            let k2 = deriv(&s2, cmd);
+            let s3 = add(&st, &k2, h / 2.0);
+            let k3 = deriv(&s3, cmd);
+            let s4 = add(&st, &k3, h);
+            let k4 = deriv(&s4, cmd);
+            for j in 0..12 {
+                st[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+            }
+        }
+    }
+    let e: Vec<f64> = out.x_ref.iter().zip(&out.x).map(|(r, x)| r - x).collect();
+    let m = e.iter().sum::<f64>() / e.len() as f64;
+    out.max_error = e.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+    out.rms_error = (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt();
+    out.std_error = (e.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / e.len() as f64).sqrt();
+    Ok(out)
+}
+
+fn add(s: &[f64; 12], d: &[f64; 12], h: f64) -> [f64; 12] {
+    let mut o = *s;
+    for j in 0..12 {
+        o[j] += h * d[j];
+    }
+    o
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn orifice_flow_and_its_inverse() {
+        let p = StageParams::default();
+        // choked from 4 bar into 1 bar: the textbook 0.0404 C_d A p/√T
+        let m = p.orifice_flow(4e5, 1e5);
+        let want = 0.0404 * 0.8 * 2e-6 * 4e5 / 293.15f64.sqrt();
+        assert!((m - want).abs() < 0.01 * want, "{m} vs {want}");
+        assert_eq!(p.orifice_flow(1e5, 2e5), 0.0);
+        for mdot in [-3e-4, -1e-5, 0.0, 2e-5, 4e-4] {
+            let o = p.valve_command(mdot, 2e5);
+            assert!((p.valve_flow(o, 2e5) - mdot).abs() < 1e-12, "{mdot}");
+        }
+        // beyond the valve's capacity the command saturates
+        assert_eq!(p.valve_command(1.0, 2e5), 1.0);
+    }
+
+    #[test]
+    fn scan_reference_is_continuous_and_reaches_its_end() {
+        let s = ScanSpec::default();
+        let end = s.at(s.duration());
+        assert!((end[0] - (s.start + s.travel())).abs() < 1e-12);
+        let dt = 1e-6;
+        for k in 1..2000 {
+            let t = k as f64 * s.duration() / 2000.0;
+            let (a, b) = (s.at(t), s.at(t + dt));
+            assert!((b[0] - a[0] - a[1] * dt).abs() < 1e-9, "t {t}");
+            assert!((b[1] - a[1] - a[2] * dt).abs() < 1e-8, "t {t}");
+        }
+    }
+
+    #[test]
+    fn table_7_3_ordering_conv_prop_prop2() {
+        let p = StageParams::default();
+        let cfgs = configurations(&p).unwrap();
+        let runs: Vec<ScanRun> = cfgs
+            .iter()
+            .map(|c| scan(&p, c, &ScanSpec::default()).unwrap())
+            .collect();
+        assert!(
+            runs[0].max_error > runs[1].max_error,
+            "{} {}",
+            runs[0].max_error,
+            runs[1].max_error
+        );
+        assert!(
+            runs[1].max_error > runs[2].max_error,
+            "{} {}",
+            runs[1].max_error,
+            runs[2].max_error
+        );
+        // Table 7.1: the predictor widens the pressure loop at the same phase margin
+        let (c, pr) = (&cfgs[0].pressure_loop, &cfgs[1].pressure_loop);
+        assert!(pr.bandwidth_hz >= 2.5 * c.bandwidth_hz);
+        assert!((c.phase_margin_deg - pr.phase_margin_deg).abs() <= 3.0);
+        assert!(
+            cfgs.iter()
+                .all(|c| c.position_loop.stable && c.pressure_loop.stable)
+        );
+    }
+}
