@@ -68,14 +68,7 @@ pub fn run(a: &MrffArgs) -> CliResult {
         let tr = simulate(&p, &ff, &SimOptions::default()).map_err(err)?;
         let x = metrics(&p, &tr);
         // the error every 4 T_u (the CCF frames) and every 2 T_u, sample-wise
-        let at = |every: i64| -> f64 {
-            tr.y.iter()
-                .zip(&tr.r)
-                .enumerate()
-                .filter(|(i, _)| (tr.k0 + *i as i64).rem_euclid(every) == 0)
-                .map(|(_, (y, r))| (r - y).abs())
-                .fold(0.0, f64::max)
-        };
+        let at = |every: i64| tr.max_error_every(every);
         table.push(json!({
             "method": m.name(), "frame_samples": ff.frame_samples,
             "max_error_samples": x.max_error_samples, "max_error_every_n_samples": at(plant.order() as i64),

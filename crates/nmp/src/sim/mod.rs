@@ -92,6 +92,18 @@ pub struct Trace {
 }
 
 impl Trace {
+    /// The largest `|r - y|` on the samples `k ≡ 0 (mod every)` (the frames of a multirate
+    /// feedforward with `every`-sample frames, Table 6.1).
+    pub fn max_error_every(&self, every: i64) -> f64 {
+        self.y
+            .iter()
+            .zip(&self.r)
+            .enumerate()
+            .filter(|(i, _)| (self.k0 + *i as i64).rem_euclid(every.max(1)) == 0)
+            .map(|(_, (y, r))| (r - y).abs())
+            .fold(0.0, f64::max)
+    }
+
     /// Time of sample `i`.
     pub fn time(&self, i: usize) -> f64 {
         (self.k0 + i as i64) as f64 * self.ts

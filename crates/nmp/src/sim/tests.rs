@@ -452,15 +452,7 @@ fn table_6_1_findings_on_ch6() {
     let run = |m| {
         let ff = design(m, &p).unwrap();
         let tr = simulate(&p, &ff, &SimOptions::default()).unwrap();
-        let every = |k: i64| {
-            tr.y.iter()
-                .zip(&tr.r)
-                .enumerate()
-                .filter(|(i, _)| (tr.k0 + *i as i64).rem_euclid(k) == 0)
-                .map(|(_, (y, r))| (r - y).abs())
-                .fold(0.0, f64::max)
-        };
-        (metrics(&p, &tr), every(4), ff)
+        (metrics(&p, &tr), tr.max_error_every(4), ff)
     };
     let (approx, _, _) = run(Method::Mrff2ndApprox);
     let (ccf, ccf4, ffc) = run(Method::MrffCcf);
@@ -510,9 +502,10 @@ fn a_16th_order_plant_is_refused_by_the_ccf_route_and_kept_conditioned_by_the_mo
             ccf_condition,
         } => {
             assert!(error > 1e-8 * height, "{error} vs {height}");
-            // the README's figure: 8.1e-4 of the move
+            // the README's figure: 2.46e-6 of the move (8.1e-4 before the step's centred
+            // expansion: most of that miss was the reference's own rounding)
             assert!(
-                (error / height - 8.1e-4).abs() < 0.05e-4,
+                (error / height - 2.46e-6).abs() < 0.05e-6,
                 "{}",
                 error / height
             );
@@ -548,5 +541,30 @@ fn pptc_modal_on_ch6_is_refused_with_its_measured_frame_miss() {
             assert!(ccf_condition.is_some_and(|c| c.is_finite()));
         }
         e => panic!("{e}"),
+    }
+}
+
+#[test]
+fn orders_20_and_24_the_modal_lift_stays_conditioned_and_the_ccf_one_is_refused() {
+    for (file, order, bound) in [("test20.toml", 20, 1e-7), ("test24.toml", 24, 2e-6)] {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../examples")
+            .join(file);
+        let plant = from_spec(path.to_str().unwrap()).unwrap();
+        assert_eq!(plant.order(), order);
+        let spec = format!("step:degree={}", 2 * order - 1);
+        let r = Box::leak(Box::new(crate::traj::from_spec(&spec).unwrap()));
+        let p = Problem::new(&plant, r, 400e-6, None).unwrap();
+        assert!(matches!(
+            design(Method::MrffCcf, &p),
+            Err(FfError::SingularLiftedMatrix { .. })
+        ));
+        let ff = design(Method::MrffModal, &p).unwrap();
+        assert!(ff.lifted_condition_number.unwrap() < 1e4);
+        // the README's figures: 4.1e-8 m (order 20) and 6.5e-7 m (order 24) every 2 samples
+        let run = crate::sim::simulate(&p, &ff, &SimOptions::default()).unwrap();
+        let e2 = run.max_error_every(2);
+        assert!(e2 < bound, "{file}: {e2:e}");
+        assert!(e2 > 0.1 * bound, "{file}: {e2:e}");
     }
 }

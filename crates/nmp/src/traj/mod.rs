@@ -54,14 +54,18 @@ pub enum TrajError {
 /// polynomial in the local time `τ = t - knots[i]`. Zero before `knots[0]`, constant after the
 /// last knot (at the last piece's end value).
 ///
-/// Evaluation uses two Taylor expansions of each piece, about its left end (in `τ`) on the
-/// first half and about its right end (in `σ = L - τ`) on the second, with their derivative
-/// polynomials precomputed. A single monomial form in `τ` loses ten digits near the far end of
+/// Evaluation uses three Taylor expansions of each piece, about its left end (in `τ`) on the
+/// first eighth, about its right end (in `σ = L - τ`) on the last and about its midpoint in
+/// between, with their derivative polynomials precomputed. A single monomial form in `τ` loses ten digits near the far end of
 /// the degree-15 step (`r(T) - h ≈ 2e-11 h`: alternating coefficients up to 1.5e5); a centred
 /// form is accurate in value but leaves rounding (`~1e-9` in the 4th derivative) where the
 /// derivatives must vanish, which shows as a free response of the plant. The end expansions are
-/// exact at both ends (the step's right expansion is `h - p(σ)` by symmetry) and lose at most
-/// a few hundred ulps in the middle.
+/// exact at both ends (the step's right expansion is `h - p(σ)` by symmetry) and the centred
+/// one keeps the middle accurate: for the step it is computed in closed form, its coefficients
+/// (`C 4^{-k}/2 · C(k,j)/(2j+1)`) stay small at every degree. Where the expansions hand over,
+/// every derivative of the step agrees between them to 2.7e-14 (degree 15), 3.2e-12 (31),
+/// 8.3e-11 (39) and 7.2e-10 (47) of its peak; the first derivative matches its closed form
+/// to 1e-12 of its peak at every degree up to 47 (plants of order 24).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PiecewisePolynomial {
     knots: Vec<f64>,
@@ -70,6 +74,8 @@ pub struct PiecewisePolynomial {
     left: Vec<Vec<Poly>>,
     /// `right[i][k]`: the `k`-th `σ`-derivative of piece `i` in `σ = knots[i+1] - t`.
     right: Vec<Vec<Poly>>,
+    /// `mid[i][k]`: the `k`-th derivative of piece `i` in `μ = t - (knots[i] + knots[i+1])/2`.
+    mid: Vec<Vec<Poly>>,
     final_value: f64,
 }
 
@@ -110,13 +116,19 @@ impl PiecewisePolynomial {
             .enumerate()
             .map(|(i, p)| p.compose_affine(knots[i + 1] - knots[i], -1.0))
             .collect();
-        Self::from_parts(knots, pieces, right, None)
+        let mid: Vec<Poly> = pieces
+            .iter()
+            .enumerate()
+            .map(|(i, p)| p.compose_affine(0.5 * (knots[i + 1] - knots[i]), 1.0))
+            .collect();
+        Self::from_parts(knots, pieces, right, mid, None)
     }
 
     fn from_parts(
         knots: Vec<f64>,
         pieces: Vec<Poly>,
         right: Vec<Poly>,
+        mid: Vec<Poly>,
         final_value: Option<f64>,
     ) -> Result<Self, TrajError> {
         let last = pieces.len() - 1;
@@ -124,6 +136,7 @@ impl PiecewisePolynomial {
         let r = PiecewisePolynomial {
             left: pieces.iter().map(derivative_table).collect(),
             right: right.iter().map(derivative_table).collect(),
+            mid: mid.iter().map(derivative_table).collect(),
             knots,
             pieces,
             final_value,
@@ -162,8 +175,9 @@ impl PiecewisePolynomial {
             )));
         }
         let k = (degree - 1) / 2;
+        // exact binomials (C(47, 23) ≈ 1.6e13 fits easily), rounded once
         let binom = |n: usize, r: usize| -> f64 {
-            (0..r).fold(1.0, |acc, i| acc * (n - i) as f64 / (i + 1) as f64)
+            (0..r).fold(1u128, |acc, i| acc * (n - i) as u128 / (i + 1) as u128) as f64
         };
         // C = (2k+1)!/(k!)² = (k+1)·binom(2k+1, k)
         let c = (k + 1) as f64 * binom(2 * k + 1, k);
@@ -176,10 +190,24 @@ impl PiecewisePolynomial {
         let s = Poly::new(coeffs)
             .scale_variable(1.0 / duration)
             .scale(height);
-        let mut r = PiecewisePolynomial::new(vec![start, start + duration], vec![s])?;
-        // S(1) = 1 exactly; the evaluated polynomial may be off in the last bit
-        r.final_value = height;
-        Ok(r)
+        // the right expansion by symmetry, S(1 - x) = 1 - S(x): exact, like the left one
+        let right = &Poly::constant(height) - &s;
+        // the centred one, x = (1 + u)/2: S = 1/2 + C 4^{-k}/2 Σ_j (-1)^j C(k,j) u^{2j+1}/(2j+1)
+        let cm = c * 0.25f64.powi(k as i32) / 2.0;
+        let mut mc = vec![0.0; degree + 1];
+        mc[0] = 0.5;
+        for j in 0..=k {
+            let sign = if j % 2 == 0 { 1.0 } else { -1.0 };
+            mc[2 * j + 1] = cm * sign * binom(k, j) / (2 * j + 1) as f64;
+        }
+        let mid = Poly::new(mc).scale_variable(2.0 / duration).scale(height);
+        PiecewisePolynomial::from_parts(
+            vec![start, start + duration],
+            vec![s],
+            vec![right],
+            vec![mid],
+            Some(height),
+        )
     }
 
     /// Start of the motion (first knot).
@@ -230,11 +258,19 @@ impl PiecewisePolynomial {
     fn piece_derivative(&self, i: usize, k: usize, t: f64) -> f64 {
         let tau = t - self.knots[i];
         let sigma = self.knots[i + 1] - t;
-        if tau <= sigma {
+        // hand-over at 9/64 of the piece, where the end expansions' cancellation and the
+        // centred one's balance on the degree-47 step (with a quarter the end expansion loses
+        // 1e-7 of a derivative's peak; see the test `high_degree_steps_are_accurate_everywhere`)
+        let edge = 0.140625 * (self.knots[i + 1] - self.knots[i]);
+        if tau <= edge {
             self.left[i].get(k).map_or(0.0, |q| q.eval(tau))
-        } else {
+        } else if sigma <= edge {
             let sign = if k.is_multiple_of(2) { 1.0 } else { -1.0 };
             self.right[i].get(k).map_or(0.0, |q| sign * q.eval(sigma))
+        } else {
+            self.mid[i]
+                .get(k)
+                .map_or(0.0, |q| q.eval(0.5 * (tau - sigma)))
         }
     }
 
@@ -359,12 +395,11 @@ impl PiecewisePolynomial {
     }
 }
 
-/// The highest degree of the polynomial step, enough for plants up to order 16. The monomial
-/// coefficients grow like the central binomial, so the step loses about
-/// `log10 C(degree, degree/2)` digits in the middle of the move: at degree 31 it still meets its
-/// own end conditions to 1e-9 of the move, at degree 39 it no longer does (its value jumps by
-/// more than that at the ends), so higher degrees are refused rather than silently rough.
-pub const MAX_STEP_DEGREE: usize = 31;
+/// The highest degree of the polynomial step, enough for plants up to order 24 (the state
+/// trajectory of an order-`n` plant needs `n - 1` continuous derivatives: degree `2n - 1`).
+/// With the three expansions the step meets its end conditions exactly and loses no more than
+/// a few digits in the middle at this degree (tested against the closed-form derivative).
+pub const MAX_STEP_DEGREE: usize = 47;
 
 fn smoother_reference(degree: usize) -> String {
     if degree <= MAX_STEP_DEGREE {
@@ -505,11 +540,55 @@ mod tests {
     fn the_highest_step_degree_keeps_its_end_conditions() {
         let r = PiecewisePolynomial::step(1.6e-3, 0.05, MAX_STEP_DEGREE, 0.0).unwrap();
         assert!(r.continuous_derivatives() >= MAX_STEP_DEGREE.div_ceil(2));
-        assert!(r.check_smooth(16, 16).is_ok());
+        assert!(r.check_smooth(24, 24).is_ok());
         assert!(PiecewisePolynomial::step(1.6e-3, 0.05, MAX_STEP_DEGREE + 2, 0.0).is_err());
-        // an order-20 plant cannot be served by the polynomial step: said so, not a bad hint
-        let e = r.check_smooth(20, 20).unwrap_err().to_string();
-        assert!(e.contains("would need degree 39"), "{e}");
+        // an order-28 plant cannot be served by the polynomial step: said so, not a bad hint
+        let e = r.check_smooth(28, 28).unwrap_err().to_string();
+        assert!(e.contains("would need degree 55"), "{e}");
         assert!(!e.contains("step:degree="), "{e}");
+        // a rougher step gets the hint it needs
+        let r15 = PiecewisePolynomial::step(1.6e-3, 0.05, 15, 0.0).unwrap();
+        let e = r15.check_smooth(20, 20).unwrap_err().to_string();
+        assert!(e.contains("step:degree=39"), "{e}");
+    }
+
+    #[test]
+    fn high_degree_steps_are_accurate_everywhere() {
+        for degree in [15usize, 31, 39, 47] {
+            let (h, len) = (1.6e-3, 0.05);
+            let r = PiecewisePolynomial::step(h, len, degree, 0.0).unwrap();
+            let k = (degree - 1) / 2;
+            assert!(r.continuous_derivatives() > k, "degree {degree}");
+            // r' = (h/T) C x^k (1-x)^k, evaluated directly
+            let binom =
+                |n: usize, m: usize| (0..m).fold(1.0, |a, i| a * (n - i) as f64 / (i + 1) as f64);
+            let c = (k + 1) as f64 * binom(2 * k + 1, k);
+            let peak = h / len * c * 0.25f64.powi(k as i32);
+            let mut worst: f64 = 0.0;
+            for j in 0..=400 {
+                let x = j as f64 / 400.0;
+                let want = h / len * c * (x * (1.0 - x)).powi(k as i32);
+                worst = worst.max((r.eval(x * len, 1) - want).abs() / peak);
+            }
+            assert!(
+                worst < 1e-12,
+                "degree {degree}: r' off by {worst:e} of its peak"
+            );
+            assert!((r.eval(0.5 * len, 0) - h / 2.0).abs() < 1e-15 * h);
+            // the expansions agree where they hand over, in every derivative
+            for d in 0..=k {
+                let scale = (0..=200)
+                    .map(|j| r.eval(len * j as f64 / 200.0, d).abs())
+                    .fold(0.0, f64::max);
+                for t in [0.140625 * len, 0.859375 * len] {
+                    let a = r.eval(t * (1.0 - 1e-15), d);
+                    let b = r.eval(t * (1.0 + 1e-15), d);
+                    assert!(
+                        (a - b).abs() <= 1e-9 * scale,
+                        "degree {degree} d {d} at {t}: {a} vs {b}, scale {scale:e}"
+                    );
+                }
+            }
+        }
     }
 }
