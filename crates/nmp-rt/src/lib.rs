@@ -2,7 +2,9 @@
 //!
 //! `#![no_std]` blocks that run on a controller and inside the `nmp` simulator alike, so that
 //! what is simulated is what runs: the second-order section (biquad, transposed direct form
-//! II), delay lines with fractional (Lagrange) read-out ([`delay`]), the damped wave model and
+//! II) with PID, notch and lead constructors ([`pid`]), feedforward playback from a table or by
+//! frames through the lifted inverse ([`playback`]), a discrete state-space model ([`ss`]), the
+//! 2-DOF controller step ([`twodof`]), delay lines with fractional (Lagrange) read-out ([`delay`]), the damped wave model and
 //! the wave cancellation filter of Chapter 8 ([`wave`]) and the modified Smith predictor of
 //! Chapter 7 ([`smith`]). Every block keeps its state inline (const-generic capacities): a step
 //! allocates nothing.
@@ -11,11 +13,18 @@
 #![forbid(unsafe_code)]
 
 pub mod delay;
+pub mod pid;
+pub mod playback;
 pub mod smith;
+pub mod ss;
+pub mod twodof;
 pub mod wave;
 
 pub use delay::{DelayLine, FractionalDelay};
+pub use playback::{FramePlayback, TablePlayback};
 pub use smith::SmithPredictor;
+pub use ss::StateSpace;
+pub use twodof::{Nominal, TwoDof};
 pub use wave::{Chamber, WaveCancellation, WaveChamber};
 
 /// Why a block could not be built.

@@ -1,0 +1,128 @@
+//! A discrete state-space model `x⁺ = A x + B u`, `y = C x + D u` with inline storage for up to
+//! `N` states (the runtime order may be lower): the plant of the simulator and the nominal model
+//! of the 2-DOF error ([`crate::twodof`]).
+
+use crate::RtError;
+
+/// Single-input single-output discrete state space of order `n ≤ N`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StateSpace<const N: usize> {
+    n: usize,
+    a: [[f64; N]; N],
+    b: [f64; N],
+    c: [f64; N],
+    d: f64,
+    x: [f64; N],
+    next: [f64; N],
+}
+
+impl<const N: usize> StateSpace<N> {
+    /// A model from `a` (row-major, `n × n`), `b`, `c` (length `n`) and `d`; zero state.
+    pub fn new(a: &[f64], b: &[f64], c: &[f64], d: f64) -> Result<Self, RtError> {
+        let n = b.len();
+        if n > N {
+            return Err(RtError::CapacityExceeded {
+                needed: n,
+                capacity: N,
+            });
+        }
+        if a.len() != n * n || c.len() != n {
+            return Err(RtError::InvalidParameter(
+                "state-space dimensions disagree (A must be n×n, B and C of length n)",
+            ));
+        }
+        if a.iter().chain(b).chain(c).any(|v| !v.is_finite()) || !d.is_finite() {
+            return Err(RtError::InvalidParameter(
+                "state-space matrices must be finite",
+            ));
+        }
+        let mut s = Self {
+            n,
+            a: [[0.0; N]; N],
+            b: [0.0; N],
+            c: [0.0; N],
+            d,
+            x: [0.0; N],
+            next: [0.0; N],
+        };
+        for i in 0..n {
+            s.a[i][..n].copy_from_slice(&a[i * n..(i + 1) * n]);
+        }
+        s.b[..n].copy_from_slice(b);
+        s.c[..n].copy_from_slice(c);
+        Ok(s)
+    }
+
+    /// The order `n`.
+    pub const fn order(&self) -> usize {
+        self.n
+    }
+
+    /// `C x` (the output before the feedthrough of this sample's input).
+    #[inline]
+    pub fn output(&self) -> f64 {
+        let mut y = 0.0;
+        for (c, x) in self.c[..self.n].iter().zip(&self.x[..self.n]) {
+            y += c * x;
+        }
+        y
+    }
+
+    /// The feedthrough `D`.
+    pub const fn feedthrough(&self) -> f64 {
+        self.d
+    }
+
+    /// `x ← A x + B u`.
+    #[inline]
+    pub fn advance(&mut self, u: f64) {
+        let n = self.n;
+        for i in 0..n {
+            let row = &self.a[i][..n];
+            let mut acc = self.b[i] * u;
+            for (a, x) in row.iter().zip(&self.x[..n]) {
+                acc += a * x;
+            }
+            self.next[i] = acc;
+        }
+        self.x[..n].copy_from_slice(&self.next[..n]);
+    }
+
+    /// One sample: returns `y = C x + D u`, then advances.
+    #[inline]
+    pub fn step(&mut self, u: f64) -> f64 {
+        let y = self.output() + self.d * u;
+        self.advance(u);
+        y
+    }
+
+    /// The state.
+    pub fn state(&self) -> &[f64] {
+        &self.x[..self.n]
+    }
+
+    /// Clears the state.
+    pub fn reset(&mut self) {
+        self.x = [0.0; N];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_double_integrator() {
+        // x1⁺ = x1 + x2 + u/2, x2⁺ = x2 + u, y = x1: a unit step gives k²/2
+        let mut s =
+            StateSpace::<4>::new(&[1.0, 1.0, 0.0, 1.0], &[0.5, 1.0], &[1.0, 0.0], 0.0).unwrap();
+        for k in 0..10 {
+            let y = s.step(1.0);
+            assert!((y - (k * k) as f64 / 2.0).abs() < 1e-12);
+        }
+        assert!(
+            StateSpace::<1>::new(&[1.0, 1.0, 0.0, 1.0], &[0.5, 1.0], &[1.0, 0.0], 0.0).is_err()
+        );
+        assert!(StateSpace::<4>::new(&[1.0], &[0.5, 1.0], &[1.0, 0.0], 0.0).is_err());
+    }
+}
