@@ -79,7 +79,7 @@ impl<'a, const F: usize> FramePlayback<'a, F> {
         g_prev: &'a [f64],
         final_value: f64,
     ) -> Result<Self, RtError> {
-        if n == 0 || states.len() % n != 0 || states.len() < 2 * n {
+        if n == 0 || !states.len().is_multiple_of(n) || states.len() < 2 * n {
             return Err(RtError::InvalidParameter(
                 "frame states must hold at least two frames of n values",
             ));

@@ -62,6 +62,12 @@ impl<const N: usize> StateSpace<N> {
     #[inline]
     pub fn output(&self) -> f64 {
         let mut y = 0.0;
+        if self.n == N {
+            for j in 0..N {
+                y += self.c[j] * self.x[j];
+            }
+            return y;
+        }
         for (c, x) in self.c[..self.n].iter().zip(&self.x[..self.n]) {
             y += c * x;
         }
@@ -73,17 +79,31 @@ impl<const N: usize> StateSpace<N> {
         self.d
     }
 
-    /// `x ← A x + B u`.
+    /// `x ← A x + B u`: each `(A x)_i` summed over `j` in order, then `B_i u` added (the order
+    /// of the former nalgebra loop, which the simulator reproduces to the last bits). When the
+    /// order fills the capacity (`n = N`) the loops have constant bounds and unroll: size the
+    /// block to the plant for speed.
     #[inline]
     pub fn advance(&mut self, u: f64) {
+        if self.n == N {
+            for i in 0..N {
+                let mut acc = 0.0;
+                for j in 0..N {
+                    acc += self.a[i][j] * self.x[j];
+                }
+                self.next[i] = acc + self.b[i] * u;
+            }
+            self.x = self.next;
+            return;
+        }
         let n = self.n;
         for i in 0..n {
             let row = &self.a[i][..n];
-            let mut acc = self.b[i] * u;
+            let mut acc = 0.0;
             for (a, x) in row.iter().zip(&self.x[..n]) {
                 acc += a * x;
             }
-            self.next[i] = acc;
+            self.next[i] = acc + self.b[i] * u;
         }
         self.x[..n].copy_from_slice(&self.next[..n]);
     }

@@ -86,6 +86,38 @@ impl ZohSimulator {
         }
     }
 
+    /// The sampled model `(Φ, Γ, c, d)`.
+    pub fn matrices(&self) -> (&DMatrix<f64>, &DVector<f64>, &RowDVector<f64>, f64) {
+        (&self.phi, &self.gamma, &self.c, self.d)
+    }
+
+    /// [`Self::intersample`] from a state held as a slice (the runtime block's).
+    pub fn intersample_from(&self, x: &[f64], u: f64, out: &mut Vec<f64>) {
+        for (cp, cg) in &self.sub {
+            let mut acc = 0.0;
+            for (c, v) in cp.iter().zip(x) {
+                acc += c * v;
+            }
+            out.push(acc + cg * u);
+        }
+    }
+
+    /// The runtime block of the sampled plant ([`nmp_rt::StateSpace`], capacity `N`).
+    pub fn runtime<const N: usize>(&self) -> Result<nmp_rt::StateSpace<N>, LtiError> {
+        let n = self.order();
+        let mut a = Vec::with_capacity(n * n);
+        for i in 0..n {
+            for j in 0..n {
+                a.push(self.phi[(i, j)]);
+            }
+        }
+        let b: Vec<f64> = self.gamma.iter().copied().collect();
+        let c: Vec<f64> = self.c.iter().copied().collect();
+        nmp_rt::StateSpace::new(&a, &b, &c, self.d).map_err(|e| {
+            LtiError::InvalidArgument(format!("plant of order {n} for the runtime block: {e}"))
+        })
+    }
+
     /// `x ← Φ x + Γ u`.
     pub fn advance(&self, x: &mut DVector<f64>, u: f64) {
         let next = &self.phi * &*x + &self.gamma * u;

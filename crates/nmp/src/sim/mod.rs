@@ -4,8 +4,8 @@
 //! Per sample `k`: the plant output `y_k = y(kT)` is measured, the feedback error is
 //! `e_k = y_nominal,k - y_k` (the correct 2-DOF error of Figs. 2.1/2.4; with `fb-only`, or as an
 //! option the wrong error of Fig. 2.23, `e_k = r_k - y_k`), the feedback input
-//! `u_fb,k = C[z] e_k` is computed by the controller's biquads ([`nmp_rt::Biquad`], the same
-//! blocks a controller runs) and `u_k = u_ff,k + u_fb,k` is held over `[kT, (k+1)T)`. The
+//! `u_fb,k = C[z] e_k` is computed by the controller's biquads (the loop is stepped by the
+//! `nmp-rt` blocks a controller runs: [`nmp_rt::TwoDof`] and [`nmp_rt::StateSpace`]) and `u_k = u_ff,k + u_fb,k` is held over `[kT, (k+1)T)`. The
 //! continuous plant is propagated exactly (matrix exponentials), and its output is recorded on
 //! an intersample grid too.
 
@@ -13,8 +13,7 @@ use crate::control::PidDesign;
 use crate::ff::{Feedforward, FfError, Problem};
 use crate::lti::{Continuous, Ss, ZohSimulator};
 use crate::plants::Plant;
-use nalgebra::DVector;
-use nmp_rt::{Biquad, cascade_step};
+use nmp_rt::Biquad;
 use serde::Serialize;
 
 /// Intersample points per sample by default.
@@ -110,26 +109,82 @@ impl Trace {
     }
 }
 
+/// Capacity of the runtime plant block: plants up to this order are simulated.
+pub const RUNTIME_ORDER: usize = 48;
+/// Feedback sections the runtime controller holds.
+pub const RUNTIME_SECTIONS: usize = 6;
+
 /// Runs the loop over the feedforward's window (from its first sample, or `t = 0` if later, to
 /// the problem's `t_stop`).
+///
+/// The loop is stepped by the `nmp-rt` blocks a controller runs: the sampled plant as an
+/// [`nmp_rt::StateSpace`], the controller as an [`nmp_rt::TwoDof`] (feedforward playback from
+/// the design's table, the nominal output from its table, the feedback sections). With
+/// `substeps = 0` only the outputs at the samples are computed (no intersample grid).
 pub fn simulate(p: &Problem, ff: &Feedforward, opts: &SimOptions) -> Result<Trace, FfError> {
     let plant = opts.true_plant.unwrap_or(p.plant);
     let ss: Ss<Continuous> = Ss::from_tf(plant.tf())?;
     let sim = ZohSimulator::new(&ss, p.ts, opts.substeps.max(1))?;
-    let substeps = sim.substeps();
+    // a plant block sized to the order (its loops unroll), up to order 12; larger ones share
+    // the capacity-48 block
+    macro_rules! sized {
+        ($($n:literal)*) => {
+            match sim.order() {
+                $($n => run(p, ff, opts, &sim, sim.runtime::<$n>()?),)*
+                _ => run(p, ff, opts, &sim, sim.runtime::<RUNTIME_ORDER>()?),
+            }
+        };
+    }
+    sized!(1 2 3 4 5 6 7 8 9 10 11 12)
+}
+
+fn run<const N: usize>(
+    p: &Problem,
+    ff: &Feedforward,
+    opts: &SimOptions,
+    sim: &ZohSimulator,
+    mut block: nmp_rt::StateSpace<N>,
+) -> Result<Trace, FfError> {
+    let fine = opts.substeps > 0;
+    let substeps = if fine { sim.substeps() } else { 0 };
     let k0 = ff.k0.min(0);
     let k1 = p.sample_ceil(p.t_stop);
     let len = (k1 - k0).max(1) as usize;
-    let mut biquads: Vec<Biquad> = opts
-        .feedback
-        .map(|d| d.sections.iter().map(|s| Biquad::from_array(*s)).collect())
-        .unwrap_or_default();
+    // the feedback sections, padded with identity sections; none at all: a zero gain
+    let mut sections = [Biquad::new(1.0, 0.0, 0.0, 0.0, 0.0); RUNTIME_SECTIONS];
+    match opts.feedback {
+        Some(d) => {
+            if d.sections.len() > RUNTIME_SECTIONS {
+                return Err(FfError::InvalidArgument(format!(
+                    "the feedback controller has {} sections; the runtime controller holds {RUNTIME_SECTIONS}",
+                    d.sections.len()
+                )));
+            }
+            for (slot, c) in sections.iter_mut().zip(&d.sections) {
+                *slot = Biquad::from_array(*c);
+            }
+        }
+        None => sections[0] = Biquad::new(0.0, 0.0, 0.0, 0.0, 0.0),
+    }
     let mode = if ff.method.feedback_on_reference() {
         ErrorMode::Reference
     } else {
         opts.error_mode
     };
-    let mut x = DVector::zeros(sim.order());
+    let r: Vec<f64> = (0..len)
+        .map(|i| p.reference.eval((k0 + i as i64) as f64 * p.ts, 0))
+        .collect();
+    let y_nom_final = ff.y_nominal.last().copied().unwrap_or(0.0);
+    let nominal_table = nmp_rt::TablePlayback::new(&ff.y_nominal, ff.k0, y_nom_final, k0);
+    let nominal = match mode {
+        ErrorMode::Nominal => nominal_table.clone(),
+        ErrorMode::Reference => nmp_rt::TablePlayback::new(&r, k0, 0.0, k0),
+    };
+    let mut ctrl = nmp_rt::TwoDof::<RUNTIME_SECTIONS, 1>::new(
+        nmp_rt::TablePlayback::new(&ff.u, ff.k0, ff.u_final, k0),
+        nmp_rt::Nominal::Table(nominal),
+        sections,
+    );
     let mut tr = Trace {
         ts: p.ts,
         k0,
@@ -143,42 +198,26 @@ pub fn simulate(p: &Problem, ff: &Feedforward, opts: &SimOptions) -> Result<Trac
         y_fine: Vec::with_capacity(len * substeps),
         r_fine: Vec::with_capacity(len * substeps),
     };
-    let y_nom_final = ff.y_nominal.last().copied().unwrap_or(0.0);
-    for i in 0..len {
+    let d = block.feedthrough();
+    for (i, &rk) in r.iter().enumerate() {
         let k = k0 + i as i64;
-        let t = k as f64 * p.ts;
-        let r = p.reference.eval(t, 0);
-        let y = sim.output(&x, 0.0);
-        let yn = if k < ff.k0 {
-            0.0
-        } else {
-            ff.y_nominal
-                .get((k - ff.k0) as usize)
-                .copied()
-                .unwrap_or(y_nom_final)
-        };
-        let e = match mode {
-            ErrorMode::Nominal => yn - y,
-            ErrorMode::Reference => r - y,
-        };
-        let ufb = if opts.feedback.is_some() {
-            cascade_step(&mut biquads, e)
-        } else {
-            0.0
-        };
-        let uff = ff.input_at(k);
-        let u = uff + ufb;
-        tr.r.push(r);
-        tr.y.push(y + ss.d() * u);
-        tr.y_nominal.push(yn);
+        let y = block.output();
+        let u = ctrl.step(y);
+        let (uff, ufb) = ctrl.last_parts();
+        tr.r.push(rk);
+        tr.y.push(y + d * u);
+        tr.y_nominal.push(nominal_table.at(k));
         tr.u_ff.push(uff);
         tr.u_fb.push(ufb);
-        sim.intersample(&x, u, &mut tr.y_fine);
-        for j in 0..substeps {
-            tr.r_fine
-                .push(p.reference.eval(t + p.ts * j as f64 / substeps as f64, 0));
+        if fine {
+            sim.intersample_from(block.state(), u, &mut tr.y_fine);
+            let t = k as f64 * p.ts;
+            for j in 0..substeps {
+                tr.r_fine
+                    .push(p.reference.eval(t + p.ts * j as f64 / substeps as f64, 0));
+            }
         }
-        sim.advance(&mut x, u);
+        block.advance(u);
     }
     Ok(tr)
 }

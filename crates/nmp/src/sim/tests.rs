@@ -1,8 +1,11 @@
 use super::*;
 use crate::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
 use crate::ff::{Method, design};
+use crate::lti::{Continuous, Ss, ZohSimulator};
 use crate::plants::from_spec;
 use crate::traj::default_step;
+use nalgebra::DVector;
+use nmp_rt::{Biquad, cascade_step};
 
 const HEIGHT: f64 = 1.6e-3;
 
@@ -566,5 +569,123 @@ fn orders_20_and_24_the_modal_lift_stays_conditioned_and_the_ccf_one_is_refused(
         let e2 = run.max_error_every(2);
         assert!(e2 < bound, "{file}: {e2:e}");
         assert!(e2 > 0.1 * bound, "{file}: {e2:e}");
+    }
+}
+
+/// The simulator before it stepped the runtime blocks (nalgebra state, its own loop): the
+/// reference the runtime-block simulation must reproduce.
+fn simulate_former(p: &Problem, ff: &Feedforward, opts: &SimOptions) -> Result<Trace, FfError> {
+    let plant = opts.true_plant.unwrap_or(p.plant);
+    let ss: Ss<Continuous> = Ss::from_tf(plant.tf())?;
+    let sim = ZohSimulator::new(&ss, p.ts, opts.substeps.max(1))?;
+    let substeps = sim.substeps();
+    let k0 = ff.k0.min(0);
+    let k1 = p.sample_ceil(p.t_stop);
+    let len = (k1 - k0).max(1) as usize;
+    let mut biquads: Vec<Biquad> = opts
+        .feedback
+        .map(|d| d.sections.iter().map(|s| Biquad::from_array(*s)).collect())
+        .unwrap_or_default();
+    let mode = if ff.method.feedback_on_reference() {
+        ErrorMode::Reference
+    } else {
+        opts.error_mode
+    };
+    let mut x = DVector::zeros(sim.order());
+    let mut tr = Trace {
+        ts: p.ts,
+        k0,
+        frame_samples: ff.frame_samples,
+        r: Vec::with_capacity(len),
+        y: Vec::with_capacity(len),
+        y_nominal: Vec::with_capacity(len),
+        u_ff: Vec::with_capacity(len),
+        u_fb: Vec::with_capacity(len),
+        substeps,
+        y_fine: Vec::with_capacity(len * substeps),
+        r_fine: Vec::with_capacity(len * substeps),
+    };
+    let y_nom_final = ff.y_nominal.last().copied().unwrap_or(0.0);
+    for i in 0..len {
+        let k = k0 + i as i64;
+        let t = k as f64 * p.ts;
+        let r = p.reference.eval(t, 0);
+        let y = sim.output(&x, 0.0);
+        let yn = if k < ff.k0 {
+            0.0
+        } else {
+            ff.y_nominal
+                .get((k - ff.k0) as usize)
+                .copied()
+                .unwrap_or(y_nom_final)
+        };
+        let e = match mode {
+            ErrorMode::Nominal => yn - y,
+            ErrorMode::Reference => r - y,
+        };
+        let ufb = if opts.feedback.is_some() {
+            cascade_step(&mut biquads, e)
+        } else {
+            0.0
+        };
+        let uff = ff.input_at(k);
+        let u = uff + ufb;
+        tr.r.push(r);
+        tr.y.push(y + ss.d() * u);
+        tr.y_nominal.push(yn);
+        tr.u_ff.push(uff);
+        tr.u_fb.push(ufb);
+        sim.intersample(&x, u, &mut tr.y_fine);
+        for j in 0..substeps {
+            tr.r_fine
+                .push(p.reference.eval(t + p.ts * j as f64 / substeps as f64, 0));
+        }
+        sim.advance(&mut x, u);
+    }
+    Ok(tr)
+}
+
+#[test]
+fn the_runtime_blocks_reproduce_the_former_simulator_within_1e_12() {
+    let cases: [(&str, &[Method]); 3] = [
+        (
+            "stage-case8",
+            &[Method::Pptc, Method::Zpetc, Method::FbOnly, Method::Cpmi],
+        ),
+        ("gantry:lm=0.3", &[Method::Pptc, Method::Npzi]),
+        ("ch6", &[Method::MrffModal]),
+    ];
+    for (spec, methods) in cases {
+        let plant = from_spec(spec).unwrap();
+        let r = default_step();
+        let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+        let pid = design_pid(&plant, 400e-6, DEFAULT_PHASE_MARGIN_DEG).unwrap();
+        for &m in methods {
+            let ff = design(m, &p).unwrap();
+            for opts in [SimOptions::default(), SimOptions::with_feedback(&pid)] {
+                let a = simulate(&p, &ff, &opts).unwrap();
+                let b = simulate_former(&p, &ff, &opts).unwrap();
+                let close = |x: &[f64], y: &[f64], what: &str| {
+                    assert_eq!(x.len(), y.len());
+                    let scale = y
+                        .iter()
+                        .fold(0.0f64, |m, v| m.max(v.abs()))
+                        .max(f64::MIN_POSITIVE);
+                    let worst = x
+                        .iter()
+                        .zip(y)
+                        .fold(0.0f64, |m, (a, b)| m.max((a - b).abs()));
+                    assert!(
+                        worst <= 1e-12 * scale,
+                        "{spec} {m:?} {what}: {worst:e} of {scale:e}"
+                    );
+                };
+                close(&a.y, &b.y, "y");
+                close(&a.u_fb, &b.u_fb, "u_fb");
+                close(&a.u_ff, &b.u_ff, "u_ff");
+                close(&a.y_fine, &b.y_fine, "y_fine");
+                close(&a.y_nominal, &b.y_nominal, "y_nominal");
+            }
+        }
     }
 }
