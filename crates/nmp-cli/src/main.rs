@@ -69,6 +69,9 @@ enum Command {
     /// The pneumatic scan stage with the modified Smith predictor (Chapter 7, Tables 7.1-7.3).
     #[command(after_help = "Examples:\n  nmp pneumatic\n  nmp pneumatic --delay 0.008 --json")]
     Pneumatic(commands::pneumatic::PneumaticArgs),
+    /// Every reproducible experiment of the dissertation as an HTML report with plots.
+    #[command(after_help = "Examples:\n  nmp reproduce\n  nmp reproduce --out /tmp/report --quiet")]
+    Reproduce(commands::reproduce::ReproduceArgs),
     /// The built-in plant library.
     #[command(after_help = "Example:\n  nmp plants")]
     Plants,
@@ -88,6 +91,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Mrff(a) => commands::mrff::run(&a),
         Command::Wave(a) => commands::wave::run(&a),
         Command::Pneumatic(a) => commands::pneumatic::run(&a),
+        Command::Reproduce(a) => commands::reproduce::run(&a),
     }
 }
 

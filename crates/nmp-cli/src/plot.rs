@@ -14,11 +14,15 @@ pub struct BodeSeries {
     pub phase_deg: Vec<f64>,
 }
 
-const COLORS: [RGBColor; 4] = [
+const COLORS: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
     RGBColor(44, 160, 44),
     RGBColor(148, 103, 189),
+    RGBColor(255, 127, 14),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
 ];
 
 fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
@@ -96,6 +100,150 @@ pub fn bode_svg(title: &str, series: &[BodeSeries]) -> Result<String, String> {
                     .draw()
                     .map_err(|e| e.to_string())?;
             }
+        }
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
+}
+
+/// One curve of a line plot.
+pub struct Series {
+    /// Legend label.
+    pub label: String,
+    /// Abscissae.
+    pub x: Vec<f64>,
+    /// Ordinates.
+    pub y: Vec<f64>,
+}
+
+impl Series {
+    /// A curve from its label and points.
+    pub fn new(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>) -> Self {
+        Self {
+            label: label.into(),
+            x,
+            y,
+        }
+    }
+}
+
+/// Axis scales of [`lines_svg`].
+#[derive(Clone, Copy, PartialEq, Eq)]
+pub enum Scale {
+    /// Linear.
+    Linear,
+    /// Logarithmic (non-positive values are left out).
+    Log,
+}
+
+fn finite_range(vals: impl Iterator<Item = f64>, scale: Scale) -> (f64, f64) {
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for v in vals.filter(|v| v.is_finite() && (scale == Scale::Linear || *v > 0.0)) {
+        lo = lo.min(v);
+        hi = hi.max(v);
+    }
+    if !lo.is_finite() {
+        return if scale == Scale::Log {
+            (1e-3, 1.0)
+        } else {
+            (-1.0, 1.0)
+        };
+    }
+    match scale {
+        Scale::Log => {
+            if hi <= lo {
+                (lo / 2.0, hi * 2.0)
+            } else {
+                (lo / 1.5, hi * 1.5)
+            }
+        }
+        Scale::Linear => {
+            let pad = if hi > lo {
+                (hi - lo) * 0.05
+            } else {
+                lo.abs().max(1e-300) * 0.1
+            };
+            (lo - pad, hi + pad)
+        }
+    }
+}
+
+/// A tick label: short decimals on linear axes, powers of ten on log axes.
+fn tick(v: f64, scale: Scale) -> String {
+    if scale == Scale::Log || (v != 0.0 && (v.abs() < 1e-3 || v.abs() >= 1e5)) {
+        format!("{v:.0e}")
+    } else {
+        let s = format!("{v:.4}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        if s == "-0" { "0".into() } else { s.to_string() }
+    }
+}
+
+/// A line plot as an SVG string: `series` on axes of the given scales.
+pub fn lines_svg(
+    title: &str,
+    x_label: &str,
+    y_label: &str,
+    series: &[Series],
+    scales: (Scale, Scale),
+) -> Result<String, String> {
+    let keep = |v: f64, s: Scale| v.is_finite() && (s == Scale::Linear || v > 0.0);
+    let xr = finite_range(series.iter().flat_map(|s| s.x.iter().copied()), scales.0);
+    let yr = finite_range(series.iter().flat_map(|s| s.y.iter().copied()), scales.1);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 420)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        macro_rules! draw {
+            ($xs:expr, $ys:expr) => {{
+                let mut chart = ChartBuilder::on(&root)
+                    .caption(title, ("sans-serif", 20))
+                    .margin(12)
+                    .x_label_area_size(40)
+                    .y_label_area_size(80)
+                    .build_cartesian_2d($xs, $ys)
+                    .map_err(|e| e.to_string())?;
+                let fmt_x = |v: &f64| tick(*v, scales.0);
+                let fmt_y = |v: &f64| tick(*v, scales.1);
+                chart
+                    .configure_mesh()
+                    .x_desc(x_label)
+                    .y_desc(y_label)
+                    .x_label_formatter(&fmt_x)
+                    .y_label_formatter(&fmt_y)
+                    .draw()
+                    .map_err(|e| e.to_string())?;
+                for (k, s) in series.iter().enumerate() {
+                    let color = COLORS[k % COLORS.len()];
+                    chart
+                        .draw_series(LineSeries::new(
+                            s.x.iter()
+                                .copied()
+                                .zip(s.y.iter().copied())
+                                .filter(|(x, y)| keep(*x, scales.0) && keep(*y, scales.1)),
+                            color.stroke_width(2),
+                        ))
+                        .map_err(|e| e.to_string())?
+                        .label(s.label.clone())
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                        });
+                }
+                if series.len() > 1 || !series.first().is_none_or(|s| s.label.is_empty()) {
+                    chart
+                        .configure_series_labels()
+                        .background_style(WHITE.mix(0.8))
+                        .border_style(BLACK)
+                        .draw()
+                        .map_err(|e| e.to_string())?;
+                }
+            }};
+        }
+        match scales {
+            (Scale::Linear, Scale::Linear) => draw!(xr.0..xr.1, yr.0..yr.1),
+            (Scale::Log, Scale::Linear) => draw!((xr.0..xr.1).log_scale(), yr.0..yr.1),
+            (Scale::Linear, Scale::Log) => draw!(xr.0..xr.1, (yr.0..yr.1).log_scale()),
+            (Scale::Log, Scale::Log) => draw!((xr.0..xr.1).log_scale(), (yr.0..yr.1).log_scale()),
         }
         root.present().map_err(|e| e.to_string())?;
     }

@@ -784,3 +784,14 @@ fn pneumatic_reports_the_contract_keys() {
     assert!(assert_bad_input(&["pneumatic", "--delay=-1"]).contains("delay"));
     assert!(assert_bad_input(&["pneumatic", "--velocity", "1"]).contains("stroke"));
 }
+
+#[test]
+fn reproduce_refuses_an_unusable_output_path_before_computing() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("taken");
+    std::fs::write(&file, b"x").unwrap();
+    let err = assert_bad_input(&["reproduce", "--quiet", "--out", file.to_str().unwrap()]);
+    assert!(err.contains("not a directory"), "{err}");
+    // nothing written beside it
+    assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+}

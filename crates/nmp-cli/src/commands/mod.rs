@@ -4,6 +4,7 @@ pub mod bode;
 pub mod mrff;
 pub mod plant;
 pub mod pneumatic;
+pub mod reproduce;
 pub mod sim;
 pub mod sweep;
 pub mod tables;

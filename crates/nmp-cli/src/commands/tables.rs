@@ -133,19 +133,22 @@ const ROWS: [Spec; 11] = [
     ),
 ];
 
-/// Runs `nmp tables`.
-pub fn run(a: &TablesArgs) -> CliResult {
-    let plant = load_plant(&a.plant)?;
-    let traj = super::sim::traj_for(&a.traj, plant.order());
-    let r = nmp::traj::from_spec(&traj).map_err(|e| CliError::input(e.to_string()))?;
-    let base = Problem::new(&plant, &r, a.ts, None).map_err(|e| CliError::input(e.to_string()))?;
+/// Tables 9.1-9.3 on `plant` with reference `r` at `ts`: the sampling period used, τ, and one
+/// JSON row per method (`max_error`, `dissertation_max_error`, `difference_relative`, or
+/// `refused`).
+pub fn table_rows(
+    plant: &nmp::Plant,
+    r: &nmp::traj::PiecewisePolynomial,
+    ts: f64,
+) -> CliResult<(f64, f64, Vec<Value>)> {
+    let base = Problem::new(plant, r, ts, None).map_err(|e| CliError::input(e.to_string()))?;
     let tau = base.dominant_time_constant().ok_or_else(|| {
         CliError::input(format!(
             "{} has no unstable zero: Chapter 9's tables need one (for τ)",
             plant.name()
         ))
     })?;
-    let fb = design_pid(&plant, base.ts, DEFAULT_PHASE_MARGIN_DEG)
+    let fb = design_pid(plant, base.ts, DEFAULT_PHASE_MARGIN_DEG)
         .map_err(|e| CliError::input(e.to_string()))?;
     let mut rows: Vec<Value> = Vec::new();
     for (table, method, taus, diss, preview, pre, ptc) in ROWS {
@@ -191,9 +194,18 @@ pub fn run(a: &TablesArgs) -> CliResult {
             "perfect_tracking": ptc,
         }));
     }
+    Ok((base.ts, tau, rows))
+}
+
+/// Runs `nmp tables`.
+pub fn run(a: &TablesArgs) -> CliResult {
+    let plant = load_plant(&a.plant)?;
+    let traj = super::sim::traj_for(&a.traj, plant.order());
+    let r = nmp::traj::from_spec(&traj).map_err(|e| CliError::input(e.to_string()))?;
+    let (base_ts, tau, rows) = table_rows(&plant, &r, a.ts)?;
     if a.json {
         return print_json(&json!({
-            "plant": plant.name(), "traj": traj, "ts": base.ts, "tau": tau, "rows": rows,
+            "plant": plant.name(), "traj": traj, "ts": base_ts, "tau": tau, "rows": rows,
             "note": "the dissertation's figures come from its identified 6th-order model (Fig. 4.1), which it does not print",
         }));
     }

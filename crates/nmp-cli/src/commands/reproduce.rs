@@ -1,0 +1,864 @@
+//! `nmp reproduce`: every experiment of the dissertation our models can reproduce, as an HTML
+//! report with SVG plots (`index.html`), the table figures as JSON (`results.json`) and a
+//! terminal summary.
+//!
+//! Each table row has the dissertation's value beside ours and their difference; where the
+//! dissertation's figure comes from a model it does not print (the identified 8th- and
+//! 6th-order stage models, the measured pneumatic and acoustic hardware), the row says so.
+
+use crate::error::{CliError, CliResult};
+use crate::output::write_atomic;
+use crate::plot::{Scale, Series, lines_svg};
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
+use nmp::ff::{Method, Problem, design};
+use nmp::plants::from_spec;
+use nmp::sim::{SimOptions, metrics, simulate};
+use serde::Serialize;
+use serde_json::{Value, json};
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// Arguments of `nmp reproduce`.
+#[derive(Args, Debug)]
+pub struct ReproduceArgs {
+    /// Output directory (created if missing; its index.html, results.json and figures are
+    /// replaced).
+    #[arg(long, default_value = "report")]
+    pub out: PathBuf,
+    /// No progress bar and no summary.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// One row of a reproduced table.
+#[derive(Debug, Clone, Serialize)]
+pub struct TableRow {
+    /// Table or figure of the dissertation.
+    pub table: String,
+    /// What is compared.
+    pub quantity: String,
+    /// The dissertation's value, if it prints one for a model we have.
+    pub dissertation: Option<f64>,
+    /// Ours.
+    pub ours: Option<f64>,
+    /// Unit of both.
+    pub unit: String,
+    /// `(ours - dissertation)/dissertation`.
+    pub difference_relative: Option<f64>,
+    /// Why a value is missing, or what the comparison means.
+    pub note: String,
+}
+
+fn row(
+    table: &str,
+    quantity: &str,
+    diss: Option<f64>,
+    ours: Option<f64>,
+    unit: &str,
+    note: &str,
+) -> TableRow {
+    let difference_relative = match (diss, ours) {
+        (Some(d), Some(o)) if d != 0.0 => Some((o - d) / d),
+        _ => None,
+    };
+    TableRow {
+        table: table.into(),
+        quantity: quantity.into(),
+        dissertation: diss,
+        ours,
+        unit: unit.into(),
+        difference_relative,
+        note: note.into(),
+    }
+}
+
+enum Block {
+    Text(String),
+    Table(String, Vec<TableRow>),
+    Figure(String, String),
+}
+
+struct Section {
+    id: &'static str,
+    title: &'static str,
+    blocks: Vec<Block>,
+}
+
+struct Report {
+    sections: Vec<Section>,
+    figures: Vec<(String, String)>,
+}
+
+impl Report {
+    fn figure(
+        &mut self,
+        sec: &mut Section,
+        file: &str,
+        caption: &str,
+        svg: Result<String, String>,
+    ) -> CliResult {
+        let svg = svg.map_err(|e| CliError::Internal(format!("plot {file}: {e}")))?;
+        self.figures.push((file.to_string(), svg));
+        sec.blocks
+            .push(Block::Figure(file.to_string(), caption.to_string()));
+        Ok(())
+    }
+}
+
+fn err(e: impl std::fmt::Display) -> CliError {
+    CliError::Internal(e.to_string())
+}
+
+const TS: f64 = 400e-6;
+
+fn chapter2(rep: &mut Report) -> CliResult<Section> {
+    let mut sec = Section {
+        id: "ch2",
+        title: "Chapter 2: PPTC against the classic single-rate inverses",
+        blocks: vec![Block::Text(
+            "The eight fine-stage cases (2.41)-(2.56) and the comparison of Table 2.2 on case 8 (two unstable zeros): the dissertation's 1.6 mm step in 50 ms (degree 15), Tu = 400 µs, the PID designed for 37° phase margin. The dissertation's Table 2.2 comes from its identified 8th-order model, which it does not print; ours from the printed 5th-order case 8.".into(),
+        )],
+    };
+    // Fig. 2.7: Bode magnitude of the eight cases
+    let freqs = nmp::lti::logspace(1.0, 1000.0, 300);
+    let mut series = Vec::new();
+    for k in 1..=8 {
+        let p = from_spec(&format!("stage-case{k}")).map_err(err)?;
+        let mag: Vec<f64> = freqs
+            .iter()
+            .map(|f| {
+                20.0 * p
+                    .tf()
+                    .freq_response(2.0 * std::f64::consts::PI * f)
+                    .norm()
+                    .log10()
+            })
+            .collect();
+        series.push(Series::new(format!("case {k}"), freqs.clone(), mag));
+    }
+    rep.figure(
+        &mut sec,
+        "fig2_7_bode_cases.svg",
+        "Fig. 2.7: gain of the eight cases (2.41)-(2.56).",
+        lines_svg(
+            "Eight cases of the fine stage",
+            "frequency [Hz]",
+            "gain [dB]",
+            &series,
+            (Scale::Log, Scale::Linear),
+        ),
+    )?;
+    // Table 2.2
+    let plant = from_spec("stage-case8").map_err(err)?;
+    let r = nmp::traj::default_step();
+    let p = Problem::new(&plant, &r, TS, None).map_err(err)?;
+    let fb = design_pid(&plant, TS, DEFAULT_PHASE_MARGIN_DEG).map_err(err)?;
+    let mut rows = Vec::new();
+    let mut err_series = Vec::new();
+    let mut u_series = Vec::new();
+    for (m, diss) in super::sim::TABLE_2_2_SIM {
+        let ff = design(m, &p).map_err(err)?;
+        let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb)).map_err(err)?;
+        let x = metrics(&p, &tr);
+        let ours = if m == Method::Pptc {
+            x.max_error_between_frames
+        } else {
+            x.max_error_samples
+        };
+        rows.push(row(
+            "2.2",
+            &format!("{} max |e| (simulation)", m.name()),
+            Some(diss),
+            Some(ours),
+            "m",
+            "dissertation: identified 8th-order model (not printed); ours: case 8 (2.56)",
+        ));
+        let dt = tr.ts / tr.substeps as f64;
+        let t: Vec<f64> = (0..tr.y_fine.len())
+            .map(|j| tr.k0 as f64 * tr.ts + j as f64 * dt)
+            .collect();
+        let e: Vec<f64> = tr
+            .y_fine
+            .iter()
+            .zip(&tr.r_fine)
+            .map(|(y, r)| (r - y).abs())
+            .collect();
+        let every = (t.len() / 3000).max(1);
+        err_series.push(Series::new(
+            m.name(),
+            t.iter().step_by(every).copied().collect(),
+            e.iter().step_by(every).copied().collect(),
+        ));
+        let tu: Vec<f64> = (0..tr.u_ff.len()).map(|i| tr.time(i)).collect();
+        let u: Vec<f64> = tr.u_ff.iter().zip(&tr.u_fb).map(|(a, b)| a + b).collect();
+        u_series.push(Series::new(m.name(), tu, u));
+    }
+    sec.blocks.push(Block::Table(
+        "Table 2.2: largest tracking error in simulation".into(),
+        rows.clone(),
+    ));
+    rep.figure(
+        &mut sec,
+        "fig2_8_errors.svg",
+        "Figs. 2.8-2.15: tracking error |r - y| on the intersample grid, per method (log scale).",
+        lines_svg(
+            "Tracking error, stage-case8",
+            "time [s]",
+            "|r - y| [m]",
+            &err_series,
+            (Scale::Linear, Scale::Log),
+        ),
+    )?;
+    rep.figure(
+        &mut sec,
+        "fig2_8_inputs.svg",
+        "Figs. 2.8-2.15: plant input u = u_ff + u_fb per method.",
+        lines_svg(
+            "Plant input, stage-case8",
+            "time [s]",
+            "u [N]",
+            &u_series,
+            (Scale::Linear, Scale::Linear),
+        ),
+    )?;
+    sec.blocks.push(Block::Text(format!(
+        "PID: {:.1}° phase margin at {:.2} Hz, gain margin {:.1} dB.",
+        fb.margins.phase_margin_deg.unwrap_or(f64::NAN),
+        fb.margins.gain_crossover_rad_s.unwrap_or(f64::NAN) / (2.0 * std::f64::consts::PI),
+        fb.margins.gain_margin_db.unwrap_or(f64::NAN)
+    )));
+    Ok(sec)
+}
+
+fn chapter3to5(rep: &mut Report) -> CliResult<Section> {
+    let mut sec = Section {
+        id: "ch3",
+        title: "Chapters 3-5 and 9: finite preactuation, minimum time, no preactuation",
+        blocks: vec![Block::Text("Tables 9.1-9.3 on stage-case8 (the dissertation's figures come from its identified 6th-order model of Fig. 4.1, which it does not print), and the largest error against the preactuation time (Figs. 3.7, 9.1).".into())],
+    };
+    let plant = from_spec("stage-case8").map_err(err)?;
+    let r = nmp::traj::default_step();
+    let (_, tau, rows) = super::tables::table_rows(&plant, &r, TS)?;
+    let mut out = Vec::new();
+    for v in &rows {
+        let name = v["method"].as_str().unwrap_or("").to_string();
+        let t = format!(
+            "9.{}",
+            v["table"].as_str().unwrap_or("?").trim_start_matches("9.")
+        );
+        let diss = v["dissertation_max_error"].as_f64();
+        match v["refused"].as_str() {
+            Some(why) => out.push(row(
+                &t,
+                &format!("{name} max |e|"),
+                diss,
+                None,
+                "m",
+                &format!("refused on our model: {why}"),
+            )),
+            None => out.push(row(
+                &t,
+                &format!("{name} max |e|"),
+                diss,
+                v["max_error"].as_f64(),
+                "m",
+                &format!(
+                    "preactuation {:.2} τ; dissertation: identified 6th-order model (not printed)",
+                    v["preactuation_tau"].as_f64().unwrap_or(f64::NAN)
+                ),
+            )),
+        }
+    }
+    sec.blocks.push(Block::Table("Tables 9.1-9.3".into(), out));
+    // truncation curves
+    let fb = design_pid(&plant, TS, DEFAULT_PHASE_MARGIN_DEG).map_err(err)?;
+    let base = Problem::new(&plant, &r, TS, None).map_err(err)?;
+    let grid: Vec<f64> = (1..=12).map(|k| 0.5 * k as f64).collect();
+    let mut series = Vec::new();
+    for m in [
+        Method::PptcTruncated,
+        Method::CpmiTruncated,
+        Method::Tsa,
+        Method::Fpptc,
+    ] {
+        use rayon::prelude::*;
+        let pts: Vec<(f64, f64)> = grid
+            .par_iter()
+            .filter_map(|&k| {
+                let p = Problem {
+                    preactuation: Some(k * tau),
+                    ..base.clone()
+                };
+                let ff = design(m, &p).ok()?;
+                let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb)).ok()?;
+                Some((k, metrics(&p, &tr).max_error_samples))
+            })
+            .collect();
+        series.push(Series::new(
+            m.name(),
+            pts.iter().map(|p| p.0).collect(),
+            pts.iter().map(|p| p.1).collect(),
+        ));
+    }
+    rep.figure(
+        &mut sec,
+        "fig3_7_truncation.svg",
+        "Figs. 3.7 and 9.1: largest tracking error against the preactuation time, in units of τ.",
+        lines_svg(
+            "Error against preactuation, stage-case8",
+            "preactuation [τ]",
+            "max |r - y| [m]",
+            &series,
+            (Scale::Linear, Scale::Log),
+        ),
+    )?;
+    // the minimum-time input against PPTC's (Figs. 4.3-4.9)
+    let mut useries = Vec::new();
+    for m in [Method::Pptc, Method::Mintime, Method::Fpptc] {
+        let p = Problem {
+            preactuation: if m == Method::Fpptc {
+                Some(2.4 * tau)
+            } else {
+                None
+            },
+            ..base.clone()
+        };
+        if let Ok(ff) = design(m, &p) {
+            let t: Vec<f64> = (0..ff.u.len())
+                .map(|i| (ff.k0 + i as i64) as f64 * TS)
+                .collect();
+            useries.push(Series::new(m.name(), t, ff.u.clone()));
+        }
+    }
+    rep.figure(&mut sec, "fig4_3_inputs.svg", "Figs. 3.8, 4.3-4.9: feedforward inputs of PPTC (infinite preactuation), minimum-time preactuation under PPTC's peak input, and FPPTC at 2.4 τ.",
+        lines_svg("Feedforward inputs, stage-case8", "time [s]", "u_ff [N]", &useries, (Scale::Linear, Scale::Linear)))?;
+    Ok(sec)
+}
+
+fn chapter6(rep: &mut Report) -> CliResult<Section> {
+    let mut sec = Section {
+        id: "ch6",
+        title: "Chapter 6: multirate feedforward in modal form",
+        blocks: vec![Block::Text("The 4th-order example ch6 (6.34)-(6.35) at 400 µs, and the high-order test plants examples/test10-24.toml.".into())],
+    };
+    let mut rows = Vec::new();
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/");
+    let plants = ["ch6".to_string(), "stage-case8".to_string()]
+        .into_iter()
+        .chain(
+            [10, 12, 16, 20, 24]
+                .iter()
+                .map(|n| format!("{root}test{n}.toml")),
+        );
+    let mut orders = Vec::new();
+    let mut errs = Vec::new();
+    for spec in plants {
+        let plant = from_spec(&spec).map_err(err)?;
+        let traj = super::sim::traj_for(super::sim::DEFAULT_TRAJ, plant.order());
+        let r = nmp::traj::from_spec(&traj).map_err(err)?;
+        let p = Problem::new(&plant, &r, TS, None).map_err(err)?;
+        let name = plant.name().to_string();
+        let ccf = design(Method::MrffCcf, &p);
+        let modal = design(Method::MrffModal, &p).map_err(err)?;
+        let cond_ccf = ccf.as_ref().ok().and_then(|f| f.lifted_condition_number);
+        let (dc, dm) = if name == "ch6" {
+            (Some(1.36e11), Some(5.00e3))
+        } else {
+            (None, None)
+        };
+        let note = if name == "ch6" {
+            "Table 6.2"
+        } else {
+            "not in the dissertation"
+        };
+        rows.push(row(
+            "6.2",
+            &format!(
+                "{name} (order {}): CCF lift condition number",
+                plant.order()
+            ),
+            dc,
+            cond_ccf,
+            "",
+            if cond_ccf.is_none() {
+                "numerically singular (beyond 1e16): mrff-ccf and pptc refuse"
+            } else {
+                note
+            },
+        ));
+        rows.push(row(
+            "6.2",
+            &format!("{name}: modal lift condition number"),
+            dm,
+            modal.lifted_condition_number,
+            "",
+            note,
+        ));
+        let tr = simulate(&p, &modal, &SimOptions::default()).map_err(err)?;
+        let e2 = tr.max_error_every(2);
+        rows.push(row(
+            "6.1",
+            &format!("{name}: mrff-modal error every 2 samples"),
+            None,
+            Some(e2),
+            "m",
+            "Table 6.1 uses a different move scale; ours for the 1.6 mm step",
+        ));
+        orders.push(plant.order() as f64);
+        errs.push(e2);
+    }
+    sec.blocks.push(Block::Table(
+        "Tables 6.1-6.2 and accuracy against order".into(),
+        rows,
+    ));
+    rep.figure(
+        &mut sec,
+        "fig6_order.svg",
+        "The modal route's error every 2 samples against the plant order (1.6 mm step).",
+        lines_svg(
+            "mrff-modal accuracy against order",
+            "plant order",
+            "max |r - y| every 2 T_u [m]",
+            &[Series::new("mrff-modal", orders, errs)],
+            (Scale::Linear, Scale::Log),
+        ),
+    )?;
+    Ok(sec)
+}
+
+fn chapter7(rep: &mut Report) -> CliResult<Section> {
+    use nmp::delay::pneumatic::{ScanSpec, StageParams, configurations, scan};
+    let mut sec = Section {
+        id: "ch7",
+        title: "Chapter 7: pneumatic scan stage and the modified Smith predictor",
+        blocks: vec![Block::Text("Our model of the stage (parameters the text does not give are documented in nmp::delay::pneumatic); the dissertation's figures are measurements on its hardware.".into())],
+    };
+    let p = StageParams::default();
+    let cfgs = configurations(&p).map_err(err)?;
+    let spec = ScanSpec::default();
+    let hw = "dissertation: measured on the hardware";
+    let mut rows = vec![];
+    for (c, (bw, gm)) in cfgs.iter().take(2).zip([(9.4, 13.0), (31.0, 6.4)]) {
+        rows.push(row(
+            "7.1",
+            &format!("{}: pressure loop -90° bandwidth", c.name),
+            Some(bw),
+            Some(c.pressure_loop.bandwidth_hz),
+            "Hz",
+            hw,
+        ));
+        rows.push(row(
+            "7.1",
+            &format!("{}: phase margin", c.name),
+            Some(35.0),
+            Some(c.pressure_loop.phase_margin_deg),
+            "deg",
+            "the design target",
+        ));
+        rows.push(row(
+            "7.1",
+            &format!("{}: gain margin", c.name),
+            Some(gm),
+            Some(c.pressure_loop.gain_margin_db),
+            "dB",
+            "the design target",
+        ));
+    }
+    for (c, (pm, gm, bw)) in
+        cfgs.iter()
+            .zip([(22.0, 7.0, 5.3), (53.0, 17.0, 7.7), (26.0, 9.6, 11.0)])
+    {
+        rows.push(row(
+            "7.2",
+            &format!("{}: position phase margin", c.name),
+            Some(pm),
+            Some(c.position_loop.phase_margin_deg),
+            "deg",
+            hw,
+        ));
+        rows.push(row(
+            "7.2",
+            &format!("{}: position gain margin", c.name),
+            Some(gm),
+            Some(c.position_loop.gain_margin_db),
+            "dB",
+            hw,
+        ));
+        rows.push(row(
+            "7.2",
+            &format!("{}: position -90° bandwidth", c.name),
+            Some(bw),
+            Some(c.position_loop.bandwidth_hz),
+            "Hz",
+            hw,
+        ));
+    }
+    let mut series = Vec::new();
+    for (c, (mx, sd)) in cfgs
+        .iter()
+        .zip([(508e-6, 114e-6), (418e-6, 94.0e-6), (135e-6, 19.5e-6)])
+    {
+        let run = scan(&p, c, &spec).map_err(err)?;
+        rows.push(row(
+            "7.3",
+            &format!("{}: maximum tracking error", c.name),
+            Some(mx),
+            Some(run.max_error),
+            "m",
+            hw,
+        ));
+        rows.push(row(
+            "7.3",
+            &format!("{}: standard deviation of the error", c.name),
+            Some(sd),
+            Some(run.std_error),
+            "m",
+            hw,
+        ));
+        let e: Vec<f64> = run
+            .x_ref
+            .iter()
+            .zip(&run.x)
+            .map(|(r, x)| (r - x) * 1e6)
+            .collect();
+        series.push(Series::new(
+            c.name,
+            run.t.iter().step_by(4).copied().collect(),
+            e.iter().step_by(4).copied().collect(),
+        ));
+    }
+    sec.blocks.push(Block::Table("Tables 7.1-7.3".into(), rows));
+    rep.figure(
+        &mut sec,
+        "fig7_12_scan_error.svg",
+        "Fig. 7.12(d): tracking error of the scan, Conv, Prop and Prop2.",
+        lines_svg(
+            "Scan tracking error",
+            "time [s]",
+            "x_ref - x [µm]",
+            &series,
+            (Scale::Linear, Scale::Linear),
+        ),
+    )?;
+    Ok(sec)
+}
+
+fn chapter8(rep: &mut Report) -> CliResult<Section> {
+    use nmp::delay::wave::{LoopOptions, WaveModel, WaveParams};
+    let mut sec = Section {
+        id: "ch8",
+        title: "Chapter 8: damped acoustic wave model and wave cancellation filter",
+        blocks: vec![Block::Text("Table 8.2's parameters; the frequency responses of (8.25), (8.30), (8.34) and the shaped model, and the discrete-time pressure loop of Fig. 8.15 with and without the filter.".into())],
+    };
+    let mut rows = Vec::new();
+    for l in [2.2, 1.2] {
+        let m = WaveModel::new(
+            WaveParams {
+                length: l,
+                ..WaveParams::default()
+            },
+            0.0,
+        )
+        .map_err(err)?;
+        let resp = m.response(1.0, 500.0, 600).map_err(err)?;
+        let f: Vec<f64> = resp.iter().map(|p| p.hz).collect();
+        let series = vec![
+            Series::new(
+                "G_wv (8.25)",
+                f.clone(),
+                resp.iter().map(|p| p.g_wv_db).collect(),
+            ),
+            Series::new(
+                "plant (8.30)",
+                f.clone(),
+                resp.iter().map(|p| p.plant_db).collect(),
+            ),
+            Series::new(
+                "C_wcf (8.34)",
+                f.clone(),
+                resp.iter().map(|p| p.wcf_db).collect(),
+            ),
+            Series::new(
+                "C_wcf G_wv",
+                f.clone(),
+                resp.iter().map(|p| p.shaped_db).collect(),
+            ),
+        ];
+        let file = format!("fig8_wave_L{}.svg", (l * 10.0) as i32);
+        rep.figure(
+            &mut sec,
+            &file,
+            &format!("Figs. 8.5-8.14: gains at L = {l} m, x = 0."),
+            lines_svg(
+                &format!("Wave model, L = {l} m, x = 0"),
+                "frequency [Hz]",
+                "gain [dB]",
+                &series,
+                (Scale::Log, Scale::Linear),
+            ),
+        )?;
+        for (k, md) in m.modes(3).iter().enumerate() {
+            let want = (k + 1) as f64 * 343.4 / (2.0 * l);
+            rows.push(row(
+                "8.3",
+                &format!("L = {l} m: mode {} frequency", k + 1),
+                Some(want),
+                Some(md.damped_hz),
+                "Hz",
+                "k c0/(2L) of the undamped model",
+            ));
+        }
+    }
+    let m = WaveModel::new(WaveParams::default(), 0.0).map_err(err)?;
+    let lp = m.pressure_loop(&LoopOptions::default()).map_err(err)?;
+    for (md, hw) in lp.modes.iter().zip([19.0, 23.0, 16.0]) {
+        rows.push(row("Fig. 8.14(d)", &format!("mode {} attenuation by the WCF", md.mode), Some(hw), Some(md.attenuation_db), "dB",
+            "dissertation: hardware; ours: simulation, where the filter inverts the model it was built from"));
+    }
+    sec.blocks
+        .push(Block::Table("Modes and mode attenuation".into(), rows));
+    let every = 10;
+    let t: Vec<f64> = lp.t.iter().step_by(every).copied().collect();
+    let pick = |v: &[f64]| -> Vec<f64> { v.iter().step_by(every).map(|p| p * 1e-3).collect() };
+    rep.figure(&mut sec, "fig8_16_step.svg", "Fig. 8.16: pressure step responses with and without the wave cancellation filter (L = 2.2 m, x = 0).",
+        lines_svg("Pressure step response", "time [s]", "pressure [kPa]", &[
+            Series::new("reference", t.clone(), pick(&lp.reference)),
+            Series::new("without WCF", t.clone(), pick(&lp.without_wcf)),
+            Series::new("with WCF", t, pick(&lp.with_wcf)),
+        ], (Scale::Linear, Scale::Linear)))?;
+    let f: Vec<f64> = lp.spectrum.iter().map(|p| p.hz).collect();
+    rep.figure(
+        &mut sec,
+        "fig8_16_spectrum.svg",
+        "Fig. 8.16(c): spectrum of the pressure error.",
+        lines_svg(
+            "Pressure error spectrum",
+            "frequency [Hz]",
+            "|E| [dB re 1 Pa]",
+            &[
+                Series::new(
+                    "without WCF",
+                    f.clone(),
+                    lp.spectrum.iter().map(|p| p.without_wcf_db).collect(),
+                ),
+                Series::new(
+                    "with WCF",
+                    f,
+                    lp.spectrum.iter().map(|p| p.with_wcf_db).collect(),
+                ),
+            ],
+            (Scale::Linear, Scale::Linear),
+        ),
+    )?;
+    Ok(sec)
+}
+
+fn esc(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+}
+
+fn num(v: Option<f64>) -> String {
+    match v {
+        Some(x) if x != 0.0 && (x.abs() < 0.1 || x.abs() >= 1e5) => format!("{x:.4e}"),
+        Some(x) => format!("{x:.4}"),
+        None => "—".into(),
+    }
+}
+
+fn html(sections: &[Section]) -> String {
+    let mut h = String::from(
+        r#"<!DOCTYPE html>
+<html lang="en"><head><meta charset="utf-8"><title>nmp reproduce</title>
+<style>
+body{font-family:sans-serif;max-width:1000px;margin:2em auto;color:#222;background:#fff}
+table{border-collapse:collapse;margin:1em 0;font-size:0.9em}td,th{border:1px solid #bbb;padding:3px 6px}
+th{background:#eee}td.n{text-align:right;font-family:monospace;white-space:nowrap}figure{margin:1em 0}img{max-width:100%;border:1px solid #ddd}
+nav a{margin-right:1em}
+</style></head><body>
+<h1>nmp: reproducing <em>High-Precision Motion Control for Nonminimum Phase Systems</em></h1>
+<p>Generated by <code>nmp reproduce</code>. Every table row puts the dissertation's value beside ours; the note says where the dissertation's figure comes from a model or hardware we do not have.</p>
+<nav>"#,
+    );
+    for s in sections {
+        let _ = write!(
+            h,
+            r##"<a href="#{}">{}</a>"##,
+            s.id,
+            esc(s.title.split(':').next().unwrap_or(s.title))
+        );
+    }
+    h.push_str("</nav>\n");
+    for s in sections {
+        let _ = writeln!(h, r#"<section id="{}"><h2>{}</h2>"#, s.id, esc(s.title));
+        for b in &s.blocks {
+            match b {
+                Block::Text(t) => {
+                    let _ = writeln!(h, "<p>{}</p>", esc(t));
+                }
+                Block::Figure(file, cap) => {
+                    let _ = writeln!(
+                        h,
+                        r#"<figure><img src="{file}" alt="{}"><figcaption>{}</figcaption></figure>"#,
+                        esc(cap),
+                        esc(cap)
+                    );
+                }
+                Block::Table(cap, rows) => {
+                    let _ = writeln!(
+                        h,
+                        "<table><caption>{}</caption><tr><th>table</th><th>quantity</th><th>dissertation</th><th>ours</th><th>unit</th><th>difference</th><th>note</th></tr>",
+                        esc(cap)
+                    );
+                    for r in rows {
+                        let diff = r
+                            .difference_relative
+                            .map(|d| format!("{:+.1} %", 100.0 * d))
+                            .unwrap_or_else(|| "—".into());
+                        let _ = writeln!(
+                            h,
+                            r#"<tr><td>{}</td><td>{}</td><td class="n">{}</td><td class="n">{}</td><td>{}</td><td class="n">{}</td><td>{}</td></tr>"#,
+                            esc(&r.table),
+                            esc(&r.quantity),
+                            num(r.dissertation),
+                            num(r.ours),
+                            esc(&r.unit),
+                            diff,
+                            esc(&r.note)
+                        );
+                    }
+                    h.push_str("</table>\n");
+                }
+            }
+        }
+        h.push_str("</section>\n");
+    }
+    h.push_str(r#"<script>
+window.addEventListener('error', function (e) {
+  document.body.setAttribute('data-js-errors', (document.body.getAttribute('data-js-errors') || '') + ' ' + e.message);
+});
+window.addEventListener('load', function () {
+  var imgs = document.querySelectorAll('img');
+  var bad = [];
+  imgs.forEach(function (i) { if (!i.complete || i.naturalWidth === 0) bad.push(i.getAttribute('src')); });
+  document.body.setAttribute('data-images', imgs.length);
+  document.body.setAttribute('data-images-failed', bad.join(' '));
+});
+</script>
+</body></html>
+"#);
+    h
+}
+
+/// Builds the whole report in memory.
+fn build(progress: &ProgressBar) -> CliResult<(Report, Vec<TableRow>)> {
+    let mut rep = Report {
+        sections: Vec::new(),
+        figures: Vec::new(),
+    };
+    type Chapter = fn(&mut Report) -> CliResult<Section>;
+    let chapters: [(&str, Chapter); 5] = [
+        ("Chapter 2", chapter2),
+        ("Chapters 3-5, 9", chapter3to5),
+        ("Chapter 6", chapter6),
+        ("Chapter 7", chapter7),
+        ("Chapter 8", chapter8),
+    ];
+    for (name, f) in chapters {
+        progress.set_message(name);
+        let s = f(&mut rep)?;
+        rep.sections.push(s);
+        progress.inc(1);
+    }
+    let rows: Vec<TableRow> = rep
+        .sections
+        .iter()
+        .flat_map(|s| s.blocks.iter())
+        .flat_map(|b| match b {
+            Block::Table(_, r) => r.clone(),
+            _ => Vec::new(),
+        })
+        .collect();
+    Ok((rep, rows))
+}
+
+/// Writes the report into `dir` (every file atomically, after everything was computed).
+fn write_report(dir: &Path, rep: &Report, rows: &[TableRow]) -> CliResult {
+    if !dir.is_dir() {
+        std::fs::create_dir_all(dir).map_err(|e| {
+            CliError::input(format!(
+                "cannot create the report directory '{}': {e}",
+                dir.display()
+            ))
+        })?;
+    }
+    for (file, svg) in &rep.figures {
+        write_atomic(&dir.join(file), svg.as_bytes())?;
+    }
+    let results: Value = json!({
+        "generated_by": "nmp reproduce",
+        "sections": rep.sections.iter().map(|s| json!({"id": s.id, "title": s.title})).collect::<Vec<_>>(),
+        "figures": rep.figures.iter().map(|f| f.0.clone()).collect::<Vec<_>>(),
+        "rows": rows,
+    });
+    let text = serde_json::to_string_pretty(&results).map_err(err)?;
+    write_atomic(&dir.join("results.json"), text.as_bytes())?;
+    write_atomic(&dir.join("index.html"), html(&rep.sections).as_bytes())
+}
+
+/// Runs `nmp reproduce`.
+pub fn run(a: &ReproduceArgs) -> CliResult {
+    // refuse an unusable output path before computing anything
+    if a.out.exists() && !a.out.is_dir() {
+        return Err(CliError::input(format!(
+            "--out '{}' exists and is not a directory",
+            a.out.display()
+        )));
+    }
+    let progress = if a.quiet {
+        ProgressBar::hidden()
+    } else {
+        let pb = ProgressBar::new(5);
+        pb.set_style(
+            ProgressStyle::with_template("{bar:30} {pos}/{len} {msg}")
+                .unwrap_or_else(|_| ProgressStyle::default_bar()),
+        );
+        pb
+    };
+    let start = std::time::Instant::now();
+    let (rep, rows) = build(&progress)?;
+    progress.finish_and_clear();
+    write_report(&a.out, &rep, &rows)?;
+    if !a.quiet {
+        let compared = rows
+            .iter()
+            .filter(|r| r.difference_relative.is_some())
+            .count();
+        println!(
+            "nmp reproduce: {} sections, {} figures, {} table rows ({} with the dissertation's value beside ours) in {:.1} s",
+            rep.sections.len(),
+            rep.figures.len(),
+            rows.len(),
+            compared,
+            start.elapsed().as_secs_f64()
+        );
+        for r in rows
+            .iter()
+            .filter(|r| r.table == "2.2" || r.table == "7.3" || r.table.starts_with("Fig. 8.14"))
+        {
+            println!(
+                "  {:<12} {:<48} dissertation {:>12}  ours {:>12} {}",
+                r.table,
+                r.quantity,
+                num(r.dissertation),
+                num(r.ours),
+                r.unit
+            );
+        }
+        println!("report: {}", a.out.join("index.html").display());
+    }
+    Ok(())
+}
