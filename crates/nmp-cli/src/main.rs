@@ -72,6 +72,12 @@ enum Command {
     /// Every reproducible experiment of the dissertation as an HTML report with plots.
     #[command(after_help = "Examples:\n  nmp reproduce\n  nmp reproduce --out /tmp/report --quiet")]
     Reproduce(commands::reproduce::ReproduceArgs),
+    /// Which feedforward to use for the preactuation you can afford (Chapter 9's guide), with
+    /// the predicted error of each candidate on your plant and move.
+    #[command(
+        after_help = "Examples:\n  nmp advise --plant stage-case8\n  nmp advise --plant stage-case8 --preactuation-budget 0.02 --umax 120\n  nmp advise --plant examples/stage-case8.toml --preactuation-budget 0 --emax 1e-3 --json"
+    )]
+    Advise(commands::advise::AdviseArgs),
     /// The built-in plant library.
     #[command(after_help = "Example:\n  nmp plants")]
     Plants,
@@ -92,6 +98,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Wave(a) => commands::wave::run(&a),
         Command::Pneumatic(a) => commands::pneumatic::run(&a),
         Command::Reproduce(a) => commands::reproduce::run(&a),
+        Command::Advise(a) => commands::advise::run(&a),
     }
 }
 

@@ -505,6 +505,46 @@ fn method_and_reference_errors_exit_2() {
             vec!["design", "--plant", "ch6:x=1", "--method", "pptc"],
             "no parameter",
         ),
+        (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "fpptc",
+                "--preactuation",
+                "1e-4",
+            ],
+            "too short for FPPTC",
+        ),
+        (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "mintime",
+                "--umax",
+                "1",
+            ],
+            "infeasible",
+        ),
+        (
+            vec![
+                "design",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "pptc",
+                "--out",
+                "/nonexistent/dir/ff.csv",
+            ],
+            "does not exist",
+        ),
+        (
+            vec!["reproduce", "--quiet", "--out", "/proc/nmp-report"],
+            "cannot create the report directory",
+        ),
     ];
     for (args, needle) in cases {
         let err = assert_bad_input(&args);
@@ -794,4 +834,64 @@ fn reproduce_refuses_an_unusable_output_path_before_computing() {
     assert!(err.contains("not a directory"), "{err}");
     // nothing written beside it
     assert_eq!(std::fs::read_dir(dir.path()).unwrap().count(), 1);
+}
+
+#[test]
+fn advise_follows_chapter_9_and_checks_the_limits() {
+    let v = json(&["advise", "--plant", "stage-case8", "--json"]);
+    assert_eq!(v["recommendation"], "pptc");
+    let v = json(&[
+        "advise",
+        "--plant",
+        "stage-case8",
+        "--preactuation-budget",
+        "0",
+        "--json",
+    ]);
+    assert_eq!(v["guide"], "optmrff");
+    assert_eq!(v["recommendation"], "optmrff");
+    let v = json(&[
+        "advise",
+        "--plant",
+        "stage-case8",
+        "--preactuation-budget",
+        "0.02",
+        "--json",
+    ]);
+    assert_eq!(v["recommendation"], "fpptc");
+    let c = v["candidates"].as_array().unwrap();
+    assert!(c.iter().all(|c| c["max_error"].as_f64().is_some()));
+    // an error bound FPPTC misses hands the recommendation to the best candidate that meets it
+    let fp = c.iter().find(|c| c["method"] == "fpptc").unwrap()["max_error"]
+        .as_f64()
+        .unwrap();
+    let best = c
+        .iter()
+        .filter(|c| c["meets_limits"].as_bool().unwrap())
+        .map(|c| c["max_error"].as_f64().unwrap())
+        .fold(f64::INFINITY, f64::min);
+    if best < fp {
+        let e = format!("{}", 0.5 * (best + fp));
+        let v = json(&[
+            "advise",
+            "--plant",
+            "stage-case8",
+            "--preactuation-budget",
+            "0.02",
+            "--emax",
+            &e,
+            "--json",
+        ]);
+        assert_ne!(v["recommendation"], "fpptc");
+        assert!(v["reason"].as_str().unwrap().contains("does not meet"));
+    }
+    assert!(
+        assert_bad_input(&[
+            "advise",
+            "--plant",
+            "stage-case8",
+            "--preactuation-budget=-1"
+        ])
+        .contains("budget")
+    );
 }

@@ -1,5 +1,6 @@
 //! One module per subcommand.
 
+pub mod advise;
 pub mod bode;
 pub mod mrff;
 pub mod plant;

@@ -180,18 +180,18 @@ pub fn traj_for(spec: &str, order: usize) -> String {
     }
 }
 
-fn load_traj(spec: &str) -> CliResult<PiecewisePolynomial> {
+pub fn load_traj(spec: &str) -> CliResult<PiecewisePolynomial> {
     nmp::traj::from_spec(spec).map_err(|e| CliError::input(e.to_string()))
 }
 
-fn ff_err(e: nmp::ff::FfError) -> CliError {
+pub fn ff_err(e: nmp::ff::FfError) -> CliError {
     match e {
         nmp::ff::FfError::Internal(m) => CliError::Internal(m),
         other => CliError::input(other.to_string()),
     }
 }
 
-fn problem<'a>(
+pub fn problem<'a>(
     plant: &'a Plant,
     r: &'a PiecewisePolynomial,
     ts: f64,
@@ -211,7 +211,7 @@ fn problem<'a>(
     Ok(p)
 }
 
-fn feedback(plant: &Plant, ts: f64, pm: f64) -> CliResult<PidDesign> {
+pub fn feedback(plant: &Plant, ts: f64, pm: f64) -> CliResult<PidDesign> {
     design_pid(plant, ts, pm).map_err(|e| CliError::input(e.to_string()))
 }
 

@@ -1,0 +1,217 @@
+//! `nmp advise`: Chapter 9's decision guide made executable. For the preactuation the user can
+//! afford, the dissertation recommends (Section 9, "strategies for compensating unstable
+//! zeros"):
+//!
+//! - infinite (long enough) preactuation: PPTC (truncated PPTC once the budget is several τ);
+//! - finite preactuation: FPPTC;
+//! - minimum-time preactuation under input/output limits: minimum-time PPTC;
+//! - no preactuation: the optimal regeneration without preactuation (optmrff).
+//!
+//! `advise` designs every candidate of the budget's class (and the classic baselines) on the
+//! user's plant and move, simulates each in the 2-DOF loop with the automatically designed PID,
+//! and reports the predicted error, peak input and preactuation of each; the recommendation is
+//! the guide's method if it meets `--umax`/`--emax`, otherwise the candidate with the smallest
+//! error that does, and none if no candidate does.
+
+use super::sim::{LimitArgs, eng, feedback, ff_err, load_traj, problem, traj_for};
+use crate::error::{CliError, CliResult};
+use crate::output::print_json;
+use clap::Args;
+use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
+use nmp::ff::{Method, Problem, design};
+use nmp::sim::{SimOptions, metrics, simulate};
+use serde_json::json;
+
+/// Arguments of `nmp advise`.
+#[derive(Args, Debug)]
+pub struct AdviseArgs {
+    /// Plant spec (name[:key=value,…] or a .toml file).
+    #[arg(long)]
+    pub plant: String,
+    /// Reference (as for `simulate`).
+    #[arg(long, default_value = super::sim::DEFAULT_TRAJ)]
+    pub traj: String,
+    /// Sampling period T_u \[s\].
+    #[arg(long, default_value_t = super::sim::DEFAULT_TS, allow_hyphen_values = true)]
+    pub ts: f64,
+    /// Preactuation the application allows \[s\]: 0 for none; omit for unlimited.
+    #[arg(long, allow_hyphen_values = true)]
+    pub preactuation_budget: Option<f64>,
+    #[command(flatten)]
+    pub limits: LimitArgs,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+struct Candidate {
+    method: Method,
+    max_error: Option<f64>,
+    peak_input: Option<f64>,
+    preactuation: Option<f64>,
+    refused: Option<String>,
+}
+
+/// Runs `nmp advise`.
+pub fn run(a: &AdviseArgs) -> CliResult {
+    let plant = super::load_plant(&a.plant)?;
+    let traj = traj_for(&a.traj, plant.order());
+    let r = load_traj(&traj)?;
+    super::check_ts(Some(a.ts))?;
+    if let Some(b) = a.preactuation_budget
+        && !(b.is_finite() && b >= 0.0)
+    {
+        return Err(CliError::input(format!(
+            "--preactuation-budget must be a non-negative number of seconds, got {b}"
+        )));
+    }
+    let mut base = problem(&plant, &r, a.ts, None, None)?;
+    a.limits.apply(&mut base)?;
+    let tau = base.dominant_time_constant();
+    let fb = feedback(&plant, base.ts, DEFAULT_PHASE_MARGIN_DEG)?;
+    let budget = a.preactuation_budget;
+    let (class, guide, methods): (&str, Method, Vec<Method>) = match budget {
+        None => (
+            "unlimited preactuation",
+            Method::Pptc,
+            vec![Method::Pptc, Method::Cpmi, Method::Zpetc],
+        ),
+        Some(b) if b == 0.0 => (
+            "no preactuation",
+            Method::Optmrff,
+            vec![Method::Optmrff, Method::Zpetc, Method::Npzi, Method::Zmetc],
+        ),
+        Some(_) => (
+            "finite preactuation",
+            Method::Fpptc,
+            vec![
+                Method::Fpptc,
+                Method::PptcTruncated,
+                Method::Tsa,
+                Method::CpmiTruncated,
+                Method::Mintime,
+                Method::Zpetc,
+            ],
+        ),
+    };
+    let mut cands = Vec::new();
+    for m in methods {
+        let p = Problem {
+            preactuation: if m.finite_preactuation() {
+                budget
+            } else {
+                None
+            },
+            ..base.clone()
+        };
+        let c = match design(m, &p) {
+            Ok(ff) => {
+                let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb)).map_err(ff_err)?;
+                let x = metrics(&p, &tr);
+                let over = budget.is_some_and(|b| ff.preactuation_time > b + 0.5 * p.ts);
+                Candidate {
+                    method: m,
+                    max_error: Some(x.max_error_intersample),
+                    peak_input: Some(x.max_abs_input),
+                    preactuation: Some(ff.preactuation_time),
+                    refused: over.then(|| {
+                        format!(
+                            "needs {:.4} s of preactuation, beyond the budget",
+                            ff.preactuation_time
+                        )
+                    }),
+                }
+            }
+            Err(e) => Candidate {
+                method: m,
+                max_error: None,
+                peak_input: None,
+                preactuation: None,
+                refused: Some(e.to_string()),
+            },
+        };
+        cands.push(c);
+    }
+    let meets = |c: &Candidate| {
+        c.refused.is_none()
+            && c.max_error.is_some()
+            && a.limits
+                .umax
+                .is_none_or(|u| c.peak_input.unwrap_or(f64::INFINITY) <= u * (1.0 + 1e-9))
+            && a.limits
+                .emax
+                .is_none_or(|e| c.max_error.unwrap_or(f64::INFINITY) <= e)
+    };
+    let guide_ok = cands.iter().find(|c| c.method == guide).is_some_and(&meets);
+    let pick = if guide_ok {
+        Some(guide)
+    } else {
+        cands
+            .iter()
+            .filter(|c| meets(c))
+            .min_by(|x, y| {
+                x.max_error
+                    .unwrap_or(f64::INFINITY)
+                    .total_cmp(&y.max_error.unwrap_or(f64::INFINITY))
+            })
+            .map(|c| c.method)
+    };
+    let why = match (pick, guide_ok) {
+        (Some(m), true) => format!(
+            "{class}: Chapter 9 recommends {}, and it meets the limits",
+            m.name()
+        ),
+        (Some(m), false) => format!(
+            "{class}: Chapter 9 recommends {}, which does not meet the limits here; {} has the smallest error of those that do",
+            guide.name(),
+            m.name()
+        ),
+        (None, _) => format!("{class}: no candidate meets the limits on this plant and move"),
+    };
+    if a.json {
+        return print_json(&json!({
+            "plant": plant.name(), "traj": traj, "ts": base.ts, "tau": tau,
+            "class": class, "guide": guide.name(),
+            "recommendation": pick.map(|m| m.name()), "reason": why,
+            "candidates": cands.iter().map(|c| json!({
+                "method": c.method.name(), "max_error": c.max_error, "peak_input": c.peak_input,
+                "preactuation_time": c.preactuation, "meets_limits": meets(c), "refused": c.refused,
+            })).collect::<Vec<_>>(),
+        }));
+    }
+    let (uo, ui) = (&plant.units().output, &plant.units().input);
+    println!(
+        "{} ({}; τ = {}): {why}",
+        plant.name(),
+        class,
+        tau.map(|t| format!("{t:.5} s"))
+            .unwrap_or_else(|| "no unstable zero".into())
+    );
+    println!(
+        "{:<16} {:>13} {:>13} {:>13}  {}",
+        "method", "max |e|", "peak |u|", "preactuation", ""
+    );
+    for c in &cands {
+        let mark = if Some(c.method) == pick {
+            "  ← recommended"
+        } else {
+            ""
+        };
+        match &c.refused {
+            Some(w) if c.max_error.is_none() => println!("{:<16} refused: {w}", c.method.name()),
+            _ => println!(
+                "{:<16} {:>13} {:>13} {:>11.4} s  {}{}{mark}",
+                c.method.name(),
+                eng(c.max_error.unwrap_or(f64::NAN), uo),
+                eng(c.peak_input.unwrap_or(f64::NAN), ui),
+                c.preactuation.unwrap_or(f64::NAN),
+                if meets(c) { "" } else { "(outside the limits)" },
+                c.refused
+                    .as_deref()
+                    .map(|w| format!(" {w}"))
+                    .unwrap_or_default()
+            ),
+        }
+    }
+    Ok(())
+}
