@@ -76,7 +76,7 @@ pub fn run(a: &AdviseArgs) -> CliResult {
             Method::Pptc,
             vec![Method::Pptc, Method::Cpmi, Method::Zpetc],
         ),
-        Some(b) if b == 0.0 => (
+        Some(0.0) => (
             "no preactuation",
             Method::Optmrff,
             vec![Method::Optmrff, Method::Zpetc, Method::Npzi, Method::Zmetc],
@@ -188,8 +188,8 @@ pub fn run(a: &AdviseArgs) -> CliResult {
             .unwrap_or_else(|| "no unstable zero".into())
     );
     println!(
-        "{:<16} {:>13} {:>13} {:>13}  {}",
-        "method", "max |e|", "peak |u|", "preactuation", ""
+        "{:<16} {:>13} {:>13} {:>13}",
+        "method", "max |e|", "peak |u|", "preactuation"
     );
     for c in &cands {
         let mark = if Some(c.method) == pick {
