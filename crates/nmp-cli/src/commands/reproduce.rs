@@ -156,8 +156,7 @@ fn chapter2(rep: &mut Report) -> CliResult<Section> {
     let p = Problem::new(&plant, &r, TS, None).map_err(err)?;
     let fb = design_pid(&plant, TS, DEFAULT_PHASE_MARGIN_DEG).map_err(err)?;
     let mut rows = Vec::new();
-    let mut err_series = Vec::new();
-    let mut u_series = Vec::new();
+    let mut ffs = Vec::new();
     for (m, diss) in super::sim::TABLE_2_2_SIM {
         let ff = design(m, &p).map_err(err)?;
         let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb)).map_err(err)?;
@@ -175,54 +174,13 @@ fn chapter2(rep: &mut Report) -> CliResult<Section> {
             "m",
             "dissertation: identified 8th-order model (not printed); ours: case 8 (2.56)",
         ));
-        let dt = tr.ts / tr.substeps as f64;
-        let t: Vec<f64> = (0..tr.y_fine.len())
-            .map(|j| tr.k0 as f64 * tr.ts + j as f64 * dt)
-            .collect();
-        let e: Vec<f64> = tr
-            .y_fine
-            .iter()
-            .zip(&tr.r_fine)
-            .map(|(y, r)| (r - y).abs())
-            .collect();
-        let every = (t.len() / 3000).max(1);
-        err_series.push(Series::new(
-            m.name(),
-            t.iter().step_by(every).copied().collect(),
-            e.iter().step_by(every).copied().collect(),
-        ));
-        let tu: Vec<f64> = (0..tr.u_ff.len()).map(|i| tr.time(i)).collect();
-        let u: Vec<f64> = tr.u_ff.iter().zip(&tr.u_fb).map(|(a, b)| a + b).collect();
-        u_series.push(Series::new(m.name(), tu, u));
+        ffs.push(ff);
     }
     sec.blocks.push(Block::Table(
         "Table 2.2: largest tracking error in simulation".into(),
         rows.clone(),
     ));
-    rep.figure(
-        &mut sec,
-        "fig2_8_errors.svg",
-        "Figs. 2.8-2.15: tracking error |r - y| on the intersample grid, per method (log scale).",
-        lines_svg(
-            "Tracking error, stage-case8",
-            "time [s]",
-            "|r - y| [m]",
-            &err_series,
-            (Scale::Linear, Scale::Log),
-        ),
-    )?;
-    rep.figure(
-        &mut sec,
-        "fig2_8_inputs.svg",
-        "Figs. 2.8-2.15: plant input u = u_ff + u_fb per method.",
-        lines_svg(
-            "Plant input, stage-case8",
-            "time [s]",
-            "u [N]",
-            &u_series,
-            (Scale::Linear, Scale::Linear),
-        ),
-    )?;
+    trace_figures(rep, &mut sec, &p, &ffs, &fb, "fig2_8", "Figs. 2.8-2.15: ")?;
     sec.blocks.push(Block::Text(format!(
         "PID: {:.1}° phase margin at {:.2} Hz, gain margin {:.1} dB.",
         fb.margins.phase_margin_deg.unwrap_or(f64::NAN),
@@ -653,6 +611,146 @@ fn chapter8(rep: &mut Report) -> CliResult<Section> {
         ),
     )?;
     Ok(sec)
+}
+
+/// The tracking-error and input plots of a set of designs on one problem.
+fn trace_figures(
+    rep: &mut Report,
+    sec: &mut Section,
+    p: &Problem,
+    ffs: &[nmp::ff::Feedforward],
+    fb: &nmp::control::PidDesign,
+    prefix: &str,
+    caption: &str,
+) -> CliResult {
+    let mut err_series = Vec::new();
+    let mut u_series = Vec::new();
+    for ff in ffs {
+        let tr = simulate(p, ff, &SimOptions::with_feedback(fb)).map_err(err)?;
+        let dt = tr.ts / tr.substeps as f64;
+        let t: Vec<f64> = (0..tr.y_fine.len())
+            .map(|j| tr.k0 as f64 * tr.ts + j as f64 * dt)
+            .collect();
+        let e: Vec<f64> = tr
+            .y_fine
+            .iter()
+            .zip(&tr.r_fine)
+            .map(|(y, r)| (r - y).abs())
+            .collect();
+        let every = (t.len() / 3000).max(1);
+        err_series.push(Series::new(
+            ff.method.name(),
+            t.iter().step_by(every).copied().collect(),
+            e.iter().step_by(every).copied().collect(),
+        ));
+        let tu: Vec<f64> = (0..tr.u_ff.len()).map(|i| tr.time(i)).collect();
+        let u: Vec<f64> = tr.u_ff.iter().zip(&tr.u_fb).map(|(a, b)| a + b).collect();
+        u_series.push(Series::new(ff.method.name(), tu, u));
+    }
+    let units = p.plant.units();
+    rep.figure(
+        sec,
+        &format!("{prefix}_errors.svg"),
+        &format!(
+            "{caption}tracking error |r - y| on the intersample grid, per method (log scale)."
+        ),
+        lines_svg(
+            &format!("Tracking error, {}", p.plant.name()),
+            "time [s]",
+            &format!("|r - y| [{}]", units.output),
+            &err_series,
+            (Scale::Linear, Scale::Log),
+        ),
+    )?;
+    rep.figure(
+        sec,
+        &format!("{prefix}_inputs.svg"),
+        &format!("{caption}plant input u = u_ff + u_fb per method."),
+        lines_svg(
+            &format!("Plant input, {}", p.plant.name()),
+            "time [s]",
+            &format!("u [{}]", units.input),
+            &u_series,
+            (Scale::Linear, Scale::Linear),
+        ),
+    )?;
+    Ok(())
+}
+
+/// `nmp compare --report DIR`: the comparison's page (table, error and input plots).
+pub fn compare_report(
+    dir: &Path,
+    p: &Problem,
+    traj: &str,
+    rows: &[super::sim::Row],
+    skipped: &[super::sim::Skipped],
+    fb: &nmp::control::PidDesign,
+    dissertation: &dyn Fn(Method) -> Option<f64>,
+) -> CliResult {
+    if dir.exists() && !dir.is_dir() {
+        return Err(CliError::input(format!(
+            "--report '{}' exists and is not a directory",
+            dir.display()
+        )));
+    }
+    let mut rep = Report {
+        sections: Vec::new(),
+        figures: Vec::new(),
+    };
+    let mut sec = Section {
+        id: "compare",
+        title: "Comparison of feedforward methods",
+        blocks: vec![Block::Text(format!(
+            "{} with {traj}, Tu = {} s, PID feedback: {:.1}° phase margin at {:.2} Hz.",
+            p.plant.name(),
+            p.ts,
+            fb.margins.phase_margin_deg.unwrap_or(f64::NAN),
+            fb.margins.gain_crossover_rad_s.unwrap_or(f64::NAN) / (2.0 * std::f64::consts::PI)
+        ))],
+    };
+    let unit = p.plant.units().output.clone();
+    let mut table = Vec::new();
+    for r in rows {
+        let m = r.ff.method;
+        table.push(row(
+            "compare",
+            &format!("{} max |e| at the samples", m.name()),
+            dissertation(m),
+            Some(r.m.max_error_samples),
+            &unit,
+            &format!(
+                "intersample {:.4e}, peak |u| {:.4e}, preactuation {:.4} s",
+                r.m.max_error_intersample, r.m.max_abs_input, r.ff.preactuation_time
+            ),
+        ));
+    }
+    for (m, why) in skipped {
+        table.push(row(
+            "compare",
+            &format!("{} (not run)", m.name()),
+            None,
+            None,
+            &unit,
+            why,
+        ));
+    }
+    sec.blocks.push(Block::Table(
+        "Largest tracking error per method".into(),
+        table,
+    ));
+    let ffs: Vec<nmp::ff::Feedforward> = rows.iter().map(|r| r.ff.clone()).collect();
+    trace_figures(&mut rep, &mut sec, p, &ffs, fb, "compare", "")?;
+    rep.sections.push(sec);
+    let all: Vec<TableRow> = rep
+        .sections
+        .iter()
+        .flat_map(|s| s.blocks.iter())
+        .flat_map(|b| match b {
+            Block::Table(_, r) => r.clone(),
+            _ => Vec::new(),
+        })
+        .collect();
+    write_report(dir, &rep, &all)
 }
 
 fn esc(s: &str) -> String {

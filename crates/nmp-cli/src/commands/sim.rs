@@ -152,6 +152,10 @@ pub struct CompareArgs {
     pub preactuation: Option<f64>,
     #[command(flatten)]
     pub limits: LimitArgs,
+    /// Also write an HTML page with the table and the error and input plots into this
+    /// directory.
+    #[arg(long)]
+    pub report: Option<std::path::PathBuf>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -521,6 +525,17 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
     a.limits.apply(&mut p)?;
     let fb = feedback(&plant, p.ts, a.phase_margin)?;
     let (rows, skipped) = compare_rows(&p, &methods, &fb, a.preactuation)?;
+    if let Some(dir) = &a.report {
+        let default_setup =
+            plant.name() == "stage-case8" && a.traj == DEFAULT_TRAJ && p.ts == DEFAULT_TS;
+        let diss = |m: Method| {
+            TABLE_2_2_SIM
+                .iter()
+                .find(|(x, _)| *x == m && default_setup)
+                .map(|(_, v)| *v)
+        };
+        super::reproduce::compare_report(dir, &p, &traj, &rows, &skipped, &fb, &diss)?;
+    }
     let ordering = ordering_check(&rows);
     let ordering_3_1 = if p.dominant_time_constant().is_some() {
         ordering_check_3_1(&rows)
