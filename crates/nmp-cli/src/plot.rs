@@ -249,3 +249,71 @@ pub fn lines_svg(
     }
     Ok(svg)
 }
+
+/// A pole-zero map in the z-plane (Fig. 2.18 style): the unit circle, poles as crosses, zeros
+/// as circles, as an SVG string.
+pub fn pole_zero_svg(
+    title: &str,
+    poles: &[(f64, f64)],
+    zeros: &[(f64, f64)],
+) -> Result<String, String> {
+    let reach = poles
+        .iter()
+        .chain(zeros)
+        .map(|(re, im)| re.abs().max(im.abs()))
+        .fold(1.2f64, f64::max)
+        * 1.1;
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (560, 560)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(12)
+            .x_label_area_size(40)
+            .y_label_area_size(50)
+            .build_cartesian_2d(-reach..reach, -reach..reach)
+            .map_err(|e| e.to_string())?;
+        chart
+            .configure_mesh()
+            .x_desc("Re z")
+            .y_desc("Im z")
+            .draw()
+            .map_err(|e| e.to_string())?;
+        chart
+            .draw_series(LineSeries::new(
+                (0..=200).map(|k| {
+                    let a = 2.0 * std::f64::consts::PI * k as f64 / 200.0;
+                    (a.cos(), a.sin())
+                }),
+                BLACK.mix(0.5),
+            ))
+            .map_err(|e| e.to_string())?;
+        chart
+            .draw_series(
+                poles
+                    .iter()
+                    .map(|&(x, y)| Cross::new((x, y), 6, COLORS[1].stroke_width(2))),
+            )
+            .map_err(|e| e.to_string())?
+            .label("poles")
+            .legend(|(x, y)| Cross::new((x, y), 5, COLORS[1].stroke_width(2)));
+        chart
+            .draw_series(
+                zeros
+                    .iter()
+                    .map(|&(x, y)| Circle::new((x, y), 6, COLORS[0].stroke_width(2))),
+            )
+            .map_err(|e| e.to_string())?
+            .label("zeros")
+            .legend(|(x, y)| Circle::new((x, y), 5, COLORS[0].stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.8))
+            .border_style(BLACK)
+            .draw()
+            .map_err(|e| e.to_string())?;
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
+}

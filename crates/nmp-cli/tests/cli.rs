@@ -900,14 +900,29 @@ fn advise_follows_chapter_9_and_checks_the_limits() {
 fn compare_writes_a_report_page() {
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("page");
-    let o = nmp(&["compare", "--methods", "pptc,zpetc", "--report", out.to_str().unwrap()]);
-    assert_eq!(o.status.code(), Some(0), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = nmp(&[
+        "compare",
+        "--methods",
+        "pptc,zpetc",
+        "--report",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(
+        o.status.code(),
+        Some(0),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
     let html = std::fs::read_to_string(out.join("index.html")).unwrap();
     assert!(html.contains("compare_errors.svg") && html.contains("pptc"));
-    let v: Value = serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let v: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
     let rows = v["rows"].as_array().unwrap();
     assert_eq!(rows.len(), 2);
     // the default setup puts Table 2.2's figure beside ours
-    assert!(rows.iter().all(|r| r["dissertation"].as_f64().is_some() && r["ours"].as_f64().is_some()));
+    assert!(
+        rows.iter()
+            .all(|r| r["dissertation"].as_f64().is_some() && r["ours"].as_f64().is_some())
+    );
     assert!(out.join("compare_inputs.svg").exists());
 }

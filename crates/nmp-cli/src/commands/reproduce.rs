@@ -180,6 +180,10 @@ fn chapter2(rep: &mut Report) -> CliResult<Section> {
         "Table 2.2: largest tracking error in simulation".into(),
         rows.clone(),
     ));
+    let zd = nmp::lti::c2d_zoh_zpk(&plant.tf().to_zpk().map_err(err)?, TS).map_err(err)?;
+    let pts = |v: &[num_complex::Complex64]| v.iter().map(|z| (z.re, z.im)).collect::<Vec<_>>();
+    rep.figure(&mut sec, "fig2_18_pole_zero.svg", "Fig. 2.18 style: poles and zeros of case 8 sampled with ZOH at 400 µs (the unstable intrinsic zeros outside the unit circle, and the discretization zeros).",
+        crate::plot::pole_zero_svg("stage-case8, ZOH at 400 µs", &pts(zd.poles()), &pts(zd.zeros())))?;
     trace_figures(rep, &mut sec, &p, &ffs, &fb, "fig2_8", "Figs. 2.8-2.15: ")?;
     sec.blocks.push(Block::Text(format!(
         "PID: {:.1}° phase margin at {:.2} Hz, gain margin {:.1} dB.",
@@ -371,6 +375,23 @@ fn chapter6(rep: &mut Report) -> CliResult<Section> {
         "Tables 6.1-6.2 and accuracy against order".into(),
         rows,
     ));
+    let ch6 = from_spec("ch6").map_err(err)?;
+    let r6 = nmp::traj::default_step();
+    let p6 = Problem::new(&ch6, &r6, TS, None).map_err(err)?;
+    let fb6 = design_pid(&ch6, TS, DEFAULT_PHASE_MARGIN_DEG).map_err(err)?;
+    let ffs: Vec<_> = [Method::Mrff2ndApprox, Method::MrffCcf, Method::MrffModal]
+        .iter()
+        .map(|&m| design(m, &p6).map_err(err))
+        .collect::<CliResult<_>>()?;
+    trace_figures(
+        rep,
+        &mut sec,
+        &p6,
+        &ffs,
+        &fb6,
+        "fig6_ch6",
+        "Figs. 6.2-6.7 on ch6: ",
+    )?;
     rep.figure(
         &mut sec,
         "fig6_order.svg",
@@ -453,6 +474,25 @@ fn chapter7(rep: &mut Report) -> CliResult<Section> {
             hw,
         ));
     }
+    let freqs = nmp::lti::logspace(0.1, 200.0, 400);
+    let mut gain = Vec::new();
+    for c in cfgs.iter().take(2) {
+        let g: Vec<f64> = freqs
+            .iter()
+            .map(|f| {
+                20.0 * c
+                    .pressure_response(
+                        &p.valve,
+                        num_complex::Complex64::new(0.0, 2.0 * std::f64::consts::PI * f),
+                    )
+                    .norm()
+                    .log10()
+            })
+            .collect();
+        gain.push(Series::new(c.name, freqs.clone(), g));
+    }
+    rep.figure(&mut sec, "fig7_10_pressure_loop.svg", "Fig. 7.10: gain of the pressure loop f̂/f_ref (7.10), Conv and Prop (with the modified Smith predictor).",
+        lines_svg("Pressure loop f̂/f_ref", "frequency [Hz]", "gain [dB]", &gain, (Scale::Log, Scale::Linear)))?;
     let mut series = Vec::new();
     for (c, (mx, sd)) in cfgs
         .iter()

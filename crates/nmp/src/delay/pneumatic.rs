@@ -398,6 +398,17 @@ fn pressure_t(
     cs * plant.response(s) / (1.0 + cs * (pr + plant.response(s)))
 }
 
+impl Configuration {
+    /// The pressure loop's response `f̂/f_ref = (T_1 + T_2)/2` (7.10) at `s` on the linearised
+    /// plant `plant` (Fig. 7.10).
+    pub fn pressure_response(&self, plant: &PressurePlant, s: Complex64) -> Complex64 {
+        let pr = self.predictors.as_ref();
+        (pressure_t(plant, &self.pressure[0].controller, pr.map(|x| &x[0]), s)
+            + pressure_t(plant, &self.pressure[1].controller, pr.map(|x| &x[1]), s))
+            / 2.0
+    }
+}
+
 /// Builds the three configurations of Tables 7.1-7.3.
 pub fn configurations(p: &StageParams) -> Result<[Configuration; 3], DelayError> {
     p.check()?;
