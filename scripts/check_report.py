@@ -112,6 +112,15 @@ def main():
     console = [l for l in err.splitlines() if "CONSOLE" in l and ("ERROR" in l or "Uncaught" in l)]
     if console:
         failures.append("console errors: " + " | ".join(console[:3]))
+    # every table of the dissertation that has an experiment we model has rows, and every row
+    # says why when ours is missing
+    tables = {r["table"] for r in results.get("rows", [])}
+    for t in ["1.1", "2.2", "3.1", "6.1", "6.2", "7.1", "7.2", "7.3", "9.1", "9.2", "9.3"]:
+        if t not in tables:
+            failures.append(f"results.json has no row for Table {t}")
+    for r in results.get("rows", []):
+        if r.get("ours") is None and not r.get("note"):
+            failures.append(f"row without our value and without a note: {r.get('quantity')}")
     for f in failures:
         print("check_report:", f)
     if failures:

@@ -180,6 +180,67 @@ fn chapter2(rep: &mut Report) -> CliResult<Section> {
         "Table 2.2: largest tracking error in simulation".into(),
         rows.clone(),
     ));
+    let hw = "experiment on the dissertation's hardware: not reproducible by simulation";
+    let exp: Vec<TableRow> = [
+        ("fb-only", 1580e-6),
+        ("npzi", 1020e-6),
+        ("zmetc", 1300e-6),
+        ("zpetc", 631e-6),
+        ("cpmi", 72.3e-6),
+        ("pptc", 41.1e-6),
+    ]
+    .iter()
+    .map(|(m, v)| {
+        row(
+            "2.2",
+            &format!("{m} max |e| (experiment)"),
+            Some(*v),
+            None,
+            "m",
+            hw,
+        )
+    })
+    .collect();
+    sec.blocks
+        .push(Block::Table("Table 2.2: experiment row".into(), exp));
+    // Table 1.1: zeros of the Euler-Frobenius polynomials
+    let mut ef = Vec::new();
+    let printed: [(usize, Vec<f64>); 3] = [
+        (2, vec![-1.0]),
+        (3, vec![-2.0 - 3f64.sqrt(), 1.0 / (-2.0 - 3f64.sqrt())]),
+        (
+            4,
+            vec![
+                -5.0 - 2.0 * 6f64.sqrt(),
+                -1.0,
+                1.0 / (-5.0 - 2.0 * 6f64.sqrt()),
+            ],
+        ),
+    ];
+    for (r, want) in printed {
+        let mut z: Vec<f64> = nmp::lti::c2d::euler_frobenius(r)
+            .map_err(err)?
+            .roots()
+            .map_err(err)?
+            .iter()
+            .map(|z| z.re)
+            .collect();
+        z.sort_by(|a, b| a.total_cmp(b));
+        for (k, (w, o)) in want.iter().zip(&z).enumerate() {
+            ef.push(row(
+                "1.1",
+                &format!("relative order {r}: zero {}", k + 1),
+                Some(*w),
+                Some(*o),
+                "",
+                "limit of the discretization zeros for T → 0",
+            ));
+        }
+    }
+    sec.blocks.push(Block::Table(
+        "Table 1.1: zeros of the Euler-Frobenius polynomials".into(),
+        ef,
+    ));
     let zd = nmp::lti::c2d_zoh_zpk(&plant.tf().to_zpk().map_err(err)?, TS).map_err(err)?;
     let pts = |v: &[num_complex::Complex64]| v.iter().map(|z| (z.re, z.im)).collect::<Vec<_>>();
     rep.figure(&mut sec, "fig2_18_pole_zero.svg", "Fig. 2.18 style: poles and zeros of case 8 sampled with ZOH at 400 µs (the unstable intrinsic zeros outside the unit circle, and the discretization zeros).",
@@ -234,6 +295,41 @@ fn chapter3to5(rep: &mut Report) -> CliResult<Section> {
         }
     }
     sec.blocks.push(Block::Table("Tables 9.1-9.3".into(), out));
+    // Table 3.1: the finite-preactuation methods at 2.4 τ
+    {
+        let fb = design_pid(&plant, TS, DEFAULT_PHASE_MARGIN_DEG).map_err(err)?;
+        let base = Problem::new(&plant, &r, TS, None).map_err(err)?;
+        let mut t31 = Vec::new();
+        for (m, sim, exp) in [
+            (Method::PptcTruncated, 68.9e-6, 65.9e-6),
+            (Method::Tsa, 173e-6, 129e-6),
+            (Method::Fpptc, 45.4e-6, 43.6e-6),
+        ] {
+            let p = Problem {
+                preactuation: Some(2.4 * tau),
+                ..base.clone()
+            };
+            let ours = design(m, &p).ok().and_then(|ff| {
+                simulate(&p, &ff, &SimOptions::with_feedback(&fb))
+                    .ok()
+                    .map(|tr| metrics(&p, &tr).max_error_samples)
+            });
+            t31.push(row("3.1", &format!("{} max |e| at 2.4 τ (simulation)", m.name()), Some(sim), ours, "m",
+                "dissertation: identified 8th-order model (not printed); its window 0.04-0.06 s, ours the whole run"));
+            t31.push(row(
+                "3.1",
+                &format!("{} max |e| at 2.4 τ (experiment)", m.name()),
+                Some(exp),
+                None,
+                "m",
+                "experiment on the dissertation's hardware",
+            ));
+        }
+        sec.blocks.push(Block::Table(
+            "Table 3.1: finite preactuation at 2.4 τ".into(),
+            t31,
+        ));
+    }
     // truncation curves
     let fb = design_pid(&plant, TS, DEFAULT_PHASE_MARGIN_DEG).map_err(err)?;
     let base = Problem::new(&plant, &r, TS, None).map_err(err)?;
@@ -375,6 +471,49 @@ fn chapter6(rep: &mut Report) -> CliResult<Section> {
         "Tables 6.1-6.2 and accuracy against order".into(),
         rows,
     ));
+    {
+        let ch6p = from_spec("ch6").map_err(err)?;
+        let r6 = nmp::traj::default_step();
+        let p6 = Problem::new(&ch6p, &r6, TS, None).map_err(err)?;
+        let mut t61 = Vec::new();
+        for (m, d) in [
+            (Method::Mrff2ndApprox, [208e-6, 208e-6, 208e-6]),
+            (Method::MrffCcf, [0.937e-9, 1.88e-13, 331e-9]),
+            (Method::MrffModal, [0.299e-9, 7.03e-11, 214e-9]),
+        ] {
+            let ff = design(m, &p6).map_err(err)?;
+            let tr = simulate(&p6, &ff, &SimOptions::default()).map_err(err)?;
+            let x = metrics(&p6, &tr);
+            let note =
+                "the dissertation's move is not stated with its scale; compare ratios between rows";
+            t61.push(row(
+                "6.1",
+                &format!("{}: every T_u", m.name()),
+                Some(d[0]),
+                Some(x.max_error_samples),
+                "m",
+                note,
+            ));
+            t61.push(row(
+                "6.1",
+                &format!("{}: every 4 T_u", m.name()),
+                Some(d[1]),
+                Some(tr.max_error_every(4)),
+                "m",
+                note,
+            ));
+            t61.push(row(
+                "6.1",
+                &format!("{}: intersample", m.name()),
+                Some(d[2]),
+                Some(x.max_error_intersample),
+                "m",
+                note,
+            ));
+        }
+        sec.blocks
+            .push(Block::Table("Table 6.1 on ch6".into(), t61));
+    }
     let ch6 = from_spec("ch6").map_err(err)?;
     let r6 = nmp::traj::default_step();
     let p6 = Problem::new(&ch6, &r6, TS, None).map_err(err)?;
@@ -985,7 +1124,7 @@ pub fn run(a: &ReproduceArgs) -> CliResult {
         );
         for r in rows
             .iter()
-            .filter(|r| r.table == "2.2" || r.table == "7.3" || r.table.starts_with("Fig. 8.14"))
+            .filter(|r| r.ours.is_some() && (r.table == "2.2" || r.table == "7.3" || r.table.starts_with("Fig. 8.14")))
         {
             println!(
                 "  {:<12} {:<48} dissertation {:>12}  ours {:>12} {}",
