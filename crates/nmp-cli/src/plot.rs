@@ -169,7 +169,10 @@ fn finite_range(vals: impl Iterator<Item = f64>, scale: Scale) -> (f64, f64) {
 }
 
 /// A tick label: short decimals on linear axes, powers of ten on log axes.
-fn tick(v: f64, scale: Scale) -> String {
+fn tick(v: f64, scale: Scale, span: f64) -> String {
+    if scale == Scale::Linear && v.abs() <= 1e-9 * span {
+        return "0".into();
+    }
     if scale == Scale::Log || (v != 0.0 && (v.abs() < 1e-3 || v.abs() >= 1e5)) {
         format!("{v:.0e}")
     } else {
@@ -203,8 +206,8 @@ pub fn lines_svg(
                     .y_label_area_size(80)
                     .build_cartesian_2d($xs, $ys)
                     .map_err(|e| e.to_string())?;
-                let fmt_x = |v: &f64| tick(*v, scales.0);
-                let fmt_y = |v: &f64| tick(*v, scales.1);
+                let fmt_x = |v: &f64| tick(*v, scales.0, xr.1 - xr.0);
+                let fmt_y = |v: &f64| tick(*v, scales.1, yr.1 - yr.0);
                 chart
                     .configure_mesh()
                     .x_desc(x_label)

@@ -246,6 +246,28 @@ fn chapter2(rep: &mut Report) -> CliResult<Section> {
     rep.figure(&mut sec, "fig2_18_pole_zero.svg", "Fig. 2.18 style: poles and zeros of case 8 sampled with ZOH at 400 µs (the unstable intrinsic zeros outside the unit circle, and the discretization zeros).",
         crate::plot::pole_zero_svg("stage-case8, ZOH at 400 µs", &pts(zd.poles()), &pts(zd.zeros())))?;
     trace_figures(rep, &mut sec, &p, &ffs, &fb, "fig2_8", "Figs. 2.8-2.15: ")?;
+    // the state trajectory by stable inversion and time-axis reversal (2.28): x_ccf = [x1, x1', …]
+    let n = plant.order();
+    let inv = nmp::ff::stateref::StableInverse::new(plant.tf(), n).map_err(err)?;
+    let (t0, h) = (-0.2, 2e-4);
+    let len = 2251;
+    let grid = inv.evaluate(&r, t0, h, len, n).map_err(err)?;
+    let t: Vec<f64> = (0..len).map(|k| grid.time(k)).collect();
+    let mut xs = Vec::new();
+    for j in 0..n {
+        let v: Vec<f64> = (0..len).map(|k| grid.at(k)[j]).collect();
+        let peak = v
+            .iter()
+            .fold(0.0f64, |m, x| m.max(x.abs()))
+            .max(f64::MIN_POSITIVE);
+        xs.push(Series::new(
+            format!("x{} / {:.2e}", j + 1, peak),
+            t.clone(),
+            v.iter().map(|x| x / peak).collect(),
+        ));
+    }
+    rep.figure(&mut sec, "fig2_5_state_trajectory.svg", "Figs. 2.5-2.6: the state trajectory of case 8 by stable inversion with time-axis reversal (2.28), each state scaled by its peak: it starts before the motion (preactuation) because of the unstable zeros.",
+        lines_svg("State trajectory, stage-case8", "time [s]", "x_i / max |x_i|", &xs, (Scale::Linear, Scale::Linear)))?;
     sec.blocks.push(Block::Text(format!(
         "PID: {:.1}° phase margin at {:.2} Hz, gain margin {:.1} dB.",
         fb.margins.phase_margin_deg.unwrap_or(f64::NAN),
@@ -1122,10 +1144,10 @@ pub fn run(a: &ReproduceArgs) -> CliResult {
             compared,
             start.elapsed().as_secs_f64()
         );
-        for r in rows
-            .iter()
-            .filter(|r| r.ours.is_some() && (r.table == "2.2" || r.table == "7.3" || r.table.starts_with("Fig. 8.14")))
-        {
+        for r in rows.iter().filter(|r| {
+            r.ours.is_some()
+                && (r.table == "2.2" || r.table == "7.3" || r.table.starts_with("Fig. 8.14"))
+        }) {
             println!(
                 "  {:<12} {:<48} dissertation {:>12}  ours {:>12} {}",
                 r.table,
