@@ -1072,6 +1072,13 @@ fn build(progress: &ProgressBar) -> CliResult<(Report, Vec<TableRow>)> {
         rep.sections.push(s);
         progress.inc(1);
     }
+    rep.sections.push(Section {
+        id: "not-reproduced",
+        title: "What is not reproduced",
+        blocks: vec![Block::Text(
+            "Table 1.2 (plate sizes of display manufacturing) and Table 2.1 (a qualitative comparison of NPZI, ZPETC and ZMETC) hold no experiment; Table 8.1 lists symbols and Table 8.2 the wave-model parameters, which we use as given. Every experimental row (Tables 2.2, 3.1, 7.1-7.3, Fig. 8.14(d)) was measured on the dissertation's hardware, and its simulation rows of Tables 2.2, 3.1 and 9.1-9.3 on identified models it does not print: those rows carry our value on the printed models beside it, with a note.".into(),
+        )],
+    });
     let rows: Vec<TableRow> = rep
         .sections
         .iter()
@@ -1160,4 +1167,31 @@ pub fn run(a: &ReproduceArgs) -> CliResult {
         println!("report: {}", a.out.join("index.html").display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn rows_and_page() {
+        let r = row("2.2", "x < y", Some(2.0), Some(3.0), "m", "a & b");
+        assert!((r.difference_relative.unwrap() - 0.5).abs() < 1e-15);
+        assert!(
+            row("2.2", "q", Some(2.0), None, "m", "n")
+                .difference_relative
+                .is_none()
+        );
+        let page = html(&[Section {
+            id: "s",
+            title: "T: t",
+            blocks: vec![
+                Block::Table("c".into(), vec![r]),
+                Block::Figure("f.svg".into(), "cap".into()),
+            ],
+        }]);
+        assert!(page.contains("x &lt; y") && page.contains("a &amp; b"));
+        assert!(page.contains(r#"<img src="f.svg""#));
+        assert!(page.contains("+50.0 %"));
+    }
 }
