@@ -826,6 +826,7 @@ fn trace_figures(
 ) -> CliResult {
     let mut err_series = Vec::new();
     let mut u_series = Vec::new();
+    let mut y_series = Vec::new();
     for ff in ffs {
         let tr = simulate(p, ff, &SimOptions::with_feedback(fb)).map_err(err)?;
         let dt = tr.ts / tr.substeps as f64;
@@ -844,11 +845,35 @@ fn trace_figures(
             t.iter().step_by(every).copied().collect(),
             e.iter().step_by(every).copied().collect(),
         ));
+        if y_series.is_empty() {
+            y_series.push(Series::new(
+                "reference",
+                t.iter().step_by(every).copied().collect(),
+                tr.r_fine.iter().step_by(every).copied().collect(),
+            ));
+        }
+        y_series.push(Series::new(
+            ff.method.name(),
+            t.iter().step_by(every).copied().collect(),
+            tr.y_fine.iter().step_by(every).copied().collect(),
+        ));
         let tu: Vec<f64> = (0..tr.u_ff.len()).map(|i| tr.time(i)).collect();
         let u: Vec<f64> = tr.u_ff.iter().zip(&tr.u_fb).map(|(a, b)| a + b).collect();
         u_series.push(Series::new(ff.method.name(), tu, u));
     }
     let units = p.plant.units();
+    rep.figure(
+        sec,
+        &format!("{prefix}_outputs.svg"),
+        &format!("{caption}reference and output y on the intersample grid, per method."),
+        lines_svg(
+            &format!("Reference and output, {}", p.plant.name()),
+            "time [s]",
+            &format!("y [{}]", units.output),
+            &y_series,
+            (Scale::Linear, Scale::Linear),
+        ),
+    )?;
     rep.figure(
         sec,
         &format!("{prefix}_errors.svg"),
