@@ -7,7 +7,6 @@
 //! 6th-order stage models, the measured pneumatic and acoustic hardware), the row says so.
 
 use crate::error::{CliError, CliResult};
-use crate::output::write_atomic;
 use crate::plot::{Scale, Series, lines_svg};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -1118,17 +1117,6 @@ fn build(progress: &ProgressBar) -> CliResult<(Report, Vec<TableRow>)> {
 
 /// Writes the report into `dir` (every file atomically, after everything was computed).
 fn write_report(dir: &Path, rep: &Report, rows: &[TableRow]) -> CliResult {
-    if !dir.is_dir() {
-        std::fs::create_dir_all(dir).map_err(|e| {
-            CliError::input(format!(
-                "cannot create the report directory '{}': {e}",
-                dir.display()
-            ))
-        })?;
-    }
-    for (file, svg) in &rep.figures {
-        write_atomic(&dir.join(file), svg.as_bytes())?;
-    }
     let results: Value = json!({
         "generated_by": "nmp reproduce",
         "sections": rep.sections.iter().map(|s| json!({"id": s.id, "title": s.title})).collect::<Vec<_>>(),
@@ -1136,8 +1124,57 @@ fn write_report(dir: &Path, rep: &Report, rows: &[TableRow]) -> CliResult {
         "rows": rows,
     });
     let text = serde_json::to_string_pretty(&results).map_err(err)?;
-    write_atomic(&dir.join("results.json"), text.as_bytes())?;
-    write_atomic(&dir.join("index.html"), html(&rep.sections).as_bytes())
+    let mut files: Vec<(&str, &[u8])> = rep
+        .figures
+        .iter()
+        .map(|(f, svg)| (f.as_str(), svg.as_bytes()))
+        .collect();
+    files.push(("results.json", text.as_bytes()));
+    let page = html(&rep.sections);
+    files.push(("index.html", page.as_bytes()));
+    // everything goes into a staging directory beside the target first; only when all files
+    // are written are they renamed into place (the whole directory, if it is new), so a failed
+    // run leaves neither a half-written file nor a partial report
+    let name = dir
+        .file_name()
+        .ok_or_else(|| CliError::input(format!("'{}' is not a directory path", dir.display())))?;
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let cannot = |e: std::io::Error| {
+        CliError::input(format!(
+            "cannot create the report directory '{}': {e}",
+            dir.display()
+        ))
+    };
+    if !parent.is_dir() {
+        std::fs::create_dir_all(&parent).map_err(cannot)?;
+    }
+    let stage = parent.join(format!(
+        ".{}.{}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let staged = (|| -> std::io::Result<()> {
+        std::fs::create_dir_all(&stage)?;
+        for (f, bytes) in &files {
+            std::fs::write(stage.join(f), bytes)?;
+        }
+        if dir.is_dir() {
+            for (f, _) in &files {
+                std::fs::rename(stage.join(f), dir.join(f))?;
+            }
+            std::fs::remove_dir(&stage)
+        } else {
+            std::fs::rename(&stage, dir)
+        }
+    })();
+    if let Err(e) = staged {
+        let _ = std::fs::remove_dir_all(&stage);
+        return Err(cannot(e));
+    }
+    Ok(())
 }
 
 /// Runs `nmp reproduce`.
