@@ -769,6 +769,36 @@ fn chapter8(rep: &mut Report) -> CliResult<Section> {
             ));
         }
     }
+    // parameter dependencies (Figs. 8.10-8.13): sensor position, k1, k2
+    let gain_of = |params: WaveParams, x: f64| -> CliResult<(Vec<f64>, Vec<f64>)> {
+        let m = WaveModel::new(params, x).map_err(err)?;
+        let r = m.response(1.0, 500.0, 600).map_err(err)?;
+        Ok((
+            r.iter().map(|p| p.hz).collect(),
+            r.iter().map(|p| p.g_wv_db).collect(),
+        ))
+    };
+    let base = WaveParams::default();
+    let mut by_x = Vec::new();
+    for frac in [0.0, 0.25, 0.5, 1.0] {
+        let (f, g) = gain_of(base, frac * base.length)?;
+        by_x.push(Series::new(format!("x = {frac} L"), f, g));
+    }
+    rep.figure(&mut sec, "fig8_11_position.svg", "Fig. 8.11: the sensor position moves the anti-resonances (L = 2.2 m); at x = L/2 they fall on the odd modes.",
+        lines_svg("G_wv against sensor position", "frequency [Hz]", "gain [dB]", &by_x, (Scale::Log, Scale::Linear)))?;
+    let mut by_k = Vec::new();
+    for (k1, k2) in [
+        (0.8, 0.92),
+        (0.92, 0.92),
+        (0.97, 0.92),
+        (0.92, 0.8),
+        (0.92, 0.97),
+    ] {
+        let (f, g) = gain_of(WaveParams { k1, k2, ..base }, 0.25 * base.length)?;
+        by_k.push(Series::new(format!("k1 = {k1}, k2 = {k2}"), f, g));
+    }
+    rep.figure(&mut sec, "fig8_12_damping.svg", "Figs. 8.12-8.13: k1 sets the depth of the resonances, k2 that of the anti-resonances (L = 2.2 m, x = 0.25 L).",
+        lines_svg("G_wv against k1 and k2", "frequency [Hz]", "gain [dB]", &by_k, (Scale::Log, Scale::Linear)))?;
     let m = WaveModel::new(WaveParams::default(), 0.0).map_err(err)?;
     let lp = m.pressure_loop(&LoopOptions::default()).map_err(err)?;
     for (md, hw) in lp.modes.iter().zip([19.0, 23.0, 16.0]) {
