@@ -242,6 +242,20 @@ impl LiftedPlant {
         out
     }
 
+    /// The lifted inverse as the gains of [`nmp_rt::FramePlayback`]: the `n` inputs of the frame
+    /// from CCF state `x_j` to `x_{j+1}` are `G_next x_{j+1} + G_prev x_j` (2.38), with
+    /// `G_next = B̃⁻¹ D⁻¹` and `G_prev = -B̃⁻¹ Ã D⁻¹` in the balanced coordinates `x_c = D x̃`
+    /// (row-major `n × n` each). A controller holding the desired frame states can then
+    /// compute PPTC's input frame by frame, without the precomputed table.
+    pub fn playback_gains(&self) -> (Vec<f64>, Vec<f64>) {
+        let n = self.n;
+        let dinv = DMatrix::from_fn(n, n, |i, j| if i == j { 1.0 / self.d[i] } else { 0.0 });
+        let g_next = self.solve_matrix(&dinv);
+        let g_prev = -self.solve_matrix(&(&self.a_lift * &dinv));
+        let flat = |m: &DMatrix<f64>| (0..n * n).map(|k| m[(k / n, k % n)]).collect::<Vec<_>>();
+        (flat(&g_next), flat(&g_prev))
+    }
+
     /// Converts a CCF state to the balanced coordinates.
     pub fn to_balanced(&self, x_ccf: &[f64]) -> DVector<f64> {
         DVector::from_iterator(self.n, x_ccf.iter().zip(self.d.iter()).map(|(x, d)| x / d))

@@ -689,3 +689,32 @@ fn the_runtime_blocks_reproduce_the_former_simulator_within_1e_12() {
         }
     }
 }
+
+#[test]
+fn pptc_played_by_frames_through_the_lifted_inverse_matches_the_table() {
+    let plant = from_spec("stage-case8").unwrap();
+    let r = default_step();
+    let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+    let ff = design(Method::Pptc, &p).unwrap();
+    let n = plant.order();
+    let tr = n as f64 * p.ts;
+    let inv = crate::ff::StableInverse::with_zeros(plant.tf(), plant.zpk().zeros(), n).unwrap();
+    assert_eq!(ff.k0 % n as i64, 0);
+    let frames = ff.u.len() / n;
+    let grid = inv
+        .evaluate(&r, (ff.k0 / n as i64) as f64 * tr, tr, frames + 1, n)
+        .unwrap();
+    let states: Vec<f64> = (0..=frames).flat_map(|k| grid.at(k).to_vec()).collect();
+    let (g_next, g_prev) = crate::ff::LiftedPlant::new(plant.tf(), p.ts)
+        .unwrap()
+        .playback_gains();
+    let mut play =
+        nmp_rt::FramePlayback::<5>::new(&states, n, &g_next, &g_prev, ff.u_final).unwrap();
+    let peak = ff.u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let worst =
+        ff.u.iter()
+            .fold(0.0f64, |m, u| m.max((play.step() - u).abs()));
+    // measured 2.0e-9 of the peak input: the explicit inverse's rounding through the lift's
+    // conditioning, against the design's own solve with error feedback on the design model
+    assert!(worst <= 1e-8 * peak, "{worst:e} of {peak:e}");
+}
