@@ -801,6 +801,19 @@ fn chapter8(rep: &mut Report) -> CliResult<Section> {
         lines_svg("G_wv against k1 and k2", "frequency [Hz]", "gain [dB]", &by_k, (Scale::Log, Scale::Linear)))?;
     let m = WaveModel::new(WaveParams::default(), 0.0).map_err(err)?;
     let lp = m.pressure_loop(&LoopOptions::default()).map_err(err)?;
+    for (what, v) in [
+        ("without", lp.max_crossover_without_wcf_hz),
+        ("with", lp.max_crossover_with_wcf_hz),
+    ] {
+        rows.push(row(
+            "Fig. 8.17",
+            &format!("highest PI crossover {what} the WCF (6 dB gain margin)"),
+            None,
+            v,
+            "Hz",
+            "the dissertation shows the closed loop only as a figure; L = 2.2 m, x = 0",
+        ));
+    }
     for (md, hw) in lp.modes.iter().zip([19.0, 23.0, 16.0]) {
         rows.push(row("Fig. 8.14(d)", &format!("mode {} attenuation by the WCF", md.mode), Some(hw), Some(md.attenuation_db), "dB",
             "dissertation: hardware; ours: simulation, where the filter inverts the model it was built from"));

@@ -100,6 +100,10 @@ pub fn run(a: &WaveArgs) -> CliResult {
                 "crossover_hz": lp.crossover_hz,
                 "pi_gain": lp.pi_gain,
                 "without_wcf_gain_margin_db": lp.without_wcf_gain_margin_db,
+                "max_crossover_hz": {
+                    "without_wcf": lp.max_crossover_without_wcf_hz,
+                    "with_wcf": lp.max_crossover_with_wcf_hz,
+                },
                 "modes": lp.modes,
                 "options": lp.options,
             },
@@ -146,5 +150,14 @@ pub fn run(a: &WaveArgs) -> CliResult {
             md.mode, md.hz, md.without_wcf_db, md.with_wcf_db, md.attenuation_db
         );
     }
+    let hz = |v: Option<f64>| {
+        v.map(|f| format!("{f:.2} Hz"))
+            .unwrap_or_else(|| "none above 0.1 Hz".into())
+    };
+    println!(
+        "highest PI crossover with 6 dB gain margin (Fig. 8.17): without the filter {}, with it {}",
+        hz(lp.max_crossover_without_wcf_hz),
+        hz(lp.max_crossover_with_wcf_hz)
+    );
     Ok(())
 }

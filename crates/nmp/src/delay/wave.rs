@@ -350,6 +350,10 @@ pub struct PressureLoop {
     pub pi_gain: f64,
     /// Smallest gain margin over all phase crossovers of the loop without the filter \[dB\].
     pub without_wcf_gain_margin_db: f64,
+    /// Highest PI crossover with 6 dB gain margin without the filter \[Hz\] (Fig. 8.17).
+    pub max_crossover_without_wcf_hz: Option<f64>,
+    /// The same with the filter \[Hz\].
+    pub max_crossover_with_wcf_hz: Option<f64>,
     /// The first three modes.
     pub modes: Vec<ModeAttenuation>,
     /// Sample times \[s\].
@@ -373,6 +377,50 @@ impl WaveModel {
             k1: self.params.k1,
             k2: self.params.k2,
         }
+    }
+
+    /// The loop `k (s + ω_c/4)/s · [C_wcf] · G_wv G_lpf e^{-τ_in s}` with crossover `ω_c`
+    /// (rad/s): `None` if the closed loop is unstable (Nyquist criterion on the exact delays),
+    /// else the smallest gain margin over all its phase crossovers \[dB\].
+    pub fn pi_loop_margin(&self, wc: f64, with_wcf: bool) -> Result<Option<f64>, DelayError> {
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let (w_lo, w_hi) = (two_pi * 1e-3, two_pi * 5000.0);
+        let l = |w: f64| {
+            let s = Complex64::new(0.0, w);
+            let pi = (s + wc / 4.0) / s * wc;
+            if with_wcf {
+                pi * self.wcf(s) * self.plant(s)
+            } else {
+                pi * self.plant(s)
+            }
+        };
+        if !crate::lti::nyquist_stable(&l, 2, w_lo, w_hi)? {
+            return Ok(None);
+        }
+        Ok(Some(
+            crate::lti::phase_crossings(&l, w_lo, w_hi, 20_000)
+                .iter()
+                .map(|&(_, g)| -20.0 * g.log10())
+                .fold(f64::INFINITY, f64::min),
+        ))
+    }
+
+    /// The highest PI crossover (Hz, on a grid of 0.1-100 Hz) at which the loop stays stable
+    /// with at least `gm_db` of gain margin at every phase crossover, with or without the
+    /// filter (Fig. 8.17: without it, the resonance peaks cap the bandwidth).
+    pub fn max_pi_crossover_hz(
+        &self,
+        with_wcf: bool,
+        gm_db: f64,
+    ) -> Result<Option<f64>, DelayError> {
+        let mut best = None;
+        for f in crate::lti::logspace(0.1, 100.0, 90) {
+            match self.pi_loop_margin(2.0 * std::f64::consts::PI * f, with_wcf)? {
+                Some(g) if g >= gm_db => best = Some(f),
+                _ => break,
+            }
+        }
+        Ok(best)
     }
 
     /// The pressure loop of Fig. 8.15 in discrete time: PI feedback `k (s + ω_c/4)/s` (Tustin),
@@ -415,30 +463,12 @@ impl WaveModel {
             ));
         }
         let two_pi = 2.0 * std::f64::consts::PI;
-        let pi = |wc: f64, s: Complex64| (s + wc / 4.0) / s * wc;
-        let w_lo = two_pi * 1e-3;
-        let w_hi = two_pi * 5000.0;
         let worst_gm = |wc: f64| -> Result<Option<f64>, DelayError> {
-            let l0 = |w: f64| {
-                let s = Complex64::new(0.0, w);
-                pi(wc, s) * self.plant(s)
-            };
-            let l1 = |w: f64| {
-                let s = Complex64::new(0.0, w);
-                pi(wc, s) * (-s * self.transport_delay()).exp() / s * self.valve(s)
-            };
-            if !crate::lti::nyquist_stable(&l0, 2, w_lo, w_hi)?
-                || !crate::lti::nyquist_stable(&l1, 2, w_lo, w_hi)?
-            {
+            // the filtered loop must be stable too; the margin is the unfiltered loop's
+            if self.pi_loop_margin(wc, true)?.is_none() {
                 return Ok(None);
             }
-            let crossings = crate::lti::phase_crossings(&l0, w_lo, w_hi, 20_000);
-            Ok(Some(
-                crossings
-                    .iter()
-                    .map(|&(_, g)| -20.0 * g.log10())
-                    .fold(f64::INFINITY, f64::min),
-            ))
+            self.pi_loop_margin(wc, false)
         };
         let (wc, gm) = match opts.crossover_hz {
             Some(f) => {
@@ -557,6 +587,8 @@ impl WaveModel {
             crossover_hz: wc / two_pi,
             pi_gain: wc,
             without_wcf_gain_margin_db: gm,
+            max_crossover_without_wcf_hz: self.max_pi_crossover_hz(false, 6.0)?,
+            max_crossover_with_wcf_hz: self.max_pi_crossover_hz(true, 6.0)?,
             modes,
             t,
             reference,
@@ -772,5 +804,25 @@ mod tests {
             .collect();
         assert!((hann_dft(&e, 78.0, ts) - 3.0).abs() < 1e-3);
         assert!(hann_dft(&e, 150.0, ts) < 1e-3);
+    }
+
+    #[test]
+    fn the_filter_lifts_the_crossover_cap_of_in_band_modes() {
+        // where the modes lie inside the valve's band (L = 2.2 m, sensor up to mid-chamber)
+        // the resonance peaks cap the unfiltered loop below 4 Hz; the filter lifts the cap to
+        // what the delays allow (measured 0.64 -> 19.6 Hz at x = 0)
+        for x in [0.0, 0.22, 1.1] {
+            let m = model(2.2, x);
+            let without = m.max_pi_crossover_hz(false, 6.0).unwrap().unwrap();
+            let with = m.max_pi_crossover_hz(true, 6.0).unwrap().unwrap();
+            assert!(with > 4.0 * without, "x {x}: {without} -> {with} Hz");
+        }
+        // where the first mode lies beyond the valve (L = 1.2 m, x = 0) the raw model has less
+        // gain than 1/s below its first anti-resonance, and the unfiltered loop reaches further
+        // (measured 24.7 against 19.6 Hz): the filter is not a free gain there
+        let m = model(1.2, 0.0);
+        let without = m.max_pi_crossover_hz(false, 6.0).unwrap().unwrap();
+        let with = m.max_pi_crossover_hz(true, 6.0).unwrap().unwrap();
+        assert!(without > with, "{without} vs {with}");
     }
 }
