@@ -156,6 +156,17 @@ pub fn run(a: &AdviseArgs) -> CliResult {
             })
             .map(|c| c.method)
     };
+    // the smallest predicted error among the candidates that meet the limits, if not the pick
+    let best = cands
+        .iter()
+        .filter(|c| meets(c))
+        .min_by(|x, y| {
+            x.max_error
+                .unwrap_or(f64::INFINITY)
+                .total_cmp(&y.max_error.unwrap_or(f64::INFINITY))
+        })
+        .map(|c| c.method)
+        .filter(|m| Some(*m) != pick);
     let why = match (pick, guide_ok) {
         (Some(m), true) => format!(
             "{class}: Chapter 9 recommends {}, and it meets the limits",
@@ -173,12 +184,20 @@ pub fn run(a: &AdviseArgs) -> CliResult {
             "plant": plant.name(), "traj": traj, "ts": base.ts, "tau": tau,
             "class": class, "guide": guide.name(),
             "recommendation": pick.map(|m| m.name()), "reason": why,
+            "smallest_error": best.map(|m| m.name()),
             "candidates": cands.iter().map(|c| json!({
                 "method": c.method.name(), "max_error": c.max_error, "peak_input": c.peak_input,
                 "preactuation_time": c.preactuation, "meets_limits": meets(c), "refused": c.refused,
             })).collect::<Vec<_>>(),
         }));
     }
+    let why = match best {
+        Some(m) => format!(
+            "{why} ({} has a smaller predicted error within the same limits)",
+            m.name()
+        ),
+        None => why,
+    };
     let (uo, ui) = (&plant.units().output, &plant.units().input);
     println!(
         "{} ({}; τ = {}): {why}",
