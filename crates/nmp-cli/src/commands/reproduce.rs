@@ -462,7 +462,7 @@ fn chapter6(rep: &mut Report) -> CliResult<Section> {
             cond_ccf,
             "",
             if cond_ccf.is_none() {
-                "numerically singular (beyond 1e16): mrff-ccf and pptc refuse"
+                "numerically singular (beyond 1e16): mrff-ccf refuses, pptc goes through the full-order modal lift"
             } else {
                 note
             },
@@ -475,6 +475,25 @@ fn chapter6(rep: &mut Report) -> CliResult<Section> {
             "",
             note,
         ));
+        if plant.order() >= 5 {
+            let pp = design(Method::Pptc, &p).map_err(err)?;
+            let tp = simulate(&p, &pp, &SimOptions::default()).map_err(err)?;
+            rows.push(row(
+                "6.2",
+                &format!(
+                    "{name}: pptc frame error ({})",
+                    if cond_ccf.is_some() {
+                        "CCF lift"
+                    } else {
+                        "full-order modal lift"
+                    }
+                ),
+                None,
+                Some(metrics(&p, &tp).max_error_frames),
+                "m",
+                "PPTC through the best-conditioned lift that is solvable",
+            ));
+        }
         let tr = simulate(&p, &modal, &SimOptions::default()).map_err(err)?;
         let e2 = tr.max_error_every(2);
         rows.push(row(

@@ -92,18 +92,54 @@ struct Candidate {
 
 /// Margins, stability and feedback band (first gain crossover) of the loop with crossover parameter `wc`
 /// and gain `k`.
-fn evaluate(p_d: &Zpk<Discrete>, wc: f64, k: f64, ts: f64, pm: f64) -> Result<Candidate, LtiError> {
-    let c = tustin(&prototype(wc, k)?, ts, Some(wc))?.to_zpk()?;
+/// The sampled plant: its discrete ZPK form for the loop's frequency response and its ZOH
+/// state space for the closed-loop poles.
+struct Sampled {
+    zpk: Zpk<Discrete>,
+    phi: nalgebra::DMatrix<f64>,
+    gamma: nalgebra::DVector<f64>,
+    c: nalgebra::RowDVector<f64>,
+}
+
+/// Closed-loop stability from the eigenvalues of the closed-loop state matrix
+/// `[[Φ - Γ D_c c, Γ C_c], [-B_c c, A_c]]` (balanced): the roots of `den_P den_C + num_P num_C`
+/// in polynomial form are not accurate enough once the plant's order passes ten (poles
+/// clustered at z = 1), and called unstable loops stable.
+fn closed_loop_stable(p: &Sampled, c: &Tf<Discrete>) -> Result<bool, LtiError> {
+    let cs = crate::lti::Ss::from_tf(c)?;
+    let (np, nc) = (p.phi.nrows(), cs.order());
+    let n = np + nc;
+    let dc = cs.d();
+    let mut a = nalgebra::DMatrix::zeros(n, n);
+    for i in 0..np {
+        for j in 0..np {
+            a[(i, j)] = p.phi[(i, j)] - p.gamma[i] * dc * p.c[j];
+        }
+        for j in 0..nc {
+            a[(i, np + j)] = p.gamma[i] * cs.c()[j];
+        }
+    }
+    for i in 0..nc {
+        for j in 0..np {
+            a[(np + i, j)] = -cs.b()[i] * p.c[j];
+        }
+        for j in 0..nc {
+            a[(np + i, np + j)] = cs.a()[(i, j)];
+        }
+    }
+    nalgebra::linalg::balancing::balance_parlett_reinsch(&mut a);
+    let eig = a.complex_eigenvalues();
+    Ok(eig.iter().all(|z| z.is_finite() && z.norm() < 1.0))
+}
+
+fn evaluate(sp: &Sampled, wc: f64, k: f64, ts: f64, pm: f64) -> Result<Candidate, LtiError> {
+    let p_d = &sp.zpk;
+    let c_tf = tustin(&prototype(wc, k)?, ts, Some(wc))?;
+    let c = c_tf.to_zpk()?;
     let l = |w: f64| p_d.freq_response(w) * c.freq_response(w);
     let nyq = std::f64::consts::PI / ts;
     let m = margins(&l, nyq * 1e-6, nyq * 0.999_999, 2500);
-    // closed-loop stability: roots of den_P den_C + num_P num_C
-    let pn = Poly::from_roots(p_d.zeros())?.scale(p_d.gain());
-    let pd = Poly::from_roots(p_d.poles())?;
-    let cn = Poly::from_roots(c.zeros())?.scale(c.gain());
-    let cd = Poly::from_roots(c.poles())?;
-    let chi = &(&pd * &cd) + &(&pn * &cn);
-    let stable = chi.roots()?.iter().all(|z| z.norm() < 1.0);
+    let stable = closed_loop_stable(sp, &c_tf)?;
     let ok = stable
         && m.phase_margin_deg.is_some_and(|p| p >= pm)
         && m.gain_margin_db.is_none_or(|g| g >= MIN_GAIN_MARGIN_DB);
@@ -134,6 +170,14 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
         )));
     }
     let p_d = c2d_zoh_zpk(plant.zpk(), ts)?;
+    let ss = crate::lti::Ss::from_tf(plant.tf())?;
+    let (phi, gamma) = crate::lti::c2d::zoh_matrices(ss.a(), ss.b(), ts);
+    let sp = Sampled {
+        zpk: p_d.clone(),
+        phi,
+        gamma,
+        c: ss.c().clone(),
+    };
     let nyq = std::f64::consts::PI / ts;
     let lo = nyq * 1e-5;
     let hi = nyq / 12.0;
@@ -142,7 +186,7 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
         let c1 = tustin(&prototype(wc, 1.0)?, ts, Some(wc))?.to_zpk()?;
         let k1 = 1.0 / (p_d.freq_response(wc) * c1.freq_response(wc)).norm();
         for &f in &crate::lti::logspace(0.1, 10.0, 11) {
-            let c = evaluate(&p_d, wc, k1 * f, ts, pm_deg)?;
+            let c = evaluate(&sp, wc, k1 * f, ts, pm_deg)?;
             if c.ok && best.is_none_or(|b| c.bandwidth > b.2) {
                 best = Some((wc, k1 * f, c.bandwidth));
             }
@@ -155,24 +199,24 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
     })?;
     // raise the gain until a margin binds (within 0.1 %)
     let (mut a, mut b) = (k0, k0 * 10f64.powf(0.2));
-    if evaluate(&p_d, wc, b, ts, pm_deg)?.ok {
+    if evaluate(&sp, wc, b, ts, pm_deg)?.ok {
         a = b;
         b = a * 10f64.powf(0.2);
-        while evaluate(&p_d, wc, b, ts, pm_deg)?.ok && b < k0 * 1e3 {
+        while evaluate(&sp, wc, b, ts, pm_deg)?.ok && b < k0 * 1e3 {
             a = b;
             b *= 10f64.powf(0.2);
         }
     }
     while b / a > 1.001 {
         let mid = (a * b).sqrt();
-        if evaluate(&p_d, wc, mid, ts, pm_deg)?.ok {
+        if evaluate(&sp, wc, mid, ts, pm_deg)?.ok {
             a = mid;
         } else {
             b = mid;
         }
     }
     let k = a;
-    let c = evaluate(&p_d, wc, k, ts, pm_deg)?;
+    let c = evaluate(&sp, wc, k, ts, pm_deg)?;
     let continuous = prototype(wc, k)?;
     let discrete = tustin(&continuous, ts, Some(wc))?.to_zpk()?;
     let sections = to_sections(&discrete)?;

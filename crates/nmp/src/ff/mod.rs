@@ -12,6 +12,7 @@ pub mod cpmi;
 pub mod fpptc;
 pub mod lifted;
 pub mod modal;
+pub mod modal_lift;
 pub mod optimal;
 pub mod pptc;
 pub mod single_rate;
@@ -54,7 +55,7 @@ pub enum FfError {
     },
     /// The lifted input matrix is singular.
     #[error(
-        "the lifted input matrix is numerically singular (condition number {}): the full-order multirate inverse, built from the transfer-function coefficients (controllable canonical form), cannot be computed in double precision for this plant and sampling period; use a lower-order design model or a longer sampling period, or the modal form (mrff-modal) where exactness of the selected mode alone suffices",
+        "the lifted input matrix is numerically singular (condition number {}): the full-order multirate inverse, built from the transfer-function coefficients (controllable canonical form), cannot be computed in double precision for this plant and sampling period; pptc then uses the full-order lift in modal coordinates (and refuses with this message only if that misses the frames too); otherwise use a lower-order design model or a longer sampling period, or mrff-modal where exactness of the selected mode alone suffices",
         if condition.is_finite() { format!("{condition:.3e}") } else { "beyond 1e16".to_string() }
     )]
     SingularLiftedMatrix {
@@ -66,7 +67,7 @@ pub enum FfError {
         "pptc-modal: the frame error of the full output on the design model is {error:.3e} ({:.1e} of the move), above the {:.0e} that PPTC promises; the modal route is exact for the selected mode only; {}",
         error / height,
         MODAL_FRAME_TOLERANCE,
-        match ccf_condition { Some(c) if c.is_finite() => format!("the full-order lift is solvable (condition number {c:.3e}): use pptc"), _ => "the full-order lift is numerically singular (condition number beyond 1e16): use a longer sampling period".to_string() }
+        match ccf_condition { Some(c) if c.is_finite() => format!("the full-order lift is solvable (condition number {c:.3e}): use pptc"), _ => "the CCF lift is numerically singular (condition number beyond 1e16): use pptc, which then goes through the full-order lift in modal coordinates".to_string() }
     )]
     InexactModalFrames {
         /// The largest frame error of the full output [output unit].
@@ -396,11 +397,7 @@ pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError>
         Method::Fpptc => fpptc::design(problem),
         Method::Mintime => optimal::design_mintime(problem),
         Method::Optmrff => optimal::design_optmrff(problem),
-        Method::MrffCcf => {
-            let mut ff = pptc::design(problem, pptc::Kind::Infinite)?;
-            ff.method = Method::MrffCcf;
-            Ok(ff)
-        }
+        Method::MrffCcf => pptc::design(problem, pptc::Kind::CcfOnly),
         Method::MrffModal | Method::Mrff2ndApprox | Method::PptcModal => {
             modal::design(problem, method)
         }

@@ -10,6 +10,7 @@
 //! the design model, and the window is lengthened by the decay rate of the slowest unstable
 //! zero until it is small enough.
 
+use super::modal_lift::ModalLift;
 use super::{
     DEFAULT_TRUNCATION, Feedforward, FfError, LiftedPlant, Method, Problem, StableInverse,
 };
@@ -24,6 +25,8 @@ pub enum Kind {
     Infinite,
     /// PPTC truncated at the finite preactuation budget (3.2).
     Truncated,
+    /// PPTC through the CCF lift only (`mrff-ccf`, Table 6.1): no modal fallback.
+    CcfOnly,
 }
 
 /// PPTC, plain PTC or truncated PPTC.
@@ -43,11 +46,29 @@ pub fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
     if plain && unstable > 0 {
         return Err(FfError::UnstableZerosForPtc { count: unstable });
     }
-    let lifted = LiftedPlant::new(tf, p.ts)?;
+    let mut notes = Vec::new();
+    // the balanced CCF lift where it is solvable; the full-order lift in modal coordinates
+    // where it is not (orders 10-24 at 400 µs; see `super::modal_lift`)
+    let route = match LiftedPlant::new(tf, p.ts) {
+        Ok(l) => Route::Ccf(l),
+        Err(FfError::SingularLiftedMatrix { condition }) if kind == Kind::CcfOnly => {
+            return Err(FfError::SingularLiftedMatrix { condition });
+        }
+        Err(FfError::SingularLiftedMatrix { condition }) => match ModalLift::new(p) {
+            Ok(m) => {
+                notes.push(format!(
+                    "the CCF lift is numerically singular (condition {condition:.2e}): full-order lift in modal coordinates (condition {:.3e})",
+                    m.condition_number()
+                ));
+                Route::Modal(m, condition)
+            }
+            Err(_) => return Err(FfError::SingularLiftedMatrix { condition }),
+        },
+        Err(e) => return Err(e),
+    };
     let tr = n as f64 * p.ts;
     let i_stop = ((p.t_stop / tr) - 1e-9).ceil().max(1.0) as i64;
     let height = p.reference.final_value().abs().max(p.reference.peak_abs());
-    let mut notes = Vec::new();
     let frames_for = |t: f64| ((t / tr) - 1e-9).ceil().max(0.0) as i64;
     let rate = inv.preactuation_rate();
     let budget = if truncated {
@@ -70,9 +91,8 @@ pub fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
     if budget.is_none() {
         if let Some(sigma) = rate {
             for _ in 0..8 {
-                let x0 = lifted.to_balanced(grid.at(0));
                 let samples = ((i_stop - i0) as usize) * n;
-                let (free, _) = lifted.nominal_output(&vec![0.0; samples], x0);
+                let free = route.free_output(grid.at(0), samples);
                 let peak = free.iter().fold(0.0f64, |m, v| m.max(v.abs()));
                 if peak <= DEFAULT_TRUNCATION * height {
                     notes.push(format!(
@@ -94,9 +114,109 @@ pub fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
     let method = match kind {
         Kind::Plain => Method::Ptc,
         Kind::Infinite => Method::Pptc,
+        Kind::CcfOnly => Method::MrffCcf,
         Kind::Truncated => Method::PptcTruncated,
     };
-    Ok(multirate_feedforward(p, &lifted, &grid, method, notes))
+    match &route {
+        Route::Ccf(lifted) => Ok(multirate_feedforward(p, lifted, &grid, method, notes)),
+        Route::Modal(m, ccf_condition) => {
+            modal_feedforward(p, m, *ccf_condition, &grid, method, notes)
+        }
+    }
+}
+
+/// The lift PPTC runs through.
+enum Route {
+    /// The balanced CCF lift (2.36).
+    Ccf(LiftedPlant),
+    /// The full-order lift in modal coordinates, and the CCF lift's condition number.
+    Modal(ModalLift, f64),
+}
+
+impl Route {
+    /// The design model's free response from the CCF state `x0` over `samples` samples.
+    fn free_output(&self, x0: &[f64], samples: usize) -> Vec<f64> {
+        match self {
+            Route::Ccf(l) => l.nominal_output(&vec![0.0; samples], l.to_balanced(x0)).0,
+            Route::Modal(m, _) => m.nominal_output(&vec![0.0; samples], m.to_modal(x0)).0,
+        }
+    }
+}
+
+/// [`multirate_feedforward`] through the modal lift, with the frame check that keeps it from
+/// ever returning a silently wrong answer: the design model started on the desired state must
+/// meet the reference at every frame within [`super::MODAL_FRAME_TOLERANCE`] of the move, or
+/// the CCF lift's refusal stands.
+fn modal_feedforward(
+    p: &Problem,
+    m: &ModalLift,
+    ccf_condition: f64,
+    grid: &super::DerivativeGrid,
+    method: Method,
+    notes: Vec<String>,
+) -> Result<Feedforward, FfError> {
+    let n = m.frame_samples();
+    let (x_end, first_eq) = rest_of(p, grid, n);
+    let u = m.inputs(grid, first_eq, &x_end, p.final_input())?;
+    let first_frame = (grid.t0 / grid.h).round() as i64;
+    let height = p.reference.final_value().abs().max(p.reference.peak_abs());
+    let (y_check, _) = m.nominal_output(&u, m.to_modal(grid.at(0)));
+    let worst = y_check
+        .iter()
+        .enumerate()
+        .step_by(n)
+        .map(|(i, y)| {
+            let t = (first_frame * n as i64 + i as i64) as f64 * p.ts;
+            (p.reference.eval(t, 0) - y).abs()
+        })
+        .fold(0.0, f64::max);
+    if !worst.is_finite() || worst > super::MODAL_FRAME_TOLERANCE * height {
+        return Err(FfError::SingularLiftedMatrix {
+            condition: ccf_condition,
+        });
+    }
+    let (y_nominal, _) = m.nominal_output(&u, nalgebra::DVector::zeros(n));
+    let mut ff = framed(p, grid, method, n, u, y_nominal, notes);
+    ff.lifted_condition_number = Some(m.condition_number());
+    Ok(ff)
+}
+
+/// The CCF rest state after the motion and the first frame at which the trajectory is there.
+fn rest_of(p: &Problem, grid: &super::DerivativeGrid, n: usize) -> (Vec<f64>, usize) {
+    let mut x_end = vec![0.0; n];
+    x_end[0] = p.reference.final_value();
+    let first_eq = (0..grid.len())
+        .find(|&i| grid.time(i) >= p.reference.end() - 1e-9 * grid.h)
+        .unwrap_or(grid.len());
+    (x_end, first_eq)
+}
+
+/// The feedforward of `n`-sample frames starting at the grid's first frame.
+fn framed(
+    p: &Problem,
+    grid: &super::DerivativeGrid,
+    method: Method,
+    n: usize,
+    u: Vec<f64>,
+    y_nominal: Vec<f64>,
+    notes: Vec<String>,
+) -> Feedforward {
+    let first_frame = (grid.t0 / grid.h).round() as i64;
+    Feedforward {
+        method,
+        ts: p.ts,
+        k0: first_frame * n as i64,
+        u,
+        u_final: p.final_input(),
+        y_nominal,
+        frame_samples: n,
+        preactuation_time: (-first_frame).max(0) as f64 * grid.h,
+        preview_samples: n,
+        lifted_condition_number: None,
+        lifted_condition_number_balanced: None,
+        shift: None,
+        notes,
+    }
 }
 
 /// The multirate feedforward (2.38) of a state trajectory given at the frames of `grid` (which
@@ -111,33 +231,17 @@ pub(crate) fn multirate_feedforward(
     notes: Vec<String>,
 ) -> Feedforward {
     let n = lifted.frame_samples();
-    let mut x_end = vec![0.0; n];
-    x_end[0] = p.reference.final_value();
-    let first_eq = (0..grid.len())
-        .find(|&i| grid.time(i) >= p.reference.end() - 1e-9 * grid.h)
-        .unwrap_or(grid.len());
+    let (x_end, first_eq) = rest_of(p, grid, n);
     let u = lifted.inputs(grid, first_eq, &x_end, p.final_input());
     let (y_nominal, _) = lifted.nominal_output_about(
         &u,
         nalgebra::DVector::zeros(n),
         Some((first_eq, &x_end, p.final_input())),
     );
-    let first_frame = (grid.t0 / grid.h).round() as i64;
-    Feedforward {
-        method,
-        ts: p.ts,
-        k0: first_frame * n as i64,
-        u,
-        u_final: p.final_input(),
-        y_nominal,
-        frame_samples: n,
-        preactuation_time: (-first_frame).max(0) as f64 * grid.h,
-        preview_samples: n,
-        lifted_condition_number: Some(lifted.condition_number()),
-        lifted_condition_number_balanced: Some(lifted.condition_number_balanced()),
-        shift: None,
-        notes,
-    }
+    let mut ff = framed(p, grid, method, n, u, y_nominal, notes);
+    ff.lifted_condition_number = Some(lifted.condition_number());
+    ff.lifted_condition_number_balanced = Some(lifted.condition_number_balanced());
+    ff
 }
 
 #[cfg(test)]

@@ -488,10 +488,26 @@ fn a_16th_order_plant_is_refused_by_the_ccf_route_and_kept_conditioned_by_the_mo
     assert_eq!(plant.order(), 16);
     let r = crate::traj::from_spec("step:degree=31").unwrap();
     let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
-    // never a silently wrong answer: the 16-sample CCF lift is refused with its conditioning
-    let e = design(Method::Pptc, &p).unwrap_err();
+    // the 16-sample CCF lift is refused with its conditioning (mrff-ccf needs that route)
+    let e = design(Method::MrffCcf, &p).unwrap_err();
     assert!(matches!(e, FfError::SingularLiftedMatrix { .. }), "{e}");
     assert!(e.to_string().contains("condition number"));
+    // PPTC goes through the full-order lift in modal coordinates instead, and is exact at
+    // the frames on the true plant (measured 1.8e-16 m for the 1.6 mm move)
+    let ff = design(Method::Pptc, &p).unwrap();
+    assert!(
+        ff.notes.iter().any(|n| n.contains("modal coordinates")),
+        "{:?}",
+        ff.notes
+    );
+    assert!(ff.lifted_condition_number.unwrap() < 1e10);
+    let tr = simulate(&p, &ff, &SimOptions::default()).unwrap();
+    let x = metrics(&p, &tr);
+    assert!(
+        x.max_error_frames <= 1e-10 * HEIGHT,
+        "{:e}",
+        x.max_error_frames
+    );
     // the modal route keeps a 2×2 lift with a moderate condition number
     let ff = design(Method::MrffModal, &p).unwrap();
     assert!(ff.lifted_condition_number.unwrap() < 1e5);
@@ -549,6 +565,7 @@ fn pptc_modal_on_ch6_is_refused_with_its_measured_frame_miss() {
 
 #[test]
 fn orders_20_and_24_the_modal_lift_stays_conditioned_and_the_ccf_one_is_refused() {
+    // (and PPTC through the full-order modal lift is exact at the frames: see the end)
     for (file, order, bound) in [("test20.toml", 20, 1e-7), ("test24.toml", 24, 2e-6)] {
         let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../examples")
@@ -569,6 +586,11 @@ fn orders_20_and_24_the_modal_lift_stays_conditioned_and_the_ccf_one_is_refused(
         let e2 = run.max_error_every(2);
         assert!(e2 < bound, "{file}: {e2:e}");
         assert!(e2 > 0.1 * bound, "{file}: {e2:e}");
+        // measured 1.5e-16 and 1.1e-15 m for the 1.6 mm move
+        let pptc = design(Method::Pptc, &p).unwrap();
+        let tr = crate::sim::simulate(&p, &pptc, &SimOptions::default()).unwrap();
+        let frames = metrics(&p, &tr).max_error_frames;
+        assert!(frames <= 1e-10 * 1.6e-3, "{file}: {frames:e}");
     }
 }
 
