@@ -9,6 +9,13 @@
 //! truncation error is the free response of the plant from `-x_d(-t_pa)`, computed exactly on
 //! the design model, and the window is lengthened by the decay rate of the slowest unstable
 //! zero until it is small enough.
+//!
+//! The lift is the balanced CCF one (2.36) where it is solvable. Where it is numerically
+//! singular (plants of order 10 and more at 400 µs), PPTC goes through the full-order lift in
+//! modal coordinates ([`super::modal_lift`]) and checks the design model at every frame; it
+//! refuses, naming the CCF lift's condition number, only if that route misses a frame by more
+//! than [`super::MODAL_FRAME_TOLERANCE`] of the move. `mrff-ccf` ([`Kind::CcfOnly`]) never
+//! falls back.
 
 use super::modal_lift::ModalLift;
 use super::{
