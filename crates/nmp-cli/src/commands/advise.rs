@@ -143,21 +143,8 @@ pub fn run(a: &AdviseArgs) -> CliResult {
                 .is_none_or(|e| c.max_error.unwrap_or(f64::INFINITY) <= e)
     };
     let guide_ok = cands.iter().find(|c| c.method == guide).is_some_and(&meets);
-    let pick = if guide_ok {
-        Some(guide)
-    } else {
-        cands
-            .iter()
-            .filter(|c| meets(c))
-            .min_by(|x, y| {
-                x.max_error
-                    .unwrap_or(f64::INFINITY)
-                    .total_cmp(&y.max_error.unwrap_or(f64::INFINITY))
-            })
-            .map(|c| c.method)
-    };
-    // the smallest predicted error among the candidates that meet the limits, if not the pick
-    let best = cands
+    // the smallest predicted error among the candidates that meet the limits
+    let smallest = cands
         .iter()
         .filter(|c| meets(c))
         .min_by(|x, y| {
@@ -165,8 +152,10 @@ pub fn run(a: &AdviseArgs) -> CliResult {
                 .unwrap_or(f64::INFINITY)
                 .total_cmp(&y.max_error.unwrap_or(f64::INFINITY))
         })
-        .map(|c| c.method)
-        .filter(|m| Some(*m) != pick);
+        .map(|c| c.method);
+    let pick = if guide_ok { Some(guide) } else { smallest };
+    // named beside the pick when it is another method
+    let best = smallest.filter(|m| Some(*m) != pick);
     let why = match (pick, guide_ok) {
         (Some(m), true) => format!(
             "{class}: Chapter 9 recommends {}, and it meets the limits",

@@ -5,7 +5,9 @@
 use crate::error::{CliError, CliResult};
 use crate::output::print_json;
 use clap::Args;
-use nmp::delay::pneumatic::{ScanSpec, StageParams, configurations, scan};
+use nmp::delay::pneumatic::{
+    PrintedLoop, ScanSpec, StageParams, TABLE_7_1, TABLE_7_2, TABLE_7_3, configurations, scan,
+};
 use nmp::delay::smith::{Predictor, design_pressure, disturbance_offset};
 use serde_json::json;
 
@@ -31,6 +33,19 @@ pub struct PneumaticArgs {
 
 fn bad(e: impl std::fmt::Display) -> CliError {
     CliError::input(e.to_string())
+}
+
+/// Printed loop figures keyed by configuration, with the keys of `pressure_loop`.
+fn by_name(t: &[PrintedLoop]) -> serde_json::Map<String, serde_json::Value> {
+    t.iter()
+        .map(|d| {
+            (
+                d.name.to_string(),
+                json!({"bandwidth_hz": d.bandwidth_hz, "phase_margin_deg": d.phase_margin_deg,
+                    "gain_margin_db": d.gain_margin_db}),
+            )
+        })
+        .collect()
 }
 
 /// Runs `nmp pneumatic`.
@@ -121,14 +136,12 @@ pub fn run(a: &PneumaticArgs) -> CliResult {
             "params": p,
             "scan_spec": spec,
             "dissertation": {
-                "pressure_loop": {"conv": {"bandwidth_hz": 9.4, "phase_margin_deg": 35.0, "gain_margin_db": 13.0},
-                                   "prop": {"bandwidth_hz": 31.0, "phase_margin_deg": 35.0, "gain_margin_db": 6.4}},
-                "position_loop": {"conv": {"bandwidth_hz": 5.3, "phase_margin_deg": 22.0, "gain_margin_db": 7.0},
-                                   "prop": {"bandwidth_hz": 7.7, "phase_margin_deg": 53.0, "gain_margin_db": 17.0},
-                                   "prop2": {"bandwidth_hz": 11.0, "phase_margin_deg": 26.0, "gain_margin_db": 9.6}},
-                "scan": {"conv": {"max_error": 508e-6, "std_error": 114e-6},
-                          "prop": {"max_error": 418e-6, "std_error": 94.0e-6},
-                          "prop2": {"max_error": 135e-6, "std_error": 19.5e-6}},
+                "pressure_loop": by_name(&TABLE_7_1),
+                "position_loop": by_name(&TABLE_7_2),
+                "scan": TABLE_7_3
+                    .iter()
+                    .map(|d| (d.name.to_string(), json!({"max_error": d.max_error, "std_error": d.std_error})))
+                    .collect::<serde_json::Map<_, _>>(),
             },
         }));
     }
@@ -138,41 +151,41 @@ pub fn run(a: &PneumaticArgs) -> CliResult {
         a.velocity
     );
     println!("pressure loop f̂/f_ref (Table 7.1; dissertation in brackets):");
-    let row = |name: &str, f: &nmp::delay::smith::LoopFigures, d: (f64, f64, f64)| {
+    let row = |f: &nmp::delay::smith::LoopFigures, d: &PrintedLoop| {
         println!(
-            "  {name:<6} bandwidth {:6.2} Hz [{:4.1}]  PM {:5.1}° at {:5.2} Hz [{:4.1}°]  GM {:5.1} dB at {:5.2} Hz [{:4.1}]",
+            "  {:<6} bandwidth {:6.2} Hz [{:4.1}]  PM {:5.1}° at {:5.2} Hz [{:4.1}°]  GM {:5.1} dB at {:5.2} Hz [{:4.1}]",
+            d.name,
             f.bandwidth_hz,
-            d.0,
+            d.bandwidth_hz,
             f.phase_margin_deg,
             f.phase_margin_hz,
-            d.1,
+            d.phase_margin_deg,
             f.gain_margin_db,
             f.gain_margin_hz,
-            d.2
+            d.gain_margin_db
         );
     };
-    row("conv", &cfgs[0].pressure_loop, (9.4, 35.0, 13.0));
-    row("prop", &cfgs[1].pressure_loop, (31.0, 35.0, 6.4));
+    for (c, d) in cfgs.iter().zip(&TABLE_7_1) {
+        row(&c.pressure_loop, d);
+    }
     println!(
-        "  bandwidth ratio prop/conv {:.2} (dissertation 3.30)",
-        cfgs[1].pressure_loop.bandwidth_hz / cfgs[0].pressure_loop.bandwidth_hz
+        "  bandwidth ratio prop/conv {:.2} (dissertation {:.2})",
+        cfgs[1].pressure_loop.bandwidth_hz / cfgs[0].pressure_loop.bandwidth_hz,
+        TABLE_7_1[1].bandwidth_hz / TABLE_7_1[0].bandwidth_hz
     );
     println!("position loop x/x_ref (Table 7.2):");
-    row("conv", &cfgs[0].position_loop, (5.3, 22.0, 7.0));
-    row("prop", &cfgs[1].position_loop, (7.7, 53.0, 17.0));
-    row("prop2", &cfgs[2].position_loop, (11.0, 26.0, 9.6));
+    for (c, d) in cfgs.iter().zip(&TABLE_7_2) {
+        row(&c.position_loop, d);
+    }
     println!("scan (Table 7.3): max error, std of the error [dissertation]");
-    for (r, d) in runs
-        .iter()
-        .zip([(508.0, 114.0), (418.0, 94.0), (135.0, 19.5)])
-    {
+    for (r, d) in runs.iter().zip(&TABLE_7_3) {
         println!(
             "  {:<6} {:8.1} µm [{:5.1}]  {:7.1} µm [{:5.1}]  rms {:7.1} µm",
             r.name,
             r.max_error * 1e6,
-            d.0,
+            d.max_error * 1e6,
             r.std_error * 1e6,
-            d.1,
+            d.std_error * 1e6,
             r.rms_error * 1e6
         );
     }

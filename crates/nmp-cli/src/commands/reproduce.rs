@@ -511,57 +511,41 @@ fn chapter6(rep: &mut Report) -> CliResult<Section> {
         "Tables 6.1-6.2 and accuracy against order".into(),
         rows,
     ));
-    {
-        let ch6p = from_spec("ch6").map_err(err)?;
-        let r6 = nmp::traj::default_step();
-        let p6 = Problem::new(&ch6p, &r6, TS, None).map_err(err)?;
-        let mut t61 = Vec::new();
-        for (m, d) in [
-            (Method::Mrff2ndApprox, [208e-6, 208e-6, 208e-6]),
-            (Method::MrffCcf, [0.937e-9, 1.88e-13, 331e-9]),
-            (Method::MrffModal, [0.299e-9, 7.03e-11, 214e-9]),
-        ] {
-            let ff = design(m, &p6).map_err(err)?;
-            let tr = simulate(&p6, &ff, &SimOptions::default()).map_err(err)?;
-            let x = metrics(&p6, &tr);
-            let note =
-                "the dissertation's move is not stated with its scale; compare ratios between rows";
-            t61.push(row(
-                "6.1",
-                &format!("{}: every T_u", m.name()),
-                Some(d[0]),
-                Some(x.max_error_samples),
-                "m",
-                note,
-            ));
-            t61.push(row(
-                "6.1",
-                &format!("{}: every 4 T_u", m.name()),
-                Some(d[1]),
-                Some(tr.max_error_every(4)),
-                "m",
-                note,
-            ));
-            t61.push(row(
-                "6.1",
-                &format!("{}: intersample", m.name()),
-                Some(d[2]),
-                Some(x.max_error_intersample),
-                "m",
-                note,
-            ));
-        }
-        sec.blocks
-            .push(Block::Table("Table 6.1 on ch6".into(), t61));
-    }
+    // ch6: Table 6.1 and the traces of Figs. 6.2-6.7 from the same three designs
     let ch6 = from_spec("ch6").map_err(err)?;
     let r6 = nmp::traj::default_step();
     let p6 = Problem::new(&ch6, &r6, TS, None).map_err(err)?;
     let fb6 = design_pid(&ch6, TS, DEFAULT_PHASE_MARGIN_DEG).map_err(err)?;
-    let ffs: Vec<_> = [Method::Mrff2ndApprox, Method::MrffCcf, Method::MrffModal]
-        .iter()
-        .map(|&m| design(m, &p6).map_err(err))
-        .collect::<CliResult<_>>()?;
+    let mut t61 = Vec::new();
+    let mut ffs = Vec::new();
+    for (m, d) in [
+        (Method::Mrff2ndApprox, [208e-6, 208e-6, 208e-6]),
+        (Method::MrffCcf, [0.937e-9, 1.88e-13, 331e-9]),
+        (Method::MrffModal, [0.299e-9, 7.03e-11, 214e-9]),
+    ] {
+        let ff = design(m, &p6).map_err(err)?;
+        let tr = simulate(&p6, &ff, &SimOptions::default()).map_err(err)?;
+        let x = metrics(&p6, &tr);
+        let note =
+            "the dissertation's move is not stated with its scale; compare ratios between rows";
+        for (what, diss, ours) in [
+            ("every T_u", d[0], x.max_error_samples),
+            ("every 4 T_u", d[1], tr.max_error_every(4)),
+            ("intersample", d[2], x.max_error_intersample),
+        ] {
+            t61.push(row(
+                "6.1",
+                &format!("{}: {what}", m.name()),
+                Some(diss),
+                Some(ours),
+                "m",
+                note,
+            ));
+        }
+        ffs.push(ff);
+    }
+    sec.blocks
+        .push(Block::Table("Table 6.1 on ch6".into(), t61));
     trace_figures(
         rep,
         &mut sec,
@@ -587,7 +571,9 @@ fn chapter6(rep: &mut Report) -> CliResult<Section> {
 }
 
 fn chapter7(rep: &mut Report) -> CliResult<Section> {
-    use nmp::delay::pneumatic::{ScanSpec, StageParams, configurations, scan};
+    use nmp::delay::pneumatic::{
+        ScanSpec, StageParams, TABLE_7_1, TABLE_7_2, TABLE_7_3, configurations, scan,
+    };
     let mut sec = Section {
         id: "ch7",
         title: "Chapter 7: pneumatic scan stage and the modified Smith predictor",
@@ -598,11 +584,11 @@ fn chapter7(rep: &mut Report) -> CliResult<Section> {
     let spec = ScanSpec::default();
     let hw = "dissertation: measured on the hardware";
     let mut rows = vec![];
-    for (c, (bw, gm)) in cfgs.iter().take(2).zip([(9.4, 13.0), (31.0, 6.4)]) {
+    for (c, d) in cfgs.iter().zip(&TABLE_7_1) {
         rows.push(row(
             "7.1",
             &format!("{}: pressure loop -90° bandwidth", c.name),
-            Some(bw),
+            Some(d.bandwidth_hz),
             Some(c.pressure_loop.bandwidth_hz),
             "Hz",
             hw,
@@ -610,7 +596,7 @@ fn chapter7(rep: &mut Report) -> CliResult<Section> {
         rows.push(row(
             "7.1",
             &format!("{}: phase margin", c.name),
-            Some(35.0),
+            Some(d.phase_margin_deg),
             Some(c.pressure_loop.phase_margin_deg),
             "deg",
             "the design target",
@@ -618,16 +604,14 @@ fn chapter7(rep: &mut Report) -> CliResult<Section> {
         rows.push(row(
             "7.1",
             &format!("{}: gain margin", c.name),
-            Some(gm),
+            Some(d.gain_margin_db),
             Some(c.pressure_loop.gain_margin_db),
             "dB",
             "the design target",
         ));
     }
-    for (c, (pm, gm, bw)) in
-        cfgs.iter()
-            .zip([(22.0, 7.0, 5.3), (53.0, 17.0, 7.7), (26.0, 9.6, 11.0)])
-    {
+    for (c, d) in cfgs.iter().zip(&TABLE_7_2) {
+        let (pm, gm, bw) = (d.phase_margin_deg, d.gain_margin_db, d.bandwidth_hz);
         rows.push(row(
             "7.2",
             &format!("{}: position phase margin", c.name),
@@ -673,10 +657,8 @@ fn chapter7(rep: &mut Report) -> CliResult<Section> {
     rep.figure(&mut sec, "fig7_10_pressure_loop.svg", "Fig. 7.10: gain of the pressure loop f̂/f_ref (7.10), Conv and Prop (with the modified Smith predictor).",
         lines_svg("Pressure loop f̂/f_ref", "frequency [Hz]", "gain [dB]", &gain, (Scale::Log, Scale::Linear)))?;
     let mut series = Vec::new();
-    for (c, (mx, sd)) in cfgs
-        .iter()
-        .zip([(508e-6, 114e-6), (418e-6, 94.0e-6), (135e-6, 19.5e-6)])
-    {
+    for (c, d) in cfgs.iter().zip(&TABLE_7_3) {
+        let (mx, sd) = (d.max_error, d.std_error);
         let run = scan(&p, c, &spec).map_err(err)?;
         rows.push(row(
             "7.3",

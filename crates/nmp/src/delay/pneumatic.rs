@@ -58,6 +58,71 @@ use serde::Serialize;
 
 const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
 
+/// A loop's figures as printed in Tables 7.1-7.2 (measured on the dissertation's hardware).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PrintedLoop {
+    /// Configuration (`conv`, `prop`, `prop2`).
+    pub name: &'static str,
+    /// `-90°` bandwidth \[Hz\].
+    pub bandwidth_hz: f64,
+    /// Phase margin \[deg\].
+    pub phase_margin_deg: f64,
+    /// Gain margin \[dB\].
+    pub gain_margin_db: f64,
+}
+
+/// A scan's figures as printed in Table 7.3 \[m\].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PrintedScan {
+    /// Configuration.
+    pub name: &'static str,
+    /// Maximum tracking error \[m\].
+    pub max_error: f64,
+    /// Standard deviation of the tracking error \[m\].
+    pub std_error: f64,
+}
+
+const fn printed(name: &'static str, bw: f64, pm: f64, gm: f64) -> PrintedLoop {
+    PrintedLoop {
+        name,
+        bandwidth_hz: bw,
+        phase_margin_deg: pm,
+        gain_margin_db: gm,
+    }
+}
+
+/// Table 7.1: the pressure loops, Conv and Prop.
+pub const TABLE_7_1: [PrintedLoop; 2] = [
+    printed("conv", 9.4, 35.0, 13.0),
+    printed("prop", 31.0, 35.0, 6.4),
+];
+
+/// Table 7.2: the position loops, Conv, Prop and Prop2.
+pub const TABLE_7_2: [PrintedLoop; 3] = [
+    printed("conv", 5.3, 22.0, 7.0),
+    printed("prop", 7.7, 53.0, 17.0),
+    printed("prop2", 11.0, 26.0, 9.6),
+];
+
+/// Table 7.3: the scan, Conv, Prop and Prop2.
+pub const TABLE_7_3: [PrintedScan; 3] = [
+    PrintedScan {
+        name: "conv",
+        max_error: 508e-6,
+        std_error: 114e-6,
+    },
+    PrintedScan {
+        name: "prop",
+        max_error: 418e-6,
+        std_error: 94.0e-6,
+    },
+    PrintedScan {
+        name: "prop2",
+        max_error: 135e-6,
+        std_error: 19.5e-6,
+    },
+];
+
 /// Physical parameters of the stage (the values the text does not give are documented in the
 /// module).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -402,11 +467,20 @@ impl Configuration {
     /// The pressure loop's response `f̂/f_ref = (T_1 + T_2)/2` (7.10) at `s` on the linearised
     /// plant `plant` (Fig. 7.10).
     pub fn pressure_response(&self, plant: &PressurePlant, s: Complex64) -> Complex64 {
-        let pr = self.predictors.as_ref();
-        (pressure_t(plant, &self.pressure[0].controller, pr.map(|x| &x[0]), s)
-            + pressure_t(plant, &self.pressure[1].controller, pr.map(|x| &x[1]), s))
-            / 2.0
+        force_t(plant, &self.pressure, self.predictors.as_ref(), s)
     }
+}
+
+/// `f̂/f_ref = (T_1 + T_2)/2` (7.10) of the two chambers' pressure loops.
+fn force_t(
+    plant: &PressurePlant,
+    d: &[Design; 2],
+    pr: Option<&[Predictor; 2]>,
+    s: Complex64,
+) -> Complex64 {
+    (pressure_t(plant, &d[0].controller, pr.map(|x| &x[0]), s)
+        + pressure_t(plant, &d[1].controller, pr.map(|x| &x[1]), s))
+        / 2.0
 }
 
 /// Builds the three configurations of Tables 7.1-7.3.
@@ -422,13 +496,8 @@ pub fn configurations(p: &StageParams) -> Result<[Configuration; 3], DelayError>
     let pressure_loop = |d: &[Design; 2],
                          pr: Option<&[Predictor; 2]>|
      -> Result<LoopFigures, DelayError> {
-        let t = |s: Complex64| {
-            (pressure_t(&plant, &d[0].controller, pr.map(|x| &x[0]), s)
-                + pressure_t(&plant, &d[1].controller, pr.map(|x| &x[1]), s))
-                / 2.0
-        };
         let bw = crate::lti::bandwidth(
-            &|w: f64| t(Complex64::new(0.0, w)),
+            &|w: f64| force_t(&plant, d, pr, Complex64::new(0.0, w)),
             TWO_PI * 1e-3,
             TWO_PI * 3000.0,
             6000,
@@ -442,10 +511,7 @@ pub fn configurations(p: &StageParams) -> Result<[Configuration; 3], DelayError>
     let mass = p.mass;
     let position_open =
         move |c: &PiLead, d: &[Design; 2], pr: Option<&[Predictor; 2]>, s: Complex64| {
-            let t = (pressure_t(&plant, &d[0].controller, pr.map(|x| &x[0]), s)
-                + pressure_t(&plant, &d[1].controller, pr.map(|x| &x[1]), s))
-                / 2.0;
-            c.response(s) * t / (s * s * mass)
+            c.response(s) * force_t(&plant, d, pr, s) / (s * s * mass)
         };
     let position_figures = |c: &PiLead, d: &[Design; 2], pr: Option<&[Predictor; 2]>| {
         let open = |s: Complex64| position_open(c, d, pr, s);

@@ -517,6 +517,14 @@ impl WaveModel {
             )));
         }
         let n = (opts.duration / ts).round() as usize;
+        // the reference and its nominal feedforward `s·r`, once for both runs
+        let t: Vec<f64> = (0..n).map(|k| k as f64 * ts).collect();
+        let decay: Vec<f64> = t.iter().map(|&t| (-opts.alpha * t).exp()).collect();
+        let reference: Vec<f64> = decay.iter().map(|d| opts.step_pa * (1.0 - d)).collect();
+        let feedforward: Vec<f64> = decay
+            .iter()
+            .map(|d| opts.step_pa * opts.alpha * d)
+            .collect();
         let run = |with_wcf: bool| -> Result<Vec<f64>, DelayError> {
             let mut c = pi_sections.clone();
             let mut valve = valve_sections.clone();
@@ -533,10 +541,7 @@ impl WaveModel {
             )?);
             let mut p = 0.0;
             let mut out = Vec::with_capacity(n);
-            for k in 0..n {
-                let t = k as f64 * ts;
-                let r = opts.step_pa * (1.0 - (-opts.alpha * t).exp());
-                let ff = opts.step_pa * opts.alpha * (-opts.alpha * t).exp();
+            for (&r, &ff) in reference.iter().zip(&feedforward) {
                 out.push(p);
                 let u = nmp_rt::cascade_step(&mut c, r - p) + ff;
                 let v = if with_wcf { wcf.step(u) } else { u };
@@ -547,11 +552,6 @@ impl WaveModel {
         };
         let with_wcf = run(true)?;
         let without_wcf = run(false)?;
-        let t: Vec<f64> = (0..n).map(|k| k as f64 * ts).collect();
-        let reference: Vec<f64> = t
-            .iter()
-            .map(|&t| opts.step_pa * (1.0 - (-opts.alpha * t).exp()))
-            .collect();
         let err = |p: &[f64]| -> Vec<f64> { reference.iter().zip(p).map(|(r, p)| r - p).collect() };
         let (e1, e0) = (err(&with_wcf), err(&without_wcf));
         let db = |e: &[f64], f: f64| 20.0 * hann_dft(e, f, ts).log10();
@@ -824,5 +824,13 @@ mod tests {
         let without = m.max_pi_crossover_hz(false, 6.0).unwrap().unwrap();
         let with = m.max_pi_crossover_hz(true, 6.0).unwrap().unwrap();
         assert!(without > with, "{without} vs {with}");
+    }
+
+    #[test]
+    fn default_parameters_are_table_8_2() {
+        let p = WaveParams::default();
+        assert_eq!((p.c0, p.length, p.k1, p.k2), (343.4, 2.2, 0.92, 0.92));
+        assert_eq!(p.input_delay, 1.8e-3);
+        assert_eq!((p.valve_zeta, p.valve_hz), ([0.70, 0.70], [90.0, 170.0]));
     }
 }

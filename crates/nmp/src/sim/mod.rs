@@ -189,7 +189,8 @@ fn run<const N: usize>(
         ts: p.ts,
         k0,
         frame_samples: ff.frame_samples,
-        r: Vec::with_capacity(len),
+        // the reference table itself, moved in after the loop
+        r: Vec::new(),
         y: Vec::with_capacity(len),
         y_nominal: Vec::with_capacity(len),
         u_ff: Vec::with_capacity(len),
@@ -199,12 +200,11 @@ fn run<const N: usize>(
         r_fine: Vec::with_capacity(len * substeps),
     };
     let d = block.feedthrough();
-    for (i, &rk) in r.iter().enumerate() {
+    for i in 0..len {
         let k = k0 + i as i64;
         let y = block.output();
         let u = ctrl.step(y);
         let (uff, ufb) = ctrl.last_parts();
-        tr.r.push(rk);
         tr.y.push(y + d * u);
         tr.y_nominal.push(nominal_table.at(k));
         tr.u_ff.push(uff);
@@ -219,6 +219,7 @@ fn run<const N: usize>(
         }
         block.advance(u);
     }
+    tr.r = r;
     Ok(tr)
 }
 
