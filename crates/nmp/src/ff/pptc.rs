@@ -189,7 +189,7 @@ fn modal_feedforward(
 }
 
 /// The CCF rest state after the motion and the first frame at which the trajectory is there.
-fn rest_of(p: &Problem, grid: &super::DerivativeGrid, n: usize) -> (Vec<f64>, usize) {
+pub(crate) fn rest_of(p: &Problem, grid: &super::DerivativeGrid, n: usize) -> (Vec<f64>, usize) {
     let mut x_end = vec![0.0; n];
     x_end[0] = p.reference.final_value();
     let first_eq = (0..grid.len())

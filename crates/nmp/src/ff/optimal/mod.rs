@@ -1,0 +1,610 @@
+//! Optimal regeneration of the state trajectory under constraints: minimum-time preactuation
+//! (Chapter 4, `mintime`) and no preactuation at all (Chapter 5, `optmrff`).
+//!
+//! On a window of whole frames (`[-t_pa, 0]` for mintime (4.1), `[0, t_traj]` for optmrff
+//! (5.1)) the trajectory is regenerated from rest to PPTC's state at the window's end (4.3)/(5.3);
+//! outside the window PPTC's own inputs are kept, so the tracking is exact after it.
+//!
+//! **The variables are the window's sample inputs**, normalized by the input bound, with the
+//! end-state equality written in the coordinates equilibrated from the window's reachability
+//! Gramian ([`window`] explains the program and its verdicts). Through the multirate
+//! feedforward (4.8)/(4.12) the frame states and the sample inputs determine each other one to
+//! one (the lifted input matrix is invertible), so this is the same set of regenerated
+//! trajectories as the dissertation's free state trajectory, without its conditioning: the
+//! outputs on the samples and on the intersample grid are linear in the inputs, and every
+//! objective of (4.2)/(4.5) and (5.2)/(5.5) is an LP or QP (`‖e‖₁`, `‖e‖∞`, `‖u̇‖∞` through
+//! slack variables, `‖e‖₂` as a QP), solved by Clarabel.
+//!
+//! Why not the earlier formulations (measured on `gantry:lm=0.3` at 400 µs, whose current-loop
+//! pole at -1e4 rad/s gives the balanced 5 × 5 lifted input matrix a condition number of 9e13):
+//!
+//! - **Frame states as variables** (balanced CCF): each input row is a row of `B̃⁻¹`, so the
+//!   input bounds were rows of size 1e13 in the variables; the solver stopped short, and the
+//!   failure was read as infeasibility. `mintime` reported 17 frames where 8 are feasible (the
+//!   least peak input in 8 frames is 5.83e-6 against the bound 1.09e-5), and `optmrff` reported
+//!   "infeasible" for every bound up to 1.5e-4 where a peak of 9.05e-6 suffices. With the
+//!   sample inputs as variables both are right (tested against a plain LP on a modal
+//!   realization solved by a simplex method).
+//! - **The dissertation's B-spline** (Sections 4.3.2, 5.3.2: `x̃1` a spline of high degree):
+//!   it restricts the trajectories to a subspace, so its minimal preactuation is at best the
+//!   one found here, and its inputs are `n`-th differences of spline coefficients over
+//!   milliseconds (four digits cancel). It is not offered: a deviation from the text, on purpose.
+//!
+//! **Verdicts.** A feasible window is one whose solution meets every bound within
+//! [`VERIFY_TOL`] after its end state is projected onto the equality. "Infeasible" is only
+//! reported when proven: by the solver's Farkas certificate checked on the original bounds, or
+//! by an argument that needs no solver (the fixed input after the window, PPTC's, already
+//! exceeds a bound; the least-norm input that reaches the end state already has an RMS above
+//! the bound; the rest before the window violates a bound). Anything else is an internal error
+//! ([`FfError::Internal`]) naming what the solver did, never an infeasibility.
+//!
+//! **Minimum time (4.2.4).** Feasibility is monotone in the window length (an input that works
+//! on `k` frames works on `k + 1`, preceded by a frame of rest) and in the bounds. The search
+//! doubles the window from one frame until it is feasible, then bisects between the longest
+//! proven-infeasible and the shortest feasible window: the answer is exact at frame resolution,
+//! with one frame less proven infeasible.
+//!
+//! The input bounds hold on the whole table (window and fixed part); the output and error
+//! bounds on every sample and on the 20-point intersample grid of the window, and on the fixed
+//! part where a violation there is a proof of infeasibility. A one-sided input bound is
+//! mirrored (`umax` alone means `|u| ≤ umax`); with none, the default is PPTC's peak input
+//! (mintime) or ZPETC's (optmrff, Section 5.4).
+
+mod window;
+
+pub use window::{BOUND_MARGIN, VERIFY_TOL};
+use window::{Verdict, WindowMaps, WindowProblem, WindowSolution};
+
+use super::{DerivativeGrid, Feedforward, FfError, LiftedPlant, Method, Problem, StableInverse};
+use crate::lti::LtiError;
+use nalgebra::DVector;
+use serde::Serialize;
+
+/// The objective of the regeneration.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Default)]
+#[serde(rename_all = "kebab-case")]
+pub enum Objective {
+    /// `‖e‖₁` on the samples of the window.
+    E1,
+    /// `‖e‖₂²` on the samples of the window.
+    E2,
+    /// `‖e‖∞` on the samples of the window (default).
+    #[default]
+    Einf,
+    /// `‖u̇‖∞`: the largest input step between samples (4.5), (5.5).
+    Du,
+}
+
+impl Objective {
+    /// Parses `e1`, `e2`, `einf`, `du`.
+    pub fn parse(s: &str) -> Result<Self, FfError> {
+        match s.trim().to_ascii_lowercase().as_str() {
+            "e1" => Ok(Objective::E1),
+            "e2" => Ok(Objective::E2),
+            "einf" => Ok(Objective::Einf),
+            "du" => Ok(Objective::Du),
+            other => Err(FfError::InvalidArgument(format!(
+                "unknown objective '{other}': e1, e2, einf or du"
+            ))),
+        }
+    }
+}
+
+/// Bounds on every sample and intersample point of the regenerated window.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Constraints {
+    /// Lower input bound.
+    pub umin: Option<f64>,
+    /// Upper input bound.
+    pub umax: Option<f64>,
+    /// Lower output bound.
+    pub ymin: Option<f64>,
+    /// Upper output bound.
+    pub ymax: Option<f64>,
+    /// Lower error bound (`e = r - y`).
+    pub emin: Option<f64>,
+    /// Upper error bound.
+    pub emax: Option<f64>,
+}
+
+impl Constraints {
+    /// Checks that every bound is finite and every pair ordered.
+    pub fn validate(&self) -> Result<(), FfError> {
+        for (name, v) in [
+            ("umin", self.umin),
+            ("umax", self.umax),
+            ("ymin", self.ymin),
+            ("ymax", self.ymax),
+            ("emin", self.emin),
+            ("emax", self.emax),
+        ] {
+            if let Some(v) = v.filter(|v| !v.is_finite()) {
+                return Err(FfError::InvalidArgument(format!(
+                    "the bound {name} must be finite, got {v}"
+                )));
+            }
+        }
+        for (lo, hi, what) in [
+            (self.umin, self.umax, "u"),
+            (self.ymin, self.ymax, "y"),
+            (self.emin, self.emax, "e"),
+        ] {
+            if let (Some(lo), Some(hi)) = (lo, hi)
+                && lo > hi
+            {
+                return Err(FfError::InvalidArgument(format!(
+                    "the bounds on {what} are empty: min {lo} > max {hi}"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Intersample points per sample in the constraints.
+pub const CONSTRAINT_SUBSTEPS: usize = crate::sim::DEFAULT_SUBSTEPS;
+
+/// The largest frame error after the window, relative to the move, that the design model may
+/// show before the regeneration counts as failed (PPTC's own is about 1e-16).
+const FRAME_CHECK: f64 = 1e-9;
+
+struct Setup {
+    lifted: LiftedPlant,
+    inv: StableInverse,
+    n: usize,
+    tr: f64,
+}
+
+fn setup(p: &Problem, what: &'static str) -> Result<Setup, FfError> {
+    let tf = p.tf();
+    if !tf.is_strictly_proper() {
+        return Err(FfError::Lti(LtiError::NotStrictlyProper { what }));
+    }
+    p.constraints.validate()?;
+    let n = tf.order();
+    p.reference.check_smooth(n, n)?;
+    if p.reference.start() < 0.0 {
+        return Err(FfError::InvalidArgument(format!(
+            "{what} regenerates the trajectory around t = 0: the motion must start at t ≥ 0"
+        )));
+    }
+    Ok(Setup {
+        lifted: LiftedPlant::new(tf, p.ts)?,
+        inv: StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n)?,
+        n,
+        tr: n as f64 * p.ts,
+    })
+}
+
+/// The bounds with both input bounds set: as given, a one-sided bound mirrored, or `±peak`
+/// where none is given (`peak` is then called; the second value says so).
+fn input_bounded(
+    c: &Constraints,
+    peak: impl FnOnce() -> Result<f64, FfError>,
+) -> Result<(Constraints, bool), FfError> {
+    let (umin, umax, defaulted) = match (c.umin, c.umax) {
+        (Some(lo), Some(hi)) => (lo, hi, false),
+        (None, Some(hi)) => (-hi.abs(), hi, false),
+        (Some(lo), None) => (lo, lo.abs(), false),
+        (None, None) => {
+            let p = peak()?;
+            (-p, p, true)
+        }
+    };
+    let out = Constraints {
+        umin: Some(umin),
+        umax: Some(umax),
+        ..*c
+    };
+    out.validate()?;
+    Ok((out, defaulted))
+}
+
+fn peak_input(ff: &Feedforward) -> f64 {
+    ff.u.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+}
+
+/// The fixed part after the window: PPTC's frames from the window's end on and their inputs.
+struct Fixed {
+    grid: DerivativeGrid,
+    u: Vec<f64>,
+    first_eq: usize,
+    x_rest: Vec<f64>,
+}
+
+fn fixed_after(p: &Problem, s: &Setup, grid: DerivativeGrid) -> Fixed {
+    let (x_rest, first_eq) = super::pptc::rest_of(p, &grid, s.n);
+    let u = s.lifted.inputs(&grid, first_eq, &x_rest, p.final_input());
+    Fixed {
+        grid,
+        u,
+        first_eq,
+        x_rest,
+    }
+}
+
+/// The scale of outputs and errors: the move.
+fn height(p: &Problem) -> f64 {
+    p.reference
+        .peak_abs()
+        .max(p.reference.final_value().abs())
+        .max(f64::MIN_POSITIVE)
+}
+
+/// The a-priori arguments (no solver): the rest before the window and the fixed part after it
+/// must meet the bounds, or no regeneration can. `what` names the method.
+fn check_rest_and_fixed(
+    p: &Problem,
+    s: &Setup,
+    maps: &WindowMaps,
+    c: &Constraints,
+    fixed: &Fixed,
+    what: &str,
+) -> Result<(), FfError> {
+    let (lo, hi) = (
+        c.umin.unwrap_or(f64::NEG_INFINITY),
+        c.umax.unwrap_or(f64::INFINITY),
+    );
+    let u_s = lo.abs().max(hi.abs());
+    let h = height(p);
+    let tol_u = VERIFY_TOL * u_s;
+    let tol_y = VERIFY_TOL * h;
+    let outside = |v: f64, lo: Option<f64>, hi: Option<f64>, tol: f64| {
+        lo.is_some_and(|lo| v < lo - tol) || hi.is_some_and(|hi| v > hi + tol)
+    };
+    if outside(0.0, c.umin, c.umax, tol_u)
+        || outside(0.0, c.ymin, c.ymax, tol_y)
+        || outside(0.0, c.emin, c.emax, tol_y)
+    {
+        return Err(FfError::Infeasible(format!(
+            "{what}: the plant rests (u = 0, y = 0, e = 0) before the window, and the bounds exclude rest"
+        )));
+    }
+    let t0 = fixed.grid.t0;
+    if fixed.u.iter().any(|v| outside(*v, c.umin, c.umax, tol_u)) {
+        let (k, v) = fixed
+            .u
+            .iter()
+            .enumerate()
+            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
+            .expect("a fixed input outside the bounds");
+        return Err(FfError::Infeasible(format!(
+            "{what}: the input after the window (PPTC's, from t = {t0:.6} s on) reaches {v:.4e} at t = {:.6} s, outside the input bounds [{lo:.4e}, {hi:.4e}]: no regeneration of the window can change it",
+            t0 + k as f64 * p.ts
+        )));
+    }
+    if c.ymin.is_none() && c.ymax.is_none() && c.emin.is_none() && c.emax.is_none() {
+        return Ok(());
+    }
+    // the design model from PPTC's state at the window's end, on the samples and the grid
+    let sub = maps.substeps();
+    let mut x = s.lifted.to_balanced(fixed.grid.at(0));
+    let rest_sample = fixed.grid.rest_from.min(fixed.grid.len()) * s.n;
+    for (k, uk) in fixed.u.iter().enumerate().take(rest_sample.max(1)) {
+        let (ys, next) = maps.step(&x, *uk);
+        for (q, y) in ys.iter().enumerate() {
+            let t = t0 + (k as f64 + q as f64 / sub as f64) * p.ts;
+            let e = p.reference.eval(t, 0) - y;
+            if outside(*y, c.ymin, c.ymax, tol_y) || outside(e, c.emin, c.emax, tol_y) {
+                return Err(FfError::Infeasible(format!(
+                    "{what}: after the window the output is fixed (PPTC's), and at t = {t:.6} s it is {y:.4e} (error {e:.4e}), outside the bounds on y or e"
+                )));
+            }
+        }
+        x = next;
+    }
+    let r_end = p.reference.final_value();
+    if outside(r_end, c.ymin, c.ymax, tol_y) {
+        return Err(FfError::Infeasible(format!(
+            "{what}: the move ends at {r_end:.4e}, outside the output bounds"
+        )));
+    }
+    Ok(())
+}
+
+/// The verdict on the window of `frames` frames ending at `t_end` on the CCF state `x_end`.
+#[allow(clippy::too_many_arguments)]
+fn window_verdict(
+    p: &Problem,
+    s: &Setup,
+    maps: &mut WindowMaps,
+    c: &Constraints,
+    t_end: f64,
+    frames: usize,
+    x_end: &[f64],
+    u_after: f64,
+) -> Result<Verdict, FfError> {
+    let target = s.lifted.to_balanced(x_end);
+    if frames == 0 {
+        // no window: feasible exactly when the state to reach is rest
+        return Ok(if target.iter().all(|v| *v == 0.0) {
+            Verdict::Feasible(WindowSolution {
+                u: Vec::new(),
+                violation: 0.0,
+                reach_condition: f64::NAN,
+                attempt: 0,
+            })
+        } else {
+            Verdict::Infeasible(
+                "the state to reach is not rest, and no window leaves no time to reach it".into(),
+            )
+        });
+    }
+    let samples = frames * s.n;
+    maps.grow(samples);
+    WindowProblem {
+        maps,
+        reference: p.reference,
+        t_from: t_end - frames as f64 * s.tr,
+        ts: p.ts,
+        samples,
+        target: &target,
+        u_before: 0.0,
+        u_after,
+        constraints: c,
+        objective: p.objective,
+        height: height(p),
+    }
+    .solve()
+}
+
+/// The feedforward: rest, the regenerated window's inputs, then the fixed part; checked on the
+/// design model at every frame after the window.
+fn assemble(
+    p: &Problem,
+    s: &Setup,
+    method: Method,
+    window: &WindowSolution,
+    frames: usize,
+    fixed: &Fixed,
+    notes: Vec<String>,
+) -> Result<Feedforward, FfError> {
+    let n = s.n;
+    let first_fixed = (fixed.grid.t0 / s.tr).round() as i64;
+    let k0 = (first_fixed - frames as i64) * n as i64;
+    let mut u = window.u.clone();
+    u.extend_from_slice(&fixed.u);
+    let first_eq = frames + fixed.first_eq;
+    let (y_nominal, _) = s.lifted.nominal_output_about(
+        &u,
+        DVector::zeros(n),
+        Some((first_eq, &fixed.x_rest, p.final_input())),
+    );
+    let h = height(p);
+    let worst = y_nominal
+        .iter()
+        .enumerate()
+        .skip(frames * n)
+        .step_by(n)
+        .map(|(i, y)| (p.reference.eval((k0 + i as i64) as f64 * p.ts, 0) - y).abs())
+        .fold(0.0, f64::max);
+    if !(worst <= FRAME_CHECK * h) {
+        return Err(FfError::Internal(format!(
+            "{}: the regenerated window misses PPTC's state: the design model's frame error after it is {worst:.3e} ({:.1e} of the move)",
+            method.name(),
+            worst / h
+        )));
+    }
+    Ok(Feedforward {
+        method,
+        ts: p.ts,
+        k0,
+        u,
+        u_final: p.final_input(),
+        y_nominal,
+        frame_samples: n,
+        preactuation_time: (-k0).max(0) as f64 * p.ts,
+        preview_samples: n,
+        lifted_condition_number: Some(s.lifted.condition_number()),
+        lifted_condition_number_balanced: Some(s.lifted.condition_number_balanced()),
+        shift: None,
+        notes,
+    })
+}
+
+/// The note on what was computed.
+fn formulation_note(p: &Problem, sol: &WindowSolution, frames: usize, n: usize) -> String {
+    format!(
+        "objective {:?} over the {} sample inputs of the window (normalized by the input bound), end state equilibrated by the window's reachability Gramian (reachability condition number {:.2e}); bounds on u on the samples, on y and e also on the {}-point intersample grid, verified on the solution (worst {:.1e} relative, attempt {})",
+        p.objective,
+        frames * n,
+        sol.reach_condition,
+        CONSTRAINT_SUBSTEPS,
+        sol.violation,
+        sol.attempt
+    )
+}
+
+fn bounds_text(c: &Constraints, defaulted: Option<&str>) -> String {
+    format!(
+        "u from {:.4e} to {:.4e}{}",
+        c.umin.unwrap_or(f64::NEG_INFINITY),
+        c.umax.unwrap_or(f64::INFINITY),
+        defaulted.map_or(String::new(), |d| format!(" ({d} by default)"))
+    )
+}
+
+/// Minimum-time preactuation PPTC (Chapter 4): with a given preactuation the regeneration on
+/// that many frames, else the search (4.2.4) for the shortest feasible window, with one frame
+/// less proven infeasible (both stated in the notes).
+pub fn design_mintime(p: &Problem) -> Result<Feedforward, FfError> {
+    let s = setup(p, "mintime")?;
+    let pptc = super::pptc::design(
+        &Problem {
+            preactuation: None,
+            ..p.clone()
+        },
+        super::pptc::Kind::Infinite,
+    )?;
+    // without an input bound the shortest preactuation is a single frame with huge inputs: the
+    // default input bound is PPTC's own peak input
+    let (c, defaulted) = input_bounded(&p.constraints, || Ok(peak_input(&pptc)))?;
+    let default_name = defaulted.then_some("PPTC's peak input");
+    let i_stop = ((p.t_stop / s.tr) - 1e-9).ceil().max(1.0) as usize;
+    let fixed = fixed_after(
+        p,
+        &s,
+        s.inv.evaluate(p.reference, 0.0, s.tr, i_stop + 1, s.n)?,
+    );
+    let mut maps = WindowMaps::new(&s.lifted, CONSTRAINT_SUBSTEPS);
+    check_rest_and_fixed(p, &s, &maps, &c, &fixed, "mintime")?;
+    let x_end = fixed.grid.at(0).to_vec();
+    let u_after = fixed.u.first().copied().unwrap_or(0.0);
+    let mut verdict =
+        |frames: usize| window_verdict(p, &s, &mut maps, &c, 0.0, frames, &x_end, u_after);
+    let undecided = |frames: usize, what: String| {
+        FfError::Internal(format!(
+            "mintime: the solver could neither verify a solution nor prove infeasibility with {frames} frames ({:.6} s) of preactuation: {what}",
+            frames as f64 * s.tr
+        ))
+    };
+    let mut notes = Vec::new();
+    let (frames, sol) = match p.preactuation {
+        Some(t) => {
+            let frames = (t / s.tr).round().max(0.0) as usize;
+            match verdict(frames)? {
+                Verdict::Feasible(sol) => (frames, sol),
+                Verdict::Infeasible(why) => {
+                    return Err(FfError::Infeasible(format!(
+                        "no trajectory meets the constraints ({}) with {frames} frames ({:.6} s) of preactuation: {why}",
+                        bounds_text(&c, default_name),
+                        frames as f64 * s.tr
+                    )));
+                }
+                Verdict::Undecided(what) => return Err(undecided(frames, what)),
+            }
+        }
+        None => {
+            let pptc_frames = (pptc.preactuation_time / s.tr).round() as usize;
+            let cap = (2 * pptc_frames).max(16);
+            // the longest window proven infeasible, with its proof
+            let mut lo: Option<(usize, String)> = None;
+            let mut hi: Option<(usize, WindowSolution)> = None;
+            let mut open: Vec<(usize, String)> = Vec::new();
+            let mut k = 0;
+            loop {
+                match verdict(k)? {
+                    Verdict::Feasible(sol) => {
+                        hi = Some((k, sol));
+                        break;
+                    }
+                    Verdict::Infeasible(why) => lo = Some((k, why)),
+                    Verdict::Undecided(what) => open.push((k, what)),
+                }
+                if k >= cap {
+                    break;
+                }
+                k = (2 * k).clamp(1, cap);
+            }
+            let Some((mut hi_k, mut hi_sol)) = hi else {
+                if let Some((k, what)) = open
+                    .into_iter()
+                    .find(|(k, _)| lo.as_ref().is_none_or(|(l, _)| k > l))
+                {
+                    return Err(undecided(k, what));
+                }
+                let (k, why) = lo.expect("the loop decided every window");
+                return Err(FfError::Infeasible(format!(
+                    "no trajectory meets the constraints ({}) with up to {k} frames ({:.4} s) of preactuation (PPTC's own is {pptc_frames} frames): {why}",
+                    bounds_text(&c, default_name),
+                    k as f64 * s.tr
+                )));
+            };
+            let mut lo_k = lo.as_ref().map(|(k, _)| *k);
+            let mut lo_why = lo.map(|(_, w)| w);
+            // bisection between the longest proven-infeasible and the shortest feasible window
+            // (monotone), skipping windows the solver could not decide
+            loop {
+                let from = lo_k.map_or(0, |l| l + 1);
+                if from >= hi_k {
+                    break;
+                }
+                let mid = (from + hi_k - 1) / 2;
+                let candidates = (from..hi_k).filter(|k| open.iter().all(|(o, _)| o != k));
+                let Some(mid) = candidates.min_by_key(|k| k.abs_diff(mid)) else {
+                    let (k, what) = open
+                        .into_iter()
+                        .find(|(k, _)| (from..hi_k).contains(k))
+                        .expect("an undecided window in the interval");
+                    return Err(undecided(k, what));
+                };
+                match verdict(mid)? {
+                    Verdict::Feasible(sol) => {
+                        hi_k = mid;
+                        hi_sol = sol;
+                    }
+                    Verdict::Infeasible(why) => {
+                        lo_k = Some(mid);
+                        lo_why = Some(why);
+                    }
+                    Verdict::Undecided(what) => open.push((mid, what)),
+                }
+            }
+            match (lo_k, lo_why) {
+                (Some(l), Some(why)) => notes.push(format!(
+                    "minimal preactuation {hi_k} frames ({:.6} s); {l} frames ({:.6} s) is infeasible: {why}",
+                    hi_k as f64 * s.tr,
+                    l as f64 * s.tr
+                )),
+                _ => notes.push(format!(
+                    "minimal preactuation {hi_k} frames ({:.6} s): the state at t = 0 is rest",
+                    hi_k as f64 * s.tr
+                )),
+            }
+            (hi_k, hi_sol)
+        }
+    };
+    notes.push(formulation_note(p, &sol, frames, s.n));
+    notes.push(bounds_text(&c, default_name));
+    assemble(p, &s, Method::Mintime, &sol, frames, &fixed, notes)
+}
+
+/// Optimal regeneration without preactuation (Chapter 5): the trajectory on `[0, t_traj]`
+/// (whole frames) regenerated from rest under the constraints, PPTC's after it.
+pub fn design_optmrff(p: &Problem) -> Result<Feedforward, FfError> {
+    let s = setup(p, "optmrff")?;
+    // default input bound, where none is given: the peak input of ZPETC (Section 5.4)
+    let (c, defaulted) = input_bounded(&p.constraints, || {
+        Ok(peak_input(&super::single_rate::design(Method::Zpetc, p)?))
+    })?;
+    let default_name = defaulted.then_some("ZPETC's peak input");
+    let frames = ((p.reference.end() / s.tr) - 1e-9).ceil().max(1.0) as usize;
+    let i_stop = ((p.t_stop / s.tr) - 1e-9).ceil().max(frames as f64 + 1.0) as usize;
+    let t_end = frames as f64 * s.tr;
+    let full = s.inv.evaluate(p.reference, 0.0, s.tr, i_stop + 1, s.n)?;
+    let from = frames.min(full.rest_from);
+    let tail = DerivativeGrid {
+        t0: t_end,
+        h: s.tr,
+        stride: s.n,
+        data: full.data[from * s.n..].to_vec(),
+        points: full.points - frames,
+        rest_from: full.rest_from.saturating_sub(frames),
+        rest: full.rest.clone(),
+    };
+    let fixed = fixed_after(p, &s, tail);
+    let mut maps = WindowMaps::new(&s.lifted, CONSTRAINT_SUBSTEPS);
+    check_rest_and_fixed(p, &s, &maps, &c, &fixed, "optmrff")?;
+    let x_end = fixed.grid.at(0).to_vec();
+    let u_after = fixed.u.first().copied().unwrap_or(0.0);
+    let sol = match window_verdict(p, &s, &mut maps, &c, t_end, frames, &x_end, u_after)? {
+        Verdict::Feasible(sol) => sol,
+        Verdict::Infeasible(why) => {
+            return Err(FfError::Infeasible(format!(
+                "no trajectory without preactuation meets the constraints ({}); relax them, e.g. a larger input bound: {why}",
+                bounds_text(&c, default_name)
+            )));
+        }
+        Verdict::Undecided(what) => {
+            return Err(FfError::Internal(format!(
+                "optmrff: the solver could neither verify a solution nor prove infeasibility: {what}"
+            )));
+        }
+    };
+    let notes = vec![
+        format!("regenerated on [0, {t_end:.6}] s ({frames} frames) from rest to PPTC's state"),
+        formulation_note(p, &sol, frames, s.n),
+        bounds_text(&c, default_name),
+    ];
+    assemble(p, &s, Method::Optmrff, &sol, frames, &fixed, notes)
+}
