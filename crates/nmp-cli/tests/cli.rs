@@ -769,15 +769,39 @@ fn mrff_on_high_order_plants_reports_the_singular_ccf_lift() {
 }
 
 #[test]
-fn compare_survives_a_method_whose_default_bounds_are_infeasible() {
+fn compare_survives_a_method_whose_bounds_are_infeasible() {
+    // with the default bounds both constrained methods are feasible on the gantry (optmrff
+    // needs a peak input of 9.05e-6 against ZPETC's 2.69e-5)
     let v = json(&["compare", "--plant", "gantry:lm=0.3", "--json"]);
+    for m in ["mintime", "optmrff"] {
+        assert!(
+            v["methods"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .any(|r| r["method"] == m),
+            "{m}: {}",
+            v["skipped"]
+        );
+    }
+    // below those peaks they are proven infeasible, and reported beside the table
+    let v = json(&[
+        "compare",
+        "--plant",
+        "gantry:lm=0.3",
+        "--umax",
+        "5e-6",
+        "--json",
+    ]);
     let skipped = v["skipped"].as_array().unwrap();
-    assert!(
-        skipped
-            .iter()
-            .any(|s| s["method"] == "optmrff"
-                && s["reason"].as_str().unwrap().contains("infeasible"))
-    );
+    for m in ["mintime", "optmrff"] {
+        assert!(
+            skipped
+                .iter()
+                .any(|s| s["method"] == m && s["reason"].as_str().unwrap().contains("infeasible")),
+            "{m}: {skipped:?}"
+        );
+    }
     assert!(
         v["methods"]
             .as_array()

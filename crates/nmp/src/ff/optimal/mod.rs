@@ -55,8 +55,8 @@ mod window;
 pub use window::{BOUND_MARGIN, VERIFY_TOL};
 use window::{Verdict, WindowMaps, WindowProblem, WindowSolution};
 
-use super::{DerivativeGrid, Feedforward, FfError, LiftedPlant, Method, Problem, StableInverse};
-use crate::lti::LtiError;
+use super::{Feedforward, FfError, Method, Problem};
+use crate::lti::{LtiError, Ss};
 use nalgebra::DVector;
 use serde::Serialize;
 
@@ -145,13 +145,18 @@ impl Constraints {
 pub const CONSTRAINT_SUBSTEPS: usize = crate::sim::DEFAULT_SUBSTEPS;
 
 /// The largest frame error after the window, relative to the move, that the design model may
-/// show before the regeneration counts as failed (PPTC's own is about 1e-16).
+/// show before the regeneration counts as failed (PPTC's own is about 1e-16, its truncation
+/// 1e-12).
 const FRAME_CHECK: f64 = 1e-9;
 
+/// PPTC's design (whichever lift it goes through), whose table outside the window is kept,
+/// and the window's realization.
 struct Setup {
-    lifted: LiftedPlant,
-    inv: StableInverse,
+    pptc: Feedforward,
+    maps: WindowMaps,
+    /// Samples per frame.
     n: usize,
+    /// Frame period.
     tr: f64,
 }
 
@@ -161,16 +166,24 @@ fn setup(p: &Problem, what: &'static str) -> Result<Setup, FfError> {
         return Err(FfError::Lti(LtiError::NotStrictlyProper { what }));
     }
     p.constraints.validate()?;
-    let n = tf.order();
-    p.reference.check_smooth(n, n)?;
     if p.reference.start() < 0.0 {
         return Err(FfError::InvalidArgument(format!(
             "{what} regenerates the trajectory around t = 0: the motion must start at t ≥ 0"
         )));
     }
+    let pptc = super::pptc::design(
+        &Problem {
+            preactuation: None,
+            ..p.clone()
+        },
+        super::pptc::Kind::Infinite,
+    )?;
+    let ss = Ss::from_tf(tf)?;
+    let maps = WindowMaps::new(ss.a(), ss.b(), ss.c(), p.ts, CONSTRAINT_SUBSTEPS);
+    let n = pptc.frame_samples;
     Ok(Setup {
-        lifted: LiftedPlant::new(tf, p.ts)?,
-        inv: StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n)?,
+        pptc,
+        maps,
         n,
         tr: n as f64 * p.ts,
     })
@@ -204,22 +217,28 @@ fn peak_input(ff: &Feedforward) -> f64 {
     ff.u.iter().fold(0.0f64, |m, v| m.max(v.abs()))
 }
 
-/// The fixed part after the window: PPTC's frames from the window's end on and their inputs.
+/// The fixed part from sample `k_from` (the window's end) on: PPTC's inputs and nominal
+/// output there, and the state PPTC's table has brought the window's realization to.
 struct Fixed {
-    grid: DerivativeGrid,
+    k_from: i64,
     u: Vec<f64>,
-    first_eq: usize,
-    x_rest: Vec<f64>,
+    y: Vec<f64>,
+    x_start: DVector<f64>,
 }
 
-fn fixed_after(p: &Problem, s: &Setup, grid: DerivativeGrid) -> Fixed {
-    let (x_rest, first_eq) = super::pptc::rest_of(p, &grid, s.n);
-    let u = s.lifted.inputs(&grid, first_eq, &x_rest, p.final_input());
+fn fixed_after(s: &Setup, k_from: i64) -> Fixed {
+    let ff = &s.pptc;
+    let at = (k_from - ff.k0).max(0) as usize;
+    let mut x = DVector::zeros(s.maps.order());
+    for k in 0..at {
+        x = s.maps.next(&x, ff.u.get(k).copied().unwrap_or(ff.u_final));
+    }
+    let from = at.min(ff.u.len());
     Fixed {
-        grid,
-        u,
-        first_eq,
-        x_rest,
+        k_from,
+        u: ff.u[from..].to_vec(),
+        y: ff.y_nominal[from..].to_vec(),
+        x_start: x,
     }
 }
 
@@ -236,7 +255,6 @@ fn height(p: &Problem) -> f64 {
 fn check_rest_and_fixed(
     p: &Problem,
     s: &Setup,
-    maps: &WindowMaps,
     c: &Constraints,
     fixed: &Fixed,
     what: &str,
@@ -260,11 +278,18 @@ fn check_rest_and_fixed(
             "{what}: the plant rests (u = 0, y = 0, e = 0) before the window, and the bounds exclude rest"
         )));
     }
-    let t0 = fixed.grid.t0;
-    if fixed.u.iter().any(|v| outside(*v, c.umin, c.umax, tol_u)) {
+    let t0 = fixed.k_from as f64 * p.ts;
+    let u_final = s.pptc.u_final;
+    if fixed
+        .u
+        .iter()
+        .chain([&u_final])
+        .any(|v| outside(*v, c.umin, c.umax, tol_u))
+    {
         let (k, v) = fixed
             .u
             .iter()
+            .chain([&u_final])
             .enumerate()
             .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
             .expect("a fixed input outside the bounds");
@@ -277,11 +302,10 @@ fn check_rest_and_fixed(
         return Ok(());
     }
     // the design model from PPTC's state at the window's end, on the samples and the grid
-    let sub = maps.substeps();
-    let mut x = s.lifted.to_balanced(fixed.grid.at(0));
-    let rest_sample = fixed.grid.rest_from.min(fixed.grid.len()) * s.n;
-    for (k, uk) in fixed.u.iter().enumerate().take(rest_sample.max(1)) {
-        let (ys, next) = maps.step(&x, *uk);
+    let sub = s.maps.substeps();
+    let mut x = fixed.x_start.clone();
+    for (k, uk) in fixed.u.iter().enumerate() {
+        let (ys, next) = s.maps.step(&x, *uk);
         for (q, y) in ys.iter().enumerate() {
             let t = t0 + (k as f64 + q as f64 / sub as f64) * p.ts;
             let e = p.reference.eval(t, 0) - y;
@@ -302,19 +326,15 @@ fn check_rest_and_fixed(
     Ok(())
 }
 
-/// The verdict on the window of `frames` frames ending at `t_end` on the CCF state `x_end`.
-#[allow(clippy::too_many_arguments)]
+/// The verdict on the window of `frames` frames that ends where `fixed` begins.
 fn window_verdict(
     p: &Problem,
-    s: &Setup,
-    maps: &mut WindowMaps,
+    s: &mut Setup,
     c: &Constraints,
-    t_end: f64,
+    fixed: &Fixed,
     frames: usize,
-    x_end: &[f64],
-    u_after: f64,
 ) -> Result<Verdict, FfError> {
-    let target = s.lifted.to_balanced(x_end);
+    let target = &fixed.x_start;
     if frames == 0 {
         // no window: feasible exactly when the state to reach is rest
         return Ok(if target.iter().all(|v| *v == 0.0) {
@@ -331,16 +351,16 @@ fn window_verdict(
         });
     }
     let samples = frames * s.n;
-    maps.grow(samples);
+    s.maps.grow(samples);
     WindowProblem {
-        maps,
+        maps: &s.maps,
         reference: p.reference,
-        t_from: t_end - frames as f64 * s.tr,
+        t_from: (fixed.k_from - samples as i64) as f64 * p.ts,
         ts: p.ts,
         samples,
-        target: &target,
+        target,
         u_before: 0.0,
-        u_after,
+        u_after: fixed.u.first().copied().unwrap_or(s.pptc.u_final),
         constraints: c,
         objective: p.objective,
         height: height(p),
@@ -348,33 +368,33 @@ fn window_verdict(
     .solve()
 }
 
-/// The feedforward: rest, the regenerated window's inputs, then the fixed part; checked on the
-/// design model at every frame after the window.
+/// The feedforward: rest, the regenerated window's inputs, then PPTC's; checked on the design
+/// model at every frame after the window.
 fn assemble(
     p: &Problem,
     s: &Setup,
     method: Method,
     window: &WindowSolution,
-    frames: usize,
     fixed: &Fixed,
     notes: Vec<String>,
 ) -> Result<Feedforward, FfError> {
     let n = s.n;
-    let first_fixed = (fixed.grid.t0 / s.tr).round() as i64;
-    let k0 = (first_fixed - frames as i64) * n as i64;
+    let k0 = fixed.k_from - window.u.len() as i64;
     let mut u = window.u.clone();
     u.extend_from_slice(&fixed.u);
-    let first_eq = frames + fixed.first_eq;
-    let (y_nominal, _) = s.lifted.nominal_output_about(
-        &u,
-        DVector::zeros(n),
-        Some((first_eq, &fixed.x_rest, p.final_input())),
-    );
+    // the design model over the whole table: its output in the window, and its frames after
+    let mut x = DVector::zeros(s.maps.order());
+    let mut y_model = Vec::with_capacity(u.len());
+    for uk in &u {
+        let (ys, next) = s.maps.step(&x, *uk);
+        y_model.push(ys[0]);
+        x = next;
+    }
     let h = height(p);
-    let worst = y_nominal
+    let worst = y_model
         .iter()
         .enumerate()
-        .skip(frames * n)
+        .skip(window.u.len())
         .step_by(n)
         .map(|(i, y)| (p.reference.eval((k0 + i as i64) as f64 * p.ts, 0) - y).abs())
         .fold(0.0, f64::max);
@@ -385,29 +405,31 @@ fn assemble(
             worst / h
         )));
     }
+    let mut y_nominal = y_model[..window.u.len()].to_vec();
+    y_nominal.extend_from_slice(&fixed.y);
     Ok(Feedforward {
         method,
         ts: p.ts,
         k0,
         u,
-        u_final: p.final_input(),
+        u_final: s.pptc.u_final,
         y_nominal,
         frame_samples: n,
         preactuation_time: (-k0).max(0) as f64 * p.ts,
-        preview_samples: n,
-        lifted_condition_number: Some(s.lifted.condition_number()),
-        lifted_condition_number_balanced: Some(s.lifted.condition_number_balanced()),
+        preview_samples: s.pptc.preview_samples,
+        lifted_condition_number: s.pptc.lifted_condition_number,
+        lifted_condition_number_balanced: s.pptc.lifted_condition_number_balanced,
         shift: None,
         notes,
     })
 }
 
 /// The note on what was computed.
-fn formulation_note(p: &Problem, sol: &WindowSolution, frames: usize, n: usize) -> String {
+fn formulation_note(p: &Problem, sol: &WindowSolution) -> String {
     format!(
-        "objective {:?} over the {} sample inputs of the window (normalized by the input bound), end state equilibrated by the window's reachability Gramian (reachability condition number {:.2e}); bounds on u on the samples, on y and e also on the {}-point intersample grid, verified on the solution (worst {:.1e} relative, attempt {})",
+        "objective {:?} over the {} sample inputs of the window (normalized by the input bound), from rest to the state PPTC's table reaches at the window's end, equilibrated by the window's reachability Gramian (condition number {:.2e} before); bounds on u on the samples, on y and e also on the {}-point intersample grid, verified on the solution (worst {:.1e} relative, attempt {})",
         p.objective,
-        frames * n,
+        sol.u.len(),
         sol.reach_condition,
         CONSTRAINT_SUBSTEPS,
         sol.violation,
@@ -428,40 +450,26 @@ fn bounds_text(c: &Constraints, defaulted: Option<&str>) -> String {
 /// that many frames, else the search (4.2.4) for the shortest feasible window, with one frame
 /// less proven infeasible (both stated in the notes).
 pub fn design_mintime(p: &Problem) -> Result<Feedforward, FfError> {
-    let s = setup(p, "mintime")?;
-    let pptc = super::pptc::design(
-        &Problem {
-            preactuation: None,
-            ..p.clone()
-        },
-        super::pptc::Kind::Infinite,
-    )?;
+    let mut s = setup(p, "mintime")?;
     // without an input bound the shortest preactuation is a single frame with huge inputs: the
     // default input bound is PPTC's own peak input
-    let (c, defaulted) = input_bounded(&p.constraints, || Ok(peak_input(&pptc)))?;
+    let (c, defaulted) = input_bounded(&p.constraints, || Ok(peak_input(&s.pptc)))?;
     let default_name = defaulted.then_some("PPTC's peak input");
-    let i_stop = ((p.t_stop / s.tr) - 1e-9).ceil().max(1.0) as usize;
-    let fixed = fixed_after(
-        p,
-        &s,
-        s.inv.evaluate(p.reference, 0.0, s.tr, i_stop + 1, s.n)?,
-    );
-    let mut maps = WindowMaps::new(&s.lifted, CONSTRAINT_SUBSTEPS);
-    check_rest_and_fixed(p, &s, &maps, &c, &fixed, "mintime")?;
-    let x_end = fixed.grid.at(0).to_vec();
-    let u_after = fixed.u.first().copied().unwrap_or(0.0);
-    let mut verdict =
-        |frames: usize| window_verdict(p, &s, &mut maps, &c, 0.0, frames, &x_end, u_after);
+    let fixed = fixed_after(&s, 0);
+    check_rest_and_fixed(p, &s, &c, &fixed, "mintime")?;
+    let pptc_frames = (s.pptc.preactuation_time / s.tr).round() as usize;
+    let tr = s.tr;
+    let mut verdict = |frames: usize| window_verdict(p, &mut s, &c, &fixed, frames);
     let undecided = |frames: usize, what: String| {
         FfError::Internal(format!(
             "mintime: the solver could neither verify a solution nor prove infeasibility with {frames} frames ({:.6} s) of preactuation: {what}",
-            frames as f64 * s.tr
+            frames as f64 * tr
         ))
     };
     let mut notes = Vec::new();
     let (frames, sol) = match p.preactuation {
         Some(t) => {
-            let frames = (t / s.tr).round().max(0.0) as usize;
+            let frames = (t / tr).round().max(0.0) as usize;
             match verdict(frames)? {
                 Verdict::Feasible(sol) => (frames, sol),
                 Verdict::Infeasible(why) => {
@@ -475,7 +483,6 @@ pub fn design_mintime(p: &Problem) -> Result<Feedforward, FfError> {
             }
         }
         None => {
-            let pptc_frames = (pptc.preactuation_time / s.tr).round() as usize;
             let cap = (2 * pptc_frames).max(16);
             // the longest window proven infeasible, with its proof
             let mut lo: Option<(usize, String)> = None;
@@ -554,40 +561,26 @@ pub fn design_mintime(p: &Problem) -> Result<Feedforward, FfError> {
             (hi_k, hi_sol)
         }
     };
-    notes.push(formulation_note(p, &sol, frames, s.n));
+    let _ = frames;
+    notes.push(formulation_note(p, &sol));
     notes.push(bounds_text(&c, default_name));
-    assemble(p, &s, Method::Mintime, &sol, frames, &fixed, notes)
+    assemble(p, &s, Method::Mintime, &sol, &fixed, notes)
 }
 
 /// Optimal regeneration without preactuation (Chapter 5): the trajectory on `[0, t_traj]`
 /// (whole frames) regenerated from rest under the constraints, PPTC's after it.
 pub fn design_optmrff(p: &Problem) -> Result<Feedforward, FfError> {
-    let s = setup(p, "optmrff")?;
+    let mut s = setup(p, "optmrff")?;
     // default input bound, where none is given: the peak input of ZPETC (Section 5.4)
     let (c, defaulted) = input_bounded(&p.constraints, || {
         Ok(peak_input(&super::single_rate::design(Method::Zpetc, p)?))
     })?;
     let default_name = defaulted.then_some("ZPETC's peak input");
     let frames = ((p.reference.end() / s.tr) - 1e-9).ceil().max(1.0) as usize;
-    let i_stop = ((p.t_stop / s.tr) - 1e-9).ceil().max(frames as f64 + 1.0) as usize;
     let t_end = frames as f64 * s.tr;
-    let full = s.inv.evaluate(p.reference, 0.0, s.tr, i_stop + 1, s.n)?;
-    let from = frames.min(full.rest_from);
-    let tail = DerivativeGrid {
-        t0: t_end,
-        h: s.tr,
-        stride: s.n,
-        data: full.data[from * s.n..].to_vec(),
-        points: full.points - frames,
-        rest_from: full.rest_from.saturating_sub(frames),
-        rest: full.rest.clone(),
-    };
-    let fixed = fixed_after(p, &s, tail);
-    let mut maps = WindowMaps::new(&s.lifted, CONSTRAINT_SUBSTEPS);
-    check_rest_and_fixed(p, &s, &maps, &c, &fixed, "optmrff")?;
-    let x_end = fixed.grid.at(0).to_vec();
-    let u_after = fixed.u.first().copied().unwrap_or(0.0);
-    let sol = match window_verdict(p, &s, &mut maps, &c, t_end, frames, &x_end, u_after)? {
+    let fixed = fixed_after(&s, (frames * s.n) as i64);
+    check_rest_and_fixed(p, &s, &c, &fixed, "optmrff")?;
+    let sol = match window_verdict(p, &mut s, &c, &fixed, frames)? {
         Verdict::Feasible(sol) => sol,
         Verdict::Infeasible(why) => {
             return Err(FfError::Infeasible(format!(
@@ -603,8 +596,8 @@ pub fn design_optmrff(p: &Problem) -> Result<Feedforward, FfError> {
     };
     let notes = vec![
         format!("regenerated on [0, {t_end:.6}] s ({frames} frames) from rest to PPTC's state"),
-        formulation_note(p, &sol, frames, s.n),
+        formulation_note(p, &sol),
         bounds_text(&c, default_name),
     ];
-    assemble(p, &s, Method::Optmrff, &sol, frames, &fixed, notes)
+    assemble(p, &s, Method::Optmrff, &sol, &fixed, notes)
 }

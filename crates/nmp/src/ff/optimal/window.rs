@@ -2,7 +2,8 @@
 //! verdict on it: a verified solution, a verified proof of infeasibility, or neither.
 //!
 //! The window has `N` samples, starts from rest and must end on a given state `x_N` of the
-//! design model (the balanced CCF of [`LiftedPlant`]). The variables are the inputs normalized by
+//! design model (the balanced companion realization [`crate::lti::Ss::from_tf`], discretized
+//! exactly by the ZOH). The variables are the inputs normalized by
 //! the input bound, `v_k = u_k / u_s` with `u_s = max(|u_min|, |u_max|)`, so that every input
 //! row of the program is `±v_k ≤ 1`-sized whatever the units of the plant.
 //!
@@ -33,7 +34,8 @@
 //! other solver settings) is tried, and the caller never turns it into "infeasible".
 
 use super::{Constraints, Objective};
-use crate::ff::{FfError, LiftedPlant};
+use crate::ff::FfError;
+use crate::lti::c2d::zoh_matrices;
 use crate::traj::PiecewisePolynomial;
 use clarabel::algebra::CscMatrix;
 use clarabel::solver::{
@@ -71,23 +73,40 @@ pub(crate) struct WindowMaps {
 }
 
 impl WindowMaps {
-    /// The maps of `lifted`'s balanced ZOH model with `sub` points per sample.
-    pub(crate) fn new(lifted: &LiftedPlant, sub: usize) -> Self {
-        let c = lifted.c();
+    /// The maps of the ZOH model of `(A, b, c)` at sampling period `ts`, with `sub` points per
+    /// sample.
+    pub(crate) fn new(
+        a: &DMatrix<f64>,
+        b: &DVector<f64>,
+        c: &RowDVector<f64>,
+        ts: f64,
+        sub: usize,
+    ) -> Self {
         let inter = (0..sub)
             .map(|q| {
-                let (p, g) = lifted.transition(lifted.ts() * q as f64 / sub as f64);
+                let (p, g) = zoh_matrices(a, b, ts * q as f64 / sub as f64);
                 (c * p, (c * g)[0])
             })
             .collect();
+        let (phi, gamma) = zoh_matrices(a, b, ts);
         WindowMaps {
-            phi: lifted.phi().clone(),
-            gamma: lifted.gamma().clone(),
+            phi,
+            gamma,
             inter,
             reach: Vec::new(),
             markov: vec![Vec::new(); sub],
             sub,
         }
+    }
+
+    /// The state after one sample from `x` under `u`.
+    pub(crate) fn next(&self, x: &DVector<f64>, u: f64) -> DVector<f64> {
+        &self.phi * x + &self.gamma * u
+    }
+
+    /// The order of the realization.
+    pub(crate) fn order(&self) -> usize {
+        self.gamma.len()
     }
 
     /// Intersample points per sample.
@@ -141,7 +160,7 @@ pub(crate) struct WindowProblem<'a> {
     pub ts: f64,
     /// Samples in the window.
     pub samples: usize,
-    /// The state to reach at the window's end (balanced CCF coordinates).
+    /// The state to reach at the window's end (coordinates of the maps' realization).
     pub target: &'a DVector<f64>,
     /// The input before the window (rest: 0) and right after it, for the `‖u̇‖∞` objective.
     pub u_before: f64,
