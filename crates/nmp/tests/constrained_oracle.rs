@@ -493,3 +493,60 @@ proptest! {
         }
     }
 }
+
+/// Every objective, with bounds on the undershoot, the stroke and the error band, keeps its
+/// bounds on the samples and on the intersample grid of the simulated loop (gantry, whose
+/// frame-state formulation failed on all of them).
+#[test]
+fn objectives_and_output_bounds_hold_on_the_intersample_grid() {
+    use nmp::ff::optimal::Objective;
+    use nmp::sim::{SimOptions, metrics, simulate};
+    let plant = from_spec("gantry:lm=0.3").unwrap();
+    let r = default_step();
+    let p = problem(&plant, &r);
+    let h = 1.6e-3;
+    let free = |m| {
+        let ff = design(m, &p).unwrap();
+        let tr = simulate(&p, &ff, &SimOptions::default()).unwrap();
+        metrics(&p, &tr)
+    };
+    let mintime_free = free(Method::Mintime);
+    let optmrff_free = free(Method::Optmrff);
+    for (method, base) in [
+        (Method::Mintime, &mintime_free),
+        (Method::Optmrff, &optmrff_free),
+    ] {
+        for objective in [Objective::E1, Objective::E2, Objective::Einf, Objective::Du] {
+            let c = Constraints {
+                umax: Some(3e-5),
+                umin: Some(-3e-5),
+                ymin: Some(-0.8 * base.undershoot),
+                ymax: Some(1.01 * h),
+                emax: Some(2.0 * base.max_error_samples),
+                emin: Some(-2.0 * base.max_error_samples),
+            };
+            let q = Problem {
+                constraints: c,
+                objective,
+                ..p.clone()
+            };
+            let ff = design(method, &q).unwrap_or_else(|e| panic!("{method:?} {objective:?}: {e}"));
+            let tr = simulate(&q, &ff, &SimOptions::default()).unwrap();
+            let m = metrics(&q, &tr);
+            let tol = 1e-6 * h;
+            let lo = tr.y_fine.iter().fold(f64::INFINITY, |a, v| a.min(*v));
+            let hi = tr.y_fine.iter().fold(f64::NEG_INFINITY, |a, v| a.max(*v));
+            assert!(
+                lo >= -0.8 * base.undershoot - tol,
+                "{method:?} {objective:?}: y {lo:e}"
+            );
+            assert!(hi <= 1.01 * h + tol, "{method:?} {objective:?}: y {hi:e}");
+            assert!(m.max_abs_input <= 3e-5 * (1.0 + 1e-6));
+            assert!(
+                m.max_error_intersample <= 2.0 * base.max_error_samples + tol,
+                "{method:?} {objective:?}: e {:e}",
+                m.max_error_intersample
+            );
+        }
+    }
+}

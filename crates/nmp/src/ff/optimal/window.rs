@@ -57,6 +57,10 @@ pub const BOUND_MARGIN: f64 = 1e-5;
 /// far above the rounding of its evaluation (about `N ε`).
 const CERTIFICATE_STRENGTH: f64 = 1e-9;
 
+/// Rounds of constraint generation over the intersample grid before a window is left
+/// undecided.
+const MAX_ROUNDS: usize = 12;
+
 /// The linear maps of the window's sample inputs, grown on demand so that a search over
 /// window lengths computes them once.
 pub(crate) struct WindowMaps {
@@ -248,6 +252,22 @@ fn attempts() -> Vec<(f64, DefaultSettings<f64>)> {
     .collect()
 }
 
+/// The window's realization equilibrated by its reachability Gramian, per unit of the input
+/// bound: `ξ = T x / u_s`, `T = S⁻¹ Uᵀ D` (`D` the diagonal of the Gramian, by powers of two;
+/// `D R = U S Vᵀ`), in which `W = I`, `ξ_{k+1} = Φ_T ξ_k + Γ_T v_k` and `|Φ_T| ≈ 1`.
+struct Equilibrated {
+    phi: DMatrix<f64>,
+    gamma: DVector<f64>,
+    /// `(u_s/h) c Φ(τ_q) T⁻¹` and `(u_s/h) c Γ(τ_q)`: the output rows in units of the move.
+    out: Vec<(RowDVector<f64>, f64)>,
+    /// The end state `ξ_N`.
+    xi_end: DVector<f64>,
+    /// `Vᵀ` of the SVD: the end-state equality in the inputs is `Vᵀ v = ξ_N`.
+    vt: DMatrix<f64>,
+    /// Condition number of the reachability matrix before the equilibration.
+    condition: f64,
+}
+
 impl WindowProblem<'_> {
     /// The verdict on this window.
     pub(crate) fn solve(&self) -> Result<Verdict, FfError> {
@@ -268,9 +288,8 @@ impl WindowProblem<'_> {
             _ => return Err(FfError::Internal("window without an input bound".into())),
         };
         let u_s = lo.abs().max(hi.abs());
-        let target_zero = self.target.iter().all(|v| *v == 0.0);
         if u_s == 0.0 {
-            return Ok(if target_zero {
+            return Ok(if self.target.iter().all(|v| *v == 0.0) {
                 Verdict::Feasible(WindowSolution {
                     u: vec![0.0; n_s],
                     violation: 0.0,
@@ -283,68 +302,80 @@ impl WindowProblem<'_> {
                 )
             });
         }
-        let n = self.target.len();
-        // the window's reachability matrix: column j is Φ^{N-1-j} Γ
-        let r = DMatrix::from_fn(n, n_s, |i, j| self.maps.reach[n_s - 1 - j][i]);
-        // first the diagonal of the Gramian (each state component scaled to a unit row, by a
-        // power of two, exactly): the SVD's backward error is then relative to each
-        // component's own reachable size, not to the largest one
-        let row_scale: Vec<f64> = (0..n)
-            .map(|i| {
-                let norm = r.row(i).norm();
-                if norm > 0.0 && norm.is_finite() {
-                    2f64.powi(-(norm.log2().round() as i32))
-                } else {
-                    1.0
-                }
-            })
-            .collect();
-        let r = DMatrix::from_fn(n, n_s, |i, j| r[(i, j)] * row_scale[i]);
-        let target =
-            DVector::from_iterator(n, self.target.iter().zip(&row_scale).map(|(x, d)| x * d));
-        let svd = r.svd(true, true);
-        let (Some(uu), Some(vt)) = (svd.u.as_ref(), svd.v_t.as_ref()) else {
-            return Ok(Verdict::Undecided(
-                "the SVD of the window's reachability matrix failed".into(),
-            ));
-        };
-        let sv = &svd.singular_values;
-        let s_max = sv.iter().copied().fold(0.0, f64::max);
-        let s_min = sv.iter().copied().fold(f64::INFINITY, f64::min);
-        if !(s_min > 0.0 && s_max.is_finite()) || sv.len() < n {
+        let Some(eq) = self.equilibrate(u_s) else {
             return Ok(Verdict::Undecided(format!(
-                "the window of {n_s} samples cannot reach every state (its reachability matrix has rank below {n})"
+                "the window of {n_s} samples cannot reach every state (its reachability matrix is numerically rank deficient)"
             )));
-        }
-        let reach_condition = s_max / s_min;
-        // the end state in the equilibrated coordinates, per unit of the input bound
-        let xi = DVector::from_iterator(
-            n,
-            (0..n).map(|i| (uu.column(i).dot(&target)) / (sv[i] * u_s)),
-        );
-        let v_box = lo.abs().max(hi.abs()) / u_s; // = 1
-        let least_rms = xi.norm() / (n_s as f64).sqrt();
-        if least_rms > v_box * (1.0 + VERIFY_TOL) {
+        };
+        let least_rms = eq.xi_end.norm() / (n_s as f64).sqrt();
+        if least_rms > 1.0 + VERIFY_TOL {
             return Ok(Verdict::Infeasible(format!(
                 "the least-norm input that reaches the state at the window's end already has an RMS of {:.4e}, above the input bound {:.4e}",
                 least_rms * u_s,
                 u_s
             )));
         }
-        let rows = match self.rows(&xi, vt, u_s, lo, hi) {
-            Ok(rows) => rows,
-            Err(proof) => return Ok(Verdict::Infeasible(proof)),
-        };
-        let slacks = match self.objective {
-            Objective::E1 => n_s,
-            Objective::Einf | Objective::Du => 1,
-            Objective::E2 => 0,
-        };
-        let nv = n_s + slacks;
-        let (p_upper, q) = self.objective_terms(nv, u_s);
+        let layout = Layout::new(n_s, self.target.len(), self.objective);
+        // constraint generation over the intersample grid: the bounds on y and e start on the
+        // samples; the grid points a solution violates (or nearly meets) are added and the
+        // program solved again. A certificate for a subset of the rows proves the whole
+        // problem infeasible; a solution counts only once it meets every grid point.
+        let sub = self.maps.sub;
+        let mut included: Vec<bool> = (0..n_s * sub).map(|p| p % sub == 0).collect();
+        for _ in 0..MAX_ROUNDS {
+            let rows = match self.rows(&eq, &layout, lo / u_s, hi / u_s, &included) {
+                Ok(rows) => rows,
+                Err(proof) => return Ok(Verdict::Infeasible(proof)),
+            };
+            let sol = match self.attempts(&eq, &layout, &rows, &included, u_s)? {
+                Verdict::Feasible(sol) => sol,
+                other => return Ok(other),
+            };
+            let excess = self.grid_excess(&sol.u);
+            let worst = excess.iter().copied().fold(sol.violation, f64::max);
+            if worst <= VERIFY_TOL {
+                return Ok(Verdict::Feasible(WindowSolution {
+                    violation: worst,
+                    ..sol
+                }));
+            }
+            let mut added = 0;
+            for (p, e) in excess.iter().enumerate() {
+                if !included[p] && *e > -0.5 * BOUND_MARGIN {
+                    included[p] = true;
+                    added += 1;
+                }
+            }
+            if added == 0 {
+                return Ok(Verdict::Undecided(format!(
+                    "a solution violates a bound on y or e by {worst:.2e} (relative) on a grid point already in the program"
+                )));
+            }
+        }
+        Ok(Verdict::Undecided(format!(
+            "the bounds on y and e over the intersample grid were still violated after {MAX_ROUNDS} rounds of adding grid points"
+        )))
+    }
+
+    /// Solves the program of `rows` by each attempt in turn, until a solution is verified (on
+    /// the inputs and the `included` grid points) or infeasibility is proven.
+    fn attempts(
+        &self,
+        eq: &Equilibrated,
+        layout: &Layout,
+        rows: &[Row],
+        included: &[bool],
+        u_s: f64,
+    ) -> Result<Verdict, FfError> {
+        let n_s = self.samples;
+        let (p_upper, q) = self.objective_terms(eq, layout);
+        // bounds on every variable for the certificate check: |v| ≤ 1 (relaxed), and
+        // |ξ_k|∞ ≤ |ξ_k|₂ ≤ |v|₂ ≤ √N |v|∞ since W_k ≤ W_N = I in these coordinates
+        let m_v = 1.0 + VERIFY_TOL;
+        let m_xi = (n_s as f64).sqrt() * m_v;
         let mut what = Vec::new();
         for (attempt, (margin, settings)) in attempts().into_iter().enumerate() {
-            let (a, b, norms, cones) = assemble(&rows, nv, margin);
+            let (a, b, norms, cones) = assemble(rows, layout.vars, margin);
             let mut solver = match DefaultSolver::new(&p_upper, &q, &a, &b, &cones, settings) {
                 Ok(s) => s,
                 Err(e) => {
@@ -362,21 +393,29 @@ impl WindowProblem<'_> {
                 && sol.x.iter().all(|v| v.is_finite())
             {
                 let mut v = DVector::from_column_slice(&sol.x[..n_s]);
-                // project onto the end-state equality: v += V (ξ - Vᵀ v)
-                let resid = &xi - vt * &v;
-                v += vt.transpose() * &resid;
-                let violation = worst_violation(&rows, v.as_slice());
-                let eq_miss = (&xi - vt * &v).amax();
-                if violation <= VERIFY_TOL && eq_miss <= 1e-10 * xi.amax().max(1.0) {
+                // project onto the end-state equality: v += V (ξ_N - Vᵀ v)
+                let resid = &eq.xi_end - &eq.vt * &v;
+                v += eq.vt.transpose() * &resid;
+                let eq_miss = (&eq.xi_end - &eq.vt * &v).amax();
+                let u: Vec<f64> = v.iter().map(|x| x * u_s).collect();
+                let violation = self
+                    .grid_excess(&u)
+                    .iter()
+                    .zip(included)
+                    .filter(|(_, inc)| **inc)
+                    .map(|(e, _)| *e)
+                    .fold(self.input_excess(&u), f64::max)
+                    .max(0.0);
+                if violation <= VERIFY_TOL && eq_miss <= 1e-10 * eq.xi_end.amax().max(1.0) {
                     return Ok(Verdict::Feasible(WindowSolution {
-                        u: v.iter().map(|x| x * u_s).collect(),
+                        u,
                         violation,
-                        reach_condition,
+                        reach_condition: eq.condition,
                         attempt: attempt + 1,
                     }));
                 }
                 what.push(format!(
-                    "attempt {}: {status:?} with a bound violated by {violation:.2e} (relative) after projection",
+                    "attempt {}: {status:?}, but a bound is violated by {violation:.2e} (relative) after projection onto the end state",
                     attempt + 1
                 ));
                 continue;
@@ -385,7 +424,8 @@ impl WindowProblem<'_> {
                 status,
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
             ) {
-                match certificate(&rows, &sol.z, &norms, n_s, v_box * (1.0 + VERIFY_TOL)) {
+                let bound = |j: usize| if j < n_s { m_v } else { m_xi };
+                match certificate(rows, &sol.z, &norms, layout.slack_from, bound) {
                     Some(strength) => {
                         return Ok(Verdict::Infeasible(format!(
                             "a Farkas certificate of the solver, checked on the original bounds, proves that no input meets them (strength {strength:.1e})"
@@ -404,37 +444,110 @@ impl WindowProblem<'_> {
             ));
         }
         Ok(Verdict::Undecided(format!(
-            "window of {n_s} samples (reachability condition {reach_condition:.2e}): {}",
+            "window of {n_s} samples (reachability condition {:.2e}): {}",
+            eq.condition,
             what.join("; ")
         )))
     }
 
-    /// Every row of the program; `Err(proof)` when a constant row violates its bound.
+    /// The Gramian-equilibrated realization of the window; `None` if it cannot reach every
+    /// state.
+    fn equilibrate(&self, u_s: f64) -> Option<Equilibrated> {
+        let n_s = self.samples;
+        let n = self.target.len();
+        // the window's reachability matrix: column j is Φ^{N-1-j} Γ
+        let r = DMatrix::from_fn(n, n_s, |i, j| self.maps.reach[n_s - 1 - j][i]);
+        // first the diagonal of the Gramian (each state component scaled to a unit row, by a
+        // power of two, exactly): the SVD's backward error is then relative to each
+        // component's own reachable size, not to the largest one
+        let d: Vec<f64> = (0..n)
+            .map(|i| {
+                let norm = r.row(i).norm();
+                if norm > 0.0 && norm.is_finite() {
+                    2f64.powi(-(norm.log2().round() as i32))
+                } else {
+                    1.0
+                }
+            })
+            .collect();
+        let r = DMatrix::from_fn(n, n_s, |i, j| r[(i, j)] * d[i]);
+        let svd = r.svd(true, true);
+        let (uu, vt) = (svd.u?, svd.v_t?);
+        let sv = svd.singular_values;
+        let s_max = sv.iter().copied().fold(0.0, f64::max);
+        let s_min = sv.iter().copied().fold(f64::INFINITY, f64::min);
+        if sv.len() < n || !(s_min > 1e-15 * s_max && s_max.is_finite()) {
+            return None;
+        }
+        // T = S⁻¹ Uᵀ D, T⁻¹ = D⁻¹ U S
+        let t = DMatrix::from_fn(n, n, |i, j| uu[(j, i)] * d[j] / sv[i]);
+        let t_inv = DMatrix::from_fn(n, n, |i, j| uu[(i, j)] * sv[j] / d[i]);
+        let phi = &t * &self.maps.phi * &t_inv;
+        let gamma = &t * &self.maps.gamma;
+        let k = u_s / self.height;
+        let out = self
+            .maps
+            .inter
+            .iter()
+            .map(|(cp, cg)| (cp * &t_inv * k, cg * k))
+            .collect();
+        let xi_end = &t * self.target / u_s;
+        Some(Equilibrated {
+            phi,
+            gamma,
+            out,
+            xi_end,
+            vt,
+            condition: {
+                let raw = DMatrix::from_fn(n, n_s, |i, j| self.maps.reach[n_s - 1 - j][i]);
+                let sv = raw.singular_values();
+                sv.max() / sv.min()
+            },
+        })
+    }
+
+    /// Every row of the program over [`Layout`]; `Err(proof)` when a constant row violates
+    /// its bound.
     fn rows(
         &self,
-        xi: &DVector<f64>,
-        vt: &DMatrix<f64>,
-        u_s: f64,
+        eq: &Equilibrated,
+        lay: &Layout,
         lo: f64,
         hi: f64,
+        included: &[bool],
     ) -> Result<Vec<Row>, String> {
         let n_s = self.samples;
+        let n = lay.n;
         let h = self.height;
         let c = self.constraints;
         let mut rows = Vec::new();
-        // the end state (4.3)/(5.3), equilibrated: Vᵀ v = ξ
-        for i in 0..vt.nrows() {
-            rows.push(Row {
-                entries: (0..n_s).map(|j| (j, vt[(i, j)])).collect(),
-                exact: xi[i],
-                relaxed: xi[i],
-                tighten: 0.0,
-                kind: Kind::Equality,
-            });
+        // the dynamics ξ_{k+1} - Φ_T ξ_k - Γ_T v_k = 0 (ξ_0 = 0), with ξ_N the end state
+        // (4.3)/(5.3) on the right-hand side
+        for k in 0..n_s {
+            for i in 0..n {
+                let mut entries = Vec::with_capacity(2 * n + 1);
+                if k + 1 < n_s {
+                    entries.push((lay.xi(k + 1, i), 1.0));
+                }
+                if k > 0 {
+                    for j in 0..n {
+                        entries.push((lay.xi(k, j), -eq.phi[(i, j)]));
+                    }
+                }
+                entries.push((k, -eq.gamma[i]));
+                let rhs = if k + 1 == n_s { -eq.xi_end[i] } else { 0.0 };
+                rows.push(Row {
+                    entries,
+                    exact: rhs,
+                    relaxed: rhs,
+                    tighten: 0.0,
+                    kind: Kind::Equality,
+                });
+            }
         }
         // input bounds (4.4)/(5.4), in units of u_s
         for j in 0..n_s {
-            for (sign, bound) in [(1.0, hi / u_s), (-1.0, -lo / u_s)] {
+            for (sign, bound) in [(1.0, hi), (-1.0, -lo)] {
                 rows.push(Row {
                     entries: vec![(j, sign)],
                     exact: bound,
@@ -444,39 +557,33 @@ impl WindowProblem<'_> {
                 });
             }
         }
-        // output and error bounds on the samples and the intersample grid, in units of h:
-        // y/h = Σ_j w_q[k-j] (u_s/h) v_j
+        // output and error bounds on the samples and the intersample grid, in units of h
         let any_output_bound =
             c.ymax.is_some() || c.ymin.is_some() || c.emax.is_some() || c.emin.is_some();
         let sub = self.maps.sub;
         for k in 0..n_s {
             for q in 0..sub {
-                let needed = any_output_bound
-                    || q == 0 && matches!(self.objective, Objective::Einf | Objective::E1);
-                if !needed {
+                let epigraph = q == 0 && matches!(self.objective, Objective::Einf | Objective::E1);
+                let bounded = any_output_bound && included[k * sub + q];
+                if !(bounded || epigraph) {
                     continue;
                 }
                 let t = self.t_from + (k as f64 + q as f64 / sub as f64) * self.ts;
                 let r = self.reference.eval(t, 0) / h;
-                let w = &self.maps.markov[q];
-                let y: Vec<(usize, f64)> = (0..=k)
-                    .map(|j| (j, w[k - j] * u_s / h))
-                    .filter(|(_, a)| *a != 0.0)
-                    .collect();
-                // (bound, sign of y in the row, right-hand side):
-                // y ≤ ymax ; -y ≤ -ymin ; e = r - y ≤ emax ⇔ -y ≤ emax - r ;
-                // e ≥ emin ⇔ y ≤ r - emin
+                let y = lay.output(eq, k, q);
+                // (sign of y in the row, right-hand side): y ≤ ymax ; -y ≤ -ymin ;
+                // e = r - y ≤ emax ⇔ -y ≤ emax - r ; e ≥ emin ⇔ y ≤ r - emin
                 let output_rows = [
-                    (c.ymax, 1.0, c.ymax.map(|b| b / h)),
-                    (c.ymin, -1.0, c.ymin.map(|b| -b / h)),
-                    (c.emax, -1.0, c.emax.map(|b| b / h - r)),
-                    (c.emin, 1.0, c.emin.map(|b| r - b / h)),
+                    (1.0, c.ymax.map(|b| b / h)),
+                    (-1.0, c.ymin.map(|b| -b / h)),
+                    (-1.0, c.emax.map(|b| b / h - r)),
+                    (1.0, c.emin.map(|b| r - b / h)),
                 ];
-                for (_, sign, rhs) in output_rows {
-                    let Some(rhs) = rhs else { continue };
-                    let entries: Vec<(usize, f64)> =
-                        y.iter().map(|(j, a)| (*j, sign * a)).collect();
-                    if entries.is_empty() {
+                for (sign, rhs) in output_rows {
+                    let Some(rhs) = rhs.filter(|_| bounded) else {
+                        continue;
+                    };
+                    if y.is_empty() {
                         // the output of rest: a constant row
                         if rhs + VERIFY_TOL < 0.0 {
                             return Err(format!(
@@ -486,7 +593,7 @@ impl WindowProblem<'_> {
                         continue;
                     }
                     rows.push(Row {
-                        entries,
+                        entries: y.iter().map(|(j, a)| (*j, sign * a)).collect(),
                         exact: rhs,
                         relaxed: rhs + VERIFY_TOL,
                         tighten: 1.0,
@@ -494,12 +601,13 @@ impl WindowProblem<'_> {
                     });
                 }
                 // the objective's epigraph on the samples: |r - y| ≤ s (units of h)
-                if q == 0 && matches!(self.objective, Objective::Einf | Objective::E1) {
-                    let slack = if self.objective == Objective::E1 {
-                        n_s + k
-                    } else {
-                        n_s
-                    };
+                if epigraph {
+                    let slack = lay.slack_from
+                        + if self.objective == Objective::E1 {
+                            k
+                        } else {
+                            0
+                        };
                     for sign in [1.0, -1.0] {
                         let mut entries: Vec<(usize, f64)> =
                             y.iter().map(|(j, a)| (*j, sign * a)).collect();
@@ -517,8 +625,8 @@ impl WindowProblem<'_> {
         }
         if self.objective == Objective::Du {
             // |Δu| ≤ s (units of u_s), including the steps into and out of the window
-            let before = self.u_before / u_s;
-            let after = self.u_after / u_s;
+            let before = self.u_before / self.constraints_scale();
+            let after = self.u_after / self.constraints_scale();
             for k in 0..=n_s {
                 let (entries, constant): (Vec<(usize, f64)>, f64) = if k == 0 {
                     (vec![(0, 1.0)], -before)
@@ -530,7 +638,7 @@ impl WindowProblem<'_> {
                 for sign in [1.0, -1.0] {
                     let mut e: Vec<(usize, f64)> =
                         entries.iter().map(|(j, a)| (*j, sign * a)).collect();
-                    e.push((n_s, -1.0));
+                    e.push((lay.slack_from, -1.0));
                     rows.push(Row {
                         entries: e,
                         exact: -sign * constant,
@@ -544,59 +652,147 @@ impl WindowProblem<'_> {
         Ok(rows)
     }
 
-    /// `(P upper triangle, q)` of the objective over `nv` variables.
-    fn objective_terms(&self, nv: usize, u_s: f64) -> (CscMatrix<f64>, Vec<f64>) {
-        let n_s = self.samples;
+    /// `u_s = max(|u_min|, |u_max|)`.
+    fn constraints_scale(&self) -> f64 {
+        let c = self.constraints;
+        c.umin.unwrap_or(0.0).abs().max(c.umax.unwrap_or(0.0).abs())
+    }
+
+    /// `(P upper triangle, q)` of the objective.
+    fn objective_terms(&self, eq: &Equilibrated, lay: &Layout) -> (CscMatrix<f64>, Vec<f64>) {
+        let nv = lay.vars;
         let mut q = vec![0.0; nv];
         match self.objective {
-            Objective::E1 => q[n_s..].iter_mut().for_each(|v| *v = 1.0 / n_s as f64),
-            Objective::Einf | Objective::Du => q[n_s] = 1.0,
+            Objective::E1 => q[lay.slack_from..]
+                .iter_mut()
+                .for_each(|v| *v = 1.0 / self.samples as f64),
+            Objective::Einf | Objective::Du => q[lay.slack_from] = 1.0,
             Objective::E2 => {
-                // Σ_k ((r_k - y_k)/h)² = vᵀ YᵀY v - 2 (Yᵀ r)ᵀ v + const
-                let h = self.height;
-                let w = &self.maps.markov[0];
-                let y = DMatrix::from_fn(
-                    n_s,
-                    n_s,
-                    |k, j| {
-                        if j <= k { w[k - j] * u_s / h } else { 0.0 }
-                    },
-                );
-                let r = DVector::from_iterator(
-                    n_s,
-                    (0..n_s).map(|k| self.reference.eval(self.t_from + k as f64 * self.ts, 0) / h),
-                );
-                let yty = y.transpose() * &y * 2.0;
-                let ytr = y.transpose() * r * 2.0;
-                for (qj, v) in q.iter_mut().zip(ytr.iter()) {
-                    *qj = -v;
+                // Σ_k ((r_k - y_k)/h)², y_k/h = c_T ξ_k (the sample's own input does not reach
+                // its output at τ = 0): block-diagonal in the states
+                let (cy, _) = &eq.out[0];
+                let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); nv];
+                for k in 1..self.samples {
+                    let r = self.reference.eval(self.t_from + k as f64 * self.ts, 0) / self.height;
+                    for a in 0..lay.n {
+                        q[lay.xi(k, a)] -= 2.0 * r * cy[a];
+                        for b in a..lay.n {
+                            cols[lay.xi(k, b)].push((lay.xi(k, a), 2.0 * cy[a] * cy[b]));
+                        }
+                    }
                 }
-                return (dense_upper_to_csc(&yty, nv), q);
+                return (csc_from_columns(&mut cols, nv, nv), q);
             }
         }
         (CscMatrix::zeros((nv, nv)), q)
     }
+
+    /// The largest excess of the inputs `u` over their bounds, relative to the input bound
+    /// (negative: the least slack).
+    fn input_excess(&self, u: &[f64]) -> f64 {
+        let c = self.constraints;
+        let u_s = self.constraints_scale();
+        u.iter()
+            .map(|v| excess(*v, c.umin, c.umax) / u_s)
+            .fold(f64::NEG_INFINITY, f64::max)
+    }
+
+    /// At every point `k · sub + q` of the intersample grid, the largest excess of the output
+    /// and the error over their bounds, relative to the move (empty without such bounds):
+    /// computed from the Markov parameters of the unequilibrated realization, not from the
+    /// program's rows.
+    fn grid_excess(&self, u: &[f64]) -> Vec<f64> {
+        let c = self.constraints;
+        if c.ymax.is_none() && c.ymin.is_none() && c.emax.is_none() && c.emin.is_none() {
+            return Vec::new();
+        }
+        let h = self.height;
+        let sub = self.maps.sub;
+        let mut out = Vec::with_capacity(u.len() * sub);
+        for k in 0..u.len() {
+            for q in 0..sub {
+                let w = &self.maps.markov[q];
+                let y: f64 = (0..=k).map(|j| w[k - j] * u[j]).sum();
+                let t = self.t_from + (k as f64 + q as f64 / sub as f64) * self.ts;
+                let e = self.reference.eval(t, 0) - y;
+                out.push(excess(y, c.ymin, c.ymax).max(excess(e, c.emin, c.emax)) / h);
+            }
+        }
+        out
+    }
 }
 
-/// The largest violation of the original bounds by `v` (relative units).
-fn worst_violation(rows: &[Row], v: &[f64]) -> f64 {
-    rows.iter()
-        .filter(|r| r.kind == Kind::Bound)
-        .map(|r| {
-            let lhs: f64 = r.entries.iter().map(|(j, a)| a * v[*j]).sum();
-            (lhs - r.exact).max(0.0)
-        })
-        .fold(0.0, f64::max)
+/// How far `v` lies beyond `[lo, hi]` (negative inside: minus the distance to the nearer
+/// bound; `-∞` without bounds).
+fn excess(v: f64, lo: Option<f64>, hi: Option<f64>) -> f64 {
+    let a = lo.map_or(f64::NEG_INFINITY, |lo| lo - v);
+    let b = hi.map_or(f64::NEG_INFINITY, |hi| v - hi);
+    a.max(b)
+}
+
+/// Where the variables sit: the `N` normalized inputs, the states `ξ_1 … ξ_{N-1}` (`ξ_0 = 0`,
+/// `ξ_N` fixed), then the objective's slacks.
+struct Layout {
+    samples: usize,
+    n: usize,
+    slack_from: usize,
+    vars: usize,
+}
+
+impl Layout {
+    fn new(n_s: usize, n: usize, objective: Objective) -> Self {
+        let slack_from = n_s + (n_s - 1) * n;
+        let slacks = match objective {
+            Objective::E1 => n_s,
+            Objective::Einf | Objective::Du => 1,
+            Objective::E2 => 0,
+        };
+        Layout {
+            samples: n_s,
+            n,
+            slack_from,
+            vars: slack_from + slacks,
+        }
+    }
+
+    /// Index of component `i` of `ξ_k`, `1 ≤ k ≤ N-1`.
+    fn xi(&self, k: usize, i: usize) -> usize {
+        self.samples + (k - 1) * self.n + i
+    }
+
+    /// The output row `y/h` at offset `q` of sample `k` (`k ≤ N-1`).
+    fn output(&self, eq: &Equilibrated, k: usize, q: usize) -> Vec<(usize, f64)> {
+        let (cy, d) = &eq.out[q];
+        let mut e = Vec::with_capacity(self.n + 1);
+        if k > 0 {
+            for i in 0..self.n {
+                if cy[i] != 0.0 {
+                    e.push((self.xi(k, i), cy[i]));
+                }
+            }
+        }
+        if *d != 0.0 {
+            e.push((k, *d));
+        }
+        e
+    }
 }
 
 /// Checks the solver's certificate `z` (for the rows normalized by `norms`) on the original
-/// rows with the relaxed bounds: returns its strength when `zᵀb + Σ_j |(Aᵀz)_j| M < 0`.
-fn certificate(rows: &[Row], z: &[f64], norms: &[f64], n_s: usize, m_box: f64) -> Option<f64> {
+/// rows with the relaxed bounds, every variable below `slack_from` bounded by `bound(j)` for
+/// any feasible point: returns its strength when `zᵀb + Σ_j |(Aᵀz)_j| M_j < 0`.
+fn certificate(
+    rows: &[Row],
+    z: &[f64],
+    norms: &[f64],
+    slack_from: usize,
+    bound: impl Fn(usize) -> f64,
+) -> Option<f64> {
     if z.len() != rows.len() || z.iter().any(|v| !v.is_finite()) {
         return None;
     }
-    let mut r = vec![0.0; n_s];
-    let mut r_abs = vec![0.0; n_s];
+    let mut r = vec![0.0; slack_from];
+    let mut r_abs = vec![0.0; slack_from];
     let mut zb = 0.0;
     let mut zb_abs = 0.0;
     for ((row, zi), norm) in rows.iter().zip(z).zip(norms) {
@@ -611,14 +807,19 @@ fn certificate(rows: &[Row], z: &[f64], norms: &[f64], n_s: usize, m_box: f64) -
         zb += zi * row.relaxed;
         zb_abs += (zi * row.relaxed).abs();
         for (j, a) in &row.entries {
-            if *j < n_s {
+            if *j < slack_from {
                 r[*j] += zi * a;
                 r_abs[*j] += (zi * a).abs();
             }
         }
     }
-    let slack: f64 = r.iter().map(|v| v.abs() * m_box).sum();
-    let size = zb_abs + r_abs.iter().map(|v| v * m_box).sum::<f64>();
+    let slack: f64 = r.iter().enumerate().map(|(j, v)| v.abs() * bound(j)).sum();
+    let size = zb_abs
+        + r_abs
+            .iter()
+            .enumerate()
+            .map(|(j, v)| v * bound(j))
+            .sum::<f64>();
     let margin = zb + slack;
     (size > 0.0 && margin < -CERTIFICATE_STRENGTH * size).then(|| -margin / size)
 }
@@ -647,19 +848,7 @@ fn assemble(
         b.push(rhs / norm);
         norms.push(norm);
     }
-    let mut colptr = Vec::with_capacity(nv + 1);
-    let mut rowval = Vec::new();
-    let mut nzval = Vec::new();
-    colptr.push(0);
-    for col in &mut cols {
-        col.sort_by_key(|(i, _)| *i);
-        for (i, v) in col.iter() {
-            rowval.push(*i);
-            nzval.push(*v);
-        }
-        colptr.push(rowval.len());
-    }
-    let a = CscMatrix::new(rows.len(), nv, colptr, rowval, nzval);
+    let a = csc_from_columns(&mut cols, rows.len(), nv);
     let mut cones: Vec<SupportedConeT<f64>> = Vec::new();
     if neq > 0 {
         cones.push(ZeroConeT(neq));
@@ -670,22 +859,19 @@ fn assemble(
     (a, b, norms, cones)
 }
 
-/// The upper triangle of a dense symmetric `m × m` block as an `nv × nv` CSC matrix.
-fn dense_upper_to_csc(m: &DMatrix<f64>, nv: usize) -> CscMatrix<f64> {
-    let mut colptr = vec![0usize];
+/// A CSC matrix from per-column `(row, value)` lists.
+fn csc_from_columns(cols: &mut [Vec<(usize, f64)>], m: usize, n: usize) -> CscMatrix<f64> {
+    let mut colptr = Vec::with_capacity(n + 1);
     let mut rowval = Vec::new();
     let mut nzval = Vec::new();
-    for j in 0..nv {
-        if j < m.ncols() {
-            for i in 0..=j {
-                let v = m[(i, j)];
-                if v != 0.0 {
-                    rowval.push(i);
-                    nzval.push(v);
-                }
-            }
+    colptr.push(0);
+    for col in cols.iter_mut() {
+        col.sort_by_key(|(i, _)| *i);
+        for (i, v) in col.iter() {
+            rowval.push(*i);
+            nzval.push(*v);
         }
         colptr.push(rowval.len());
     }
-    CscMatrix::new(nv, nv, colptr, rowval, nzval)
+    CscMatrix::new(m, n, colptr, rowval, nzval)
 }
