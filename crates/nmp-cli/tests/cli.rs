@@ -693,6 +693,19 @@ fn tables_and_constrained_methods() {
             "infeasible",
         ),
         (
+            // PPTC's own input after t = 0 breaks the bound: refused at once, naming its peak
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "mintime",
+                "--umax",
+                "1e-300",
+            ],
+            "reaches 9.7188e1",
+        ),
+        (
             vec![
                 "simulate",
                 "--plant",

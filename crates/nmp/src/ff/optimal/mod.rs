@@ -3,11 +3,16 @@
 //!
 //! On a window of whole frames (`[-t_pa, 0]` for mintime (4.1), `[0, t_traj]` for optmrff
 //! (5.1)) the trajectory is regenerated from rest to PPTC's state at the window's end (4.3)/(5.3);
-//! outside the window PPTC's own inputs are kept, so the tracking is exact after it.
+//! outside the window PPTC's own inputs are kept, so the tracking is exact after it. The state to
+//! reach is the one PPTC's own table brings the window's realization to (PPTC truncates its
+//! preactuation at 1e-12 of the move), so the regeneration works whichever lift PPTC goes
+//! through (the balanced CCF, or the modal one where the CCF lift is singular), and the frames
+//! after the window are checked on the design model (to 1e-9 of the move) before the result is
+//! returned.
 //!
 //! **The variables are the window's sample inputs**, normalized by the input bound, with the
 //! end-state equality written in the coordinates equilibrated from the window's reachability
-//! Gramian ([`window`] explains the program and its verdicts). Through the multirate
+//! Gramian (the source of `optimal/window.rs` explains the program). Through the multirate
 //! feedforward (4.8)/(4.12) the frame states and the sample inputs determine each other one to
 //! one (the lifted input matrix is invertible), so this is the same set of regenerated
 //! trajectories as the dissertation's free state trajectory, without its conditioning: the
@@ -397,8 +402,15 @@ fn assemble(
         .skip(window.u.len())
         .step_by(n)
         .map(|(i, y)| (p.reference.eval((k0 + i as i64) as f64 * p.ts, 0) - y).abs())
-        .fold(0.0, f64::max);
-    if !(worst <= FRAME_CHECK * h) {
+        // a NaN anywhere makes the check fail (f64::max would skip it)
+        .fold(0.0f64, |m, v| {
+            if m.is_nan() || v.is_nan() {
+                f64::NAN
+            } else {
+                m.max(v)
+            }
+        });
+    if worst.is_nan() || worst > FRAME_CHECK * h {
         return Err(FfError::Internal(format!(
             "{}: the regenerated window misses PPTC's state: the design model's frame error after it is {worst:.3e} ({:.1e} of the move)",
             method.name(),

@@ -1,37 +1,50 @@
-//! One regeneration window as a linear or quadratic program in its **sample inputs**, and the
-//! verdict on it: a verified solution, a verified proof of infeasibility, or neither.
+//! One regeneration window as a linear or quadratic program, and the verdict on it: a
+//! verified solution, a verified proof of infeasibility, or neither.
 //!
 //! The window has `N` samples, starts from rest and must end on a given state `x_N` of the
 //! design model (the balanced companion realization [`crate::lti::Ss::from_tf`], discretized
-//! exactly by the ZOH). The variables are the inputs normalized by
-//! the input bound, `v_k = u_k / u_s` with `u_s = max(|u_min|, |u_max|)`, so that every input
-//! row of the program is `±v_k ≤ 1`-sized whatever the units of the plant.
+//! exactly by the ZOH). The inputs are normalized by the input bound, `v_k = u_k / u_s` with
+//! `u_s = max(|u_min|, |u_max|)`, so every input row is `±v_k ≤ 1` whatever the plant's units.
 //!
-//! The end-state equality `R u = x_N`, with `R = [Φ^{N-1}Γ, …, ΦΓ, Γ]` the window's
-//! reachability matrix, is written in the realization equilibrated from the window's
-//! reachability Gramian `W = R Rᵀ = U S² Uᵀ`: in the coordinates `ξ = S⁻¹ Uᵀ x`, `W = I` and the
-//! equality reads `Vᵀ v = S⁻¹ Uᵀ x_N / u_s` with `R = U S Vᵀ`, whose rows are orthonormal. Its
-//! conditioning no longer depends on the units or on fast, irrelevant poles (the gantry's
-//! current-loop pole at -1e4 rad/s made the 5 × 5 lifted input matrix of the frame-state
-//! formulation reach a condition number of 9e13). The SVD is computed once per window and the
-//! rounding it leaves in the end state is that of the state itself (`ε ‖R‖ ‖u‖`).
+//! **Equilibration.** With `R = [Φ^{N-1}Γ, …, ΦΓ, Γ]` the window's reachability matrix, its
+//! Gramian `W = R Rᵀ` is first scaled to a unit diagonal (`D`, powers of two, exact), then
+//! `D R = U S Vᵀ`: in the coordinates `ξ = T x / u_s`, `T = S⁻¹ Uᵀ D`, the window's Gramian is
+//! the identity. There the end state is `ξ_N = T x_N / u_s`, the dynamics
+//! `ξ_{k+1} = Φ_T ξ_k + Γ_T v_k` have `‖Φ_T‖ ≈ 1` (from `Φ W_N Φᵀ + ΓΓᵀ = W_{N+1}`), and every
+//! state the window reaches satisfies `‖ξ_k‖₂ ≤ ‖v‖₂ ≤ √N` (`W_k ≤ W_N = I`). The conditioning
+//! no longer depends on the units or on fast, irrelevant poles: the gantry's current-loop pole at
+//! -1e4 rad/s gave the 5 × 5 lifted input matrix of the frame-state formulation a condition number
+//! of 9e13, while its windows here have reachability condition numbers of 50 before the
+//! equilibration and 1 after. The diagonal step matters: without it the SVD's backward error is
+//! relative to the largest state component, and the gantry's frame error after the window was
+//! 1e-8 of the move instead of 2e-16.
 //!
-//! The outputs on the samples and on the intersample grid are Toeplitz in `u` (the Markov
-//! parameters of the ZOH model at each intersample offset), so every bound (4.4)/(5.4) on `y`
-//! and `e = r - y` is a row of the program.
+//! **The program.** Variables: the inputs `v_0 … v_{N-1}`, the states `ξ_1 … ξ_{N-1}` (the
+//! dynamics are equality rows, `ξ_N` is the right-hand side of the last ones) and the
+//! objective's slacks. Outputs on the samples and on the intersample grid are
+//! `y = u_s (c Φ(τ) T⁻¹ ξ_k + c Γ(τ) v_k)`, so every row has at most `n + 1` entries and the
+//! KKT system is banded. (Measured against writing the outputs as Toeplitz rows in the inputs
+//! alone: optmrff on a 125-sample window took 27-38 ms there and 10 ms here; with bounds on the
+//! output over the grid, 2.7-6.9 s and a numerical failure there, 15-50 ms here.) The bounds on
+//! `y` and `e` start on the samples; the grid points that a solution violates or nearly meets
+//! are added and the program is solved again (constraint generation), so a solution counts only
+//! once it meets every grid point, and a certificate for a subset of the rows proves the whole
+//! problem infeasible.
 //!
-//! **Verdicts.** A solution counts only after its end state is projected exactly onto the
-//! equality and every bound holds within [`VERIFY_TOL`] (relative to the input bound or the
-//! move). Infeasibility counts only when proven: a Farkas certificate `z` of the solver (`z ≥ 0`
-//! on the inequalities), recomputed on our own rows with the *original* bounds relaxed by
-//! [`VERIFY_TOL`], must satisfy `zᵀb + Σ_j |(Aᵀz)_j| M_j < 0`, `M_j` the input bound: then no
-//! input within the bounds can exist, since for any such input `zᵀb ≥ (Aᵀz)ᵀv ≥ -Σ_j|(Aᵀz)_j| M_j`
-//! (the residual of the certificate is accounted for, not assumed zero). Two a-priori arguments
-//! need no solver: the least-norm input that reaches the end state already has an RMS above the
-//! bound (`‖Vᵀ v‖₂ ≤ ‖v‖₂ ≤ √N ‖v‖∞`), or a constant row (the output at the window's first
-//! sample is that of rest) violates its bound. A solver that stops for any other reason leaves
-//! the window [`Verdict::Undecided`], with what happened: the next attempt (other bound margin,
-//! other solver settings) is tried, and the caller never turns it into "infeasible".
+//! **Verdicts.** A solution counts only after its inputs are projected exactly onto the
+//! end-state equality (`Vᵀ v = ξ_N`) and every bound holds within [`VERIFY_TOL`] (relative to the
+//! input bound or the move), evaluated from the Markov parameters of the unequilibrated model,
+//! not from the program's rows. Infeasibility counts only when proven: a Farkas certificate `z`
+//! of the solver (`z ≥ 0` on the inequalities), recomputed on our own rows with the *original*
+//! bounds relaxed by [`VERIFY_TOL`], must satisfy `zᵀb + Σ_j |(Aᵀz)_j| M_j < 0`, with `M_j` a
+//! bound every feasible point meets (the input bound for `v`, `√N` for `ξ`): then for any
+//! feasible point `zᵀb ≥ (Aᵀz)ᵀw ≥ -Σ_j|(Aᵀz)_j| M_j`, a contradiction (the certificate's
+//! residual is accounted for, not assumed zero). Two a-priori arguments need no solver: the
+//! least-norm input that reaches the end state already has an RMS above the bound
+//! (`‖Vᵀ v‖₂ ≤ ‖v‖₂ ≤ √N ‖v‖∞`), or a constant row (the output at the window's first sample is
+//! that of rest) violates its bound. A solver that stops for any other reason leaves the window
+//! [`Verdict::Undecided`], with what happened: the next attempt (other bound margin, other
+//! solver settings) is tried, and the caller never turns it into "infeasible".
 
 use super::{Constraints, Objective};
 use crate::ff::FfError;
