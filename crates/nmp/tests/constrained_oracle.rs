@@ -396,6 +396,8 @@ struct Stage {
     viscous: Option<f64>,
     modes: Vec<(f64, f64)>,
     unstable: Vec<f64>,
+    /// A pair of unstable complex zeros `(modulus, damping)`.
+    unstable_pair: Option<(f64, f64)>,
     stable_zero: Option<f64>,
 }
 
@@ -403,19 +405,25 @@ fn stage() -> impl Strategy<Value = Stage> {
     (
         0usize..3,
         prop::option::of(1.0f64..2.5),
-        prop::collection::vec((1.5f64..3.0, 0.005f64..0.1), 0..3),
-        prop::collection::vec(2.0f64..3.3, 1..3),
+        prop::collection::vec((1.5f64..3.0, 0.005f64..0.1), 0..5),
+        prop::collection::vec(2.0f64..3.3, 0..3),
+        prop::option::of((2.0f64..3.3, 0.3f64..0.9)),
         prop::option::of(2.0f64..3.5),
     )
         .prop_map(
-            |(integrators, viscous, modes, unstable, stable_zero)| Stage {
+            |(integrators, viscous, modes, unstable, pair, stable_zero)| Stage {
                 integrators,
                 viscous: viscous.map(|m| 10f64.powf(m)),
                 modes: modes.into_iter().map(|(m, z)| (10f64.powf(m), z)).collect(),
                 unstable: unstable.into_iter().map(|m| 10f64.powf(m)).collect(),
+                unstable_pair: pair.map(|(m, z)| (10f64.powf(m), z)),
                 stable_zero: stable_zero.map(|m| 10f64.powf(m)),
             },
         )
+}
+
+fn zeros_count(s: &Stage) -> usize {
+    s.unstable.len() + 2 * s.unstable_pair.iter().count() + s.stable_zero.iter().count()
 }
 
 fn stage_plant(s: &Stage) -> Option<Plant> {
@@ -430,10 +438,15 @@ fn stage_plant(s: &Stage) -> Option<Plant> {
         poles.push(Complex64::new(re, -im));
     }
     // keep the order at least two and the plant strictly proper
-    while poles.len() < s.unstable.len() + s.stable_zero.iter().count() + 1 || poles.len() < 2 {
+    while poles.len() < zeros_count(s) + 1 || poles.len() < 2 {
         poles.push(Complex64::new(-2000.0 - 500.0 * poles.len() as f64, 0.0));
     }
     let mut zeros: Vec<Complex64> = s.unstable.iter().map(|z| Complex64::new(*z, 0.0)).collect();
+    if let Some((w, z)) = s.unstable_pair {
+        let im = w * (1.0 - z * z).sqrt();
+        zeros.push(Complex64::new(z * w, im));
+        zeros.push(Complex64::new(z * w, -im));
+    }
     if let Some(z) = s.stable_zero {
         zeros.push(Complex64::new(-z, 0.0));
     }
@@ -450,7 +463,9 @@ proptest! {
     #[test]
     fn random_stages_agree_with_the_oracle_and_are_monotone(s in stage(), f1 in 1.01f64..1.4, f2 in 1.4f64..4.0) {
         let Some(plant) = stage_plant(&s) else { return Ok(()) };
-        let r = default_step();
+        // the step has the n - 1 continuous derivatives the multirate inverse needs (2.28)
+        let degree = (2 * plant.order() - 1).max(15);
+        let r = nmp::traj::from_spec(&format!("step:degree={degree}")).unwrap();
         let p = match Problem::new(&plant, &r, TS, None) {
             Ok(p) => p,
             Err(_) => return Ok(()),
@@ -490,6 +505,20 @@ proptest! {
                 }
             }
             last = Some(got);
+            // optmrff: feasible exactly when the least peak from rest to PPTC's state at the
+            // end of the move is within the bound (and PPTC's input after it too)
+            let frames = ((r.end() / tr) - 1e-9).ceil().max(1.0) as usize;
+            let k_end = (frames * n) as i64;
+            let t_opt = least_peak(&oracle.phi, &oracle.gamma, &x_end_from_rest(&oracle, k_end), frames * n, oracle.peak())
+                .max(oracle.fixed_peak(k_end));
+            if (t_opt - u).abs() > 1e-4 * u {
+                let opt = design(Method::Optmrff, &with_bound(&p, u, None));
+                match opt {
+                    Ok(_) => prop_assert!(t_opt < u, "optmrff feasible with {:e} < least peak {:e}", u, t_opt),
+                    Err(FfError::Infeasible(_)) => prop_assert!(t_opt > u, "optmrff infeasible with {:e} > least peak {:e}", u, t_opt),
+                    Err(e) => return Err(TestCaseError::fail(format!("optmrff: {e}"))),
+                }
+            }
         }
     }
 }

@@ -66,10 +66,6 @@ pub const VERIFY_TOL: f64 = 1e-6;
 /// solver's own tolerance cannot carry its solution past them.
 pub const BOUND_MARGIN: f64 = 1e-5;
 
-/// How strongly (relative to the size of its terms) a certificate must prove infeasibility:
-/// far above the rounding of its evaluation (about `N ε`).
-const CERTIFICATE_STRENGTH: f64 = 1e-9;
-
 /// Rounds of constraint generation over the intersample grid before a window is left
 /// undecided.
 const MAX_ROUNDS: usize = 12;
@@ -277,7 +273,10 @@ struct Equilibrated {
     xi_end: DVector<f64>,
     /// `Vᵀ` of the SVD: the end-state equality in the inputs is `Vᵀ v = ξ_N`.
     vt: DMatrix<f64>,
-    /// Condition number of the reachability matrix before the equilibration.
+    /// `T = S⁻¹ Uᵀ D`.
+    t: DMatrix<f64>,
+    /// Condition number of the reachability matrix with the Gramian's diagonal scaled to one
+    /// (the SVD then removes it).
     condition: f64,
 }
 
@@ -405,12 +404,8 @@ impl WindowProblem<'_> {
             if matches!(status, SolverStatus::Solved | SolverStatus::AlmostSolved)
                 && sol.x.iter().all(|v| v.is_finite())
             {
-                let mut v = DVector::from_column_slice(&sol.x[..n_s]);
-                // project onto the end-state equality: v += V (ξ_N - Vᵀ v)
-                let resid = &eq.xi_end - &eq.vt * &v;
-                v += eq.vt.transpose() * &resid;
-                let eq_miss = (&eq.xi_end - &eq.vt * &v).amax();
-                let u: Vec<f64> = v.iter().map(|x| x * u_s).collect();
+                let v = DVector::from_column_slice(&sol.x[..n_s]);
+                let (u, eq_miss) = self.onto_end_state(eq, v, u_s);
                 let violation = self
                     .grid_excess(&u)
                     .iter()
@@ -463,6 +458,31 @@ impl WindowProblem<'_> {
         )))
     }
 
+    /// Projects the inputs `v` exactly onto the end state: `v += V δξ` with `δξ` the miss of
+    /// the end state in the equilibrated coordinates, where the end state is computed the way
+    /// the plant and the simulator compute it, by stepping the model from rest (iterative
+    /// refinement: summing `Φ^m Γ u_j` instead leaves the stepped state off by up to 2.5e-7 of
+    /// a component on plants whose companion realization is far from normal, and the frames
+    /// after the window then miss by 1e-8 of the move). Returns the inputs and the remaining
+    /// miss in the equilibrated coordinates.
+    fn onto_end_state(&self, eq: &Equilibrated, mut v: DVector<f64>, u_s: f64) -> (Vec<f64>, f64) {
+        let n = self.target.len();
+        let mut miss = f64::INFINITY;
+        for _ in 0..4 {
+            let mut x = DVector::zeros(n);
+            for vk in v.iter() {
+                x = self.maps.next(&x, vk * u_s);
+            }
+            let dxi = &eq.t * (self.target - &x) / u_s;
+            miss = dxi.amax();
+            if miss <= 1e-15 * eq.xi_end.amax().max(1.0) {
+                break;
+            }
+            v += eq.vt.transpose() * &dxi;
+        }
+        (v.iter().map(|x| x * u_s).collect(), miss)
+    }
+
     /// The Gramian-equilibrated realization of the window; `None` if it cannot reach every
     /// state.
     fn equilibrate(&self, u_s: f64) -> Option<Equilibrated> {
@@ -511,11 +531,8 @@ impl WindowProblem<'_> {
             out,
             xi_end,
             vt,
-            condition: {
-                let raw = DMatrix::from_fn(n, n_s, |i, j| self.maps.reach[n_s - 1 - j][i]);
-                let sv = raw.singular_values();
-                sv.max() / sv.min()
-            },
+            t,
+            condition: s_max / s_min,
         })
     }
 
@@ -793,7 +810,12 @@ impl Layout {
 
 /// Checks the solver's certificate `z` (for the rows normalized by `norms`) on the original
 /// rows with the relaxed bounds, every variable below `slack_from` bounded by `bound(j)` for
-/// any feasible point: returns its strength when `zᵀb + Σ_j |(Aᵀz)_j| M_j < 0`.
+/// any feasible point: returns its strength (`-margin / Σ|z_i b_i|`) when
+/// `zᵀb + Σ_j |(Aᵀz)_j| M_j` is negative even after adding a bound on the rounding of its own
+/// evaluation (`(k + 2) ε` times the sum of the absolute terms of each `k`-term sum). The
+/// certificate's weights on the dynamics rows are large and cancel in `Aᵀz` (terms of 1e11
+/// summing to 1e-6 on an order-9 plant), so the rounding bound, not a relative threshold, is
+/// what decides.
 fn certificate(
     rows: &[Row],
     z: &[f64],
@@ -806,8 +828,10 @@ fn certificate(
     }
     let mut r = vec![0.0; slack_from];
     let mut r_abs = vec![0.0; slack_from];
+    let mut terms = vec![0usize; slack_from];
     let mut zb = 0.0;
     let mut zb_abs = 0.0;
+    let mut zb_terms = 0usize;
     for ((row, zi), norm) in rows.iter().zip(z).zip(norms) {
         let zi = match row.kind {
             Kind::Objective => continue, // a valid certificate has no weight on the epigraph
@@ -819,22 +843,22 @@ fn certificate(
         }
         zb += zi * row.relaxed;
         zb_abs += (zi * row.relaxed).abs();
+        zb_terms += 1;
         for (j, a) in &row.entries {
             if *j < slack_from {
                 r[*j] += zi * a;
                 r_abs[*j] += (zi * a).abs();
+                terms[*j] += 1;
             }
         }
     }
-    let slack: f64 = r.iter().enumerate().map(|(j, v)| v.abs() * bound(j)).sum();
-    let size = zb_abs
-        + r_abs
-            .iter()
-            .enumerate()
-            .map(|(j, v)| v * bound(j))
-            .sum::<f64>();
-    let margin = zb + slack;
-    (size > 0.0 && margin < -CERTIFICATE_STRENGTH * size).then(|| -margin / size)
+    let eps = f64::EPSILON;
+    let rounding_b = (zb_terms + 2) as f64 * eps * zb_abs;
+    let slack: f64 = (0..slack_from)
+        .map(|j| (r[j].abs() + (terms[j] + 2) as f64 * eps * r_abs[j]) * bound(j))
+        .sum();
+    let margin = zb + rounding_b + slack * (1.0 + 4.0 * eps);
+    (zb_abs > 0.0 && margin < 0.0).then(|| -margin / zb_abs)
 }
 
 /// The rows as Clarabel's `A`, `b` (tightened by `margin`) and cones, each row normalized by the
