@@ -348,6 +348,7 @@ fn window_verdict(
                 violation: 0.0,
                 reach_condition: f64::NAN,
                 attempt: 0,
+                formulation: "none (no window)",
             })
         } else {
             Verdict::Infeasible(
@@ -439,12 +440,13 @@ fn assemble(
 /// The note on what was computed.
 fn formulation_note(p: &Problem, sol: &WindowSolution) -> String {
     format!(
-        "objective {:?} over the {} sample inputs of the window (normalized by the input bound), from rest to the state PPTC's table reaches at the window's end, equilibrated by the window's reachability Gramian (condition number {:.2e} with its diagonal scaled to one); bounds on u on the samples, on y and e also on the {}-point intersample grid, verified on the solution (worst {:.1e} relative, attempt {})",
+        "objective {:?} over the {} sample inputs of the window (normalized by the input bound), from rest to the state PPTC's table reaches at the window's end, equilibrated by the window's reachability Gramian (condition number {:.2e} with its diagonal scaled to one); bounds on u on the samples, on y and e also on the {}-point intersample grid, verified on the solution (worst {:.1e} relative; {}, attempt {})",
         p.objective,
         sol.u.len(),
         sol.reach_condition,
         CONSTRAINT_SUBSTEPS,
         sol.violation,
+        sol.formulation,
         sol.attempt
     )
 }

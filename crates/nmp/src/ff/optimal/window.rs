@@ -25,21 +25,28 @@
 //! `y = u_s (c Φ(τ) T⁻¹ ξ_k + c Γ(τ) v_k)`, so every row has at most `n + 1` entries and the
 //! KKT system is banded. (Measured against writing the outputs as Toeplitz rows in the inputs
 //! alone: optmrff on a 125-sample window took 27-38 ms there and 10 ms here; with bounds on the
-//! output over the grid, 2.7-6.9 s and a numerical failure there, 15-50 ms here.) The bounds on
+//! output over the grid, 2.7-6.9 s and a numerical failure there, 15-50 ms here.) Where the
+//! solver stops short on it (a chain of `N` dynamics rows whose residuals add up: seen on
+//! order-9 plants with four modes at ζ = 0.005), the dense input formulation is tried next:
+//! the inputs alone, the outputs as Toeplitz rows of Markov parameters, the end state as the
+//! orthonormal rows `Vᵀ v = ξ_N`. The bounds on
 //! `y` and `e` start on the samples; the grid points that a solution violates or nearly meets
 //! are added and the program is solved again (constraint generation), so a solution counts only
 //! once it meets every grid point, and a certificate for a subset of the rows proves the whole
 //! problem infeasible.
 //!
-//! **Verdicts.** A solution counts only after its inputs are projected exactly onto the
-//! end-state equality (`Vᵀ v = ξ_N`) and every bound holds within [`VERIFY_TOL`] (relative to the
+//! **Verdicts.** A solution counts only after its inputs are brought onto the end state by
+//! iterative refinement (`v += V δξ`, with the miss `δξ` of the state that stepping the model
+//! from rest actually reaches) and every bound holds within [`VERIFY_TOL`] (relative to the
 //! input bound or the move), evaluated from the Markov parameters of the unequilibrated model,
 //! not from the program's rows. Infeasibility counts only when proven: a Farkas certificate `z`
 //! of the solver (`z ≥ 0` on the inequalities), recomputed on our own rows with the *original*
 //! bounds relaxed by [`VERIFY_TOL`], must satisfy `zᵀb + Σ_j |(Aᵀz)_j| M_j < 0`, with `M_j` a
 //! bound every feasible point meets (the input bound for `v`, `√N` for `ξ`): then for any
-//! feasible point `zᵀb ≥ (Aᵀz)ᵀw ≥ -Σ_j|(Aᵀz)_j| M_j`, a contradiction (the certificate's
-//! residual is accounted for, not assumed zero). Two a-priori arguments need no solver: the
+//! feasible point `zᵀb ≥ (Aᵀz)ᵀw ≥ -Σ_j|(Aᵀz)_j| M_j`, a contradiction. The certificate's
+//! residual `Aᵀz` is accounted for, not assumed zero, and so is a bound on the rounding of the
+//! check's own sums. What is proven is the infeasibility of the program as built in floating
+//! point: the realization and its equilibration carry the rounding of the model itself. Two a-priori arguments need no solver: the
 //! least-norm input that reaches the end state already has an RMS above the bound
 //! (`‖Vᵀ v‖₂ ≤ ‖v‖₂ ≤ √N ‖v‖∞`), or a constant row (the output at the window's first sample is
 //! that of rest) violates its bound. A solver that stops for any other reason leaves the window
@@ -198,6 +205,8 @@ pub(crate) struct WindowSolution {
     pub reach_condition: f64,
     /// Which attempt produced it.
     pub attempt: usize,
+    /// Which formulation produced it.
+    pub formulation: &'static str,
 }
 
 /// What is known of a window.
@@ -251,10 +260,14 @@ fn attempts() -> Vec<(f64, DefaultSettings<f64>)> {
         .static_regularization_constant(1e-9)
         .build();
     let third = base(1500).equilibrate_enable(false).build();
+    let fourth = base(300).build();
     [
         (BOUND_MARGIN, first),
         (0.1 * BOUND_MARGIN, second),
         (0.0, third),
+        // a solver that stops at reduced accuracy leaves the refinement onto the end state a
+        // correction of up to 5e-4 of the bound (orders 9 and up, modes with ζ = 0.005)
+        (100.0 * BOUND_MARGIN, fourth),
     ]
     .into_iter()
     .filter_map(|(m, s)| s.ok().map(|s| (m, s)))
@@ -275,6 +288,8 @@ struct Equilibrated {
     vt: DMatrix<f64>,
     /// `T = S⁻¹ Uᵀ D`.
     t: DMatrix<f64>,
+    /// `u_s / h`: outputs per unit of normalized input, in units of the move.
+    y_scale: f64,
     /// Condition number of the reachability matrix with the Gramian's diagonal scaled to one
     /// (the SVD then removes it).
     condition: f64,
@@ -307,6 +322,7 @@ impl WindowProblem<'_> {
                     violation: 0.0,
                     reach_condition: f64::NAN,
                     attempt: 0,
+                    formulation: "none (no freedom)",
                 })
             } else {
                 Verdict::Infeasible(
@@ -327,19 +343,43 @@ impl WindowProblem<'_> {
                 u_s
             )));
         }
-        let layout = Layout::new(n_s, self.target.len(), self.objective);
-        // constraint generation over the intersample grid: the bounds on y and e start on the
-        // samples; the grid points a solution violates (or nearly meets) are added and the
-        // program solved again. A certificate for a subset of the rows proves the whole
-        // problem infeasible; a solution counts only once it meets every grid point.
+        let mut what = Vec::new();
+        for form in [Form::States, Form::Inputs] {
+            match self.generate(
+                &eq,
+                Layout::new(form, n_s, self.target.len(), self.objective),
+                lo / u_s,
+                hi / u_s,
+                u_s,
+            )? {
+                Verdict::Undecided(w) => what.push(format!("{}: {w}", form.name())),
+                decided => return Ok(decided),
+            }
+        }
+        Ok(Verdict::Undecided(what.join("; then ")))
+    }
+
+    /// Constraint generation over the intersample grid: the bounds on y and e start on the
+    /// samples; the grid points a solution violates (or nearly meets) are added and the
+    /// program solved again. A certificate for a subset of the rows proves the whole problem
+    /// infeasible; a solution counts only once it meets every grid point.
+    fn generate(
+        &self,
+        eq: &Equilibrated,
+        layout: Layout,
+        lo: f64,
+        hi: f64,
+        u_s: f64,
+    ) -> Result<Verdict, FfError> {
+        let n_s = self.samples;
         let sub = self.maps.sub;
         let mut included: Vec<bool> = (0..n_s * sub).map(|p| p % sub == 0).collect();
         for _ in 0..MAX_ROUNDS {
-            let rows = match self.rows(&eq, &layout, lo / u_s, hi / u_s, &included) {
+            let rows = match self.rows(eq, &layout, lo, hi, &included) {
                 Ok(rows) => rows,
                 Err(proof) => return Ok(Verdict::Infeasible(proof)),
             };
-            let sol = match self.attempts(&eq, &layout, &rows, &included, u_s)? {
+            let sol = match self.attempts(eq, &layout, &rows, &included, u_s)? {
                 Verdict::Feasible(sol) => sol,
                 other => return Ok(other),
             };
@@ -420,6 +460,7 @@ impl WindowProblem<'_> {
                         violation,
                         reach_condition: eq.condition,
                         attempt: attempt + 1,
+                        formulation: layout.form.name(),
                     }));
                 }
                 what.push(format!(
@@ -432,7 +473,7 @@ impl WindowProblem<'_> {
                 status,
                 SolverStatus::PrimalInfeasible | SolverStatus::AlmostPrimalInfeasible
             ) {
-                let bound = |j: usize| if j < n_s { m_v } else { m_xi };
+                let bound = |j: usize| if j < n_s { m_v } else { m_xi }; // ξ only in Form::States
                 match certificate(rows, &sol.z, &norms, layout.slack_from, bound) {
                     Some(strength) => {
                         return Ok(Verdict::Infeasible(format!(
@@ -532,6 +573,7 @@ impl WindowProblem<'_> {
             xi_end,
             vt,
             t,
+            y_scale: k,
             condition: s_max / s_min,
         })
     }
@@ -551,9 +593,21 @@ impl WindowProblem<'_> {
         let h = self.height;
         let c = self.constraints;
         let mut rows = Vec::new();
+        if lay.form == Form::Inputs {
+            // the end state (4.3)/(5.3) in the inputs alone: Vᵀ v = ξ_N (orthonormal rows)
+            for i in 0..eq.vt.nrows() {
+                rows.push(Row {
+                    entries: (0..n_s).map(|j| (j, eq.vt[(i, j)])).collect(),
+                    exact: eq.xi_end[i],
+                    relaxed: eq.xi_end[i],
+                    tighten: 0.0,
+                    kind: Kind::Equality,
+                });
+            }
+        }
         // the dynamics ξ_{k+1} - Φ_T ξ_k - Γ_T v_k = 0 (ξ_0 = 0), with ξ_N the end state
         // (4.3)/(5.3) on the right-hand side
-        for k in 0..n_s {
+        for k in (0..n_s).filter(|_| lay.form == Form::States) {
             for i in 0..n {
                 let mut entries = Vec::with_capacity(2 * n + 1);
                 if k + 1 < n_s {
@@ -600,7 +654,7 @@ impl WindowProblem<'_> {
                 }
                 let t = self.t_from + (k as f64 + q as f64 / sub as f64) * self.ts;
                 let r = self.reference.eval(t, 0) / h;
-                let y = lay.output(eq, k, q);
+                let y = self.output(eq, lay, k, q);
                 // (sign of y in the row, right-hand side): y ≤ ymax ; -y ≤ -ymin ;
                 // e = r - y ≤ emax ⇔ -y ≤ emax - r ; e ≥ emin ⇔ y ≤ r - emin
                 let output_rows = [
@@ -697,6 +751,35 @@ impl WindowProblem<'_> {
                 .iter_mut()
                 .for_each(|v| *v = 1.0 / self.samples as f64),
             Objective::Einf | Objective::Du => q[lay.slack_from] = 1.0,
+            Objective::E2 if lay.form == Form::Inputs => {
+                // Σ_k ((r_k - y_k)/h)² = vᵀ YᵀY v - 2 (Yᵀ r)ᵀ v + const, Y Toeplitz
+                let n_s = self.samples;
+                let y = DMatrix::from_fn(n_s, n_s, |k, j| {
+                    if j <= k {
+                        self.maps.markov[0][k - j] * eq.y_scale
+                    } else {
+                        0.0
+                    }
+                });
+                let r = DVector::from_iterator(
+                    n_s,
+                    (0..n_s).map(|k| {
+                        self.reference.eval(self.t_from + k as f64 * self.ts, 0) / self.height
+                    }),
+                );
+                let yty = y.transpose() * &y * 2.0;
+                let ytr = y.transpose() * r * 2.0;
+                let mut cols: Vec<Vec<(usize, f64)>> = vec![Vec::new(); nv];
+                for j in 0..n_s {
+                    q[j] = -ytr[j];
+                    for i in 0..=j {
+                        if yty[(i, j)] != 0.0 {
+                            cols[j].push((i, yty[(i, j)]));
+                        }
+                    }
+                }
+                return (csc_from_columns(&mut cols, nv, nv), q);
+            }
             Objective::E2 => {
                 // Σ_k ((r_k - y_k)/h)², y_k/h = c_T ξ_k (the sample's own input does not reach
                 // its output at τ = 0): block-diagonal in the states
@@ -760,9 +843,31 @@ fn excess(v: f64, lo: Option<f64>, hi: Option<f64>) -> f64 {
     a.max(b)
 }
 
-/// Where the variables sit: the `N` normalized inputs, the states `ξ_1 … ξ_{N-1}` (`ξ_0 = 0`,
-/// `ξ_N` fixed), then the objective's slacks.
+/// The two formulations of a window, tried in this order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Form {
+    /// Inputs and equilibrated states as variables, the dynamics as equality rows: every row
+    /// has at most `n + 1` entries and the KKT system is banded (fast).
+    States,
+    /// The inputs alone, the outputs as Toeplitz rows of Markov parameters and the end state as
+    /// `Vᵀ v = ξ_N`: dense, slower, but with no chain of dynamics rows whose residuals add up
+    /// over the window (the fallback where the solver stops short on the first).
+    Inputs,
+}
+
+impl Form {
+    fn name(self) -> &'static str {
+        match self {
+            Form::States => "state formulation",
+            Form::Inputs => "input formulation",
+        }
+    }
+}
+
+/// Where the variables sit: the `N` normalized inputs, in [`Form::States`] the states
+/// `ξ_1 … ξ_{N-1}` (`ξ_0 = 0`, `ξ_N` fixed), then the objective's slacks.
 struct Layout {
+    form: Form,
     samples: usize,
     n: usize,
     slack_from: usize,
@@ -770,14 +875,18 @@ struct Layout {
 }
 
 impl Layout {
-    fn new(n_s: usize, n: usize, objective: Objective) -> Self {
-        let slack_from = n_s + (n_s - 1) * n;
+    fn new(form: Form, n_s: usize, n: usize, objective: Objective) -> Self {
+        let slack_from = match form {
+            Form::States => n_s + (n_s - 1) * n,
+            Form::Inputs => n_s,
+        };
         let slacks = match objective {
             Objective::E1 => n_s,
             Objective::Einf | Objective::Du => 1,
             Objective::E2 => 0,
         };
         Layout {
+            form,
             samples: n_s,
             n,
             slack_from,
@@ -785,19 +894,28 @@ impl Layout {
         }
     }
 
-    /// Index of component `i` of `ξ_k`, `1 ≤ k ≤ N-1`.
+    /// Index of component `i` of `ξ_k`, `1 ≤ k ≤ N-1` ([`Form::States`]).
     fn xi(&self, k: usize, i: usize) -> usize {
         self.samples + (k - 1) * self.n + i
     }
+}
 
+impl WindowProblem<'_> {
     /// The output row `y/h` at offset `q` of sample `k` (`k ≤ N-1`).
-    fn output(&self, eq: &Equilibrated, k: usize, q: usize) -> Vec<(usize, f64)> {
+    fn output(&self, eq: &Equilibrated, lay: &Layout, k: usize, q: usize) -> Vec<(usize, f64)> {
+        if lay.form == Form::Inputs {
+            let w = &self.maps.markov[q];
+            return (0..=k)
+                .map(|j| (j, w[k - j] * eq.y_scale))
+                .filter(|(_, a)| *a != 0.0)
+                .collect();
+        }
         let (cy, d) = &eq.out[q];
-        let mut e = Vec::with_capacity(self.n + 1);
+        let mut e = Vec::with_capacity(lay.n + 1);
         if k > 0 {
-            for i in 0..self.n {
+            for i in 0..lay.n {
                 if cy[i] != 0.0 {
-                    e.push((self.xi(k, i), cy[i]));
+                    e.push((lay.xi(k, i), cy[i]));
                 }
             }
         }
