@@ -858,7 +858,21 @@ fn pneumatic_reports_the_contract_keys() {
     // 10 ms × 10 kPa/s
     assert!((smith - 100.0).abs() < 0.1, "{smith}");
     assert!(modified.abs() < 1e-6, "{modified}");
+    // Fig. 7.4: 10 ms from valve command to pressure, in all
+    let d = v["valve_step"]["apparent_delay_s"].as_f64().unwrap();
+    assert!((d - 10e-3).abs() <= 0.5e-3, "{d}");
+    // the printed crossovers beside ours
+    assert_eq!(
+        v["dissertation"]["pressure_loop"]["conv"]["phase_margin_hz"],
+        6.9
+    );
+    assert!(
+        v["pressure_loop"]["conv"]["phase_margin_hz"]
+            .as_f64()
+            .is_some()
+    );
     assert!(assert_bad_input(&["pneumatic", "--delay=-1"]).contains("delay"));
+    assert!(assert_bad_input(&["pneumatic", "--delay=2e-3"]).contains("low-pass"));
     assert!(assert_bad_input(&["pneumatic", "--velocity", "1"]).contains("stroke"));
 }
 

@@ -7,14 +7,16 @@ use crate::output::print_json;
 use clap::Args;
 use nmp::delay::pneumatic::{
     PrintedLoop, ScanSpec, StageParams, TABLE_7_1, TABLE_7_2, TABLE_7_3, configurations, scan,
+    valve_step,
 };
-use nmp::delay::smith::{Predictor, design_pressure, disturbance_offset};
+use nmp::delay::smith::{Predictor, PressurePlant, design_pressure, disturbance_offset};
 use serde_json::json;
 
 /// Arguments of `nmp pneumatic`.
 #[derive(Args, Debug)]
 pub struct PneumaticArgs {
-    /// Valve input delay \[s\] (Fig. 7.4: about 10 ms).
+    /// Delay from valve command to pressure \[s\] (Fig. 7.4: about 10 ms): the valve low-pass
+    /// of (8.29) plus a pure delay making up the rest.
     #[arg(long, default_value_t = 10e-3)]
     pub delay: f64,
     /// Scan velocity \[m/s\].
@@ -42,7 +44,8 @@ fn by_name(t: &[PrintedLoop]) -> serde_json::Map<String, serde_json::Value> {
             (
                 d.name.to_string(),
                 json!({"bandwidth_hz": d.bandwidth_hz, "phase_margin_deg": d.phase_margin_deg,
-                    "gain_margin_db": d.gain_margin_db}),
+                    "gain_margin_db": d.gain_margin_db, "phase_margin_hz": d.phase_margin_hz,
+                    "gain_margin_hz": d.gain_margin_hz}),
             )
         })
         .collect()
@@ -51,12 +54,15 @@ fn by_name(t: &[PrintedLoop]) -> serde_json::Map<String, serde_json::Value> {
 /// Runs `nmp pneumatic`.
 pub fn run(a: &PneumaticArgs) -> CliResult {
     let mut p = StageParams::default();
-    p.valve.delay = a.delay;
+    p.valve = PressurePlant::with_apparent_delay(a.delay, p.valve.valve_zeta, p.valve.valve_hz)
+        .map_err(bad)?;
     let spec = ScanSpec {
         velocity: a.velocity,
         ..ScanSpec::default()
     };
     let cfgs = configurations(&p).map_err(bad)?;
+    // Fig. 7.4: the supply valve opened to 20 % at t = 0, chamber 1 at the set pressure
+    let step = valve_step(&p, 0.2, 0.06).map_err(bad)?;
     let runs = cfgs
         .iter()
         .map(|c| scan(&p, c, &spec))
@@ -65,7 +71,9 @@ pub fn run(a: &PneumaticArgs) -> CliResult {
     // the offset test on the integrating pressure plant: the plain Smith predictor (K = 1, no
     // filter, its own PI at 35°) against the modified one of chamber 2 (K = 0.4)
     let smith = Predictor::smith(a.delay);
-    let cs = design_pressure(&p.valve, Some(&smith), 35.0, 6.4).map_err(bad)?;
+    let cs = design_pressure(&p.valve, Some(&smith), &TABLE_7_1[1].target())
+        .map_err(bad)?
+        .design;
     let modified = cfgs[1]
         .predictors
         .map(|x| x[1])
@@ -123,6 +131,14 @@ pub fn run(a: &PneumaticArgs) -> CliResult {
                 "prop2": loop_json(&cfgs[2].position_loop),
             },
             "scan": scan_obj,
+            "valve_step": {
+                "apparent_delay_s": step.apparent_delay_s,
+                "ramp_pa_per_s": step.ramp_pa_per_s,
+                "opening": step.opening,
+                "pure_delay_s": p.valve.delay,
+                "lowpass_lag_s": p.valve.apparent_delay() - p.valve.delay,
+            },
+            "design_notes": cfgs.iter().map(|c| (c.name.to_string(), json!(c.notes))).collect::<serde_json::Map<_, _>>(),
             "disturbance_offset": {
                 "smith": off_s.offset,
                 "modified_smith": off_m.offset,
@@ -146,23 +162,31 @@ pub fn run(a: &PneumaticArgs) -> CliResult {
         }));
     }
     println!(
-        "pneumatic scan stage (Chapter 7): valve delay {:.1} ms, scan at {} m/s",
+        "pneumatic scan stage (Chapter 7): valve delay {:.1} ms (pure {:.2} ms + the low-pass's {:.2} ms), scan at {} m/s",
         a.delay * 1e3,
+        p.valve.delay * 1e3,
+        (p.valve.apparent_delay() - p.valve.delay) * 1e3,
         a.velocity
+    );
+    println!(
+        "valve step (Fig. 7.4): the pressure's asymptotic ramp crosses its start at {:.2} ms",
+        step.apparent_delay_s * 1e3
     );
     println!("pressure loop f̂/f_ref (Table 7.1; dissertation in brackets):");
     let row = |f: &nmp::delay::smith::LoopFigures, d: &PrintedLoop| {
         println!(
-            "  {:<6} bandwidth {:6.2} Hz [{:4.1}]  PM {:5.1}° at {:5.2} Hz [{:4.1}°]  GM {:5.1} dB at {:5.2} Hz [{:4.1}]",
+            "  {:<6} bandwidth {:6.2} Hz [{:4.1}]  PM {:5.1}° at {:5.2} Hz [{:4.1}° at {:4.1}]  GM {:5.1} dB at {:5.2} Hz [{:4.1} at {:4.1}]",
             d.name,
             f.bandwidth_hz,
             d.bandwidth_hz,
             f.phase_margin_deg,
             f.phase_margin_hz,
             d.phase_margin_deg,
+            d.phase_margin_hz,
             f.gain_margin_db,
             f.gain_margin_hz,
-            d.gain_margin_db
+            d.gain_margin_db,
+            d.gain_margin_hz
         );
     };
     for (c, d) in cfgs.iter().zip(&TABLE_7_1) {
@@ -176,6 +200,12 @@ pub fn run(a: &PneumaticArgs) -> CliResult {
     println!("position loop x/x_ref (Table 7.2):");
     for (c, d) in cfgs.iter().zip(&TABLE_7_2) {
         row(&c.position_loop, d);
+    }
+    println!("designs to the printed targets:");
+    for c in &cfgs {
+        for n in &c.notes {
+            println!("  {:<6} {n}", c.name);
+        }
     }
     println!("scan (Table 7.3): max error, std of the error [dissertation]");
     for (r, d) in runs.iter().zip(&TABLE_7_3) {

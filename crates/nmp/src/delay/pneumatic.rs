@@ -20,25 +20,37 @@
 //!
 //! and `NL⁻¹` divides the mass-flow reference by the full-opening flow at the measured pressure.
 //! The valve command passes the input delay and the low-pass of (8.29) (the valves of both
-//! chapters are the same poppet valves) before it opens the valve; `NL⁻¹` sees the pressure
-//! at command time, the valve acts 10 ms later, so the compensation is not perfect.
+//! chapters are the same poppet valves) before it opens the valve; the pure delay is shortened
+//! so that the two together show Fig. 7.4's 10 ms ([`PressurePlant`]; [`valve_step`] reproduces
+//! Fig. 7.4 and measures 10.00 ms). `NL⁻¹` sees the pressure at command time, the valve acts
+//! 10 ms later, so the compensation is not perfect.
 //!
 //! # Control (Figs. 7.8, 7.9)
 //!
 //! Position PI + lead `C_x` gives the force `f_ref`, to which the force feedforward `M ẍ_ref`
-//! is added; (7.7) splits it into `P_i^ref = P_set ± f_ref/(2A)`. Each pressure loop runs a PI
-//! on `P_i^ref - P_i` (minus the predictor's correction in Prop and Prop2) plus the feedforward
-//! `Ṗ_i^ff = ± M x⃛_ref/(2A)` (7.9; the printed (7.9) reads `ẍ`, but its own text says it
-//! comes from the jerk reference, and it is the derivative of (7.6)-(7.7)). The pressure-rate
-//! command becomes a mass-flow reference by (7.8) and a valve command by `NL⁻¹`. The
-//! controllers are designed on the linearised loops with the exact delays
-//! ([`super::smith`]): pressure loops at Table 7.1's margins (Conv 35° and 13 dB; Prop 35° and
-//! 6.4 dB with the predictor, `K_1 = 0.3`, `K_2 = 0.4`, `ε = 2π rad/s`, `τ_n = 10 ms`);
-//! position loops at Table 7.2's phase margins (Conv 22°; Prop2, redesigned on the faster
-//! pressure loop, 26°); Prop keeps Conv's position controller. The rigid model has no
-//! structural or acoustic resonance inside these loops' bands (a 0.16 m chamber's first
-//! acoustic mode lies near 1.1 kHz), so the notch filters of the dissertation's controllers
-//! have nothing to cancel here and are left out.
+//! is added; (7.7) splits it into `P_i^ref = P_set ± f_ref/(2A)`. Each pressure loop runs a
+//! PI with a lead on `P_i^ref - P_i` (minus the predictor's correction in Prop and Prop2) plus the
+//! feedforward `Ṗ_i^ff = ± M x⃛_ref/(2A)` (7.9; the printed (7.9) reads `ẍ`, but its own text
+//! says it comes from the jerk reference, and it is the derivative of (7.6)-(7.7)). The
+//! pressure-rate command becomes a mass-flow reference by (7.8) and a valve command by `NL⁻¹`.
+//! The predictor of Fig. 7.6 models the pressure plant as the integrator of the text with
+//! `τ_n = 10 ms` (`K_1 = 0.3`, `K_2 = 0.4`, `ε = 2π rad/s`).
+//!
+//! The controllers are designed on the linearised loops with the exact delays
+//! ([`super::smith::design_to_print`]) to the printed targets of Tables 7.1-7.2: the printed
+//! phase margin **at the printed gain crossover** (Conv pressure 35° at 6.9 Hz, Prop 35° at
+//! 27 Hz; Conv position 22° at 5.9 Hz, Prop2 26° at 10 Hz), with the largest gain margin any
+//! PI + lead gives there; Prop keeps Conv's position controller (Case 2). Where the printed
+//! figures cannot all be had, [`Configuration::notes`] says what was reached: the gain
+//! margins at the printed crossovers fall short (Conv pressure 11.5 dB against 13 dB, Prop
+//! 5.3 dB against 6.4 dB, Prop2 position 4.0 dB against 9.6 dB: with 10 ms from command to
+//! pressure the phase crosses -180° at 21-40 Hz, not at the printed 32-62 Hz, which suggests
+//! less delay inside the hardware's loop than Fig. 7.4 shows), and Conv's position loop cannot
+//! have 22° at 5.9 Hz behind its 8 Hz pressure loop at all, so it keeps the printed gain margin
+//! at the highest crossover that allows it (2.2 Hz). The rigid model has no structural or
+//! acoustic resonance inside these loops' bands (a 0.16 m chamber's first acoustic mode lies
+//! near 1.1 kHz), so the notch filters of the dissertation's controllers have nothing to cancel
+//! here and are left out.
 //!
 //! # Parameters the text does not give
 //!
@@ -50,8 +62,8 @@
 
 use super::DelayError;
 use super::smith::{
-    Design, LoopFigures, PiLead, Predictor, PressurePlant, SMITH_LINE, SmithBlock, design_pi_lead,
-    design_pressure, loop_figures, pressure_figures,
+    Design, LoopFigures, PiLead, Predictor, PressurePlant, PrintedTarget, SMITH_LINE, SmithBlock,
+    design_pressure, design_to_print, loop_figures, pressure_figures,
 };
 use num_complex::Complex64;
 use serde::Serialize;
@@ -69,6 +81,21 @@ pub struct PrintedLoop {
     pub phase_margin_deg: f64,
     /// Gain margin \[dB\].
     pub gain_margin_db: f64,
+    /// The gain crossover at which the phase margin is read \[Hz\].
+    pub phase_margin_hz: f64,
+    /// The phase crossover at which the gain margin is read \[Hz\].
+    pub gain_margin_hz: f64,
+}
+
+impl PrintedLoop {
+    /// The design target: this phase margin at this crossover, this gain margin.
+    pub fn target(&self) -> PrintedTarget {
+        PrintedTarget {
+            phase_margin_deg: self.phase_margin_deg,
+            crossover_hz: self.phase_margin_hz,
+            gain_margin_db: self.gain_margin_db,
+        }
+    }
 }
 
 /// A scan's figures as printed in Table 7.3 \[m\].
@@ -82,26 +109,33 @@ pub struct PrintedScan {
     pub std_error: f64,
 }
 
-const fn printed(name: &'static str, bw: f64, pm: f64, gm: f64) -> PrintedLoop {
+const fn printed(
+    name: &'static str,
+    bw: f64,
+    (pm, pm_hz): (f64, f64),
+    (gm, gm_hz): (f64, f64),
+) -> PrintedLoop {
     PrintedLoop {
         name,
         bandwidth_hz: bw,
         phase_margin_deg: pm,
         gain_margin_db: gm,
+        phase_margin_hz: pm_hz,
+        gain_margin_hz: gm_hz,
     }
 }
 
-/// Table 7.1: the pressure loops, Conv and Prop.
+/// Table 7.1: the pressure loops, Conv and Prop (margins with the frequencies they are read at).
 pub const TABLE_7_1: [PrintedLoop; 2] = [
-    printed("conv", 9.4, 35.0, 13.0),
-    printed("prop", 31.0, 35.0, 6.4),
+    printed("conv", 9.4, (35.0, 6.9), (13.0, 32.0)),
+    printed("prop", 31.0, (35.0, 27.0), (6.4, 62.0)),
 ];
 
 /// Table 7.2: the position loops, Conv, Prop and Prop2.
 pub const TABLE_7_2: [PrintedLoop; 3] = [
-    printed("conv", 5.3, 22.0, 7.0),
-    printed("prop", 7.7, 53.0, 17.0),
-    printed("prop2", 11.0, 26.0, 9.6),
+    printed("conv", 5.3, (22.0, 5.9), (7.0, 9.0)),
+    printed("prop", 7.7, (53.0, 3.2), (17.0, 30.0)),
+    printed("prop2", 11.0, (26.0, 10.0), (9.6, 30.0)),
 ];
 
 /// Table 7.3: the scan, Conv, Prop and Prop2.
@@ -388,6 +422,122 @@ impl ScanSpec {
     }
 }
 
+/// The step response of Fig. 7.4: valve command to chamber pressure.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ValveStep {
+    /// The valve opening stepped to at `t = 0` (supply side).
+    pub opening: f64,
+    /// The delay the response shows \[s\]: where the asymptotic ramp of the pressure crosses
+    /// its initial value (what one reads off Fig. 7.4).
+    pub apparent_delay_s: f64,
+    /// Slope of that ramp \[Pa/s\].
+    pub ramp_pa_per_s: f64,
+    /// Sample times \[s\].
+    pub t: Vec<f64>,
+    /// Chamber pressure \[Pa\].
+    pub p: Vec<f64>,
+}
+
+/// Reproduces Fig. 7.4: chamber 1 at the set pressure with the stage held at the centre, the
+/// supply valve command stepped to `opening` at `t = 0`, the pressure over `duration` seconds.
+/// The plant runs in continuous time (RK4 at 0.05 ms): the command reaches the valve's low-pass
+/// (8.29) exactly `p.valve.delay` later, and the orifice flow (choked from 4 bar into 2 bar)
+/// fills the chamber, (7.5). The apparent delay is the intercept of a straight line fitted to the
+/// last 40 % of the response.
+pub fn valve_step(p: &StageParams, opening: f64, duration: f64) -> Result<ValveStep, DelayError> {
+    p.check()?;
+    if !(opening > 0.0
+        && opening <= 1.0
+        && duration.is_finite()
+        && duration > 0.0
+        && duration <= 1.0)
+    {
+        return Err(DelayError::InvalidParameter(format!(
+            "valve step needs an opening in (0, 1] and a duration in (0, 1] s, got {opening} and {duration} s"
+        )));
+    }
+    let vol = p.area * p.half_length + p.dead_volume;
+    let rt = p.gas_constant * p.temperature;
+    let wz: Vec<(f64, f64)> = p
+        .valve
+        .valve_zeta
+        .iter()
+        .zip(&p.valve.valve_hz)
+        .map(|(z, f)| (*z, TWO_PI * f))
+        .collect();
+    // state: P, then the two low-pass sections (value, rate)
+    let ((z1, w1), (z2, w2)) = (wz[0], wz[1]);
+    let deriv = |s: &[f64; 5], cmd: f64| -> [f64; 5] {
+        let o = s[3].clamp(-1.0, 1.0);
+        [
+            p.valve_flow(o, s[0]) * rt / vol,
+            s[2],
+            w1 * w1 * (cmd - s[1]) - 2.0 * z1 * w1 * s[2],
+            s[4],
+            w2 * w2 * (s[1] - s[3]) - 2.0 * z2 * w2 * s[4],
+        ]
+    };
+    let h = 5e-5;
+    let steps = (duration / h).round() as usize;
+    let mut st = [p.set_pressure, 0.0, 0.0, 0.0, 0.0];
+    let mut out_t = Vec::with_capacity(steps + 1);
+    let mut out_p = Vec::with_capacity(steps + 1);
+    let tau = p.valve.delay;
+    let mut t = 0.0;
+    out_t.push(t);
+    out_p.push(st[0]);
+    for _ in 0..steps {
+        // the step reaches the low-pass at t = τ: integrate the two sides of it separately
+        let mut pieces = vec![(t, t + h)];
+        if t < tau && tau < t + h {
+            pieces = vec![(t, tau), (tau, t + h)];
+        }
+        for (a, b) in pieces {
+            let dt = b - a;
+            let cmd = if a >= tau - 1e-15 { opening } else { 0.0 };
+            let k1 = deriv(&st, cmd);
+            let k2 = deriv(&add5(&st, &k1, dt / 2.0), cmd);
+            let k3 = deriv(&add5(&st, &k2, dt / 2.0), cmd);
+            let k4 = deriv(&add5(&st, &k3, dt), cmd);
+            for j in 0..5 {
+                st[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
+            }
+        }
+        t += h;
+        out_t.push(t);
+        out_p.push(st[0]);
+    }
+    // the asymptotic ramp: least squares on the last 40 %
+    let from = out_t.len() * 3 / 5;
+    let (ts, ps) = (&out_t[from..], &out_p[from..]);
+    let m = ts.len() as f64;
+    let (mt, mp) = (ts.iter().sum::<f64>() / m, ps.iter().sum::<f64>() / m);
+    let sxy: f64 = ts.iter().zip(ps).map(|(t, p)| (t - mt) * (p - mp)).sum();
+    let sxx: f64 = ts.iter().map(|t| (t - mt) * (t - mt)).sum();
+    let slope = sxy / sxx;
+    if !(slope.is_finite() && slope > 0.0) {
+        return Err(DelayError::InvalidParameter(
+            "the pressure does not rise under the valve step".into(),
+        ));
+    }
+    let apparent = mt - (mp - p.set_pressure) / slope;
+    Ok(ValveStep {
+        opening,
+        apparent_delay_s: apparent,
+        ramp_pa_per_s: slope,
+        t: out_t,
+        p: out_p,
+    })
+}
+
+fn add5(s: &[f64; 5], d: &[f64; 5], h: f64) -> [f64; 5] {
+    let mut o = *s;
+    for j in 0..5 {
+        o[j] += h * d[j];
+    }
+    o
+}
+
 /// One configuration of Tables 7.1-7.3.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Configuration {
@@ -404,6 +554,8 @@ pub struct Configuration {
     pub position: PiLead,
     /// The position loop (Table 7.2).
     pub position_loop: LoopFigures,
+    /// How each loop's design met its printed target (pressure loops, then the position loop).
+    pub notes: Vec<String>,
 }
 
 /// The scan run of one configuration (Table 7.3, Fig. 7.12).
@@ -458,7 +610,7 @@ fn pressure_t(
     pred: Option<&Predictor>,
     s: Complex64,
 ) -> Complex64 {
-    let pr = pred.map_or(Complex64::new(0.0, 0.0), |p| p.response(plant, s));
+    let pr = pred.map_or(Complex64::new(0.0, 0.0), |p| p.response(s));
     let cs = c.response(s);
     cs * plant.response(s) / (1.0 + cs * (pr + plant.response(s)))
 }
@@ -487,12 +639,14 @@ fn force_t(
 pub fn configurations(p: &StageParams) -> Result<[Configuration; 3], DelayError> {
     p.check()?;
     let plant = p.valve;
-    let conv_p = design_pressure(&plant, None, 35.0, 13.0)?;
+    let conv_t = design_pressure(&plant, None, &TABLE_7_1[0].target())?;
+    let conv_p = conv_t.design;
     let preds = [Predictor::modified(0.3), Predictor::modified(0.4)];
-    let prop_p = [
-        design_pressure(&plant, Some(&preds[0]), 35.0, 6.4)?,
-        design_pressure(&plant, Some(&preds[1]), 35.0, 6.4)?,
+    let prop_t = [
+        design_pressure(&plant, Some(&preds[0]), &TABLE_7_1[1].target())?,
+        design_pressure(&plant, Some(&preds[1]), &TABLE_7_1[1].target())?,
     ];
+    let prop_p = [prop_t[0].design, prop_t[1].design];
     let pressure_loop = |d: &[Design; 2],
                          pr: Option<&[Predictor; 2]>|
      -> Result<LoopFigures, DelayError> {
@@ -521,19 +675,35 @@ pub fn configurations(p: &StageParams) -> Result<[Configuration; 3], DelayError>
         };
         loop_figures(&open, &closed, &open, 3)
     };
-    let design_position = |d: &[Design; 2], pr: Option<&[Predictor; 2]>, pm: f64| {
-        design_pi_lead(
+    let design_position = |d: &[Design; 2], pr: Option<&[Predictor; 2]>, t: &PrintedTarget| {
+        design_to_print(
             &|c: &PiLead, s: Complex64| position_open(c, d, pr, s),
             &|c: &PiLead| position_figures(c, d, pr),
-            pm,
-            3.0,
-            &[4.0, 10.0],
+            t,
             (0.1, 30.0),
         )
     };
     let conv_pair = [conv_p, conv_p];
-    let conv_x = design_position(&conv_pair, None, 22.0)?;
-    let prop2_x = design_position(&prop_p, Some(&preds), 26.0)?;
+    let conv_x = design_position(&conv_pair, None, &TABLE_7_2[0].target())?;
+    let prop2_x = design_position(&prop_p, Some(&preds), &TABLE_7_2[2].target())?;
+    let conv_notes = vec![
+        format!("pressure: {}", conv_t.note),
+        format!("position: {}", conv_x.note),
+    ];
+    let prop_pressure_notes = prop_t
+        .iter()
+        .enumerate()
+        .map(|(i, t)| format!("pressure, chamber {}: {}", i + 1, t.note))
+        .collect::<Vec<_>>();
+    let (conv_x, prop2_notes, prop2_x) = (
+        conv_x.design,
+        {
+            let mut n = prop_pressure_notes.clone();
+            n.push(format!("position: {}", prop2_x.note));
+            n
+        },
+        prop2_x.design,
+    );
     let conv_loop = pressure_loop(&conv_pair, None)?;
     let prop_loop = pressure_loop(&prop_p, Some(&preds))?;
     Ok([
@@ -544,6 +714,7 @@ pub fn configurations(p: &StageParams) -> Result<[Configuration; 3], DelayError>
             pressure_loop: conv_loop,
             position: conv_x.controller,
             position_loop: conv_x.figures,
+            notes: conv_notes,
         },
         Configuration {
             name: "prop",
@@ -552,6 +723,11 @@ pub fn configurations(p: &StageParams) -> Result<[Configuration; 3], DelayError>
             pressure_loop: prop_loop,
             position: conv_x.controller,
             position_loop: position_figures(&conv_x.controller, &prop_p, Some(&preds))?,
+            notes: {
+                let mut n = prop_pressure_notes;
+                n.push("position: Conv's controller, kept (Case 2)".into());
+                n
+            },
         },
         Configuration {
             name: "prop2",
@@ -560,6 +736,7 @@ pub fn configurations(p: &StageParams) -> Result<[Configuration; 3], DelayError>
             pressure_loop: prop_loop,
             position: prop2_x.controller,
             position_loop: prop2_x.figures,
+            notes: prop2_notes,
         },
     ])
 }
@@ -577,10 +754,7 @@ pub fn scan(p: &StageParams, cfg: &Configuration, spec: &ScanSpec) -> Result<Sca
         super::tustin_biquads(&cfg.pressure[1].controller.tf()?, ts)?,
     ];
     let mut preds = match &cfg.predictors {
-        Some(pr) => Some([
-            SmithBlock::new(&p.valve, &pr[0], ts)?,
-            SmithBlock::new(&p.valve, &pr[1], ts)?,
-        ]),
+        Some(pr) => Some([SmithBlock::new(&pr[0], ts)?, SmithBlock::new(&pr[1], ts)?]),
         None => None,
     };
     let delay = nmp_rt::FractionalDelay::lagrange(p.valve.delay / ts, 3)
@@ -737,6 +911,21 @@ mod tests {
     }
 
     #[test]
+    fn fig_7_4_shows_10_ms_from_valve_command_to_pressure() {
+        let p = StageParams::default();
+        let v = valve_step(&p, 0.2, 0.06).unwrap();
+        assert!(
+            (v.apparent_delay_s - 10e-3).abs() <= 0.5e-3,
+            "{} ms",
+            v.apparent_delay_s * 1e3
+        );
+        // nothing moves before the pure delay
+        let before = v.t.iter().position(|t| *t >= p.valve.delay).unwrap();
+        assert!(v.p[..before].iter().all(|x| *x == p.set_pressure));
+        assert!((p.valve.apparent_delay() - 10e-3).abs() < 1e-12);
+    }
+
+    #[test]
     fn scan_reference_is_continuous_and_reaches_its_end() {
         let s = ScanSpec::default();
         let end = s.at(s.duration());
@@ -770,10 +959,20 @@ mod tests {
             runs[1].max_error,
             runs[2].max_error
         );
-        // Table 7.1: the predictor widens the pressure loop at the same phase margin
+        // Table 7.1: Conv 35° at 6.9 Hz with at least 11 dB; the predictor widens the
+        // pressure loop 2.9 times and more at the same phase margin
         let (c, pr) = (&cfgs[0].pressure_loop, &cfgs[1].pressure_loop);
-        assert!(pr.bandwidth_hz >= 2.5 * c.bandwidth_hz);
-        assert!((c.phase_margin_deg - pr.phase_margin_deg).abs() <= 3.0);
+        assert!((c.phase_margin_deg - 35.0).abs() <= 1.0, "{c:?}");
+        assert!((c.phase_margin_hz / 6.9 - 1.0).abs() <= 0.15, "{c:?}");
+        assert!(c.gain_margin_db >= 11.0 && c.bandwidth_hz >= 7.5, "{c:?}");
+        assert!((pr.phase_margin_deg - 35.0).abs() <= 1.0, "{pr:?}");
+        assert!(pr.bandwidth_hz >= 22.0 && pr.bandwidth_hz >= 2.9 * c.bandwidth_hz);
+        // Table 7.2: Prop2's position loop reaches 8 Hz (printed 11 Hz)
+        assert!(
+            cfgs[2].position_loop.bandwidth_hz >= 8.0,
+            "{:?}",
+            cfgs[2].position_loop
+        );
         assert!(
             cfgs.iter()
                 .all(|c| c.position_loop.stable && c.pressure_loop.stable)

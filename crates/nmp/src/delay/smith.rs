@@ -57,9 +57,19 @@ const TWO_PI: f64 = 2.0 * std::f64::consts::PI;
 /// With the nonlinearity compensated (the mass-flow reference (7.8) through the inverse valve
 /// model), a chamber is the integrator `1/s` behind the valve: its input delay and the
 /// low-pass of (8.29).
+///
+/// Fig. 7.4 shows about 10 ms from the valve command to the pressure **in all**. The valves of
+/// Chapters 7 and 8 are the same poppet valves, whose low-pass (8.29) is measured in Table 8.2
+/// (90 and 170 Hz, `ζ = 0.7`); its low-frequency lag is `Σ 2ζ_i/ω_i = 3.79 ms`. The default
+/// plant keeps that low-pass and shortens the pure delay to `10 - 3.79 = 6.21 ms`, so that the
+/// step response shows 10 ms ([`PressurePlant::apparent_delay`]; measured by
+/// [`crate::delay::pneumatic::valve_step`]): the measured valve dynamics are kept, and the
+/// phase they cost above the loop's crossover (where a pure delay and a low-pass differ) is the
+/// valves'. (A 10 ms pure delay *and* the low-pass, as earlier versions had, made the plant
+/// behave like 13.8 ms.)
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PressurePlant {
-    /// Valve input delay `τ` \[s\] (Fig. 7.4: about 10 ms).
+    /// Pure input delay `τ` \[s\] (the rest of the apparent delay is the low-pass's lag).
     pub delay: f64,
     /// Damping ratios of the valve low-pass (8.29).
     pub valve_zeta: [f64; 2],
@@ -67,19 +77,60 @@ pub struct PressurePlant {
     pub valve_hz: [f64; 2],
 }
 
+/// The delay from valve command to pressure that Fig. 7.4 shows \[s\].
+pub const FIG_7_4_DELAY: f64 = 10e-3;
+
 impl Default for PressurePlant {
-    /// A 10 ms input delay (Fig. 7.4) and the valve low-pass of Table 8.2 (90 and 170 Hz,
-    /// `ζ = 0.7`): the same poppet valves.
+    /// The valve low-pass of Table 8.2 (90 and 170 Hz, `ζ = 0.7`) behind a pure delay that makes
+    /// the apparent delay Fig. 7.4's 10 ms.
     fn default() -> Self {
-        Self {
-            delay: 10e-3,
-            valve_zeta: [0.7, 0.7],
-            valve_hz: [90.0, 170.0],
-        }
+        Self::with_apparent_delay(FIG_7_4_DELAY, [0.7, 0.7], [90.0, 170.0])
+            .expect("10 ms exceeds the low-pass's 3.79 ms lag")
     }
 }
 
 impl PressurePlant {
+    /// The plant whose step response shows `apparent` seconds of delay: the low-pass
+    /// `(zeta, hz)` behind a pure delay of `apparent - Σ 2ζ_i/ω_i`. Refused when `apparent` is
+    /// shorter than the low-pass's own lag.
+    pub fn with_apparent_delay(
+        apparent: f64,
+        zeta: [f64; 2],
+        hz: [f64; 2],
+    ) -> Result<Self, DelayError> {
+        let lag: f64 = zeta
+            .iter()
+            .zip(&hz)
+            .map(|(z, f)| 2.0 * z / (TWO_PI * f))
+            .sum();
+        if !(apparent.is_finite() && apparent >= lag) {
+            return Err(DelayError::InvalidParameter(format!(
+                "the valve delay (command to pressure) must be at least the valve low-pass's own lag of {:.2} ms, got {} s",
+                lag * 1e3,
+                apparent
+            )));
+        }
+        let p = Self {
+            delay: apparent - lag,
+            valve_zeta: zeta,
+            valve_hz: hz,
+        };
+        p.check()?;
+        Ok(p)
+    }
+
+    /// The delay the step response shows: the pure delay plus the low-pass's low-frequency lag
+    /// `Σ 2ζ_i/ω_i` (the asymptote of the ramp response `t - τ_a`).
+    pub fn apparent_delay(&self) -> f64 {
+        self.delay
+            + self
+                .valve_zeta
+                .iter()
+                .zip(&self.valve_hz)
+                .map(|(z, f)| 2.0 * z / (TWO_PI * f))
+                .sum::<f64>()
+    }
+
     fn lowpass(&self, s: Complex64) -> Complex64 {
         let mut g = Complex64::new(1.0, 0.0);
         for (z, f) in self.valve_zeta.iter().zip(&self.valve_hz) {
@@ -89,7 +140,7 @@ impl PressurePlant {
         g
     }
 
-    /// The delay-free nominal model `P_n(s) = G_lpf(s)/s`.
+    /// The delay-free part `G_lpf(s)/s` of the plant.
     pub fn nominal(&self, s: Complex64) -> Complex64 {
         self.lowpass(s) / s
     }
@@ -123,7 +174,10 @@ impl PressurePlant {
     }
 }
 
-/// A (modified) Smith predictor: `K · HPF_ε · P_n · (1 - e^{-τ_n s})`.
+/// A (modified) Smith predictor: `K · HPF_ε · P_n · (1 - e^{-τ_n s})` with the nominal model of
+/// the text, the integrator `P_n = 1/s` ("the nominal plant of the inner loop is an
+/// integrator", Section 7.7; `τ_n = 10 ms`, Section 7.6.1). The plant's valve low-pass is not
+/// in it: what the predictor does not model is its mismatch.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Predictor {
     /// Gain `K`.
@@ -155,12 +209,17 @@ impl Predictor {
     }
 
     /// The predictor's response per unit plant input at `s`.
-    pub fn response(&self, plant: &PressurePlant, s: Complex64) -> Complex64 {
+    pub fn response(&self, s: Complex64) -> Complex64 {
         let hpf = match self.hpf_rad_s {
             Some(e) => s / (s + e),
             None => Complex64::new(1.0, 0.0),
         };
-        plant.nominal(s) * (1.0 - (-s * self.delay).exp()) * hpf * self.gain
+        (1.0 - (-s * self.delay).exp()) / s * hpf * self.gain
+    }
+
+    /// The nominal model `P_n(s) = 1/s` as a transfer function.
+    pub fn nominal_tf() -> Result<Tf<crate::lti::Continuous>, DelayError> {
+        Ok(Tf::from_descending(&[1.0], &[1.0, 0.0])?)
     }
 
     fn check(&self) -> Result<(), DelayError> {
@@ -311,7 +370,7 @@ pub fn pressure_figures(
     if let Some(p) = pred {
         p.check()?;
     }
-    let pr = |s: Complex64| pred.map_or(Complex64::new(0.0, 0.0), |p| p.response(plant, s));
+    let pr = |s: Complex64| pred.map_or(Complex64::new(0.0, 0.0), |p| p.response(s));
     let open = |s: Complex64| c.response(s) * (pr(s) + plant.response(s));
     let closed = |s: Complex64| {
         c.response(s) * plant.response(s) / (1.0 + c.response(s) * (pr(s) + plant.response(s)))
@@ -331,50 +390,67 @@ pub struct Design {
 }
 
 /// Integral corners tried, as fractions of the crossover.
-const RHO: [f64; 8] = [0.1, 0.2, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0];
+const RHO: [f64; 12] = [
+    0.02, 0.05, 0.1, 0.15, 0.2, 0.25, 0.3, 0.5, 0.7, 1.0, 1.5, 2.0,
+];
 
-/// Designs a PI (+ lead) for a loop: `figures(c)` analyses a candidate. Over integral corners
-/// `ω_i = ρ ω_c` (`ρ` from 0.1 to 2) and lead ratios `leads` centred on `ω_c`, the
-/// crossover `ω_c` (with `|L_open(jω_c)| = 1` setting the gain) is found by bisection where
-/// the phase margin equals `pm_deg`; among the stable candidates with at least `gm_db` of gain
-/// margin ([`LoopFigures::gain_margin_db`]), the one with the highest `-90°` bandwidth is kept.
-pub fn design_pi_lead(
+/// Phase-lead ratios tried by [`design_to_print`] (1: none), each centred at these multiples
+/// of the crossover. Large ratios are there for the position loops, whose double integrator
+/// behind the pressure loop needs most of a lead's 90° at crossover.
+const LEAD_RATIOS: [f64; 8] = [1.0, 2.0, 3.0, 5.0, 8.0, 12.0, 20.0, 30.0];
+const LEAD_CENTRES: [f64; 5] = [0.7, 1.0, 1.4, 2.0, 3.0];
+
+fn leads() -> Vec<(f64, f64)> {
+    let mut v = vec![(1.0, 1.0)];
+    for &r in &LEAD_RATIOS[1..] {
+        for &c in &LEAD_CENTRES {
+            v.push((r, c));
+        }
+    }
+    v
+}
+
+/// Every PI (+ lead) whose loop has the phase margin `pm_deg` (within 0.5°) and is stable:
+/// over integral corners `ω_i = ρ ω_c` (`ρ` from 0.1 to 2) and the leads `(ratio, centre
+/// factor)`, the crossover `ω_c` (with `|L_open(jω_c)| = 1` setting the gain) is found by
+/// bisection wherever the phase margin crosses `pm_deg` in `band_hz`.
+fn candidates(
     open_unit: &impl Fn(&PiLead, Complex64) -> Complex64,
     figures: &impl Fn(&PiLead) -> Result<LoopFigures, DelayError>,
     pm_deg: f64,
-    gm_db: f64,
-    leads: &[f64],
+    leads: &[(f64, f64)],
     band_hz: (f64, f64),
-) -> Result<Design, DelayError> {
-    let make = |wc: f64, rho: f64, lead: f64| {
+) -> Vec<Design> {
+    let make = |wc: f64, rho: f64, (ratio, centre): (f64, f64)| {
         let mut c = PiLead {
             gain: 1.0,
             integral_rad_s: rho * wc,
-            lead: (lead > 1.0).then_some((wc, lead)),
+            lead: (ratio > 1.0).then_some((centre * wc, ratio)),
         };
         let g = open_unit(&c, Complex64::new(0.0, wc)).norm();
         c.gain = 1.0 / g;
         c
     };
-    let mut best: Option<Design> = None;
-    let pm_of = |c: &PiLead| {
-        let l = |w: f64| open_unit(c, Complex64::new(0.0, w));
-        margins(&l, W_LO, W_HI, GRID)
-            .phase_margin_deg
-            .map(|p| (p, ()))
-            .ok_or(())
+    // the phase margin at the crossover the gain was set for (|L(jω_c)| = 1 by construction):
+    // one evaluation; the full analysis of the loop ([`loop_figures`]) checks every candidate
+    let pm_at = |wc: f64, rho: f64, lead: (f64, f64)| -> Option<f64> {
+        let c = make(wc, rho, lead);
+        let l = open_unit(&c, Complex64::new(0.0, wc));
+        // in (-180°, 180°]: the phase of L is wrapped around -180°
+        l.is_finite().then(|| {
+            let pm = 180.0 + l.arg().to_degrees();
+            if pm > 180.0 { pm - 360.0 } else { pm }
+        })
     };
+    let mut out = Vec::new();
     for &rho in &RHO {
         for &lead in leads {
             let grid = logspace(TWO_PI * band_hz.0, TWO_PI * band_hz.1, 48);
             let mut prev: Option<(f64, f64)> = None;
             for &wc in &grid {
-                let (pm, _) = match pm_of(&make(wc, rho, lead)) {
-                    Ok(v) => v,
-                    Err(_) => {
-                        prev = None;
-                        continue;
-                    }
+                let Some(pm) = pm_at(wc, rho, lead) else {
+                    prev = None;
+                    continue;
                 };
                 if let Some((w0, p0)) = prev
                     && (p0 - pm_deg) * (pm - pm_deg) <= 0.0
@@ -384,12 +460,9 @@ pub fn design_pi_lead(
                     let rising = pm > p0;
                     for _ in 0..40 {
                         let mid = (lo * hi).sqrt();
-                        let p = pm_of(&make(mid, rho, lead))
-                            .map(|v| v.0)
-                            .unwrap_or(f64::NAN);
-                        if p.is_nan() {
+                        let Some(p) = pm_at(mid, rho, lead) else {
                             break;
-                        }
+                        };
                         if (p > pm_deg) != rising {
                             lo = mid;
                         } else {
@@ -400,10 +473,8 @@ pub fn design_pi_lead(
                     if let Ok(f) = figures(&c)
                         && f.stable
                         && (f.phase_margin_deg - pm_deg).abs() < 0.5
-                        && f.gain_margin_db >= gm_db
-                        && best.is_none_or(|b| f.bandwidth_hz > b.figures.bandwidth_hz)
                     {
-                        best = Some(Design {
+                        out.push(Design {
                             controller: c,
                             figures: f,
                         });
@@ -413,36 +484,224 @@ pub fn design_pi_lead(
             }
         }
     }
-    best.ok_or_else(|| {
-        DelayError::InvalidParameter(format!(
-            "no PI/lead design between {} and {} Hz reaches {pm_deg}° phase margin with {gm_db} dB gain margin",
-            band_hz.0, band_hz.1
-        ))
+    out
+}
+
+/// Designs a PI (+ lead) for a loop: among the candidates (every PI + lead with the phase margin
+/// `pm_deg`, the crossover found by bisection) with at least `gm_db` of gain
+/// margin ([`LoopFigures::gain_margin_db`]), the one with the highest `-90°` bandwidth.
+pub fn design_pi_lead(
+    open_unit: &impl Fn(&PiLead, Complex64) -> Complex64,
+    figures: &impl Fn(&PiLead) -> Result<LoopFigures, DelayError>,
+    pm_deg: f64,
+    gm_db: f64,
+    leads: &[f64],
+    band_hz: (f64, f64),
+) -> Result<Design, DelayError> {
+    let leads: Vec<(f64, f64)> = leads.iter().map(|r| (*r, 1.0)).collect();
+    candidates(open_unit, figures, pm_deg, &leads, band_hz)
+        .into_iter()
+        .filter(|d| d.figures.gain_margin_db >= gm_db)
+        .max_by(|a, b| a.figures.bandwidth_hz.total_cmp(&b.figures.bandwidth_hz))
+        .ok_or_else(|| {
+            DelayError::InvalidParameter(format!(
+                "no PI/lead design between {} and {} Hz reaches {pm_deg}° phase margin with {gm_db} dB gain margin",
+                band_hz.0, band_hz.1
+            ))
+        })
+}
+
+/// What a loop of Tables 7.1-7.2 is designed to: the printed phase margin at the printed gain
+/// crossover, and the printed gain margin.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PrintedTarget {
+    /// Phase margin \[deg\].
+    pub phase_margin_deg: f64,
+    /// Its gain crossover \[Hz\].
+    pub crossover_hz: f64,
+    /// Gain margin \[dB\].
+    pub gain_margin_db: f64,
+}
+
+/// A design to a printed target, and how close it came.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct TargetDesign {
+    /// The design.
+    pub design: Design,
+    /// The printed crossover was reached within ±15 % at the printed phase margin.
+    pub crossover_reached: bool,
+    /// The printed gain margin was reached.
+    pub gain_margin_reached: bool,
+    /// What was reached and, where the print is out of reach, why.
+    pub note: String,
+}
+
+/// The PI + lead designs with their crossover at `wc` \[rad/s\] and phase margin `pm_deg`
+/// there: for each lead, the integral corner `ρ ω_c` that gives the margin, by bisection
+/// (the PI's lag grows with `ρ`); kept where the full analysis confirms a stable loop with that
+/// margin.
+fn at_crossover(
+    open_unit: &impl Fn(&PiLead, Complex64) -> Complex64,
+    figures: &impl Fn(&PiLead) -> Result<LoopFigures, DelayError>,
+    wc: f64,
+    pm_deg: f64,
+) -> Vec<Design> {
+    let make = |rho: f64, (ratio, centre): (f64, f64)| {
+        let mut c = PiLead {
+            gain: 1.0,
+            integral_rad_s: rho * wc,
+            lead: (ratio > 1.0).then_some((centre * wc, ratio)),
+        };
+        let l = open_unit(&c, Complex64::new(0.0, wc));
+        c.gain = 1.0 / l.norm();
+        let pm = 180.0 + l.arg().to_degrees();
+        (c, if pm > 180.0 { pm - 360.0 } else { pm })
+    };
+    let mut out = Vec::new();
+    for lead in leads() {
+        let (lo_c, lo_pm) = make(1e-3, lead);
+        let (_, hi_pm) = make(3.0, lead);
+        if !(lo_pm >= pm_deg && hi_pm <= pm_deg) {
+            continue;
+        }
+        let (mut lo, mut hi) = (1e-3f64, 3.0f64);
+        let mut c = lo_c;
+        for _ in 0..50 {
+            let mid = (lo * hi).sqrt();
+            let (cm, pm) = make(mid, lead);
+            c = cm;
+            if pm > pm_deg {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        if let Ok(f) = figures(&c)
+            && f.stable
+            && (f.phase_margin_deg - pm_deg).abs() < 0.5
+            && (f.phase_margin_hz * TWO_PI / wc - 1.0).abs() < 1e-3
+        {
+            out.push(Design {
+                controller: c,
+                figures: f,
+            });
+        }
+    }
+    out
+}
+
+/// Designs a PI + lead to a printed target (Tables 7.1-7.2): the printed phase margin at the
+/// printed gain crossover, with the largest gain margin any lead gives there (the integral
+/// corner solved for the margin). Where the printed crossover cannot have that phase margin
+/// at all, the highest crossover in `band_hz` that can and keeps the printed gain margin (or,
+/// failing that, the largest gain margin), and the note says so.
+pub fn design_to_print(
+    open_unit: &impl Fn(&PiLead, Complex64) -> Complex64,
+    figures: &impl Fn(&PiLead) -> Result<LoopFigures, DelayError>,
+    target: &PrintedTarget,
+    band_hz: (f64, f64),
+) -> Result<TargetDesign, DelayError> {
+    let at = at_crossover(
+        open_unit,
+        figures,
+        TWO_PI * target.crossover_hz,
+        target.phase_margin_deg,
+    );
+    if let Some(d) = at.iter().max_by(|a, b| {
+        a.figures
+            .gain_margin_db
+            .total_cmp(&b.figures.gain_margin_db)
+    }) {
+        let gm_reached = d.figures.gain_margin_db >= target.gain_margin_db;
+        return Ok(TargetDesign {
+            design: *d,
+            crossover_reached: true,
+            gain_margin_reached: gm_reached,
+            note: format!(
+                "{:.1}° at the printed {:.1} Hz; gain margin {:.1} dB at {:.1} Hz (printed {:.1} dB{})",
+                d.figures.phase_margin_deg,
+                target.crossover_hz,
+                d.figures.gain_margin_db,
+                d.figures.gain_margin_hz,
+                target.gain_margin_db,
+                if gm_reached {
+                    ""
+                } else {
+                    ": the most any PI + lead gives at this crossover"
+                }
+            ),
+        });
+    }
+    let all = candidates(
+        open_unit,
+        figures,
+        target.phase_margin_deg,
+        &leads(),
+        band_hz,
+    );
+    let best = all
+        .iter()
+        .filter(|d| d.figures.gain_margin_db >= target.gain_margin_db)
+        .max_by(|a, b| {
+            a.figures
+                .phase_margin_hz
+                .total_cmp(&b.figures.phase_margin_hz)
+        });
+    let (d, gm_reached) = match best {
+        Some(d) => (d, true),
+        None => match all.iter().max_by(|a, b| {
+            a.figures
+                .gain_margin_db
+                .total_cmp(&b.figures.gain_margin_db)
+        }) {
+            Some(d) => (d, false),
+            None => {
+                return Err(DelayError::InvalidParameter(format!(
+                    "no stable PI/lead design between {} and {} Hz reaches {}° phase margin",
+                    band_hz.0, band_hz.1, target.phase_margin_deg
+                )));
+            }
+        },
+    };
+    Ok(TargetDesign {
+        design: *d,
+        crossover_reached: false,
+        gain_margin_reached: gm_reached,
+        note: format!(
+            "no PI + lead has {:.0}° at the printed {:.1} Hz; the highest crossover with it{} is {:.2} Hz, gain margin {:.1} dB (printed {:.1} dB)",
+            target.phase_margin_deg,
+            target.crossover_hz,
+            if gm_reached {
+                " and the printed gain margin"
+            } else {
+                ""
+            },
+            d.figures.phase_margin_hz,
+            d.figures.gain_margin_db,
+            target.gain_margin_db
+        ),
     })
 }
 
-/// Designs the pressure PI for `plant` with predictor `pred` (Table 7.1's conditions: Conv
-/// 35° and 13 dB, Prop 35° and 6.4 dB).
+/// Designs the pressure PI + lead for `plant` with predictor `pred` to a printed target of
+/// Table 7.1 (Conv: 35° at 6.9 Hz, 13 dB; Prop: 35° at 27 Hz, 6.4 dB).
 pub fn design_pressure(
     plant: &PressurePlant,
     pred: Option<&Predictor>,
-    pm_deg: f64,
-    gm_db: f64,
-) -> Result<Design, DelayError> {
+    target: &PrintedTarget,
+) -> Result<TargetDesign, DelayError> {
     plant.check()?;
     if let Some(p) = pred {
         p.check()?;
     }
     let open = |c: &PiLead, s: Complex64| {
         c.response(s)
-            * (pred.map_or(Complex64::new(0.0, 0.0), |p| p.response(plant, s)) + plant.response(s))
+            * (pred.map_or(Complex64::new(0.0, 0.0), |p| p.response(s)) + plant.response(s))
     };
-    design_pi_lead(
+    design_to_print(
         &open,
         &|c| pressure_figures(plant, c, pred),
-        pm_deg,
-        gm_db,
-        &[1.0],
+        target,
         (0.3, 100.0),
     )
 }
@@ -510,7 +769,7 @@ pub(crate) fn pressure_run(
     let n = (duration / ts).round() as usize;
     let mut ctrl = super::tustin_biquads(&c.tf()?, ts)?;
     let mut model = super::zoh_biquads(&plant.nominal_tf()?, ts)?;
-    let mut predictor = SmithBlock::new(plant, pred, ts)?;
+    let mut predictor = SmithBlock::new(pred, ts)?;
     let delay = nmp_rt::FractionalDelay::lagrange(plant.delay / ts, 3)
         .ok_or(DelayError::InvalidDelay(plant.delay))?;
     let mut line = Box::new(nmp_rt::DelayLine::<SMITH_LINE>::new());
@@ -547,12 +806,8 @@ pub(crate) struct SmithBlock {
 }
 
 impl SmithBlock {
-    pub(crate) fn new(
-        plant: &PressurePlant,
-        pred: &Predictor,
-        ts: f64,
-    ) -> Result<Self, DelayError> {
-        let mut sections = super::zoh_biquads(&plant.nominal_tf()?, ts)?
+    pub(crate) fn new(pred: &Predictor, ts: f64) -> Result<Self, DelayError> {
+        let mut sections = super::zoh_biquads(&Predictor::nominal_tf()?, ts)?
             .into_iter()
             .map(|b| b.coefficients())
             .collect::<Vec<_>>();
@@ -609,8 +864,13 @@ mod tests {
     #[test]
     fn modified_predictor_widens_the_pressure_loop_2_5_times_at_35_deg() {
         let plant = PressurePlant::default();
-        let conv = design_pressure(&plant, None, 35.0, 13.0).unwrap();
-        let prop = design_pressure(&plant, Some(&Predictor::modified(0.4)), 35.0, 6.4).unwrap();
+        let t = crate::delay::pneumatic::TABLE_7_1;
+        let conv = design_pressure(&plant, None, &t[0].target())
+            .unwrap()
+            .design;
+        let prop = design_pressure(&plant, Some(&Predictor::modified(0.4)), &t[1].target())
+            .unwrap()
+            .design;
         assert!((conv.figures.phase_margin_deg - 35.0).abs() <= 3.0);
         assert!((prop.figures.phase_margin_deg - 35.0).abs() <= 3.0);
         assert!(conv.figures.stable && prop.figures.stable);
@@ -626,19 +886,20 @@ mod tests {
     #[test]
     fn the_smith_offset_is_k_g_tau_d0_and_the_hpf_removes_it() {
         let plant = PressurePlant::default();
-        let smith = Predictor::smith(plant.delay);
-        let cs = design_pressure(&plant, Some(&smith), 35.0, 6.4).unwrap();
+        let smith = Predictor::smith(FIG_7_4_DELAY);
+        let t = crate::delay::pneumatic::TABLE_7_1[1].target();
+        let cs = design_pressure(&plant, Some(&smith), &t).unwrap().design;
         let d0 = 1e4;
         let o = disturbance_offset(&plant, &cs.controller, &smith, d0, 1e-3, 20.0).unwrap();
         assert!(
-            (o.offset - plant.delay * d0).abs() < 1e-3 * plant.delay * d0,
+            (o.offset - FIG_7_4_DELAY * d0).abs() < 1e-3 * FIG_7_4_DELAY * d0,
             "{o:?}"
         );
         assert!(o.last_second_spread < 1e-3 * o.offset.abs());
         let m = Predictor::modified(0.4);
-        let cm = design_pressure(&plant, Some(&m), 35.0, 6.4).unwrap();
+        let cm = design_pressure(&plant, Some(&m), &t).unwrap().design;
         let o = disturbance_offset(&plant, &cm.controller, &m, d0, 1e-3, 20.0).unwrap();
-        assert!(o.offset.abs() < 1e-6 * plant.delay * d0, "{o:?}");
+        assert!(o.offset.abs() < 1e-6 * FIG_7_4_DELAY * d0, "{o:?}");
     }
 
     #[test]
