@@ -565,6 +565,13 @@ fn wave_reports_modes_and_the_filter_error() {
     assert!(v["wcf_max_gain_error_db"].as_f64().unwrap() < 0.1);
     assert!(v["wcf_max_phase_error_deg"].as_f64().unwrap() < 1.0);
     assert!(assert_bad_input(&["wave", "--k1", "1.5"]).contains("k1"));
+    // Fig. 8.14(b) at the experiments' sensor position: each peak brought down by tens of dB
+    let v = json(&["wave", "--length", "2.2", "--position", "0.22", "--json"]);
+    let r = v["peak_removal_db"].as_array().unwrap();
+    assert_eq!(r.len(), 3);
+    for (x, want) in r.iter().zip([36.7, 41.4, 42.1]) {
+        assert!((x.as_f64().unwrap() - want).abs() < 0.2, "{r:?}");
+    }
     let v = json(&["wave", "--points", "50", "--json"]);
     let r = v["response"].as_array().unwrap();
     assert_eq!(r.len(), 50);

@@ -66,6 +66,7 @@ pub fn run(a: &WaveArgs) -> CliResult {
         })
         .map_err(|e| CliError::input(e.to_string()))?;
     let attenuation: Vec<f64> = lp.modes.iter().map(|md| md.attenuation_db).collect();
+    let removal = m.peak_removal(3);
     if a.json {
         let (step_response, error_spectrum) = if a.traces {
             let every = ((1e-3 / lp.options.ts).round() as usize).max(1);
@@ -96,6 +97,9 @@ pub fn run(a: &WaveArgs) -> CliResult {
             "wcf_target": "exp(-s x/c0)/s",
             "transport_delay_s": m.transport_delay(),
             "mode_attenuation_db": attenuation,
+            "peak_removal_db": removal.iter().map(|r| r.removal_db).collect::<Vec<_>>(),
+            "peak_removal": removal,
+            "dissertation": {"peak_removal_db": nmp::delay::wave::FIG_8_14_D_DB},
             "pressure_loop": {
                 "crossover_hz": lp.crossover_hz,
                 "pi_gain": lp.pi_gain,
@@ -135,8 +139,18 @@ pub fn run(a: &WaveArgs) -> CliResult {
         m.transport_delay() * 1e3
     );
     println!(
-        "pressure loop (Fig. 8.15, {} kHz, PI crossover {:.2} Hz, gain margin without the filter {:.1} dB): error spectrum at the modes",
+        "resonance peaks above 1/s before and after the filter (Fig. 8.14(b); the hardware's removal of Fig. 8.14(d) in brackets):"
+    );
+    for (r, d) in removal.iter().zip(nmp::delay::wave::FIG_8_14_D_DB) {
+        println!(
+            "  mode {} at {:7.2} Hz: {:6.1} dB -> {:6.2} dB, removal {:5.1} dB [{:.0} dB]",
+            r.mode, r.hz, r.plant_db, r.shaped_db, r.removal_db, d
+        );
+    }
+    println!(
+        "pressure loop (Fig. 8.15, {} kHz, PI + lead (ratio {}) crossover {:.2} Hz, gain margin without the filter {:.1} dB): error spectrum at the modes (a simulation in which the filter inverts the model it was built from)",
         1e-3 / lp.options.ts,
+        lp.options.lead_ratio,
         lp.crossover_hz,
         lp.without_wcf_gain_margin_db
     );

@@ -197,6 +197,60 @@ impl WaveModel {
         (1.0 - p.k1 * self.e(s, 2.0 * l)) / (1.0 + p.k2 * self.e(s, 2.0 * (l - x))) / (s + a) * gain
     }
 
+    /// The undamped wave cancellation filter (8.33) for a sensor at the valve (`x = 0`):
+    /// `C_wcf(s, 0) = c0 (1 - e^{-2Ls/c0}) / (L s (1 + e^{-2Ls/c0}))`, the inverse of the
+    /// resonant part of the undamped model (8.23), `(L/c0)(1 + e^{-2Ls/c0})/(1 - e^{-2Ls/c0})
+    /// = (L/c0) coth(Ls/c0)`, times `1/s`. It does not depend on `k1`, `k2` or the sensor
+    /// position of the model it is called on. Its poles lie on the imaginary axis (at the
+    /// anti-resonances `(2m+1) c0/(4L)`): it is the limit `k1 = k2 → 1` of (8.34), marginally
+    /// stable, which is why the damped filter (8.34) is the one used.
+    ///
+    /// The expansion of (8.31) is printed as `(L/c0) coth(Ls/c0) ≃ 1/s - L/c0`; the series of
+    /// `coth` gives `(L/c0) coth(Ls/c0) = 1/s + L² s/(3 c0²) - …`, so the printed constant
+    /// term `-L/c0` is wrong (there is none), while the conclusion `≃ 1/s` at low frequency
+    /// holds ([`WaveModel::undamped`] at `x = 0` is tested against the series).
+    pub fn undamped_wcf(&self, s: Complex64) -> Complex64 {
+        let (l, c0) = (self.params.length, self.params.c0);
+        let e = self.e(s, 2.0 * l);
+        (1.0 - e) / (1.0 + e) / s * (c0 / l)
+    }
+
+    /// How far the filter brings each of the first `count` resonance peaks of the wave model
+    /// down to the integrator `1/s` (the shaped model of Fig. 8.14(b)): at the peak of
+    /// `|G_wv(jω)| ω` within ±10 % of each mode, its height above `1/s` before and after the
+    /// filter, in dB. The hardware's figure of Fig. 8.14(d) is this removal measured on the
+    /// real chamber: 19, 23 and 16 dB.
+    pub fn peak_removal(&self, count: usize) -> Vec<PeakRemoval> {
+        self.modes(count)
+            .iter()
+            .enumerate()
+            .map(|(i, m)| {
+                let above = |h: Complex64, w: f64| 20.0 * (h.norm() * w).log10();
+                let (w, raw) = (0..=400)
+                    .map(|j| {
+                        let w = 2.0
+                            * std::f64::consts::PI
+                            * m.damped_hz
+                            * (0.9 + 0.2 * j as f64 / 400.0);
+                        (w, above(self.g_wv(Complex64::new(0.0, w)), w))
+                    })
+                    .fold(
+                        (0.0, f64::NEG_INFINITY),
+                        |a, b| if b.1 > a.1 { b } else { a },
+                    );
+                let s = Complex64::new(0.0, w);
+                let shaped = above(self.wcf(s) * self.g_wv(s), w);
+                PeakRemoval {
+                    mode: i + 1,
+                    hz: w / (2.0 * std::f64::consts::PI),
+                    plant_db: raw,
+                    shaped_db: shaped,
+                    removal_db: raw - shaped,
+                }
+            })
+            .collect()
+    }
+
     /// The transport delay from the valve to the sensor, `x/c0` \[s\]: what the filter leaves.
     pub fn transport_delay(&self) -> f64 {
         self.position / self.params.c0
@@ -298,10 +352,29 @@ pub struct LoopOptions {
     /// PI crossover \[Hz\]; `None`: the highest at which the loop without the filter keeps
     /// 6 dB of gain margin at every phase crossover.
     pub crossover_hz: Option<f64>,
+    /// Ratio of the phase lead centred at the crossover (Fig. 8.15: "PI and phase-lead"); 1:
+    /// none.
+    pub lead_ratio: f64,
+}
+
+/// The lead ratio of the Fig. 8.15 controller: 3, 30° of phase at the crossover.
+pub const DEFAULT_LEAD_RATIO: f64 = 3.0;
+
+/// The Fig. 8.15 controller `C(s) = ω_c (s + ω_c/4)/s · (1 + s√r/ω_c)/(√r (1 + s/(√r ω_c)))`:
+/// a PI whose gain puts the crossover of the nominal loop `C/s` near `ω_c`, and a lead of ratio
+/// `r` centred there with unit gain at its centre.
+pub fn pi_lead(wc: f64, r: f64, s: Complex64) -> Complex64 {
+    let pi = (s + wc / 4.0) / s * wc;
+    if r > 1.0 {
+        pi * (1.0 + s * r.sqrt() / wc) / ((1.0 + s / (r.sqrt() * wc)) * r.sqrt())
+    } else {
+        pi
+    }
 }
 
 impl Default for LoopOptions {
-    /// 10 kHz, 2 s, a 10 kPa step with `α = 2π · 50 rad/s`, automatic crossover.
+    /// 10 kHz, 2 s, a 10 kPa step with `α = 2π · 50 rad/s`, automatic crossover, a lead of
+    /// ratio 3.
     fn default() -> Self {
         Self {
             ts: 1e-4,
@@ -309,6 +382,7 @@ impl Default for LoopOptions {
             step_pa: 1e4,
             alpha: 2.0 * std::f64::consts::PI * 50.0,
             crossover_hz: None,
+            lead_ratio: DEFAULT_LEAD_RATIO,
         }
     }
 }
@@ -379,15 +453,21 @@ impl WaveModel {
         }
     }
 
-    /// The loop `k (s + ω_c/4)/s · [C_wcf] · G_wv G_lpf e^{-τ_in s}` with crossover `ω_c`
-    /// (rad/s): `None` if the closed loop is unstable (Nyquist criterion on the exact delays),
-    /// else the smallest gain margin over all its phase crossovers \[dB\].
-    pub fn pi_loop_margin(&self, wc: f64, with_wcf: bool) -> Result<Option<f64>, DelayError> {
+    /// The loop `C(s) · [C_wcf] · G_wv G_lpf e^{-τ_in s}` with the PI + lead [`pi_lead`] of
+    /// crossover `ω_c` (rad/s) and lead ratio `lead_ratio`: `None` if the closed loop is
+    /// unstable (Nyquist criterion on the exact delays), else the smallest gain margin over all
+    /// its phase crossovers \[dB\].
+    pub fn pi_loop_margin(
+        &self,
+        wc: f64,
+        lead_ratio: f64,
+        with_wcf: bool,
+    ) -> Result<Option<f64>, DelayError> {
         let two_pi = 2.0 * std::f64::consts::PI;
         let (w_lo, w_hi) = (two_pi * 1e-3, two_pi * 5000.0);
         let l = |w: f64| {
             let s = Complex64::new(0.0, w);
-            let pi = (s + wc / 4.0) / s * wc;
+            let pi = pi_lead(wc, lead_ratio, s);
             if with_wcf {
                 pi * self.wcf(s) * self.plant(s)
             } else {
@@ -410,12 +490,13 @@ impl WaveModel {
     /// filter (Fig. 8.17: without it, the resonance peaks cap the bandwidth).
     pub fn max_pi_crossover_hz(
         &self,
+        lead_ratio: f64,
         with_wcf: bool,
         gm_db: f64,
     ) -> Result<Option<f64>, DelayError> {
         let mut best = None;
         for f in crate::lti::logspace(0.1, 100.0, 90) {
-            match self.pi_loop_margin(2.0 * std::f64::consts::PI * f, with_wcf)? {
+            match self.pi_loop_margin(2.0 * std::f64::consts::PI * f, lead_ratio, with_wcf)? {
                 Some(g) if g >= gm_db => best = Some(f),
                 _ => break,
             }
@@ -423,7 +504,7 @@ impl WaveModel {
         Ok(best)
     }
 
-    /// The pressure loop of Fig. 8.15 in discrete time: PI feedback `k (s + ω_c/4)/s` (Tustin),
+    /// The pressure loop of Fig. 8.15 in discrete time: PI + lead feedback [`pi_lead`] (Tustin),
     /// the nominal feedforward `s · r` (the nominal model is `1/s`), optionally the wave
     /// cancellation filter (8.34), the valve (8.29) (ZOH sections and an input delay line) and
     /// the wave model (8.25), both of the latter as `nmp-rt` blocks with fractional delay
@@ -456,6 +537,12 @@ impl WaveModel {
                 opts.step_pa
             ));
         }
+        if !(opts.lead_ratio.is_finite() && (1.0..=100.0).contains(&opts.lead_ratio)) {
+            return bad(format!(
+                "lead ratio must lie in [1, 100], got {}",
+                opts.lead_ratio
+            ));
+        }
         if !(opts.alpha.is_finite() && opts.alpha > 0.0) {
             return bad(format!(
                 "reference pole α must be positive, got {} rad/s",
@@ -465,10 +552,10 @@ impl WaveModel {
         let two_pi = 2.0 * std::f64::consts::PI;
         let worst_gm = |wc: f64| -> Result<Option<f64>, DelayError> {
             // the filtered loop must be stable too; the margin is the unfiltered loop's
-            if self.pi_loop_margin(wc, true)?.is_none() {
+            if self.pi_loop_margin(wc, opts.lead_ratio, true)?.is_none() {
                 return Ok(None);
             }
-            self.pi_loop_margin(wc, false)
+            self.pi_loop_margin(wc, opts.lead_ratio, false)
         };
         let (wc, gm) = match opts.crossover_hz {
             Some(f) => {
@@ -502,7 +589,17 @@ impl WaveModel {
             }
         };
         let ts = opts.ts;
-        let pi_tf = crate::lti::Tf::from_descending(&[wc, wc * wc / 4.0], &[1.0, 0.0])?;
+        let r = opts.lead_ratio;
+        let pi_tf = if r > 1.0 {
+            // ω_c (s + ω_c/4)/s · (√r/ω_c s + 1)/(√r (s/(√r ω_c) + 1))
+            let p = crate::poly::Poly::from_descending;
+            crate::lti::Tf::new(
+                &p(&[wc, wc * wc / 4.0]) * &p(&[r.sqrt() / wc, 1.0]),
+                &p(&[1.0, 0.0]) * &p(&[r.sqrt() / (r.sqrt() * wc), r.sqrt()]),
+            )?
+        } else {
+            crate::lti::Tf::from_descending(&[wc, wc * wc / 4.0], &[1.0, 0.0])?
+        };
         let pi_sections = super::tustin_biquads(&pi_tf, ts)?;
         let valve_sections = super::zoh_biquads(
             &super::valve_lowpass(self.params.valve_zeta, self.params.valve_hz)?,
@@ -587,8 +684,8 @@ impl WaveModel {
             crossover_hz: wc / two_pi,
             pi_gain: wc,
             without_wcf_gain_margin_db: gm,
-            max_crossover_without_wcf_hz: self.max_pi_crossover_hz(false, 6.0)?,
-            max_crossover_with_wcf_hz: self.max_pi_crossover_hz(true, 6.0)?,
+            max_crossover_without_wcf_hz: self.max_pi_crossover_hz(opts.lead_ratio, false, 6.0)?,
+            max_crossover_with_wcf_hz: self.max_pi_crossover_hz(opts.lead_ratio, true, 6.0)?,
             modes,
             t,
             reference,
@@ -627,6 +724,24 @@ fn check_band(f_lo: f64, f_hi: f64, points: usize) -> Result<(), DelayError> {
     }
     Ok(())
 }
+
+/// One resonance peak of the wave model before and after the filter ([`WaveModel::peak_removal`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PeakRemoval {
+    /// Mode number.
+    pub mode: usize,
+    /// Frequency of the peak \[Hz\].
+    pub hz: f64,
+    /// Height of the peak of `|G_wv|` above `1/s` \[dB\].
+    pub plant_db: f64,
+    /// Height of `|C_wcf G_wv|` above `1/s` at the same frequency \[dB\].
+    pub shaped_db: f64,
+    /// `plant - shaped` \[dB\]: how far the filter brings the peak down.
+    pub removal_db: f64,
+}
+
+/// The hardware's peak removal of Fig. 8.14(d): modes 1-3 \[dB\].
+pub const FIG_8_14_D_DB: [f64; 3] = [19.0, 23.0, 16.0];
 
 /// One frequency of [`WaveModel::response`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
@@ -810,20 +925,75 @@ mod tests {
     fn the_filter_lifts_the_crossover_cap_of_in_band_modes() {
         // where the modes lie inside the valve's band (L = 2.2 m, sensor up to mid-chamber)
         // the resonance peaks cap the unfiltered loop below 4 Hz; the filter lifts the cap to
-        // what the delays allow (measured 0.64 -> 19.6 Hz at x = 0)
+        // what the delays allow (measured with the PI + lead of ratio 3: 0.37 -> 16.8 Hz at
+        // x = 0, 0.40 -> 14.4 Hz at 0.1 L, 1.77 -> 10.5 Hz at L/2)
         for x in [0.0, 0.22, 1.1] {
             let m = model(2.2, x);
-            let without = m.max_pi_crossover_hz(false, 6.0).unwrap().unwrap();
-            let with = m.max_pi_crossover_hz(true, 6.0).unwrap().unwrap();
+            let without = m
+                .max_pi_crossover_hz(DEFAULT_LEAD_RATIO, false, 6.0)
+                .unwrap()
+                .unwrap();
+            let with = m
+                .max_pi_crossover_hz(DEFAULT_LEAD_RATIO, true, 6.0)
+                .unwrap()
+                .unwrap();
             assert!(with > 4.0 * without, "x {x}: {without} -> {with} Hz");
         }
-        // where the first mode lies beyond the valve (L = 1.2 m, x = 0) the raw model has less
-        // gain than 1/s below its first anti-resonance, and the unfiltered loop reaches further
-        // (measured 24.7 against 19.6 Hz): the filter is not a free gain there
+        // where the first mode lies beyond the valve (L = 1.2 m, x = 0) the unfiltered loop
+        // is capped by the delays rather than by the peaks, and the filter lifts it less
+        // (measured with the PI + lead: 12.3 -> 16.8 Hz; without the lead the unfiltered loop
+        // reached further, 24.7 against 19.6 Hz)
         let m = model(1.2, 0.0);
-        let without = m.max_pi_crossover_hz(false, 6.0).unwrap().unwrap();
-        let with = m.max_pi_crossover_hz(true, 6.0).unwrap().unwrap();
-        assert!(without > with, "{without} vs {with}");
+        let without = m
+            .max_pi_crossover_hz(DEFAULT_LEAD_RATIO, false, 6.0)
+            .unwrap()
+            .unwrap();
+        let with = m
+            .max_pi_crossover_hz(DEFAULT_LEAD_RATIO, true, 6.0)
+            .unwrap()
+            .unwrap();
+        assert!(
+            with > without && with < 2.0 * without,
+            "{without} vs {with}"
+        );
+        let no_lead = |w| m.max_pi_crossover_hz(1.0, w, 6.0).unwrap().unwrap();
+        assert!(no_lead(false) > no_lead(true));
+    }
+
+    #[test]
+    fn the_undamped_filter_8_33_inverts_8_23_and_8_31_has_no_constant_term() {
+        let m = WaveModel::new(WaveParams::default(), 0.0).unwrap();
+        let (l, c0) = (m.params.length, m.params.c0);
+        for f in [0.7, 13.0, 55.0, 101.0, 333.0] {
+            let s = Complex64::new(0.0, 2.0 * std::f64::consts::PI * f);
+            let shaped = m.undamped_wcf(s) * m.undamped(s) * s;
+            assert!((shaped - 1.0).norm() < 1e-9, "{f} Hz: {shaped}");
+        }
+        // (L/c0) coth(Ls/c0) - 1/s → L² s/(3 c0²) at low frequency: no constant -L/c0
+        let s = Complex64::new(0.0, 2.0 * std::f64::consts::PI * 0.05);
+        let rest = m.undamped(s) - 1.0 / s;
+        let series = s * (l * l / (3.0 * c0 * c0));
+        assert!(
+            (rest - series).norm() < 1e-3 * series.norm(),
+            "{rest} vs {series}"
+        );
+        assert!(rest.norm() < 1e-3 * l / c0);
+    }
+
+    #[test]
+    fn peak_removal_at_a_tenth_of_the_length() {
+        // L = 2.2 m, x = 0.22 m: the peaks stand 37, 41 and 42 dB above 1/s (an independent
+        // evaluation of (8.25) at k c0/(2L)), and the filter brings them to 1/s
+        let m = WaveModel::new(WaveParams::default(), 0.22).unwrap();
+        let r = m.peak_removal(3);
+        for (p, want) in r.iter().zip([37.0, 41.0, 42.0]) {
+            assert!((p.removal_db - want).abs() < 1.5, "{p:?}");
+            assert!(p.shaped_db.abs() < 1e-6, "{p:?}");
+            assert!(
+                (p.hz / (p.mode as f64 * 343.4 / 4.4) - 1.0).abs() < 0.02,
+                "{p:?}"
+            );
+        }
     }
 
     #[test]
