@@ -572,8 +572,10 @@ fn chapter6(rep: &mut Report) -> CliResult<Section> {
 
 fn chapter7(rep: &mut Report) -> CliResult<Section> {
     use nmp::delay::pneumatic::{
-        ScanSpec, StageParams, TABLE_7_1, TABLE_7_2, TABLE_7_3, configurations, scan,
+        ScanSpec, StageParams, TABLE_7_1, TABLE_7_2, TABLE_7_3, configurations, scan, valve_step,
     };
+    use nmp::delay::smith::{FIG_7_4_DELAY, Predictor};
+    use num_complex::Complex64;
     let mut sec = Section {
         id: "ch7",
         title: "Chapter 7: pneumatic scan stage and the modified Smith predictor",
@@ -584,7 +586,56 @@ fn chapter7(rep: &mut Report) -> CliResult<Section> {
     let spec = ScanSpec::default();
     let hw = "dissertation: measured on the hardware";
     let mut rows = vec![];
+    // Fig. 7.4: valve command to chamber pressure
+    let step = valve_step(&p, 0.2, 0.06).map_err(err)?;
+    rows.push(row(
+        "Fig. 7.4",
+        "delay from valve command to pressure (asymptotic ramp)",
+        Some(FIG_7_4_DELAY),
+        Some(step.apparent_delay_s),
+        "s",
+        "ours: the valve low-pass of (8.29) behind a 6.21 ms pure delay, stepped in continuous time",
+    ));
+    rep.figure(
+        &mut sec,
+        "fig7_4_valve_step.svg",
+        "Fig. 7.4: chamber 1's pressure after the supply valve command steps to 20 % at t = 0 (stage held at the centre); the asymptote of the ramp crosses the start at the apparent delay (10.00 ms).",
+        lines_svg(
+            "Valve step response",
+            "time [ms]",
+            "P - P_set [kPa]",
+            &[
+                Series::new(
+                    "pressure",
+                    step.t.iter().map(|t| t * 1e3).collect(),
+                    step.p.iter().map(|v| (v - p.set_pressure) * 1e-3).collect(),
+                ),
+                Series::new(
+                    "asymptotic ramp",
+                    vec![step.apparent_delay_s * 1e3, 60.0],
+                    vec![0.0, step.ramp_pa_per_s * (0.06 - step.apparent_delay_s) * 1e-3],
+                ),
+            ],
+            (Scale::Linear, Scale::Linear),
+        ),
+    )?;
     for (c, d) in cfgs.iter().zip(&TABLE_7_1) {
+        rows.push(row(
+            "7.1",
+            &format!("{}: gain crossover of the phase margin", c.name),
+            Some(d.phase_margin_hz),
+            Some(c.pressure_loop.phase_margin_hz),
+            "Hz",
+            "the design target",
+        ));
+        rows.push(row(
+            "7.1",
+            &format!("{}: phase crossover of the gain margin", c.name),
+            Some(d.gain_margin_hz),
+            Some(c.pressure_loop.gain_margin_hz),
+            "Hz",
+            "with 10 ms from command to pressure the phase crosses -180° lower than on the hardware",
+        ));
         rows.push(row(
             "7.1",
             &format!("{}: pressure loop -90° bandwidth", c.name),
@@ -607,10 +658,24 @@ fn chapter7(rep: &mut Report) -> CliResult<Section> {
             Some(d.gain_margin_db),
             Some(c.pressure_loop.gain_margin_db),
             "dB",
-            "the design target",
+            "the printed margin is the target; ours is the most any PI + lead gives at the printed crossover",
         ));
     }
     for (c, d) in cfgs.iter().zip(&TABLE_7_2) {
+        rows.push(row(
+            "7.2",
+            &format!("{}: position gain crossover", c.name),
+            Some(d.phase_margin_hz),
+            Some(c.position_loop.phase_margin_hz),
+            "Hz",
+            if c.name == "conv" {
+                "out of reach at 22° behind our 8 Hz pressure loop: the highest crossover with the printed gain margin"
+            } else if c.name == "prop" {
+                "Conv's controller on the faster pressure loop"
+            } else {
+                "the design target"
+            },
+        ));
         let (pm, gm, bw) = (d.phase_margin_deg, d.gain_margin_db, d.bandwidth_hz);
         rows.push(row(
             "7.2",
@@ -688,7 +753,65 @@ fn chapter7(rep: &mut Report) -> CliResult<Section> {
             e.iter().step_by(4).copied().collect(),
         ));
     }
-    sec.blocks.push(Block::Table("Tables 7.1-7.3".into(), rows));
+    sec.blocks
+        .push(Block::Table("Fig. 7.4 and Tables 7.1-7.3".into(), rows));
+    let notes: Vec<String> = cfgs
+        .iter()
+        .flat_map(|c| c.notes.iter().map(move |n| format!("{}, {n}", c.name)))
+        .collect();
+    sec.blocks.push(Block::Text(format!(
+        "How the designs met the printed targets (the printed phase margin at the printed crossover, the largest gain margin there): {}.",
+        notes.join("; ")
+    )));
+    // Fig. 7.7: Nyquist diagram of the pressure loop with the PI of 14 Hz nominal bandwidth,
+    // without and with the modified Smith predictor (K = 0.4)
+    let wc = 2.0 * std::f64::consts::PI * 14.0;
+    let pred = Predictor::modified(0.4);
+    let mut nyq = Vec::new();
+    for (name, with) in [
+        ("without predictor", false),
+        ("modified Smith predictor, K = 0.4", true),
+    ] {
+        let (mut re, mut im) = (Vec::new(), Vec::new());
+        for f in nmp::lti::logspace(2.0, 300.0, 1500) {
+            let s = Complex64::new(0.0, 2.0 * std::f64::consts::PI * f);
+            let c = nmp::delay::wave::pi_lead(wc, 1.0, s);
+            let g = p.valve.response(s)
+                + if with {
+                    pred.response(s)
+                } else {
+                    Complex64::new(0.0, 0.0)
+                };
+            let l = c * g;
+            // the neighbourhood of -1 (the low-frequency branch runs off to -∞)
+            if l.norm() <= 3.0 {
+                re.push(l.re);
+                im.push(l.im);
+            }
+        }
+        nyq.push(Series::new(name, re, im));
+    }
+    let circle: Vec<f64> = (0..=200)
+        .map(|k| 2.0 * std::f64::consts::PI * k as f64 / 200.0)
+        .collect();
+    nyq.push(Series::new(
+        "unit circle",
+        circle.iter().map(|a| a.cos()).collect(),
+        circle.iter().map(|a| a.sin()).collect(),
+    ));
+    nyq.push(Series::new("-1", vec![-1.05, -0.95], vec![0.0, 0.0]));
+    rep.figure(
+        &mut sec,
+        "fig7_7_nyquist.svg",
+        "Fig. 7.7: Nyquist diagram of the pressure loop (where |L| ≤ 3, up to 300 Hz) with a PI of 14 Hz nominal bandwidth, ω_c (s + ω_c/4)/s, on our plant (10 ms from command to pressure), without and with the modified Smith predictor (K = 0.4, ε = 2π rad/s, τ_n = 10 ms); the predictor pulls the curve away from -1.",
+        lines_svg(
+            "Pressure loop, PI at 14 Hz",
+            "Re L",
+            "Im L",
+            &nyq,
+            (Scale::Linear, Scale::Linear),
+        ),
+    )?;
     rep.figure(
         &mut sec,
         "fig7_12_scan_error.svg",
@@ -800,7 +923,9 @@ fn chapter8(rep: &mut Report) -> CliResult<Section> {
     }
     rep.figure(&mut sec, "fig8_12_damping.svg", "Figs. 8.12-8.13: k1 sets the depth of the resonances, k2 that of the anti-resonances (L = 2.2 m, x = 0.25 L).",
         lines_svg("G_wv against k1 and k2", "frequency [Hz]", "gain [dB]", &by_k, (Scale::Log, Scale::Linear)))?;
-    let m = WaveModel::new(WaveParams::default(), 0.0).map_err(err)?;
+    // the experiments' sensor position (Figs. 8.8, 8.17): x = 0.1 L
+    let x_exp = 0.1 * WaveParams::default().length;
+    let m = WaveModel::new(WaveParams::default(), x_exp).map_err(err)?;
     let lp = m.pressure_loop(&LoopOptions::default()).map_err(err)?;
     for (what, v) in [
         ("without", lp.max_crossover_without_wcf_hz),
@@ -812,19 +937,27 @@ fn chapter8(rep: &mut Report) -> CliResult<Section> {
             None,
             v,
             "Hz",
-            "the dissertation shows the closed loop only as a figure; L = 2.2 m, x = 0",
+            "the dissertation shows the closed loop only as a figure; PI + lead, L = 2.2 m, x = 0.1 L",
         ));
     }
-    for (md, hw) in lp.modes.iter().zip([19.0, 23.0, 16.0]) {
-        rows.push(row("Fig. 8.14(d)", &format!("mode {} attenuation by the WCF", md.mode), Some(hw), Some(md.attenuation_db), "dB",
-            "dissertation: hardware; ours: simulation, where the filter inverts the model it was built from"));
+    for (pr, hw) in m
+        .peak_removal(3)
+        .iter()
+        .zip(nmp::delay::wave::FIG_8_14_D_DB)
+    {
+        rows.push(row("Fig. 8.14(d)", &format!("mode {} peak brought down to 1/s by the WCF", pr.mode), Some(hw), Some(pr.removal_db), "dB",
+            "dissertation: measured shaping on the hardware; ours: Fig. 8.14(b), the filter on the model (8.25) it was built from, x = 0.1 L"));
+    }
+    for md in &lp.modes {
+        rows.push(row("8.5", &format!("mode {}: error-spectrum attenuation in the simulated loop", md.mode), None, Some(md.attenuation_db), "dB",
+            "a simulation in which the filter inverts the model it was built from: no hardware counterpart"));
     }
     sec.blocks
         .push(Block::Table("Modes and mode attenuation".into(), rows));
     let every = 10;
     let t: Vec<f64> = lp.t.iter().step_by(every).copied().collect();
     let pick = |v: &[f64]| -> Vec<f64> { v.iter().step_by(every).map(|p| p * 1e-3).collect() };
-    rep.figure(&mut sec, "fig8_16_step.svg", "Fig. 8.16: pressure step responses with and without the wave cancellation filter (L = 2.2 m, x = 0).",
+    rep.figure(&mut sec, "fig8_16_step.svg", "Fig. 8.16: pressure step responses with and without the wave cancellation filter (PI + lead, L = 2.2 m, x = 0.1 L).",
         lines_svg("Pressure step response", "time [s]", "pressure [kPa]", &[
             Series::new("reference", t.clone(), pick(&lp.reference)),
             Series::new("without WCF", t.clone(), pick(&lp.without_wcf)),
