@@ -34,6 +34,11 @@
 //! The poles of (8.25) solve `k1 e^{-2Ls/c0} = 1`: `s_k = (c0/(2L)) (ln k1 + j 2πk)`, so the
 //! damped modes keep the undamped frequencies `k c0/(2L)` and have the damping ratio
 //! `-ln k1 / sqrt(ln² k1 + 4π²k²)` ([`WaveModel::modes`]).
+//!
+//! What the filter does to the plant, the figure of Fig. 8.14, is
+//! [`WaveModel::peak_removal`]: how far each resonance peak of (8.25) is brought down to `1/s`.
+//! The undamped filter (8.33) is [`WaveModel::undamped_wcf`]. The pressure loop of Fig. 8.15
+//! ([`WaveModel::pressure_loop`]) runs the PI and phase-lead of the text ([`pi_lead`]).
 
 use super::DelayError;
 use num_complex::Complex64;
@@ -420,7 +425,7 @@ pub struct PressureLoop {
     pub options: LoopOptions,
     /// PI crossover used \[Hz\].
     pub crossover_hz: f64,
-    /// The PI `k (s + ω_c/4)/s`: gain `k` \[1/s\].
+    /// The gain `k = ω_c` of the PI `k (s + ω_c/4)/s` (before the lead) \[1/s\].
     pub pi_gain: f64,
     /// Smallest gain margin over all phase crossovers of the loop without the filter \[dB\].
     pub without_wcf_gain_margin_db: f64,
