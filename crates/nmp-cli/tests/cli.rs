@@ -700,6 +700,42 @@ fn tables_and_constrained_methods() {
             "infeasible",
         ),
         (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "pptc",
+                "--preactuation",
+                "1e9",
+            ],
+            "beyond the budget",
+        ),
+        (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "pptc",
+                "--until",
+                "1e6",
+            ],
+            "20.0 GB",
+        ),
+        (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "pptc",
+                "--traj",
+                "step:height=1e300",
+            ],
+            "overflows",
+        ),
+        (
             // PPTC's own input after t = 0 breaks the bound: refused at once, naming its peak
             vec![
                 "simulate",
@@ -983,4 +1019,18 @@ fn compare_writes_a_report_page() {
             .all(|r| r["dissertation"].as_f64().is_some() && r["ours"].as_f64().is_some())
     );
     assert!(out.join("compare_inputs.svg").exists());
+}
+
+#[test]
+fn help_texts_list_every_method_of_the_registry() {
+    for cmd in ["simulate", "design", "compare"] {
+        let out = std::process::Command::new(env!("CARGO_BIN_EXE_nmp"))
+            .args([cmd, "--help"])
+            .output()
+            .unwrap();
+        let help = String::from_utf8_lossy(&out.stdout);
+        for m in nmp::ff::Method::ALL {
+            assert!(help.contains(m.name()), "{cmd} --help lacks {}", m.name());
+        }
+    }
 }

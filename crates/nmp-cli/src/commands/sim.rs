@@ -38,8 +38,25 @@ pub struct CommonArgs {
     /// postactuation's settling time).
     #[arg(long, allow_hyphen_values = true)]
     pub until: Option<f64>,
+    /// The most samples and intersample points a run may store (tables and traces); larger
+    /// runs are refused before they allocate.
+    #[arg(long, default_value_t = nmp::ff::DEFAULT_SAMPLE_BUDGET as f64)]
+    pub max_samples: f64,
     #[command(flatten)]
     pub limits: LimitArgs,
+}
+
+impl CommonArgs {
+    /// The sample budget as a count.
+    pub fn budget(&self) -> CliResult<usize> {
+        if !(self.max_samples.is_finite() && self.max_samples >= 1.0 && self.max_samples <= 1e15) {
+            return Err(CliError::input(format!(
+                "--max-samples must lie in [1, 1e15], got {}",
+                self.max_samples
+            )));
+        }
+        Ok(self.max_samples as usize)
+    }
 }
 
 /// Bounds and objective of the constrained methods (mintime, optmrff).
@@ -85,13 +102,17 @@ impl LimitArgs {
     }
 }
 
+/// `what: m1, m2, …` with every method of the registry ([`Method::ALL`]), for help texts.
+pub fn method_help(what: &str) -> String {
+    format!("{what}: {}", Method::ALL.map(|m| m.name()).join(", "))
+}
+
 /// Arguments of `nmp simulate`.
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
     #[command(flatten)]
     pub common: CommonArgs,
-    /// Method: fb-only, npzi, zpetc, zmetc, cpmi, cpmi-shifted, ptc, pptc.
-    #[arg(long)]
+    #[arg(long, help = method_help("Method"))]
     pub method: String,
     /// Phase margin the PID feedback is designed for \[deg\].
     #[arg(long, default_value_t = DEFAULT_PHASE_MARGIN_DEG, allow_hyphen_values = true)]
@@ -121,8 +142,7 @@ pub struct SimulateArgs {
 pub struct DesignArgs {
     #[command(flatten)]
     pub common: CommonArgs,
-    /// Method: npzi, zpetc, zmetc, cpmi, cpmi-shifted, ptc, pptc.
-    #[arg(long)]
+    #[arg(long, help = method_help("Method"))]
     pub method: String,
     /// Output CSV (t, u, y_nominal); standard output if absent.
     #[arg(long)]
@@ -141,8 +161,7 @@ pub struct CompareArgs {
     /// Sampling period \[s\].
     #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
     pub ts: f64,
-    /// Comma-separated methods (default: all that apply to the plant).
-    #[arg(long)]
+    #[arg(long, help = method_help("Comma-separated methods (default: all that apply to the plant)"))]
     pub methods: Option<String>,
     /// Phase margin of the PID feedback \[deg\].
     #[arg(long, default_value_t = DEFAULT_PHASE_MARGIN_DEG, allow_hyphen_values = true)]
@@ -318,6 +337,7 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
     let method = Method::parse(&a.method).map_err(ff_err)?;
     let truth = a.true_plant.as_deref().map(load_plant).transpose()?;
     let mut p = problem(&plant, &r, c.ts, c.preactuation, c.until)?;
+    p.sample_budget = c.budget()?;
     c.limits.apply(&mut p)?;
     let ff = design(method, &p).map_err(ff_err)?;
     let fb = if a.no_feedback {
@@ -413,6 +433,7 @@ pub fn run_design(a: &DesignArgs) -> CliResult {
     let r = load_traj(&traj)?;
     let method = Method::parse(&a.method).map_err(ff_err)?;
     let mut p = problem(&plant, &r, c.ts, c.preactuation, c.until)?;
+    p.sample_budget = c.budget()?;
     c.limits.apply(&mut p)?;
     let ff = design(method, &p).map_err(ff_err)?;
     let bytes = csv_bytes(

@@ -20,8 +20,7 @@ pub struct SweepArgs {
     /// Plant spec.
     #[arg(long, default_value = "stage-case8")]
     pub plant: String,
-    /// Comma-separated methods.
-    #[arg(long, default_value = "pptc-truncated,cpmi-truncated,tsa,fpptc")]
+    #[arg(help = super::sim::method_help("Comma-separated methods"), long, default_value = "pptc-truncated,cpmi-truncated,tsa,fpptc")]
     pub methods: String,
     /// Preactuation times FROM:TO:COUNT \[s\] (with --in-tau, in units of τ).
     #[arg(long, default_value = "0.5:8:16")]

@@ -86,9 +86,35 @@ pub enum FfError {
     /// No trajectory meets the constraints.
     #[error("infeasible: {0}")]
     Infeasible(String),
+    /// A table or trace larger than the budget.
+    #[error(
+        "{what} would store {points:.3e} points ({}), beyond the budget of {budget:.2e}: shorten the window (--until, --preactuation) or raise the budget (--max-samples)",
+        bytes(*points)
+    )]
+    TooLarge {
+        /// What would be stored.
+        what: String,
+        /// How many points.
+        points: f64,
+        /// The budget.
+        budget: usize,
+    },
     /// Should not happen.
     #[error("internal: {0}")]
     Internal(String),
+}
+
+fn bytes(points: f64) -> String {
+    let b = points * 8.0;
+    if !b.is_finite() {
+        "more memory than exists".into()
+    } else if b >= 1e12 {
+        format!("{:.1} TB", b / 1e12)
+    } else if b >= 1e9 {
+        format!("{:.1} GB", b / 1e9)
+    } else {
+        format!("{:.0} MB", b / 1e6)
+    }
 }
 
 impl From<crate::poly::PolyError> for FfError {
@@ -230,7 +256,13 @@ pub struct Problem<'a> {
     pub constraints: optimal::Constraints,
     /// Objective of the constrained regenerations.
     pub objective: optimal::Objective,
+    /// The most samples (and intersample points) a design or a simulation may store:
+    /// anything larger is refused before it allocates ([`FfError::TooLarge`]).
+    pub sample_budget: usize,
 }
+
+/// The default [`Problem::sample_budget`]: 5e7 points (400 MB of one `f64` table).
+pub const DEFAULT_SAMPLE_BUDGET: usize = 50_000_000;
 
 /// The default finite preactuation in units of τ (Table 3.1: `t_pa = -2.4 τ`).
 pub const DEFAULT_PREACTUATION_TAUS: f64 = 2.4;
@@ -270,12 +302,32 @@ impl<'a> Problem<'a> {
             t_stop: reference.end() + post,
             constraints: optimal::Constraints::default(),
             objective: optimal::Objective::default(),
+            sample_budget: DEFAULT_SAMPLE_BUDGET,
         })
     }
 
     /// The plant's transfer function.
     pub fn tf(&self) -> &Tf<Continuous> {
         self.plant.tf()
+    }
+
+    /// Refuses to store `points` values (samples or intersample points) of `what` beyond the
+    /// budget, naming the count and the memory (8 bytes a point) it would need.
+    pub fn check_budget(&self, what: &str, points: f64) -> Result<(), FfError> {
+        if !(points.is_finite() && points <= self.sample_budget as f64) {
+            return Err(FfError::TooLarge {
+                what: what.to_string(),
+                points,
+                budget: self.sample_budget,
+            });
+        }
+        Ok(())
+    }
+
+    /// The number of samples of the feedforward table from `-preactuation` (as given, or 0)
+    /// to the end of the window.
+    pub fn table_samples(&self) -> f64 {
+        (self.t_stop + self.preactuation.unwrap_or(0.0)) / self.ts
     }
 
     /// Sample index of `t` rounded up.
@@ -373,8 +425,13 @@ impl Feedforward {
 /// before refusing with [`FfError::InexactModalFrames`].
 pub const MODAL_FRAME_TOLERANCE: f64 = 1e-8;
 
-/// Designs the feedforward of `method` for `problem`.
+/// Designs the feedforward of `method` for `problem`. The table's length is checked against
+/// [`Problem::sample_budget`] first.
 pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError> {
+    problem.check_budget(
+        &format!("the {} feedforward table", method.name()),
+        problem.table_samples(),
+    )?;
     match method {
         Method::FbOnly => Ok(zero_feedforward(problem)),
         Method::Npzi | Method::Zpetc | Method::Zmetc => single_rate::design(method, problem),

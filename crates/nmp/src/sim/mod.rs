@@ -122,6 +122,12 @@ pub const RUNTIME_SECTIONS: usize = 6;
 /// the design's table, the nominal output from its table, the feedback sections). With
 /// `substeps = 0` only the outputs at the samples are computed (no intersample grid).
 pub fn simulate(p: &Problem, ff: &Feedforward, opts: &SimOptions) -> Result<Trace, FfError> {
+    // the trace: five values a sample and the intersample grid, checked before allocating
+    let samples = (p.t_stop / p.ts).ceil() - (ff.k0.min(0) as f64);
+    p.check_budget(
+        "the simulation's trace",
+        samples * (5 + opts.substeps) as f64,
+    )?;
     let plant = opts.true_plant.unwrap_or(p.plant);
     let ss: Ss<Continuous> = Ss::from_tf(plant.tf())?;
     let sim = ZohSimulator::new(&ss, p.ts, opts.substeps.max(1))?;

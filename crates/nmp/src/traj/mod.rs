@@ -25,6 +25,9 @@ pub enum TrajError {
     /// The pieces are not consistent (knots, continuity).
     #[error("{0}")]
     Invalid(String),
+    /// A value or derivative of the reference is beyond double precision.
+    #[error("{0}")]
+    Overflow(String),
     /// Not smooth enough for the plant.
     #[error(
         "the reference has {have} continuous derivatives, but an order-{order} plant needs {need} (r must be n-1 times differentiable, (2.28)); {}",
@@ -141,6 +144,21 @@ impl PiecewisePolynomial {
             pieces,
             final_value,
         };
+        // every derivative must be representable: a step of 1e300 over 50 ms has a 15th
+        // derivative beyond f64, and would otherwise read as having no continuous derivative
+        for (kind, tables) in [("left", &r.left), ("right", &r.right), ("centred", &r.mid)] {
+            for (i, table) in tables.iter().enumerate() {
+                if let Some((k, _)) = table
+                    .iter()
+                    .enumerate()
+                    .find(|(_, q)| q.coeffs().iter().any(|c| !c.is_finite()))
+                {
+                    return Err(TrajError::Overflow(format!(
+                        "the reference overflows double precision: derivative {k} of piece {i} ({kind} expansion) exceeds 1.8e308; use a smaller height or a longer duration (or express the move in other units)"
+                    )));
+                }
+            }
+        }
         let scale = r.peak_abs().max(f64::MIN_POSITIVE);
         if r.jump(0, 0).abs() > 1e-9 * scale {
             return Err(TrajError::Invalid(
@@ -524,6 +542,15 @@ mod tests {
         ] {
             assert!(from_spec(bad).is_err(), "{bad}");
         }
+    }
+
+    #[test]
+    fn an_overflowing_reference_is_refused_as_overflowing() {
+        let e = from_spec("step:height=1e300").unwrap_err();
+        assert!(matches!(e, TrajError::Overflow(_)), "{e}");
+        assert!(e.to_string().contains("overflows"), "{e}");
+        // a large but representable move is fine
+        assert!(from_spec("step:height=1e200").is_ok());
     }
 
     #[test]
