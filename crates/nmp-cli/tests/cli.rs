@@ -1034,3 +1034,30 @@ fn help_texts_list_every_method_of_the_registry() {
         }
     }
 }
+
+#[test]
+fn a_mass_gets_its_feedback_and_exact_pptc() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("mass.toml");
+    std::fs::write(
+        &path,
+        "name = \"mass\"\nnum = [1.0]\nden = [2.0, 0.0, 0.0]\n",
+    )
+    .unwrap();
+    let v = json(&[
+        "simulate",
+        "--plant",
+        path.to_str().unwrap(),
+        "--method",
+        "pptc",
+        "--json",
+    ]);
+    let fb = &v["feedback"];
+    assert!(fb["phase_margin_deg"].as_f64().unwrap() >= 36.0, "{fb}");
+    assert!(fb["gain_margin_db"].as_f64().unwrap() >= 6.0, "{fb}");
+    assert_eq!(fb["margins_met"], true);
+    assert!(
+        v["max_error_frames"].as_f64().unwrap() <= 1e-9 * 1.6e-3,
+        "{v}"
+    );
+}

@@ -270,6 +270,9 @@ pub fn record(ff: &Feedforward, m: &Metrics, fb: Option<&PidDesign>) -> Value {
             "gain_crossover_hz": fb.margins.gain_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
             "phase_crossover_hz": fb.margins.phase_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
             "target_phase_margin_deg": fb.target_phase_margin_deg,
+            "margins_met": fb.margins_met,
+            "shape": fb.shape,
+            "notes": fb.notes,
         });
     }
     v
@@ -418,6 +421,9 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
                 .unwrap_or("∞".into()),
             fb.margins.gain_crossover_rad_s.unwrap_or(f64::NAN) / std::f64::consts::TAU
         );
+        for n in &fb.notes {
+            println!("  feedback note: {n}");
+        }
     }
     for n in &ff.notes {
         println!("  note: {n}");

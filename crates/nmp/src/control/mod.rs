@@ -11,7 +11,13 @@
 //! requested phase margin and at least 6 dB of gain margin.
 //!
 //! (See [`design_pid`] for the search: the corner placement `ω_c` and the gain are searched
-//! jointly, keeping the design with the widest feedback band.) The default margin, 37°, lies in the
+//! jointly, keeping the design with the widest feedback band.) Where that shape cannot meet the
+//! margins (its phase at crossover tops out near 32° on a double integrator), the shape itself
+//! is searched: PI corner, lead ratio, one or two leads and the low-pass ([`PidShape`]), from
+//! the mildest; a mass gets 37° with a lead of ratio 16, a triple integrator 30° with two leads.
+//! Where no shape meets them, the best reachable phase margin (with the 6 dB gain margin) is
+//! designed and run, and [`PidDesign::notes`] says so; only where no shape stabilizes the loop
+//! is the design refused. The default margin, 37°, lies in the
 //! 35-40° range of Fig. 2.19 (designed there: 37.2° at 2.8 Hz, 14.2 dB at 10 Hz).
 
 use crate::lti::freq::{Margins, margins};
@@ -62,6 +68,12 @@ pub struct PidDesign {
     pub margins: Margins,
     /// Requested phase margin \[deg\].
     pub target_phase_margin_deg: f64,
+    /// The controller's shape.
+    pub shape: PidShape,
+    /// Whether the requested margins were met (otherwise the best reachable was designed).
+    pub margins_met: bool,
+    /// What the design did beyond the defaults (another shape, margins not met).
+    pub notes: Vec<String>,
     /// Biquad sections of the discrete controller.
     pub sections: Vec<Section>,
     /// The discrete controller.
@@ -72,21 +84,101 @@ pub struct PidDesign {
     pub continuous: Tf<Continuous>,
 }
 
-fn prototype(wc: f64, k: f64) -> Result<Tf<Continuous>, LtiError> {
+/// The shape of the controller around its crossover parameter `ω_c`: PI corner `ρ ω_c`, one
+/// or two leads of ratio `r` centred on `ω_c`, and the second-order low-pass at `f ω_c`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PidShape {
+    /// PI corner as a fraction of `ω_c`.
+    pub integral: f64,
+    /// Ratio of each lead.
+    pub lead_ratio: f64,
+    /// Number of leads (1 is the PID's filtered D part; 2 adds a second lead).
+    pub leads: usize,
+    /// Low-pass corner as a multiple of `ω_c`.
+    pub lowpass: f64,
+}
+
+/// The shape of Section 2.6.3's design: PI corner `ω_c/5`, one lead of ratio 9, low-pass at
+/// `8 ω_c`.
+pub const DEFAULT_SHAPE: PidShape = PidShape {
+    integral: 0.2,
+    lead_ratio: 9.0,
+    leads: 1,
+    lowpass: 8.0,
+};
+
+/// The shapes tried after [`DEFAULT_SHAPE`] when it cannot meet the margins (a mass needs more
+/// lead than ratio 9 gives, a triple integrator two leads): by increasing phase at crossover.
+const FALLBACK_SHAPES: [PidShape; 8] = [
+    PidShape {
+        integral: 0.15,
+        lead_ratio: 16.0,
+        leads: 1,
+        lowpass: 10.0,
+    },
+    PidShape {
+        integral: 0.1,
+        lead_ratio: 30.0,
+        leads: 1,
+        lowpass: 12.0,
+    },
+    PidShape {
+        integral: 0.1,
+        lead_ratio: 60.0,
+        leads: 1,
+        lowpass: 15.0,
+    },
+    PidShape {
+        integral: 0.1,
+        lead_ratio: 9.0,
+        leads: 2,
+        lowpass: 10.0,
+    },
+    PidShape {
+        integral: 0.08,
+        lead_ratio: 16.0,
+        leads: 2,
+        lowpass: 12.0,
+    },
+    PidShape {
+        integral: 0.05,
+        lead_ratio: 30.0,
+        leads: 2,
+        lowpass: 15.0,
+    },
+    PidShape {
+        integral: 0.05,
+        lead_ratio: 60.0,
+        leads: 2,
+        lowpass: 20.0,
+    },
+    PidShape {
+        integral: 0.03,
+        lead_ratio: 100.0,
+        leads: 2,
+        lowpass: 25.0,
+    },
+];
+
+fn prototype(wc: f64, k: f64, shape: &PidShape) -> Result<Tf<Continuous>, LtiError> {
     let d = |v: &[f64]| Poly::from_descending(v);
-    let wi = wc / 5.0;
-    let wz = wc / 3.0;
-    let wp = 3.0 * wc;
-    let wf = 8.0 * wc;
-    let num = &(&d(&[1.0, wi]) * &d(&[1.0 / wz, 1.0])) * &Poly::constant(wf * wf * k);
-    let den = &(&(&d(&[1.0, 0.0]) * &d(&[1.0 / wp, 1.0])) * &d(&[1.0, 2.0 * 0.7 * wf, wf * wf]))
-        * &Poly::constant(1.0);
+    let wi = shape.integral * wc;
+    let sr = shape.lead_ratio.sqrt();
+    let (wz, wp) = (wc / sr, wc * sr);
+    let wf = shape.lowpass * wc;
+    let mut num = &d(&[1.0, wi]) * &Poly::constant(wf * wf * k);
+    let mut den = &d(&[1.0, 0.0]) * &d(&[1.0, 2.0 * 0.7 * wf, wf * wf]);
+    for _ in 0..shape.leads {
+        num = &num * &d(&[1.0 / wz, 1.0]);
+        den = &den * &d(&[1.0 / wp, 1.0]);
+    }
     Tf::new(num, den)
 }
 
 struct Candidate {
     margins: Margins,
     ok: bool,
+    stable: bool,
     bandwidth: f64,
 }
 
@@ -132,9 +224,16 @@ fn closed_loop_stable(p: &Sampled, c: &Tf<Discrete>) -> Result<bool, LtiError> {
     Ok(eig.iter().all(|z| z.is_finite() && z.norm() < 1.0))
 }
 
-fn evaluate(sp: &Sampled, wc: f64, k: f64, ts: f64, pm: f64) -> Result<Candidate, LtiError> {
+fn evaluate(
+    sp: &Sampled,
+    shape: &PidShape,
+    wc: f64,
+    k: f64,
+    ts: f64,
+    pm: f64,
+) -> Result<Candidate, LtiError> {
     let p_d = &sp.zpk;
-    let c_tf = tustin(&prototype(wc, k)?, ts, Some(wc))?;
+    let c_tf = tustin(&prototype(wc, k, shape)?, ts, Some(wc))?;
     let c = c_tf.to_zpk()?;
     let l = |w: f64| p_d.freq_response(w) * c.freq_response(w);
     let nyq = std::f64::consts::PI / ts;
@@ -153,6 +252,7 @@ fn evaluate(sp: &Sampled, wc: f64, k: f64, ts: f64, pm: f64) -> Result<Candidate
     Ok(Candidate {
         margins: m,
         ok,
+        stable,
         bandwidth: first_crossover,
     })
 }
@@ -181,43 +281,74 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
     let nyq = std::f64::consts::PI / ts;
     let lo = nyq * 1e-5;
     let hi = nyq / 12.0;
-    let mut best: Option<(f64, f64, f64)> = None; // (wc, k, bandwidth)
-    for &wc in &crate::lti::logspace(lo, hi, 48) {
-        let c1 = tustin(&prototype(wc, 1.0)?, ts, Some(wc))?.to_zpk()?;
-        let k1 = 1.0 / (p_d.freq_response(wc) * c1.freq_response(wc)).norm();
-        for &f in &crate::lti::logspace(0.1, 10.0, 11) {
-            let c = evaluate(&sp, wc, k1 * f, ts, pm_deg)?;
-            if c.ok && best.is_none_or(|b| c.bandwidth > b.2) {
-                best = Some((wc, k1 * f, c.bandwidth));
-            }
+    // the default shape first (the figures of the dissertation's plants are its); the others
+    // only where it cannot meet the margins
+    let mut notes = Vec::new();
+    let mut found = None;
+    let mut reachable: Option<(PidShape, f64, f64, f64)> = None; // best phase margin, stable
+    for shape in std::iter::once(DEFAULT_SHAPE).chain(FALLBACK_SHAPES) {
+        let (best, best_pm) = search(&sp, &shape, lo, hi, ts, pm_deg)?;
+        if let Some((wc, k, _)) = best {
+            found = Some((shape, wc, k));
+            break;
+        }
+        if let Some((wc, k, p)) = best_pm
+            && reachable.is_none_or(|r| p > r.3)
+        {
+            reachable = Some((shape, wc, k, p));
         }
     }
-    let (wc, k0, _) = best.ok_or(ControlError::Unachievable {
-        pm_deg,
-        lo_hz: lo / (2.0 * std::f64::consts::PI),
-        hi_hz: hi / (2.0 * std::f64::consts::PI),
-    })?;
+    let (shape, wc, k0, met) = match (found, reachable) {
+        (Some((shape, wc, k)), _) => (shape, wc, k, true),
+        (None, Some((shape, wc, k, p))) => {
+            notes.push(format!(
+                "no PID + lead + low-pass of the family meets {pm_deg}° with {MIN_GAIN_MARGIN_DB} dB of gain margin; the best reachable is designed instead ({p:.1}° with at least {MIN_GAIN_MARGIN_DB} dB)"
+            ));
+            (shape, wc, k, false)
+        }
+        (None, None) => {
+            return Err(ControlError::Unachievable {
+                pm_deg,
+                lo_hz: lo / (2.0 * std::f64::consts::PI),
+                hi_hz: hi / (2.0 * std::f64::consts::PI),
+            });
+        }
+    };
+    if shape != DEFAULT_SHAPE {
+        notes.push(format!(
+            "PI corner {:.2} ω_c, {} lead(s) of ratio {}, low-pass at {} ω_c (the default shape cannot meet the margins)",
+            shape.integral, shape.leads, shape.lead_ratio, shape.lowpass
+        ));
+    }
+    let target = if met {
+        pm_deg
+    } else {
+        reachable.map_or(pm_deg, |r| r.3)
+    };
+    let ok = |k: f64| -> Result<bool, LtiError> {
+        Ok(evaluate(&sp, &shape, wc, k, ts, target - 1e-9)?.ok)
+    };
     // raise the gain until a margin binds (within 0.1 %)
     let (mut a, mut b) = (k0, k0 * 10f64.powf(0.2));
-    if evaluate(&sp, wc, b, ts, pm_deg)?.ok {
+    if ok(b)? {
         a = b;
         b = a * 10f64.powf(0.2);
-        while evaluate(&sp, wc, b, ts, pm_deg)?.ok && b < k0 * 1e3 {
+        while ok(b)? && b < k0 * 1e3 {
             a = b;
             b *= 10f64.powf(0.2);
         }
     }
     while b / a > 1.001 {
         let mid = (a * b).sqrt();
-        if evaluate(&sp, wc, mid, ts, pm_deg)?.ok {
+        if ok(mid)? {
             a = mid;
         } else {
             b = mid;
         }
     }
     let k = a;
-    let c = evaluate(&sp, wc, k, ts, pm_deg)?;
-    let continuous = prototype(wc, k)?;
+    let c = evaluate(&sp, &shape, wc, k, ts, target - 1e-9)?;
+    let continuous = prototype(wc, k, &shape)?;
     let discrete = tustin(&continuous, ts, Some(wc))?.to_zpk()?;
     let sections = to_sections(&discrete)?;
     Ok(PidDesign {
@@ -226,10 +357,53 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
         gain: k,
         margins: c.margins,
         target_phase_margin_deg: pm_deg,
+        shape,
+        margins_met: met,
+        notes,
         sections,
         discrete,
         continuous,
     })
+}
+
+/// The search of one shape: over crossover parameters `ω_c` and gains around
+/// `|L(e^{jω_c T})| = 1`, the feasible design with the widest feedback band; and, among the
+/// stable designs with the minimum gain margin, the one with the largest phase margin.
+#[allow(clippy::type_complexity)]
+fn search(
+    sp: &Sampled,
+    shape: &PidShape,
+    lo: f64,
+    hi: f64,
+    ts: f64,
+    pm_deg: f64,
+) -> Result<(Option<(f64, f64, f64)>, Option<(f64, f64, f64)>), LtiError> {
+    let p_d = &sp.zpk;
+    let mut best: Option<(f64, f64, f64)> = None; // (wc, k, bandwidth)
+    let mut best_pm: Option<(f64, f64, f64)> = None; // (wc, k, phase margin)
+    for &wc in &crate::lti::logspace(lo, hi, 48) {
+        let c1 = tustin(&prototype(wc, 1.0, shape)?, ts, Some(wc))?.to_zpk()?;
+        let k1 = 1.0 / (p_d.freq_response(wc) * c1.freq_response(wc)).norm();
+        if !k1.is_finite() {
+            continue;
+        }
+        for &f in &crate::lti::logspace(0.1, 10.0, 11) {
+            let c = evaluate(sp, shape, wc, k1 * f, ts, pm_deg)?;
+            if c.ok && best.is_none_or(|b| c.bandwidth > b.2) {
+                best = Some((wc, k1 * f, c.bandwidth));
+            }
+            if c.stable
+                && c.margins
+                    .gain_margin_db
+                    .is_none_or(|g| g >= MIN_GAIN_MARGIN_DB)
+                && let Some(p) = c.margins.phase_margin_deg
+                && best_pm.is_none_or(|b| p > b.2)
+            {
+                best_pm = Some((wc, k1 * f, p));
+            }
+        }
+    }
+    Ok((best, best_pm))
 }
 
 #[cfg(test)]
@@ -257,6 +431,36 @@ mod tests {
         );
         // a slow unstable zero at 140 rad/s keeps the crossover low (ω_c < a/2, Section 1.2.2)
         assert!(d.crossover_rad_s < 140.0);
+    }
+
+    fn tf_plant(num: &[f64], den: &[f64]) -> Plant {
+        let tf = Tf::from_descending(num, den).unwrap();
+        Plant::new("test", "test", crate::plants::Units::default(), tf).unwrap()
+    }
+
+    #[test]
+    fn a_mass_and_a_triple_integrator_get_their_margins() {
+        for (plant, pm) in [
+            (tf_plant(&[1.0], &[2.0, 0.0, 0.0]), 37.0),
+            (tf_plant(&[1.0], &[1.0, 0.0, 0.0, 0.0]), 30.0),
+        ] {
+            let d = design_pid(&plant, 400e-6, pm).unwrap();
+            let p = d.margins.phase_margin_deg.unwrap();
+            let g = d.margins.gain_margin_db.unwrap_or(f64::INFINITY);
+            assert!(d.margins_met, "{:?}", d.notes);
+            assert!(
+                p >= pm - 1.0 && g >= MIN_GAIN_MARGIN_DB - 1e-6,
+                "pm {p} gm {g}"
+            );
+            assert_ne!(
+                d.shape, DEFAULT_SHAPE,
+                "the default shape tops out near 32°"
+            );
+        }
+        // the dissertation's plants keep the default shape (their figures are its)
+        let d = design_pid(&from_spec("stage-case8").unwrap(), 400e-6, 37.0).unwrap();
+        assert_eq!(d.shape, DEFAULT_SHAPE);
+        assert!(d.notes.is_empty());
     }
 
     #[test]
