@@ -191,6 +191,10 @@ struct Sampled {
     phi: nalgebra::DMatrix<f64>,
     gamma: nalgebra::DVector<f64>,
     c: nalgebra::RowDVector<f64>,
+    /// The sign of the plant's low-frequency gain, which the controller's gain takes (a plant
+    /// with an odd number of unstable zeros and a positive leading coefficient has a negative
+    /// static gain, and a positive feedback gain would destabilize it).
+    sign: f64,
 }
 
 /// Closed-loop stability from the eigenvalues of the closed-loop state matrix
@@ -233,7 +237,7 @@ fn evaluate(
     pm: f64,
 ) -> Result<Candidate, LtiError> {
     let p_d = &sp.zpk;
-    let c_tf = tustin(&prototype(wc, k, shape)?, ts, Some(wc))?;
+    let c_tf = tustin(&prototype(wc, k * sp.sign, shape)?, ts, Some(wc))?;
     let c = c_tf.to_zpk()?;
     let l = |w: f64| p_d.freq_response(w) * c.freq_response(w);
     let nyq = std::f64::consts::PI / ts;
@@ -272,11 +276,21 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
     let p_d = c2d_zoh_zpk(plant.zpk(), ts)?;
     let ss = crate::lti::Ss::from_tf(plant.tf())?;
     let (phi, gamma) = crate::lti::c2d::zoh_matrices(ss.a(), ss.b(), ts);
+    // the low-frequency sign: the ratio of the lowest non-zero coefficients
+    let lowest = |p: &Poly| {
+        p.coeffs()
+            .iter()
+            .copied()
+            .find(|c| *c != 0.0)
+            .unwrap_or(1.0)
+    };
+    let sign = (lowest(plant.tf().num()) / lowest(plant.tf().den())).signum();
     let sp = Sampled {
         zpk: p_d.clone(),
         phi,
         gamma,
         c: ss.c().clone(),
+        sign,
     };
     let nyq = std::f64::consts::PI / ts;
     let lo = nyq * 1e-5;
@@ -348,13 +362,13 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
     }
     let k = a;
     let c = evaluate(&sp, &shape, wc, k, ts, target - 1e-9)?;
-    let continuous = prototype(wc, k, &shape)?;
+    let continuous = prototype(wc, k * sp.sign, &shape)?;
     let discrete = tustin(&continuous, ts, Some(wc))?.to_zpk()?;
     let sections = to_sections(&discrete)?;
     Ok(PidDesign {
         crossover_rad_s: c.margins.gain_crossover_rad_s.unwrap_or(wc),
         shape_rad_s: wc,
-        gain: k,
+        gain: k * sp.sign,
         margins: c.margins,
         target_phase_margin_deg: pm_deg,
         shape,

@@ -1,0 +1,81 @@
+//! The automatic feedback on random stage-like plants (orders 2-12, 0-2 integrators, modes
+//! 1-1000 Hz with ζ 0.003-0.3, 0-3 unstable zeros): designed for every one of them (the best
+//! reachable margins where the requested ones cannot be had, said in the notes), stable, and
+//! PPTC exact at the frames (≤ 1e-9 of the move) or refused with a condition number.
+
+use nmp::Zpk;
+use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
+use nmp::ff::{FfError, Method, Problem, design};
+use nmp::lti::{Ss, ZohSimulator};
+use nmp::plants::{Plant, Units};
+use num_complex::Complex64;
+use proptest::prelude::*;
+
+const TS: f64 = 400e-6;
+
+fn plant(
+    integrators: usize,
+    modes: &[(f64, f64)],
+    unstable: &[f64],
+    real_pole: Option<f64>,
+) -> Option<Plant> {
+    let mut poles = vec![Complex64::new(0.0, 0.0); integrators];
+    for &(hz, z) in modes {
+        let w = 2.0 * std::f64::consts::PI * hz;
+        let re = -z * w;
+        let im = w * (1.0 - z * z).sqrt();
+        poles.push(Complex64::new(re, im));
+        poles.push(Complex64::new(re, -im));
+    }
+    if let Some(p) = real_pole {
+        poles.push(Complex64::new(-p, 0.0));
+    }
+    while poles.len() < unstable.len() + 1 || poles.len() < 2 {
+        poles.push(Complex64::new(-3000.0 - 700.0 * poles.len() as f64, 0.0));
+    }
+    let zeros: Vec<Complex64> = unstable.iter().map(|z| Complex64::new(*z, 0.0)).collect();
+    let zpk = Zpk::new(zeros, poles, 1.0).ok()?;
+    Plant::from_zpk("random stage", "random stage", Units::default(), zpk).ok()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(12))]
+
+    #[test]
+    fn feedback_is_designed_and_pptc_is_exact_or_refused(
+        integrators in 0usize..3,
+        modes in prop::collection::vec((0.0f64..3.0, 0.003f64..0.3), 0..5),
+        unstable in prop::collection::vec(1.5f64..3.5, 0..4),
+        real_pole in prop::option::of(0.5f64..3.0),
+    ) {
+        let modes: Vec<(f64, f64)> = modes.iter().map(|(m, z)| (10f64.powf(*m), *z)).collect();
+        let unstable: Vec<f64> = unstable.iter().map(|m| 10f64.powf(*m)).collect();
+        let Some(plant) = plant(integrators, &modes, &unstable, real_pole.map(|m| 10f64.powf(m))) else {
+            return Ok(());
+        };
+        prop_assume!(plant.order() <= 12);
+        let fb = design_pid(&plant, TS, DEFAULT_PHASE_MARGIN_DEG);
+        prop_assert!(fb.is_ok(), "order {}: {}", plant.order(), fb.unwrap_err());
+        let fb = fb.unwrap();
+        prop_assert!(fb.margins_met || !fb.notes.is_empty());
+        let degree = (2 * plant.order() - 1).max(15);
+        let r = nmp::traj::from_spec(&format!("step:degree={degree}")).unwrap();
+        let p = Problem::new(&plant, &r, TS, None).unwrap();
+        match design(Method::Pptc, &p) {
+            Ok(ff) => {
+                let sim = ZohSimulator::new(&Ss::from_tf(plant.tf()).unwrap(), TS, 1).unwrap();
+                let y = sim.simulate(&ff.u, None).unwrap().samples;
+                let n = ff.frame_samples;
+                let worst = y.iter().enumerate().step_by(n)
+                    .map(|(i, yk)| (r.eval(ff.time(i), 0) - yk).abs())
+                    .fold(0.0, f64::max);
+                let swing = y.iter().fold(1.6e-3f64, |m, v| m.max(v.abs()));
+                prop_assert!(worst <= 1e-9 * swing, "order {}: frame error {:e}", plant.order(), worst);
+            }
+            Err(FfError::SingularLiftedMatrix { condition }) => {
+                prop_assert!(condition > 1e12 || !condition.is_finite());
+            }
+            Err(e) => return Err(TestCaseError::fail(format!("order {}: {e}", plant.order()))),
+        }
+    }
+}
