@@ -1061,3 +1061,69 @@ fn a_mass_gets_its_feedback_and_exact_pptc() {
         "{v}"
     );
 }
+
+#[test]
+fn a_controller_file_closes_the_loop_or_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let good = dir.path().join("pid.toml");
+    std::fs::write(
+        &good,
+        "[pid]\nkp = 5000.0\nki = 10000.0\nkd = 30.0\ntau_d = 1e-3\n",
+    )
+    .unwrap();
+    let v = json(&[
+        "simulate",
+        "--plant",
+        "stage-case8",
+        "--method",
+        "pptc",
+        "--controller",
+        good.to_str().unwrap(),
+        "--json",
+    ]);
+    let gm = v["feedback"]["gain_margin_db"].as_f64().unwrap();
+    let hz = v["feedback"]["phase_crossover_hz"].as_f64().unwrap();
+    assert!(
+        (gm - 10.35).abs() < 0.02 && (hz - 13.38).abs() < 0.02,
+        "{}",
+        v["feedback"]
+    );
+    assert!(
+        v["feedback"]["source"]
+            .as_str()
+            .unwrap()
+            .contains("pid.toml")
+    );
+    let c = json(&[
+        "compare",
+        "--methods",
+        "pptc,zpetc",
+        "--controller",
+        good.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(
+        c["feedback"]["source"]
+            .as_str()
+            .unwrap()
+            .contains("pid.toml"),
+        "{}",
+        c["feedback"]
+    );
+    let hot = dir.path().join("hot.toml");
+    std::fs::write(
+        &hot,
+        "[pid]\nkp = 1e4\nki = 2e4\nkd = 200.0\ntau_d = 2e-3\n",
+    )
+    .unwrap();
+    let e = assert_bad_input(&[
+        "simulate",
+        "--plant",
+        "stage-case8",
+        "--method",
+        "pptc",
+        "--controller",
+        hot.to_str().unwrap(),
+    ]);
+    assert!(e.contains("unstable") && e.contains("|z|"), "{e}");
+}

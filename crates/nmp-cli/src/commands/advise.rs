@@ -13,7 +13,7 @@
 //! the guide's method if it meets `--umax`/`--emax`, otherwise the candidate with the smallest
 //! error that does, and none if no candidate does.
 
-use super::sim::{LimitArgs, eng, feedback, ff_err, load_traj, problem, traj_for};
+use super::sim::{LimitArgs, eng, ff_err, load_traj, problem, traj_for};
 use crate::error::{CliError, CliResult};
 use crate::output::print_json;
 use clap::Args;
@@ -37,6 +37,8 @@ pub struct AdviseArgs {
     /// Preactuation the application allows \[s\]: 0 for none; omit for unlimited.
     #[arg(long, allow_hyphen_values = true)]
     pub preactuation_budget: Option<f64>,
+    #[arg(long, help = super::sim::CONTROLLER_HELP)]
+    pub controller: Option<std::path::PathBuf>,
     #[command(flatten)]
     pub limits: LimitArgs,
     /// Print JSON.
@@ -68,7 +70,12 @@ pub fn run(a: &AdviseArgs) -> CliResult {
     let mut base = problem(&plant, &r, a.ts, None, None)?;
     a.limits.apply(&mut base)?;
     let tau = base.dominant_time_constant();
-    let fb = feedback(&plant, base.ts, DEFAULT_PHASE_MARGIN_DEG)?;
+    let fb = super::sim::feedback_from(
+        &plant,
+        base.ts,
+        DEFAULT_PHASE_MARGIN_DEG,
+        a.controller.as_deref(),
+    )?;
     let budget = a.preactuation_budget;
     let (class, guide, methods): (&str, Method, Vec<Method>) = match budget {
         None => (

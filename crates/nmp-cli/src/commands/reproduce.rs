@@ -284,7 +284,7 @@ fn chapter3to5(rep: &mut Report) -> CliResult<Section> {
     };
     let plant = from_spec("stage-case8").map_err(err)?;
     let r = nmp::traj::default_step();
-    let (_, tau, rows) = super::tables::table_rows(&plant, &r, TS)?;
+    let (_, tau, rows) = super::tables::table_rows(&plant, &r, TS, None)?;
     let mut out = Vec::new();
     for v in &rows {
         let name = v["method"].as_str().unwrap_or("").to_string();

@@ -117,6 +117,8 @@ pub struct SimulateArgs {
     /// Phase margin the PID feedback is designed for \[deg\].
     #[arg(long, default_value_t = DEFAULT_PHASE_MARGIN_DEG, allow_hyphen_values = true)]
     pub phase_margin: f64,
+    #[arg(long, help = CONTROLLER_HELP)]
+    pub controller: Option<PathBuf>,
     /// Run the feedforward alone, without feedback.
     #[arg(long)]
     pub no_feedback: bool,
@@ -166,6 +168,8 @@ pub struct CompareArgs {
     /// Phase margin of the PID feedback \[deg\].
     #[arg(long, default_value_t = DEFAULT_PHASE_MARGIN_DEG, allow_hyphen_values = true)]
     pub phase_margin: f64,
+    #[arg(long, help = CONTROLLER_HELP)]
+    pub controller: Option<PathBuf>,
     /// Preactuation budget of the finite-preactuation methods \[s\] (default 2.4 τ).
     #[arg(long, allow_hyphen_values = true)]
     pub preactuation: Option<f64>,
@@ -238,6 +242,24 @@ pub fn feedback(plant: &Plant, ts: f64, pm: f64) -> CliResult<PidDesign> {
     design_pid(plant, ts, pm).map_err(|e| CliError::input(e.to_string()))
 }
 
+/// The user's controller (`--controller FILE`) where given, else the automatic design at
+/// phase margin `pm`.
+pub fn feedback_from(
+    plant: &Plant,
+    ts: f64,
+    pm: f64,
+    controller: Option<&std::path::Path>,
+) -> CliResult<PidDesign> {
+    match controller {
+        Some(path) => nmp::control::user::from_file(path, plant, ts)
+            .map_err(|e| CliError::input(e.to_string())),
+        None => feedback(plant, ts, pm),
+    }
+}
+
+/// `--controller FILE`: the feedback controller of the commands that close the loop.
+pub const CONTROLLER_HELP: &str = "Your feedback controller instead of the automatic PID: a TOML file with [pid] (kp, ki, kd, tau_d, prewarp_hz) and optional [[lowpass]] (hz, zeta) and [[notch]] (hz, depth_db, width), or [tf] / [zpk] with domain = \"continuous\" | \"discrete\" (see nmp::control::user)";
+
 /// The JSON record of one simulated method (the keys of the `simulate` contract).
 pub fn record(ff: &Feedforward, m: &Metrics, fb: Option<&PidDesign>) -> Value {
     let mut v = json!({
@@ -269,8 +291,9 @@ pub fn record(ff: &Feedforward, m: &Metrics, fb: Option<&PidDesign>) -> Value {
             "gain_margin_db": fb.margins.gain_margin_db,
             "gain_crossover_hz": fb.margins.gain_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
             "phase_crossover_hz": fb.margins.phase_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
-            "target_phase_margin_deg": fb.target_phase_margin_deg,
+            "target_phase_margin_deg": fb.target_phase_margin_deg.is_finite().then_some(fb.target_phase_margin_deg),
             "margins_met": fb.margins_met,
+            "source": fb.source,
             "shape": fb.shape,
             "notes": fb.notes,
         });
@@ -346,7 +369,12 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
     let fb = if a.no_feedback {
         None
     } else {
-        Some(feedback(&plant, p.ts, a.phase_margin)?)
+        Some(feedback_from(
+            &plant,
+            p.ts,
+            a.phase_margin,
+            a.controller.as_deref(),
+        )?)
     };
     let opts = SimOptions {
         feedback: fb.as_ref(),
@@ -412,9 +440,18 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
     }
     if let Some(fb) = &fb {
         println!(
-            "  feedback: PID + shaping filter, PM {:.1}° (asked {:.1}°), GM {} dB, crossover {:.2} Hz",
+            "  feedback: {}, PM {:.1}°{}, GM {} dB, crossover {:.2} Hz",
+            if fb.source == "automatic" {
+                "PID + shaping filter"
+            } else {
+                fb.source.as_str()
+            },
             fb.margins.phase_margin_deg.unwrap_or(f64::NAN),
-            fb.target_phase_margin_deg,
+            if fb.target_phase_margin_deg.is_finite() {
+                format!(" (asked {:.1}°)", fb.target_phase_margin_deg)
+            } else {
+                String::new()
+            },
             fb.margins
                 .gain_margin_db
                 .map(|g| format!("{g:.1}"))
@@ -550,7 +587,7 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
     }
     let mut p = problem(&plant, &r, a.ts, None, None)?;
     a.limits.apply(&mut p)?;
-    let fb = feedback(&plant, p.ts, a.phase_margin)?;
+    let fb = feedback_from(&plant, p.ts, a.phase_margin, a.controller.as_deref())?;
     let (rows, skipped) = compare_rows(&p, &methods, &fb, a.preactuation)?;
     if let Some(dir) = &a.report {
         let default_setup =
@@ -676,7 +713,9 @@ fn record_feedback(fb: &PidDesign) -> Value {
         "phase_margin_deg": fb.margins.phase_margin_deg,
         "gain_margin_db": fb.margins.gain_margin_db,
         "gain_crossover_hz": fb.margins.gain_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
-        "target_phase_margin_deg": fb.target_phase_margin_deg,
+        "target_phase_margin_deg": fb.target_phase_margin_deg.is_finite().then_some(fb.target_phase_margin_deg),
+        "source": fb.source,
+        "notes": fb.notes,
         "sections": fb.sections,
     })
 }

@@ -8,7 +8,7 @@ use crate::error::{CliError, CliResult};
 use crate::output::print_json;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
+use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
 use nmp::ff::{Method, Problem, design};
 use nmp::sim::{SimOptions, metrics, simulate};
 use rayon::prelude::*;
@@ -20,6 +20,8 @@ pub struct SweepArgs {
     /// Plant spec.
     #[arg(long, default_value = "stage-case8")]
     pub plant: String,
+    #[arg(long, help = super::sim::CONTROLLER_HELP)]
+    pub controller: Option<std::path::PathBuf>,
     #[arg(help = super::sim::method_help("Comma-separated methods"), long, default_value = "pptc-truncated,cpmi-truncated,tsa,fpptc")]
     pub methods: String,
     /// Preactuation times FROM:TO:COUNT \[s\] (with --in-tau, in units of τ).
@@ -119,8 +121,12 @@ pub fn run(a: &SweepArgs) -> CliResult {
             x * unit
         })
         .collect();
-    let fb = design_pid(&plant, base.ts, DEFAULT_PHASE_MARGIN_DEG)
-        .map_err(|e| CliError::input(e.to_string()))?;
+    let fb = super::sim::feedback_from(
+        &plant,
+        base.ts,
+        DEFAULT_PHASE_MARGIN_DEG,
+        a.controller.as_deref(),
+    )?;
     let jobs: Vec<(Method, f64)> = methods
         .iter()
         .flat_map(|m| times.iter().map(move |t| (*m, *t)))

@@ -5,7 +5,7 @@ use super::sim::{DEFAULT_TRAJ, DEFAULT_TS, eng};
 use crate::error::{CliError, CliResult};
 use crate::output::print_json;
 use clap::Args;
-use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
+use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
 use nmp::ff::{Method, Problem, design};
 use nmp::sim::{SimOptions, metrics, simulate};
 use serde_json::{Value, json};
@@ -16,6 +16,8 @@ pub struct TablesArgs {
     /// Plant spec (needs an unstable zero for τ).
     #[arg(long, default_value = "stage-case8")]
     pub plant: String,
+    #[arg(long, help = super::sim::CONTROLLER_HELP)]
+    pub controller: Option<std::path::PathBuf>,
     /// Reference spec (the default step is raised to degree 2n-1 for a plant of order n > 8).
     #[arg(long, default_value = DEFAULT_TRAJ)]
     pub traj: String,
@@ -140,6 +142,7 @@ pub fn table_rows(
     plant: &nmp::Plant,
     r: &nmp::traj::PiecewisePolynomial,
     ts: f64,
+    controller: Option<&std::path::Path>,
 ) -> CliResult<(f64, f64, Vec<Value>)> {
     let base = Problem::new(plant, r, ts, None).map_err(|e| CliError::input(e.to_string()))?;
     let tau = base.dominant_time_constant().ok_or_else(|| {
@@ -148,8 +151,7 @@ pub fn table_rows(
             plant.name()
         ))
     })?;
-    let fb = design_pid(plant, base.ts, DEFAULT_PHASE_MARGIN_DEG)
-        .map_err(|e| CliError::input(e.to_string()))?;
+    let fb = super::sim::feedback_from(plant, base.ts, DEFAULT_PHASE_MARGIN_DEG, controller)?;
     let mut rows: Vec<Value> = Vec::new();
     for (table, method, taus, diss, preview, pre, ptc) in ROWS {
         let p = Problem {
@@ -202,7 +204,7 @@ pub fn run(a: &TablesArgs) -> CliResult {
     let plant = load_plant(&a.plant)?;
     let traj = super::sim::traj_for(&a.traj, plant.order());
     let r = nmp::traj::from_spec(&traj).map_err(|e| CliError::input(e.to_string()))?;
-    let (base_ts, tau, rows) = table_rows(&plant, &r, a.ts)?;
+    let (base_ts, tau, rows) = table_rows(&plant, &r, a.ts, a.controller.as_deref())?;
     if a.json {
         return print_json(&json!({
             "plant": plant.name(), "traj": traj, "ts": base_ts, "tau": tau, "rows": rows,

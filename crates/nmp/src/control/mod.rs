@@ -3,6 +3,8 @@
 //!
 //! The controller (continuous prototype, then Tustin prewarped at the crossover):
 //!
+//! A controller the user brings is read by [`user`] and analysed the same way.
+//!
 //! `C(s) = K · (s + ω_c/5)/s · (1 + s/(ω_c/3))/(1 + s/(3ω_c)) · ω_f²/(s² + 2·0.7·ω_f s + ω_f²)`,
 //! `ω_f = 8 ω_c`: a PI, a lead of ratio 9 centred on the crossover (the filtered D part) and a
 //! second-order low-pass shaping filter. For a candidate crossover `ω_c`, `K` puts
@@ -19,6 +21,8 @@
 //! designed and run, and [`PidDesign::notes`] says so; only where no shape stabilizes the loop
 //! is the design refused. The default margin, 37°, lies in the
 //! 35-40° range of Fig. 2.19 (designed there: 37.2° at 2.8 Hz, 14.2 dB at 10 Hz).
+
+pub mod user;
 
 use crate::lti::freq::{Margins, margins};
 use crate::lti::sos::{Section, to_sections};
@@ -53,6 +57,16 @@ pub enum ControlError {
     /// Bad request.
     #[error("{0}")]
     InvalidArgument(String),
+    /// A user's controller that makes the closed loop unstable.
+    #[error(
+        "{controller} makes the closed loop unstable: closed-loop poles outside the unit circle {poles}"
+    )]
+    Unstable {
+        /// The controller (its file).
+        controller: String,
+        /// The unstable closed-loop poles, in words.
+        poles: String,
+    },
 }
 
 /// A designed feedback controller.
@@ -68,8 +82,8 @@ pub struct PidDesign {
     pub margins: Margins,
     /// Requested phase margin \[deg\].
     pub target_phase_margin_deg: f64,
-    /// The controller's shape.
-    pub shape: PidShape,
+    /// The controller's shape (`None` for a user's controller).
+    pub shape: Option<PidShape>,
     /// Whether the requested margins were met (otherwise the best reachable was designed).
     pub margins_met: bool,
     /// What the design did beyond the defaults (another shape, margins not met).
@@ -79,9 +93,11 @@ pub struct PidDesign {
     /// The discrete controller.
     #[serde(skip)]
     pub discrete: Zpk<Discrete>,
-    /// The continuous prototype.
+    /// The continuous prototype (`None` for a user's discrete controller).
     #[serde(skip)]
-    pub continuous: Tf<Continuous>,
+    pub continuous: Option<Tf<Continuous>>,
+    /// Where the controller comes from: `automatic`, or the user's file.
+    pub source: String,
 }
 
 /// The shape of the controller around its crossover parameter `ω_c`: PI corner `ρ ω_c`, one
@@ -202,6 +218,16 @@ struct Sampled {
 /// in polynomial form are not accurate enough once the plant's order passes ten (poles
 /// clustered at z = 1), and called unstable loops stable.
 fn closed_loop_stable(p: &Sampled, c: &Tf<Discrete>) -> Result<bool, LtiError> {
+    Ok(closed_loop_poles(p, c)?
+        .iter()
+        .all(|z| z.is_finite() && z.norm() < 1.0))
+}
+
+/// The eigenvalues of the closed-loop state matrix (see [`closed_loop_stable`]).
+fn closed_loop_poles(
+    p: &Sampled,
+    c: &Tf<Discrete>,
+) -> Result<Vec<num_complex::Complex64>, LtiError> {
     let cs = crate::lti::Ss::from_tf(c)?;
     let (np, nc) = (p.phi.nrows(), cs.order());
     let n = np + nc;
@@ -224,8 +250,33 @@ fn closed_loop_stable(p: &Sampled, c: &Tf<Discrete>) -> Result<bool, LtiError> {
         }
     }
     nalgebra::linalg::balancing::balance_parlett_reinsch(&mut a);
-    let eig = a.complex_eigenvalues();
-    Ok(eig.iter().all(|z| z.is_finite() && z.norm() < 1.0))
+    Ok(a.complex_eigenvalues()
+        .iter()
+        .map(|z| num_complex::Complex64::new(z.re, z.im))
+        .collect())
+}
+
+/// The sampled plant of [`design_pid`] and of a user's controller.
+fn sampled(plant: &Plant, ts: f64) -> Result<Sampled, LtiError> {
+    let p_d = c2d_zoh_zpk(plant.zpk(), ts)?;
+    let ss = crate::lti::Ss::from_tf(plant.tf())?;
+    let (phi, gamma) = crate::lti::c2d::zoh_matrices(ss.a(), ss.b(), ts);
+    // the low-frequency sign: the ratio of the lowest non-zero coefficients
+    let lowest = |p: &Poly| {
+        p.coeffs()
+            .iter()
+            .copied()
+            .find(|c| *c != 0.0)
+            .unwrap_or(1.0)
+    };
+    let sign = (lowest(plant.tf().num()) / lowest(plant.tf().den())).signum();
+    Ok(Sampled {
+        zpk: p_d,
+        phi,
+        gamma,
+        c: ss.c().clone(),
+        sign,
+    })
 }
 
 fn evaluate(
@@ -273,25 +324,7 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
             "the phase margin must lie between 0 and 90 degrees, got {pm_deg}"
         )));
     }
-    let p_d = c2d_zoh_zpk(plant.zpk(), ts)?;
-    let ss = crate::lti::Ss::from_tf(plant.tf())?;
-    let (phi, gamma) = crate::lti::c2d::zoh_matrices(ss.a(), ss.b(), ts);
-    // the low-frequency sign: the ratio of the lowest non-zero coefficients
-    let lowest = |p: &Poly| {
-        p.coeffs()
-            .iter()
-            .copied()
-            .find(|c| *c != 0.0)
-            .unwrap_or(1.0)
-    };
-    let sign = (lowest(plant.tf().num()) / lowest(plant.tf().den())).signum();
-    let sp = Sampled {
-        zpk: p_d.clone(),
-        phi,
-        gamma,
-        c: ss.c().clone(),
-        sign,
-    };
+    let sp = sampled(plant, ts)?;
     let nyq = std::f64::consts::PI / ts;
     let lo = nyq * 1e-5;
     let hi = nyq / 12.0;
@@ -371,12 +404,13 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
         gain: k * sp.sign,
         margins: c.margins,
         target_phase_margin_deg: pm_deg,
-        shape,
+        shape: Some(shape),
         margins_met: met,
         notes,
         sections,
         discrete,
-        continuous,
+        continuous: Some(continuous),
+        source: "automatic".into(),
     })
 }
 
@@ -467,13 +501,14 @@ mod tests {
                 "pm {p} gm {g}"
             );
             assert_ne!(
-                d.shape, DEFAULT_SHAPE,
+                d.shape,
+                Some(DEFAULT_SHAPE),
                 "the default shape tops out near 32°"
             );
         }
         // the dissertation's plants keep the default shape (their figures are its)
         let d = design_pid(&from_spec("stage-case8").unwrap(), 400e-6, 37.0).unwrap();
-        assert_eq!(d.shape, DEFAULT_SHAPE);
+        assert_eq!(d.shape, Some(DEFAULT_SHAPE));
         assert!(d.notes.is_empty());
     }
 
