@@ -9,7 +9,7 @@ use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
 use nmp::ff::{Method, Problem, design};
 use nmp::lti::{Ss, ZohSimulator};
 use nmp::plants::from_spec;
-use nmp::sim::{SimOptions, simulate};
+use nmp::sim::{SimOptions, simulate, simulate_metrics};
 use nmp::traj::default_step;
 use nmp_rt::{Biquad, Nominal, StateSpace, TablePlayback, TwoDof, pid};
 use std::hint::black_box;
@@ -97,6 +97,27 @@ fn closed_loop(c: &mut Criterion) {
             ..SimOptions::with_feedback(&pid_design)
         };
         b.iter(|| simulate(black_box(&p), &ff, &opts).unwrap().y.len())
+    });
+    // the metrics taken while stepping, no trace kept: on the samples, and with the 20-point
+    // intersample grid
+    g.bench_function("metrics_samples_only", |b| {
+        let opts = SimOptions {
+            substeps: 0,
+            ..SimOptions::with_feedback(&pid_design)
+        };
+        b.iter(|| {
+            simulate_metrics(black_box(&p), &ff, &opts)
+                .unwrap()
+                .max_error_samples
+        })
+    });
+    g.bench_function("metrics_with_intersample_grid", |b| {
+        let opts = SimOptions::with_feedback(&pid_design);
+        b.iter(|| {
+            simulate_metrics(black_box(&p), &ff, &opts)
+                .unwrap()
+                .max_error_intersample
+        })
     });
     g.finish();
     // the state-space block at the order of stage-case8, alone (sized to it, and in the

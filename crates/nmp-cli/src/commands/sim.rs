@@ -386,14 +386,20 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
         true_plant: truth.as_ref(),
         ..Default::default()
     };
-    let tr = simulate(&p, &ff, &opts).map_err(ff_err)?;
-    let m = metrics(&p, &tr);
-    if let Some(path) = &a.out {
-        write_atomic(path, &trace_csv(&tr)?)?;
-    }
-    if let Some(path) = &a.out_intersample {
-        write_atomic(path, &intersample_csv(&tr)?)?;
-    }
+    // the trace is kept only where it is written; otherwise the metrics are taken while
+    // stepping (a run of 1e6 samples then needs tens of megabytes)
+    let m = if a.out.is_some() || a.out_intersample.is_some() {
+        let tr = simulate(&p, &ff, &opts).map_err(ff_err)?;
+        if let Some(path) = &a.out {
+            write_atomic(path, &trace_csv(&tr)?)?;
+        }
+        if let Some(path) = &a.out_intersample {
+            write_atomic(path, &intersample_csv(&tr)?)?;
+        }
+        metrics(&p, &tr)
+    } else {
+        nmp::sim::simulate_metrics(&p, &ff, &opts).map_err(ff_err)?
+    };
     let mut v = record(&ff, &m, fb.as_ref());
     v["plant"] = json!(plant.name());
     v["traj"] = json!(traj);

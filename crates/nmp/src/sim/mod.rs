@@ -128,6 +128,207 @@ pub fn simulate(p: &Problem, ff: &Feedforward, opts: &SimOptions) -> Result<Trac
         "the simulation's trace",
         samples * (5 + opts.substeps) as f64,
     )?;
+    let mut sink = TraceSink::default();
+    simulate_into(p, ff, opts, &mut sink)?;
+    let mut tr = sink.trace.expect("the run starts the trace");
+    tr.r = sink.r;
+    Ok(tr)
+}
+
+/// The metrics of the run that [`simulate`] would trace, computed while stepping: no trace is
+/// kept (the reference table is the only per-sample storage), so a run of 1e6 samples needs
+/// tens of megabytes instead of hundreds. The figures are those of [`metrics`] on the trace,
+/// bit for bit.
+pub fn simulate_metrics(
+    p: &Problem,
+    ff: &Feedforward,
+    opts: &SimOptions,
+) -> Result<Metrics, FfError> {
+    let samples = (p.t_stop / p.ts).ceil() - (ff.k0.min(0) as f64);
+    p.check_budget("the simulation's reference table", samples)?;
+    let mut sink = MetricsSink {
+        acc: None,
+        problem: p,
+    };
+    simulate_into(p, ff, opts, &mut sink)?;
+    Ok(sink.acc.expect("the run starts the metrics").finish())
+}
+
+/// What a run hands on at each sample: the reference, output, nominal output and inputs, and
+/// the output and reference on the intersample grid.
+trait Sink {
+    /// Whether it keeps the samples (and wants the trace's vectors allocated).
+    fn stores(&self) -> bool;
+    /// Called once before the first sample.
+    fn start(&mut self, header: Trace);
+    /// Sample `i` (index `k0 + i`).
+    fn sample(&mut self, i: usize, r: f64, y: f64, y_nominal: f64, u_ff: f64, u_fb: f64);
+    /// Called once after the last sample, with the reference table.
+    fn end(&mut self, r: Vec<f64>);
+    /// The intersample grid of sample `i`.
+    fn fine(&mut self, i: usize, y: &[f64], r: &[f64]);
+}
+
+#[derive(Default)]
+struct TraceSink {
+    trace: Option<Trace>,
+    r: Vec<f64>,
+}
+
+impl Sink for TraceSink {
+    fn stores(&self) -> bool {
+        true
+    }
+    fn start(&mut self, header: Trace) {
+        self.trace = Some(header);
+    }
+    fn end(&mut self, r: Vec<f64>) {
+        self.r = r;
+    }
+    fn sample(&mut self, _i: usize, _r: f64, y: f64, y_nominal: f64, u_ff: f64, u_fb: f64) {
+        let tr = self.trace.as_mut().expect("started");
+        tr.y.push(y);
+        tr.y_nominal.push(y_nominal);
+        tr.u_ff.push(u_ff);
+        tr.u_fb.push(u_fb);
+    }
+    fn fine(&mut self, _i: usize, y: &[f64], r: &[f64]) {
+        let tr = self.trace.as_mut().expect("started");
+        tr.y_fine.extend_from_slice(y);
+        tr.r_fine.extend_from_slice(r);
+    }
+}
+
+struct MetricsSink<'a, 'p> {
+    acc: Option<MetricsAccumulator>,
+    problem: &'a Problem<'p>,
+}
+
+impl Sink for MetricsSink<'_, '_> {
+    fn stores(&self) -> bool {
+        false
+    }
+    fn start(&mut self, header: Trace) {
+        self.acc = Some(MetricsAccumulator::new(self.problem, &header));
+    }
+    fn end(&mut self, _r: Vec<f64>) {}
+    fn sample(&mut self, i: usize, r: f64, y: f64, _y_nominal: f64, u_ff: f64, u_fb: f64) {
+        if let Some(a) = self.acc.as_mut() {
+            a.sample(i, r, y, u_ff, u_fb);
+        }
+    }
+    fn fine(&mut self, _i: usize, y: &[f64], r: &[f64]) {
+        if let Some(a) = self.acc.as_mut() {
+            for (y, r) in y.iter().zip(r) {
+                a.fine(*y, *r);
+            }
+        }
+    }
+}
+
+/// The metrics of a run accumulated sample by sample, in the order [`metrics`] reads a trace.
+struct MetricsAccumulator {
+    m: Metrics,
+    k0: i64,
+    n: i64,
+    ts: f64,
+    substeps: usize,
+    sign: f64,
+    end: f64,
+    sq: f64,
+    samples: usize,
+    fine_index: usize,
+    /// `k mod n` of the last sample, and that sample's index.
+    phase: i64,
+    phase_of: usize,
+}
+
+impl MetricsAccumulator {
+    fn new(p: &Problem, header: &Trace) -> Self {
+        MetricsAccumulator {
+            m: Metrics {
+                max_error_frames: 0.0,
+                max_error_samples: 0.0,
+                max_error_between_frames: 0.0,
+                max_error_intersample: 0.0,
+                max_error_after_preactuation: 0.0,
+                max_error_after_motion: 0.0,
+                max_abs_input: 0.0,
+                max_abs_feedback: 0.0,
+                undershoot: 0.0,
+                rms_error_samples: 0.0,
+            },
+            k0: header.k0,
+            n: header.frame_samples.max(1) as i64,
+            ts: header.ts,
+            substeps: header.substeps,
+            sign: p.reference.final_value().signum(),
+            end: p.reference.end(),
+            sq: 0.0,
+            samples: 0,
+            fine_index: 0,
+            phase: 0,
+            phase_of: 0,
+        }
+    }
+
+    fn sample(&mut self, i: usize, r: f64, y: f64, u_ff: f64, u_fb: f64) {
+        let m = &mut self.m;
+        let n = self.n;
+        let k = self.k0 + i as i64;
+        // the position within the frame, counted rather than divided (samples come in order)
+        if i == 0 || self.phase_of != i - 1 {
+            self.phase = k.rem_euclid(n);
+        } else {
+            self.phase += 1;
+            if self.phase == n {
+                self.phase = 0;
+            }
+        }
+        self.phase_of = i;
+        let e = (r - y).abs();
+        self.sq += e * e;
+        self.samples += 1;
+        m.max_error_samples = m.max_error_samples.max(e);
+        if self.phase == 0 {
+            m.max_error_frames = m.max_error_frames.max(e);
+            if k >= 0 {
+                m.max_error_after_preactuation = m.max_error_after_preactuation.max(e);
+            }
+        }
+        if n == 1 || self.phase != 0 {
+            m.max_error_between_frames = m.max_error_between_frames.max(e);
+        }
+        let u = u_ff + u_fb;
+        m.max_abs_input = m.max_abs_input.max(u.abs());
+        m.max_abs_feedback = m.max_abs_feedback.max(u_fb.abs());
+    }
+
+    fn fine(&mut self, y: f64, r: f64) {
+        let m = &mut self.m;
+        let e = (r - y).abs();
+        m.max_error_intersample = m.max_error_intersample.max(e);
+        let t = self.k0 as f64 * self.ts + self.fine_index as f64 * self.ts / self.substeps as f64;
+        if t >= self.end {
+            m.max_error_after_motion = m.max_error_after_motion.max(e);
+        }
+        m.undershoot = m.undershoot.max(-self.sign * y);
+        self.fine_index += 1;
+    }
+
+    fn finish(mut self) -> Metrics {
+        self.m.rms_error_samples = (self.sq / self.samples.max(1) as f64).sqrt();
+        self.m
+    }
+}
+
+/// Runs the loop, handing every sample to `sink`.
+fn simulate_into(
+    p: &Problem,
+    ff: &Feedforward,
+    opts: &SimOptions,
+    sink: &mut impl Sink,
+) -> Result<(), FfError> {
     let plant = opts.true_plant.unwrap_or(p.plant);
     let ss: Ss<Continuous> = Ss::from_tf(plant.tf())?;
     let sim = ZohSimulator::new(&ss, p.ts, opts.substeps.max(1))?;
@@ -136,8 +337,8 @@ pub fn simulate(p: &Problem, ff: &Feedforward, opts: &SimOptions) -> Result<Trac
     macro_rules! sized {
         ($($n:literal)*) => {
             match sim.order() {
-                $($n => run(p, ff, opts, &sim, sim.runtime::<$n>()?),)*
-                _ => run(p, ff, opts, &sim, sim.runtime::<RUNTIME_ORDER>()?),
+                $($n => run(p, ff, opts, &sim, sim.runtime::<$n>()?, sink),)*
+                _ => run(p, ff, opts, &sim, sim.runtime::<RUNTIME_ORDER>()?, sink),
             }
         };
     }
@@ -150,7 +351,8 @@ fn run<const N: usize>(
     opts: &SimOptions,
     sim: &ZohSimulator,
     mut block: nmp_rt::StateSpace<N>,
-) -> Result<Trace, FfError> {
+    sink: &mut impl Sink,
+) -> Result<(), FfError> {
     let fine = opts.substeps > 0;
     let substeps = if fine { sim.substeps() } else { 0 };
     let k0 = ff.k0.min(0);
@@ -177,9 +379,28 @@ fn run<const N: usize>(
     } else {
         opts.error_mode
     };
-    let r: Vec<f64> = (0..len)
-        .map(|i| p.reference.eval((k0 + i as i64) as f64 * p.ts, 0))
-        .collect();
+    // the reference at the samples: the whole table where it is kept or fed back, else only
+    // the samples of the motion (rest before it, the final value after it)
+    let full = sink.stores() || mode == ErrorMode::Reference;
+    let at = |i: usize| p.reference.eval((k0 + i as i64) as f64 * p.ts, 0);
+    let (r_from, r_to) = if full {
+        (0, len)
+    } else {
+        let first = ((p.reference.start() / p.ts).floor() as i64 - 1 - k0).clamp(0, len as i64);
+        let last = ((p.reference.end() / p.ts).ceil() as i64 + 1 - k0).clamp(first, len as i64);
+        (first as usize, last as usize)
+    };
+    let r: Vec<f64> = (r_from..r_to).map(at).collect();
+    let r_final = p.reference.final_value();
+    let r_at = |i: usize| {
+        if i < r_from {
+            0.0
+        } else if i >= r_to {
+            r_final
+        } else {
+            r[i - r_from]
+        }
+    };
     let y_nom_final = ff.y_nominal.last().copied().unwrap_or(0.0);
     let nominal_table = nmp_rt::TablePlayback::new(&ff.y_nominal, ff.k0, y_nom_final, k0);
     let nominal = match mode {
@@ -191,42 +412,47 @@ fn run<const N: usize>(
         nmp_rt::Nominal::Table(nominal),
         sections,
     );
-    let mut tr = Trace {
+    let keep = sink.stores();
+    let cap = if keep { len } else { 0 };
+    let header = Trace {
         ts: p.ts,
         k0,
         frame_samples: ff.frame_samples,
         // the reference table itself, moved in after the loop
         r: Vec::new(),
-        y: Vec::with_capacity(len),
-        y_nominal: Vec::with_capacity(len),
-        u_ff: Vec::with_capacity(len),
-        u_fb: Vec::with_capacity(len),
+        y: Vec::with_capacity(cap),
+        y_nominal: Vec::with_capacity(cap),
+        u_ff: Vec::with_capacity(cap),
+        u_fb: Vec::with_capacity(cap),
         substeps,
-        y_fine: Vec::with_capacity(len * substeps),
-        r_fine: Vec::with_capacity(len * substeps),
+        y_fine: Vec::with_capacity(cap * substeps),
+        r_fine: Vec::with_capacity(cap * substeps),
     };
+    sink.start(header);
     let d = block.feedthrough();
+    let mut y_fine = Vec::with_capacity(substeps);
+    let mut r_fine = Vec::with_capacity(substeps);
     for i in 0..len {
         let k = k0 + i as i64;
         let y = block.output();
         let u = ctrl.step(y);
         let (uff, ufb) = ctrl.last_parts();
-        tr.y.push(y + d * u);
-        tr.y_nominal.push(nominal_table.at(k));
-        tr.u_ff.push(uff);
-        tr.u_fb.push(ufb);
+        let y_nom = if keep { nominal_table.at(k) } else { 0.0 };
+        sink.sample(i, r_at(i), y + d * u, y_nom, uff, ufb);
         if fine {
-            sim.intersample_from(block.state(), u, &mut tr.y_fine);
+            y_fine.clear();
+            r_fine.clear();
+            sim.intersample_from(block.state(), u, &mut y_fine);
             let t = k as f64 * p.ts;
             for j in 0..substeps {
-                tr.r_fine
-                    .push(p.reference.eval(t + p.ts * j as f64 / substeps as f64, 0));
+                r_fine.push(p.reference.eval(t + p.ts * j as f64 / substeps as f64, 0));
             }
+            sink.fine(i, &y_fine, &r_fine);
         }
         block.advance(u);
     }
-    tr.r = r;
-    Ok(tr)
+    sink.end(r);
+    Ok(())
 }
 
 /// The figures of Table 2.2 and the JSON contract of `nmp simulate`.
@@ -273,51 +499,14 @@ pub fn max_error_within(tr: &Trace, t_from: f64, t_to: f64) -> f64 {
 
 /// Computes the metrics of a trace for the reference `p.reference`.
 pub fn metrics(p: &Problem, tr: &Trace) -> Metrics {
-    let n = tr.frame_samples.max(1) as i64;
-    let mut m = Metrics {
-        max_error_frames: 0.0,
-        max_error_samples: 0.0,
-        max_error_between_frames: 0.0,
-        max_error_intersample: 0.0,
-        max_error_after_preactuation: 0.0,
-        max_error_after_motion: 0.0,
-        max_abs_input: 0.0,
-        max_abs_feedback: 0.0,
-        undershoot: 0.0,
-        rms_error_samples: 0.0,
-    };
-    let mut sq = 0.0;
+    let mut acc = MetricsAccumulator::new(p, tr);
     for i in 0..tr.y.len() {
-        let k = tr.k0 + i as i64;
-        let e = (tr.r[i] - tr.y[i]).abs();
-        sq += e * e;
-        m.max_error_samples = m.max_error_samples.max(e);
-        if k.rem_euclid(n) == 0 {
-            m.max_error_frames = m.max_error_frames.max(e);
-            if k >= 0 {
-                m.max_error_after_preactuation = m.max_error_after_preactuation.max(e);
-            }
-        }
-        if n == 1 || k.rem_euclid(n) != 0 {
-            m.max_error_between_frames = m.max_error_between_frames.max(e);
-        }
-        let u = tr.u_ff[i] + tr.u_fb[i];
-        m.max_abs_input = m.max_abs_input.max(u.abs());
-        m.max_abs_feedback = m.max_abs_feedback.max(tr.u_fb[i].abs());
+        acc.sample(i, tr.r[i], tr.y[i], tr.u_ff[i], tr.u_fb[i]);
     }
-    m.rms_error_samples = (sq / tr.y.len().max(1) as f64).sqrt();
-    let sign = p.reference.final_value().signum();
-    let end = p.reference.end();
-    for (j, (y, r)) in tr.y_fine.iter().zip(&tr.r_fine).enumerate() {
-        let e = (r - y).abs();
-        m.max_error_intersample = m.max_error_intersample.max(e);
-        let t = tr.k0 as f64 * tr.ts + j as f64 * tr.ts / tr.substeps as f64;
-        if t >= end {
-            m.max_error_after_motion = m.max_error_after_motion.max(e);
-        }
-        m.undershoot = m.undershoot.max(-sign * y);
+    for (y, r) in tr.y_fine.iter().zip(&tr.r_fine) {
+        acc.fine(*y, *r);
     }
-    m
+    acc.finish()
 }
 
 #[cfg(test)]

@@ -740,3 +740,25 @@ fn pptc_played_by_frames_through_the_lifted_inverse_matches_the_table() {
     // conditioning, against the design's own solve with error feedback on the design model
     assert!(worst <= 1e-8 * peak, "{worst:e} of {peak:e}");
 }
+
+#[test]
+fn streamed_metrics_equal_the_traced_ones_bit_for_bit() {
+    use crate::sim::simulate_metrics;
+    for (spec, method) in [
+        ("stage-case8", Method::Pptc),
+        ("stage-case8", Method::Zpetc),
+        ("gantry:lm=0.3", Method::Mintime),
+        ("ch6", Method::MrffModal),
+    ] {
+        let plant = from_spec(spec).unwrap();
+        let r = default_step();
+        let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+        let ff = design(method, &p).unwrap();
+        let fb = design_pid(&plant, 400e-6, DEFAULT_PHASE_MARGIN_DEG).unwrap();
+        for opts in [SimOptions::with_feedback(&fb), SimOptions::default()] {
+            let traced = metrics(&p, &simulate(&p, &ff, &opts).unwrap());
+            let streamed = simulate_metrics(&p, &ff, &opts).unwrap();
+            assert_eq!(traced, streamed, "{spec} {method:?}");
+        }
+    }
+}
