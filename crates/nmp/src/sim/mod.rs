@@ -226,6 +226,15 @@ impl Sink for MetricsSink<'_, '_> {
     }
 }
 
+/// `*m = max(*m, v)`, a NaN `v` included (it sticks, as it should in an error figure): the
+/// plain comparison is cheaper than `f64::max` in the per-sample loop.
+#[inline(always)]
+fn up(m: &mut f64, v: f64) {
+    if v > *m || v.is_nan() {
+        *m = v;
+    }
+}
+
 /// The metrics of a run accumulated sample by sample, in the order [`metrics`] reads a trace.
 struct MetricsAccumulator {
     m: Metrics,
@@ -289,19 +298,19 @@ impl MetricsAccumulator {
         let e = (r - y).abs();
         self.sq += e * e;
         self.samples += 1;
-        m.max_error_samples = m.max_error_samples.max(e);
+        up(&mut m.max_error_samples, e);
         if self.phase == 0 {
-            m.max_error_frames = m.max_error_frames.max(e);
+            up(&mut m.max_error_frames, e);
             if k >= 0 {
-                m.max_error_after_preactuation = m.max_error_after_preactuation.max(e);
+                up(&mut m.max_error_after_preactuation, e);
             }
         }
         if n == 1 || self.phase != 0 {
-            m.max_error_between_frames = m.max_error_between_frames.max(e);
+            up(&mut m.max_error_between_frames, e);
         }
         let u = u_ff + u_fb;
-        m.max_abs_input = m.max_abs_input.max(u.abs());
-        m.max_abs_feedback = m.max_abs_feedback.max(u_fb.abs());
+        up(&mut m.max_abs_input, u.abs());
+        up(&mut m.max_abs_feedback, u_fb.abs());
     }
 
     fn fine(&mut self, y: f64, r: f64) {
@@ -334,18 +343,25 @@ fn simulate_into(
     let sim = ZohSimulator::new(&ss, p.ts, opts.substeps.max(1))?;
     // a plant block sized to the order (its loops unroll), up to order 12; larger ones share
     // the capacity-48 block
+    // and a controller block sized to the feedback's sections (2: the automatic PID; 3: with
+    // a second lead; up to 6 for a user's controller): identity pads cost a fifth of a step
+    let sections = opts.feedback.map_or(1, |d| d.sections.len());
     macro_rules! sized {
-        ($($n:literal)*) => {
+        ($s:literal; $($n:literal)*) => {
             match sim.order() {
-                $($n => run(p, ff, opts, &sim, sim.runtime::<$n>()?, sink),)*
-                _ => run(p, ff, opts, &sim, sim.runtime::<RUNTIME_ORDER>()?, sink),
+                $($n => run::<$n, $s>(p, ff, opts, &sim, sim.runtime::<$n>()?, sink),)*
+                _ => run::<RUNTIME_ORDER, $s>(p, ff, opts, &sim, sim.runtime::<RUNTIME_ORDER>()?, sink),
             }
         };
     }
-    sized!(1 2 3 4 5 6 7 8 9 10 11 12)
+    match sections {
+        0..=2 => sized!(2; 1 2 3 4 5 6 7 8 9 10 11 12),
+        3 => sized!(3; 1 2 3 4 5 6 7 8 9 10 11 12),
+        _ => sized!(6; 1 2 3 4 5 6 7 8 9 10 11 12),
+    }
 }
 
-fn run<const N: usize>(
+fn run<const N: usize, const S: usize>(
     p: &Problem,
     ff: &Feedforward,
     opts: &SimOptions,
@@ -359,10 +375,10 @@ fn run<const N: usize>(
     let k1 = p.sample_ceil(p.t_stop);
     let len = (k1 - k0).max(1) as usize;
     // the feedback sections, padded with identity sections; none at all: a zero gain
-    let mut sections = [Biquad::new(1.0, 0.0, 0.0, 0.0, 0.0); RUNTIME_SECTIONS];
+    let mut sections = [Biquad::new(1.0, 0.0, 0.0, 0.0, 0.0); S];
     match opts.feedback {
         Some(d) => {
-            if d.sections.len() > RUNTIME_SECTIONS {
+            if d.sections.len() > S.min(RUNTIME_SECTIONS) {
                 return Err(FfError::InvalidArgument(format!(
                     "the feedback controller has {} sections; the runtime controller holds {RUNTIME_SECTIONS}",
                     d.sections.len()
@@ -407,7 +423,7 @@ fn run<const N: usize>(
         ErrorMode::Nominal => nominal_table.clone(),
         ErrorMode::Reference => nmp_rt::TablePlayback::new(&r, k0, 0.0, k0),
     };
-    let mut ctrl = nmp_rt::TwoDof::<RUNTIME_SECTIONS, 1>::new(
+    let mut ctrl = nmp_rt::TwoDof::<S, 1>::new(
         nmp_rt::TablePlayback::new(&ff.u, ff.k0, ff.u_final, k0),
         nmp_rt::Nominal::Table(nominal),
         sections,
