@@ -10,7 +10,7 @@
 //! bound and in the window length.
 
 use microlp::{ComparisonOp, OptimizationDirection};
-use nalgebra::{DMatrix, DVector, RowDVector};
+use nalgebra::{DMatrix, DVector};
 use nmp::ff::optimal::Constraints;
 use nmp::ff::{FfError, Method, Problem, design};
 use nmp::lti::c2d::zoh_matrices;
@@ -22,27 +22,12 @@ use proptest::prelude::*;
 
 const TS: f64 = 400e-6;
 
-/// The exact ZOH `(Φ, Γ, c)` of the block-diagonal modal realization of `plant`.
-fn modal_zoh(plant: &Plant) -> (DMatrix<f64>, DVector<f64>, RowDVector<f64>) {
+/// The exact ZOH `(Φ, Γ)` of the block-diagonal modal realization of `plant`.
+fn modal_zoh(plant: &Plant) -> (DMatrix<f64>, DVector<f64>) {
     let zpk = plant.zpk();
     let modes = nmp::ff::modal::modes(zpk.zeros(), zpk.poles(), zpk.gain()).unwrap();
-    let n: usize = modes.iter().map(|m| m.order).sum();
-    let mut a = DMatrix::zeros(n, n);
-    let mut b = DVector::zeros(n);
-    let mut c = RowDVector::zeros(n);
-    let mut at = 0;
-    for m in &modes {
-        let (am, bm, cm) = m.realization();
-        let k = m.order;
-        a.view_mut((at, at), (k, k)).copy_from(&am);
-        b.rows_mut(at, k).copy_from(&bm);
-        for (i, v) in cm.iter().enumerate() {
-            c[at + i] = *v;
-        }
-        at += k;
-    }
-    let (phi, gamma) = zoh_matrices(&a, &b, TS);
-    (phi, gamma, c)
+    let (a, b, _) = nmp::ff::modal::block_diagonal(&modes);
+    zoh_matrices(&a, &b, TS)
 }
 
 /// The modal state after the inputs `u` from rest.
@@ -117,7 +102,7 @@ struct Oracle {
 
 impl Oracle {
     fn new(p: &Problem) -> Oracle {
-        let (phi, gamma, _) = modal_zoh(p.plant);
+        let (phi, gamma) = modal_zoh(p.plant);
         let pptc = design(Method::Pptc, p).unwrap();
         Oracle {
             phi,

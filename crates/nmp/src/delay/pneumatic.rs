@@ -458,24 +458,12 @@ pub fn valve_step(p: &StageParams, opening: f64, duration: f64) -> Result<ValveS
     }
     let vol = p.area * p.half_length + p.dead_volume;
     let rt = p.gas_constant * p.temperature;
-    let wz: Vec<(f64, f64)> = p
-        .valve
-        .valve_zeta
-        .iter()
-        .zip(&p.valve.valve_hz)
-        .map(|(z, f)| (*z, TWO_PI * f))
-        .collect();
+    let wz = valve_sections(p);
     // state: P, then the two low-pass sections (value, rate)
-    let ((z1, w1), (z2, w2)) = (wz[0], wz[1]);
     let deriv = |s: &[f64; 5], cmd: f64| -> [f64; 5] {
         let o = s[3].clamp(-1.0, 1.0);
-        [
-            p.valve_flow(o, s[0]) * rt / vol,
-            s[2],
-            w1 * w1 * (cmd - s[1]) - 2.0 * z1 * w1 * s[2],
-            s[4],
-            w2 * w2 * (s[1] - s[3]) - 2.0 * z2 * w2 * s[4],
-        ]
+        let [a, b, c, d] = lowpass_rates(&wz, cmd, &s[1..5]);
+        [p.valve_flow(o, s[0]) * rt / vol, a, b, c, d]
     };
     let h = 5e-5;
     let steps = (duration / h).round() as usize;
@@ -495,13 +483,7 @@ pub fn valve_step(p: &StageParams, opening: f64, duration: f64) -> Result<ValveS
         for (a, b) in pieces {
             let dt = b - a;
             let cmd = if a >= tau - 1e-15 { opening } else { 0.0 };
-            let k1 = deriv(&st, cmd);
-            let k2 = deriv(&add5(&st, &k1, dt / 2.0), cmd);
-            let k3 = deriv(&add5(&st, &k2, dt / 2.0), cmd);
-            let k4 = deriv(&add5(&st, &k3, dt), cmd);
-            for j in 0..5 {
-                st[j] += dt / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
-            }
+            rk4(&mut st, dt, |s| deriv(s, cmd));
         }
         t += h;
         out_t.push(t);
@@ -530,12 +512,40 @@ pub fn valve_step(p: &StageParams, opening: f64, duration: f64) -> Result<ValveS
     })
 }
 
-fn add5(s: &[f64; 5], d: &[f64; 5], h: f64) -> [f64; 5] {
-    let mut o = *s;
-    for j in 0..5 {
-        o[j] += h * d[j];
+/// The valve's two low-pass sections (8.29) as `(ζ, ω [rad/s])`.
+fn valve_sections(p: &StageParams) -> [(f64, f64); 2] {
+    let v = &p.valve;
+    [0, 1].map(|i| (v.valve_zeta[i], TWO_PI * v.valve_hz[i]))
+}
+
+/// The rates of the valve low-pass's states `[x1, ẋ1, x2, ẋ2]` under the command `cmd`: two
+/// second-order sections in series (8.29).
+fn lowpass_rates(wz: &[(f64, f64); 2], cmd: f64, s: &[f64]) -> [f64; 4] {
+    let ((z1, w1), (z2, w2)) = (wz[0], wz[1]);
+    [
+        s[1],
+        w1 * w1 * (cmd - s[0]) - 2.0 * z1 * w1 * s[1],
+        s[3],
+        w2 * w2 * (s[0] - s[2]) - 2.0 * z2 * w2 * s[3],
+    ]
+}
+
+/// One classical Runge-Kutta step of `ṡ = f(s)` over `h`.
+fn rk4<const N: usize>(st: &mut [f64; N], h: f64, f: impl Fn(&[f64; N]) -> [f64; N]) {
+    let add = |s: &[f64; N], d: &[f64; N], h: f64| {
+        let mut o = *s;
+        for j in 0..N {
+            o[j] += h * d[j];
+        }
+        o
+    };
+    let k1 = f(st);
+    let k2 = f(&add(st, &k1, h / 2.0));
+    let k3 = f(&add(st, &k2, h / 2.0));
+    let k4 = f(&add(st, &k3, h));
+    for j in 0..N {
+        st[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
     }
-    o
 }
 
 /// One configuration of Tables 7.1-7.3.
@@ -771,13 +781,7 @@ pub fn scan(p: &StageParams, cfg: &Configuration, spec: &ScanSpec) -> Result<Sca
     ];
     let a = p.area;
     let rt = p.gas_constant * p.temperature;
-    let wz: Vec<(f64, f64)> = p
-        .valve
-        .valve_zeta
-        .iter()
-        .zip(&p.valve.valve_hz)
-        .map(|(z, f)| (*z, TWO_PI * f))
-        .collect();
+    let wz = valve_sections(p);
     // state: x, v, P1, P2, then per chamber the two valve sections (value, rate) ×2
     let mut st = [0.0f64; 12];
     st[0] = spec.start;
@@ -801,12 +805,7 @@ pub fn scan(p: &StageParams, cfg: &Configuration, spec: &ScanSpec) -> Result<Sca
             let o = s[b + 2].clamp(-1.0, 1.0);
             let mdot = p.valve_flow(o, s[2 + i]);
             d[2 + i] = (mdot * rt - s[2 + i] * dvol[i]) / vol[i];
-            let (z1, w1) = wz[0];
-            let (z2, w2) = wz[1];
-            d[b] = s[b + 1];
-            d[b + 1] = w1 * w1 * (cmd[i] - s[b]) - 2.0 * z1 * w1 * s[b + 1];
-            d[b + 2] = s[b + 3];
-            d[b + 3] = w2 * w2 * (s[b] - s[b + 2]) - 2.0 * z2 * w2 * s[b + 3];
+            d[b..b + 4].copy_from_slice(&lowpass_rates(&wz, cmd[i], &s[b..b + 4]));
         }
         d
     };
@@ -862,16 +861,7 @@ pub fn scan(p: &StageParams, cfg: &Configuration, spec: &ScanSpec) -> Result<Sca
             cmd[i] = lines[i].read(&delay);
         }
         for _ in 0..sub {
-            let k1 = deriv(&st, cmd);
-            let s2 = add(&st, &k1, h / 2.0);
-            let k2 = deriv(&s2, cmd);
-            let s3 = add(&st, &k2, h / 2.0);
-            let k3 = deriv(&s3, cmd);
-            let s4 = add(&st, &k3, h);
-            let k4 = deriv(&s4, cmd);
-            for j in 0..12 {
-                st[j] += h / 6.0 * (k1[j] + 2.0 * k2[j] + 2.0 * k3[j] + k4[j]);
-            }
+            rk4(&mut st, h, |s| deriv(s, cmd));
         }
     }
     let e: Vec<f64> = out.x_ref.iter().zip(&out.x).map(|(r, x)| r - x).collect();
@@ -880,14 +870,6 @@ pub fn scan(p: &StageParams, cfg: &Configuration, spec: &ScanSpec) -> Result<Sca
     out.rms_error = (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt();
     out.std_error = (e.iter().map(|v| (v - m) * (v - m)).sum::<f64>() / e.len() as f64).sqrt();
     Ok(out)
-}
-
-fn add(s: &[f64; 12], d: &[f64; 12], h: f64) -> [f64; 12] {
-    let mut o = *s;
-    for j in 0..12 {
-        o[j] += h * d[j];
-    }
-    o
 }
 
 #[cfg(test)]

@@ -77,6 +77,14 @@ pub struct PressurePlant {
     pub valve_hz: [f64; 2],
 }
 
+/// The low-frequency lag `Σ 2ζ_i/ω_i` of the low-pass `(zeta, hz)` \[s\].
+fn lowpass_lag(zeta: [f64; 2], hz: [f64; 2]) -> f64 {
+    zeta.iter()
+        .zip(&hz)
+        .map(|(z, f)| 2.0 * z / (TWO_PI * f))
+        .sum()
+}
+
 /// The delay from valve command to pressure that Fig. 7.4 shows \[s\].
 pub const FIG_7_4_DELAY: f64 = 10e-3;
 
@@ -98,11 +106,7 @@ impl PressurePlant {
         zeta: [f64; 2],
         hz: [f64; 2],
     ) -> Result<Self, DelayError> {
-        let lag: f64 = zeta
-            .iter()
-            .zip(&hz)
-            .map(|(z, f)| 2.0 * z / (TWO_PI * f))
-            .sum();
+        let lag = lowpass_lag(zeta, hz);
         if !(apparent.is_finite() && apparent >= lag) {
             return Err(DelayError::InvalidParameter(format!(
                 "the valve delay (command to pressure) must be at least the valve low-pass's own lag of {:.2} ms, got {} s",
@@ -122,13 +126,7 @@ impl PressurePlant {
     /// The delay the step response shows: the pure delay plus the low-pass's low-frequency lag
     /// `Σ 2ζ_i/ω_i` (the asymptote of the ramp response `t - τ_a`).
     pub fn apparent_delay(&self) -> f64 {
-        self.delay
-            + self
-                .valve_zeta
-                .iter()
-                .zip(&self.valve_hz)
-                .map(|(z, f)| 2.0 * z / (TWO_PI * f))
-                .sum::<f64>()
+        self.delay + lowpass_lag(self.valve_zeta, self.valve_hz)
     }
 
     fn lowpass(&self, s: Complex64) -> Complex64 {
@@ -485,30 +483,6 @@ fn candidates(
         }
     }
     out
-}
-
-/// Designs a PI (+ lead) for a loop: among the candidates (every PI + lead with the phase margin
-/// `pm_deg`, the crossover found by bisection) with at least `gm_db` of gain
-/// margin ([`LoopFigures::gain_margin_db`]), the one with the highest `-90°` bandwidth.
-pub fn design_pi_lead(
-    open_unit: &impl Fn(&PiLead, Complex64) -> Complex64,
-    figures: &impl Fn(&PiLead) -> Result<LoopFigures, DelayError>,
-    pm_deg: f64,
-    gm_db: f64,
-    leads: &[f64],
-    band_hz: (f64, f64),
-) -> Result<Design, DelayError> {
-    let leads: Vec<(f64, f64)> = leads.iter().map(|r| (*r, 1.0)).collect();
-    candidates(open_unit, figures, pm_deg, &leads, band_hz)
-        .into_iter()
-        .filter(|d| d.figures.gain_margin_db >= gm_db)
-        .max_by(|a, b| a.figures.bandwidth_hz.total_cmp(&b.figures.bandwidth_hz))
-        .ok_or_else(|| {
-            DelayError::InvalidParameter(format!(
-                "no PI/lead design between {} and {} Hz reaches {pm_deg}° phase margin with {gm_db} dB gain margin",
-                band_hz.0, band_hz.1
-            ))
-        })
 }
 
 /// What a loop of Tables 7.1-7.2 is designed to: the printed phase margin at the printed gain
@@ -900,6 +874,34 @@ mod tests {
         let cm = design_pressure(&plant, Some(&m), &t).unwrap().design;
         let o = disturbance_offset(&plant, &cm.controller, &m, d0, 1e-3, 20.0).unwrap();
         assert!(o.offset.abs() < 1e-6 * FIG_7_4_DELAY * d0, "{o:?}");
+    }
+
+    #[test]
+    fn fig_7_7_the_modified_predictor_keeps_the_nyquist_curve_further_from_minus_one() {
+        // the pressure loop with a PI of 14 Hz nominal bandwidth (the report's Fig. 7.7): the
+        // closest approach of L to -1, without and with the modified Smith predictor (K = 0.4)
+        let plant = PressurePlant::default();
+        let wc = TWO_PI * 14.0;
+        let pred = Predictor::modified(0.4);
+        let closest = |with: bool| {
+            logspace(TWO_PI * 2.0, TWO_PI * 300.0, 4000)
+                .iter()
+                .map(|&w| {
+                    let s = Complex64::new(0.0, w);
+                    let p = if with {
+                        pred.response(s)
+                    } else {
+                        Complex64::new(0.0, 0.0)
+                    };
+                    (1.0 + crate::delay::wave::pi_lead(wc, 1.0, s) * (plant.response(s) + p)).norm()
+                })
+                .fold(f64::INFINITY, f64::min)
+        };
+        let (without, with) = (closest(false), closest(true));
+        assert!(
+            with > without,
+            "|1 + L| ≥ {without} without, {with} with the predictor"
+        );
     }
 
     #[test]

@@ -932,16 +932,12 @@ mod tests {
         // the resonance peaks cap the unfiltered loop below 4 Hz; the filter lifts the cap to
         // what the delays allow (measured with the PI + lead of ratio 3: 0.37 -> 16.8 Hz at
         // x = 0, 0.40 -> 14.4 Hz at 0.1 L, 1.77 -> 10.5 Hz at L/2)
+        let caps = |m: &WaveModel, lead: f64| {
+            let cap = |with_wcf| m.max_pi_crossover_hz(lead, with_wcf, 6.0).unwrap().unwrap();
+            (cap(false), cap(true))
+        };
         for x in [0.0, 0.22, 1.1] {
-            let m = model(2.2, x);
-            let without = m
-                .max_pi_crossover_hz(DEFAULT_LEAD_RATIO, false, 6.0)
-                .unwrap()
-                .unwrap();
-            let with = m
-                .max_pi_crossover_hz(DEFAULT_LEAD_RATIO, true, 6.0)
-                .unwrap()
-                .unwrap();
+            let (without, with) = caps(&model(2.2, x), DEFAULT_LEAD_RATIO);
             assert!(with > 4.0 * without, "x {x}: {without} -> {with} Hz");
         }
         // where the first mode lies beyond the valve (L = 1.2 m, x = 0) the unfiltered loop
@@ -949,20 +945,13 @@ mod tests {
         // (measured with the PI + lead: 12.3 -> 16.8 Hz; without the lead the unfiltered loop
         // reached further, 24.7 against 19.6 Hz)
         let m = model(1.2, 0.0);
-        let without = m
-            .max_pi_crossover_hz(DEFAULT_LEAD_RATIO, false, 6.0)
-            .unwrap()
-            .unwrap();
-        let with = m
-            .max_pi_crossover_hz(DEFAULT_LEAD_RATIO, true, 6.0)
-            .unwrap()
-            .unwrap();
+        let (without, with) = caps(&m, DEFAULT_LEAD_RATIO);
         assert!(
             with > without && with < 2.0 * without,
             "{without} vs {with}"
         );
-        let no_lead = |w| m.max_pi_crossover_hz(1.0, w, 6.0).unwrap().unwrap();
-        assert!(no_lead(false) > no_lead(true));
+        let (without, with) = caps(&m, 1.0);
+        assert!(without > with);
     }
 
     #[test]

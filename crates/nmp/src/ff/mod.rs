@@ -330,6 +330,15 @@ impl<'a> Problem<'a> {
         (self.t_stop + self.preactuation.unwrap_or(0.0)) / self.ts
     }
 
+    /// The size of the move, the scale of output errors: the larger of `|r_end|` and the
+    /// reference's peak.
+    pub fn move_height(&self) -> f64 {
+        self.reference
+            .final_value()
+            .abs()
+            .max(self.reference.peak_abs())
+    }
+
     /// Sample index of `t` rounded up.
     pub fn sample_ceil(&self, t: f64) -> i64 {
         (t / self.ts - 1e-9).ceil() as i64

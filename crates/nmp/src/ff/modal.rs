@@ -145,6 +145,24 @@ pub fn modes(zeros: &[Complex64], poles: &[Complex64], gain: f64) -> Result<Vec<
     Ok(out)
 }
 
+/// The block-diagonal realization `(A_mf, b_mf, c_mf)` of (6.12)-(6.15): one block per mode.
+pub fn block_diagonal(modes: &[Mode]) -> (DMatrix<f64>, DVector<f64>, Vec<f64>) {
+    let n: usize = modes.iter().map(|m| m.order).sum();
+    let mut a = DMatrix::zeros(n, n);
+    let mut b = DVector::zeros(n);
+    let mut c = vec![0.0; n];
+    let mut at = 0;
+    for m in modes {
+        let (am, bm, cm) = m.realization();
+        let k = m.order;
+        a.view_mut((at, at), (k, k)).copy_from(&am);
+        b.rows_mut(at, k).copy_from(&bm);
+        c[at..at + k].copy_from_slice(&cm);
+        at += k;
+    }
+    (a, b, c)
+}
+
 /// The modal realization and the transformation from our CCF (2.4).
 #[derive(Debug, Clone)]
 pub struct ModalForm {
@@ -187,19 +205,8 @@ impl ModalForm {
     pub fn new(p: &Problem) -> Result<Self, FfError> {
         let zpk = p.plant.zpk();
         let modes = modes(zpk.zeros(), zpk.poles(), zpk.gain())?;
-        let n: usize = modes.iter().map(|m| m.order).sum();
-        let mut a = DMatrix::zeros(n, n);
-        let mut b = DVector::zeros(n);
-        let mut c = vec![0.0; n];
-        let mut at = 0;
-        for m in &modes {
-            let (am, bm, cm) = m.realization();
-            let k = m.order;
-            a.view_mut((at, at), (k, k)).copy_from(&am);
-            b.rows_mut(at, k).copy_from(&bm);
-            c[at..at + k].copy_from_slice(&cm);
-            at += k;
-        }
+        let (a, b, c) = block_diagonal(&modes);
+        let n = b.len();
         let ccf = crate::lti::Ss::controllable_canonical(p.tf())?;
         let (ac, bc) = (ccf.a().clone(), ccf.b().clone());
         let b0 = bc[n - 1];
@@ -412,7 +419,7 @@ pub fn design(p: &Problem, method: Method) -> Result<Feedforward, FfError> {
 /// exact every frame (Table 6.1); the other modes follow only approximately, which is
 /// negligible on `ch6` but not on high-order plants with strong flexible modes.
 fn check_frames(p: &Problem, y: &[f64], k0: i64, frame: usize) -> Result<(), FfError> {
-    let height = p.reference.final_value().abs().max(p.reference.peak_abs());
+    let height = p.move_height();
     let error = y
         .iter()
         .enumerate()

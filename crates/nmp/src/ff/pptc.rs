@@ -75,7 +75,7 @@ pub fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
     };
     let tr = n as f64 * p.ts;
     let i_stop = ((p.t_stop / tr) - 1e-9).ceil().max(1.0) as i64;
-    let height = p.reference.final_value().abs().max(p.reference.peak_abs());
+    let height = p.move_height();
     let frames_for = |t: f64| ((t / tr) - 1e-9).ceil().max(0.0) as i64;
     let rate = inv.preactuation_rate();
     let budget = if truncated {
@@ -166,7 +166,7 @@ fn modal_feedforward(
     let (x_end, first_eq) = rest_of(p, grid, n);
     let u = m.inputs(grid, first_eq, &x_end, p.final_input())?;
     let first_frame = (grid.t0 / grid.h).round() as i64;
-    let height = p.reference.final_value().abs().max(p.reference.peak_abs());
+    let height = p.move_height();
     let (y_check, _) = m.nominal_output(&u, m.to_modal(grid.at(0)));
     let worst = y_check
         .iter()

@@ -123,10 +123,9 @@ pub const RUNTIME_SECTIONS: usize = 6;
 /// `substeps = 0` only the outputs at the samples are computed (no intersample grid).
 pub fn simulate(p: &Problem, ff: &Feedforward, opts: &SimOptions) -> Result<Trace, FfError> {
     // the trace: five values a sample and the intersample grid, checked before allocating
-    let samples = (p.t_stop / p.ts).ceil() - (ff.k0.min(0) as f64);
     p.check_budget(
         "the simulation's trace",
-        samples * (5 + opts.substeps) as f64,
+        run_samples(p, ff) * (5 + opts.substeps) as f64,
     )?;
     let mut sink = TraceSink::default();
     simulate_into(p, ff, opts, &mut sink)?;
@@ -144,14 +143,19 @@ pub fn simulate_metrics(
     ff: &Feedforward,
     opts: &SimOptions,
 ) -> Result<Metrics, FfError> {
-    let samples = (p.t_stop / p.ts).ceil() - (ff.k0.min(0) as f64);
-    p.check_budget("the simulation's reference table", samples)?;
+    p.check_budget("the simulation's reference table", run_samples(p, ff))?;
     let mut sink = MetricsSink {
         acc: None,
         problem: p,
     };
     simulate_into(p, ff, opts, &mut sink)?;
     Ok(sink.acc.expect("the run starts the metrics").finish())
+}
+
+/// The samples a run of `ff` steps, from its first sample (or `t = 0`) to `t_stop`, counted
+/// before anything is allocated.
+fn run_samples(p: &Problem, ff: &Feedforward) -> f64 {
+    (p.t_stop / p.ts).ceil() - (ff.k0.min(0) as f64)
 }
 
 /// What a run hands on at each sample: the reference, output, nominal output and inputs, and

@@ -247,12 +247,9 @@ fn fixed_after(s: &Setup, k_from: i64) -> Fixed {
     }
 }
 
-/// The scale of outputs and errors: the move.
+/// The scale of outputs and errors: the move (never zero).
 fn height(p: &Problem) -> f64 {
-    p.reference
-        .peak_abs()
-        .max(p.reference.final_value().abs())
-        .max(f64::MIN_POSITIVE)
+    p.move_height().max(f64::MIN_POSITIVE)
 }
 
 /// The a-priori arguments (no solver): the rest before the window and the fixed part after it

@@ -379,11 +379,10 @@ impl WindowProblem<'_> {
                 Ok(rows) => rows,
                 Err(proof) => return Ok(Verdict::Infeasible(proof)),
             };
-            let sol = match self.attempts(eq, &layout, &rows, &included, u_s)? {
-                Verdict::Feasible(sol) => sol,
-                other => return Ok(other),
+            let (sol, excess) = match self.attempts(eq, &layout, &rows, &included, u_s)? {
+                (Verdict::Feasible(sol), excess) => (sol, excess),
+                (other, _) => return Ok(other),
             };
-            let excess = self.grid_excess(&sol.u);
             let worst = excess.iter().copied().fold(sol.violation, f64::max);
             if worst <= VERIFY_TOL {
                 return Ok(Verdict::Feasible(WindowSolution {
@@ -410,7 +409,8 @@ impl WindowProblem<'_> {
     }
 
     /// Solves the program of `rows` by each attempt in turn, until a solution is verified (on
-    /// the inputs and the `included` grid points) or infeasibility is proven.
+    /// the inputs and the `included` grid points) or infeasibility is proven. A feasible verdict
+    /// comes with the solution's [`WindowProblem::grid_excess`] over the whole grid.
     fn attempts(
         &self,
         eq: &Equilibrated,
@@ -418,7 +418,7 @@ impl WindowProblem<'_> {
         rows: &[Row],
         included: &[bool],
         u_s: f64,
-    ) -> Result<Verdict, FfError> {
+    ) -> Result<(Verdict, Vec<f64>), FfError> {
         let n_s = self.samples;
         let (p_upper, q) = self.objective_terms(eq, layout);
         // bounds on every variable for the certificate check: |v| ≤ 1 (relaxed), and
@@ -446,8 +446,8 @@ impl WindowProblem<'_> {
             {
                 let v = DVector::from_column_slice(&sol.x[..n_s]);
                 let (u, eq_miss) = self.onto_end_state(eq, v, u_s);
-                let violation = self
-                    .grid_excess(&u)
+                let excess = self.grid_excess(&u);
+                let violation = excess
                     .iter()
                     .zip(included)
                     .filter(|(_, inc)| **inc)
@@ -455,13 +455,14 @@ impl WindowProblem<'_> {
                     .fold(self.input_excess(&u), f64::max)
                     .max(0.0);
                 if violation <= VERIFY_TOL && eq_miss <= 1e-10 * eq.xi_end.amax().max(1.0) {
-                    return Ok(Verdict::Feasible(WindowSolution {
+                    let sol = WindowSolution {
                         u,
                         violation,
                         reach_condition: eq.condition,
                         attempt: attempt + 1,
                         formulation: layout.form.name(),
-                    }));
+                    };
+                    return Ok((Verdict::Feasible(sol), excess));
                 }
                 what.push(format!(
                     "attempt {}: {status:?}, but a bound is violated by {violation:.2e} (relative) after projection onto the end state",
@@ -476,9 +477,10 @@ impl WindowProblem<'_> {
                 let bound = |j: usize| if j < n_s { m_v } else { m_xi }; // ξ only in Form::States
                 match certificate(rows, &sol.z, &norms, layout.slack_from, bound) {
                     Some(strength) => {
-                        return Ok(Verdict::Infeasible(format!(
+                        let proof = format!(
                             "a Farkas certificate of the solver, checked on the original bounds, proves that no input meets them (strength {strength:.1e})"
-                        )));
+                        );
+                        return Ok((Verdict::Infeasible(proof), Vec::new()));
                     }
                     None => what.push(format!(
                         "attempt {}: {status:?}, but its certificate does not prove infeasibility of the original bounds",
@@ -492,11 +494,12 @@ impl WindowProblem<'_> {
                 attempt + 1
             ));
         }
-        Ok(Verdict::Undecided(format!(
+        let what = format!(
             "window of {n_s} samples (reachability condition {:.2e}): {}",
             eq.condition,
             what.join("; ")
-        )))
+        );
+        Ok((Verdict::Undecided(what), Vec::new()))
     }
 
     /// Projects the inputs `v` exactly onto the end state: `v += V δξ` with `δξ` the miss of
