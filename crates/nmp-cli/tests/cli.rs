@@ -1127,3 +1127,55 @@ fn a_controller_file_closes_the_loop_or_is_refused() {
     ]);
     assert!(e.contains("unstable") && e.contains("|z|"), "{e}");
 }
+
+#[test]
+fn long_frames_on_a_plant_whose_n_sample_lift_is_singular() {
+    let plant = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/order12.toml");
+    let v = json(&["simulate", "--plant", plant, "--method", "pptc", "--json"]);
+    let n = v["frame_samples"].as_u64().unwrap();
+    assert!(n > 12, "{n}");
+    assert!(v["lifted_condition_number"].as_f64().unwrap() <= 1e8);
+    assert!(
+        v["max_error_frames"].as_f64().unwrap() <= 1e-9 * 1.6e-3,
+        "{v}"
+    );
+    assert!(v["notes"][0].as_str().unwrap().contains("frames of"), "{v}");
+    // a given length is kept, also by the methods built on PPTC's table
+    for method in ["pptc", "fpptc", "mintime"] {
+        let v = json(&[
+            "simulate",
+            "--plant",
+            plant,
+            "--method",
+            method,
+            "--frame-samples",
+            "200",
+            "--json",
+        ]);
+        assert_eq!(v["frame_samples"], 200, "{method}");
+    }
+    let err = assert_bad_input(&[
+        "simulate",
+        "--plant",
+        plant,
+        "--method",
+        "pptc",
+        "--frame-samples",
+        "5",
+    ]);
+    assert!(err.contains("order 12"), "{err}");
+    // at 12 samples only the singular lifts are left: refused, with their condition numbers
+    let err = assert_bad_input(&[
+        "simulate",
+        "--plant",
+        plant,
+        "--method",
+        "pptc",
+        "--frame-samples",
+        "12",
+    ]);
+    assert!(
+        err.contains("condition number") && err.contains("longer frames"),
+        "{err}"
+    );
+}

@@ -107,9 +107,26 @@ impl Oracle {
         Oracle {
             phi,
             gamma,
-            n: p.plant.order(),
+            // samples per frame: the plant's order, or the longer frames of a plant whose
+            // n-sample lift is ill-conditioned
+            n: pptc.frame_samples,
             pptc,
         }
+    }
+
+    /// Whether one frame of the oracle's realization reaches every state numerically.
+    fn reaches(&self) -> bool {
+        let k = self.phi.nrows();
+        let mut r = DMatrix::zeros(k, self.n);
+        let mut col = self.gamma.clone();
+        for j in 0..self.n {
+            r.set_column(j, &col);
+            col = &self.phi * &col;
+        }
+        let rows: Vec<f64> = (0..k).map(|i| r.row(i).norm()).collect();
+        let r = DMatrix::from_fn(k, self.n, |i, j| r[(i, j)] / rows[i]);
+        let sv = r.singular_values();
+        sv.min() > 1e-12 * sv.max()
     }
 
     fn peak(&self) -> f64 {
@@ -180,7 +197,7 @@ fn with_bound<'a>(p: &Problem<'a>, umax: f64, pre: Option<f64>) -> Problem<'a> {
 /// The production minimal frame count (None: proven infeasible).
 fn production_frames(p: &Problem) -> Option<usize> {
     match design(Method::Mintime, p) {
-        Ok(ff) => Some((ff.preactuation_time / (p.plant.order() as f64 * p.ts)).round() as usize),
+        Ok(ff) => Some((ff.preactuation_time / (ff.frame_samples as f64 * p.ts)).round() as usize),
         Err(FfError::Infeasible(_)) => None,
         Err(e) => panic!("mintime on {}: {e}", p.plant.name()),
     }
@@ -455,13 +472,16 @@ proptest! {
             Ok(p) => p,
             Err(_) => return Ok(()),
         };
-        // a plant whose lift the CCF cannot hold is not this test's subject
+        // a plant PPTC refuses is not this test's subject (pptc_properties, long_frames)
         let oracle = match design(Method::Pptc, &p) {
             Ok(_) => Oracle::new(&p),
-            Err(FfError::SingularLiftedMatrix { .. }) => return Ok(()),
+            Err(FfError::SingularLiftedMatrix { .. } | FfError::IllConditionedFrames { .. }) => return Ok(()),
             Err(e) => return Err(TestCaseError::fail(e.to_string())),
         };
-        let n = plant.order();
+        // nor one whose modal realization (the oracle's) cannot reach its states in a frame:
+        // close modes make its partial fractions cancel
+        prop_assume!(oracle.reaches());
+        let n = oracle.n;
         let tr = n as f64 * TS;
         let mut last: Option<Option<usize>> = None;
         // bounds above the peak of PPTC's input after t = 0 (below it the a-priori argument
@@ -475,7 +495,7 @@ proptest! {
                 let cap = (2.0 * oracle.pptc.preactuation_time / tr).round().max(16.0) as usize;
                 let want = want.filter(|k| *k <= cap);
                 prop_assert_eq!(got, want, "{:?} at {} x the peak after t = 0", s, f);
-                eprintln!("order {n} at {f:.2} x the peak after t = 0: {got:?} frames (oracle agrees)");
+                eprintln!("order {} ({n}-sample frames) at {f:.2} x the peak after t = 0: {got:?} frames (oracle agrees)", plant.order());
             }
             // None (infeasible) counts as infinitely many frames
             let key = |v: Option<usize>| v.unwrap_or(usize::MAX);

@@ -72,8 +72,8 @@ proptest! {
                 let swing = y.iter().fold(1.6e-3f64, |m, v| m.max(v.abs()));
                 prop_assert!(worst <= 1e-9 * swing, "order {}: frame error {:e}", plant.order(), worst);
             }
-            Err(FfError::SingularLiftedMatrix { condition }) => {
-                prop_assert!(condition > 1e12 || !condition.is_finite());
+            Err(e @ FfError::IllConditionedFrames { .. }) => {
+                return Err(TestCaseError::fail(format!("order {}: refused although its modes are above 1e-4 of the Nyquist frequency: {e}", plant.order())));
             }
             Err(e) => return Err(TestCaseError::fail(format!("order {}: {e}", plant.order()))),
         }

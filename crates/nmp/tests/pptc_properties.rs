@@ -86,6 +86,9 @@ proptest! {
                 prop_assert!(condition > 1e15 || !condition.is_finite());
                 return Ok(());
             }
+            Err(e @ nmp::ff::FfError::IllConditionedFrames { .. }) => {
+                return Err(TestCaseError::fail(format!("refused although its modes are within reach: {e}")));
+            }
             Err(e) => return Err(TestCaseError::fail(e.to_string())),
         };
         let sim = ZohSimulator::new(&Ss::from_tf(plant.tf()).unwrap(), 400e-6, 1).unwrap();

@@ -56,10 +56,7 @@ pub fn run(a: &MrffArgs) -> CliResult {
     for m in [Method::Mrff2ndApprox, Method::MrffCcf, Method::MrffModal] {
         let ff = match design(m, &p) {
             Ok(ff) => ff,
-            Err(
-                e @ (nmp::ff::FfError::SingularLiftedMatrix { .. }
-                | nmp::ff::FfError::InexactModalFrames { .. }),
-            ) => {
+            Err(e) if e.is_not_applicable() => {
                 table.push(json!({"method": m.name(), "refused": e.to_string()}));
                 continue;
             }

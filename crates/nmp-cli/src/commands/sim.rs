@@ -59,9 +59,15 @@ impl CommonArgs {
     }
 }
 
-/// Bounds and objective of the constrained methods (mintime, optmrff).
+/// Frame length of the multirate methods; bounds and objective of the constrained methods
+/// (mintime, optmrff).
 #[derive(Args, Debug, Clone, Default)]
 pub struct LimitArgs {
+    /// Samples per frame N >= n of the multirate methods (pptc, pptc-truncated, fpptc, mintime,
+    /// optmrff; default: n where that lift meets the frames, else the smallest well-conditioned
+    /// N, reported as frame_samples).
+    #[arg(long)]
+    pub frame_samples: Option<usize>,
     /// Upper input bound (mintime, optmrff).
     #[arg(long, allow_hyphen_values = true)]
     pub umax: Option<f64>,
@@ -88,6 +94,7 @@ pub struct LimitArgs {
 impl LimitArgs {
     /// Applies the bounds and objective to a problem.
     pub fn apply(&self, p: &mut Problem) -> CliResult {
+        p.frame_samples = self.frame_samples;
         p.constraints = nmp::ff::optimal::Constraints {
             umax: self.umax,
             umin: self.umin.or(self.umax.map(|u| -u)),
@@ -553,12 +560,7 @@ pub fn compare_rows(
             }
             // a method that does not apply, or whose default bounds cannot be met on this
             // plant, is reported beside the table instead of failing the comparison
-            Err(
-                e @ (nmp::ff::FfError::UnstableZerosForPtc { .. }
-                | nmp::ff::FfError::Infeasible(_)
-                | nmp::ff::FfError::SingularLiftedMatrix { .. }
-                | nmp::ff::FfError::InexactModalFrames { .. }),
-            ) => skipped.push((method, e.to_string())),
+            Err(e) if e.is_not_applicable() => skipped.push((method, e.to_string())),
             Err(e) => return Err(ff_err(e)),
         }
     }

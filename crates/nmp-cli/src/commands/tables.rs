@@ -161,11 +161,7 @@ pub fn table_rows(
         let ff = match design(method, &p) {
             Ok(ff) => ff,
             // a method whose default bounds cannot be met on this plant is reported, not fatal
-            Err(
-                e @ (nmp::ff::FfError::Infeasible(_)
-                | nmp::ff::FfError::SingularLiftedMatrix { .. }
-                | nmp::ff::FfError::InexactModalFrames { .. }),
-            ) => {
+            Err(e) if e.is_not_applicable() => {
                 rows.push(
                     json!({"table": table, "method": method.name(), "refused": e.to_string(),
                     "dissertation_max_error": diss}),

@@ -259,7 +259,9 @@ fn closed_loop_poles(
 /// The sampled plant of [`design_pid`] and of a user's controller.
 fn sampled(plant: &Plant, ts: f64) -> Result<Sampled, LtiError> {
     let p_d = c2d_zoh_zpk(plant.zpk(), ts)?;
-    let ss = crate::lti::Ss::from_tf(plant.tf())?;
+    // the block-modal realization: accurate at any order (the companion form of a 12th-order
+    // stage with modes of 3-40 Hz at 400 µs called every loop unstable)
+    let ss = plant.realization()?;
     let (phi, gamma) = crate::lti::c2d::zoh_matrices(ss.a(), ss.b(), ts);
     // the low-frequency sign: the ratio of the lowest non-zero coefficients
     let lowest = |p: &Poly| {

@@ -28,15 +28,9 @@ pub fn design(p: &Problem, shift: f64) -> Result<Feedforward, FfError> {
     let k1 = p.sample_ceil(p.t_stop);
     let len = (k1 - k0) as usize;
     let grid = inv.evaluate(p.reference, k0 as f64 * p.ts + shift, p.ts, len, n + 1)?;
-    let den = tf.den().monic();
-    let b0 = tf.num().coeff(0) / tf.den().leading();
-    let u: Vec<f64> = (0..len)
-        .map(|k| {
-            let x = grid.at(k);
-            (0..=n).map(|i| den.coeff(i) * x[i]).sum::<f64>() / b0
-        })
-        .collect();
-    let y_nominal = nominal_output(tf, p.ts, &u)?;
+    let inverse = ContinuousInverse::new(tf);
+    let u: Vec<f64> = (0..len).map(|k| inverse.input(grid.at(k))).collect();
+    let y_nominal = nominal_output(p.plant, p.ts, &u)?;
     Ok(Feedforward {
         method: if shift == 0.0 {
             Method::Cpmi
@@ -56,6 +50,49 @@ pub fn design(p: &Problem, shift: f64) -> Result<Feedforward, FfError> {
         shift: if shift == 0.0 { None } else { Some(shift) },
         notes: vec![],
     })
+}
+
+/// The continuous inverse's input `u_o = (1/b0) [a0 … a_{n-1} 1] [x1, ρx1, …, ρⁿx1]` (2.19)
+/// from the derivatives of `x1`.
+pub(crate) struct ContinuousInverse {
+    den: crate::poly::Poly,
+    b0: f64,
+}
+
+impl ContinuousInverse {
+    pub(crate) fn new(tf: &crate::lti::Tf<crate::lti::Continuous>) -> Self {
+        Self {
+            den: tf.den().monic(),
+            b0: tf.num().coeff(0) / tf.den().leading(),
+        }
+    }
+
+    /// `u_o` from `x1 … x1^{(n)}`.
+    pub(crate) fn input(&self, x: &[f64]) -> f64 {
+        (0..=self.den.degree())
+            .map(|i| self.den.coeff(i) * x[i])
+            .sum::<f64>()
+            / self.b0
+    }
+}
+
+/// The mean of `u_o` at the two ends of every sample of a grid of `n + 1` derivatives at the
+/// sample boundaries (`len + 1` points give `len` values): the reference inputs of the long
+/// frames of [`super::pptc`].
+pub(crate) fn held_means(
+    tf: &crate::lti::Tf<crate::lti::Continuous>,
+    grid: &super::DerivativeGrid,
+) -> Vec<f64> {
+    let inverse = ContinuousInverse::new(tf);
+    let mut prev = inverse.input(grid.at(0));
+    (1..grid.len())
+        .map(|k| {
+            let next = inverse.input(grid.at(k));
+            let mean = 0.5 * (prev + next);
+            prev = next;
+            mean
+        })
+        .collect()
 }
 
 /// Largest intersample error `|r - y|` of the feedforward alone on the nominal plant.

@@ -14,7 +14,7 @@
 //! quadrature, and the equality-constrained least-squares problem is solved through its KKT
 //! system with full pivoting.
 
-use super::{DerivativeGrid, Feedforward, FfError, LiftedPlant, Method, Problem, StableInverse};
+use super::{DerivativeGrid, Feedforward, FfError, Method, Problem, StableInverse};
 use crate::lti::LtiError;
 use crate::poly::Poly;
 use nalgebra::{DMatrix, DVector};
@@ -160,7 +160,9 @@ pub fn regenerate(
     })
 }
 
-/// FPPTC with the preactuation budget of the problem and redundancy `n_r`.
+/// FPPTC with the preactuation budget of the problem and redundancy `n_r`. The multirate part
+/// runs on the lift [`super::pptc`] chooses (frames of `N ≥ n` samples); the budget is rounded
+/// to whole frames of that lift.
 pub fn design_with(p: &Problem, redundancy: usize) -> Result<Feedforward, FfError> {
     let tf = p.tf();
     if !tf.is_strictly_proper() {
@@ -169,53 +171,69 @@ pub fn design_with(p: &Problem, redundancy: usize) -> Result<Feedforward, FfErro
     let n = tf.order();
     p.reference.check_smooth(n, n)?;
     let inv = StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n)?;
-    let lifted = LiftedPlant::new(tf, p.ts)?;
-    let tr = n as f64 * p.ts;
-    let budget = p.finite_preactuation();
-    let n_pa = p.finite_preactuation_frames() as i64;
-    if n_pa < 1 {
-        return Err(FfError::InvalidArgument(format!(
-            "preactuation {budget} s is too short for FPPTC: it needs at least one frame (T_r = {tr} s)"
-        )));
-    }
-    let t_pa = n_pa as f64 * tr;
     if p.reference.start() < 0.0 {
         return Err(FfError::InvalidArgument(
             "FPPTC regenerates the trajectory before t = 0: the motion must start at t ≥ 0".into(),
         ));
     }
-    let i_stop = ((p.t_stop / tr) - 1e-9).ceil().max(1.0) as usize;
-    let after = inv.evaluate(p.reference, 0.0, tr, i_stop + 1, n)?;
+    let budget = p.finite_preactuation();
     let b = tf.num().scale(1.0 / tf.num().coeff(0));
-    let regen = regenerate(&b, after.at(0), t_pa, redundancy)?;
-    let np = n_pa as usize;
-    let mut data = Vec::with_capacity((np + after.rest_from) * n);
-    data.extend(std::iter::repeat_n(0.0, n)); // rests exactly at -t_pa
-    for i in 1..np {
-        data.extend(regen.derivatives((i as f64 - np as f64) * tr, n));
-    }
-    data.extend_from_slice(&after.data);
-    let grid = DerivativeGrid {
-        t0: -t_pa,
-        h: tr,
-        stride: n,
-        data,
-        points: np + after.points,
-        rest_from: np + after.rest_from,
-        rest: after.rest.clone(),
-    };
-    let notes = vec![format!(
-        "trajectory regenerated on [-{t_pa:.6}, 0] s ({np} frames) by a degree-{} polynomial (n_r = {redundancy}), J = {:.3e}",
-        2 * n - 1 + redundancy,
-        regen.objective
-    )];
-    Ok(super::pptc::multirate_feedforward(
-        p,
-        &lifted,
-        &grid,
-        Method::Fpptc,
-        notes,
-    ))
+    super::pptc::on_frames(p, false, |lift| {
+        let nf = lift.frame_samples();
+        let tr = nf as f64 * p.ts;
+        let n_pa = p.finite_preactuation_frames_of(nf) as i64;
+        if n_pa < 1 {
+            return Err(FfError::InvalidArgument(format!(
+                "preactuation {budget} s is too short for FPPTC: it needs at least one frame (T_r = {tr} s, {nf} samples)"
+            )));
+        }
+        let t_pa = n_pa as f64 * tr;
+        let i_stop = ((p.t_stop / tr) - 1e-9).ceil().max(1.0) as usize;
+        let after = inv.evaluate(p.reference, 0.0, tr, i_stop + 1, n)?;
+        let regen = regenerate(&b, after.at(0), t_pa, redundancy)?;
+        let np = n_pa as usize;
+        let mut data = Vec::with_capacity((np + after.rest_from) * n);
+        data.extend(std::iter::repeat_n(0.0, n)); // rests exactly at -t_pa
+        for i in 1..np {
+            data.extend(regen.derivatives((i as f64 - np as f64) * tr, n));
+        }
+        data.extend_from_slice(&after.data);
+        let grid = DerivativeGrid {
+            t0: -t_pa,
+            h: tr,
+            stride: n,
+            data,
+            points: np + after.points,
+            rest_from: np + after.rest_from,
+            rest: after.rest.clone(),
+        };
+        let u_ref = if nf > n {
+            // the continuous inverse of the regenerated trajectory before 0, PPTC's after it
+            let before = np * nf;
+            let samples = (grid.len() - 1) * nf;
+            p.check_budget("the continuous inverse", (samples * (n + 1)) as f64)?;
+            let inverse = super::cpmi::ContinuousInverse::new(tf);
+            let ends: Vec<f64> = (0..before)
+                .map(|k| inverse.input(&regen.derivatives(-t_pa + k as f64 * p.ts, n + 1)))
+                .collect();
+            let inv1 = StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n + 1)?;
+            let at = inv1.evaluate(p.reference, 0.0, p.ts, samples - before + 1, n + 1)?;
+            let mut u_ref: Vec<f64> = ends.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
+            if let Some(&last) = ends.last() {
+                u_ref.push(0.5 * (last + inverse.input(at.at(0))));
+            }
+            u_ref.extend(super::cpmi::held_means(tf, &at));
+            Some(u_ref)
+        } else {
+            None
+        };
+        let notes = vec![format!(
+            "trajectory regenerated on [-{t_pa:.6}, 0] s ({np} frames) by a degree-{} polynomial (n_r = {redundancy}), J = {:.3e}",
+            2 * n - 1 + redundancy,
+            regen.objective
+        )];
+        super::pptc::frames_feedforward(p, lift, &grid, Method::Fpptc, notes, u_ref.as_deref())
+    })
 }
 
 /// FPPTC with the default redundancy.

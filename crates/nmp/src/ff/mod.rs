@@ -62,6 +62,26 @@ pub enum FfError {
         /// Its condition number.
         condition: f64,
     },
+    /// No lift of the frame equations meets the frames in double precision.
+    #[error(
+        "the multirate feedforward cannot meet the frames in double precision: the best lift (frames of {frame_samples} samples, condition number {}) {}; tried: {tried}. The plant (order {order}) has its slowest mode at {slowest_mode_of_nyquist:.1e} of the Nyquist frequency: use a longer sampling period, longer frames (frame_samples), or a lower-order design model",
+        if condition.is_finite() { format!("{condition:.3e}") } else { "beyond 1e16".to_string() },
+        match frame_error { Some(e) => format!("misses them by {e:.1e} of the move"), None => "is numerically singular".to_string() }
+    )]
+    IllConditionedFrames {
+        /// The plant's order.
+        order: usize,
+        /// The frame length of the best lift tried.
+        frame_samples: usize,
+        /// Its condition number.
+        condition: f64,
+        /// Its frame error relative to the move, if it could be computed.
+        frame_error: Option<f64>,
+        /// Every lift tried.
+        tried: String,
+        /// The slowest pole's modulus relative to the Nyquist frequency `π/T_u`.
+        slowest_mode_of_nyquist: f64,
+    },
     /// The modal route could not keep the frame error of the full output within tolerance.
     #[error(
         "pptc-modal: the frame error of the full output on the design model is {error:.3e} ({:.1e} of the move), above the {:.0e} that PPTC promises; the modal route is exact for the selected mode only; {}",
@@ -102,6 +122,23 @@ pub enum FfError {
     /// Should not happen.
     #[error("internal: {0}")]
     Internal(String),
+}
+
+impl FfError {
+    /// Whether the error says the method does not apply to this plant and these settings (a
+    /// refusal with its reason: unstable zeros for plain PTC, an ill-conditioned lift, proven
+    /// infeasible bounds), so that a comparison reports it beside its table instead of failing;
+    /// every other error is the user's input or an internal failure.
+    pub fn is_not_applicable(&self) -> bool {
+        matches!(
+            self,
+            FfError::UnstableZerosForPtc { .. }
+                | FfError::Infeasible(_)
+                | FfError::SingularLiftedMatrix { .. }
+                | FfError::InexactModalFrames { .. }
+                | FfError::IllConditionedFrames { .. }
+        )
+    }
 }
 
 fn bytes(points: f64) -> String {
@@ -256,6 +293,11 @@ pub struct Problem<'a> {
     pub constraints: optimal::Constraints,
     /// Objective of the constrained regenerations.
     pub objective: optimal::Objective,
+    /// Samples per frame of the multirate methods (PPTC, FPPTC and the constrained
+    /// regenerations built on PPTC): `None` for the automatic choice (the plant's order `n`
+    /// where that lift is exact, else the smallest well-conditioned `N > n`, see
+    /// [`pptc`]); at least `n`.
+    pub frame_samples: Option<usize>,
     /// The most samples (and intersample points) a design or a simulation may store:
     /// anything larger is refused before it allocates ([`FfError::TooLarge`]).
     pub sample_budget: usize,
@@ -302,6 +344,7 @@ impl<'a> Problem<'a> {
             t_stop: reference.end() + post,
             constraints: optimal::Constraints::default(),
             objective: optimal::Objective::default(),
+            frame_samples: None,
             sample_budget: DEFAULT_SAMPLE_BUDGET,
         })
     }
@@ -369,7 +412,12 @@ impl<'a> Problem<'a> {
     /// `T_r = n T_u`: every finite-preactuation method uses exactly this time, so that their
     /// comparison is fair.
     pub fn finite_preactuation_frames(&self) -> usize {
-        let tr = self.plant.order() as f64 * self.ts;
+        self.finite_preactuation_frames_of(self.plant.order())
+    }
+
+    /// The finite preactuation budget rounded to whole frames of `frame` samples.
+    pub fn finite_preactuation_frames_of(&self, frame: usize) -> usize {
+        let tr = frame as f64 * self.ts;
         (self.finite_preactuation() / tr).round().max(0.0) as usize
     }
 
@@ -489,13 +537,10 @@ fn zero_feedforward(p: &Problem) -> Feedforward {
     }
 }
 
-/// The design-side discrete model (balanced, ZOH) and its nominal output from rest.
-pub(crate) fn nominal_output(
-    plant: &Tf<Continuous>,
-    ts: f64,
-    u: &[f64],
-) -> Result<Vec<f64>, FfError> {
-    let d = crate::lti::Ss::from_tf(plant)?.c2d_zoh(ts)?;
+/// The design-side discrete model (the plant's realization, [`Plant::realization`], under the
+/// ZOH) and its nominal output from rest.
+pub(crate) fn nominal_output(plant: &Plant, ts: f64, u: &[f64]) -> Result<Vec<f64>, FfError> {
+    let d = plant.realization()?.c2d_zoh(ts)?;
     let mut x = nalgebra::DVector::zeros(d.order());
     let mut y = Vec::with_capacity(u.len());
     for &uk in u {

@@ -391,7 +391,7 @@ pub fn design(p: &Problem, method: Method) -> Result<Feedforward, FfError> {
         let sol = lu.solve(&rhs).unwrap_or_else(|| DVector::zeros(frame));
         u.extend(sol.iter());
     }
-    let y_nominal = nominal_output(tf, p.ts, &u)?;
+    let y_nominal = nominal_output(p.plant, p.ts, &u)?;
     if method == Method::PptcModal {
         check_frames(p, &y_nominal, i0 * frame as i64, frame)?;
     }

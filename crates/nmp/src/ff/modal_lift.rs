@@ -1,80 +1,103 @@
-//! PPTC through the full-order lift in modal coordinates: the route for plants whose lifted
-//! CCF matrix is numerically singular (orders 10-24 at 400 µs).
+//! PPTC through the full-order lift in block-modal coordinates: the route for plants whose
+//! lifted CCF matrix is numerically singular (orders 10-24 at 400 µs), over frames of `N ≥ n`
+//! samples ([`super::pptc`] chooses `N`).
 //!
 //! The lift (2.36) of the CCF is a Vandermonde-like matrix in powers of the companion matrix;
 //! from order 10 on its condition number passes 1e16 at 400 µs and the balanced CCF route
-//! refuses. In the block-diagonal modal coordinates (6.12)-(6.15) the same `n`-sample lift,
-//! row-equilibrated, stays at 1e6-1e9 (test10-test24). What limits this route is not the lift
-//! but getting the desired state into modal coordinates: through `x_mf = T x_ccf` (6.16) the
-//! CCF state `[x1, x1', …, x1^{(n-1)}]` is combined with coefficients of the size of products
-//! of the poles, and the frame error follows `T`'s residual (measured 1.8e-7 of the move at
-//! order 10, 5.8e-4 at order 16). Instead each mode's state is obtained by applying the other
-//! modes' denominators to `x1` one factor at a time: with `u = A(D) x1 / b_0` (our CCF),
-//! mode `m` with denominator `d_m` has `w_m = u/d_m = Π_{j≠m} d_j(D) x1 / b_0` and the state
-//! `b_m [w_m, ẇ_m]` of (6.15). Each factor `y ← ÿ + a_1 ẏ + a_0 y` acts on the vector of
-//! derivatives (shortening it by the factor's degree), and nothing larger than the operands
-//! is ever formed. Measured frame errors on the true plant: 1.0e-13 (order 10) to 5.9e-13
-//! (order 24) of the move.
+//! refuses. In the block-modal coordinates of [`crate::lti::block_modal`] (close poles in one
+//! block, each block in its own companion form, balanced) the same `n`-sample lift,
+//! row-equilibrated, stays at 1e6-1e9 (test10-test24), and where it does not (slow modes: a
+//! Vandermonde matrix in clustered discrete poles) longer frames bring it down. What limits
+//! this route is not the lift but getting the desired state into these coordinates: through a
+//! transformation matrix `x_mf = T x_ccf` (6.16) the CCF state `[x1, x1', …, x1^{(n-1)}]` is
+//! combined with coefficients of the size of products of the poles, and the frame error
+//! follows `T`'s residual (measured 1.8e-7 of the move at order 10, 5.8e-4 at order 16).
+//! Instead each block's state is obtained by applying the other blocks' denominators to `x1`
+//! one real factor at a time: with `u = A(D) x1 / b_0` (our CCF), block `B` with denominator
+//! `d_B` has `w_B = u/d_B = R_B(D) x1 / b_0` and the state `[w_B, w_B', …]`. Each factor
+//! `y ← ÿ + a_1 ẏ + a_0 y` acts on the vector of derivatives (shortening it by the factor's
+//! degree), and nothing larger than the operands is ever formed. Measured frame errors on the
+//! true plant: 4e-17 (order 10) to 5e-16 (order 24) of the move.
 
-use super::modal::{ModalForm, Mode};
 use super::{DerivativeGrid, FfError, Problem};
+use crate::lti::block_modal::{Block, BlockModal};
 use nalgebra::{DMatrix, DVector};
 
-/// The `n`-sample lift in modal coordinates with its row-equilibrated LU factors.
+/// How a frame's equations `B_N u = r` (`n` rows, `N` unknowns) are solved.
+#[derive(Debug, Clone)]
+enum FrameSolver {
+    /// `N = n`: the square row-equilibrated lift, LU with full pivoting.
+    Square(nalgebra::linalg::FullPivLU<f64, nalgebra::Dyn, nalgebra::Dyn>),
+    /// `N > n`: the minimum-norm solution through `(R B_N)ᵀ = Q R̃` (`Q` is `N × n` with
+    /// orthonormal columns): `u = Q R̃⁻ᵀ R r`, backward stable whatever the condition number.
+    MinNorm { q: DMatrix<f64>, r: DMatrix<f64> },
+}
+
+/// The lift over frames of `N ≥ n` samples in modal coordinates with its row-equilibrated
+/// factors.
 #[derive(Debug, Clone)]
 pub struct ModalLift {
     n: usize,
-    modes: Vec<Mode>,
+    frame: usize,
+    blocks: Vec<Block>,
     b0_ccf: f64,
+    balancing: Vec<f64>,
     c: DVector<f64>,
     phi: DMatrix<f64>,
     gamma: DVector<f64>,
     a_lift: DMatrix<f64>,
     b_lift: DMatrix<f64>,
     row_scale: Vec<f64>,
-    lu: nalgebra::linalg::FullPivLU<f64, nalgebra::Dyn, nalgebra::Dyn>,
+    solver: FrameSolver,
     cond: f64,
 }
 
+/// The largest condition number of a frame lift that is factorized at all.
+pub const MAX_LIFT_CONDITION: f64 = 1e15;
+
 impl ModalLift {
-    /// The lift of `p`'s plant at its sampling period.
+    /// The `n`-sample lift of `p`'s plant at its sampling period.
     pub fn new(p: &Problem) -> Result<Self, FfError> {
-        let mf = ModalForm::new(p)?;
-        let n = mf.b.len();
-        let ccf = crate::lti::Ss::controllable_canonical(p.tf())?;
-        let b0_ccf = ccf.b()[n - 1];
-        let (phi, gamma) = crate::lti::c2d::zoh_matrices(&mf.a, &mf.b, p.ts);
-        let mut b_lift = DMatrix::zeros(n, n);
-        let mut col = gamma.clone();
-        for k in (0..n).rev() {
-            b_lift.set_column(k, &col);
-            col = &phi * &col;
+        Self::with_frame(&FrameConditioning::new(p)?, p.plant.order())
+    }
+
+    /// The lift over frames of `frame ≥ n` samples; refused with its condition number when that
+    /// reaches [`MAX_LIFT_CONDITION`].
+    pub fn with_frame(lift: &FrameConditioning, frame: usize) -> Result<Self, FfError> {
+        let n = lift.n;
+        if frame < n {
+            return Err(FfError::InvalidArgument(format!(
+                "frames of {frame} samples cannot reach the {n} states of the plant: give at least {n}"
+            )));
         }
-        let a_lift = phi.pow(n as u32);
-        let row_scale: Vec<f64> = (0..n)
-            .map(|i| {
-                let m = b_lift.row(i).amax();
-                if m > 0.0 { 1.0 / m } else { 1.0 }
-            })
-            .collect();
-        let scaled = DMatrix::from_fn(n, n, |i, j| b_lift[(i, j)] * row_scale[i]);
-        let sv = scaled.singular_values();
-        let (max, min) = (sv.max(), sv.min());
-        let cond = if min > 0.0 { max / min } else { f64::INFINITY };
-        if !cond.is_finite() || cond >= 1e15 {
+        let (b_lift, row_scale, cond) = lift.lift(frame);
+        if !cond.is_finite() || cond >= MAX_LIFT_CONDITION {
             return Err(FfError::SingularLiftedMatrix { condition: cond });
         }
+        let scaled = DMatrix::from_fn(n, frame, |i, j| b_lift[(i, j)] * row_scale[i]);
+        let solver = if frame == n {
+            FrameSolver::Square(scaled.full_piv_lu())
+        } else {
+            let qr = scaled.transpose().qr();
+            FrameSolver::MinNorm {
+                q: qr.q(),
+                r: qr.r(),
+            }
+        };
+        let a_lift = lift.phi.pow(frame as u32);
         Ok(Self {
             n,
-            modes: mf.modes,
-            b0_ccf,
-            c: DVector::from_vec(mf.c),
-            phi,
-            gamma,
+            frame,
+            blocks: lift.blocks.clone(),
+            balancing: lift.balancing.clone(),
+            b0_ccf: lift.b0_ccf,
+            c: lift.c.clone(),
+            phi: lift.phi.clone(),
+            gamma: lift.gamma.clone(),
             a_lift,
             b_lift,
             row_scale,
-            lu: scaled.full_piv_lu(),
+            solver,
             cond,
         })
     }
@@ -84,56 +107,51 @@ impl ModalLift {
         self.cond
     }
 
-    /// Samples per frame (the order).
+    /// Samples per frame `N ≥ n`.
     pub fn frame_samples(&self) -> usize {
+        self.frame
+    }
+
+    /// The plant's order `n` (states).
+    pub fn order(&self) -> usize {
         self.n
     }
 
-    /// The modal state of the CCF state `[x1, x1', …]`, mode by mode through the other modes'
-    /// denominators (see the module documentation).
+    /// The block-modal state of the CCF state `[x1, x1', …]` (see
+    /// [`FrameConditioning::to_state`]).
     pub fn to_modal(&self, x_ccf: &[f64]) -> DVector<f64> {
-        let mut out = Vec::with_capacity(self.n);
-        for (mi, m) in self.modes.iter().enumerate() {
-            let mut d: Vec<f64> = x_ccf.to_vec();
-            for (j, o) in self.modes.iter().enumerate() {
-                if j == mi {
-                    continue;
-                }
-                d = if o.order == 2 {
-                    (0..d.len() - 2)
-                        .map(|k| d[k + 2] + o.a1 * d[k + 1] + o.a0 * d[k])
-                        .collect()
-                } else {
-                    (0..d.len() - 1).map(|k| d[k + 1] + o.a1 * d[k]).collect()
-                };
-            }
-            let scale = if m.order == 2 && m.b0 == 0.0 {
-                1.0
-            } else {
-                m.b0
-            };
-            out.extend(d.iter().take(m.order).map(|v| v * scale / self.b0_ccf));
-        }
-        DVector::from_vec(out)
+        block_state(&self.blocks, &self.balancing, self.b0_ccf, x_ccf)
     }
 
+    /// The solution of `B_N u = rhs` (the unique one for `N = n`, the minimum-norm one for
+    /// `N > n`).
     fn solve(&self, rhs: &DVector<f64>) -> Option<DVector<f64>> {
         let scaled =
             DVector::from_iterator(self.n, rhs.iter().zip(&self.row_scale).map(|(r, s)| r * s));
-        self.lu.solve(&scaled)
+        match &self.solver {
+            FrameSolver::Square(lu) => lu.solve(&scaled),
+            FrameSolver::MinNorm { q, r } => {
+                let w = r.transpose().solve_lower_triangular(&scaled)?;
+                Some(q * w)
+            }
+        }
     }
 
     /// PPTC's inputs over the grid of desired CCF frame states, with error feedback on the
     /// modal design model (2.38); from frame `first_eq` on, written about the equilibrium
-    /// `(x_eq, u_eq)` so that a resting trajectory gives `u_eq` exactly.
+    /// `(x_eq, u_eq)` so that a resting trajectory gives `u_eq` exactly. For `N > n` the frame
+    /// equations leave `N - n` inputs free: each frame takes the solution nearest to `u_ref`
+    /// (the frame's samples of the continuous inverse, see [`super::pptc`]), or the
+    /// minimum-norm one without it.
     pub fn inputs(
         &self,
         grid: &DerivativeGrid,
         first_eq: usize,
         x_eq: &[f64],
         u_eq: f64,
+        u_ref: Option<&[f64]>,
     ) -> Result<Vec<f64>, FfError> {
-        let n = self.n;
+        let n = self.frame;
         let frames = grid.len().saturating_sub(1);
         let z_eq = self.to_modal(x_eq);
         // the frame inputs u_eq·1 keep z_eq: its lifted image
@@ -142,16 +160,27 @@ impl ModalLift {
         let mut u = Vec::with_capacity(frames * n);
         for i in 0..frames {
             let target = self.to_modal(grid.at(i + 1));
-            let rhs = if i >= first_eq {
+            let mut rhs = if i >= first_eq {
                 let d_now = &zh - &z_eq;
                 let d_next = &target - &z_eq;
                 d_next - &self.a_lift * d_now
             } else {
                 target - &self.a_lift * &zh
             };
-            let du = self
+            // the offset from the reference inputs (deviations from u_eq at rest)
+            let offset = u_ref.and_then(|r| r.get(i * n..(i + 1) * n)).map(|r| {
+                let ueq = if i >= first_eq { u_eq } else { 0.0 };
+                DVector::from_iterator(n, r.iter().map(|v| v - ueq))
+            });
+            if let Some(o) = &offset {
+                rhs -= &self.b_lift * o;
+            }
+            let mut du = self
                 .solve(&rhs)
                 .ok_or_else(|| FfError::Internal("modal lift: singular factors".into()))?;
+            if let Some(o) = &offset {
+                du += o;
+            }
             let uj = if i >= first_eq {
                 &du + &ones
             } else {
@@ -174,4 +203,170 @@ impl ModalLift {
         }
         (y, z)
     }
+}
+
+/// The block-modal realization at the sampling period, from which lifts of any frame length and
+/// their condition numbers are formed.
+#[derive(Debug, Clone)]
+pub struct FrameConditioning {
+    n: usize,
+    blocks: Vec<Block>,
+    b0_ccf: f64,
+    /// `z = D z̃` of the balanced coordinates.
+    balancing: Vec<f64>,
+    /// The balanced continuous realization `(Ã, b̃)`.
+    a: DMatrix<f64>,
+    b: DVector<f64>,
+    c: DVector<f64>,
+    phi: DMatrix<f64>,
+    gamma: DVector<f64>,
+}
+
+impl FrameConditioning {
+    /// The ZOH of the block-modal realization of `p`'s plant
+    /// ([`crate::lti::block_modal`]).
+    pub fn new(p: &Problem) -> Result<Self, FfError> {
+        let zpk = p.plant.zpk();
+        if zpk.zeros().len() >= zpk.poles().len() {
+            return Err(FfError::Lti(crate::lti::LtiError::NotStrictlyProper {
+                what: "the block-modal lift",
+            }));
+        }
+        let bm = BlockModal::new(zpk)?;
+        let n = bm.ss.order();
+        let ccf = crate::lti::Ss::controllable_canonical(p.tf())?;
+        let b0_ccf = ccf.b()[n - 1];
+        let (a, b) = (bm.ss.a().clone(), bm.ss.b().clone());
+        let c = DVector::from_iterator(n, bm.ss.c().iter().copied());
+        let (phi, gamma) = crate::lti::c2d::zoh_matrices(&a, &b, p.ts);
+        Ok(Self {
+            n,
+            blocks: bm.blocks,
+            b0_ccf,
+            balancing: bm.balancing,
+            a,
+            b,
+            c,
+            phi,
+            gamma,
+        })
+    }
+
+    /// The plant's order.
+    pub fn order(&self) -> usize {
+        self.n
+    }
+
+    /// The balanced block-modal state of the CCF state `[x1, x1', …, x1^{(n-1)}]`: block by
+    /// block, `w_B = R_B(ρ) x1 / b0` with `R_B` the other blocks' denominators applied one real
+    /// factor at a time (see the module documentation), then divided by the balancing.
+    pub fn to_state(&self, x_ccf: &[f64]) -> DVector<f64> {
+        block_state(&self.blocks, &self.balancing, self.b0_ccf, x_ccf)
+    }
+
+    /// The output of the ZOH model under `u` from the CCF state `x_ccf`, sample by sample.
+    pub fn output_from(&self, u: &[f64], x_ccf: &[f64]) -> Vec<f64> {
+        let mut z = self.to_state(x_ccf);
+        let mut y = Vec::with_capacity(u.len());
+        for &uk in u {
+            y.push(self.c.dot(&z));
+            z = &self.phi * &z + &self.gamma * uk;
+        }
+        y
+    }
+
+    /// The balanced block-modal realization `(Ã, b̃, c̃)` of the continuous plant.
+    pub fn realization(&self) -> (&DMatrix<f64>, &DVector<f64>, &DVector<f64>) {
+        (&self.a, &self.b, &self.c)
+    }
+
+    /// The lift `B_N = [Φ^{N-1}Γ … ΦΓ Γ]` (`n × N`), its row equilibration and the condition
+    /// number of the equilibrated matrix (infinite below `N = n`).
+    fn lift(&self, frame: usize) -> (DMatrix<f64>, Vec<f64>, f64) {
+        let n = self.n;
+        let mut b_lift = DMatrix::zeros(n, frame);
+        let mut col = self.gamma.clone();
+        for k in (0..frame).rev() {
+            b_lift.set_column(k, &col);
+            col = &self.phi * &col;
+        }
+        let row_scale = row_equilibration(&b_lift);
+        if frame < n {
+            return (b_lift, row_scale, f64::INFINITY);
+        }
+        let scaled = DMatrix::from_fn(n, frame, |i, j| b_lift[(i, j)] * row_scale[i]);
+        let sv = scaled.singular_values();
+        let (max, min) = (sv.max(), sv.min());
+        let cond = if min > 0.0 { max / min } else { f64::INFINITY };
+        (b_lift, row_scale, cond)
+    }
+
+    /// The condition number of the row-equilibrated lift over frames of `frame` samples.
+    pub fn condition_number(&self, frame: usize) -> f64 {
+        self.lift(frame).2
+    }
+
+    /// The smallest `N` in `[from, max]` whose lift has a condition number at most `target`,
+    /// with that number: a geometric search (factor 5/4) for the first `N` that meets it, then
+    /// bisection below it (the condition number falls with `N` until the frame outlasts the
+    /// slowest mode, then grows slowly). `None` if no `N` up to `max` meets it.
+    pub fn smallest_frame(&self, from: usize, max: usize, target: f64) -> Option<(usize, f64)> {
+        let mut lo = from.max(self.n);
+        let c = self.condition_number(lo);
+        if c <= target {
+            return Some((lo, c));
+        }
+        let mut hi = lo;
+        let mut c_hi;
+        loop {
+            if hi >= max {
+                return None;
+            }
+            lo = hi;
+            hi = (hi + hi.div_ceil(4)).min(max);
+            c_hi = self.condition_number(hi);
+            if c_hi <= target {
+                break;
+            }
+        }
+        // cond(lo) > target >= cond(hi)
+        while hi - lo > 1 {
+            let mid = lo + (hi - lo) / 2;
+            let c = self.condition_number(mid);
+            if c <= target {
+                hi = mid;
+                c_hi = c;
+            } else {
+                lo = mid;
+            }
+        }
+        Some((hi, c_hi))
+    }
+}
+
+fn block_state(blocks: &[Block], balancing: &[f64], b0_ccf: f64, x_ccf: &[f64]) -> DVector<f64> {
+    let n = balancing.len();
+    let mut out = Vec::with_capacity(n);
+    for (bi, b) in blocks.iter().enumerate() {
+        let mut d: Vec<f64> = x_ccf.to_vec();
+        for (j, o) in blocks.iter().enumerate() {
+            if j != bi {
+                for f in &o.factors {
+                    d = f.apply(&d);
+                }
+            }
+        }
+        out.extend(d.iter().take(b.order()).map(|v| v / b0_ccf));
+    }
+    DVector::from_iterator(n, out.iter().zip(balancing).map(|(z, d)| z / d))
+}
+
+/// The row equilibration of a lift: each row divided by its largest entry (rows of zeros kept).
+pub(crate) fn row_equilibration(b: &DMatrix<f64>) -> Vec<f64> {
+    (0..b.nrows())
+        .map(|i| {
+            let m = b.row(i).amax();
+            if m > 0.0 { 1.0 / m } else { 1.0 }
+        })
+        .collect()
 }

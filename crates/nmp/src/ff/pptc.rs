@@ -1,7 +1,7 @@
 //! Preactuation perfect tracking control (PPTC, Section 2.4) and plain multirate PTC.
 //!
 //! The state trajectory `x_d` (2.23)-(2.34) is sampled at the frames `t_i = i T_r`,
-//! `T_r = n T_u`, and the multirate feedforward (2.38) maps consecutive frame states to the `n`
+//! `T_r = N T_u`, and the multirate feedforward (2.38) maps consecutive frame states to the `N`
 //! inputs of each frame. The output then equals the reference exactly at every frame.
 //!
 //! The default preactuation is the shortest whole number of frames for which truncating the
@@ -10,18 +10,57 @@
 //! the design model, and the window is lengthened by the decay rate of the slowest unstable
 //! zero until it is small enough.
 //!
-//! The lift is the balanced CCF one (2.36) where it is solvable. Where it is numerically
-//! singular (plants of order 10 and more at 400 µs), PPTC goes through the full-order lift in
-//! modal coordinates ([`super::modal_lift`]) and checks the design model at every frame; it
-//! refuses, naming the CCF lift's condition number, only if that route misses a frame by more
-//! than [`super::MODAL_FRAME_TOLERANCE`] of the move. `mrff-ccf` ([`Kind::CcfOnly`]) never
-//! falls back.
+//! # Frames of `N ≥ n` samples
+//!
+//! The dissertation's frame has `N = n` samples, one per state, and (2.38) inverts the square
+//! lifted matrix `B = [Φ^{n-1}Γ … Γ]`. That matrix is the reachability matrix of the discrete
+//! plant: where the plant's modes are slow against the sampling rate its columns are nearly
+//! parallel (a Vandermonde matrix in clustered discrete poles), and at order 12 with modes of
+//! 3-40 Hz at 400 µs it is singular in double precision in every coordinate system. A longer
+//! frame spreads the columns: `B_N = [Φ^{N-1}Γ … Γ]` is `n × N`, and the frame equations
+//! `x_{i+1} = Φ^N x_i + B_N u_i` are under-determined but solvable exactly, with a condition
+//! number that falls steeply with `N` (on that plant, in equilibrated modal coordinates:
+//! 5.7e14 at 32 samples, 4.4e9 at 96, 1.9e8 at 128, 4.9e4 at 256). Of the solutions each frame
+//! takes the one nearest (in the 2-norm) to the frame's samples of the continuous inverse
+//! `u_o = A(ρ)/B(ρ) r` (2.16)-(2.19), each sample the mean of `u_o` at its two ends:
+//! `u_i = ū_i + B_N⁺ (x_d[i+1] - Φ^N x̂_i - B_N ū_i)`. For `N = n` this is (2.38) itself; for
+//! `N > n` it keeps the output between the frames as close to the reference as the continuous
+//! inverse's, where the plain minimum-norm solution (`ū = 0`) would let each frame wander.
+//! `B_N⁺` is applied through a QR factorization of `(R B_N)ᵀ` (`R` the row equilibration),
+//! which is backward stable: the state reached misses the target by rounding of the size of
+//! the operands, whatever the condition number, and the next frame corrects it
+//! (error feedback on the design model, see [`LiftedPlant::inputs`]).
+//!
+//! # Which lift
+//!
+//! In turn, until one meets every frame on its own design model within [`FRAME_TOLERANCE`] of
+//! the move (or of the output's own swing where that is larger): the balanced CCF lift (2.36)
+//! of `n` samples; the `n`-sample lift in modal coordinates ([`super::modal_lift`]); then the
+//! smallest `N > n` whose modal lift has a condition number of at most 1e8 ("well conditioned": rounding amplified at most 1e8 times), then 1e6, 1e4 and 1e2
+//! ([`FRAME_CONDITION_TARGETS`]). `--frame-samples N` ([`Problem::frame_samples`]) fixes `N`.
+//! If none meets the frames, the refusal ([`FfError::IllConditionedFrames`]) names the best
+//! lift's frame length, condition number and frame error, and what to change. `mrff-ccf`
+//! ([`Kind::CcfOnly`]) is the CCF lift alone (Table 6.1).
 
-use super::modal_lift::ModalLift;
+use super::modal_lift::{FrameConditioning, ModalLift};
 use super::{
-    DEFAULT_TRUNCATION, Feedforward, FfError, LiftedPlant, Method, Problem, StableInverse,
+    DEFAULT_TRUNCATION, DerivativeGrid, Feedforward, FfError, LiftedPlant, Method, Problem,
+    StableInverse,
 };
 use crate::lti::LtiError;
+
+/// The frame error on the design model, relative to the move (or to the output's own swing
+/// where that is larger), up to which a lift's feedforward counts as exact at the frames. PPTC
+/// promises 1e-9 of the move on the plant; half of it is left for the difference between the
+/// design model's realization and the plant's.
+pub const FRAME_TOLERANCE: f64 = 5e-10;
+
+/// The condition numbers the automatic frame length aims for, in turn, where the `n`-sample
+/// lifts miss the frames.
+pub const FRAME_CONDITION_TARGETS: [f64; 4] = [1e8, 1e6, 1e4, 1e2];
+
+/// The longest frame the automatic choice considers \[samples\].
+pub const MAX_FRAME_SAMPLES: usize = 16384;
 
 /// Which variant of the multirate state-trajectory feedforward.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -53,143 +92,312 @@ pub fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
     if plain && unstable > 0 {
         return Err(FfError::UnstableZerosForPtc { count: unstable });
     }
-    let mut notes = Vec::new();
-    // the balanced CCF lift where it is solvable; the full-order lift in modal coordinates
-    // where it is not (orders 10-24 at 400 µs; see `super::modal_lift`)
-    let route = match LiftedPlant::new(tf, p.ts) {
-        Ok(l) => Route::Ccf(l),
-        Err(FfError::SingularLiftedMatrix { condition }) if kind == Kind::CcfOnly => {
-            return Err(FfError::SingularLiftedMatrix { condition });
-        }
-        Err(FfError::SingularLiftedMatrix { condition }) => match ModalLift::new(p) {
-            Ok(m) => {
-                notes.push(format!(
-                    "the CCF lift is numerically singular (condition {condition:.2e}): full-order lift in modal coordinates (condition {:.3e})",
-                    m.condition_number()
-                ));
-                Route::Modal(m, condition)
-            }
-            Err(_) => return Err(FfError::SingularLiftedMatrix { condition }),
-        },
-        Err(e) => return Err(e),
-    };
-    let tr = n as f64 * p.ts;
-    let i_stop = ((p.t_stop / tr) - 1e-9).ceil().max(1.0) as i64;
-    let height = p.move_height();
-    let frames_for = |t: f64| ((t / tr) - 1e-9).ceil().max(0.0) as i64;
-    let rate = inv.preactuation_rate();
-    let budget = if truncated {
-        Some(p.finite_preactuation_frames() as f64 * n as f64 * p.ts)
-    } else {
-        p.preactuation
-    };
-    let mut n_pa = match (budget, rate) {
-        // a given budget: the nearest whole number of frames
-        (Some(t), _) => (t / tr).round().max(0.0) as i64,
-        (None, None) => 0,
-        (None, Some(sigma)) => frames_for((10.0 / DEFAULT_TRUNCATION).ln() / sigma),
-    };
-    let build = |n_pa: i64| -> Result<(super::DerivativeGrid, i64), FfError> {
-        let i0 = -n_pa.max(0);
-        let len = (i_stop - i0 + 1) as usize;
-        Ok((inv.evaluate(p.reference, i0 as f64 * tr, tr, len, n)?, i0))
-    };
-    let (mut grid, mut i0) = build(n_pa)?;
-    if budget.is_none() {
-        if let Some(sigma) = rate {
-            for _ in 0..8 {
-                let samples = ((i_stop - i0) as usize) * n;
-                let free = route.free_output(grid.at(0), samples);
-                let peak = free.iter().fold(0.0f64, |m, v| m.max(v.abs()));
-                if peak <= DEFAULT_TRUNCATION * height {
-                    notes.push(format!(
-                        "preactuation {n_pa} frames ({:.6} s): truncation error {peak:.2e} ≤ {DEFAULT_TRUNCATION:e} of the move",
-                        n_pa as f64 * tr
-                    ));
-                    break;
-                }
-                n_pa += frames_for((peak / (DEFAULT_TRUNCATION * height)).ln() / sigma) + 1;
-                (grid, i0) = build(n_pa)?;
-            }
-        }
-    } else if unstable > 0 {
-        notes.push(format!(
-            "preactuation truncated to {n_pa} frames ({:.6} s)",
-            n_pa as f64 * tr
-        ));
-    }
     let method = match kind {
         Kind::Plain => Method::Ptc,
         Kind::Infinite => Method::Pptc,
         Kind::CcfOnly => Method::MrffCcf,
         Kind::Truncated => Method::PptcTruncated,
     };
-    match &route {
-        Route::Ccf(lifted) => Ok(multirate_feedforward(p, lifted, &grid, method, notes)),
-        Route::Modal(m, ccf_condition) => {
-            modal_feedforward(p, m, *ccf_condition, &grid, method, notes)
+    let height = p.move_height();
+    let rate = inv.preactuation_rate();
+    // the budget in time: the finite-preactuation methods' common whole number of n-sample
+    // frames (rounded again to this lift's frames below)
+    let budget = if truncated {
+        Some(p.finite_preactuation_frames() as f64 * n as f64 * p.ts)
+    } else {
+        p.preactuation
+    };
+    on_frames(p, kind == Kind::CcfOnly, |lift| {
+        let nf = lift.frame_samples();
+        let tr = nf as f64 * p.ts;
+        let i_stop = ((p.t_stop / tr) - 1e-9).ceil().max(1.0) as i64;
+        let frames_for = |t: f64| ((t / tr) - 1e-9).ceil().max(0.0) as i64;
+        let mut notes = Vec::new();
+        let mut n_pa = match (budget, rate) {
+            // a given budget: the nearest whole number of frames
+            (Some(t), _) => (t / tr).round().max(0.0) as i64,
+            (None, None) => 0,
+            (None, Some(sigma)) => frames_for((10.0 / DEFAULT_TRUNCATION).ln() / sigma),
+        };
+        let build = |n_pa: i64| -> Result<(DerivativeGrid, i64), FfError> {
+            let i0 = -n_pa.max(0);
+            let len = (i_stop - i0 + 1) as usize;
+            Ok((inv.evaluate(p.reference, i0 as f64 * tr, tr, len, n)?, i0))
+        };
+        let (mut grid, mut i0) = build(n_pa)?;
+        if budget.is_none() {
+            if let Some(sigma) = rate {
+                for _ in 0..8 {
+                    let samples = ((i_stop - i0) as usize) * nf;
+                    let free = lift.free_output(grid.at(0), samples);
+                    let peak = free.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+                    if peak <= DEFAULT_TRUNCATION * height {
+                        notes.push(format!(
+                            "preactuation {n_pa} frames ({:.6} s): truncation error {peak:.2e} ≤ {DEFAULT_TRUNCATION:e} of the move",
+                            n_pa as f64 * tr
+                        ));
+                        break;
+                    }
+                    n_pa += frames_for((peak / (DEFAULT_TRUNCATION * height)).ln() / sigma) + 1;
+                    (grid, i0) = build(n_pa)?;
+                }
+            }
+        } else if unstable > 0 {
+            notes.push(format!(
+                "preactuation truncated to {n_pa} frames ({:.6} s)",
+                n_pa as f64 * tr
+            ));
+        }
+        let u_ref = if nf > n {
+            let samples = (grid.len() - 1) * nf;
+            p.check_budget("the continuous inverse", (samples * (n + 1)) as f64)?;
+            let inv1 = StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n + 1)?;
+            let at = inv1.evaluate(p.reference, grid.t0, p.ts, samples + 1, n + 1)?;
+            Some(super::cpmi::held_means(tf, &at))
+        } else {
+            None
+        };
+        frames_feedforward(p, lift, &grid, method, notes, u_ref.as_deref())
+    })
+}
+
+/// A lift of the frame equations (2.35)-(2.38): the balanced CCF one of `n` samples, or the
+/// modal one of `N ≥ n` samples.
+pub enum FrameLift {
+    /// The balanced CCF lift (2.36), and the block-modal model its frames are checked on.
+    Ccf(Box<LiftedPlant>, Option<FrameConditioning>),
+    /// The lift in modal coordinates ([`super::modal_lift`]).
+    Modal(ModalLift),
+}
+
+impl FrameLift {
+    /// Samples per frame.
+    pub fn frame_samples(&self) -> usize {
+        match self {
+            FrameLift::Ccf(l, _) => l.frame_samples(),
+            FrameLift::Modal(m) => m.frame_samples(),
         }
     }
-}
 
-/// The lift PPTC runs through.
-enum Route {
-    /// The balanced CCF lift (2.36).
-    Ccf(LiftedPlant),
-    /// The full-order lift in modal coordinates, and the CCF lift's condition number.
-    Modal(ModalLift, f64),
-}
+    /// The condition number reported for it: the CCF lifted matrix's as Table 6.2 defines it,
+    /// or the row-equilibrated modal lift's.
+    pub fn condition_number(&self) -> f64 {
+        match self {
+            FrameLift::Ccf(l, _) => l.condition_number(),
+            FrameLift::Modal(m) => m.condition_number(),
+        }
+    }
 
-impl Route {
+    /// The design model's output under `u` from the CCF state `x0`.
+    fn output_from(&self, u: &[f64], x0: &[f64]) -> Vec<f64> {
+        match self {
+            FrameLift::Ccf(l, _) => l.nominal_output(u, l.to_balanced(x0)).0,
+            FrameLift::Modal(m) => m.nominal_output(u, m.to_modal(x0)).0,
+        }
+    }
+
+    /// The output the frames are checked on: the block-modal model's (independent of the CCF
+    /// lift's companion coefficients, which lose slow modes at high order), or the lift's own
+    /// where that is the block-modal one.
+    fn checked_output(&self, u: &[f64], x0: &[f64]) -> Vec<f64> {
+        match self {
+            FrameLift::Ccf(_, Some(fc)) => fc.output_from(u, x0),
+            _ => self.output_from(u, x0),
+        }
+    }
+
     /// The design model's free response from the CCF state `x0` over `samples` samples.
     fn free_output(&self, x0: &[f64], samples: usize) -> Vec<f64> {
-        match self {
-            Route::Ccf(l) => l.nominal_output(&vec![0.0; samples], l.to_balanced(x0)).0,
-            Route::Modal(m, _) => m.nominal_output(&vec![0.0; samples], m.to_modal(x0)).0,
+        self.output_from(&vec![0.0; samples], x0)
+    }
+}
+
+/// Tries the lifts in the order of the module documentation, `attempt` designing on each and
+/// returning its feedforward with the frame error relative to the move (or swing), until one
+/// is within [`FRAME_TOLERANCE`]. Shared by PPTC and FPPTC (whose table the constrained
+/// regenerations start from).
+pub(crate) fn on_frames(
+    p: &Problem,
+    ccf_only: bool,
+    mut attempt: impl FnMut(&FrameLift) -> Result<(Feedforward, f64), FfError>,
+) -> Result<Feedforward, FfError> {
+    let n = p.plant.order();
+    if let Some(nf) = p.frame_samples {
+        if nf < n {
+            return Err(FfError::InvalidArgument(format!(
+                "frame_samples = {nf} is shorter than the plant's order {n}: a frame needs at least one sample per state"
+            )));
+        }
+        if ccf_only && nf != n {
+            return Err(FfError::InvalidArgument(format!(
+                "mrff-ccf lifts frames of n = {n} samples (Table 6.1); frame_samples = {nf} needs pptc"
+            )));
+        }
+        if nf > MAX_FRAME_SAMPLES * 4 {
+            return Err(FfError::InvalidArgument(format!(
+                "frame_samples = {nf} is beyond the longest frame of {} samples",
+                MAX_FRAME_SAMPLES * 4
+            )));
+        }
+    }
+    let mut misses: Vec<Miss> = Vec::new();
+    let fc = FrameConditioning::new(p);
+    if p.frame_samples.is_none_or(|nf| nf == n) {
+        match LiftedPlant::new(p.tf(), p.ts) {
+            Ok(l) => {
+                let cond = l.condition_number_balanced();
+                let lift = FrameLift::Ccf(Box::new(l), fc.as_ref().ok().cloned());
+                let (ff, err) = attempt(&lift)?;
+                if err <= FRAME_TOLERANCE {
+                    return Ok(ff);
+                }
+                misses.push(Miss {
+                    route: "CCF",
+                    frame: n,
+                    condition: cond,
+                    error: Some(err),
+                });
+            }
+            Err(FfError::SingularLiftedMatrix { condition }) => {
+                if ccf_only {
+                    return Err(FfError::SingularLiftedMatrix { condition });
+                }
+                misses.push(Miss {
+                    route: "CCF",
+                    frame: n,
+                    condition,
+                    error: None,
+                });
+            }
+            Err(e) => return Err(e),
+        }
+        if ccf_only {
+            return Err(refusal(p, &misses));
+        }
+    }
+    let fc = match fc {
+        Ok(fc) => fc,
+        // no modal form (e.g. a repeated complex pole): the CCF lift's verdict stands
+        Err(_) if !misses.is_empty() => return Err(refusal(p, &misses)),
+        Err(e) => return Err(e),
+    };
+    let mut next = match p.frame_samples {
+        Some(nf) => vec![nf],
+        None => vec![n],
+    };
+    let mut targets = FRAME_CONDITION_TARGETS.iter();
+    while let Some(nf) = next.pop() {
+        match ModalLift::with_frame(&fc, nf) {
+            Ok(m) => {
+                let cond = m.condition_number();
+                let lift = FrameLift::Modal(m);
+                let (mut ff, err) = attempt(&lift)?;
+                if err <= FRAME_TOLERANCE {
+                    let before: String = misses
+                        .iter()
+                        .map(|m| {
+                            format!("the {}-sample {} lift {}; ", m.frame, m.route, m.describe())
+                        })
+                        .collect();
+                    let note = if nf == n {
+                        format!(
+                            "{before}full-order lift in modal coordinates (condition {cond:.3e})"
+                        )
+                    } else {
+                        format!(
+                            "{before}frames of {nf} samples ({:.6} s) in modal coordinates (condition {cond:.3e}), each frame's inputs nearest the continuous inverse's",
+                            nf as f64 * p.ts
+                        )
+                    };
+                    ff.notes.insert(0, note);
+                    return Ok(ff);
+                }
+                misses.push(Miss {
+                    route: "modal",
+                    frame: nf,
+                    condition: cond,
+                    error: Some(err),
+                });
+            }
+            Err(FfError::SingularLiftedMatrix { condition }) => misses.push(Miss {
+                route: "modal",
+                frame: nf,
+                condition,
+                error: None,
+            }),
+            Err(e) => return Err(e),
+        }
+        if p.frame_samples.is_none() {
+            for &target in targets.by_ref() {
+                if let Some((f, _)) = fc.smallest_frame(nf + 1, MAX_FRAME_SAMPLES, target) {
+                    next.push(f);
+                    break;
+                }
+            }
+        }
+    }
+    Err(refusal(p, &misses))
+}
+
+/// A lift that missed the frames.
+struct Miss {
+    route: &'static str,
+    frame: usize,
+    condition: f64,
+    /// The frame error relative to the move, `None` where the lift was not even factorized.
+    error: Option<f64>,
+}
+
+impl Miss {
+    fn describe(&self) -> String {
+        let c = if self.condition.is_finite() {
+            format!("{:.3e}", self.condition)
+        } else {
+            "beyond 1e16".into()
+        };
+        match self.error {
+            Some(e) => format!("(condition {c}) misses the frames by {e:.1e} of the move"),
+            None => format!("is numerically singular (condition {c})"),
         }
     }
 }
 
-/// [`multirate_feedforward`] through the modal lift, with the frame check that keeps it from
-/// ever returning a silently wrong answer: the design model started on the desired state must
-/// meet the reference at every frame within [`super::MODAL_FRAME_TOLERANCE`] of the move, or
-/// the CCF lift's refusal stands.
-fn modal_feedforward(
-    p: &Problem,
-    m: &ModalLift,
-    ccf_condition: f64,
-    grid: &super::DerivativeGrid,
-    method: Method,
-    notes: Vec<String>,
-) -> Result<Feedforward, FfError> {
-    let n = m.frame_samples();
-    let (x_end, first_eq) = rest_of(p, grid, n);
-    let u = m.inputs(grid, first_eq, &x_end, p.final_input())?;
-    let first_frame = (grid.t0 / grid.h).round() as i64;
-    let height = p.move_height();
-    let (y_check, _) = m.nominal_output(&u, m.to_modal(grid.at(0)));
-    let worst = y_check
+fn refusal(p: &Problem, misses: &[Miss]) -> FfError {
+    // the best: the smallest error among those computed, else the smallest condition
+    let best = misses
         .iter()
-        .enumerate()
-        .step_by(n)
-        .map(|(i, y)| {
-            let t = (first_frame * n as i64 + i as i64) as f64 * p.ts;
-            (p.reference.eval(t, 0) - y).abs()
-        })
-        .fold(0.0, f64::max);
-    if !worst.is_finite() || worst > super::MODAL_FRAME_TOLERANCE * height {
-        return Err(FfError::SingularLiftedMatrix {
-            condition: ccf_condition,
+        .filter(|m| m.error.is_some())
+        .min_by(|a, b| a.error.unwrap().total_cmp(&b.error.unwrap()))
+        .or_else(|| {
+            misses
+                .iter()
+                .min_by(|a, b| a.condition.total_cmp(&b.condition))
         });
+    let slowest = p
+        .plant
+        .zpk()
+        .poles()
+        .iter()
+        .map(|q| q.norm())
+        .filter(|w| *w > 0.0)
+        .fold(f64::INFINITY, f64::min);
+    FfError::IllConditionedFrames {
+        order: p.plant.order(),
+        frame_samples: best.map_or(p.plant.order(), |m| m.frame),
+        condition: best.map_or(f64::INFINITY, |m| m.condition),
+        frame_error: best.and_then(|m| m.error),
+        tried: misses
+            .iter()
+            .map(|m| format!("{} {} samples {}", m.route, m.frame, m.describe()))
+            .collect::<Vec<_>>()
+            .join("; "),
+        slowest_mode_of_nyquist: slowest * p.ts / std::f64::consts::PI,
     }
-    let (y_nominal, _) = m.nominal_output(&u, nalgebra::DVector::zeros(n));
-    let mut ff = framed(p, grid, method, n, u, y_nominal, notes);
-    ff.lifted_condition_number = Some(m.condition_number());
-    Ok(ff)
 }
 
-/// The CCF rest state after the motion and the first frame at which the trajectory is there.
-pub(crate) fn rest_of(p: &Problem, grid: &super::DerivativeGrid, n: usize) -> (Vec<f64>, usize) {
+/// The CCF rest state after the motion (`n` states) and the first frame at which the trajectory
+/// is there.
+pub(crate) fn rest_of(p: &Problem, grid: &DerivativeGrid, n: usize) -> (Vec<f64>, usize) {
     let mut x_end = vec![0.0; n];
     x_end[0] = p.reference.final_value();
     let first_eq = (0..grid.len())
@@ -198,12 +406,12 @@ pub(crate) fn rest_of(p: &Problem, grid: &super::DerivativeGrid, n: usize) -> (V
     (x_end, first_eq)
 }
 
-/// The feedforward of `n`-sample frames starting at the grid's first frame.
+/// The feedforward of `frame`-sample frames starting at the grid's first frame.
 fn framed(
     p: &Problem,
-    grid: &super::DerivativeGrid,
+    grid: &DerivativeGrid,
     method: Method,
-    n: usize,
+    frame: usize,
     u: Vec<f64>,
     y_nominal: Vec<f64>,
     notes: Vec<String>,
@@ -212,13 +420,13 @@ fn framed(
     Feedforward {
         method,
         ts: p.ts,
-        k0: first_frame * n as i64,
+        k0: first_frame * frame as i64,
         u,
         u_final: p.final_input(),
         y_nominal,
-        frame_samples: n,
+        frame_samples: frame,
         preactuation_time: (-first_frame).max(0) as f64 * grid.h,
-        preview_samples: n,
+        preview_samples: frame,
         lifted_condition_number: None,
         lifted_condition_number_balanced: None,
         shift: None,
@@ -227,28 +435,68 @@ fn framed(
 }
 
 /// The multirate feedforward (2.38) of a state trajectory given at the frames of `grid` (which
-/// starts at a frame boundary `grid.t0 ≤ 0`), with the inputs after the motion written about
-/// the final equilibrium `x1 = r_end`, `u = u_end`, and the nominal output of the design
-/// model from rest. Shared by PPTC, FPPTC and the constrained regenerations.
-pub(crate) fn multirate_feedforward(
+/// starts at a frame boundary `grid.t0 ≤ 0`) on `lift`, with the inputs after the motion written
+/// about the final equilibrium `x1 = r_end`, `u = u_end`, and the nominal output of the design
+/// model from rest; also returns the frame error on the design model started on `x_d[0]`,
+/// relative to the move or to the output's own swing where that is larger. `u_ref` (for
+/// `N > n`): the reference inputs of every sample, see the module documentation. Shared by
+/// PPTC and FPPTC.
+pub(crate) fn frames_feedforward(
     p: &Problem,
-    lifted: &LiftedPlant,
-    grid: &super::DerivativeGrid,
+    lift: &FrameLift,
+    grid: &DerivativeGrid,
     method: Method,
     notes: Vec<String>,
-) -> Feedforward {
-    let n = lifted.frame_samples();
+    u_ref: Option<&[f64]>,
+) -> Result<(Feedforward, f64), FfError> {
+    let n = p.plant.order();
+    let nf = lift.frame_samples();
     let (x_end, first_eq) = rest_of(p, grid, n);
-    let u = lifted.inputs(grid, first_eq, &x_end, p.final_input());
-    let (y_nominal, _) = lifted.nominal_output_about(
-        &u,
-        nalgebra::DVector::zeros(n),
-        Some((first_eq, &x_end, p.final_input())),
-    );
-    let mut ff = framed(p, grid, method, n, u, y_nominal, notes);
-    ff.lifted_condition_number = Some(lifted.condition_number());
-    ff.lifted_condition_number_balanced = Some(lifted.condition_number_balanced());
-    ff
+    let u_eq = p.final_input();
+    let (u, y_nominal) = match lift {
+        FrameLift::Ccf(l, _) => {
+            let u = l.inputs(grid, first_eq, &x_end, u_eq);
+            let (y, _) = l.nominal_output_about(
+                &u,
+                nalgebra::DVector::zeros(n),
+                Some((first_eq, &x_end, u_eq)),
+            );
+            (u, y)
+        }
+        FrameLift::Modal(m) => {
+            let u = m.inputs(grid, first_eq, &x_end, u_eq, u_ref)?;
+            let (y, _) = m.nominal_output(&u, nalgebra::DVector::zeros(n));
+            (u, y)
+        }
+    };
+    // the design model from x_d[0] must give the desired trajectory's output B(ρ) x1 (B(0) = 1,
+    // (2.2)) at every frame: the reference for PPTC, the regenerated output before t = 0 for
+    // FPPTC
+    let b = p.tf().num();
+    let b_norm: Vec<f64> = (0..=b.degree()).map(|k| b.coeff(k) / b.coeff(0)).collect();
+    let y_check = lift.checked_output(&u, grid.at(0));
+    let swing = y_check.iter().fold(p.move_height(), |m, v| m.max(v.abs()));
+    let worst = y_check
+        .iter()
+        .step_by(nf)
+        .enumerate()
+        .map(|(i, y)| {
+            let x = grid.at(i);
+            let desired: f64 = b_norm.iter().zip(x).map(|(c, v)| c * v).sum();
+            (desired - y).abs()
+        })
+        .fold(0.0, f64::max);
+    let err = if worst.is_finite() {
+        worst / swing
+    } else {
+        f64::INFINITY
+    };
+    let mut ff = framed(p, grid, method, nf, u, y_nominal, notes);
+    ff.lifted_condition_number = Some(lift.condition_number());
+    if let FrameLift::Ccf(l, _) = lift {
+        ff.lifted_condition_number_balanced = Some(l.condition_number_balanced());
+    }
+    Ok((ff, err))
 }
 
 #[cfg(test)]

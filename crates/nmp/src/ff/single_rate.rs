@@ -94,7 +94,7 @@ pub fn design(method: Method, p: &Problem) -> Result<Feedforward, FfError> {
         u.push((ss.c() * &x)[0] + ss.d() * rk);
         x = ss.a() * &x + ss.b() * rk;
     }
-    let y_nominal = nominal_output(p.tf(), p.ts, &u)?;
+    let y_nominal = nominal_output(p.plant, p.ts, &u)?;
     Ok(Feedforward {
         method,
         ts: p.ts,

@@ -6,6 +6,8 @@
 //! Submodules, one concept each (after python-control's layout):
 //! - [`tf`], [`zpk`], [`ss`]: the three representations and their conversions, including the
 //!   controllable canonical form (2.3)-(2.4) of the dissertation;
+//! - [`block_modal`]: the accurate realization of a ZPK model at any order (blocks of close
+//!   poles), the one simulations run;
 //! - [`c2d`]: exact zero-order-hold discretization, Tustin, classification of discrete zeros
 //!   into intrinsic and discretization zeros, and the Euler-Frobenius limit (Table 1.1);
 //! - [`freq`]: frequency responses (with an optional pure delay), gain and phase margins and
@@ -13,6 +15,7 @@
 //! - [`sim`]: exact simulation of a continuous plant under a ZOH input, at the samples and on an
 //!   intersample grid.
 
+pub mod block_modal;
 pub mod c2d;
 pub mod freq;
 pub mod sim;

@@ -180,6 +180,16 @@ impl Plant {
     pub fn zpk(&self) -> &Zpk<Continuous> {
         &self.zpk
     }
+
+    /// The realization the simulations run: the block-modal one of the ZPK form
+    /// ([`crate::lti::block_modal`]), accurate at any order; the balanced companion form of the
+    /// transfer function only where the partial fractions cannot be formed.
+    pub fn realization(&self) -> Result<crate::lti::Ss<Continuous>, crate::lti::LtiError> {
+        match crate::lti::block_modal::BlockModal::new(&self.zpk) {
+            Ok(b) => Ok(b.ss),
+            Err(_) => crate::lti::Ss::from_tf(&self.tf),
+        }
+    }
     /// Order `n`.
     pub fn order(&self) -> usize {
         self.tf.order()

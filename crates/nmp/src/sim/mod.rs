@@ -343,7 +343,7 @@ fn simulate_into(
     sink: &mut impl Sink,
 ) -> Result<(), FfError> {
     let plant = opts.true_plant.unwrap_or(p.plant);
-    let ss: Ss<Continuous> = Ss::from_tf(plant.tf())?;
+    let ss: Ss<Continuous> = plant.realization()?;
     let sim = ZohSimulator::new(&ss, p.ts, opts.substeps.max(1))?;
     // a plant block sized to the order (its loops unroll), up to order 12; larger ones share
     // the capacity-48 block

@@ -598,7 +598,7 @@ fn orders_20_and_24_the_modal_lift_stays_conditioned_and_the_ccf_one_is_refused(
 /// reference the runtime-block simulation must reproduce.
 fn simulate_former(p: &Problem, ff: &Feedforward, opts: &SimOptions) -> Result<Trace, FfError> {
     let plant = opts.true_plant.unwrap_or(p.plant);
-    let ss: Ss<Continuous> = Ss::from_tf(plant.tf())?;
+    let ss: Ss<Continuous> = plant.realization()?;
     let sim = ZohSimulator::new(&ss, p.ts, opts.substeps.max(1))?;
     let substeps = sim.substeps();
     let k0 = ff.k0.min(0);

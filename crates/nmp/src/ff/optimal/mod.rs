@@ -149,9 +149,9 @@ impl Constraints {
 /// Intersample points per sample in the constraints.
 pub const CONSTRAINT_SUBSTEPS: usize = crate::sim::DEFAULT_SUBSTEPS;
 
-/// The largest frame error after the window, relative to the move, that the design model may
-/// show before the regeneration counts as failed (PPTC's own is about 1e-16, its truncation
-/// 1e-12).
+/// The largest frame error after the window, relative to the move (or to the output's swing
+/// where that is larger), that the design model may show before the regeneration counts as
+/// failed (PPTC's own is about 1e-16 on the dissertation's plants, its truncation 1e-12).
 const FRAME_CHECK: f64 = 1e-9;
 
 /// PPTC's design (whichever lift it goes through), whose table outside the window is kept,
@@ -183,8 +183,7 @@ fn setup(p: &Problem, what: &'static str) -> Result<Setup, FfError> {
         },
         super::pptc::Kind::Infinite,
     )?;
-    let ss = Ss::from_tf(tf)?;
-    let maps = WindowMaps::new(ss.a(), ss.b(), ss.c(), p.ts, CONSTRAINT_SUBSTEPS);
+    let maps = window_realization(p, tf)?;
     let n = pptc.frame_samples;
     Ok(Setup {
         pptc,
@@ -192,6 +191,29 @@ fn setup(p: &Problem, what: &'static str) -> Result<Setup, FfError> {
         n,
         tr: n as f64 * p.ts,
     })
+}
+
+/// The window's realization: the balanced block-modal one of the multirate lift
+/// ([`super::modal_lift::FrameConditioning`]), whose ZOH keeps every mode to rounding at any
+/// order and with close or repeated poles, or the balanced realization of the transfer function
+/// where that cannot be formed.
+fn window_realization(
+    p: &Problem,
+    tf: &crate::lti::Tf<crate::lti::Continuous>,
+) -> Result<WindowMaps, FfError> {
+    if let Ok(fc) = super::modal_lift::FrameConditioning::new(p) {
+        let (a, b, c) = fc.realization();
+        let c = nalgebra::RowDVector::from_iterator(c.len(), c.iter().copied());
+        return Ok(WindowMaps::new(a, b, &c, p.ts, CONSTRAINT_SUBSTEPS));
+    }
+    let ss = Ss::from_tf(tf)?;
+    Ok(WindowMaps::new(
+        ss.a(),
+        ss.b(),
+        ss.c(),
+        p.ts,
+        CONSTRAINT_SUBSTEPS,
+    ))
 }
 
 /// The bounds with both input bounds set: as given, a one-sided bound mirrored, or `±peak`
@@ -385,6 +407,23 @@ fn assemble(
     let k0 = fixed.k_from - window.u.len() as i64;
     let mut u = window.u.clone();
     u.extend_from_slice(&fixed.u);
+    // the window meets PPTC's state to rounding, which the equilibration amplifies up to the
+    // window's reachability condition number (1e-9 of a state component at 1e8): the first
+    // frame after it takes the remaining deviation back by its minimum-norm correction (of the
+    // size of that rounding, far inside the bounds' margin), as PPTC's error feedback does
+    let mut x = DVector::zeros(s.maps.order());
+    for uk in &window.u {
+        x = s.maps.next(&x, *uk);
+    }
+    let dx = &x - &fixed.x_start;
+    if fixed.u.len() >= n
+        && dx.amax() > 0.0
+        && let Some(du) = s.maps.frame_correction(&dx, n)
+    {
+        for (v, d) in u[window.u.len()..window.u.len() + n].iter_mut().zip(du) {
+            *v += d;
+        }
+    }
     // the design model over the whole table: its output in the window, and its frames after
     let mut x = DVector::zeros(s.maps.order());
     let mut y_model = Vec::with_capacity(u.len());
@@ -393,7 +432,16 @@ fn assemble(
         y_model.push(ys[0]);
         x = next;
     }
-    let h = height(p);
+    // relative to the move, or to the output's own swing where the preactuation makes that
+    // larger (double precision is relative to it), as PPTC's own frame check; the inputs after
+    // the window are PPTC's, accurate relative to PPTC's swing
+    let h = y_model
+        .iter()
+        .chain(&s.pptc.y_nominal)
+        .fold(
+            height(p),
+            |m, v| if v.is_finite() { m.max(v.abs()) } else { m },
+        );
     let worst = y_model
         .iter()
         .enumerate()
@@ -410,7 +458,7 @@ fn assemble(
         });
     if worst.is_nan() || worst > FRAME_CHECK * h {
         return Err(FfError::Internal(format!(
-            "{}: the regenerated window misses PPTC's state: the design model's frame error after it is {worst:.3e} ({:.1e} of the move)",
+            "{}: the regenerated window misses PPTC's state: the design model's frame error after it is {worst:.3e} ({:.1e} of the move or the output's swing)",
             method.name(),
             worst / h
         )));

@@ -119,6 +119,33 @@ impl WindowMaps {
         }
     }
 
+    /// The minimum-norm inputs `δu` of a frame of `frame` samples that cancel a state deviation
+    /// `δx` at its start by its end: `Φ^N δx + B_N δu = 0`, through a QR factorization of the
+    /// row-equilibrated `B_Nᵀ` (backward stable). `None` if the frame cannot reach every state.
+    pub(crate) fn frame_correction(&self, dx: &DVector<f64>, frame: usize) -> Option<Vec<f64>> {
+        let n = self.gamma.len();
+        if frame < n {
+            return None;
+        }
+        let mut b = DMatrix::zeros(n, frame);
+        let mut col = self.gamma.clone();
+        let mut free = dx.clone();
+        for k in (0..frame).rev() {
+            b.set_column(k, &col);
+            col = &self.phi * &col;
+            free = &self.phi * &free;
+        }
+        let scale = crate::ff::modal_lift::row_equilibration(&b);
+        let scaled = DMatrix::from_fn(n, frame, |i, j| b[(i, j)] * scale[i]);
+        let qr = scaled.transpose().qr();
+        let rhs = DVector::from_iterator(n, free.iter().zip(&scale).map(|(v, s)| -v * s));
+        let w = qr.r().transpose().solve_lower_triangular(&rhs)?;
+        let du = qr.q() * w;
+        du.iter()
+            .all(|v| v.is_finite())
+            .then(|| du.iter().copied().collect())
+    }
+
     /// The state after one sample from `x` under `u`.
     pub(crate) fn next(&self, x: &DVector<f64>, u: f64) -> DVector<f64> {
         &self.phi * x + &self.gamma * u
@@ -454,7 +481,11 @@ impl WindowProblem<'_> {
                     .map(|(e, _)| *e)
                     .fold(self.input_excess(&u), f64::max)
                     .max(0.0);
-                if violation <= VERIFY_TOL && eq_miss <= 1e-10 * eq.xi_end.amax().max(1.0) {
+                // the end state to rounding: the simulated state's rounding, amplified by the
+                // equilibration (up to the reachability condition number); whether that is
+                // close enough is decided on the design model's frames after the window
+                let end_tol = 1e-10f64.max(16.0 * f64::EPSILON * eq.condition);
+                if violation <= VERIFY_TOL && eq_miss <= end_tol * eq.xi_end.amax().max(1.0) {
                     let sol = WindowSolution {
                         u,
                         violation,
@@ -464,10 +495,18 @@ impl WindowProblem<'_> {
                     };
                     return Ok((Verdict::Feasible(sol), excess));
                 }
-                what.push(format!(
-                    "attempt {}: {status:?}, but a bound is violated by {violation:.2e} (relative) after projection onto the end state",
-                    attempt + 1
-                ));
+                what.push(if violation > VERIFY_TOL {
+                    format!(
+                        "attempt {}: {status:?}, but a bound is violated by {violation:.2e} (relative) after projection onto the end state",
+                        attempt + 1
+                    )
+                } else {
+                    format!(
+                        "attempt {}: {status:?}, but the end state is missed by {:.2e} (relative, equilibrated coordinates) after projection onto it",
+                        attempt + 1,
+                        eq_miss / eq.xi_end.amax().max(1.0)
+                    )
+                });
                 continue;
             }
             if matches!(

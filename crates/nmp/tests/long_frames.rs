@@ -1,0 +1,361 @@
+//! PPTC, FPPTC and mintime on plants whose `n`-sample lift is singular in double precision:
+//! frames of `N > n` samples, exact at the frames. Checked on an independent realization: a
+//! cascade of first- and second-order sections built from the ZPK form (each section in its own
+//! canonical form, the series connection block-triangular), stepped by its exact ZOH.
+
+use nalgebra::{DMatrix, DVector, RowDVector};
+use nmp::Zpk;
+use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
+use nmp::ff::{FfError, Method, Problem, design};
+use nmp::lti::{Continuous, Ss, ZohSimulator};
+use nmp::plants::{Plant, Units};
+use nmp::sim::{SimOptions, metrics, simulate};
+use num_complex::Complex64;
+use proptest::prelude::*;
+use std::f64::consts::PI;
+
+fn pair(hz: f64, zeta: f64) -> [Complex64; 2] {
+    let w = 2.0 * PI * hz;
+    let (re, im) = (-zeta * w, w * (1.0 - zeta * zeta).sqrt());
+    [Complex64::new(re, im), Complex64::new(re, -im)]
+}
+
+/// The order-12 plant: two integrators; modes at 3, 8, 15, 25 and 40 Hz with ζ 0.02-0.03;
+/// unstable zeros at +60 and +150 rad/s and stable pairs near 5 and 20 Hz (ζ 0.05); the gain
+/// makes it a 1 kg mass at low frequency.
+fn order12() -> Plant {
+    let mut poles = vec![Complex64::new(0.0, 0.0); 2];
+    for (hz, z) in [
+        (3.0, 0.02),
+        (8.0, 0.025),
+        (15.0, 0.03),
+        (25.0, 0.02),
+        (40.0, 0.03),
+    ] {
+        poles.extend(pair(hz, z));
+    }
+    let mut zeros = vec![Complex64::new(60.0, 0.0), Complex64::new(150.0, 0.0)];
+    zeros.extend(pair(5.0, 0.05));
+    zeros.extend(pair(20.0, 0.05));
+    // s² P(s) → gain Π(-z) / Π(-p) over the nonzero poles = 1
+    let prod = |v: &[Complex64]| v.iter().fold(Complex64::new(1.0, 0.0), |a, r| a * (-r));
+    let nonzero: Vec<Complex64> = poles.iter().copied().filter(|p| p.norm() > 0.0).collect();
+    let gain = (prod(&nonzero) / prod(&zeros)).re;
+    let zpk = Zpk::new(zeros, poles, gain).unwrap();
+    Plant::from_zpk("order12", "order-12 stage", Units::default(), zpk).unwrap()
+}
+
+/// A real factor of degree 1 or 2 from a root (and its conjugate), ascending coefficients.
+fn factor(r: Complex64) -> Vec<f64> {
+    if r.im != 0.0 {
+        vec![r.norm_sqr(), -2.0 * r.re, 1.0]
+    } else {
+        vec![-r.re, 1.0]
+    }
+}
+
+fn mul(a: &[f64], b: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; a.len() + b.len() - 1];
+    for (i, x) in a.iter().enumerate() {
+        for (j, y) in b.iter().enumerate() {
+            out[i + j] += x * y;
+        }
+    }
+    out
+}
+
+/// The cascade realization of a ZPK plant: poles paired into sections of order two (one of order
+/// one if the order is odd), zeros distributed so that every section is proper. `None` if the
+/// zeros do not fit.
+fn cascade(zpk: &Zpk<Continuous>) -> Option<Ss<Continuous>> {
+    let upper =
+        |v: &[Complex64]| -> Vec<Complex64> { v.iter().copied().filter(|r| r.im >= 0.0).collect() };
+    let mut pole_units = upper(zpk.poles());
+    pole_units.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
+    // sections: complex pairs alone, real poles two by two
+    let mut dens: Vec<Vec<f64>> = Vec::new();
+    let mut pending_real: Option<Complex64> = None;
+    for p in pole_units {
+        if p.im != 0.0 {
+            dens.push(factor(p));
+        } else if let Some(q) = pending_real.take() {
+            dens.push(mul(&factor(q), &factor(p)));
+        } else {
+            pending_real = Some(p);
+        }
+    }
+    if let Some(q) = pending_real {
+        dens.push(factor(q));
+    }
+    let mut nums: Vec<Vec<f64>> = vec![vec![1.0]; dens.len()];
+    for z in upper(zpk.zeros()) {
+        let f = factor(z);
+        let slot = (0..dens.len()).find(|&k| nums[k].len() - 1 + f.len() - 1 < dens[k].len())?;
+        nums[slot] = mul(&nums[slot], &f);
+    }
+    // series connection x' = A x + b u, y = c x + d u, section by section
+    let mut a = DMatrix::<f64>::zeros(0, 0);
+    let mut b = DVector::<f64>::zeros(0);
+    let mut c = RowDVector::<f64>::zeros(0);
+    let mut d = 1.0;
+    for (num, den) in nums.iter().zip(&dens) {
+        let k = den.len() - 1;
+        // n/d = D + (n - D d)/d, the strictly proper part in controllable canonical form
+        let dk = if num.len() == den.len() { num[k] } else { 0.0 };
+        let rest: Vec<f64> = (0..k)
+            .map(|i| num.get(i).copied().unwrap_or(0.0) - dk * den[i])
+            .collect();
+        let mut ak = DMatrix::zeros(k, k);
+        for i in 0..k - 1 {
+            ak[(i, i + 1)] = 1.0;
+        }
+        for j in 0..k {
+            ak[(k - 1, j)] = -den[j];
+        }
+        let mut bk = DVector::zeros(k);
+        bk[k - 1] = 1.0;
+        let ck = RowDVector::from_vec(rest);
+        // [x; xk]' = [A 0; bk c  Ak] [x; xk] + [b; bk d] u, y = [dk c, ck] [x; xk] + dk d u
+        let m = a.nrows();
+        let mut a2 = DMatrix::zeros(m + k, m + k);
+        a2.view_mut((0, 0), (m, m)).copy_from(&a);
+        a2.view_mut((m, m), (k, k)).copy_from(&ak);
+        a2.view_mut((m, 0), (k, m)).copy_from(&(&bk * &c));
+        let mut b2 = DVector::zeros(m + k);
+        b2.rows_mut(0, m).copy_from(&b);
+        b2.rows_mut(m, k).copy_from(&(&bk * d));
+        let mut c2 = RowDVector::zeros(m + k);
+        c2.columns_mut(0, m).copy_from(&(&c * dk));
+        c2.columns_mut(m, k).copy_from(&ck);
+        (a, b, c, d) = (a2, b2, c2, dk * d);
+    }
+    Ss::new(a, b, c * zpk.gain(), d * zpk.gain(), Continuous).ok()
+}
+
+/// The output of the feedforward alone on a realization.
+fn response(p: &Problem, ff: &nmp::ff::Feedforward, ss: &Ss<Continuous>) -> Vec<f64> {
+    let sim = ZohSimulator::new(ss, p.ts, 1).unwrap();
+    sim.simulate(&ff.u, None).unwrap().samples
+}
+
+/// How far two independent realizations (the cascade, the block-modal one) disagree on the
+/// response to the feedforward, relative to the move or the output's swing.
+fn spread(p: &Problem, ff: &nmp::ff::Feedforward) -> f64 {
+    let a = response(p, ff, &cascade(p.plant.zpk()).unwrap());
+    let b = response(p, ff, &p.plant.realization().unwrap());
+    a.iter()
+        .zip(&b)
+        .map(|(u, v)| (u - v).abs())
+        .fold(0.0, f64::max)
+        / a.iter().fold(p.move_height(), |m, v| m.max(v.abs()))
+}
+
+/// The largest error at the frames of the feedforward alone on the cascade realization,
+/// relative to the move (or the output's own swing where that is larger).
+fn frame_error(p: &Problem, ff: &nmp::ff::Feedforward, from: f64) -> f64 {
+    let ss = cascade(p.plant.zpk()).expect("the zeros fit the sections");
+    let y = response(p, ff, &ss);
+    let worst = y
+        .iter()
+        .enumerate()
+        .step_by(ff.frame_samples)
+        .filter(|(i, _)| ff.time(*i) >= from - 1e-12)
+        .map(|(i, yk)| (p.reference.eval(ff.time(i), 0) - yk).abs())
+        .fold(0.0, f64::max);
+    let swing = y.iter().fold(p.move_height(), |m, v| m.max(v.abs()));
+    worst / swing
+}
+
+fn step_for(order: usize) -> nmp::traj::PiecewisePolynomial {
+    let degree = (2 * order - 1).clamp(15, nmp::traj::MAX_STEP_DEGREE);
+    nmp::traj::from_spec(&format!("step:degree={degree}")).unwrap()
+}
+
+#[test]
+fn the_order_12_plant_is_exact_at_its_frames_open_loop_and_in_the_loop() {
+    let plant = order12();
+    let r = step_for(12);
+    let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+    let ff = design(Method::Pptc, &p).unwrap();
+    assert!(spread(&p, &ff) <= 1e-10, "the realizations disagree");
+    // the 12-sample lifts are singular: longer frames, chosen well conditioned
+    assert!(ff.frame_samples > 12, "{}", ff.frame_samples);
+    let cond = ff.lifted_condition_number.unwrap();
+    assert!(cond <= 1e8, "condition {cond:e}");
+    assert!(
+        ff.notes[0].contains(&format!("frames of {} samples", ff.frame_samples)),
+        "{:?}",
+        ff.notes
+    );
+    let e = frame_error(&p, &ff, f64::NEG_INFINITY);
+    assert!(e <= 1e-9, "open-loop frame error {e:e} of the move");
+    // in the 2-DOF loop with the automatic feedback
+    let fb = design_pid(&plant, p.ts, DEFAULT_PHASE_MARGIN_DEG).unwrap();
+    let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb)).unwrap();
+    let m = metrics(&p, &tr);
+    assert!(
+        m.max_error_frames <= 1e-9 * p.move_height(),
+        "frame error in the loop {:e}",
+        m.max_error_frames
+    );
+    // and between the frames no worse than the sampled continuous inverse (CPMI)
+    let cpmi = design(Method::Cpmi, &p).unwrap();
+    let mc = metrics(
+        &p,
+        &simulate(&p, &cpmi, &SimOptions::with_feedback(&fb)).unwrap(),
+    );
+    assert!(
+        m.max_error_samples < mc.max_error_samples,
+        "{:e} vs CPMI {:e}",
+        m.max_error_samples,
+        mc.max_error_samples
+    );
+}
+
+#[test]
+fn a_given_frame_length_is_kept_and_a_short_one_refused() {
+    let plant = order12();
+    let r = step_for(12);
+    let mut p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+    p.frame_samples = Some(200);
+    let ff = design(Method::Pptc, &p).unwrap();
+    assert_eq!(ff.frame_samples, 200);
+    assert!(frame_error(&p, &ff, f64::NEG_INFINITY) <= 1e-9);
+    p.frame_samples = Some(11);
+    let e = design(Method::Pptc, &p).unwrap_err();
+    assert!(matches!(e, FfError::InvalidArgument(_)), "{e}");
+    assert!(e.to_string().contains("order 12"), "{e}");
+    // at 12 samples only the singular lifts are left: refused with their condition numbers
+    p.frame_samples = Some(12);
+    let e = design(Method::Pptc, &p).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            FfError::IllConditionedFrames {
+                frame_samples: 12,
+                ..
+            }
+        ),
+        "{e}"
+    );
+    assert!(e.to_string().contains("condition number"), "{e}");
+    // the dissertation's plants keep their n-sample frames, bit for bit
+    let case8 = nmp::plants::from_spec("stage-case8").unwrap();
+    let r8 = nmp::traj::default_step();
+    let mut p8 = Problem::new(&case8, &r8, 400e-6, None).unwrap();
+    let auto = design(Method::Pptc, &p8).unwrap();
+    assert_eq!(auto.frame_samples, case8.order());
+    p8.frame_samples = Some(case8.order());
+    assert_eq!(design(Method::Pptc, &p8).unwrap(), auto);
+}
+
+#[test]
+fn fpptc_and_mintime_run_on_the_long_frames() {
+    let plant = order12();
+    let r = step_for(12);
+    let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+    let pptc = design(Method::Pptc, &p).unwrap();
+    let fpptc = design(Method::Fpptc, &p).unwrap();
+    assert!(fpptc.frame_samples > 12);
+    // exact from the end of its finite preactuation on (the regenerated output before it)
+    let e = frame_error(&p, &fpptc, 0.0);
+    assert!(e <= 1e-9, "FPPTC frame error {e:e} after t = 0");
+    assert!(fpptc.preactuation_time < pptc.preactuation_time);
+    let mt = design(Method::Mintime, &p).unwrap();
+    assert_eq!(mt.frame_samples, pptc.frame_samples);
+    let e = frame_error(&p, &mt, 0.0);
+    assert!(e <= 1e-9, "mintime frame error {e:e} after t = 0");
+    assert!(mt.preactuation_time < pptc.preactuation_time);
+}
+
+/// A random stage: 0-2 integrators, lightly damped modes at least `min_ratio` of the Nyquist
+/// frequency apart by at least 10 % of their frequency, unstable and stable real zeros.
+fn random_stage(
+    integrators: usize,
+    modes: &[(f64, f64)],
+    zeros: &[(f64, bool)],
+    ts: f64,
+) -> Option<Plant> {
+    let nyquist_hz = 0.5 / ts;
+    let mut poles = vec![Complex64::new(0.0, 0.0); integrators];
+    let mut hz: Vec<f64> = modes.iter().map(|(f, _)| f * nyquist_hz).collect();
+    hz.sort_by(f64::total_cmp);
+    if hz.windows(2).any(|w| w[1] < 1.1 * w[0]) {
+        return None;
+    }
+    for (f, (_, z)) in hz.iter().zip(modes) {
+        poles.extend(pair(*f, *z));
+    }
+    if poles.len() < 2 {
+        poles.push(Complex64::new(-2.0 * PI * 0.3 * nyquist_hz, 0.0));
+    }
+    while poles.len() <= zeros.len() {
+        poles.push(Complex64::new(
+            -2.0 * PI * 0.2 * nyquist_hz * poles.len() as f64,
+            0.0,
+        ));
+    }
+    let z: Vec<Complex64> = zeros
+        .iter()
+        .map(|(f, unstable)| {
+            let w = 2.0 * PI * f * nyquist_hz;
+            Complex64::new(if *unstable { w } else { -w }, 0.0)
+        })
+        .collect();
+    let zpk = Zpk::new(z, poles, 1.0).ok()?;
+    let dc = {
+        let nonzero: Vec<Complex64> = zpk
+            .poles()
+            .iter()
+            .copied()
+            .filter(|p| p.norm() > 0.0)
+            .collect();
+        let prod = |v: &[Complex64]| v.iter().fold(Complex64::new(1.0, 0.0), |a, r| a * (-r));
+        (prod(&nonzero) / prod(zpk.zeros())).re
+    };
+    let zpk = Zpk::new(zpk.zeros().to_vec(), zpk.poles().to_vec(), dc).ok()?;
+    Plant::from_zpk("random", "random stage", Units::default(), zpk).ok()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 24, max_global_rejects: 48, ..ProptestConfig::default() })]
+
+    /// Plants up to order 24 whose modes lie between 1e-4 and 0.3 of the Nyquist frequency, at
+    /// sampling periods from 50 µs to 2 ms: PPTC exact at the frames on the cascade realization.
+    #[test]
+    fn pptc_is_exact_on_plants_with_slow_modes(
+        integrators in 0usize..3,
+        modes in prop::collection::vec((-4.0f64..-0.5, 0.005f64..0.1), 1..12),
+        zeros in prop::collection::vec((-3.5f64..-0.5, any::<bool>()), 0..4),
+        log_ts in -4.3f64..-2.7,
+    ) {
+        let ts = 10f64.powf(log_ts);
+        let modes: Vec<(f64, f64)> = modes.iter().map(|(m, z)| (10f64.powf(*m), *z)).collect();
+        let zeros: Vec<(f64, bool)> = zeros.iter().map(|(m, u)| (10f64.powf(*m), *u)).collect();
+        let Some(plant) = random_stage(integrators, &modes, &zeros, ts) else { return Ok(()) };
+        prop_assume!(plant.order() <= 24);
+        prop_assume!(cascade(plant.zpk()).is_some());
+        let r = step_for(plant.order());
+        let p = Problem::new(&plant, &r, ts, None).unwrap();
+        // where two independent realizations (the cascade, the block-modal one) disagree on
+        // the response to the continuous inverse's input by more than a tenth of the promise,
+        // double precision cannot tell whether frames are met: such plants (lightly damped
+        // modes far below the sampling rate, ζ 0.005 at 2e-4 of the Nyquist frequency) are left
+        // out, whether PPTC designs or refuses them
+        let probe = spread(&p, &design(Method::Cpmi, &p).unwrap());
+        prop_assume!(probe <= 1e-10, "the realizations disagree by {:e}", probe);
+        let ff = match design(Method::Pptc, &p) {
+            Ok(ff) => ff,
+            Err(e) => return Err(TestCaseError::fail(format!("order {} at {ts:.1e} s (realizations agree to {probe:.1e}): {e}", plant.order()))),
+        };
+        // and the same on PPTC's own input, whose long frames excite what the probe may not
+        let spread = spread(&p, &ff);
+        if spread > 1e-10 {
+            eprintln!("order {} at {ts:.1e} s: {}-sample frames, unverifiable (realizations disagree by {spread:.1e})", plant.order(), ff.frame_samples);
+            return Ok(());
+        }
+        let e = frame_error(&p, &ff, f64::NEG_INFINITY);
+        prop_assert!(e <= 1e-9, "order {} at {:.1e} s, {}-sample frames: frame error {:e}", plant.order(), ts, ff.frame_samples, e);
+        eprintln!("order {} at {ts:.1e} s: {}-sample frames, frame error {e:.1e}", plant.order(), ff.frame_samples);
+    }
+}
