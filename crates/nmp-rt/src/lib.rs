@@ -53,6 +53,26 @@ impl core::fmt::Display for RtError {
     }
 }
 
+/// States below this magnitude are set to zero by the blocks' `flush_tiny`
+/// ([`StateSpace::flush_tiny`], [`Biquad::flush_tiny`], [`TwoDof::flush_tiny`]).
+pub const STATE_FLUSH: f64 = 1e-200;
+
+/// How often (in samples) a loop should call the blocks' `flush_tiny` so that no state decays
+/// from [`STATE_FLUSH`] into the subnormal range in between: at most 6.75 decades a sample
+/// (a pole 15 times faster than the sampling rate decays by 6.5 decades a sample).
+pub const FLUSH_EVERY: usize = 16;
+
+/// `v`, or zero below [`STATE_FLUSH`]. A state that has decayed that far (150 orders of
+/// magnitude below any physical quantity) would otherwise go on into the subnormal range, where
+/// arithmetic is 10-100 times slower on most FPUs (the simulation of 100 000 samples after a
+/// move on `stage-case8` ran 5.7 times slower once the controller's states had decayed there).
+/// Kept out of the per-sample steps, which stay branch-free: call `flush_tiny` every
+/// [`FLUSH_EVERY`] samples.
+#[inline(always)]
+pub(crate) fn flush(v: f64) -> f64 {
+    if v.abs() < STATE_FLUSH { 0.0 } else { v }
+}
+
 /// A second-order IIR section `(b0 + b1 z⁻¹ + b2 z⁻²) / (1 + a1 z⁻¹ + a2 z⁻²)` in transposed
 /// direct form II: two states, five multiplies, no allocation.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -89,6 +109,11 @@ impl Biquad {
         self.s[0] = self.b[1] * x - self.a[0] * y + self.s[1];
         self.s[1] = self.b[2] * x - self.a[1] * y;
         y
+    }
+
+    /// Sets states below [`STATE_FLUSH`] to zero (see [`FLUSH_EVERY`]).
+    pub fn flush_tiny(&mut self) {
+        self.s = [flush(self.s[0]), flush(self.s[1])];
     }
 
     /// Clears the state.

@@ -116,6 +116,13 @@ impl<const N: usize> StateSpace<N> {
         y
     }
 
+    /// Sets states below [`crate::STATE_FLUSH`] to zero (see [`crate::FLUSH_EVERY`]).
+    pub fn flush_tiny(&mut self) {
+        for v in &mut self.x[..self.n] {
+            *v = crate::flush(*v);
+        }
+    }
+
     /// The state.
     pub fn state(&self) -> &[f64] {
         &self.x[..self.n]

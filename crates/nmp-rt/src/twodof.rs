@@ -27,6 +27,17 @@ pub struct TwoDof<'a, const S: usize, const N: usize> {
 }
 
 impl<'a, const S: usize, const N: usize> TwoDof<'a, S, N> {
+    /// Sets the feedback's (and a nominal model's) states below [`crate::STATE_FLUSH`] to
+    /// zero (see [`crate::FLUSH_EVERY`]).
+    pub fn flush_tiny(&mut self) {
+        for b in &mut self.fb {
+            b.flush_tiny();
+        }
+        if let Nominal::Model(m) = &mut self.nominal {
+            m.flush_tiny();
+        }
+    }
+
     /// The controller from its parts.
     pub const fn new(ff: TablePlayback<'a>, nominal: Nominal<'a, N>, fb: [Biquad; S]) -> Self {
         Self {

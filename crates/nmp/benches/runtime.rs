@@ -7,7 +7,7 @@
 use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
 use nmp::ff::{Method, Problem, design};
-use nmp::lti::{Ss, ZohSimulator};
+use nmp::lti::ZohSimulator;
 use nmp::plants::from_spec;
 use nmp::sim::{SimOptions, simulate, simulate_metrics};
 use nmp::traj::default_step;
@@ -61,7 +61,7 @@ fn closed_loop(c: &mut Criterion) {
     .y
     .len();
     // the stepping kernel alone: plant block + controller block
-    let ss = Ss::from_tf(plant.tf()).unwrap();
+    let ss = plant.realization().unwrap();
     let zoh = ZohSimulator::new(&ss, TS, 1).unwrap();
     let sections: Vec<Biquad> = pid_design
         .sections
@@ -82,11 +82,15 @@ fn closed_loop(c: &mut Criterion) {
                 arr,
             );
             let mut worst: f64 = 0.0;
-            for _ in 0..samples {
+            for i in 0..samples {
                 let y = plant_block.output();
                 let u = ctrl.step(y);
                 plant_block.advance(u);
                 worst = worst.max(y.abs());
+                if i % nmp_rt::FLUSH_EVERY == 0 {
+                    plant_block.flush_tiny();
+                    ctrl.flush_tiny();
+                }
             }
             worst
         })

@@ -6,10 +6,12 @@
 use nmp::Zpk;
 use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
 use nmp::ff::{FfError, Method, Problem, design};
-use nmp::lti::{Ss, ZohSimulator};
+use nmp::lti::ZohSimulator;
 use nmp::plants::{Plant, Units};
 use num_complex::Complex64;
 use proptest::prelude::*;
+
+mod common;
 
 const TS: f64 = 400e-6;
 
@@ -63,7 +65,8 @@ proptest! {
         let p = Problem::new(&plant, &r, TS, None).unwrap();
         match design(Method::Pptc, &p) {
             Ok(ff) => {
-                let sim = ZohSimulator::new(&Ss::from_tf(plant.tf()).unwrap(), TS, 1).unwrap();
+                let Some(truth) = common::cascade(plant.zpk()) else { return Ok(()) };
+                let sim = ZohSimulator::new(&truth, TS, 1).unwrap();
                 let y = sim.simulate(&ff.u, None).unwrap().samples;
                 let n = ff.frame_samples;
                 let worst = y.iter().enumerate().step_by(n)

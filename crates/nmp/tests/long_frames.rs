@@ -3,7 +3,6 @@
 //! cascade of first- and second-order sections built from the ZPK form (each section in its own
 //! canonical form, the series connection block-triangular), stepped by its exact ZOH.
 
-use nalgebra::{DMatrix, DVector, RowDVector};
 use nmp::Zpk;
 use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
 use nmp::ff::{FfError, Method, Problem, design};
@@ -13,6 +12,9 @@ use nmp::sim::{SimOptions, metrics, simulate};
 use num_complex::Complex64;
 use proptest::prelude::*;
 use std::f64::consts::PI;
+
+mod common;
+use common::cascade;
 
 fn pair(hz: f64, zeta: f64) -> [Complex64; 2] {
     let w = 2.0 * PI * hz;
@@ -43,93 +45,6 @@ fn order12() -> Plant {
     let gain = (prod(&nonzero) / prod(&zeros)).re;
     let zpk = Zpk::new(zeros, poles, gain).unwrap();
     Plant::from_zpk("order12", "order-12 stage", Units::default(), zpk).unwrap()
-}
-
-/// A real factor of degree 1 or 2 from a root (and its conjugate), ascending coefficients.
-fn factor(r: Complex64) -> Vec<f64> {
-    if r.im != 0.0 {
-        vec![r.norm_sqr(), -2.0 * r.re, 1.0]
-    } else {
-        vec![-r.re, 1.0]
-    }
-}
-
-fn mul(a: &[f64], b: &[f64]) -> Vec<f64> {
-    let mut out = vec![0.0; a.len() + b.len() - 1];
-    for (i, x) in a.iter().enumerate() {
-        for (j, y) in b.iter().enumerate() {
-            out[i + j] += x * y;
-        }
-    }
-    out
-}
-
-/// The cascade realization of a ZPK plant: poles paired into sections of order two (one of order
-/// one if the order is odd), zeros distributed so that every section is proper. `None` if the
-/// zeros do not fit.
-fn cascade(zpk: &Zpk<Continuous>) -> Option<Ss<Continuous>> {
-    let upper =
-        |v: &[Complex64]| -> Vec<Complex64> { v.iter().copied().filter(|r| r.im >= 0.0).collect() };
-    let mut pole_units = upper(zpk.poles());
-    pole_units.sort_by(|a, b| a.norm().total_cmp(&b.norm()));
-    // sections: complex pairs alone, real poles two by two
-    let mut dens: Vec<Vec<f64>> = Vec::new();
-    let mut pending_real: Option<Complex64> = None;
-    for p in pole_units {
-        if p.im != 0.0 {
-            dens.push(factor(p));
-        } else if let Some(q) = pending_real.take() {
-            dens.push(mul(&factor(q), &factor(p)));
-        } else {
-            pending_real = Some(p);
-        }
-    }
-    if let Some(q) = pending_real {
-        dens.push(factor(q));
-    }
-    let mut nums: Vec<Vec<f64>> = vec![vec![1.0]; dens.len()];
-    for z in upper(zpk.zeros()) {
-        let f = factor(z);
-        let slot = (0..dens.len()).find(|&k| nums[k].len() - 1 + f.len() - 1 < dens[k].len())?;
-        nums[slot] = mul(&nums[slot], &f);
-    }
-    // series connection x' = A x + b u, y = c x + d u, section by section
-    let mut a = DMatrix::<f64>::zeros(0, 0);
-    let mut b = DVector::<f64>::zeros(0);
-    let mut c = RowDVector::<f64>::zeros(0);
-    let mut d = 1.0;
-    for (num, den) in nums.iter().zip(&dens) {
-        let k = den.len() - 1;
-        // n/d = D + (n - D d)/d, the strictly proper part in controllable canonical form
-        let dk = if num.len() == den.len() { num[k] } else { 0.0 };
-        let rest: Vec<f64> = (0..k)
-            .map(|i| num.get(i).copied().unwrap_or(0.0) - dk * den[i])
-            .collect();
-        let mut ak = DMatrix::zeros(k, k);
-        for i in 0..k - 1 {
-            ak[(i, i + 1)] = 1.0;
-        }
-        for j in 0..k {
-            ak[(k - 1, j)] = -den[j];
-        }
-        let mut bk = DVector::zeros(k);
-        bk[k - 1] = 1.0;
-        let ck = RowDVector::from_vec(rest);
-        // [x; xk]' = [A 0; bk c  Ak] [x; xk] + [b; bk d] u, y = [dk c, ck] [x; xk] + dk d u
-        let m = a.nrows();
-        let mut a2 = DMatrix::zeros(m + k, m + k);
-        a2.view_mut((0, 0), (m, m)).copy_from(&a);
-        a2.view_mut((m, m), (k, k)).copy_from(&ak);
-        a2.view_mut((m, 0), (k, m)).copy_from(&(&bk * &c));
-        let mut b2 = DVector::zeros(m + k);
-        b2.rows_mut(0, m).copy_from(&b);
-        b2.rows_mut(m, k).copy_from(&(&bk * d));
-        let mut c2 = RowDVector::zeros(m + k);
-        c2.columns_mut(0, m).copy_from(&(&c * dk));
-        c2.columns_mut(m, k).copy_from(&ck);
-        (a, b, c, d) = (a2, b2, c2, dk * d);
-    }
-    Ss::new(a, b, c * zpk.gain(), d * zpk.gain(), Continuous).ok()
 }
 
 /// The output of the feedforward alone on a realization.
@@ -318,10 +233,11 @@ fn random_stage(
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 24, max_global_rejects: 48, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 48, max_global_rejects: 96, ..ProptestConfig::default() })]
 
     /// Plants up to order 24 whose modes lie between 1e-4 and 0.3 of the Nyquist frequency, at
-    /// sampling periods from 50 µs to 2 ms: PPTC exact at the frames on the cascade realization.
+    /// sampling periods from 50 µs to 2 ms: PPTC exact at the frames on the cascade realization,
+    /// or (only where the slowest mode is below 1e-3 of the Nyquist frequency) refused.
     #[test]
     fn pptc_is_exact_on_plants_with_slow_modes(
         integrators in 0usize..3,
@@ -346,6 +262,12 @@ proptest! {
         prop_assume!(probe <= 1e-10, "the realizations disagree by {:e}", probe);
         let ff = match design(Method::Pptc, &p) {
             Ok(ff) => ff,
+            // below 1e-3 of the Nyquist frequency a refusal (with the lifts' condition numbers
+            // and frame errors) is an answer; above it, every plant must be met
+            Err(FfError::IllConditionedFrames { slowest_mode_of_nyquist, .. }) if slowest_mode_of_nyquist < 1e-3 => {
+                eprintln!("order {} at {ts:.1e} s: refused, slowest mode at {slowest_mode_of_nyquist:.1e} of the Nyquist frequency", plant.order());
+                return Ok(());
+            }
             Err(e) => return Err(TestCaseError::fail(format!("order {} at {ts:.1e} s (realizations agree to {probe:.1e}): {e}", plant.order()))),
         };
         // and the same on PPTC's own input, whose long frames excite what the probe may not

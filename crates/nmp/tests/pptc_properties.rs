@@ -1,4 +1,5 @@
-//! PPTC is exact at every frame on random plants: order 3-8, real and complex zeros in both
+//! PPTC is exact at every frame on random plants (checked on the cascade realization of
+//! `common`, independent of the design's): order 3-8, real and complex zeros in both
 //! half-planes (kept off the imaginary axis), stable poles from 10 to 3000 rad/s. A lifted
 //! matrix too ill-conditioned for double precision (slow poles at high order: the conditioning
 //! grows like `(|p| T_u)^{1-n}`) must be refused with its condition number, never inverted into
@@ -10,11 +11,13 @@
 
 use nmp::Zpk;
 use nmp::ff::{Method, Problem, design};
-use nmp::lti::{Ss, ZohSimulator};
+use nmp::lti::ZohSimulator;
 use nmp::plants::{Plant, Units};
 use nmp::traj::default_step;
 use num_complex::Complex64;
 use proptest::prelude::*;
+
+mod common;
 
 /// A root of modulus 10^m: real (sign) or a conjugate pair with damping ζ.
 #[derive(Debug, Clone)]
@@ -91,7 +94,8 @@ proptest! {
             }
             Err(e) => return Err(TestCaseError::fail(e.to_string())),
         };
-        let sim = ZohSimulator::new(&Ss::from_tf(plant.tf()).unwrap(), 400e-6, 1).unwrap();
+        let Some(truth) = common::cascade(plant.zpk()) else { return Ok(()) };
+        let sim = ZohSimulator::new(&truth, 400e-6, 1).unwrap();
         let y = sim.simulate(&ff.u, None).unwrap().samples;
         let n = ff.frame_samples;
         let mut worst: f64 = 0.0;

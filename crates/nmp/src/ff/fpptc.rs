@@ -232,7 +232,7 @@ pub fn design_with(p: &Problem, redundancy: usize) -> Result<Feedforward, FfErro
             2 * n - 1 + redundancy,
             regen.objective
         )];
-        super::pptc::frames_feedforward(p, lift, &grid, Method::Fpptc, notes, u_ref.as_deref())
+        super::pptc::frames_feedforward(p, lift, &grid, Method::Fpptc, notes, u_ref.as_deref(), 0.0)
     })
 }
 

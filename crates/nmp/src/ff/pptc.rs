@@ -157,7 +157,15 @@ pub fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
         } else {
             None
         };
-        frames_feedforward(p, lift, &grid, method, notes, u_ref.as_deref())
+        frames_feedforward(
+            p,
+            lift,
+            &grid,
+            method,
+            notes,
+            u_ref.as_deref(),
+            f64::NEG_INFINITY,
+        )
     })
 }
 
@@ -441,6 +449,7 @@ fn framed(
 /// relative to the move or to the output's own swing where that is larger. `u_ref` (for
 /// `N > n`): the reference inputs of every sample, see the module documentation. Shared by
 /// PPTC and FPPTC.
+#[allow(clippy::too_many_arguments)]
 pub(crate) fn frames_feedforward(
     p: &Problem,
     lift: &FrameLift,
@@ -448,6 +457,7 @@ pub(crate) fn frames_feedforward(
     method: Method,
     notes: Vec<String>,
     u_ref: Option<&[f64]>,
+    regenerated_until: f64,
 ) -> Result<(Feedforward, f64), FfError> {
     let n = p.plant.order();
     let nf = lift.frame_samples();
@@ -469,11 +479,13 @@ pub(crate) fn frames_feedforward(
             (u, y)
         }
     };
-    // the design model from x_d[0] must give the desired trajectory's output B(ρ) x1 (B(0) = 1,
-    // (2.2)) at every frame: the reference for PPTC, the regenerated output before t = 0 for
-    // FPPTC
+    // the design model from x_d[0] must give the desired trajectory's output at every frame:
+    // the reference, and before `regenerated_until` (FPPTC's regenerated trajectory) its output
+    // B(ρ) x1 (B(0) = 1, (2.2)); the reference itself where it is the target, since B(ρ) x1
+    // sums terms far larger than r where the zeros are slow
     let b = p.tf().num();
     let b_norm: Vec<f64> = (0..=b.degree()).map(|k| b.coeff(k) / b.coeff(0)).collect();
+    let first_frame = (grid.t0 / grid.h).round() as i64;
     let y_check = lift.checked_output(&u, grid.at(0));
     let swing = y_check.iter().fold(p.move_height(), |m, v| m.max(v.abs()));
     let worst = y_check
@@ -481,8 +493,12 @@ pub(crate) fn frames_feedforward(
         .step_by(nf)
         .enumerate()
         .map(|(i, y)| {
-            let x = grid.at(i);
-            let desired: f64 = b_norm.iter().zip(x).map(|(c, v)| c * v).sum();
+            let t = (first_frame + i as i64) as f64 * grid.h;
+            let desired = if t < regenerated_until - 1e-9 * grid.h {
+                b_norm.iter().zip(grid.at(i)).map(|(c, v)| c * v).sum()
+            } else {
+                p.reference.eval(t, 0)
+            };
             (desired - y).abs()
         })
         .fold(0.0, f64::max);

@@ -13,7 +13,10 @@
 //! true plant by 4e-8 of the move). Blocks of close poles keep both errors small: the residue
 //! of a block is found from the congruence `N_B R_B ≡ num (mod d_B)` (`R_B` the other blocks'
 //! denominators), which is well conditioned when the blocks are apart, and a companion form
-//! of a few close poles has coefficients of one scale.
+//! of a few close poles has coefficients of one scale. One failure is left to the partition:
+//! zeros far below the poles make the blocks' outputs cancel (the plant is small where each
+//! block is large), so neighbouring blocks are merged until the cancellation factor is at most
+//! [`MAX_CANCELLATION`]; in the limit one block, the companion form.
 
 use super::{Continuous, LtiError, Ss, Zpk};
 use crate::poly::Poly;
@@ -24,6 +27,10 @@ use num_complex::Complex64;
 /// block of the block-modal realization (complete linkage: every two of a block are that
 /// close).
 pub const CLUSTER_DISTANCE: f64 = 0.3;
+
+/// The largest output cancellation ([`cancellation`]) a partition is left with: neighbouring
+/// blocks are merged until it is at most this (rounding amplified at most 1e4 times).
+pub const MAX_CANCELLATION: f64 = 1e4;
 
 /// A real factor `s + a1` (order 1) or `s² + a1 s + a0` (order 2) of the denominator.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -118,6 +125,76 @@ pub fn blocks(num: &Poly, poles: &[Complex64]) -> Result<Vec<Block>, LtiError> {
             None => groups.push(vec![u]),
         }
     }
+    // merge neighbouring blocks while their outputs cancel (see `cancellation`)
+    let mut blocks = partial_fractions(num, groups)?;
+    let mut kappa = cancellation(num, poles, &blocks);
+    while kappa > MAX_CANCELLATION && blocks.len() > 1 {
+        let mut best: Option<(f64, Vec<Block>)> = None;
+        for i in 0..blocks.len() - 1 {
+            let mut groups: Vec<Vec<Factor>> = blocks.iter().map(|b| b.factors.clone()).collect();
+            let next = groups.remove(i + 1);
+            groups[i].extend(next);
+            let merged = partial_fractions(num, groups)?;
+            let k = cancellation(num, poles, &merged);
+            if best.as_ref().is_none_or(|(b, _)| k < *b) {
+                best = Some((k, merged));
+            }
+        }
+        let (k, merged) = best.expect("at least two blocks");
+        kappa = k;
+        blocks = merged;
+    }
+    Ok(blocks)
+}
+
+/// The largest ratio, over a logarithmic frequency grid from a tenth of the slowest pole or
+/// zero up to the slowest pole (the band where a move's energy lies), of the sum of the blocks'
+/// magnitudes `Σ_B |N_B/d_B|` to the plant's `|num/den|`: the factor by which the output
+/// `y = Σ_B c_B z_B` amplifies the rounding of the blocks' states. Zeros below the poles make it
+/// large (a 6th-order plant with poles at 300-1600 rad/s and two pairs of zeros near 15 rad/s:
+/// 1e7, and its frames on the block-modal model missed by 1e-9 of the move); one block is the
+/// companion form, whose output map has no cancellation of this kind. Above the slowest pole
+/// the notches of lightly damped zeros would count as cancellation too, though each is narrow.
+fn cancellation(num: &Poly, poles: &[Complex64], blocks: &[Block]) -> f64 {
+    let den = Poly::from_roots(poles).unwrap_or_else(|_| Poly::constant(1.0));
+    let slowest = |v: &mut dyn Iterator<Item = f64>| {
+        v.filter(|m| *m > 0.0 && m.is_finite())
+            .fold(f64::INFINITY, f64::min)
+    };
+    let p_min = slowest(&mut poles.iter().map(|p| p.norm()));
+    let z_min = slowest(
+        &mut num
+            .roots()
+            .unwrap_or_default()
+            .into_iter()
+            .map(|z| z.norm()),
+    );
+    if !p_min.is_finite() {
+        return 1.0;
+    }
+    let lo = p_min.min(z_min) / 10.0;
+    (0..=100)
+        .map(|i| {
+            let w = lo * (p_min / lo).powf(i as f64 / 100.0);
+            let s = Complex64::new(0.0, w);
+            let total = (num.eval_complex(s) / den.eval_complex(s)).norm();
+            let parts: f64 = blocks
+                .iter()
+                .map(|b| (b.num.eval_complex(s) / b.den.eval_complex(s)).norm())
+                .sum();
+            if total > 0.0 && total.is_finite() {
+                parts / total
+            } else {
+                1.0
+            }
+        })
+        .filter(|k| k.is_finite())
+        .fold(1.0, f64::max)
+}
+
+/// The blocks of the given groups of factors: each numerator from the congruence
+/// `N_B R_B ≡ num (mod d_B)`.
+fn partial_fractions(num: &Poly, groups: Vec<Vec<Factor>>) -> Result<Vec<Block>, LtiError> {
     let dens: Vec<Poly> = groups
         .iter()
         .map(|g| {

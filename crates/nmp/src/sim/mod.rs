@@ -470,6 +470,10 @@ fn run<const N: usize, const S: usize>(
             sink.fine(i, &y_fine, &r_fine);
         }
         block.advance(u);
+        if i % nmp_rt::FLUSH_EVERY == 0 {
+            block.flush_tiny();
+            ctrl.flush_tiny();
+        }
     }
     sink.end(r);
     Ok(())
