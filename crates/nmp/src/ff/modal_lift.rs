@@ -195,13 +195,13 @@ impl ModalLift {
     /// The design model's output `y_k = c z_k` under the held inputs `u` from modal state `z0`,
     /// and the final state.
     pub fn nominal_output(&self, u: &[f64], z0: DVector<f64>) -> (Vec<f64>, DVector<f64>) {
-        let mut z = z0;
-        let mut y = Vec::with_capacity(u.len());
-        for &uk in u {
-            y.push(self.c.dot(&z));
-            z = &self.phi * &z + &self.gamma * uk;
-        }
-        (y, z)
+        stepped_output(&self.phi, &self.gamma, &self.c, z0, u)
+    }
+
+    /// The design model's outputs at the frame boundaries under `u` from the CCF state `x_ccf`,
+    /// a frame at a time (2.35).
+    pub fn frame_outputs(&self, u: &[f64], x_ccf: &[f64]) -> Vec<f64> {
+        lifted_frame_outputs(&self.a_lift, &self.b_lift, &self.c, self.to_modal(x_ccf), u)
     }
 }
 
@@ -266,13 +266,16 @@ impl FrameConditioning {
 
     /// The output of the ZOH model under `u` from the CCF state `x_ccf`, sample by sample.
     pub fn output_from(&self, u: &[f64], x_ccf: &[f64]) -> Vec<f64> {
-        let mut z = self.to_state(x_ccf);
-        let mut y = Vec::with_capacity(u.len());
-        for &uk in u {
-            y.push(self.c.dot(&z));
-            z = &self.phi * &z + &self.gamma * uk;
-        }
-        y
+        stepped_output(&self.phi, &self.gamma, &self.c, self.to_state(x_ccf), u).0
+    }
+
+    /// The outputs at the frame boundaries (every `frame` samples, from the first) of the ZOH
+    /// model under `u` from the CCF state `x_ccf`, stepped a frame at a time through the lifted
+    /// matrices `Φ^N`, `B_N`.
+    pub fn frame_outputs(&self, u: &[f64], x_ccf: &[f64], frame: usize) -> Vec<f64> {
+        let (b_lift, _) = self.lift_matrices(frame);
+        let a_lift = self.phi.pow(frame as u32);
+        lifted_frame_outputs(&a_lift, &b_lift, &self.c, self.to_state(x_ccf), u)
     }
 
     /// The balanced block-modal realization `(Ã, b̃, c̃)` of the continuous plant.
@@ -284,13 +287,7 @@ impl FrameConditioning {
     /// number of the equilibrated matrix (infinite below `N = n`).
     fn lift(&self, frame: usize) -> (DMatrix<f64>, Vec<f64>, f64) {
         let n = self.n;
-        let mut b_lift = DMatrix::zeros(n, frame);
-        let mut col = self.gamma.clone();
-        for k in (0..frame).rev() {
-            b_lift.set_column(k, &col);
-            col = &self.phi * &col;
-        }
-        let row_scale = row_equilibration(&b_lift);
+        let (b_lift, row_scale) = self.lift_matrices(frame);
         if frame < n {
             return (b_lift, row_scale, f64::INFINITY);
         }
@@ -299,6 +296,18 @@ impl FrameConditioning {
         let (max, min) = (sv.max(), sv.min());
         let cond = if min > 0.0 { max / min } else { f64::INFINITY };
         (b_lift, row_scale, cond)
+    }
+
+    /// `B_N` and its row equilibration.
+    fn lift_matrices(&self, frame: usize) -> (DMatrix<f64>, Vec<f64>) {
+        let mut b_lift = DMatrix::zeros(self.n, frame);
+        let mut col = self.gamma.clone();
+        for k in (0..frame).rev() {
+            b_lift.set_column(k, &col);
+            col = &self.phi * &col;
+        }
+        let row_scale = row_equilibration(&b_lift);
+        (b_lift, row_scale)
     }
 
     /// The condition number of the row-equilibrated lift over frames of `frame` samples.
@@ -369,4 +378,85 @@ pub(crate) fn row_equilibration(b: &DMatrix<f64>) -> Vec<f64> {
             if m > 0.0 { 1.0 / m } else { 1.0 }
         })
         .collect()
+}
+
+/// The outputs `y_k = c z_k` of `z ← Φ z + Γ u_k` from `z0`, and the final state: without
+/// allocation per sample, each row of the block-diagonal `Φ` summed over its block only (in
+/// the order of a dense product, so the sums are those of `Φ z`).
+fn stepped_output(
+    phi: &DMatrix<f64>,
+    gamma: &DVector<f64>,
+    c: &DVector<f64>,
+    z0: DVector<f64>,
+    u: &[f64],
+) -> (Vec<f64>, DVector<f64>) {
+    let n = gamma.len();
+    let rows: Vec<(usize, usize, Vec<f64>)> = (0..n)
+        .map(|i| {
+            let first = (0..n).find(|&j| phi[(i, j)] != 0.0).unwrap_or(0);
+            let last = (0..n).rev().find(|&j| phi[(i, j)] != 0.0).unwrap_or(0);
+            (
+                first,
+                last + 1,
+                (first..=last).map(|j| phi[(i, j)]).collect(),
+            )
+        })
+        .collect();
+    let mut z: Vec<f64> = z0.iter().copied().collect();
+    let mut next = vec![0.0; n];
+    let mut y = Vec::with_capacity(u.len());
+    for (k, &uk) in u.iter().enumerate() {
+        if k % nmp_rt::FLUSH_EVERY == 0 {
+            flush_tiny(&mut z);
+        }
+        y.push(c.iter().zip(&z).map(|(c, z)| c * z).sum());
+        for (i, (from, to, row)) in rows.iter().enumerate() {
+            let acc: f64 = row.iter().zip(&z[*from..*to]).map(|(a, z)| a * z).sum();
+            next[i] = acc + gamma[i] * uk;
+        }
+        std::mem::swap(&mut z, &mut next);
+    }
+    (y, DVector::from_vec(z))
+}
+
+/// `c z_i` at the frame boundaries of `z_{i+1} = A_N z_i + B_N u_i` (whole frames of `u`),
+/// without allocation per frame.
+fn lifted_frame_outputs(
+    a_lift: &DMatrix<f64>,
+    b_lift: &DMatrix<f64>,
+    c: &DVector<f64>,
+    z0: DVector<f64>,
+    u: &[f64],
+) -> Vec<f64> {
+    let (n, frame) = (b_lift.nrows(), b_lift.ncols());
+    // row-major copies
+    let a: Vec<f64> = (0..n * n).map(|k| a_lift[(k / n, k % n)]).collect();
+    let b: Vec<f64> = (0..n * frame)
+        .map(|k| b_lift[(k / frame, k % frame)])
+        .collect();
+    let c: Vec<f64> = c.iter().copied().collect();
+    let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>();
+    let mut z: Vec<f64> = z0.iter().copied().collect();
+    let mut next = vec![0.0; n];
+    let mut y = Vec::with_capacity(u.len() / frame + 1);
+    for chunk in u.chunks_exact(frame) {
+        y.push(dot(&c, &z));
+        flush_tiny(&mut z);
+        for i in 0..n {
+            next[i] = dot(&a[i * n..(i + 1) * n], &z) + dot(&b[i * frame..(i + 1) * frame], chunk);
+        }
+        std::mem::swap(&mut z, &mut next);
+    }
+    y.push(dot(&c, &z));
+    y
+}
+
+/// States below [`nmp_rt::STATE_FLUSH`] to zero: decayed states would go on into the subnormal
+/// range, where arithmetic is many times slower.
+fn flush_tiny(z: &mut [f64]) {
+    for v in z {
+        if v.abs() < nmp_rt::STATE_FLUSH {
+            *v = 0.0;
+        }
+    }
 }

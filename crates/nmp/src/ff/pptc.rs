@@ -204,13 +204,18 @@ impl FrameLift {
         }
     }
 
-    /// The output the frames are checked on: the block-modal model's (independent of the CCF
-    /// lift's companion coefficients, which lose slow modes at high order), or the lift's own
-    /// where that is the block-modal one.
-    fn checked_output(&self, u: &[f64], x0: &[f64]) -> Vec<f64> {
+    /// The outputs at the frame boundaries the frames are checked on: the block-modal model's
+    /// (independent of the CCF lift's companion coefficients, which lose slow modes at high
+    /// order), or the lift's own where that is the block-modal one.
+    fn checked_frame_outputs(&self, u: &[f64], x0: &[f64]) -> Vec<f64> {
         match self {
-            FrameLift::Ccf(_, Some(fc)) => fc.output_from(u, x0),
-            _ => self.output_from(u, x0),
+            FrameLift::Ccf(l, Some(fc)) => fc.frame_outputs(u, x0, l.frame_samples()),
+            FrameLift::Ccf(l, None) => self
+                .output_from(u, x0)
+                .into_iter()
+                .step_by(l.frame_samples())
+                .collect(),
+            FrameLift::Modal(m) => m.frame_outputs(u, x0),
         }
     }
 
@@ -486,11 +491,14 @@ pub(crate) fn frames_feedforward(
     let b = p.tf().num();
     let b_norm: Vec<f64> = (0..=b.degree()).map(|k| b.coeff(k) / b.coeff(0)).collect();
     let first_frame = (grid.t0 / grid.h).round() as i64;
-    let y_check = lift.checked_output(&u, grid.at(0));
-    let swing = y_check.iter().fold(p.move_height(), |m, v| m.max(v.abs()));
+    let y_check = lift.checked_frame_outputs(&u, grid.at(0));
+    let swing = y_check
+        .iter()
+        .chain(&y_nominal)
+        .fold(p.move_height(), |m, v| m.max(v.abs()));
     let worst = y_check
         .iter()
-        .step_by(nf)
+        .take(grid.len())
         .enumerate()
         .map(|(i, y)| {
             let t = (first_frame + i as i64) as f64 * grid.h;
