@@ -28,7 +28,8 @@ use num_complex::Complex64;
 /// close).
 pub const CLUSTER_DISTANCE: f64 = 0.3;
 
-/// The largest output cancellation ([`cancellation`]) a partition is left with: neighbouring
+/// The largest output cancellation a partition is left with (the ratio of the blocks' summed
+/// magnitudes to the plant's below its slowest pole, see the module documentation): neighbouring
 /// blocks are merged until it is at most this (rounding amplified at most 1e4 times).
 pub const MAX_CANCELLATION: f64 = 1e4;
 
