@@ -35,21 +35,36 @@ impl fmt::Display for CliError {
     }
 }
 
+/// The one place the library's errors become exit codes: an internal failure (a numerical
+/// method that stopped without an answer) exits 1 with what happened, everything else is a
+/// verdict on the input and exits 2.
 impl From<nmp::Error> for CliError {
     fn from(e: nmp::Error) -> Self {
-        CliError::Input(e.to_string())
+        match e {
+            nmp::Error::Ff(nmp::ff::FfError::Internal(m)) => CliError::Internal(m),
+            other => CliError::Input(other.to_string()),
+        }
     }
 }
-impl From<nmp::LtiError> for CliError {
-    fn from(e: nmp::LtiError) -> Self {
-        CliError::Input(e.to_string())
-    }
+
+macro_rules! via_library_error {
+    ($($t:ty),*) => {$(
+        impl From<$t> for CliError {
+            fn from(e: $t) -> Self {
+                CliError::from(nmp::Error::from(e))
+            }
+        }
+    )*};
 }
-impl From<nmp::PlantError> for CliError {
-    fn from(e: nmp::PlantError) -> Self {
-        CliError::Input(e.to_string())
-    }
-}
+
+via_library_error!(
+    nmp::LtiError,
+    nmp::PlantError,
+    nmp::ff::FfError,
+    nmp::traj::TrajError,
+    nmp::control::ControlError,
+    nmp::delay::DelayError
+);
 
 /// Result of a command.
 pub type CliResult<T = ()> = Result<T, CliError>;

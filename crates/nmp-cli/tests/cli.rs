@@ -266,9 +266,15 @@ fn plants_lists_the_library() {
         "stage-physical",
         "gantry",
         "ch6",
+        "test10",
+        "test24",
+        "order12",
     ] {
         assert!(s.contains(name));
     }
+    // the embedded test plants need no source tree
+    let v = json(&["plant", "--plant", "test16", "--json"]);
+    assert_eq!(v["continuous"]["order"], 16, "{v}");
 }
 
 #[test]

@@ -4,7 +4,8 @@
 //! Applications to Positioning Stages*: models and numerics for plants with unstable zeros and
 //! delays, the dissertation's plant library, and (in later modules) its feedforward methods.
 //!
-//! Layers look only down: [`poly`] → [`lti`] → [`delay`], [`plants`].
+//! Layers look only down (checked by `tests/layers.rs`): [`poly`] → [`lti`] → [`delay`],
+//! [`plants`], [`traj`] → [`control`] → [`ff`] → [`sim`] → [`study`].
 //!
 //! Conventions: SI units; `f64`; continuous and discrete models are distinct types
 //! ([`lti::Continuous`], [`lti::Discrete`]); library code returns typed errors and never panics
@@ -17,6 +18,7 @@ pub mod lti;
 pub mod plants;
 pub mod poly;
 pub mod sim;
+pub mod study;
 pub mod traj;
 
 pub use lti::{Continuous, Discrete, Domain, LtiError, Ss, Tf, Zpk};
@@ -38,4 +40,21 @@ pub enum Error {
     /// Delay approximations and models.
     #[error(transparent)]
     Delay(#[from] delay::DelayError),
+    /// References.
+    #[error(transparent)]
+    Traj(#[from] traj::TrajError),
+    /// Feedback design and users' controllers.
+    #[error(transparent)]
+    Control(#[from] control::ControlError),
+    /// Feedforward design and simulation.
+    #[error(transparent)]
+    Ff(#[from] ff::FfError),
+}
+
+impl Error {
+    /// Whether the error is an internal failure (a numerical method that stopped without an
+    /// answer), not a verdict on the user's input: exit code 1 in the CLI, 2 for the rest.
+    pub fn is_internal(&self) -> bool {
+        matches!(self, Error::Ff(ff::FfError::Internal(_)))
+    }
 }

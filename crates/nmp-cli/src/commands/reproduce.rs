@@ -423,14 +423,10 @@ fn chapter6(rep: &mut Report) -> CliResult<Section> {
         blocks: vec![Block::Text("The 4th-order example ch6 (6.34)-(6.35) at 400 µs, and the high-order test plants examples/test10-24.toml.".into())],
     };
     let mut rows = Vec::new();
-    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/");
+    // the test plants are built into the library: an installed binary needs no source tree
     let plants = ["ch6".to_string(), "stage-case8".to_string()]
         .into_iter()
-        .chain(
-            [10, 12, 16, 20, 24]
-                .iter()
-                .map(|n| format!("{root}test{n}.toml")),
-        );
+        .chain([10, 12, 16, 20, 24].iter().map(|n| format!("test{n}")));
     let mut orders = Vec::new();
     let mut errs = Vec::new();
     for spec in plants {
@@ -1118,11 +1114,11 @@ pub fn compare_report(
             "compare",
             &format!("{} max |e| at the samples", m.name()),
             dissertation(m),
-            Some(r.m.max_error_samples),
+            Some(r.metrics.max_error_samples),
             &unit,
             &format!(
                 "intersample {:.4e}, peak |u| {:.4e}, preactuation {:.4} s",
-                r.m.max_error_intersample, r.m.max_abs_input, r.ff.preactuation_time
+                r.metrics.max_error_intersample, r.metrics.max_abs_input, r.ff.preactuation_time
             ),
         ));
     }

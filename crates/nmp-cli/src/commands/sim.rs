@@ -219,10 +219,7 @@ pub fn load_traj(spec: &str) -> CliResult<PiecewisePolynomial> {
 }
 
 pub fn ff_err(e: nmp::ff::FfError) -> CliError {
-    match e {
-        nmp::ff::FfError::Internal(m) => CliError::Internal(m),
-        other => CliError::input(other.to_string()),
-    }
+    CliError::from(e)
 }
 
 pub fn problem<'a>(
@@ -512,70 +509,30 @@ pub fn run_design(a: &DesignArgs) -> CliResult {
     Ok(())
 }
 
-/// One row of a comparison.
-pub struct Row {
-    /// The design.
-    pub ff: Feedforward,
-    /// Its metrics.
-    pub m: Metrics,
-}
+/// One row of a comparison ([`nmp::study::CompareRow`]).
+pub type Row = nmp::study::CompareRow;
 
 /// A method that does not apply to the plant, with the reason.
 pub type Skipped = (Method, String);
 
-/// Designs and simulates every method of `methods` on one problem (methods that do not apply
-/// to the plant are reported, not run).
+/// [`nmp::study::compare`], with the skipped methods as pairs for rendering.
 pub fn compare_rows(
     p: &Problem,
     methods: &[Method],
     fb: &PidDesign,
     finite_preactuation: Option<f64>,
 ) -> CliResult<(Vec<Row>, Vec<Skipped>)> {
-    let mut rows = Vec::new();
-    let mut skipped = Vec::new();
-    for &method in methods {
-        // the finite-preactuation methods share the budget; mintime searches its own
-        let pm = Problem {
-            preactuation: if method.finite_preactuation() {
-                finite_preactuation
-            } else {
-                None
-            },
-            ..p.clone()
-        };
-        let p = &pm;
-        match design(method, p) {
-            Ok(ff) => {
-                let tr = simulate(
-                    p,
-                    &ff,
-                    &SimOptions {
-                        feedback: Some(fb),
-                        ..Default::default()
-                    },
-                )
-                .map_err(ff_err)?;
-                let m = metrics(p, &tr);
-                rows.push(Row { ff, m });
-            }
-            // a method that does not apply, or whose default bounds cannot be met on this
-            // plant, is reported beside the table instead of failing the comparison
-            Err(e) if e.is_not_applicable() => skipped.push((method, e.to_string())),
-            Err(e) => return Err(ff_err(e)),
-        }
-    }
-    Ok((rows, skipped))
+    let c = nmp::study::compare(p, methods, fb, finite_preactuation)?;
+    Ok((
+        c.rows,
+        c.skipped
+            .into_iter()
+            .map(|s| (s.method, s.reason))
+            .collect(),
+    ))
 }
 
-/// The dissertation's Table 2.2 simulation row \[m\] (8th-order stage model, Tu = 400 µs).
-pub const TABLE_2_2_SIM: [(Method, f64); 6] = [
-    (Method::FbOnly, 1590e-6),
-    (Method::Npzi, 1020e-6),
-    (Method::Zmetc, 1360e-6),
-    (Method::Zpetc, 658e-6),
-    (Method::Cpmi, 20.0e-6),
-    (Method::Pptc, 0.00491e-6),
-];
+pub use nmp::study::printed::TABLE_2_2_SIM;
 
 /// Runs `nmp compare`.
 pub fn run_compare(a: &CompareArgs) -> CliResult {
@@ -619,7 +576,7 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
             "plant": plant.name(),
             "traj": traj,
             "ts": p.ts,
-            "methods": rows.iter().map(|row| record(&row.ff, &row.m, None)).collect::<Vec<_>>(),
+            "methods": rows.iter().map(|row| record(&row.ff, &row.metrics, None)).collect::<Vec<_>>(),
             "skipped": skipped.iter().map(|(m, why)| json!({"method": m.name(), "reason": why})).collect::<Vec<_>>(),
             "feedback": record_feedback(&fb),
             "table_2_2_ordering": ordering,
@@ -666,9 +623,9 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
             .find(|(m, _)| *m == row.ff.method)
             .map(|(_, v)| *v);
         let shown = if row.ff.method == Method::Pptc {
-            row.m.max_error_between_frames
+            row.metrics.max_error_between_frames
         } else {
-            row.m.max_error_samples
+            row.metrics.max_error_samples
         };
         let cmp = match (default_setup, diss) {
             (true, Some(d)) => format!(
@@ -681,12 +638,12 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
         println!(
             "{:<13} {:>14} {:>14} {:>14} {:>14} {:>11.4} {:>12}{}",
             row.ff.method.name(),
-            eng(row.m.max_error_samples, unit),
-            eng(row.m.max_error_between_frames, unit),
-            eng(row.m.max_error_intersample, unit),
-            eng(row.m.max_error_frames, unit),
+            eng(row.metrics.max_error_samples, unit),
+            eng(row.metrics.max_error_between_frames, unit),
+            eng(row.metrics.max_error_intersample, unit),
+            eng(row.metrics.max_error_frames, unit),
             row.ff.preactuation_time,
-            eng(row.m.max_abs_input, &plant.units().input),
+            eng(row.metrics.max_abs_input, &plant.units().input),
             cmp
         );
     }
@@ -748,7 +705,7 @@ fn ordering_of(rows: &[Row], order: &[Method]) -> Value {
         .filter_map(|m| {
             rows.iter()
                 .find(|r| r.ff.method == *m)
-                .map(|r| (*m, r.m.max_error_samples))
+                .map(|r| (*m, r.metrics.max_error_samples))
         })
         .collect();
     let broken: Vec<String> = vals

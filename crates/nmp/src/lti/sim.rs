@@ -6,6 +6,10 @@
 //! All transition matrices are computed once, by matrix exponentials of the augmented matrix.
 
 use super::c2d::zoh_matrices;
+
+/// Intersample points per sample by default (the simulator's grid, and the grid on which the
+/// constrained regenerations bound the output).
+pub const DEFAULT_SUBSTEPS: usize = 20;
 use super::{Continuous, LtiError, Ss};
 use nalgebra::{DMatrix, DVector, RowDVector};
 

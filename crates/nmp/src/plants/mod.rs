@@ -240,8 +240,43 @@ pub fn catalog() -> Vec<(&'static str, &'static str)> {
             "ch6",
             "(6.30) fourth-order plant with an integrator and a resonance",
         ),
+        (
+            "test10",
+            "10th-order stage of Chapter 6's comparisons (examples/test10.toml)",
+        ),
+        (
+            "test12",
+            "12th-order stage of Chapter 6's comparisons (examples/test12.toml)",
+        ),
+        (
+            "test16",
+            "16th-order stage of Chapter 6's comparisons (examples/test16.toml)",
+        ),
+        (
+            "test20",
+            "20th-order stage of Chapter 6's comparisons (examples/test20.toml)",
+        ),
+        (
+            "test24",
+            "24th-order stage of Chapter 6's comparisons (examples/test24.toml)",
+        ),
+        (
+            "order12",
+            "12th-order stage whose 12-sample lift is singular at 400 µs (examples/order12.toml)",
+        ),
     ]
 }
+
+/// The plant files built into the library (the same text as the files in `examples/`, which
+/// are kept for users to read and copy): found by name without the source tree.
+const EMBEDDED: [(&str, &str); 6] = [
+    ("test10", include_str!("../../../../examples/test10.toml")),
+    ("test12", include_str!("../../../../examples/test12.toml")),
+    ("test16", include_str!("../../../../examples/test16.toml")),
+    ("test20", include_str!("../../../../examples/test20.toml")),
+    ("test24", include_str!("../../../../examples/test24.toml")),
+    ("order12", include_str!("../../../../examples/order12.toml")),
+];
 
 fn known_names() -> String {
     catalog()
@@ -573,6 +608,11 @@ pub fn from_spec(spec: &str) -> Result<Plant, PlantError> {
         "ch6" => {
             no_params(&name, &params)?;
             ch6()
+        }
+        _ if EMBEDDED.iter().any(|(n, _)| *n == name) => {
+            no_params(&name, &params)?;
+            let (_, text) = EMBEDDED.iter().find(|(n, _)| *n == name).expect("listed");
+            file::from_toml_str(text, &name)
         }
         _ => Err(PlantError::UnknownPlant {
             name,

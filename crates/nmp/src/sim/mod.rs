@@ -16,8 +16,7 @@ use crate::plants::Plant;
 use nmp_rt::Biquad;
 use serde::Serialize;
 
-/// Intersample points per sample by default.
-pub const DEFAULT_SUBSTEPS: usize = 20;
+pub use crate::lti::sim::DEFAULT_SUBSTEPS;
 
 /// Which error the feedback acts on.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]

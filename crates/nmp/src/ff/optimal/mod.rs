@@ -147,7 +147,7 @@ impl Constraints {
 }
 
 /// Intersample points per sample in the constraints.
-pub const CONSTRAINT_SUBSTEPS: usize = crate::sim::DEFAULT_SUBSTEPS;
+pub const CONSTRAINT_SUBSTEPS: usize = crate::lti::sim::DEFAULT_SUBSTEPS;
 
 /// The largest frame error after the window, relative to the move (or to the output's swing
 /// where that is larger), that the design model may show before the regeneration counts as

@@ -1,0 +1,86 @@
+//! Studies: the experiments users run and the report shows, as library calls returning typed
+//! results that the CLI (and the Python package) render. The top layer: it may use every other
+//! module, none uses it.
+//!
+//! - [`compare`]: every method on one problem in the 2-DOF loop (Table 2.2's comparison, `nmp
+//!   compare`);
+//! - [`printed`]: the dissertation's printed figures the studies are compared with.
+
+pub mod printed;
+
+use crate::control::PidDesign;
+use crate::ff::{Feedforward, FfError, Method, Problem, design};
+use crate::sim::{Metrics, SimOptions, metrics, simulate};
+use serde::Serialize;
+
+/// One method of a comparison: its design and the metrics of its 2-DOF run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CompareRow {
+    /// The design.
+    pub ff: Feedforward,
+    /// The metrics of the run in the loop.
+    pub metrics: Metrics,
+}
+
+/// A method that does not apply to the problem, with the reason (the refusal's message).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Skipped {
+    /// The method.
+    pub method: Method,
+    /// Why it does not apply.
+    pub reason: String,
+}
+
+/// The result of [`compare`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Comparison {
+    /// The methods that ran, in the order asked.
+    pub rows: Vec<CompareRow>,
+    /// The methods that do not apply ([`FfError::is_not_applicable`]).
+    pub skipped: Vec<Skipped>,
+}
+
+impl Comparison {
+    /// The row of `method`, if it ran.
+    pub fn row(&self, method: Method) -> Option<&CompareRow> {
+        self.rows.iter().find(|r| r.ff.method == method)
+    }
+}
+
+/// Designs every method of `methods` for `p` and simulates it in the 2-DOF loop with
+/// `feedback`. The finite-preactuation methods ([`Method::finite_preactuation`]) share the
+/// budget `finite_preactuation` (`None`: 2.4 τ, Table 3.1); the others take their own default.
+/// A method that does not apply to the plant is reported in [`Comparison::skipped`]; any other
+/// error stops the comparison.
+pub fn compare(
+    p: &Problem,
+    methods: &[Method],
+    feedback: &PidDesign,
+    finite_preactuation: Option<f64>,
+) -> Result<Comparison, FfError> {
+    let mut rows = Vec::new();
+    let mut skipped = Vec::new();
+    for &method in methods {
+        let pm = Problem {
+            preactuation: if method.finite_preactuation() {
+                finite_preactuation
+            } else {
+                None
+            },
+            ..p.clone()
+        };
+        match design(method, &pm) {
+            Ok(ff) => {
+                let tr = simulate(&pm, &ff, &SimOptions::with_feedback(feedback))?;
+                let m = metrics(&pm, &tr);
+                rows.push(CompareRow { ff, metrics: m });
+            }
+            Err(e) if e.is_not_applicable() => skipped.push(Skipped {
+                method,
+                reason: e.to_string(),
+            }),
+            Err(e) => return Err(e),
+        }
+    }
+    Ok(Comparison { rows, skipped })
+}
