@@ -1185,3 +1185,38 @@ fn long_frames_on_a_plant_whose_n_sample_lift_is_singular() {
         "{err}"
     );
 }
+
+#[test]
+fn method_settings_reach_their_methods() {
+    let v = json(&[
+        "simulate",
+        "--plant",
+        "stage-case8",
+        "--method",
+        "fpptc",
+        "--redundancy",
+        "2",
+        "--json",
+    ]);
+    assert!(v["notes"][0].as_str().unwrap().contains("n_r = 2"), "{v}");
+    let err = assert_bad_input(&[
+        "simulate",
+        "--plant",
+        "ch6",
+        "--method",
+        "mrff-modal",
+        "--mode",
+        "5",
+    ]);
+    assert!(err.contains("2 modes"), "{err}");
+    // the long help lists every method of the registry with its line
+    let out = nmp(&["simulate", "--help"]);
+    let help = String::from_utf8_lossy(&out.stdout);
+    for info in nmp::ff::METHODS {
+        assert!(
+            help.contains(info.name) && help.contains(info.summary),
+            "{}",
+            info.name
+        );
+    }
+}

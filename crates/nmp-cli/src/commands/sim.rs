@@ -68,6 +68,12 @@ pub struct LimitArgs {
     /// N, reported as frame_samples).
     #[arg(long)]
     pub frame_samples: Option<usize>,
+    /// FPPTC's redundancy n_r (3.10): the regenerating polynomial's degree above 2n - 1.
+    #[arg(long, default_value_t = nmp::ff::fpptc::DEFAULT_REDUNDANCY)]
+    pub redundancy: usize,
+    /// The mode the modal schemes (mrff-modal, pptc-modal) make exact: 0 the slowest.
+    #[arg(long, default_value_t = 0)]
+    pub mode: usize,
     /// Upper input bound (mintime, optmrff).
     #[arg(long, allow_hyphen_values = true)]
     pub umax: Option<f64>,
@@ -95,6 +101,10 @@ impl LimitArgs {
     /// Applies the bounds and objective to a problem.
     pub fn apply(&self, p: &mut Problem) -> CliResult {
         p.frame_samples = self.frame_samples;
+        p.settings = nmp::ff::MethodSettings {
+            fpptc_redundancy: self.redundancy,
+            modal_mode: self.mode,
+        };
         p.constraints = nmp::ff::optimal::Constraints {
             umax: self.umax,
             umin: self.umin.or(self.umax.map(|u| -u)),
@@ -109,9 +119,19 @@ impl LimitArgs {
     }
 }
 
-/// `what: m1, m2, …` with every method of the registry ([`Method::ALL`]), for help texts.
+/// `what: m1, m2, …` with every method of the registry ([`nmp::ff::METHODS`]), for help
+/// texts; `--help` (long) adds each method's line.
 pub fn method_help(what: &str) -> String {
     format!("{what}: {}", Method::ALL.map(|m| m.name()).join(", "))
+}
+
+/// Each method of the registry with its summary, one a line, for `--help`.
+pub fn method_long_help(what: &str) -> String {
+    let lines: Vec<String> = nmp::ff::METHODS
+        .iter()
+        .map(|i| format!("  {:16} {}", i.name, i.summary))
+        .collect();
+    format!("{what}:\n{}", lines.join("\n"))
 }
 
 /// Arguments of `nmp simulate`.
@@ -119,7 +139,7 @@ pub fn method_help(what: &str) -> String {
 pub struct SimulateArgs {
     #[command(flatten)]
     pub common: CommonArgs,
-    #[arg(long, help = method_help("Method"))]
+    #[arg(long, help = method_help("Method"), long_help = method_long_help("Method"))]
     pub method: String,
     /// Phase margin the PID feedback is designed for \[deg\].
     #[arg(long, default_value_t = DEFAULT_PHASE_MARGIN_DEG, allow_hyphen_values = true)]
@@ -151,7 +171,7 @@ pub struct SimulateArgs {
 pub struct DesignArgs {
     #[command(flatten)]
     pub common: CommonArgs,
-    #[arg(long, help = method_help("Method"))]
+    #[arg(long, help = method_help("Method"), long_help = method_long_help("Method"))]
     pub method: String,
     /// Output CSV (t, u, y_nominal); standard output if absent.
     #[arg(long)]

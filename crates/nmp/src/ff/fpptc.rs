@@ -236,9 +236,10 @@ pub fn design_with(p: &Problem, redundancy: usize) -> Result<Feedforward, FfErro
     })
 }
 
-/// FPPTC with the default redundancy.
+/// FPPTC with the problem's redundancy ([`super::MethodSettings::fpptc_redundancy`], default
+/// [`DEFAULT_REDUNDANCY`]).
 pub fn design(p: &Problem) -> Result<Feedforward, FfError> {
-    design_with(p, DEFAULT_REDUNDANCY)
+    design_with(p, p.settings.fpptc_redundancy)
 }
 
 #[cfg(test)]

@@ -318,7 +318,13 @@ pub fn design(p: &Problem, method: Method) -> Result<Feedforward, FfError> {
     let n = tf.order();
     p.reference.check_smooth(n, n)?;
     let mf = ModalForm::new(p)?;
-    let sel = 0;
+    let sel = p.settings.modal_mode;
+    if sel >= mf.modes.len() {
+        return Err(FfError::InvalidArgument(format!(
+            "modal_mode = {sel}: the modal form has {} modes (0 is the slowest)",
+            mf.modes.len()
+        )));
+    }
     let mode = mf.modes[sel];
     let k = mode.order;
     let lift = lift_mode(&mode, p.ts);
