@@ -19,9 +19,10 @@
 //! samples of preview: `m_T` follows from the preactuation budget, `q + m_T` samples in all.
 
 use super::{Feedforward, FfError, Method, Problem, nominal_output};
-use crate::lti::{Discrete, Domain, Ss, Tf, c2d_zoh_zpk};
+use crate::lti::sos::to_sections;
+use crate::lti::{Discrete, Zpk, c2d_zoh_zpk};
 use crate::poly::Poly;
-use nalgebra::DVector;
+use nmp_rt::Biquad;
 use num_complex::Complex64;
 
 /// The first `count` Taylor coefficients about `z = 0` of `1/b(z)` (`b(0) ≠ 0`).
@@ -50,16 +51,60 @@ pub fn design(method: Method, p: &Problem) -> Result<Feedforward, FfError> {
         .iter()
         .partition(|z| z.norm() < 1.0 - UNIT_CIRCLE_MARGIN);
     let (ns, nu) = (st.len(), ust.len());
-    let a = Poly::from_roots(dz.poles())?;
-    let bst = Poly::from_roots(&st)?;
     let bust = Poly::from_roots(&ust)?;
-    let bf = Poly::new(bust.coeffs().iter().rev().copied().collect());
     let b1 = bust.eval(1.0);
     let k = dz.gain();
-    let (num, den_core, q, preview) = match method {
-        Method::Npzi => (a.clone(), bst.scale(k * b1), n - ns, n - ns),
-        Method::Zpetc => (&a * &bf, bst.scale(k * b1 * b1), n + nu - ns, n - ns),
-        Method::Zmetc => (a.clone(), (&bst * &bf).scale(k), n - ns - nu, n - ns - nu),
+    // the roots of B_f^ust = z^{n_u} B^ust(1/z) = Π(-u) Π(z - 1/u)
+    let inv_ust: Vec<Complex64> = ust.iter().map(|u| 1.0 / u).collect();
+    let prod_neg_u = ust
+        .iter()
+        .fold(Complex64::new(1.0, 0.0), |acc, u| acc * (-u))
+        .re;
+    // C_ff = z^{-q} A / (K B^st B̃^ust) as zeros, poles and gain (and TSA's FIR), run as a cascade
+    // of sections from its roots: the transfer function's coefficients would lose the plant's
+    // poles clustered at z = 1 at high order (a 12th-order stage at 400 µs: ZPETC's filter,
+    // run from them, diverged to 1e9 m)
+    let origin = |q: usize| vec![Complex64::new(0.0, 0.0); q];
+    let (zeros, mut poles, gain, q, preview, fir): (
+        Vec<Complex64>,
+        Vec<Complex64>,
+        f64,
+        usize,
+        usize,
+        Vec<f64>,
+    ) = match method {
+        Method::Npzi => (
+            dz.poles().to_vec(),
+            st.clone(),
+            1.0 / (k * b1),
+            n - ns,
+            n - ns,
+            vec![],
+        ),
+        Method::Zpetc => {
+            let mut z = dz.poles().to_vec();
+            z.extend(&inv_ust);
+            (
+                z,
+                st.clone(),
+                prod_neg_u / (k * b1 * b1),
+                n + nu - ns,
+                n - ns,
+                vec![],
+            )
+        }
+        Method::Zmetc => {
+            let mut pl = st.clone();
+            pl.extend(&inv_ust);
+            (
+                dz.poles().to_vec(),
+                pl,
+                1.0 / (k * prod_neg_u),
+                n - ns - nu,
+                n - ns - nu,
+                vec![],
+            )
+        }
         Method::Tsa => {
             // (3.1): 1/B^ust ≈ Σ_{k ≤ m_T} α_k z^k / (B^ust(1) Σ α_k), the truncated Taylor
             // series about z = 0 (an FIR in the future samples), m_T from the budget
@@ -68,8 +113,14 @@ pub fn design(method: Method, p: &Problem) -> Result<Feedforward, FfError> {
             let m_t = total.saturating_sub(q);
             let alpha = inverse_series(&bust, m_t + 1);
             let sum: f64 = alpha.iter().sum();
-            let fir = Poly::new(alpha);
-            (&a * &fir, bst.scale(k * b1 * sum), q + m_t, q + m_t)
+            (
+                dz.poles().to_vec(),
+                st.clone(),
+                1.0 / (k * b1 * sum),
+                q,
+                q + m_t,
+                alpha,
+            )
         }
         _ => {
             return Err(FfError::Internal(format!(
@@ -78,21 +129,33 @@ pub fn design(method: Method, p: &Problem) -> Result<Feedforward, FfError> {
             )));
         }
     };
-    let den = &den_core * &Poly::monomial(q);
-    let filter = Tf::with_domain(num, den, Discrete::new(p.ts)?)?;
-    debug_assert!(filter.domain().ts().is_some());
-    let ss = Ss::from_tf(&filter)?;
-    // u[k] = F r[k + preview], from rest; k from -preview to the end of the window
+    poles.extend(origin(q));
+    let filter = Zpk::with_domain(zeros, poles, gain, Discrete::new(p.ts)?)?;
+    let mut sections: Vec<Biquad> = to_sections(&filter)?
+        .iter()
+        .map(|s| Biquad::from_array(*s))
+        .collect();
+    // u[k] = F r[k + preview], from rest; k from -preview to the end of the window; TSA's FIR
+    // (taps α_j at delays m_T - j) first
     let k0 = -(preview as i64);
     let k1 = p.sample_ceil(p.t_stop);
     let len = (k1 - k0) as usize;
-    let mut x = DVector::zeros(ss.order());
+    let m_t = fir.len().saturating_sub(1);
+    let mut past: std::collections::VecDeque<f64> =
+        std::collections::VecDeque::from(vec![0.0; m_t + 1]);
     let mut u = Vec::with_capacity(len);
     for i in 0..len {
         let k = k0 + i as i64;
         let rk = p.reference.eval((k + preview as i64) as f64 * p.ts, 0);
-        u.push((ss.c() * &x)[0] + ss.d() * rk);
-        x = ss.a() * &x + ss.b() * rk;
+        let w = if fir.is_empty() {
+            rk
+        } else {
+            past.pop_back();
+            past.push_front(rk);
+            // past[d] = r̃[k - d]; tap α_j at delay m_T - j
+            fir.iter().enumerate().map(|(j, a)| a * past[m_t - j]).sum()
+        };
+        u.push(nmp_rt::cascade_step(&mut sections, w));
     }
     let y_nominal = nominal_output(p.plant, p.ts, &u)?;
     Ok(Feedforward {
