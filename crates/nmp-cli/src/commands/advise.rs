@@ -18,8 +18,6 @@ use crate::error::{CliError, CliResult};
 use crate::output::print_json;
 use clap::Args;
 use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
-use nmp::ff::{Method, Problem, design};
-use nmp::sim::{SimOptions, metrics, simulate};
 use serde_json::json;
 
 /// Arguments of `nmp advise`.
@@ -46,15 +44,7 @@ pub struct AdviseArgs {
     pub json: bool,
 }
 
-struct Candidate {
-    method: Method,
-    max_error: Option<f64>,
-    peak_input: Option<f64>,
-    preactuation: Option<f64>,
-    refused: Option<String>,
-}
-
-/// Runs `nmp advise`.
+/// Runs `nmp advise` ([`nmp::study::advise`]).
 pub fn run(a: &AdviseArgs) -> CliResult {
     let plant = super::load_plant(&a.plant)?;
     let traj = traj_for(&a.traj, plant.order());
@@ -76,105 +66,23 @@ pub fn run(a: &AdviseArgs) -> CliResult {
         DEFAULT_PHASE_MARGIN_DEG,
         a.controller.as_deref(),
     )?;
-    let budget = a.preactuation_budget;
-    let (class, guide, methods): (&str, Method, Vec<Method>) = match budget {
-        None => (
-            "unlimited preactuation",
-            Method::Pptc,
-            vec![Method::Pptc, Method::Cpmi, Method::Zpetc],
-        ),
-        Some(0.0) => (
-            "no preactuation",
-            Method::Optmrff,
-            vec![Method::Optmrff, Method::Zpetc, Method::Npzi, Method::Zmetc],
-        ),
-        Some(_) => (
-            "finite preactuation",
-            Method::Fpptc,
-            vec![
-                Method::Fpptc,
-                Method::PptcTruncated,
-                Method::Tsa,
-                Method::CpmiTruncated,
-                Method::Mintime,
-                Method::Zpetc,
-            ],
-        ),
-    };
-    let mut cands = Vec::new();
-    for m in methods {
-        let p = Problem {
-            preactuation: if m.finite_preactuation() {
-                budget
-            } else {
-                None
-            },
-            ..base.clone()
-        };
-        let c = match design(m, &p) {
-            Ok(ff) => {
-                let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb)).map_err(ff_err)?;
-                let x = metrics(&p, &tr);
-                let over = budget.is_some_and(|b| ff.preactuation_time > b + 0.5 * p.ts);
-                Candidate {
-                    method: m,
-                    max_error: Some(x.max_error_intersample),
-                    peak_input: Some(x.max_abs_input),
-                    preactuation: Some(ff.preactuation_time),
-                    refused: over.then(|| {
-                        format!(
-                            "needs {:.4} s of preactuation, beyond the budget",
-                            ff.preactuation_time
-                        )
-                    }),
-                }
-            }
-            Err(e) => Candidate {
-                method: m,
-                max_error: None,
-                peak_input: None,
-                preactuation: None,
-                refused: Some(e.to_string()),
-            },
-        };
-        cands.push(c);
-    }
-    let meets = |c: &Candidate| {
-        c.refused.is_none()
-            && c.max_error.is_some()
-            && a.limits
-                .umax
-                .is_none_or(|u| c.peak_input.unwrap_or(f64::INFINITY) <= u * (1.0 + 1e-9))
-            && a.limits
-                .emax
-                .is_none_or(|e| c.max_error.unwrap_or(f64::INFINITY) <= e)
-    };
-    let guide_ok = cands.iter().find(|c| c.method == guide).is_some_and(&meets);
-    // the smallest predicted error among the candidates that meet the limits
-    let smallest = cands
-        .iter()
-        .filter(|c| meets(c))
-        .min_by(|x, y| {
-            x.max_error
-                .unwrap_or(f64::INFINITY)
-                .total_cmp(&y.max_error.unwrap_or(f64::INFINITY))
-        })
-        .map(|c| c.method);
-    let pick = if guide_ok { Some(guide) } else { smallest };
-    // named beside the pick when it is another method
-    let best = smallest.filter(|m| Some(*m) != pick);
-    let why = match (pick, guide_ok) {
-        (Some(m), true) => format!(
-            "{class}: Chapter 9 recommends {}, and it meets the limits",
-            m.name()
-        ),
-        (Some(m), false) => format!(
-            "{class}: Chapter 9 recommends {}, which does not meet the limits here; {} has the smallest error of those that do",
-            guide.name(),
-            m.name()
-        ),
-        (None, _) => format!("{class}: no candidate meets the limits on this plant and move"),
-    };
+    let advice = nmp::study::advise(
+        &base,
+        &fb,
+        a.preactuation_budget,
+        a.limits.umax,
+        a.limits.emax,
+    )
+    .map_err(ff_err)?;
+    let (class, guide, pick, best, cands) = (
+        advice.class,
+        advice.guide,
+        advice.recommendation,
+        advice.smallest_error,
+        &advice.candidates,
+    );
+    let why = advice.reason.clone();
+    let meets = |c: &nmp::study::AdviceCandidate| c.meets_limits;
     if a.json {
         return print_json(&json!({
             "plant": plant.name(), "traj": traj, "ts": base.ts, "tau": tau,
@@ -183,7 +91,7 @@ pub fn run(a: &AdviseArgs) -> CliResult {
             "smallest_error": best.map(|m| m.name()),
             "candidates": cands.iter().map(|c| json!({
                 "method": c.method.name(), "max_error": c.max_error, "peak_input": c.peak_input,
-                "preactuation_time": c.preactuation, "meets_limits": meets(c), "refused": c.refused,
+                "preactuation_time": c.preactuation_time, "meets_limits": meets(c), "refused": c.refused,
             })).collect::<Vec<_>>(),
         }));
     }
@@ -206,7 +114,7 @@ pub fn run(a: &AdviseArgs) -> CliResult {
         "{:<16} {:>13} {:>13} {:>13}",
         "method", "max |e|", "peak |u|", "preactuation"
     );
-    for c in &cands {
+    for c in cands {
         let mark = if Some(c.method) == pick {
             "  ← recommended"
         } else {
@@ -219,7 +127,7 @@ pub fn run(a: &AdviseArgs) -> CliResult {
                 c.method.name(),
                 eng(c.max_error.unwrap_or(f64::NAN), uo),
                 eng(c.peak_input.unwrap_or(f64::NAN), ui),
-                c.preactuation.unwrap_or(f64::NAN),
+                c.preactuation_time.unwrap_or(f64::NAN),
                 if meets(c) { "" } else { "(outside the limits)" },
                 c.refused
                     .as_deref()

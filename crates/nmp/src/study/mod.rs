@@ -4,9 +4,14 @@
 //!
 //! - [`compare`]: every method on one problem in the 2-DOF loop (Table 2.2's comparison, `nmp
 //!   compare`);
+//! - [`advise`](advise()): Chapter 9's decision guide on the user's plant, move and limits
+//!   (`nmp advise`);
 //! - [`printed`]: the dissertation's printed figures the studies are compared with.
 
+pub mod advise;
 pub mod printed;
+
+pub use advise::{Advice, AdviceCandidate, advise};
 
 use crate::control::PidDesign;
 use crate::ff::{Feedforward, FfError, Method, Problem, design};
