@@ -1,6 +1,6 @@
-//! `nmp sweep`: the largest tracking error against the preactuation time (Figs. 3.7, 9.1), in
-//! parallel (rayon) with a progress bar (indicatif), and the exponential fit of the truncated
-//! PPTC error (Section 3.4).
+//! `nmp sweep`: the largest tracking error against the preactuation time (Figs. 3.7, 9.1,
+//! [`nmp::study::sweep`], in parallel) with a progress bar (indicatif), and the exponential fit
+//! of the truncated PPTC error (Section 3.4).
 
 use super::load_plant;
 use super::sim::{DEFAULT_TRAJ, DEFAULT_TS};
@@ -9,9 +9,7 @@ use crate::output::print_json;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
-use nmp::ff::{Method, Problem, design};
-use nmp::sim::{SimOptions, metrics, simulate};
-use rayon::prelude::*;
+use nmp::ff::{Method, Problem};
 use serde_json::json;
 
 /// Arguments of `nmp sweep`.
@@ -45,27 +43,7 @@ pub struct SweepArgs {
 /// preactuation, preactuation actually used.
 type Point = (Method, f64, f64, f64, f64);
 
-/// Least-squares line `ln e = slope x + intercept` through the points with `e > floor`.
-pub fn exponential_fit(points: &[(f64, f64)], floor: f64) -> Option<(f64, f64, usize)> {
-    let pts: Vec<(f64, f64)> = points
-        .iter()
-        .filter(|(_, e)| *e > floor && e.is_finite())
-        .map(|(x, e)| (*x, e.ln()))
-        .collect();
-    if pts.len() < 2 {
-        return None;
-    }
-    let n = pts.len() as f64;
-    let mx = pts.iter().map(|p| p.0).sum::<f64>() / n;
-    let my = pts.iter().map(|p| p.1).sum::<f64>() / n;
-    let sxx: f64 = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    if sxx == 0.0 {
-        return None;
-    }
-    let sxy: f64 = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    let slope = sxy / sxx;
-    Some((slope, my - slope * mx, pts.len()))
-}
+pub use nmp::study::exponential_fit;
 
 /// Runs `nmp sweep`.
 pub fn run(a: &SweepArgs) -> CliResult {
@@ -127,48 +105,26 @@ pub fn run(a: &SweepArgs) -> CliResult {
         DEFAULT_PHASE_MARGIN_DEG,
         a.controller.as_deref(),
     )?;
-    let jobs: Vec<(Method, f64)> = methods
-        .iter()
-        .flat_map(|m| times.iter().map(move |t| (*m, *t)))
-        .collect();
-    let bar = ProgressBar::new(jobs.len() as u64);
+    let bar = ProgressBar::new((methods.len() * times.len()) as u64);
     bar.set_style(
         ProgressStyle::with_template("sweep {bar:40} {pos}/{len} {elapsed}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let results: Vec<Result<Point, String>> = jobs
-        .par_iter()
-        .map(|&(m, t)| {
-            let p = Problem {
-                preactuation: Some(t),
-                ..base.clone()
-            };
-            let out = match design(m, &p) {
-                // an infeasible point (mintime with too short a window) is a gap in the curve
-                Err(nmp::ff::FfError::Infeasible(_)) => Ok((m, t, f64::NAN, f64::NAN, t)),
-                Err(e) => Err(format!("{} at {t} s: {e}", m.name())),
-                Ok(ff) => simulate(&p, &ff, &SimOptions::with_feedback(&fb))
-                    .map_err(|e| e.to_string())
-                    .map(|tr| {
-                        let x = metrics(&p, &tr);
-                        (
-                            m,
-                            t,
-                            x.max_error_samples,
-                            x.max_error_after_preactuation,
-                            ff.preactuation_time,
-                        )
-                    }),
-            };
-            bar.inc(1);
-            out
+    let points = nmp::study::sweep(&base, &methods, &times, &fb, &|| bar.inc(1));
+    bar.finish_and_clear();
+    let rows: Vec<Point> = points
+        .map_err(|e| CliError::input(e.to_string()))?
+        .into_iter()
+        .map(|p| {
+            (
+                p.method,
+                p.asked,
+                p.max_error,
+                p.max_error_after_preactuation,
+                p.preactuation_time,
+            )
         })
         .collect();
-    bar.finish_and_clear();
-    let mut rows = Vec::new();
-    for r in results {
-        rows.push(r.map_err(CliError::input)?);
-    }
     let height = r.final_value().abs();
     let tau_or = |t: f64| tau.map(|tau| t / tau);
     let mut per_method = Vec::new();

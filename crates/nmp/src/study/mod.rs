@@ -6,12 +6,16 @@
 //!   compare`);
 //! - [`advise`](advise()): Chapter 9's decision guide on the user's plant, move and limits
 //!   (`nmp advise`);
+//! - [`sweep`](sweep()): the largest error against the preactuation time, and the exponential
+//!   fit of Section 3.4 (`nmp sweep`);
 //! - [`printed`]: the dissertation's printed figures the studies are compared with.
 
 pub mod advise;
 pub mod printed;
+pub mod sweep;
 
 pub use advise::{Advice, AdviceCandidate, advise};
+pub use sweep::{SweepPoint, exponential_fit, sweep};
 
 use crate::control::PidDesign;
 use crate::ff::{Feedforward, FfError, Method, Problem, design};
