@@ -66,6 +66,8 @@ proptest! {
         match design(Method::Pptc, &p) {
             Ok(ff) => {
                 let Some(truth) = common::cascade(plant.zpk()) else { return Ok(()) };
+                // unverifiable where two independent realizations disagree by more than 1e-10
+                prop_assume!(common::spread(&p, &ff) <= 1e-10);
                 let sim = ZohSimulator::new(&truth, TS, 1).unwrap();
                 let y = sim.simulate(&ff.u, None).unwrap().samples;
                 let n = ff.frame_samples;

@@ -6,7 +6,6 @@
 use nmp::Zpk;
 use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
 use nmp::ff::{FfError, Method, Problem, design};
-use nmp::lti::{Continuous, Ss, ZohSimulator};
 use nmp::plants::{Plant, Units};
 use nmp::sim::{SimOptions, metrics, simulate};
 use num_complex::Complex64;
@@ -14,7 +13,7 @@ use proptest::prelude::*;
 use std::f64::consts::PI;
 
 mod common;
-use common::cascade;
+use common::{cascade, response, spread};
 
 fn pair(hz: f64, zeta: f64) -> [Complex64; 2] {
     let w = 2.0 * PI * hz;
@@ -45,24 +44,6 @@ fn order12() -> Plant {
     let gain = (prod(&nonzero) / prod(&zeros)).re;
     let zpk = Zpk::new(zeros, poles, gain).unwrap();
     Plant::from_zpk("order12", "order-12 stage", Units::default(), zpk).unwrap()
-}
-
-/// The output of the feedforward alone on a realization.
-fn response(p: &Problem, ff: &nmp::ff::Feedforward, ss: &Ss<Continuous>) -> Vec<f64> {
-    let sim = ZohSimulator::new(ss, p.ts, 1).unwrap();
-    sim.simulate(&ff.u, None).unwrap().samples
-}
-
-/// How far two independent realizations (the cascade, the block-modal one) disagree on the
-/// response to the feedforward, relative to the move or the output's swing.
-fn spread(p: &Problem, ff: &nmp::ff::Feedforward) -> f64 {
-    let a = response(p, ff, &cascade(p.plant.zpk()).unwrap());
-    let b = response(p, ff, &p.plant.realization().unwrap());
-    a.iter()
-        .zip(&b)
-        .map(|(u, v)| (u - v).abs())
-        .fold(0.0, f64::max)
-        / a.iter().fold(p.move_height(), |m, v| m.max(v.abs()))
 }
 
 /// The largest error at the frames of the feedforward alone on the cascade realization,

@@ -95,6 +95,8 @@ proptest! {
             Err(e) => return Err(TestCaseError::fail(e.to_string())),
         };
         let Some(truth) = common::cascade(plant.zpk()) else { return Ok(()) };
+        // unverifiable where two independent realizations disagree by more than 1e-10
+        prop_assume!(common::spread(&problem, &ff) <= 1e-10);
         let sim = ZohSimulator::new(&truth, 400e-6, 1).unwrap();
         let y = sim.simulate(&ff.u, None).unwrap().samples;
         let n = ff.frame_samples;

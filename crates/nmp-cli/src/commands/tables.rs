@@ -6,8 +6,8 @@ use crate::error::{CliError, CliResult};
 use crate::output::print_json;
 use clap::Args;
 use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
-use nmp::ff::{Method, Problem, design};
-use nmp::sim::{SimOptions, metrics, simulate};
+use nmp::ff::Problem;
+use nmp::study::TableOutcome;
 use serde_json::{Value, json};
 
 /// Arguments of `nmp tables`.
@@ -29,115 +29,9 @@ pub struct TablesArgs {
     pub json: bool,
 }
 
-/// One row: table, method, preactuation in τ (None: the method's own), dissertation value \[m\],
-/// preview, preactuation, perfect-tracking period (the dissertation's qualitative columns).
-type Spec = (
-    &'static str,
-    Method,
-    Option<f64>,
-    f64,
-    &'static str,
-    &'static str,
-    &'static str,
-);
-
-const ROWS: [Spec; 11] = [
-    (
-        "9.1",
-        Method::Cpmi,
-        None,
-        20.0e-6,
-        "infinite",
-        "infinite",
-        "none",
-    ),
-    (
-        "9.1",
-        Method::Pptc,
-        None,
-        0.00491e-6,
-        "infinite",
-        "infinite",
-        "every n T_u, all time",
-    ),
-    (
-        "9.2",
-        Method::CpmiTruncated,
-        Some(6.0),
-        21.6e-6,
-        "infinite",
-        "finite",
-        "none",
-    ),
-    (
-        "9.2",
-        Method::PptcTruncated,
-        Some(6.0),
-        2.22e-6,
-        "infinite",
-        "finite",
-        "none",
-    ),
-    (
-        "9.2",
-        Method::Tsa,
-        Some(6.0),
-        5.49e-6,
-        "finite",
-        "finite",
-        "every T_u for t ≥ t_traj",
-    ),
-    (
-        "9.2",
-        Method::Fpptc,
-        Some(6.0),
-        0.359e-6,
-        "infinite",
-        "finite",
-        "every n T_u for t ≥ 0",
-    ),
-    (
-        "9.2",
-        Method::Mintime,
-        None,
-        48.9e-6,
-        "infinite",
-        "finite (minimal)",
-        "every n T_u for t ≥ 0",
-    ),
-    (
-        "9.3",
-        Method::Npzi,
-        None,
-        1024e-6,
-        "0",
-        "0",
-        "every T_u for t ≥ t_traj",
-    ),
-    ("9.3", Method::Zmetc, None, 1360e-6, "0", "0", "none"),
-    (
-        "9.3",
-        Method::Zpetc,
-        None,
-        658e-6,
-        "a few samples",
-        "a few samples",
-        "every T_u for t ≥ t_traj",
-    ),
-    (
-        "9.3",
-        Method::Optmrff,
-        None,
-        212e-6,
-        "infinite",
-        "0",
-        "every n T_u for t ≥ t_traj",
-    ),
-];
-
-/// Tables 9.1-9.3 on `plant` with reference `r` at `ts`: the sampling period used, τ, and one
-/// JSON row per method (`max_error`, `dissertation_max_error`, `difference_relative`, or
-/// `refused`).
+/// Tables 9.1-9.3 on `plant` with reference `r` at `ts` ([`nmp::study::tables`]): the
+/// sampling period used, τ, and one JSON row per method (`max_error`, `dissertation_max_error`,
+/// `difference_relative`, or `refused`).
 pub fn table_rows(
     plant: &nmp::Plant,
     r: &nmp::traj::PiecewisePolynomial,
@@ -145,54 +39,41 @@ pub fn table_rows(
     controller: Option<&std::path::Path>,
 ) -> CliResult<(f64, f64, Vec<Value>)> {
     let base = Problem::new(plant, r, ts, None).map_err(|e| CliError::input(e.to_string()))?;
-    let tau = base.dominant_time_constant().ok_or_else(|| {
-        CliError::input(format!(
+    if base.dominant_time_constant().is_none() {
+        return Err(CliError::input(format!(
             "{} has no unstable zero: Chapter 9's tables need one (for τ)",
             plant.name()
-        ))
-    })?;
-    let fb = super::sim::feedback_from(plant, base.ts, DEFAULT_PHASE_MARGIN_DEG, controller)?;
-    let mut rows: Vec<Value> = Vec::new();
-    for (table, method, taus, diss, preview, pre, ptc) in ROWS {
-        let p = Problem {
-            preactuation: taus.map(|k| k * tau),
-            ..base.clone()
-        };
-        let ff = match design(method, &p) {
-            Ok(ff) => ff,
-            // a method whose default bounds cannot be met on this plant is reported, not fatal
-            Err(e) if e.is_not_applicable() => {
-                rows.push(
-                    json!({"table": table, "method": method.name(), "refused": e.to_string(),
-                    "dissertation_max_error": diss}),
-                );
-                continue;
-            }
-            Err(e) => return Err(CliError::input(format!("{}: {e}", method.name()))),
-        };
-        let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb))
-            .map_err(|e| CliError::input(e.to_string()))?;
-        let m = metrics(&p, &tr);
-        // PPTC's entry in the dissertation is its error between frames (it is exact at them)
-        let ours = if method == Method::Pptc {
-            m.max_error_between_frames
-        } else {
-            m.max_error_samples
-        };
-        rows.push(json!({
-            "table": table,
-            "method": method.name(),
-            "max_error": ours,
-            "dissertation_max_error": diss,
-            "difference_relative": (ours - diss) / diss,
-            "preactuation_time": ff.preactuation_time,
-            "preactuation_tau": ff.preactuation_time / tau,
-            "preview": preview,
-            "preactuation": pre,
-            "perfect_tracking": ptc,
-        }));
+        )));
     }
-    Ok((base.ts, tau, rows))
+    let fb = super::sim::feedback_from(plant, base.ts, DEFAULT_PHASE_MARGIN_DEG, controller)?;
+    let t = nmp::study::tables(&base, &fb)?;
+    let rows = t
+        .rows
+        .iter()
+        .map(|row| {
+            let d = &row.printed;
+            match &row.outcome {
+                TableOutcome::Refused(why) => json!({"table": d.table, "method": d.method.name(),
+                    "refused": why, "dissertation_max_error": d.max_error}),
+                TableOutcome::Ran {
+                    max_error,
+                    preactuation_time,
+                } => json!({
+                    "table": d.table,
+                    "method": d.method.name(),
+                    "max_error": max_error,
+                    "dissertation_max_error": d.max_error,
+                    "difference_relative": (max_error - d.max_error) / d.max_error,
+                    "preactuation_time": preactuation_time,
+                    "preactuation_tau": preactuation_time / t.tau,
+                    "preview": d.preview,
+                    "preactuation": d.preactuation,
+                    "perfect_tracking": d.perfect_tracking,
+                }),
+            }
+        })
+        .collect();
+    Ok((t.ts, t.tau, rows))
 }
 
 /// Runs `nmp tables`.

@@ -8,14 +8,17 @@
 //!   (`nmp advise`);
 //! - [`sweep`](sweep()): the largest error against the preactuation time, and the exponential
 //!   fit of Section 3.4 (`nmp sweep`);
+//! - [`tables`](tables()): Tables 9.1-9.3 on one of our plants (`nmp tables`);
 //! - [`printed`]: the dissertation's printed figures the studies are compared with.
 
 pub mod advise;
 pub mod printed;
 pub mod sweep;
+pub mod tables;
 
 pub use advise::{Advice, AdviceCandidate, advise};
 pub use sweep::{SweepPoint, exponential_fit, sweep};
+pub use tables::{TableOutcome, TableRow, Tables, tables};
 
 use crate::control::PidDesign;
 use crate::ff::{Feedforward, FfError, Method, Problem, design};

@@ -2,7 +2,8 @@
 
 use nalgebra::{DMatrix, DVector, RowDVector};
 use nmp::Zpk;
-use nmp::lti::{Continuous, Ss};
+use nmp::ff::{Feedforward, Problem};
+use nmp::lti::{Continuous, Ss, ZohSimulator};
 use num_complex::Complex64;
 
 /// A real factor of degree 1 or 2 from a root (and its conjugate), ascending coefficients.
@@ -90,4 +91,24 @@ pub fn cascade(zpk: &Zpk<Continuous>) -> Option<Ss<Continuous>> {
         (a, b, c, d) = (a2, b2, c2, dk * d);
     }
     Ss::new(a, b, c * zpk.gain(), d * zpk.gain(), Continuous).ok()
+}
+
+/// The output of the feedforward alone on a realization.
+pub fn response(p: &Problem, ff: &Feedforward, ss: &Ss<Continuous>) -> Vec<f64> {
+    let sim = ZohSimulator::new(ss, p.ts, 1).unwrap();
+    sim.simulate(&ff.u, None).unwrap().samples
+}
+
+/// How far two independent realizations (the cascade, the block-modal one) disagree on the
+/// response to the feedforward, relative to the move or the output's swing: where that is more
+/// than a tenth of PPTC's promise of 1e-9, double precision cannot tell whether the frames are
+/// met.
+pub fn spread(p: &Problem, ff: &Feedforward) -> f64 {
+    let a = response(p, ff, &cascade(p.plant.zpk()).unwrap());
+    let b = response(p, ff, &p.plant.realization().unwrap());
+    a.iter()
+        .zip(&b)
+        .map(|(u, v)| (u - v).abs())
+        .fold(0.0, f64::max)
+        / a.iter().fold(p.move_height(), |m, v| m.max(v.abs()))
 }
