@@ -14,6 +14,43 @@ pub struct BodeSeries {
     pub phase_deg: Vec<f64>,
 }
 
+/// One colour per method of the registry ([`nmp::ff::METHODS`], in its order), the same in
+/// every plot of the report.
+const METHOD_COLORS: [RGBColor; 18] = [
+    RGBColor(127, 127, 127), // fb-only
+    RGBColor(140, 86, 75),   // npzi
+    RGBColor(188, 189, 34),  // zmetc
+    RGBColor(255, 127, 14),  // zpetc
+    RGBColor(44, 160, 44),   // cpmi
+    RGBColor(152, 223, 138), // cpmi-shifted
+    RGBColor(174, 199, 232), // ptc
+    RGBColor(31, 119, 180),  // pptc
+    RGBColor(255, 187, 120), // cpmi-truncated
+    RGBColor(23, 190, 207),  // pptc-truncated
+    RGBColor(227, 119, 194), // tsa
+    RGBColor(214, 39, 40),   // fpptc
+    RGBColor(148, 103, 189), // mintime
+    RGBColor(0, 0, 0),       // optmrff
+    RGBColor(197, 176, 213), // mrff-ccf
+    RGBColor(255, 152, 150), // mrff-modal
+    RGBColor(196, 156, 148), // mrff-2nd-approx
+    RGBColor(158, 218, 229), // pptc-modal
+];
+
+/// The colour of a curve: its method's where the label starts with a method's name, else the
+/// `k`-th of the general palette.
+fn series_color(label: &str, k: usize) -> RGBColor {
+    let first = label
+        .split(|c: char| c.is_whitespace() || c == '(' || c == ',')
+        .next()
+        .unwrap_or("");
+    nmp::ff::METHODS
+        .iter()
+        .position(|i| i.name == first)
+        .and_then(|i| METHOD_COLORS.get(i).copied())
+        .unwrap_or(COLORS[k % COLORS.len()])
+}
+
 const COLORS: [RGBColor; 8] = [
     RGBColor(31, 119, 180),
     RGBColor(214, 39, 40),
@@ -75,7 +112,7 @@ pub fn bode_svg(title: &str, series: &[BodeSeries]) -> Result<String, String> {
                 .draw()
                 .map_err(|e| e.to_string())?;
             for (k, s) in series.iter().enumerate() {
-                let color = COLORS[k % COLORS.len()];
+                let color = series_color(&s.label, k);
                 let ys = if pick == 0 { &s.mag_db } else { &s.phase_deg };
                 chart
                     .draw_series(LineSeries::new(
@@ -217,7 +254,7 @@ pub fn lines_svg(
                     .draw()
                     .map_err(|e| e.to_string())?;
                 for (k, s) in series.iter().enumerate() {
-                    let color = COLORS[k % COLORS.len()];
+                    let color = series_color(&s.label, k);
                     chart
                         .draw_series(LineSeries::new(
                             s.x.iter()
@@ -319,4 +356,29 @@ pub fn pole_zero_svg(
         root.present().map_err(|e| e.to_string())?;
     }
     Ok(svg)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_method_keeps_its_colour_from_plot_to_plot() {
+        assert_eq!(series_color("pptc", 0), series_color("pptc", 5));
+        assert_eq!(series_color("pptc (frames)", 3), series_color("pptc", 1));
+        assert_ne!(series_color("pptc", 0), series_color("zpetc", 0));
+        assert_eq!(series_color("case 1", 2), COLORS[2]);
+        // every method of the registry has its own colour
+        for (i, a) in nmp::ff::METHODS.iter().enumerate() {
+            for b in &nmp::ff::METHODS[i + 1..] {
+                assert_ne!(
+                    series_color(a.name, 0),
+                    series_color(b.name, 0),
+                    "{} {}",
+                    a.name,
+                    b.name
+                );
+            }
+        }
+    }
 }
