@@ -62,15 +62,19 @@ pub const STATE_FLUSH: f64 = 1e-200;
 /// (a pole 15 times faster than the sampling rate decays by 6.5 decades a sample).
 pub const FLUSH_EVERY: usize = 16;
 
-/// `v`, or zero below [`STATE_FLUSH`]. A state that has decayed that far (150 orders of
-/// magnitude below any physical quantity) would otherwise go on into the subnormal range, where
-/// arithmetic is 10-100 times slower on most FPUs (the simulation of 100 000 samples after a
-/// move on `stage-case8` ran 5.7 times slower once the controller's states had decayed there).
-/// Kept out of the per-sample steps, which stay branch-free: call `flush_tiny` every
-/// [`FLUSH_EVERY`] samples.
-#[inline(always)]
-pub(crate) fn flush(v: f64) -> f64 {
-    if v.abs() < STATE_FLUSH { 0.0 } else { v }
+/// Sets the states below [`STATE_FLUSH`] to zero. A state that has decayed that far (150
+/// orders of magnitude below any physical quantity) would otherwise go on into the subnormal
+/// range, where arithmetic is 10-100 times slower on most FPUs (the simulation of 100 000
+/// samples after a move on `stage-case8` ran 5.7 times slower once the controller's states had
+/// decayed there). Kept out of the per-sample steps, which stay branch-free: call the blocks'
+/// `flush_tiny` every [`FLUSH_EVERY`] samples.
+#[inline]
+pub fn flush_tiny(states: &mut [f64]) {
+    for v in states {
+        if v.abs() < STATE_FLUSH {
+            *v = 0.0;
+        }
+    }
 }
 
 /// A second-order IIR section `(b0 + b1 z⁻¹ + b2 z⁻²) / (1 + a1 z⁻¹ + a2 z⁻²)` in transposed
@@ -113,7 +117,7 @@ impl Biquad {
 
     /// Sets states below [`STATE_FLUSH`] to zero (see [`FLUSH_EVERY`]).
     pub fn flush_tiny(&mut self) {
-        self.s = [flush(self.s[0]), flush(self.s[1])];
+        flush_tiny(&mut self.s);
     }
 
     /// Clears the state.

@@ -118,9 +118,7 @@ impl<const N: usize> StateSpace<N> {
 
     /// Sets states below [`crate::STATE_FLUSH`] to zero (see [`crate::FLUSH_EVERY`]).
     pub fn flush_tiny(&mut self) {
-        for v in &mut self.x[..self.n] {
-            *v = crate::flush(*v);
-        }
+        crate::flush_tiny(&mut self.x[..self.n]);
     }
 
     /// The state.

@@ -396,14 +396,7 @@ fn chapter3to5(rep: &mut Report) -> CliResult<Section> {
     // the minimum-time input against PPTC's (Figs. 4.3-4.9)
     let mut useries = Vec::new();
     for m in [Method::Pptc, Method::Mintime, Method::Fpptc] {
-        let p = Problem {
-            preactuation: if m == Method::Fpptc {
-                Some(2.4 * tau)
-            } else {
-                None
-            },
-            ..base.clone()
-        };
+        let p = base.for_method(m, Some(2.4 * tau));
         if let Ok(ff) = design(m, &p) {
             let t: Vec<f64> = (0..ff.u.len())
                 .map(|i| (ff.k0 + i as i64) as f64 * TS)

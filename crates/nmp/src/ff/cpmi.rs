@@ -84,15 +84,22 @@ pub(crate) fn held_means(
     grid: &super::DerivativeGrid,
 ) -> Vec<f64> {
     let inverse = ContinuousInverse::new(tf);
-    let mut prev = inverse.input(grid.at(0));
-    (1..grid.len())
-        .map(|k| {
-            let next = inverse.input(grid.at(k));
-            let mean = 0.5 * (prev + next);
-            prev = next;
-            mean
-        })
-        .collect()
+    means_of_ends((0..grid.len()).map(|k| inverse.input(grid.at(k))))
+}
+
+/// The means of consecutive values (`len + 1` values at the sample boundaries give the `len`
+/// held inputs).
+pub(crate) fn means_of_ends(ends: impl IntoIterator<Item = f64>) -> Vec<f64> {
+    let mut ends = ends.into_iter();
+    let Some(mut prev) = ends.next() else {
+        return Vec::new();
+    };
+    ends.map(|next| {
+        let mean = 0.5 * (prev + next);
+        prev = next;
+        mean
+    })
+    .collect()
 }
 
 /// Largest intersample error `|r - y|` of the feedforward alone on the nominal plant.

@@ -213,17 +213,12 @@ pub fn design_with(p: &Problem, redundancy: usize) -> Result<Feedforward, FfErro
             let samples = (grid.len() - 1) * nf;
             p.check_budget("the continuous inverse", (samples * (n + 1)) as f64)?;
             let inverse = super::cpmi::ContinuousInverse::new(tf);
-            let ends: Vec<f64> = (0..before)
-                .map(|k| inverse.input(&regen.derivatives(-t_pa + k as f64 * p.ts, n + 1)))
-                .collect();
             let inv1 = StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n + 1)?;
             let at = inv1.evaluate(p.reference, 0.0, p.ts, samples - before + 1, n + 1)?;
-            let mut u_ref: Vec<f64> = ends.windows(2).map(|w| 0.5 * (w[0] + w[1])).collect();
-            if let Some(&last) = ends.last() {
-                u_ref.push(0.5 * (last + inverse.input(at.at(0))));
-            }
-            u_ref.extend(super::cpmi::held_means(tf, &at));
-            Some(u_ref)
+            let ends = (0..before)
+                .map(|k| inverse.input(&regen.derivatives(-t_pa + k as f64 * p.ts, n + 1)))
+                .chain((0..at.len()).map(|k| inverse.input(at.at(k))));
+            Some(super::cpmi::means_of_ends(ends))
         } else {
             None
         };

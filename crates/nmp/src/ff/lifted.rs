@@ -482,11 +482,9 @@ impl LiftedPlant {
                 }
             }
             std::mem::swap(&mut x, &mut next);
-            for (p, v) in peak.iter_mut().zip(x.iter_mut()) {
-                // a decayed deviation would go on into the subnormal range (many times slower)
-                if v.abs() < nmp_rt::STATE_FLUSH {
-                    *v = 0.0;
-                }
+            // a decayed deviation would go on into the subnormal range (many times slower)
+            nmp_rt::flush_tiny(&mut x);
+            for (p, v) in peak.iter_mut().zip(&x) {
                 *p = p.max(v.abs());
             }
         }

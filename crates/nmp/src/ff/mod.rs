@@ -517,6 +517,20 @@ impl<'a> Problem<'a> {
         })
     }
 
+    /// The problem as `method` takes it in a comparison: the finite-preactuation methods
+    /// ([`Method::finite_preactuation`]) share `budget` (`None`: 2.4 τ), every other method
+    /// takes its own default preactuation.
+    pub fn for_method(&self, method: Method, budget: Option<f64>) -> Problem<'a> {
+        Problem {
+            preactuation: if method.finite_preactuation() {
+                budget
+            } else {
+                None
+            },
+            ..self.clone()
+        }
+    }
+
     /// The plant's transfer function.
     pub fn tf(&self) -> &Tf<Continuous> {
         self.plant.tf()

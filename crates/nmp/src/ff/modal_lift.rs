@@ -37,14 +37,9 @@ enum FrameSolver {
 /// factors.
 #[derive(Debug, Clone)]
 pub struct ModalLift {
-    n: usize,
+    /// The realization it lifts.
+    model: FrameConditioning,
     frame: usize,
-    blocks: Vec<Block>,
-    b0_ccf: f64,
-    balancing: Vec<f64>,
-    c: DVector<f64>,
-    phi: DMatrix<f64>,
-    gamma: DVector<f64>,
     a_lift: DMatrix<f64>,
     b_lift: DMatrix<f64>,
     row_scale: Vec<f64>,
@@ -86,14 +81,8 @@ impl ModalLift {
         };
         let a_lift = lift.phi.pow(frame as u32);
         Ok(Self {
-            n,
+            model: lift.clone(),
             frame,
-            blocks: lift.blocks.clone(),
-            balancing: lift.balancing.clone(),
-            b0_ccf: lift.b0_ccf,
-            c: lift.c.clone(),
-            phi: lift.phi.clone(),
-            gamma: lift.gamma.clone(),
             a_lift,
             b_lift,
             row_scale,
@@ -114,20 +103,22 @@ impl ModalLift {
 
     /// The plant's order `n` (states).
     pub fn order(&self) -> usize {
-        self.n
+        self.model.n
     }
 
     /// The block-modal state of the CCF state `[x1, x1', …]` (see
     /// [`FrameConditioning::to_state`]).
     pub fn to_modal(&self, x_ccf: &[f64]) -> DVector<f64> {
-        block_state(&self.blocks, &self.balancing, self.b0_ccf, x_ccf)
+        self.model.to_state(x_ccf)
     }
 
     /// The solution of `B_N u = rhs` (the unique one for `N = n`, the minimum-norm one for
     /// `N > n`).
     fn solve(&self, rhs: &DVector<f64>) -> Option<DVector<f64>> {
-        let scaled =
-            DVector::from_iterator(self.n, rhs.iter().zip(&self.row_scale).map(|(r, s)| r * s));
+        let scaled = DVector::from_iterator(
+            self.model.n,
+            rhs.iter().zip(&self.row_scale).map(|(r, s)| r * s),
+        );
         match &self.solver {
             FrameSolver::Square(lu) => lu.solve(&scaled),
             FrameSolver::MinNorm { q, r } => {
@@ -195,13 +186,20 @@ impl ModalLift {
     /// The design model's output `y_k = c z_k` under the held inputs `u` from modal state `z0`,
     /// and the final state.
     pub fn nominal_output(&self, u: &[f64], z0: DVector<f64>) -> (Vec<f64>, DVector<f64>) {
-        stepped_output(&self.phi, &self.gamma, &self.c, z0, u)
+        let m = &self.model;
+        stepped_output(&m.phi, &m.gamma, &m.c, z0, u)
     }
 
     /// The design model's outputs at the frame boundaries under `u` from the CCF state `x_ccf`,
     /// a frame at a time (2.35).
     pub fn frame_outputs(&self, u: &[f64], x_ccf: &[f64]) -> Vec<f64> {
-        lifted_frame_outputs(&self.a_lift, &self.b_lift, &self.c, self.to_modal(x_ccf), u)
+        lifted_frame_outputs(
+            &self.a_lift,
+            &self.b_lift,
+            &self.model.c,
+            self.to_modal(x_ccf),
+            u,
+        )
     }
 }
 
@@ -214,9 +212,6 @@ pub struct FrameConditioning {
     b0_ccf: f64,
     /// `z = D z̃` of the balanced coordinates.
     balancing: Vec<f64>,
-    /// The balanced continuous realization `(Ã, b̃)`.
-    a: DMatrix<f64>,
-    b: DVector<f64>,
     c: DVector<f64>,
     phi: DMatrix<f64>,
     gamma: DVector<f64>,
@@ -236,16 +231,13 @@ impl FrameConditioning {
         let n = bm.ss.order();
         let ccf = crate::lti::Ss::controllable_canonical(p.tf())?;
         let b0_ccf = ccf.b()[n - 1];
-        let (a, b) = (bm.ss.a().clone(), bm.ss.b().clone());
         let c = DVector::from_iterator(n, bm.ss.c().iter().copied());
-        let (phi, gamma) = crate::lti::c2d::zoh_matrices(&a, &b, p.ts);
+        let (phi, gamma) = crate::lti::c2d::zoh_matrices(bm.ss.a(), bm.ss.b(), p.ts);
         Ok(Self {
             n,
             blocks: bm.blocks,
             b0_ccf,
             balancing: bm.balancing,
-            a,
-            b,
             c,
             phi,
             gamma,
@@ -261,12 +253,19 @@ impl FrameConditioning {
     /// block, `w_B = R_B(ρ) x1 / b0` with `R_B` the other blocks' denominators applied one real
     /// factor at a time (see the module documentation), then divided by the balancing.
     pub fn to_state(&self, x_ccf: &[f64]) -> DVector<f64> {
-        block_state(&self.blocks, &self.balancing, self.b0_ccf, x_ccf)
-    }
-
-    /// The output of the ZOH model under `u` from the CCF state `x_ccf`, sample by sample.
-    pub fn output_from(&self, u: &[f64], x_ccf: &[f64]) -> Vec<f64> {
-        stepped_output(&self.phi, &self.gamma, &self.c, self.to_state(x_ccf), u).0
+        let mut out = Vec::with_capacity(self.n);
+        for (bi, b) in self.blocks.iter().enumerate() {
+            let mut d: Vec<f64> = x_ccf.to_vec();
+            for (j, o) in self.blocks.iter().enumerate() {
+                if j != bi {
+                    for f in &o.factors {
+                        d = f.apply(&d);
+                    }
+                }
+            }
+            out.extend(d.iter().take(b.order()).map(|v| v / self.b0_ccf));
+        }
+        DVector::from_iterator(self.n, out.iter().zip(&self.balancing).map(|(z, d)| z / d))
     }
 
     /// The outputs at the frame boundaries (every `frame` samples, from the first) of the ZOH
@@ -276,11 +275,6 @@ impl FrameConditioning {
         let (b_lift, _) = self.lift_matrices(frame);
         let a_lift = self.phi.pow(frame as u32);
         lifted_frame_outputs(&a_lift, &b_lift, &self.c, self.to_state(x_ccf), u)
-    }
-
-    /// The balanced block-modal realization `(Ã, b̃, c̃)` of the continuous plant.
-    pub fn realization(&self) -> (&DMatrix<f64>, &DVector<f64>, &DVector<f64>) {
-        (&self.a, &self.b, &self.c)
     }
 
     /// The lift `B_N = [Φ^{N-1}Γ … ΦΓ Γ]` (`n × N`), its row equilibration and the condition
@@ -353,23 +347,6 @@ impl FrameConditioning {
     }
 }
 
-fn block_state(blocks: &[Block], balancing: &[f64], b0_ccf: f64, x_ccf: &[f64]) -> DVector<f64> {
-    let n = balancing.len();
-    let mut out = Vec::with_capacity(n);
-    for (bi, b) in blocks.iter().enumerate() {
-        let mut d: Vec<f64> = x_ccf.to_vec();
-        for (j, o) in blocks.iter().enumerate() {
-            if j != bi {
-                for f in &o.factors {
-                    d = f.apply(&d);
-                }
-            }
-        }
-        out.extend(d.iter().take(b.order()).map(|v| v / b0_ccf));
-    }
-    DVector::from_iterator(n, out.iter().zip(balancing).map(|(z, d)| z / d))
-}
-
 /// The row equilibration of a lift: each row divided by its largest entry (rows of zeros kept).
 pub(crate) fn row_equilibration(b: &DMatrix<f64>) -> Vec<f64> {
     (0..b.nrows())
@@ -407,7 +384,7 @@ fn stepped_output(
     let mut y = Vec::with_capacity(u.len());
     for (k, &uk) in u.iter().enumerate() {
         if k % nmp_rt::FLUSH_EVERY == 0 {
-            flush_tiny(&mut z);
+            nmp_rt::flush_tiny(&mut z);
         }
         y.push(c.iter().zip(&z).map(|(c, z)| c * z).sum());
         for (i, (from, to, row)) in rows.iter().enumerate() {
@@ -441,7 +418,7 @@ fn lifted_frame_outputs(
     let mut y = Vec::with_capacity(u.len() / frame + 1);
     for chunk in u.chunks_exact(frame) {
         y.push(dot(&c, &z));
-        flush_tiny(&mut z);
+        nmp_rt::flush_tiny(&mut z);
         for i in 0..n {
             next[i] = dot(&a[i * n..(i + 1) * n], &z) + dot(&b[i * frame..(i + 1) * frame], chunk);
         }
@@ -449,14 +426,4 @@ fn lifted_frame_outputs(
     }
     y.push(dot(&c, &z));
     y
-}
-
-/// States below [`nmp_rt::STATE_FLUSH`] to zero: decayed states would go on into the subnormal
-/// range, where arithmetic is many times slower.
-fn flush_tiny(z: &mut [f64]) {
-    for v in z {
-        if v.abs() < nmp_rt::STATE_FLUSH {
-            *v = 0.0;
-        }
-    }
 }

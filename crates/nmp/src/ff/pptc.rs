@@ -175,7 +175,7 @@ pub enum FrameLift {
     /// The balanced CCF lift (2.36), and the block-modal model its frames are checked on.
     Ccf(Box<LiftedPlant>, Option<FrameConditioning>),
     /// The lift in modal coordinates ([`super::modal_lift`]).
-    Modal(ModalLift),
+    Modal(Box<ModalLift>),
 }
 
 impl FrameLift {
@@ -303,7 +303,7 @@ pub(crate) fn on_frames(
         match ModalLift::with_frame(&fc, nf) {
             Ok(m) => {
                 let cond = m.condition_number();
-                let lift = FrameLift::Modal(m);
+                let lift = FrameLift::Modal(Box::new(m));
                 let (mut ff, err) = attempt(&lift)?;
                 if err <= FRAME_TOLERANCE {
                     let before: String = misses

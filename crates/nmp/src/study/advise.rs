@@ -93,14 +93,7 @@ pub fn advise(
     };
     let mut cands = Vec::new();
     for m in methods {
-        let p = Problem {
-            preactuation: if m.finite_preactuation() {
-                budget
-            } else {
-                None
-            },
-            ..base.clone()
-        };
+        let p = base.for_method(m, budget);
         let mut c = match design(m, &p) {
             Ok(ff) => {
                 let tr = simulate(&p, &ff, &SimOptions::with_feedback(feedback))?;

@@ -73,14 +73,7 @@ pub fn compare(
     let mut rows = Vec::new();
     let mut skipped = Vec::new();
     for &method in methods {
-        let pm = Problem {
-            preactuation: if method.finite_preactuation() {
-                finite_preactuation
-            } else {
-                None
-            },
-            ..p.clone()
-        };
+        let pm = p.for_method(method, finite_preactuation);
         match design(method, &pm) {
             Ok(ff) => {
                 let tr = simulate(&pm, &ff, &SimOptions::with_feedback(feedback))?;

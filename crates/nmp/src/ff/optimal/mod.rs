@@ -61,7 +61,7 @@ pub use window::{BOUND_MARGIN, VERIFY_TOL};
 use window::{Verdict, WindowMaps, WindowProblem, WindowSolution};
 
 use super::{Feedforward, FfError, Method, Problem};
-use crate::lti::{LtiError, Ss};
+use crate::lti::LtiError;
 use nalgebra::DVector;
 use serde::Serialize;
 
@@ -183,7 +183,7 @@ fn setup(p: &Problem, what: &'static str) -> Result<Setup, FfError> {
         },
         super::pptc::Kind::Infinite,
     )?;
-    let maps = window_realization(p, tf)?;
+    let maps = window_realization(p)?;
     let n = pptc.frame_samples;
     Ok(Setup {
         pptc,
@@ -193,20 +193,11 @@ fn setup(p: &Problem, what: &'static str) -> Result<Setup, FfError> {
     })
 }
 
-/// The window's realization: the balanced block-modal one of the multirate lift
-/// ([`super::modal_lift::FrameConditioning`]), whose ZOH keeps every mode to rounding at any
-/// order and with close or repeated poles, or the balanced realization of the transfer function
-/// where that cannot be formed.
-fn window_realization(
-    p: &Problem,
-    tf: &crate::lti::Tf<crate::lti::Continuous>,
-) -> Result<WindowMaps, FfError> {
-    if let Ok(fc) = super::modal_lift::FrameConditioning::new(p) {
-        let (a, b, c) = fc.realization();
-        let c = nalgebra::RowDVector::from_iterator(c.len(), c.iter().copied());
-        return Ok(WindowMaps::new(a, b, &c, p.ts, CONSTRAINT_SUBSTEPS));
-    }
-    let ss = Ss::from_tf(tf)?;
+/// The window's realization: the plant's own ([`crate::plants::Plant::realization`], the
+/// block-modal one the simulator runs), whose ZOH keeps every mode to rounding at any order and
+/// with close or repeated poles.
+fn window_realization(p: &Problem) -> Result<WindowMaps, FfError> {
+    let ss = p.plant.realization()?;
     Ok(WindowMaps::new(
         ss.a(),
         ss.b(),
