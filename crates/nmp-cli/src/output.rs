@@ -42,6 +42,57 @@ pub fn write_atomic(path: &Path, contents: &[u8]) -> CliResult {
     Ok(())
 }
 
+/// Writes the files `files` (names relative to `dir`, no subdirectories) into the directory
+/// `dir` (`what` names it in errors: "report directory") as one step: everything goes into a staging directory beside `dir` first, and only when
+/// every file is written are they renamed into place (the whole directory, if it is new). A
+/// failed run leaves neither a half-written file nor a partial directory; the files of `dir` that
+/// `files` does not name are left alone.
+pub fn write_dir_atomic(dir: &Path, what: &str, files: &[(String, Vec<u8>)]) -> CliResult {
+    let name = dir
+        .file_name()
+        .ok_or_else(|| CliError::input(format!("'{}' is not a directory path", dir.display())))?;
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    let cannot = |e: std::io::Error| {
+        CliError::input(format!("cannot create the {what} '{}': {e}", dir.display()))
+    };
+    if dir.exists() && !dir.is_dir() {
+        return Err(CliError::input(format!(
+            "the {what} '{}' exists and is not a directory",
+            dir.display()
+        )));
+    }
+    if !parent.is_dir() {
+        std::fs::create_dir_all(&parent).map_err(cannot)?;
+    }
+    let stage = parent.join(format!(
+        ".{}.{}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let staged = (|| -> std::io::Result<()> {
+        std::fs::create_dir_all(&stage)?;
+        for (f, bytes) in files {
+            std::fs::write(stage.join(f), bytes)?;
+        }
+        if dir.is_dir() {
+            for (f, _) in files {
+                std::fs::rename(stage.join(f), dir.join(f))?;
+            }
+            std::fs::remove_dir(&stage)
+        } else {
+            std::fs::rename(&stage, dir)
+        }
+    })();
+    if let Err(e) = staged {
+        let _ = std::fs::remove_dir_all(&stage);
+        return Err(cannot(e));
+    }
+    Ok(())
+}
+
 /// Pretty JSON on stdout.
 pub fn print_json(v: &serde_json::Value) -> CliResult {
     let s = serde_json::to_string_pretty(v)
@@ -74,4 +125,49 @@ pub fn csv_bytes(header: &[&str], rows: impl Iterator<Item = Vec<f64>>) -> CliRe
     }
     w.into_inner()
         .map_err(|e| CliError::Internal(format!("CSV encoding failed: {e}")))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_directory_is_written_whole_or_not_at_all() {
+        let base = std::env::temp_dir().join(format!("nmp-out-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&base);
+        let dir = base.join("new").join("report");
+        let files = vec![
+            ("a.txt".to_string(), b"a".to_vec()),
+            ("b.txt".into(), b"b".to_vec()),
+        ];
+        write_dir_atomic(&dir, "test directory", &files).unwrap();
+        assert_eq!(std::fs::read(dir.join("b.txt")).unwrap(), b"b");
+        // into an existing directory: named files replaced, others kept
+        std::fs::write(dir.join("keep.txt"), b"k").unwrap();
+        write_dir_atomic(
+            &dir,
+            "test directory",
+            &[("a.txt".to_string(), b"A".to_vec())],
+        )
+        .unwrap();
+        assert_eq!(std::fs::read(dir.join("a.txt")).unwrap(), b"A");
+        assert_eq!(std::fs::read(dir.join("keep.txt")).unwrap(), b"k");
+        // a file name that cannot be written: nothing changes, no staging directory left
+        let bad = vec![
+            ("c.txt".to_string(), b"c".to_vec()),
+            ("no/such/d.txt".into(), b"d".to_vec()),
+        ];
+        assert!(write_dir_atomic(&dir, "test directory", &bad).is_err());
+        assert!(!dir.join("c.txt").exists());
+        let left: Vec<_> = std::fs::read_dir(dir.parent().unwrap())
+            .unwrap()
+            .map(|e| e.unwrap().file_name())
+            .collect();
+        assert_eq!(left.len(), 1, "{left:?}");
+        // a file in the way
+        let file = base.join("file");
+        std::fs::write(&file, b"x").unwrap();
+        assert!(write_dir_atomic(&file, "test directory", &files).is_err());
+        std::fs::remove_dir_all(&base).unwrap();
+    }
 }

@@ -1,17 +1,28 @@
-//! SVG plots with plotters (no system fonts needed: the SVG backend emits text elements).
+//! SVG plots with plotters (no system fonts needed: the SVG backend emits text elements). The
+//! figure data ([`Curve`], [`BodeCurve`], [`Plot`]) comes from the library
+//! ([`nmp::study::report`]); this module only draws it.
 
+use nmp::study::report::Plot;
+pub use nmp::study::report::{BodeCurve, Curve, Scale};
 use plotters::prelude::*;
 
-/// One curve of a Bode plot.
-pub struct BodeSeries {
-    /// Legend label.
-    pub label: String,
-    /// Frequencies \[Hz\].
-    pub freq_hz: Vec<f64>,
-    /// Magnitude \[dB\].
-    pub mag_db: Vec<f64>,
-    /// Unwrapped phase \[deg\].
-    pub phase_deg: Vec<f64>,
+/// Draws a figure of the report as an SVG string.
+pub fn render(plot: &Plot) -> Result<String, String> {
+    match plot {
+        Plot::Lines {
+            title,
+            x_label,
+            y_label,
+            curves,
+            scales,
+        } => lines_svg(title, x_label, y_label, curves, *scales),
+        Plot::Bode { title, curves } => bode_svg(title, curves),
+        Plot::PoleZero {
+            title,
+            poles,
+            zeros,
+        } => pole_zero_svg(title, poles, zeros),
+    }
 }
 
 /// One colour per method of the registry ([`nmp::ff::METHODS`], in its order), the same in
@@ -76,7 +87,7 @@ fn range(vals: impl Iterator<Item = f64>) -> (f64, f64) {
 }
 
 /// A two-panel Bode plot (magnitude over phase) as an SVG string.
-pub fn bode_svg(title: &str, series: &[BodeSeries]) -> Result<String, String> {
+pub fn bode_svg(title: &str, series: &[BodeCurve]) -> Result<String, String> {
     let mut svg = String::new();
     {
         let root = SVGBackend::with_string(&mut svg, (900, 700)).into_drawing_area();
@@ -87,13 +98,13 @@ pub fn bode_svg(title: &str, series: &[BodeSeries]) -> Result<String, String> {
         let (top, bottom) = root.split_vertically(330);
         let f_lo = series
             .iter()
-            .flat_map(|s| s.freq_hz.first().copied())
+            .flat_map(|s| s.hz.first().copied())
             .fold(f64::INFINITY, f64::min);
         let f_hi = series
             .iter()
-            .flat_map(|s| s.freq_hz.last().copied())
+            .flat_map(|s| s.hz.last().copied())
             .fold(0.0, f64::max);
-        let mag = range(series.iter().flat_map(|s| s.mag_db.iter().copied()));
+        let mag = range(series.iter().flat_map(|s| s.magnitude_db.iter().copied()));
         let ph = range(series.iter().flat_map(|s| s.phase_deg.iter().copied()));
         for (area, (lo, hi), ylabel, pick) in [
             (&top, mag, "magnitude [dB]", 0usize),
@@ -113,11 +124,14 @@ pub fn bode_svg(title: &str, series: &[BodeSeries]) -> Result<String, String> {
                 .map_err(|e| e.to_string())?;
             for (k, s) in series.iter().enumerate() {
                 let color = series_color(&s.label, k);
-                let ys = if pick == 0 { &s.mag_db } else { &s.phase_deg };
+                let ys = if pick == 0 {
+                    &s.magnitude_db
+                } else {
+                    &s.phase_deg
+                };
                 chart
                     .draw_series(LineSeries::new(
-                        s.freq_hz
-                            .iter()
+                        s.hz.iter()
                             .copied()
                             .zip(ys.iter().copied())
                             .filter(|(_, y)| y.is_finite()),
@@ -141,36 +155,6 @@ pub fn bode_svg(title: &str, series: &[BodeSeries]) -> Result<String, String> {
         root.present().map_err(|e| e.to_string())?;
     }
     Ok(svg)
-}
-
-/// One curve of a line plot.
-pub struct Series {
-    /// Legend label.
-    pub label: String,
-    /// Abscissae.
-    pub x: Vec<f64>,
-    /// Ordinates.
-    pub y: Vec<f64>,
-}
-
-impl Series {
-    /// A curve from its label and points.
-    pub fn new(label: impl Into<String>, x: Vec<f64>, y: Vec<f64>) -> Self {
-        Self {
-            label: label.into(),
-            x,
-            y,
-        }
-    }
-}
-
-/// Axis scales of [`lines_svg`].
-#[derive(Clone, Copy, PartialEq, Eq)]
-pub enum Scale {
-    /// Linear.
-    Linear,
-    /// Logarithmic (non-positive values are left out).
-    Log,
 }
 
 fn finite_range(vals: impl Iterator<Item = f64>, scale: Scale) -> (f64, f64) {
@@ -224,7 +208,7 @@ pub fn lines_svg(
     title: &str,
     x_label: &str,
     y_label: &str,
-    series: &[Series],
+    series: &[Curve],
     scales: (Scale, Scale),
 ) -> Result<String, String> {
     let keep = |v: f64, s: Scale| v.is_finite() && (s == Scale::Linear || v > 0.0);

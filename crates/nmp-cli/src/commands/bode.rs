@@ -3,10 +3,10 @@
 use super::{check_ts, load_plant};
 use crate::error::{CliError, CliResult};
 use crate::output::write_atomic;
-use crate::plot::{BodeSeries, bode_svg};
+use crate::plot::bode_svg;
 use clap::Args;
-use nmp::lti::freq::unwrapped_phase_deg;
 use nmp::lti::{FrequencyResponse, c2d_zoh_zpk, logspace};
+use nmp::study::report::BodeCurve;
 use std::f64::consts::PI;
 use std::path::PathBuf;
 
@@ -103,12 +103,7 @@ pub fn run(a: &BodeArgs) -> CliResult {
     let freqs = logspace(fmin, fmax, a.points);
     let cont = zpk.clone().with_delay(a.delay);
     let cvals: Vec<_> = freqs.iter().map(|f| cont.response(2.0 * PI * f)).collect();
-    let mut series = vec![BodeSeries {
-        label: "continuous".into(),
-        freq_hz: freqs.clone(),
-        mag_db: cvals.iter().map(|v| 20.0 * v.norm().log10()).collect(),
-        phase_deg: unwrapped_phase_deg(&cvals),
-    }];
+    let mut series = vec![BodeCurve::of_response("continuous", freqs.clone(), &cvals)];
     if let Some(t) = ts {
         let d = c2d_zoh_zpk(zpk, t)?.with_delay(a.delay);
         let nyq = nyquist.unwrap_or(f64::INFINITY);
@@ -118,12 +113,11 @@ pub fn run(a: &BodeArgs) -> CliResult {
             .filter(|f| *f <= nyq * (1.0 + 1e-12))
             .collect();
         let dvals: Vec<_> = df.iter().map(|f| d.response(2.0 * PI * f)).collect();
-        series.push(BodeSeries {
-            label: format!("ZOH, Ts = {t:e} s"),
-            freq_hz: df,
-            mag_db: dvals.iter().map(|v| 20.0 * v.norm().log10()).collect(),
-            phase_deg: unwrapped_phase_deg(&dvals),
-        });
+        series.push(BodeCurve::of_response(
+            format!("ZOH, Ts = {t:e} s"),
+            df,
+            &dvals,
+        ));
     }
     let bytes = match format {
         Format::Csv => csv_bytes(&series)?,
@@ -142,7 +136,7 @@ pub fn run(a: &BodeArgs) -> CliResult {
     Ok(())
 }
 
-fn csv_bytes(series: &[BodeSeries]) -> CliResult<Vec<u8>> {
+fn csv_bytes(series: &[BodeCurve]) -> CliResult<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
     let mut header = vec![
         "freq_hz".to_string(),
@@ -156,15 +150,15 @@ fn csv_bytes(series: &[BodeSeries]) -> CliResult<Vec<u8>> {
     let enc = |e: csv::Error| CliError::Internal(format!("CSV encoding failed: {e}"));
     w.write_record(&header).map_err(enc)?;
     let c = &series[0];
-    for i in 0..c.freq_hz.len() {
+    for i in 0..c.hz.len() {
         let mut row = vec![
-            format!("{:.9e}", c.freq_hz[i]),
-            format!("{:.9e}", c.mag_db[i]),
+            format!("{:.9e}", c.hz[i]),
+            format!("{:.9e}", c.magnitude_db[i]),
             format!("{:.9e}", c.phase_deg[i]),
         ];
         if let Some(d) = series.get(1) {
-            if i < d.freq_hz.len() {
-                row.push(format!("{:.9e}", d.mag_db[i]));
+            if i < d.hz.len() {
+                row.push(format!("{:.9e}", d.magnitude_db[i]));
                 row.push(format!("{:.9e}", d.phase_deg[i]));
             } else {
                 row.push(String::new());

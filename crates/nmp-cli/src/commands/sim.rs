@@ -14,7 +14,7 @@ use serde_json::{Value, json};
 use std::path::PathBuf;
 
 /// The default reference spec.
-pub const DEFAULT_TRAJ: &str = "step:height=1.6e-3,duration=0.05,degree=15";
+pub const DEFAULT_TRAJ: &str = nmp::traj::DEFAULT_STEP_SPEC;
 /// The default sampling period \[s\].
 pub const DEFAULT_TS: f64 = 400e-6;
 
@@ -226,12 +226,7 @@ pub struct CasesArgs {
 /// a plant of order `n > 8`, so that it has the `n - 1` continuous derivatives the multirate
 /// inverse needs (2.28); any spec the user gave is kept as given.
 pub fn traj_for(spec: &str, order: usize) -> String {
-    if spec == DEFAULT_TRAJ && order > 8 {
-        let degree = (2 * order - 1).min(nmp::traj::MAX_STEP_DEGREE);
-        DEFAULT_TRAJ.replace("degree=15", &format!("degree={degree}"))
-    } else {
-        spec.to_string()
-    }
+    nmp::traj::step_spec_for_order(spec, order)
 }
 
 pub fn load_traj(spec: &str) -> CliResult<PiecewisePolynomial> {
@@ -529,29 +524,6 @@ pub fn run_design(a: &DesignArgs) -> CliResult {
     Ok(())
 }
 
-/// One row of a comparison ([`nmp::study::CompareRow`]).
-pub type Row = nmp::study::CompareRow;
-
-/// A method that does not apply to the plant, with the reason.
-pub type Skipped = (Method, String);
-
-/// [`nmp::study::compare`], with the skipped methods as pairs for rendering.
-pub fn compare_rows(
-    p: &Problem,
-    methods: &[Method],
-    fb: &PidDesign,
-    finite_preactuation: Option<f64>,
-) -> CliResult<(Vec<Row>, Vec<Skipped>)> {
-    let c = nmp::study::compare(p, methods, fb, finite_preactuation)?;
-    Ok((
-        c.rows,
-        c.skipped
-            .into_iter()
-            .map(|s| (s.method, s.reason))
-            .collect(),
-    ))
-}
-
 pub use nmp::study::printed::TABLE_2_2_SIM;
 
 /// Runs `nmp compare`.
@@ -573,7 +545,8 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
     let mut p = problem(&plant, &r, a.ts, None, None)?;
     a.limits.apply(&mut p)?;
     let fb = feedback_from(&plant, p.ts, a.phase_margin, a.controller.as_deref())?;
-    let (rows, skipped) = compare_rows(&p, &methods, &fb, a.preactuation)?;
+    let comparison = nmp::study::compare(&p, &methods, &fb, a.preactuation)?;
+    let (rows, skipped) = (&comparison.rows, &comparison.skipped);
     if let Some(dir) = &a.report {
         let default_setup =
             plant.name() == "stage-case8" && a.traj == DEFAULT_TRAJ && p.ts == DEFAULT_TS;
@@ -583,21 +556,18 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
                 .find(|(x, _)| *x == m && default_setup)
                 .map(|(_, v)| *v)
         };
-        super::reproduce::compare_report(dir, &p, &traj, &rows, &skipped, &fb, &diss)?;
+        let page = nmp::study::report::comparison_page(&p, &traj, &comparison, &fb, &diss)?;
+        super::reproduce::write_report(dir, &[page], "nmp compare")?;
     }
-    let ordering = ordering_check(&rows);
-    let ordering_3_1 = if p.dominant_time_constant().is_some() {
-        ordering_check_3_1(&rows)
-    } else {
-        json!({"holds": null, "verdict": "not applicable: without unstable zeros the finite-preactuation methods need no preactuation and coincide"})
-    };
+    let ordering = comparison.table_2_2_ordering();
+    let ordering_3_1 = comparison.table_3_1_ordering(&p);
     if a.json {
         let v = json!({
             "plant": plant.name(),
             "traj": traj,
             "ts": p.ts,
             "methods": rows.iter().map(|row| record(&row.ff, &row.metrics, None)).collect::<Vec<_>>(),
-            "skipped": skipped.iter().map(|(m, why)| json!({"method": m.name(), "reason": why})).collect::<Vec<_>>(),
+            "skipped": skipped,
             "feedback": record_feedback(&fb),
             "table_2_2_ordering": ordering,
             "table_3_1_ordering": ordering_3_1,
@@ -637,16 +607,12 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
             ""
         }
     );
-    for row in &rows {
+    for row in rows {
         let diss = TABLE_2_2_SIM
             .iter()
             .find(|(m, _)| *m == row.ff.method)
             .map(|(_, v)| *v);
-        let shown = if row.ff.method == Method::Pptc {
-            row.metrics.max_error_between_frames
-        } else {
-            row.metrics.max_error_samples
-        };
+        let shown = row.metrics.table_error(row.ff.method);
         let cmp = match (default_setup, diss) {
             (true, Some(d)) => format!(
                 "   {:>10} ({:+.1} %)",
@@ -667,8 +633,8 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
             cmp
         );
     }
-    for (m, why) in &skipped {
-        println!("{:<13} not applicable: {why}", m.name());
+    for s in skipped {
+        println!("{:<13} not applicable: {}", s.method.name(), s.reason);
     }
     if default_setup {
         println!(
@@ -680,7 +646,7 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
     }
     println!(
         "\nTable 2.2 ordering ZPETC < NPZI < ZMETC < FB only: {}",
-        ordering["verdict"].as_str().unwrap_or("?")
+        ordering.verdict
     );
     println!(
         "Table 3.1 ordering FPPTC < truncated PPTC < TSA (t_pa = {:.4} s{}): {}",
@@ -688,7 +654,7 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
         p.dominant_time_constant()
             .map(|t| format!(" ≈ 2.4 τ, τ = {t:.5} s"))
             .unwrap_or_default(),
-        ordering_3_1["verdict"].as_str().unwrap_or("?")
+        ordering_3_1.verdict
     );
     Ok(())
 }
@@ -703,52 +669,6 @@ fn record_feedback(fb: &PidDesign) -> Value {
         "notes": fb.notes,
         "sections": fb.sections,
     })
-}
-
-/// Whether Table 2.2's ordering of the approximate inverses holds among the rows present.
-pub fn ordering_check(rows: &[Row]) -> Value {
-    ordering_of(
-        rows,
-        &[Method::Zpetc, Method::Npzi, Method::Zmetc, Method::FbOnly],
-    )
-}
-
-/// Whether Table 3.1's ordering FPPTC < truncated PPTC < TSA (same preactuation) holds.
-pub fn ordering_check_3_1(rows: &[Row]) -> Value {
-    ordering_of(rows, &[Method::Fpptc, Method::PptcTruncated, Method::Tsa])
-}
-
-/// Whether the largest errors increase along `order` among the rows present.
-fn ordering_of(rows: &[Row], order: &[Method]) -> Value {
-    let vals: Vec<(Method, f64)> = order
-        .iter()
-        .filter_map(|m| {
-            rows.iter()
-                .find(|r| r.ff.method == *m)
-                .map(|r| (*m, r.metrics.max_error_samples))
-        })
-        .collect();
-    let broken: Vec<String> = vals
-        .windows(2)
-        .filter(|w| w[0].1 >= w[1].1)
-        .map(|w| {
-            format!(
-                "{} ({:.3e}) is not below {} ({:.3e})",
-                w[0].0.name(),
-                w[0].1,
-                w[1].0.name(),
-                w[1].1
-            )
-        })
-        .collect();
-    let verdict = if vals.len() < 2 {
-        "not checked (fewer than two of these methods)".to_string()
-    } else if broken.is_empty() {
-        "holds".to_string()
-    } else {
-        format!("does not hold: {}", broken.join("; "))
-    };
-    json!({"holds": vals.len() >= 2 && broken.is_empty(), "verdict": verdict})
 }
 
 /// Runs `nmp cases`: Section 2.5's eight zero placements.

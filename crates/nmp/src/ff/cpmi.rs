@@ -6,7 +6,8 @@
 //! samples `u_o(k T_u + δ)` with the `δ` that minimizes the largest intersample error (Fig. 2.22).
 
 use super::{
-    DEFAULT_TRUNCATION, Feedforward, FfError, Method, Problem, StableInverse, nominal_output,
+    DEFAULT_TRUNCATION, Diagnostics, Feedforward, FfError, Method, Problem, StableInverse,
+    nominal_output,
 };
 use crate::lti::{LtiError, Ss, ZohSimulator};
 
@@ -31,25 +32,16 @@ pub fn design(p: &Problem, shift: f64) -> Result<Feedforward, FfError> {
     let inverse = ContinuousInverse::new(tf);
     let u: Vec<f64> = (0..len).map(|k| inverse.input(grid.at(k))).collect();
     let y_nominal = nominal_output(p.plant, p.ts, &u)?;
-    Ok(Feedforward {
-        method: if shift == 0.0 {
-            Method::Cpmi
-        } else {
-            Method::CpmiShifted
-        },
-        ts: p.ts,
-        k0,
-        u,
-        u_final: p.final_input(),
-        y_nominal,
-        frame_samples: 1,
-        preactuation_time: -(k0 as f64) * p.ts,
-        preview_samples: 0,
-        lifted_condition_number: None,
-        lifted_condition_number_balanced: None,
-        shift: if shift == 0.0 { None } else { Some(shift) },
-        notes: vec![],
-    })
+    let method = if shift == 0.0 {
+        Method::Cpmi
+    } else {
+        Method::CpmiShifted
+    };
+    let diagnostics = Diagnostics {
+        shift: (shift != 0.0).then_some(shift),
+        ..Diagnostics::single_rate(-(k0 as f64) * p.ts, 0)
+    };
+    Feedforward::new(method, p.ts, k0, u, p.final_input(), y_nominal, diagnostics)
 }
 
 /// The continuous inverse's input `u_o = (1/b0) [a0 … a_{n-1} 1] [x1, ρx1, …, ρⁿx1]` (2.19)

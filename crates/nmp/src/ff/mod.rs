@@ -160,9 +160,14 @@ impl From<crate::poly::PolyError> for FfError {
     }
 }
 
-/// The feedforward methods.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
-#[serde(rename_all = "kebab-case")]
+impl Serialize for Method {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        s.serialize_str(self.name())
+    }
+}
+
+/// The feedforward methods (serialized as their [`Method::name`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum Method {
     /// No feedforward; the feedback acts on `r - y`.
     FbOnly,
@@ -641,7 +646,117 @@ pub struct Feedforward {
     pub notes: Vec<String>,
 }
 
+/// What a design reports beside its input table ([`Feedforward::new`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Diagnostics {
+    /// Samples per frame (1 for single-rate methods).
+    pub frame_samples: usize,
+    /// Preactuation before `t = 0` \[s\] (positive).
+    pub preactuation_time: f64,
+    /// Preview of the reference \[samples\] beyond what preactuation implies.
+    pub preview_samples: usize,
+    /// Condition number of the CCF lifted input matrix, where a lifted model is used.
+    pub lifted_condition_number: Option<f64>,
+    /// Condition number of the matrix actually factorized (balanced coordinates).
+    pub lifted_condition_number_balanced: Option<f64>,
+    /// Shift of the CPMI input \[s\] (cpmi-shifted).
+    pub shift: Option<f64>,
+    /// Remarks on the design (defaults taken, truncation).
+    pub notes: Vec<String>,
+}
+
+impl Diagnostics {
+    /// A single-rate design's: frames of one sample, `preactuation_time` and `preview_samples`
+    /// as given, no lift, no notes.
+    pub fn single_rate(preactuation_time: f64, preview_samples: usize) -> Self {
+        Self::frames(1, preactuation_time, preview_samples)
+    }
+
+    /// A multirate design's on frames of `frame_samples` samples (no condition numbers yet).
+    pub fn frames(frame_samples: usize, preactuation_time: f64, preview_samples: usize) -> Self {
+        Self {
+            frame_samples,
+            preactuation_time,
+            preview_samples,
+            lifted_condition_number: None,
+            lifted_condition_number_balanced: None,
+            shift: None,
+            notes: Vec::new(),
+        }
+    }
+
+    /// The same with `notes`.
+    pub fn with_notes(mut self, notes: Vec<String>) -> Self {
+        self.notes = notes;
+        self
+    }
+}
+
 impl Feedforward {
+    /// A design's result: the input table `u` from sample `k0` on (then `u_final`), the design
+    /// model's nominal output at the same samples, and its diagnostics. Every design goes through
+    /// here, which checks what the simulator and the runtime rely on: a table of at least one
+    /// sample, finite inputs and outputs of the same length, frames of at least one sample. A
+    /// violation is an internal failure of the method ([`FfError::Internal`]), not a verdict.
+    pub fn new(
+        method: Method,
+        ts: f64,
+        k0: i64,
+        u: Vec<f64>,
+        u_final: f64,
+        y_nominal: Vec<f64>,
+        diagnostics: Diagnostics,
+    ) -> Result<Self, FfError> {
+        let bad = |what: String| FfError::Internal(format!("{}: {what}", method.name()));
+        if u.is_empty() {
+            return Err(bad("the design gave an empty input table".into()));
+        }
+        if y_nominal.len() != u.len() {
+            return Err(bad(format!(
+                "{} nominal outputs for {} inputs",
+                y_nominal.len(),
+                u.len()
+            )));
+        }
+        if let Some(i) = u.iter().position(|v| !v.is_finite()) {
+            return Err(bad(format!(
+                "the input is not finite at sample {} (t = {:.6e} s)",
+                k0 + i as i64,
+                (k0 + i as i64) as f64 * ts
+            )));
+        }
+        if !u_final.is_finite() {
+            return Err(bad(format!("the final input {u_final} is not finite")));
+        }
+        if diagnostics.frame_samples == 0 {
+            return Err(bad("frames of zero samples".into()));
+        }
+        let Diagnostics {
+            frame_samples,
+            preactuation_time,
+            preview_samples,
+            lifted_condition_number,
+            lifted_condition_number_balanced,
+            shift,
+            notes,
+        } = diagnostics;
+        Ok(Self {
+            method,
+            ts,
+            k0,
+            u,
+            u_final,
+            y_nominal,
+            frame_samples,
+            preactuation_time,
+            preview_samples,
+            lifted_condition_number,
+            lifted_condition_number_balanced,
+            shift,
+            notes,
+        })
+    }
+
     /// Time of table entry `i`.
     pub fn time(&self, i: usize) -> f64 {
         (self.k0 + i as i64) as f64 * self.ts
@@ -672,7 +787,7 @@ pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError>
         problem.table_samples(),
     )?;
     match method {
-        Method::FbOnly => Ok(zero_feedforward(problem)),
+        Method::FbOnly => zero_feedforward(problem),
         Method::Npzi | Method::Zpetc | Method::Zmetc => single_rate::design(method, problem),
         Method::Cpmi => cpmi::design(problem, 0.0),
         Method::CpmiShifted => cpmi::design_best_shift(problem),
@@ -700,23 +815,18 @@ pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError>
     }
 }
 
-fn zero_feedforward(p: &Problem) -> Feedforward {
-    let k1 = p.sample_ceil(p.t_stop);
-    Feedforward {
-        method: Method::FbOnly,
-        ts: p.ts,
-        k0: 0,
-        u: vec![0.0; k1.max(1) as usize],
-        u_final: 0.0,
-        y_nominal: vec![0.0; k1.max(1) as usize],
-        frame_samples: 1,
-        preactuation_time: 0.0,
-        preview_samples: 0,
-        lifted_condition_number: None,
-        lifted_condition_number_balanced: None,
-        shift: None,
-        notes: vec!["no feedforward: the feedback acts on r - y".into()],
-    }
+fn zero_feedforward(p: &Problem) -> Result<Feedforward, FfError> {
+    let len = p.sample_ceil(p.t_stop).max(1) as usize;
+    Feedforward::new(
+        Method::FbOnly,
+        p.ts,
+        0,
+        vec![0.0; len],
+        0.0,
+        vec![0.0; len],
+        Diagnostics::single_rate(0.0, 0)
+            .with_notes(vec!["no feedforward: the feedback acts on r - y".into()]),
+    )
 }
 
 /// The design-side discrete model (the plant's realization, [`Plant::realization`], under the

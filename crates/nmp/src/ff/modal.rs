@@ -24,7 +24,9 @@
 //! (`scripts/reachability_conditioning.py`). A full-order lift on a realization built from the
 //! ZPK form, with the state trajectory mapped into it, is the route to exact PPTC there.
 
-use super::{Feedforward, FfError, LiftedPlant, Method, Problem, StableInverse, nominal_output};
+use super::{
+    Diagnostics, Feedforward, FfError, LiftedPlant, Method, Problem, StableInverse, nominal_output,
+};
 use crate::lti::LtiError;
 use crate::lti::c2d::zoh_matrices;
 use crate::poly::Poly;
@@ -394,28 +396,32 @@ pub fn design(p: &Problem, method: Method) -> Result<Feedforward, FfError> {
         let from = DVector::from_column_slice(&w[0]);
         let to = DVector::from_column_slice(&w[1]);
         let rhs = to - &lift.a * from;
-        let sol = lu.solve(&rhs).unwrap_or_else(|| DVector::zeros(frame));
+        let sol = lu.solve(&rhs).ok_or_else(|| {
+            FfError::Internal(format!(
+                "{}: the lifted input matrix (condition {:.3e}) could not be solved",
+                method.name(),
+                lift.condition
+            ))
+        })?;
         u.extend(sol.iter());
     }
     let y_nominal = nominal_output(p.plant, p.ts, &u)?;
     if method == Method::PptcModal {
         check_frames(p, &y_nominal, i0 * frame as i64, frame)?;
     }
-    Ok(Feedforward {
-        method,
-        ts: p.ts,
-        k0: i0 * frame as i64,
-        u,
-        u_final: p.final_input(),
-        y_nominal,
-        frame_samples: frame,
-        preactuation_time: (-i0).max(0) as f64 * h,
-        preview_samples: frame,
+    let diagnostics = Diagnostics {
         lifted_condition_number: Some(lift.condition),
-        lifted_condition_number_balanced: None,
-        shift: None,
-        notes,
-    })
+        ..Diagnostics::frames(frame, (-i0).max(0) as f64 * h, frame).with_notes(notes)
+    };
+    Feedforward::new(
+        method,
+        p.ts,
+        i0 * frame as i64,
+        u,
+        p.final_input(),
+        y_nominal,
+        diagnostics,
+    )
 }
 
 /// `pptc-modal` promises PPTC's exactness at the frames: the full output of the design model

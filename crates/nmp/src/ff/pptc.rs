@@ -44,8 +44,8 @@
 
 use super::modal_lift::{FrameConditioning, ModalLift};
 use super::{
-    DEFAULT_TRUNCATION, DerivativeGrid, Feedforward, FfError, LiftedPlant, Method, Problem,
-    StableInverse,
+    DEFAULT_TRUNCATION, DerivativeGrid, Diagnostics, Feedforward, FfError, LiftedPlant, Method,
+    Problem, StableInverse,
 };
 use crate::lti::LtiError;
 
@@ -428,23 +428,17 @@ fn framed(
     u: Vec<f64>,
     y_nominal: Vec<f64>,
     notes: Vec<String>,
-) -> Feedforward {
+) -> Result<Feedforward, FfError> {
     let first_frame = (grid.t0 / grid.h).round() as i64;
-    Feedforward {
+    Feedforward::new(
         method,
-        ts: p.ts,
-        k0: first_frame * frame as i64,
+        p.ts,
+        first_frame * frame as i64,
         u,
-        u_final: p.final_input(),
+        p.final_input(),
         y_nominal,
-        frame_samples: frame,
-        preactuation_time: (-first_frame).max(0) as f64 * grid.h,
-        preview_samples: frame,
-        lifted_condition_number: None,
-        lifted_condition_number_balanced: None,
-        shift: None,
-        notes,
-    }
+        Diagnostics::frames(frame, (-first_frame).max(0) as f64 * grid.h, frame).with_notes(notes),
+    )
 }
 
 /// The multirate feedforward (2.38) of a state trajectory given at the frames of `grid` (which
@@ -515,7 +509,7 @@ pub(crate) fn frames_feedforward(
     } else {
         f64::INFINITY
     };
-    let mut ff = framed(p, grid, method, nf, u, y_nominal, notes);
+    let mut ff = framed(p, grid, method, nf, u, y_nominal, notes)?;
     ff.lifted_condition_number = Some(lift.condition_number());
     if let FrameLift::Ccf(l, _) = lift {
         ff.lifted_condition_number_balanced = Some(l.condition_number_balanced());

@@ -18,7 +18,7 @@
 //! `Σ α_k z^k / (B^ust(1) Σ α_k)` (unit static gain), a non-causal FIR that needs `m_T` more
 //! samples of preview: `m_T` follows from the preactuation budget, `q + m_T` samples in all.
 
-use super::{Feedforward, FfError, Method, Problem, nominal_output};
+use super::{Diagnostics, Feedforward, FfError, Method, Problem, nominal_output};
 use crate::lti::sos::to_sections;
 use crate::lti::{Discrete, Zpk, c2d_zoh_zpk};
 use crate::poly::Poly;
@@ -158,21 +158,16 @@ pub fn design(method: Method, p: &Problem) -> Result<Feedforward, FfError> {
         u.push(nmp_rt::cascade_step(&mut sections, w));
     }
     let y_nominal = nominal_output(p.plant, p.ts, &u)?;
-    Ok(Feedforward {
+    let notes = vec![format!(
+        "{ns} stable and {nu} unstable discrete zeros; q = {q}, preview {preview} samples"
+    )];
+    Feedforward::new(
         method,
-        ts: p.ts,
+        p.ts,
         k0,
         u,
-        u_final: p.final_input(),
+        p.final_input(),
         y_nominal,
-        frame_samples: 1,
-        preactuation_time: preview as f64 * p.ts,
-        preview_samples: preview,
-        lifted_condition_number: None,
-        lifted_condition_number_balanced: None,
-        shift: None,
-        notes: vec![format!(
-            "{ns} stable and {nu} unstable discrete zeros; q = {q}, preview {preview} samples"
-        )],
-    })
+        Diagnostics::single_rate(preview as f64 * p.ts, preview).with_notes(notes),
+    )
 }

@@ -70,10 +70,17 @@ pub fn logspace(lo: f64, hi: f64, count: usize) -> Vec<f64> {
 
 /// Phase in degrees, unwrapped along a frequency grid.
 pub fn unwrapped_phase_deg(values: &[Complex64]) -> Vec<f64> {
-    let mut out = Vec::with_capacity(values.len());
+    let deg: Vec<f64> = values.iter().map(|v| v.arg().to_degrees()).collect();
+    unwrap_deg(&deg)
+}
+
+/// Phases in degrees unwrapped along a grid: each shifted by a multiple of 360° to within 180°
+/// of the one before.
+pub fn unwrap_deg(phases: &[f64]) -> Vec<f64> {
+    let mut out = Vec::with_capacity(phases.len());
     let mut prev = 0.0;
-    for (k, v) in values.iter().enumerate() {
-        let mut p = v.arg().to_degrees();
+    for (k, &p) in phases.iter().enumerate() {
+        let mut p = p;
         if k > 0 {
             while p - prev > 180.0 {
                 p -= 360.0;

@@ -504,6 +504,19 @@ pub struct Metrics {
     pub rms_error_samples: f64,
 }
 
+impl Metrics {
+    /// The figure the dissertation's tables (2.2, 9.1-9.3) give for `method`: PPTC's is its
+    /// error between the frames (it is exact at them), every other method's the largest error
+    /// at the samples.
+    pub fn table_error(&self, method: crate::ff::Method) -> f64 {
+        if method == crate::ff::Method::Pptc {
+            self.max_error_between_frames
+        } else {
+            self.max_error_samples
+        }
+    }
+}
+
 /// Largest `|r - y|` on the intersample grid within `[t_from, t_to]` (Table 3.1 reports
 /// `0.04 s ≤ t ≤ 0.06 s`).
 pub fn max_error_within(tr: &Trace, t_from: f64, t_to: f64) -> f64 {

@@ -9,10 +9,13 @@
 //! - [`sweep`](sweep()): the largest error against the preactuation time, and the exponential
 //!   fit of Section 3.4 (`nmp sweep`);
 //! - [`tables`](tables()): Tables 9.1-9.3 on one of our plants (`nmp tables`);
+//! - [`report`]: the report's experiments chapter by chapter (`nmp reproduce`), and the page of
+//!   a comparison (`nmp compare --report`), as tables and figure data;
 //! - [`printed`]: the dissertation's printed figures the studies are compared with.
 
 pub mod advise;
 pub mod printed;
+pub mod report;
 pub mod sweep;
 pub mod tables;
 
@@ -57,6 +60,68 @@ impl Comparison {
     pub fn row(&self, method: Method) -> Option<&CompareRow> {
         self.rows.iter().find(|r| r.ff.method == method)
     }
+
+    /// Whether Table 2.2's ordering of the approximate inverses, ZPETC < NPZI < ZMETC < FB
+    /// only (largest error at the samples), holds among the methods that ran.
+    pub fn table_2_2_ordering(&self) -> Ordering {
+        self.ordering(&[Method::Zpetc, Method::Npzi, Method::Zmetc, Method::FbOnly])
+    }
+
+    /// Whether Table 3.1's ordering FPPTC < truncated PPTC < TSA (same preactuation) holds
+    /// among the methods that ran; not applicable (`holds: None`) on a plant without unstable
+    /// zeros, where the three need no preactuation and coincide.
+    pub fn table_3_1_ordering(&self, p: &Problem) -> Ordering {
+        if p.dominant_time_constant().is_none() {
+            return Ordering {
+                holds: None,
+                verdict: "not applicable: without unstable zeros the finite-preactuation methods need no preactuation and coincide".into(),
+            };
+        }
+        self.ordering(&[Method::Fpptc, Method::PptcTruncated, Method::Tsa])
+    }
+
+    /// Whether the largest errors at the samples increase along `order` among the methods that
+    /// ran (checked where at least two did).
+    pub fn ordering(&self, order: &[Method]) -> Ordering {
+        let vals: Vec<(Method, f64)> = order
+            .iter()
+            .filter_map(|&m| self.row(m).map(|r| (m, r.metrics.max_error_samples)))
+            .collect();
+        let broken: Vec<String> = vals
+            .windows(2)
+            .filter(|w| w[0].1 >= w[1].1)
+            .map(|w| {
+                format!(
+                    "{} ({:.3e}) is not below {} ({:.3e})",
+                    w[0].0.name(),
+                    w[0].1,
+                    w[1].0.name(),
+                    w[1].1
+                )
+            })
+            .collect();
+        let verdict = if vals.len() < 2 {
+            "not checked (fewer than two of these methods)".to_string()
+        } else if broken.is_empty() {
+            "holds".to_string()
+        } else {
+            format!("does not hold: {}", broken.join("; "))
+        };
+        Ordering {
+            holds: Some(vals.len() >= 2 && broken.is_empty()),
+            verdict,
+        }
+    }
+}
+
+/// Whether an ordering of the methods' errors holds ([`Comparison::ordering`]).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct Ordering {
+    /// Whether it holds (`false` also where fewer than two of the methods ran); `None` where it
+    /// does not apply.
+    pub holds: Option<bool>,
+    /// In words, naming the pairs out of order.
+    pub verdict: String,
 }
 
 /// Designs every method of `methods` for `p` and simulates it in the 2-DOF loop with

@@ -1,5 +1,6 @@
-//! The dissertation's printed figures that the studies are checked against (Chapter 7's are in
-//! [`crate::delay::pneumatic`], beside the model they belong to).
+//! The dissertation's printed figures that the studies are checked against, one typed constant
+//! per table (Chapter 7's are in [`crate::delay::pneumatic`] and [`crate::delay::smith`], Chapter
+//! 8's in [`crate::delay::wave`], beside the models they belong to).
 
 use crate::ff::Method;
 
@@ -13,6 +14,76 @@ pub const TABLE_2_2_SIM: [(Method, f64); 6] = [
     (Method::Cpmi, 20.0e-6),
     (Method::Pptc, 0.00491e-6),
 ];
+
+/// Table 2.2's experiment row \[m\]: the largest tracking error measured on the dissertation's
+/// fine stage (not reproducible by simulation; the report shows it beside the simulation row).
+pub const TABLE_2_2_EXPERIMENT: [(Method, f64); 6] = [
+    (Method::FbOnly, 1580e-6),
+    (Method::Npzi, 1020e-6),
+    (Method::Zmetc, 1300e-6),
+    (Method::Zpetc, 631e-6),
+    (Method::Cpmi, 72.3e-6),
+    (Method::Pptc, 41.1e-6),
+];
+
+/// Table 1.1: the zeros of the Euler-Frobenius polynomials of relative orders 2, 3 and 4, the
+/// limits of the discretization zeros for `T → 0` (sorted ascending).
+pub fn table_1_1() -> [(usize, Vec<f64>); 3] {
+    let z3 = -2.0 - 3f64.sqrt();
+    let z4 = -5.0 - 2.0 * 6f64.sqrt();
+    [
+        (2, vec![-1.0]),
+        (3, vec![z3, 1.0 / z3]),
+        (4, vec![z4, -1.0, 1.0 / z4]),
+    ]
+}
+
+/// One row of Table 3.1: a finite-preactuation method at 2.4 τ, its largest error \[m\] in the
+/// dissertation's simulation (its identified 8th-order model) and in its experiment.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Table31Row {
+    /// The method.
+    pub method: Method,
+    /// Simulation \[m\].
+    pub simulation: f64,
+    /// Experiment \[m\].
+    pub experiment: f64,
+}
+
+/// Table 3.1's preactuation, in units of τ.
+pub const TABLE_3_1_PREACTUATION_TAUS: f64 = 2.4;
+
+/// Table 3.1: finite preactuation at 2.4 τ.
+pub const TABLE_3_1: [Table31Row; 3] = [
+    Table31Row {
+        method: Method::PptcTruncated,
+        simulation: 68.9e-6,
+        experiment: 65.9e-6,
+    },
+    Table31Row {
+        method: Method::Tsa,
+        simulation: 173e-6,
+        experiment: 129e-6,
+    },
+    Table31Row {
+        method: Method::Fpptc,
+        simulation: 45.4e-6,
+        experiment: 43.6e-6,
+    },
+];
+
+/// Table 6.1 on the 4th-order example (6.34)-(6.35): the largest error \[m\] every `T_u`, every
+/// `4 T_u` and between the samples, of the second-order approximation, the CCF and the modal
+/// multirate feedforward (the move's scale is not stated: compare ratios between rows).
+pub const TABLE_6_1: [(Method, [f64; 3]); 3] = [
+    (Method::Mrff2ndApprox, [208e-6, 208e-6, 208e-6]),
+    (Method::MrffCcf, [0.937e-9, 1.88e-13, 331e-9]),
+    (Method::MrffModal, [0.299e-9, 7.03e-11, 214e-9]),
+];
+
+/// Table 6.2 on the same example: the condition numbers of the CCF and of the modal lifted
+/// input matrix.
+pub const TABLE_6_2: (f64, f64) = (1.36e11, 5.00e3);
 
 /// One row of Tables 9.1-9.3: the method, the preactuation it was given (in τ; `None` for its
 /// own), its printed largest error \[m\] (from the dissertation's identified 6th-order model,

@@ -2,7 +2,7 @@
 
 use super::printed::{TABLES_9, Table9Row};
 use crate::control::PidDesign;
-use crate::ff::{FfError, Method, Problem, design};
+use crate::ff::{FfError, Problem, design};
 use crate::sim::{SimOptions, metrics, simulate};
 
 /// What a row gave on our plant.
@@ -76,12 +76,7 @@ pub fn tables(base: &Problem, feedback: &PidDesign) -> Result<Tables, FfError> {
         };
         let tr = simulate(&p, &ff, &SimOptions::with_feedback(feedback))?;
         let m = metrics(&p, &tr);
-        // PPTC's entry in the dissertation is its error between frames (it is exact at them)
-        let max_error = if printed.method == Method::Pptc {
-            m.max_error_between_frames
-        } else {
-            m.max_error_samples
-        };
+        let max_error = m.table_error(printed.method);
         rows.push(TableRow {
             printed,
             outcome: TableOutcome::Ran {

@@ -494,6 +494,21 @@ pub fn default_step() -> PiecewisePolynomial {
     PiecewisePolynomial::step(1.6e-3, 0.05, 15, 0.0).expect("valid defaults")
 }
 
+/// The spec of [`default_step`]: the dissertation's 1.6 mm in 50 ms, degree 15.
+pub const DEFAULT_STEP_SPEC: &str = "step:height=1.6e-3,duration=0.05,degree=15";
+
+/// `spec`, except that the default step ([`DEFAULT_STEP_SPEC`]) is raised to degree `2n - 1`
+/// (at most [`MAX_STEP_DEGREE`]) for a plant of order `n > 8`: the `n - 1` continuous
+/// derivatives the state trajectory (2.28) needs.
+pub fn step_spec_for_order(spec: &str, order: usize) -> String {
+    if spec == DEFAULT_STEP_SPEC && order > 8 {
+        let degree = (2 * order - 1).min(MAX_STEP_DEGREE);
+        DEFAULT_STEP_SPEC.replace("degree=15", &format!("degree={degree}"))
+    } else {
+        spec.to_string()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

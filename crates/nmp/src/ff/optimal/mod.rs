@@ -60,7 +60,7 @@ mod window;
 pub use window::{BOUND_MARGIN, VERIFY_TOL};
 use window::{Verdict, WindowMaps, WindowProblem, WindowSolution};
 
-use super::{Feedforward, FfError, Method, Problem};
+use super::{Diagnostics, Feedforward, FfError, Method, Problem};
 use crate::lti::LtiError;
 use nalgebra::DVector;
 use serde::Serialize;
@@ -456,21 +456,13 @@ fn assemble(
     }
     let mut y_nominal = y_model[..window.u.len()].to_vec();
     y_nominal.extend_from_slice(&fixed.y);
-    Ok(Feedforward {
-        method,
-        ts: p.ts,
-        k0,
-        u,
-        u_final: s.pptc.u_final,
-        y_nominal,
-        frame_samples: n,
-        preactuation_time: (-k0).max(0) as f64 * p.ts,
-        preview_samples: s.pptc.preview_samples,
+    let diagnostics = Diagnostics {
         lifted_condition_number: s.pptc.lifted_condition_number,
         lifted_condition_number_balanced: s.pptc.lifted_condition_number_balanced,
-        shift: None,
-        notes,
-    })
+        ..Diagnostics::frames(n, (-k0).max(0) as f64 * p.ts, s.pptc.preview_samples)
+            .with_notes(notes)
+    };
+    Feedforward::new(method, p.ts, k0, u, s.pptc.u_final, y_nominal, diagnostics)
 }
 
 /// The note on what was computed.
