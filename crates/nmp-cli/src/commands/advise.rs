@@ -13,7 +13,7 @@
 //! the guide's method if it meets `--umax`/`--emax`, otherwise the candidate with the smallest
 //! error that does, and none if no candidate does.
 
-use super::sim::{LimitArgs, eng, ff_err, load_traj, problem, traj_for};
+use super::sim::{LimitArgs, eng, load_traj, problem, traj_for};
 use crate::error::{CliError, CliResult};
 use crate::output::print_json;
 use clap::Args;
@@ -72,8 +72,7 @@ pub fn run(a: &AdviseArgs) -> CliResult {
         a.preactuation_budget,
         a.limits.umax,
         a.limits.emax,
-    )
-    .map_err(ff_err)?;
+    )?;
     let (class, guide, pick, best, cands) = (
         advice.class,
         advice.guide,

@@ -3,7 +3,7 @@
 
 use super::load_plant;
 use super::sim::{DEFAULT_TRAJ, DEFAULT_TS, eng};
-use crate::error::{CliError, CliResult};
+use crate::error::CliResult;
 use crate::output::print_json;
 use clap::Args;
 use nmp::ff::modal::{ModalForm, lift_mode};
@@ -32,12 +32,11 @@ pub struct MrffArgs {
 pub fn run(a: &MrffArgs) -> CliResult {
     let plant = load_plant(&a.plant)?;
     let traj = super::sim::traj_for(&a.traj, plant.order());
-    let r = nmp::traj::from_spec(&traj).map_err(|e| CliError::input(e.to_string()))?;
-    let p = Problem::new(&plant, &r, a.ts, None).map_err(|e| CliError::input(e.to_string()))?;
-    let err = |e: nmp::ff::FfError| CliError::input(e.to_string());
+    let r = nmp::traj::from_spec(&traj)?;
+    let p = Problem::new(&plant, &r, a.ts, None)?;
     // the CCF lift may be numerically singular for high orders: reported, not fatal
     let lifted = LiftedPlant::new(plant.tf(), p.ts);
-    let mf = ModalForm::new(&p).map_err(err)?;
+    let mf = ModalForm::new(&p)?;
     let lift = lift_mode(&mf.modes[0], p.ts);
     let ccf_entry = match &lifted {
         Ok(l) => {
@@ -60,9 +59,9 @@ pub fn run(a: &MrffArgs) -> CliResult {
                 table.push(json!({"method": m.name(), "refused": e.to_string()}));
                 continue;
             }
-            Err(e) => return Err(err(e)),
+            Err(e) => return Err(e.into()),
         };
-        let tr = simulate(&p, &ff, &SimOptions::default()).map_err(err)?;
+        let tr = simulate(&p, &ff, &SimOptions::default())?;
         let x = metrics(&p, &tr);
         // the error every 4 T_u (the CCF frames) and every 2 T_u, sample-wise
         let at = |every: i64| tr.max_error_every(every);

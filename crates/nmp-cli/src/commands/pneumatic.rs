@@ -2,7 +2,7 @@
 //! without the modified Smith predictor (Table 7.1), position loops (Table 7.2), the scan
 //! (Table 7.3) and the steady offset under a constant input disturbance.
 
-use crate::error::{CliError, CliResult};
+use crate::error::CliResult;
 use crate::output::print_json;
 use clap::Args;
 use nmp::delay::pneumatic::{
@@ -33,10 +33,6 @@ pub struct PneumaticArgs {
     pub json: bool,
 }
 
-fn bad(e: impl std::fmt::Display) -> CliError {
-    CliError::input(e.to_string())
-}
-
 /// Printed loop figures keyed by configuration, with the keys of `pressure_loop`.
 fn by_name(t: &[PrintedLoop]) -> serde_json::Map<String, serde_json::Value> {
     t.iter()
@@ -54,32 +50,27 @@ fn by_name(t: &[PrintedLoop]) -> serde_json::Map<String, serde_json::Value> {
 /// Runs `nmp pneumatic`.
 pub fn run(a: &PneumaticArgs) -> CliResult {
     let mut p = StageParams::default();
-    p.valve = PressurePlant::with_apparent_delay(a.delay, p.valve.valve_zeta, p.valve.valve_hz)
-        .map_err(bad)?;
+    p.valve = PressurePlant::with_apparent_delay(a.delay, p.valve.valve_zeta, p.valve.valve_hz)?;
     let spec = ScanSpec {
         velocity: a.velocity,
         ..ScanSpec::default()
     };
-    let cfgs = configurations(&p).map_err(bad)?;
+    let cfgs = configurations(&p)?;
     // Fig. 7.4: the supply valve opened to 20 % at t = 0, chamber 1 at the set pressure
-    let step = valve_step(&p, 0.2, 0.06).map_err(bad)?;
+    let step = valve_step(&p, 0.2, 0.06)?;
     let runs = cfgs
         .iter()
         .map(|c| scan(&p, c, &spec))
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(bad)?;
+        .collect::<Result<Vec<_>, _>>()?;
     // the offset test on the integrating pressure plant: the plain Smith predictor (K = 1, no
     // filter, its own PI at 35°) against the modified one of chamber 2 (K = 0.4)
     let smith = Predictor::smith(a.delay);
-    let cs = design_pressure(&p.valve, Some(&smith), &TABLE_7_1[1].target())
-        .map_err(bad)?
-        .design;
+    let cs = design_pressure(&p.valve, Some(&smith), &TABLE_7_1[1].target())?.design;
     let modified = cfgs[1]
         .predictors
         .map(|x| x[1])
         .unwrap_or(Predictor::modified(0.4));
-    let off_s = disturbance_offset(&p.valve, &cs.controller, &smith, a.disturbance, 1e-3, 20.0)
-        .map_err(bad)?;
+    let off_s = disturbance_offset(&p.valve, &cs.controller, &smith, a.disturbance, 1e-3, 20.0)?;
     let off_m = disturbance_offset(
         &p.valve,
         &cfgs[1].pressure[1].controller,
@@ -87,8 +78,7 @@ pub fn run(a: &PneumaticArgs) -> CliResult {
         a.disturbance,
         1e-3,
         20.0,
-    )
-    .map_err(bad)?;
+    )?;
     let loop_json = |f: &nmp::delay::smith::LoopFigures| {
         json!({
             "bandwidth_hz": f.bandwidth_hz,

@@ -113,8 +113,8 @@ impl LimitArgs {
             emax: self.emax,
             emin: self.emin.or(self.emax.map(|e| -e)),
         };
-        p.constraints.validate().map_err(ff_err)?;
-        p.objective = nmp::ff::optimal::Objective::parse(&self.objective).map_err(ff_err)?;
+        p.constraints.validate()?;
+        p.objective = nmp::ff::optimal::Objective::parse(&self.objective)?;
         Ok(())
     }
 }
@@ -230,11 +230,7 @@ pub fn traj_for(spec: &str, order: usize) -> String {
 }
 
 pub fn load_traj(spec: &str) -> CliResult<PiecewisePolynomial> {
-    nmp::traj::from_spec(spec).map_err(|e| CliError::input(e.to_string()))
-}
-
-pub fn ff_err(e: nmp::ff::FfError) -> CliError {
-    CliError::from(e)
+    Ok(nmp::traj::from_spec(spec)?)
 }
 
 pub fn problem<'a>(
@@ -244,7 +240,7 @@ pub fn problem<'a>(
     pre: Option<f64>,
     until: Option<f64>,
 ) -> CliResult<Problem<'a>> {
-    let mut p = Problem::new(plant, r, ts, pre).map_err(ff_err)?;
+    let mut p = Problem::new(plant, r, ts, pre)?;
     if let Some(t) = until {
         if !(t.is_finite() && t > r.end()) {
             return Err(CliError::input(format!(
@@ -258,7 +254,7 @@ pub fn problem<'a>(
 }
 
 pub fn feedback(plant: &Plant, ts: f64, pm: f64) -> CliResult<PidDesign> {
-    design_pid(plant, ts, pm).map_err(|e| CliError::input(e.to_string()))
+    Ok(design_pid(plant, ts, pm)?)
 }
 
 /// The user's controller (`--controller FILE`) where given, else the automatic design at
@@ -270,8 +266,7 @@ pub fn feedback_from(
     controller: Option<&std::path::Path>,
 ) -> CliResult<PidDesign> {
     match controller {
-        Some(path) => nmp::control::user::from_file(path, plant, ts)
-            .map_err(|e| CliError::input(e.to_string())),
+        Some(path) => Ok(nmp::control::user::from_file(path, plant, ts)?),
         None => feedback(plant, ts, pm),
     }
 }
@@ -379,12 +374,12 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
     let plant = load_plant(&c.plant)?;
     let traj = traj_for(&c.traj, plant.order());
     let r = load_traj(&traj)?;
-    let method = Method::parse(&a.method).map_err(ff_err)?;
+    let method = Method::parse(&a.method)?;
     let truth = a.true_plant.as_deref().map(load_plant).transpose()?;
     let mut p = problem(&plant, &r, c.ts, c.preactuation, c.until)?;
     p.sample_budget = c.budget()?;
     c.limits.apply(&mut p)?;
-    let ff = design(method, &p).map_err(ff_err)?;
+    let ff = design(method, &p)?;
     let fb = if a.no_feedback {
         None
     } else {
@@ -408,7 +403,7 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
     // the trace is kept only where it is written; otherwise the metrics are taken while
     // stepping (a run of 1e6 samples then needs tens of megabytes)
     let m = if a.out.is_some() || a.out_intersample.is_some() {
-        let tr = simulate(&p, &ff, &opts).map_err(ff_err)?;
+        let tr = simulate(&p, &ff, &opts)?;
         if let Some(path) = &a.out {
             write_atomic(path, &trace_csv(&tr)?)?;
         }
@@ -417,7 +412,7 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
         }
         metrics(&p, &tr)
     } else {
-        nmp::sim::simulate_metrics(&p, &ff, &opts).map_err(ff_err)?
+        nmp::sim::simulate_metrics(&p, &ff, &opts)?
     };
     let mut v = record(&ff, &m, fb.as_ref());
     v["plant"] = json!(plant.name());
@@ -499,11 +494,11 @@ pub fn run_design(a: &DesignArgs) -> CliResult {
     let plant = load_plant(&c.plant)?;
     let traj = traj_for(&c.traj, plant.order());
     let r = load_traj(&traj)?;
-    let method = Method::parse(&a.method).map_err(ff_err)?;
+    let method = Method::parse(&a.method)?;
     let mut p = problem(&plant, &r, c.ts, c.preactuation, c.until)?;
     p.sample_budget = c.budget()?;
     c.limits.apply(&mut p)?;
-    let ff = design(method, &p).map_err(ff_err)?;
+    let ff = design(method, &p)?;
     let bytes = csv_bytes(
         &["t", "u", "y_nominal"],
         (0..ff.u.len()).map(|i| vec![ff.time(i), ff.u[i], ff.y_nominal[i]]),
@@ -535,7 +530,7 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
         Some(list) => list
             .split(',')
             .filter(|s| !s.trim().is_empty())
-            .map(|s| Method::parse(s).map_err(ff_err))
+            .map(|s| Method::parse(s).map_err(CliError::from))
             .collect::<CliResult<_>>()?,
         None => Method::ALL.to_vec(),
     };
@@ -679,8 +674,8 @@ pub fn run_cases(a: &CasesArgs) -> CliResult {
         let plant = nmp::plants::stage_case(case)?;
         let p = problem(&plant, &r, a.ts, None, None)?;
         let fb = feedback(&plant, p.ts, DEFAULT_PHASE_MARGIN_DEG)?;
-        let ff = design(Method::Pptc, &p).map_err(ff_err)?;
-        let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb)).map_err(ff_err)?;
+        let ff = design(Method::Pptc, &p)?;
+        let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb))?;
         let m = metrics(&p, &tr);
         let umax = ff.u.iter().fold(0.0f64, |x, v| x.max(v.abs()));
         let tol = 1e-9 * umax;

@@ -49,12 +49,12 @@ pub use nmp::study::exponential_fit;
 pub fn run(a: &SweepArgs) -> CliResult {
     let plant = load_plant(&a.plant)?;
     let traj = super::sim::traj_for(&a.traj, plant.order());
-    let r = nmp::traj::from_spec(&traj).map_err(|e| CliError::input(e.to_string()))?;
+    let r = nmp::traj::from_spec(&traj)?;
     let methods: Vec<Method> = a
         .methods
         .split(',')
         .filter(|s| !s.trim().is_empty())
-        .map(|s| Method::parse(s).map_err(|e| CliError::input(e.to_string())))
+        .map(|s| Method::parse(s).map_err(CliError::from))
         .collect::<CliResult<_>>()?;
     if methods.is_empty() {
         return Err(CliError::input("--methods is empty"));
@@ -77,7 +77,7 @@ pub fn run(a: &SweepArgs) -> CliResult {
             "--preactuation needs 0 < FROM ≤ TO and COUNT ≥ 1, got {from}:{to}:{count}"
         )));
     }
-    let base = Problem::new(&plant, &r, a.ts, None).map_err(|e| CliError::input(e.to_string()))?;
+    let base = Problem::new(&plant, &r, a.ts, None)?;
     let tau = base.dominant_time_constant();
     let unit = if a.in_tau {
         tau.ok_or_else(|| {
@@ -112,8 +112,7 @@ pub fn run(a: &SweepArgs) -> CliResult {
     );
     let points = nmp::study::sweep(&base, &methods, &times, &fb, &|| bar.inc(1));
     bar.finish_and_clear();
-    let rows: Vec<Point> = points
-        .map_err(|e| CliError::input(e.to_string()))?
+    let rows: Vec<Point> = points?
         .into_iter()
         .map(|p| {
             (

@@ -38,7 +38,7 @@ pub fn table_rows(
     ts: f64,
     controller: Option<&std::path::Path>,
 ) -> CliResult<(f64, f64, Vec<Value>)> {
-    let base = Problem::new(plant, r, ts, None).map_err(|e| CliError::input(e.to_string()))?;
+    let base = Problem::new(plant, r, ts, None)?;
     if base.dominant_time_constant().is_none() {
         return Err(CliError::input(format!(
             "{} has no unstable zero: Chapter 9's tables need one (for τ)",
@@ -80,7 +80,7 @@ pub fn table_rows(
 pub fn run(a: &TablesArgs) -> CliResult {
     let plant = load_plant(&a.plant)?;
     let traj = super::sim::traj_for(&a.traj, plant.order());
-    let r = nmp::traj::from_spec(&traj).map_err(|e| CliError::input(e.to_string()))?;
+    let r = nmp::traj::from_spec(&traj)?;
     let (base_ts, tau, rows) = table_rows(&plant, &r, a.ts, a.controller.as_deref())?;
     if a.json {
         return print_json(&json!({

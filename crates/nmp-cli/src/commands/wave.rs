@@ -2,7 +2,7 @@
 //! (Chapter 8, (8.25)-(8.34)): frequency responses, and the discrete-time pressure loop of
 //! Fig. 8.15 with and without the filter (mode attenuation, step responses of Fig. 8.16).
 
-use crate::error::{CliError, CliResult};
+use crate::error::CliResult;
 use crate::output::print_json;
 use clap::Args;
 use nmp::delay::wave::{LoopOptions, WaveModel, WaveParams};
@@ -54,17 +54,13 @@ pub fn run(a: &WaveArgs) -> CliResult {
         k2: a.k2,
         ..WaveParams::default()
     };
-    let m = WaveModel::new(params, a.position).map_err(|e| CliError::input(e.to_string()))?;
+    let m = WaveModel::new(params, a.position)?;
     let modes = m.modes(a.modes);
-    let shaping = m
-        .shaping_error(1.0, 500.0, 4000)
-        .map_err(|e| CliError::input(e.to_string()))?;
-    let lp = m
-        .pressure_loop(&LoopOptions {
-            crossover_hz: a.crossover,
-            ..LoopOptions::default()
-        })
-        .map_err(|e| CliError::input(e.to_string()))?;
+    let shaping = m.shaping_error(1.0, 500.0, 4000)?;
+    let lp = m.pressure_loop(&LoopOptions {
+        crossover_hz: a.crossover,
+        ..LoopOptions::default()
+    })?;
     let attenuation: Vec<f64> = lp.modes.iter().map(|md| md.attenuation_db).collect();
     let removal = m.peak_removal(3);
     if a.json {
@@ -83,9 +79,7 @@ pub fn run(a: &WaveArgs) -> CliResult {
         };
         let response = match a.points {
             0 => Vec::new(),
-            n => m
-                .response(1.0, 500.0, n.max(2))
-                .map_err(|e| CliError::input(e.to_string()))?,
+            n => m.response(1.0, 500.0, n.max(2))?,
         };
         return print_json(&json!({
             "response": response,

@@ -158,3 +158,31 @@ pub fn design_best_shift(p: &Problem) -> Result<Feedforward, FfError> {
     ));
     Ok(ff)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plants::from_spec;
+    use crate::traj::default_step;
+
+    /// CPMI samples the continuous inverse and holds it: the design model's output follows the
+    /// reference half a sample late (the hold), so its error against `r(t - T/2)` is an order
+    /// of `T` below its error against `r(t)`, with and without unstable zeros.
+    #[test]
+    fn the_held_inverse_tracks_the_reference_half_a_sample_late() {
+        for spec in ["stage-case8", "stage-case1", "ch6"] {
+            let plant = from_spec(spec).unwrap();
+            let r = default_step();
+            let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+            let ff = design(&p, 0.0).unwrap();
+            let (mut on_time, mut late) = (0.0f64, 0.0f64);
+            for (i, y) in ff.y_nominal.iter().enumerate() {
+                let t = ff.time(i);
+                on_time = on_time.max((y - r.eval(t, 0)).abs());
+                late = late.max((y - r.eval(t - 0.5 * p.ts, 0)).abs());
+            }
+            assert!(late < 0.1 * on_time, "{spec}: {late:e} against {on_time:e}");
+            assert!(ff.preactuation_time >= 0.0 && ff.shift.is_none());
+        }
+    }
+}

@@ -847,6 +847,43 @@ mod registry_tests {
     use super::*;
 
     #[test]
+    fn a_design_that_breaks_the_table_invariants_is_an_internal_error() {
+        let d = || Diagnostics::single_rate(0.0, 0);
+        let ok = Feedforward::new(
+            Method::Npzi,
+            1e-3,
+            -2,
+            vec![1.0, 2.0],
+            2.0,
+            vec![0.0, 1.0],
+            d(),
+        );
+        assert_eq!(ok.unwrap().time(1), -1e-3);
+        for (u, y, fin) in [
+            (vec![], vec![], 0.0),
+            (vec![1.0], vec![0.0, 0.0], 0.0),
+            (vec![1.0, f64::NAN], vec![0.0, 0.0], 0.0),
+            (vec![1.0], vec![0.0], f64::INFINITY),
+        ] {
+            let e = Feedforward::new(Method::Npzi, 1e-3, 0, u, fin, y, d()).unwrap_err();
+            assert!(
+                matches!(e, FfError::Internal(ref m) if m.starts_with("npzi: ")),
+                "{e}"
+            );
+        }
+        let e = Feedforward::new(
+            Method::Pptc,
+            1e-3,
+            0,
+            vec![1.0],
+            0.0,
+            vec![0.0],
+            Diagnostics::frames(0, 0.0, 0),
+        );
+        assert!(e.is_err());
+    }
+
+    #[test]
     fn the_registry_names_every_method_once_and_parses_back() {
         assert_eq!(Method::ALL.len(), METHODS.len());
         for (i, info) in METHODS.iter().enumerate() {

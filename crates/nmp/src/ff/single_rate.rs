@@ -171,3 +171,68 @@ pub fn design(method: Method, p: &Problem) -> Result<Feedforward, FfError> {
         Diagnostics::single_rate(preview as f64 * p.ts, preview).with_notes(notes),
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plants::from_spec;
+    use crate::traj::default_step;
+
+    /// ZPETC's previewed response is the zero-phase FIR `B^ust B_f^ust / B^ust(1)²` (2.14) of
+    /// the reference, centred: checked from the discrete zeros alone, independently of the
+    /// cascade the design runs.
+    #[test]
+    fn zpetc_response_is_the_zero_phase_fir_of_its_unstable_zeros() {
+        for spec in ["stage-case8", "stage-case5", "stage-case2"] {
+            let plant = from_spec(spec).unwrap();
+            let r = default_step();
+            let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+            let ff = design(Method::Zpetc, &p).unwrap();
+            let dz = c2d_zoh_zpk(plant.zpk(), p.ts).unwrap();
+            let ust: Vec<Complex64> = dz
+                .zeros()
+                .iter()
+                .copied()
+                .filter(|z| z.norm() >= 1.0 - UNIT_CIRCLE_MARGIN)
+                .collect();
+            let nu = ust.len();
+            let bust = Poly::from_roots(&ust).unwrap();
+            let b1 = bust.eval(1.0);
+            let mut fir = vec![0.0; 2 * nu + 1];
+            for i in 0..=nu {
+                for j in 0..=nu {
+                    // B_f^ust has B^ust's coefficients reversed
+                    fir[i + j] += bust.coeff(i) * bust.coeff(nu - j) / (b1 * b1);
+                }
+            }
+            let h = r.final_value();
+            let mut worst: f64 = 0.0;
+            for (i, y) in ff.y_nominal.iter().enumerate() {
+                let k = ff.k0 + i as i64;
+                let want: f64 = fir
+                    .iter()
+                    .enumerate()
+                    .map(|(m, c)| c * r.eval((k + m as i64 - nu as i64) as f64 * p.ts, 0))
+                    .sum();
+                worst = worst.max((y - want).abs());
+            }
+            assert!(worst <= 1e-9 * h, "{spec}: {worst:e}");
+            assert_eq!(ff.preview_samples as f64 * p.ts, ff.preactuation_time);
+        }
+    }
+
+    #[test]
+    fn every_inverse_ends_at_the_final_value() {
+        let plant = from_spec("stage-case8").unwrap();
+        let r = default_step();
+        let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+        for m in [Method::Npzi, Method::Zpetc, Method::Zmetc] {
+            let ff = design(m, &p).unwrap();
+            let last = *ff.y_nominal.last().unwrap();
+            assert!(
+                (last - r.final_value()).abs() <= 1e-9 * r.final_value(),
+                "{m:?}: {last:e}"
+            );
+        }
+    }
+}

@@ -643,3 +643,54 @@ pub fn design_optmrff(p: &Problem) -> Result<Feedforward, FfError> {
     ];
     assemble(p, &s, Method::Optmrff, &sol, &fixed, notes)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::plants::from_spec;
+    use crate::traj::default_step;
+
+    /// Minimum-time preactuation (Chapter 4) under PPTC's own peak input: shorter than PPTC's
+    /// preactuation, within the bound, and exact at every frame from `t = 0` on the design model
+    /// (checked on the nominal output the design reports, not on its window solution).
+    #[test]
+    fn mintime_is_shorter_than_pptc_within_its_bound_and_exact_from_t0() {
+        let plant = from_spec("stage-case8").unwrap();
+        let r = default_step();
+        let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+        let pptc = crate::ff::design(Method::Pptc, &p).unwrap();
+        let peak = pptc.u.iter().fold(0.0f64, |m, u| m.max(u.abs()));
+        let ff = design_mintime(&p).unwrap();
+        assert!(ff.preactuation_time < pptc.preactuation_time);
+        assert!(ff.u.iter().all(|u| u.abs() <= peak * (1.0 + 1e-9)));
+        let n = ff.frame_samples as i64;
+        let mut worst: f64 = 0.0;
+        for (i, y) in ff.y_nominal.iter().enumerate() {
+            let k = ff.k0 + i as i64;
+            if k >= 0 && k % n == 0 {
+                worst = worst.max((y - r.eval(k as f64 * p.ts, 0)).abs());
+            }
+        }
+        assert!(worst <= 1e-9 * r.final_value(), "{worst:e}");
+    }
+
+    /// Optimal regeneration without preactuation (Chapter 5): nothing before `t = 0`, and
+    /// exact at the frames once the motion is over.
+    #[test]
+    fn optmrff_starts_at_zero_and_is_exact_after_the_motion() {
+        let plant = from_spec("stage-case8").unwrap();
+        let r = default_step();
+        let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+        let ff = design_optmrff(&p).unwrap();
+        assert!(ff.k0 >= 0 && ff.preactuation_time == 0.0);
+        let n = ff.frame_samples as i64;
+        let mut worst: f64 = 0.0;
+        for (i, y) in ff.y_nominal.iter().enumerate() {
+            let k = ff.k0 + i as i64;
+            if k % n == 0 && k as f64 * p.ts >= r.end() {
+                worst = worst.max((y - r.final_value()).abs());
+            }
+        }
+        assert!(worst <= 1e-9 * r.final_value(), "{worst:e}");
+    }
+}
