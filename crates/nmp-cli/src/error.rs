@@ -41,7 +41,8 @@ impl fmt::Display for CliError {
 impl From<nmp::Error> for CliError {
     fn from(e: nmp::Error) -> Self {
         match e {
-            nmp::Error::Ff(nmp::ff::FfError::Internal(m)) => CliError::Internal(m),
+            nmp::Error::Ff(nmp::ff::FfError::Internal(m))
+            | nmp::Error::Ident(nmp::study::frf::IdentError::Internal(m)) => CliError::Internal(m),
             other => CliError::Input(other.to_string()),
         }
     }
@@ -63,7 +64,8 @@ via_library_error!(
     nmp::ff::FfError,
     nmp::traj::TrajError,
     nmp::control::ControlError,
-    nmp::delay::DelayError
+    nmp::delay::DelayError,
+    nmp::study::frf::IdentError
 );
 
 /// Result of a command.

@@ -78,6 +78,16 @@ enum Command {
         after_help = "Examples:\n  nmp advise --plant stage-case8\n  nmp advise --plant stage-case8 --preactuation-budget 0.02 --umax 120\n  nmp advise --plant examples/stage-case8.toml --preactuation-budget 0 --emax 1e-3 --json"
     )]
     Advise(commands::advise::AdviseArgs),
+    /// The frequency response of periodic data (mean over the periods, noise from their spread).
+    #[command(
+        after_help = "Example:\n  nmp frf --data multisine_a.csv --input iq --output theta_load --json"
+    )]
+    Frf(commands::ident::FrfArgs),
+    /// A continuous-time model fitted to a measured frequency response, as a plant file.
+    #[command(
+        after_help = "Example:\n  nmp fit --data multisine_a.csv --input iq --output theta_load --integrators 2 --delay auto --out load.toml"
+    )]
+    Fit(commands::ident::FitArgs),
     /// The built-in plant library.
     #[command(after_help = "Example:\n  nmp plants")]
     Plants,
@@ -99,6 +109,8 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Pneumatic(a) => commands::pneumatic::run(&a),
         Command::Reproduce(a) => commands::reproduce::run(&a),
         Command::Advise(a) => commands::advise::run(&a),
+        Command::Frf(a) => commands::ident::run_frf(&a),
+        Command::Fit(a) => commands::ident::run_fit(&a),
     }
 }
 

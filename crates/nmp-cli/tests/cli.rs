@@ -1220,3 +1220,177 @@ fn method_settings_reach_their_methods() {
         );
     }
 }
+
+fn measured_csv() -> Option<String> {
+    let here = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    [
+        here.join("../../../shared/data/fditools-multisine/multisine_a.csv"),
+        std::path::PathBuf::from("/work/shared/data/fditools-multisine/multisine_a.csv"),
+    ]
+    .iter()
+    .find(|p| p.exists())
+    .map(|p| p.display().to_string())
+}
+
+#[test]
+fn frf_and_fit_contracts_on_the_measured_rig() {
+    let data = measured_csv().expect("the measured record of ../shared/data/fditools-multisine");
+    let v = json(&[
+        "frf",
+        "--data",
+        &data,
+        "--input",
+        "iq",
+        "--output",
+        "theta_load",
+        "--json",
+    ]);
+    assert_eq!(v["fs"], 2500.0);
+    assert_eq!(v["period_samples"], 2500);
+    assert_eq!(v["periods"], 19);
+    let lines = v["lines"].as_array().unwrap();
+    assert_eq!(lines.len(), 240);
+    for key in [
+        "hz",
+        "re",
+        "im",
+        "magnitude_db",
+        "phase_deg",
+        "std_relative",
+    ] {
+        assert!(lines[0][key].is_f64(), "{key}");
+    }
+    let dir = std::env::temp_dir().join(format!("nmp-fit-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let frf_csv = dir.join("frf.csv");
+    let model = dir.join("load.toml");
+    let out = nmp(&[
+        "frf",
+        "--data",
+        &data,
+        "--input",
+        "iq",
+        "--output",
+        "theta_load",
+        "--out",
+        frf_csv.to_str().unwrap(),
+    ]);
+    assert!(out.status.success());
+    // the fit from the FRF file equals the fit from the data
+    let from_file = json(&[
+        "fit",
+        "--frf",
+        frf_csv.to_str().unwrap(),
+        "--integrators",
+        "2",
+        "--delay",
+        "auto",
+        "--json",
+    ]);
+    let v = json(&[
+        "fit",
+        "--data",
+        &data,
+        "--input",
+        "iq",
+        "--output",
+        "theta_load",
+        "--integrators",
+        "2",
+        "--delay",
+        "auto",
+        "--out",
+        model.to_str().unwrap(),
+        "--json",
+    ]);
+    for key in ["zeros", "poles", "gain", "delay"] {
+        assert!(!v["model"][key].is_null(), "model.{key}");
+    }
+    for key in [
+        "median_relative_error",
+        "p90_relative_error",
+        "max_relative_error",
+    ] {
+        assert!(v["fit"][key].is_f64(), "fit.{key}");
+    }
+    assert_eq!(v["relative_degree"], 4);
+    assert!(v["fit"]["median_relative_error"].as_f64().unwrap() <= 0.10);
+    let r = &v["resonances"][0];
+    assert!((r["hz"].as_f64().unwrap() - 76.4).abs() <= 0.5 && r["zeta"].is_f64());
+    assert!(v["antiresonances"].is_array());
+    let rel = |x: &Value| x["fit"]["median_relative_error"].as_f64().unwrap();
+    assert!(
+        (rel(&from_file) / rel(&v) - 1.0).abs() < 1e-6,
+        "{} {}",
+        rel(&from_file),
+        rel(&v)
+    );
+    // the model file is a plant file
+    let p = json(&["plant", "--plant", model.to_str().unwrap(), "--json"]);
+    assert_eq!(p["continuous"]["relative_degree"], 4);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bad_measurements_are_refused_and_nothing_is_written() {
+    let data = measured_csv().expect("the measured record");
+    let dir = std::env::temp_dir().join(format!("nmp-bad-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let out = dir.join("frf.csv");
+    let o = out.to_str().unwrap();
+    for (args, needle) in [
+        (
+            vec![
+                "frf", "--data", &data, "--input", "iq", "--output", "nope", "--out", o,
+            ],
+            "no column 'nope'",
+        ),
+        (
+            vec![
+                "frf",
+                "--data",
+                &data,
+                "--input",
+                "iq",
+                "--output",
+                "theta_load",
+                "--period",
+                "2400",
+                "--out",
+                o,
+            ],
+            "does not divide",
+        ),
+        (
+            vec![
+                "fit",
+                "--data",
+                &data,
+                "--input",
+                "iq",
+                "--output",
+                "theta_load",
+                "--order",
+                "x",
+            ],
+            "--order",
+        ),
+    ] {
+        let e = assert_bad_input(&args);
+        assert!(e.contains(needle), "{args:?}: {e}");
+        assert!(!out.exists());
+    }
+    let nan = dir.join("nan.csv");
+    std::fs::write(&nan, "t,u,y\n0,1,2\n0.001,NaN,3\n").unwrap();
+    let e = assert_bad_input(&[
+        "frf",
+        "--data",
+        nan.to_str().unwrap(),
+        "--input",
+        "u",
+        "--output",
+        "y",
+    ]);
+    assert!(e.contains("not finite"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -49,12 +49,18 @@ pub enum Error {
     /// Feedforward design and simulation.
     #[error(transparent)]
     Ff(#[from] ff::FfError),
+    /// Measured data and identification.
+    #[error(transparent)]
+    Ident(#[from] study::frf::IdentError),
 }
 
 impl Error {
     /// Whether the error is an internal failure (a numerical method that stopped without an
     /// answer), not a verdict on the user's input: exit code 1 in the CLI, 2 for the rest.
     pub fn is_internal(&self) -> bool {
-        matches!(self, Error::Ff(ff::FfError::Internal(_)))
+        matches!(
+            self,
+            Error::Ff(ff::FfError::Internal(_)) | Error::Ident(study::frf::IdentError::Internal(_))
+        )
     }
 }

@@ -2,6 +2,7 @@
 
 pub mod advise;
 pub mod bode;
+pub mod ident;
 pub mod mrff;
 pub mod plant;
 pub mod pneumatic;

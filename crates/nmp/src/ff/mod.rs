@@ -494,6 +494,13 @@ impl<'a> Problem<'a> {
         preactuation: Option<f64>,
     ) -> Result<Self, FfError> {
         let ts = crate::lti::Discrete::new(ts)?.period();
+        if plant.delay() > 0.0 {
+            return Err(FfError::InvalidArgument(format!(
+                "{} has an input delay of {:e} s: the feedforward designs and the loop simulation do not take input delays yet; use the model without it (a plant file without 'delay', or nmp fit --delay 0)",
+                plant.name(),
+                plant.delay()
+            )));
+        }
         if let Some(p) = preactuation.filter(|p| !(p.is_finite() && *p >= 0.0)) {
             return Err(FfError::InvalidArgument(format!(
                 "preactuation must be a non-negative number of seconds, got {p}"

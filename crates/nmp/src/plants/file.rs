@@ -19,6 +19,9 @@
 //! poles = [-1e4, [-41.5, 19.44], [-41.5, -19.44], [-12.5, 104.1], [-12.5, -104.1]]
 //! gain = 470.0
 //! ```
+//!
+//! Either form may carry an input delay, `delay = 1.2e-4` (seconds, `>= 0`): the model is then
+//! `e^{-s delay} G(s)` (what `nmp fit --delay auto` writes).
 
 use super::{Plant, PlantError, Units};
 use crate::lti::{Tf, Zpk};
@@ -65,6 +68,8 @@ pub struct PlantFile {
     pub poles: Option<Vec<FileRoot>>,
     /// ZPK gain.
     pub gain: Option<f64>,
+    /// Input delay \[s\] (optional, `>= 0`).
+    pub delay: Option<f64>,
     /// Units.
     pub units: Option<FileUnits>,
 }
@@ -191,8 +196,14 @@ pub fn from_toml_str(text: &str, path: &str) -> Result<Plant, PlantError> {
         .description
         .clone()
         .unwrap_or_else(|| format!("plant file {path}"));
-    match model {
+    let plant = match model {
         Model::Tf(tf) => Plant::new(name, description, units, tf),
         Model::Zpk(zpk) => Plant::from_zpk(name, description, units, zpk),
+    }?;
+    match f.delay {
+        None => Ok(plant),
+        Some(t) => plant
+            .with_delay(t)
+            .map_err(|e| file_err(path, format!("delay: {e}"))),
     }
 }

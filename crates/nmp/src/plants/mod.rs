@@ -50,6 +50,9 @@ pub enum PlantError {
         /// What is wrong.
         message: String,
     },
+    /// An input delay that is not a finite number of seconds `>= 0`.
+    #[error("the input delay must be a finite number of seconds >= 0, got {0}")]
+    BadDelay(f64),
     /// A plant file that cannot be read or parsed.
     #[error("plant file '{path}': {message}")]
     File {
@@ -109,6 +112,7 @@ pub struct Plant {
     units: Units,
     tf: Tf<Continuous>,
     zpk: Zpk<Continuous>,
+    delay: f64,
 }
 
 /// Relative tolerance under which a zero and a pole count as the same point.
@@ -135,6 +139,7 @@ impl Plant {
             units,
             tf,
             zpk,
+            delay: 0.0,
         })
     }
 
@@ -157,6 +162,7 @@ impl Plant {
             units,
             tf: zpk.to_tf()?,
             zpk,
+            delay: 0.0,
         })
     }
 
@@ -193,6 +199,20 @@ impl Plant {
     /// Order `n`.
     pub fn order(&self) -> usize {
         self.tf.order()
+    }
+
+    /// The input delay \[s\]: the plant is `e^{-s delay} G(s)` with `G` = [`Plant::tf`].
+    pub fn delay(&self) -> f64 {
+        self.delay
+    }
+
+    /// The same plant behind an input delay of `delay` seconds (finite, `>= 0`).
+    pub fn with_delay(mut self, delay: f64) -> Result<Self, PlantError> {
+        if !(delay.is_finite() && delay >= 0.0) {
+            return Err(PlantError::BadDelay(delay));
+        }
+        self.delay = delay;
+        Ok(self)
     }
 }
 

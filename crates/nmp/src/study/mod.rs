@@ -14,6 +14,8 @@
 //! - [`printed`]: the dissertation's printed figures the studies are compared with.
 
 pub mod advise;
+pub mod fit;
+pub mod frf;
 pub mod printed;
 pub mod report;
 pub mod sweep;

@@ -1,0 +1,569 @@
+//! `nmp frf` and `nmp fit`: from a periodic measurement to a frequency response and a model
+//! ([`nmp::study::frf`], [`nmp::study::fit`]).
+
+use super::reproduce::{check_report_dir, write_report};
+use crate::error::{CliError, CliResult};
+use crate::output::{csv_bytes, print_json, write_atomic};
+use crate::plot::{BodeCurve, Curve, Scale, bode_svg, lines_svg};
+use clap::Args;
+use nmp::study::fit::{DelayChoice, Fit, FitData, FitOptions, Order, fit};
+use nmp::study::frf::{Frf, FrfOptions, Record, frf};
+use nmp::study::report::{Chapter, Plot, ReportRow};
+use num_complex::Complex64;
+use serde_json::json;
+use std::path::PathBuf;
+
+/// The measurement: a CSV file and the columns of input and output.
+#[derive(Args, Debug, Clone)]
+pub struct DataArgs {
+    /// CSV file with a header row (a time column `t` gives the sampling frequency).
+    #[arg(long)]
+    pub data: Option<PathBuf>,
+    /// Input column.
+    #[arg(long)]
+    pub input: Option<String>,
+    /// Output column.
+    #[arg(long)]
+    pub output: Option<String>,
+    /// Samples per period (default: detected from the input).
+    #[arg(long)]
+    pub period: Option<usize>,
+    /// Periods left out at the start, the transient (default 1).
+    #[arg(long)]
+    pub skip: Option<usize>,
+    /// Sampling frequency \[Hz\] (default: from the column `t`).
+    #[arg(long, allow_hyphen_values = true)]
+    pub fs: Option<f64>,
+    /// The excited lines as a comma-separated list of DFT indices (default: found from the
+    /// input spectrum).
+    #[arg(long, value_delimiter = ',')]
+    pub lines: Option<Vec<usize>>,
+}
+
+impl DataArgs {
+    /// The FRF of the measurement.
+    fn frf(&self) -> CliResult<(Frf, String, String)> {
+        let path = self
+            .data
+            .as_ref()
+            .ok_or_else(|| CliError::input("--data FILE.csv is required"))?;
+        let input = self
+            .input
+            .as_deref()
+            .ok_or_else(|| CliError::input("--input COLUMN is required with --data"))?;
+        let output = self
+            .output
+            .as_deref()
+            .ok_or_else(|| CliError::input("--output COLUMN is required with --data"))?;
+        let rec = Record::from_path(path)?;
+        let u = rec.column(input)?;
+        let y = rec.column(output)?;
+        let fs = match (self.fs, rec.sampling_frequency()?) {
+            (Some(f), _) => f,
+            (None, Some(f)) => f,
+            (None, None) => {
+                return Err(CliError::input(
+                    "the data has no time column 't': give the sampling frequency with --fs",
+                ));
+            }
+        };
+        let opts = FrfOptions {
+            period: self.period,
+            skip: self.skip,
+            lines: self.lines.clone(),
+        };
+        Ok((frf(u, y, fs, &opts)?, input.to_string(), output.to_string()))
+    }
+}
+
+/// Arguments of `nmp frf`.
+#[derive(Args, Debug)]
+pub struct FrfArgs {
+    #[command(flatten)]
+    pub data: DataArgs,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write the lines as CSV.
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Write a Bode plot of the FRF with its noise band and the spectra (SVG).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+}
+
+fn frf_json(f: &Frf) -> serde_json::Value {
+    json!({
+        "fs": f.fs,
+        "period_samples": f.period_samples,
+        "periods": f.periods,
+        "skipped_periods": f.skipped_periods,
+        "period_detected": f.period_detected,
+        "lines_detected": f.lines_detected,
+        "lines": f.lines,
+        "spectrum": {
+            "hz": (0..f.input_spectrum.len()).map(|k| f.line_hz(k)).collect::<Vec<_>>(),
+            "input_amplitude": f.input_spectrum,
+            "output_amplitude": f.output_spectrum,
+        },
+    })
+}
+
+fn frf_csv(f: &Frf) -> CliResult<Vec<u8>> {
+    csv_bytes(
+        &[
+            "hz",
+            "re",
+            "im",
+            "magnitude_db",
+            "phase_deg",
+            "std_relative",
+            "std_mean_relative",
+            "input_amplitude",
+            "output_amplitude",
+        ],
+        f.lines.iter().map(|l| {
+            vec![
+                l.hz,
+                l.re,
+                l.im,
+                l.magnitude_db,
+                l.phase_deg,
+                l.std_relative,
+                l.std_mean_relative,
+                l.input_amplitude,
+                l.output_amplitude,
+            ]
+        }),
+    )
+}
+
+/// The measured FRF and its band of one standard deviation of the mean, as Bode curves.
+fn measured_curves(data: &FitData) -> Vec<BodeCurve> {
+    let mut out = vec![BodeCurve::of_response(
+        "measured",
+        data.hz.clone(),
+        &data.response,
+    )];
+    if let Some(s) = &data.std_relative {
+        for (label, sign) in [("measured + σ", 1.0), ("measured - σ", -1.0)] {
+            let mut c = out[0].clone();
+            c.label = label.into();
+            c.magnitude_db = c
+                .magnitude_db
+                .iter()
+                .zip(s)
+                .map(|(m, s)| m + 20.0 * (1.0 + sign * s).max(1e-6).log10())
+                .collect();
+            out.push(c);
+        }
+    }
+    out
+}
+
+/// Runs `nmp frf`.
+pub fn run_frf(a: &FrfArgs) -> CliResult {
+    let (f, input, output) = a.data.frf()?;
+    let csv = a.out.as_ref().map(|_| frf_csv(&f)).transpose()?;
+    let svg = match &a.plot {
+        Some(_) => {
+            let data = FitData::from_frf(&f);
+            let top = lines_svg(
+                &format!("Spectra of {input} and {output}"),
+                "frequency [Hz]",
+                "amplitude",
+                &[
+                    Curve::new(
+                        input.clone(),
+                        (1..f.input_spectrum.len()).map(|k| f.line_hz(k)).collect(),
+                        f.input_spectrum[1..].to_vec(),
+                    ),
+                    Curve::new(
+                        output.clone(),
+                        (1..f.output_spectrum.len()).map(|k| f.line_hz(k)).collect(),
+                        f.output_spectrum[1..].to_vec(),
+                    ),
+                ],
+                (Scale::Log, Scale::Log),
+            )
+            .map_err(CliError::Internal)?;
+            let bode = bode_svg(
+                &format!("FRF {input} → {output}, {} lines", f.lines.len()),
+                &measured_curves(&data),
+            )
+            .map_err(CliError::Internal)?;
+            Some(stack_svgs(&[bode, top]))
+        }
+        None => None,
+    };
+    if let (Some(p), Some(b)) = (&a.out, &csv) {
+        write_atomic(p, b)?;
+    }
+    if let (Some(p), Some(s)) = (&a.plot, &svg) {
+        write_atomic(p, s.as_bytes())?;
+    }
+    if a.json {
+        return print_json(&frf_json(&f));
+    }
+    let mut sr: Vec<f64> = f.lines.iter().map(|l| l.std_relative).collect();
+    sr.sort_by(|a, b| a.total_cmp(b));
+    println!(
+        "FRF {input} → {output}: {} lines from {:.4} to {:.4} Hz, {} periods of {} samples at {} Hz ({} skipped{})",
+        f.lines.len(),
+        f.lines.first().map_or(f64::NAN, |l| l.hz),
+        f.lines.last().map_or(f64::NAN, |l| l.hz),
+        f.periods,
+        f.period_samples,
+        f.fs,
+        f.skipped_periods,
+        if f.period_detected {
+            ", period detected"
+        } else {
+            ""
+        }
+    );
+    println!(
+        "noise of one period relative to |G|: median {:.4}, largest {:.4}",
+        sr[sr.len() / 2],
+        sr.last().copied().unwrap_or(f64::NAN)
+    );
+    println!(
+        "{:>10} {:>12} {:>10} {:>10}",
+        "Hz", "|G| [dB]", "phase", "noise"
+    );
+    let step = (f.lines.len() / 20).max(1);
+    for l in f.lines.iter().step_by(step) {
+        println!(
+            "{:>10.3} {:>12.3} {:>10.2} {:>10.4}",
+            l.hz, l.magnitude_db, l.phase_deg, l.std_relative
+        );
+    }
+    Ok(())
+}
+
+/// Two SVG documents one above the other, in one SVG.
+fn stack_svgs(parts: &[String]) -> String {
+    let size = |s: &str, key: &str| -> f64 {
+        s.split(&format!("{key}=\""))
+            .nth(1)
+            .and_then(|r| r.split('"').next())
+            .and_then(|v| v.parse().ok())
+            .unwrap_or(0.0)
+    };
+    let width = parts.iter().map(|p| size(p, "width")).fold(0.0, f64::max);
+    let height: f64 = parts.iter().map(|p| size(p, "height")).sum();
+    let mut out = format!(
+        r#"<svg width="{width}" height="{height}" viewBox="0 0 {width} {height}" xmlns="http://www.w3.org/2000/svg">"#
+    );
+    let mut y = 0.0;
+    for p in parts {
+        let body = p
+            .split_once('>')
+            .map(|(_, rest)| rest.trim_end().trim_end_matches("</svg>"))
+            .unwrap_or(p);
+        out.push_str(&format!(r#"<g transform="translate(0,{y})">{body}</g>"#));
+        y += size(p, "height");
+    }
+    out.push_str("</svg>\n");
+    out
+}
+
+/// Arguments of `nmp fit`.
+#[derive(Args, Debug)]
+pub struct FitArgs {
+    /// A measured FRF: the CSV of `nmp frf --out` or the JSON of `nmp frf --json`.
+    #[arg(long, conflicts_with = "data")]
+    pub frf: Option<PathBuf>,
+    #[command(flatten)]
+    pub data: DataArgs,
+    /// Integrators (poles at the origin, fixed).
+    #[arg(long, default_value_t = 0)]
+    pub integrators: usize,
+    /// Poles besides the integrators, or `auto` (chosen on held-out lines).
+    #[arg(long, default_value = "auto")]
+    pub order: String,
+    /// Zeros (default: every count up to the poles is tried).
+    #[arg(long)]
+    pub zeros: Option<usize>,
+    /// The largest number of poles `--order auto` tries.
+    #[arg(long, default_value_t = 8)]
+    pub max_order: usize,
+    /// Input delay: `auto` (fitted, >= 0) or seconds (0: none).
+    #[arg(long, default_value = "0")]
+    pub delay: String,
+    /// Sampling period \[s\] at which the report shows the discrete zeros.
+    #[arg(long, default_value_t = 400e-6, allow_hyphen_values = true)]
+    pub ts: f64,
+    /// Write the model as a plant file (TOML).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+    /// Write a Bode plot of the measurement and the model (SVG).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Write a report page of the fit into this directory.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+}
+
+fn fit_json(f: &Fit, lines: usize) -> serde_json::Value {
+    json!({
+        "model": f.model,
+        "fit": f.fit,
+        "resonances": f.resonances,
+        "antiresonances": f.antiresonances,
+        "relative_degree": f.relative_degree,
+        "integrators": f.integrators,
+        "unstable_zeros": f.unstable_zeros,
+        "lines": lines,
+        "criterion": f.criterion,
+        "candidates": f.candidates,
+        "notes": f.notes,
+    })
+}
+
+/// The report page of a fit: the measured FRF with its noise band against the model, the
+/// relative error per line, the pole-zero map and the discrete zeros at `ts`.
+fn fit_page(f: &Fit, data: &FitData, ts: f64, name: &str) -> CliResult<Chapter> {
+    let mut sec = Chapter::new(
+        "fit",
+        "Fit of a measured frequency response",
+        format!(
+            "{name}: {} lines, {} poles ({} integrators) and {} zeros, delay {:.4e} s; {}.",
+            data.hz.len(),
+            f.model.poles.len(),
+            f.integrators,
+            f.model.zeros.len(),
+            f.model.delay,
+            f.criterion
+        ),
+    );
+    let model: Vec<Complex64> = data.hz.iter().map(|&h| f.response(h)).collect();
+    let mut curves = measured_curves(data);
+    curves.push(BodeCurve::of_response("model", data.hz.clone(), &model));
+    sec.figure(
+        "fit_bode.svg",
+        "The measured FRF with its band of one standard deviation of the mean, and the fitted model.",
+        Plot::Bode {
+            title: format!("{name}: measurement and model"),
+            curves,
+        },
+    );
+    sec.figure(
+        "fit_error.svg",
+        "Relative error |G_model/G - 1| per line.",
+        Plot::lines(
+            "Relative error per line",
+            "frequency [Hz]",
+            "|G_model/G - 1|",
+            vec![Curve::new(
+                "model",
+                data.hz.clone(),
+                f.relative_errors.clone(),
+            )],
+            (Scale::Log, Scale::Log),
+        ),
+    );
+    let zpk = f.zpk()?;
+    let dz = nmp::lti::c2d_zoh_zpk(&zpk, ts)?;
+    let pts = |v: &[Complex64]| v.iter().map(|z| (z.re, z.im)).collect::<Vec<_>>();
+    sec.figure(
+        "fit_pole_zero.svg",
+        format!("Poles and zeros of the model sampled with ZOH at {ts:e} s (without the delay)."),
+        Plot::PoleZero {
+            title: format!("{name}, ZOH at {ts:e} s"),
+            poles: pts(dz.poles()),
+            zeros: pts(dz.zeros()),
+        },
+    );
+    let mut rows = vec![
+        ReportRow::new(
+            "fit",
+            "median relative error",
+            None,
+            Some(f.fit.median_relative_error),
+            "",
+            "over every line",
+        ),
+        ReportRow::new(
+            "fit",
+            "90th percentile relative error",
+            None,
+            Some(f.fit.p90_relative_error),
+            "",
+            "",
+        ),
+        ReportRow::new(
+            "fit",
+            "largest relative error",
+            None,
+            Some(f.fit.max_relative_error),
+            "",
+            "",
+        ),
+        ReportRow::new(
+            "fit",
+            "relative degree",
+            None,
+            Some(f.relative_degree as f64),
+            "",
+            "poles less zeros",
+        ),
+    ];
+    for m in &f.resonances {
+        rows.push(ReportRow::new(
+            "fit",
+            &format!("resonance at {:.3} Hz: damping", m.hz),
+            None,
+            Some(m.zeta),
+            "",
+            "",
+        ));
+    }
+    for m in &f.antiresonances {
+        rows.push(ReportRow::new(
+            "fit",
+            &format!("antiresonance at {:.3} Hz: damping", m.hz),
+            None,
+            Some(m.zeta),
+            "",
+            "",
+        ));
+    }
+    for z in dz.zeros() {
+        rows.push(ReportRow::new(
+            "discrete",
+            &format!("zero {:.6}{:+.6}j", z.re, z.im),
+            None,
+            Some(z.norm()),
+            "",
+            if z.norm() >= 1.0 {
+                "outside the unit circle"
+            } else {
+                "inside the unit circle"
+            },
+        ));
+    }
+    sec.table("The model", rows);
+    Ok(sec)
+}
+
+/// Runs `nmp fit`.
+pub fn run_fit(a: &FitArgs) -> CliResult {
+    if let Some(dir) = &a.report {
+        check_report_dir(dir, "--report")?;
+    }
+    let (data, name, input, output) = match &a.frf {
+        Some(p) => (
+            FitData::from_path(p)?,
+            p.file_stem()
+                .map_or("model".into(), |s| s.to_string_lossy().into_owned()),
+            "u".to_string(),
+            "y".to_string(),
+        ),
+        None => {
+            let (f, i, o) = a.data.frf()?;
+            (FitData::from_frf(&f), format!("{i} to {o}"), i, o)
+        }
+    };
+    let order = match a.order.as_str() {
+        "auto" => Order::Auto,
+        s => Order::Poles(s.parse().map_err(|_| {
+            CliError::input(format!(
+                "--order must be a number of poles or 'auto', got '{s}'"
+            ))
+        })?),
+    };
+    let delay = match a.delay.as_str() {
+        "auto" => DelayChoice::Auto,
+        s => DelayChoice::Fixed(s.parse().map_err(|_| {
+            CliError::input(format!("--delay must be seconds or 'auto', got '{s}'"))
+        })?),
+    };
+    super::check_ts(Some(a.ts))?;
+    let opts = FitOptions {
+        integrators: a.integrators,
+        order,
+        zeros: a.zeros,
+        delay,
+        max_poles: a.max_order,
+    };
+    let f = fit(&data, &opts)?;
+    let toml = a.out.as_ref().map(|_| {
+        f.plant_toml(
+            &name,
+            &format!(
+                "fitted to {} lines, median relative error {:.4}",
+                data.hz.len(),
+                f.fit.median_relative_error
+            ),
+            &input,
+            &output,
+        )
+    });
+    // everything is computed before anything is written
+    let page = match &a.report {
+        Some(_) => Some(fit_page(&f, &data, a.ts, &name)?),
+        None => None,
+    };
+    let svg = match &a.plot {
+        Some(_) => {
+            let model: Vec<Complex64> = data.hz.iter().map(|&h| f.response(h)).collect();
+            let mut curves = measured_curves(&data);
+            curves.push(BodeCurve::of_response("model", data.hz.clone(), &model));
+            Some(
+                bode_svg(&format!("{name}: measurement and model"), &curves)
+                    .map_err(CliError::Internal)?,
+            )
+        }
+        None => None,
+    };
+    if let (Some(p), Some(t)) = (&a.out, &toml) {
+        // the file must load as a plant
+        nmp::plants::from_toml_str(t, &p.display().to_string())?;
+        write_atomic(p, t.as_bytes())?;
+    }
+    if let (Some(p), Some(s)) = (&a.plot, &svg) {
+        write_atomic(p, s.as_bytes())?;
+    }
+    if let (Some(dir), Some(page)) = (&a.report, page) {
+        write_report(dir, &[page], "nmp fit")?;
+    }
+    if a.json {
+        return print_json(&fit_json(&f, data.hz.len()));
+    }
+    println!(
+        "{name}: {} poles ({} integrators), {} zeros, delay {:.4e} s, relative degree {}",
+        f.model.poles.len(),
+        f.integrators,
+        f.model.zeros.len(),
+        f.model.delay,
+        f.relative_degree
+    );
+    println!(
+        "relative error over {} lines: median {:.4}, 90th percentile {:.4}, largest {:.4}",
+        data.hz.len(),
+        f.fit.median_relative_error,
+        f.fit.p90_relative_error,
+        f.fit.max_relative_error
+    );
+    for m in &f.resonances {
+        println!("resonance      {:>10.3} Hz, damping {:.4}", m.hz, m.zeta);
+    }
+    for m in &f.antiresonances {
+        println!("antiresonance  {:>10.3} Hz, damping {:.4}", m.hz, m.zeta);
+    }
+    for z in &f.unstable_zeros {
+        println!("unstable zero  {:.4} {:+.4}j rad/s", z[0], z[1]);
+    }
+    println!("order: {}", f.criterion);
+    for n in &f.notes {
+        println!("note: {n}");
+    }
+    if let Some(p) = &a.out {
+        println!("model: {}", p.display());
+    }
+    Ok(())
+}

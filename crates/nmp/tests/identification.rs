@@ -1,0 +1,315 @@
+//! From a measurement to a model: the FRF of periodic data and the parametric fit, checked on
+//! synthetic data from known models (the FRF against the sampled model's exact response, the
+//! fit's poles and zeros against the truth, an unstable zero included) and on the measured
+//! record of `../shared/data/fditools-multisine/`.
+
+use nmp::lti::{Continuous, Discrete, Zpk, c2d_zoh_zpk};
+use nmp::study::fit::{DelayChoice, FitData, FitOptions, Order, fit};
+use nmp::study::frf::{FrfOptions, Record, frf};
+use num_complex::Complex64;
+use std::f64::consts::TAU;
+
+/// A deterministic uniform generator in [-1, 1) (SplitMix64).
+struct Rng(u64);
+impl Rng {
+    fn next(&mut self) -> f64 {
+        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = self.0;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^= z >> 31;
+        (z >> 11) as f64 / (1u64 << 52) as f64 - 1.0
+    }
+    /// Approximately standard normal (sum of 12 uniforms).
+    fn normal(&mut self) -> f64 {
+        (0..12).map(|_| 0.5 * (self.next() + 1.0)).sum::<f64>() - 6.0
+    }
+}
+
+fn c(re: f64, im: f64) -> Complex64 {
+    Complex64::new(re, im)
+}
+
+/// A random-phase multisine on `lines` of a `period`-sample period, `periods` periods.
+fn multisine(period: usize, periods: usize, lines: &[usize], rng: &mut Rng) -> Vec<f64> {
+    let phases: Vec<f64> = lines
+        .iter()
+        .map(|_| std::f64::consts::PI * rng.next())
+        .collect();
+    (0..period * periods)
+        .map(|k| {
+            lines
+                .iter()
+                .zip(&phases)
+                .map(|(&l, ph)| (TAU * (l * (k % period)) as f64 / period as f64 + ph).cos())
+                .sum()
+        })
+        .collect()
+}
+
+/// The ZOH-sampled response of `zpk` to `u` from rest (exact discretization).
+fn sampled_response(zpk: &Zpk<Continuous>, ts: f64, u: &[f64]) -> Vec<f64> {
+    let ss = nmp::lti::Ss::from_tf(&zpk.to_tf().unwrap()).unwrap();
+    let sim = nmp::lti::ZohSimulator::new(&ss, ts, 1).unwrap();
+    sim.simulate(u, None).unwrap().samples
+}
+
+#[test]
+fn the_frf_of_noise_free_periodic_data_is_the_sampled_models_response() {
+    let ts = 1e-3;
+    let plant = Zpk::new(
+        vec![c(150.0, 0.0)],
+        vec![c(-20.0, 300.0), c(-20.0, -300.0), c(-80.0, 0.0)],
+        -4e5,
+    )
+    .unwrap();
+    let dz: Zpk<Discrete> = c2d_zoh_zpk(&plant, ts).unwrap();
+    let (period, periods) = (500, 8);
+    let lines: Vec<usize> = (2..=120).step_by(3).collect();
+    let mut rng = Rng(7);
+    let u = multisine(period, periods, &lines, &mut rng);
+    let y = sampled_response(&plant, ts, &u);
+    // a little noise so that the spread over periods is defined
+    let y: Vec<f64> = y.iter().map(|v| v + 1e-9 * rng.next()).collect();
+    let f = frf(
+        &u,
+        &y,
+        1.0 / ts,
+        &FrfOptions {
+            skip: Some(2),
+            ..FrfOptions::default()
+        },
+    )
+    .unwrap();
+    assert_eq!(f.period_samples, period, "the period is detected");
+    let found: Vec<usize> = f.lines.iter().map(|l| l.line).collect();
+    assert_eq!(found, lines, "the excited lines are found");
+    for l in &f.lines {
+        let want = dz.freq_response(TAU * l.hz);
+        let err = (l.response() / want - 1.0).norm();
+        assert!(err < 1e-6, "{} Hz: {err:e}", l.hz);
+        assert!(l.std_relative < 1e-4);
+    }
+}
+
+#[test]
+fn bad_records_are_refused_with_the_reason() {
+    let u: Vec<f64> = (0..1000).map(|k| ((k % 100) as f64 * 0.3).sin()).collect();
+    let opts = FrfOptions {
+        period: Some(300),
+        ..FrfOptions::default()
+    };
+    let e = frf(&u, &u, 1000.0, &opts).unwrap_err().to_string();
+    assert!(e.contains("does not divide"), "{e}");
+    let mut bad = u.clone();
+    bad[17] = f64::NAN;
+    assert!(
+        frf(&bad, &u, 1000.0, &FrfOptions::default())
+            .unwrap_err()
+            .to_string()
+            .contains("not finite")
+    );
+    let zeros = vec![0.0; 1000];
+    let e = frf(
+        &zeros,
+        &u,
+        1000.0,
+        &FrfOptions {
+            period: Some(100),
+            ..FrfOptions::default()
+        },
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("no excited line"), "{e}");
+    let rec = Record::from_csv_str("t,a\n0,1\n0.1,2\n", "x.csv").unwrap();
+    let e = rec.column("b").unwrap_err().to_string();
+    assert!(e.contains("no column 'b'") && e.contains("t, a"), "{e}");
+    let e = Record::from_csv_str("t,a\n0,1\n0.1,nan\n", "x.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("line 3") && e.contains("not finite"), "{e}");
+    let e = Record::from_csv_str("t,a\n0,1\n0.1,x\n", "x.csv")
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("not a number"), "{e}");
+}
+
+/// The roots of `v` matched to `truth` (nearest first), each within `tol` relative.
+fn assert_roots_near(what: &str, got: &[Complex64], truth: &[Complex64], tol: f64) {
+    assert_eq!(got.len(), truth.len(), "{what}: {got:?} against {truth:?}");
+    let mut left: Vec<Complex64> = got.to_vec();
+    for t in truth {
+        let (i, d) = left
+            .iter()
+            .enumerate()
+            .map(|(i, g)| (i, (g - t).norm() / t.norm().max(1.0)))
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        assert!(
+            d < tol,
+            "{what}: {t} found as {} ({d:.2e} relative)",
+            left[i]
+        );
+        left.remove(i);
+    }
+}
+
+#[test]
+fn a_fit_of_noisy_data_recovers_poles_and_zeros_an_unstable_zero_included() {
+    // a resonance, a real pole, an unstable and a stable zero, one integrator
+    let truth = Zpk::new(
+        vec![c(60.0, 0.0), c(-400.0, 0.0)],
+        vec![
+            c(-15.0, 500.0),
+            c(-15.0, -500.0),
+            c(-150.0, 0.0),
+            c(0.0, 0.0),
+        ],
+        2.5e4,
+    )
+    .unwrap();
+    let mut rng = Rng(11);
+    let noise = 0.01;
+    let hz: Vec<f64> = (0..200).map(|k| 5.0 * 1.02f64.powi(k)).collect();
+    let response: Vec<Complex64> = hz
+        .iter()
+        .map(|&f| {
+            let g = truth.freq_response(TAU * f);
+            g * (1.0 + c(noise * rng.normal(), noise * rng.normal()) / 2f64.sqrt())
+        })
+        .collect();
+    let data = FitData {
+        hz,
+        response,
+        std_relative: Some(vec![noise; 200]),
+    };
+    let f = fit(
+        &data,
+        &FitOptions {
+            integrators: 1,
+            order: Order::Poles(3),
+            zeros: Some(2),
+            delay: DelayChoice::Fixed(0.0),
+            ..FitOptions::default()
+        },
+    )
+    .unwrap();
+    let zpk = f.zpk().unwrap();
+    // 200 lines at 1 % noise: the parameters to a few tenths of a percent
+    assert_roots_near("poles", zpk.poles(), truth.poles(), 0.01);
+    assert_roots_near("zeros", zpk.zeros(), truth.zeros(), 0.02);
+    assert!(
+        (zpk.gain() / truth.gain() - 1.0).abs() < 0.03,
+        "{}",
+        zpk.gain()
+    );
+    assert_eq!(f.unstable_zeros.len(), 1);
+    assert!((f.unstable_zeros[0][0] - 60.0).abs() < 1.2);
+    assert_eq!(f.relative_degree, 2);
+    assert_eq!(f.resonances.len(), 1);
+    assert!((f.resonances[0].hz - 500.2 / TAU).abs() < 0.5);
+    // the residual is the noise: median |e| of a complex Gaussian of 1 % is about 0.83 %
+    assert!(f.fit.median_relative_error < 0.012, "{:?}", f.fit);
+    // the order is found on held-out lines too, with the same structure's quality
+    let auto = fit(
+        &data,
+        &FitOptions {
+            integrators: 1,
+            ..FitOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(auto.fit.median_relative_error < 0.013, "{:?}", auto.fit);
+    assert!(!auto.candidates.is_empty());
+    assert_eq!(auto.resonances.len(), 1, "{:?}", auto.model);
+}
+
+#[test]
+fn a_delay_is_fitted_with_the_model() {
+    let truth = Zpk::new(vec![], vec![c(-30.0, 400.0), c(-30.0, -400.0)], 1.6e5).unwrap();
+    let tau = 7e-4;
+    let hz: Vec<f64> = (1..150).map(|k| 2.0 * k as f64).collect();
+    let response: Vec<Complex64> = hz
+        .iter()
+        .map(|&f| truth.freq_response(TAU * f) * c(0.0, -TAU * f * tau).exp())
+        .collect();
+    let data = FitData {
+        hz,
+        response,
+        std_relative: None,
+    };
+    let f = fit(
+        &data,
+        &FitOptions {
+            order: Order::Poles(2),
+            zeros: Some(0),
+            delay: DelayChoice::Auto,
+            ..FitOptions::default()
+        },
+    )
+    .unwrap();
+    assert!((f.model.delay - tau).abs() < 1e-8, "{}", f.model.delay);
+    assert!(f.fit.max_relative_error < 1e-6, "{:?}", f.fit);
+}
+
+fn measured() -> Option<Record> {
+    let here = std::path::Path::new(env!("CARGO_MANIFEST_DIR"));
+    [
+        here.join("../../../shared/data/fditools-multisine/multisine_a.csv"),
+        std::path::PathBuf::from("/work/shared/data/fditools-multisine/multisine_a.csv"),
+    ]
+    .iter()
+    .find(|p| p.exists())
+    .map(|p| Record::from_path(p).unwrap())
+}
+
+#[test]
+fn the_measured_rig_load_and_motor_sides() {
+    let rec =
+        measured().expect("the measured record ../shared/data/fditools-multisine/multisine_a.csv");
+    let fs = rec.sampling_frequency().unwrap().unwrap();
+    assert_eq!(fs.round(), 2500.0);
+    let opts = FitOptions {
+        integrators: 2,
+        delay: DelayChoice::Auto,
+        ..FitOptions::default()
+    };
+    let load = frf(
+        rec.column("iq").unwrap(),
+        rec.column("theta_load").unwrap(),
+        fs,
+        &FrfOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(load.lines.len(), 240);
+    assert_eq!((load.lines[0].hz, load.lines[239].hz), (11.0, 250.0));
+    let f = fit(&FitData::from_frf(&load), &opts).unwrap();
+    assert_eq!(f.relative_degree, 4, "{:?}", f.model);
+    assert!(f.fit.median_relative_error <= 0.10, "{:?}", f.fit);
+    let r = f
+        .resonances
+        .iter()
+        .find(|m| (m.hz - 76.4).abs() <= 0.5)
+        .expect("the resonance near 76.4 Hz");
+    assert!((0.01..=0.03).contains(&r.zeta), "{r:?}");
+    let motor = frf(
+        rec.column("iq").unwrap(),
+        rec.column("theta_motor").unwrap(),
+        fs,
+        &FrfOptions::default(),
+    )
+    .unwrap();
+    let f = fit(&FitData::from_frf(&motor), &opts).unwrap();
+    assert!(f.fit.median_relative_error <= 0.06, "{:?}", f.fit);
+    assert!(
+        f.antiresonances.iter().any(|m| (m.hz - 54.0).abs() < 3.0),
+        "{:?}",
+        f.antiresonances
+    );
+    assert!(
+        f.resonances.iter().any(|m| (m.hz - 76.4).abs() <= 0.5),
+        "{:?}",
+        f.resonances
+    );
+}
