@@ -288,10 +288,12 @@ pub struct FitArgs {
     /// The largest number of poles `--order auto` tries.
     #[arg(long, default_value_t = 8)]
     pub max_order: usize,
-    /// Input delay: `auto` (fitted, >= 0) or seconds (0: none).
+    /// Input delay: `auto` (fitted, >= 0), `samples` (fitted as whole samples of --ts, which
+    /// the feedforward designs advance exactly) or seconds (0: none).
     #[arg(long, default_value = "0")]
     pub delay: String,
-    /// Sampling period \[s\] at which the report shows the discrete zeros.
+    /// Sampling period \[s\] at which the report shows the discrete zeros (and of `--delay
+    /// samples`).
     #[arg(long, default_value_t = 400e-6, allow_hyphen_values = true)]
     pub ts: f64,
     /// Write the model as a plant file (TOML).
@@ -478,6 +480,7 @@ pub fn run_fit(a: &FitArgs) -> CliResult {
     };
     let delay = match a.delay.as_str() {
         "auto" => DelayChoice::Auto,
+        "samples" => DelayChoice::WholeSamples(a.ts),
         s => DelayChoice::Fixed(s.parse().map_err(|_| {
             CliError::input(format!("--delay must be seconds or 'auto', got '{s}'"))
         })?),

@@ -5,7 +5,9 @@ use crate::error::CliResult;
 use crate::output::{fmt_complex, print_json};
 use clap::Args;
 use nmp::Domain;
-use nmp::lti::{DiscreteZero, ZeroKind, c2d_zoh, c2d_zoh_zpk, classify_discrete_zeros};
+use nmp::lti::{
+    DiscreteZero, ZeroKind, c2d_zoh, c2d_zoh_zpk, c2d_zoh_zpk_delayed, classify_discrete_zeros,
+};
 use nmp::plants::complex_pairs;
 use num_complex::Complex64;
 use serde_json::json;
@@ -47,6 +49,7 @@ pub fn run(a: &PlantArgs) -> CliResult {
             "unstable_zeros": complex_pairs(&cont_unstable),
             "num": tf.num().coeffs_descending(),
             "den": tf.den().coeffs_descending(),
+            "delay": plant.delay(),
         }
     });
     let mut discrete_view = None;
@@ -69,7 +72,22 @@ pub fn run(a: &PlantArgs) -> CliResult {
             "num": d.num().coeffs_descending(),
             "den": d.den().coeffs_descending(),
         });
-        discrete_view = Some((ts, dz.gain(), kinds, poles, dz.domain()));
+        let mut delayed_view = None;
+        if plant.delay() > 0.0 {
+            let dd = c2d_zoh_zpk_delayed(zpk, ts, plant.delay())?;
+            let (whole, frac) = nmp::lti::sim::split_delay(plant.delay(), ts);
+            out["discrete_with_delay"] = json!({
+                "delay": plant.delay(),
+                "whole_samples": whole,
+                "fraction_s": frac,
+                "zeros": complex_pairs(dd.zeros()),
+                "poles": complex_pairs(dd.poles()),
+                "gain": dd.gain(),
+                "unstable_zeros": complex_pairs(&dd.zeros().iter().copied().filter(|z| z.norm() >= 1.0).collect::<Vec<_>>()),
+            });
+            delayed_view = Some((whole, frac, dd.zeros().to_vec()));
+        }
+        discrete_view = Some((ts, dz.gain(), kinds, poles, dz.domain(), delayed_view));
     }
     if a.json {
         return print_json(&out);
@@ -100,8 +118,18 @@ pub fn run(a: &PlantArgs) -> CliResult {
             "unstable or marginal"
         }
     });
-    if let Some((ts, gain, kinds, poles, dom)) = discrete_view {
-        println!("ZOH discretization, Ts = {ts:e} s:");
+    if plant.delay() > 0.0 {
+        println!("  input delay {:e} s", plant.delay());
+    }
+    if let Some((ts, gain, kinds, poles, dom, delayed)) = discrete_view {
+        println!(
+            "ZOH discretization, Ts = {ts:e} s{}:",
+            if delayed.is_some() {
+                " (without the delay)"
+            } else {
+                ""
+            }
+        );
         println!("  discrete gain (ZPK) {gain:.6e}");
         println!("  zeros:");
         for DiscreteZero { z, kind, unstable } in &kinds {
@@ -128,6 +156,14 @@ pub fn run(a: &PlantArgs) -> CliResult {
                 "unstable or marginal"
             }
         });
+        if let Some((whole, frac, zeros)) = delayed {
+            println!(
+                "with the delay: {whole} whole sample(s) (poles at the origin) and {frac:e} s more",
+            );
+            print_roots("zeros", &zeros, |z| {
+                if z.norm() < 1.0 { "stable" } else { "UNSTABLE" }
+            });
+        }
     }
     Ok(())
 }

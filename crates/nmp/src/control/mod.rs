@@ -204,6 +204,9 @@ struct Candidate {
 /// state space for the closed-loop poles.
 struct Sampled {
     zpk: Zpk<Discrete>,
+    /// The sampled plant with its input delay ([`crate::lti::ZohSimulator::with_delay`]), where
+    /// it has one: its response is not `zpk`'s times `e^{-jωτ}` for a fractional delay.
+    delayed: Option<crate::lti::Ss<Discrete>>,
     phi: nalgebra::DMatrix<f64>,
     gamma: nalgebra::DVector<f64>,
     c: nalgebra::RowDVector<f64>,
@@ -256,13 +259,37 @@ fn closed_loop_poles(
         .collect())
 }
 
-/// The sampled plant of [`design_pid`] and of a user's controller.
+impl Sampled {
+    /// The sampled plant's response at `w` \[rad/s\].
+    fn response(&self, w: f64) -> num_complex::Complex64 {
+        match &self.delayed {
+            Some(ss) => ss.freq_response(w),
+            None => self.zpk.freq_response(w),
+        }
+    }
+}
+
+/// The sampled plant of [`design_pid`] and of a user's controller, its input delay included.
 fn sampled(plant: &Plant, ts: f64) -> Result<Sampled, LtiError> {
     let p_d = c2d_zoh_zpk(plant.zpk(), ts)?;
     // the block-modal realization: accurate at any order (the companion form of a 12th-order
     // stage with modes of 3-40 Hz at 400 µs called every loop unstable)
     let ss = plant.realization()?;
-    let (phi, gamma) = crate::lti::c2d::zoh_matrices(ss.a(), ss.b(), ts);
+    let (phi, gamma, c, delayed) = if plant.delay() > 0.0 {
+        let sim = crate::lti::ZohSimulator::with_delay(&ss, ts, 1, plant.delay())?;
+        let (phi, gamma, c, d) = sim.matrices();
+        let dss = crate::lti::Ss::new(
+            phi.clone(),
+            gamma.clone(),
+            c.clone(),
+            d,
+            crate::lti::Discrete::new(ts)?,
+        )?;
+        (phi.clone(), gamma.clone(), c.clone(), Some(dss))
+    } else {
+        let (phi, gamma) = crate::lti::c2d::zoh_matrices(ss.a(), ss.b(), ts);
+        (phi, gamma, ss.c().clone(), None)
+    };
     // the low-frequency sign: the ratio of the lowest non-zero coefficients
     let lowest = |p: &Poly| {
         p.coeffs()
@@ -274,9 +301,10 @@ fn sampled(plant: &Plant, ts: f64) -> Result<Sampled, LtiError> {
     let sign = (lowest(plant.tf().num()) / lowest(plant.tf().den())).signum();
     Ok(Sampled {
         zpk: p_d,
+        delayed,
         phi,
         gamma,
-        c: ss.c().clone(),
+        c,
         sign,
     })
 }
@@ -289,10 +317,9 @@ fn evaluate(
     ts: f64,
     pm: f64,
 ) -> Result<Candidate, LtiError> {
-    let p_d = &sp.zpk;
     let c_tf = tustin(&prototype(wc, k * sp.sign, shape)?, ts, Some(wc))?;
     let c = c_tf.to_zpk()?;
-    let l = |w: f64| p_d.freq_response(w) * c.freq_response(w);
+    let l = |w: f64| sp.response(w) * c.freq_response(w);
     let nyq = std::f64::consts::PI / ts;
     let m = margins(&l, nyq * 1e-6, nyq * 0.999_999, 2500);
     let stable = closed_loop_stable(sp, &c_tf)?;
@@ -428,12 +455,11 @@ fn search(
     ts: f64,
     pm_deg: f64,
 ) -> Result<(Option<(f64, f64, f64)>, Option<(f64, f64, f64)>), LtiError> {
-    let p_d = &sp.zpk;
     let mut best: Option<(f64, f64, f64)> = None; // (wc, k, bandwidth)
     let mut best_pm: Option<(f64, f64, f64)> = None; // (wc, k, phase margin)
     for &wc in &crate::lti::logspace(lo, hi, 48) {
         let c1 = tustin(&prototype(wc, 1.0, shape)?, ts, Some(wc))?.to_zpk()?;
-        let k1 = 1.0 / (p_d.freq_response(wc) * c1.freq_response(wc)).norm();
+        let k1 = 1.0 / (sp.response(wc) * c1.freq_response(wc)).norm();
         if !k1.is_finite() {
             continue;
         }

@@ -290,7 +290,7 @@ fn analyse(
 ) -> Result<PidDesign, ControlError> {
     let sp = sampled(plant, ts)?;
     let c = discrete.to_zpk()?;
-    let l = |w: f64| sp.zpk.freq_response(w) * c.freq_response(w);
+    let l = |w: f64| sp.response(w) * c.freq_response(w);
     let nyq = std::f64::consts::PI / ts;
     let m = margins(&l, nyq * 1e-6, nyq * 0.999_999, 20_000);
     let poles = closed_loop_poles(&sp, &discrete)?;

@@ -494,11 +494,13 @@ impl<'a> Problem<'a> {
         preactuation: Option<f64>,
     ) -> Result<Self, FfError> {
         let ts = crate::lti::Discrete::new(ts)?.period();
-        if plant.delay() > 0.0 {
+        let (_, theta) = crate::lti::sim::split_delay(plant.delay(), ts);
+        if theta > 0.0 {
             return Err(FfError::InvalidArgument(format!(
-                "{} has an input delay of {:e} s: the feedforward designs and the loop simulation do not take input delays yet; use the model without it (a plant file without 'delay', or nmp fit --delay 0)",
+                "{} has an input delay of {:e} s, {:.4} samples of {ts:e} s: the feedforward designs take whole-sample delays (advancing the input exactly), not the fractional {theta:e} s; sample at a period that divides the delay, or fit the delay in whole samples (nmp fit --delay samples --ts {ts:e})",
                 plant.name(),
-                plant.delay()
+                plant.delay(),
+                plant.delay() / ts
             )));
         }
         if let Some(p) = preactuation.filter(|p| !(p.is_finite() && *p >= 0.0)) {
@@ -793,6 +795,46 @@ pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError>
         &format!("the {} feedforward table", method.name()),
         problem.table_samples(),
     )?;
+    if problem.plant.delay() > 0.0 {
+        return design_delayed(method, problem);
+    }
+    design_delay_free(method, problem)
+}
+
+/// A plant behind a whole-sample input delay `d T` ([`Problem::new`] refuses a fractional
+/// one): the method designs on the delay-free plant, and its input table is advanced by `d`
+/// samples (the final input held `d` samples longer), so that the plant, which sees the input
+/// `d` samples late, gets exactly the delay-free design's input and gives its output at the
+/// same samples. The nominal output is the delay-free one at the same samples (rest for the
+/// `d` samples the table now starts earlier).
+fn design_delayed(method: Method, problem: &Problem) -> Result<Feedforward, FfError> {
+    let (d, _) = crate::lti::sim::split_delay(problem.plant.delay(), problem.ts);
+    let free = problem
+        .plant
+        .clone()
+        .with_delay(0.0)
+        .map_err(|e| FfError::Internal(e.to_string()))?;
+    let p = Problem {
+        plant: &free,
+        ..problem.clone()
+    };
+    let mut ff = design_delay_free(method, &p)?;
+    if d == 0 || method == Method::FbOnly {
+        return Ok(ff);
+    }
+    ff.u.extend(std::iter::repeat_n(ff.u_final, d));
+    let mut y = vec![0.0; d];
+    y.extend_from_slice(&ff.y_nominal);
+    ff.y_nominal = y;
+    ff.k0 -= d as i64;
+    ff.preactuation_time += d as f64 * ff.ts;
+    ff.notes.push(format!(
+        "designed on the delay-free plant; the input advanced by the delay, {d} samples"
+    ));
+    Ok(ff)
+}
+
+fn design_delay_free(method: Method, problem: &Problem) -> Result<Feedforward, FfError> {
     match method {
         Method::FbOnly => zero_feedforward(problem),
         Method::Npzi | Method::Zpetc | Method::Zmetc => single_rate::design(method, problem),

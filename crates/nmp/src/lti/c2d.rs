@@ -273,6 +273,64 @@ pub fn euler_frobenius(r: usize) -> Result<Poly, LtiError> {
     Ok(Poly::new(row))
 }
 
+/// ZOH discretization of `e^{-s delay} G(s)` in zero-pole-gain form: with `delay = d T + θ`
+/// ([`super::sim::split_delay`]) the sampled model is `z^{-m} N(z)/A(z)`, `A` the poles
+/// `e^{pT}` and `m = d + [θ > 0]` poles at the origin; `N` is recovered by interpolation on the
+/// unit circle from the exact state-space model of the modified z-transform
+/// ([`super::ZohSimulator::with_delay`]). A fractional delay adds a zero (degree of `N` one
+/// higher than without it), which lies outside the unit circle for `θ` near `T` on a plant of
+/// relative degree 1. For `θ = 0` the zeros are those of [`c2d_zoh_zpk`].
+pub fn c2d_zoh_zpk_delayed(
+    zpk: &Zpk<Continuous>,
+    ts: f64,
+    delay: f64,
+) -> Result<Zpk<Discrete>, LtiError> {
+    let plain = c2d_zoh_zpk(zpk, ts)?;
+    if delay == 0.0 {
+        return Ok(plain);
+    }
+    let (d, theta) = super::sim::split_delay(delay, ts);
+    let m = d + usize::from(theta > 0.0);
+    let mut poles = plain.poles().to_vec();
+    poles.extend(std::iter::repeat_n(Complex64::new(0.0, 0.0), m));
+    if theta == 0.0 {
+        return Zpk::with_domain(plain.zeros().to_vec(), poles, plain.gain(), plain.domain());
+    }
+    let tf = zpk.to_tf()?;
+    let ss = Ss::from_tf(&tf)?;
+    let sim = super::ZohSimulator::with_delay(&ss, ts, 1, delay)?;
+    let (phi, gamma, c, dd) = sim.matrices();
+    let sa = Ss::new(
+        phi.clone(),
+        gamma.clone(),
+        c.clone(),
+        dd,
+        Discrete::new(ts)?,
+    )?;
+    let den = Poly::from_roots(plain.poles())?;
+    let degree = if tf.is_strictly_proper() {
+        tf.order()
+    } else {
+        tf.order() + 1
+    };
+    let num = numerator_by_interpolation(|z| z.powi(m as i32) * sa.eval(z), &den, degree, 1.0);
+    let num = Poly::new(
+        num.coeffs()
+            .iter()
+            .map(|c| {
+                if c.abs() <= 1e-13 * num.coeffs().iter().fold(0.0f64, |a, b| a.max(b.abs())) {
+                    0.0
+                } else {
+                    *c
+                }
+            })
+            .collect(),
+    );
+    let zeros = num.roots()?;
+    let lead = num.coeff(num.degree());
+    Zpk::with_domain(crate::poly::symmetrize(zeros), poles, lead, plain.domain())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

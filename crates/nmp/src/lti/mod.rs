@@ -25,7 +25,8 @@ pub mod tf;
 pub mod zpk;
 
 pub use c2d::{
-    DiscreteZero, ZeroKind, c2d_zoh, c2d_zoh_zpk, classify_discrete_zeros, euler_frobenius, tustin,
+    DiscreteZero, ZeroKind, c2d_zoh, c2d_zoh_zpk, c2d_zoh_zpk_delayed, classify_discrete_zeros,
+    euler_frobenius, tustin,
 };
 pub use freq::{
     Bandwidth, FrequencyResponse, Margins, bandwidth, logspace, margins, nyquist_stable,

@@ -13,6 +13,19 @@ pub const DEFAULT_SUBSTEPS: usize = 20;
 use super::{Continuous, LtiError, Ss};
 use nalgebra::{DMatrix, DVector, RowDVector};
 
+/// `delay = d T + θ` with `d` whole samples and `0 ≤ θ < T` (a delay within `1e-9 T` of a whole
+/// number of samples is that number).
+pub fn split_delay(delay: f64, ts: f64) -> (usize, f64) {
+    let k = delay / ts;
+    let d = (k + 1e-9).floor().max(0.0);
+    let theta = (delay - d * ts).max(0.0);
+    if theta <= 1e-9 * ts {
+        (d as usize, 0.0)
+    } else {
+        (d as usize, theta)
+    }
+}
+
 /// A precomputed exact ZOH simulator with `substeps` output points per sample.
 #[derive(Debug, Clone)]
 pub struct ZohSimulator {
@@ -59,6 +72,118 @@ impl ZohSimulator {
             gamma,
             c: plant.c().clone(),
             d: plant.d(),
+            sub,
+        })
+    }
+
+    /// The simulator of `e^{-s delay} plant` under the ZOH: with `delay = d T + θ`
+    /// (`0 ≤ θ < T`), the plant's input is `u_{k-d-1}` on `[kT, kT + θ)` and `u_{k-d}` on
+    /// `[kT + θ, (k+1)T)`, so
+    ///
+    /// ```text
+    /// x_{k+1} = Φ x_k + Γ(T - θ) u_{k-d} + e^{A(T-θ)} Γ(θ) u_{k-d-1}
+    /// ```
+    ///
+    /// (the modified z-transform in state space), simulated exactly with the past inputs as
+    /// `m = d + [θ > 0]` extra states `w_j = u_{k-j}`; the intersample outputs split each step at
+    /// `θ`. Without a delay it is [`ZohSimulator::new`].
+    pub fn with_delay(
+        plant: &Ss<Continuous>,
+        ts: f64,
+        substeps: usize,
+        delay: f64,
+    ) -> Result<Self, LtiError> {
+        if !(delay.is_finite() && delay >= 0.0) {
+            return Err(LtiError::InvalidArgument(format!(
+                "the input delay must be a finite number of seconds >= 0, got {delay}"
+            )));
+        }
+        let base = Self::new(plant, ts, substeps)?;
+        if delay == 0.0 {
+            return Ok(base);
+        }
+        let ts = base.ts;
+        let (d, theta) = split_delay(delay, ts);
+        let frac = theta > 0.0;
+        let n = plant.order();
+        let m = d + usize::from(frac);
+        if m == 0 {
+            return Ok(base);
+        }
+        let (a, b, c, dd) = (plant.a(), plant.b(), plant.c(), plant.d());
+        let (g0, g1) = if frac {
+            let (p_rest, g_rest) = zoh_matrices(a, b, ts - theta);
+            let (_, g_theta) = zoh_matrices(a, b, theta);
+            (g_rest, &p_rest * g_theta)
+        } else {
+            (base.gamma.clone(), DVector::zeros(n))
+        };
+        let na = n + m;
+        let mut phi = DMatrix::zeros(na, na);
+        phi.view_mut((0, 0), (n, n)).copy_from(&base.phi);
+        let mut gamma = DVector::zeros(na);
+        // u_{k-d}: the input itself (d = 0) or the state w_d
+        if d == 0 {
+            gamma.rows_mut(0, n).copy_from(&g0);
+        } else {
+            phi.view_mut((0, n + d - 1), (n, 1)).copy_from(&g0);
+        }
+        if frac {
+            phi.view_mut((0, n + d), (n, 1)).copy_from(&g1);
+        }
+        gamma[n] = 1.0;
+        for j in 1..m {
+            phi[(n + j, n + j - 1)] = 1.0;
+        }
+        // y(kT) = c x_k + D (the plant's input at kT)
+        let mut ca = RowDVector::zeros(na);
+        ca.columns_mut(0, n).copy_from(c);
+        let mut da = 0.0;
+        let input_now = if frac {
+            Some(n + d)
+        } else if d > 0 {
+            Some(n + d - 1)
+        } else {
+            None
+        };
+        match input_now {
+            Some(j) => ca[j] += dd,
+            None => da = dd,
+        }
+        let sub = (0..base.sub.len())
+            .map(|j| {
+                let tau = ts * j as f64 / base.sub.len() as f64;
+                let (p, g) = zoh_matrices(a, b, tau);
+                let mut row = RowDVector::zeros(na);
+                row.columns_mut(0, n).copy_from(&(c * &p));
+                let mut coef_u = 0.0;
+                // the coefficient of u_{k-d} goes to w_d, or to the input for d = 0
+                let mut add_current = |row: &mut RowDVector<f64>, v: f64| {
+                    if d == 0 {
+                        coef_u += v;
+                    } else {
+                        row[n + d - 1] += v;
+                    }
+                };
+                if frac && tau < theta {
+                    row[n + d] += (c * &g)[0] + dd;
+                } else if frac {
+                    let (p_rest, g_rest) = zoh_matrices(a, b, tau - theta);
+                    let (_, g_theta) = zoh_matrices(a, b, theta);
+                    row[n + d] += (c * (&p_rest * &g_theta))[0];
+                    add_current(&mut row, (c * &g_rest)[0] + dd);
+                } else {
+                    add_current(&mut row, (c * &g)[0] + dd);
+                }
+                (row, coef_u)
+            })
+            .collect();
+        Ok(ZohSimulator {
+            ts,
+            phi,
+            gamma,
+            c: ca,
+            d: da,
             sub,
         })
     }

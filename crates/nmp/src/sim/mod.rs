@@ -343,7 +343,7 @@ fn simulate_into(
 ) -> Result<(), FfError> {
     let plant = opts.true_plant.unwrap_or(p.plant);
     let ss: Ss<Continuous> = plant.realization()?;
-    let sim = ZohSimulator::new(&ss, p.ts, opts.substeps.max(1))?;
+    let sim = ZohSimulator::with_delay(&ss, p.ts, opts.substeps.max(1), plant.delay())?;
     // a plant block sized to the order (its loops unroll), up to order 12; larger ones share
     // the capacity-48 block
     // and a controller block sized to the feedback's sections (2: the automatic PID; 3: with

@@ -164,7 +164,13 @@ pub enum DelayChoice {
     Fixed(f64),
     /// Fitted (`τ ≥ 0`).
     Auto,
+    /// Fitted as a whole number of samples of this period \[s\] (0 to
+    /// [`MAX_DELAY_SAMPLES`]), so that the feedforward designs advance the input by it exactly.
+    WholeSamples(f64),
 }
+
+/// The largest delay [`DelayChoice::WholeSamples`] tries, in samples.
+pub const MAX_DELAY_SAMPLES: usize = 6;
 
 /// Settings of [`fit`].
 #[derive(Debug, Clone, PartialEq)]
@@ -670,6 +676,7 @@ fn fit_structure(
             .iter()
             .map(|k| k / (TAU * f_max))
             .collect(),
+        DelayChoice::WholeSamples(ts) => (0..=MAX_DELAY_SAMPLES).map(|k| k as f64 * ts).collect(),
     };
     let free = delay == DelayChoice::Auto;
     let sn: Vec<Complex64> = data
@@ -734,6 +741,13 @@ pub fn fit(data: &FitData, opts: &FitOptions) -> Result<Fit, IdentError> {
     {
         return Err(IdentError::InvalidArgument(format!(
             "the delay must be a number of seconds >= 0, got {t}"
+        )));
+    }
+    if let DelayChoice::WholeSamples(t) = opts.delay
+        && !(t.is_finite() && t > 0.0)
+    {
+        return Err(IdentError::InvalidArgument(format!(
+            "the sampling period of a delay in whole samples must be positive, got {t}"
         )));
     }
     let f_lo = data.hz[0];

@@ -11,6 +11,8 @@
 //! - [`tables`](tables()): Tables 9.1-9.3 on one of our plants (`nmp tables`);
 //! - [`report`]: the report's experiments chapter by chapter (`nmp reproduce`), and the page of
 //!   a comparison (`nmp compare --report`), as tables and figure data;
+//! - [`frf`] and [`fit`]: from a periodic measurement to its frequency response and a model
+//!   (`nmp frf`, `nmp fit`);
 //! - [`printed`]: the dissertation's printed figures the studies are compared with.
 
 pub mod advise;
