@@ -14,6 +14,7 @@
 pub mod control;
 pub mod delay;
 pub mod ff;
+pub mod linalg;
 pub mod lti;
 pub mod plants;
 pub mod poly;

@@ -331,7 +331,7 @@ impl Poly {
                 for i in 0..n {
                     comp[(i, n - 1)] = -reduced.c[i] / lead;
                 }
-                nalgebra::linalg::balancing::balance_parlett_reinsch(&mut comp);
+                crate::linalg::balance(&mut comp);
                 let schur = Schur::try_new(comp, f64::EPSILON, 100 * n.max(10))
                     .ok_or(PolyError::RootsDidNotConverge { degree: n })?;
                 let eig = schur.complex_eigenvalues();

@@ -160,9 +160,48 @@ fn delays_are_validated_and_fractional_ones_refused_by_the_designs_with_the_reas
     assert!(e.to_string().contains("delay"), "{e}");
     let r = default_step();
     let frac = free.with_delay(1.5 * 4e-4).unwrap();
-    let e = Problem::new(&frac, &r, 4e-4, None).unwrap_err().to_string();
-    assert!(
-        e.contains("whole-sample") && e.contains("1.5000 samples"),
-        "{e}"
-    );
+    let p = Problem::new(&frac, &r, 4e-4, None).unwrap();
+    let e = design(Method::Pptc, &p).unwrap_err();
+    assert!(e.is_not_applicable());
+    assert!(e.to_string().contains("1.5000 samples"), "{e}");
+}
+
+#[test]
+fn the_single_rate_methods_and_cpmi_take_a_fractional_delay() {
+    let free = from_spec("stage-case8").unwrap();
+    let ts = 4e-4;
+    let m = 40;
+    let steps = 57; // 1.425 samples
+    let delayed = free
+        .clone()
+        .with_delay(ts * steps as f64 / m as f64)
+        .unwrap();
+    let r = default_step();
+    let pf = Problem::new(&free, &r, ts, None).unwrap();
+    let pd = Problem::new(&delayed, &r, ts, None).unwrap();
+    let ss = free.realization().unwrap();
+    for method in [Method::Zpetc, Method::Npzi, Method::Zmetc, Method::Cpmi] {
+        let ff = design(method, &pd).unwrap();
+        // the design's nominal output is the delayed plant's (fine-grid simulation, independent)
+        let y = fine_reference(&ss, ts, steps, m, &ff.u);
+        let h = r.final_value();
+        for (k, (a, b)) in y.iter().zip(&ff.y_nominal).enumerate() {
+            assert!(
+                (a - b).abs() <= 1e-9 * h,
+                "{method:?} sample {k}: {a:e} against {b:e}"
+            );
+        }
+        // it reaches the final value, and its error is of the delay-free design's size
+        let td = simulate(&pd, &ff, &SimOptions::default()).unwrap();
+        let tf = simulate(&pf, &design(method, &pf).unwrap(), &SimOptions::default()).unwrap();
+        assert!((td.y.last().unwrap() - h).abs() <= 1e-9 * h, "{method:?}");
+        let (ed, ef) = (
+            metrics(&pd, &td).max_error_samples,
+            metrics(&pf, &tf).max_error_samples,
+        );
+        assert!(
+            ed < 3.0 * ef && ed > ef / 3.0,
+            "{method:?}: {ed:e} delayed against {ef:e}"
+        );
+    }
 }

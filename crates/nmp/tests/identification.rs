@@ -313,3 +313,14 @@ fn the_measured_rig_load_and_motor_sides() {
         f.resonances
     );
 }
+
+/// The fitted load model had a real pole at -4e-96 rad/s, on whose closed-loop matrix nalgebra's
+/// unbounded balancing never returned (the PID design hung); the design must now answer.
+#[test]
+fn the_pid_design_answers_on_a_fitted_model_with_a_pole_at_minus_4e_96() {
+    let text = "zeros = [1.3836690854615057e1]\npoles = [-3.994739136700195e-96, [-9.144652803112532e0, 4.787927446394319e2], [-9.144652803112532e0, -4.787927446394319e2], 0e0, 0e0]\ngain = -2.3352094340555146e7\n";
+    let plant = nmp::plants::from_toml_str(text, "load.toml").unwrap();
+    // three integrators and a zero at +14 rad/s: no PID at 37°; a verdict, not a hang
+    let e = nmp::control::design_pid(&plant, 4e-4, 37.0).unwrap_err();
+    assert!(e.to_string().contains("phase margin"), "{e}");
+}

@@ -5,8 +5,8 @@ use std::collections::BTreeMap;
 use std::path::Path;
 
 /// The layers, lowest first; a module may use those before it in this list.
-const LAYERS: [&str; 9] = [
-    "poly", "lti", "delay", "plants", "traj", "control", "ff", "sim", "study",
+const LAYERS: [&str; 10] = [
+    "linalg", "poly", "lti", "delay", "plants", "traj", "control", "ff", "sim", "study",
 ];
 
 fn sources(dir: &Path, out: &mut Vec<std::path::PathBuf>) {

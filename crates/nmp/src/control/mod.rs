@@ -252,7 +252,7 @@ fn closed_loop_poles(
             a[(np + i, np + j)] = cs.a()[(i, j)];
         }
     }
-    nalgebra::linalg::balancing::balance_parlett_reinsch(&mut a);
+    crate::linalg::balance(&mut a);
     Ok(a.complex_eigenvalues()
         .iter()
         .map(|z| num_complex::Complex64::new(z.re, z.im))

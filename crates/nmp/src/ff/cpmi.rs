@@ -100,7 +100,7 @@ pub fn open_loop_intersample_error(
     ff: &Feedforward,
     substeps: usize,
 ) -> Result<f64, FfError> {
-    let sim = ZohSimulator::new(&Ss::from_tf(p.tf())?, p.ts, substeps)?;
+    let sim = ZohSimulator::with_delay(&Ss::from_tf(p.tf())?, p.ts, substeps, p.plant.delay())?;
     let resp = sim.simulate(&ff.u, None)?;
     let mut worst: f64 = 0.0;
     for (j, y) in resp.intersample.iter().enumerate() {
@@ -111,10 +111,13 @@ pub fn open_loop_intersample_error(
 }
 
 /// CPMI with the shift `δ ∈ [0, 1.5 T_u]` minimizing the largest intersample error: a scan of
-/// 31 shifts, then golden-section refinement around the best.
+/// 31 shifts, then golden-section refinement around the best. On a plant with an input delay
+/// `τ` the inverse is sampled `τ + δ` early, the error measured on the delayed plant.
 pub fn design_best_shift(p: &Problem) -> Result<Feedforward, FfError> {
-    let cost =
-        |d: f64| -> Result<f64, FfError> { open_loop_intersample_error(p, &design(p, d)?, 20) };
+    let tau = p.plant.delay();
+    let cost = |d: f64| -> Result<f64, FfError> {
+        open_loop_intersample_error(p, &design(p, tau + d)?, 20)
+    };
     let span = 1.5 * p.ts;
     let count = 31;
     let mut best = (0.0, f64::INFINITY);
@@ -148,7 +151,7 @@ pub fn design_best_shift(p: &Problem) -> Result<Feedforward, FfError> {
     }
     let (d, c) = if f1 < f2 { (x1, f1) } else { (x2, f2) };
     let d = if c < best.1 { d } else { best.0 };
-    let mut ff = design(p, d.max(f64::MIN_POSITIVE))?;
+    let mut ff = design(p, tau + d.max(f64::MIN_POSITIVE))?;
     ff.method = Method::CpmiShifted;
     ff.shift = Some(d);
     ff.notes.push(format!(

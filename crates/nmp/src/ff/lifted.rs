@@ -109,7 +109,7 @@ impl LiftedPlant {
         let ccf = Ss::controllable_canonical(plant)?;
         let n = ccf.order();
         let mut a = ccf.a().clone();
-        let d = nalgebra::linalg::balancing::balance_parlett_reinsch(&mut a);
+        let d = crate::linalg::balance(&mut a);
         let b = DVector::from_iterator(n, ccf.b().iter().zip(d.iter()).map(|(b, d)| b / d));
         let c = RowDVector::from_iterator(n, ccf.c().iter().zip(d.iter()).map(|(c, d)| c * d));
         let ts = crate::lti::Discrete::new(ts)?.period();

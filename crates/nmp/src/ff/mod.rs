@@ -119,6 +119,20 @@ pub enum FfError {
         /// The budget.
         budget: usize,
     },
+    /// A frame method on a plant whose input delay is not a whole number of samples.
+    #[error(
+        "{method} advances its frames by whole samples: the plant's input delay of {delay:e} s is {samples:.4} samples of {ts:e} s; the single-rate methods (npzi, zpetc, zmetc, tsa) and cpmi design on the sampled delayed model, or sample at a period that divides the delay (nmp fit --delay samples --ts T fits it so)"
+    )]
+    FractionalDelay {
+        /// The method.
+        method: &'static str,
+        /// The delay \[s\].
+        delay: f64,
+        /// The delay in samples.
+        samples: f64,
+        /// The sampling period \[s\].
+        ts: f64,
+    },
     /// Should not happen.
     #[error("internal: {0}")]
     Internal(String),
@@ -137,6 +151,7 @@ impl FfError {
                 | FfError::SingularLiftedMatrix { .. }
                 | FfError::InexactModalFrames { .. }
                 | FfError::IllConditionedFrames { .. }
+                | FfError::FractionalDelay { .. }
         )
     }
 }
@@ -494,15 +509,6 @@ impl<'a> Problem<'a> {
         preactuation: Option<f64>,
     ) -> Result<Self, FfError> {
         let ts = crate::lti::Discrete::new(ts)?.period();
-        let (_, theta) = crate::lti::sim::split_delay(plant.delay(), ts);
-        if theta > 0.0 {
-            return Err(FfError::InvalidArgument(format!(
-                "{} has an input delay of {:e} s, {:.4} samples of {ts:e} s: the feedforward designs take whole-sample delays (advancing the input exactly), not the fractional {theta:e} s; sample at a period that divides the delay, or fit the delay in whole samples (nmp fit --delay samples --ts {ts:e})",
-                plant.name(),
-                plant.delay(),
-                plant.delay() / ts
-            )));
-        }
         if let Some(p) = preactuation.filter(|p| !(p.is_finite() && *p >= 0.0)) {
             return Err(FfError::InvalidArgument(format!(
                 "preactuation must be a non-negative number of seconds, got {p}"
@@ -795,10 +801,52 @@ pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError>
         &format!("the {} feedforward table", method.name()),
         problem.table_samples(),
     )?;
-    if problem.plant.delay() > 0.0 {
+    let delay = problem.plant.delay();
+    if delay == 0.0 {
+        return design_delay_free(method, problem);
+    }
+    let (_, theta) = crate::lti::sim::split_delay(delay, problem.ts);
+    if theta == 0.0 {
         return design_delayed(method, problem);
     }
-    design_delay_free(method, problem)
+    // a fractional delay: the single-rate methods invert the sampled delayed model, CPMI
+    // samples its continuous inverse the delay early; the frame methods cannot advance a frame
+    // by a fraction of a sample
+    match method {
+        Method::FbOnly
+        | Method::Npzi
+        | Method::Zpetc
+        | Method::Zmetc
+        | Method::Tsa
+        | Method::CpmiShifted => design_delay_free(method, problem),
+        Method::Cpmi | Method::CpmiTruncated => {
+            let p = if method == Method::CpmiTruncated {
+                Problem {
+                    preactuation: Some(
+                        problem.finite_preactuation_frames() as f64
+                            * problem.plant.order() as f64
+                            * problem.ts,
+                    ),
+                    ..problem.clone()
+                }
+            } else {
+                problem.clone()
+            };
+            let mut ff = cpmi::design(&p, delay)?;
+            ff.method = method;
+            ff.shift = None;
+            ff.notes.push(format!(
+                "the continuous inverse sampled {delay:e} s early, the plant's input delay"
+            ));
+            Ok(ff)
+        }
+        _ => Err(FfError::FractionalDelay {
+            method: method.name(),
+            delay,
+            samples: delay / problem.ts,
+            ts: problem.ts,
+        }),
+    }
 }
 
 /// A plant behind a whole-sample input delay `d T` ([`Problem::new`] refuses a fractional
@@ -881,6 +929,11 @@ fn zero_feedforward(p: &Problem) -> Result<Feedforward, FfError> {
 /// The design-side discrete model (the plant's realization, [`Plant::realization`], under the
 /// ZOH) and its nominal output from rest.
 pub(crate) fn nominal_output(plant: &Plant, ts: f64, u: &[f64]) -> Result<Vec<f64>, FfError> {
+    if plant.delay() > 0.0 {
+        let sim =
+            crate::lti::ZohSimulator::with_delay(&plant.realization()?, ts, 1, plant.delay())?;
+        return Ok(sim.simulate(u, None)?.samples);
+    }
     let d = plant.realization()?.c2d_zoh(ts)?;
     let mut x = nalgebra::DVector::zeros(d.order());
     let mut y = Vec::with_capacity(u.len());

@@ -44,7 +44,13 @@ pub const UNIT_CIRCLE_MARGIN: f64 = 1e-9;
 
 /// Designs NPZI, ZPETC or ZMETC.
 pub fn design(method: Method, p: &Problem) -> Result<Feedforward, FfError> {
-    let dz = c2d_zoh_zpk(p.plant.zpk(), p.ts)?;
+    // on a plant with an input delay, the sampled delayed model (poles at the origin for the
+    // whole samples, a zero more for a fraction)
+    let dz = if p.plant.delay() > 0.0 {
+        crate::lti::c2d_zoh_zpk_delayed(p.plant.zpk(), p.ts, p.plant.delay())?
+    } else {
+        c2d_zoh_zpk(p.plant.zpk(), p.ts)?
+    };
     let n = dz.poles().len();
     let (st, ust): (Vec<Complex64>, Vec<Complex64>) = dz
         .zeros()

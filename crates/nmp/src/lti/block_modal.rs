@@ -287,7 +287,7 @@ impl BlockModal {
             });
         }
         let mut ab = raw.a().clone();
-        let dd = nalgebra::linalg::balancing::balance_parlett_reinsch(&mut ab);
+        let dd = crate::linalg::balance(&mut ab);
         let ss = raw.balanced()?;
         Ok(Self {
             blocks,

@@ -79,7 +79,7 @@ impl<D: Domain> Ss<D> {
             return Ok(self.clone());
         }
         let mut a = self.a.clone();
-        let d = nalgebra::linalg::balancing::balance_parlett_reinsch(&mut a);
+        let d = crate::linalg::balance(&mut a);
         let b = DVector::from_iterator(
             self.order(),
             self.b.iter().zip(d.iter()).map(|(b, d)| b / d),
@@ -219,7 +219,7 @@ pub fn eigenvalues(a: &DMatrix<f64>) -> Result<Vec<Complex64>, LtiError> {
         return Ok(Vec::new());
     }
     let mut m = a.clone();
-    nalgebra::linalg::balancing::balance_parlett_reinsch(&mut m);
+    crate::linalg::balance(&mut m);
     let schur = Schur::try_new(m, f64::EPSILON, 100 * n.max(10)).ok_or(LtiError::Poly(
         crate::poly::PolyError::RootsDidNotConverge { degree: n },
     ))?;
