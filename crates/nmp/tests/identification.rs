@@ -293,6 +293,16 @@ fn the_measured_rig_load_and_motor_sides() {
         .find(|m| (m.hz - 76.4).abs() <= 0.5)
         .expect("the resonance near 76.4 Hz");
     assert!((0.01..=0.03).contains(&r.zeta), "{r:?}");
+    // relative degree 4 sampled at 400 µs: a discretization zero near -5 - 2√6 = -9.9
+    // (Table 1.1), outside the unit circle, without the delay
+    let dz = c2d_zoh_zpk(&f.zpk().unwrap(), 4e-4).unwrap();
+    assert!(
+        dz.zeros()
+            .iter()
+            .any(|z| z.im == 0.0 && (-10.5..=-9.3).contains(&z.re)),
+        "{:?}",
+        dz.zeros()
+    );
     let motor = frf(
         rec.column("iq").unwrap(),
         rec.column("theta_motor").unwrap(),

@@ -161,6 +161,14 @@ fn measured_curves(data: &FitData) -> Vec<BodeCurve> {
     out
 }
 
+/// [`measured_curves`] with the model's response on the same lines.
+fn measured_and_model(f: &Fit, data: &FitData) -> Vec<BodeCurve> {
+    let model: Vec<Complex64> = data.hz.iter().map(|&h| f.response(h)).collect();
+    let mut curves = measured_curves(data);
+    curves.push(BodeCurve::of_response("model", data.hz.clone(), &model));
+    curves
+}
+
 /// Runs `nmp frf`.
 pub fn run_frf(a: &FrfArgs) -> CliResult {
     let (f, input, output) = a.data.frf()?;
@@ -342,9 +350,7 @@ fn fit_page(f: &Fit, data: &FitData, ts: f64, name: &str) -> CliResult<Chapter> 
             f.criterion
         ),
     );
-    let model: Vec<Complex64> = data.hz.iter().map(|&h| f.response(h)).collect();
-    let mut curves = measured_curves(data);
-    curves.push(BodeCurve::of_response("model", data.hz.clone(), &model));
+    let curves = measured_and_model(f, data);
     sec.figure(
         "fit_bode.svg",
         "The measured FRF with its band of one standard deviation of the mean, and the fitted model.",
@@ -513,9 +519,7 @@ pub fn run_fit(a: &FitArgs) -> CliResult {
     };
     let svg = match &a.plot {
         Some(_) => {
-            let model: Vec<Complex64> = data.hz.iter().map(|&h| f.response(h)).collect();
-            let mut curves = measured_curves(&data);
-            curves.push(BodeCurve::of_response("model", data.hz.clone(), &model));
+            let curves = measured_and_model(&f, &data);
             Some(
                 bode_svg(&format!("{name}: measurement and model"), &curves)
                     .map_err(CliError::Internal)?,

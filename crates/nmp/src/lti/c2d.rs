@@ -314,16 +314,11 @@ pub fn c2d_zoh_zpk_delayed(
         tf.order() + 1
     };
     let num = numerator_by_interpolation(|z| z.powi(m as i32) * sa.eval(z), &den, degree, 1.0);
+    let largest = num.coeffs().iter().fold(0.0f64, |a, b| a.max(b.abs()));
     let num = Poly::new(
         num.coeffs()
             .iter()
-            .map(|c| {
-                if c.abs() <= 1e-13 * num.coeffs().iter().fold(0.0f64, |a, b| a.max(b.abs())) {
-                    0.0
-                } else {
-                    *c
-                }
-            })
+            .map(|&c| if c.abs() <= 1e-13 * largest { 0.0 } else { c })
             .collect(),
     );
     let zeros = num.roots()?;

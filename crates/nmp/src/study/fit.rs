@@ -501,12 +501,13 @@ impl Fitted {
     }
 }
 
-/// The starts of one structure: the poles by vector fitting and by Sanathanan-Koerner
+/// The starts of one structure (`sn`: the lines' `jω/ω₀`): the poles by vector fitting and by Sanathanan-Koerner
 /// iterations (unstable ones reflected) of the rational part, each with the numerator by least
 /// squares.
 #[allow(clippy::too_many_arguments)]
 fn starts(
     data: &FitData,
+    sn: &[Complex64],
     weights: &[f64],
     n: usize,
     m: usize,
@@ -515,16 +516,11 @@ fn starts(
     free_delay: bool,
     w0: f64,
 ) -> Vec<(Shape, Vec<f64>)> {
-    let sn: Vec<Complex64> = data
-        .hz
-        .iter()
-        .map(|f| Complex64::new(0.0, TAU * f / w0))
-        .collect();
     // rational part in the normalized variable: R = G s̃^q e^{sτ}
     let r: Vec<Complex64> = data
         .response
         .iter()
-        .zip(&sn)
+        .zip(sn)
         .map(|(g, s)| g * s.powi(q as i32) * (s * (tau0 * w0)).exp())
         .collect();
     let w: Vec<f64> = weights.iter().zip(&r).map(|(w, r)| w / r.norm()).collect();
@@ -573,7 +569,7 @@ fn starts(
     }
     pole_sets
         .into_iter()
-        .filter_map(|poles| numerator_start(&sn, &r, &w, &poles, n, m, q, tau0, free_delay, w0))
+        .filter_map(|poles| numerator_start(sn, &r, &w, &poles, n, m, q, tau0, free_delay, w0))
         .collect()
 }
 
@@ -686,7 +682,7 @@ fn fit_structure(
         .collect();
     let mut best: Option<(f64, Fitted)> = None;
     for (tau0, (shape, th0)) in delay_starts.iter().flat_map(|&t| {
-        starts(data, &weights, n, m, q, t, free, w0)
+        starts(data, &sn, &weights, n, m, q, t, free, w0)
             .into_iter()
             .map(move |s| (t, s))
     }) {
