@@ -161,9 +161,11 @@ fn delays_are_validated_and_fractional_ones_refused_by_the_designs_with_the_reas
     let r = default_step();
     let frac = free.with_delay(1.5 * 4e-4).unwrap();
     let p = Problem::new(&frac, &r, 4e-4, None).unwrap();
-    let e = design(Method::Pptc, &p).unwrap_err();
-    assert!(e.is_not_applicable());
-    assert!(e.to_string().contains("1.5000 samples"), "{e}");
+    for m in [Method::Mintime, Method::Optmrff, Method::PptcModal] {
+        let e = design(m, &p.for_method(m, None)).unwrap_err();
+        assert!(e.is_not_applicable(), "{m:?}: {e}");
+        assert!(e.to_string().contains("1.5000 samples"), "{e}");
+    }
 }
 
 #[test]
@@ -204,4 +206,91 @@ fn the_single_rate_methods_and_cpmi_take_a_fractional_delay() {
             "{method:?}: {ed:e} delayed against {ef:e}"
         );
     }
+}
+
+/// PPTC, truncated PPTC and FPPTC behind a delay of whole samples and a fraction (the lift of
+/// the delayed frames, [`nmp::ff::LiftedPlant::with_delay`]): the design's nominal output is the
+/// delayed plant's (an independent fine-grid simulation with the input shifted), PPTC is exact
+/// at the frames in the loop with the automatic PID, and the inputs stay the size of the
+/// delay-free design's (no growing mode of the carried inputs: at 0.9 of a sample the n-sample
+/// lift's would grow by 2.6 per frame, and longer modal frames are taken).
+#[test]
+fn the_frame_methods_take_a_fractional_delay_exactly() {
+    let ts = 4e-4;
+    let m = 40;
+    let r = default_step();
+    let h = r.final_value();
+    // two integrators, a lightly damped resonance and an unstable zero: the measured rig's kind
+    let rig = nmp::plants::from_toml_str(
+        "zeros = [14.0]\npoles = [0.0, 0.0, [-9.1, 479.0], [-9.1, -479.0], 0.0]\ngain = -2.3e7\n",
+        "rig.toml",
+    )
+    .unwrap();
+    let plants = [
+        ("stage-case8", from_spec("stage-case8").unwrap()),
+        ("gantry", from_spec("gantry").unwrap()),
+        ("rig", rig),
+    ];
+    for (name, free) in &plants {
+        let pf = Problem::new(free, &r, ts, None).unwrap();
+        let u_free = design(Method::Pptc, &pf)
+            .unwrap()
+            .u
+            .iter()
+            .fold(0.0f64, |a, v| a.max(v.abs()));
+        let ss = free.realization().unwrap();
+        for steps in [5, 20, 36, 52] {
+            // 0.125, 0.5, 0.9 and 1.3 samples
+            let delayed = free
+                .clone()
+                .with_delay(ts * steps as f64 / m as f64)
+                .unwrap();
+            let pd = Problem::new(&delayed, &r, ts, None).unwrap();
+            for method in [Method::Pptc, Method::PptcTruncated, Method::Fpptc] {
+                let pm = pd.for_method(method, None);
+                let ff = design(method, &pm)
+                    .unwrap_or_else(|e| panic!("{name} {steps} {method:?}: {e}"));
+                let y = fine_reference(&ss, ts, steps, m, &ff.u);
+                let scale = ff.y_nominal.iter().fold(h, |a, v| a.max(v.abs()));
+                for (k, (a, b)) in y.iter().zip(&ff.y_nominal).enumerate() {
+                    assert!(
+                        (a - b).abs() <= 1e-9 * scale,
+                        "{name} {steps}/{m} {method:?} sample {k}: {a:e} against {b:e}"
+                    );
+                }
+                if method != Method::Pptc {
+                    continue;
+                }
+                let peak = ff.u.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                assert!(
+                    peak <= 1.5 * u_free && peak >= u_free / 1.5,
+                    "{name} {steps}/{m}: max |u| {peak:e} against {u_free:e} without the delay"
+                );
+                // in the loop with the automatic PID (open loop on the rig, whose three
+                // integrators make the PID search slow in a test build)
+                let fb =
+                    (*name != "rig").then(|| nmp::control::design_pid(&delayed, ts, 37.0).unwrap());
+                let opts = fb
+                    .as_ref()
+                    .map_or_else(SimOptions::default, SimOptions::with_feedback);
+                let tr = simulate(&pm, &ff, &opts).unwrap();
+                let e = metrics(&pm, &tr).max_error_frames;
+                assert!(e <= 1e-10 * h, "{name} {steps}/{m}: frame error {e:e}");
+                if steps == 36 {
+                    assert!(
+                        ff.notes.iter().any(|n| n.contains("grow without bound")),
+                        "{name}: {:?}",
+                        ff.notes
+                    );
+                }
+            }
+        }
+    }
+    // plain PTC on a plant without unstable zeros, behind 0.3 samples
+    let free = from_spec("stage-case1").unwrap();
+    let delayed = free.clone().with_delay(0.3 * ts).unwrap();
+    let pd = Problem::new(&delayed, &r, ts, None).unwrap();
+    let ff = design(Method::Ptc, &pd).unwrap();
+    let tr = simulate(&pd, &ff, &SimOptions::default()).unwrap();
+    assert!(metrics(&pd, &tr).max_error_frames <= 1e-10 * h);
 }

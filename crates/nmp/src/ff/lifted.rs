@@ -65,6 +65,18 @@ impl LuFactors {
     }
 }
 
+/// The terms of a fractional input delay `0 < θ < T` in the lift ([`LiftedPlant::with_delay`]):
+/// the previous frame's last input still acts for `θ` at the start of the frame.
+#[derive(Debug, Clone)]
+struct Carry {
+    /// `Γ₁ = e^{A(T-θ)} Γ(θ)` (balanced).
+    gamma1: Vec<f64>,
+    /// `Φ^{n-1} Γ₁`: the previous frame's last input in this frame's end state.
+    state: Vec<f64>,
+    /// `c Φ^{j-1} Γ₁` for the frame's outputs `j = 0..n` (0 at `j = 0`).
+    output: Vec<f64>,
+}
+
 /// The lifted ZOH model over frames of `n` samples.
 #[derive(Debug, Clone)]
 pub struct LiftedPlant {
@@ -90,6 +102,8 @@ pub struct LiftedPlant {
     /// The continuous balanced CCF `(Ã, b̃)`, for intersample maps.
     a_bal: DMatrix<f64>,
     b_bal: DVector<f64>,
+    /// A fractional input delay's terms.
+    carry: Option<Carry>,
 }
 
 fn largest_singular_value(m: &DMatrix<f64>) -> f64 {
@@ -106,6 +120,22 @@ fn condition_number(m: &DMatrix<f64>) -> f64 {
 impl LiftedPlant {
     /// Lifts `plant` (strictly proper, `b0 ≠ 0`) at sampling period `ts`, frames of `n` samples.
     pub fn new(plant: &Tf<Continuous>, ts: f64) -> Result<Self, FfError> {
+        Self::with_delay(plant, ts, 0.0)
+    }
+
+    /// Lifts `e^{-sθ} plant`, a fractional input delay `0 ≤ θ < T`: with
+    /// `x_{k+1} = Φ x_k + Γ₀ u_k + Γ₁ u_{k-1}` ([`crate::lti::c2d::zoh_split`]) the frame from
+    /// `x_i` gives
+    ///
+    /// ```text
+    /// x_{i+1} = Φⁿ x_i + B u_i + Φ^{n-1} Γ₁ u_{i-1,n-1},
+    /// B = [Φ^{n-1}Γ₀ + Φ^{n-2}Γ₁ … ΦΓ₀ + Γ₁  Γ₀],
+    /// ```
+    ///
+    /// (2.35)-(2.36) with the last input of the frame before carried into this one: the
+    /// frames are solved in order, each with its predecessor's last input known. Without a
+    /// delay it is [`LiftedPlant::new`].
+    pub fn with_delay(plant: &Tf<Continuous>, ts: f64, theta: f64) -> Result<Self, FfError> {
         let ccf = Ss::controllable_canonical(plant)?;
         let n = ccf.order();
         let mut a = ccf.a().clone();
@@ -113,12 +143,26 @@ impl LiftedPlant {
         let b = DVector::from_iterator(n, ccf.b().iter().zip(d.iter()).map(|(b, d)| b / d));
         let c = RowDVector::from_iterator(n, ccf.c().iter().zip(d.iter()).map(|(c, d)| c * d));
         let ts = crate::lti::Discrete::new(ts)?.period();
-        let (phi, gamma) = zoh_matrices(&a, &b, ts);
+        if !(theta.is_finite() && (0.0..ts).contains(&theta)) {
+            return Err(FfError::Internal(format!(
+                "the lift takes a fractional delay within one sample, got {theta:e} s at {ts:e} s"
+            )));
+        }
+        let (phi, gamma, gamma1) = if theta > 0.0 {
+            let (phi, g0, g1) = crate::lti::c2d::zoh_split(&a, &b, ts, theta);
+            (phi, g0, Some(g1))
+        } else {
+            let (phi, g) = zoh_matrices(&a, &b, ts);
+            (phi, g, None)
+        };
         let mut b_lift = DMatrix::zeros(n, n);
         let mut col = gamma.clone();
         for j in (0..n).rev() {
             b_lift.set_column(j, &col);
             col = &phi * &col;
+            if let (Some(g1), true) = (&gamma1, j == n - 1) {
+                col += g1;
+            }
         }
         let mut a_lift = DMatrix::identity(n, n);
         for _ in 0..n {
@@ -127,11 +171,33 @@ impl LiftedPlant {
         let mut c_pows = Vec::with_capacity(n * n);
         let mut markov = Vec::with_capacity(n);
         let mut row = c.clone();
+        let mut carry_output = vec![0.0];
         for _ in 0..n {
             c_pows.extend(row.iter());
-            markov.push((&row * &gamma)[0]);
+            let h0 = (&row * &gamma)[0];
+            match &gamma1 {
+                // c Φ^k Γ₀ + c Φ^{k-1} Γ₁: the carried output of the sample before
+                Some(g1) => {
+                    let h1 = (&row * g1)[0];
+                    markov.push(h0 + carry_output.last().copied().unwrap_or(0.0));
+                    carry_output.push(h1);
+                }
+                None => markov.push(h0),
+            }
             row = &row * &phi;
         }
+        let carry = gamma1.map(|g1| {
+            let mut state = g1.clone();
+            for _ in 1..n {
+                state = &phi * &state;
+            }
+            carry_output.truncate(n);
+            Carry {
+                gamma1: g1.iter().copied().collect(),
+                state: state.iter().copied().collect(),
+                output: carry_output,
+            }
+        });
         let cond_balanced = condition_number(&b_lift);
         // equilibrate the rows (powers of two) before factorizing: the rows of B̃ are the
         // per-frame increments of states of very different sizes, and a backward-stable solve
@@ -181,12 +247,30 @@ impl LiftedPlant {
             row_scale,
             cond_ccf,
             cond_balanced,
+            carry,
         })
     }
 
     /// Samples per frame.
     pub fn frame_samples(&self) -> usize {
         self.n
+    }
+
+    /// Behind a fractional input delay, the factor `κ` by which a frame's last input follows
+    /// the last input of the frame before where the states rest: the frames' inputs carry a
+    /// mode of their own, `κ = -[B⁻¹ Φ^{n-1} Γ₁]_{n-1}` per frame (the states at the frames
+    /// are exact whatever it is, the inputs grow without bound where `|κ| ≥ 1`). `None`
+    /// without a delay.
+    pub fn carried_input_gain(&self) -> Option<f64> {
+        let c = self.carry.as_ref()?;
+        let mut v: Vec<f64> = c
+            .state
+            .iter()
+            .zip(&self.row_scale)
+            .map(|(x, s)| x * s)
+            .collect();
+        self.lu_solve(&mut v);
+        Some(-v[self.n - 1])
     }
     /// Sampling period.
     pub fn ts(&self) -> f64 {
@@ -310,6 +394,9 @@ impl LiftedPlant {
         let mut peak: Vec<f64> = xh.iter().map(|v| v.abs()).collect();
         let mut rhs = vec![0.0; n];
         let mut next = vec![0.0; n];
+        // a fractional delay: the last input so far (absolute) and the largest input deviation
+        let mut u_last = 0.0f64;
+        let mut u_peak = 0.0f64;
         for i in 0..frames {
             let in_eq = i >= first_eq;
             if in_eq && i == first_eq {
@@ -318,6 +405,11 @@ impl LiftedPlant {
                 }
             }
             let ueq = if in_eq { u_eq } else { 0.0 };
+            // the carried input's deviation, dropped where it is rounding
+            let du_last = match &self.carry {
+                Some(_) if (u_last - ueq).abs() > 1e-14 * u_peak => u_last - ueq,
+                _ => 0.0,
+            };
             let target = grid.at(i + 1);
             let mut target_rest = true;
             for j in 0..n {
@@ -326,7 +418,11 @@ impl LiftedPlant {
                 target_rest &= rhs[j] == 0.0;
             }
             // resting exactly at the equilibrium: x̂ only carries rounding from the frames before
-            if target_rest && xh.iter().zip(&peak).all(|(x, p)| x.abs() <= 1e-14 * p) {
+            if target_rest
+                && du_last == 0.0
+                && xh.iter().zip(&peak).all(|(x, p)| x.abs() <= 1e-14 * p)
+            {
+                u_last = ueq;
                 xh.fill(0.0);
                 if in_eq && i + 1 >= grid.rest_from {
                     // the trajectory rests from here on: so do the inputs
@@ -342,11 +438,20 @@ impl LiftedPlant {
                     *r -= p * xj;
                 }
             }
+            if let Some(c) = &self.carry {
+                for (r, p) in rhs.iter_mut().zip(&c.state) {
+                    *r -= p * du_last;
+                }
+            }
             for (r, s) in rhs.iter_mut().zip(&self.row_scale) {
                 *r *= s;
             }
             self.lu_solve(&mut rhs);
             u.extend(rhs.iter().map(|v| v + ueq));
+            if self.carry.is_some() {
+                u_last = rhs[n - 1] + ueq;
+                u_peak = rhs.iter().fold(u_peak, |m, v| m.max(v.abs()));
+            }
             // x̂_{i+1} = A x̂_i + B u_i
             next.fill(0.0);
             for (j, xj) in xh.iter().enumerate() {
@@ -357,6 +462,11 @@ impl LiftedPlant {
             for (j, uj) in rhs.iter().enumerate() {
                 for (v, p) in next.iter_mut().zip(&b[j * n..(j + 1) * n]) {
                     *v += p * uj;
+                }
+            }
+            if let Some(c) = &self.carry {
+                for (v, p) in next.iter_mut().zip(&c.state) {
+                    *v += p * du_last;
                 }
             }
             std::mem::swap(&mut xh, &mut next);
@@ -435,6 +545,8 @@ impl LiftedPlant {
         let mut peak: Vec<f64> = x.iter().map(|v| v.abs()).collect();
         let mut du = vec![0.0; n];
         let mut skip_to = 0;
+        // the input before each frame (absolute), for a fractional delay's carry
+        let last_of = |f: usize| if f == 0 { 0.0 } else { u[f * n - 1] };
         for f in 0..frames {
             if f < skip_to {
                 continue;
@@ -449,7 +561,13 @@ impl LiftedPlant {
             for (d, v) in du.iter_mut().zip(&u[f * n..(f + 1) * n]) {
                 *d = v - ueq;
             }
+            let du_last = if self.carry.is_some() {
+                last_of(f) - ueq
+            } else {
+                0.0
+            };
             if in_eq
+                && du_last == 0.0
                 && du.iter().all(|d| *d == 0.0)
                 && x.iter().zip(&peak).all(|(v, p)| v.abs() <= 1e-14 * p)
             {
@@ -468,6 +586,9 @@ impl LiftedPlant {
                 for (l, ul) in du.iter().enumerate().take(j) {
                     v += self.markov[j - 1 - l] * ul;
                 }
+                if let Some(c) = &self.carry {
+                    v += c.output[j] * du_last;
+                }
                 y.push(v + yeq);
             }
             next.fill(0.0);
@@ -479,6 +600,11 @@ impl LiftedPlant {
             for (j, uj) in du.iter().enumerate() {
                 for (v, p) in next.iter_mut().zip(&b[j * n..(j + 1) * n]) {
                     *v += p * uj;
+                }
+            }
+            if let Some(c) = &self.carry {
+                for (v, p) in next.iter_mut().zip(&c.state) {
+                    *v += p * du_last;
                 }
             }
             std::mem::swap(&mut x, &mut next);
@@ -495,10 +621,15 @@ impl LiftedPlant {
         }
         // a partial last frame, sample by sample (absolute coordinates)
         let phi = self.phi.as_slice();
-        for &uk in &u[frames * n..] {
+        for (k, &uk) in u.iter().enumerate().skip(frames * n) {
             y.push(self.c.iter().zip(&x).map(|(c, x)| c * x).sum());
             for (i, v) in next.iter_mut().enumerate() {
                 *v = self.gamma[i] * uk;
+            }
+            if let (Some(c), Some(k1)) = (&self.carry, k.checked_sub(1)) {
+                for (v, g) in next.iter_mut().zip(&c.gamma1) {
+                    *v += g * u[k1];
+                }
             }
             for (j, xj) in x.iter().enumerate() {
                 for (v, p) in next.iter_mut().zip(&phi[j * n..(j + 1) * n]) {
@@ -508,5 +639,46 @@ impl LiftedPlant {
             std::mem::swap(&mut x, &mut next);
         }
         (y, DVector::from_vec(x))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::poly::Poly;
+
+    /// Behind a fraction `θ` of a sample, the integrator `1/s` steps as
+    /// `x⁺ = x + (T - θ) u_k + θ u_{k-1}`: its one-sample frames carry the last input with the
+    /// factor `-θ/(T - θ)`, the zero the delay adds to the sampled model; and the lift's
+    /// nominal output is that recursion's.
+    #[test]
+    fn the_integrators_carried_input_is_the_delays_sampled_zero() {
+        let tf = Tf::new(Poly::new(vec![1.0]), Poly::new(vec![0.0, 1.0])).unwrap();
+        let ts = 1e-3;
+        for frac in [0.1, 0.4, 0.6, 0.95] {
+            let theta = frac * ts;
+            let l = LiftedPlant::with_delay(&tf, ts, theta).unwrap();
+            let k = l.carried_input_gain().unwrap();
+            let want = -theta / (ts - theta);
+            assert!(
+                (k - want).abs() <= 1e-12 * want.abs(),
+                "{frac}: {k} against {want}"
+            );
+            let u = [1.0, -2.0, 0.5, 3.0, 0.0];
+            let (y, _) = l.nominal_output(&u, DVector::zeros(1));
+            let (mut x, mut prev) = (0.0, 0.0);
+            for (yk, uk) in y.iter().zip(u) {
+                assert!((yk - x).abs() <= 1e-15);
+                x += (ts - theta) * uk + theta * prev;
+                prev = uk;
+            }
+        }
+        assert!(
+            LiftedPlant::new(&tf, ts)
+                .unwrap()
+                .carried_input_gain()
+                .is_none()
+        );
+        assert!(LiftedPlant::with_delay(&tf, ts, ts).is_err());
     }
 }

@@ -119,9 +119,10 @@ pub enum FfError {
         /// The budget.
         budget: usize,
     },
-    /// A frame method on a plant whose input delay is not a whole number of samples.
+    /// A method whose windows or modal frames take no fractional input delay (the optimal
+    /// regenerations and Chapter 6's modal designs).
     #[error(
-        "{method} advances its frames by whole samples: the plant's input delay of {delay:e} s is {samples:.4} samples of {ts:e} s; the single-rate methods (npzi, zpetc, zmetc, tsa) and cpmi design on the sampled delayed model, or sample at a period that divides the delay (nmp fit --delay samples --ts T fits it so)"
+        "{method} takes input delays of whole samples only: the plant's input delay of {delay:e} s is {samples:.4} samples of {ts:e} s; pptc, fpptc, ptc, the single-rate methods (npzi, zpetc, zmetc, tsa) and cpmi design on the delayed model, or sample at a period that divides the delay (nmp fit --delay samples --ts T fits it so)"
     )]
     FractionalDelay {
         /// The method.
@@ -810,9 +811,12 @@ pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError>
         return design_delayed(method, problem);
     }
     // a fractional delay: the single-rate methods invert the sampled delayed model, CPMI
-    // samples its continuous inverse the delay early; the frame methods cannot advance a frame
-    // by a fraction of a sample
+    // samples its continuous inverse the delay early, the PPTC family lifts the delayed frames
+    // (the fraction) and advances them by the whole samples
     match method {
+        Method::Ptc | Method::Pptc | Method::PptcTruncated | Method::MrffCcf | Method::Fpptc => {
+            design_delayed(method, problem)
+        }
         Method::FbOnly
         | Method::Npzi
         | Method::Zpetc
@@ -849,18 +853,19 @@ pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError>
     }
 }
 
-/// A plant behind a whole-sample input delay `d T` ([`Problem::new`] refuses a fractional
-/// one): the method designs on the delay-free plant, and its input table is advanced by `d`
+/// A plant behind an input delay `d T + θ` (`0 ≤ θ < T`): the method designs on the plant
+/// behind the fraction `θ` alone (the delay-free plant where `θ = 0`; the PPTC family lifts
+/// the delayed frames, [`LiftedPlant::with_delay`]), and its input table is advanced by `d`
 /// samples (the final input held `d` samples longer), so that the plant, which sees the input
-/// `d` samples late, gets exactly the delay-free design's input and gives its output at the
-/// same samples. The nominal output is the delay-free one at the same samples (rest for the
-/// `d` samples the table now starts earlier).
+/// `d` samples late, gets exactly that design's input and gives its output at the same
+/// samples. The nominal output is that design's at the same samples (rest for the `d`
+/// samples the table now starts earlier).
 fn design_delayed(method: Method, problem: &Problem) -> Result<Feedforward, FfError> {
-    let (d, _) = crate::lti::sim::split_delay(problem.plant.delay(), problem.ts);
+    let (d, theta) = crate::lti::sim::split_delay(problem.plant.delay(), problem.ts);
     let free = problem
         .plant
         .clone()
-        .with_delay(0.0)
+        .with_delay(theta)
         .map_err(|e| FfError::Internal(e.to_string()))?;
     let p = Problem {
         plant: &free,
@@ -876,10 +881,29 @@ fn design_delayed(method: Method, problem: &Problem) -> Result<Feedforward, FfEr
     ff.y_nominal = y;
     ff.k0 -= d as i64;
     ff.preactuation_time += d as f64 * ff.ts;
-    ff.notes.push(format!(
-        "designed on the delay-free plant; the input advanced by the delay, {d} samples"
-    ));
+    ff.notes.push(if theta > 0.0 {
+        format!(
+            "designed on the plant behind the delay's fraction of a sample, {theta:e} s; the input advanced by its whole samples, {d}"
+        )
+    } else {
+        format!("designed on the delay-free plant; the input advanced by the delay, {d} samples")
+    });
     Ok(ff)
+}
+
+/// The fractional input delay `0 ≤ θ < T` the frame lifts take ([`LiftedPlant::with_delay`]):
+/// the plant's delay, which [`design_delayed`] has reduced to less than a sample.
+pub(crate) fn frame_delay(p: &Problem) -> Result<f64, FfError> {
+    let delay = p.plant.delay();
+    if delay == 0.0 {
+        return Ok(0.0);
+    }
+    match crate::lti::sim::split_delay(delay, p.ts) {
+        (0, theta) => Ok(theta),
+        (d, _) => Err(FfError::Internal(format!(
+            "a frame lift was asked for a delay of {d} whole samples, which the design advances"
+        ))),
+    }
 }
 
 fn design_delay_free(method: Method, problem: &Problem) -> Result<Feedforward, FfError> {

@@ -45,6 +45,9 @@ pub struct ModalLift {
     row_scale: Vec<f64>,
     solver: FrameSolver,
     cond: f64,
+    /// `Φ^{N-1} Γ₁` of a fractional input delay: the previous frame's last input in this
+    /// frame's end state ([`super::LiftedPlant::with_delay`]).
+    carry: Option<DVector<f64>>,
 }
 
 /// The largest condition number of a frame lift that is factorized at all.
@@ -88,6 +91,7 @@ impl ModalLift {
             row_scale,
             solver,
             cond,
+            carry: lift.carry_state(frame),
         })
     }
 
@@ -99,6 +103,14 @@ impl ModalLift {
     /// Samples per frame `N ≥ n`.
     pub fn frame_samples(&self) -> usize {
         self.frame
+    }
+
+    /// As [`super::LiftedPlant::carried_input_gain`]: the factor by which a frame's last input
+    /// follows the frame before's behind a fractional input delay (the solution this lift
+    /// takes, the minimum-norm one for `N > n`). `None` without a delay.
+    pub fn carried_input_gain(&self) -> Option<f64> {
+        let c = self.carry.as_ref()?;
+        Some(self.solve(c).map_or(f64::INFINITY, |v| -v[self.frame - 1]))
     }
 
     /// The plant's order `n` (states).
@@ -149,6 +161,7 @@ impl ModalLift {
         let ones = DVector::from_element(n, u_eq);
         let mut zh = self.to_modal(grid.at(0));
         let mut u = Vec::with_capacity(frames * n);
+        let mut u_last = 0.0;
         for i in 0..frames {
             let target = self.to_modal(grid.at(i + 1));
             let mut rhs = if i >= first_eq {
@@ -158,6 +171,10 @@ impl ModalLift {
             } else {
                 target - &self.a_lift * &zh
             };
+            if let Some(c) = &self.carry {
+                let ueq = if i >= first_eq { u_eq } else { 0.0 };
+                rhs -= c * (u_last - ueq);
+            }
             // the offset from the reference inputs (deviations from u_eq at rest)
             let offset = u_ref.and_then(|r| r.get(i * n..(i + 1) * n)).map(|r| {
                 let ueq = if i >= first_eq { u_eq } else { 0.0 };
@@ -178,6 +195,10 @@ impl ModalLift {
                 du.clone()
             };
             zh = &self.a_lift * &zh + &self.b_lift * &uj;
+            if let Some(c) = &self.carry {
+                zh += c * u_last;
+                u_last = uj[n - 1];
+            }
             u.extend(uj.iter().copied());
         }
         Ok(u)
@@ -187,7 +208,7 @@ impl ModalLift {
     /// and the final state.
     pub fn nominal_output(&self, u: &[f64], z0: DVector<f64>) -> (Vec<f64>, DVector<f64>) {
         let m = &self.model;
-        stepped_output(&m.phi, &m.gamma, &m.c, z0, u)
+        stepped_output(&m.phi, &m.gamma, m.gamma1.as_ref(), &m.c, z0, u)
     }
 
     /// The design model's outputs at the frame boundaries under `u` from the CCF state `x_ccf`,
@@ -196,6 +217,7 @@ impl ModalLift {
         lifted_frame_outputs(
             &self.a_lift,
             &self.b_lift,
+            self.carry.as_ref(),
             &self.model.c,
             self.to_modal(x_ccf),
             u,
@@ -214,7 +236,10 @@ pub struct FrameConditioning {
     balancing: Vec<f64>,
     c: DVector<f64>,
     phi: DMatrix<f64>,
+    /// `Γ`, or `Γ₀ = Γ(T - θ)` behind a fractional input delay `θ`.
     gamma: DVector<f64>,
+    /// `Γ₁ = e^{A(T-θ)} Γ(θ)` of a fractional input delay ([`crate::lti::c2d::zoh_split`]).
+    gamma1: Option<DVector<f64>>,
 }
 
 impl FrameConditioning {
@@ -232,7 +257,14 @@ impl FrameConditioning {
         let ccf = crate::lti::Ss::controllable_canonical(p.tf())?;
         let b0_ccf = ccf.b()[n - 1];
         let c = DVector::from_iterator(n, bm.ss.c().iter().copied());
-        let (phi, gamma) = crate::lti::c2d::zoh_matrices(bm.ss.a(), bm.ss.b(), p.ts);
+        let theta = super::frame_delay(p)?;
+        let (phi, gamma, gamma1) = if theta > 0.0 {
+            let (phi, g0, g1) = crate::lti::c2d::zoh_split(bm.ss.a(), bm.ss.b(), p.ts, theta);
+            (phi, g0, Some(g1))
+        } else {
+            let (phi, g) = crate::lti::c2d::zoh_matrices(bm.ss.a(), bm.ss.b(), p.ts);
+            (phi, g, None)
+        };
         Ok(Self {
             n,
             blocks: bm.blocks,
@@ -241,6 +273,18 @@ impl FrameConditioning {
             c,
             phi,
             gamma,
+            gamma1,
+        })
+    }
+
+    /// `Φ^{N-1} Γ₁` of a fractional input delay for frames of `frame` samples.
+    fn carry_state(&self, frame: usize) -> Option<DVector<f64>> {
+        self.gamma1.as_ref().map(|g1| {
+            let mut v = g1.clone();
+            for _ in 1..frame {
+                v = &self.phi * &v;
+            }
+            v
         })
     }
 
@@ -274,10 +318,19 @@ impl FrameConditioning {
     pub fn frame_outputs(&self, u: &[f64], x_ccf: &[f64], frame: usize) -> Vec<f64> {
         let (b_lift, _) = self.lift_matrices(frame);
         let a_lift = self.phi.pow(frame as u32);
-        lifted_frame_outputs(&a_lift, &b_lift, &self.c, self.to_state(x_ccf), u)
+        let carry = self.carry_state(frame);
+        lifted_frame_outputs(
+            &a_lift,
+            &b_lift,
+            carry.as_ref(),
+            &self.c,
+            self.to_state(x_ccf),
+            u,
+        )
     }
 
-    /// The lift `B_N = [Φ^{N-1}Γ … ΦΓ Γ]` (`n × N`), its row equilibration and the condition
+    /// The lift `B_N = [Φ^{N-1}Γ … ΦΓ Γ]` (`n × N`; behind a fractional delay the columns of
+    /// [`super::LiftedPlant::with_delay`]), its row equilibration and the condition
     /// number of the equilibrated matrix (infinite below `N = n`).
     fn lift(&self, frame: usize) -> (DMatrix<f64>, Vec<f64>, f64) {
         let n = self.n;
@@ -299,6 +352,9 @@ impl FrameConditioning {
         for k in (0..frame).rev() {
             b_lift.set_column(k, &col);
             col = &self.phi * &col;
+            if let (Some(g1), true) = (&self.gamma1, k + 1 == frame) {
+                col += g1;
+            }
         }
         let row_scale = row_equilibration(&b_lift);
         (b_lift, row_scale)
@@ -357,12 +413,13 @@ pub(crate) fn row_equilibration(b: &DMatrix<f64>) -> Vec<f64> {
         .collect()
 }
 
-/// The outputs `y_k = c z_k` of `z ← Φ z + Γ u_k` from `z0`, and the final state: without
+/// The outputs `y_k = c z_k` of `z ← Φ z + Γ u_k (+ Γ₁ u_{k-1})` from `z0`, and the final state: without
 /// allocation per sample, each row of the block-diagonal `Φ` summed over its block only (in
 /// the order of a dense product, so the sums are those of `Φ z`).
 fn stepped_output(
     phi: &DMatrix<f64>,
     gamma: &DVector<f64>,
+    gamma1: Option<&DVector<f64>>,
     c: &DVector<f64>,
     z0: DVector<f64>,
     u: &[f64],
@@ -391,16 +448,23 @@ fn stepped_output(
             let acc: f64 = row.iter().zip(&z[*from..*to]).map(|(a, z)| a * z).sum();
             next[i] = acc + gamma[i] * uk;
         }
+        if let (Some(g1), Some(k1)) = (gamma1, k.checked_sub(1)) {
+            for (v, g) in next.iter_mut().zip(g1.iter()) {
+                *v += g * u[k1];
+            }
+        }
         std::mem::swap(&mut z, &mut next);
     }
     (y, DVector::from_vec(z))
 }
 
-/// `c z_i` at the frame boundaries of `z_{i+1} = A_N z_i + B_N u_i` (whole frames of `u`),
-/// without allocation per frame.
+/// `c z_i` at the frame boundaries of `z_{i+1} = A_N z_i + B_N u_i` (whole frames of `u`; plus
+/// `carry` times the previous frame's last input behind a fractional delay), without
+/// allocation per frame.
 fn lifted_frame_outputs(
     a_lift: &DMatrix<f64>,
     b_lift: &DMatrix<f64>,
+    carry: Option<&DVector<f64>>,
     c: &DVector<f64>,
     z0: DVector<f64>,
     u: &[f64],
@@ -416,11 +480,18 @@ fn lifted_frame_outputs(
     let mut z: Vec<f64> = z0.iter().copied().collect();
     let mut next = vec![0.0; n];
     let mut y = Vec::with_capacity(u.len() / frame + 1);
+    let mut u_last = 0.0;
     for chunk in u.chunks_exact(frame) {
         y.push(dot(&c, &z));
         nmp_rt::flush_tiny(&mut z);
         for i in 0..n {
             next[i] = dot(&a[i * n..(i + 1) * n], &z) + dot(&b[i * frame..(i + 1) * frame], chunk);
+        }
+        if let Some(carry) = carry {
+            for (v, p) in next.iter_mut().zip(carry.iter()) {
+                *v += p * u_last;
+            }
+            u_last = chunk[frame - 1];
         }
         std::mem::swap(&mut z, &mut next);
     }

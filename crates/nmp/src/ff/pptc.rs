@@ -152,8 +152,23 @@ pub fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
             let samples = (grid.len() - 1) * nf;
             p.check_budget("the continuous inverse", (samples * (n + 1)) as f64)?;
             let inv1 = StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n + 1)?;
-            let at = inv1.evaluate(p.reference, grid.t0, p.ts, samples + 1, n + 1)?;
-            Some(super::cpmi::held_means(tf, &at))
+            // behind a fractional delay θ the plant holds sample k's input over
+            // [kT + θ, (k+1)T + θ): the means over those intervals, from a grid a sample
+            // earlier (which starts before the motion)
+            let theta = super::frame_delay(p)?;
+            if theta > 0.0 {
+                let at = inv1.evaluate(
+                    p.reference,
+                    grid.t0 - p.ts + theta,
+                    p.ts,
+                    samples + 2,
+                    n + 1,
+                )?;
+                Some(super::cpmi::held_means(tf, &at)[1..].to_vec())
+            } else {
+                let at = inv1.evaluate(p.reference, grid.t0, p.ts, samples + 1, n + 1)?;
+                Some(super::cpmi::held_means(tf, &at))
+            }
         } else {
             None
         };
@@ -194,6 +209,28 @@ impl FrameLift {
             FrameLift::Ccf(l, _) => l.condition_number(),
             FrameLift::Modal(m) => m.condition_number(),
         }
+    }
+
+    /// Behind a fractional input delay, the per-frame factor of the inputs' own mode
+    /// ([`LiftedPlant::carried_input_gain`]); `None` without a delay.
+    pub fn carried_input_gain(&self) -> Option<f64> {
+        match self {
+            FrameLift::Ccf(l, _) => l.carried_input_gain(),
+            FrameLift::Modal(m) => m.carried_input_gain(),
+        }
+    }
+
+    /// Whether the inputs' own mode behind a fractional delay decays (`|κ| < 1`), else the
+    /// miss that says it does not.
+    fn carried_miss(&self, route: &'static str) -> Option<Miss> {
+        let k = self.carried_input_gain()?;
+        (k.abs() >= 1.0 || !k.is_finite()).then(|| Miss {
+            route,
+            frame: self.frame_samples(),
+            condition: self.condition_number(),
+            error: None,
+            carried: Some(k),
+        })
     }
 
     /// The design model's output under `u` from the CCF state `x0`.
@@ -255,21 +292,27 @@ pub(crate) fn on_frames(
     }
     let mut misses: Vec<Miss> = Vec::new();
     let fc = FrameConditioning::new(p);
+    let theta = super::frame_delay(p)?;
     if p.frame_samples.is_none_or(|nf| nf == n) {
-        match LiftedPlant::new(p.tf(), p.ts) {
+        match LiftedPlant::with_delay(p.tf(), p.ts, theta) {
             Ok(l) => {
                 let cond = l.condition_number_balanced();
                 let lift = FrameLift::Ccf(Box::new(l), fc.as_ref().ok().cloned());
-                let (ff, err) = attempt(&lift)?;
-                if err <= FRAME_TOLERANCE {
-                    return Ok(ff);
+                if let Some(miss) = lift.carried_miss("CCF") {
+                    misses.push(miss);
+                } else {
+                    let (ff, err) = attempt(&lift)?;
+                    if err <= FRAME_TOLERANCE {
+                        return Ok(ff);
+                    }
+                    misses.push(Miss {
+                        route: "CCF",
+                        frame: n,
+                        condition: cond,
+                        error: Some(err),
+                        carried: None,
+                    });
                 }
-                misses.push(Miss {
-                    route: "CCF",
-                    frame: n,
-                    condition: cond,
-                    error: Some(err),
-                });
             }
             Err(FfError::SingularLiftedMatrix { condition }) => {
                 if ccf_only {
@@ -280,6 +323,7 @@ pub(crate) fn on_frames(
                     frame: n,
                     condition,
                     error: None,
+                    carried: None,
                 });
             }
             Err(e) => return Err(e),
@@ -304,8 +348,15 @@ pub(crate) fn on_frames(
             Ok(m) => {
                 let cond = m.condition_number();
                 let lift = FrameLift::Modal(Box::new(m));
-                let (mut ff, err) = attempt(&lift)?;
-                if err <= FRAME_TOLERANCE {
+                let attempted = match lift.carried_miss("modal") {
+                    Some(miss) => {
+                        misses.push(miss);
+                        None
+                    }
+                    None => Some(attempt(&lift)?),
+                };
+                let err = attempted.as_ref().map(|(_, e)| *e);
+                if let Some((mut ff, _)) = attempted.filter(|(_, e)| *e <= FRAME_TOLERANCE) {
                     let before: String = misses
                         .iter()
                         .map(|m| {
@@ -325,18 +376,22 @@ pub(crate) fn on_frames(
                     ff.notes.insert(0, note);
                     return Ok(ff);
                 }
-                misses.push(Miss {
-                    route: "modal",
-                    frame: nf,
-                    condition: cond,
-                    error: Some(err),
-                });
+                if let Some(err) = err {
+                    misses.push(Miss {
+                        route: "modal",
+                        frame: nf,
+                        condition: cond,
+                        error: Some(err),
+                        carried: None,
+                    });
+                }
             }
             Err(FfError::SingularLiftedMatrix { condition }) => misses.push(Miss {
                 route: "modal",
                 frame: nf,
                 condition,
                 error: None,
+                carried: None,
             }),
             Err(e) => return Err(e),
         }
@@ -359,6 +414,9 @@ struct Miss {
     condition: f64,
     /// The frame error relative to the move, `None` where the lift was not even factorized.
     error: Option<f64>,
+    /// Behind a fractional delay, the inputs' own per-frame factor where it is `|κ| ≥ 1`
+    /// (the lift not tried).
+    carried: Option<f64>,
 }
 
 impl Miss {
@@ -368,9 +426,12 @@ impl Miss {
         } else {
             "beyond 1e16".into()
         };
-        match self.error {
-            Some(e) => format!("(condition {c}) misses the frames by {e:.1e} of the move"),
-            None => format!("is numerically singular (condition {c})"),
+        match (self.error, self.carried) {
+            (Some(e), _) => format!("(condition {c}) misses the frames by {e:.1e} of the move"),
+            (None, Some(k)) => format!(
+                "(condition {c}) carries each frame's last input into the next with a factor {k:.4} behind the fractional delay: its inputs would grow without bound"
+            ),
+            (None, None) => format!("is numerically singular (condition {c})"),
         }
     }
 }

@@ -22,6 +22,23 @@ pub fn zoh_matrices(a: &DMatrix<f64>, b: &DVector<f64>, tau: f64) -> (DMatrix<f6
     )
 }
 
+/// The ZOH step of a plant behind a fractional input delay `0 < θ < T`: over `[kT, (k+1)T)`
+/// the plant sees the previous input for `θ` and the current one for `T - θ`, so
+/// `x_{k+1} = Φ x_k + Γ₀ u_k + Γ₁ u_{k-1}` with `Φ = e^{AT}`, `Γ₀ = Γ(T - θ)` and
+/// `Γ₁ = e^{A(T-θ)} Γ(θ)` (the modified z-transform in state space); returns `(Φ, Γ₀, Γ₁)`.
+pub fn zoh_split(
+    a: &DMatrix<f64>,
+    b: &DVector<f64>,
+    ts: f64,
+    theta: f64,
+) -> (DMatrix<f64>, DVector<f64>, DVector<f64>) {
+    let (phi, _) = zoh_matrices(a, b, ts);
+    let (p_rest, g_rest) = zoh_matrices(a, b, ts - theta);
+    let (_, g_theta) = zoh_matrices(a, b, theta);
+    let g1 = &p_rest * g_theta;
+    (phi, g_rest, g1)
+}
+
 impl Ss<Continuous> {
     /// Exact ZOH discretization (2.5)-(2.6): `A_s = e^{A T}`, `b_s = ∫₀^T e^{Aτ} dτ b`,
     /// `c_s = c`, `d_s = d`.

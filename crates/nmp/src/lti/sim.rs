@@ -112,9 +112,8 @@ impl ZohSimulator {
         }
         let (a, b, c, dd) = (plant.a(), plant.b(), plant.c(), plant.d());
         let (g0, g1) = if frac {
-            let (p_rest, g_rest) = zoh_matrices(a, b, ts - theta);
-            let (_, g_theta) = zoh_matrices(a, b, theta);
-            (g_rest, &p_rest * g_theta)
+            let (_, g0, g1) = super::c2d::zoh_split(a, b, ts, theta);
+            (g0, g1)
         } else {
             (base.gamma.clone(), DVector::zeros(n))
         };
