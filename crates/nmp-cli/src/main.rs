@@ -57,6 +57,12 @@ enum Command {
         after_help = "Examples:\n  nmp sweep\n  nmp sweep --plant gantry:lm=0.3 --preactuation 0.5:6:12 --json"
     )]
     Sweep(commands::sweep::SweepArgs),
+    /// Every method on perturbed plants (gain, poles, zeros, delay) with sensor quantization and
+    /// noise: the distribution of the largest error, and its sensitivity to one parameter.
+    #[command(
+        after_help = "Examples:\n  nmp robust --perturb wn=3% --samples 500 --seed 1\n  nmp robust --perturb gain=5%,wn=3%,zeta=30%,delay=0:200e-6 --distribution normal --quantization 1e-9 --noise 2e-9 --json\n  nmp robust --sweep pole2.wn:-10%:10%:21 --report robust"
+    )]
+    Robust(commands::robust::RobustArgs),
     /// Chapter 9's Tables 9.1-9.3 computed on one plant, beside the dissertation's figures.
     #[command(after_help = "Example:\n  nmp tables --plant stage-case8 --json")]
     Tables(commands::tables::TablesArgs),
@@ -103,6 +109,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Compare(a) => commands::sim::run_compare(&a),
         Command::Cases(a) => commands::sim::run_cases(&a),
         Command::Sweep(a) => commands::sweep::run(&a),
+        Command::Robust(a) => commands::robust::run(&a),
         Command::Tables(a) => commands::tables::run(&a),
         Command::Mrff(a) => commands::mrff::run(&a),
         Command::Wave(a) => commands::wave::run(&a),

@@ -22,7 +22,107 @@ pub fn render(plot: &Plot) -> Result<String, String> {
             poles,
             zeros,
         } => pole_zero_svg(title, poles, zeros),
+        Plot::Boxes {
+            title,
+            y_label,
+            boxes,
+            scale,
+        } => boxes_svg(title, y_label, boxes, *scale),
     }
+}
+
+/// Box plots side by side as an SVG string: per entry a box from the first to the third
+/// quartile with the median, whiskers to the minimum and maximum, a dot at the 90th and a
+/// cross at the 99th percentile; an entry without finite values is left empty.
+pub fn boxes_svg(
+    title: &str,
+    y_label: &str,
+    boxes: &[nmp::study::report::BoxStats],
+    scale: Scale,
+) -> Result<String, String> {
+    let yr = finite_range(boxes.iter().flat_map(|b| [b.min, b.max]), scale);
+    let n = boxes.len().max(1);
+    let mut svg = String::new();
+    {
+        let root = SVGBackend::with_string(&mut svg, (900, 420)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| e.to_string())?;
+        let label_of = |v: &f64| {
+            let i = v.round();
+            if (v - i).abs() < 1e-6 && i >= 0.0 {
+                boxes
+                    .get(i as usize)
+                    .map(|b| b.label.clone())
+                    .unwrap_or_default()
+            } else {
+                String::new()
+            }
+        };
+        let fmt_y = |v: &f64| tick(*v, scale, yr.1 - yr.0);
+        macro_rules! draw {
+            ($ys:expr) => {{
+                let mut chart = ChartBuilder::on(&root)
+                    .caption(title, ("sans-serif", 20))
+                    .margin(12)
+                    .x_label_area_size(40)
+                    .y_label_area_size(80)
+                    .build_cartesian_2d(-0.5..(n as f64 - 0.5), $ys)
+                    .map_err(|e| e.to_string())?;
+                chart
+                    .configure_mesh()
+                    .x_labels(n)
+                    .disable_x_mesh()
+                    .x_label_formatter(&label_of)
+                    .y_desc(y_label)
+                    .y_label_formatter(&fmt_y)
+                    .draw()
+                    .map_err(|e| e.to_string())?;
+                for (k, b) in boxes.iter().enumerate() {
+                    if !(b.min.is_finite() && b.max.is_finite()) {
+                        continue;
+                    }
+                    let color = series_color(&b.label, k);
+                    let x = k as f64;
+                    let w = 0.3;
+                    chart
+                        .draw_series([
+                            Rectangle::new([(x - w, b.q1), (x + w, b.q3)], color.mix(0.3).filled()),
+                            Rectangle::new([(x - w, b.q1), (x + w, b.q3)], color.stroke_width(2)),
+                        ])
+                        .map_err(|e| e.to_string())?;
+                    chart
+                        .draw_series([
+                            PathElement::new(
+                                vec![(x - w, b.median), (x + w, b.median)],
+                                BLACK.stroke_width(2),
+                            ),
+                            PathElement::new(vec![(x, b.q3), (x, b.max)], color.stroke_width(1)),
+                            PathElement::new(vec![(x, b.min), (x, b.q1)], color.stroke_width(1)),
+                            PathElement::new(
+                                vec![(x - w / 2.0, b.max), (x + w / 2.0, b.max)],
+                                color.stroke_width(1),
+                            ),
+                            PathElement::new(
+                                vec![(x - w / 2.0, b.min), (x + w / 2.0, b.min)],
+                                color.stroke_width(1),
+                            ),
+                        ])
+                        .map_err(|e| e.to_string())?;
+                    chart
+                        .draw_series([Circle::new((x, b.p90), 3, BLACK.filled())])
+                        .map_err(|e| e.to_string())?;
+                    chart
+                        .draw_series([Cross::new((x, b.p99), 4, BLACK.stroke_width(1))])
+                        .map_err(|e| e.to_string())?;
+                }
+            }};
+        }
+        match scale {
+            Scale::Linear => draw!(yr.0..yr.1),
+            Scale::Log => draw!((yr.0..yr.1).log_scale()),
+        }
+        root.present().map_err(|e| e.to_string())?;
+    }
+    Ok(svg)
 }
 
 /// One colour per method of the registry ([`nmp::ff::METHODS`], in its order), the same in

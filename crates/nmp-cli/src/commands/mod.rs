@@ -7,6 +7,7 @@ pub mod mrff;
 pub mod plant;
 pub mod pneumatic;
 pub mod reproduce;
+pub mod robust;
 pub mod sim;
 pub mod sweep;
 pub mod tables;

@@ -231,22 +231,33 @@ fn closed_loop_poles(
     p: &Sampled,
     c: &Tf<Discrete>,
 ) -> Result<Vec<num_complex::Complex64>, LtiError> {
+    closed_loop_poles_of(&p.phi, &p.gamma, &p.c, c)
+}
+
+/// The eigenvalues of the closed-loop state matrix of the sampled plant `(Φ, Γ, c)` and the
+/// controller `c`.
+fn closed_loop_poles_of(
+    phi: &nalgebra::DMatrix<f64>,
+    gamma: &nalgebra::DVector<f64>,
+    cp: &nalgebra::RowDVector<f64>,
+    c: &Tf<Discrete>,
+) -> Result<Vec<num_complex::Complex64>, LtiError> {
     let cs = crate::lti::Ss::from_tf(c)?;
-    let (np, nc) = (p.phi.nrows(), cs.order());
+    let (np, nc) = (phi.nrows(), cs.order());
     let n = np + nc;
     let dc = cs.d();
     let mut a = nalgebra::DMatrix::zeros(n, n);
     for i in 0..np {
         for j in 0..np {
-            a[(i, j)] = p.phi[(i, j)] - p.gamma[i] * dc * p.c[j];
+            a[(i, j)] = phi[(i, j)] - gamma[i] * dc * cp[j];
         }
         for j in 0..nc {
-            a[(i, np + j)] = p.gamma[i] * cs.c()[j];
+            a[(i, np + j)] = gamma[i] * cs.c()[j];
         }
     }
     for i in 0..nc {
         for j in 0..np {
-            a[(np + i, j)] = -cs.b()[i] * p.c[j];
+            a[(np + i, j)] = -cs.b()[i] * cp[j];
         }
         for j in 0..nc {
             a[(np + i, np + j)] = cs.a()[(i, j)];
@@ -272,6 +283,41 @@ impl Sampled {
 /// The sampled plant of [`design_pid`] and of a user's controller, its input delay included.
 fn sampled(plant: &Plant, ts: f64) -> Result<Sampled, LtiError> {
     let p_d = c2d_zoh_zpk(plant.zpk(), ts)?;
+    let (phi, gamma, c, delayed) = sampled_state(plant, ts)?;
+    // the low-frequency sign: the ratio of the lowest non-zero coefficients
+    let lowest = |p: &Poly| {
+        p.coeffs()
+            .iter()
+            .copied()
+            .find(|c| *c != 0.0)
+            .unwrap_or(1.0)
+    };
+    let sign = (lowest(plant.tf().num()) / lowest(plant.tf().den())).signum();
+    Ok(Sampled {
+        zpk: p_d,
+        delayed,
+        phi,
+        gamma,
+        c,
+        sign,
+    })
+}
+
+/// The sampled plant's state-space matrices `(Φ, Γ, c)`, its input delay included, and the
+/// delayed model as a discrete system where it has a delay.
+#[allow(clippy::type_complexity)]
+fn sampled_state(
+    plant: &Plant,
+    ts: f64,
+) -> Result<
+    (
+        nalgebra::DMatrix<f64>,
+        nalgebra::DVector<f64>,
+        nalgebra::RowDVector<f64>,
+        Option<crate::lti::Ss<Discrete>>,
+    ),
+    LtiError,
+> {
     // the block-modal realization: accurate at any order (the companion form of a 12th-order
     // stage with modes of 3-40 Hz at 400 µs called every loop unstable)
     let ss = plant.realization()?;
@@ -290,23 +336,19 @@ fn sampled(plant: &Plant, ts: f64) -> Result<Sampled, LtiError> {
         let (phi, gamma) = crate::lti::c2d::zoh_matrices(ss.a(), ss.b(), ts);
         (phi, gamma, ss.c().clone(), None)
     };
-    // the low-frequency sign: the ratio of the lowest non-zero coefficients
-    let lowest = |p: &Poly| {
-        p.coeffs()
-            .iter()
-            .copied()
-            .find(|c| *c != 0.0)
-            .unwrap_or(1.0)
-    };
-    let sign = (lowest(plant.tf().num()) / lowest(plant.tf().den())).signum();
-    Ok(Sampled {
-        zpk: p_d,
-        delayed,
-        phi,
-        gamma,
-        c,
-        sign,
-    })
+    Ok((phi, gamma, c, delayed))
+}
+
+/// Whether the discrete controller of `feedback` stabilizes the sampled loop on `plant` (its
+/// input delay included), by the eigenvalues of the closed-loop state matrix as the automatic
+/// design and a user's controller are checked: the check of a
+/// perturbed plant in the robustness study.
+pub fn stabilizes(plant: &Plant, ts: f64, feedback: &PidDesign) -> Result<bool, ControlError> {
+    let (phi, gamma, c, _) = sampled_state(plant, ts)?;
+    let tf = feedback.discrete.to_tf()?;
+    Ok(closed_loop_poles_of(&phi, &gamma, &c, &tf)?
+        .iter()
+        .all(|z| z.is_finite() && z.norm() < 1.0))
 }
 
 fn evaluate(

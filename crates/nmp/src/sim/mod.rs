@@ -8,6 +8,13 @@
 //! `nmp-rt` blocks a controller runs: [`nmp_rt::TwoDof`] and [`nmp_rt::StateSpace`]) and `u_k = u_ff,k + u_fb,k` is held over `[kT, (k+1)T)`. The
 //! continuous plant is propagated exactly (matrix exponentials), and its output is recorded on
 //! an intersample grid too.
+//!
+//! A [`Sensor`] in the options measures the output as a stage's encoder would: white noise
+//! and quantization to the encoder step; the feedback acts on the measured output, and the
+//! metrics at the samples are those of the measured output (the error a stage reports, as the
+//! experiment row of Table 2.2); the intersample grid stays the plant's true output.
+
+pub mod random;
 
 use crate::control::PidDesign;
 use crate::ff::{Feedforward, FfError, Problem};
@@ -39,6 +46,8 @@ pub struct SimOptions<'a> {
     pub true_plant: Option<&'a Plant>,
     /// Intersample points per sample.
     pub substeps: usize,
+    /// The sensor measuring the output at the samples; `None`: the exact output.
+    pub sensor: Option<Sensor>,
 }
 
 impl Default for SimOptions<'_> {
@@ -48,6 +57,44 @@ impl Default for SimOptions<'_> {
             error_mode: ErrorMode::Nominal,
             true_plant: None,
             substeps: DEFAULT_SUBSTEPS,
+            sensor: None,
+        }
+    }
+}
+
+/// A position sensor at the samples: white Gaussian noise of RMS `noise_rms` added to the
+/// output, then quantized to `quantization` (the encoder step: the reading is a whole number
+/// of steps). The noise of sample `k` is the normal draw at counter `k` of stream `stream` of
+/// `seed` ([`random::normal`]), so it depends on the time, not on the run: two methods run
+/// with the same sensor see the same noise at the same instants.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Sensor {
+    /// Quantization step \[output unit\]; 0: none.
+    pub quantization: f64,
+    /// RMS of the white measurement noise \[output unit\]; 0: none.
+    pub noise_rms: f64,
+    /// The seed of the noise.
+    pub seed: u64,
+    /// The stream of the noise (a study's sample index).
+    pub stream: u64,
+}
+
+/// Keeps the noise of a sensor apart from other draws of the same seed and stream.
+const NOISE_KEY: u64 = 0x6e6f_6973_655f_6b31;
+
+impl Sensor {
+    /// The reading of output `y` at sample `k`.
+    #[inline]
+    pub fn measure(&self, k: i64, y: f64) -> f64 {
+        let noisy = if self.noise_rms > 0.0 {
+            y + self.noise_rms * random::normal(self.seed ^ NOISE_KEY, self.stream, k as u64)
+        } else {
+            y
+        };
+        if self.quantization > 0.0 {
+            self.quantization * (noisy / self.quantization).round()
+        } else {
+            noisy
         }
     }
 }
@@ -142,13 +189,36 @@ pub fn simulate_metrics(
     ff: &Feedforward,
     opts: &SimOptions,
 ) -> Result<Metrics, FfError> {
+    Ok(simulate_figures(p, ff, opts)?.metrics)
+}
+
+/// The metrics of a run and the RMS of its feedback input.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct RunFigures {
+    /// The metrics, as [`simulate_metrics`] gives them.
+    pub metrics: Metrics,
+    /// RMS of the feedback input `u_fb` over the samples of the run.
+    pub rms_feedback: f64,
+}
+
+/// [`simulate_metrics`] with the RMS of the feedback input beside the metrics.
+pub fn simulate_figures(
+    p: &Problem,
+    ff: &Feedforward,
+    opts: &SimOptions,
+) -> Result<RunFigures, FfError> {
     p.check_budget("the simulation's reference table", run_samples(p, ff))?;
     let mut sink = MetricsSink {
         acc: None,
         problem: p,
     };
     simulate_into(p, ff, opts, &mut sink)?;
-    Ok(sink.acc.expect("the run starts the metrics").finish())
+    let acc = sink.acc.expect("the run starts the metrics");
+    let rms_feedback = (acc.sq_fb / acc.samples.max(1) as f64).sqrt();
+    Ok(RunFigures {
+        metrics: acc.finish(),
+        rms_feedback,
+    })
 }
 
 /// The samples a run of `ff` steps, from its first sample (or `t = 0`) to `t_stop`, counted
@@ -248,6 +318,7 @@ struct MetricsAccumulator {
     sign: f64,
     end: f64,
     sq: f64,
+    sq_fb: f64,
     samples: usize,
     fine_index: usize,
     /// `k mod n` of the last sample, and that sample's index.
@@ -277,6 +348,7 @@ impl MetricsAccumulator {
             sign: p.reference.final_value().signum(),
             end: p.reference.end(),
             sq: 0.0,
+            sq_fb: 0.0,
             samples: 0,
             fine_index: 0,
             phase: 0,
@@ -300,6 +372,7 @@ impl MetricsAccumulator {
         self.phase_of = i;
         let e = (r - y).abs();
         self.sq += e * e;
+        self.sq_fb += u_fb * u_fb;
         self.samples += 1;
         up(&mut m.max_error_samples, e);
         if self.phase == 0 {
@@ -453,7 +526,10 @@ fn run<const N: usize, const S: usize>(
     let mut r_fine = Vec::with_capacity(substeps);
     for i in 0..len {
         let k = k0 + i as i64;
-        let y = block.output();
+        let y = match &opts.sensor {
+            Some(s) => s.measure(k, block.output()),
+            None => block.output(),
+        };
         let u = ctrl.step(y);
         let (uff, ufb) = ctrl.last_parts();
         let y_nom = if keep { nominal_table.at(k) } else { 0.0 };

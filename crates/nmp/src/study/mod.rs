@@ -13,6 +13,9 @@
 //!   a comparison (`nmp compare --report`), as tables and figure data;
 //! - [`frf`] and [`fit`]: from a periodic measurement to its frequency response and a model
 //!   (`nmp frf`, `nmp fit`);
+//! - [`robust`](robust::robust): every method on perturbed plants, with sensor quantization
+//!   and noise: the distribution of the largest error, and its sensitivity to one parameter
+//!   (`nmp robust`);
 //! - [`printed`]: the dissertation's printed figures the studies are compared with.
 
 pub mod advise;
@@ -20,6 +23,7 @@ pub mod fit;
 pub mod frf;
 pub mod printed;
 pub mod report;
+pub mod robust;
 pub mod sweep;
 pub mod tables;
 

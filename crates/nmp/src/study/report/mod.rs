@@ -13,12 +13,14 @@ mod ch3;
 mod ch6;
 mod ch7;
 mod ch8;
+mod robustness;
 
 pub use ch2::chapter2;
 pub use ch3::chapters3to5;
 pub use ch6::chapter6;
 pub use ch7::chapter7;
 pub use ch8::chapter8;
+pub use robustness::{chapter_robustness, robustness_page};
 
 use super::Comparison;
 use crate::Error;
@@ -159,6 +161,18 @@ pub enum Plot {
         /// The curves.
         curves: Vec<BodeCurve>,
     },
+    /// Box plots of distributions on one axis, a box per entry (the robustness study's errors
+    /// per method).
+    Boxes {
+        /// Title.
+        title: String,
+        /// Label of the ordinate.
+        y_label: String,
+        /// The boxes, left to right.
+        boxes: Vec<BoxStats>,
+        /// Scale of the ordinate.
+        scale: Scale,
+    },
     /// Poles and zeros in the z-plane with the unit circle.
     PoleZero {
         /// Title.
@@ -185,6 +199,47 @@ impl Plot {
             y_label: y_label.into(),
             curves,
             scales,
+        }
+    }
+}
+
+/// The figures of one box: the box from the first to the third quartile with the median, the
+/// whiskers from the minimum to the maximum, marks at the 90th and 99th percentiles.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct BoxStats {
+    /// Label (a method's name draws the box in its colour).
+    pub label: String,
+    /// Smallest value.
+    pub min: f64,
+    /// First quartile.
+    pub q1: f64,
+    /// Median.
+    pub median: f64,
+    /// Third quartile.
+    pub q3: f64,
+    /// 90th percentile.
+    pub p90: f64,
+    /// 99th percentile.
+    pub p99: f64,
+    /// Largest value.
+    pub max: f64,
+}
+
+impl BoxStats {
+    /// The figures of the finite values of `values` (NaN everywhere if there are none).
+    pub fn of(label: impl Into<String>, values: &[f64]) -> Self {
+        let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+        v.sort_by(f64::total_cmp);
+        let q = |q: f64| super::robust::quantile(&v, q);
+        BoxStats {
+            label: label.into(),
+            min: q(0.0),
+            q1: q(0.25),
+            median: q(0.5),
+            q3: q(0.75),
+            p90: q(0.9),
+            p99: q(0.99),
+            max: q(1.0),
         }
     }
 }
@@ -284,12 +339,13 @@ impl Chapter {
 pub type ChapterFn = fn() -> Result<Chapter, Error>;
 
 /// The chapters of `nmp reproduce` with a short name each (for progress), in order.
-pub const CHAPTERS: [(&str, ChapterFn); 5] = [
+pub const CHAPTERS: [(&str, ChapterFn); 6] = [
     ("Chapter 2", chapter2),
     ("Chapters 3-5, 9", chapters3to5),
     ("Chapter 6", chapter6),
     ("Chapter 7", chapter7),
     ("Chapter 8", chapter8),
+    ("Robustness", chapter_robustness),
 ];
 
 /// What the report does not reproduce, and why.

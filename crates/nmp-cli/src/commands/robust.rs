@@ -1,0 +1,329 @@
+//! `nmp robust`: every method designed on the nominal model and run on perturbed plants, with
+//! sensor quantization and noise ([`nmp::study::robust`], in parallel over the samples, with a
+//! progress bar); the deterministic sensitivity sweep of one parameter (`--sweep`).
+
+use super::load_plant;
+use super::sim::{DEFAULT_TRAJ, DEFAULT_TS, LimitArgs, eng, feedback_from, load_traj, traj_for};
+use crate::error::{CliError, CliResult};
+use crate::output::print_json;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
+use nmp::ff::{Method, Problem};
+use nmp::study::report::robustness_page;
+use nmp::study::robust::{
+    Distribution, Perturbation, RobustSettings, SweepGrid, SweepParameter, robust, sensitivity,
+};
+use serde_json::json;
+use std::path::PathBuf;
+
+/// The methods `nmp robust` runs by default (Table 2.2's and the finite-preactuation ones).
+pub const DEFAULT_METHODS: &str = "fb-only,zpetc,zmetc,npzi,cpmi,pptc,fpptc,mintime";
+
+/// Arguments of `nmp robust`.
+#[derive(Args, Debug)]
+pub struct RobustArgs {
+    /// Plant spec.
+    #[arg(long, default_value = "stage-case8")]
+    pub plant: String,
+    #[arg(help = super::sim::method_help("Comma-separated methods"), long, default_value = DEFAULT_METHODS)]
+    pub methods: String,
+    /// Reference spec (the default step is raised to degree 2n-1 for a plant of order n > 8).
+    #[arg(long, default_value = DEFAULT_TRAJ)]
+    pub traj: String,
+    /// Sampling period \[s\].
+    #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
+    pub ts: f64,
+    /// Preactuation budget of the finite-preactuation methods \[s\] (default 2.4 τ).
+    #[arg(long, allow_hyphen_values = true)]
+    pub preactuation: Option<f64>,
+    /// Phase margin of the PID feedback \[deg\] (designed on the nominal plant).
+    #[arg(long, default_value_t = DEFAULT_PHASE_MARGIN_DEG, allow_hyphen_values = true)]
+    pub phase_margin: f64,
+    #[arg(long, help = super::sim::CONTROLLER_HELP)]
+    pub controller: Option<PathBuf>,
+    #[command(flatten)]
+    pub limits: LimitArgs,
+    /// Relative uncertainties of the ZPK form and an extra delay, e.g.
+    /// gain=5%,wn=3%,zeta=30%,delay=0:200e-6 (gain: the ZPK gain; wn: every pole's and zero's
+    /// natural frequency, each drawn on its own; zeta: every complex pair's damping; delay:
+    /// LO:HI seconds, drawn uniformly).
+    #[arg(long)]
+    pub perturb: Option<String>,
+    /// How the relative deviations are drawn: uniform on [-a, a] or normal with σ = a
+    /// (truncated at 3σ).
+    #[arg(long, default_value = "uniform")]
+    pub distribution: String,
+    /// Perturbed plants.
+    #[arg(long, default_value_t = 500)]
+    pub samples: usize,
+    /// Seed of the draws (sample i uses stream i: the figures do not depend on the threads).
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Encoder step of the sensor [output unit] (the reading is a whole number of steps).
+    #[arg(long, default_value_t = 0.0)]
+    pub quantization: f64,
+    /// RMS of the white measurement noise [output unit].
+    #[arg(long, default_value_t = 0.0)]
+    pub noise: f64,
+    /// A deterministic sensitivity sweep PARAM:FROM:TO:N: PARAM gain, wn, zeta, delay,
+    /// pole<i>.wn, pole<i>.zeta, zero<i>.wn or zero<i>.zeta (groups numbered from 1 by natural
+    /// frequency, a conjugate pair once); FROM and TO relative (-10% or -0.1), seconds for the
+    /// delay.
+    #[arg(long, allow_hyphen_values = true)]
+    pub sweep: Option<String>,
+    /// Write an HTML page with the table, the box plots and the sensitivity curves into this
+    /// directory.
+    #[arg(long)]
+    pub report: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// A sweep spec PARAM:FROM:TO:N as the parameter and its values.
+fn parse_sweep(spec: &str) -> CliResult<SweepGrid> {
+    let bad = |why: &str| CliError::input(format!("--sweep '{spec}': {why}"));
+    let parts: Vec<&str> = spec.split(':').collect();
+    if parts.len() != 4 {
+        return Err(bad("expected PARAM:FROM:TO:N, e.g. pole2.wn:-10%:10%:21"));
+    }
+    let param = SweepParameter::parse(parts[0]).map_err(|e| bad(&e.to_string()))?;
+    let value = |s: &str| -> CliResult<f64> {
+        let s = s.trim();
+        let v = match s.strip_suffix('%') {
+            Some(p) if !param.is_delay() => p.trim().parse::<f64>().map(|v| v / 100.0),
+            _ => s.parse::<f64>(),
+        };
+        v.ok()
+            .filter(|v| v.is_finite())
+            .ok_or_else(|| bad(&format!("'{s}' is not a number")))
+    };
+    let (from, to) = (value(parts[1])?, value(parts[2])?);
+    let n: usize = parts[3]
+        .trim()
+        .parse()
+        .ok()
+        .filter(|n| *n >= 1)
+        .ok_or_else(|| {
+            bad(&format!(
+                "N must be a whole number >= 1, got '{}'",
+                parts[3]
+            ))
+        })?;
+    if to < from {
+        return Err(bad("needs FROM <= TO"));
+    }
+    let values = (0..n)
+        .map(|i| {
+            if n == 1 {
+                from
+            } else {
+                from + (to - from) * i as f64 / (n - 1) as f64
+            }
+        })
+        .collect();
+    Ok(SweepGrid {
+        parameter: param,
+        values,
+    })
+}
+
+fn bar(len: usize, what: &str) -> ProgressBar {
+    let b = ProgressBar::new(len as u64);
+    b.set_style(
+        ProgressStyle::with_template(&format!("{what} {{bar:40}} {{pos}}/{{len}} {{elapsed}}"))
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    b
+}
+
+/// Runs `nmp robust`.
+pub fn run(a: &RobustArgs) -> CliResult {
+    if let Some(dir) = &a.report {
+        super::reproduce::check_report_dir(dir, "--report")?;
+    }
+    let distribution = Distribution::parse(&a.distribution)?;
+    let perturbation = match &a.perturb {
+        Some(spec) => Some(Perturbation::parse(spec)?),
+        None => None,
+    };
+    let sweep = a.sweep.as_deref().map(parse_sweep).transpose()?;
+    if perturbation.is_none() && sweep.is_none() {
+        return Err(CliError::input(
+            "give --perturb SPEC (e.g. wn=3%), --sweep PARAM:FROM:TO:N, or both",
+        ));
+    }
+    let settings = RobustSettings {
+        perturbation: perturbation.unwrap_or_default(),
+        distribution,
+        samples: a.samples,
+        seed: a.seed,
+        quantization: a.quantization,
+        noise_rms: a.noise,
+    };
+    let plant = load_plant(&a.plant)?;
+    let traj = traj_for(&a.traj, plant.order());
+    let r = load_traj(&traj)?;
+    let methods: Vec<Method> = a
+        .methods
+        .split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| Method::parse(s).map_err(CliError::from))
+        .collect::<CliResult<_>>()?;
+    if methods.is_empty() {
+        return Err(CliError::input("--methods is empty"));
+    }
+    let mut p = Problem::new(&plant, &r, a.ts, None)?;
+    a.limits.apply(&mut p)?;
+    let fb = feedback_from(&plant, p.ts, a.phase_margin, a.controller.as_deref())?;
+    let study = match perturbation {
+        Some(_) => {
+            let b = bar(settings.samples, "robust");
+            let out = robust(&p, &methods, &fb, a.preactuation, &settings, &|| b.inc(1));
+            b.finish_and_clear();
+            Some(out?)
+        }
+        None => None,
+    };
+    let sens = match &sweep {
+        Some(grid) => {
+            let b = bar(grid.values.len(), "sweep");
+            let out = sensitivity(&p, &methods, &fb, a.preactuation, grid, &settings, &|| {
+                b.inc(1)
+            });
+            b.finish_and_clear();
+            Some(out?)
+        }
+        None => None,
+    };
+    let spec = a.perturb.clone().unwrap_or_default();
+    if let Some(dir) = &a.report {
+        let page = robustness_page(&p, study.as_ref(), sens.as_ref(), &spec);
+        super::reproduce::write_report(dir, &[page], "nmp robust")?;
+    }
+    let unit = plant.units().output.clone();
+    let unit_in = plant.units().input.clone();
+    if a.json {
+        let mut v = json!({
+            "plant": plant.name(),
+            "traj": traj,
+            "ts": p.ts,
+            "samples": settings.samples,
+            "seed": settings.seed,
+            "perturb": {
+                "spec": spec,
+                "gain": settings.perturbation.gain,
+                "wn": settings.perturbation.wn,
+                "zeta": settings.perturbation.zeta,
+                "delay": [settings.perturbation.delay_min, settings.perturbation.delay_max],
+                "distribution": distribution,
+            },
+            "quantization": settings.quantization,
+            "noise": settings.noise_rms,
+        });
+        if let Some(s) = &study {
+            v["methods"] = serde_json::to_value(&s.methods)
+                .map_err(|e| CliError::Internal(format!("JSON encoding failed: {e}")))?;
+            v["skipped"] = json!(s.skipped);
+            v["unstable_samples"] = json!(s.unstable_samples);
+        }
+        if let Some(s) = &sens {
+            v["sweep"] = serde_json::to_value(s)
+                .map_err(|e| CliError::Internal(format!("JSON encoding failed: {e}")))?;
+        }
+        return print_json(&v);
+    }
+    println!(
+        "{} — {}, Ts = {} s, feedback designed on the nominal plant ({})",
+        plant.name(),
+        traj,
+        p.ts,
+        fb.source
+    );
+    if let Some(s) = &study {
+        println!(
+            "perturbation {spec} ({}), {} samples, seed {}{}",
+            match distribution {
+                Distribution::Uniform => "uniform",
+                Distribution::Normal => "normal, truncated at 3σ",
+            },
+            settings.samples,
+            settings.seed,
+            if settings.quantization > 0.0 || settings.noise_rms > 0.0 {
+                format!(
+                    "; sensor: step {}, noise {} RMS",
+                    eng(settings.quantization, &unit),
+                    eng(settings.noise_rms, &unit)
+                )
+            } else {
+                String::new()
+            }
+        );
+        println!(
+            "largest |e| on the samples of each run (unstable loops left out of the percentiles):"
+        );
+        println!();
+        println!(
+            "{:<13} {:>13} {:>13} {:>13} {:>13} {:>13} {:>9} {:>13}",
+            "method", "nominal", "median", "p90", "p99", "max", "unstable", "rms u_fb"
+        );
+        for m in &s.methods {
+            println!(
+                "{:<13} {:>13} {:>13} {:>13} {:>13} {:>13} {:>8.1}% {:>13}",
+                m.method.name(),
+                eng(m.nominal, &unit),
+                eng(m.median, &unit),
+                eng(m.p90, &unit),
+                eng(m.p99, &unit),
+                eng(m.max, &unit),
+                100.0 * m.unstable_fraction,
+                eng(m.rms_feedback, &unit_in)
+            );
+        }
+        for sk in &s.skipped {
+            println!("{:<13} not applicable: {}", sk.method.name(), sk.reason);
+        }
+    }
+    if let Some(s) = &sens {
+        println!();
+        let delay = s.parameter.is_delay();
+        println!(
+            "sensitivity: largest |e| on the samples against {} ({})",
+            a.sweep
+                .as_deref()
+                .unwrap_or("")
+                .split(':')
+                .next()
+                .unwrap_or(""),
+            if delay {
+                "extra delay"
+            } else {
+                "relative deviation"
+            }
+        );
+        print!("{:>10}", if delay { "delay [s]" } else { "deviation" });
+        for c in &s.curves {
+            print!(" {:>13}", c.method.name());
+        }
+        println!();
+        for (i, v) in s.values.iter().enumerate() {
+            if delay {
+                print!("{v:>10.3e}");
+            } else {
+                print!("{:>9.2}%", 100.0 * v);
+            }
+            for c in &s.curves {
+                let e = c.max_error[i];
+                let shown = if s.stable[i] {
+                    eng(e, &unit)
+                } else {
+                    "unstable".to_string()
+                };
+                print!(" {shown:>13}");
+            }
+            println!();
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,860 @@
+//! How the methods hold up on a plant that is not the model: model mismatch, sensor
+//! quantization and measurement noise (`nmp robust`).
+//!
+//! In simulation PPTC is exact; on the dissertation's stage it tracks to 41.1 µm against
+//! 0.00491 µm simulated, and CPMI to 72.3 µm against 20.0 (Table 2.2, experiment row). What
+//! separates the rows is the error of the model the feedforward is designed on, and the sensor.
+//! [`robust`] designs every method on the nominal model ([`Problem::for_method`], as
+//! [`compare`](super::compare) does) and runs each design in the 2-DOF loop of Fig. 2.4 on
+//! `samples` perturbed plants ([`SimOptions::true_plant`]), with the feedback controller of
+//! the nominal design, optionally measured by a quantizing, noisy [`Sensor`]. Per method it
+//! gives the distribution of the largest tracking error on the samples: median, 90th and 99th
+//! percentiles and maximum, the fraction of unstable loops and the RMS of the feedback input.
+//! [`sensitivity`] is the deterministic counterpart: the largest error against one parameter's
+//! mismatch on a grid.
+//!
+//! # The perturbation
+//!
+//! Relative uncertainties of the ZPK form `k ∏(s - z_i) / ∏(s - p_i)` ([`Perturbation`]):
+//!
+//! - the gain `k` (the high-frequency gain: for a stage, the inverse of the mass), times
+//!   `1 + δ_k`;
+//! - every pole and zero, each on its own draw (a conjugate pair shares one): its natural
+//!   frequency `ω_n = |p|` times `1 + δ_ω`, and for a complex pair its damping
+//!   `ζ = -Re p / |p|` times `1 + δ_ζ` (kept below 1 in magnitude, so that a pair stays a
+//!   pair: `|ζ| ≤` [`MAX_DAMPING`]). A real root has no damping to perturb; an unstable zero
+//!   stays unstable (its sign is kept), a pole at the origin stays there;
+//! - an extra input delay (`delay = lo:hi`, seconds, on top of the plant's own), drawn
+//!   uniformly on `[lo, hi]` in either distribution: a delay is known by its bounds, not by a
+//!   spread.
+//!
+//! The relative deviations are drawn uniformly on `[-a, a]` for the stated `a`
+//! ([`Distribution::Uniform`], the default: a tolerance band, every plant inside it equally
+//! likely, nothing outside) or normally with standard deviation `a`, truncated at `±3a` by
+//! redrawing ([`Distribution::Normal`]: model errors that are mostly small, with tails; the
+//! truncation keeps a frequency or gain from changing sign). `a < 1` for uniform draws and
+//! `a < 1/3` for normal ones keep every factor positive.
+//!
+//! # Seeds and threads
+//!
+//! Sample `i`'s draws are the counter-based draws of stream `i` of the seed
+//! ([`crate::sim::random`]): the gain at counter 0, the delay at 1, pole group `g`'s `δ_ω` and
+//! `δ_ζ` at `2 + 2g` and `3 + 2g`, the zero groups after the poles (groups ordered by natural
+//! frequency, a conjugate pair counted once). Its sensor noise is the same stream's noise at
+//! each sample time, identical for every method. The samples run in parallel (rayon) and are
+//! reduced in sample order, so a seed gives the same figures, bit for bit, on any number of
+//! threads.
+//!
+//! # Unstable loops
+//!
+//! Each perturbed plant's loop is checked first by the eigenvalues of the sampled closed loop
+//! with the feedback controller ([`crate::control::stabilizes`], the check the controller
+//! designs pass): an unstable loop is not simulated, and it counts for every method (the
+//! feedforward is outside the loop: it cannot stabilize or destabilize it). A run whose error
+//! is not finite counts as unstable for its method too. Unstable samples are excluded from the
+//! percentiles and the RMS, and reported as [`MethodRobustness::unstable_fraction`], never
+//! dropped silently: with a fraction above `1 - q` the `q`-percentile describes only the
+//! stable plants.
+//!
+//! # The figures
+//!
+//! The error of a run is [`Metrics::max_error_samples`](crate::sim::Metrics): the largest
+//! `|r - y|` on the samples of its window, `y` as measured where a sensor is given (the error
+//! a stage reports). Percentiles interpolate linearly between order statistics (the `q`
+//! quantile of `n` sorted values at position `q (n - 1)`). With a zero perturbation every
+//! sample's error is [`compare`](super::compare)'s `max_error_samples` exactly.
+
+use super::Skipped;
+use crate::control::{PidDesign, stabilizes};
+use crate::ff::{Feedforward, FfError, Method, Problem, design};
+use crate::lti::Zpk;
+use crate::plants::Plant;
+use crate::sim::{RunFigures, SimOptions, random, simulate_figures};
+use num_complex::Complex64;
+use rayon::prelude::*;
+use serde::Serialize;
+
+/// The largest damping magnitude a perturbed complex pair takes (it stays complex).
+pub const MAX_DAMPING: f64 = 0.999;
+
+/// How the relative deviations are drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Distribution {
+    /// Uniform on `[-a, a]` (the default).
+    #[default]
+    Uniform,
+    /// Normal with standard deviation `a`, truncated at `±3a`.
+    Normal,
+}
+
+impl Distribution {
+    /// `uniform` or `normal`.
+    pub fn parse(s: &str) -> Result<Self, FfError> {
+        match s.trim() {
+            "uniform" => Ok(Distribution::Uniform),
+            "normal" => Ok(Distribution::Normal),
+            other => Err(FfError::InvalidArgument(format!(
+                "unknown distribution '{other}': uniform or normal"
+            ))),
+        }
+    }
+
+    /// The largest width `a` this distribution takes (every factor `1 + δ` stays positive).
+    fn max_width(self) -> f64 {
+        match self {
+            Distribution::Uniform => 1.0,
+            Distribution::Normal => 1.0 / 3.0,
+        }
+    }
+
+    /// The deviation of width `a` at `counter` of stream `sample`.
+    fn draw(self, a: f64, seed: u64, sample: u64, counter: u64) -> f64 {
+        if a == 0.0 {
+            return 0.0;
+        }
+        match self {
+            Distribution::Uniform => a * (2.0 * random::uniform(seed, sample, counter) - 1.0),
+            Distribution::Normal => {
+                // redraw beyond 3 sigma, from seeds derived per attempt (at most a handful: a
+                // draw lands beyond 3 sigma with probability 0.27 %)
+                let mut attempt = 0u64;
+                loop {
+                    let s = seed.wrapping_add(attempt.wrapping_mul(0x9e37_79b9_7f4a_7c15));
+                    let z = random::normal(s, sample, counter);
+                    if z.abs() <= 3.0 {
+                        return a * z;
+                    }
+                    attempt += 1;
+                }
+            }
+        }
+    }
+}
+
+/// Relative uncertainties of the ZPK form and an extra delay (the module docs say how each
+/// is applied).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct Perturbation {
+    /// Relative width of the gain's deviation.
+    pub gain: f64,
+    /// Relative width of every pole's and zero's natural frequency.
+    pub wn: f64,
+    /// Relative width of every complex pair's damping.
+    pub zeta: f64,
+    /// Smallest extra input delay \[s\].
+    pub delay_min: f64,
+    /// Largest extra input delay \[s\].
+    pub delay_max: f64,
+}
+
+/// A relative value: `5%` or `0.05`.
+fn relative(v: &str) -> Option<f64> {
+    let v = v.trim();
+    let x = match v.strip_suffix('%') {
+        Some(p) => p.trim().parse::<f64>().ok()? / 100.0,
+        None => v.parse::<f64>().ok()?,
+    };
+    x.is_finite().then_some(x)
+}
+
+impl Perturbation {
+    /// Parses `gain=5%,wn=3%,zeta=30%,delay=0:200e-6` (any subset; relative values as a
+    /// percentage or a fraction; the delay as `lo:hi` or one value, in seconds). A bad token is
+    /// an error naming it.
+    pub fn parse(spec: &str) -> Result<Self, FfError> {
+        let mut p = Perturbation::default();
+        let bad = |token: &str, why: &str| {
+            FfError::InvalidArgument(format!("perturbation '{spec}': bad token '{token}': {why}"))
+        };
+        for token in spec.split(',').map(str::trim).filter(|t| !t.is_empty()) {
+            let (key, value) = token
+                .split_once('=')
+                .ok_or_else(|| bad(token, "expected KEY=VALUE with KEY gain, wn, zeta or delay"))?;
+            match key.trim() {
+                k @ ("gain" | "wn" | "zeta") => {
+                    let a = relative(value).filter(|a| *a >= 0.0).ok_or_else(|| {
+                        bad(token, "expected a relative width >= 0 such as 5% or 0.05")
+                    })?;
+                    match k {
+                        "gain" => p.gain = a,
+                        "wn" => p.wn = a,
+                        _ => p.zeta = a,
+                    }
+                }
+                "delay" => {
+                    let num = |s: &str| s.trim().parse::<f64>().ok().filter(|x| x.is_finite());
+                    let (lo, hi) = match value.split_once(':') {
+                        Some((a, b)) => (num(a), num(b)),
+                        None => (num(value), num(value)),
+                    };
+                    match (lo, hi) {
+                        (Some(lo), Some(hi)) if lo >= 0.0 && hi >= lo => {
+                            p.delay_min = lo;
+                            p.delay_max = hi;
+                        }
+                        _ => {
+                            return Err(bad(
+                                token,
+                                "expected delay=LO:HI (or one value) in seconds with 0 <= LO <= HI",
+                            ));
+                        }
+                    }
+                }
+                other => {
+                    return Err(bad(
+                        token,
+                        &format!("unknown key '{other}': gain, wn, zeta or delay"),
+                    ));
+                }
+            }
+        }
+        Ok(p)
+    }
+
+    /// Refuses widths the distribution cannot take.
+    pub fn check(&self, distribution: Distribution) -> Result<(), FfError> {
+        let max = distribution.max_width();
+        for (name, a) in [("gain", self.gain), ("wn", self.wn), ("zeta", self.zeta)] {
+            if !(a.is_finite() && a >= 0.0 && a < max) {
+                return Err(FfError::InvalidArgument(format!(
+                    "perturbation {name} = {a}: a {} width must lie in [0, {max:.4}) so that every factor 1 + δ stays positive",
+                    match distribution {
+                        Distribution::Uniform => "uniform",
+                        Distribution::Normal => "normal (3 σ)",
+                    }
+                )));
+            }
+        }
+        if !(self.delay_min.is_finite()
+            && self.delay_max.is_finite()
+            && self.delay_min >= 0.0
+            && self.delay_max >= self.delay_min)
+        {
+            return Err(FfError::InvalidArgument(format!(
+                "perturbation delay {}:{}: needs 0 <= lo <= hi seconds",
+                self.delay_min, self.delay_max
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// The roots of a ZPK list grouped as a study perturbs them: each real root alone, each
+/// conjugate pair together (indices into the list), ordered by natural frequency.
+fn root_groups(roots: &[Complex64]) -> Vec<Vec<usize>> {
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    let mut used = vec![false; roots.len()];
+    for (i, z) in roots.iter().enumerate() {
+        if used[i] {
+            continue;
+        }
+        used[i] = true;
+        if is_real(*z) {
+            groups.push(vec![i]);
+            continue;
+        }
+        // its conjugate: the unused root nearest to conj(z)
+        let partner = (0..roots.len()).filter(|&j| !used[j]).min_by(|&a, &b| {
+            (roots[a] - z.conj())
+                .norm()
+                .total_cmp(&(roots[b] - z.conj()).norm())
+        });
+        match partner {
+            Some(j) => {
+                used[j] = true;
+                groups.push(vec![i, j]);
+            }
+            None => groups.push(vec![i]),
+        }
+    }
+    groups.sort_by(|a, b| roots[a[0]].norm().total_cmp(&roots[b[0]].norm()));
+    groups
+}
+
+fn is_real(z: Complex64) -> bool {
+    z.im.abs() <= 1e-12 * z.norm()
+}
+
+/// The deviations of one perturbed plant, relative (the delay in seconds).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Deviation {
+    /// Of the gain.
+    pub gain: f64,
+    /// Of each pole group's natural frequency and damping (groups by natural frequency).
+    pub poles: Vec<(f64, f64)>,
+    /// Of each zero group's natural frequency and damping.
+    pub zeros: Vec<(f64, f64)>,
+    /// The extra input delay \[s\].
+    pub delay: f64,
+}
+
+impl Deviation {
+    /// No deviation for `plant`.
+    pub fn zero(plant: &Plant) -> Self {
+        Deviation {
+            gain: 0.0,
+            poles: vec![(0.0, 0.0); root_groups(plant.zpk().poles()).len()],
+            zeros: vec![(0.0, 0.0); root_groups(plant.zpk().zeros()).len()],
+            delay: 0.0,
+        }
+    }
+
+    /// Sample `sample`'s deviation of `plant` under `perturbation` (the module docs give the
+    /// counters).
+    pub fn draw(
+        plant: &Plant,
+        perturbation: &Perturbation,
+        distribution: Distribution,
+        seed: u64,
+        sample: u64,
+    ) -> Self {
+        let d = |a: f64, counter: u64| distribution.draw(a, seed, sample, counter);
+        let np = root_groups(plant.zpk().poles()).len();
+        let nz = root_groups(plant.zpk().zeros()).len();
+        let pair = |g: usize| {
+            (
+                d(perturbation.wn, 2 + 2 * g as u64),
+                d(perturbation.zeta, 3 + 2 * g as u64),
+            )
+        };
+        let span = perturbation.delay_max - perturbation.delay_min;
+        Deviation {
+            gain: d(perturbation.gain, 0),
+            poles: (0..np).map(pair).collect(),
+            zeros: (np..np + nz).map(pair).collect(),
+            delay: if span > 0.0 {
+                perturbation.delay_min + span * random::uniform(seed, sample, 1)
+            } else {
+                perturbation.delay_min
+            },
+        }
+    }
+
+    /// The perturbed plant: the ZPK form of `plant` with each deviation applied, behind the
+    /// plant's delay plus the extra one. With every deviation zero it is `plant`'s model bit
+    /// for bit (the roots are scaled by exactly 1).
+    pub fn apply(&self, plant: &Plant) -> Result<Plant, crate::Error> {
+        let zpk = plant.zpk();
+        let poles = perturb_roots(zpk.poles(), &self.poles)?;
+        let zeros = perturb_roots(zpk.zeros(), &self.zeros)?;
+        let perturbed = Zpk::new(zeros, poles, zpk.gain() * (1.0 + self.gain))?;
+        Ok(Plant::from_zpk(
+            plant.name(),
+            format!("{} (perturbed)", plant.description()),
+            plant.units().clone(),
+            perturbed,
+        )?
+        .with_delay(plant.delay() + self.delay)?)
+    }
+}
+
+/// `roots` with each group's `(δ_ω, δ_ζ)` applied.
+fn perturb_roots(roots: &[Complex64], dev: &[(f64, f64)]) -> Result<Vec<Complex64>, FfError> {
+    let groups = root_groups(roots);
+    if groups.len() != dev.len() {
+        return Err(FfError::InvalidArgument(format!(
+            "a deviation of {} root groups for a model with {}",
+            dev.len(),
+            groups.len()
+        )));
+    }
+    let mut out = roots.to_vec();
+    for (g, &(dw, dz)) in groups.iter().zip(dev) {
+        for &i in g {
+            out[i] = perturb_root(roots[i], dw, dz);
+        }
+    }
+    Ok(out)
+}
+
+/// One root with its natural frequency times `1 + dw` and, for a complex root, its damping
+/// times `1 + dz` (at most [`MAX_DAMPING`] in magnitude); conjugate roots give conjugate
+/// results.
+fn perturb_root(z: Complex64, dw: f64, dz: f64) -> Complex64 {
+    if dz == 0.0 || is_real(z) {
+        return z * (1.0 + dw);
+    }
+    let wn = z.norm() * (1.0 + dw);
+    let zeta = (-z.re / z.norm() * (1.0 + dz)).clamp(-MAX_DAMPING, MAX_DAMPING);
+    Complex64::new(-zeta * wn, z.im.signum() * wn * (1.0 - zeta * zeta).sqrt())
+}
+
+/// The settings of [`robust`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RobustSettings {
+    /// The uncertainties.
+    pub perturbation: Perturbation,
+    /// How they are drawn.
+    pub distribution: Distribution,
+    /// Perturbed plants.
+    pub samples: usize,
+    /// The seed.
+    pub seed: u64,
+    /// The encoder step \[output unit\]; 0: none.
+    pub quantization: f64,
+    /// RMS of the white measurement noise \[output unit\]; 0: none.
+    pub noise_rms: f64,
+}
+
+impl RobustSettings {
+    fn check(&self) -> Result<(), FfError> {
+        self.perturbation.check(self.distribution)?;
+        if self.samples == 0 {
+            return Err(FfError::InvalidArgument(
+                "a robustness study needs at least one sample".into(),
+            ));
+        }
+        for (name, v) in [
+            ("quantization", self.quantization),
+            ("noise", self.noise_rms),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(FfError::InvalidArgument(format!(
+                    "the sensor's {name} must be a finite number >= 0, got {v}"
+                )));
+            }
+        }
+        Ok(())
+    }
+
+    /// The sensor of sample `sample`, `None` without quantization and noise.
+    fn sensor(&self, sample: u64) -> Option<Sensor> {
+        (self.quantization > 0.0 || self.noise_rms > 0.0).then_some(Sensor {
+            quantization: self.quantization,
+            noise_rms: self.noise_rms,
+            seed: self.seed,
+            stream: sample,
+        })
+    }
+}
+
+use crate::sim::Sensor;
+
+/// One method's figures over the samples.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MethodRobustness {
+    /// The method.
+    pub method: Method,
+    /// Median of the largest error on the samples over the stable runs \[output unit\].
+    pub median: f64,
+    /// Its 90th percentile.
+    pub p90: f64,
+    /// Its 99th percentile.
+    pub p99: f64,
+    /// Its maximum.
+    pub max: f64,
+    /// The fraction of the samples whose loop is unstable (or whose run diverged).
+    pub unstable_fraction: f64,
+    /// RMS of the feedback input over every sample of the stable runs \[input unit\].
+    pub rms_feedback: f64,
+    /// The error at the nominal plant (every deviation zero, the same sensor).
+    pub nominal: f64,
+    /// Median of the largest error at the frames `t = i T_r` over the stable runs (every
+    /// sample for the single-rate methods): PPTC's is zero on the model, so what it shows is
+    /// the floor that mismatch, quantization and noise set.
+    pub median_at_frames: f64,
+    /// Each sample's largest error, in sample order (NaN: unstable).
+    #[serde(skip)]
+    pub errors: Vec<f64>,
+}
+
+/// The result of [`robust`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Robustness {
+    /// The settings it ran with.
+    pub settings: RobustSettings,
+    /// Per method, in the order asked.
+    pub methods: Vec<MethodRobustness>,
+    /// The methods that do not apply to the nominal plant.
+    pub skipped: Vec<Skipped>,
+    /// The samples whose loop is unstable.
+    pub unstable_samples: Vec<usize>,
+}
+
+impl Robustness {
+    /// The figures of `method`, if it ran.
+    pub fn method(&self, method: Method) -> Option<&MethodRobustness> {
+        self.methods.iter().find(|m| m.method == method)
+    }
+}
+
+/// The `q` quantile of sorted finite values (linear between order statistics); NaN if none.
+pub fn quantile(sorted: &[f64], q: f64) -> f64 {
+    if sorted.is_empty() {
+        return f64::NAN;
+    }
+    let pos = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
+    let lo = pos.floor() as usize;
+    let hi = (lo + 1).min(sorted.len() - 1);
+    let frac = pos - lo as f64;
+    if frac == 0.0 {
+        sorted[lo]
+    } else {
+        sorted[lo] + frac * (sorted[hi] - sorted[lo])
+    }
+}
+
+/// The designs of `methods` on the nominal problem, as [`compare`](super::compare) makes them.
+type Designs<'a> = Vec<(Problem<'a>, Feedforward)>;
+
+fn designs<'a>(
+    p: &Problem<'a>,
+    methods: &[Method],
+    finite_preactuation: Option<f64>,
+) -> Result<(Designs<'a>, Vec<Skipped>), FfError> {
+    let mut out = Vec::new();
+    let mut skipped = Vec::new();
+    for &method in methods {
+        let pm = p.for_method(method, finite_preactuation);
+        match design(method, &pm) {
+            Ok(ff) => out.push((pm, ff)),
+            Err(e) if e.is_not_applicable() => skipped.push(Skipped {
+                method,
+                reason: e.to_string(),
+            }),
+            Err(e) => return Err(e),
+        }
+    }
+    Ok((out, skipped))
+}
+
+/// Every design's run on one plant: `None` where the loop is unstable, else each method's
+/// figures (a non-finite error where the run diverged).
+fn run_on(
+    plant: &Plant,
+    ts: f64,
+    designs: &Designs,
+    feedback: &PidDesign,
+    sensor: Option<Sensor>,
+) -> Result<Option<Vec<RunFigures>>, crate::Error> {
+    if !stabilizes(plant, ts, feedback)? {
+        return Ok(None);
+    }
+    let runs = designs
+        .iter()
+        .map(|(pm, ff)| {
+            let opts = SimOptions {
+                feedback: Some(feedback),
+                true_plant: Some(plant),
+                substeps: 0,
+                sensor,
+                ..Default::default()
+            };
+            simulate_figures(pm, ff, &opts)
+        })
+        .collect::<Result<Vec<_>, FfError>>()?;
+    Ok(Some(runs))
+}
+
+/// Designs every method of `methods` on the nominal problem `p` (the finite-preactuation
+/// methods share `finite_preactuation`, as in [`compare`](super::compare)) and runs each
+/// design in the 2-DOF loop with `feedback` on `settings.samples` perturbed plants, in
+/// parallel; `progress` is called once a sample is done (from any thread). The figures per
+/// method are described in the module docs.
+pub fn robust(
+    p: &Problem,
+    methods: &[Method],
+    feedback: &PidDesign,
+    finite_preactuation: Option<f64>,
+    settings: &RobustSettings,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Robustness, crate::Error> {
+    settings.check()?;
+    let (designs, skipped) = designs(p, methods, finite_preactuation)?;
+    // the nominal plant's errors with the same sensor (stream of the first sample)
+    let nominal = run_on(
+        &Deviation::zero(p.plant).apply(p.plant)?,
+        p.ts,
+        &designs,
+        feedback,
+        settings.sensor(0),
+    )?;
+    let outcomes: Vec<Result<Option<Vec<RunFigures>>, crate::Error>> = (0..settings.samples)
+        .into_par_iter()
+        .map(|i| {
+            let dev = Deviation::draw(
+                p.plant,
+                &settings.perturbation,
+                settings.distribution,
+                settings.seed,
+                i as u64,
+            );
+            let plant = dev.apply(p.plant)?;
+            let out = run_on(&plant, p.ts, &designs, feedback, settings.sensor(i as u64));
+            progress();
+            out
+        })
+        .collect();
+    let outcomes: Vec<Option<Vec<RunFigures>>> = outcomes.into_iter().collect::<Result<_, _>>()?;
+    let unstable_samples: Vec<usize> = outcomes
+        .iter()
+        .enumerate()
+        .filter(|(_, o)| o.is_none())
+        .map(|(i, _)| i)
+        .collect();
+    let n = settings.samples as f64;
+    let rows = designs
+        .iter()
+        .enumerate()
+        .map(|(j, (_, ff))| {
+            let errors: Vec<f64> = outcomes
+                .iter()
+                .map(|o| {
+                    o.as_ref()
+                        .map(|runs| runs[j].metrics.max_error_samples)
+                        .filter(|e| e.is_finite())
+                        .unwrap_or(f64::NAN)
+                })
+                .collect();
+            let mut stable: Vec<f64> = errors.iter().copied().filter(|e| e.is_finite()).collect();
+            let mut frames: Vec<f64> = outcomes
+                .iter()
+                .filter_map(|o| o.as_ref().map(|r| r[j].metrics.max_error_frames))
+                .filter(|e| e.is_finite())
+                .collect();
+            frames.sort_by(f64::total_cmp);
+            stable.sort_by(f64::total_cmp);
+            let (sq, runs) = outcomes
+                .iter()
+                .filter_map(|o| o.as_ref().map(|r| &r[j]))
+                .filter(|r| r.metrics.max_error_samples.is_finite())
+                .fold((0.0, 0usize), |(s, c), r| {
+                    (s + r.rms_feedback * r.rms_feedback, c + 1)
+                });
+            MethodRobustness {
+                method: ff.method,
+                median: quantile(&stable, 0.5),
+                p90: quantile(&stable, 0.9),
+                p99: quantile(&stable, 0.99),
+                max: stable.last().copied().unwrap_or(f64::NAN),
+                unstable_fraction: (errors.len() - stable.len()) as f64 / n,
+                rms_feedback: if runs > 0 {
+                    (sq / runs as f64).sqrt()
+                } else {
+                    f64::NAN
+                },
+                nominal: nominal
+                    .as_ref()
+                    .map_or(f64::NAN, |r| r[j].metrics.max_error_samples),
+                median_at_frames: quantile(&frames, 0.5),
+                errors,
+            }
+        })
+        .collect();
+    Ok(Robustness {
+        settings: *settings,
+        methods: rows,
+        skipped,
+        unstable_samples,
+    })
+}
+
+/// The parameter a [`sensitivity`] sweep varies.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum SweepParameter {
+    /// The gain (relative).
+    Gain,
+    /// Every pole's and zero's natural frequency (relative).
+    Wn,
+    /// Every complex pair's damping (relative).
+    Zeta,
+    /// The extra delay \[s\].
+    Delay,
+    /// One pole group's natural frequency (relative; 1-based, by natural frequency).
+    PoleWn(usize),
+    /// One pole group's damping.
+    PoleZeta(usize),
+    /// One zero group's natural frequency.
+    ZeroWn(usize),
+    /// One zero group's damping.
+    ZeroZeta(usize),
+}
+
+impl SweepParameter {
+    /// `gain`, `wn`, `zeta`, `delay`, `pole<i>.wn`, `pole<i>.zeta`, `zero<i>.wn`,
+    /// `zero<i>.zeta` (groups numbered from 1 by natural frequency, a conjugate pair once).
+    pub fn parse(s: &str) -> Result<Self, FfError> {
+        let s = s.trim();
+        let bad = || {
+            FfError::InvalidArgument(format!(
+                "unknown sweep parameter '{s}': gain, wn, zeta, delay, pole<i>.wn, pole<i>.zeta, zero<i>.wn or zero<i>.zeta (i from 1, by natural frequency)"
+            ))
+        };
+        Ok(match s {
+            "gain" => SweepParameter::Gain,
+            "wn" => SweepParameter::Wn,
+            "zeta" => SweepParameter::Zeta,
+            "delay" => SweepParameter::Delay,
+            _ => {
+                let (root, what) = s.split_once('.').ok_or_else(bad)?;
+                let (kind, index) = if let Some(i) = root.strip_prefix("pole") {
+                    (true, i)
+                } else if let Some(i) = root.strip_prefix("zero") {
+                    (false, i)
+                } else {
+                    return Err(bad());
+                };
+                let i: usize = index.parse().ok().filter(|i| *i >= 1).ok_or_else(bad)?;
+                match (kind, what) {
+                    (true, "wn") => SweepParameter::PoleWn(i),
+                    (true, "zeta") => SweepParameter::PoleZeta(i),
+                    (false, "wn") => SweepParameter::ZeroWn(i),
+                    (false, "zeta") => SweepParameter::ZeroZeta(i),
+                    _ => return Err(bad()),
+                }
+            }
+        })
+    }
+
+    /// Whether values are absolute seconds (the delay) rather than relative.
+    pub fn is_delay(self) -> bool {
+        self == SweepParameter::Delay
+    }
+
+    /// The deviation of `plant` with this parameter at `value`, every other zero.
+    pub fn deviation(self, plant: &Plant, value: f64) -> Result<Deviation, FfError> {
+        fn pick<'v>(
+            v: &'v mut [(f64, f64)],
+            i: usize,
+            what: &str,
+        ) -> Result<&'v mut (f64, f64), FfError> {
+            let len = v.len();
+            v.get_mut(i - 1).ok_or_else(|| {
+                FfError::InvalidArgument(format!(
+                    "the plant has {len} {what} groups (a conjugate pair counts once); asked for number {i}"
+                ))
+            })
+        }
+        let mut d = Deviation::zero(plant);
+        match self {
+            SweepParameter::Gain => d.gain = value,
+            SweepParameter::Wn => {
+                for g in d.poles.iter_mut().chain(d.zeros.iter_mut()) {
+                    g.0 = value;
+                }
+            }
+            SweepParameter::Zeta => {
+                for g in d.poles.iter_mut().chain(d.zeros.iter_mut()) {
+                    g.1 = value;
+                }
+            }
+            SweepParameter::Delay => d.delay = value,
+            SweepParameter::PoleWn(i) => pick(&mut d.poles, i, "pole")?.0 = value,
+            SweepParameter::PoleZeta(i) => pick(&mut d.poles, i, "pole")?.1 = value,
+            SweepParameter::ZeroWn(i) => pick(&mut d.zeros, i, "zero")?.0 = value,
+            SweepParameter::ZeroZeta(i) => pick(&mut d.zeros, i, "zero")?.1 = value,
+        }
+        let ok = if self.is_delay() {
+            value.is_finite() && value >= 0.0
+        } else {
+            value.is_finite() && value > -1.0
+        };
+        if !ok {
+            return Err(FfError::InvalidArgument(if self.is_delay() {
+                format!("an extra delay must be a finite number of seconds >= 0, got {value}")
+            } else {
+                format!("a relative deviation must be finite and above -100 %, got {value}")
+            }));
+        }
+        Ok(d)
+    }
+}
+
+/// The grid of a [`sensitivity`] sweep: one parameter and its values (relative, or seconds
+/// for the delay).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepGrid {
+    /// The parameter.
+    pub parameter: SweepParameter,
+    /// Its values.
+    pub values: Vec<f64>,
+}
+
+/// One method's curve of a [`sensitivity`] sweep.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SensitivityCurve {
+    /// The method.
+    pub method: Method,
+    /// The largest error on the samples at each value (NaN: unstable).
+    pub max_error: Vec<f64>,
+    /// RMS of the feedback input at each value (NaN: unstable).
+    pub rms_feedback: Vec<f64>,
+}
+
+/// The result of [`sensitivity`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct Sensitivity {
+    /// The parameter swept.
+    pub parameter: SweepParameter,
+    /// Its values (relative, or seconds for the delay).
+    pub values: Vec<f64>,
+    /// Whether the loop is stable at each value.
+    pub stable: Vec<bool>,
+    /// Per method.
+    pub curves: Vec<SensitivityCurve>,
+    /// The methods that do not apply to the nominal plant.
+    pub skipped: Vec<Skipped>,
+}
+
+/// The largest error of every method against one parameter's mismatch (`grid`), every
+/// other parameter nominal; in parallel over the values; the sensor of `settings` (its
+/// perturbation and samples are not used; the noise is the seed's stream 0 at every value, so
+/// that the curves show the parameter, not the noise).
+pub fn sensitivity(
+    p: &Problem,
+    methods: &[Method],
+    feedback: &PidDesign,
+    finite_preactuation: Option<f64>,
+    grid: &SweepGrid,
+    settings: &RobustSettings,
+    progress: &(dyn Fn() + Sync),
+) -> Result<Sensitivity, crate::Error> {
+    let (parameter, values) = (grid.parameter, &grid.values);
+    if values.is_empty() {
+        return Err(FfError::InvalidArgument(
+            "a sensitivity sweep needs at least one value".into(),
+        )
+        .into());
+    }
+    let plants: Vec<Plant> = values
+        .iter()
+        .map(|&v| parameter.deviation(p.plant, v)?.apply(p.plant))
+        .collect::<Result<_, crate::Error>>()?;
+    let (designs, skipped) = designs(p, methods, finite_preactuation)?;
+    let outcomes: Vec<Option<Vec<RunFigures>>> = plants
+        .par_iter()
+        .map(|plant| {
+            let out = run_on(plant, p.ts, &designs, feedback, settings.sensor(0));
+            progress();
+            out
+        })
+        .collect::<Vec<_>>()
+        .into_iter()
+        .collect::<Result<_, _>>()?;
+    let curves = designs
+        .iter()
+        .enumerate()
+        .map(|(j, (_, ff))| {
+            let at = |f: fn(&RunFigures) -> f64| {
+                outcomes
+                    .iter()
+                    .map(|o| o.as_ref().map_or(f64::NAN, |r| f(&r[j])))
+                    .collect()
+            };
+            SensitivityCurve {
+                method: ff.method,
+                max_error: at(|r| r.metrics.max_error_samples),
+                rms_feedback: at(|r| r.rms_feedback),
+            }
+        })
+        .collect();
+    Ok(Sensitivity {
+        parameter,
+        values: values.clone(),
+        stable: outcomes.iter().map(Option::is_some).collect(),
+        curves,
+        skipped,
+    })
+}
