@@ -1394,3 +1394,75 @@ fn bad_measurements_are_refused_and_nothing_is_written() {
     assert!(e.contains("not finite"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn robust_json_contract_and_report() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("robust");
+    let args = [
+        "robust",
+        "--methods",
+        "zpetc,pptc",
+        "--perturb",
+        "gain=5%,wn=3%,zeta=30%,delay=0:200e-6",
+        "--samples",
+        "12",
+        "--seed",
+        "4",
+        "--quantization",
+        "1e-9",
+        "--noise",
+        "2e-9",
+        "--sweep",
+        "pole2.wn:-5%:5%:3",
+        "--json",
+        "--report",
+        out.to_str().unwrap(),
+    ];
+    let v = json(&args);
+    assert_eq!(v["samples"].as_u64(), Some(12));
+    assert_eq!(v["seed"].as_u64(), Some(4));
+    assert_eq!(v["perturb"]["wn"].as_f64(), Some(0.03));
+    assert_eq!(v["perturb"]["distribution"].as_str(), Some("uniform"));
+    let methods = v["methods"].as_array().unwrap();
+    assert_eq!(methods.len(), 2);
+    for m in methods {
+        for key in ["median", "p90", "p99", "max", "rms_feedback"] {
+            assert!(m[key].as_f64().unwrap() > 0.0, "{key}: {m}");
+        }
+        let f = m["unstable_fraction"].as_f64().unwrap();
+        assert!((0.0..=1.0).contains(&f));
+        assert!(m["median"].as_f64() <= m["p90"].as_f64());
+        assert!(m["p99"].as_f64() <= m["max"].as_f64());
+    }
+    assert_eq!(methods[1]["method"].as_str(), Some("pptc"));
+    assert_eq!(v["sweep"]["values"].as_array().unwrap().len(), 3);
+    // the same seed, the same figures
+    assert_eq!(json(&args)["methods"], v["methods"]);
+    let html = std::fs::read_to_string(out.join("index.html")).unwrap();
+    assert!(html.contains("robust_box.svg") && html.contains("robust_sensitivity.svg"));
+    assert!(out.join("robust_box.svg").exists());
+}
+
+#[test]
+fn robust_refuses_bad_specs_naming_them_and_writes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("never");
+    let err = assert_bad_input(&[
+        "robust",
+        "--perturb",
+        "gain=5%,wn=3x",
+        "--report",
+        out.to_str().unwrap(),
+    ]);
+    assert!(err.contains("'wn=3x'"), "{err}");
+    assert!(!out.exists());
+    let err = assert_bad_input(&["robust", "--perturb", "wn=3%", "--distribution", "cauchy"]);
+    assert!(err.contains("cauchy"), "{err}");
+    let err = assert_bad_input(&["robust", "--sweep", "pole9.wn:-5%:5%:3"]);
+    assert!(err.contains("pole"), "{err}");
+    let err = assert_bad_input(&["robust"]);
+    assert!(err.contains("--perturb"), "{err}");
+    let err = assert_bad_input(&["robust", "--perturb", "wn=3%", "--samples", "0"]);
+    assert!(err.contains("sample"), "{err}");
+}

@@ -13,7 +13,7 @@ mod ch3;
 mod ch6;
 mod ch7;
 mod ch8;
-mod robustness;
+pub mod robustness;
 
 pub use ch2::chapter2;
 pub use ch3::chapters3to5;
