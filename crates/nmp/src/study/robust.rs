@@ -405,6 +405,11 @@ impl RobustSettings {
                 "a robustness study needs at least one sample".into(),
             ));
         }
+        self.check_sensor()
+    }
+
+    /// Refuses a negative or non-finite quantization step or noise.
+    fn check_sensor(&self) -> Result<(), FfError> {
         for (name, v) in [
             ("quantization", self.quantization),
             ("noise", self.noise_rms),
@@ -812,6 +817,7 @@ pub fn sensitivity(
     progress: &(dyn Fn() + Sync),
 ) -> Result<Sensitivity, crate::Error> {
     let (parameter, values) = (grid.parameter, &grid.values);
+    settings.check_sensor()?;
     if values.is_empty() {
         return Err(FfError::InvalidArgument(
             "a sensitivity sweep needs at least one value".into(),
