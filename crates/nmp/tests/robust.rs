@@ -358,3 +358,33 @@ fn a_resonance_shift_moves_the_pair_and_keeps_the_rest() {
         assert!((p0.norm() - p1.norm()).abs() < 1e-9 * p0.norm());
     }
 }
+
+#[test]
+fn the_feedback_rms_is_the_traces() {
+    let plant = from_spec("stage-case8").unwrap();
+    let r = default_step();
+    let p = Problem::new(&plant, &r, 4e-4, None).unwrap();
+    let fb = design_pid(&plant, p.ts, 37.0).unwrap();
+    let s = settings("gain=5%,wn=3%", 1, 5);
+    let out = robust(&p, &[Method::Zpetc], &fb, None, &s, &|| {}).unwrap();
+    let truth = Deviation::draw(&plant, &s.perturbation, s.distribution, 5, 0)
+        .apply(&plant)
+        .unwrap();
+    let ff = nmp::ff::design(Method::Zpetc, &p).unwrap();
+    let tr = simulate(
+        &p,
+        &ff,
+        &SimOptions {
+            feedback: Some(&fb),
+            true_plant: Some(&truth),
+            ..Default::default()
+        },
+    )
+    .unwrap();
+    let rms = (tr.u_fb.iter().map(|u| u * u).sum::<f64>() / tr.u_fb.len() as f64).sqrt();
+    let got = out.methods[0].rms_feedback;
+    assert!(
+        rms > 0.0 && ((got - rms) / rms).abs() < 1e-12,
+        "{got} vs {rms}"
+    );
+}
