@@ -18,7 +18,6 @@ use crate::error::{CliError, CliResult};
 use crate::output::print_json;
 use clap::Args;
 use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
-use serde_json::json;
 
 /// Arguments of `nmp advise`.
 #[derive(Args, Debug)]
@@ -73,9 +72,8 @@ pub fn run(a: &AdviseArgs) -> CliResult {
         a.limits.umax,
         a.limits.emax,
     )?;
-    let (class, guide, pick, best, cands) = (
+    let (class, pick, best, cands) = (
         advice.class,
-        advice.guide,
         advice.recommendation,
         advice.smallest_error,
         &advice.candidates,
@@ -83,16 +81,9 @@ pub fn run(a: &AdviseArgs) -> CliResult {
     let why = advice.reason.clone();
     let meets = |c: &nmp::study::AdviceCandidate| c.meets_limits;
     if a.json {
-        return print_json(&json!({
-            "plant": plant.name(), "traj": traj, "ts": base.ts, "tau": tau,
-            "class": class, "guide": guide.name(),
-            "recommendation": pick.map(|m| m.name()), "reason": why,
-            "smallest_error": best.map(|m| m.name()),
-            "candidates": cands.iter().map(|c| json!({
-                "method": c.method.name(), "max_error": c.max_error, "peak_input": c.peak_input,
-                "preactuation_time": c.preactuation_time, "meets_limits": meets(c), "refused": c.refused,
-            })).collect::<Vec<_>>(),
-        }));
+        return print_json(&nmp::study::contract::advise_record(
+            &plant, &traj, &base, &advice,
+        ));
     }
     let why = match best {
         Some(m) => format!(

@@ -6,10 +6,7 @@ use super::sim::{DEFAULT_TRAJ, DEFAULT_TS, eng};
 use crate::error::CliResult;
 use crate::output::print_json;
 use clap::Args;
-use nmp::ff::modal::{ModalForm, lift_mode};
-use nmp::ff::{LiftedPlant, Method, Problem, design};
-use nmp::sim::{SimOptions, metrics, simulate};
-use serde_json::json;
+use nmp::ff::Problem;
 
 /// Arguments of `nmp mrff`.
 #[derive(Args, Debug)]
@@ -34,66 +31,33 @@ pub fn run(a: &MrffArgs) -> CliResult {
     let traj = super::sim::traj_for(&a.traj, plant.order());
     let r = nmp::traj::from_spec(&traj)?;
     let p = Problem::new(&plant, &r, a.ts, None)?;
-    // the CCF lift may be numerically singular for high orders: reported, not fatal
-    let lifted = LiftedPlant::new(plant.tf(), p.ts);
-    let mf = ModalForm::new(&p)?;
-    let lift = lift_mode(&mf.modes[0], p.ts);
-    let ccf_entry = match &lifted {
-        Ok(l) => {
-            json!({"name": "ccf", "frame_samples": l.frame_samples(), "condition_number": l.condition_number(),
-            "condition_number_balanced": l.condition_number_balanced()})
-        }
-        Err(e) => json!({"name": "ccf", "frame_samples": plant.order(), "condition_number": null,
-            "singular": true, "reason": e.to_string()}),
-    };
-    let realizations = json!([
-        ccf_entry,
-        {"name": "modal", "frame_samples": mf.modes[0].order, "condition_number": lift.condition,
-         "transform_route": mf.route, "transform_residual": mf.residual},
-    ]);
-    let mut table = Vec::new();
-    for m in [Method::Mrff2ndApprox, Method::MrffCcf, Method::MrffModal] {
-        let ff = match design(m, &p) {
-            Ok(ff) => ff,
-            Err(e) if e.is_not_applicable() => {
-                table.push(json!({"method": m.name(), "refused": e.to_string()}));
-                continue;
-            }
-            Err(e) => return Err(e.into()),
-        };
-        let tr = simulate(&p, &ff, &SimOptions::default())?;
-        let x = metrics(&p, &tr);
-        // the error every 4 T_u (the CCF frames) and every 2 T_u, sample-wise
-        let at = |every: i64| tr.max_error_every(every);
-        table.push(json!({
-            "method": m.name(), "frame_samples": ff.frame_samples,
-            "max_error_samples": x.max_error_samples, "max_error_every_n_samples": at(plant.order() as i64),
-            "max_error_every_2_samples": at(2), "max_error_intersample": x.max_error_intersample,
-        }));
-    }
+    let study = nmp::study::contract::MrffStudy::run(&p)?;
+    let v = &study.record;
     if a.json {
-        return print_json(&json!({
-            "plant": plant.name(), "ts": p.ts, "realizations": realizations, "table_6_1": table,
-            "modes": mf.modes,
-        }));
+        return print_json(v);
     }
+    let (ccf, modal) = (&v["realizations"][0], &v["realizations"][1]);
+    let num = |x: &serde_json::Value| x.as_f64().unwrap_or(f64::NAN);
     println!(
         "{}: multirate feedforward realizations at Ts = {} s",
         plant.name(),
         p.ts
     );
-    match &lifted {
-        Ok(l) => println!(
+    match ccf["reason"].as_str() {
+        None => println!(
             "  ccf    frame {} samples, lifted condition number {:.3e} (balanced, as solved: {:.3e})",
-            l.frame_samples(),
-            l.condition_number(),
-            l.condition_number_balanced()
+            ccf["frame_samples"],
+            num(&ccf["condition_number"]),
+            num(&ccf["condition_number_balanced"])
         ),
-        Err(e) => println!("  ccf    frame {} samples: {e}", plant.order()),
+        Some(e) => println!("  ccf    frame {} samples: {e}", plant.order()),
     }
     println!(
         "  modal  frame {} samples, lifted condition number {:.3e} (T by {}, residual {:.1e})",
-        mf.modes[0].order, lift.condition, mf.route, mf.residual
+        modal["frame_samples"],
+        num(&modal["condition_number"]),
+        modal["transform_route"].as_str().unwrap_or(""),
+        num(&modal["transform_residual"])
     );
     println!("\nTable 6.1 (no feedback): largest |r - y|");
     println!(
@@ -105,7 +69,7 @@ pub fn run(a: &MrffArgs) -> CliResult {
         "intersample"
     );
     let unit = &plant.units().output;
-    for row in &table {
+    for row in v["table_6_1"].as_array().into_iter().flatten() {
         if let Some(why) = row["refused"].as_str() {
             println!(
                 "{:<16} refused: {why}",

@@ -5,12 +5,8 @@
 use crate::error::CliResult;
 use crate::output::print_json;
 use clap::Args;
-use nmp::delay::pneumatic::{
-    PrintedLoop, ScanSpec, StageParams, TABLE_7_1, TABLE_7_2, TABLE_7_3, configurations, scan,
-    valve_step,
-};
-use nmp::delay::smith::{Predictor, PressurePlant, design_pressure, disturbance_offset};
-use serde_json::json;
+use nmp::delay::pneumatic::{PrintedLoop, TABLE_7_1, TABLE_7_2, TABLE_7_3};
+use nmp::study::contract::{PneumaticRequest, PneumaticStudy};
 
 /// Arguments of `nmp pneumatic`.
 #[derive(Args, Debug)]
@@ -34,123 +30,24 @@ pub struct PneumaticArgs {
 }
 
 /// Printed loop figures keyed by configuration, with the keys of `pressure_loop`.
-fn by_name(t: &[PrintedLoop]) -> serde_json::Map<String, serde_json::Value> {
-    t.iter()
-        .map(|d| {
-            (
-                d.name.to_string(),
-                json!({"bandwidth_hz": d.bandwidth_hz, "phase_margin_deg": d.phase_margin_deg,
-                    "gain_margin_db": d.gain_margin_db, "phase_margin_hz": d.phase_margin_hz,
-                    "gain_margin_hz": d.gain_margin_hz}),
-            )
-        })
-        .collect()
-}
-
-/// Runs `nmp pneumatic`.
 pub fn run(a: &PneumaticArgs) -> CliResult {
-    let mut p = StageParams::default();
-    p.valve = PressurePlant::with_apparent_delay(a.delay, p.valve.valve_zeta, p.valve.valve_hz)?;
-    let spec = ScanSpec {
+    let study = PneumaticStudy::run(&PneumaticRequest {
+        delay: a.delay,
         velocity: a.velocity,
-        ..ScanSpec::default()
-    };
-    let cfgs = configurations(&p)?;
-    // Fig. 7.4: the supply valve opened to 20 % at t = 0, chamber 1 at the set pressure
-    let step = valve_step(&p, 0.2, 0.06)?;
-    let runs = cfgs
-        .iter()
-        .map(|c| scan(&p, c, &spec))
-        .collect::<Result<Vec<_>, _>>()?;
-    // the offset test on the integrating pressure plant: the plain Smith predictor (K = 1, no
-    // filter, its own PI at 35°) against the modified one of chamber 2 (K = 0.4)
-    let smith = Predictor::smith(a.delay);
-    let cs = design_pressure(&p.valve, Some(&smith), &TABLE_7_1[1].target())?.design;
-    let modified = cfgs[1]
-        .predictors
-        .map(|x| x[1])
-        .unwrap_or(Predictor::modified(0.4));
-    let off_s = disturbance_offset(&p.valve, &cs.controller, &smith, a.disturbance, 1e-3, 20.0)?;
-    let off_m = disturbance_offset(
-        &p.valve,
-        &cfgs[1].pressure[1].controller,
-        &modified,
-        a.disturbance,
-        1e-3,
-        20.0,
-    )?;
-    let loop_json = |f: &nmp::delay::smith::LoopFigures| {
-        json!({
-            "bandwidth_hz": f.bandwidth_hz,
-            "phase_margin_deg": f.phase_margin_deg,
-            "phase_margin_hz": f.phase_margin_hz,
-            "gain_margin_db": f.gain_margin_db,
-            "gain_margin_hz": f.gain_margin_hz,
-            "minus_3db_hz": f.minus_3db_hz,
-            "peak_db": f.peak_db,
-            "plant_input_phase_margin_deg": f.plant_input_phase_margin_deg,
-            "plant_input_gain_margin_db": f.plant_input_gain_margin_db,
-            "stable": f.stable,
-        })
-    };
+        disturbance: a.disturbance,
+        traces: a.traces,
+    })?;
     if a.json {
-        let mut scan_obj = serde_json::Map::new();
-        for r in &runs {
-            let mut o = json!({
-                "max_error": r.max_error, "rms_error": r.rms_error, "std_error": r.std_error,
-                "peak_valve_command": r.peak_valve_command,
-            });
-            if a.traces {
-                let every = ((5e-3 / p.ts).round() as usize).max(1);
-                let rows: Vec<_> = (0..r.t.len())
-                    .step_by(every)
-                    .map(|k| json!({"t": r.t[k], "x_ref": r.x_ref[k], "x": r.x[k], "p1": r.p1[k], "p2": r.p2[k]}))
-                    .collect();
-                o["traces"] = json!(rows);
-            }
-            scan_obj.insert(r.name.to_string(), o);
-        }
-        return print_json(&json!({
-            "pressure_loop": {
-                "conv": loop_json(&cfgs[0].pressure_loop),
-                "prop": loop_json(&cfgs[1].pressure_loop),
-            },
-            "position_loop": {
-                "conv": loop_json(&cfgs[0].position_loop),
-                "prop": loop_json(&cfgs[1].position_loop),
-                "prop2": loop_json(&cfgs[2].position_loop),
-            },
-            "scan": scan_obj,
-            "valve_step": {
-                "apparent_delay_s": step.apparent_delay_s,
-                "ramp_pa_per_s": step.ramp_pa_per_s,
-                "opening": step.opening,
-                "pure_delay_s": p.valve.delay,
-                "lowpass_lag_s": p.valve.apparent_delay() - p.valve.delay,
-            },
-            "design_notes": cfgs.iter().map(|c| (c.name.to_string(), json!(c.notes))).collect::<serde_json::Map<_, _>>(),
-            "disturbance_offset": {
-                "smith": off_s.offset,
-                "modified_smith": off_m.offset,
-                "smith_predicted": off_s.predicted,
-                "disturbance": a.disturbance,
-            },
-            "controllers": cfgs.iter().map(|c| json!({
-                "name": c.name, "pressure": c.pressure.iter().map(|d| d.controller).collect::<Vec<_>>(),
-                "predictors": c.predictors, "position": c.position,
-            })).collect::<Vec<_>>(),
-            "params": p,
-            "scan_spec": spec,
-            "dissertation": {
-                "pressure_loop": by_name(&TABLE_7_1),
-                "position_loop": by_name(&TABLE_7_2),
-                "scan": TABLE_7_3
-                    .iter()
-                    .map(|d| (d.name.to_string(), json!({"max_error": d.max_error, "std_error": d.std_error})))
-                    .collect::<serde_json::Map<_, _>>(),
-            },
-        }));
+        return print_json(&study.record());
     }
+    let (p, cfgs, step, runs, off_s, off_m) = (
+        &study.params,
+        &study.configurations,
+        &study.step,
+        &study.runs,
+        &study.offset_smith,
+        &study.offset_modified,
+    );
     println!(
         "pneumatic scan stage (Chapter 7): valve delay {:.1} ms (pure {:.2} ms + the low-pass's {:.2} ms), scan at {} m/s",
         a.delay * 1e3,
@@ -192,7 +89,7 @@ pub fn run(a: &PneumaticArgs) -> CliResult {
         row(&c.position_loop, d);
     }
     println!("designs to the printed targets:");
-    for c in &cfgs {
+    for c in cfgs.iter() {
         for n in &c.notes {
             println!("  {:<6} {n}", c.name);
         }

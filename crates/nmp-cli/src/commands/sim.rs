@@ -274,45 +274,9 @@ pub fn feedback_from(
 /// `--controller FILE`: the feedback controller of the commands that close the loop.
 pub const CONTROLLER_HELP: &str = "Your feedback controller instead of the automatic PID: a TOML file with [pid] (kp, ki, kd, tau_d, prewarp_hz) and optional [[lowpass]] (hz, zeta) and [[notch]] (hz, depth_db, width), or [tf] / [zpk] with domain = \"continuous\" | \"discrete\" (see nmp::control::user)";
 
-/// The JSON record of one simulated method (the keys of the `simulate` contract).
+/// The JSON record of one simulated method ([`nmp::study::contract::simulate_record`]).
 pub fn record(ff: &Feedforward, m: &Metrics, fb: Option<&PidDesign>) -> Value {
-    let mut v = json!({
-        "method": ff.method.name(),
-        "ts": ff.ts,
-        "frame_samples": ff.frame_samples,
-        "preactuation_time": ff.preactuation_time,
-        "max_error_frames": m.max_error_frames,
-        "max_error_samples": m.max_error_samples,
-        "max_error_intersample": m.max_error_intersample,
-        "max_error_after_preactuation": m.max_error_after_preactuation,
-        "max_abs_input": m.max_abs_input,
-        "max_abs_feedback": m.max_abs_feedback,
-        "lifted_condition_number": ff.lifted_condition_number,
-        "lifted_condition_number_balanced": ff.lifted_condition_number_balanced,
-        "max_error_between_frames": m.max_error_between_frames,
-        "max_error_after_motion": m.max_error_after_motion,
-        "rms_error_samples": m.rms_error_samples,
-        "undershoot": m.undershoot,
-        "feasible": true,
-        "minimal_preactuation_time": if ff.method == Method::Mintime { Some(ff.preactuation_time) } else { None },
-        "preview_samples": ff.preview_samples,
-        "shift": ff.shift,
-        "notes": ff.notes,
-    });
-    if let Some(fb) = fb {
-        v["feedback"] = json!({
-            "phase_margin_deg": fb.margins.phase_margin_deg,
-            "gain_margin_db": fb.margins.gain_margin_db,
-            "gain_crossover_hz": fb.margins.gain_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
-            "phase_crossover_hz": fb.margins.phase_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
-            "target_phase_margin_deg": fb.target_phase_margin_deg.is_finite().then_some(fb.target_phase_margin_deg),
-            "margins_met": fb.margins_met,
-            "source": fb.source,
-            "shape": fb.shape,
-            "notes": fb.notes,
-        });
-    }
-    v
+    nmp::study::contract::simulate_record(ff, m, fb)
 }
 
 fn trace_csv(tr: &Trace) -> CliResult<Vec<u8>> {
@@ -557,18 +521,7 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
     let ordering = comparison.table_2_2_ordering();
     let ordering_3_1 = comparison.table_3_1_ordering(&p);
     if a.json {
-        let v = json!({
-            "plant": plant.name(),
-            "traj": traj,
-            "ts": p.ts,
-            "methods": rows.iter().map(|row| record(&row.ff, &row.metrics, None)).collect::<Vec<_>>(),
-            "skipped": skipped,
-            "feedback": record_feedback(&fb),
-            "table_2_2_ordering": ordering,
-            "table_3_1_ordering": ordering_3_1,
-            "finite_preactuation_time": p.finite_preactuation_frames() as f64 * plant.order() as f64 * p.ts,
-            "tau": p.dominant_time_constant(),
-        });
+        let v = nmp::study::contract::compare_record(&plant, &traj, &p, &comparison, &fb);
         return print_json(&v);
     }
     let unit = &plant.units().output;
@@ -652,18 +605,6 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
         ordering_3_1.verdict
     );
     Ok(())
-}
-
-fn record_feedback(fb: &PidDesign) -> Value {
-    json!({
-        "phase_margin_deg": fb.margins.phase_margin_deg,
-        "gain_margin_db": fb.margins.gain_margin_db,
-        "gain_crossover_hz": fb.margins.gain_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
-        "target_phase_margin_deg": fb.target_phase_margin_deg.is_finite().then_some(fb.target_phase_margin_deg),
-        "source": fb.source,
-        "notes": fb.notes,
-        "sections": fb.sections,
-    })
 }
 
 /// Runs `nmp cases`: Section 2.5's eight zero placements.

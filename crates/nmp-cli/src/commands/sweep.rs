@@ -10,7 +10,6 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
 use nmp::ff::{Method, Problem};
-use serde_json::json;
 
 /// Arguments of `nmp sweep`.
 #[derive(Args, Debug)]
@@ -43,8 +42,6 @@ pub struct SweepArgs {
 /// preactuation, preactuation actually used.
 type Point = (Method, f64, f64, f64, f64);
 
-pub use nmp::study::exponential_fit;
-
 /// Runs `nmp sweep`.
 pub fn run(a: &SweepArgs) -> CliResult {
     let plant = load_plant(&a.plant)?;
@@ -72,33 +69,9 @@ pub fn run(a: &SweepArgs) -> CliResult {
     let from: f64 = parts[0].trim().parse().map_err(|_| bad())?;
     let to: f64 = parts[1].trim().parse().map_err(|_| bad())?;
     let count: usize = parts[2].trim().parse().map_err(|_| bad())?;
-    if !(from.is_finite() && to.is_finite() && from > 0.0 && to >= from && count >= 1) {
-        return Err(CliError::input(format!(
-            "--preactuation needs 0 < FROM ≤ TO and COUNT ≥ 1, got {from}:{to}:{count}"
-        )));
-    }
     let base = Problem::new(&plant, &r, a.ts, None)?;
     let tau = base.dominant_time_constant();
-    let unit = if a.in_tau {
-        tau.ok_or_else(|| {
-            CliError::input(format!(
-                "{} has no unstable zero, so no τ: give the preactuation in seconds with --in-tau false",
-                plant.name()
-            ))
-        })?
-    } else {
-        1.0
-    };
-    let times: Vec<f64> = (0..count)
-        .map(|i| {
-            let x = if count == 1 {
-                from
-            } else {
-                from + (to - from) * i as f64 / (count - 1) as f64
-            };
-            x * unit
-        })
-        .collect();
+    let times = nmp::study::contract::sweep_times(&base, from, to, count, a.in_tau)?;
     let fb = super::sim::feedback_from(
         &plant,
         base.ts,
@@ -112,8 +85,9 @@ pub fn run(a: &SweepArgs) -> CliResult {
     );
     let points = nmp::study::sweep(&base, &methods, &times, &fb, &|| bar.inc(1));
     bar.finish_and_clear();
-    let rows: Vec<Point> = points?
-        .into_iter()
+    let points = points?;
+    let rows: Vec<Point> = points
+        .iter()
         .map(|p| {
             (
                 p.method,
@@ -124,38 +98,27 @@ pub fn run(a: &SweepArgs) -> CliResult {
             )
         })
         .collect();
-    let height = r.final_value().abs();
-    let tau_or = |t: f64| tau.map(|tau| t / tau);
-    let mut per_method = Vec::new();
-    let mut fit_text = None;
-    for m in &methods {
-        let pts: Vec<&Point> = rows.iter().filter(|r| r.0 == *m).collect();
-        let mut entry = json!({
-            "method": m.name(),
-            "preactuation_time": pts.iter().map(|p| p.4).collect::<Vec<_>>(),
-            "preactuation_tau": pts.iter().map(|p| tau_or(p.4)).collect::<Vec<_>>(),
-            "max_error": pts.iter().map(|p| p.2).collect::<Vec<_>>(),
-            "max_error_after_preactuation": pts.iter().map(|p| p.3).collect::<Vec<_>>(),
-        });
-        if let (Method::PptcTruncated, Some(tau)) = (*m, tau) {
-            {
-                let data: Vec<(f64, f64)> = pts.iter().map(|p| (p.4 / tau, p.2)).collect();
-                if let Some((slope, intercept, used)) = exponential_fit(&data, 1e-12 * height) {
-                    entry["fit"] = json!({"slope_per_tau": slope, "intercept": intercept, "points": used,
-                        "model": "max_error ≈ exp(slope_per_tau · t_pa/τ + intercept)"});
-                    fit_text = Some(format!(
-                        "truncated PPTC: ‖e‖∞ ≈ exp({slope:.3} t_pa/τ {intercept:+.3}) (fit over {used} points; Section 3.4 reports e^(0.94 t_pa/τ - 7.45) with t_pa < 0, i.e. a slope of -0.94 per τ)"
-                    ));
-                }
-            }
-        }
-        per_method.push(entry);
-    }
+    let v = nmp::study::contract::sweep_record(&plant, &traj, &base, &methods, &points);
     if a.json {
-        return print_json(&json!({
-            "plant": plant.name(), "traj": traj, "ts": base.ts, "tau": tau, "methods": per_method
-        }));
+        return print_json(&v);
     }
+    let tau_or = |t: f64| tau.map(|tau| t / tau);
+    let fit_text = v["methods"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .filter_map(|m| m.get("fit"))
+        .next()
+        .map(|f| {
+            let (slope, intercept) = (
+                f["slope_per_tau"].as_f64().unwrap_or(f64::NAN),
+                f["intercept"].as_f64().unwrap_or(f64::NAN),
+            );
+            format!(
+                "truncated PPTC: ‖e‖∞ ≈ exp({slope:.3} t_pa/τ {intercept:+.3}) (fit over {} points; Section 3.4 reports e^(0.94 t_pa/τ - 7.45) with t_pa < 0, i.e. a slope of -0.94 per τ)",
+                f["points"]
+            )
+        });
     let unit_s = plant.units().output.clone();
     println!(
         "{}: largest tracking error against the preactuation (τ = {} s)",

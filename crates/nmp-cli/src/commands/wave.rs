@@ -5,8 +5,7 @@
 use crate::error::CliResult;
 use crate::output::print_json;
 use clap::Args;
-use nmp::delay::wave::{LoopOptions, WaveModel, WaveParams};
-use serde_json::json;
+use nmp::study::contract::{WaveRequest, WaveStudy};
 
 /// Arguments of `nmp wave`.
 #[derive(Args, Debug)]
@@ -47,68 +46,27 @@ pub struct WaveArgs {
 
 /// Runs `nmp wave`.
 pub fn run(a: &WaveArgs) -> CliResult {
-    let params = WaveParams {
-        c0: a.c0,
+    let study = WaveStudy::run(&WaveRequest {
         length: a.length,
+        position: a.position,
         k1: a.k1,
         k2: a.k2,
-        ..WaveParams::default()
-    };
-    let m = WaveModel::new(params, a.position)?;
-    let modes = m.modes(a.modes);
-    let shaping = m.shaping_error(1.0, 500.0, 4000)?;
-    let lp = m.pressure_loop(&LoopOptions {
-        crossover_hz: a.crossover,
-        ..LoopOptions::default()
+        c0: a.c0,
+        modes: a.modes,
+        points: a.points,
+        crossover: a.crossover,
+        traces: a.traces,
     })?;
-    let attenuation: Vec<f64> = lp.modes.iter().map(|md| md.attenuation_db).collect();
-    let removal = m.peak_removal(3);
     if a.json {
-        let (step_response, error_spectrum) = if a.traces {
-            let every = ((1e-3 / lp.options.ts).round() as usize).max(1);
-            let rows: Vec<_> = (0..lp.t.len())
-                .step_by(every)
-                .map(|k| {
-                    json!({"t": lp.t[k], "reference": lp.reference[k],
-                        "with_wcf": lp.with_wcf[k], "without_wcf": lp.without_wcf[k]})
-                })
-                .collect();
-            (json!(rows), json!(lp.spectrum))
-        } else {
-            (json!(null), json!(null))
-        };
-        let response = match a.points {
-            0 => Vec::new(),
-            n => m.response(1.0, 500.0, n.max(2))?,
-        };
-        return print_json(&json!({
-            "response": response,
-            "length": a.length, "position": a.position, "params": params,
-            "resonances_hz": modes.iter().map(|md| md.damped_hz).collect::<Vec<_>>(),
-            "modes": modes,
-            "wcf_max_gain_error_db": shaping.max_gain_error_db,
-            "wcf_max_phase_error_deg": shaping.max_phase_error_deg,
-            "wcf_target": "exp(-s x/c0)/s",
-            "transport_delay_s": m.transport_delay(),
-            "mode_attenuation_db": attenuation,
-            "peak_removal_db": removal.iter().map(|r| r.removal_db).collect::<Vec<_>>(),
-            "peak_removal": removal,
-            "dissertation": {"peak_removal_db": nmp::delay::wave::FIG_8_14_D_DB},
-            "pressure_loop": {
-                "crossover_hz": lp.crossover_hz,
-                "pi_gain": lp.pi_gain,
-                "without_wcf_gain_margin_db": lp.without_wcf_gain_margin_db,
-                "max_crossover_hz": {
-                    "without_wcf": lp.max_crossover_without_wcf_hz,
-                    "with_wcf": lp.max_crossover_with_wcf_hz,
-                },
-                "modes": lp.modes,
-                "options": lp.options,
-            },
-            "step_response": step_response,
-            "error_spectrum": error_spectrum,
-        }));
+        return print_json(&study.record()?);
     }
+    let (m, modes, shaping, lp, removal) = (
+        &study.model,
+        &study.modes,
+        &study.shaping,
+        &study.pressure_loop,
+        &study.removal,
+    );
     println!(
         "damped wave model (8.25): L = {} m, x = {} m, c0 = {} m/s, k1 = {}, k2 = {}",
         a.length, a.position, a.c0, a.k1, a.k2

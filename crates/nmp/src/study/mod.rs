@@ -13,9 +13,11 @@
 //!   a comparison (`nmp compare --report`), as tables and figure data;
 //! - [`frf`] and [`fit`]: from a periodic measurement to its frequency response and a model
 //!   (`nmp frf`, `nmp fit`);
+//! - [`contract`]: the JSON records the CLI prints and the Python package returns;
 //! - [`printed`]: the dissertation's printed figures the studies are compared with.
 
 pub mod advise;
+pub mod contract;
 pub mod fit;
 pub mod frf;
 pub mod printed;

@@ -1,0 +1,592 @@
+//! The JSON contracts of the studies: the records `nmp … --json` prints and the Python package
+//! returns, built in one place from the library's results so that both front ends give the
+//! same keys and the same figures.
+//!
+//! - [`simulate_record`]: one designed and simulated method (`nmp simulate`, each row of `nmp
+//!   compare`);
+//! - [`compare_record`], [`advise_record`], [`sweep_record`]: `nmp compare`, `nmp advise`, `nmp
+//!   sweep`;
+//! - [`MrffStudy`], [`WaveStudy`], [`PneumaticStudy`]: the computations of `nmp mrff`, `nmp
+//!   wave` and `nmp pneumatic` with their records.
+//!
+//! Every record is a [`serde_json::Value`]; its keys are the contract (README, "JSON
+//! contracts").
+
+use super::{Advice, Comparison, SweepPoint, exponential_fit};
+use crate::control::PidDesign;
+use crate::delay::DelayError;
+use crate::delay::pneumatic::{
+    Configuration, PrintedLoop, ScanRun, ScanSpec, StageParams, TABLE_7_1, TABLE_7_2, TABLE_7_3,
+    ValveStep, configurations, scan, valve_step,
+};
+use crate::delay::smith::{
+    DisturbanceOffset, LoopFigures, Predictor, PressurePlant, design_pressure, disturbance_offset,
+};
+use crate::delay::wave::{
+    LoopOptions, PeakRemoval, PressureLoop, ShapingError, WaveMode, WaveModel, WaveParams,
+};
+use crate::ff::modal::{ModalForm, lift_mode};
+use crate::ff::{Feedforward, FfError, LiftedPlant, Method, Problem, design};
+use crate::plants::Plant;
+use crate::sim::{Metrics, SimOptions, metrics, simulate};
+use serde_json::{Value, json};
+
+/// The record of one designed method and the metrics of its run, with the feedback's summary
+/// where `fb` is given (the keys of the `simulate` contract; `nmp compare` lists these records
+/// without the feedback).
+pub fn simulate_record(ff: &Feedforward, m: &Metrics, fb: Option<&PidDesign>) -> Value {
+    let mut v = json!({
+        "method": ff.method.name(),
+        "ts": ff.ts,
+        "frame_samples": ff.frame_samples,
+        "preactuation_time": ff.preactuation_time,
+        "max_error_frames": m.max_error_frames,
+        "max_error_samples": m.max_error_samples,
+        "max_error_intersample": m.max_error_intersample,
+        "max_error_after_preactuation": m.max_error_after_preactuation,
+        "max_abs_input": m.max_abs_input,
+        "max_abs_feedback": m.max_abs_feedback,
+        "lifted_condition_number": ff.lifted_condition_number,
+        "lifted_condition_number_balanced": ff.lifted_condition_number_balanced,
+        "max_error_between_frames": m.max_error_between_frames,
+        "max_error_after_motion": m.max_error_after_motion,
+        "rms_error_samples": m.rms_error_samples,
+        "undershoot": m.undershoot,
+        "feasible": true,
+        "minimal_preactuation_time": if ff.method == Method::Mintime { Some(ff.preactuation_time) } else { None },
+        "preview_samples": ff.preview_samples,
+        "shift": ff.shift,
+        "notes": ff.notes,
+    });
+    if let Some(fb) = fb {
+        v["feedback"] = json!({
+            "phase_margin_deg": fb.margins.phase_margin_deg,
+            "gain_margin_db": fb.margins.gain_margin_db,
+            "gain_crossover_hz": fb.margins.gain_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
+            "phase_crossover_hz": fb.margins.phase_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
+            "target_phase_margin_deg": fb.target_phase_margin_deg.is_finite().then_some(fb.target_phase_margin_deg),
+            "margins_met": fb.margins_met,
+            "source": fb.source,
+            "shape": fb.shape,
+            "notes": fb.notes,
+        });
+    }
+    v
+}
+
+/// The feedback's summary in a comparison: margins, crossover, where it came from, its
+/// sections.
+pub fn feedback_record(fb: &PidDesign) -> Value {
+    json!({
+        "phase_margin_deg": fb.margins.phase_margin_deg,
+        "gain_margin_db": fb.margins.gain_margin_db,
+        "gain_crossover_hz": fb.margins.gain_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
+        "target_phase_margin_deg": fb.target_phase_margin_deg.is_finite().then_some(fb.target_phase_margin_deg),
+        "source": fb.source,
+        "notes": fb.notes,
+        "sections": fb.sections,
+    })
+}
+
+/// The record of a comparison ([`super::compare`]) of `p` (plant `plant`, reference spec
+/// `traj`) in the loop with `fb`.
+pub fn compare_record(
+    plant: &Plant,
+    traj: &str,
+    p: &Problem,
+    comparison: &Comparison,
+    fb: &PidDesign,
+) -> Value {
+    json!({
+        "plant": plant.name(),
+        "traj": traj,
+        "ts": p.ts,
+        "methods": comparison.rows.iter().map(|row| simulate_record(&row.ff, &row.metrics, None)).collect::<Vec<_>>(),
+        "skipped": comparison.skipped,
+        "feedback": feedback_record(fb),
+        "table_2_2_ordering": comparison.table_2_2_ordering(),
+        "table_3_1_ordering": comparison.table_3_1_ordering(p),
+        "finite_preactuation_time": p.finite_preactuation_frames() as f64 * plant.order() as f64 * p.ts,
+        "tau": p.dominant_time_constant(),
+    })
+}
+
+/// The record of an advice ([`super::advise`]) on `base` (plant `plant`, reference spec
+/// `traj`).
+pub fn advise_record(plant: &Plant, traj: &str, base: &Problem, advice: &Advice) -> Value {
+    json!({
+        "plant": plant.name(), "traj": traj, "ts": base.ts, "tau": base.dominant_time_constant(),
+        "class": advice.class, "guide": advice.guide.name(),
+        "recommendation": advice.recommendation.map(|m| m.name()), "reason": advice.reason,
+        "smallest_error": advice.smallest_error.map(|m| m.name()),
+        "candidates": advice.candidates.iter().map(|c| json!({
+            "method": c.method.name(), "max_error": c.max_error, "peak_input": c.peak_input,
+            "preactuation_time": c.preactuation_time, "meets_limits": c.meets_limits, "refused": c.refused,
+        })).collect::<Vec<_>>(),
+    })
+}
+
+/// The preactuation times of a sweep: `count` points evenly from `from` to `to`, in seconds or
+/// (`in_tau`) in units of the dominant unstable zero's time constant of `base`. Refuses
+/// `from <= 0`, `to < from`, `count = 0`, and `in_tau` on a plant without unstable zeros.
+pub fn sweep_times(
+    base: &Problem,
+    from: f64,
+    to: f64,
+    count: usize,
+    in_tau: bool,
+) -> Result<Vec<f64>, FfError> {
+    if !(from.is_finite() && to.is_finite() && from > 0.0 && to >= from && count >= 1) {
+        return Err(FfError::InvalidArgument(format!(
+            "--preactuation needs 0 < FROM ≤ TO and COUNT ≥ 1, got {from}:{to}:{count}"
+        )));
+    }
+    let unit = if in_tau {
+        base.dominant_time_constant().ok_or_else(|| {
+            FfError::InvalidArgument(format!(
+                "{} has no unstable zero, so no τ: give the preactuation in seconds with --in-tau false",
+                base.plant.name()
+            ))
+        })?
+    } else {
+        1.0
+    };
+    Ok((0..count)
+        .map(|i| {
+            let x = if count == 1 {
+                from
+            } else {
+                from + (to - from) * i as f64 / (count - 1) as f64
+            };
+            x * unit
+        })
+        .collect())
+}
+
+/// The record of a sweep ([`super::sweep`]) of `methods` on `base` (plant `plant`, reference
+/// spec `traj`): per method the preactuation times used (also in τ), the largest errors, and
+/// for truncated PPTC the exponential fit of Section 3.4.
+pub fn sweep_record(
+    plant: &Plant,
+    traj: &str,
+    base: &Problem,
+    methods: &[Method],
+    points: &[SweepPoint],
+) -> Value {
+    let tau = base.dominant_time_constant();
+    let height = base.reference.final_value().abs();
+    let tau_or = |t: f64| tau.map(|tau| t / tau);
+    let mut per_method = Vec::new();
+    for m in methods {
+        let pts: Vec<&SweepPoint> = points.iter().filter(|p| p.method == *m).collect();
+        let mut entry = json!({
+            "method": m.name(),
+            "preactuation_time": pts.iter().map(|p| p.preactuation_time).collect::<Vec<_>>(),
+            "preactuation_tau": pts.iter().map(|p| tau_or(p.preactuation_time)).collect::<Vec<_>>(),
+            "max_error": pts.iter().map(|p| p.max_error).collect::<Vec<_>>(),
+            "max_error_after_preactuation": pts.iter().map(|p| p.max_error_after_preactuation).collect::<Vec<_>>(),
+        });
+        if let (Method::PptcTruncated, Some(tau)) = (*m, tau) {
+            let data: Vec<(f64, f64)> = pts
+                .iter()
+                .map(|p| (p.preactuation_time / tau, p.max_error))
+                .collect();
+            if let Some((slope, intercept, used)) = exponential_fit(&data, 1e-12 * height) {
+                entry["fit"] = json!({"slope_per_tau": slope, "intercept": intercept, "points": used,
+                    "model": "max_error ≈ exp(slope_per_tau · t_pa/τ + intercept)"});
+            }
+        }
+        per_method.push(entry);
+    }
+    json!({
+        "plant": plant.name(), "traj": traj, "ts": base.ts, "tau": tau, "methods": per_method
+    })
+}
+
+/// `nmp mrff`: the realizations of the multirate feedforward on `p` (the CCF lift, which may be
+/// numerically singular, and the modal lift of the slowest mode) and Table 6.1's comparison
+/// without feedback.
+#[derive(Debug)]
+pub struct MrffStudy {
+    /// The record (`realizations`, `table_6_1`, `modes`).
+    pub record: Value,
+}
+
+impl MrffStudy {
+    /// Runs the study on `p`.
+    pub fn run(p: &Problem) -> Result<Self, crate::Error> {
+        let plant = p.plant;
+        // the CCF lift may be numerically singular for high orders: reported, not fatal
+        let lifted = LiftedPlant::new(plant.tf(), p.ts);
+        let mf = ModalForm::new(p)?;
+        let lift = lift_mode(&mf.modes[0], p.ts);
+        let ccf_entry = match &lifted {
+            Ok(l) => {
+                json!({"name": "ccf", "frame_samples": l.frame_samples(), "condition_number": l.condition_number(),
+                "condition_number_balanced": l.condition_number_balanced()})
+            }
+            Err(e) => {
+                json!({"name": "ccf", "frame_samples": plant.order(), "condition_number": null,
+                "singular": true, "reason": e.to_string()})
+            }
+        };
+        let realizations = json!([
+            ccf_entry,
+            {"name": "modal", "frame_samples": mf.modes[0].order, "condition_number": lift.condition,
+             "transform_route": mf.route, "transform_residual": mf.residual},
+        ]);
+        let mut table = Vec::new();
+        for m in [Method::Mrff2ndApprox, Method::MrffCcf, Method::MrffModal] {
+            let ff = match design(m, p) {
+                Ok(ff) => ff,
+                Err(e) if e.is_not_applicable() => {
+                    table.push(json!({"method": m.name(), "refused": e.to_string()}));
+                    continue;
+                }
+                Err(e) => return Err(e.into()),
+            };
+            let tr = simulate(p, &ff, &SimOptions::default())?;
+            let x = metrics(p, &tr);
+            // the error every n T_u (the CCF frames) and every 2 T_u, sample-wise
+            let at = |every: i64| tr.max_error_every(every);
+            table.push(json!({
+                "method": m.name(), "frame_samples": ff.frame_samples,
+                "max_error_samples": x.max_error_samples, "max_error_every_n_samples": at(plant.order() as i64),
+                "max_error_every_2_samples": at(2), "max_error_intersample": x.max_error_intersample,
+            }));
+        }
+        Ok(MrffStudy {
+            record: json!({
+                "plant": plant.name(), "ts": p.ts, "realizations": realizations, "table_6_1": table,
+                "modes": mf.modes,
+            }),
+        })
+    }
+}
+
+/// The inputs of `nmp wave` (its defaults are the CLI's).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WaveRequest {
+    /// Chamber length L \[m\].
+    pub length: f64,
+    /// Position x of the sensor \[m\].
+    pub position: f64,
+    /// Reflection coefficient k1.
+    pub k1: f64,
+    /// Reflection coefficient k2.
+    pub k2: f64,
+    /// Speed of sound c0 \[m/s\].
+    pub c0: f64,
+    /// How many modes to list.
+    pub modes: usize,
+    /// Frequency-response points over 1-500 Hz in the record (0: none).
+    pub points: usize,
+    /// The PI crossover of the pressure loop \[Hz\] (default: the library's).
+    pub crossover: Option<f64>,
+    /// Whether the record carries the step responses and the error spectrum.
+    pub traces: bool,
+}
+
+impl Default for WaveRequest {
+    fn default() -> Self {
+        WaveRequest {
+            length: 2.2,
+            position: 0.0,
+            k1: 0.92,
+            k2: 0.92,
+            c0: 343.4,
+            modes: 3,
+            points: 0,
+            crossover: None,
+            traces: false,
+        }
+    }
+}
+
+/// `nmp wave`: the damped wave model of a chamber, its wave cancellation filter and the
+/// pressure loop with and without it (Chapter 8).
+#[derive(Debug, Clone)]
+pub struct WaveStudy {
+    /// The inputs.
+    pub request: WaveRequest,
+    /// The model's parameters.
+    pub params: WaveParams,
+    /// The model.
+    pub model: WaveModel,
+    /// Its first modes.
+    pub modes: Vec<WaveMode>,
+    /// The filter's shaping error against `e^{-s x/c0}/s` over 1-500 Hz.
+    pub shaping: ShapingError,
+    /// The pressure loop.
+    pub pressure_loop: PressureLoop,
+    /// The resonance peaks before and after the filter.
+    pub removal: Vec<PeakRemoval>,
+}
+
+impl WaveStudy {
+    /// Runs the study.
+    pub fn run(a: &WaveRequest) -> Result<Self, DelayError> {
+        let params = WaveParams {
+            c0: a.c0,
+            length: a.length,
+            k1: a.k1,
+            k2: a.k2,
+            ..WaveParams::default()
+        };
+        let model = WaveModel::new(params, a.position)?;
+        let modes = model.modes(a.modes);
+        let shaping = model.shaping_error(1.0, 500.0, 4000)?;
+        let pressure_loop = model.pressure_loop(&LoopOptions {
+            crossover_hz: a.crossover,
+            ..LoopOptions::default()
+        })?;
+        let removal = model.peak_removal(3);
+        Ok(WaveStudy {
+            request: *a,
+            params,
+            model,
+            modes,
+            shaping,
+            pressure_loop,
+            removal,
+        })
+    }
+
+    /// The record.
+    pub fn record(&self) -> Result<Value, DelayError> {
+        let (a, m, lp, modes) = (&self.request, &self.model, &self.pressure_loop, &self.modes);
+        let attenuation: Vec<f64> = lp.modes.iter().map(|md| md.attenuation_db).collect();
+        let (step_response, error_spectrum) = if a.traces {
+            let every = ((1e-3 / lp.options.ts).round() as usize).max(1);
+            let rows: Vec<_> = (0..lp.t.len())
+                .step_by(every)
+                .map(|k| {
+                    json!({"t": lp.t[k], "reference": lp.reference[k],
+                        "with_wcf": lp.with_wcf[k], "without_wcf": lp.without_wcf[k]})
+                })
+                .collect();
+            (json!(rows), json!(lp.spectrum))
+        } else {
+            (json!(null), json!(null))
+        };
+        let response = match a.points {
+            0 => Vec::new(),
+            n => m.response(1.0, 500.0, n.max(2))?,
+        };
+        Ok(json!({
+            "response": response,
+            "length": a.length, "position": a.position, "params": self.params,
+            "resonances_hz": modes.iter().map(|md| md.damped_hz).collect::<Vec<_>>(),
+            "modes": modes,
+            "wcf_max_gain_error_db": self.shaping.max_gain_error_db,
+            "wcf_max_phase_error_deg": self.shaping.max_phase_error_deg,
+            "wcf_target": "exp(-s x/c0)/s",
+            "transport_delay_s": m.transport_delay(),
+            "mode_attenuation_db": attenuation,
+            "peak_removal_db": self.removal.iter().map(|r| r.removal_db).collect::<Vec<_>>(),
+            "peak_removal": self.removal,
+            "dissertation": {"peak_removal_db": crate::delay::wave::FIG_8_14_D_DB},
+            "pressure_loop": {
+                "crossover_hz": lp.crossover_hz,
+                "pi_gain": lp.pi_gain,
+                "without_wcf_gain_margin_db": lp.without_wcf_gain_margin_db,
+                "max_crossover_hz": {
+                    "without_wcf": lp.max_crossover_without_wcf_hz,
+                    "with_wcf": lp.max_crossover_with_wcf_hz,
+                },
+                "modes": lp.modes,
+                "options": lp.options,
+            },
+            "step_response": step_response,
+            "error_spectrum": error_spectrum,
+        }))
+    }
+}
+
+/// The inputs of `nmp pneumatic` (its defaults are the CLI's).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PneumaticRequest {
+    /// The valve's apparent delay \[s\].
+    pub delay: f64,
+    /// Scan velocity \[m/s\].
+    pub velocity: f64,
+    /// The constant input disturbance of the offset test \[Pa/s\].
+    pub disturbance: f64,
+    /// Whether the record carries the scans' traces.
+    pub traces: bool,
+}
+
+impl Default for PneumaticRequest {
+    fn default() -> Self {
+        PneumaticRequest {
+            delay: 10e-3,
+            velocity: 0.1,
+            disturbance: 1e4,
+            traces: false,
+        }
+    }
+}
+
+/// `nmp pneumatic`: the pneumatic scan stage of Chapter 7 with the three controller
+/// configurations, their scans and the disturbance-offset test.
+#[derive(Debug, Clone)]
+pub struct PneumaticStudy {
+    /// The inputs.
+    pub request: PneumaticRequest,
+    /// The stage.
+    pub params: StageParams,
+    /// The scan.
+    pub spec: ScanSpec,
+    /// The three configurations (conv, prop, prop2).
+    pub configurations: [Configuration; 3],
+    /// Fig. 7.4's valve step.
+    pub step: ValveStep,
+    /// The scans, one per configuration.
+    pub runs: Vec<ScanRun>,
+    /// The offset with the plain Smith predictor.
+    pub offset_smith: DisturbanceOffset,
+    /// The offset with the modified Smith predictor.
+    pub offset_modified: DisturbanceOffset,
+}
+
+fn printed_by_name(t: &[PrintedLoop]) -> serde_json::Map<String, Value> {
+    t.iter()
+        .map(|d| {
+            (
+                d.name.to_string(),
+                json!({"bandwidth_hz": d.bandwidth_hz, "phase_margin_deg": d.phase_margin_deg,
+                    "gain_margin_db": d.gain_margin_db, "phase_margin_hz": d.phase_margin_hz,
+                    "gain_margin_hz": d.gain_margin_hz}),
+            )
+        })
+        .collect()
+}
+
+fn loop_record(f: &LoopFigures) -> Value {
+    json!({
+        "bandwidth_hz": f.bandwidth_hz,
+        "phase_margin_deg": f.phase_margin_deg,
+        "phase_margin_hz": f.phase_margin_hz,
+        "gain_margin_db": f.gain_margin_db,
+        "gain_margin_hz": f.gain_margin_hz,
+        "minus_3db_hz": f.minus_3db_hz,
+        "peak_db": f.peak_db,
+        "plant_input_phase_margin_deg": f.plant_input_phase_margin_deg,
+        "plant_input_gain_margin_db": f.plant_input_gain_margin_db,
+        "stable": f.stable,
+    })
+}
+
+impl PneumaticStudy {
+    /// Runs the study.
+    pub fn run(a: &PneumaticRequest) -> Result<Self, DelayError> {
+        let mut p = StageParams::default();
+        p.valve =
+            PressurePlant::with_apparent_delay(a.delay, p.valve.valve_zeta, p.valve.valve_hz)?;
+        let spec = ScanSpec {
+            velocity: a.velocity,
+            ..ScanSpec::default()
+        };
+        let cfgs = configurations(&p)?;
+        // Fig. 7.4: the supply valve opened to 20 % at t = 0, chamber 1 at the set pressure
+        let step = valve_step(&p, 0.2, 0.06)?;
+        let runs = cfgs
+            .iter()
+            .map(|c| scan(&p, c, &spec))
+            .collect::<Result<Vec<_>, _>>()?;
+        // the offset test on the integrating pressure plant: the plain Smith predictor (K = 1,
+        // no filter, its own PI at 35°) against the modified one of chamber 2 (K = 0.4)
+        let smith = Predictor::smith(a.delay);
+        let cs = design_pressure(&p.valve, Some(&smith), &TABLE_7_1[1].target())?.design;
+        let modified = cfgs[1]
+            .predictors
+            .map(|x| x[1])
+            .unwrap_or(Predictor::modified(0.4));
+        let offset_smith =
+            disturbance_offset(&p.valve, &cs.controller, &smith, a.disturbance, 1e-3, 20.0)?;
+        let offset_modified = disturbance_offset(
+            &p.valve,
+            &cfgs[1].pressure[1].controller,
+            &modified,
+            a.disturbance,
+            1e-3,
+            20.0,
+        )?;
+        Ok(PneumaticStudy {
+            request: *a,
+            params: p,
+            spec,
+            configurations: cfgs,
+            step,
+            runs,
+            offset_smith,
+            offset_modified,
+        })
+    }
+
+    /// The record.
+    pub fn record(&self) -> Value {
+        let (a, p, cfgs, step) = (
+            &self.request,
+            &self.params,
+            &self.configurations,
+            &self.step,
+        );
+        let mut scan_obj = serde_json::Map::new();
+        for r in &self.runs {
+            let mut o = json!({
+                "max_error": r.max_error, "rms_error": r.rms_error, "std_error": r.std_error,
+                "peak_valve_command": r.peak_valve_command,
+            });
+            if a.traces {
+                let every = ((5e-3 / p.ts).round() as usize).max(1);
+                let rows: Vec<_> = (0..r.t.len())
+                    .step_by(every)
+                    .map(|k| json!({"t": r.t[k], "x_ref": r.x_ref[k], "x": r.x[k], "p1": r.p1[k], "p2": r.p2[k]}))
+                    .collect();
+                o["traces"] = json!(rows);
+            }
+            scan_obj.insert(r.name.to_string(), o);
+        }
+        json!({
+            "pressure_loop": {
+                "conv": loop_record(&cfgs[0].pressure_loop),
+                "prop": loop_record(&cfgs[1].pressure_loop),
+            },
+            "position_loop": {
+                "conv": loop_record(&cfgs[0].position_loop),
+                "prop": loop_record(&cfgs[1].position_loop),
+                "prop2": loop_record(&cfgs[2].position_loop),
+            },
+            "scan": scan_obj,
+            "valve_step": {
+                "apparent_delay_s": step.apparent_delay_s,
+                "ramp_pa_per_s": step.ramp_pa_per_s,
+                "opening": step.opening,
+                "pure_delay_s": p.valve.delay,
+                "lowpass_lag_s": p.valve.apparent_delay() - p.valve.delay,
+            },
+            "design_notes": cfgs.iter().map(|c| (c.name.to_string(), json!(c.notes))).collect::<serde_json::Map<_, _>>(),
+            "disturbance_offset": {
+                "smith": self.offset_smith.offset,
+                "modified_smith": self.offset_modified.offset,
+                "smith_predicted": self.offset_smith.predicted,
+                "disturbance": a.disturbance,
+            },
+            "controllers": cfgs.iter().map(|c| json!({
+                "name": c.name, "pressure": c.pressure.iter().map(|d| d.controller).collect::<Vec<_>>(),
+                "predictors": c.predictors, "position": c.position,
+            })).collect::<Vec<_>>(),
+            "params": p,
+            "scan_spec": self.spec,
+            "dissertation": {
+                "pressure_loop": printed_by_name(&TABLE_7_1),
+                "position_loop": printed_by_name(&TABLE_7_2),
+                "scan": TABLE_7_3
+                    .iter()
+                    .map(|d| (d.name.to_string(), json!({"max_error": d.max_error, "std_error": d.std_error})))
+                    .collect::<serde_json::Map<_, _>>(),
+            },
+        })
+    }
+}
