@@ -98,23 +98,22 @@ pub struct LimitArgs {
 }
 
 impl LimitArgs {
-    /// Applies the bounds and objective to a problem.
+    /// Applies the bounds and objective to a problem
+    /// ([`nmp::study::contract::Limits::apply`]).
     pub fn apply(&self, p: &mut Problem) -> CliResult {
-        p.frame_samples = self.frame_samples;
-        p.settings = nmp::ff::MethodSettings {
-            fpptc_redundancy: self.redundancy,
-            modal_mode: self.mode,
-        };
-        p.constraints = nmp::ff::optimal::Constraints {
+        nmp::study::contract::Limits {
+            frame_samples: self.frame_samples,
+            redundancy: self.redundancy,
+            mode: self.mode,
             umax: self.umax,
-            umin: self.umin.or(self.umax.map(|u| -u)),
+            umin: self.umin,
             ymax: self.ymax,
             ymin: self.ymin,
             emax: self.emax,
-            emin: self.emin.or(self.emax.map(|e| -e)),
-        };
-        p.constraints.validate()?;
-        p.objective = nmp::ff::optimal::Objective::parse(&self.objective)?;
+            emin: self.emin,
+            objective: self.objective.clone(),
+        }
+        .apply(p)?;
         Ok(())
     }
 }
@@ -242,13 +241,7 @@ pub fn problem<'a>(
 ) -> CliResult<Problem<'a>> {
     let mut p = Problem::new(plant, r, ts, pre)?;
     if let Some(t) = until {
-        if !(t.is_finite() && t > r.end()) {
-            return Err(CliError::input(format!(
-                "--until must be after the end of the motion ({} s), got {t}",
-                r.end()
-            )));
-        }
-        p.t_stop = t;
+        nmp::study::contract::set_until(&mut p, t)?;
     }
     Ok(p)
 }

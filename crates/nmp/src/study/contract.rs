@@ -590,3 +590,81 @@ impl PneumaticStudy {
         })
     }
 }
+
+/// Frame length of the multirate methods, bounds and objective of the constrained methods (the
+/// CLI's `--frame-samples`, `--redundancy`, `--mode`, `--umax` … `--objective`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Limits {
+    /// Samples per frame `N >= n` of the multirate methods (default: the design's choice).
+    pub frame_samples: Option<usize>,
+    /// FPPTC's redundancy `n_r` (3.10).
+    pub redundancy: usize,
+    /// The mode the modal schemes make exact: 0 the slowest.
+    pub mode: usize,
+    /// Upper input bound.
+    pub umax: Option<f64>,
+    /// Lower input bound (default: `-umax`).
+    pub umin: Option<f64>,
+    /// Upper output bound.
+    pub ymax: Option<f64>,
+    /// Lower output bound.
+    pub ymin: Option<f64>,
+    /// Largest `|error|` (sets `emin = -emax` unless `emin` is given).
+    pub emax: Option<f64>,
+    /// Lower error bound.
+    pub emin: Option<f64>,
+    /// Objective of the regeneration: `e1`, `e2`, `einf`, `du`.
+    pub objective: String,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            frame_samples: None,
+            redundancy: crate::ff::fpptc::DEFAULT_REDUNDANCY,
+            mode: 0,
+            umax: None,
+            umin: None,
+            ymax: None,
+            ymin: None,
+            emax: None,
+            emin: None,
+            objective: "einf".into(),
+        }
+    }
+}
+
+impl Limits {
+    /// Applies the frame length, bounds and objective to `p`; refuses inconsistent bounds and
+    /// unknown objectives.
+    pub fn apply(&self, p: &mut Problem) -> Result<(), FfError> {
+        p.frame_samples = self.frame_samples;
+        p.settings = crate::ff::MethodSettings {
+            fpptc_redundancy: self.redundancy,
+            modal_mode: self.mode,
+        };
+        p.constraints = crate::ff::optimal::Constraints {
+            umax: self.umax,
+            umin: self.umin.or(self.umax.map(|u| -u)),
+            ymax: self.ymax,
+            ymin: self.ymin,
+            emax: self.emax,
+            emin: self.emin.or(self.emax.map(|e| -e)),
+        };
+        p.constraints.validate()?;
+        p.objective = crate::ff::optimal::Objective::parse(&self.objective)?;
+        Ok(())
+    }
+}
+
+/// Ends the simulated window of `p` at `until` \[s\], which must lie after the motion.
+pub fn set_until(p: &mut Problem, until: f64) -> Result<(), FfError> {
+    if !(until.is_finite() && until > p.reference.end()) {
+        return Err(FfError::InvalidArgument(format!(
+            "--until must be after the end of the motion ({} s), got {until}",
+            p.reference.end()
+        )));
+    }
+    p.t_stop = until;
+    Ok(())
+}
