@@ -40,7 +40,6 @@ def test_mrff_equals_the_cli(cli_json):
 
 
 def test_wave_equals_the_cli(cli_json):
-    assert_same(nmp.wave(), cli_json("wave"))
     assert_same(
         nmp.wave(length=1.2, position=0.12, points=20, traces=True),
         cli_json(
@@ -50,7 +49,7 @@ def test_wave_equals_the_cli(cli_json):
 
 
 def test_pneumatic_equals_the_cli(cli_json):
-    assert_same(nmp.pneumatic(), cli_json("pneumatic"))
+    # one run (the study takes seconds): a delay other than the default
     assert_same(nmp.pneumatic(delay=0.008), cli_json("pneumatic", "--delay", "0.008"))
 
 

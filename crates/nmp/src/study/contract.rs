@@ -9,8 +9,7 @@
 //! - [`MrffStudy`], [`WaveStudy`], [`PneumaticStudy`]: the computations of `nmp mrff`, `nmp
 //!   wave` and `nmp pneumatic` with their records.
 //!
-//! Every record is a [`serde_json::Value`]; its keys are the contract (README, "JSON
-//! contracts").
+//! Every record is a [`serde_json::Value`]; its keys are the contract both front ends keep.
 
 use super::{Advice, Comparison, SweepPoint, exponential_fit};
 use crate::control::PidDesign;

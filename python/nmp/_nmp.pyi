@@ -1,0 +1,173 @@
+"""Type stubs of the compiled core `nmp._nmp` (see `crates/nmp-py/src/lib.rs`)."""
+
+from os import PathLike
+from typing import Any, Optional, Sequence, Union
+
+import numpy as np
+import numpy.typing as npt
+
+__version__: str
+DEFAULT_TS: float
+DEFAULT_TRAJ: str
+DEFAULT_PHASE_MARGIN_DEG: float
+
+Record = dict[str, Any]
+FloatArray = npt.NDArray[np.float64]
+ComplexArray = npt.NDArray[np.complex128]
+PlantLike = Union["Plant", str]
+TrajLike = Union["Reference", str, None]
+ControllerLike = Union[dict[str, Any], str, PathLike[str], None]
+
+class InfeasibleError(ValueError):
+    """No input meets the constraints."""
+
+class Plant:
+    """A continuous-time plant G(s), optionally with an input delay."""
+
+    @staticmethod
+    def from_spec(spec: str) -> Plant: ...
+    @staticmethod
+    def from_tf(num: Sequence[float], den: Sequence[float], name: str = "tf") -> Plant: ...
+    @staticmethod
+    def from_zpk(
+        zeros: Sequence[complex], poles: Sequence[complex], gain: float, name: str = "zpk"
+    ) -> Plant: ...
+    def with_delay(self, delay: float) -> Plant: ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def description(self) -> str: ...
+    @property
+    def order(self) -> int: ...
+    @property
+    def delay(self) -> float: ...
+    @property
+    def num(self) -> FloatArray:
+        """Numerator, descending powers of s."""
+    @property
+    def den(self) -> FloatArray:
+        """Denominator, descending powers of s."""
+    @property
+    def zeros(self) -> ComplexArray: ...
+    @property
+    def poles(self) -> ComplexArray: ...
+    @property
+    def gain(self) -> float: ...
+    def c2d(self, ts: float) -> Record:
+        """ZOH model: ts, num, den (float64 arrays), zeros, poles (complex128), gain."""
+    def discrete_zeros(self, ts: float) -> list[Record]:
+        """Each zero of the ZOH model: z [re, im], kind ('intrinsic' with 'continuous', or
+        'discretization'), unstable."""
+    def freqresp(self, omega: Sequence[float], ts: Optional[float] = None) -> ComplexArray:
+        """G(jω), or with ts the ZOH model's G_d(e^{jωT})."""
+
+class Reference:
+    """A reference r(t): the polynomial step or piecewise polynomials."""
+
+    @staticmethod
+    def from_spec(spec: str) -> Reference: ...
+    @staticmethod
+    def step(
+        height: float = 1.6e-3, duration: float = 0.05, degree: int = 15, start: float = 0.0
+    ) -> Reference: ...
+    @staticmethod
+    def piecewise(knots: Sequence[float], pieces: Sequence[Sequence[float]]) -> Reference:
+        """Piece i on [knots[i], knots[i+1]), ascending coefficients in t - knots[i]."""
+    @property
+    def spec(self) -> str: ...
+    @property
+    def start(self) -> float: ...
+    @property
+    def end(self) -> float: ...
+    @property
+    def final_value(self) -> float: ...
+    @property
+    def degree(self) -> int: ...
+    def eval(self, t: Sequence[float], derivative: int = 0) -> FloatArray: ...
+
+def design(
+    plant: PlantLike,
+    method: str,
+    ts: float = ...,
+    traj: TrajLike = None,
+    preactuation: Optional[float] = None,
+    until: Optional[float] = None,
+    max_samples: Optional[int] = None,
+    **limits: Any,
+) -> Record:
+    """t, u, y_nominal (float64 arrays), u_final, k0, method, ts, diagnostics."""
+
+def simulate(
+    plant: PlantLike,
+    method: str,
+    ts: float = ...,
+    traj: TrajLike = None,
+    preactuation: Optional[float] = None,
+    until: Optional[float] = None,
+    feedback: bool = True,
+    controller: ControllerLike = None,
+    phase_margin: float = ...,
+    true_plant: Optional[PlantLike] = None,
+    wrong_error: bool = False,
+    max_samples: Optional[int] = None,
+    **limits: Any,
+) -> Record:
+    """metrics (the record of `nmp simulate --json`), trace and intersample (float64 arrays)."""
+
+def compare(
+    plant: Optional[PlantLike] = None,
+    traj: TrajLike = None,
+    ts: float = ...,
+    methods: Optional[Sequence[str]] = None,
+    controller: ControllerLike = None,
+    phase_margin: float = ...,
+    preactuation: Optional[float] = None,
+    **limits: Any,
+) -> Record:
+    """The record of `nmp compare --json`."""
+
+def advise(
+    plant: PlantLike,
+    traj: TrajLike = None,
+    ts: float = ...,
+    preactuation_budget: Optional[float] = None,
+    controller: ControllerLike = None,
+    **limits: Any,
+) -> Record:
+    """The record of `nmp advise --json`."""
+
+def sweep(
+    plant: Optional[PlantLike] = None,
+    methods: Optional[Sequence[str]] = None,
+    preactuation: tuple[float, float, int] = (0.5, 8.0, 16),
+    in_tau: bool = True,
+    traj: TrajLike = None,
+    ts: float = ...,
+    controller: ControllerLike = None,
+) -> Record:
+    """The record of `nmp sweep --json`."""
+
+def mrff(plant: Optional[PlantLike] = None, ts: float = ..., traj: TrajLike = None) -> Record:
+    """The record of `nmp mrff --json`."""
+
+def wave(
+    length: float = 2.2,
+    position: float = 0.0,
+    k1: float = 0.92,
+    k2: float = 0.92,
+    c0: float = 343.4,
+    modes: int = 3,
+    points: int = 0,
+    crossover: Optional[float] = None,
+    traces: bool = False,
+) -> Record:
+    """The record of `nmp wave --json`."""
+
+def pneumatic(
+    delay: float = 10e-3, velocity: float = 0.1, disturbance: float = 1e4, traces: bool = False
+) -> Record:
+    """The record of `nmp pneumatic --json`."""
+
+def methods() -> list[tuple[str, str]]: ...
+def plants() -> list[tuple[str, str]]: ...
+def _panic_for_tests() -> None: ...
