@@ -110,7 +110,7 @@ pub fn compare_record(
     })
 }
 
-/// The record of an advice ([`super::advise`]) on `base` (plant `plant`, reference spec
+/// The record of an advice ([`super::advise()`]) on `base` (plant `plant`, reference spec
 /// `traj`).
 pub fn advise_record(plant: &Plant, traj: &str, base: &Problem, advice: &Advice) -> Value {
     json!({
@@ -162,7 +162,7 @@ pub fn sweep_times(
         .collect())
 }
 
-/// The record of a sweep ([`super::sweep`]) of `methods` on `base` (plant `plant`, reference
+/// The record of a sweep ([`super::sweep()`]) of `methods` on `base` (plant `plant`, reference
 /// spec `traj`): per method the preactuation times used (also in τ), the largest errors, and
 /// for truncated PPTC the exponential fit of Section 3.4.
 pub fn sweep_record(
