@@ -16,9 +16,11 @@
 //! - [`robust`](robust::robust): every method on perturbed plants, with sensor quantization
 //!   and noise: the distribution of the largest error, and its sensitivity to one parameter
 //!   (`nmp robust`);
+//! - [`contract`]: the JSON records the CLI prints and the Python package returns;
 //! - [`printed`]: the dissertation's printed figures the studies are compared with.
 
 pub mod advise;
+pub mod contract;
 pub mod fit;
 pub mod frf;
 pub mod printed;
