@@ -45,6 +45,7 @@ __all__ = [
     "Plant",
     "Reference",
     "advise",
+    "robust",
     "compare",
     "design",
     "methods",
@@ -162,6 +163,22 @@ def sweep(plant_=None, methods=None, preactuation=(0.5, 8.0, 16), in_tau=True, t
         controller = os.fspath(controller)
     return _nmp.sweep(_opt_plant(plant_), methods, tuple(preactuation), in_tau, _traj(traj),
                       ts, controller)
+
+
+def robust(plant_=None, perturb=None, methods=None, samples=500, seed=1,
+           distribution="uniform", quantization=0.0, noise=0.0, sweep=None, traj=None,
+           ts=DEFAULT_TS, preactuation=None, controller=None,
+           phase_margin=DEFAULT_PHASE_MARGIN_DEG, **limits):
+    """Every method designed on the nominal plant and run on ``samples`` perturbed plants
+    (``perturb="gain=5%,wn=3%,zeta=30%,delay=0:200e-6"``, drawn ``"uniform"`` or ``"normal"``),
+    with an encoder step ``quantization`` and white noise ``noise`` (RMS) on the sensor, and/or
+    the sensitivity sweep ``sweep="pole2.wn:-10%:10%:21"``: the record of ``nmp robust
+    --json`` as a dict (default plant ``stage-case8``)."""
+    if isinstance(controller, os.PathLike):
+        controller = os.fspath(controller)
+    return _nmp.robust(_opt_plant(plant_), perturb, methods, samples, seed, distribution,
+                       quantization, noise, sweep, _traj(traj), ts, preactuation, controller,
+                       phase_margin, **limits)
 
 
 def mrff(plant_=None, ts=DEFAULT_TS, traj=None):

@@ -147,6 +147,25 @@ def sweep(
 ) -> Record:
     """The record of `nmp sweep --json`."""
 
+def robust(
+    plant: Optional[PlantLike] = None,
+    perturb: Optional[str] = None,
+    methods: Optional[Sequence[str]] = None,
+    samples: int = 500,
+    seed: int = 1,
+    distribution: str = "uniform",
+    quantization: float = 0.0,
+    noise: float = 0.0,
+    sweep: Optional[str] = None,
+    traj: TrajLike = None,
+    ts: float = ...,
+    preactuation: Optional[float] = None,
+    controller: ControllerLike = None,
+    phase_margin: float = ...,
+    **limits: float,
+) -> Record:
+    """The record of `nmp robust --json`."""
+
 def mrff(plant: Optional[PlantLike] = None, ts: float = ..., traj: TrajLike = None) -> Record:
     """The record of `nmp mrff --json`."""
 

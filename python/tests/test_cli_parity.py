@@ -34,6 +34,22 @@ def test_sweep_equals_the_cli(cli_json):
     assert "fit" in ours["methods"][0]
 
 
+def test_robust_equals_the_cli(cli_json):
+    # a short study with a sensor and a sweep: the same draws from the same seed
+    ours = nmp.robust(perturb="wn=3%,gain=2%", samples=24, seed=7, methods=["zpetc", "pptc"],
+                      quantization=1e-9, noise=2e-9, sweep="pole2.wn:-5%:5%:3")
+    assert_same(
+        ours,
+        cli_json("robust", "--perturb", "wn=3%,gain=2%", "--samples", "24", "--seed", "7",
+                 "--methods", "zpetc,pptc", "--quantization", "1e-9", "--noise", "2e-9",
+                 "--sweep", "pole2.wn:-5%:5%:3"),
+    )
+    assert [m["method"] for m in ours["methods"]] == ["zpetc", "pptc"]
+    assert ours["samples"] == 24 and ours["seed"] == 7
+    with pytest.raises(ValueError, match="perturb"):
+        nmp.robust(perturb="wn=lots")
+
+
 def test_mrff_equals_the_cli(cli_json):
     assert_same(nmp.mrff(), cli_json("mrff"))
     assert_same(nmp.mrff("stage-case8"), cli_json("mrff", "--plant", "stage-case8"))

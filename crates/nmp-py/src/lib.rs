@@ -877,6 +877,98 @@ fn sweep<'py>(
     to_py(py, &v)
 }
 
+/// Every method designed on the nominal plant and run on perturbed plants, with sensor
+/// quantization and noise, and/or the sensitivity sweep of one parameter (the CLI's `nmp
+/// robust --json`, as a dict; [`nmp::study::robust`]). `perturb` as `"gain=5%,wn=3%,zeta=30%,
+/// delay=0:200e-6"`, `sweep` as `"pole2.wn:-10%:10%:21"`, `distribution` `"uniform"` (the
+/// default) or `"normal"`.
+#[pyfunction]
+#[pyo3(signature = (plant = None, perturb = None, methods = None, samples = 500, seed = 1, distribution = "uniform", quantization = 0.0, noise = 0.0, sweep = None, traj = None, ts = DEFAULT_TS, preactuation = None, controller = None, phase_margin = DEFAULT_PHASE_MARGIN_DEG, **limits))]
+#[allow(clippy::too_many_arguments)]
+fn robust<'py>(
+    py: Python<'py>,
+    plant: Option<&Bound<'py, PyAny>>,
+    perturb: Option<String>,
+    methods: Option<Vec<String>>,
+    samples: usize,
+    seed: u64,
+    distribution: &str,
+    quantization: f64,
+    noise: f64,
+    sweep: Option<String>,
+    traj: Option<&Bound<'py, PyAny>>,
+    ts: f64,
+    preactuation: Option<f64>,
+    controller: Option<&Bound<'py, PyAny>>,
+    phase_margin: f64,
+    limits: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    use nmp::study::robust::{Distribution, Perturbation, RobustSettings, SweepGrid};
+    let plant = match plant {
+        Some(p) if !p.is_none() => plant_arg(p)?,
+        _ => nmp::plants::from_spec("stage-case8").map_err(|e| py_err(e.into()))?,
+    };
+    let (spec, r) = traj_arg(traj, plant.order())?;
+    let controller = controller_arg(controller)?;
+    let limits = limits_arg(limits)?;
+    let distribution = Distribution::parse(distribution).map_err(|e| py_err(e.into()))?;
+    let v = interruptible(py, move || {
+        let perturbation = perturb.as_deref().map(Perturbation::parse).transpose()?;
+        let grid = sweep.as_deref().map(SweepGrid::parse).transpose()?;
+        if perturbation.is_none() && grid.is_none() {
+            return Err(bad(
+                "give perturb (e.g. \"wn=3%\"), sweep (\"PARAM:FROM:TO:N\"), or both",
+            ));
+        }
+        let settings = RobustSettings {
+            perturbation: perturbation.unwrap_or_default(),
+            distribution,
+            samples,
+            seed,
+            quantization,
+            noise_rms: noise,
+        };
+        let methods =
+            methods_arg(methods)?.unwrap_or_else(|| nmp::study::robust::DEFAULT_METHODS.to_vec());
+        let mut p = Problem::new(&plant, &r, ts, None)?;
+        limits.apply(&mut p)?;
+        let fb = controller.design(&plant, p.ts, phase_margin)?;
+        let study = match perturbation {
+            Some(_) => Some(nmp::study::robust::robust(
+                &p,
+                &methods,
+                &fb,
+                preactuation,
+                &settings,
+                &|| {},
+            )?),
+            None => None,
+        };
+        let sens = match &grid {
+            Some(g) => Some(nmp::study::robust::sensitivity(
+                &p,
+                &methods,
+                &fb,
+                preactuation,
+                g,
+                &settings,
+                &|| {},
+            )?),
+            None => None,
+        };
+        Ok(contract::robust_record(
+            &plant,
+            &spec,
+            p.ts,
+            perturb.as_deref().unwrap_or_default(),
+            &settings,
+            study.as_ref(),
+            sens.as_ref(),
+        ))
+    })?;
+    to_py(py, &v)
+}
+
 /// The multirate feedforward realizations and Table 6.1 (the CLI's `nmp mrff --json`, as a
 /// dict).
 #[pyfunction]
@@ -992,6 +1084,7 @@ fn _nmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(advise, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
+    m.add_function(wrap_pyfunction!(robust, m)?)?;
     m.add_function(wrap_pyfunction!(mrff, m)?)?;
     m.add_function(wrap_pyfunction!(wave, m)?)?;
     m.add_function(wrap_pyfunction!(pneumatic, m)?)?;

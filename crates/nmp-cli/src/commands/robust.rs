@@ -12,9 +12,8 @@ use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
 use nmp::ff::{Method, Problem};
 use nmp::study::report::robustness_page;
 use nmp::study::robust::{
-    Distribution, Perturbation, RobustSettings, SweepGrid, SweepParameter, robust, sensitivity,
+    Distribution, Perturbation, RobustSettings, SweepGrid, robust, sensitivity,
 };
-use serde_json::json;
 use std::path::PathBuf;
 
 /// The methods `nmp robust` runs by default (Table 2.2's and the finite-preactuation ones).
@@ -82,53 +81,6 @@ pub struct RobustArgs {
 }
 
 /// A sweep spec PARAM:FROM:TO:N as the parameter and its values.
-fn parse_sweep(spec: &str) -> CliResult<SweepGrid> {
-    let bad = |why: &str| CliError::input(format!("--sweep '{spec}': {why}"));
-    let parts: Vec<&str> = spec.split(':').collect();
-    if parts.len() != 4 {
-        return Err(bad("expected PARAM:FROM:TO:N, e.g. pole2.wn:-10%:10%:21"));
-    }
-    let param = SweepParameter::parse(parts[0]).map_err(|e| bad(&e.to_string()))?;
-    let value = |s: &str| -> CliResult<f64> {
-        let s = s.trim();
-        let v = match s.strip_suffix('%') {
-            Some(p) if !param.is_delay() => p.trim().parse::<f64>().map(|v| v / 100.0),
-            _ => s.parse::<f64>(),
-        };
-        v.ok()
-            .filter(|v| v.is_finite())
-            .ok_or_else(|| bad(&format!("'{s}' is not a number")))
-    };
-    let (from, to) = (value(parts[1])?, value(parts[2])?);
-    let n: usize = parts[3]
-        .trim()
-        .parse()
-        .ok()
-        .filter(|n| *n >= 1)
-        .ok_or_else(|| {
-            bad(&format!(
-                "N must be a whole number >= 1, got '{}'",
-                parts[3]
-            ))
-        })?;
-    if to < from {
-        return Err(bad("needs FROM <= TO"));
-    }
-    let values = (0..n)
-        .map(|i| {
-            if n == 1 {
-                from
-            } else {
-                from + (to - from) * i as f64 / (n - 1) as f64
-            }
-        })
-        .collect();
-    Ok(SweepGrid {
-        parameter: param,
-        values,
-    })
-}
-
 fn bar(len: usize, what: &str) -> ProgressBar {
     let b = ProgressBar::new(len as u64);
     b.set_style(
@@ -148,7 +100,7 @@ pub fn run(a: &RobustArgs) -> CliResult {
         Some(spec) => Some(Perturbation::parse(spec)?),
         None => None,
     };
-    let sweep = a.sweep.as_deref().map(parse_sweep).transpose()?;
+    let sweep = a.sweep.as_deref().map(SweepGrid::parse).transpose()?;
     if perturbation.is_none() && sweep.is_none() {
         return Err(CliError::input(
             "give --perturb SPEC (e.g. wn=3%), --sweep PARAM:FROM:TO:N, or both",
@@ -205,33 +157,15 @@ pub fn run(a: &RobustArgs) -> CliResult {
     let unit = plant.units().output.clone();
     let unit_in = plant.units().input.clone();
     if a.json {
-        let mut v = json!({
-            "plant": plant.name(),
-            "traj": traj,
-            "ts": p.ts,
-            "samples": settings.samples,
-            "seed": settings.seed,
-            "perturb": {
-                "spec": spec,
-                "gain": settings.perturbation.gain,
-                "wn": settings.perturbation.wn,
-                "zeta": settings.perturbation.zeta,
-                "delay": [settings.perturbation.delay_min, settings.perturbation.delay_max],
-                "distribution": distribution,
-            },
-            "quantization": settings.quantization,
-            "noise": settings.noise_rms,
-        });
-        if let Some(s) = &study {
-            v["methods"] = serde_json::to_value(&s.methods)
-                .map_err(|e| CliError::Internal(format!("JSON encoding failed: {e}")))?;
-            v["skipped"] = json!(s.skipped);
-            v["unstable_samples"] = json!(s.unstable_samples);
-        }
-        if let Some(s) = &sens {
-            v["sweep"] = serde_json::to_value(s)
-                .map_err(|e| CliError::Internal(format!("JSON encoding failed: {e}")))?;
-        }
+        let v = nmp::study::contract::robust_record(
+            &plant,
+            &traj,
+            p.ts,
+            &spec,
+            &settings,
+            study.as_ref(),
+            sens.as_ref(),
+        );
         return print_json(&v);
     }
     println!(

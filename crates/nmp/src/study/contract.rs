@@ -667,3 +667,43 @@ pub fn set_until(p: &mut Problem, until: f64) -> Result<(), FfError> {
     p.t_stop = until;
     Ok(())
 }
+
+/// The record of `nmp robust --json` (a contract: `methods[]` with `method`, `median`, `p90`,
+/// `p99`, `max`, `unstable_fraction`, `rms_feedback`; `samples`, `seed`, `perturb`), from the
+/// study and the sweep that ran.
+pub fn robust_record(
+    plant: &Plant,
+    traj: &str,
+    ts: f64,
+    spec: &str,
+    settings: &super::robust::RobustSettings,
+    study: Option<&super::robust::Robustness>,
+    sweep: Option<&super::robust::Sensitivity>,
+) -> Value {
+    let mut v = json!({
+        "plant": plant.name(),
+        "traj": traj,
+        "ts": ts,
+        "samples": settings.samples,
+        "seed": settings.seed,
+        "perturb": {
+            "spec": spec,
+            "gain": settings.perturbation.gain,
+            "wn": settings.perturbation.wn,
+            "zeta": settings.perturbation.zeta,
+            "delay": [settings.perturbation.delay_min, settings.perturbation.delay_max],
+            "distribution": settings.distribution,
+        },
+        "quantization": settings.quantization,
+        "noise": settings.noise_rms,
+    });
+    if let Some(s) = study {
+        v["methods"] = json!(s.methods);
+        v["skipped"] = json!(s.skipped);
+        v["unstable_samples"] = json!(s.unstable_samples);
+    }
+    if let Some(s) = sweep {
+        v["sweep"] = json!(s);
+    }
+    v
+}

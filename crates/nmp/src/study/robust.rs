@@ -380,6 +380,19 @@ fn perturb_root(z: Complex64, dw: f64, dz: f64) -> Complex64 {
     Complex64::new(-zeta * wn, z.im.signum() * wn * (1.0 - zeta * zeta).sqrt())
 }
 
+/// The methods `nmp robust` compares by default (the table: the baselines, CPMI and
+/// the PPTC family).
+pub const DEFAULT_METHODS: [Method; 8] = [
+    Method::FbOnly,
+    Method::Zpetc,
+    Method::Zmetc,
+    Method::Npzi,
+    Method::Cpmi,
+    Method::Pptc,
+    Method::Fpptc,
+    Method::Mintime,
+];
+
 /// The settings of [`robust`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct RobustSettings {
@@ -775,6 +788,58 @@ pub struct SweepGrid {
     pub parameter: SweepParameter,
     /// Its values.
     pub values: Vec<f64>,
+}
+
+impl SweepGrid {
+    /// Parses `PARAM:FROM:TO:N` (`nmp robust --sweep`, e.g. `pole2.wn:-10%:10%:21`): `N`
+    /// values evenly from `FROM` to `TO`, relative (a `%` suffix or a fraction) or seconds for
+    /// the delay.
+    pub fn parse(spec: &str) -> Result<Self, FfError> {
+        let bad = |why: &str| FfError::InvalidArgument(format!("--sweep '{spec}': {why}"));
+        let parts: Vec<&str> = spec.split(':').collect();
+        if parts.len() != 4 {
+            return Err(bad("expected PARAM:FROM:TO:N, e.g. pole2.wn:-10%:10%:21"));
+        }
+        let param = SweepParameter::parse(parts[0]).map_err(|e| bad(&e.to_string()))?;
+        let value = |s: &str| -> Result<f64, FfError> {
+            let s = s.trim();
+            let v = match s.strip_suffix('%') {
+                Some(p) if !param.is_delay() => p.trim().parse::<f64>().map(|v| v / 100.0),
+                _ => s.parse::<f64>(),
+            };
+            v.ok()
+                .filter(|v| v.is_finite())
+                .ok_or_else(|| bad(&format!("'{s}' is not a number")))
+        };
+        let (from, to) = (value(parts[1])?, value(parts[2])?);
+        let n: usize = parts[3]
+            .trim()
+            .parse()
+            .ok()
+            .filter(|n| *n >= 1)
+            .ok_or_else(|| {
+                bad(&format!(
+                    "N must be a whole number >= 1, got '{}'",
+                    parts[3]
+                ))
+            })?;
+        if to < from {
+            return Err(bad("needs FROM <= TO"));
+        }
+        let values = (0..n)
+            .map(|i| {
+                if n == 1 {
+                    from
+                } else {
+                    from + (to - from) * i as f64 / (n - 1) as f64
+                }
+            })
+            .collect();
+        Ok(SweepGrid {
+            parameter: param,
+            values,
+        })
+    }
 }
 
 /// One method's curve of a [`sensitivity`] sweep.
