@@ -12,16 +12,7 @@ use nmp::study::robust::{
 };
 use nmp::traj::default_step;
 
-const EIGHT: [Method; 8] = [
-    Method::FbOnly,
-    Method::Zpetc,
-    Method::Zmetc,
-    Method::Npzi,
-    Method::Cpmi,
-    Method::Pptc,
-    Method::Fpptc,
-    Method::Mintime,
-];
+const EIGHT: [Method; 8] = nmp::study::robust::DEFAULT_METHODS;
 
 fn settings(spec: &str, samples: usize, seed: u64) -> RobustSettings {
     RobustSettings {

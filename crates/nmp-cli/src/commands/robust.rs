@@ -9,7 +9,7 @@ use crate::output::print_json;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
-use nmp::ff::{Method, Problem};
+use nmp::ff::Problem;
 use nmp::study::report::robustness_page;
 use nmp::study::robust::{
     Distribution, Perturbation, RobustSettings, SweepGrid, robust, sensitivity,
@@ -117,15 +117,7 @@ pub fn run(a: &RobustArgs) -> CliResult {
     let plant = load_plant(&a.plant)?;
     let traj = traj_for(&a.traj, plant.order());
     let r = load_traj(&traj)?;
-    let methods: Vec<Method> = a
-        .methods
-        .split(',')
-        .filter(|s| !s.trim().is_empty())
-        .map(|s| Method::parse(s).map_err(CliError::from))
-        .collect::<CliResult<_>>()?;
-    if methods.is_empty() {
-        return Err(CliError::input("--methods is empty"));
-    }
+    let methods = super::sim::parse_methods(&a.methods)?;
     let mut p = Problem::new(&plant, &r, a.ts, None)?;
     a.limits.apply(&mut p)?;
     let fb = feedback_from(&plant, p.ts, a.phase_margin, a.controller.as_deref())?;
@@ -260,4 +252,16 @@ pub fn run(a: &RobustArgs) -> CliResult {
         }
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    /// The `--methods` default names the library's default list, in its order.
+    #[test]
+    fn the_default_methods_are_the_librarys() {
+        assert_eq!(
+            super::super::sim::parse_methods(super::DEFAULT_METHODS).unwrap(),
+            nmp::study::robust::DEFAULT_METHODS.to_vec()
+        );
+    }
 }

@@ -478,22 +478,29 @@ pub fn run_design(a: &DesignArgs) -> CliResult {
 
 pub use nmp::study::printed::TABLE_2_2_SIM;
 
+/// The methods of a comma-separated `--methods` list (empty entries skipped), refused when
+/// none is left.
+pub fn parse_methods(list: &str) -> CliResult<Vec<Method>> {
+    let methods = list
+        .split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| Method::parse(s).map_err(CliError::from))
+        .collect::<CliResult<Vec<_>>>()?;
+    if methods.is_empty() {
+        return Err(CliError::input("--methods is empty"));
+    }
+    Ok(methods)
+}
+
 /// Runs `nmp compare`.
 pub fn run_compare(a: &CompareArgs) -> CliResult {
     let plant = load_plant(&a.plant)?;
     let traj = traj_for(&a.traj, plant.order());
     let r = load_traj(&traj)?;
-    let methods: Vec<Method> = match &a.methods {
-        Some(list) => list
-            .split(',')
-            .filter(|s| !s.trim().is_empty())
-            .map(|s| Method::parse(s).map_err(CliError::from))
-            .collect::<CliResult<_>>()?,
+    let methods = match &a.methods {
+        Some(list) => parse_methods(list)?,
         None => Method::ALL.to_vec(),
     };
-    if methods.is_empty() {
-        return Err(CliError::input("--methods is empty"));
-    }
     let mut p = problem(&plant, &r, a.ts, None, None)?;
     a.limits.apply(&mut p)?;
     let fb = feedback_from(&plant, p.ts, a.phase_margin, a.controller.as_deref())?;

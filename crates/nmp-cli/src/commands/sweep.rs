@@ -47,15 +47,7 @@ pub fn run(a: &SweepArgs) -> CliResult {
     let plant = load_plant(&a.plant)?;
     let traj = super::sim::traj_for(&a.traj, plant.order());
     let r = nmp::traj::from_spec(&traj)?;
-    let methods: Vec<Method> = a
-        .methods
-        .split(',')
-        .filter(|s| !s.trim().is_empty())
-        .map(|s| Method::parse(s).map_err(CliError::from))
-        .collect::<CliResult<_>>()?;
-    if methods.is_empty() {
-        return Err(CliError::input("--methods is empty"));
-    }
+    let methods = super::sim::parse_methods(&a.methods)?;
     let parts: Vec<&str> = a.preactuation.split(':').collect();
     let bad = || {
         CliError::input(format!(

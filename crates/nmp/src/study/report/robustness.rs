@@ -12,17 +12,8 @@ use crate::study::robust::{
     robust, sensitivity,
 };
 
-/// The eight methods of the report's robustness section.
-pub const ROBUST_METHODS: [Method; 8] = [
-    Method::FbOnly,
-    Method::Zpetc,
-    Method::Zmetc,
-    Method::Npzi,
-    Method::Cpmi,
-    Method::Pptc,
-    Method::Fpptc,
-    Method::Mintime,
-];
+/// The eight methods of the report's robustness section: `nmp robust`'s default.
+pub use crate::study::robust::DEFAULT_METHODS as ROBUST_METHODS;
 
 /// Appends the table of percentiles of `r` and its box plot (files `{prefix}_box.svg`);
 /// `dissertation(method)` gives a printed value to put beside the median, with `note`.
