@@ -20,6 +20,9 @@ use nmp::{Tf, Zpk};
 use num_complex::Complex64;
 use proptest::prelude::*;
 
+#[path = "common/prop.rs"]
+mod propcfg;
+
 const TS: f64 = 400e-6;
 
 /// The exact ZOH `(Φ, Γ)` of the block-diagonal modal realization of `plant`.
@@ -457,7 +460,7 @@ fn stage_plant(s: &Stage) -> Option<Plant> {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(32))]
+    #![proptest_config(propcfg::prop_config(32))]
 
     /// On random stage-like plants: the production minimal frame count is the oracle's, and it
     /// falls (weakly) as the bound grows; a fixed window one frame longer than a feasible one

@@ -11,6 +11,9 @@ use nmp::plants::{Plant, Units};
 use num_complex::Complex64;
 use proptest::prelude::*;
 
+#[path = "common/prop.rs"]
+mod propcfg;
+
 mod common;
 
 const TS: f64 = 400e-6;
@@ -40,8 +43,79 @@ fn plant(
     Plant::from_zpk("random stage", "random stage", Units::default(), zpk).ok()
 }
 
+/// The property below on one plant, from the strategy's raw values (frequencies and the real
+/// pole as decimal logarithms of Hz and rad/s), so that a case proptest finds is written out
+/// as a named test.
+fn feedback_case(
+    integrators: usize,
+    modes: &[(f64, f64)],
+    unstable: &[f64],
+    real_pole: Option<f64>,
+) -> Result<Outcome, TestCaseError> {
+    let modes: Vec<(f64, f64)> = modes.iter().map(|(m, z)| (10f64.powf(*m), *z)).collect();
+    let unstable: Vec<f64> = unstable.iter().map(|m| 10f64.powf(*m)).collect();
+    let Some(plant) = plant(
+        integrators,
+        &modes,
+        &unstable,
+        real_pole.map(|m| 10f64.powf(m)),
+    ) else {
+        return Ok(Outcome::NoPlant);
+    };
+    prop_assume!(plant.order() <= 12);
+    let fb = design_pid(&plant, TS, DEFAULT_PHASE_MARGIN_DEG);
+    prop_assert!(fb.is_ok(), "order {}: {}", plant.order(), fb.unwrap_err());
+    let fb = fb.unwrap();
+    prop_assert!(fb.margins_met || !fb.notes.is_empty());
+    let degree = (2 * plant.order() - 1).max(15);
+    let r = nmp::traj::from_spec(&format!("step:degree={degree}")).unwrap();
+    let p = Problem::new(&plant, &r, TS, None).unwrap();
+    match design(Method::Pptc, &p) {
+        Ok(ff) => {
+            let Some(truth) = common::cascade(plant.zpk()) else {
+                return Ok(Outcome::NoCascade);
+            };
+            // unverifiable where two independent realizations disagree by more than 1e-10
+            prop_assume!(common::spread(&p, &ff) <= 1e-10);
+            let sim = ZohSimulator::new(&truth, TS, 1).unwrap();
+            let y = sim.simulate(&ff.u, None).unwrap().samples;
+            let n = ff.frame_samples;
+            let worst = y
+                .iter()
+                .enumerate()
+                .step_by(n)
+                .map(|(i, yk)| (r.eval(ff.time(i), 0) - yk).abs())
+                .fold(0.0, f64::max);
+            let swing = y.iter().fold(1.6e-3f64, |m, v| m.max(v.abs()));
+            prop_assert!(
+                worst <= 1e-9 * swing,
+                "order {}: frame error {:e}",
+                plant.order(),
+                worst
+            );
+            Ok(Outcome::Exact(worst / swing))
+        }
+        Err(e @ FfError::IllConditionedFrames { .. }) => Err(TestCaseError::fail(format!(
+            "order {}: refused although its modes are above 1e-4 of the Nyquist frequency: {e}",
+            plant.order()
+        ))),
+        Err(e) => Err(TestCaseError::fail(format!("order {}: {e}", plant.order()))),
+    }
+}
+
+/// What [`feedback_case`] found.
+#[derive(Debug, PartialEq)]
+enum Outcome {
+    /// The strategy's values make no plant.
+    NoPlant,
+    /// PPTC designed; the zeros do not fit the cascade realization that checks it.
+    NoCascade,
+    /// Exact at the frames on the cascade: the frame error relative to the swing.
+    Exact(f64),
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(12))]
+    #![proptest_config(propcfg::prop_config(12))]
 
     #[test]
     fn feedback_is_designed_and_pptc_is_exact_or_refused(
@@ -50,37 +124,29 @@ proptest! {
         unstable in prop::collection::vec(1.5f64..3.5, 0..4),
         real_pole in prop::option::of(0.5f64..3.0),
     ) {
-        let modes: Vec<(f64, f64)> = modes.iter().map(|(m, z)| (10f64.powf(*m), *z)).collect();
-        let unstable: Vec<f64> = unstable.iter().map(|m| 10f64.powf(*m)).collect();
-        let Some(plant) = plant(integrators, &modes, &unstable, real_pole.map(|m| 10f64.powf(m))) else {
-            return Ok(());
-        };
-        prop_assume!(plant.order() <= 12);
-        let fb = design_pid(&plant, TS, DEFAULT_PHASE_MARGIN_DEG);
-        prop_assert!(fb.is_ok(), "order {}: {}", plant.order(), fb.unwrap_err());
-        let fb = fb.unwrap();
-        prop_assert!(fb.margins_met || !fb.notes.is_empty());
-        let degree = (2 * plant.order() - 1).max(15);
-        let r = nmp::traj::from_spec(&format!("step:degree={degree}")).unwrap();
-        let p = Problem::new(&plant, &r, TS, None).unwrap();
-        match design(Method::Pptc, &p) {
-            Ok(ff) => {
-                let Some(truth) = common::cascade(plant.zpk()) else { return Ok(()) };
-                // unverifiable where two independent realizations disagree by more than 1e-10
-                prop_assume!(common::spread(&p, &ff) <= 1e-10);
-                let sim = ZohSimulator::new(&truth, TS, 1).unwrap();
-                let y = sim.simulate(&ff.u, None).unwrap().samples;
-                let n = ff.frame_samples;
-                let worst = y.iter().enumerate().step_by(n)
-                    .map(|(i, yk)| (r.eval(ff.time(i), 0) - yk).abs())
-                    .fold(0.0, f64::max);
-                let swing = y.iter().fold(1.6e-3f64, |m, v| m.max(v.abs()));
-                prop_assert!(worst <= 1e-9 * swing, "order {}: frame error {:e}", plant.order(), worst);
-            }
-            Err(e @ FfError::IllConditionedFrames { .. }) => {
-                return Err(TestCaseError::fail(format!("order {}: refused although its modes are above 1e-4 of the Nyquist frequency: {e}", plant.order())));
-            }
-            Err(e) => return Err(TestCaseError::fail(format!("order {}: {e}", plant.order()))),
-        }
+        feedback_case(integrators, &modes, &unstable, real_pole)?;
     }
+}
+
+/// Found by the property (issue 24): an order-9 plant (two integrators, modes at 1.05, 4.75 and
+/// 831 Hz, a real pole at 5.3 rad/s) that PPTC refused: "the best lift (frames of 2029
+/// samples, condition number 9.984e1) misses them by 6.1e-10 of the move".
+#[test]
+#[ignore = "PPTC refuses it (issue 24): being fixed"]
+fn slow_modes_and_a_real_pole_at_order_9() {
+    let outcome = feedback_case(
+        2,
+        &[
+            (0.6770794496346031, 0.2296365586278785),
+            (0.021811589631422643, 0.2620311620501797),
+            (2.9199579483795173, 0.16648864768175153),
+        ],
+        &[],
+        Some(0.7265246042437312),
+    )
+    .unwrap();
+    let Outcome::Exact(e) = outcome else {
+        panic!("not checked: {outcome:?}")
+    };
+    eprintln!("frame error {e:.1e} of the swing");
 }

@@ -10,6 +10,9 @@ use nmp::plants::{Plant, Units};
 use nmp::sim::{SimOptions, metrics, simulate};
 use num_complex::Complex64;
 use proptest::prelude::*;
+
+#[path = "common/prop.rs"]
+mod propcfg;
 use std::f64::consts::PI;
 
 mod common;
@@ -213,8 +216,95 @@ fn random_stage(
     Plant::from_zpk("random", "random stage", Units::default(), zpk).ok()
 }
 
+/// The property below on one plant, from the strategy's raw values (`modes` and `zeros` as
+/// decimal logarithms of their frequency relative to the Nyquist frequency), so that a case
+/// proptest finds is written out as a named test.
+fn slow_modes_case(
+    integrators: usize,
+    modes: &[(f64, f64)],
+    zeros: &[(f64, bool)],
+    log_ts: f64,
+) -> Result<Outcome, TestCaseError> {
+    let ts = 10f64.powf(log_ts);
+    let modes: Vec<(f64, f64)> = modes.iter().map(|(m, z)| (10f64.powf(*m), *z)).collect();
+    let zeros: Vec<(f64, bool)> = zeros.iter().map(|(m, u)| (10f64.powf(*m), *u)).collect();
+    let Some(plant) = random_stage(integrators, &modes, &zeros, ts) else {
+        return Ok(Outcome::NoPlant);
+    };
+    prop_assume!(plant.order() <= 24);
+    prop_assume!(cascade(plant.zpk()).is_some());
+    let r = step_for(plant.order());
+    let p = Problem::new(&plant, &r, ts, None).unwrap();
+    // where two independent realizations (the cascade, the block-modal one) disagree on
+    // the response to the continuous inverse's input by more than a tenth of the promise,
+    // double precision cannot tell whether frames are met: such plants (lightly damped
+    // modes far below the sampling rate, ζ 0.005 at 2e-4 of the Nyquist frequency) are left
+    // out, whether PPTC designs or refuses them
+    let probe = spread(&p, &design(Method::Cpmi, &p).unwrap());
+    prop_assume!(probe <= 1e-10, "the realizations disagree by {:e}", probe);
+    let ff = match design(Method::Pptc, &p) {
+        Ok(ff) => ff,
+        // below 1e-3 of the Nyquist frequency a refusal (with the lifts' condition numbers
+        // and frame errors) is an answer; above it, every plant must be met
+        Err(FfError::IllConditionedFrames {
+            slowest_mode_of_nyquist,
+            ..
+        }) if slowest_mode_of_nyquist < 1e-3 => {
+            eprintln!(
+                "order {} at {ts:.1e} s: refused, slowest mode at {slowest_mode_of_nyquist:.1e} of the Nyquist frequency",
+                plant.order()
+            );
+            return Ok(Outcome::Refused);
+        }
+        Err(e) => {
+            return Err(TestCaseError::fail(format!(
+                "order {} at {ts:.1e} s (realizations agree to {probe:.1e}): {e}",
+                plant.order()
+            )));
+        }
+    };
+    // and the same on PPTC's own input, whose long frames excite what the probe may not
+    let spread = spread(&p, &ff);
+    if spread > 1e-10 {
+        eprintln!(
+            "order {} at {ts:.1e} s: {}-sample frames, unverifiable (realizations disagree by {spread:.1e})",
+            plant.order(),
+            ff.frame_samples
+        );
+        return Ok(Outcome::Unverifiable);
+    }
+    let e = frame_error(&p, &ff, f64::NEG_INFINITY);
+    prop_assert!(
+        e <= 1e-9,
+        "order {} at {:.1e} s, {}-sample frames: frame error {:e}",
+        plant.order(),
+        ts,
+        ff.frame_samples,
+        e
+    );
+    eprintln!(
+        "order {} at {ts:.1e} s: {}-sample frames, frame error {e:.1e}",
+        plant.order(),
+        ff.frame_samples
+    );
+    Ok(Outcome::Exact(e))
+}
+
+/// What [`slow_modes_case`] found.
+#[derive(Debug, PartialEq)]
+enum Outcome {
+    /// The strategy's values make no plant (modes too close).
+    NoPlant,
+    /// Refused below 1e-3 of the Nyquist frequency.
+    Refused,
+    /// The realizations disagree on PPTC's input by more than 1e-10.
+    Unverifiable,
+    /// Exact at the frames on the cascade: the frame error relative to the move.
+    Exact(f64),
+}
+
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 48, max_global_rejects: 96, ..ProptestConfig::default() })]
+    #![proptest_config(propcfg::prop_config(48))]
 
     /// Plants up to order 24 whose modes lie between 1e-4 and 0.3 of the Nyquist frequency, at
     /// sampling periods from 50 µs to 2 ms: PPTC exact at the frames on the cascade realization,
@@ -226,39 +316,33 @@ proptest! {
         zeros in prop::collection::vec((-3.5f64..-0.5, any::<bool>()), 0..4),
         log_ts in -4.3f64..-2.7,
     ) {
-        let ts = 10f64.powf(log_ts);
-        let modes: Vec<(f64, f64)> = modes.iter().map(|(m, z)| (10f64.powf(*m), *z)).collect();
-        let zeros: Vec<(f64, bool)> = zeros.iter().map(|(m, u)| (10f64.powf(*m), *u)).collect();
-        let Some(plant) = random_stage(integrators, &modes, &zeros, ts) else { return Ok(()) };
-        prop_assume!(plant.order() <= 24);
-        prop_assume!(cascade(plant.zpk()).is_some());
-        let r = step_for(plant.order());
-        let p = Problem::new(&plant, &r, ts, None).unwrap();
-        // where two independent realizations (the cascade, the block-modal one) disagree on
-        // the response to the continuous inverse's input by more than a tenth of the promise,
-        // double precision cannot tell whether frames are met: such plants (lightly damped
-        // modes far below the sampling rate, ζ 0.005 at 2e-4 of the Nyquist frequency) are left
-        // out, whether PPTC designs or refuses them
-        let probe = spread(&p, &design(Method::Cpmi, &p).unwrap());
-        prop_assume!(probe <= 1e-10, "the realizations disagree by {:e}", probe);
-        let ff = match design(Method::Pptc, &p) {
-            Ok(ff) => ff,
-            // below 1e-3 of the Nyquist frequency a refusal (with the lifts' condition numbers
-            // and frame errors) is an answer; above it, every plant must be met
-            Err(FfError::IllConditionedFrames { slowest_mode_of_nyquist, .. }) if slowest_mode_of_nyquist < 1e-3 => {
-                eprintln!("order {} at {ts:.1e} s: refused, slowest mode at {slowest_mode_of_nyquist:.1e} of the Nyquist frequency", plant.order());
-                return Ok(());
-            }
-            Err(e) => return Err(TestCaseError::fail(format!("order {} at {ts:.1e} s (realizations agree to {probe:.1e}): {e}", plant.order()))),
-        };
-        // and the same on PPTC's own input, whose long frames excite what the probe may not
-        let spread = spread(&p, &ff);
-        if spread > 1e-10 {
-            eprintln!("order {} at {ts:.1e} s: {}-sample frames, unverifiable (realizations disagree by {spread:.1e})", plant.order(), ff.frame_samples);
-            return Ok(());
-        }
-        let e = frame_error(&p, &ff, f64::NEG_INFINITY);
-        prop_assert!(e <= 1e-9, "order {} at {:.1e} s, {}-sample frames: frame error {:e}", plant.order(), ts, ff.frame_samples, e);
-        eprintln!("order {} at {ts:.1e} s: {}-sample frames, frame error {e:.1e}", plant.order(), ff.frame_samples);
+        slow_modes_case(integrators, &modes, &zeros, log_ts)?;
     }
+}
+
+/// Found by the property (issue 24): order 12 at 1.9 ms, 880-sample frames, a frame error of
+/// 1.03e-9 of the move on the cascade realization.
+#[test]
+fn slow_modes_order_12_at_1_9_ms() {
+    let outcome = slow_modes_case(
+        2,
+        &[
+            (-2.4815913259345606, 0.09091982635777758),
+            (-2.5448346655885854, 0.052006445964806726),
+            (-3.1039459720934617, 0.09657166573399897),
+            (-0.7532591053468994, 0.04075648357554593),
+            (-2.2052207182129355, 0.04236140586844852),
+        ],
+        &[
+            (-1.2562904813358629, true),
+            (-0.5, true),
+            (-3.4260859464510487, false),
+        ],
+        -2.722555862837554,
+    )
+    .unwrap();
+    let Outcome::Exact(e) = outcome else {
+        panic!("not checked: {outcome:?}")
+    };
+    eprintln!("frame error {e:.1e} of the move");
 }

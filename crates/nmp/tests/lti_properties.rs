@@ -5,6 +5,9 @@ use nmp::lti::{Ss, Tf, Zpk, c2d_zoh, c2d_zoh_zpk};
 use num_complex::Complex64;
 use proptest::prelude::*;
 
+#[path = "common/prop.rs"]
+mod propcfg;
+
 /// Random roots: real ones and conjugate pairs, magnitudes spread over three decades, signs both.
 fn roots(max_real: usize, max_pairs: usize) -> impl Strategy<Value = Vec<Complex64>> {
     (
@@ -51,7 +54,7 @@ fn matched(found: &[Complex64], want: &[Complex64], tol: f64) -> bool {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(96))]
+    #![proptest_config(propcfg::prop_config(96))]
 
     #[test]
     fn roots_are_recovered(r in roots(4, 3).prop_filter("nonempty", |v| !v.is_empty())) {

@@ -17,6 +17,9 @@ use nmp::traj::default_step;
 use num_complex::Complex64;
 use proptest::prelude::*;
 
+#[path = "common/prop.rs"]
+mod propcfg;
+
 mod common;
 
 /// A root of modulus 10^m: real (sign) or a conjugate pair with damping ζ.
@@ -63,7 +66,7 @@ fn degree(v: &[Root]) -> usize {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(40))]
+    #![proptest_config(propcfg::prop_config(40))]
 
     #[test]
     fn pptc_is_exact_at_every_frame(

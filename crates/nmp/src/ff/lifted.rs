@@ -573,9 +573,8 @@ impl LiftedPlant {
             {
                 x.fill(0.0);
                 // at rest: stays so while the inputs hold u_eq
-                let rest_until = (f..frames)
-                    .find(|&g| u[g * n..(g + 1) * n].iter().any(|v| *v != ueq))
-                    .unwrap_or(frames);
+                let rest_until = crate::linalg::first_differing(&u[f * n..frames * n], ueq)
+                    .map_or(frames, |k| f + k / n);
                 y.extend(std::iter::repeat_n(yeq, (rest_until - f) * n));
                 skip_to = rest_until;
                 continue;

@@ -734,7 +734,7 @@ impl Feedforward {
                 u.len()
             )));
         }
-        if let Some(i) = u.iter().position(|v| !v.is_finite()) {
+        if let Some(i) = crate::linalg::first_non_finite(&u) {
             return Err(bad(format!(
                 "the input is not finite at sample {} (t = {:.6e} s)",
                 k0 + i as i64,

@@ -461,6 +461,13 @@ fn stepped_output(
 /// `c z_i` at the frame boundaries of `z_{i+1} = A_N z_i + B_N u_i` (whole frames of `u`; plus
 /// `carry` times the previous frame's last input behind a fractional delay), without
 /// allocation per frame.
+///
+/// The products are accumulated column by column (`z ← Σ_j A_N[:, j] z_j + Σ_j B_N[:, j] u_j`),
+/// so that the `n` sums advance side by side. Where the table ends in frames that repeat one
+/// frame's inputs (the rest after a move, most of a long table), the model is affine in its
+/// state with a constant term, and those frames' outputs come from [`affine_outputs`] in
+/// blocks of frames, the same model evaluated with independent products instead of one long
+/// chain of dependent ones.
 fn lifted_frame_outputs(
     a_lift: &DMatrix<f64>,
     b_lift: &DMatrix<f64>,
@@ -470,31 +477,258 @@ fn lifted_frame_outputs(
     u: &[f64],
 ) -> Vec<f64> {
     let (n, frame) = (b_lift.nrows(), b_lift.ncols());
-    // row-major copies
-    let a: Vec<f64> = (0..n * n).map(|k| a_lift[(k / n, k % n)]).collect();
-    let b: Vec<f64> = (0..n * frame)
-        .map(|k| b_lift[(k / frame, k % frame)])
-        .collect();
-    let c: Vec<f64> = c.iter().copied().collect();
-    let dot = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(p, q)| p * q).sum::<f64>();
+    // nalgebra stores column-major: column j is a[j n .. (j + 1) n]
+    let a = a_lift.as_slice();
+    let b = b_lift.as_slice();
+    let c = c.as_slice();
     let mut z: Vec<f64> = z0.iter().copied().collect();
+    let frames = u.len() / frame;
+    let mut y = Vec::with_capacity(frames + 1);
+    // the first frame from which every frame (and the one before it, whose last input is
+    // carried) repeats the last frame's inputs
+    let used = &u[..frames * frame];
+    let last = frames
+        .checked_sub(1)
+        .map(|f| &u[f * frame..(f + 1) * frame]);
+    let tail = match crate::linalg::last_unrepeated(used, frame) {
+        Some(k) => k / frame + 1,
+        None => frames.min(1),
+    };
     let mut next = vec![0.0; n];
-    let mut y = Vec::with_capacity(u.len() / frame + 1);
     let mut u_last = 0.0;
-    for chunk in u.chunks_exact(frame) {
-        y.push(dot(&c, &z));
+    for chunk in u[..tail * frame].chunks_exact(frame) {
+        y.push(dot(c, &z));
         nmp_rt::flush_tiny(&mut z);
-        for i in 0..n {
-            next[i] = dot(&a[i * n..(i + 1) * n], &z) + dot(&b[i * frame..(i + 1) * frame], chunk);
+        next.fill(0.0);
+        for (col, zj) in a.chunks_exact(n).zip(&z) {
+            axpy(&mut next, col, *zj);
+        }
+        for (col, uj) in b.chunks_exact(n).zip(chunk) {
+            axpy(&mut next, col, *uj);
         }
         if let Some(carry) = carry {
-            for (v, p) in next.iter_mut().zip(carry.iter()) {
-                *v += p * u_last;
-            }
+            axpy(&mut next, carry.as_slice(), u_last);
             u_last = chunk[frame - 1];
         }
         std::mem::swap(&mut z, &mut next);
     }
-    y.push(dot(&c, &z));
+    if let (Some(last), true) = (last, tail < frames) {
+        // z ← A_N z + g with g = B_N u_last_frame (+ carry · its last input)
+        let mut g = vec![0.0; n];
+        for (col, uj) in b.chunks_exact(n).zip(last) {
+            axpy(&mut g, col, *uj);
+        }
+        if let Some(carry) = carry {
+            axpy(&mut g, carry.as_slice(), last[frame - 1]);
+        }
+        affine_outputs(a, &g, c, &mut z, frames - tail, &mut y);
+    }
+    y.push(dot(c, &z));
     y
+}
+
+fn dot(x: &[f64], y: &[f64]) -> f64 {
+    x.iter().zip(y).map(|(p, q)| p * q).sum()
+}
+
+/// `v += s x`.
+fn axpy(v: &mut [f64], x: &[f64], s: f64) {
+    for (v, x) in v.iter_mut().zip(x) {
+        *v += x * s;
+    }
+}
+
+/// Frames of an affine recursion taken a block at a time.
+const AFFINE_BLOCK: usize = 64;
+
+/// Pushes the outputs `c z_k` of `z_{k+1} = A z_k + g` for `k = 0..steps` onto `y` and leaves
+/// `z_steps` in `z` (`A` column-major, `n × n`). In blocks of `M` = [`AFFINE_BLOCK`] steps:
+/// `y_{k+j} = (c A^j) z_k + c S_j g` with `S_j = Σ_{i<j} A^i`, and
+/// `z_{k+M} = A^M z_k + S_M g`, the rows `c A^j` and sums formed once. The `M` outputs of a
+/// block are `n` updates of a vector of length `M` (vectorized), where stepping would chain
+/// `M` dependent products: the same model, rounded differently (by a few units of the last
+/// place of the state).
+fn affine_outputs(a: &[f64], g: &[f64], c: &[f64], z: &mut [f64], steps: usize, y: &mut Vec<f64>) {
+    let n = z.len();
+    let m = AFFINE_BLOCK.min(steps.max(1));
+    // rows c A^j (j = 0..m) and offsets c S_j g, built by stepping A on the rows' transposes:
+    // (c A^{j+1})_l = Σ_i (c A^j)_i A[i, l]
+    let mut rows = vec![0.0; m * n];
+    let mut offsets = vec![0.0; m];
+    rows[..n].copy_from_slice(c);
+    // s = S_j g
+    let mut s = vec![0.0; n];
+    let mut s_next = vec![0.0; n];
+    for j in 1..m {
+        let (before, now) = rows.split_at_mut(j * n);
+        let prev = &before[(j - 1) * n..];
+        for (l, out) in now[..n].iter_mut().enumerate() {
+            *out = dot(prev, &a[l * n..(l + 1) * n]);
+        }
+        // S_j g = A S_{j-1} g + g
+        s_next.copy_from_slice(g);
+        for (col, sj) in a.chunks_exact(n).zip(&s) {
+            axpy(&mut s_next, col, *sj);
+        }
+        std::mem::swap(&mut s, &mut s_next);
+        offsets[j] = dot(c, &s);
+    }
+    // A^m (column-major) and S_m g
+    let mut a_m = vec![0.0; n * n];
+    for (l, col) in a_m.chunks_exact_mut(n).enumerate() {
+        // column l of A^m: A^m e_l, stepped
+        let mut v = vec![0.0; n];
+        v[l] = 1.0;
+        let mut w = vec![0.0; n];
+        for _ in 0..m {
+            w.fill(0.0);
+            for (acol, vj) in a.chunks_exact(n).zip(&v) {
+                axpy(&mut w, acol, *vj);
+            }
+            std::mem::swap(&mut v, &mut w);
+        }
+        col.copy_from_slice(&v);
+    }
+    s_next.copy_from_slice(g);
+    for (col, sj) in a.chunks_exact(n).zip(&s) {
+        axpy(&mut s_next, col, *sj);
+    }
+    let g_m = s_next;
+    // rows_t[l m + j] = (c A^j)_l: a block's outputs as n contiguous updates of length m
+    let mut rows_t = vec![0.0; n * m];
+    for j in 0..m {
+        for l in 0..n {
+            rows_t[l * m + j] = rows[j * n + l];
+        }
+    }
+    let mut out = vec![0.0; m];
+    let mut next = vec![0.0; n];
+    let mut k = 0;
+    while k < steps {
+        nmp_rt::flush_tiny(z);
+        let block = m.min(steps - k);
+        out.copy_from_slice(&offsets);
+        for (row, zl) in rows_t.chunks_exact(m).zip(z.iter()) {
+            axpy(&mut out, row, *zl);
+        }
+        y.extend_from_slice(&out[..block]);
+        if block == m {
+            next.copy_from_slice(&g_m);
+            for (col, zj) in a_m.chunks_exact(n).zip(z.iter()) {
+                axpy(&mut next, col, *zj);
+            }
+            z.copy_from_slice(&next);
+        } else {
+            // the last, partial block: step the state
+            for _ in 0..block {
+                next.copy_from_slice(g);
+                for (col, zj) in a.chunks_exact(n).zip(z.iter()) {
+                    axpy(&mut next, col, *zj);
+                }
+                z.copy_from_slice(&next);
+            }
+        }
+        k += block;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A lightly damped rotation, a slow real mode and an integrator: column-major `A`.
+    fn model() -> (DMatrix<f64>, DVector<f64>) {
+        let (r, w) = (0.999, 0.05f64);
+        let a = DMatrix::from_row_slice(
+            4,
+            4,
+            &[
+                r * w.cos(),
+                -r * w.sin(),
+                0.0,
+                0.0,
+                r * w.sin(),
+                r * w.cos(),
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                0.9995,
+                0.0,
+                0.0,
+                0.0,
+                0.0,
+                1.0,
+            ],
+        );
+        (a, DVector::from_vec(vec![0.3, -0.7, 1.1, 2e-3]))
+    }
+
+    /// The blocked affine recursion gives the stepped outputs and final state, to rounding, for
+    /// lengths around the block.
+    #[test]
+    fn affine_blocks_match_stepping() {
+        let (a, g) = model();
+        let c = [1.0, 0.5, -2.0, 3.0];
+        for steps in [0usize, 1, 2, 63, 64, 65, 128, 1000] {
+            let z0 = [0.2, -0.1, 0.05, 1.5];
+            let (mut z, mut y) = (z0.to_vec(), Vec::new());
+            affine_outputs(a.as_slice(), g.as_slice(), &c, &mut z, steps, &mut y);
+            let mut zs = DVector::from_column_slice(&z0);
+            let cv = DVector::from_column_slice(&c);
+            assert_eq!(y.len(), steps);
+            for (k, yk) in y.iter().enumerate() {
+                let want = cv.dot(&zs);
+                assert!(
+                    (yk - want).abs() <= 1e-12 * (1.0 + want.abs()),
+                    "{steps} steps, output {k}: {yk} against {want}"
+                );
+                zs = &a * &zs + &g;
+            }
+            for (got, want) in z.iter().zip(zs.iter()) {
+                assert!((got - want).abs() <= 1e-12 * (1.0 + want.abs()));
+            }
+        }
+    }
+
+    /// The frame outputs with a repeated tail (and a fractional delay's carry) against a plain
+    /// frame-by-frame run.
+    #[test]
+    fn frame_outputs_with_a_resting_tail_match_a_plain_run() {
+        let (a, _) = model();
+        let frame = 3;
+        let b = DMatrix::from_fn(4, frame, |i, j| 0.1 * (i as f64 + 1.0) - 0.05 * j as f64);
+        let c = DVector::from_vec(vec![1.0, 0.5, -2.0, 3.0]);
+        let carry = DVector::from_vec(vec![0.01, 0.02, -0.03, 0.001]);
+        for tail_frames in [0usize, 1, 2, 70, 300] {
+            let mut u: Vec<f64> = (0..5 * frame).map(|k| (k as f64 * 0.7).sin()).collect();
+            for _ in 0..tail_frames {
+                u.extend([0.25, -0.5, 0.75]);
+            }
+            for cr in [None, Some(&carry)] {
+                let z0 = DVector::from_vec(vec![0.2, -0.1, 0.05, 1.5]);
+                let y = lifted_frame_outputs(&a, &b, cr, &c, z0.clone(), &u);
+                let (mut z, mut last) = (z0, 0.0);
+                let mut want = Vec::new();
+                for chunk in u.chunks_exact(frame) {
+                    want.push(c.dot(&z));
+                    let mut next = &a * &z + &b * DVector::from_column_slice(chunk);
+                    if let Some(cr) = cr {
+                        next += cr * last;
+                        last = chunk[frame - 1];
+                    }
+                    z = next;
+                }
+                want.push(c.dot(&z));
+                assert_eq!(y.len(), want.len());
+                for (k, (g, w)) in y.iter().zip(&want).enumerate() {
+                    assert!(
+                        (g - w).abs() <= 1e-12 * (1.0 + w.abs()),
+                        "tail {tail_frames}, carry {}, frame {k}: {g} against {w}",
+                        cr.is_some()
+                    );
+                }
+            }
+        }
+    }
 }

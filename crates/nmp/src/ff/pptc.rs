@@ -547,13 +547,21 @@ pub(crate) fn frames_feedforward(
     let b_norm: Vec<f64> = (0..=b.degree()).map(|k| b.coeff(k) / b.coeff(0)).collect();
     let first_frame = (grid.t0 / grid.h).round() as i64;
     let y_check = lift.checked_frame_outputs(&u, grid.at(0));
-    let swing = y_check
+    let swing = crate::linalg::max_abs(
+        &y_nominal,
+        crate::linalg::max_abs(&y_check, p.move_height()),
+    );
+    // frame by frame up to the end of the motion (and of the regenerated trajectory), then
+    // against the final value in one scan
+    let frames = y_check.len().min(grid.len());
+    let settled = (0..frames)
+        .find(|&i| {
+            let t = (first_frame + i as i64) as f64 * grid.h;
+            t >= p.reference.end() && t >= regenerated_until - 1e-9 * grid.h
+        })
+        .unwrap_or(frames);
+    let worst = y_check[..settled]
         .iter()
-        .chain(&y_nominal)
-        .fold(p.move_height(), |m, v| m.max(v.abs()));
-    let worst = y_check
-        .iter()
-        .take(grid.len())
         .enumerate()
         .map(|(i, y)| {
             let t = (first_frame + i as i64) as f64 * grid.h;
@@ -565,7 +573,12 @@ pub(crate) fn frames_feedforward(
             (desired - y).abs()
         })
         .fold(0.0, f64::max);
-    let err = if worst.is_finite() {
+    let worst = crate::linalg::max_abs_deviation(
+        &y_check[settled..frames],
+        p.reference.final_value(),
+        worst,
+    );
+    let err = if worst.is_finite() && crate::linalg::first_non_finite(&y_check).is_none() {
         worst / swing
     } else {
         f64::INFINITY
