@@ -253,17 +253,22 @@ impl PiecewisePolynomial {
         self.left.iter().map(|q| q[0].degree()).max().unwrap_or(0)
     }
 
-    /// The index of the piece in force on `[t, t + ε)`, or `None` outside the motion.
+    /// The index of the piece in force on `[t, t + ε)`, or `None` outside the motion (and for
+    /// a NaN `t`, which lies nowhere).
     pub fn piece_at(&self, t: f64) -> Option<usize> {
-        if t < self.start() || t >= self.end() {
+        if !(t >= self.start() && t < self.end()) {
             return None;
         }
         let i = self.knots.partition_point(|k| *k <= t);
         Some(i - 1)
     }
 
-    /// `d^k r / dt^k` at `t`, taking the piece in force just after `t` at a knot.
+    /// `d^k r / dt^k` at `t`, taking the piece in force just after `t` at a knot (NaN at a NaN
+    /// `t`).
     pub fn eval(&self, t: f64, k: usize) -> f64 {
+        if t.is_nan() {
+            return f64::NAN;
+        }
         match self.piece_at(t) {
             Some(i) => self.piece_derivative(i, k, t),
             None if t >= self.end() && k == 0 => self.final_value,
@@ -292,8 +297,13 @@ impl PiecewisePolynomial {
         }
     }
 
-    /// `[r, r', …, r^(count-1)]` at `t` from the piece `piece` (or the rest value outside).
+    /// `[r, r', …, r^(count-1)]` at `t` from the piece `piece` (or the rest value outside; NaNs
+    /// at a NaN `t`).
     pub fn derivatives_on(&self, piece: Option<usize>, t: f64, out: &mut [f64]) {
+        if t.is_nan() {
+            out.fill(f64::NAN);
+            return;
+        }
         match piece {
             Some(i) => {
                 for (k, o) in out.iter_mut().enumerate() {
@@ -512,6 +522,20 @@ pub fn step_spec_for_order(spec: &str, order: usize) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A NaN time lies in no piece: the reference and its derivatives are NaN there, never a
+    /// panic (it indexed piece -1).
+    #[test]
+    fn a_nan_time_gives_nan_not_a_panic() {
+        let r = default_step();
+        assert_eq!(r.piece_at(f64::NAN), None);
+        assert!(r.eval(f64::NAN, 0).is_nan());
+        assert!(r.eval(f64::NAN, 3).is_nan());
+        assert!(r.derivatives(f64::NAN, 4).iter().all(|v| v.is_nan()));
+        // the infinities lie outside the motion
+        assert_eq!(r.eval(f64::INFINITY, 0), r.final_value());
+        assert_eq!(r.eval(f64::NEG_INFINITY, 0), 0.0);
+    }
 
     #[test]
     fn step_is_smooth_and_hits_its_ends() {
