@@ -23,7 +23,7 @@ mod propcfg;
 mod common;
 
 /// A root of modulus 10^m: real (sign) or a conjugate pair with damping ζ.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, PartialEq)]
 enum Root {
     Real(f64, bool),
     Pair(f64, f64, bool),
@@ -65,6 +65,86 @@ fn degree(v: &[Root]) -> usize {
         .sum()
 }
 
+/// The property below on one plant, from the strategy's values, so that a case proptest finds
+/// is written out as a named test.
+fn pptc_case(poles: &[Root], zeros: &[Root]) -> Result<Outcome, TestCaseError> {
+    let p = expand(poles, true);
+    let z = expand(zeros, false);
+    prop_assume!(z.len() < p.len());
+    let zpk = Zpk::new(z, p, 1.0).unwrap();
+    let dc = zpk.eval(Complex64::new(0.0, 0.0)).re;
+    let zpk = Zpk::new(zpk.zeros().to_vec(), zpk.poles().to_vec(), 1.0 / dc).unwrap();
+    let plant = match Plant::from_zpk("random", "random", Units::default(), zpk) {
+        Ok(p) => p,
+        Err(_) => return Ok(Outcome::NoPlant), // a zero landed on a pole
+    };
+    let r = default_step();
+    let problem = Problem::new(&plant, &r, 400e-6, None).unwrap();
+    let Some(truth) = common::cascade(plant.zpk()) else {
+        return Ok(Outcome::NoCascade);
+    };
+    // where two independent realizations (the cascade, the plant's own) disagree on the
+    // response to the continuous inverse's input by more than a tenth of the promise, double
+    // precision cannot tell whether frames are met (zeros far below the poles: the output is a
+    // sum of terms far larger than itself); there a refusal is an answer too
+    let probe = common::spread(&problem, &design(Method::Cpmi, &problem).unwrap());
+    // exact, or refused with the condition number: never a silently wrong answer
+    let ff = match design(Method::Pptc, &problem) {
+        Ok(ff) => ff,
+        Err(nmp::ff::FfError::SingularLiftedMatrix { condition }) => {
+            prop_assert!(condition > 1e15 || !condition.is_finite());
+            return Ok(Outcome::Refused);
+        }
+        Err(nmp::ff::FfError::IllConditionedFrames { .. }) if probe > 1e-10 => {
+            return Ok(Outcome::Unverifiable);
+        }
+        Err(e @ nmp::ff::FfError::IllConditionedFrames { .. }) => {
+            return Err(TestCaseError::fail(format!(
+                "refused although its modes are within reach (realizations agree to {probe:.1e}): {e}"
+            )));
+        }
+        Err(e) => return Err(TestCaseError::fail(e.to_string())),
+    };
+    // unverifiable where two independent realizations disagree by more than 1e-10
+    if common::spread(&problem, &ff) > 1e-10 {
+        return Ok(Outcome::Unverifiable);
+    }
+    let sim = ZohSimulator::new(&truth, 400e-6, 1).unwrap();
+    let y = sim.simulate(&ff.u, None).unwrap().samples;
+    let n = ff.frame_samples;
+    let mut worst: f64 = 0.0;
+    for (i, yk) in y.iter().enumerate().step_by(n) {
+        worst = worst.max((r.eval(ff.time(i), 0) - yk).abs());
+    }
+    // relative to the move, or to the output's own swing where the anti-causal
+    // preactuation makes it larger than the move (slow unstable zeros, fast move)
+    let swing = y.iter().fold(1.6e-3f64, |m, v| m.max(v.abs()));
+    prop_assert!(
+        worst <= 1e-9 * swing,
+        "frame error {:e} of a swing {:e} (cond {:e})",
+        worst,
+        swing,
+        ff.lifted_condition_number.unwrap()
+    );
+    Ok(Outcome::Exact(worst / swing))
+}
+
+/// What [`pptc_case`] found.
+#[derive(Debug, PartialEq)]
+enum Outcome {
+    /// A zero landed on a pole.
+    NoPlant,
+    /// The zeros do not fit the cascade realization that checks PPTC.
+    NoCascade,
+    /// Refused: the lifted matrix numerically singular.
+    Refused,
+    /// The realizations disagree by more than 1e-10 (and PPTC refused, or its table cannot be
+    /// checked).
+    Unverifiable,
+    /// Exact at the frames on the cascade: the frame error relative to the swing.
+    Exact(f64),
+}
+
 proptest! {
     #![proptest_config(propcfg::prop_config(40))]
 
@@ -73,43 +153,32 @@ proptest! {
         poles in prop::collection::vec(root(0.1), 2..6).prop_filter("order 3-8", |v| (3..=8).contains(&degree(v))),
         zeros in prop::collection::vec(root(0.3), 0..4),
     ) {
-        let p = expand(&poles, true);
-        let z = expand(&zeros, false);
-        prop_assume!(z.len() < p.len());
-        let zpk = Zpk::new(z, p, 1.0).unwrap();
-        let dc = zpk.eval(Complex64::new(0.0, 0.0)).re;
-        let zpk = Zpk::new(zpk.zeros().to_vec(), zpk.poles().to_vec(), 1.0 / dc).unwrap();
-        let plant = match Plant::from_zpk("random", "random", Units::default(), zpk) {
-            Ok(p) => p,
-            Err(_) => return Ok(()), // a zero landed on a pole
-        };
-        let r = default_step();
-        let problem = Problem::new(&plant, &r, 400e-6, None).unwrap();
-        // exact, or refused with the condition number: never a silently wrong answer
-        let ff = match design(Method::Pptc, &problem) {
-            Ok(ff) => ff,
-            Err(nmp::ff::FfError::SingularLiftedMatrix { condition }) => {
-                prop_assert!(condition > 1e15 || !condition.is_finite());
-                return Ok(());
-            }
-            Err(e @ nmp::ff::FfError::IllConditionedFrames { .. }) => {
-                return Err(TestCaseError::fail(format!("refused although its modes are within reach: {e}")));
-            }
-            Err(e) => return Err(TestCaseError::fail(e.to_string())),
-        };
-        let Some(truth) = common::cascade(plant.zpk()) else { return Ok(()) };
-        // unverifiable where two independent realizations disagree by more than 1e-10
-        prop_assume!(common::spread(&problem, &ff) <= 1e-10);
-        let sim = ZohSimulator::new(&truth, 400e-6, 1).unwrap();
-        let y = sim.simulate(&ff.u, None).unwrap().samples;
-        let n = ff.frame_samples;
-        let mut worst: f64 = 0.0;
-        for (i, yk) in y.iter().enumerate().step_by(n) {
-            worst = worst.max((r.eval(ff.time(i), 0) - yk).abs());
-        }
-        // relative to the move, or to the output's own swing where the anti-causal
-        // preactuation makes it larger than the move (slow unstable zeros, fast move)
-        let swing = y.iter().fold(1.6e-3f64, |m, v| m.max(v.abs()));
-        prop_assert!(worst <= 1e-9 * swing, "frame error {:e} of a swing {:e} (cond {:e})", worst, swing, ff.lifted_condition_number.unwrap());
+        let outcome = pptc_case(&poles, &zeros)?;
+        eprintln!("{poles:?} {zeros:?}: {outcome:?}");
     }
+}
+
+/// Found by 1000 random cases (issue 24): five unstable zeros at 10-28 rad/s below poles at
+/// 74-2000 rad/s. The cascade and the plant's own realization disagree by 1.3e-9 of the move on
+/// the continuous inverse's response, and every lift misses its own frames by 1.2e-9-1.3e-9
+/// whatever its condition number (3.7e6 down to 98): the output is a sum of terms far larger
+/// than itself, which double precision cannot resolve to 1e-9. PPTC refuses; it must not
+/// return a table.
+#[test]
+fn five_slow_unstable_zeros_are_refused_not_designed_wrong() {
+    let outcome = pptc_case(
+        &[
+            Root::Pair(2.221915315190052, 0.1, false),
+            Root::Pair(1.867092732927164, 0.6693832051081375, false),
+            Root::Pair(3.300624751519149, 0.35381021467909785, false),
+            Root::Real(2.3271302864389196, false),
+        ],
+        &[
+            Root::Pair(1.358053556734398, 0.3, false),
+            Root::Pair(1.4509563385679904, 0.3, false),
+            Root::Real(1.0, false),
+        ],
+    )
+    .unwrap();
+    assert_eq!(outcome, Outcome::Unverifiable);
 }
