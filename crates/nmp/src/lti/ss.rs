@@ -174,7 +174,11 @@ impl<D: Domain> Ss<D> {
         } else {
             self.order()
         };
-        let num = numerator_by_interpolation(|x| self.eval(x), &den, degree, radius);
+        let num = if self.domain.ts().is_some() {
+            numerator_by_interpolation(|x| self.eval(x), &den, degree, radius)
+        } else {
+            numerator_over_radii(|x| self.eval(x), &den, degree, radius)
+        };
         Tf::with_domain(num, den, self.domain)
     }
 }
@@ -241,6 +245,85 @@ pub(crate) fn geometric_radius(roots: &[Complex64]) -> f64 {
     } else {
         (logs.iter().sum::<f64>() / logs.len() as f64).exp()
     }
+}
+
+/// As [`numerator_by_interpolation`] on `|s| = radius` (which fixes the degree), each
+/// coefficient then taken from the circle among `radius · 10^j` (`|j| ≤`[`RADII`]) on which it
+/// weighs most against the others: coefficient `c_k` read on a circle of radius `r` carries an
+/// error of `ε · max_j |c_j| r^{j-k}`, so the low coefficients of a numerator whose zeros lie far
+/// below the poles (zeros at 3 rad/s, poles at 700-900 rad/s: the constant term to 1e-7 on the
+/// poles' circle) come from a smaller circle, and the high ones of zeros far above the poles
+/// from a larger one.
+fn numerator_over_radii(
+    g: impl Fn(Complex64) -> Complex64,
+    den: &Poly,
+    degree: usize,
+    radius: f64,
+) -> Poly {
+    let base = numerator_by_interpolation(&g, den, degree, radius);
+    let d = base.degree();
+    let mut best: Vec<(f64, f64)> = (0..=d)
+        .map(|k| (weight(&base, k, radius), base.coeff(k)))
+        .collect();
+    for j in (-(RADII as i32)..=RADII as i32).filter(|j| *j != 0) {
+        let r = radius * 10f64.powi(j);
+        let q = interpolated_coefficients(&g, den, d, r);
+        for (k, b) in best.iter_mut().enumerate() {
+            let w = weight(&q, k, r);
+            if w > b.0 {
+                *b = (w, q.coeff(k));
+            }
+        }
+    }
+    Poly::new(best.into_iter().map(|(_, c)| c).collect())
+}
+
+/// The decades below and above the poles' circle on which [`numerator_over_radii`] reads
+/// coefficients.
+const RADII: usize = 6;
+
+/// `|c_k| r^k / max_j |c_j| r^j`: how much coefficient `k` weighs on the circle of radius `r`.
+fn weight(p: &Poly, k: usize, r: f64) -> f64 {
+    let scaled = |j: usize| (p.coeff(j) * r.powi(j as i32)).abs();
+    let max = (0..=p.degree()).map(scaled).fold(0.0, f64::max);
+    if max > 0.0 && max.is_finite() {
+        scaled(k) / max
+    } else {
+        0.0
+    }
+}
+
+/// The `degree + 1` coefficients interpolated on `|x| = radius`, none dropped.
+fn interpolated_coefficients(
+    g: impl Fn(Complex64) -> Complex64,
+    den: &Poly,
+    degree: usize,
+    radius: f64,
+) -> Poly {
+    let m = degree + 1;
+    let theta0 = 0.61803398875 * std::f64::consts::PI / m as f64 + 0.1234;
+    let rho = Complex64::from_polar(radius, theta0);
+    let w: Vec<Complex64> = (0..m)
+        .map(|k| Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * k as f64 / m as f64))
+        .collect();
+    let vals: Vec<Complex64> = w
+        .iter()
+        .map(|wk| {
+            let x = rho * wk;
+            g(x) * den.eval_complex(x)
+        })
+        .collect();
+    let mut coeffs = Vec::with_capacity(m);
+    let mut rj = Complex64::new(1.0, 0.0);
+    for j in 0..m {
+        let mut acc = Complex64::new(0.0, 0.0);
+        for (k, v) in vals.iter().enumerate() {
+            acc += v * w[(k * j) % m].conj();
+        }
+        coeffs.push((acc / m as f64 / rj).re);
+        rj *= rho;
+    }
+    Poly::new(coeffs)
 }
 
 /// Recovers the numerator `N(x) = G(x)·den(x)` of degree `≤ degree` from values of `G` at
