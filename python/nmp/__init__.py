@@ -22,6 +22,7 @@ import numpy as _np
 
 from . import _nmp
 from ._nmp import (
+    DEFAULT_MAX_SECONDS,
     DEFAULT_PHASE_MARGIN_DEG,
     DEFAULT_TRAJ,
     DEFAULT_TS,
@@ -38,6 +39,7 @@ from ._nmp import (
 __version__ = _nmp.__version__
 
 __all__ = [
+    "DEFAULT_MAX_SECONDS",
     "DEFAULT_PHASE_MARGIN_DEG",
     "DEFAULT_TRAJ",
     "DEFAULT_TS",
@@ -168,17 +170,19 @@ def sweep(plant_=None, methods=None, preactuation=(0.5, 8.0, 16), in_tau=True, t
 def robust(plant_=None, perturb=None, methods=None, samples=500, seed=1,
            distribution="uniform", quantization=0.0, noise=0.0, sweep=None, traj=None,
            ts=DEFAULT_TS, preactuation=None, controller=None,
-           phase_margin=DEFAULT_PHASE_MARGIN_DEG, **limits):
+           phase_margin=DEFAULT_PHASE_MARGIN_DEG, max_seconds=DEFAULT_MAX_SECONDS, **limits):
     """Every method designed on the nominal plant and run on ``samples`` perturbed plants
     (``perturb="gain=5%,wn=3%,zeta=30%,delay=0:200e-6"``, drawn ``"uniform"`` or ``"normal"``),
     with an encoder step ``quantization`` and white noise ``noise`` (RMS) on the sensor, and/or
     the sensitivity sweep ``sweep="pole2.wn:-10%:10%:21"``: the record of ``nmp robust
-    --json`` as a dict (default plant ``stage-case8``)."""
+    --json`` as a dict (default plant ``stage-case8``). The first runs are timed and a study
+    estimated beyond ``max_seconds`` (the time budget, ``DEFAULT_MAX_SECONDS`` = 600 s) is refused with a ``ValueError``
+    that gives the estimate."""
     if isinstance(controller, os.PathLike):
         controller = os.fspath(controller)
     return _nmp.robust(_opt_plant(plant_), perturb, methods, samples, seed, distribution,
                        quantization, noise, sweep, _traj(traj), ts, preactuation, controller,
-                       phase_margin, **limits)
+                       phase_margin, max_seconds, **limits)
 
 
 def mrff(plant_=None, ts=DEFAULT_TS, traj=None):

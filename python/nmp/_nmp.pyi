@@ -8,6 +8,7 @@ import numpy.typing as npt
 
 __version__: str
 DEFAULT_TS: float
+DEFAULT_MAX_SECONDS: float
 DEFAULT_TRAJ: str
 DEFAULT_PHASE_MARGIN_DEG: float
 
@@ -162,9 +163,10 @@ def robust(
     preactuation: Optional[float] = None,
     controller: ControllerLike = None,
     phase_margin: float = ...,
+    max_seconds: float = ...,
     **limits: float,
 ) -> Record:
-    """The record of `nmp robust --json`."""
+    """The record of `nmp robust --json`; refused beyond the time budget `max_seconds`."""
 
 def mrff(plant: Optional[PlantLike] = None, ts: float = ..., traj: TrajLike = None) -> Record:
     """The record of `nmp mrff --json`."""

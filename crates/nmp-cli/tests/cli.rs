@@ -1466,3 +1466,241 @@ fn robust_refuses_bad_specs_naming_them_and_writes_nothing() {
     let err = assert_bad_input(&["robust", "--perturb", "wn=3%", "--samples", "0"]);
     assert!(err.contains("sample"), "{err}");
 }
+
+/// A plant file: the gantry model of `examples/gantry-tf.toml` behind `delay` (TOML text).
+fn delayed_gantry(dir: &std::path::Path, name: &str, delay: &str) -> String {
+    let text = format!(
+        "delay = {delay}\nnum = [-5.401056e9, 1.2502896e10, 1.05948480e14]\nden = [1.0, 10007.469, 115480.380058, 407979080.46, 752798800.0, 0.0]\n"
+    );
+    let path = dir.join(name);
+    std::fs::write(&path, text).unwrap();
+    path.to_string_lossy().into_owned()
+}
+
+/// `delay = 1e6` (seconds) in a plant file ran `nmp simulate` for 55 s into "internal error:
+/// capacity overflow": every path that takes the delayed plant refuses it at once, naming its
+/// samples and the limit, and writes nothing.
+#[test]
+fn a_huge_plant_delay_is_refused_at_once_on_every_path() {
+    let dir = tempfile::tempdir().unwrap();
+    let huge = delayed_gantry(dir.path(), "huge.toml", "1e6");
+    let out = dir.path().join("out.csv");
+    let o = out.to_str().unwrap();
+    let report = dir.path().join("report");
+    let r = report.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["simulate", "--plant", &huge, "--method", "pptc", "--out", o],
+            "sample budget of 50000000 samples",
+        ),
+        (
+            vec!["design", "--plant", &huge, "--method", "zpetc", "--out", o],
+            "sample budget",
+        ),
+        (
+            vec!["compare", "--plant", &huge, "--methods", "pptc,zpetc"],
+            "the simulated loop holds",
+        ),
+        (
+            vec![
+                "robust",
+                "--plant",
+                &huge,
+                "--perturb",
+                "wn=3%",
+                "--samples",
+                "4",
+                "--report",
+                r,
+            ],
+            "the simulated loop holds",
+        ),
+        (
+            vec!["plant", "--plant", &huge, "--ts", "4e-4"],
+            "the sampled delayed model holds",
+        ),
+    ];
+    for (args, needle) in cases {
+        let err = assert_bad_input(&args);
+        assert!(
+            err.contains("input delay of 1e6 s is 2500000000 samples") && err.contains(needle),
+            "{args:?}: {err}"
+        );
+        assert!(!out.exists() && !report.exists(), "{args:?} wrote");
+    }
+    // the continuous view needs no samples
+    assert!(nmp(&["plant", "--plant", &huge]).status.success());
+    let vast = delayed_gantry(dir.path(), "vast.toml", "1e300");
+    let err = assert_bad_input(&["simulate", "--plant", &vast, "--method", "pptc"]);
+    assert!(err.contains("2.500e303 samples"), "{err}");
+    for bad in ["inf", "nan", "-1"] {
+        let f = delayed_gantry(dir.path(), "bad.toml", bad);
+        let err = assert_bad_input(&["simulate", "--plant", &f, "--method", "pptc"]);
+        assert!(
+            err.contains("finite number of seconds >= 0"),
+            "{bad}: {err}"
+        );
+    }
+}
+
+/// A delay of 1 s fits the sample budget but not the simulated loop (48 states): the
+/// feedback design, which samples the same loop, refused it at once instead of running its
+/// 2505-state model for hours; without feedback the simulation refuses it alike.
+#[test]
+fn a_delay_longer_than_the_simulated_loop_is_refused_before_the_feedback_design() {
+    let dir = tempfile::tempdir().unwrap();
+    let long = delayed_gantry(dir.path(), "long.toml", "1.0");
+    let out = dir.path().join("trace.csv");
+    for extra in [&[][..], &["--no-feedback"][..]] {
+        let mut args = vec![
+            "simulate",
+            "--plant",
+            &long,
+            "--method",
+            "pptc",
+            "--out",
+            out.to_str().unwrap(),
+        ];
+        args.extend_from_slice(extra);
+        let err = assert_bad_input(&args);
+        assert!(
+            err.contains("is 2500 samples")
+                && err.contains("beyond the 43 samples the simulated loop holds"),
+            "{err}"
+        );
+        assert!(!out.exists());
+    }
+    // the design alone advances the table by the delay's samples
+    assert!(
+        nmp(&[
+            "design",
+            "--plant",
+            &long,
+            "--method",
+            "pptc",
+            "--out",
+            out.to_str().unwrap()
+        ])
+        .status
+        .success()
+    );
+}
+
+/// `nmp robust --samples 100000000` started a run of about 60 hours without a word: the first
+/// samples are timed and a study beyond the time budget is refused with the estimate and the
+/// flag that raises the budget; one beyond the most samples a study keeps, with the estimate
+/// and that limit. Nothing is written.
+#[test]
+fn robust_refuses_a_study_beyond_its_time_budget_with_the_estimate() {
+    let dir = tempfile::tempdir().unwrap();
+    let report = dir.path().join("report");
+    let r = report.to_str().unwrap();
+    let err = assert_bad_input(&[
+        "robust",
+        "--perturb",
+        "wn=3%",
+        "--samples",
+        "100000",
+        "--max-seconds",
+        "1",
+        "--report",
+        r,
+        "--json",
+    ]);
+    assert!(
+        err.contains("the robustness study of 100000 perturbed plants would take about")
+            && err.contains("beyond the time budget of 1.0 s")
+            && err.contains("--max-seconds "),
+        "{err}"
+    );
+    assert!(!report.exists());
+    let err = assert_bad_input(&["robust", "--perturb", "wn=3%", "--samples", "100000000"]);
+    assert!(
+        err.contains("100000000 perturbed plants would take about")
+            && err.contains("at most 1000000")
+            && !err.contains("--max-seconds"),
+        "{err}"
+    );
+    let err = assert_bad_input(&["robust", "--perturb", "wn=3%", "--max-seconds", "-5"]);
+    assert!(err.contains("time budget (max_seconds)"), "{err}");
+    let err = assert_bad_input(&["robust", "--sweep", "gain:-5%:5%:1000000"]);
+    assert!(err.contains("from 1 to 100000"), "{err}");
+}
+
+/// Negative numbers reach the numeric flags (clap took `-1` for an unknown argument) and are
+/// refused with what the domain says.
+#[test]
+fn negative_numbers_are_refused_by_their_domain_not_by_the_parser() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("model.toml");
+    let o = out.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (
+            vec!["fit", "--delay", "-1", "--out", o],
+            "a negative delay (-1 s)",
+        ),
+        (
+            vec!["fit", "--delay", "-1e-3"],
+            "a negative delay (-0.001 s)",
+        ),
+        (vec!["fit", "--order", "-2"], "a negative number of poles"),
+        (vec!["fit", "--integrators", "-1"], "a negative count"),
+        (
+            vec!["robust", "--perturb", "wn=3%", "--quantization", "-1"],
+            "a negative quantization step",
+        ),
+        (
+            vec!["robust", "--perturb", "wn=3%", "--noise", "-1e-9"],
+            "a negative noise RMS",
+        ),
+        (
+            vec!["robust", "--perturb", "wn=3%", "--samples", "-1"],
+            "a negative count",
+        ),
+        (
+            vec!["robust", "--perturb", "wn=3%", "--seed", "-1"],
+            "a negative count",
+        ),
+        (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "pptc",
+                "--mode",
+                "-1",
+            ],
+            "a negative count",
+        ),
+        (
+            vec![
+                "simulate",
+                "--plant",
+                "stage-case8",
+                "--method",
+                "pptc",
+                "--max-samples",
+                "-1",
+            ],
+            "--max-samples must lie in",
+        ),
+        (
+            vec!["wave", "--length", "-1"],
+            "chamber length must be positive",
+        ),
+        (vec!["wave", "--k1", "-0.5"], "k1 must lie in"),
+        (vec!["wave", "--modes", "-2"], "a negative count"),
+        (vec!["pneumatic", "--delay", "-1"], "valve delay"),
+        (vec!["sweep", "--preactuation", "-0.1:0.2:3"], "0 < FROM"),
+        (vec!["frf", "--lines", "3,-1"], "a negative count"),
+    ];
+    for (args, needle) in cases {
+        let err = assert_bad_input(&args);
+        assert!(
+            err.contains(needle) && !err.contains("unexpected argument"),
+            "{args:?}: {err}"
+        );
+        assert!(!out.exists(), "{args:?} wrote");
+    }
+}

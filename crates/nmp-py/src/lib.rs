@@ -881,9 +881,11 @@ fn sweep<'py>(
 /// quantization and noise, and/or the sensitivity sweep of one parameter (the CLI's `nmp
 /// robust --json`, as a dict; [`nmp::study::robust`]). `perturb` as `"gain=5%,wn=3%,zeta=30%,
 /// delay=0:200e-6"`, `sweep` as `"pole2.wn:-10%:10%:21"`, `distribution` `"uniform"` (the
-/// default) or `"normal"`.
+/// default) or `"normal"`. `max_seconds` is the time budget: the first runs are timed and a
+/// study estimated to take longer is refused (`ValueError` with the estimate) before it goes
+/// on.
 #[pyfunction]
-#[pyo3(signature = (plant = None, perturb = None, methods = None, samples = 500, seed = 1, distribution = "uniform", quantization = 0.0, noise = 0.0, sweep = None, traj = None, ts = DEFAULT_TS, preactuation = None, controller = None, phase_margin = DEFAULT_PHASE_MARGIN_DEG, **limits))]
+#[pyo3(signature = (plant = None, perturb = None, methods = None, samples = 500, seed = 1, distribution = "uniform", quantization = 0.0, noise = 0.0, sweep = None, traj = None, ts = DEFAULT_TS, preactuation = None, controller = None, phase_margin = DEFAULT_PHASE_MARGIN_DEG, max_seconds = nmp::study::robust::DEFAULT_MAX_SECONDS, **limits))]
 #[allow(clippy::too_many_arguments)]
 fn robust<'py>(
     py: Python<'py>,
@@ -901,6 +903,7 @@ fn robust<'py>(
     preactuation: Option<f64>,
     controller: Option<&Bound<'py, PyAny>>,
     phase_margin: f64,
+    max_seconds: f64,
     limits: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     use nmp::study::robust::{Distribution, Perturbation, RobustSettings, SweepGrid};
@@ -927,7 +930,13 @@ fn robust<'py>(
             seed,
             quantization,
             noise_rms: noise,
+            max_seconds,
         };
+        // refused before the feedback is designed
+        match perturbation {
+            Some(_) => settings.check()?,
+            None => settings.check_sensor()?,
+        }
         let methods =
             methods_arg(methods)?.unwrap_or_else(|| nmp::study::robust::DEFAULT_METHODS.to_vec());
         let mut p = Problem::new(&plant, &r, ts, None)?;
@@ -1076,6 +1085,10 @@ fn _nmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_TS", DEFAULT_TS)?;
     m.add("DEFAULT_TRAJ", nmp::traj::DEFAULT_STEP_SPEC)?;
     m.add("DEFAULT_PHASE_MARGIN_DEG", DEFAULT_PHASE_MARGIN_DEG)?;
+    m.add(
+        "DEFAULT_MAX_SECONDS",
+        nmp::study::robust::DEFAULT_MAX_SECONDS,
+    )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add_class::<Plant>()?;
     m.add_class::<Reference>()?;

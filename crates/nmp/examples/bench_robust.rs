@@ -27,6 +27,7 @@ fn main() {
         seed: 1,
         quantization: 0.0,
         noise_rms: 0.0,
+        max_seconds: f64::INFINITY,
     };
     let timed = |threads: usize| -> (Robustness, f64) {
         let pool = rayon::ThreadPoolBuilder::new()

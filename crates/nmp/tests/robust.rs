@@ -22,6 +22,7 @@ fn settings(spec: &str, samples: usize, seed: u64) -> RobustSettings {
         seed,
         quantization: 0.0,
         noise_rms: 0.0,
+        max_seconds: f64::INFINITY,
     }
 }
 

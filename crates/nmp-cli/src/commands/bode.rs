@@ -30,7 +30,7 @@ pub struct BodeArgs {
     #[arg(long, allow_hyphen_values = true)]
     pub fmax: Option<f64>,
     /// Number of log-spaced frequencies.
-    #[arg(long, default_value_t = 600)]
+    #[arg(long, default_value_t = 600, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub points: usize,
     /// Output file: .csv for a table, .svg for a plot.
     #[arg(long)]

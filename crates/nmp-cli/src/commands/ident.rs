@@ -26,17 +26,17 @@ pub struct DataArgs {
     #[arg(long)]
     pub output: Option<String>,
     /// Samples per period (default: detected from the input).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub period: Option<usize>,
     /// Periods left out at the start, the transient (default 1).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub skip: Option<usize>,
     /// Sampling frequency \[Hz\] (default: from the column `t`).
     #[arg(long, allow_hyphen_values = true)]
     pub fs: Option<f64>,
     /// The excited lines as a comma-separated list of DFT indices (default: found from the
     /// input spectrum).
-    #[arg(long, value_delimiter = ',')]
+    #[arg(long, value_delimiter = ',', allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub lines: Option<Vec<usize>>,
 }
 
@@ -285,20 +285,20 @@ pub struct FitArgs {
     #[command(flatten)]
     pub data: DataArgs,
     /// Integrators (poles at the origin, fixed).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub integrators: usize,
     /// Poles besides the integrators, or `auto` (chosen on held-out lines).
-    #[arg(long, default_value = "auto")]
+    #[arg(long, default_value = "auto", allow_hyphen_values = true)]
     pub order: String,
     /// Zeros (default: every count up to the poles is tried).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub zeros: Option<usize>,
     /// The largest number of poles `--order auto` tries.
-    #[arg(long, default_value_t = 8)]
+    #[arg(long, default_value_t = 8, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub max_order: usize,
     /// Input delay: `auto` (fitted, >= 0), `samples` (fitted as whole samples of --ts, which
     /// the feedforward designs advance exactly) or seconds (0: none).
-    #[arg(long, default_value = "0")]
+    #[arg(long, default_value = "0", allow_hyphen_values = true)]
     pub delay: String,
     /// Sampling period \[s\] at which the report shows the discrete zeros (and of `--delay
     /// samples`).
@@ -463,6 +463,35 @@ pub fn run_fit(a: &FitArgs) -> CliResult {
     if let Some(dir) = &a.report {
         check_report_dir(dir, "--report")?;
     }
+    let order = match a.order.as_str() {
+        "auto" => Order::Auto,
+        s => Order::Poles(s.parse().map_err(|_| {
+            CliError::input(if s.parse::<f64>().is_ok_and(|v| v < 0.0) {
+                format!("--order {s}: a negative number of poles; give a count of poles or 'auto'")
+            } else {
+                format!("--order must be a number of poles or 'auto', got '{s}'")
+            })
+        })?),
+    };
+    let delay = match a.delay.as_str() {
+        "auto" => DelayChoice::Auto,
+        "samples" => DelayChoice::WholeSamples(a.ts),
+        s => DelayChoice::Fixed(s.parse().map_err(|_| {
+            CliError::input(format!(
+                "--delay must be seconds, 'auto' or 'samples', got '{s}'"
+            ))
+        })?),
+    };
+    super::check_ts(Some(a.ts))?;
+    let opts = FitOptions {
+        integrators: a.integrators,
+        order,
+        zeros: a.zeros,
+        delay,
+        max_poles: a.max_order,
+    };
+    // the settings are refused before the data is read
+    opts.check()?;
     let (data, name, input, output) = match &a.frf {
         Some(p) => (
             FitData::from_path(p)?,
@@ -475,29 +504,6 @@ pub fn run_fit(a: &FitArgs) -> CliResult {
             let (f, i, o) = a.data.frf()?;
             (FitData::from_frf(&f), format!("{i} to {o}"), i, o)
         }
-    };
-    let order = match a.order.as_str() {
-        "auto" => Order::Auto,
-        s => Order::Poles(s.parse().map_err(|_| {
-            CliError::input(format!(
-                "--order must be a number of poles or 'auto', got '{s}'"
-            ))
-        })?),
-    };
-    let delay = match a.delay.as_str() {
-        "auto" => DelayChoice::Auto,
-        "samples" => DelayChoice::WholeSamples(a.ts),
-        s => DelayChoice::Fixed(s.parse().map_err(|_| {
-            CliError::input(format!("--delay must be seconds or 'auto', got '{s}'"))
-        })?),
-    };
-    super::check_ts(Some(a.ts))?;
-    let opts = FitOptions {
-        integrators: a.integrators,
-        order,
-        zeros: a.zeros,
-        delay,
-        max_poles: a.max_order,
     };
     let f = fit(&data, &opts)?;
     let toml = a.out.as_ref().map(|_| {

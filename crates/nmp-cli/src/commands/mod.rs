@@ -29,3 +29,45 @@ pub fn check_ts(ts: Option<f64>) -> CliResult<Option<f64>> {
         other => Ok(other),
     }
 }
+
+/// The value parser of the count flags (`--samples`, `--seed`, `--mode`, `--points` …): a whole
+/// number `>= 0`. They take values with a leading hyphen (`allow_hyphen_values`) so that
+/// `--samples -1` is refused as a negative count, not as an unknown argument `-1`.
+pub fn whole<T: std::str::FromStr>(s: &str) -> Result<T, String> {
+    let t = s.trim();
+    if t.starts_with('-') && t[1..].parse::<f64>().is_ok() {
+        return Err("a negative count: this takes a whole number >= 0".into());
+    }
+    t.parse::<T>().map_err(|_| {
+        if t.parse::<f64>().is_ok() {
+            "not a whole number: this takes a whole number >= 0 (digits only)".into()
+        } else {
+            "not a number: this takes a whole number >= 0".into()
+        }
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn whole_numbers_name_what_is_wrong() {
+        assert_eq!(super::whole::<usize>("12"), Ok(12));
+        assert_eq!(super::whole::<u64>(" 7 "), Ok(7));
+        assert!(
+            super::whole::<usize>("-1")
+                .unwrap_err()
+                .contains("negative")
+        );
+        assert!(
+            super::whole::<usize>("-0")
+                .unwrap_err()
+                .contains("negative")
+        );
+        assert!(super::whole::<usize>("1.5").unwrap_err().contains("whole"));
+        assert!(
+            super::whole::<usize>("abc")
+                .unwrap_err()
+                .contains("not a number")
+        );
+    }
+}

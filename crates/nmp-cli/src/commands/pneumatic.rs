@@ -13,13 +13,13 @@ use nmp::study::contract::{PneumaticRequest, PneumaticStudy};
 pub struct PneumaticArgs {
     /// Delay from valve command to pressure \[s\] (Fig. 7.4: about 10 ms): the valve low-pass
     /// of (8.29) plus a pure delay making up the rest.
-    #[arg(long, default_value_t = 10e-3)]
+    #[arg(long, default_value_t = 10e-3, allow_hyphen_values = true)]
     pub delay: f64,
     /// Scan velocity \[m/s\].
-    #[arg(long, default_value_t = 0.1)]
+    #[arg(long, default_value_t = 0.1, allow_hyphen_values = true)]
     pub velocity: f64,
     /// Constant input disturbance of the offset test \[Pa/s\] (a leak of 10 kPa/s).
-    #[arg(long, default_value_t = 1e4)]
+    #[arg(long, default_value_t = 1e4, allow_hyphen_values = true)]
     pub disturbance: f64,
     /// Include the scan traces (decimated to 5 ms) in the JSON (`traces`).
     #[arg(long)]

@@ -9,10 +9,12 @@ use crate::output::print_json;
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
+use nmp::ff::FfError;
 use nmp::ff::Problem;
 use nmp::study::report::robustness_page;
 use nmp::study::robust::{
-    Distribution, Perturbation, RobustSettings, SweepGrid, robust, sensitivity,
+    DEFAULT_MAX_SECONDS, Distribution, Estimate, Perturbation, Progress, RobustSettings, SweepGrid,
+    duration_text, robust, sensitivity,
 };
 use std::path::PathBuf;
 
@@ -53,18 +55,23 @@ pub struct RobustArgs {
     /// (truncated at 3σ).
     #[arg(long, default_value = "uniform")]
     pub distribution: String,
-    /// Perturbed plants.
-    #[arg(long, default_value_t = 500)]
+    /// Perturbed plants (at most 1000000).
+    #[arg(long, default_value_t = 500, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub samples: usize,
     /// Seed of the draws (sample i uses stream i: the figures do not depend on the threads).
-    #[arg(long, default_value_t = 1)]
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true, value_parser = super::whole::<u64>)]
     pub seed: u64,
     /// Encoder step of the sensor [output unit] (the reading is a whole number of steps).
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub quantization: f64,
     /// RMS of the white measurement noise [output unit].
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub noise: f64,
+    /// Time budget of the study [s]: its first runs are timed (about a quarter of a second),
+    /// the estimate of the whole is printed to stderr, and a study estimated to take longer is
+    /// refused before it goes on; raise it for long studies.
+    #[arg(long, default_value_t = DEFAULT_MAX_SECONDS, allow_hyphen_values = true)]
+    pub max_seconds: f64,
     /// A deterministic sensitivity sweep PARAM:FROM:TO:N: PARAM gain, wn, zeta, delay,
     /// pole<i>.wn, pole<i>.zeta, zero<i>.wn or zero<i>.zeta (groups numbered from 1 by natural
     /// frequency, a conjugate pair once); FROM and TO relative (-10% or -0.1), seconds for the
@@ -80,14 +87,58 @@ pub struct RobustArgs {
     pub json: bool,
 }
 
-/// A sweep spec PARAM:FROM:TO:N as the parameter and its values.
-fn bar(len: usize, what: &str) -> ProgressBar {
+/// The progress bar of a study (drawn where stderr is a terminal) and its estimate, printed
+/// to stderr above the bar in any case.
+struct Bar {
+    bar: ProgressBar,
+    /// What the runs are, for the estimate: "perturbed plants", "sweep values".
+    runs: &'static str,
+}
+
+fn bar(len: usize, what: &str, runs: &'static str) -> Bar {
     let b = ProgressBar::new(len as u64);
     b.set_style(
         ProgressStyle::with_template(&format!("{what} {{bar:40}} {{pos}}/{{len}} {{elapsed}}"))
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    b
+    Bar { bar: b, runs }
+}
+
+impl Progress for Bar {
+    fn done(&self) {
+        self.bar.inc(1);
+    }
+
+    fn estimate(&self, e: &Estimate) {
+        self.bar.suspend(|| {
+            eprintln!(
+                "nmp robust: {} {}, about {} (the first {} took {:.2} s on {} thread{})",
+                e.runs,
+                self.runs,
+                duration_text(e.seconds),
+                e.timed,
+                e.timed_seconds,
+                e.threads,
+                if e.threads == 1 { "" } else { "s" }
+            )
+        });
+    }
+}
+
+/// The library's errors, with the flag that raises the time budget named where a study is
+/// refused for it.
+fn with_budget_flag(e: nmp::Error) -> CliError {
+    match &e {
+        nmp::Error::Ff(FfError::TooLong {
+            seconds,
+            runs,
+            max_runs,
+            ..
+        }) if runs <= max_runs => {
+            CliError::input(format!("{e} (--max-seconds {:.0})", seconds.ceil()))
+        }
+        _ => e.into(),
+    }
 }
 
 /// Runs `nmp robust`.
@@ -113,7 +164,13 @@ pub fn run(a: &RobustArgs) -> CliResult {
         seed: a.seed,
         quantization: a.quantization,
         noise_rms: a.noise,
+        max_seconds: a.max_seconds,
     };
+    // the settings are refused before the plant is loaded and the feedback designed
+    match perturbation {
+        Some(_) => settings.check()?,
+        None => settings.check_sensor()?,
+    }
     let plant = load_plant(&a.plant)?;
     let traj = traj_for(&a.traj, plant.order());
     let r = load_traj(&traj)?;
@@ -123,21 +180,19 @@ pub fn run(a: &RobustArgs) -> CliResult {
     let fb = feedback_from(&plant, p.ts, a.phase_margin, a.controller.as_deref())?;
     let study = match perturbation {
         Some(_) => {
-            let b = bar(settings.samples, "robust");
-            let out = robust(&p, &methods, &fb, a.preactuation, &settings, &|| b.inc(1));
-            b.finish_and_clear();
-            Some(out?)
+            let b = bar(settings.samples, "robust", "perturbed plants");
+            let out = robust(&p, &methods, &fb, a.preactuation, &settings, &b);
+            b.bar.finish_and_clear();
+            Some(out.map_err(with_budget_flag)?)
         }
         None => None,
     };
     let sens = match &sweep {
         Some(grid) => {
-            let b = bar(grid.values.len(), "sweep");
-            let out = sensitivity(&p, &methods, &fb, a.preactuation, grid, &settings, &|| {
-                b.inc(1)
-            });
-            b.finish_and_clear();
-            Some(out?)
+            let b = bar(grid.values.len(), "sweep", "sweep values");
+            let out = sensitivity(&p, &methods, &fb, a.preactuation, grid, &settings, &b);
+            b.bar.finish_and_clear();
+            Some(out.map_err(with_budget_flag)?)
         }
         None => None,
     };

@@ -40,7 +40,7 @@ pub struct CommonArgs {
     pub until: Option<f64>,
     /// The most samples and intersample points a run may store (tables and traces); larger
     /// runs are refused before they allocate.
-    #[arg(long, default_value_t = nmp::ff::DEFAULT_SAMPLE_BUDGET as f64)]
+    #[arg(long, default_value_t = nmp::ff::DEFAULT_SAMPLE_BUDGET as f64, allow_hyphen_values = true)]
     pub max_samples: f64,
     #[command(flatten)]
     pub limits: LimitArgs,
@@ -66,13 +66,13 @@ pub struct LimitArgs {
     /// Samples per frame N >= n of the multirate methods (pptc, pptc-truncated, fpptc, mintime,
     /// optmrff; default: n where that lift meets the frames, else the smallest well-conditioned
     /// N, reported as frame_samples).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub frame_samples: Option<usize>,
     /// FPPTC's redundancy n_r (3.10): the regenerating polynomial's degree above 2n - 1.
-    #[arg(long, default_value_t = nmp::ff::fpptc::DEFAULT_REDUNDANCY)]
+    #[arg(long, default_value_t = nmp::ff::fpptc::DEFAULT_REDUNDANCY, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub redundancy: usize,
     /// The mode the modal schemes (mrff-modal, pptc-modal) make exact: 0 the slowest.
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub mode: usize,
     /// Upper input bound (mintime, optmrff).
     #[arg(long, allow_hyphen_values = true)]

@@ -22,7 +22,7 @@ pub struct SweepArgs {
     #[arg(help = super::sim::method_help("Comma-separated methods"), long, default_value = "pptc-truncated,cpmi-truncated,tsa,fpptc")]
     pub methods: String,
     /// Preactuation times FROM:TO:COUNT \[s\] (with --in-tau, in units of τ).
-    #[arg(long, default_value = "0.5:8:16")]
+    #[arg(long, default_value = "0.5:8:16", allow_hyphen_values = true)]
     pub preactuation: String,
     /// Read FROM and TO in units of τ, the time constant of the dominant unstable zero.
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]

@@ -11,29 +11,29 @@ use nmp::study::contract::{WaveRequest, WaveStudy};
 #[derive(Args, Debug)]
 pub struct WaveArgs {
     /// Chamber length L \[m\] (Table 8.2: 2.2).
-    #[arg(long, default_value_t = 2.2)]
+    #[arg(long, default_value_t = 2.2, allow_hyphen_values = true)]
     pub length: f64,
     /// Pressure-sensor position x from the valve end \[m\], 0 ≤ x ≤ L.
-    #[arg(long, default_value_t = 0.0)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub position: f64,
     /// Reflection (damping) coefficient k1 (Table 8.2: 0.92).
-    #[arg(long, default_value_t = 0.92)]
+    #[arg(long, default_value_t = 0.92, allow_hyphen_values = true)]
     pub k1: f64,
     /// Reflection (damping) coefficient k2 (Table 8.2: 0.92).
-    #[arg(long, default_value_t = 0.92)]
+    #[arg(long, default_value_t = 0.92, allow_hyphen_values = true)]
     pub k2: f64,
     /// Speed of sound c0 \[m/s\] (Table 8.2: 343.4).
-    #[arg(long, default_value_t = 343.4)]
+    #[arg(long, default_value_t = 343.4, allow_hyphen_values = true)]
     pub c0: f64,
     /// How many modes to list.
-    #[arg(long, default_value_t = 3)]
+    #[arg(long, default_value_t = 3, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub modes: usize,
     /// Frequencies of the response (1-500 Hz, log-spaced) in the JSON `response` (0: none).
-    #[arg(long, default_value_t = 0)]
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub points: usize,
     /// PI crossover of the pressure loop \[Hz\] (default: the highest that keeps 6 dB gain
     /// margin without the filter).
-    #[arg(long)]
+    #[arg(long, allow_hyphen_values = true)]
     pub crossover: Option<f64>,
     /// Include the step responses (decimated to 1 ms) and the error spectrum (1-500 Hz) in
     /// the JSON (`step_response`, `error_spectrum`).

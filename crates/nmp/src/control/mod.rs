@@ -313,7 +313,8 @@ fn sampled(plant: &Plant, ts: f64) -> Result<Sampled, LtiError> {
 }
 
 /// The sampled plant's state-space matrices `(Φ, Γ, c)`, its input delay included, and the
-/// delayed model as a discrete system where it has a delay.
+/// delayed model as a discrete system where it has a delay; a delay longer than the simulated
+/// loop holds is refused ([`crate::sim::check_loop_states`]).
 #[allow(clippy::type_complexity)]
 fn sampled_state(
     plant: &Plant,
@@ -331,6 +332,9 @@ fn sampled_state(
     // stage with modes of 3-40 Hz at 400 µs called every loop unstable)
     let ss = plant.realization()?;
     let (phi, gamma, c, delayed) = if plant.delay() > 0.0 {
+        // the loop the design samples is the loop the simulation runs: refused before its
+        // delay line is built where the runtime block cannot hold it
+        crate::sim::check_loop_states(plant, ts)?;
         let sim = crate::lti::ZohSimulator::with_delay(&ss, ts, 1, plant.delay())?;
         let (phi, gamma, c, d) = sim.matrices();
         let dss = crate::lti::Ss::new(

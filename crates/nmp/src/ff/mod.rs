@@ -119,6 +119,51 @@ pub enum FfError {
         /// The budget.
         budget: usize,
     },
+    /// A study whose estimated time, from its first runs, exceeds its time budget
+    /// ([`crate::study::robust::RobustSettings::max_seconds`]), or that has more runs than a
+    /// study takes (`runs > max_runs`, its figures kept until the end): the message gives the
+    /// estimate and what to change.
+    #[error("{}", too_long_text(what, *seconds, *timed, *timed_seconds, *threads, *max_seconds, *runs, *max_runs))]
+    TooLong {
+        /// What would run ("the robustness study of 500 perturbed plants").
+        what: String,
+        /// The estimated time \[s\], from the start of the study.
+        seconds: f64,
+        /// The first runs, timed.
+        timed: usize,
+        /// The seconds they took.
+        timed_seconds: f64,
+        /// The threads the runs share.
+        threads: usize,
+        /// The budget \[s\].
+        max_seconds: f64,
+        /// The runs of the study.
+        runs: usize,
+        /// The most runs a study takes.
+        max_runs: usize,
+    },
+    /// A plant whose input delay, in samples, and the feedforward table together exceed the
+    /// sample budget ([`Problem::check_delay`]).
+    #[error(
+        "the plant's input delay of {} s is {} samples at Ts = {} s: with the {} samples of the window the feedforward is designed on, that is beyond the sample budget of {budget} samples (max_samples): check the delay's unit (seconds), sample at a longer period, or raise the budget",
+        crate::lti::sim::number_text(*delay),
+        crate::lti::sim::count_text(*samples),
+        crate::lti::sim::number_text(*ts),
+        crate::lti::sim::count_text(*table)
+    )]
+    DelayBeyondBudget {
+        /// The delay \[s\].
+        delay: f64,
+        /// The sampling period \[s\].
+        ts: f64,
+        /// The delay in samples.
+        samples: f64,
+        /// The samples of the window the feedforward is designed on, without the delay
+        /// ([`Problem::table_samples`]).
+        table: f64,
+        /// The budget ([`Problem::sample_budget`]).
+        budget: usize,
+    },
     /// A method whose windows or modal frames take no fractional input delay (the optimal
     /// regenerations and Chapter 6's modal designs).
     #[error(
@@ -154,6 +199,52 @@ impl FfError {
                 | FfError::IllConditionedFrames { .. }
                 | FfError::FractionalDelay { .. }
         )
+    }
+}
+
+/// The message of [`FfError::TooLong`]: the estimate, then the budget or the most runs it
+/// exceeds and what to change (raising the time budget only where that is enough).
+#[allow(clippy::too_many_arguments)]
+fn too_long_text(
+    what: &str,
+    seconds: f64,
+    timed: usize,
+    timed_seconds: f64,
+    threads: usize,
+    max_seconds: f64,
+    runs: usize,
+    max_runs: usize,
+) -> String {
+    let estimate = format!(
+        "{what} would take about {} (the first {timed} took {timed_seconds:.2} s on {threads} thread{})",
+        duration(seconds),
+        if threads == 1 { "" } else { "s" }
+    );
+    if runs > max_runs {
+        format!(
+            "{estimate}, and a study takes at most {max_runs} (each keeps its figures until the end): run at most {max_runs}"
+        )
+    } else {
+        format!(
+            "{estimate}, beyond the time budget of {} (max_seconds): run fewer, or raise the budget to at least {:.0} s",
+            duration(max_seconds),
+            seconds.ceil()
+        )
+    }
+}
+
+/// A duration as text: seconds below two minutes, then minutes, hours, days.
+pub(crate) fn duration(seconds: f64) -> String {
+    if !seconds.is_finite() {
+        "forever".into()
+    } else if seconds < 120.0 {
+        format!("{seconds:.1} s")
+    } else if seconds < 7200.0 {
+        format!("{:.0} min", seconds / 60.0)
+    } else if seconds < 172_800.0 {
+        format!("{:.1} h", seconds / 3600.0)
+    } else {
+        format!("{:.1} days", seconds / 86_400.0)
     }
 }
 
@@ -570,6 +661,31 @@ impl<'a> Problem<'a> {
         Ok(())
     }
 
+    /// Refuses a plant whose input delay, in samples, and the feedforward table together
+    /// exceed [`Problem::sample_budget`] ([`FfError::DelayBeyondBudget`]): a design advances its
+    /// table by the delay's whole samples, which the table and the simulation's trace then
+    /// hold. Checked by [`design`] before anything is sized by the delay.
+    pub fn check_delay(&self) -> Result<(), FfError> {
+        let delay = self.plant.delay();
+        if delay == 0.0 {
+            return Ok(());
+        }
+        let samples = delay / self.ts;
+        let table = self.table_samples();
+        // a NaN count (it cannot be: delay and ts are checked) is refused too
+        let fits = samples + table <= self.sample_budget as f64;
+        if !fits {
+            return Err(FfError::DelayBeyondBudget {
+                delay,
+                ts: self.ts,
+                samples,
+                table,
+                budget: self.sample_budget,
+            });
+        }
+        Ok(())
+    }
+
     /// The number of samples of the feedforward table from `-preactuation` (as given, or 0)
     /// to the end of the window.
     pub fn table_samples(&self) -> f64 {
@@ -795,13 +911,15 @@ impl Feedforward {
 /// before refusing with [`FfError::InexactModalFrames`].
 pub const MODAL_FRAME_TOLERANCE: f64 = 1e-8;
 
-/// Designs the feedforward of `method` for `problem`. The table's length is checked against
+/// Designs the feedforward of `method` for `problem`. The table's length, and with it the
+/// plant's input delay in samples ([`Problem::check_delay`]), are checked against
 /// [`Problem::sample_budget`] first.
 pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError> {
     problem.check_budget(
         &format!("the {} feedforward table", method.name()),
         problem.table_samples(),
     )?;
+    problem.check_delay()?;
     let delay = problem.plant.delay();
     if delay == 0.0 {
         return design_delay_free(method, problem);
@@ -971,6 +1089,57 @@ pub(crate) fn nominal_output(plant: &Plant, ts: f64, u: &[f64]) -> Result<Vec<f6
 #[cfg(test)]
 mod registry_tests {
     use super::*;
+
+    /// A plant file's `delay = 1e6` (seconds) ran 55 s and ended in a failed allocation: the
+    /// delay in samples and the window together are checked against the sample budget first,
+    /// the refusal naming the samples and the budget, for every method.
+    #[test]
+    fn a_delay_beyond_the_sample_budget_is_refused_before_the_design() {
+        let r = crate::traj::default_step();
+        for delay in [1e6, 1e300] {
+            let plant = crate::plants::from_spec("stage-case8")
+                .unwrap()
+                .with_delay(delay)
+                .unwrap();
+            let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+            for method in Method::ALL {
+                let e = design(method, &p).unwrap_err();
+                assert!(
+                    matches!(
+                        e,
+                        FfError::DelayBeyondBudget {
+                            budget: DEFAULT_SAMPLE_BUDGET,
+                            ..
+                        }
+                    ),
+                    "{method:?}: {e}"
+                );
+            }
+            let text = p.check_delay().unwrap_err().to_string();
+            assert!(
+                text.contains("input delay") && text.contains("50000000 samples"),
+                "{text}"
+            );
+        }
+        // 300 whole samples: within the default budget, beyond a budget of the window alone
+        let plant = crate::plants::from_spec("stage-case8")
+            .unwrap()
+            .with_delay(300.0 * 400e-6)
+            .unwrap();
+        let mut p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+        assert!(p.check_delay().is_ok());
+        p.sample_budget = p.table_samples().ceil() as usize + 10;
+        let e = p.check_delay().unwrap_err();
+        assert!(
+            matches!(e, FfError::DelayBeyondBudget { samples, .. } if (samples - 300.0).abs() < 1e-6),
+            "{e}"
+        );
+        // a plant without a delay is not concerned
+        let free = crate::plants::from_spec("stage-case8").unwrap();
+        let mut q = Problem::new(&free, &r, 400e-6, None).unwrap();
+        q.sample_budget = 1;
+        assert!(q.check_delay().is_ok());
+    }
 
     #[test]
     fn a_design_that_breaks_the_table_invariants_is_an_internal_error() {

@@ -296,7 +296,9 @@ pub fn euler_frobenius(r: usize) -> Result<Poly, LtiError> {
 /// unit circle from the exact state-space model of the modified z-transform
 /// ([`super::ZohSimulator::with_delay`]). A fractional delay adds a zero (degree of `N` one
 /// higher than without it), which lies outside the unit circle for `θ` near `T` on a plant of
-/// relative degree 1. For `θ = 0` the zeros are those of [`c2d_zoh_zpk`].
+/// relative degree 1. For `θ = 0` the zeros are those of [`c2d_zoh_zpk`]. A delay of more
+/// than [`MAX_DELAY_STATES`](super::MAX_DELAY_STATES) samples is refused
+/// ([`LtiError::DelayTooLong`]).
 pub fn c2d_zoh_zpk_delayed(
     zpk: &Zpk<Continuous>,
     ts: f64,
@@ -306,6 +308,12 @@ pub fn c2d_zoh_zpk_delayed(
     if delay == 0.0 {
         return Ok(plain);
     }
+    super::sim::check_delay_states(
+        delay,
+        ts,
+        super::sim::MAX_DELAY_STATES,
+        "the sampled delayed model holds (one pole at the origin a sample)",
+    )?;
     let (d, theta) = super::sim::split_delay(delay, ts);
     let m = d + usize::from(theta > 0.0);
     let mut poles = plain.poles().to_vec();

@@ -32,7 +32,7 @@ pub use freq::{
     Bandwidth, FrequencyResponse, Margins, bandwidth, logspace, margins, nyquist_stable,
     phase_crossings,
 };
-pub use sim::ZohSimulator;
+pub use sim::{MAX_DELAY_STATES, ZohSimulator, check_delay_states};
 pub use ss::Ss;
 pub use tf::Tf;
 pub use zpk::Zpk;
@@ -100,6 +100,26 @@ pub enum LtiError {
     /// A parameter out of its range.
     #[error("{0}")]
     InvalidArgument(String),
+    /// An input delay longer, in samples, than a sampled model or loop that carries it as
+    /// states (one a sample) can hold.
+    #[error(
+        "the input delay of {} s is {} samples at Ts = {} s, beyond the {limit} samples {holder}: check the delay's unit (seconds) or sample at a longer period",
+        sim::number_text(*delay),
+        sim::count_text(*samples),
+        sim::number_text(*ts)
+    )]
+    DelayTooLong {
+        /// The delay \[s\].
+        delay: f64,
+        /// The sampling period \[s\].
+        ts: f64,
+        /// The delay in samples.
+        samples: f64,
+        /// The most samples of delay it can hold.
+        limit: usize,
+        /// What holds the delay, as the end of the sentence.
+        holder: String,
+    },
 }
 
 /// The time domain of a model: continuous (`s`) or discrete (`z`, with a sampling period).

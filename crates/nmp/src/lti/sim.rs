@@ -26,6 +26,63 @@ pub fn split_delay(delay: f64, ts: f64) -> (usize, f64) {
     }
 }
 
+/// The most samples of input delay a sampled delayed model carries
+/// ([`ZohSimulator::with_delay`], [`c2d_zoh_zpk_delayed`](super::c2d_zoh_zpk_delayed)): it
+/// holds one state (one pole at the origin) a sample in dense matrices, so that a delay of `m`
+/// samples costs `(n + m)²` numbers and `(n + m)³` operations a solve. Beyond it (a delay of
+/// 1e6 s asked 2.5e9 states and ended in a failed allocation) the model is refused.
+pub const MAX_DELAY_STATES: usize = 1000;
+
+/// A number as the messages write it: plain from 1e-4 to 1e6, else in exponent form (a
+/// delay of 1e300 s is not written out in 301 digits, a noise of 1e-9 not in ten).
+pub(crate) fn number_text(x: f64) -> String {
+    if x == 0.0 || (1e-4..1e6).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// A count of samples as text: the whole number below 1e12, else in exponent form.
+pub(crate) fn count_text(x: f64) -> String {
+    if x.is_finite() && x.abs() < 1e12 {
+        format!("{x:.0}")
+    } else {
+        format!("{x:.3e}")
+    }
+}
+
+/// Refuses an input delay of more than `limit` samples (whole samples, and one more for a
+/// fraction, as [`split_delay`] counts them) at the sampling period `ts`, before anything is
+/// sized by it; `holder` ends the message ("the sampled delayed model holds"). `delay` must be
+/// finite and `>= 0`, `ts` positive and finite.
+pub fn check_delay_states(delay: f64, ts: f64, limit: usize, holder: &str) -> Result<(), LtiError> {
+    let ts = super::Discrete::new(ts)?.period();
+    if !(delay.is_finite() && delay >= 0.0) {
+        return Err(LtiError::InvalidArgument(format!(
+            "the input delay must be a finite number of seconds >= 0, got {delay}"
+        )));
+    }
+    let samples = delay / ts;
+    // compared before `split_delay` casts it to a count
+    let states = if samples > limit as f64 + 1.0 {
+        f64::INFINITY
+    } else {
+        let (d, theta) = split_delay(delay, ts);
+        (d + usize::from(theta > 0.0)) as f64
+    };
+    if states > limit as f64 {
+        return Err(LtiError::DelayTooLong {
+            delay,
+            ts,
+            samples,
+            limit,
+            holder: holder.to_string(),
+        });
+    }
+    Ok(())
+}
+
 /// A precomputed exact ZOH simulator with `substeps` output points per sample.
 #[derive(Debug, Clone)]
 pub struct ZohSimulator {
@@ -86,18 +143,20 @@ impl ZohSimulator {
     ///
     /// (the modified z-transform in state space), simulated exactly with the past inputs as
     /// `m = d + [θ > 0]` extra states `w_j = u_{k-j}`; the intersample outputs split each step at
-    /// `θ`. Without a delay it is [`ZohSimulator::new`].
+    /// `θ`. Without a delay it is [`ZohSimulator::new`]. A delay of more than
+    /// [`MAX_DELAY_STATES`] samples is refused ([`LtiError::DelayTooLong`]).
     pub fn with_delay(
         plant: &Ss<Continuous>,
         ts: f64,
         substeps: usize,
         delay: f64,
     ) -> Result<Self, LtiError> {
-        if !(delay.is_finite() && delay >= 0.0) {
-            return Err(LtiError::InvalidArgument(format!(
-                "the input delay must be a finite number of seconds >= 0, got {delay}"
-            )));
-        }
+        check_delay_states(
+            delay,
+            ts,
+            MAX_DELAY_STATES,
+            "the sampled delayed model holds (one state a sample)",
+        )?;
         let base = Self::new(plant, ts, substeps)?;
         if delay == 0.0 {
             return Ok(base);
@@ -310,5 +369,53 @@ mod tests {
         }
         assert_eq!(r2.samples.len(), 8);
         assert!(sim2.simulate(&[f64::NAN], None).is_err());
+    }
+    /// A delay of 1e6 s (2.5e9 samples at 400 µs) asked for a model of 2.5e9 states and
+    /// ended in a failed allocation: it is refused before anything is sized by it, naming its
+    /// samples and the limit; 1e300 s alike, and a delay within the limit is taken.
+    #[test]
+    fn delays_longer_than_the_delayed_model_holds_are_refused_at_once() {
+        let tf = Tf::from_descending(&[1.0], &[1.0, 1.0]).unwrap();
+        let ss = Ss::from_tf(&tf).unwrap();
+        for (delay, samples) in [(1e6, "2500000000"), (1e300, "2.500e303")] {
+            let e = ZohSimulator::with_delay(&ss, 4e-4, 1, delay).unwrap_err();
+            assert!(
+                matches!(
+                    e,
+                    LtiError::DelayTooLong {
+                        limit: MAX_DELAY_STATES,
+                        ..
+                    }
+                ),
+                "{e}"
+            );
+            let text = e.to_string();
+            assert!(
+                text.contains(&format!("{samples} samples"))
+                    && text.contains(&format!("the {MAX_DELAY_STATES} samples")),
+                "{text}"
+            );
+            let zpk = tf.to_zpk().unwrap();
+            assert!(matches!(
+                crate::lti::c2d_zoh_zpk_delayed(&zpk, 4e-4, delay),
+                Err(LtiError::DelayTooLong { .. })
+            ));
+        }
+        // the limit itself is held, one sample more (a fraction counts as one) is not
+        let ts = 1e-3;
+        let at = MAX_DELAY_STATES as f64 * ts;
+        assert!(check_delay_states(at, ts, MAX_DELAY_STATES, "x").is_ok());
+        assert!(check_delay_states(at + 0.5 * ts, ts, MAX_DELAY_STATES, "x").is_err());
+        assert!(ZohSimulator::with_delay(&ss, ts, 1, 20.0 * ts).is_ok());
+        for bad in [f64::NAN, f64::INFINITY, -1.0] {
+            assert!(matches!(
+                check_delay_states(bad, ts, 10, "x"),
+                Err(LtiError::InvalidArgument(_))
+            ));
+        }
+        assert!(matches!(
+            check_delay_states(1.0, 0.0, 10, "x"),
+            Err(LtiError::InvalidSamplingTime(_))
+        ));
     }
 }

@@ -762,3 +762,64 @@ fn streamed_metrics_equal_the_traced_ones_bit_for_bit() {
         }
     }
 }
+
+/// A delay of 1 s is 2500 samples at 400 µs: the runtime plant block holds 48 states, so the
+/// simulation and the feedback design (which samples the same loop) refuse it at once, naming
+/// the samples and what the loop holds, instead of building 2500-state models first.
+#[test]
+fn a_delay_longer_than_the_loop_holds_is_refused_by_the_simulation_and_the_feedback() {
+    let ts = 400e-6;
+    let plant = from_spec("stage-case8").unwrap().with_delay(1.0).unwrap();
+    let n = plant.order();
+    let e = check_loop_states(&plant, ts).unwrap_err();
+    assert!(
+        matches!(e, LtiError::DelayTooLong { limit, .. } if limit == RUNTIME_ORDER - n),
+        "{e}"
+    );
+    assert!(e.to_string().contains("2500 samples"), "{e}");
+    let e = design_pid(&plant, ts, DEFAULT_PHASE_MARGIN_DEG).unwrap_err();
+    assert!(
+        matches!(
+            e,
+            crate::control::ControlError::Lti(LtiError::DelayTooLong { .. })
+        ),
+        "{e}"
+    );
+    // the design advances the table by the whole samples; the run refuses the loop
+    let r = default_step();
+    let p = Problem::new(&plant, &r, ts, None).unwrap();
+    let ff = design(Method::Pptc, &p).unwrap();
+    for substeps in [0, 4] {
+        let opts = SimOptions {
+            substeps,
+            ..Default::default()
+        };
+        assert!(matches!(
+            simulate(&p, &ff, &opts),
+            Err(FfError::Lti(LtiError::DelayTooLong { .. }))
+        ));
+        assert!(matches!(
+            simulate_metrics(&p, &ff, &opts),
+            Err(FfError::Lti(LtiError::DelayTooLong { .. }))
+        ));
+    }
+    // a true plant behind the delay, on a delay-free design, alike
+    let free = from_spec("stage-case8").unwrap();
+    let q = Problem::new(&free, &r, ts, None).unwrap();
+    let ff = design(Method::Pptc, &q).unwrap();
+    let opts = SimOptions {
+        true_plant: Some(&plant),
+        ..Default::default()
+    };
+    assert!(simulate_metrics(&q, &ff, &opts).is_err());
+    // the longest delay the loop holds runs
+    let held = free
+        .clone()
+        .with_delay((RUNTIME_ORDER - n) as f64 * ts)
+        .unwrap();
+    assert!(check_loop_states(&held, ts).is_ok());
+    let over = free
+        .with_delay((RUNTIME_ORDER - n) as f64 * ts + 0.5 * ts)
+        .unwrap();
+    assert!(check_loop_states(&over, ts).is_err());
+}

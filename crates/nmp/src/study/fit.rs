@@ -188,6 +188,40 @@ pub struct FitOptions {
     pub max_poles: usize,
 }
 
+impl FitOptions {
+    /// Refuses settings no fit takes, before any data is read: more than 4 integrators, a
+    /// given delay that is negative or not finite, a delay in whole samples of a period that
+    /// is not positive.
+    pub fn check(&self) -> Result<(), IdentError> {
+        let q = self.integrators;
+        if q > 4 {
+            return Err(IdentError::InvalidArgument(format!(
+                "{q} integrators: at most 4"
+            )));
+        }
+        if let DelayChoice::Fixed(t) = self.delay {
+            if t < 0.0 {
+                return Err(IdentError::InvalidArgument(format!(
+                    "a negative delay ({t} s) has no meaning: the model's input delay is a number of seconds >= 0 (0: none), or fitted"
+                )));
+            }
+            if !t.is_finite() {
+                return Err(IdentError::InvalidArgument(format!(
+                    "the delay must be a finite number of seconds >= 0, got {t}"
+                )));
+            }
+        }
+        if let DelayChoice::WholeSamples(t) = self.delay
+            && !(t.is_finite() && t > 0.0)
+        {
+            return Err(IdentError::InvalidArgument(format!(
+                "the sampling period of a delay in whole samples must be positive, got {t}"
+            )));
+        }
+        Ok(())
+    }
+}
+
 impl Default for FitOptions {
     fn default() -> Self {
         Self {
@@ -725,27 +759,9 @@ fn fit_structure(
 /// cannot be fitted (too few lines, bad values) or the settings are out of range; a fit that
 /// fails numerically for the structure asked is an internal error.
 pub fn fit(data: &FitData, opts: &FitOptions) -> Result<Fit, IdentError> {
+    opts.check()?;
     data.check()?;
     let q = opts.integrators;
-    if q > 4 {
-        return Err(IdentError::InvalidArgument(format!(
-            "{q} integrators: at most 4"
-        )));
-    }
-    if let DelayChoice::Fixed(t) = opts.delay
-        && !(t.is_finite() && t >= 0.0)
-    {
-        return Err(IdentError::InvalidArgument(format!(
-            "the delay must be a number of seconds >= 0, got {t}"
-        )));
-    }
-    if let DelayChoice::WholeSamples(t) = opts.delay
-        && !(t.is_finite() && t > 0.0)
-    {
-        return Err(IdentError::InvalidArgument(format!(
-            "the sampling period of a delay in whole samples must be positive, got {t}"
-        )));
-    }
     let f_lo = data.hz[0];
     let f_hi = *data.hz.last().unwrap_or(&f_lo);
     let w0 = TAU * (f_lo * f_hi).sqrt();
@@ -1027,5 +1043,37 @@ impl Fit {
             q(output)
         ));
         t
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A given delay below zero is refused as one, before any data is looked at.
+    #[test]
+    fn a_negative_delay_is_refused_by_the_settings() {
+        let opts = |delay| FitOptions {
+            delay,
+            ..FitOptions::default()
+        };
+        assert!(opts(DelayChoice::Fixed(0.0)).check().is_ok());
+        assert!(opts(DelayChoice::Auto).check().is_ok());
+        let e = opts(DelayChoice::Fixed(-1.0))
+            .check()
+            .unwrap_err()
+            .to_string();
+        assert!(e.starts_with("a negative delay (-1 s)"), "{e}");
+        let e = opts(DelayChoice::Fixed(f64::NAN))
+            .check()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("finite"), "{e}");
+        assert!(opts(DelayChoice::WholeSamples(-4e-4)).check().is_err());
+        let too_many = FitOptions {
+            integrators: 5,
+            ..FitOptions::default()
+        };
+        assert!(too_many.check().is_err());
     }
 }

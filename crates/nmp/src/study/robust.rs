@@ -408,10 +408,36 @@ pub struct RobustSettings {
     pub quantization: f64,
     /// RMS of the white measurement noise \[output unit\]; 0: none.
     pub noise_rms: f64,
+    /// The time budget of the runs \[s\] (`f64::INFINITY`: none): the first runs are timed
+    /// and a study estimated to take longer is refused before it goes on ([`Estimate`],
+    /// [`FfError::TooLong`]). Not part of the study's record.
+    #[serde(skip)]
+    pub max_seconds: f64,
 }
 
+/// The default [`RobustSettings::max_seconds`]: ten minutes.
+pub const DEFAULT_MAX_SECONDS: f64 = 600.0;
+
+/// The most perturbed plants a study takes ([`RobustSettings::samples`]): each keeps its
+/// figures until the percentiles are taken (about 40 bytes a method), so that the memory, not
+/// only the time, stays bounded when the time budget is raised. A study of more is refused
+/// once its first runs are timed, with their estimate ([`FfError::TooLong`]).
+pub const MAX_SAMPLES: usize = 1_000_000;
+
+/// The most values a sensitivity sweep takes ([`SweepGrid`]): each is a plant built before
+/// the runs, and a curve of more points than this shows nothing more.
+pub const MAX_SWEEP_VALUES: usize = 100_000;
+
+/// The wall-clock time the first runs of a study are timed for before the estimate
+/// ([`Estimate`]): long enough to time runs of a few milliseconds, short enough that a run
+/// beyond the budget is refused within about a second.
+pub const ESTIMATE_SECONDS: f64 = 0.25;
+
 impl RobustSettings {
-    fn check(&self) -> Result<(), FfError> {
+    /// Refuses settings [`robust`] cannot run: a perturbation the distribution cannot take, no
+    /// samples, and what [`RobustSettings::check_sensor`] refuses. (More than [`MAX_SAMPLES`]
+    /// samples are refused by [`robust`] once the first are timed, with the estimate.)
+    pub fn check(&self) -> Result<(), FfError> {
         self.perturbation.check(self.distribution)?;
         if self.samples == 0 {
             return Err(FfError::InvalidArgument(
@@ -421,17 +447,30 @@ impl RobustSettings {
         self.check_sensor()
     }
 
-    /// Refuses a negative or non-finite quantization step or noise.
-    fn check_sensor(&self) -> Result<(), FfError> {
-        for (name, v) in [
-            ("quantization", self.quantization),
-            ("noise", self.noise_rms),
+    /// Refuses a negative or non-finite quantization step or noise, and a time budget that
+    /// is not a positive number of seconds (what [`sensitivity`] checks).
+    pub fn check_sensor(&self) -> Result<(), FfError> {
+        for (name, what, v) in [
+            ("quantization", "quantization step", self.quantization),
+            ("noise", "noise RMS", self.noise_rms),
         ] {
-            if !(v.is_finite() && v >= 0.0) {
+            if v < 0.0 {
                 return Err(FfError::InvalidArgument(format!(
-                    "the sensor's {name} must be a finite number >= 0, got {v}"
+                    "a negative {what} ({name} = {}) has no meaning: the sensor's {what} is a number >= 0 in the output's unit (0: none)",
+                    crate::lti::sim::number_text(v)
                 )));
             }
+            if !v.is_finite() {
+                return Err(FfError::InvalidArgument(format!(
+                    "the sensor's {what} ({name}) must be a finite number >= 0, got {v}"
+                )));
+            }
+        }
+        if self.max_seconds.is_nan() || self.max_seconds <= 0.0 {
+            return Err(FfError::InvalidArgument(format!(
+                "the time budget (max_seconds) must be a positive number of seconds, got {}",
+                self.max_seconds
+            )));
         }
         Ok(())
     }
@@ -448,6 +487,121 @@ impl RobustSettings {
 }
 
 use crate::sim::Sensor;
+
+/// What a study reports while it runs ([`robust`], [`sensitivity`]): every run done, and the
+/// estimate of its time once the first runs are timed. A closure `Fn()` is a `Progress` that
+/// counts the runs and ignores the estimate.
+pub trait Progress: Sync {
+    /// One run (a perturbed plant, a sweep value) is done; called from any thread.
+    fn done(&self);
+    /// The estimated time of the study, once, after the first runs, when it goes on (a study
+    /// beyond its budget is refused instead, [`FfError::TooLong`]).
+    fn estimate(&self, _estimate: &Estimate) {}
+}
+
+impl<F: Fn() + Sync> Progress for F {
+    fn done(&self) {
+        self()
+    }
+}
+
+/// The estimated wall-clock time of a study, extrapolated from its first runs.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Estimate {
+    /// The runs of the study (perturbed plants, or sweep values).
+    pub runs: usize,
+    /// The first runs, timed.
+    pub timed: usize,
+    /// The seconds they took, wall clock.
+    pub timed_seconds: f64,
+    /// The threads the runs share.
+    pub threads: usize,
+    /// The seconds the whole study is estimated at, from its start (the designs included).
+    pub seconds: f64,
+}
+
+/// A duration as text, as the estimates and [`FfError::TooLong`] give it: seconds below two
+/// minutes, then minutes, hours, days.
+pub fn duration_text(seconds: f64) -> String {
+    crate::ff::duration(seconds)
+}
+
+/// Runs `job(i)` for `i` in `0..count` in parallel, the results in index order (the first
+/// error in index order ends the study), within the time budget `max_seconds` counted from
+/// `started`: the first runs (one a thread, then as many more as fill [`ESTIMATE_SECONDS`])
+/// are timed, the rest extrapolated from them; a study estimated beyond the budget, or of more
+/// than `max_runs` runs, is refused ([`FfError::TooLong`], `what` naming it) before the rest
+/// runs, else the estimate goes to `progress` and the rest runs. A study whose first runs are
+/// all of it is not estimated.
+#[allow(clippy::too_many_arguments)]
+fn run_timed<T: Send>(
+    what: &str,
+    count: usize,
+    max_runs: usize,
+    started: std::time::Instant,
+    max_seconds: f64,
+    progress: &dyn Progress,
+    job: impl Fn(usize) -> Result<T, crate::Error> + Sync,
+) -> Result<Vec<T>, crate::Error> {
+    let threads = rayon::current_num_threads().max(1);
+    let mut out: Vec<T> = Vec::with_capacity(count.min(max_runs));
+    let run = |from: usize, to: usize, out: &mut Vec<T>| -> Result<(), crate::Error> {
+        let batch: Vec<Result<T, crate::Error>> = (from..to)
+            .into_par_iter()
+            .map(|i| {
+                let r = job(i);
+                progress.done();
+                r
+            })
+            .collect();
+        for r in batch {
+            out.push(r?);
+        }
+        Ok(())
+    };
+    let timing = std::time::Instant::now();
+    let mut done = threads.min(count);
+    run(0, done, &mut out)?;
+    let mut timed_seconds = timing.elapsed().as_secs_f64();
+    if done < count && timed_seconds < ESTIMATE_SECONDS {
+        // as many more runs as fill the timing window at the rate of the first
+        let rate = timed_seconds.max(1e-6) / done as f64;
+        let more = (((ESTIMATE_SECONDS - timed_seconds) / rate).ceil() as usize)
+            .div_ceil(threads)
+            .saturating_mul(threads)
+            .max(threads)
+            .min(count - done);
+        run(done, done + more, &mut out)?;
+        done += more;
+        timed_seconds = timing.elapsed().as_secs_f64();
+    }
+    if done < count {
+        let estimate = Estimate {
+            runs: count,
+            timed: done,
+            timed_seconds,
+            threads,
+            seconds: started.elapsed().as_secs_f64()
+                + timed_seconds / done as f64 * (count - done) as f64,
+        };
+        if estimate.seconds > max_seconds || count > max_runs {
+            return Err(FfError::TooLong {
+                what: what.to_string(),
+                seconds: estimate.seconds,
+                timed: estimate.timed,
+                timed_seconds: estimate.timed_seconds,
+                threads: estimate.threads,
+                max_seconds,
+                runs: count,
+                max_runs,
+            }
+            .into());
+        }
+        progress.estimate(&estimate);
+        run(done, count, &mut out)?;
+    }
+    Ok(out)
+}
 
 /// One method's figures over the samples.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -565,32 +719,74 @@ fn run_on(
     Ok(Some(runs))
 }
 
+/// What a study keeps of a method's run: the largest error on the samples, at the frames,
+/// and the RMS of the feedback input ([`RunFigures`]).
+#[derive(Debug, Clone, Copy)]
+struct Kept {
+    max_error_samples: f64,
+    max_error_frames: f64,
+    rms_feedback: f64,
+}
+
+impl From<&RunFigures> for Kept {
+    fn from(r: &RunFigures) -> Self {
+        Kept {
+            max_error_samples: r.metrics.max_error_samples,
+            max_error_frames: r.metrics.max_error_frames,
+            rms_feedback: r.rms_feedback,
+        }
+    }
+}
+
+/// Refuses a study whose plants' delays (the nominal one plus the largest extra) the
+/// sampled loop cannot hold ([`crate::sim::check_loop_states`]), before anything runs.
+fn check_delays(p: &Problem, extra: f64) -> Result<(), crate::Error> {
+    if extra > 0.0 {
+        let longest = p.plant.clone().with_delay(p.plant.delay() + extra)?;
+        crate::sim::check_loop_states(&longest, p.ts)?;
+    }
+    Ok(())
+}
+
 /// Designs every method of `methods` on the nominal problem `p` (the finite-preactuation
 /// methods share `finite_preactuation`, as in [`compare`](super::compare)) and runs each
 /// design in the 2-DOF loop with `feedback` on `settings.samples` perturbed plants, in
-/// parallel; `progress` is called once a sample is done (from any thread). The figures per
-/// method are described in the module docs.
+/// parallel; `progress` is told when a sample is done (from any thread) and, once the first
+/// samples are timed, the estimated time of the study, which is refused beyond
+/// [`RobustSettings::max_seconds`] ([`FfError::TooLong`]). The figures per method are
+/// described in the module docs.
 pub fn robust(
     p: &Problem,
     methods: &[Method],
     feedback: &PidDesign,
     finite_preactuation: Option<f64>,
     settings: &RobustSettings,
-    progress: &(dyn Fn() + Sync),
+    progress: &dyn Progress,
 ) -> Result<Robustness, crate::Error> {
+    let started = std::time::Instant::now();
     settings.check()?;
+    check_delays(p, settings.perturbation.delay_max)?;
     let (designs, skipped) = designs(p, methods, finite_preactuation)?;
+    let keep = |runs: Option<Vec<RunFigures>>| runs.map(|r| r.iter().map(Kept::from).collect());
     // the nominal plant's errors with the same sensor (stream of the first sample)
-    let nominal = run_on(
+    let nominal: Option<Vec<Kept>> = keep(run_on(
         &Deviation::zero(p.plant).apply(p.plant)?,
         p.ts,
         &designs,
         feedback,
         settings.sensor(0),
-    )?;
-    let outcomes: Vec<Result<Option<Vec<RunFigures>>, crate::Error>> = (0..settings.samples)
-        .into_par_iter()
-        .map(|i| {
+    )?);
+    let outcomes: Vec<Option<Vec<Kept>>> = run_timed(
+        &format!(
+            "the robustness study of {} perturbed plants",
+            settings.samples
+        ),
+        settings.samples,
+        MAX_SAMPLES,
+        started,
+        settings.max_seconds,
+        progress,
+        |i| {
             let dev = Deviation::draw(
                 p.plant,
                 &settings.perturbation,
@@ -599,12 +795,15 @@ pub fn robust(
                 i as u64,
             );
             let plant = dev.apply(p.plant)?;
-            let out = run_on(&plant, p.ts, &designs, feedback, settings.sensor(i as u64));
-            progress();
-            out
-        })
-        .collect();
-    let outcomes: Vec<Option<Vec<RunFigures>>> = outcomes.into_iter().collect::<Result<_, _>>()?;
+            Ok(keep(run_on(
+                &plant,
+                p.ts,
+                &designs,
+                feedback,
+                settings.sensor(i as u64),
+            )?))
+        },
+    )?;
     let unstable_samples: Vec<usize> = outcomes
         .iter()
         .enumerate()
@@ -620,7 +819,7 @@ pub fn robust(
                 .iter()
                 .map(|o| {
                     o.as_ref()
-                        .map(|runs| runs[j].metrics.max_error_samples)
+                        .map(|runs| runs[j].max_error_samples)
                         .filter(|e| e.is_finite())
                         .unwrap_or(f64::NAN)
                 })
@@ -628,7 +827,7 @@ pub fn robust(
             let mut stable: Vec<f64> = errors.iter().copied().filter(|e| e.is_finite()).collect();
             let mut frames: Vec<f64> = outcomes
                 .iter()
-                .filter_map(|o| o.as_ref().map(|r| r[j].metrics.max_error_frames))
+                .filter_map(|o| o.as_ref().map(|r| r[j].max_error_frames))
                 .filter(|e| e.is_finite())
                 .collect();
             frames.sort_by(f64::total_cmp);
@@ -636,7 +835,7 @@ pub fn robust(
             let (sq, runs) = outcomes
                 .iter()
                 .filter_map(|o| o.as_ref().map(|r| &r[j]))
-                .filter(|r| r.metrics.max_error_samples.is_finite())
+                .filter(|r| r.max_error_samples.is_finite())
                 .fold((0.0, 0usize), |(s, c), r| {
                     (s + r.rms_feedback * r.rms_feedback, c + 1)
                 });
@@ -654,7 +853,7 @@ pub fn robust(
                 },
                 nominal: nominal
                     .as_ref()
-                    .map_or(f64::NAN, |r| r[j].metrics.max_error_samples),
+                    .map_or(f64::NAN, |r| r[j].max_error_samples),
                 median_at_frames: quantile(&frames, 0.5),
                 errors,
             }
@@ -816,10 +1015,10 @@ impl SweepGrid {
             .trim()
             .parse()
             .ok()
-            .filter(|n| *n >= 1)
+            .filter(|n| (1..=MAX_SWEEP_VALUES).contains(n))
             .ok_or_else(|| {
                 bad(&format!(
-                    "N must be a whole number >= 1, got '{}'",
+                    "N must be a whole number from 1 to {MAX_SWEEP_VALUES}, got '{}'",
                     parts[3]
                 ))
             })?;
@@ -871,7 +1070,8 @@ pub struct Sensitivity {
 /// The largest error of every method against one parameter's mismatch (`grid`), every
 /// other parameter nominal; in parallel over the values; the sensor of `settings` (its
 /// perturbation and samples are not used; the noise is the seed's stream 0 at every value, so
-/// that the curves show the parameter, not the noise).
+/// that the curves show the parameter, not the noise). Timed and refused beyond
+/// [`RobustSettings::max_seconds`] as [`robust`] is.
 pub fn sensitivity(
     p: &Problem,
     methods: &[Method],
@@ -879,8 +1079,9 @@ pub fn sensitivity(
     finite_preactuation: Option<f64>,
     grid: &SweepGrid,
     settings: &RobustSettings,
-    progress: &(dyn Fn() + Sync),
+    progress: &dyn Progress,
 ) -> Result<Sensitivity, crate::Error> {
+    let started = std::time::Instant::now();
     let (parameter, values) = (grid.parameter, &grid.values);
     settings.check_sensor()?;
     if values.is_empty() {
@@ -889,21 +1090,35 @@ pub fn sensitivity(
         )
         .into());
     }
+    if values.len() > MAX_SWEEP_VALUES {
+        return Err(FfError::InvalidArgument(format!(
+            "a sensitivity sweep takes at most {MAX_SWEEP_VALUES} values, got {}",
+            values.len()
+        ))
+        .into());
+    }
     let plants: Vec<Plant> = values
         .iter()
         .map(|&v| parameter.deviation(p.plant, v)?.apply(p.plant))
         .collect::<Result<_, crate::Error>>()?;
+    // the longest delay swept, refused before the designs where the loop cannot hold it
+    if let Some(longest) = plants
+        .iter()
+        .filter(|q| q.delay() > p.plant.delay())
+        .max_by(|a, b| a.delay().total_cmp(&b.delay()))
+    {
+        crate::sim::check_loop_states(longest, p.ts)?;
+    }
     let (designs, skipped) = designs(p, methods, finite_preactuation)?;
-    let outcomes: Vec<Option<Vec<RunFigures>>> = plants
-        .par_iter()
-        .map(|plant| {
-            let out = run_on(plant, p.ts, &designs, feedback, settings.sensor(0));
-            progress();
-            out
-        })
-        .collect::<Vec<_>>()
-        .into_iter()
-        .collect::<Result<_, _>>()?;
+    let outcomes: Vec<Option<Vec<RunFigures>>> = run_timed(
+        &format!("the sensitivity sweep of {} values", plants.len()),
+        plants.len(),
+        MAX_SWEEP_VALUES,
+        started,
+        settings.max_seconds,
+        progress,
+        |i| run_on(&plants[i], p.ts, &designs, feedback, settings.sensor(0)),
+    )?;
     let curves = designs
         .iter()
         .enumerate()
@@ -928,4 +1143,225 @@ pub fn sensitivity(
         curves,
         skipped,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::time::{Duration, Instant};
+
+    /// Counts the runs and the estimates it is told of.
+    #[derive(Default)]
+    struct Count {
+        done: AtomicUsize,
+        estimates: AtomicUsize,
+    }
+
+    impl Progress for Count {
+        fn done(&self) {
+            self.done.fetch_add(1, Ordering::Relaxed);
+        }
+        fn estimate(&self, e: &Estimate) {
+            assert!(e.timed > 0 && e.timed < e.runs && e.seconds > 0.0, "{e:?}");
+            self.estimates.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    /// 100 000 runs of 20 ms would take at least 1000 s on two threads: refused after a
+    /// quarter of a second of them, with the estimate, not after hours.
+    #[test]
+    fn a_run_beyond_the_time_budget_is_refused_from_its_first_runs() {
+        let count = Count::default();
+        let started = Instant::now();
+        let e = run_timed(
+            "the test of 100000 runs",
+            100_000,
+            usize::MAX,
+            started,
+            5.0,
+            &count,
+            |i| {
+                std::thread::sleep(Duration::from_millis(20));
+                Ok(i)
+            },
+        )
+        .unwrap_err();
+        let elapsed = started.elapsed().as_secs_f64();
+        assert!(elapsed < 5.0, "refused after {elapsed} s");
+        let crate::Error::Ff(FfError::TooLong {
+            seconds,
+            timed,
+            max_seconds,
+            ..
+        }) = e
+        else {
+            panic!("{e}")
+        };
+        assert!(seconds > 100.0 && max_seconds == 5.0, "{seconds}");
+        assert_eq!(count.done.load(Ordering::Relaxed), timed);
+        assert_eq!(count.estimates.load(Ordering::Relaxed), 0);
+        let text = e.to_string();
+        assert!(
+            text.starts_with("the test of 100000 runs would take about")
+                && text.contains("beyond the time budget of 5.0 s (max_seconds)"),
+            "{text}"
+        );
+    }
+
+    /// Within the budget every run is done once, in index order, and the estimate is told
+    /// once; the first error in index order ends the run.
+    #[test]
+    fn a_run_within_the_budget_keeps_the_order_and_reports_its_estimate() {
+        let count = Count::default();
+        let out = run_timed(
+            "t",
+            5000,
+            5000,
+            Instant::now(),
+            f64::INFINITY,
+            &count,
+            |i| {
+                std::thread::sleep(Duration::from_micros(200));
+                Ok(i)
+            },
+        )
+        .unwrap();
+        assert_eq!(out, (0..5000).collect::<Vec<_>>());
+        assert_eq!(count.done.load(Ordering::Relaxed), 5000);
+        assert_eq!(count.estimates.load(Ordering::Relaxed), 1);
+        // every count around the thread count is run once, in order
+        let threads = rayon::current_num_threads();
+        for n in [threads + 1, 2 * threads - 1, 2 * threads + 1, 3 * threads] {
+            let out = run_timed("t", n, n, Instant::now(), f64::INFINITY, &|| {}, Ok).unwrap();
+            assert_eq!(out, (0..n).collect::<Vec<_>>());
+        }
+        // a run that fits in its first batch is not estimated
+        let small = Count::default();
+        assert_eq!(
+            run_timed("t", 1, 1, Instant::now(), 1.0, &small, Ok).unwrap(),
+            vec![0]
+        );
+        assert_eq!(small.estimates.load(Ordering::Relaxed), 0);
+        let e = run_timed("t", 50, 50, Instant::now(), f64::INFINITY, &|| {}, |i| {
+            if i % 7 == 3 {
+                Err(FfError::InvalidArgument(format!("run {i}")).into())
+            } else {
+                Ok(i)
+            }
+        })
+        .unwrap_err();
+        assert_eq!(e.to_string(), "run 3");
+    }
+
+    /// More runs than a study takes are refused once the first are timed, with the estimate,
+    /// and without advice to raise the time budget, which would not be enough.
+    #[test]
+    fn more_runs_than_a_study_takes_are_refused_with_the_estimate() {
+        let e = run_timed(
+            "t of 1000 runs",
+            1000,
+            100,
+            Instant::now(),
+            f64::INFINITY,
+            &|| {},
+            Ok,
+        )
+        .unwrap_err();
+        let text = e.to_string();
+        assert!(
+            matches!(
+                e,
+                crate::Error::Ff(FfError::TooLong {
+                    runs: 1000,
+                    max_runs: 100,
+                    ..
+                })
+            ) && text.starts_with("t of 1000 runs would take about")
+                && text.contains("run at most 100")
+                && !text.contains("max_seconds"),
+            "{text}"
+        );
+    }
+
+    fn settings() -> RobustSettings {
+        RobustSettings {
+            perturbation: Perturbation::parse("wn=3%").unwrap(),
+            distribution: Distribution::Uniform,
+            samples: 10,
+            seed: 1,
+            quantization: 0.0,
+            noise_rms: 0.0,
+            max_seconds: DEFAULT_MAX_SECONDS,
+        }
+    }
+
+    /// The settings are refused with what the domain says: a negative step or noise, a time
+    /// budget that is not positive, more samples than [`MAX_SAMPLES`].
+    #[test]
+    fn settings_out_of_their_domain_are_refused_naming_it() {
+        assert!(settings().check().is_ok());
+        let e = RobustSettings {
+            quantization: -1.0,
+            ..settings()
+        }
+        .check()
+        .unwrap_err()
+        .to_string();
+        assert!(e.starts_with("a negative quantization step"), "{e}");
+        let e = RobustSettings {
+            noise_rms: -1e-9,
+            ..settings()
+        }
+        .check_sensor()
+        .unwrap_err()
+        .to_string();
+        assert!(e.starts_with("a negative noise RMS (noise = -1e-9)"), "{e}");
+        for bad in [0.0, -1.0, f64::NAN] {
+            let e = RobustSettings {
+                max_seconds: bad,
+                ..settings()
+            }
+            .check()
+            .unwrap_err()
+            .to_string();
+            assert!(e.contains("max_seconds"), "{e}");
+        }
+        assert!(
+            RobustSettings {
+                max_seconds: f64::INFINITY,
+                ..settings()
+            }
+            .check()
+            .is_ok()
+        );
+        assert!(SweepGrid::parse("gain:-5%:5%:100001").is_err());
+        assert!(SweepGrid::parse("gain:-5%:5%:100000").is_ok());
+    }
+
+    /// An extra delay the loop cannot hold is refused before the designs.
+    #[test]
+    fn an_extra_delay_beyond_the_loop_is_refused_before_the_study() {
+        let plant = crate::plants::from_spec("stage-case8").unwrap();
+        let r = crate::traj::default_step();
+        let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+        let fb = crate::control::design_pid(&plant, 400e-6, 37.0).unwrap();
+        let s = RobustSettings {
+            perturbation: Perturbation::parse("delay=0:1").unwrap(),
+            ..settings()
+        };
+        let started = Instant::now();
+        let e = robust(&p, &[Method::Pptc], &fb, None, &s, &|| {}).unwrap_err();
+        assert!(
+            matches!(
+                e,
+                crate::Error::Lti(crate::lti::LtiError::DelayTooLong { .. })
+            ),
+            "{e}"
+        );
+        let grid = SweepGrid::parse("delay:0:1:3").unwrap();
+        let e = sensitivity(&p, &[Method::Pptc], &fb, None, &grid, &s, &|| {}).unwrap_err();
+        assert!(e.to_string().contains("2500 samples"), "{e}");
+        assert!(started.elapsed().as_secs_f64() < 5.0);
+    }
 }

@@ -185,6 +185,7 @@ pub fn chapter_robustness() -> Result<Chapter, Error> {
         seed: 1,
         quantization: 0.0,
         noise_rms: 0.0,
+        max_seconds: f64::INFINITY,
     };
     let mut sec = Chapter::new(
         "robust",
