@@ -1692,6 +1692,10 @@ fn negative_numbers_are_refused_by_their_domain_not_by_the_parser() {
         (vec!["wave", "--k1", "-0.5"], "k1 must lie in"),
         (vec!["wave", "--modes", "-2"], "a negative count"),
         (vec!["pneumatic", "--delay", "-1"], "valve delay"),
+        (
+            vec!["pneumatic", "--velocity", "-0.1"],
+            "non-negative times and velocity",
+        ),
         (vec!["sweep", "--preactuation", "-0.1:0.2:3"], "0 < FROM"),
         (vec!["frf", "--lines", "3,-1"], "a negative count"),
     ];

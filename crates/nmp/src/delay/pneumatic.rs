@@ -389,7 +389,9 @@ impl ScanSpec {
         }
     }
 
-    fn check(&self, p: &StageParams) -> Result<(), DelayError> {
+    /// Refuses a scan the stage cannot run: negative or non-finite times or velocity, no
+    /// acceleration time, a travel beyond the stroke, more than 60 s.
+    pub fn check(&self, p: &StageParams) -> Result<(), DelayError> {
         let vals = [
             self.velocity,
             self.accel_time,

@@ -486,6 +486,9 @@ impl PneumaticStudy {
             velocity: a.velocity,
             ..ScanSpec::default()
         };
+        // the scan is refused before the loops are designed (a negative velocity was refused
+        // by the first scan, after the 12 s of the pressure-loop designs)
+        spec.check(&p)?;
         let cfgs = configurations(&p)?;
         // Fig. 7.4: the supply valve opened to 20 % at t = 0, chamber 1 at the set pressure
         let step = valve_step(&p, 0.2, 0.06)?;
