@@ -1650,6 +1650,10 @@ fn negative_numbers_are_refused_by_their_domain_not_by_the_parser() {
             "a negative quantization step",
         ),
         (
+            vec!["robust", "--quantization", "-1"],
+            "a negative quantization step",
+        ),
+        (
             vec!["robust", "--perturb", "wn=3%", "--noise", "-1e-9"],
             "a negative noise RMS",
         ),

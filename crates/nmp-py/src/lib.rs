@@ -918,11 +918,6 @@ fn robust<'py>(
     let v = interruptible(py, move || {
         let perturbation = perturb.as_deref().map(Perturbation::parse).transpose()?;
         let grid = sweep.as_deref().map(SweepGrid::parse).transpose()?;
-        if perturbation.is_none() && grid.is_none() {
-            return Err(bad(
-                "give perturb (e.g. \"wn=3%\"), sweep (\"PARAM:FROM:TO:N\"), or both",
-            ));
-        }
         let settings = RobustSettings {
             perturbation: perturbation.unwrap_or_default(),
             distribution,
@@ -932,10 +927,16 @@ fn robust<'py>(
             noise_rms: noise,
             max_seconds,
         };
-        // refused before the feedback is designed
-        match perturbation {
-            Some(_) => settings.check()?,
-            None => settings.check_sensor()?,
+        // refused before the feedback is designed (the sensor and the budget first, as the
+        // CLI does)
+        settings.check_sensor()?;
+        if perturbation.is_none() && grid.is_none() {
+            return Err(bad(
+                "give perturb (e.g. \"wn=3%\"), sweep (\"PARAM:FROM:TO:N\"), or both",
+            ));
+        }
+        if perturbation.is_some() {
+            settings.check()?;
         }
         let methods =
             methods_arg(methods)?.unwrap_or_else(|| nmp::study::robust::DEFAULT_METHODS.to_vec());

@@ -152,11 +152,6 @@ pub fn run(a: &RobustArgs) -> CliResult {
         None => None,
     };
     let sweep = a.sweep.as_deref().map(SweepGrid::parse).transpose()?;
-    if perturbation.is_none() && sweep.is_none() {
-        return Err(CliError::input(
-            "give --perturb SPEC (e.g. wn=3%), --sweep PARAM:FROM:TO:N, or both",
-        ));
-    }
     let settings = RobustSettings {
         perturbation: perturbation.unwrap_or_default(),
         distribution,
@@ -166,10 +161,16 @@ pub fn run(a: &RobustArgs) -> CliResult {
         noise_rms: a.noise,
         max_seconds: a.max_seconds,
     };
-    // the settings are refused before the plant is loaded and the feedback designed
-    match perturbation {
-        Some(_) => settings.check()?,
-        None => settings.check_sensor()?,
+    // the settings are refused before the plant is loaded and the feedback designed, the
+    // sensor and the budget even before a study is asked for
+    settings.check_sensor()?;
+    if perturbation.is_none() && sweep.is_none() {
+        return Err(CliError::input(
+            "give --perturb SPEC (e.g. wn=3%), --sweep PARAM:FROM:TO:N, or both",
+        ));
+    }
+    if perturbation.is_some() {
+        settings.check()?;
     }
     let plant = load_plant(&a.plant)?;
     let traj = traj_for(&a.traj, plant.order());
