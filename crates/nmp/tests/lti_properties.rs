@@ -124,3 +124,53 @@ fn tf_of_a_pure_integrator_chain_round_trips() {
     assert!((back.num().coeff(0) - 2.0).abs() < 1e-12);
     assert_eq!(back.num().degree(), 0);
 }
+
+/// Found by `zpk_tf_ss_round_trip` with 1000 and 20000 random cases (issue 24): zeros three
+/// decades below the poles, and three decades above them. The state space's transfer function
+/// lost the numerator's low (high) coefficients to 1e-7 when it read them on the poles' circle
+/// only.
+#[test]
+fn ss_to_tf_keeps_zeros_decades_away_from_the_poles() {
+    let c = Complex64::new;
+    let cases = [
+        (
+            vec![
+                c(3.1622776601683795, 0.0),
+                c(0.158113883008419, 3.1583223394707516),
+                c(0.158113883008419, -3.1583223394707516),
+            ],
+            vec![
+                c(-656.2998061540419, 0.0),
+                c(-349.4336341649766, 717.5627887366892),
+                c(-349.4336341649766, -717.5627887366892),
+                c(-44.042877822155226, 879.7557954660258),
+                c(-44.042877822155226, -879.7557954660258),
+            ],
+        ),
+        (
+            vec![
+                c(103.6184223160147, 0.0),
+                c(538.9575523981393, 0.0),
+                c(42.483563206710734, 848.6085104173159),
+                c(42.483563206710734, -848.6085104173159),
+            ],
+            vec![
+                c(-3.1622776601683795, 0.0),
+                c(-3.1622776601683795, 0.0),
+                c(-3.1622776601683795, 0.0),
+                c(-0.158113883008419, 3.1583223394707516),
+                c(-0.158113883008419, -3.1583223394707516),
+            ],
+        ),
+    ];
+    for (z, p) in cases {
+        let m = Zpk::new(z, p, 0.1).unwrap();
+        let back = Ss::from_tf(&m.to_tf().unwrap()).unwrap().to_tf().unwrap();
+        for w in [0.3, 7.0, 110.0, 2500.0] {
+            let s = Complex64::new(0.0, w);
+            let a = m.eval(s);
+            let e = (back.eval(s) - a).norm() / a.norm();
+            assert!(e <= 1e-7, "ss->tf at {w} rad/s: {e:e}");
+        }
+    }
+}
