@@ -314,7 +314,7 @@ fn sampled(plant: &Plant, ts: f64) -> Result<Sampled, LtiError> {
 
 /// The sampled plant's state-space matrices `(Φ, Γ, c)`, its input delay included, and the
 /// delayed model as a discrete system where it has a delay; a delay longer than the simulated
-/// loop holds is refused ([`crate::sim::check_loop_states`]).
+/// loop holds is refused ([`check_loop_states`]).
 #[allow(clippy::type_complexity)]
 fn sampled_state(
     plant: &Plant,
@@ -334,7 +334,7 @@ fn sampled_state(
     let (phi, gamma, c, delayed) = if plant.delay() > 0.0 {
         // the loop the design samples is the loop the simulation runs: refused before its
         // delay line is built where the runtime block cannot hold it
-        crate::sim::check_loop_states(plant, ts)?;
+        check_loop_states(plant, ts)?;
         let sim = crate::lti::ZohSimulator::with_delay(&ss, ts, 1, plant.delay())?;
         let (phi, gamma, c, d) = sim.matrices();
         let dss = crate::lti::Ss::new(
@@ -535,6 +535,33 @@ fn search(
         }
     }
     Ok((best, best_pm))
+}
+
+/// Capacity of the runtime plant block: plants up to this order are simulated (`nmp::sim`).
+pub const RUNTIME_ORDER: usize = 48;
+
+/// Refuses a plant whose sampled loop the runtime plant block ([`RUNTIME_ORDER`] states)
+/// cannot hold: the plant's `n` states and one a sample of its input delay (the delay line of
+/// [`crate::lti::ZohSimulator::with_delay`]), checked before any of them is computed. The feedback design
+/// samples the same loop ([`design_pid`]) and is refused alike.
+pub fn check_loop_states(plant: &Plant, ts: f64) -> Result<(), LtiError> {
+    let n = plant.order();
+    if n > RUNTIME_ORDER {
+        return Err(LtiError::InvalidArgument(format!(
+            "the plant's order {n} is beyond the {RUNTIME_ORDER} states the simulated loop's plant block holds"
+        )));
+    }
+    if plant.delay() > 0.0 {
+        crate::lti::check_delay_states(
+            plant.delay(),
+            ts,
+            RUNTIME_ORDER - n,
+            &format!(
+                "the simulated loop holds beside the plant's {n} states (its plant block has {RUNTIME_ORDER}, one a sample of delay)"
+            ),
+        )?;
+    }
+    Ok(())
 }
 
 #[cfg(test)]

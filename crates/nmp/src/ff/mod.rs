@@ -120,7 +120,7 @@ pub enum FfError {
         budget: usize,
     },
     /// A study whose estimated time, from its first runs, exceeds its time budget
-    /// ([`crate::study::robust::RobustSettings::max_seconds`]), or that has more runs than a
+    /// (the robustness study's `max_seconds`), or that has more runs than a
     /// study takes (`runs > max_runs`, its figures kept until the end): the message gives the
     /// estimate and what to change.
     #[error("{}", too_long_text(what, *seconds, *timed, *timed_seconds, *threads, *max_seconds, *runs, *max_runs))]

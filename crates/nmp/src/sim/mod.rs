@@ -18,7 +18,7 @@ pub mod random;
 
 use crate::control::PidDesign;
 use crate::ff::{Feedforward, FfError, Problem};
-use crate::lti::{Continuous, LtiError, Ss, ZohSimulator};
+use crate::lti::{Continuous, Ss, ZohSimulator};
 use crate::plants::Plant;
 use nmp_rt::Biquad;
 use serde::Serialize;
@@ -155,34 +155,10 @@ impl Trace {
     }
 }
 
-/// Capacity of the runtime plant block: plants up to this order are simulated.
-pub const RUNTIME_ORDER: usize = 48;
+// the loop's capacity and its check live with the feedback design, which samples the same loop
+pub use crate::control::{RUNTIME_ORDER, check_loop_states};
 /// Feedback sections the runtime controller holds.
 pub const RUNTIME_SECTIONS: usize = 6;
-
-/// Refuses a plant whose sampled loop the runtime plant block ([`RUNTIME_ORDER`] states)
-/// cannot hold: the plant's `n` states and one a sample of its input delay (the delay line of
-/// [`ZohSimulator::with_delay`]), checked before any of them is computed. The feedback design
-/// samples the same loop ([`crate::control::design_pid`]) and is refused alike.
-pub fn check_loop_states(plant: &Plant, ts: f64) -> Result<(), LtiError> {
-    let n = plant.order();
-    if n > RUNTIME_ORDER {
-        return Err(LtiError::InvalidArgument(format!(
-            "the plant's order {n} is beyond the {RUNTIME_ORDER} states the simulated loop's plant block holds"
-        )));
-    }
-    if plant.delay() > 0.0 {
-        crate::lti::check_delay_states(
-            plant.delay(),
-            ts,
-            RUNTIME_ORDER - n,
-            &format!(
-                "the simulated loop holds beside the plant's {n} states (its plant block has {RUNTIME_ORDER}, one a sample of delay)"
-            ),
-        )?;
-    }
-    Ok(())
-}
 
 /// Runs the loop over the feedforward's window (from its first sample, or `t = 0` if later, to
 /// the problem's `t_stop`).
