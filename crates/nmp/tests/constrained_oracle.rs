@@ -459,76 +459,264 @@ fn stage_plant(s: &Stage) -> Option<Plant> {
     Plant::from_zpk("random stage", "random stage", Units::default(), zpk).ok()
 }
 
-proptest! {
-    #![proptest_config(propcfg::prop_config(32))]
+/// What [`stage_case`] found.
+#[derive(Debug, PartialEq)]
+enum Outcome {
+    /// The values make no plant, or no problem at the test's sampling period.
+    NoPlant,
+    /// PPTC refuses the plant (its lifts are singular or ill-conditioned): not this test's
+    /// subject (pptc_properties, long_frames).
+    PptcRefused,
+    /// The oracle's modal realization cannot reach every state in a frame (close modes make
+    /// its partial fractions cancel): nothing to compare with.
+    Unreachable,
+    /// Checked against the oracle: the production minimal frame counts at the two bounds, the
+    /// worst frame error from t = 0 of those designs' nominal outputs and of PPTC's, relative to
+    /// the move.
+    Checked {
+        frames: [Option<usize>; 2],
+        frame_error: f64,
+        pptc_frame_error: f64,
+    },
+}
 
-    /// On random stage-like plants: the production minimal frame count is the oracle's, and it
-    /// falls (weakly) as the bound grows; a fixed window one frame longer than a feasible one
-    /// is feasible, one frame shorter than the minimum is infeasible.
-    #[test]
-    fn random_stages_agree_with_the_oracle_and_are_monotone(s in stage(), f1 in 1.01f64..1.4, f2 in 1.4f64..4.0) {
-        let Some(plant) = stage_plant(&s) else { return Ok(()) };
-        // the step has the n - 1 continuous derivatives the multirate inverse needs (2.28)
-        let degree = (2 * plant.order() - 1).max(15);
-        let r = nmp::traj::from_spec(&format!("step:degree={degree}")).unwrap();
-        let p = match Problem::new(&plant, &r, TS, None) {
-            Ok(p) => p,
-            Err(_) => return Ok(()),
-        };
-        // a plant PPTC refuses is not this test's subject (pptc_properties, long_frames)
-        let oracle = match design(Method::Pptc, &p) {
-            Ok(_) => Oracle::new(&p),
-            Err(FfError::SingularLiftedMatrix { .. } | FfError::IllConditionedFrames { .. }) => return Ok(()),
-            Err(e) => return Err(TestCaseError::fail(e.to_string())),
-        };
-        // nor one whose modal realization (the oracle's) cannot reach its states in a frame:
-        // close modes make its partial fractions cancel
-        prop_assume!(oracle.reaches());
-        let n = oracle.n;
-        let tr = n as f64 * TS;
-        let mut last: Option<Option<usize>> = None;
-        // bounds above the peak of PPTC's input after t = 0 (below it the a-priori argument
-        // decides, tested above)
-        let fixed = oracle.fixed_peak(0);
-        for f in [f1, f2] {
-            let u = f * fixed;
-            let got = production_frames(&with_bound(&p, u, None));
-            if let Ok(want) = oracle.mintime_frames(u, 64, 1e-4) {
-                // the production search caps at twice PPTC's preactuation (at least 16 frames)
-                let cap = (2.0 * oracle.pptc.preactuation_time / tr).round().max(16.0) as usize;
-                let want = want.filter(|k| *k <= cap);
-                prop_assert_eq!(got, want, "{:?} at {} x the peak after t = 0", s, f);
-                eprintln!("order {} ({n}-sample frames) at {f:.2} x the peak after t = 0: {got:?} frames (oracle agrees)", plant.order());
+/// The frame error of a design from `t = 0` on: the largest `|r - y|` of its nominal output
+/// (the design model's) at the frames, relative to the move.
+fn frame_error_from_t0(p: &Problem, ff: &nmp::ff::Feedforward) -> f64 {
+    let n = ff.frame_samples as i64;
+    let h = p.move_height();
+    ff.y_nominal
+        .iter()
+        .enumerate()
+        .map(|(i, y)| (ff.k0 + i as i64, y))
+        .filter(|(k, _)| *k >= 0 && k % n == 0)
+        .map(|(k, y)| (p.reference.eval(k as f64 * p.ts, 0) - y).abs() / h)
+        .fold(0.0, f64::max)
+}
+
+/// The property below on one stage-like plant and the two bounds `f1`, `f2` (times the peak
+/// of PPTC's input after t = 0), so that a case proptest finds is written out as a named test
+/// with its plant: the production minimal frame count is the oracle's, and it falls (weakly)
+/// as the bound grows; a fixed window one frame longer than a feasible one is feasible, one
+/// frame shorter than the minimum is infeasible; optmrff is feasible exactly above the least
+/// peak input that reaches PPTC's state at the end of the move.
+fn stage_case(s: &Stage, f1: f64, f2: f64) -> Result<Outcome, TestCaseError> {
+    let Some(plant) = stage_plant(s) else {
+        return Ok(Outcome::NoPlant);
+    };
+    // the step has the n - 1 continuous derivatives the multirate inverse needs (2.28)
+    let degree = (2 * plant.order() - 1).max(15);
+    let r = nmp::traj::from_spec(&format!("step:degree={degree}")).unwrap();
+    let p = match Problem::new(&plant, &r, TS, None) {
+        Ok(p) => p,
+        Err(_) => return Ok(Outcome::NoPlant),
+    };
+    let oracle = match design(Method::Pptc, &p) {
+        Ok(_) => Oracle::new(&p),
+        Err(FfError::SingularLiftedMatrix { .. } | FfError::IllConditionedFrames { .. }) => {
+            return Ok(Outcome::PptcRefused);
+        }
+        Err(e) => return Err(TestCaseError::fail(e.to_string())),
+    };
+    if !oracle.reaches() {
+        return Ok(Outcome::Unreachable);
+    }
+    let n = oracle.n;
+    let tr = n as f64 * TS;
+    let mut last: Option<Option<usize>> = None;
+    let mut frames = [None; 2];
+    let mut frame_error = 0.0f64;
+    // bounds above the peak of PPTC's input after t = 0 (below it the a-priori argument
+    // decides, tested above)
+    let fixed = oracle.fixed_peak(0);
+    for (i, f) in [f1, f2].into_iter().enumerate() {
+        let u = f * fixed;
+        let q = with_bound(&p, u, None);
+        let got = match design(Method::Mintime, &q) {
+            Ok(ff) => {
+                frame_error = frame_error.max(frame_error_from_t0(&q, &ff));
+                eprintln!(
+                    "mintime at {f:.2}: {}",
+                    ff.notes.last().map_or("", |s| s.as_str())
+                );
+                Some((ff.preactuation_time / (ff.frame_samples as f64 * TS)).round() as usize)
             }
-            // None (infeasible) counts as infinitely many frames
-            let key = |v: Option<usize>| v.unwrap_or(usize::MAX);
-            if let Some(prev) = last {
-                prop_assert!(key(got) <= key(prev), "a looser bound needs more frames: {:?} then {:?}", prev, got);
+            Err(FfError::Infeasible(_)) => None,
+            Err(e) => {
+                return Err(TestCaseError::fail(format!(
+                    "mintime at {f} x the peak after t = 0: {e}"
+                )));
             }
-            if let Some(k) = got {
-                let at = |frames: usize| design(Method::Mintime, &with_bound(&p, u, Some(frames as f64 * tr)));
-                prop_assert!(at(k + 1).is_ok(), "{} frames feasible, {} not", k, k + 1);
-                if k > 0 {
-                    prop_assert!(matches!(at(k - 1), Err(FfError::Infeasible(_))));
+        };
+        frames[i] = got;
+        if let Ok(want) = oracle.mintime_frames(u, 64, 1e-4) {
+            // the production search caps at twice PPTC's preactuation (at least 16 frames)
+            let cap = (2.0 * oracle.pptc.preactuation_time / tr).round().max(16.0) as usize;
+            let want = want.filter(|k| *k <= cap);
+            prop_assert_eq!(got, want, "{:?} at {} x the peak after t = 0", s, f);
+            eprintln!(
+                "order {} ({n}-sample frames) at {f:.2} x the peak after t = 0: {got:?} frames (oracle agrees)",
+                plant.order()
+            );
+        }
+        // None (infeasible) counts as infinitely many frames
+        let key = |v: Option<usize>| v.unwrap_or(usize::MAX);
+        if let Some(prev) = last {
+            prop_assert!(
+                key(got) <= key(prev),
+                "a looser bound needs more frames: {:?} then {:?}",
+                prev,
+                got
+            );
+        }
+        if let Some(k) = got {
+            let at = |frames: usize| {
+                design(
+                    Method::Mintime,
+                    &with_bound(&p, u, Some(frames as f64 * tr)),
+                )
+            };
+            match at(k + 1) {
+                Ok(ff) => frame_error = frame_error.max(frame_error_from_t0(&q, &ff)),
+                Err(e) => {
+                    return Err(TestCaseError::fail(format!(
+                        "{k} frames feasible, {} not: {e}",
+                        k + 1
+                    )));
                 }
             }
-            last = Some(got);
-            // optmrff: feasible exactly when the least peak from rest to PPTC's state at the
-            // end of the move is within the bound (and PPTC's input after it too)
-            let frames = ((r.end() / tr) - 1e-9).ceil().max(1.0) as usize;
-            let k_end = (frames * n) as i64;
-            let t_opt = least_peak(&oracle.phi, &oracle.gamma, &x_end_from_rest(&oracle, k_end), frames * n, oracle.peak())
-                .max(oracle.fixed_peak(k_end));
-            if (t_opt - u).abs() > 1e-4 * u {
-                let opt = design(Method::Optmrff, &with_bound(&p, u, None));
-                match opt {
-                    Ok(_) => prop_assert!(t_opt < u, "optmrff feasible with {:e} < least peak {:e}", u, t_opt),
-                    Err(FfError::Infeasible(_)) => prop_assert!(t_opt > u, "optmrff infeasible with {:e} > least peak {:e}", u, t_opt),
-                    Err(e) => return Err(TestCaseError::fail(format!("optmrff: {e}"))),
-                }
+            if k > 0 {
+                let shorter = at(k - 1);
+                prop_assert!(
+                    matches!(shorter, Err(FfError::Infeasible(_))),
+                    "{} frames minimal, {} not refused as infeasible: {:?}",
+                    k,
+                    k - 1,
+                    shorter.map(|ff| ff.preactuation_time)
+                );
+            }
+        }
+        last = Some(got);
+        // optmrff: feasible exactly when the least peak from rest to PPTC's state at the
+        // end of the move is within the bound (and PPTC's input after it too)
+        let frames = ((r.end() / tr) - 1e-9).ceil().max(1.0) as usize;
+        let k_end = (frames * n) as i64;
+        let t_opt = least_peak(
+            &oracle.phi,
+            &oracle.gamma,
+            &x_end_from_rest(&oracle, k_end),
+            frames * n,
+            oracle.peak(),
+        )
+        .max(oracle.fixed_peak(k_end));
+        if (t_opt - u).abs() > 1e-4 * u {
+            match design(Method::Optmrff, &q) {
+                Ok(_) => prop_assert!(
+                    t_opt < u,
+                    "optmrff feasible with {:e} < least peak {:e}",
+                    u,
+                    t_opt
+                ),
+                Err(FfError::Infeasible(_)) => prop_assert!(
+                    t_opt > u,
+                    "optmrff infeasible with {:e} > least peak {:e}",
+                    u,
+                    t_opt
+                ),
+                Err(e) => return Err(TestCaseError::fail(format!("optmrff: {e}"))),
             }
         }
     }
+    Ok(Outcome::Checked {
+        frames,
+        frame_error,
+        pptc_frame_error: frame_error_from_t0(&p, &oracle.pptc),
+    })
+}
+
+proptest! {
+    #![proptest_config(propcfg::prop_config(32))]
+
+    /// [`stage_case`] on random stage-like plants (plants PPTC refuses, and plants the oracle's
+    /// modal realization cannot check, are rejected).
+    #[test]
+    fn random_stages_agree_with_the_oracle_and_are_monotone(s in stage(), f1 in 1.01f64..1.4, f2 in 1.4f64..4.0) {
+        let outcome = stage_case(&s, f1, f2)?;
+        eprintln!("outcome: {outcome:?}");
+        prop_assume!(outcome != Outcome::Unreachable, "the modal realization cannot reach every state");
+    }
+}
+
+/// A case of the property that must be checked against the oracle, its frame errors printed.
+/// After the window mintime's table is PPTC's, and so is its nominal output: its frame error
+/// from t = 0 is PPTC's own (on the plants below 1.8e-9 and 4.0e-9 of the move as the design
+/// model steps it, 5.0e-9 and 5.6e-9 evaluated at 50 digits: PPTC's inputs there are 5e6 times
+/// the steady input), whatever the window.
+fn checked(s: Stage, f1: f64, f2: f64) {
+    let outcome = stage_case(&s, f1, f2).unwrap_or_else(|e| panic!("{e}"));
+    let Outcome::Checked {
+        frames,
+        frame_error,
+        pptc_frame_error,
+    } = outcome
+    else {
+        panic!("not checked: {outcome:?}")
+    };
+    eprintln!(
+        "mintime {frames:?} frames, frame error from t = 0 {frame_error:.2e} of the move (PPTC's {pptc_frame_error:.2e})"
+    );
+    assert!(
+        frame_error <= pptc_frame_error + 1e-12,
+        "{frame_error:e} vs PPTC's {pptc_frame_error:e}"
+    );
+}
+
+/// Found by the property (issue 24): mintime's regenerated window missed PPTC's state, "frame
+/// error 2.9e-9 of the move" (two integrators, a viscous pole, four lightly damped modes, two
+/// of them at 31.6 rad/s, a pair of unstable zeros).
+#[test]
+fn two_integrators_and_four_modes_with_an_unstable_pair() {
+    checked(
+        Stage {
+            integrators: 2,
+            viscous: Some(77.86),
+            modes: vec![
+                (31.622776601683793, 0.005),
+                (110.93, 0.005),
+                (31.622776601683793, 0.094),
+                (124.18, 0.041),
+            ],
+            unstable: vec![],
+            unstable_pair: Some((997.6, 0.878)),
+            stable_zero: Some(100.0),
+        },
+        1.01,
+        1.4,
+    );
+}
+
+/// Found by the property (issue 24, seed `cc f8f24e26…`): three modes at 31.6 rad/s with
+/// different damping; mintime's window missed PPTC's state by a frame error of 2.419e-12
+/// (1.5e-9 of the move or the output's own swing).
+#[test]
+fn three_modes_at_one_frequency() {
+    checked(
+        Stage {
+            integrators: 0,
+            viscous: Some(10.0),
+            modes: vec![
+                (77.2490691671232, 0.005),
+                (31.622776601683793, 0.055821429155262677),
+                (31.622776601683793, 0.005),
+                (31.622776601683793, 0.04995316342774954),
+            ],
+            unstable: vec![],
+            unstable_pair: None,
+            stable_zero: Some(100.0),
+        },
+        1.01,
+        1.4,
+    );
 }
 
 /// Every objective, with bounds on the undershoot, the stroke and the error band, keeps its

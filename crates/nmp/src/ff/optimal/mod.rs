@@ -6,9 +6,27 @@
 //! outside the window PPTC's own inputs are kept, so the tracking is exact after it. The state to
 //! reach is the one PPTC's own table brings the window's realization to (PPTC truncates its
 //! preactuation at 1e-12 of the move), so the regeneration works whichever lift PPTC goes
-//! through (the balanced CCF, or the modal one where the CCF lift is singular), and the frames
-//! after the window are checked on the design model (to 1e-9 of the move) before the result is
-//! returned.
+//! through (the balanced CCF, or the modal one where the CCF lift is singular), and the window's
+//! departure from PPTC's trajectory is checked at the frames after it on the design model (to
+//! 1e-9 of the move) before the result is returned.
+//!
+//! **What the check measures.** After the window the inputs are PPTC's, so the design model's
+//! state minus PPTC's obeys `δ_{k+1} = Φ δ_k + Γ δu_k` from the window's miss of the end state
+//! (4.3)/(5.3), `δu` the correction of the first frame after it: that deviation is propagated
+//! alone and its output at the frames must stay within 1e-9 of the move (or of the output's
+//! swing). Its rounding is relative to the deviation (1e-12 to 1e-16 of the move measured).
+//! The frame error against the reference, `r - y`, is not what the window controls: it is
+//! PPTC's own (checked by PPTC on its lifted design model), and where PPTC's inputs are 1e6-1e7
+//! times the steady input, stepping the table sample by sample rounds it to 1e-9 of the move
+//! with or without a window. Measured on two stage-like plants of issue 24 (ζ 0.005-0.09 modes
+//! at 10-124 rad/s, three of them at 31.6 rad/s, a 17th-degree step at 400 µs): PPTC's table
+//! alone, stepped on the window's realization, misses the frames of its table by 1.8e-9 and
+//! 4.0e-9 of the move, and the four frames after it by up to 6.5e-9 and 6.0e-9 (the same table
+//! on the same realization evaluated at 50 digits: 5.0e-9 and 5.6e-9; stepped on a cascade of
+//! second-order sections 5.4e-9 and 5.2e-9, on the balanced CCF 4.7e-9 and 1.3e-8), where
+//! mintime's window departs from PPTC's trajectory by 0 (no window is needed) and 5e-13.
+//! Checked against `r`, the window was refused as "missing PPTC's state" for PPTC's frame
+//! error; both figures are in the notes.
 //!
 //! **The variables are the window's sample inputs**, normalized by the input bound, with the
 //! end-state equality written in the coordinates equilibrated from the window's reachability
@@ -149,9 +167,10 @@ impl Constraints {
 /// Intersample points per sample in the constraints.
 pub const CONSTRAINT_SUBSTEPS: usize = crate::lti::sim::DEFAULT_SUBSTEPS;
 
-/// The largest frame error after the window, relative to the move (or to the output's swing
-/// where that is larger), that the design model may show before the regeneration counts as
-/// failed (PPTC's own is about 1e-16 on the dissertation's plants, its truncation 1e-12).
+/// The largest departure of the design model's output from PPTC's at the frames after the
+/// window, relative to the move (or to the output's swing where that is larger), before the
+/// regeneration counts as failed: the window's miss of PPTC's state (4.3)/(5.3) propagated
+/// alone (see the module documentation; measured 1e-16 to 1e-11, PPTC's truncation is 1e-12).
 const FRAME_CHECK: f64 = 1e-9;
 
 /// PPTC's design (whichever lift it goes through), whose table outside the window is kept,
@@ -384,8 +403,9 @@ fn window_verdict(
     .solve()
 }
 
-/// The feedforward: rest, the regenerated window's inputs, then PPTC's; checked on the design
-/// model at every frame after the window.
+/// The feedforward: rest, the regenerated window's inputs, then PPTC's; the window's departure
+/// from PPTC's trajectory checked on the design model at every frame after it (and four frames
+/// past PPTC's table).
 fn assemble(
     p: &Problem,
     s: &Setup,
@@ -407,21 +427,22 @@ fn assemble(
         x = s.maps.next(&x, *uk);
     }
     let dx = &x - &fixed.x_start;
+    let mut correction = Vec::new();
     if fixed.u.len() >= n
         && dx.amax() > 0.0
         && let Some(du) = s.maps.frame_correction(&dx, n)
     {
-        for (v, d) in u[window.u.len()..window.u.len() + n].iter_mut().zip(du) {
+        for (v, d) in u[window.u.len()..window.u.len() + n].iter_mut().zip(&du) {
             *v += d;
         }
+        correction = du;
     }
     // the design model over the whole table: its output in the window, and its frames after
     let mut x = DVector::zeros(s.maps.order());
     let mut y_model = Vec::with_capacity(u.len());
     for uk in &u {
-        let (ys, next) = s.maps.step(&x, *uk);
-        y_model.push(ys[0]);
-        x = next;
+        y_model.push(s.maps.output(&x));
+        x = s.maps.next(&x, *uk);
     }
     // relative to the move, or to the output's own swing where the preactuation makes that
     // larger (double precision is relative to it), as PPTC's own frame check; the inputs after
@@ -433,27 +454,57 @@ fn assemble(
             height(p),
             |m, v| if v.is_finite() { m.max(v.abs()) } else { m },
         );
-    let worst = y_model
-        .iter()
-        .enumerate()
-        .skip(window.u.len())
-        .step_by(n)
-        .map(|(i, y)| (p.reference.eval((k0 + i as i64) as f64 * p.ts, 0) - y).abs())
-        // a NaN anywhere makes the check fail (f64::max would skip it)
-        .fold(0.0f64, |m, v| {
-            if m.is_nan() || v.is_nan() {
-                f64::NAN
-            } else {
-                m.max(v)
-            }
-        });
-    if worst.is_nan() || worst > FRAME_CHECK * h {
+    let r_at = |k: i64| p.reference.eval(k as f64 * p.ts, 0);
+    // the window's own miss: after it the inputs are PPTC's (plus the correction), so the design
+    // model's state minus PPTC's obeys `δ_{k+1} = Φ δ_k + Γ δu_k` from `δ = dx` at the window's
+    // end. Propagated alone, its output at the frames is exact to rounding relative to the
+    // deviation itself; the difference of two outputs of the move is not: where PPTC's inputs
+    // are 1e6-1e7 times the steady input (a fast move on modes of 10-80 rad/s), stepping the
+    // whole table rounds its frame outputs by 1e-9 of the move (measured against an exact
+    // evaluation at 50 digits), with or without a window
+    let span = fixed.u.len() + 4 * n;
+    let mut d = dx.clone();
+    let mut miss = 0.0f64;
+    for i in 0..span {
+        if i % n == 0 {
+            miss = nan_max(miss, s.maps.output(&d).abs());
+        }
+        d = s.maps.next(&d, correction.get(i).copied().unwrap_or(0.0));
+    }
+    if miss.is_nan() || miss > FRAME_CHECK * h || y_model.iter().any(|y| !y.is_finite()) {
         return Err(FfError::Internal(format!(
-            "{}: the regenerated window misses PPTC's state: the design model's frame error after it is {worst:.3e} ({:.1e} of the move or the output's swing)",
+            "{}: the regenerated window misses PPTC's state: the design model's output at the frames after it departs from PPTC's by {miss:.3e} ({:.1e} of the move or the output's swing)",
             method.name(),
-            worst / h
+            miss / h
         )));
     }
+    // what is left of the frame error after the window is PPTC's own (its check, on its design
+    // model, is PPTC's promise): both on the stepped design model, for the notes
+    let frame_error = |y: &[f64], k_first: i64| {
+        y.iter()
+            .enumerate()
+            .map(|(i, y)| (k_first + i as i64, y))
+            .filter(|(k, _)| *k >= fixed.k_from && (k - fixed.k_from) % n as i64 == 0)
+            .map(|(k, y)| (r_at(k) - y).abs())
+            .fold(0.0, nan_max)
+    };
+    let worst = frame_error(&y_model, k0);
+    let pptc_worst = {
+        let mut x = DVector::zeros(s.maps.order());
+        let mut y = Vec::with_capacity(s.pptc.u.len());
+        for uk in &s.pptc.u {
+            y.push(s.maps.output(&x));
+            x = s.maps.next(&x, *uk);
+        }
+        frame_error(&y, s.pptc.k0)
+    };
+    let mut notes = notes;
+    notes.push(format!(
+        "the frames after the window on the design model: error {:.1e} of the move or the output's swing, PPTC's own table {:.1e}; the window's departure from PPTC's trajectory {:.1e}",
+        worst / h,
+        pptc_worst / h,
+        miss / h
+    ));
     let mut y_nominal = y_model[..window.u.len()].to_vec();
     y_nominal.extend_from_slice(&fixed.y);
     let diagnostics = Diagnostics {
@@ -463,6 +514,15 @@ fn assemble(
             .with_notes(notes)
     };
     Feedforward::new(method, p.ts, k0, u, s.pptc.u_final, y_nominal, diagnostics)
+}
+
+/// The larger of two values, NaN if either is (`f64::max` would skip a NaN).
+fn nan_max(m: f64, v: f64) -> f64 {
+    if m.is_nan() || v.is_nan() {
+        f64::NAN
+    } else {
+        m.max(v)
+    }
 }
 
 /// The note on what was computed.

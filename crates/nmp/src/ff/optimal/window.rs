@@ -151,6 +151,11 @@ impl WindowMaps {
         &self.phi * x + &self.gamma * u
     }
 
+    /// The output `c x` at a sample from state `x` (the realization is strictly proper).
+    pub(crate) fn output(&self, x: &DVector<f64>) -> f64 {
+        (&self.inter[0].0 * x)[0]
+    }
+
     /// The order of the realization.
     pub(crate) fn order(&self) -> usize {
         self.gamma.len()
