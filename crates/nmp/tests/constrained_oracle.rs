@@ -775,3 +775,27 @@ fn objectives_and_output_bounds_hold_on_the_intersample_grid() {
         }
     }
 }
+
+/// Found by the property with a random seed (issue 24, 1000 cases): optmrff's window on two
+/// integrators and four modes of 40-91 rad/s departed from PPTC's trajectory by 1.1e-9 of the
+/// move at the frames after it.
+#[test]
+fn optmrff_on_two_integrators_and_four_modes() {
+    checked(
+        Stage {
+            integrators: 2,
+            viscous: None,
+            modes: vec![
+                (91.44266307105623, 0.07660182009907487),
+                (62.15606425764667, 0.08832323305686843),
+                (44.24347087802508, 0.07631433057762498),
+                (40.61623008449154, 0.049527804325048295),
+            ],
+            unstable: vec![],
+            unstable_pair: Some((499.4016070146762, 0.512236059591822)),
+            stable_zero: None,
+        },
+        1.01,
+        1.4,
+    );
+}

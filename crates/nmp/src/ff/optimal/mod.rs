@@ -26,7 +26,11 @@
 //! second-order sections 5.4e-9 and 5.2e-9, on the balanced CCF 4.7e-9 and 1.3e-8), where
 //! mintime's window departs from PPTC's trajectory by 0 (no window is needed) and 5e-13.
 //! Checked against `r`, the window was refused as "missing PPTC's state" for PPTC's frame
-//! error; both figures are in the notes.
+//! error; both figures are in the notes. One floor is left to the window itself: its inputs
+//! are doubles, so their representation leaves the output at the window's end undetermined by
+//! `ε Σ_j |c Φ^{N-1-j} Γ u_j|`, and where that is larger than 1e-9 of the move (or swing) it
+//! is the bound (optmrff on two integrators and four modes of 40-91 rad/s, inputs of 8.5e15 for
+//! an output swing of 5.4e-3: floor 4.6e-9 of the swing, departure 1.1e-9).
 //!
 //! **The variables are the window's sample inputs**, normalized by the input bound, with the
 //! end-state equality written in the coordinates equilibrated from the window's reachability
@@ -170,7 +174,8 @@ pub const CONSTRAINT_SUBSTEPS: usize = crate::lti::sim::DEFAULT_SUBSTEPS;
 /// The largest departure of the design model's output from PPTC's at the frames after the
 /// window, relative to the move (or to the output's swing where that is larger), before the
 /// regeneration counts as failed: the window's miss of PPTC's state (4.3)/(5.3) propagated
-/// alone (see the module documentation; measured 1e-16 to 1e-11, PPTC's truncation is 1e-12).
+/// alone (see the module documentation; measured 1e-16 to 1e-11, PPTC's truncation is 1e-12),
+/// or the rounding floor of the window's inputs where that is larger.
 const FRAME_CHECK: f64 = 1e-9;
 
 /// PPTC's design (whichever lift it goes through), whose table outside the window is kept,
@@ -471,11 +476,19 @@ fn assemble(
         }
         d = s.maps.next(&d, correction.get(i).copied().unwrap_or(0.0));
     }
-    if miss.is_nan() || miss > FRAME_CHECK * h || y_model.iter().any(|y| !y.is_finite()) {
+    // the window's inputs are doubles: their representation alone leaves its output at the
+    // window's end undetermined by ε Σ_j |c Φ^{N-1-j} Γ u_j| (the sum of the inputs' terms),
+    // which no table reaches below; where the move's inputs are 1e15 times the output's units
+    // (two integrators, modes of 40-90 rad/s) that is 4.6e-9 of the move and the departure
+    // measured is 1.1e-9
+    let floor = f64::EPSILON * s.maps.output_terms(&window.u);
+    let allowed = (FRAME_CHECK * h).max(floor);
+    if miss.is_nan() || miss > allowed || y_model.iter().any(|y| !y.is_finite()) {
         return Err(FfError::Internal(format!(
-            "{}: the regenerated window misses PPTC's state: the design model's output at the frames after it departs from PPTC's by {miss:.3e} ({:.1e} of the move or the output's swing)",
+            "{}: the regenerated window misses PPTC's state: the design model's output at the frames after it departs from PPTC's by {miss:.3e} ({:.1e} of the move or the output's swing; the rounding floor of the window's inputs is {:.1e} of it)",
             method.name(),
-            miss / h
+            miss / h,
+            floor / h
         )));
     }
     // what is left of the frame error after the window is PPTC's own (its check, on its design
@@ -500,10 +513,11 @@ fn assemble(
     };
     let mut notes = notes;
     notes.push(format!(
-        "the frames after the window on the design model: error {:.1e} of the move or the output's swing, PPTC's own table {:.1e}; the window's departure from PPTC's trajectory {:.1e}",
+        "the frames after the window on the design model: error {:.1e} of the move or the output's swing, PPTC's own table {:.1e}; the window's departure from PPTC's trajectory {:.1e} (its inputs' rounding floor {:.1e})",
         worst / h,
         pptc_worst / h,
-        miss / h
+        miss / h,
+        floor / h
     ));
     let mut y_nominal = y_model[..window.u.len()].to_vec();
     y_nominal.extend_from_slice(&fixed.y);

@@ -156,6 +156,19 @@ impl WindowMaps {
         (&self.inter[0].0 * x)[0]
     }
 
+    /// `Σ_j |c Φ^{N-1-j} Γ u_j|`: the sum of the absolute terms of the output at the end of
+    /// the inputs `u` from rest (the output's rounding floor from the representation of the
+    /// inputs is `ε` times it).
+    pub(crate) fn output_terms(&self, u: &[f64]) -> f64 {
+        let mut col = self.gamma.clone();
+        let mut sum = 0.0;
+        for uj in u.iter().rev() {
+            sum += (self.output(&col) * uj).abs();
+            col = &self.phi * &col;
+        }
+        sum
+    }
+
     /// The order of the realization.
     pub(crate) fn order(&self) -> usize {
         self.gamma.len()
