@@ -1,6 +1,7 @@
 use super::*;
 use crate::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
 use crate::ff::{Method, design};
+use crate::lti::LtiError;
 use crate::lti::{Continuous, Ss, ZohSimulator};
 use crate::plants::from_spec;
 use crate::traj::default_step;
