@@ -12,8 +12,10 @@ echo
 echo "| run | nmp PPTC design | dsmc PTC input | ratio | nmp frame error / move | dsmc frame error / move |"
 echo "|---|---|---|---|---|---|"
 for i in $(seq 1 "$runs"); do
-  ./target/release/examples/bench_pptc | tail -n 1 | python3 -c '
-import json, sys
+  ./target/release/examples/bench_pptc | tail -n 1 | RUN="$i" python3 -c '
+import json, os, sys
 r = json.load(sys.stdin)
-print(f"| '"$i"' | {r[\"nmp_seconds\"]*1e3:.2f} ms | {r[\"dsmc_seconds\"]*1e3:.1f} ms | {r[\"ratio\"]:.1f} | {r[\"nmp_frame_error_relative\"]:.1e} | {r[\"dsmc_frame_error_relative\"]:.1e} |")'
+print("| {} | {:.2f} ms | {:.1f} ms | {:.1f} | {:.1e} | {:.1e} |".format(
+    os.environ["RUN"], r["nmp_seconds"] * 1e3, r["dsmc_seconds"] * 1e3, r["ratio"],
+    r["nmp_frame_error_relative"], r["dsmc_frame_error_relative"]))'
 done
