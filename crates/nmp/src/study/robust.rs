@@ -559,18 +559,25 @@ fn run_timed<T: Send>(
         }
         Ok(())
     };
+    // the runs timed for the estimate: where there are more than a study takes, never all of
+    // them (however fast they are, the refusal must not depend on the clock)
+    let timed_at_most = if count > max_runs {
+        max_runs.min(count - 1).max(1)
+    } else {
+        count
+    };
     let timing = std::time::Instant::now();
-    let mut done = threads.min(count);
+    let mut done = threads.min(timed_at_most);
     run(0, done, &mut out)?;
     let mut timed_seconds = timing.elapsed().as_secs_f64();
-    if done < count && timed_seconds < ESTIMATE_SECONDS {
+    if done < timed_at_most && timed_seconds < ESTIMATE_SECONDS {
         // as many more runs as fill the timing window at the rate of the first
         let rate = timed_seconds.max(1e-6) / done as f64;
         let more = (((ESTIMATE_SECONDS - timed_seconds) / rate).ceil() as usize)
             .div_ceil(threads)
             .saturating_mul(threads)
             .max(threads)
-            .min(count - done);
+            .min(timed_at_most - done);
         run(done, done + more, &mut out)?;
         done += more;
         timed_seconds = timing.elapsed().as_secs_f64();
