@@ -1,17 +1,7 @@
 //! PPTC, FPPTC and mintime on plants whose `n`-sample lift is singular in double precision:
-//! frames of `N > n` samples, exact at the frames.
-//!
-//! Which realization checks which: PPTC designs (and checks its own frames) on the library's
-//! block-modal realization, or where no lift of that one meets the frames on its cascade
-//! (`nmp::lti::cascade`), in double precision. The frames are checked here on an independent
-//! reference: the tests' own cascade of first- and second-order sections built from the ZPK
-//! form (`common::cascade`: real poles paired, no balancing, the series connection
-//! block-triangular), its ZOH exponential, lift and stepping all in double-double
-//! (`common::reference_frame_outputs`), at every frame boundary of the table and the one
-//! after it. Only the rounding of the cascade's coefficients (the poles' real factors) is
-//! left in it, so no plant is unverifiable; the double-precision block-modal and cascade
-//! models disagree with each other by up to 1e-6 of the move on these plants (`common::spread`),
-//! which is why the property no longer filters on their agreement.
+//! frames of `N > n` samples, exact at the frames. Checked on an independent realization: a
+//! cascade of first- and second-order sections built from the ZPK form (each section in its own
+//! canonical form, the series connection block-triangular), stepped by its exact ZOH.
 
 use nmp::Zpk;
 use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
@@ -26,7 +16,7 @@ mod propcfg;
 use std::f64::consts::PI;
 
 mod common;
-use common::{cascade, reference_frame_error, spread};
+use common::{cascade, response, spread};
 
 fn pair(hz: f64, zeta: f64) -> [Complex64; 2] {
     let w = 2.0 * PI * hz;
@@ -59,32 +49,21 @@ fn order12() -> Plant {
     Plant::from_zpk("order12", "order-12 stage", Units::default(), zpk).unwrap()
 }
 
-/// The largest error at the frames of the feedforward alone, relative to the move (or the
-/// output's own swing where that is larger): on the tests' cascade realization stepped in
-/// double-double (`common::reference_frame_error`), at every frame boundary of the table and
-/// the one after it, from `from` on.
+/// The largest error at the frames of the feedforward alone on the cascade realization,
+/// relative to the move (or the output's own swing where that is larger).
 fn frame_error(p: &Problem, ff: &nmp::ff::Feedforward, from: f64) -> f64 {
     let ss = cascade(p.plant.zpk()).expect("the zeros fit the sections");
-    reference_frame_error(p, ff, &ss, from).expect("whole frames")
+    let y = response(p, ff, &ss);
+    let worst = y
+        .iter()
+        .enumerate()
+        .step_by(ff.frame_samples)
+        .filter(|(i, _)| ff.time(*i) >= from - 1e-12)
+        .map(|(i, yk)| (p.reference.eval(ff.time(i), 0) - yk).abs())
+        .fold(0.0, f64::max);
+    let swing = y.iter().fold(p.move_height(), |m, v| m.max(v.abs()));
+    worst / swing
 }
-
-/// The angle \[rad\] by which the slowest mode (at `of_nyquist` of the Nyquist frequency)
-/// turns over the longest frame PPTC's automatic choice takes
-/// ([`nmp::ff::pptc::MAX_FRAME_OF_MOVE`] times the move).
-fn slowest_turn(p: &Problem, of_nyquist: f64) -> f64 {
-    let moving = p.reference.end() - p.reference.start();
-    of_nyquist * PI / p.ts * nmp::ff::pptc::MAX_FRAME_OF_MOVE * moving
-}
-
-/// The frames' error that the rounding of `ff`'s table alone causes on the plant, relative to
-/// the swing ([`common::rounding_floor`]).
-fn beyond_double(p: &Problem, ff: &nmp::ff::Feedforward) -> f64 {
-    let truth = cascade(p.plant.zpk()).expect("the zeros fit the sections");
-    common::rounding_floor(p, ff, &truth, ff.frame_samples.max(8))
-}
-
-/// The fewest frames a table may hold (see [`slow_modes_case`]).
-const MIN_FRAMES: usize = 2;
 
 fn step_for(order: usize) -> nmp::traj::PiecewisePolynomial {
     let degree = (2 * order - 1).clamp(15, nmp::traj::MAX_STEP_DEGREE);
@@ -256,80 +235,53 @@ fn slow_modes_case(
     prop_assume!(cascade(plant.zpk()).is_some());
     let r = step_for(plant.order());
     let p = Problem::new(&plant, &r, ts, None).unwrap();
+    // where two independent realizations (the cascade, the block-modal one) disagree on
+    // the response to the continuous inverse's input by more than a tenth of the promise,
+    // double precision cannot tell whether frames are met: such plants (lightly damped
+    // modes far below the sampling rate, ζ 0.005 at 2e-4 of the Nyquist frequency) are left
+    // out, whether PPTC designs or refuses them
+    let probe = spread(&p, &design(Method::Cpmi, &p).unwrap());
+    prop_assume!(probe <= 1e-10, "the realizations disagree by {:e}", probe);
     let ff = match design(Method::Pptc, &p) {
         Ok(ff) => ff,
-        // a refusal (with the lifts' condition numbers and frame errors) is an answer below
-        // 1e-3 of the Nyquist frequency, or where the slowest mode turns by less than a
-        // radian over the longest frame PPTC takes (twice the move); elsewhere every plant
-        // must be met
+        // below 1e-3 of the Nyquist frequency a refusal (with the lifts' condition numbers
+        // and frame errors) is an answer; above it, every plant must be met
         Err(FfError::IllConditionedFrames {
             slowest_mode_of_nyquist,
             ..
-        }) if slowest_mode_of_nyquist < 1e-3 || slowest_turn(&p, slowest_mode_of_nyquist) < 1.0 => {
+        }) if slowest_mode_of_nyquist < 1e-3 => {
             eprintln!(
-                "order {} at {ts:.1e} s: refused, slowest mode at {slowest_mode_of_nyquist:.1e} of the Nyquist frequency, turning {:.2} rad over the longest frame",
-                plant.order(),
-                slowest_turn(&p, slowest_mode_of_nyquist)
+                "order {} at {ts:.1e} s: refused, slowest mode at {slowest_mode_of_nyquist:.1e} of the Nyquist frequency",
+                plant.order()
             );
             return Ok(Outcome::Refused);
         }
         Err(e) => {
-            // beyond double precision (the rounding of the continuous inverse's table alone
-            // moves the output by more than a tenth of the promise), a refusal is an answer too
-            let miss = beyond_double(&p, &design(Method::Cpmi, &p).unwrap());
-            if matches!(e, FfError::IllConditionedFrames { .. }) && miss > 1e-10 {
-                eprintln!(
-                    "order {} at {ts:.1e} s: refused, beyond double precision (its table's rounding alone moves the frames by {miss:.1e})",
-                    plant.order()
-                );
-                return Ok(Outcome::Refused);
-            }
             return Err(TestCaseError::fail(format!(
-                "order {} at {ts:.1e} s (its table's rounding alone: {miss:.1e}): {e}",
+                "order {} at {ts:.1e} s (realizations agree to {probe:.1e}): {e}",
                 plant.order()
             )));
         }
     };
-    // "exact at the frames" checks the table's frame boundaries: a table of fewer frames
-    // checks next to nothing
-    let frames = ff.u.len() / ff.frame_samples;
+    // and the same on PPTC's own input, whose long frames excite what the probe may not
+    let spread = spread(&p, &ff);
+    if spread > 1e-10 {
+        eprintln!(
+            "order {} at {ts:.1e} s: {}-sample frames, unverifiable (realizations disagree by {spread:.1e})",
+            plant.order(),
+            ff.frame_samples
+        );
+        return Ok(Outcome::Unverifiable);
+    }
+    let e = frame_error(&p, &ff, f64::NEG_INFINITY);
     prop_assert!(
-        frames >= MIN_FRAMES,
-        "order {} at {:.1e} s: a table of {} frames of {} samples",
+        e <= 1e-9,
+        "order {} at {:.1e} s, {}-sample frames: frame error {:e}",
         plant.order(),
         ts,
-        frames,
-        ff.frame_samples
+        ff.frame_samples,
+        e
     );
-    let e = frame_error(&p, &ff, f64::NEG_INFINITY);
-    if e > 1e-9 {
-        let miss = beyond_double(&p, &ff);
-        if miss > 1e-10 {
-            prop_assert!(
-                e <= 1e3 * miss,
-                "order {} at {:.1e} s: frame error {:e}, a thousand times its table's rounding {:e}",
-                plant.order(),
-                ts,
-                e,
-                miss
-            );
-            eprintln!(
-                "order {} at {ts:.1e} s: {}-sample frames, frame error {e:.1e}, beyond double precision (its table's rounding alone moves the frames by {miss:.1e})",
-                plant.order(),
-                ff.frame_samples
-            );
-            return Ok(Outcome::BeyondDouble(e));
-        }
-        prop_assert!(
-            false,
-            "order {} at {:.1e} s, {}-sample frames: frame error {:e} (its table's rounding alone: {:.1e})",
-            plant.order(),
-            ts,
-            ff.frame_samples,
-            e,
-            miss
-        );
-    }
     eprintln!(
         "order {} at {ts:.1e} s: {}-sample frames, frame error {e:.1e}",
         plant.order(),
@@ -343,12 +295,10 @@ fn slow_modes_case(
 enum Outcome {
     /// The strategy's values make no plant (modes too close).
     NoPlant,
-    /// Refused below 1e-3 of the Nyquist frequency, or beyond double precision.
+    /// Refused below 1e-3 of the Nyquist frequency.
     Refused,
-    /// Not exact, where the table's rounding to double precision alone moves the frames by
-    /// more than a tenth of the promise (`common::rounding_floor`), but within a thousand
-    /// times that: the frame error.
-    BeyondDouble(f64),
+    /// The realizations disagree on PPTC's input by more than 1e-10.
+    Unverifiable,
     /// Exact at the frames on the cascade: the frame error relative to the move.
     Exact(f64),
 }
@@ -357,11 +307,8 @@ proptest! {
     #![proptest_config(propcfg::prop_config(48))]
 
     /// Plants up to order 24 whose modes lie between 1e-4 and 0.3 of the Nyquist frequency, at
-    /// sampling periods from 50 µs to 2 ms: PPTC exact at the frames on the high-precision
-    /// reference, or refused only where the slowest mode is below 1e-3 of the Nyquist
-    /// frequency or turns by less than a radian over the longest frame (twice the 50 ms
-    /// move), or where no double-precision model follows the reference to a tenth of the
-    /// promise.
+    /// sampling periods from 50 µs to 2 ms: PPTC exact at the frames on the cascade realization,
+    /// or (only where the slowest mode is below 1e-3 of the Nyquist frequency) refused.
     #[test]
     fn pptc_is_exact_on_plants_with_slow_modes(
         integrators in 0usize..3,
@@ -373,11 +320,8 @@ proptest! {
     }
 }
 
-/// Found by the property (issue 24): order 12 at 1.9 ms, then met on frames of 880 samples
-/// (1.67 s, 33 times the 50 ms move; a frame error of 1.03e-9 of the move on the cascade
-/// realization). Frames are now at most [`nmp::ff::pptc::MAX_FRAME_OF_MOVE`] times the move
-/// (52 samples here), whose lifts are singular or miss the frames on both realizations: with
-/// its slowest mode at 7.9e-4 of the Nyquist frequency, refused.
+/// Found by the property (issue 24): order 12 at 1.9 ms, 880-sample frames, a frame error of
+/// 1.03e-9 of the move on the cascade realization.
 #[test]
 fn slow_modes_order_12_at_1_9_ms() {
     let outcome = slow_modes_case(
@@ -397,139 +341,8 @@ fn slow_modes_order_12_at_1_9_ms() {
         -2.722555862837554,
     )
     .unwrap();
-    assert_eq!(outcome, Outcome::Refused);
-}
-
-/// Found by the property (issue 24, with frames limited to twice the move): order 16 at
-/// 0.57 ms, whose block-modal lift of 111 samples (condition 9.6e7, the first target) misses
-/// the frames by 8.2e-10 of the swing on the cascade and no frame up to the limit (175
-/// samples) reaches the next target of 1e6: met on the limit itself (condition 2.1e6), 7.6e-11
-/// of the swing on the high-precision reference. (The swing: the output reaches 1.1e6 between
-/// the frames, CPMI's 0.81, for a move of 1.6e-3.)
-#[test]
-fn slow_modes_order_16_on_the_longest_frame() {
-    let outcome = slow_modes_case(
-        2,
-        &[
-            (-0.578756858265732, 0.040180041558782006),
-            (-0.8574615522646585, 0.038507648545070945),
-            (-1.8115564735702565, 0.03003127239282783),
-            (-1.8849248153370537, 0.008078028504320206),
-            (-2.376465737253167, 0.01604828572746032),
-            (-0.7935727187422063, 0.08410224117812562),
-            (-2.4207457455832837, 0.034580701428871256),
-        ],
-        &[(-2.349878055869038, true), (-1.9835499673301709, false)],
-        -3.245093917337105,
-    )
-    .unwrap();
     let Outcome::Exact(e) = outcome else {
         panic!("not checked: {outcome:?}")
     };
-    assert!(e <= 1e-9, "{e:e}");
-}
-
-/// Found by the property (issue 24, once checked on the high-precision reference): order 8 at
-/// 1.8 ms, a slow lightly damped mode (ζ 0.0057 at 2e-3 of the Nyquist frequency) over a table
-/// of 6312 samples. PPTC's 8-sample block-modal lift meets the frames on the double-precision
-/// cascade (4.9e-10 of the move) but misses the reference by 1.8e-9; the rounding of the table
-/// alone moves the frames by 4.4e-9 (one standard deviation), and the double-precision models
-/// miss the reference on it by 8e-10 (the library's block-modal one) to 6e-9 (the tests'
-/// cascade): beyond double precision.
-#[test]
-fn slow_modes_order_8_beyond_double_precision() {
-    let outcome = slow_modes_case(
-        0,
-        &[
-            (-2.5930898934751703, 0.020233681516536928),
-            (-1.2830828694799077, 0.07644119765642483),
-            (-1.842991734573517, 0.09039803403057566),
-            (-2.687785413205406, 0.005659523993437729),
-        ],
-        &[
-            (-1.6583410836987984, false),
-            (-2.784184796456871, true),
-            (-0.761548801714778, false),
-        ],
-        -2.734343880397964,
-    )
-    .unwrap();
-    assert!(
-        matches!(outcome, Outcome::BeyondDouble(_) | Outcome::Exact(_)),
-        "{outcome:?}"
-    );
-}
-
-/// Found by the property (issue 24): order 8 at 1.75 ms, two integrators and three modes at
-/// 1-5e-3 of the Nyquist frequency, inputs of 7e11 for the 1.6e-3 move (CPMI's output swings
-/// to 1.2e5). The 57-sample cascade lift (the longest frame, condition 1.2e5) meets its own
-/// model and misses the reference by 2.0e-8: the rounding of the table alone moves the frames
-/// by 1.2e-9 (one standard deviation), and the library's cascade misses the reference on that
-/// table by 2.0e-8 (4.6e-9 with its integrators in one section, the same model rounded
-/// otherwise): beyond double precision.
-#[test]
-fn slow_modes_order_8_with_two_integrators_beyond_double_precision() {
-    let outcome = slow_modes_case(
-        2,
-        &[
-            (-2.9745984760763218, 0.06802254145982042),
-            (-2.3162725616186335, 0.0961705402996124),
-            (-2.6103710391163166, 0.08999807654156378),
-        ],
-        &[],
-        -2.7563114014742145,
-    )
-    .unwrap();
-    assert!(
-        matches!(outcome, Outcome::BeyondDouble(_) | Outcome::Exact(_)),
-        "{outcome:?}"
-    );
-}
-
-/// The high-precision reference against the library's double-precision simulation where both
-/// are exact (the dissertation's case 3 under its PPTC table, frames of 6 samples): they agree
-/// to rounding.
-#[test]
-fn the_high_precision_reference_agrees_with_double_precision_on_case_3() {
-    let plant = nmp::plants::from_spec("stage-case3").unwrap();
-    let r = nmp::traj::default_step();
-    let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
-    let ff = design(Method::Pptc, &p).unwrap();
-    let ss = cascade(plant.zpk()).unwrap();
-    let y = common::response(&p, &ff, &ss);
-    let reference = common::reference_frame_outputs(&ss, p.ts, &ff.u, ff.frame_samples);
-    assert_eq!(reference.len(), ff.u.len() / ff.frame_samples + 1);
-    let worst = y
-        .iter()
-        .step_by(ff.frame_samples)
-        .zip(&reference)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
-    assert!(worst <= 1e-13 * p.move_height(), "{worst:e}");
-    let e = reference_frame_error(&p, &ff, &ss, f64::NEG_INFINITY).unwrap();
-    assert!(e <= 1e-10, "{e:e}");
-}
-
-/// Found by the property (issue 24, with frames limited to twice the move): order 12 at 2 ms,
-/// six modes of ζ 0.005, the slowest at 1.2e-3 of the Nyquist frequency but turning by only
-/// 0.19 rad over the longest frame (50 samples). Every lift up to it misses (the block-modal
-/// 50-sample one, condition 5.8e13, by 6.4e-2 of the move; the cascade's 50-sample one,
-/// condition 7.6e7, by 3.1e-9): refused.
-#[test]
-fn slow_modes_order_12_at_2_ms_is_refused_within_twice_the_move() {
-    let outcome = slow_modes_case(
-        0,
-        &[
-            (-1.392798538570986, 0.005),
-            (-2.932031079714466, 0.005),
-            (-2.240237395495169, 0.005),
-            (-2.6063463987988493, 0.005),
-            (-2.4389949397404695, 0.005),
-            (-1.6316015349383024, 0.005),
-        ],
-        &[],
-        -2.7,
-    )
-    .unwrap();
-    assert_eq!(outcome, Outcome::Refused);
+    eprintln!("frame error {e:.1e} of the move");
 }

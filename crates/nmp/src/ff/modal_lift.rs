@@ -18,19 +18,9 @@
 //! `y ← ÿ + a_1 ẏ + a_0 y` acts on the vector of derivatives (shortening it by the factor's
 //! degree), and nothing larger than the operands is ever formed. Measured frame errors on the
 //! true plant: 4e-17 (order 10) to 5e-16 (order 24) of the move.
-//!
-//! The same lift is formed on the cascade realization ([`crate::lti::cascade`],
-//! [`Realization::Cascade`]), whose state is obtained the same way (the earlier sections'
-//! numerators and the later ones' denominators applied to `x1`): its output map does not
-//! cancel where the block-modal one does (high relative degree, slow modes), so PPTC checks the
-//! block-modal lifts' frames on it and lifts on it where no block-modal lift meets them
-//! ([`super::pptc`] gives the figures). Its lifts' conditioning behaves differently: better
-//! at `N = n` on that order-9 all-pole plant (1.5e6, where the block-modal lift is singular),
-//! growing with `N` where the block-modal one falls (5.2e15 at 358 samples against 9.9e5).
 
 use super::{DerivativeGrid, FfError, Problem};
-use crate::lti::block_modal::{BlockModal, Factor};
-use crate::lti::cascade::{Cascade, SectionOrder};
+use crate::lti::block_modal::{Block, BlockModal};
 use nalgebra::{DMatrix, DVector};
 
 /// How a frame's equations `B_N u = r` (`n` rows, `N` unknowns) are solved.
@@ -92,7 +82,7 @@ impl ModalLift {
                 r: qr.r(),
             }
         };
-        let a_lift = lift.frame_power(frame);
+        let a_lift = lift.phi.pow(frame as u32);
         Ok(Self {
             model: lift.clone(),
             frame,
@@ -235,24 +225,12 @@ impl ModalLift {
     }
 }
 
-/// Which realization a [`FrameConditioning`] lifts (see the module documentation).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Realization {
-    /// The block-modal one ([`crate::lti::block_modal`]): the output a sum over the blocks.
-    BlockModal,
-    /// The cascade ([`crate::lti::cascade`]): the output the last section's.
-    Cascade,
-}
-
-/// The block-modal or cascade realization at the sampling period, from which lifts of any
-/// frame length and their condition numbers are formed.
+/// The block-modal realization at the sampling period, from which lifts of any frame length and
+/// their condition numbers are formed.
 #[derive(Debug, Clone)]
 pub struct FrameConditioning {
     n: usize,
-    realization: Realization,
-    /// For each block or section, the real factors that map the CCF derivative vector to its
-    /// state (times `b0`), and its order.
-    maps: Vec<(Vec<Factor>, usize)>,
+    blocks: Vec<Block>,
     b0_ccf: f64,
     /// `z = D z̃` of the balanced coordinates.
     balancing: Vec<f64>,
@@ -268,76 +246,35 @@ impl FrameConditioning {
     /// The ZOH of the block-modal realization of `p`'s plant
     /// ([`crate::lti::block_modal`]).
     pub fn new(p: &Problem) -> Result<Self, FfError> {
-        Self::with_realization(p, Realization::BlockModal)
-    }
-
-    /// The ZOH of the given realization of `p`'s plant.
-    pub fn with_realization(p: &Problem, realization: Realization) -> Result<Self, FfError> {
         let zpk = p.plant.zpk();
         if zpk.zeros().len() >= zpk.poles().len() {
             return Err(FfError::Lti(crate::lti::LtiError::NotStrictlyProper {
                 what: "the block-modal lift",
             }));
         }
-        let (ss, maps, balancing) = match realization {
-            Realization::BlockModal => {
-                let bm = BlockModal::new(zpk)?;
-                let maps = bm
-                    .blocks
-                    .iter()
-                    .enumerate()
-                    .map(|(bi, b)| {
-                        let ops = bm
-                            .blocks
-                            .iter()
-                            .enumerate()
-                            .filter(|(j, _)| *j != bi)
-                            .flat_map(|(_, o)| o.factors.iter().copied())
-                            .collect();
-                        (ops, b.order())
-                    })
-                    .collect();
-                (bm.ss, maps, bm.balancing)
-            }
-            Realization::Cascade => {
-                let cs = Cascade::new(zpk, SectionOrder::SlowestFirst)?;
-                let maps = cs
-                    .state_maps()
-                    .into_iter()
-                    .zip(&cs.sections)
-                    .map(|(ops, s)| (ops, s.order()))
-                    .collect();
-                (cs.ss, maps, cs.balancing)
-            }
-        };
-        let n = ss.order();
+        let bm = BlockModal::new(zpk)?;
+        let n = bm.ss.order();
         let ccf = crate::lti::Ss::controllable_canonical(p.tf())?;
         let b0_ccf = ccf.b()[n - 1];
-        let c = DVector::from_iterator(n, ss.c().iter().copied());
+        let c = DVector::from_iterator(n, bm.ss.c().iter().copied());
         let theta = super::frame_delay(p)?;
         let (phi, gamma, gamma1) = if theta > 0.0 {
-            let (phi, g0, g1) = crate::lti::c2d::zoh_split(ss.a(), ss.b(), p.ts, theta);
+            let (phi, g0, g1) = crate::lti::c2d::zoh_split(bm.ss.a(), bm.ss.b(), p.ts, theta);
             (phi, g0, Some(g1))
         } else {
-            let (phi, g) = crate::lti::c2d::zoh_matrices(ss.a(), ss.b(), p.ts);
+            let (phi, g) = crate::lti::c2d::zoh_matrices(bm.ss.a(), bm.ss.b(), p.ts);
             (phi, g, None)
         };
         Ok(Self {
             n,
-            realization,
-            maps,
+            blocks: bm.blocks,
             b0_ccf,
-            balancing,
+            balancing: bm.balancing,
             c,
             phi,
             gamma,
             gamma1,
         })
-    }
-
-    /// The realization it lifts.
-    pub fn realization(&self) -> Realization {
-        self.realization
     }
 
     /// `Φ^{N-1} Γ₁` of a fractional input delay for frames of `frame` samples.
@@ -356,31 +293,21 @@ impl FrameConditioning {
         self.n
     }
 
-    /// `Φ^N`, one factor at a time as the samples step the state: repeated squaring rounds
-    /// otherwise, and on an order-11 stage (two integrators, close modes at 33-41 rad/s, an
-    /// unstable pair of zeros) the squared power met a 237-sample cascade lift's frames to
-    /// 5e-10 of the move where the table missed them by 2.1e-9 stepped sample by sample (and
-    /// on the double-double reference); the product of `N` factors keeps the check with the
-    /// stepping (that lift misses by 8.6e-10, and PPTC refuses the plant).
-    fn frame_power(&self, frame: usize) -> DMatrix<f64> {
-        let mut a = DMatrix::identity(self.n, self.n);
-        for _ in 0..frame {
-            a = &self.phi * &a;
-        }
-        a
-    }
-
-    /// The balanced state of the CCF state `[x1, x1', …, x1^{(n-1)}]`: block by block (or
-    /// section by section), `w = R(ρ) x1 / b0` with `R` the block's factors applied one real
+    /// The balanced block-modal state of the CCF state `[x1, x1', …, x1^{(n-1)}]`: block by
+    /// block, `w_B = R_B(ρ) x1 / b0` with `R_B` the other blocks' denominators applied one real
     /// factor at a time (see the module documentation), then divided by the balancing.
     pub fn to_state(&self, x_ccf: &[f64]) -> DVector<f64> {
         let mut out = Vec::with_capacity(self.n);
-        for (ops, order) in &self.maps {
+        for (bi, b) in self.blocks.iter().enumerate() {
             let mut d: Vec<f64> = x_ccf.to_vec();
-            for f in ops {
-                d = f.apply(&d);
+            for (j, o) in self.blocks.iter().enumerate() {
+                if j != bi {
+                    for f in &o.factors {
+                        d = f.apply(&d);
+                    }
+                }
             }
-            out.extend(d.iter().take(*order).map(|v| v / self.b0_ccf));
+            out.extend(d.iter().take(b.order()).map(|v| v / self.b0_ccf));
         }
         DVector::from_iterator(self.n, out.iter().zip(&self.balancing).map(|(z, d)| z / d))
     }
@@ -390,7 +317,7 @@ impl FrameConditioning {
     /// matrices `Φ^N`, `B_N`.
     pub fn frame_outputs(&self, u: &[f64], x_ccf: &[f64], frame: usize) -> Vec<f64> {
         let (b_lift, _) = self.lift_matrices(frame);
-        let a_lift = self.frame_power(frame);
+        let a_lift = self.phi.pow(frame as u32);
         let carry = self.carry_state(frame);
         lifted_frame_outputs(
             &a_lift,

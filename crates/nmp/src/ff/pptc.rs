@@ -33,52 +33,16 @@
 //!
 //! # Which lift
 //!
-//! In turn, until one meets every frame within [`FRAME_TOLERANCE`] of the move (or of the
-//! output's own swing where that is larger): the balanced CCF lift (2.36) of `n` samples,
-//! checked on the block-modal model; then the lifts in block-modal coordinates
-//! ([`super::modal_lift`]), checked on the cascade realization: `n` samples, then the smallest
-//! `N > n` whose lift has a condition number of at most 1e8 ("well conditioned": rounding
-//! amplified at most 1e8 times), then 1e6, 1e4 and 1e2 ([`FRAME_CONDITION_TARGETS`]), and
-//! where no frame up to the longest allowed meets the next target, the longest itself; then
-//! the same sequence in cascade coordinates, checked on themselves. `--frame-samples N`
-//! ([`Problem::frame_samples`]) fixes `N`. If none meets the frames, the refusal
-//! ([`FfError::IllConditionedFrames`]) names the best lift's frame length, condition number
-//! and frame error, and what to change. `mrff-ccf` ([`Kind::CcfOnly`]) is the CCF lift alone
-//! (Table 6.1).
-//!
-//! Why the block-modal lifts are checked on the cascade: the block-modal output is a sum over
-//! the blocks, whose partial fractions cancel above the slowest pole where the relative degree
-//! is high (an all-pole plant of order 9 with two integrators and modes at 1.05, 4.75 and
-//! 831 Hz: `Σ_B |N_B/d_B| / |P|` is 18 at 10 rad/s, 2.5e6 at 100 and 2.7e8 at 215 rad/s, where
-//! a 50 ms move has its energy), so that its own frame check is only as exact as `ε` times
-//! that: on that plant its 167-sample lift met its own model to 6.4e-9 of the move and missed
-//! a double-double reference by 1.8e-8, and on an order-9 plant with modes at 1-21 Hz its
-//! 151-sample lift met its own model to 4.4e-10 and missed the reference by 3.7e-9. The
-//! cascade's output is its last section's, with nothing to cancel: on the first plant's table
-//! it follows the reference to 9.6e-11 of the move, the block-modal model to 3.2e-8. Why
-//! the cascade lifts come second: their conditioning grows with the frame where the
-//! block-modal one falls (on the order-9 plant 1.5e6 at 9 samples, where the block-modal lift
-//! is singular, but 5.2e15 at 358), and at order 14 with zeros their 14-sample lift
-//! (condition 4e13) misses by 3.6e-3, where the block-modal lifts meet the frames. On the
-//! order-9 plant the 10-sample cascade lift (condition 2.1e6) meets the frames: 3.3e-10 of the
-//! move on itself, 2.3e-10 on the reference.
-//!
-//! # How long a frame may be
-//!
-//! Exactness is promised at the frame instants only, and the move starts at one (`t = 0`):
-//! a frame longer than the move leaves the move without an instant of its own, and a table of
-//! a single frame checks nothing but its first sample. The automatic choice took such frames:
-//! on the order-9 plant above 167, 358, 775 and 2029 samples (1.3 to 16 times the 50 ms move;
-//! at 775 samples the table is one frame and the output swings to 22 m between its two
-//! instants), on an order-12 plant at 1.9 ms 880 samples (33 times the move). It now takes
-//! frames of at most [`MAX_FRAME_OF_MOVE`] = 2 times the move (never fewer than `n` samples):
-//! the first frame instant after the move's start is then at most one move's duration after
-//! its end, where the output is at rest at the target, while the lifts that need a little more
-//! than the move (the order-12 plant of the long-frames tests, modes at 3-40 Hz: about 1.1
-//! times) keep their frames. Plants that need longer frames are refused with the lifts tried.
-//! A given `frame_samples` is taken as it is.
-//!
-use super::modal_lift::{FrameConditioning, ModalLift, Realization};
+//! In turn, until one meets every frame on its own design model within [`FRAME_TOLERANCE`] of
+//! the move (or of the output's own swing where that is larger): the balanced CCF lift (2.36)
+//! of `n` samples; the `n`-sample lift in modal coordinates ([`super::modal_lift`]); then the
+//! smallest `N > n` whose modal lift has a condition number of at most 1e8 ("well conditioned": rounding amplified at most 1e8 times), then 1e6, 1e4 and 1e2
+//! ([`FRAME_CONDITION_TARGETS`]). `--frame-samples N` ([`Problem::frame_samples`]) fixes `N`.
+//! If none meets the frames, the refusal ([`FfError::IllConditionedFrames`]) names the best
+//! lift's frame length, condition number and frame error, and what to change. `mrff-ccf`
+//! ([`Kind::CcfOnly`]) is the CCF lift alone (Table 6.1).
+
+use super::modal_lift::{FrameConditioning, ModalLift};
 use super::{
     DEFAULT_TRUNCATION, DerivativeGrid, Diagnostics, Feedforward, FfError, LiftedPlant, Method,
     Problem, StableInverse,
@@ -98,10 +62,6 @@ pub const FRAME_CONDITION_TARGETS: [f64; 4] = [1e8, 1e6, 1e4, 1e2];
 /// The longest frame the automatic choice considers \[samples\].
 pub const MAX_FRAME_SAMPLES: usize = 16384;
 
-/// The longest frame the automatic choice takes, relative to the move's duration (from the
-/// reference's start to its end; see the module documentation).
-pub const MAX_FRAME_OF_MOVE: f64 = 2.0;
-
 /// Which variant of the multirate state-trajectory feedforward.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Kind {
@@ -117,16 +77,6 @@ pub enum Kind {
 
 /// PPTC, plain PTC or truncated PPTC.
 pub fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
-    design_checked(p, kind).map(|(ff, _)| ff)
-}
-
-/// [`design`], and the realization its frames were checked on: the block-modal one for the CCF
-/// lift and the plant's own realization, the cascade for the other lifts (see the module
-/// documentation). The constrained regenerations ([`super::optimal`]) model the window on it.
-pub(crate) fn design_checked(
-    p: &Problem,
-    kind: Kind,
-) -> Result<(Feedforward, Realization), FfError> {
     let plain = kind == Kind::Plain;
     let truncated = kind == Kind::Truncated;
     let tf = p.tf();
@@ -157,7 +107,7 @@ pub(crate) fn design_checked(
     } else {
         p.preactuation
     };
-    on_frames_checked(p, kind == Kind::CcfOnly, |lift| {
+    on_frames(p, kind == Kind::CcfOnly, |lift| {
         let nf = lift.frame_samples();
         let tr = nf as f64 * p.ts;
         let i_stop = ((p.t_stop / tr) - 1e-9).ceil().max(1.0) as i64;
@@ -239,9 +189,8 @@ pub(crate) fn design_checked(
 pub enum FrameLift {
     /// The balanced CCF lift (2.36), and the block-modal model its frames are checked on.
     Ccf(Box<LiftedPlant>, Option<FrameConditioning>),
-    /// The lift in block-modal or cascade coordinates ([`super::modal_lift`]), and the cascade
-    /// its frames are checked on where it lifts another realization.
-    Modal(Box<ModalLift>, Option<FrameConditioning>),
+    /// The lift in modal coordinates ([`super::modal_lift`]).
+    Modal(Box<ModalLift>),
 }
 
 impl FrameLift {
@@ -249,7 +198,7 @@ impl FrameLift {
     pub fn frame_samples(&self) -> usize {
         match self {
             FrameLift::Ccf(l, _) => l.frame_samples(),
-            FrameLift::Modal(m, _) => m.frame_samples(),
+            FrameLift::Modal(m) => m.frame_samples(),
         }
     }
 
@@ -258,7 +207,7 @@ impl FrameLift {
     pub fn condition_number(&self) -> f64 {
         match self {
             FrameLift::Ccf(l, _) => l.condition_number(),
-            FrameLift::Modal(m, _) => m.condition_number(),
+            FrameLift::Modal(m) => m.condition_number(),
         }
     }
 
@@ -267,7 +216,7 @@ impl FrameLift {
     pub fn carried_input_gain(&self) -> Option<f64> {
         match self {
             FrameLift::Ccf(l, _) => l.carried_input_gain(),
-            FrameLift::Modal(m, _) => m.carried_input_gain(),
+            FrameLift::Modal(m) => m.carried_input_gain(),
         }
     }
 
@@ -288,14 +237,13 @@ impl FrameLift {
     fn output_from(&self, u: &[f64], x0: &[f64]) -> Vec<f64> {
         match self {
             FrameLift::Ccf(l, _) => l.nominal_output(u, l.to_balanced(x0)).0,
-            FrameLift::Modal(m, _) => m.nominal_output(u, m.to_modal(x0)).0,
+            FrameLift::Modal(m) => m.nominal_output(u, m.to_modal(x0)).0,
         }
     }
 
-    /// The outputs at the frame boundaries the frames are checked on: for the CCF lift the
-    /// block-modal model's (independent of the CCF lift's companion coefficients, which lose
-    /// slow modes at high order); for a block-modal lift the cascade's (whose output map does
-    /// not cancel, see the module documentation); for a cascade lift its own.
+    /// The outputs at the frame boundaries the frames are checked on: the block-modal model's
+    /// (independent of the CCF lift's companion coefficients, which lose slow modes at high
+    /// order), or the lift's own where that is the block-modal one.
     fn checked_frame_outputs(&self, u: &[f64], x0: &[f64]) -> Vec<f64> {
         match self {
             FrameLift::Ccf(l, Some(fc)) => fc.frame_outputs(u, x0, l.frame_samples()),
@@ -304,8 +252,7 @@ impl FrameLift {
                 .into_iter()
                 .step_by(l.frame_samples())
                 .collect(),
-            FrameLift::Modal(m, Some(check)) => check.frame_outputs(u, x0, m.frame_samples()),
-            FrameLift::Modal(m, None) => m.frame_outputs(u, x0),
+            FrameLift::Modal(m) => m.frame_outputs(u, x0),
         }
     }
 
@@ -322,17 +269,8 @@ impl FrameLift {
 pub(crate) fn on_frames(
     p: &Problem,
     ccf_only: bool,
-    attempt: impl FnMut(&FrameLift) -> Result<(Feedforward, f64), FfError>,
-) -> Result<Feedforward, FfError> {
-    on_frames_checked(p, ccf_only, attempt).map(|(ff, _)| ff)
-}
-
-/// [`on_frames`], and the realization the frames were checked on.
-fn on_frames_checked(
-    p: &Problem,
-    ccf_only: bool,
     mut attempt: impl FnMut(&FrameLift) -> Result<(Feedforward, f64), FfError>,
-) -> Result<(Feedforward, Realization), FfError> {
+) -> Result<Feedforward, FfError> {
     let n = p.plant.order();
     if let Some(nf) = p.frame_samples {
         if nf < n {
@@ -365,7 +303,7 @@ fn on_frames_checked(
                 } else {
                     let (ff, err) = attempt(&lift)?;
                     if err <= FRAME_TOLERANCE {
-                        return Ok((ff, Realization::BlockModal));
+                        return Ok(ff);
                     }
                     misses.push(Miss {
                         route: "CCF",
@@ -394,87 +332,23 @@ fn on_frames_checked(
             return Err(refusal(p, &misses));
         }
     }
-    let longest = longest_frame(p);
-    let cascade = FrameConditioning::with_realization(p, Realization::Cascade);
-    // the block-modal lifts checked on the cascade, then the cascade's own
-    let (block_modal, cascade) = match (fc, cascade) {
-        (Ok(b), Ok(c)) => (Some(b), Ok(c)),
-        (Ok(b), Err(e)) => (Some(b), Err(e)),
-        (Err(_), c) => (None, c),
-    };
-    if let Some(b) = &block_modal
-        && let Some(ff) = modal_lifts(
-            p,
-            b,
-            cascade.as_ref().ok(),
-            longest,
-            &mut misses,
-            &mut attempt,
-        )?
-    {
-        return Ok((ff, Realization::Cascade));
-    }
-    match cascade {
-        Ok(c) => {
-            if let Some(ff) = modal_lifts(p, &c, None, longest, &mut misses, &mut attempt)? {
-                return Ok((ff, Realization::Cascade));
-            }
-        }
-        // no realization of either kind: the lifts' verdicts stand
-        Err(_) if !misses.is_empty() => {}
+    let fc = match fc {
+        Ok(fc) => fc,
+        // no modal form (e.g. a repeated complex pole): the CCF lift's verdict stands
+        Err(_) if !misses.is_empty() => return Err(refusal(p, &misses)),
         Err(e) => return Err(e),
-    }
-    Err(refusal(p, &misses))
-}
-
-/// The longest frame the automatic choice takes \[samples\]: [`MAX_FRAME_SAMPLES`], and no
-/// longer than [`MAX_FRAME_OF_MOVE`] times the move (see the module documentation), but never
-/// below the plant's order.
-fn longest_frame(p: &Problem) -> usize {
-    let moving = (p.reference.end() - p.reference.start()).max(0.0);
-    let of_move = (MAX_FRAME_OF_MOVE * moving / p.ts).floor();
-    let of_move = if of_move.is_finite() {
-        of_move.min(MAX_FRAME_SAMPLES as f64) as usize
-    } else {
-        MAX_FRAME_SAMPLES
-    };
-    of_move.max(p.plant.order())
-}
-
-/// The lifts on one realization in the order of the module documentation: `n` samples (or
-/// the given frame length), then the smallest frames up to `longest` samples meeting each
-/// condition target. The first feedforward within [`FRAME_TOLERANCE`], else `None` with the
-/// misses recorded.
-fn modal_lifts(
-    p: &Problem,
-    fc: &FrameConditioning,
-    checker: Option<&FrameConditioning>,
-    longest: usize,
-    misses: &mut Vec<Miss>,
-    attempt: &mut impl FnMut(&FrameLift) -> Result<(Feedforward, f64), FfError>,
-) -> Result<Option<Feedforward>, FfError> {
-    let n = p.plant.order();
-    let route = match fc.realization() {
-        Realization::BlockModal => "modal",
-        Realization::Cascade => "cascade",
-    };
-    let coordinates = match fc.realization() {
-        Realization::BlockModal => "modal coordinates",
-        Realization::Cascade => "cascade coordinates",
     };
     let mut next = match p.frame_samples {
         Some(nf) => vec![nf],
         None => vec![n],
     };
     let mut targets = FRAME_CONDITION_TARGETS.iter();
-    let mut tried_longest = false;
     while let Some(nf) = next.pop() {
-        tried_longest |= nf == longest;
-        match ModalLift::with_frame(fc, nf) {
+        match ModalLift::with_frame(&fc, nf) {
             Ok(m) => {
                 let cond = m.condition_number();
-                let lift = FrameLift::Modal(Box::new(m), checker.cloned());
-                let attempted = match lift.carried_miss(route) {
+                let lift = FrameLift::Modal(Box::new(m));
+                let attempted = match lift.carried_miss("modal") {
                     Some(miss) => {
                         misses.push(miss);
                         None
@@ -490,19 +364,21 @@ fn modal_lifts(
                         })
                         .collect();
                     let note = if nf == n {
-                        format!("{before}full-order lift in {coordinates} (condition {cond:.3e})")
+                        format!(
+                            "{before}full-order lift in modal coordinates (condition {cond:.3e})"
+                        )
                     } else {
                         format!(
-                            "{before}frames of {nf} samples ({:.6} s) in {coordinates} (condition {cond:.3e}), each frame's inputs nearest the continuous inverse's",
+                            "{before}frames of {nf} samples ({:.6} s) in modal coordinates (condition {cond:.3e}), each frame's inputs nearest the continuous inverse's",
                             nf as f64 * p.ts
                         )
                     };
                     ff.notes.insert(0, note);
-                    return Ok(Some(ff));
+                    return Ok(ff);
                 }
                 if let Some(err) = err {
                     misses.push(Miss {
-                        route,
+                        route: "modal",
                         frame: nf,
                         condition: cond,
                         error: Some(err),
@@ -511,7 +387,7 @@ fn modal_lifts(
                 }
             }
             Err(FfError::SingularLiftedMatrix { condition }) => misses.push(Miss {
-                route,
+                route: "modal",
                 frame: nf,
                 condition,
                 error: None,
@@ -521,20 +397,14 @@ fn modal_lifts(
         }
         if p.frame_samples.is_none() {
             for &target in targets.by_ref() {
-                if let Some((f, _)) = fc.smallest_frame(nf + 1, longest, target) {
+                if let Some((f, _)) = fc.smallest_frame(nf + 1, MAX_FRAME_SAMPLES, target) {
                     next.push(f);
                     break;
                 }
             }
-            // no frame up to the longest meets the next target: the longest itself, the
-            // best conditioned frame the limit leaves
-            if next.is_empty() && nf < longest && !tried_longest {
-                tried_longest = true;
-                next.push(longest);
-            }
         }
     }
-    Ok(None)
+    Err(refusal(p, &misses))
 }
 
 /// A lift that missed the frames.
@@ -663,7 +533,7 @@ pub(crate) fn frames_feedforward(
             );
             (u, y)
         }
-        FrameLift::Modal(m, _) => {
+        FrameLift::Modal(m) => {
             let u = m.inputs(grid, first_eq, &x_end, u_eq, u_ref)?;
             let (y, _) = m.nominal_output(&u, nalgebra::DVector::zeros(n));
             (u, y)

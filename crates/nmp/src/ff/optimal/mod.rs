@@ -79,8 +79,6 @@
 
 mod window;
 
-use crate::ff::modal_lift::Realization;
-use crate::lti::cascade::{Cascade, SectionOrder};
 pub use window::{BOUND_MARGIN, VERIFY_TOL};
 use window::{Verdict, WindowMaps, WindowProblem, WindowSolution};
 
@@ -202,14 +200,14 @@ fn setup(p: &Problem, what: &'static str) -> Result<Setup, FfError> {
             "{what} regenerates the trajectory around t = 0: the motion must start at t ≥ 0"
         )));
     }
-    let (pptc, checked_on) = super::pptc::design_checked(
+    let pptc = super::pptc::design(
         &Problem {
             preactuation: None,
             ..p.clone()
         },
         super::pptc::Kind::Infinite,
     )?;
-    let maps = window_realization(p, checked_on)?;
+    let maps = window_realization(p)?;
     let n = pptc.frame_samples;
     Ok(Setup {
         pptc,
@@ -219,20 +217,11 @@ fn setup(p: &Problem, what: &'static str) -> Result<Setup, FfError> {
     })
 }
 
-/// The window's realization: the one PPTC's frames were checked on
-/// ([`super::pptc::design_checked`]), so that the window meets PPTC's state on the model the
-/// table is exact on. After the CCF lift the plant's own ([`crate::plants::Plant::realization`],
-/// the block-modal one the simulator runs), whose ZOH keeps every mode to rounding at any order
-/// and with close or repeated poles; after the lifts checked on the cascade
-/// ([`crate::lti::cascade`]) the cascade, whose output map does not cancel where the
-/// block-modal one does (on an order-9 stage with two integrators and close modes at 33-41
-/// rad/s the window checked on the block-modal model missed PPTC's cascade-checked frames by
-/// 1.5e-9 of the move).
-fn window_realization(p: &Problem, checked_on: Realization) -> Result<WindowMaps, FfError> {
-    let ss = match checked_on {
-        Realization::BlockModal => p.plant.realization()?,
-        Realization::Cascade => Cascade::new(p.plant.zpk(), SectionOrder::SlowestFirst)?.ss,
-    };
+/// The window's realization: the plant's own ([`crate::plants::Plant::realization`], the
+/// block-modal one the simulator runs), whose ZOH keeps every mode to rounding at any order and
+/// with close or repeated poles.
+fn window_realization(p: &Problem) -> Result<WindowMaps, FfError> {
+    let ss = p.plant.realization()?;
     Ok(WindowMaps::new(
         ss.a(),
         ss.b(),
