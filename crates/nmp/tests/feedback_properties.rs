@@ -103,25 +103,25 @@ fn feedback_case(
             if e <= 1e-9 {
                 return Ok(Outcome::Exact(e));
             }
-            // beyond double precision: the rounding of this table alone moves the frames by
-            // more than a tenth of the promise
+            // beyond double precision: the rounding of this table, or of the model stepping
+            // it, moves the frames by more than a tenth of the promise
             let miss = beyond_double(&p, &ff, &truth);
             if miss > 1e-10 {
                 prop_assert!(
                     e <= 1e3 * miss,
-                    "order {}: frame error {:e}, a thousand times its table's rounding {:e}",
+                    "order {}: frame error {:e}, a thousand times what double precision alone causes, {:e}",
                     plant.order(),
                     e,
                     miss
                 );
                 eprintln!(
-                    "order {}: frame error {e:.1e}, beyond double precision (its table's rounding alone moves the frames by {miss:.1e})",
+                    "order {}: frame error {e:.1e}, beyond double precision (double precision alone moves the frames by {miss:.1e})",
                     plant.order()
                 );
                 return Ok(Outcome::BeyondDouble(e));
             }
             Err(TestCaseError::fail(format!(
-                "order {}, {}-sample frames: frame error {e:e} of the swing (its table's rounding alone: {miss:.1e})",
+                "order {}, {}-sample frames: frame error {e:e} of the swing (double precision alone: {miss:.1e})",
                 plant.order(),
                 ff.frame_samples
             )))
@@ -132,7 +132,7 @@ fn feedback_case(
                 let miss = beyond_double(&p, &probe, &truth);
                 if miss > 1e-10 {
                     eprintln!(
-                        "order {}: refused, beyond double precision (its table's rounding alone moves the frames by {miss:.1e})",
+                        "order {}: refused, beyond double precision (double precision alone moves the frames by {miss:.1e})",
                         plant.order()
                     );
                     return Ok(Outcome::Refused);
@@ -147,14 +147,14 @@ fn feedback_case(
     }
 }
 
-/// The frames' error that the rounding of `ff`'s table alone causes on the plant, relative to
-/// the swing ([`common::rounding_floor`]).
+/// How far double precision alone is from the promise on `ff`'s table, relative to the swing:
+/// the table's rounding or the tests' cascade's own ([`common::double_precision_floor`]).
 fn beyond_double(
     p: &Problem,
     ff: &nmp::ff::Feedforward,
     truth: &nmp::lti::Ss<nmp::lti::Continuous>,
 ) -> f64 {
-    common::rounding_floor(p, ff, truth, ff.frame_samples.max(8))
+    common::double_precision_floor(p, ff, truth, ff.frame_samples.max(8))
 }
 
 /// What [`feedback_case`] found.
@@ -167,12 +167,12 @@ enum Outcome {
     /// Exact at the frames on the high-precision reference: the frame error relative to the
     /// swing.
     Exact(f64),
-    /// Not exact, where the table's rounding to double precision alone moves the frames by
-    /// more than a tenth of the promise (`common::rounding_floor`), but within a thousand
-    /// times that: the frame error relative to the swing.
+    /// Not exact, where double precision alone (the table's rounding, or the tests' cascade
+    /// stepped in double precision) moves the frames by more than a tenth of the promise
+    /// (`common::double_precision_floor`), but within a thousand times that: the frame error relative to the swing.
     BeyondDouble(f64),
-    /// Refused, where the rounding of the continuous inverse's table alone moves the output by
-    /// more than a tenth of the promise.
+    /// Refused, where double precision alone moves the output by more than a tenth of the
+    /// promise on the continuous inverse's table.
     Refused,
 }
 
@@ -192,7 +192,11 @@ proptest! {
 
 /// Found by the property (issue 24): an order-9 plant (two integrators, modes at 1.05, 4.75 and
 /// 831 Hz, a real pole at 5.3 rad/s) that PPTC refused: "the best lift (frames of 2029
-/// samples, condition number 9.984e1) misses them by 6.1e-10 of the move".
+/// samples, condition number 9.984e1) misses them by 6.1e-10 of the move". Its block-modal
+/// model cancels 1e7-1e9 times where the move has its energy: checked on the cascade, the
+/// block-modal lifts up to the frame limit (167 and 250 samples) miss by 1.8e-8 and 1.1e-8;
+/// the 9-sample cascade lift (condition 1.5e6) meets the frames, 2.7e-10 of the swing on the
+/// high-precision reference, on a table of 70 frames.
 #[test]
 fn slow_modes_and_a_real_pole_at_order_9() {
     let outcome = feedback_case(
@@ -255,4 +259,32 @@ fn a_repeated_lightly_damped_mode_defeats_the_pid_design() {
         None,
     )
     .unwrap();
+}
+
+/// Found by the property's 1000 random cases (issue 24), not fixed: order 10, two
+/// integrators, modes at 1.5, 3.2, 4.5 and 8.6 Hz, an unstable zero at 311 rad/s. Refused: the
+/// 250-sample block-modal lift misses the frames on the cascade by 1.6e-6 of the move (and the
+/// high-precision reference by 1.5e-6), the cascade lifts of 10 and 250 samples by 1.4e-7 and
+/// 4.6e-8 (the 10-sample design, taken anyway, misses the reference by 6.5e-8). The rounding
+/// of those tables alone moves their frames by 9e-9 to 4e-8: beyond double precision, but the
+/// property's probe (on CPMI's table, 6e-15) does not see it.
+#[test]
+#[ignore = "refused beyond double precision, which the property's CPMI probe does not see (issue 24)"]
+fn order_10_with_an_unstable_zero() {
+    let outcome = feedback_case(
+        2,
+        &[
+            (0.5116027410992114, 0.12099936793135783),
+            (0.16450701452285024, 0.06283955371912395),
+            (0.6539730640479868, 0.2510467875394221),
+            (0.9369042620504919, 0.251217777890752),
+        ],
+        &[2.4935670284544353],
+        None,
+    )
+    .unwrap();
+    assert!(
+        matches!(outcome, Outcome::Exact(_) | Outcome::BeyondDouble(_)),
+        "{outcome:?}"
+    );
 }

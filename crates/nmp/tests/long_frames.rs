@@ -76,11 +76,11 @@ fn slowest_turn(p: &Problem, of_nyquist: f64) -> f64 {
     of_nyquist * PI / p.ts * nmp::ff::pptc::MAX_FRAME_OF_MOVE * moving
 }
 
-/// The frames' error that the rounding of `ff`'s table alone causes on the plant, relative to
-/// the swing ([`common::rounding_floor`]).
+/// How far double precision alone is from the promise on `ff`'s table, relative to the swing:
+/// the table's rounding or the tests' cascade's own ([`common::double_precision_floor`]).
 fn beyond_double(p: &Problem, ff: &nmp::ff::Feedforward) -> f64 {
     let truth = cascade(p.plant.zpk()).expect("the zeros fit the sections");
-    common::rounding_floor(p, ff, &truth, ff.frame_samples.max(8))
+    common::double_precision_floor(p, ff, &truth, ff.frame_samples.max(8))
 }
 
 /// The fewest frames a table may hold (see [`slow_modes_case`]).
@@ -274,18 +274,19 @@ fn slow_modes_case(
             return Ok(Outcome::Refused);
         }
         Err(e) => {
-            // beyond double precision (the rounding of the continuous inverse's table alone
-            // moves the output by more than a tenth of the promise), a refusal is an answer too
+            // beyond double precision (the rounding of the continuous inverse's table, or of
+            // the model stepping it, moves the output by more than a tenth of the promise), a
+            // refusal is an answer too
             let miss = beyond_double(&p, &design(Method::Cpmi, &p).unwrap());
             if matches!(e, FfError::IllConditionedFrames { .. }) && miss > 1e-10 {
                 eprintln!(
-                    "order {} at {ts:.1e} s: refused, beyond double precision (its table's rounding alone moves the frames by {miss:.1e})",
+                    "order {} at {ts:.1e} s: refused, beyond double precision (double precision alone moves the frames by {miss:.1e})",
                     plant.order()
                 );
                 return Ok(Outcome::Refused);
             }
             return Err(TestCaseError::fail(format!(
-                "order {} at {ts:.1e} s (its table's rounding alone: {miss:.1e}): {e}",
+                "order {} at {ts:.1e} s (double precision alone: {miss:.1e}): {e}",
                 plant.order()
             )));
         }
@@ -307,14 +308,14 @@ fn slow_modes_case(
         if miss > 1e-10 {
             prop_assert!(
                 e <= 1e3 * miss,
-                "order {} at {:.1e} s: frame error {:e}, a thousand times its table's rounding {:e}",
+                "order {} at {:.1e} s: frame error {:e}, a thousand times what double precision alone causes, {:e}",
                 plant.order(),
                 ts,
                 e,
                 miss
             );
             eprintln!(
-                "order {} at {ts:.1e} s: {}-sample frames, frame error {e:.1e}, beyond double precision (its table's rounding alone moves the frames by {miss:.1e})",
+                "order {} at {ts:.1e} s: {}-sample frames, frame error {e:.1e}, beyond double precision (double precision alone moves the frames by {miss:.1e})",
                 plant.order(),
                 ff.frame_samples
             );
@@ -322,7 +323,7 @@ fn slow_modes_case(
         }
         prop_assert!(
             false,
-            "order {} at {:.1e} s, {}-sample frames: frame error {:e} (its table's rounding alone: {:.1e})",
+            "order {} at {:.1e} s, {}-sample frames: frame error {:e} (double precision alone: {:.1e})",
             plant.order(),
             ts,
             ff.frame_samples,
@@ -345,9 +346,9 @@ enum Outcome {
     NoPlant,
     /// Refused below 1e-3 of the Nyquist frequency, or beyond double precision.
     Refused,
-    /// Not exact, where the table's rounding to double precision alone moves the frames by
-    /// more than a tenth of the promise (`common::rounding_floor`), but within a thousand
-    /// times that: the frame error.
+    /// Not exact, where double precision alone (the table's rounding, or the tests' cascade
+    /// stepped in double precision) moves the frames by more than a tenth of the promise
+    /// (`common::double_precision_floor`), but within a thousand times that: the frame error.
     BeyondDouble(f64),
     /// Exact at the frames on the cascade: the frame error relative to the move.
     Exact(f64),
@@ -403,7 +404,7 @@ fn slow_modes_order_12_at_1_9_ms() {
 /// Found by the property (issue 24, with frames limited to twice the move): order 16 at
 /// 0.57 ms, whose block-modal lift of 111 samples (condition 9.6e7, the first target) misses
 /// the frames by 8.2e-10 of the swing on the cascade and no frame up to the limit (175
-/// samples) reaches the next target of 1e6: met on the limit itself (condition 2.1e6), 7.6e-11
+/// samples) reaches the next target of 1e6: met on the limit itself (condition 2.1e6), 8.3e-11
 /// of the swing on the high-precision reference. (The swing: the output reaches 1.1e6 between
 /// the frames, CPMI's 0.81, for a move of 1.6e-3.)
 #[test]
@@ -532,4 +533,62 @@ fn slow_modes_order_12_at_2_ms_is_refused_within_twice_the_move() {
     )
     .unwrap();
     assert_eq!(outcome, Outcome::Refused);
+}
+
+/// Found by the property's 1000 random cases (issue 24): order 8 at 56 µs, two integrators and
+/// two modes of ζ 0.005 at 1.7e-4 and 2.1e-4 of the Nyquist frequency, frames of 1772 samples
+/// (the limit, twice the move). The design meets its frames on the library's double-precision
+/// cascade and misses the high-precision reference by 7.2e-9 of the move, where the table's
+/// rounding alone moves them by 6.8e-11 but the tests' cascade stepped in double precision
+/// misses the reference by 1.4e-9 on the same table: double precision does not hold such slow
+/// lightly damped modes to the promise (the case the agreement filter used to leave out).
+#[test]
+fn slow_modes_order_8_at_56_us() {
+    let outcome = slow_modes_case(
+        2,
+        &[
+            (-3.6685572340493726, 0.005),
+            (-3.7659044540609816, 0.005),
+            (-3.013211768875721, 0.06394035865417975),
+        ],
+        &[],
+        -4.248520772368919,
+    )
+    .unwrap();
+    assert!(
+        matches!(outcome, Outcome::BeyondDouble(_) | Outcome::Exact(_)),
+        "{outcome:?}"
+    );
+}
+
+/// Found by the property's 1000 random cases (issue 24), not fixed: order 14 at 127 µs, seven
+/// modes of ζ 0.005 from 1.4e-3 to 0.3 of the Nyquist frequency (the slowest turning 3.5 rad
+/// over the longest frame). Refused: the block-modal lifts of 323, 510 and 784 samples miss on
+/// the cascade by 6.7e-9, 1.5e-8 and 4.0e-8 of the move (the 323-sample design, taken anyway,
+/// misses the high-precision reference by 4.5e-9). Double precision alone moves the frames of
+/// that table by 2.3e-9, so the refusal is right, but the property's probe of it (on CPMI's
+/// table, 3.9e-13) does not see it: PPTC's tables here are far rougher than the continuous
+/// inverse's, and a refusal leaves no table to probe.
+#[test]
+#[ignore = "refused beyond double precision, which the property's CPMI probe does not see (issue 24)"]
+fn slow_modes_order_14_at_127_us() {
+    let outcome = slow_modes_case(
+        0,
+        &[
+            (-0.5, 0.005),
+            (-2.3786591708940663, 0.005),
+            (-2.8694232741360945, 0.005),
+            (-2.192037936673701, 0.005),
+            (-2.420207260184386, 0.005),
+            (-2.7805044762239963, 0.005),
+            (-2.1366649410580387, 0.005),
+        ],
+        &[],
+        -3.8945681615781305,
+    )
+    .unwrap();
+    assert!(
+        matches!(outcome, Outcome::BeyondDouble(_) | Outcome::Exact(_)),
+        "{outcome:?}"
+    );
 }

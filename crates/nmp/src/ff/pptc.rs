@@ -60,8 +60,8 @@
 //! block-modal one falls (on the order-9 plant 1.5e6 at 9 samples, where the block-modal lift
 //! is singular, but 5.2e15 at 358), and at order 14 with zeros their 14-sample lift
 //! (condition 4e13) misses by 3.6e-3, where the block-modal lifts meet the frames. On the
-//! order-9 plant the 10-sample cascade lift (condition 2.1e6) meets the frames: 3.3e-10 of the
-//! move on itself, 2.3e-10 on the reference.
+//! order-9 plant the 9-sample cascade lift (condition 1.5e6) meets the frames on itself and
+//! to 2.7e-10 of the move on the reference.
 //!
 //! # How long a frame may be
 //!

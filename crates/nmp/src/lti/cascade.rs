@@ -297,4 +297,52 @@ mod tests {
             }
         }
     }
+
+    /// The state maps take a CCF state to the cascade state with the same output and output
+    /// derivatives (`c A^k z = c_ccf A_ccf^k x`, `k < n`: the same state of the same system),
+    /// with zeros that fill sections and force a merge.
+    #[test]
+    fn the_state_maps_take_the_ccf_state_to_the_cascade_one() {
+        let mut poles = vec![Complex64::new(0.0, 0.0); 2];
+        poles.extend(pair(3.0, 0.2));
+        poles.extend(pair(11.0, 0.1));
+        poles.push(Complex64::new(-9.0, 0.0));
+        poles.push(Complex64::new(-40.0, 0.0));
+        let zeros = vec![
+            Complex64::new(25.0, 0.0),
+            pair(5.0, 0.3)[0],
+            pair(5.0, 0.3)[1],
+            Complex64::new(-70.0, 0.0),
+        ];
+        let zpk = Zpk::new(zeros, poles, 2.0).unwrap();
+        let tf = zpk.to_tf().unwrap();
+        let ccf = Ss::controllable_canonical(&tf).unwrap();
+        let n = ccf.order();
+        let b0 = ccf.b()[n - 1];
+        let x: Vec<f64> = (0..n).map(|i| (0.7 * i as f64 + 0.3).sin()).collect();
+        for order in [SectionOrder::SlowestFirst, SectionOrder::FastestFirst] {
+            let c = Cascade::new(&zpk, order).unwrap();
+            let mut z = Vec::new();
+            for (ops, s) in c.state_maps().iter().zip(&c.sections) {
+                let mut d = x.clone();
+                for f in ops {
+                    d = f.apply(&d);
+                }
+                z.extend(d.iter().take(s.order()).map(|v| v / b0));
+            }
+            let z = DVector::from_iterator(n, z.iter().zip(&c.balancing).map(|(v, d)| v / d));
+            let xv = DVector::from_column_slice(&x);
+            let (mut pz, mut px) = (z.clone(), xv.clone());
+            for k in 0..n {
+                let got = (c.ss.c() * &pz)[0];
+                let want = (ccf.c() * &px)[0];
+                assert!(
+                    (got - want).abs() <= 1e-9 * (1.0 + want.abs()),
+                    "{order:?}, derivative {k}: {got} against {want}"
+                );
+                pz = c.ss.a() * pz;
+                px = ccf.a() * px;
+            }
+        }
+    }
 }

@@ -363,3 +363,36 @@ pub fn rounding_floor(p: &Problem, ff: &Feedforward, ss: &Ss<Continuous>, stride
         .fold(0.0, f64::max);
     f64::EPSILON / (2.0 * 3f64.sqrt()) * sd / swing
 }
+
+/// How far double-precision stepping of `ss` (the library's ZOH simulator) is from its
+/// double-double reference ([`reference_frame_outputs`]) on the table of `ff`, at every
+/// `stride`-th sample (the table held at its final input to a whole number of strides),
+/// relative to the move or the output's swing: the model's own rounding (its exponential, its
+/// steps), where [`rounding_floor`] is the table's.
+pub fn stepping_miss(p: &Problem, ff: &Feedforward, ss: &Ss<Continuous>, stride: usize) -> f64 {
+    let mut u = ff.u.clone();
+    while !u.len().is_multiple_of(stride) {
+        u.push(ff.u_final);
+    }
+    let reference = reference_frame_outputs(ss, p.ts, &u, stride);
+    let sim = ZohSimulator::new(ss, p.ts, 1).unwrap();
+    let y = sim.simulate(&u, None).unwrap().samples;
+    let swing = y.iter().fold(p.move_height(), |m, v| m.max(v.abs()));
+    y.iter()
+        .step_by(stride)
+        .zip(&reference)
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max)
+        / swing
+}
+
+/// How far double precision alone is from PPTC's promise on the table of `ff`: the larger of
+/// the table's rounding ([`rounding_floor`]) and the model's ([`stepping_miss`] on `ss`).
+pub fn double_precision_floor(
+    p: &Problem,
+    ff: &Feedforward,
+    ss: &Ss<Continuous>,
+    stride: usize,
+) -> f64 {
+    rounding_floor(p, ff, ss, stride).max(stepping_miss(p, ff, ss, stride))
+}
