@@ -1,17 +1,22 @@
 //! PPTC, FPPTC and mintime on plants whose `n`-sample lift is singular in double precision:
 //! frames of `N > n` samples, exact at the frames.
 //!
-//! Which realization checks which: PPTC designs (and checks its own frames) on the library's
-//! block-modal realization, or where no lift of that one meets the frames on its cascade
-//! (`nmp::lti::cascade`), in double precision. The frames are checked here on an independent
+//! Which realization checks which: PPTC designs on the library's block-modal realization
+//! (checking those frames on the library's cascade, `nmp::lti::cascade`), or where no lift of
+//! that one meets them on the cascade itself, in double precision. The frames are checked
+//! here on an independent
 //! reference: the tests' own cascade of first- and second-order sections built from the ZPK
 //! form (`common::cascade`: real poles paired, no balancing, the series connection
 //! block-triangular), its ZOH exponential, lift and stepping all in double-double
 //! (`common::reference_frame_outputs`), at every frame boundary of the table and the one
 //! after it. Only the rounding of the cascade's coefficients (the poles' real factors) is
-//! left in it, so no plant is unverifiable; the double-precision block-modal and cascade
-//! models disagree with each other by up to 1e-6 of the move on these plants (`common::spread`),
-//! which is why the property no longer filters on their agreement.
+//! left in it, so no plant is unverifiable (the double-precision block-modal and cascade
+//! models disagree with each other by up to 1e-6 of the move on these plants,
+//! `common::spread`, and the property no longer filters on their agreement). What double
+//! precision cannot hold is said instead: where the table's own rounding or the tests'
+//! cascade stepped in double precision moves the frames by more than a tenth of the promise
+//! (`common::double_precision_floor`), a miss is reported as beyond double precision (and
+//! bounded by a thousand times that floor), and a refusal is an answer.
 
 use nmp::Zpk;
 use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
@@ -274,10 +279,17 @@ fn slow_modes_case(
             return Ok(Outcome::Refused);
         }
         Err(e) => {
-            // beyond double precision (the rounding of the continuous inverse's table, or of
-            // the model stepping it, moves the output by more than a tenth of the promise), a
+            // beyond double precision (the rounding of the best refused lift's table, or of
+            // the model stepping it, moves its frames by more than a tenth of the promise), a
             // refusal is an answer too
-            let miss = beyond_double(&p, &design(Method::Cpmi, &p).unwrap());
+            let best = match &e {
+                FfError::IllConditionedFrames { frame_error, .. } => {
+                    common::refused_table(&p, Method::Pptc, *frame_error)
+                }
+                _ => None,
+            };
+            let probe = best.unwrap_or_else(|| design(Method::Cpmi, &p).unwrap());
+            let miss = beyond_double(&p, &probe);
             if matches!(e, FfError::IllConditionedFrames { .. }) && miss > 1e-10 {
                 eprintln!(
                     "order {} at {ts:.1e} s: refused, beyond double precision (double precision alone moves the frames by {miss:.1e})",
@@ -561,16 +573,16 @@ fn slow_modes_order_8_at_56_us() {
     );
 }
 
-/// Found by the property's 1000 random cases (issue 24), not fixed: order 14 at 127 µs, seven
+/// Found by the property's 1000 random cases (issue 24): order 14 at 127 µs, seven
 /// modes of ζ 0.005 from 1.4e-3 to 0.3 of the Nyquist frequency (the slowest turning 3.5 rad
 /// over the longest frame). Refused: the block-modal lifts of 323, 510 and 784 samples miss on
 /// the cascade by 6.7e-9, 1.5e-8 and 4.0e-8 of the move (the 323-sample design, taken anyway,
 /// misses the high-precision reference by 4.5e-9). Double precision alone moves the frames of
-/// that table by 2.3e-9, so the refusal is right, but the property's probe of it (on CPMI's
-/// table, 3.9e-13) does not see it: PPTC's tables here are far rougher than the continuous
-/// inverse's, and a refusal leaves no table to probe.
+/// that table by 2.3e-9: beyond double precision, and the refusal an answer. PPTC's tables
+/// here are far rougher than the continuous inverse's (whose table, the property's probe
+/// before, shows 3.9e-13): the property measures the best refused lift's table
+/// (`common::refused_table`).
 #[test]
-#[ignore = "refused beyond double precision, which the property's CPMI probe does not see (issue 24)"]
 fn slow_modes_order_14_at_127_us() {
     let outcome = slow_modes_case(
         0,
@@ -587,8 +599,5 @@ fn slow_modes_order_14_at_127_us() {
         -3.8945681615781305,
     )
     .unwrap();
-    assert!(
-        matches!(outcome, Outcome::BeyondDouble(_) | Outcome::Exact(_)),
-        "{outcome:?}"
-    );
+    assert_eq!(outcome, Outcome::Refused);
 }

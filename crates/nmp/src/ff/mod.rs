@@ -486,6 +486,11 @@ pub struct Problem<'a> {
     /// where that lift is exact, else the smallest well-conditioned `N > n`, see
     /// [`pptc`]); at least `n`.
     pub frame_samples: Option<usize>,
+    /// The frame error (relative to the move or the output's swing, on the realization the
+    /// frames are checked on) up to which a lift of the multirate methods counts as exact:
+    /// `None` for [`pptc::FRAME_TOLERANCE`]. A larger one takes the first lift within it,
+    /// e.g. to inspect the best lift a refusal names; PPTC's promise holds only at the default.
+    pub frame_tolerance: Option<f64>,
     /// The most samples (and intersample points) a design or a simulation may store:
     /// anything larger is refused before it allocates ([`FfError::TooLarge`]).
     pub sample_budget: usize,
@@ -534,6 +539,7 @@ impl<'a> Problem<'a> {
             objective: optimal::Objective::default(),
             settings: MethodSettings::default(),
             frame_samples: None,
+            frame_tolerance: None,
             sample_budget: DEFAULT_SAMPLE_BUDGET,
         })
     }

@@ -41,7 +41,9 @@
 //! amplified at most 1e8 times), then 1e6, 1e4 and 1e2 ([`FRAME_CONDITION_TARGETS`]), and
 //! where no frame up to the longest allowed meets the next target, the longest itself; then
 //! the same sequence in cascade coordinates, checked on themselves. `--frame-samples N`
-//! ([`Problem::frame_samples`]) fixes `N`. If none meets the frames, the refusal
+//! ([`Problem::frame_samples`]) fixes `N`; [`Problem::frame_tolerance`] replaces the
+//! tolerance (a larger one takes the first lift within it: what a refusal's best lift gives
+//! can be inspected so, without PPTC's promise). If none meets the frames, the refusal
 //! ([`FfError::IllConditionedFrames`]) names the best lift's frame length, condition number
 //! and frame error, and what to change. `mrff-ccf` ([`Kind::CcfOnly`]) is the CCF lift alone
 //! (Table 6.1).
@@ -352,6 +354,15 @@ fn on_frames_checked(
             )));
         }
     }
+    let tolerance = match p.frame_tolerance {
+        None => FRAME_TOLERANCE,
+        Some(t) if t.is_finite() && t > 0.0 => t,
+        Some(t) => {
+            return Err(FfError::InvalidArgument(format!(
+                "frame_tolerance must be a positive number, got {t}"
+            )));
+        }
+    };
     let mut misses: Vec<Miss> = Vec::new();
     let fc = FrameConditioning::new(p);
     let theta = super::frame_delay(p)?;
@@ -364,7 +375,7 @@ fn on_frames_checked(
                     misses.push(miss);
                 } else {
                     let (ff, err) = attempt(&lift)?;
-                    if err <= FRAME_TOLERANCE {
+                    if err <= tolerance {
                         return Ok((ff, Realization::BlockModal));
                     }
                     misses.push(Miss {
@@ -408,6 +419,7 @@ fn on_frames_checked(
             b,
             cascade.as_ref().ok(),
             longest,
+            tolerance,
             &mut misses,
             &mut attempt,
         )?
@@ -416,7 +428,9 @@ fn on_frames_checked(
     }
     match cascade {
         Ok(c) => {
-            if let Some(ff) = modal_lifts(p, &c, None, longest, &mut misses, &mut attempt)? {
+            if let Some(ff) =
+                modal_lifts(p, &c, None, longest, tolerance, &mut misses, &mut attempt)?
+            {
                 return Ok((ff, Realization::Cascade));
             }
         }
@@ -443,13 +457,15 @@ fn longest_frame(p: &Problem) -> usize {
 
 /// The lifts on one realization in the order of the module documentation: `n` samples (or
 /// the given frame length), then the smallest frames up to `longest` samples meeting each
-/// condition target. The first feedforward within [`FRAME_TOLERANCE`], else `None` with the
-/// misses recorded.
+/// condition target. The first feedforward within `tolerance` ([`FRAME_TOLERANCE`] unless
+/// [`Problem::frame_tolerance`] says otherwise), else `None` with the misses recorded.
+#[allow(clippy::too_many_arguments)]
 fn modal_lifts(
     p: &Problem,
     fc: &FrameConditioning,
     checker: Option<&FrameConditioning>,
     longest: usize,
+    tolerance: f64,
     misses: &mut Vec<Miss>,
     attempt: &mut impl FnMut(&FrameLift) -> Result<(Feedforward, f64), FfError>,
 ) -> Result<Option<Feedforward>, FfError> {
@@ -482,7 +498,7 @@ fn modal_lifts(
                     None => Some(attempt(&lift)?),
                 };
                 let err = attempted.as_ref().map(|(_, e)| *e);
-                if let Some((mut ff, _)) = attempted.filter(|(_, e)| *e <= FRAME_TOLERANCE) {
+                if let Some((mut ff, _)) = attempted.filter(|(_, e)| *e <= tolerance) {
                     let before: String = misses
                         .iter()
                         .map(|m| {

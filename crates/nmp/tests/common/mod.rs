@@ -396,3 +396,20 @@ pub fn double_precision_floor(
 ) -> f64 {
     rounding_floor(p, ff, ss, stride).max(stepping_miss(p, ff, ss, stride))
 }
+
+/// The table of the best lift a refusal of `method` names (its frame error `frame_error`
+/// relative to the move), designed again with the frame tolerance at that error
+/// ([`Problem::frame_tolerance`]): what double precision does on the tables PPTC would give
+/// is measured on it (`None` where there is none).
+pub fn refused_table(
+    p: &Problem,
+    method: nmp::ff::Method,
+    frame_error: Option<f64>,
+) -> Option<Feedforward> {
+    let e = frame_error.filter(|e| e.is_finite() && *e > 0.0)?;
+    let q = Problem {
+        frame_tolerance: Some(e * (1.0 + 1e-9)),
+        ..p.clone()
+    };
+    nmp::ff::design(method, &q).ok()
+}
