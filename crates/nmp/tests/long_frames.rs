@@ -601,3 +601,33 @@ fn slow_modes_order_14_at_127_us() {
     .unwrap();
     assert_eq!(outcome, Outcome::Refused);
 }
+
+/// Found by the property's 1000 random cases (issue 24), not fixed: order 9 at 150 µs, an
+/// integrator and four modes (three at 3-7e-4 of the Nyquist frequency, ζ 0.03-0.08). PPTC
+/// takes the 665-sample cascade lift (condition 9.8e11, the frame limit) and meets its frames
+/// on the library's cascade, but misses the high-precision reference by 6.4e-9 of the move:
+/// the library's cascade stepped in double precision misses the reference by 7.6e-9 on that
+/// table, where the tests' cascade (unbalanced, its integrator at the output) misses by 7.4e-11
+/// and the table's rounding alone is 3.4e-11. The library's realization is what misses; its
+/// integrator at the output instead brought the miss to 1.1e-9 here but made the order-8
+/// plants at 1.75 ms worse, and which section order is right is left open.
+#[test]
+#[ignore = "the library's cascade misses the reference by 7.6e-9 on this table (issue 24, open)"]
+fn slow_modes_order_9_at_150_us() {
+    let outcome = slow_modes_case(
+        1,
+        &[
+            (-3.5131118247311033, 0.08014394784599127),
+            (-3.1646344080809836, 0.03189408581345327),
+            (-3.379053991262647, 0.08405706177336833),
+            (-1.0229935595885218, 0.06086158770001457),
+        ],
+        &[],
+        -3.823009505449436,
+    )
+    .unwrap();
+    assert!(
+        matches!(outcome, Outcome::Exact(_) | Outcome::BeyondDouble(_)),
+        "{outcome:?}"
+    );
+}
