@@ -631,3 +631,30 @@ fn slow_modes_order_9_at_150_us() {
         "{outcome:?}"
     );
 }
+
+/// Found by the property's 1000 random cases (issue 24), not fixed: order 10 at 410 µs, five
+/// modes (the slowest at 2.6e-4 of the Nyquist frequency with ζ 0.005) and two unstable real
+/// zeros. PPTC meets its 243-sample frames on its own model and misses the high-precision
+/// reference by 1.5e-9 of the move, where double precision alone moves them by 1.3e-11: the
+/// same open question of the library's realization as `slow_modes_order_9_at_150_us`.
+#[test]
+#[ignore = "PPTC misses the reference by 1.5e-9 where double precision allows 1.3e-11 (issue 24, open)"]
+fn slow_modes_order_10_at_410_us() {
+    let outcome = slow_modes_case(
+        0,
+        &[
+            (-3.5423604701890783, 0.08150436859957659),
+            (-2.6782486484807584, 0.07647829420241493),
+            (-3.1105706792523597, 0.0643697305492335),
+            (-3.5900741448533706, 0.00528444887721388),
+            (-1.1846749424111058, 0.02440584759719028),
+        ],
+        &[(-1.3237660223770842, true), (-2.2169334840878037, true)],
+        -3.3865910286917393,
+    )
+    .unwrap();
+    assert!(
+        matches!(outcome, Outcome::Exact(_) | Outcome::BeyondDouble(_)),
+        "{outcome:?}"
+    );
+}
