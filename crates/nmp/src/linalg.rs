@@ -96,6 +96,18 @@ mod tests {
     }
 }
 
+/// `Σ x_i y_i`, summed in order.
+pub fn dot(x: &[f64], y: &[f64]) -> f64 {
+    x.iter().zip(y).map(|(p, q)| p * q).sum()
+}
+
+/// `v += s x`.
+pub fn axpy(v: &mut [f64], x: &[f64], s: f64) {
+    for (v, x) in v.iter_mut().zip(x) {
+        *v += x * s;
+    }
+}
+
 /// Lanes of the table scans: eight independent accumulators, which the compiler keeps in
 /// vector registers (a plain fold is one chain of dependent operations).
 const LANES: usize = 8;

@@ -20,6 +20,7 @@
 //! true plant: 4e-17 (order 10) to 5e-16 (order 24) of the move.
 
 use super::{DerivativeGrid, FfError, Problem};
+use crate::linalg::{axpy, dot};
 use crate::lti::block_modal::{Block, BlockModal};
 use nalgebra::{DMatrix, DVector};
 
@@ -525,17 +526,6 @@ fn lifted_frame_outputs(
     }
     y.push(dot(c, &z));
     y
-}
-
-fn dot(x: &[f64], y: &[f64]) -> f64 {
-    x.iter().zip(y).map(|(p, q)| p * q).sum()
-}
-
-/// `v += s x`.
-fn axpy(v: &mut [f64], x: &[f64], s: f64) {
-    for (v, x) in v.iter_mut().zip(x) {
-        *v += x * s;
-    }
 }
 
 /// Frames of an affine recursion taken a block at a time.

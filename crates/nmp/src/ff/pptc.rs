@@ -554,17 +554,15 @@ pub(crate) fn frames_feedforward(
     // frame by frame up to the end of the motion (and of the regenerated trajectory), then
     // against the final value in one scan
     let frames = y_check.len().min(grid.len());
+    let time = |i: usize| (first_frame + i as i64) as f64 * grid.h;
     let settled = (0..frames)
-        .find(|&i| {
-            let t = (first_frame + i as i64) as f64 * grid.h;
-            t >= p.reference.end() && t >= regenerated_until - 1e-9 * grid.h
-        })
+        .find(|&i| time(i) >= p.reference.end() && time(i) >= regenerated_until - 1e-9 * grid.h)
         .unwrap_or(frames);
     let worst = y_check[..settled]
         .iter()
         .enumerate()
         .map(|(i, y)| {
-            let t = (first_frame + i as i64) as f64 * grid.h;
+            let t = time(i);
             let desired = if t < regenerated_until - 1e-9 * grid.h {
                 b_norm.iter().zip(grid.at(i)).map(|(c, v)| c * v).sum()
             } else {

@@ -19,6 +19,7 @@
 //! `x1^{(i)} = Σ_parts c A^i w + Σ_{j<i} c A^{i-1-j} b r^{(j)}`.
 
 use super::FfError;
+use crate::linalg::dot;
 use crate::lti::{Continuous, Domain, Ss, Tf};
 use crate::poly::Poly;
 use crate::traj::PiecewisePolynomial;
@@ -444,10 +445,6 @@ impl Part {
             (out, k_end)
         }
     }
-}
-
-fn dot(row: &[f64], w: &[f64]) -> f64 {
-    row.iter().zip(w).map(|(a, b)| a * b).sum()
 }
 
 /// Solves `P B_u + Q B_s = 1` with `deg P < deg B_s`, `deg Q < deg B_u`.

@@ -300,6 +300,18 @@ fn interpolated_coefficients(
     degree: usize,
     radius: f64,
 ) -> Poly {
+    let (scaled, rho) = scaled_coefficients(g, den, degree, radius);
+    Poly::new(unscaled(scaled, rho))
+}
+
+/// The inverse DFT of `G(x)·den(x)` at `degree + 1` points of the circle `|x| = radius` (rotated
+/// off the real axis): the coefficients scaled by `ρ^j`, and `ρ`.
+fn scaled_coefficients(
+    g: impl Fn(Complex64) -> Complex64,
+    den: &Poly,
+    degree: usize,
+    radius: f64,
+) -> (Vec<Complex64>, Complex64) {
     let m = degree + 1;
     let theta0 = 0.61803398875 * std::f64::consts::PI / m as f64 + 0.1234;
     let rho = Complex64::from_polar(radius, theta0);
@@ -313,17 +325,27 @@ fn interpolated_coefficients(
             g(x) * den.eval_complex(x)
         })
         .collect();
-    let mut coeffs = Vec::with_capacity(m);
+    let scaled = (0..m)
+        .map(|j| {
+            let mut acc = Complex64::new(0.0, 0.0);
+            for (k, v) in vals.iter().enumerate() {
+                acc += v * w[(k * j) % m].conj();
+            }
+            acc / m as f64
+        })
+        .collect();
+    (scaled, rho)
+}
+
+/// The real coefficients `Re(a_j / ρ^j)` of scaled ones.
+fn unscaled(scaled: Vec<Complex64>, rho: Complex64) -> Vec<f64> {
+    let mut coeffs = Vec::with_capacity(scaled.len());
     let mut rj = Complex64::new(1.0, 0.0);
-    for j in 0..m {
-        let mut acc = Complex64::new(0.0, 0.0);
-        for (k, v) in vals.iter().enumerate() {
-            acc += v * w[(k * j) % m].conj();
-        }
-        coeffs.push((acc / m as f64 / rj).re);
+    for a in scaled {
+        coeffs.push((a / rj).re);
         rj *= rho;
     }
-    Poly::new(coeffs)
+    coeffs
 }
 
 /// Recovers the numerator `N(x) = G(x)·den(x)` of degree `≤ degree` from values of `G` at
@@ -337,39 +359,12 @@ pub(crate) fn numerator_by_interpolation(
     degree: usize,
     radius: f64,
 ) -> Poly {
-    let m = degree + 1;
-    let theta0 = 0.61803398875 * std::f64::consts::PI / m as f64 + 0.1234;
-    let rho = Complex64::from_polar(radius, theta0);
-    let w: Vec<Complex64> = (0..m)
-        .map(|k| Complex64::from_polar(1.0, 2.0 * std::f64::consts::PI * k as f64 / m as f64))
-        .collect();
-    let vals: Vec<Complex64> = w
-        .iter()
-        .map(|wk| {
-            let x = rho * wk;
-            g(x) * den.eval_complex(x)
-        })
-        .collect();
-    let mut scaled: Vec<Complex64> = (0..m)
-        .map(|j| {
-            let mut acc = Complex64::new(0.0, 0.0);
-            for (k, v) in vals.iter().enumerate() {
-                acc += v * w[(k * j) % m].conj();
-            }
-            acc / m as f64
-        })
-        .collect();
+    let (mut scaled, rho) = scaled_coefficients(g, den, degree, radius);
     let max = scaled.iter().map(|v| v.norm()).fold(0.0, f64::max);
     while scaled.len() > 1 && scaled[scaled.len() - 1].norm() <= 1e-10 * max {
         scaled.pop();
     }
-    let mut coeffs = Vec::with_capacity(scaled.len());
-    let mut rj = Complex64::new(1.0, 0.0);
-    for a in scaled {
-        coeffs.push((a / rj).re);
-        rj *= rho;
-    }
-    Poly::new(coeffs)
+    Poly::new(unscaled(scaled, rho))
 }
 
 #[cfg(test)]
