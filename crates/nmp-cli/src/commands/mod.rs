@@ -1,6 +1,7 @@
 //! One module per subcommand.
 
 pub mod advise;
+pub mod args;
 pub mod bode;
 pub mod ident;
 pub mod mrff;

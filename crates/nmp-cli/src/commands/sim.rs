@@ -6,117 +6,17 @@ use crate::error::{CliError, CliResult};
 use crate::output::{csv_bytes, print_json, write_atomic};
 use clap::Args;
 use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, PidDesign, design_pid};
-use nmp::ff::{Feedforward, Method, Problem, design};
+use nmp::ff::{Method, Problem, design};
 use nmp::plants::Plant;
-use nmp::sim::{ErrorMode, Metrics, SimOptions, Trace, metrics, simulate};
+use nmp::sim::{SimOptions, Trace, metrics, simulate};
 use nmp::traj::PiecewisePolynomial;
-use serde_json::{Value, json};
+use serde_json::json;
 use std::path::PathBuf;
 
-/// The default reference spec.
-pub const DEFAULT_TRAJ: &str = nmp::traj::DEFAULT_STEP_SPEC;
-/// The default sampling period \[s\].
-pub const DEFAULT_TS: f64 = 400e-6;
-
-/// Options shared by `simulate` and `design`.
-#[derive(Args, Debug, Clone)]
-pub struct CommonArgs {
-    /// Plant spec (name[:key=value,…] or a .toml file).
-    #[arg(long)]
-    pub plant: String,
-    /// Reference: step[:height=…,duration=…,degree=…,start=…] or a .toml file. The default step
-    /// is raised to degree 2n-1 for a plant of order n > 8 (n-1 continuous derivatives, (2.28)).
-    #[arg(long, default_value = DEFAULT_TRAJ)]
-    pub traj: String,
-    /// Sampling period T_u \[s\].
-    #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
-    pub ts: f64,
-    /// Preactuation \[s\] (PPTC default: long enough that truncation stays below 1e-12 of the move).
-    #[arg(long, allow_hyphen_values = true)]
-    pub preactuation: Option<f64>,
-    /// End of the simulated window \[s\] (default: the motion plus four durations, or the
-    /// postactuation's settling time).
-    #[arg(long, allow_hyphen_values = true)]
-    pub until: Option<f64>,
-    /// The most samples and intersample points a run may store (tables and traces); larger
-    /// runs are refused before they allocate.
-    #[arg(long, default_value_t = nmp::ff::DEFAULT_SAMPLE_BUDGET as f64, allow_hyphen_values = true)]
-    pub max_samples: f64,
-    #[command(flatten)]
-    pub limits: LimitArgs,
-}
-
-impl CommonArgs {
-    /// The sample budget as a count.
-    pub fn budget(&self) -> CliResult<usize> {
-        if !(self.max_samples.is_finite() && self.max_samples >= 1.0 && self.max_samples <= 1e15) {
-            return Err(CliError::input(format!(
-                "--max-samples must lie in [1, 1e15], got {}",
-                self.max_samples
-            )));
-        }
-        Ok(self.max_samples as usize)
-    }
-}
-
-/// Frame length of the multirate methods; bounds and objective of the constrained methods
-/// (mintime, optmrff).
-#[derive(Args, Debug, Clone, Default)]
-pub struct LimitArgs {
-    /// Samples per frame N >= n of the multirate methods (pptc, pptc-truncated, fpptc, mintime,
-    /// optmrff; default: n where that lift meets the frames, else the smallest well-conditioned
-    /// N, reported as frame_samples).
-    #[arg(long, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
-    pub frame_samples: Option<usize>,
-    /// FPPTC's redundancy n_r (3.10): the regenerating polynomial's degree above 2n - 1.
-    #[arg(long, default_value_t = nmp::ff::fpptc::DEFAULT_REDUNDANCY, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
-    pub redundancy: usize,
-    /// The mode the modal schemes (mrff-modal, pptc-modal) make exact: 0 the slowest.
-    #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
-    pub mode: usize,
-    /// Upper input bound (mintime, optmrff).
-    #[arg(long, allow_hyphen_values = true)]
-    pub umax: Option<f64>,
-    /// Lower input bound (default: -umax).
-    #[arg(long, allow_hyphen_values = true)]
-    pub umin: Option<f64>,
-    /// Upper output bound.
-    #[arg(long, allow_hyphen_values = true)]
-    pub ymax: Option<f64>,
-    /// Lower output bound (stroke; e.g. the allowed undershoot).
-    #[arg(long, allow_hyphen_values = true)]
-    pub ymin: Option<f64>,
-    /// Largest |error| allowed (sets emin = -emax unless --emin is given).
-    #[arg(long, allow_hyphen_values = true)]
-    pub emax: Option<f64>,
-    /// Lower error bound.
-    #[arg(long, allow_hyphen_values = true)]
-    pub emin: Option<f64>,
-    /// Objective of the regeneration: e1, e2, einf, du.
-    #[arg(long, default_value = "einf")]
-    pub objective: String,
-}
-
-impl LimitArgs {
-    /// Applies the bounds and objective to a problem
-    /// ([`nmp::study::contract::Limits::apply`]).
-    pub fn apply(&self, p: &mut Problem) -> CliResult {
-        nmp::study::contract::Limits {
-            frame_samples: self.frame_samples,
-            redundancy: self.redundancy,
-            mode: self.mode,
-            umax: self.umax,
-            umin: self.umin,
-            ymax: self.ymax,
-            ymin: self.ymin,
-            emax: self.emax,
-            emin: self.emin,
-            objective: self.objective.clone(),
-        }
-        .apply(p)?;
-        Ok(())
-    }
-}
+pub use super::args::{CONTROLLER_HELP, DEFAULT_TRAJ, LimitArgs};
+pub use nmp::study::request::DEFAULT_TS;
+use super::args::{LoopArgs, PlantArgs, TrajArgs, WindowArgs};
+use nmp::study::request::{DesignRequest, PlantSource, SimulateRequest};
 
 /// `what: m1, m2, …` with every method of the registry ([`nmp::ff::METHODS`]), for help
 /// texts; `--help` (long) adds each method's line.
@@ -137,14 +37,17 @@ pub fn method_long_help(what: &str) -> String {
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
     #[command(flatten)]
-    pub common: CommonArgs,
+    pub plant: PlantArgs,
+    #[command(flatten)]
+    pub traj: TrajArgs,
+    #[command(flatten)]
+    pub window: WindowArgs,
+    #[command(flatten)]
+    pub limits: LimitArgs,
     #[arg(long, help = method_help("Method"), long_help = method_long_help("Method"))]
     pub method: String,
-    /// Phase margin the PID feedback is designed for \[deg\].
-    #[arg(long, default_value_t = DEFAULT_PHASE_MARGIN_DEG, allow_hyphen_values = true)]
-    pub phase_margin: f64,
-    #[arg(long, help = CONTROLLER_HELP)]
-    pub controller: Option<PathBuf>,
+    #[command(flatten)]
+    pub loop_args: LoopArgs,
     /// Run the feedforward alone, without feedback.
     #[arg(long)]
     pub no_feedback: bool,
@@ -165,16 +68,51 @@ pub struct SimulateArgs {
     pub out_intersample: Option<PathBuf>,
 }
 
+impl SimulateArgs {
+    /// The request these flags ask for.
+    pub fn request(&self) -> SimulateRequest {
+        SimulateRequest {
+            design: design_request(&self.plant, &self.traj, &self.window, &self.limits, &self.method),
+            feedback_settings: self.loop_args.settings(),
+            feedback: !self.no_feedback,
+            wrong_error: self.wrong_error,
+            true_plant: self.true_plant.clone().map(PlantSource::Spec),
+            keep_trace: self.out.is_some() || self.out_intersample.is_some(),
+        }
+    }
+}
+
 /// Arguments of `nmp design`.
 #[derive(Args, Debug)]
 pub struct DesignArgs {
     #[command(flatten)]
-    pub common: CommonArgs,
+    pub plant: PlantArgs,
+    #[command(flatten)]
+    pub traj: TrajArgs,
+    #[command(flatten)]
+    pub window: WindowArgs,
+    #[command(flatten)]
+    pub limits: LimitArgs,
     #[arg(long, help = method_help("Method"), long_help = method_long_help("Method"))]
     pub method: String,
     /// Output CSV (t, u, y_nominal); standard output if absent.
     #[arg(long)]
     pub out: Option<PathBuf>,
+}
+
+fn design_request(
+    plant: &PlantArgs,
+    traj: &TrajArgs,
+    window: &WindowArgs,
+    limits: &LimitArgs,
+    method: &str,
+) -> DesignRequest {
+    DesignRequest {
+        setup: traj.setup(&plant.plant),
+        method: method.to_string(),
+        window: window.window(),
+        limits: limits.limits(),
+    }
 }
 
 /// Arguments of `nmp compare`.
@@ -264,14 +202,6 @@ pub fn feedback_from(
     }
 }
 
-/// `--controller FILE`: the feedback controller of the commands that close the loop.
-pub const CONTROLLER_HELP: &str = "Your feedback controller instead of the automatic PID: a TOML file with [pid] (kp, ki, kd, tau_d, prewarp_hz) and optional [[lowpass]] (hz, zeta) and [[notch]] (hz, depth_db, width), or [tf] / [zpk] with domain = \"continuous\" | \"discrete\" (see nmp::control::user)";
-
-/// The JSON record of one simulated method ([`nmp::study::contract::simulate_record`]).
-pub fn record(ff: &Feedforward, m: &Metrics, fb: Option<&PidDesign>) -> Value {
-    nmp::study::contract::simulate_record(ff, m, fb)
-}
-
 fn trace_csv(tr: &Trace) -> CliResult<Vec<u8>> {
     csv_bytes(
         &["t", "r", "y", "y_nominal", "u_ff", "u_fb", "u", "error"],
@@ -327,63 +257,26 @@ pub fn eng(v: f64, unit: &str) -> String {
 
 /// Runs `nmp simulate`.
 pub fn run_simulate(a: &SimulateArgs) -> CliResult {
-    let c = &a.common;
-    let plant = load_plant(&c.plant)?;
-    let traj = traj_for(&c.traj, plant.order());
-    let r = load_traj(&traj)?;
-    let method = Method::parse(&a.method)?;
-    let truth = a.true_plant.as_deref().map(load_plant).transpose()?;
-    let mut p = problem(&plant, &r, c.ts, c.preactuation, c.until)?;
-    p.sample_budget = c.budget()?;
-    c.limits.apply(&mut p)?;
-    let ff = design(method, &p)?;
-    let fb = if a.no_feedback {
-        None
-    } else {
-        Some(feedback_from(
-            &plant,
-            p.ts,
-            a.phase_margin,
-            a.controller.as_deref(),
-        )?)
-    };
-    let opts = SimOptions {
-        feedback: fb.as_ref(),
-        error_mode: if a.wrong_error {
-            ErrorMode::Reference
-        } else {
-            ErrorMode::Nominal
-        },
-        true_plant: truth.as_ref(),
-        ..Default::default()
-    };
-    // the trace is kept only where it is written; otherwise the metrics are taken while
-    // stepping (a run of 1e6 samples then needs tens of megabytes)
-    let m = if a.out.is_some() || a.out_intersample.is_some() {
-        let tr = simulate(&p, &ff, &opts)?;
+    let run = a.request().run()?;
+    if let Some(tr) = &run.trace {
         if let Some(path) = &a.out {
-            write_atomic(path, &trace_csv(&tr)?)?;
+            write_atomic(path, &trace_csv(tr)?)?;
         }
         if let Some(path) = &a.out_intersample {
-            write_atomic(path, &intersample_csv(&tr)?)?;
+            write_atomic(path, &intersample_csv(tr)?)?;
         }
-        metrics(&p, &tr)
-    } else {
-        nmp::sim::simulate_metrics(&p, &ff, &opts)?
-    };
-    let mut v = record(&ff, &m, fb.as_ref());
-    v["plant"] = json!(plant.name());
-    v["traj"] = json!(traj);
-    if a.json {
-        return print_json(&v);
     }
+    if a.json {
+        return print_json(&serde_json::to_value(&run.report).map_err(|e| CliError::Internal(e.to_string()))?);
+    }
+    let (plant, ff, m, fb) = (&run.setup.plant, &run.ff, &run.metrics, &run.feedback);
     let u = plant.units();
     println!(
         "{} on {} ({}), Ts = {} s",
-        method.name(),
+        ff.method.name(),
         plant.name(),
-        traj,
-        p.ts
+        run.setup.traj,
+        ff.ts
     );
     println!(
         "  frame: {} samples; preactuation {} s; preview {} samples",
@@ -415,7 +308,7 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
             ff.lifted_condition_number_balanced.unwrap_or(f64::NAN)
         );
     }
-    if let Some(fb) = &fb {
+    if let Some(fb) = fb {
         println!(
             "  feedback: {}, PM {:.1}°{}, GM {} dB, crossover {:.2} Hz",
             if fb.source == "automatic" {
@@ -447,15 +340,9 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
 
 /// Runs `nmp design`.
 pub fn run_design(a: &DesignArgs) -> CliResult {
-    let c = &a.common;
-    let plant = load_plant(&c.plant)?;
-    let traj = traj_for(&c.traj, plant.order());
-    let r = load_traj(&traj)?;
-    let method = Method::parse(&a.method)?;
-    let mut p = problem(&plant, &r, c.ts, c.preactuation, c.until)?;
-    p.sample_budget = c.budget()?;
-    c.limits.apply(&mut p)?;
-    let ff = design(method, &p)?;
+    let ff = design_request(&a.plant, &a.traj, &a.window, &a.limits, &a.method)
+        .run()?
+        .ff;
     let bytes = csv_bytes(
         &["t", "u", "y_nominal"],
         (0..ff.u.len()).map(|i| vec![ff.time(i), ff.u[i], ff.y_nominal[i]]),

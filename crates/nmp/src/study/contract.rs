@@ -594,8 +594,10 @@ impl PneumaticStudy {
 }
 
 /// Frame length of the multirate methods, bounds and objective of the constrained methods (the
-/// CLI's `--frame-samples`, `--redundancy`, `--mode`, `--umax` … `--objective`).
-#[derive(Debug, Clone, PartialEq)]
+/// CLI's `--frame-samples`, `--redundancy`, `--mode`, `--umax` … `--objective`; flattened into
+/// the requests of [`super::request`]).
+#[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
+#[serde(default)]
 pub struct Limits {
     /// Samples per frame `N >= n` of the multirate methods (default: the design's choice).
     pub frame_samples: Option<usize>,

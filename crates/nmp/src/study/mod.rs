@@ -16,6 +16,7 @@
 //! - [`robust`](robust::robust): every method on perturbed plants, with sensor quantization
 //!   and noise: the distribution of the largest error, and its sensitivity to one parameter
 //!   (`nmp robust`);
+//! - [`request`]: the typed requests of the studies and their records (the JSON contracts);
 //! - [`contract`]: the JSON records the CLI prints and the Python package returns;
 //! - [`printed`]: the dissertation's printed figures the studies are compared with.
 
@@ -25,6 +26,7 @@ pub mod fit;
 pub mod frf;
 pub mod printed;
 pub mod report;
+pub mod request;
 pub mod robust;
 pub mod sweep;
 pub mod tables;

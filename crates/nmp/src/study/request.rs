@@ -1,0 +1,584 @@
+//! Typed requests and records of the studies: what a user asks (an `XRequest`, `serde`
+//! `Deserialize` with every default in its `Default`), checked by `validate()` and run by
+//! `run()`, and what comes back (an `XReport`, whose `Serialize` is the JSON contract that
+//! `nmp … --json` prints and the Python package returns as a dict).
+//!
+//! The CLI maps its flags to a request in one place per command and renders the report; the
+//! Python package turns its keyword arguments into the same request through serde and the
+//! report into a dict the same way, so a default is written once (here) and a keyword is one
+//! field. Shared groups ([`Setup`], [`FeedbackSettings`], [`Window`], [`Limits`]) are
+//! `#[serde(flatten)]`ed into the requests, so the keys stay flat (`plant`, `ts`, `umax`, …).
+//!
+//! Why serde and not hand-built `json!` values: a record's keys are then its fields, checked by
+//! the compiler, documented once, and the same for both front ends; the CLI's snapshot tests
+//! (`crates/nmp-cli/tests/snapshots`) show that the printed JSON did not change.
+//!
+//! Key order: the CLI prints a report through [`serde_json::Value`] (a sorted map), so the keys
+//! come out sorted whatever the field order.
+
+use super::contract::{Limits, set_until};
+use crate::control::{DEFAULT_PHASE_MARGIN_DEG, PidDesign, PidShape, design_pid};
+use crate::lti::sos::Section;
+use crate::ff::{DEFAULT_SAMPLE_BUDGET, Feedforward, FfError, Method, Problem, design};
+use crate::plants::Plant;
+use crate::sim::{ErrorMode, Metrics, SimOptions, Trace, metrics, simulate, simulate_metrics};
+use crate::traj::PiecewisePolynomial;
+use serde::{Deserialize, Serialize};
+use std::path::PathBuf;
+
+/// The default sampling period \[s\] of every study (the dissertation's 400 µs).
+pub const DEFAULT_TS: f64 = 400e-6;
+
+/// The plant of a study: a library spec or plant file (`"stage-case8"`, `"gantry:lm=0.3"`,
+/// `"model.toml"`), or a plant the caller built (the Python package's `Plant`, a transfer
+/// function; not deserializable).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum PlantSource {
+    /// A spec ([`crate::plants::from_spec`]).
+    Spec(String),
+    /// A plant built by the caller.
+    #[serde(skip)]
+    Given(Box<Plant>),
+}
+
+impl PlantSource {
+    /// The plant (an empty spec: `missing` says what is asked for).
+    pub fn resolve(&self) -> Result<Plant, crate::Error> {
+        match self {
+            PlantSource::Spec(s) if s.trim().is_empty() => Err(FfError::InvalidArgument(
+                "no plant given: a plant spec (e.g. stage-case8) or a plant file is required"
+                    .into(),
+            )
+            .into()),
+            PlantSource::Spec(s) => Ok(crate::plants::from_spec(s)?),
+            PlantSource::Given(p) => Ok((**p).clone()),
+        }
+    }
+}
+
+impl From<&str> for PlantSource {
+    fn from(s: &str) -> Self {
+        PlantSource::Spec(s.to_string())
+    }
+}
+
+/// The reference of a study: a spec (`"step:height=1.6e-3,duration=0.05"`, a `.toml` file),
+/// or a reference the caller built with the spec the records show.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum TrajSource {
+    /// A spec ([`crate::traj::from_spec`]); the default step is raised to degree `2n - 1` for
+    /// a plant of order `n > 8` ([`crate::traj::step_spec_for_order`]).
+    Spec(String),
+    /// A reference built by the caller, and the spec the records show for it.
+    #[serde(skip)]
+    Given {
+        /// The spec shown.
+        spec: String,
+        /// The reference.
+        reference: Box<PiecewisePolynomial>,
+    },
+}
+
+impl Default for TrajSource {
+    fn default() -> Self {
+        TrajSource::Spec(crate::traj::DEFAULT_STEP_SPEC.to_string())
+    }
+}
+
+/// Plant, reference and sampling period: the setting every study of the loop starts from.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Setup {
+    /// The plant.
+    pub plant: PlantSource,
+    /// The reference (default [`crate::traj::DEFAULT_STEP_SPEC`]).
+    pub traj: TrajSource,
+    /// The sampling period `T_u` \[s\].
+    pub ts: f64,
+}
+
+impl Setup {
+    /// A setup on `plant` with the default reference and sampling period.
+    pub fn on(plant: impl Into<PlantSource>) -> Self {
+        Setup {
+            plant: plant.into(),
+            traj: TrajSource::default(),
+            ts: DEFAULT_TS,
+        }
+    }
+
+    /// The plant and the reference, resolved.
+    pub fn resolve(&self) -> Result<Resolved, crate::Error> {
+        let plant = self.plant.resolve()?;
+        let (traj, reference) = match &self.traj {
+            TrajSource::Spec(s) => {
+                let spec = crate::traj::step_spec_for_order(s, plant.order());
+                let r = crate::traj::from_spec(&spec)?;
+                (spec, r)
+            }
+            TrajSource::Given { spec, reference } => (spec.clone(), (**reference).clone()),
+        };
+        Ok(Resolved {
+            plant,
+            traj,
+            reference,
+            ts: self.ts,
+        })
+    }
+}
+
+impl Default for Setup {
+    fn default() -> Self {
+        Setup::on("")
+    }
+}
+
+/// A [`Setup`] resolved: the plant and reference a [`Problem`] borrows.
+#[derive(Debug, Clone)]
+pub struct Resolved {
+    /// The plant.
+    pub plant: Plant,
+    /// The reference's spec as the records show it.
+    pub traj: String,
+    /// The reference.
+    pub reference: PiecewisePolynomial,
+    /// The sampling period \[s\].
+    pub ts: f64,
+}
+
+impl Resolved {
+    /// The problem on this plant and reference with the preactuation `preactuation` (`None`:
+    /// each method's default).
+    pub fn problem(&self, preactuation: Option<f64>) -> Result<Problem<'_>, crate::Error> {
+        Ok(Problem::new(
+            &self.plant,
+            &self.reference,
+            self.ts,
+            preactuation,
+        )?)
+    }
+}
+
+/// Where the feedback controller comes from.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(untagged)]
+pub enum ControllerSource {
+    /// A controller file ([`crate::control::user`]).
+    File(PathBuf),
+    /// The contents of a controller file, and the name its messages use.
+    #[serde(skip)]
+    Toml {
+        /// The TOML text.
+        text: String,
+        /// The name in messages.
+        origin: String,
+    },
+}
+
+/// The feedback of the 2-DOF loop: the user's controller, or the automatic PID of
+/// [`design_pid`] at a phase margin.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
+pub struct FeedbackSettings {
+    /// The user's controller (`None`: the automatic PID).
+    pub controller: Option<ControllerSource>,
+    /// The phase margin the automatic PID is designed for \[deg\].
+    pub phase_margin: f64,
+}
+
+impl Default for FeedbackSettings {
+    fn default() -> Self {
+        FeedbackSettings {
+            controller: None,
+            phase_margin: DEFAULT_PHASE_MARGIN_DEG,
+        }
+    }
+}
+
+impl FeedbackSettings {
+    /// The controller on `plant` at `ts`.
+    pub fn design(&self, plant: &Plant, ts: f64) -> Result<PidDesign, crate::Error> {
+        Ok(match &self.controller {
+            None => design_pid(plant, ts, self.phase_margin)?,
+            Some(ControllerSource::File(path)) => crate::control::user::from_file(path, plant, ts)?,
+            Some(ControllerSource::Toml { text, origin }) => {
+                crate::control::user::from_toml_str(text, origin, plant, ts)?
+            }
+        })
+    }
+}
+
+/// The window of a designed and simulated run: preactuation, end, and the sample budget.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
+pub struct Window {
+    /// Preactuation \[s\] (`None`: each method's default; PPTC's is long enough that the
+    /// truncation stays below 1e-12 of the move).
+    pub preactuation: Option<f64>,
+    /// End of the simulated window \[s\] (`None`: the motion plus four durations, or the
+    /// postactuation's settling time).
+    pub until: Option<f64>,
+    /// The most samples and intersample points a run may store; larger runs are refused
+    /// before they allocate (a count in `[1, 1e15]`).
+    pub max_samples: f64,
+}
+
+impl Default for Window {
+    fn default() -> Self {
+        Window {
+            preactuation: None,
+            until: None,
+            max_samples: DEFAULT_SAMPLE_BUDGET as f64,
+        }
+    }
+}
+
+impl Window {
+    /// The sample budget as a count.
+    pub fn budget(&self) -> Result<usize, FfError> {
+        if !(self.max_samples.is_finite() && self.max_samples >= 1.0 && self.max_samples <= 1e15)
+        {
+            return Err(FfError::InvalidArgument(format!(
+                "--max-samples must lie in [1, 1e15], got {}",
+                self.max_samples
+            )));
+        }
+        Ok(self.max_samples as usize)
+    }
+
+    /// The problem of `setup` with this window and `limits`.
+    pub fn problem<'a>(
+        &self,
+        setup: &'a Resolved,
+        limits: &Limits,
+    ) -> Result<Problem<'a>, crate::Error> {
+        let mut p = setup.problem(self.preactuation)?;
+        if let Some(t) = self.until {
+            set_until(&mut p, t)?;
+        }
+        p.sample_budget = self.budget()?;
+        limits.apply(&mut p)?;
+        Ok(p)
+    }
+}
+
+/// `nmp design` / `nmp.design`: one feedforward designed for a plant and move.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
+pub struct DesignRequest {
+    /// Plant, reference, sampling period.
+    #[serde(flatten)]
+    pub setup: Setup,
+    /// The method ([`Method::parse`]'s names).
+    pub method: String,
+    /// Preactuation, end, sample budget.
+    #[serde(flatten)]
+    pub window: Window,
+    /// Frame length, bounds and objective.
+    #[serde(flatten)]
+    pub limits: Limits,
+}
+
+impl Default for DesignRequest {
+    fn default() -> Self {
+        DesignRequest {
+            setup: Setup::default(),
+            method: String::new(),
+            window: Window::default(),
+            limits: Limits::default(),
+        }
+    }
+}
+
+/// A designed feedforward with the setting it was designed in.
+#[derive(Debug, Clone)]
+pub struct Designed {
+    /// The plant and reference.
+    pub setup: Resolved,
+    /// The design.
+    pub ff: Feedforward,
+}
+
+impl DesignRequest {
+    /// The method, checked.
+    pub fn validate(&self) -> Result<Method, crate::Error> {
+        Ok(Method::parse(&self.method)?)
+    }
+
+    /// Designs the feedforward.
+    pub fn run(&self) -> Result<Designed, crate::Error> {
+        let setup = self.setup.resolve()?;
+        let method = self.validate()?;
+        let p = self.window.problem(&setup, &self.limits)?;
+        let ff = design(method, &p)?;
+        Ok(Designed { setup, ff })
+    }
+}
+
+/// `nmp simulate` / `nmp.simulate`: one feedforward designed and run in the 2-DOF loop.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SimulateRequest {
+    /// The design.
+    #[serde(flatten)]
+    pub design: DesignRequest,
+    /// The feedback controller.
+    #[serde(flatten)]
+    pub feedback_settings: FeedbackSettings,
+    /// Close the loop (`false`: the feedforward alone).
+    pub feedback: bool,
+    /// Let the feedback act on `r - y` (the wrong 2-DOF error of Fig. 2.23) instead of
+    /// `y_nominal - y`.
+    pub wrong_error: bool,
+    /// The plant actually driven (model mismatch; `None`: the design model).
+    pub true_plant: Option<PlantSource>,
+    /// Keep the trace at the samples and between them (`false`: metrics taken while stepping,
+    /// without storing the run).
+    pub keep_trace: bool,
+}
+
+impl Default for SimulateRequest {
+    fn default() -> Self {
+        SimulateRequest {
+            design: DesignRequest::default(),
+            feedback_settings: FeedbackSettings::default(),
+            feedback: true,
+            wrong_error: false,
+            true_plant: None,
+            keep_trace: false,
+        }
+    }
+}
+
+/// The result of a [`SimulateRequest`]: the record and, where asked, the trace.
+#[derive(Debug, Clone)]
+pub struct Simulated {
+    /// The record (the `simulate` contract).
+    pub report: SimulateReport,
+    /// The design.
+    pub ff: Feedforward,
+    /// The feedback controller (`None` open loop).
+    pub feedback: Option<PidDesign>,
+    /// The metrics of the run.
+    pub metrics: Metrics,
+    /// The trace (with [`SimulateRequest::keep_trace`]).
+    pub trace: Option<Trace>,
+    /// The plant and reference.
+    pub setup: Resolved,
+}
+
+impl SimulateRequest {
+    /// Designs and simulates.
+    pub fn run(&self) -> Result<Simulated, crate::Error> {
+        let d = &self.design;
+        let setup = d.setup.resolve()?;
+        let method = d.validate()?;
+        let truth = self.true_plant.as_ref().map(|t| t.resolve()).transpose()?;
+        let p = d.window.problem(&setup, &d.limits)?;
+        let ff = design(method, &p)?;
+        let fb = if self.feedback {
+            Some(self.feedback_settings.design(&setup.plant, p.ts)?)
+        } else {
+            None
+        };
+        let opts = SimOptions {
+            feedback: fb.as_ref(),
+            error_mode: if self.wrong_error {
+                ErrorMode::Reference
+            } else {
+                ErrorMode::Nominal
+            },
+            true_plant: truth.as_ref(),
+            ..Default::default()
+        };
+        let (m, trace) = if self.keep_trace {
+            let tr = simulate(&p, &ff, &opts)?;
+            (metrics(&p, &tr), Some(tr))
+        } else {
+            (simulate_metrics(&p, &ff, &opts)?, None)
+        };
+        let report = SimulateReport {
+            record: MethodRecord::new(&ff, &m),
+            feedback: fb.as_ref().map(FeedbackRecord::summary),
+            plant: setup.plant.name().to_string(),
+            traj: setup.traj.clone(),
+        };
+        Ok(Simulated {
+            report,
+            ff,
+            feedback: fb,
+            metrics: m,
+            trace,
+            setup,
+        })
+    }
+}
+
+/// One designed method and the metrics of its run (each entry of `compare`'s `methods`, and
+/// the body of the `simulate` record).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct MethodRecord {
+    /// The method's name.
+    pub method: String,
+    /// Sampling period \[s\].
+    pub ts: f64,
+    /// Samples per frame.
+    pub frame_samples: usize,
+    /// Preactuation \[s\].
+    pub preactuation_time: f64,
+    /// The largest error at the frames.
+    pub max_error_frames: f64,
+    /// The largest error at the samples.
+    pub max_error_samples: f64,
+    /// The largest error between the samples (the intersample grid).
+    pub max_error_intersample: f64,
+    /// The largest error after the preactuation.
+    pub max_error_after_preactuation: f64,
+    /// The peak input.
+    pub max_abs_input: f64,
+    /// The peak feedback input.
+    pub max_abs_feedback: f64,
+    /// The lifted system's condition number (CCF), where the method lifts.
+    pub lifted_condition_number: Option<f64>,
+    /// The same, balanced (the system solved).
+    pub lifted_condition_number_balanced: Option<f64>,
+    /// The largest error at the samples between frames.
+    pub max_error_between_frames: f64,
+    /// The largest error after the motion.
+    pub max_error_after_motion: f64,
+    /// The RMS error at the samples.
+    pub rms_error_samples: f64,
+    /// The undershoot.
+    pub undershoot: f64,
+    /// Always `true` (a design that exists).
+    pub feasible: bool,
+    /// mintime's minimal preactuation \[s\].
+    pub minimal_preactuation_time: Option<f64>,
+    /// Preview samples.
+    pub preview_samples: usize,
+    /// CPMI's shift, where used.
+    pub shift: Option<f64>,
+    /// The design's notes.
+    pub notes: Vec<String>,
+}
+
+impl MethodRecord {
+    /// The record of `ff` and the metrics `m` of its run.
+    pub fn new(ff: &Feedforward, m: &Metrics) -> Self {
+        MethodRecord {
+            method: ff.method.name().to_string(),
+            ts: ff.ts,
+            frame_samples: ff.frame_samples,
+            preactuation_time: ff.preactuation_time,
+            max_error_frames: m.max_error_frames,
+            max_error_samples: m.max_error_samples,
+            max_error_intersample: m.max_error_intersample,
+            max_error_after_preactuation: m.max_error_after_preactuation,
+            max_abs_input: m.max_abs_input,
+            max_abs_feedback: m.max_abs_feedback,
+            lifted_condition_number: ff.lifted_condition_number,
+            lifted_condition_number_balanced: ff.lifted_condition_number_balanced,
+            max_error_between_frames: m.max_error_between_frames,
+            max_error_after_motion: m.max_error_after_motion,
+            rms_error_samples: m.rms_error_samples,
+            undershoot: m.undershoot,
+            feasible: true,
+            minimal_preactuation_time: (ff.method == Method::Mintime)
+                .then_some(ff.preactuation_time),
+            preview_samples: ff.preview_samples,
+            shift: ff.shift,
+            notes: ff.notes.clone(),
+        }
+    }
+}
+
+/// The feedback controller's record: margins, crossovers, where it came from; the summary of
+/// `simulate` carries the PID's shape, the comparison's the sections.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FeedbackRecord {
+    /// Phase margin \[deg\].
+    pub phase_margin_deg: Option<f64>,
+    /// Gain margin \[dB\].
+    pub gain_margin_db: Option<f64>,
+    /// Gain crossover \[Hz\].
+    pub gain_crossover_hz: Option<f64>,
+    /// Phase crossover \[Hz\] (in `simulate`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub phase_crossover_hz: Option<Option<f64>>,
+    /// The phase margin asked of the automatic PID \[deg\].
+    pub target_phase_margin_deg: Option<f64>,
+    /// Whether the margins were met (in `simulate`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub margins_met: Option<bool>,
+    /// `automatic` or the controller file.
+    pub source: String,
+    /// The automatic PID's shape (in `simulate`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub shape: Option<Option<PidShape>>,
+    /// Warnings on the margins.
+    pub notes: Vec<String>,
+    /// The controller's sections (in `compare`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sections: Option<Vec<Section>>,
+}
+
+impl FeedbackRecord {
+    fn common(fb: &PidDesign) -> Self {
+        let hz = |w: Option<f64>| w.map(|w| w / std::f64::consts::TAU);
+        FeedbackRecord {
+            phase_margin_deg: fb.margins.phase_margin_deg,
+            gain_margin_db: fb.margins.gain_margin_db,
+            gain_crossover_hz: hz(fb.margins.gain_crossover_rad_s),
+            phase_crossover_hz: None,
+            target_phase_margin_deg: fb
+                .target_phase_margin_deg
+                .is_finite()
+                .then_some(fb.target_phase_margin_deg),
+            margins_met: None,
+            source: fb.source.clone(),
+            shape: None,
+            notes: fb.notes.clone(),
+            sections: None,
+        }
+    }
+
+    /// The record of `simulate`: with the phase crossover, whether the margins were met and
+    /// the PID's shape.
+    pub fn summary(fb: &PidDesign) -> Self {
+        FeedbackRecord {
+            phase_crossover_hz: Some(
+                fb.margins
+                    .phase_crossover_rad_s
+                    .map(|w| w / std::f64::consts::TAU),
+            ),
+            margins_met: Some(fb.margins_met),
+            shape: Some(fb.shape),
+            ..Self::common(fb)
+        }
+    }
+
+    /// The record of a comparison: with the sections.
+    pub fn with_sections(fb: &PidDesign) -> Self {
+        FeedbackRecord {
+            sections: Some(fb.sections.clone()),
+            ..Self::common(fb)
+        }
+    }
+}
+
+/// The record of `nmp simulate --json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SimulateReport {
+    /// The method and its run.
+    #[serde(flatten)]
+    pub record: MethodRecord,
+    /// The feedback (absent open loop).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub feedback: Option<FeedbackRecord>,
+    /// The plant's name.
+    pub plant: String,
+    /// The reference's spec.
+    pub traj: String,
+}
