@@ -101,6 +101,13 @@ pub fn print_json(v: &serde_json::Value) -> CliResult {
     Ok(())
 }
 
+/// A report as JSON: through [`serde_json::Value`], whose map is sorted, so the keys come out in
+/// the same order whatever the order of the report's fields.
+pub fn to_json<T: serde::Serialize>(report: &T) -> CliResult<serde_json::Value> {
+    serde_json::to_value(report)
+        .map_err(|e| CliError::Internal(format!("JSON encoding failed: {e}")))
+}
+
 /// Formats a complex number compactly.
 pub fn fmt_complex(re: f64, im: f64) -> String {
     if im == 0.0 {

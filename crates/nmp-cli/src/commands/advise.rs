@@ -13,28 +13,24 @@
 //! the guide's method if it meets `--umax`/`--emax`, otherwise the candidate with the smallest
 //! error that does, and none if no candidate does.
 
-use super::sim::{LimitArgs, eng, load_traj, problem, traj_for};
-use crate::error::{CliError, CliResult};
-use crate::output::print_json;
+use super::args::{CONTROLLER_HELP, LimitArgs, PlantArgs, TrajArgs};
+use super::sim::eng;
+use crate::error::CliResult;
+use crate::output::{print_json, to_json};
 use clap::Args;
-use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
+use nmp::study::request::{AdviseRequest, ControllerSource};
 
 /// Arguments of `nmp advise`.
 #[derive(Args, Debug)]
 pub struct AdviseArgs {
-    /// Plant spec (name[:key=value,…] or a .toml file).
-    #[arg(long)]
-    pub plant: String,
-    /// Reference (as for `simulate`).
-    #[arg(long, default_value = super::sim::DEFAULT_TRAJ)]
-    pub traj: String,
-    /// Sampling period T_u \[s\].
-    #[arg(long, default_value_t = super::sim::DEFAULT_TS, allow_hyphen_values = true)]
-    pub ts: f64,
+    #[command(flatten)]
+    pub plant: PlantArgs,
+    #[command(flatten)]
+    pub traj: TrajArgs,
     /// Preactuation the application allows \[s\]: 0 for none; omit for unlimited.
     #[arg(long, allow_hyphen_values = true)]
     pub preactuation_budget: Option<f64>,
-    #[arg(long, help = super::sim::CONTROLLER_HELP)]
+    #[arg(long, help = CONTROLLER_HELP)]
     pub controller: Option<std::path::PathBuf>,
     #[command(flatten)]
     pub limits: LimitArgs,
@@ -43,35 +39,25 @@ pub struct AdviseArgs {
     pub json: bool,
 }
 
+impl AdviseArgs {
+    /// The request these flags ask for.
+    pub fn request(&self) -> AdviseRequest {
+        AdviseRequest {
+            setup: self.traj.setup(&self.plant.plant),
+            preactuation_budget: self.preactuation_budget,
+            controller: self.controller.clone().map(ControllerSource::File),
+            limits: self.limits.limits(),
+        }
+    }
+}
+
 /// Runs `nmp advise` ([`nmp::study::advise`]).
 pub fn run(a: &AdviseArgs) -> CliResult {
-    let plant = super::load_plant(&a.plant)?;
-    let traj = traj_for(&a.traj, plant.order());
-    let r = load_traj(&traj)?;
-    super::check_ts(Some(a.ts))?;
-    if let Some(b) = a.preactuation_budget
-        && !(b.is_finite() && b >= 0.0)
-    {
-        return Err(CliError::input(format!(
-            "--preactuation-budget must be a non-negative number of seconds, got {b}"
-        )));
+    let run = a.request().run()?;
+    if a.json {
+        return print_json(&to_json(&run.report)?);
     }
-    let mut base = problem(&plant, &r, a.ts, None, None)?;
-    a.limits.apply(&mut base)?;
-    let tau = base.dominant_time_constant();
-    let fb = super::sim::feedback_from(
-        &plant,
-        base.ts,
-        DEFAULT_PHASE_MARGIN_DEG,
-        a.controller.as_deref(),
-    )?;
-    let advice = nmp::study::advise(
-        &base,
-        &fb,
-        a.preactuation_budget,
-        a.limits.umax,
-        a.limits.emax,
-    )?;
+    let (plant, advice, tau) = (&run.setup.plant, &run.advice, run.report.tau);
     let (class, pick, best, cands) = (
         advice.class,
         advice.recommendation,
@@ -80,11 +66,6 @@ pub fn run(a: &AdviseArgs) -> CliResult {
     );
     let why = advice.reason.clone();
     let meets = |c: &nmp::study::AdviceCandidate| c.meets_limits;
-    if a.json {
-        return print_json(&nmp::study::contract::advise_record(
-            &plant, &traj, &base, &advice,
-        ));
-    }
     let why = match best {
         Some(m) => format!(
             "{why} ({} has a smaller predicted error within the same limits)",

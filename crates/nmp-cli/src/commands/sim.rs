@@ -1,7 +1,6 @@
 //! `nmp simulate`, `nmp design`, `nmp compare` and `nmp cases`: feedforward design and the 2-DOF
 //! simulation of Chapter 2.
 
-use super::load_plant;
 use crate::error::{CliError, CliResult};
 use crate::output::{csv_bytes, print_json, write_atomic};
 use clap::Args;
@@ -16,7 +15,9 @@ use std::path::PathBuf;
 pub use super::args::{CONTROLLER_HELP, DEFAULT_TRAJ, LimitArgs};
 pub use nmp::study::request::DEFAULT_TS;
 use super::args::{LoopArgs, PlantArgs, TrajArgs, WindowArgs};
-use nmp::study::request::{DesignRequest, PlantSource, SimulateRequest};
+use super::args::PlantOrDefault;
+use crate::output::to_json;
+use nmp::study::request::{CompareRequest, DesignRequest, PlantSource, SimulateRequest};
 
 /// `what: m1, m2, …` with every method of the registry ([`nmp::ff::METHODS`]), for help
 /// texts; `--help` (long) adds each method's line.
@@ -118,22 +119,14 @@ fn design_request(
 /// Arguments of `nmp compare`.
 #[derive(Args, Debug)]
 pub struct CompareArgs {
-    /// Plant spec.
-    #[arg(long, default_value = "stage-case8")]
-    pub plant: String,
-    /// Reference spec (the default step is raised to degree 2n-1 for a plant of order n > 8).
-    #[arg(long, default_value = DEFAULT_TRAJ)]
-    pub traj: String,
-    /// Sampling period \[s\].
-    #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
-    pub ts: f64,
+    #[command(flatten)]
+    pub plant: PlantOrDefault,
+    #[command(flatten)]
+    pub traj: TrajArgs,
     #[arg(long, help = method_help("Comma-separated methods (default: all that apply to the plant)"))]
     pub methods: Option<String>,
-    /// Phase margin of the PID feedback \[deg\].
-    #[arg(long, default_value_t = DEFAULT_PHASE_MARGIN_DEG, allow_hyphen_values = true)]
-    pub phase_margin: f64,
-    #[arg(long, help = CONTROLLER_HELP)]
-    pub controller: Option<PathBuf>,
+    #[command(flatten)]
+    pub loop_args: LoopArgs,
     /// Preactuation budget of the finite-preactuation methods \[s\] (default 2.4 τ).
     #[arg(long, allow_hyphen_values = true)]
     pub preactuation: Option<f64>,
@@ -146,6 +139,19 @@ pub struct CompareArgs {
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
+}
+
+impl CompareArgs {
+    /// The request these flags ask for.
+    pub fn request(&self) -> CliResult<CompareRequest> {
+        Ok(CompareRequest {
+            setup: self.traj.setup(&self.plant.plant),
+            methods: self.methods.as_deref().map(method_list).transpose()?,
+            feedback_settings: self.loop_args.settings(),
+            preactuation: self.preactuation,
+            limits: self.limits.limits(),
+        })
+    }
 }
 
 /// Arguments of `nmp cases`.
@@ -267,7 +273,7 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
         }
     }
     if a.json {
-        return print_json(&serde_json::to_value(&run.report).map_err(|e| CliError::Internal(e.to_string()))?);
+        return print_json(&to_json(&run.report)?);
     }
     let (plant, ff, m, fb) = (&run.setup.plant, &run.ff, &run.metrics, &run.feedback);
     let u = plant.units();
@@ -365,58 +371,64 @@ pub fn run_design(a: &DesignArgs) -> CliResult {
 
 pub use nmp::study::printed::TABLE_2_2_SIM;
 
-/// The methods of a comma-separated `--methods` list (empty entries skipped), refused when
-/// none is left.
-pub fn parse_methods(list: &str) -> CliResult<Vec<Method>> {
-    let methods = list
+/// The entries of a comma-separated `--methods` list (empty entries skipped), refused when
+/// none is left; the names are checked by the study.
+pub fn method_list(list: &str) -> CliResult<Vec<String>> {
+    let methods: Vec<String> = list
         .split(',')
-        .filter(|s| !s.trim().is_empty())
-        .map(|s| Method::parse(s).map_err(CliError::from))
-        .collect::<CliResult<Vec<_>>>()?;
+        .map(str::trim)
+        .filter(|s| !s.is_empty())
+        .map(String::from)
+        .collect();
     if methods.is_empty() {
         return Err(CliError::input("--methods is empty"));
     }
     Ok(methods)
 }
 
+/// The methods of a comma-separated `--methods` list (empty entries skipped), refused when
+/// none is left.
+pub fn parse_methods(list: &str) -> CliResult<Vec<Method>> {
+    method_list(list)?
+        .iter()
+        .map(|s| Method::parse(s).map_err(CliError::from))
+        .collect()
+}
+
 /// Runs `nmp compare`.
 pub fn run_compare(a: &CompareArgs) -> CliResult {
-    let plant = load_plant(&a.plant)?;
-    let traj = traj_for(&a.traj, plant.order());
-    let r = load_traj(&traj)?;
-    let methods = match &a.methods {
-        Some(list) => parse_methods(list)?,
-        None => Method::ALL.to_vec(),
-    };
-    let mut p = problem(&plant, &r, a.ts, None, None)?;
-    a.limits.apply(&mut p)?;
-    let fb = feedback_from(&plant, p.ts, a.phase_margin, a.controller.as_deref())?;
-    let comparison = nmp::study::compare(&p, &methods, &fb, a.preactuation)?;
+    let request = a.request()?;
+    let run = request.run()?;
+    let (plant, traj, fb, comparison, report) = (
+        &run.setup.plant,
+        &run.setup.traj,
+        &run.feedback,
+        &run.comparison,
+        &run.report,
+    );
     let (rows, skipped) = (&comparison.rows, &comparison.skipped);
+    let default_setup =
+        plant.name() == "stage-case8" && a.traj.traj == DEFAULT_TRAJ && report.ts == DEFAULT_TS;
     if let Some(dir) = &a.report {
-        let default_setup =
-            plant.name() == "stage-case8" && a.traj == DEFAULT_TRAJ && p.ts == DEFAULT_TS;
         let diss = |m: Method| {
             TABLE_2_2_SIM
                 .iter()
                 .find(|(x, _)| *x == m && default_setup)
                 .map(|(_, v)| *v)
         };
-        let page = nmp::study::report::comparison_page(&p, &traj, &comparison, &fb, &diss)?;
+        let p = run.problem()?;
+        let page = nmp::study::report::comparison_page(&p, traj, comparison, fb, &diss)?;
         super::reproduce::write_report(dir, &[page], "nmp compare")?;
     }
-    let ordering = comparison.table_2_2_ordering();
-    let ordering_3_1 = comparison.table_3_1_ordering(&p);
     if a.json {
-        let v = nmp::study::contract::compare_record(&plant, &traj, &p, &comparison, &fb);
-        return print_json(&v);
+        return print_json(&to_json(report)?);
     }
     let unit = &plant.units().output;
     println!(
         "{} — {}, Ts = {} s, PID feedback: PM {:.1}°, GM {} dB, crossover {:.2} Hz",
         plant.name(),
         traj,
-        p.ts,
+        report.ts,
         fb.margins.phase_margin_deg.unwrap_or(f64::NAN),
         fb.margins
             .gain_margin_db
@@ -424,8 +436,6 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
             .unwrap_or("∞".into()),
         fb.margins.gain_crossover_rad_s.unwrap_or(f64::NAN) / std::f64::consts::TAU
     );
-    let default_setup =
-        plant.name() == "stage-case8" && a.traj == DEFAULT_TRAJ && p.ts == DEFAULT_TS;
     println!();
     println!(
         "{:<13} {:>14} {:>14} {:>14} {:>14} {:>11} {:>12}{}",
@@ -481,15 +491,16 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
     }
     println!(
         "\nTable 2.2 ordering ZPETC < NPZI < ZMETC < FB only: {}",
-        ordering.verdict
+        report.table_2_2_ordering.verdict
     );
     println!(
         "Table 3.1 ordering FPPTC < truncated PPTC < TSA (t_pa = {:.4} s{}): {}",
-        p.finite_preactuation_frames() as f64 * plant.order() as f64 * p.ts,
-        p.dominant_time_constant()
+        report.finite_preactuation_time,
+        report
+            .tau
             .map(|t| format!(" ≈ 2.4 τ, τ = {t:.5} s"))
             .unwrap_or_default(),
-        ordering_3_1.verdict
+        report.table_3_1_ordering.verdict
     );
     Ok(())
 }

@@ -2,22 +2,20 @@
 //! [`nmp::study::sweep`], in parallel) with a progress bar (indicatif), and the exponential fit
 //! of the truncated PPTC error (Section 3.4).
 
-use super::load_plant;
-use super::sim::{DEFAULT_TRAJ, DEFAULT_TS};
+use super::args::{CONTROLLER_HELP, PlantOrDefault, TrajArgs};
 use crate::error::{CliError, CliResult};
-use crate::output::print_json;
+use crate::output::{print_json, to_json};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
-use nmp::ff::{Method, Problem};
+use nmp::ff::Method;
+use nmp::study::request::{ControllerSource, SweepRequest};
 
 /// Arguments of `nmp sweep`.
 #[derive(Args, Debug)]
 pub struct SweepArgs {
-    /// Plant spec.
-    #[arg(long, default_value = "stage-case8")]
-    pub plant: String,
-    #[arg(long, help = super::sim::CONTROLLER_HELP)]
+    #[command(flatten)]
+    pub plant: PlantOrDefault,
+    #[arg(long, help = CONTROLLER_HELP)]
     pub controller: Option<std::path::PathBuf>,
     #[arg(help = super::sim::method_help("Comma-separated methods"), long, default_value = "pptc-truncated,cpmi-truncated,tsa,fpptc")]
     pub methods: String,
@@ -27,12 +25,8 @@ pub struct SweepArgs {
     /// Read FROM and TO in units of τ, the time constant of the dominant unstable zero.
     #[arg(long, default_value_t = true, action = clap::ArgAction::Set)]
     pub in_tau: bool,
-    /// Reference spec (the default step is raised to degree 2n-1 for a plant of order n > 8).
-    #[arg(long, default_value = DEFAULT_TRAJ)]
-    pub traj: String,
-    /// Sampling period \[s\].
-    #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
-    pub ts: f64,
+    #[command(flatten)]
+    pub traj: TrajArgs,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -42,43 +36,52 @@ pub struct SweepArgs {
 /// preactuation, preactuation actually used.
 type Point = (Method, f64, f64, f64, f64);
 
+impl SweepArgs {
+    /// The request these flags ask for.
+    pub fn request(&self) -> CliResult<SweepRequest> {
+        let parts: Vec<&str> = self.preactuation.split(':').collect();
+        let bad = || {
+            CliError::input(format!(
+                "--preactuation must be FROM:TO:COUNT, got '{}'",
+                self.preactuation
+            ))
+        };
+        if parts.len() != 3 {
+            return Err(bad());
+        }
+        let from: f64 = parts[0].trim().parse().map_err(|_| bad())?;
+        let to: f64 = parts[1].trim().parse().map_err(|_| bad())?;
+        let count: usize = parts[2].trim().parse().map_err(|_| bad())?;
+        Ok(SweepRequest {
+            setup: self.traj.setup(&self.plant.plant),
+            methods: Some(super::sim::method_list(&self.methods)?),
+            preactuation: (from, to, count),
+            in_tau: self.in_tau,
+            controller: self.controller.clone().map(ControllerSource::File),
+        })
+    }
+}
+
 /// Runs `nmp sweep`.
 pub fn run(a: &SweepArgs) -> CliResult {
-    let plant = load_plant(&a.plant)?;
-    let traj = super::sim::traj_for(&a.traj, plant.order());
-    let r = nmp::traj::from_spec(&traj)?;
-    let methods = super::sim::parse_methods(&a.methods)?;
-    let parts: Vec<&str> = a.preactuation.split(':').collect();
-    let bad = || {
-        CliError::input(format!(
-            "--preactuation must be FROM:TO:COUNT, got '{}'",
-            a.preactuation
-        ))
-    };
-    if parts.len() != 3 {
-        return Err(bad());
-    }
-    let from: f64 = parts[0].trim().parse().map_err(|_| bad())?;
-    let to: f64 = parts[1].trim().parse().map_err(|_| bad())?;
-    let count: usize = parts[2].trim().parse().map_err(|_| bad())?;
-    let base = Problem::new(&plant, &r, a.ts, None)?;
-    let tau = base.dominant_time_constant();
-    let times = nmp::study::contract::sweep_times(&base, from, to, count, a.in_tau)?;
-    let fb = super::sim::feedback_from(
-        &plant,
-        base.ts,
-        DEFAULT_PHASE_MARGIN_DEG,
-        a.controller.as_deref(),
-    )?;
-    let bar = ProgressBar::new((methods.len() * times.len()) as u64);
+    let request = a.request()?;
+    let points = request.methods.as_ref().map_or(0, Vec::len) * request.preactuation.2;
+    let bar = ProgressBar::new(points as u64);
     bar.set_style(
         ProgressStyle::with_template("sweep {bar:40} {pos}/{len} {elapsed}")
             .unwrap_or_else(|_| ProgressStyle::default_bar()),
     );
-    let points = nmp::study::sweep(&base, &methods, &times, &fb, &|| bar.inc(1));
+    let run = request.run(&|| bar.inc(1));
     bar.finish_and_clear();
-    let points = points?;
-    let rows: Vec<Point> = points
+    let run = run?;
+    let (plant, methods, times, tau) = (
+        &run.setup.plant,
+        &run.methods,
+        &run.times,
+        run.report.tau,
+    );
+    let rows: Vec<Point> = run
+        .points
         .iter()
         .map(|p| {
             (
@@ -90,27 +93,16 @@ pub fn run(a: &SweepArgs) -> CliResult {
             )
         })
         .collect();
-    let v = nmp::study::contract::sweep_record(&plant, &traj, &base, &methods, &points);
     if a.json {
-        return print_json(&v);
+        return print_json(&to_json(&run.report)?);
     }
     let tau_or = |t: f64| tau.map(|tau| t / tau);
-    let fit_text = v["methods"]
-        .as_array()
-        .into_iter()
-        .flatten()
-        .filter_map(|m| m.get("fit"))
-        .next()
-        .map(|f| {
-            let (slope, intercept) = (
-                f["slope_per_tau"].as_f64().unwrap_or(f64::NAN),
-                f["intercept"].as_f64().unwrap_or(f64::NAN),
-            );
-            format!(
-                "truncated PPTC: ‖e‖∞ ≈ exp({slope:.3} t_pa/τ {intercept:+.3}) (fit over {} points; Section 3.4 reports e^(0.94 t_pa/τ - 7.45) with t_pa < 0, i.e. a slope of -0.94 per τ)",
-                f["points"]
-            )
-        });
+    let fit_text = run.report.methods.iter().find_map(|m| m.fit.as_ref()).map(|f| {
+        format!(
+            "truncated PPTC: ‖e‖∞ ≈ exp({:.3} t_pa/τ {:+.3}) (fit over {} points; Section 3.4 reports e^(0.94 t_pa/τ - 7.45) with t_pa < 0, i.e. a slope of -0.94 per τ)",
+            f.slope_per_tau, f.intercept, f.points
+        )
+    });
     let unit_s = plant.units().output.clone();
     println!(
         "{}: largest tracking error against the preactuation (τ = {} s)",
@@ -118,7 +110,7 @@ pub fn run(a: &SweepArgs) -> CliResult {
         tau.map(|t| format!("{t:.6}")).unwrap_or("n/a".into())
     );
     print!("{:>12} {:>8}", "t_pa [s]", "t_pa/τ");
-    for m in &methods {
+    for m in methods {
         print!(" {:>16}", m.name());
     }
     println!();
@@ -139,7 +131,7 @@ pub fn run(a: &SweepArgs) -> CliResult {
             t_shown,
             tau_or(t_shown).unwrap_or(f64::NAN)
         );
-        for m in &methods {
+        for m in methods {
             let v = rows
                 .iter()
                 .filter(|r| r.0 == *m)

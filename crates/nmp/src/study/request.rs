@@ -582,3 +582,480 @@ pub struct SimulateReport {
     /// The reference's spec.
     pub traj: String,
 }
+
+/// The methods of a `methods` list (`None`: `default`); refused when empty.
+fn methods_or(list: &Option<Vec<String>>, default: &[Method]) -> Result<Vec<Method>, crate::Error> {
+    match list {
+        None => Ok(default.to_vec()),
+        Some(l) => {
+            let m = l
+                .iter()
+                .map(|s| Method::parse(s))
+                .collect::<Result<Vec<_>, _>>()?;
+            if m.is_empty() {
+                return Err(FfError::InvalidArgument("methods is empty".into()).into());
+            }
+            Ok(m)
+        }
+    }
+}
+
+/// Refuses a sampling period that is not a positive number of seconds.
+fn check_ts(ts: f64) -> Result<(), crate::Error> {
+    if !(ts.is_finite() && ts > 0.0) {
+        return Err(FfError::InvalidArgument(format!(
+            "--ts must be a positive number of seconds, got {ts}"
+        ))
+        .into());
+    }
+    Ok(())
+}
+
+/// `nmp compare` / `nmp.compare`: every method (or `methods`) on one plant and move in the
+/// loop with the feedback ([`super::compare`], Table 2.2).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
+pub struct CompareRequest {
+    /// Plant (default `stage-case8`), reference, sampling period.
+    #[serde(flatten)]
+    pub setup: Setup,
+    /// The methods (`None`: every method of the registry; those that do not apply are
+    /// listed as skipped).
+    pub methods: Option<Vec<String>>,
+    /// The feedback controller.
+    #[serde(flatten)]
+    pub feedback_settings: FeedbackSettings,
+    /// Preactuation budget of the finite-preactuation methods \[s\] (`None`: 2.4 τ).
+    pub preactuation: Option<f64>,
+    /// Frame length, bounds and objective.
+    #[serde(flatten)]
+    pub limits: Limits,
+}
+
+impl Default for CompareRequest {
+    fn default() -> Self {
+        CompareRequest {
+            setup: Setup::on("stage-case8"),
+            methods: None,
+            feedback_settings: FeedbackSettings::default(),
+            preactuation: None,
+            limits: Limits::default(),
+        }
+    }
+}
+
+/// The result of a [`CompareRequest`].
+#[derive(Debug, Clone)]
+pub struct Compared {
+    /// The record (the `compare` contract).
+    pub report: CompareReport,
+    /// The comparison.
+    pub comparison: super::Comparison,
+    /// The feedback controller.
+    pub feedback: PidDesign,
+    /// The plant and reference.
+    pub setup: Resolved,
+    /// The limits the problem was set up with.
+    pub limits: Limits,
+}
+
+impl Compared {
+    /// The problem the comparison ran on.
+    pub fn problem(&self) -> Result<Problem<'_>, crate::Error> {
+        let mut p = self.setup.problem(None)?;
+        self.limits.apply(&mut p)?;
+        Ok(p)
+    }
+}
+
+impl CompareRequest {
+    /// Runs the comparison.
+    pub fn run(&self) -> Result<Compared, crate::Error> {
+        let setup = self.setup.resolve()?;
+        let methods = methods_or(&self.methods, &Method::ALL)?;
+        let mut p = setup.problem(None)?;
+        self.limits.apply(&mut p)?;
+        let fb = self.feedback_settings.design(&setup.plant, p.ts)?;
+        let comparison = super::compare(&p, &methods, &fb, self.preactuation)?;
+        let report = CompareReport {
+            plant: setup.plant.name().to_string(),
+            traj: setup.traj.clone(),
+            ts: p.ts,
+            methods: comparison
+                .rows
+                .iter()
+                .map(|r| MethodRecord::new(&r.ff, &r.metrics))
+                .collect(),
+            skipped: comparison.skipped.clone(),
+            feedback: FeedbackRecord::with_sections(&fb),
+            table_2_2_ordering: comparison.table_2_2_ordering(),
+            table_3_1_ordering: comparison.table_3_1_ordering(&p),
+            finite_preactuation_time: p.finite_preactuation_frames() as f64
+                * setup.plant.order() as f64
+                * p.ts,
+            tau: p.dominant_time_constant(),
+        };
+        drop(p);
+        Ok(Compared {
+            report,
+            comparison,
+            feedback: fb,
+            setup,
+            limits: self.limits.clone(),
+        })
+    }
+}
+
+/// The record of `nmp compare --json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct CompareReport {
+    /// The plant's name.
+    pub plant: String,
+    /// The reference's spec.
+    pub traj: String,
+    /// Sampling period \[s\].
+    pub ts: f64,
+    /// The methods that ran, in the order asked.
+    pub methods: Vec<MethodRecord>,
+    /// The methods that do not apply, with why.
+    pub skipped: Vec<super::Skipped>,
+    /// The feedback controller, with its sections.
+    pub feedback: FeedbackRecord,
+    /// Table 2.2's ordering ZPETC < NPZI < ZMETC < FB only.
+    pub table_2_2_ordering: super::Ordering,
+    /// Table 3.1's ordering FPPTC < truncated PPTC < TSA.
+    pub table_3_1_ordering: super::Ordering,
+    /// The finite-preactuation methods' preactuation \[s\].
+    pub finite_preactuation_time: f64,
+    /// The dominant unstable zero's time constant \[s\].
+    pub tau: Option<f64>,
+}
+
+/// `nmp advise` / `nmp.advise`: Chapter 9's guide for the preactuation the application allows
+/// ([`super::advise()`]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
+pub struct AdviseRequest {
+    /// Plant, reference, sampling period.
+    #[serde(flatten)]
+    pub setup: Setup,
+    /// The preactuation the application allows \[s\]: 0 none, `None` unlimited.
+    pub preactuation_budget: Option<f64>,
+    /// The user's controller (`None`: the automatic PID at the default phase margin).
+    pub controller: Option<ControllerSource>,
+    /// Frame length, bounds (`umax`, `emax` decide which candidates meet the limits) and
+    /// objective.
+    #[serde(flatten)]
+    pub limits: Limits,
+}
+
+impl Default for AdviseRequest {
+    fn default() -> Self {
+        AdviseRequest {
+            setup: Setup::default(),
+            preactuation_budget: None,
+            controller: None,
+            limits: Limits::default(),
+        }
+    }
+}
+
+/// The result of an [`AdviseRequest`].
+#[derive(Debug, Clone)]
+pub struct Advised {
+    /// The record (the `advise` contract).
+    pub report: AdviseReport,
+    /// The advice.
+    pub advice: super::Advice,
+    /// The plant and reference.
+    pub setup: Resolved,
+}
+
+impl AdviseRequest {
+    /// Refuses a budget that is not a non-negative number of seconds.
+    pub fn validate(&self) -> Result<(), crate::Error> {
+        check_ts(self.setup.ts)?;
+        if let Some(b) = self.preactuation_budget
+            && !(b.is_finite() && b >= 0.0)
+        {
+            return Err(FfError::InvalidArgument(format!(
+                "--preactuation-budget must be a non-negative number of seconds, got {b}"
+            ))
+            .into());
+        }
+        Ok(())
+    }
+
+    /// Runs the guide.
+    pub fn run(&self) -> Result<Advised, crate::Error> {
+        let setup = self.setup.resolve()?;
+        self.validate()?;
+        let mut base = setup.problem(None)?;
+        self.limits.apply(&mut base)?;
+        let fb = FeedbackSettings {
+            controller: self.controller.clone(),
+            phase_margin: DEFAULT_PHASE_MARGIN_DEG,
+        }
+        .design(&setup.plant, base.ts)?;
+        let advice = super::advise(
+            &base,
+            &fb,
+            self.preactuation_budget,
+            self.limits.umax,
+            self.limits.emax,
+        )?;
+        let report = AdviseReport {
+            plant: setup.plant.name().to_string(),
+            traj: setup.traj.clone(),
+            ts: base.ts,
+            tau: base.dominant_time_constant(),
+            class: advice.class.to_string(),
+            guide: advice.guide,
+            recommendation: advice.recommendation,
+            reason: advice.reason.clone(),
+            smallest_error: advice.smallest_error,
+            candidates: advice
+                .candidates
+                .iter()
+                .map(|c| AdviseCandidateRecord {
+                    method: c.method,
+                    max_error: c.max_error,
+                    peak_input: c.peak_input,
+                    preactuation_time: c.preactuation_time,
+                    meets_limits: c.meets_limits,
+                    refused: c.refused.clone(),
+                })
+                .collect(),
+        };
+        drop(base);
+        Ok(Advised {
+            report,
+            advice,
+            setup,
+        })
+    }
+}
+
+/// The record of `nmp advise --json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AdviseReport {
+    /// The plant's name.
+    pub plant: String,
+    /// The reference's spec.
+    pub traj: String,
+    /// Sampling period \[s\].
+    pub ts: f64,
+    /// The dominant unstable zero's time constant \[s\].
+    pub tau: Option<f64>,
+    /// The budget's class in Chapter 9's guide.
+    pub class: String,
+    /// The guide's method for that class.
+    pub guide: Method,
+    /// The recommended method (`None`: no candidate meets the limits).
+    pub recommendation: Option<Method>,
+    /// Why.
+    pub reason: String,
+    /// The candidate with the smallest predicted error within the limits.
+    pub smallest_error: Option<Method>,
+    /// Every candidate.
+    pub candidates: Vec<AdviseCandidateRecord>,
+}
+
+/// One candidate of an advice.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct AdviseCandidateRecord {
+    /// The method.
+    pub method: Method,
+    /// Its predicted largest error.
+    pub max_error: Option<f64>,
+    /// Its peak input.
+    pub peak_input: Option<f64>,
+    /// Its preactuation \[s\].
+    pub preactuation_time: Option<f64>,
+    /// Whether it meets `umax` and `emax`.
+    pub meets_limits: bool,
+    /// Why it was refused, or a warning.
+    pub refused: Option<String>,
+}
+
+/// The methods `nmp sweep` compares by default.
+pub const SWEEP_METHODS: [Method; 4] = [
+    Method::PptcTruncated,
+    Method::CpmiTruncated,
+    Method::Tsa,
+    Method::Fpptc,
+];
+
+/// `nmp sweep` / `nmp.sweep`: the largest error against the preactuation time, and the
+/// exponential fit of truncated PPTC's error (Section 3.4, Figs. 3.7, 9.1).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SweepRequest {
+    /// Plant (default `stage-case8`), reference, sampling period.
+    #[serde(flatten)]
+    pub setup: Setup,
+    /// The methods (`None`: [`SWEEP_METHODS`]).
+    pub methods: Option<Vec<String>>,
+    /// The preactuation times `(FROM, TO, COUNT)`, in units of τ with `in_tau`, else seconds.
+    pub preactuation: (f64, f64, usize),
+    /// Read `FROM` and `TO` in units of τ, the dominant unstable zero's time constant.
+    pub in_tau: bool,
+    /// The user's controller (`None`: the automatic PID at the default phase margin).
+    pub controller: Option<ControllerSource>,
+}
+
+impl Default for SweepRequest {
+    fn default() -> Self {
+        SweepRequest {
+            setup: Setup::on("stage-case8"),
+            methods: None,
+            preactuation: (0.5, 8.0, 16),
+            in_tau: true,
+            controller: None,
+        }
+    }
+}
+
+/// The result of a [`SweepRequest`].
+#[derive(Debug, Clone)]
+pub struct Swept {
+    /// The record (the `sweep` contract).
+    pub report: SweepReport,
+    /// The points.
+    pub points: Vec<super::SweepPoint>,
+    /// The methods, in order.
+    pub methods: Vec<Method>,
+    /// The preactuation times asked \[s\].
+    pub times: Vec<f64>,
+    /// The plant and reference.
+    pub setup: Resolved,
+}
+
+impl SweepRequest {
+    /// Runs the sweep; `progress` is called once per point.
+    pub fn run(&self, progress: &(dyn Fn() + Sync)) -> Result<Swept, crate::Error> {
+        let setup = self.setup.resolve()?;
+        let methods = methods_or(&self.methods, &SWEEP_METHODS)?;
+        let base = setup.problem(None)?;
+        let (from, to, count) = self.preactuation;
+        let times = super::contract::sweep_times(&base, from, to, count, self.in_tau)?;
+        let fb = FeedbackSettings {
+            controller: self.controller.clone(),
+            phase_margin: DEFAULT_PHASE_MARGIN_DEG,
+        }
+        .design(&setup.plant, base.ts)?;
+        let points = super::sweep(&base, &methods, &times, &fb, progress)?;
+        let report = SweepReport::new(&setup, &base, &methods, &points);
+        drop(base);
+        Ok(Swept {
+            report,
+            points,
+            methods,
+            times,
+            setup,
+        })
+    }
+}
+
+/// The record of `nmp sweep --json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepReport {
+    /// The plant's name.
+    pub plant: String,
+    /// The reference's spec.
+    pub traj: String,
+    /// Sampling period \[s\].
+    pub ts: f64,
+    /// The dominant unstable zero's time constant \[s\].
+    pub tau: Option<f64>,
+    /// Per method, the swept points.
+    pub methods: Vec<SweepMethodRecord>,
+}
+
+/// One method's points in a sweep.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepMethodRecord {
+    /// The method.
+    pub method: Method,
+    /// The preactuation used \[s\].
+    pub preactuation_time: Vec<f64>,
+    /// The same in units of τ.
+    pub preactuation_tau: Vec<Option<f64>>,
+    /// The largest error (`null`: infeasible).
+    pub max_error: Vec<f64>,
+    /// The largest error after the preactuation.
+    pub max_error_after_preactuation: Vec<f64>,
+    /// Truncated PPTC's exponential fit (Section 3.4).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fit: Option<SweepFit>,
+}
+
+/// The fit `max_error ≈ exp(slope_per_tau · t_pa/τ + intercept)` of Section 3.4.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SweepFit {
+    /// The slope per τ.
+    pub slope_per_tau: f64,
+    /// The intercept.
+    pub intercept: f64,
+    /// The points above the floor that entered the fit.
+    pub points: usize,
+    /// The model in words.
+    pub model: String,
+}
+
+impl SweepReport {
+    /// The record of `points` of `methods` on `base`.
+    pub fn new(
+        setup: &Resolved,
+        base: &Problem,
+        methods: &[Method],
+        points: &[super::SweepPoint],
+    ) -> Self {
+        let tau = base.dominant_time_constant();
+        let height = base.reference.final_value().abs();
+        let tau_or = |t: f64| tau.map(|tau| t / tau);
+        let methods = methods
+            .iter()
+            .map(|m| {
+                let pts: Vec<&super::SweepPoint> =
+                    points.iter().filter(|p| p.method == *m).collect();
+                let fit = match (*m, tau) {
+                    (Method::PptcTruncated, Some(tau)) => {
+                        let data: Vec<(f64, f64)> = pts
+                            .iter()
+                            .map(|p| (p.preactuation_time / tau, p.max_error))
+                            .collect();
+                        super::exponential_fit(&data, 1e-12 * height).map(
+                            |(slope_per_tau, intercept, points)| SweepFit {
+                                slope_per_tau,
+                                intercept,
+                                points,
+                                model: "max_error ≈ exp(slope_per_tau · t_pa/τ + intercept)"
+                                    .into(),
+                            },
+                        )
+                    }
+                    _ => None,
+                };
+                SweepMethodRecord {
+                    method: *m,
+                    preactuation_time: pts.iter().map(|p| p.preactuation_time).collect(),
+                    preactuation_tau: pts.iter().map(|p| tau_or(p.preactuation_time)).collect(),
+                    max_error: pts.iter().map(|p| p.max_error).collect(),
+                    max_error_after_preactuation: pts
+                        .iter()
+                        .map(|p| p.max_error_after_preactuation)
+                        .collect(),
+                    fit,
+                }
+            })
+            .collect();
+        SweepReport {
+            plant: setup.plant.name().to_string(),
+            traj: setup.traj.clone(),
+            ts: base.ts,
+            tau,
+            methods,
+        }
+    }
+}
