@@ -163,11 +163,3 @@ impl LimitArgs {
         }
     }
 }
-
-impl LimitArgs {
-    /// Applies the limits to a problem ([`Limits::apply`]).
-    pub fn apply(&self, p: &mut nmp::ff::Problem) -> crate::error::CliResult {
-        self.limits().apply(p)?;
-        Ok(())
-    }
-}

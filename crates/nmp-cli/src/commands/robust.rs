@@ -2,20 +2,16 @@
 //! sensor quantization and noise ([`nmp::study::robust`], in parallel over the samples, with a
 //! progress bar); the deterministic sensitivity sweep of one parameter (`--sweep`).
 
-use super::load_plant;
-use super::sim::{DEFAULT_TRAJ, DEFAULT_TS, LimitArgs, eng, feedback_from, load_traj, traj_for};
+use super::args::{LimitArgs, LoopArgs, PlantOrDefault, TrajArgs};
+use super::sim::eng;
 use crate::error::{CliError, CliResult};
-use crate::output::print_json;
+use crate::output::{print_json, to_json};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
 use nmp::ff::FfError;
-use nmp::ff::Problem;
 use nmp::study::report::robustness_page;
-use nmp::study::robust::{
-    DEFAULT_MAX_SECONDS, Distribution, Estimate, Perturbation, Progress, RobustSettings, SweepGrid,
-    duration_text, robust, sensitivity,
-};
+use nmp::study::request::{NO_ROBUST_STUDY, RobustPhase, RobustRequest};
+use nmp::study::robust::{DEFAULT_MAX_SECONDS, Distribution, Estimate, Progress, duration_text};
 use std::path::PathBuf;
 
 /// The methods `nmp robust` runs by default (Table 2.2's and the finite-preactuation ones).
@@ -24,25 +20,17 @@ pub const DEFAULT_METHODS: &str = "fb-only,zpetc,zmetc,npzi,cpmi,pptc,fpptc,mint
 /// Arguments of `nmp robust`.
 #[derive(Args, Debug)]
 pub struct RobustArgs {
-    /// Plant spec.
-    #[arg(long, default_value = "stage-case8")]
-    pub plant: String,
+    #[command(flatten)]
+    pub plant: PlantOrDefault,
     #[arg(help = super::sim::method_help("Comma-separated methods"), long, default_value = DEFAULT_METHODS)]
     pub methods: String,
-    /// Reference spec (the default step is raised to degree 2n-1 for a plant of order n > 8).
-    #[arg(long, default_value = DEFAULT_TRAJ)]
-    pub traj: String,
-    /// Sampling period \[s\].
-    #[arg(long, default_value_t = DEFAULT_TS, allow_hyphen_values = true)]
-    pub ts: f64,
+    #[command(flatten)]
+    pub traj: TrajArgs,
     /// Preactuation budget of the finite-preactuation methods \[s\] (default 2.4 τ).
     #[arg(long, allow_hyphen_values = true)]
     pub preactuation: Option<f64>,
-    /// Phase margin of the PID feedback \[deg\] (designed on the nominal plant).
-    #[arg(long, default_value_t = DEFAULT_PHASE_MARGIN_DEG, allow_hyphen_values = true)]
-    pub phase_margin: f64,
-    #[arg(long, help = super::sim::CONTROLLER_HELP)]
-    pub controller: Option<PathBuf>,
+    #[command(flatten)]
+    pub loop_args: LoopArgs,
     #[command(flatten)]
     pub limits: LimitArgs,
     /// Relative uncertainties of the ZPK form and an extra delay, e.g.
@@ -141,86 +129,81 @@ fn with_budget_flag(e: nmp::Error) -> CliError {
     }
 }
 
+impl RobustArgs {
+    /// The request these flags ask for.
+    pub fn request(&self) -> CliResult<RobustRequest> {
+        Ok(RobustRequest {
+            setup: self.traj.setup(&self.plant.plant),
+            methods: Some(super::sim::method_list(&self.methods)?),
+            preactuation: self.preactuation,
+            feedback_settings: self.loop_args.settings(),
+            limits: self.limits.limits(),
+            perturb: self.perturb.clone(),
+            distribution: self.distribution.clone(),
+            samples: self.samples,
+            seed: self.seed,
+            quantization: self.quantization,
+            noise: self.noise,
+            max_seconds: self.max_seconds,
+            sweep: self.sweep.clone(),
+        })
+    }
+}
+
+impl Drop for Bar {
+    fn drop(&mut self) {
+        self.bar.finish_and_clear();
+    }
+}
+
 /// Runs `nmp robust`.
 pub fn run(a: &RobustArgs) -> CliResult {
     if let Some(dir) = &a.report {
         super::reproduce::check_report_dir(dir, "--report")?;
     }
-    let distribution = Distribution::parse(&a.distribution)?;
-    let perturbation = match &a.perturb {
-        Some(spec) => Some(Perturbation::parse(spec)?),
-        None => None,
-    };
-    let sweep = a.sweep.as_deref().map(SweepGrid::parse).transpose()?;
-    let settings = RobustSettings {
-        perturbation: perturbation.unwrap_or_default(),
-        distribution,
-        samples: a.samples,
-        seed: a.seed,
-        quantization: a.quantization,
-        noise_rms: a.noise,
-        max_seconds: a.max_seconds,
-    };
+    let request = a.request()?;
     // the settings are refused before the plant is loaded and the feedback designed, the
     // sensor and the budget even before a study is asked for
-    settings.check_sensor()?;
-    if perturbation.is_none() && sweep.is_none() {
-        return Err(CliError::input(
-            "give --perturb SPEC (e.g. wn=3%), --sweep PARAM:FROM:TO:N, or both",
-        ));
+    if let Err(e) = request.validate() {
+        return Err(match e {
+            nmp::Error::Ff(FfError::InvalidArgument(m)) if m == NO_ROBUST_STUDY => CliError::input(
+                "give --perturb SPEC (e.g. wn=3%), --sweep PARAM:FROM:TO:N, or both",
+            ),
+            e => e.into(),
+        });
     }
-    if perturbation.is_some() {
-        settings.check()?;
-    }
-    let plant = load_plant(&a.plant)?;
-    let traj = traj_for(&a.traj, plant.order());
-    let r = load_traj(&traj)?;
-    let methods = super::sim::parse_methods(&a.methods)?;
-    let mut p = Problem::new(&plant, &r, a.ts, None)?;
-    a.limits.apply(&mut p)?;
-    let fb = feedback_from(&plant, p.ts, a.phase_margin, a.controller.as_deref())?;
-    let study = match perturbation {
-        Some(_) => {
-            let b = bar(settings.samples, "robust", "perturbed plants");
-            let out = robust(&p, &methods, &fb, a.preactuation, &settings, &b);
-            b.bar.finish_and_clear();
-            Some(out.map_err(with_budget_flag)?)
-        }
-        None => None,
-    };
-    let sens = match &sweep {
-        Some(grid) => {
-            let b = bar(grid.values.len(), "sweep", "sweep values");
-            let out = sensitivity(&p, &methods, &fb, a.preactuation, grid, &settings, &b);
-            b.bar.finish_and_clear();
-            Some(out.map_err(with_budget_flag)?)
-        }
-        None => None,
-    };
+    let run = request
+        .run(&|phase, runs| -> Box<dyn Progress> {
+            Box::new(match phase {
+                RobustPhase::Perturbed => bar(runs, "robust", "perturbed plants"),
+                RobustPhase::Sweep => bar(runs, "sweep", "sweep values"),
+            })
+        })
+        .map_err(with_budget_flag)?;
+    let (plant, study, sens, fb, settings) = (
+        &run.setup.plant,
+        &run.study,
+        &run.sensitivity,
+        &run.feedback,
+        &run.plan.settings,
+    );
+    let distribution = settings.distribution;
     let spec = a.perturb.clone().unwrap_or_default();
     if let Some(dir) = &a.report {
-        let page = robustness_page(&p, study.as_ref(), sens.as_ref(), &spec);
+        let page = robustness_page(&run.problem()?, study.as_ref(), sens.as_ref(), &spec);
         super::reproduce::write_report(dir, &[page], "nmp robust")?;
     }
     let unit = plant.units().output.clone();
     let unit_in = plant.units().input.clone();
     if a.json {
-        let v = nmp::study::contract::robust_record(
-            &plant,
-            &traj,
-            p.ts,
-            &spec,
-            &settings,
-            study.as_ref(),
-            sens.as_ref(),
-        );
-        return print_json(&v);
+        return print_json(&to_json(&run.report)?);
     }
+    let (traj, ts) = (&run.setup.traj, run.report.ts);
     println!(
         "{} — {}, Ts = {} s, feedback designed on the nominal plant ({})",
         plant.name(),
         traj,
-        p.ts,
+        ts,
         fb.source
     );
     if let Some(s) = &study {
@@ -315,9 +298,11 @@ mod tests {
     /// The `--methods` default names the library's default list, in its order.
     #[test]
     fn the_default_methods_are_the_librarys() {
-        assert_eq!(
-            super::super::sim::parse_methods(super::DEFAULT_METHODS).unwrap(),
-            nmp::study::robust::DEFAULT_METHODS.to_vec()
-        );
+        let methods: Vec<nmp::ff::Method> = super::super::sim::method_list(super::DEFAULT_METHODS)
+            .unwrap()
+            .iter()
+            .map(|m| nmp::ff::Method::parse(m).unwrap())
+            .collect();
+        assert_eq!(methods, nmp::study::robust::DEFAULT_METHODS.to_vec());
     }
 }

@@ -12,11 +12,11 @@ use nmp::traj::PiecewisePolynomial;
 use serde_json::json;
 use std::path::PathBuf;
 
-pub use super::args::{CONTROLLER_HELP, DEFAULT_TRAJ, LimitArgs};
-pub use nmp::study::request::DEFAULT_TS;
-use super::args::{LoopArgs, PlantArgs, TrajArgs, WindowArgs};
 use super::args::PlantOrDefault;
+pub use super::args::{CONTROLLER_HELP, DEFAULT_TRAJ, LimitArgs};
+use super::args::{LoopArgs, PlantArgs, TrajArgs, WindowArgs};
 use crate::output::to_json;
+pub use nmp::study::request::DEFAULT_TS;
 use nmp::study::request::{CompareRequest, DesignRequest, PlantSource, SimulateRequest};
 
 /// `what: m1, m2, …` with every method of the registry ([`nmp::ff::METHODS`]), for help
@@ -73,7 +73,13 @@ impl SimulateArgs {
     /// The request these flags ask for.
     pub fn request(&self) -> SimulateRequest {
         SimulateRequest {
-            design: design_request(&self.plant, &self.traj, &self.window, &self.limits, &self.method),
+            design: design_request(
+                &self.plant,
+                &self.traj,
+                &self.window,
+                &self.limits,
+                &self.method,
+            ),
             feedback_settings: self.loop_args.settings(),
             feedback: !self.no_feedback,
             wrong_error: self.wrong_error,
@@ -384,15 +390,6 @@ pub fn method_list(list: &str) -> CliResult<Vec<String>> {
         return Err(CliError::input("--methods is empty"));
     }
     Ok(methods)
-}
-
-/// The methods of a comma-separated `--methods` list (empty entries skipped), refused when
-/// none is left.
-pub fn parse_methods(list: &str) -> CliResult<Vec<Method>> {
-    method_list(list)?
-        .iter()
-        .map(|s| Method::parse(s).map_err(CliError::from))
-        .collect()
 }
 
 /// Runs `nmp compare`.

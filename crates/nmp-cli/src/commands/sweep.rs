@@ -74,12 +74,7 @@ pub fn run(a: &SweepArgs) -> CliResult {
     let run = request.run(&|| bar.inc(1));
     bar.finish_and_clear();
     let run = run?;
-    let (plant, methods, times, tau) = (
-        &run.setup.plant,
-        &run.methods,
-        &run.times,
-        run.report.tau,
-    );
+    let (plant, methods, times, tau) = (&run.setup.plant, &run.methods, &run.times, run.report.tau);
     let rows: Vec<Point> = run
         .points
         .iter()

@@ -18,8 +18,8 @@
 
 use super::contract::{Limits, set_until};
 use crate::control::{DEFAULT_PHASE_MARGIN_DEG, PidDesign, PidShape, design_pid};
-use crate::lti::sos::Section;
 use crate::ff::{DEFAULT_SAMPLE_BUDGET, Feedforward, FfError, Method, Problem, design};
+use crate::lti::sos::Section;
 use crate::plants::Plant;
 use crate::sim::{ErrorMode, Metrics, SimOptions, Trace, metrics, simulate, simulate_metrics};
 use crate::traj::PiecewisePolynomial;
@@ -238,8 +238,7 @@ impl Default for Window {
 impl Window {
     /// The sample budget as a count.
     pub fn budget(&self) -> Result<usize, FfError> {
-        if !(self.max_samples.is_finite() && self.max_samples >= 1.0 && self.max_samples <= 1e15)
-        {
+        if !(self.max_samples.is_finite() && self.max_samples >= 1.0 && self.max_samples <= 1e15) {
             return Err(FfError::InvalidArgument(format!(
                 "--max-samples must lie in [1, 1e15], got {}",
                 self.max_samples
@@ -1030,8 +1029,7 @@ impl SweepReport {
                                 slope_per_tau,
                                 intercept,
                                 points,
-                                model: "max_error ≈ exp(slope_per_tau · t_pa/τ + intercept)"
-                                    .into(),
+                                model: "max_error ≈ exp(slope_per_tau · t_pa/τ + intercept)".into(),
                             },
                         )
                     }
@@ -1058,4 +1056,275 @@ impl SweepReport {
             methods,
         }
     }
+}
+
+/// `nmp robust` / `nmp.robust`: every method designed on the nominal plant and run on
+/// perturbed plants with sensor quantization and noise, and/or the sensitivity sweep of one
+/// parameter ([`super::robust`]).
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
+pub struct RobustRequest {
+    /// Plant (default `stage-case8`), reference, sampling period.
+    #[serde(flatten)]
+    pub setup: Setup,
+    /// The methods (`None`: [`super::robust::DEFAULT_METHODS`]).
+    pub methods: Option<Vec<String>>,
+    /// Preactuation budget of the finite-preactuation methods \[s\] (`None`: 2.4 τ).
+    pub preactuation: Option<f64>,
+    /// The feedback controller, designed on the nominal plant.
+    #[serde(flatten)]
+    pub feedback_settings: FeedbackSettings,
+    /// Frame length, bounds and objective.
+    #[serde(flatten)]
+    pub limits: Limits,
+    /// The uncertainties, e.g. `gain=5%,wn=3%,zeta=30%,delay=0:200e-6`
+    /// ([`super::robust::Perturbation::parse`]).
+    pub perturb: Option<String>,
+    /// How the relative deviations are drawn: `uniform` on `[-a, a]` or `normal` with `σ = a`
+    /// (truncated at 3σ).
+    pub distribution: String,
+    /// Perturbed plants (at most 1 000 000).
+    pub samples: usize,
+    /// Seed of the draws (sample `i` uses stream `i`).
+    pub seed: u64,
+    /// Encoder step of the sensor \[output unit\] (0: none).
+    pub quantization: f64,
+    /// RMS of the white measurement noise \[output unit\] (0: none).
+    pub noise: f64,
+    /// The time budget \[s\]: a study estimated from its first runs to take longer is refused.
+    pub max_seconds: f64,
+    /// A deterministic sensitivity sweep `PARAM:FROM:TO:N` ([`super::robust::SweepGrid::parse`]).
+    pub sweep: Option<String>,
+}
+
+impl Default for RobustRequest {
+    fn default() -> Self {
+        RobustRequest {
+            setup: Setup::on("stage-case8"),
+            methods: None,
+            preactuation: None,
+            feedback_settings: FeedbackSettings::default(),
+            limits: Limits::default(),
+            perturb: None,
+            distribution: "uniform".into(),
+            samples: 500,
+            seed: 1,
+            quantization: 0.0,
+            noise: 0.0,
+            max_seconds: super::robust::DEFAULT_MAX_SECONDS,
+            sweep: None,
+        }
+    }
+}
+
+/// The refusal of a [`RobustRequest`] that asks for neither perturbed plants nor a sweep (a
+/// front end may name its own flags instead).
+pub const NO_ROBUST_STUDY: &str = "give perturb (e.g. wn=3%), sweep (PARAM:FROM:TO:N), or both";
+
+/// The settings of a [`RobustRequest`], parsed and checked.
+#[derive(Debug, Clone)]
+pub struct RobustPlan {
+    /// The settings of the runs.
+    pub settings: super::robust::RobustSettings,
+    /// Whether perturbed plants are drawn.
+    pub perturbed: bool,
+    /// The sensitivity sweep.
+    pub grid: Option<super::robust::SweepGrid>,
+}
+
+/// Which part of a robustness study reports its progress.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RobustPhase {
+    /// The perturbed plants.
+    Perturbed,
+    /// The sensitivity sweep.
+    Sweep,
+}
+
+/// The result of a [`RobustRequest`].
+#[derive(Debug, Clone)]
+pub struct Robusted {
+    /// The record (the `robust` contract).
+    pub report: RobustReport,
+    /// The study on perturbed plants.
+    pub study: Option<super::robust::Robustness>,
+    /// The sensitivity sweep.
+    pub sensitivity: Option<super::robust::Sensitivity>,
+    /// The feedback controller.
+    pub feedback: PidDesign,
+    /// The plant and reference.
+    pub setup: Resolved,
+    /// The settings.
+    pub plan: RobustPlan,
+    /// The limits the problem was set up with.
+    pub limits: Limits,
+}
+
+impl Robusted {
+    /// The nominal problem.
+    pub fn problem(&self) -> Result<Problem<'_>, crate::Error> {
+        let mut p = self.setup.problem(None)?;
+        self.limits.apply(&mut p)?;
+        Ok(p)
+    }
+}
+
+impl RobustRequest {
+    /// Parses and checks the settings, before any plant is loaded: the sensor first, then
+    /// that a study is asked for, then the perturbed plants' count and budget.
+    pub fn validate(&self) -> Result<RobustPlan, crate::Error> {
+        use super::robust::{Distribution, Perturbation, RobustSettings, SweepGrid};
+        let distribution = Distribution::parse(&self.distribution)?;
+        let perturbation = self
+            .perturb
+            .as_deref()
+            .map(Perturbation::parse)
+            .transpose()?;
+        let grid = self.sweep.as_deref().map(SweepGrid::parse).transpose()?;
+        let settings = RobustSettings {
+            perturbation: perturbation.unwrap_or_default(),
+            distribution,
+            samples: self.samples,
+            seed: self.seed,
+            quantization: self.quantization,
+            noise_rms: self.noise,
+            max_seconds: self.max_seconds,
+        };
+        settings.check_sensor()?;
+        if perturbation.is_none() && grid.is_none() {
+            return Err(FfError::InvalidArgument(NO_ROBUST_STUDY.into()).into());
+        }
+        if perturbation.is_some() {
+            settings.check()?;
+        }
+        Ok(RobustPlan {
+            settings,
+            perturbed: perturbation.is_some(),
+            grid,
+        })
+    }
+
+    /// Runs the study; `progress(phase, runs)` gives the progress of each part.
+    pub fn run<'a>(
+        &self,
+        progress: &dyn Fn(RobustPhase, usize) -> Box<dyn super::robust::Progress + 'a>,
+    ) -> Result<Robusted, crate::Error> {
+        let plan = self.validate()?;
+        let setup = self.setup.resolve()?;
+        let methods = methods_or(&self.methods, &super::robust::DEFAULT_METHODS)?;
+        let mut p = setup.problem(None)?;
+        self.limits.apply(&mut p)?;
+        let fb = self.feedback_settings.design(&setup.plant, p.ts)?;
+        let study = if plan.perturbed {
+            let bar = progress(RobustPhase::Perturbed, plan.settings.samples);
+            Some(super::robust::robust(
+                &p,
+                &methods,
+                &fb,
+                self.preactuation,
+                &plan.settings,
+                &*bar,
+            )?)
+        } else {
+            None
+        };
+        let sensitivity = match &plan.grid {
+            Some(grid) => {
+                let bar = progress(RobustPhase::Sweep, grid.values.len());
+                Some(super::robust::sensitivity(
+                    &p,
+                    &methods,
+                    &fb,
+                    self.preactuation,
+                    grid,
+                    &plan.settings,
+                    &*bar,
+                )?)
+            }
+            None => None,
+        };
+        let s = &plan.settings;
+        let report = RobustReport {
+            plant: setup.plant.name().to_string(),
+            traj: setup.traj.clone(),
+            ts: p.ts,
+            samples: s.samples,
+            seed: s.seed,
+            perturb: PerturbRecord {
+                spec: self.perturb.clone().unwrap_or_default(),
+                gain: s.perturbation.gain,
+                wn: s.perturbation.wn,
+                zeta: s.perturbation.zeta,
+                delay: [s.perturbation.delay_min, s.perturbation.delay_max],
+                distribution: s.distribution,
+            },
+            quantization: s.quantization,
+            noise: s.noise_rms,
+            methods: study.as_ref().map(|r| r.methods.clone()),
+            skipped: study.as_ref().map(|r| r.skipped.clone()),
+            unstable_samples: study.as_ref().map(|r| r.unstable_samples.clone()),
+            sweep: sensitivity.clone(),
+        };
+        drop(p);
+        Ok(Robusted {
+            report,
+            study,
+            sensitivity,
+            feedback: fb,
+            setup,
+            plan,
+            limits: self.limits.clone(),
+        })
+    }
+}
+
+/// The record of `nmp robust --json` (a contract: `methods[]` with `method`, `median`, `p90`,
+/// `p99`, `max`, `unstable_fraction`, `rms_feedback`; `samples`, `seed`, `perturb`).
+#[derive(Debug, Clone, Serialize)]
+pub struct RobustReport {
+    /// The plant's name.
+    pub plant: String,
+    /// The reference's spec.
+    pub traj: String,
+    /// Sampling period \[s\].
+    pub ts: f64,
+    /// Perturbed plants.
+    pub samples: usize,
+    /// The seed.
+    pub seed: u64,
+    /// The uncertainties.
+    pub perturb: PerturbRecord,
+    /// The encoder step.
+    pub quantization: f64,
+    /// The noise RMS.
+    pub noise: f64,
+    /// Per method, the distribution of the largest error (with `perturb`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub methods: Option<Vec<super::robust::MethodRobustness>>,
+    /// The methods that do not apply (with `perturb`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub skipped: Option<Vec<super::Skipped>>,
+    /// The samples whose loop is unstable (with `perturb`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub unstable_samples: Option<Vec<usize>>,
+    /// The sensitivity sweep (with `sweep`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sweep: Option<super::robust::Sensitivity>,
+}
+
+/// The uncertainties of a robustness record.
+#[derive(Debug, Clone, Serialize)]
+pub struct PerturbRecord {
+    /// The spec as given.
+    pub spec: String,
+    /// Relative gain uncertainty.
+    pub gain: f64,
+    /// Relative natural-frequency uncertainty.
+    pub wn: f64,
+    /// Relative damping uncertainty.
+    pub zeta: f64,
+    /// The extra delay's range \[s\].
+    pub delay: [f64; 2],
+    /// How the deviations are drawn.
+    pub distribution: super::robust::Distribution,
 }
