@@ -264,7 +264,7 @@ impl Window {
 }
 
 /// `nmp design` / `nmp.design`: one feedforward designed for a plant and move.
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(default)]
 pub struct DesignRequest {
     /// Plant, reference, sampling period.
@@ -278,17 +278,6 @@ pub struct DesignRequest {
     /// Frame length, bounds and objective.
     #[serde(flatten)]
     pub limits: Limits,
-}
-
-impl Default for DesignRequest {
-    fn default() -> Self {
-        DesignRequest {
-            setup: Setup::default(),
-            method: String::new(),
-            window: Window::default(),
-            limits: Limits::default(),
-        }
-    }
 }
 
 /// A designed feedforward with the setting it was designed in.
@@ -694,7 +683,6 @@ impl CompareRequest {
                 * p.ts,
             tau: p.dominant_time_constant(),
         };
-        drop(p);
         Ok(Compared {
             report,
             comparison,
@@ -732,7 +720,7 @@ pub struct CompareReport {
 
 /// `nmp advise` / `nmp.advise`: Chapter 9's guide for the preactuation the application allows
 /// ([`super::advise()`]).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(default)]
 pub struct AdviseRequest {
     /// Plant, reference, sampling period.
@@ -746,17 +734,6 @@ pub struct AdviseRequest {
     /// objective.
     #[serde(flatten)]
     pub limits: Limits,
-}
-
-impl Default for AdviseRequest {
-    fn default() -> Self {
-        AdviseRequest {
-            setup: Setup::default(),
-            preactuation_budget: None,
-            controller: None,
-            limits: Limits::default(),
-        }
-    }
 }
 
 /// The result of an [`AdviseRequest`].
@@ -826,7 +803,6 @@ impl AdviseRequest {
                 })
                 .collect(),
         };
-        drop(base);
         Ok(Advised {
             report,
             advice,
@@ -945,7 +921,6 @@ impl SweepRequest {
         .design(&setup.plant, base.ts)?;
         let points = super::sweep(&base, &methods, &times, &fb, progress)?;
         let report = SweepReport::new(&setup, &base, &methods, &points);
-        drop(base);
         Ok(Swept {
             report,
             points,
@@ -1265,7 +1240,6 @@ impl RobustRequest {
             unstable_samples: study.as_ref().map(|r| r.unstable_samples.clone()),
             sweep: sensitivity.clone(),
         };
-        drop(p);
         Ok(Robusted {
             report,
             study,
