@@ -64,9 +64,10 @@ pub enum FfError {
     },
     /// No lift of the frame equations meets the frames in double precision.
     #[error(
-        "the multirate feedforward cannot meet the frames in double precision: the best lift (frames of {frame_samples} samples, condition number {}) {}; tried: {tried}. The plant (order {order}) has its slowest mode at {slowest_mode_of_nyquist:.1e} of the Nyquist frequency: use a longer sampling period, longer frames (frame_samples), or a lower-order design model",
+        "the multirate feedforward cannot meet the frames in double precision: the best lift (frames of {frame_samples} samples, condition number {}) {}; tried: {tried}. The plant (order {order}) {}",
         if condition.is_finite() { format!("{condition:.3e}") } else { "beyond 1e16".to_string() },
-        match frame_error { Some(e) => format!("misses them by {e:.1e} of the move"), None => "is numerically singular".to_string() }
+        match frame_error { Some(e) => format!("misses them by {e:.1e} of the move"), None => "is numerically singular".to_string() },
+        frames_advice(*slowest_mode_of_nyquist, *fastest_mode_of_nyquist)
     )]
     IllConditionedFrames {
         /// The plant's order.
@@ -79,8 +80,12 @@ pub enum FfError {
         frame_error: Option<f64>,
         /// Every lift tried.
         tried: String,
-        /// The slowest pole's modulus relative to the Nyquist frequency `π/T_u`.
+        /// The slowest pole's modulus relative to the Nyquist frequency `π/T_u` (poles at the
+        /// origin left out; infinite if every pole is there).
         slowest_mode_of_nyquist: f64,
+        /// The fastest pole's modulus relative to the Nyquist frequency (0 if every pole is at
+        /// the origin).
+        fastest_mode_of_nyquist: f64,
     },
     /// The modal route could not keep the frame error of the full output within tolerance.
     #[error(
@@ -198,6 +203,35 @@ impl FfError {
                 | FfError::InexactModalFrames { .. }
                 | FfError::IllConditionedFrames { .. }
                 | FfError::FractionalDelay { .. }
+        )
+    }
+}
+
+/// Where the plant's modes lie against the Nyquist frequency, with the changes that help the
+/// lift of [`FfError::IllConditionedFrames`] there: modes far below it (a short sampling period
+/// for the slowest mode: its columns of the lift barely differ) call for a longer period or
+/// longer frames; modes all above it (a period too long for the plant) for a shorter period.
+fn frames_advice(slowest: f64, fastest: f64) -> String {
+    // below this fraction of the Nyquist frequency a mode counts as slow (the checked range of
+    // the README: exact from 1e-3 on)
+    const SLOW: f64 = 1e-3;
+    if !slowest.is_finite() {
+        "has every pole at the origin: use longer frames (frame_samples) or a lower-order design model".into()
+    } else if slowest >= 1.0 {
+        format!(
+            "has every mode above the Nyquist frequency (the slowest at {slowest:.1e} of it): the sampling period is too long for the plant; use a shorter sampling period or a lower-order design model"
+        )
+    } else if fastest > 1.0 && slowest >= SLOW {
+        format!(
+            "has modes above the Nyquist frequency (the fastest at {fastest:.1e} of it, the slowest at {slowest:.1e}): use a shorter sampling period, longer frames (frame_samples), or a lower-order design model"
+        )
+    } else if fastest > 1.0 {
+        format!(
+            "has modes from {slowest:.1e} to {fastest:.1e} of the Nyquist frequency, far below it and above it: a longer sampling period would help the slow ones and a shorter one the fast ones; use longer frames (frame_samples) or a lower-order design model"
+        )
+    } else {
+        format!(
+            "has its slowest mode at {slowest:.1e} of the Nyquist frequency: use a longer sampling period, longer frames (frame_samples), or a lower-order design model"
         )
     }
 }
@@ -1200,5 +1234,41 @@ mod registry_tests {
                 .to_string()
                 .contains("pptc-modal")
         );
+    }
+
+    #[test]
+    fn the_frames_refusal_advises_by_where_the_modes_lie() {
+        let refusal = |slowest, fastest| {
+            FfError::IllConditionedFrames {
+                order: 5,
+                frame_samples: 5,
+                condition: f64::INFINITY,
+                frame_error: None,
+                tried: "CCF 5 samples".into(),
+                slowest_mode_of_nyquist: slowest,
+                fastest_mode_of_nyquist: fastest,
+            }
+            .to_string()
+        };
+        // every mode above the Nyquist frequency: the period is too long
+        let e = refusal(15.0, 3e3);
+        assert!(e.contains("use a shorter sampling period"), "{e}");
+        assert!(!e.contains("longer sampling period"), "{e}");
+        // some above it, none far below: shorter too
+        let e = refusal(0.1, 3.0);
+        assert!(e.contains("use a shorter sampling period"), "{e}");
+        assert!(!e.contains("longer sampling period"), "{e}");
+        // every mode below it, the slowest far below: longer
+        let e = refusal(2e-4, 0.3);
+        assert!(e.contains("use a longer sampling period"), "{e}");
+        assert!(!e.contains("shorter"), "{e}");
+        // far below and above: neither period alone
+        let e = refusal(2e-4, 3.0);
+        assert!(!e.contains("use a longer sampling period"), "{e}");
+        assert!(!e.contains("use a shorter sampling period"), "{e}");
+        assert!(e.contains("longer frames"), "{e}");
+        // only integrators: no mode to place
+        let e = refusal(f64::INFINITY, 0.0);
+        assert!(e.contains("every pole at the origin"), "{e}");
     }
 }

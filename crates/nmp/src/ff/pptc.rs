@@ -447,14 +447,15 @@ fn refusal(p: &Problem, misses: &[Miss]) -> FfError {
                 .iter()
                 .min_by(|a, b| a.condition.total_cmp(&b.condition))
         });
-    let slowest = p
+    let moduli = p
         .plant
         .zpk()
         .poles()
         .iter()
         .map(|q| q.norm())
-        .filter(|w| *w > 0.0)
-        .fold(f64::INFINITY, f64::min);
+        .filter(|w| *w > 0.0);
+    let slowest = moduli.clone().fold(f64::INFINITY, f64::min);
+    let fastest = moduli.fold(0.0, f64::max);
     FfError::IllConditionedFrames {
         order: p.plant.order(),
         frame_samples: best.map_or(p.plant.order(), |m| m.frame),
@@ -466,6 +467,7 @@ fn refusal(p: &Problem, misses: &[Miss]) -> FfError {
             .collect::<Vec<_>>()
             .join("; "),
         slowest_mode_of_nyquist: slowest * p.ts / std::f64::consts::PI,
+        fastest_mode_of_nyquist: fastest * p.ts / std::f64::consts::PI,
     }
 }
 
