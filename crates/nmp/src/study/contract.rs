@@ -645,6 +645,17 @@ impl Limits {
             fpptc_redundancy: self.redundancy,
             modal_mode: self.mode,
         };
+        // the bounds as given first, so that a refusal names the one the user set (a NaN
+        // umax is not reported as its mirror umin)
+        crate::ff::optimal::Constraints {
+            umax: self.umax,
+            umin: self.umin,
+            ymax: self.ymax,
+            ymin: self.ymin,
+            emax: self.emax,
+            emin: self.emin,
+        }
+        .validate()?;
         p.constraints = crate::ff::optimal::Constraints {
             umax: self.umax,
             umin: self.umin.or(self.umax.map(|u| -u)),
