@@ -951,6 +951,13 @@ impl SweepParameter {
                 ))
             })
         }
+        match self {
+            SweepParameter::PoleWn(i) => has_natural_frequency(plant.zpk().poles(), i, "pole")?,
+            SweepParameter::ZeroWn(i) => has_natural_frequency(plant.zpk().zeros(), i, "zero")?,
+            SweepParameter::PoleZeta(i) => has_damping(plant.zpk().poles(), i, "pole")?,
+            SweepParameter::ZeroZeta(i) => has_damping(plant.zpk().zeros(), i, "zero")?,
+            _ => {}
+        }
         let mut d = Deviation::zero(plant);
         match self {
             SweepParameter::Gain => d.gain = value,
@@ -983,6 +990,50 @@ impl SweepParameter {
             }));
         }
         Ok(d)
+    }
+}
+
+/// Refuses to sweep the natural frequency of root group `i` (1-based, [`root_groups`]'s order)
+/// where it lies at the origin (an integrator, or a differentiator among the zeros): scaling
+/// it leaves the plant as it is, and the sweep's curves would be flat. A group beyond the
+/// plant's is left to [`SweepParameter::deviation`]'s count.
+fn has_natural_frequency(roots: &[Complex64], i: usize, what: &str) -> Result<(), FfError> {
+    let groups = root_groups(roots);
+    match groups.get(i - 1) {
+        Some(g) if roots[g[0]].norm() == 0.0 => {
+            let hint = match groups.iter().position(|g| roots[g[0]].norm() > 0.0) {
+                Some(j) => format!("the first {what} with one is {what}{}", j + 1),
+                None => format!("the plant has no {what} off the origin"),
+            };
+            Err(FfError::InvalidArgument(format!(
+                "{what}{i}.wn: {what} {i} lies at the origin ({}), which has no natural frequency to perturb; {hint}",
+                if what == "pole" {
+                    "an integrator"
+                } else {
+                    "a differentiator"
+                }
+            )))
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Refuses to sweep the damping of root group `i` where it is a real root: only a complex pair
+/// has a damping, and the sweep's curves would be flat.
+fn has_damping(roots: &[Complex64], i: usize, what: &str) -> Result<(), FfError> {
+    let groups = root_groups(roots);
+    match groups.get(i - 1) {
+        Some(g) if is_real(roots[g[0]]) => {
+            let hint = match groups.iter().position(|g| !is_real(roots[g[0]])) {
+                Some(j) => format!("the first complex pair is {what}{}", j + 1),
+                None => format!("the plant has no complex {what}s"),
+            };
+            Err(FfError::InvalidArgument(format!(
+                "{what}{i}.zeta: {what} {i} is real ({}), which has no damping to perturb (only a complex pair has one); {hint}",
+                roots[g[0]].re
+            )))
+        }
+        _ => Ok(()),
     }
 }
 
@@ -1344,6 +1395,62 @@ mod tests {
         );
         assert!(SweepGrid::parse("gain:-5%:5%:100001").is_err());
         assert!(SweepGrid::parse("gain:-5%:5%:100000").is_ok());
+    }
+
+    /// A swept parameter that does not move the plant is refused: an integrator's natural
+    /// frequency, a real pole's damping; the parameters that move it are taken.
+    #[test]
+    fn a_sweep_of_a_parameter_the_plant_lacks_is_refused() {
+        // ch6: an integrator (pole 1), then a complex pair
+        let ch6 = crate::plants::from_spec("ch6").unwrap();
+        let e = SweepParameter::PoleWn(1)
+            .deviation(&ch6, 0.1)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("pole1.wn") && e.contains("origin") && e.contains("natural frequency"),
+            "{e}"
+        );
+        assert!(e.contains("the first pole with one is pole2"), "{e}");
+        // a double integrator has no pole off the origin
+        let tf = crate::lti::Tf::from_descending(&[1.0], &[1.0, 0.0, 0.0]).unwrap();
+        let di = Plant::new("di", "double integrator", Default::default(), tf).unwrap();
+        for i in [1, 2] {
+            let e = SweepParameter::PoleWn(i)
+                .deviation(&di, 0.1)
+                .unwrap_err()
+                .to_string();
+            assert!(e.contains("the plant has no pole off the origin"), "{e}");
+        }
+        // case 8: pole 3 is the real one at 1e4 rad/s, zero 1 the real one at 140
+        let case8 = crate::plants::from_spec("stage-case8").unwrap();
+        let e = SweepParameter::PoleZeta(3)
+            .deviation(&case8, 0.1)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("pole3.zeta") && e.contains("no damping"), "{e}");
+        assert!(e.contains("the first complex pair is pole1"), "{e}");
+        let e = SweepParameter::ZeroZeta(1)
+            .deviation(&case8, 0.1)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("the plant has no complex zeros"), "{e}");
+        for ok in [
+            SweepParameter::PoleWn(2),
+            SweepParameter::PoleWn(3),
+            SweepParameter::PoleZeta(2),
+            SweepParameter::ZeroWn(1),
+        ] {
+            let d = ok.deviation(&case8, 0.1).unwrap();
+            assert_ne!(d.apply(&case8).unwrap().zpk(), case8.zpk(), "{ok:?}");
+        }
+        assert!(SweepParameter::PoleWn(2).deviation(&ch6, 0.1).is_ok());
+        // a group beyond the plant's is still counted
+        let e = SweepParameter::PoleWn(9)
+            .deviation(&case8, 0.1)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("has 3 pole groups"), "{e}");
     }
 
     /// An extra delay the loop cannot hold is refused before the designs.
