@@ -320,12 +320,18 @@ fn analyse(
         });
     }
     let mut notes = Vec::new();
-    if m.phase_margin_deg.is_none_or(|p| p < WARN_PHASE_MARGIN_DEG) {
-        notes.push(format!(
-            "the controller's phase margin is {} (under {WARN_PHASE_MARGIN_DEG}°): the loop is stable but poorly damped",
-            m.phase_margin_deg
-                .map_or("undefined".to_string(), |p| format!("{p:.1}°"))
-        ));
+    match m.phase_margin_deg {
+        Some(p) if p < WARN_PHASE_MARGIN_DEG => notes.push(format!(
+            "the controller's phase margin is {p:.1}° (under {WARN_PHASE_MARGIN_DEG}°): the loop is stable but poorly damped"
+        )),
+        Some(_) => {}
+        // no gain crossover on the band: |L| stays on one side of 1 from its bottom up
+        None if l(nyq * 1e-6).norm() < 1.0 => notes.push(
+            "the controller has no phase margin: the loop gain stays under 1 (0 dB) from 1e-6 of the Nyquist frequency up to it, so the loop is stable but its feedback is weak there (it attenuates disturbances by at most 6 dB)".into(),
+        ),
+        None => notes.push(
+            "the controller has no phase margin: the loop gain stays above 1 (0 dB) from 1e-6 of the Nyquist frequency up to it, so there is no gain crossover there; the loop is stable, but no phase margin tells how well damped it is".into(),
+        ),
     }
     if m.gain_margin_db
         .is_some_and(|g| g < super::MIN_GAIN_MARGIN_DB)
@@ -375,6 +381,22 @@ mod tests {
         let e = from_toml_str(hot, "hot.toml", &plant, 400e-6).unwrap_err();
         assert!(matches!(e, ControlError::Unstable { .. }), "{e}");
         assert!(e.to_string().contains("|z|"), "{e}");
+    }
+
+    /// A loop without a gain crossover has no phase margin: the note says so and what the
+    /// loop gain does instead, not that the loop is poorly damped.
+    #[test]
+    fn a_loop_without_a_gain_crossover_is_told_so() {
+        let plant = from_spec("stage-case8").unwrap();
+        let d = from_toml_str("[pid]\nkp = -5000.0\n", "weak", &plant, 400e-6).unwrap();
+        assert_eq!(d.margins.phase_margin_deg, None);
+        assert!(!d.margins_met);
+        let notes = d.notes.join("\n");
+        assert!(
+            notes.contains("no phase margin") && notes.contains("stays under 1 (0 dB)"),
+            "{notes}"
+        );
+        assert!(!notes.contains("poorly damped"), "{notes}");
     }
 
     #[test]
