@@ -70,6 +70,12 @@ fn detached<T: Send>(
     }
 }
 
+/// Runs `f` with the GIL held (work too short to release it for); a panic becomes a
+/// `RuntimeError`, never pyo3's `PanicException`.
+fn guarded<T>(f: impl FnOnce() -> PyResult<T>) -> PyResult<T> {
+    catch_unwind(AssertUnwindSafe(f)).unwrap_or_else(|p| Err(panic_err(p)))
+}
+
 /// Runs `f` in a worker thread without the GIL, checking for signals (Ctrl-C) every 50 ms.
 fn interruptible<T: Send + 'static>(
     py: Python<'_>,
@@ -227,7 +233,7 @@ impl Plant {
             )?)
         };
         Ok(Plant {
-            inner: build().map_err(py_err)?,
+            inner: guarded(|| build().map_err(py_err))?,
         })
     }
 
@@ -250,18 +256,20 @@ impl Plant {
             )?)
         };
         Ok(Plant {
-            inner: build().map_err(py_err)?,
+            inner: guarded(|| build().map_err(py_err))?,
         })
     }
 
     /// The same plant with an input delay of `delay` seconds.
     fn with_delay(&self, delay: f64) -> PyResult<Self> {
-        Ok(Plant {
-            inner: self
-                .inner
-                .clone()
-                .with_delay(delay)
-                .map_err(|e| py_err(e.into()))?,
+        guarded(|| {
+            Ok(Plant {
+                inner: self
+                    .inner
+                    .clone()
+                    .with_delay(delay)
+                    .map_err(|e| py_err(e.into()))?,
+            })
         })
     }
 
@@ -405,9 +413,11 @@ impl Reference {
     /// TOML reference file.
     #[staticmethod]
     fn from_spec(spec: &str) -> PyResult<Self> {
-        Ok(Reference {
-            inner: nmp::traj::from_spec(spec).map_err(|e| py_err(e.into()))?,
-            spec: spec.to_string(),
+        guarded(|| {
+            Ok(Reference {
+                inner: nmp::traj::from_spec(spec).map_err(|e| py_err(e.into()))?,
+                spec: spec.to_string(),
+            })
         })
     }
 
@@ -426,11 +436,13 @@ impl Reference {
     /// held.
     #[staticmethod]
     fn piecewise(knots: Vec<f64>, pieces: Vec<Vec<f64>>) -> PyResult<Self> {
-        let n = pieces.len();
-        let pieces = pieces.into_iter().map(nmp::poly::Poly::new).collect();
-        Ok(Reference {
-            inner: PiecewisePolynomial::new(knots, pieces).map_err(|e| py_err(e.into()))?,
-            spec: format!("piecewise polynomial ({n} pieces)"),
+        guarded(|| {
+            let n = pieces.len();
+            let pieces = pieces.into_iter().map(nmp::poly::Poly::new).collect();
+            Ok(Reference {
+                inner: PiecewisePolynomial::new(knots, pieces).map_err(|e| py_err(e.into()))?,
+                spec: format!("piecewise polynomial ({n} pieces)"),
+            })
         })
     }
 
@@ -471,11 +483,9 @@ impl Reference {
         py: Python<'py>,
         t: Vec<f64>,
         derivative: usize,
-    ) -> Bound<'py, PyArray1<f64>> {
-        array(
-            py,
-            t.iter().map(|x| self.inner.eval(*x, derivative)).collect(),
-        )
+    ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let v = guarded(|| Ok(t.iter().map(|x| self.inner.eval(*x, derivative)).collect()))?;
+        Ok(array(py, v))
     }
 
     fn __repr__(&self) -> String {
@@ -492,7 +502,7 @@ fn plant_arg(obj: &Bound<'_, PyAny>) -> PyResult<nmp::Plant> {
         return Ok(p.get().inner.clone());
     }
     if let Ok(s) = obj.extract::<String>() {
-        return nmp::plants::from_spec(&s).map_err(|e| py_err(e.into()));
+        return guarded(|| nmp::plants::from_spec(&s).map_err(|e| py_err(e.into())));
     }
     Err(PyTypeError::new_err(
         "plant must be a nmp.Plant, a spec string or a transfer function with num and den",
@@ -517,9 +527,11 @@ fn traj_arg(
         }
         _ => nmp::traj::DEFAULT_STEP_SPEC.to_string(),
     };
-    let spec = nmp::traj::step_spec_for_order(&spec, order);
-    let r = nmp::traj::from_spec(&spec).map_err(|e| py_err(e.into()))?;
-    Ok((spec, r))
+    guarded(|| {
+        let spec = nmp::traj::step_spec_for_order(&spec, order);
+        let r = nmp::traj::from_spec(&spec).map_err(|e| py_err(e.into()))?;
+        Ok((spec, r))
+    })
 }
 
 /// The feedback controller of a `controller=` argument: `None` the automatic PID at `pm`, a
@@ -892,7 +904,7 @@ fn robust<'py>(
     plant: Option<&Bound<'py, PyAny>>,
     perturb: Option<String>,
     methods: Option<Vec<String>>,
-    samples: usize,
+    samples: i64,
     seed: u64,
     distribution: &str,
     quantization: f64,
@@ -907,6 +919,13 @@ fn robust<'py>(
     limits: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     use nmp::study::robust::{Distribution, Perturbation, RobustSettings, SweepGrid};
+    // a count below zero is refused as the library refuses zero (pyo3 would raise an
+    // OverflowError converting it to a size)
+    let samples = usize::try_from(samples).map_err(|_| {
+        PyValueError::new_err(format!(
+            "a robustness study needs at least one sample, got samples = {samples}"
+        ))
+    })?;
     let plant = match plant {
         Some(p) if !p.is_none() => plant_arg(p)?,
         _ => nmp::plants::from_spec("stage-case8").map_err(|e| py_err(e.into()))?,
