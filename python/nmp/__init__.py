@@ -2,21 +2,33 @@
 
 The Python face of the nmp library (the compiled ``nmp._nmp``): plants, references,
 feedforward design and the 2-DOF simulation with numpy arrays in and out, and the studies
-(``compare``, ``advise``, ``sweep``, ``mrff``, ``wave``, ``pneumatic``) returning the same
-records as the CLI's ``--json`` as dicts and lists.
+(``compare``, ``advise``, ``sweep``, ``robust``, ``mrff``, ``wave``, ``pneumatic``) returning
+the same records as the CLI's ``--json`` as dicts and lists.
 
 A plant argument may be a :class:`Plant`, a library spec (``"stage-case8"``,
-``"gantry:lm=0.3"``), the path of a TOML plant file, or a continuous-time transfer function
-with ``num`` and ``den`` (a ``control.TransferFunction``, for instance).
+``"gantry:lm=0.3"``; :func:`plants` lists them), the path of a TOML plant file, or a
+continuous-time transfer function with ``num`` and ``den`` (a ``control.TransferFunction``,
+for instance).
+
+A reference argument (``traj``) may be a :class:`Reference` (:func:`step`,
+:meth:`Reference.piecewise`), a spec string ``"step[:height=…,duration=…,degree=…,start=…]"``
+(the polynomial step of odd degree from 0 to ``height`` over ``duration`` seconds from
+``start``), or the path of a TOML reference file; ``None`` is the default step
+(``DEFAULT_TRAJ``, its degree raised to ``2n - 1`` for a plant of order ``n > 8``).
+
+The feedback of the 2-DOF loop acts on ``y_nominal - y``, the design model's output less the
+plant's, not on ``r - y``: on the nominal plant it sees no error and its input ``u_fb`` is
+zero, the feedforward alone tracks; it acts on model mismatch (``true_plant``), on the
+perturbed plants of :func:`robust` and on sensor noise. ``wrong_error=True`` in
+:func:`simulate` makes it act on ``r - y`` (Fig. 2.23).
 
 Errors: bad input raises ``ValueError`` with the library's message (the CLI's, after
 ``nmp: ``), constraints no input meets :class:`InfeasibleError` (a ``ValueError``), internal
-failures ``RuntimeError``.
+failures (a panic included) ``RuntimeError``.
 """
 
-from __future__ import annotations
-
-import os
+import os as _os
+import typing as _t
 
 import numpy as _np
 
@@ -30,13 +42,12 @@ from ._nmp import (
     Plant,
     Reference,
     methods,
-    mrff as _mrff,
     pneumatic,
     plants,
     wave,
 )
 
-__version__ = _nmp.__version__
+__version__: str = _nmp.__version__
 
 __all__ = [
     "DEFAULT_MAX_SECONDS",
@@ -62,7 +73,22 @@ __all__ = [
 ]
 
 
-def _coefficients(x) -> list:
+class _TransferFunction(_t.Protocol):
+    """A continuous-time transfer function object (``control.TransferFunction``)."""
+
+    num: _t.Any
+    den: _t.Any
+
+
+# the types of the functions' arguments (private, so that they stay out of the API)
+_Record = _t.Dict[str, _t.Any]
+_PlantLike = _t.Union[Plant, str, _os.PathLike[str], _TransferFunction]
+_TrajLike = _t.Union[Reference, str, _os.PathLike[str], None]
+_ControllerLike = _t.Union[_t.Dict[str, _t.Any], str, _os.PathLike[str], None]
+_Limit = _t.Union[float, int, str, None]
+
+
+def _coefficients(x: _t.Any) -> _t.List[float]:
     """The coefficients of a SISO transfer function's ``num`` or ``den`` (python-control keeps
     them as a list of lists of arrays, one per output and input)."""
     while isinstance(x, (list, tuple)) or (isinstance(x, _np.ndarray) and x.dtype == object):
@@ -75,14 +101,34 @@ def _coefficients(x) -> list:
     return [float(c) for c in _np.atleast_1d(_np.asarray(x, dtype=float))]
 
 
-def plant(x, name: str | None = None) -> Plant:
-    """A :class:`Plant` from a spec string or TOML path, a ``Plant`` (returned as is), or a
-    continuous-time transfer function object with ``num`` and ``den`` (duck-typed: a
-    ``control.TransferFunction``; a discrete one, ``dt`` not 0, is refused)."""
+def plant(x: _PlantLike, name: _t.Optional[str] = None) -> Plant:
+    """A :class:`Plant` from any plant argument.
+
+    Parameters
+    ----------
+    x : Plant, str, os.PathLike or transfer function
+        A ``Plant`` (returned as is), a library spec (``"stage-case8"``,
+        ``"gantry:lm=0.3"``), the path of a TOML plant file, or a continuous-time transfer
+        function object with ``num`` and ``den`` (duck-typed: a ``control.TransferFunction``;
+        a discrete one, ``dt`` not 0, is refused).
+    name : str, optional
+        The name of a plant made from a transfer function (default ``"tf"``).
+
+    Returns
+    -------
+    Plant
+
+    Raises
+    ------
+    ValueError
+        A bad spec, file or transfer function (the library's message).
+    TypeError
+        ``x`` is none of the above.
+    """
     if isinstance(x, Plant):
         return x
-    if isinstance(x, (str, os.PathLike)):
-        return Plant.from_spec(os.fspath(x))
+    if isinstance(x, (str, _os.PathLike)):
+        return Plant.from_spec(_os.fspath(x))
     if hasattr(x, "num") and hasattr(x, "den"):
         dt = getattr(x, "dt", 0)
         if dt not in (0, None):
@@ -97,95 +143,408 @@ def plant(x, name: str | None = None) -> Plant:
     )
 
 
-def _opt_plant(x):
-    return None if x is None else plant(x)
+# the functions below take a parameter named `plant`, which hides the function
+_as_plant = plant
 
 
-def step(height: float = 1.6e-3, duration: float = 0.05, degree: int = 15, start: float = 0.0):
-    """The polynomial step reference (:meth:`Reference.step`)."""
+def _opt_plant(x: _t.Optional[_PlantLike]) -> _t.Optional[Plant]:
+    return None if x is None else _as_plant(x)
+
+
+def _traj(x: _TrajLike) -> _t.Union[Reference, str, None]:
+    return _os.fspath(x) if isinstance(x, _os.PathLike) else x
+
+
+def _controller(x: _ControllerLike) -> _t.Union[_t.Dict[str, _t.Any], str, None]:
+    return _os.fspath(x) if isinstance(x, _os.PathLike) else x
+
+
+def step(
+    height: float = 1.6e-3, duration: float = 0.05, degree: int = 15, start: float = 0.0
+) -> Reference:
+    """The polynomial step reference (:meth:`Reference.step`).
+
+    Parameters
+    ----------
+    height : float
+        The move, from 0 to ``height`` (output unit, metres on the stages).
+    duration : float
+        Its duration [s].
+    degree : int
+        Odd polynomial degree ``2k + 1`` (1 to 47): its first ``k`` derivatives vanish at both
+        ends. An order-``n`` plant needs ``n - 1`` continuous derivatives (degree ``2n - 1``).
+    start : float
+        When the move starts [s].
+
+    Returns
+    -------
+    Reference
+    """
     return Reference.step(height, duration, degree, start)
 
 
-def _traj(x):
-    return os.fspath(x) if isinstance(x, os.PathLike) else x
+_TRAJ_DOC = """traj : Reference, str, os.PathLike or None
+        The reference: a :class:`Reference`, a spec
+        ``"step[:height=…,duration=…,degree=…,start=…]"`` or the path of a TOML reference file;
+        ``None``: ``DEFAULT_TRAJ`` (1.6 mm in 50 ms, degree 15, raised to ``2n - 1`` for a plant
+        of order ``n > 8``)."""
 
 
-def design(plant_, method, ts=DEFAULT_TS, traj=None, preactuation=None, until=None,
-           max_samples=None, **limits):
-    """Design the feedforward ``method`` for ``plant_`` and the reference ``traj``.
+def design(
+    plant: _PlantLike,
+    method: str,
+    ts: float = DEFAULT_TS,
+    traj: _TrajLike = None,
+    preactuation: _t.Optional[float] = None,
+    until: _t.Optional[float] = None,
+    max_samples: _t.Optional[int] = None,
+    **limits: _Limit,
+) -> _Record:
+    """Design the feedforward ``method`` for ``plant`` and the reference ``traj`` (``nmp
+    design``).
 
-    Returns a dict: ``t``, ``u``, ``y_nominal`` (float64 arrays), ``u_final``, ``k0``,
-    ``method``, ``ts`` and ``diagnostics``. ``limits``: frame_samples, redundancy, mode, umax,
-    umin, ymax, ymin, emax, emin, objective (as the CLI's options)."""
-    return _nmp.design(plant(plant_), method, ts, _traj(traj), preactuation, until,
+    Parameters
+    ----------
+    plant : Plant, str, os.PathLike or transfer function
+        The design model (see :func:`plant`).
+    method : str
+        A method name (:func:`methods` lists them: ``"pptc"``, ``"zpetc"``, ``"mintime"``, …).
+    ts : float
+        The sampling period T_u [s].
+    {traj}
+    preactuation : float, optional
+        The preactuation time [s] (how long before the motion the input may start; ``None``:
+        the method's default, for PPTC long enough that truncation stays below 1e-12 of the
+        move; the finite-preactuation methods need one).
+    until : float, optional
+        The end of the window [s], after the end of the motion (default: the motion plus four
+        durations, or the postactuation's settling time).
+    max_samples : int, optional
+        The most samples and intersample points the design may store (default 5e7); larger
+        ones are refused with their count before they allocate.
+    **limits
+        ``frame_samples`` (samples per frame ``N >= n`` of the multirate methods),
+        ``redundancy`` (FPPTC's ``n_r``), ``mode`` (the mode the modal schemes make exact, 0
+        the slowest), bounds of the constrained methods (``mintime``, ``optmrff``): ``umax``,
+        ``umin`` (default ``-umax``), ``ymax``, ``ymin``, ``emax`` (sets ``emin = -emax``),
+        ``emin``, and their ``objective`` (``"e1"``, ``"e2"``, ``"einf"``, ``"du"``); the CLI's
+        options of the same names.
+
+    Returns
+    -------
+    dict
+        ``t``, ``u``, ``y_nominal`` (float64 arrays of one length: the input table from
+        ``t[0]``, each value held for one sample, and the design model's output at the same
+        samples), ``u_final`` (held after the table), ``k0`` (index of the first sample),
+        ``method``, ``ts`` and ``diagnostics`` (``frame_samples``, ``preactuation_time``,
+        ``preview_samples``, ``lifted_condition_number``,
+        ``lifted_condition_number_balanced``, ``shift``, ``notes``).
+
+    Raises
+    ------
+    ValueError
+        Bad input, or a method that does not apply to the plant (the library's message).
+    InfeasibleError
+        No input meets the bounds.
+    """
+    return _nmp.design(_as_plant(plant), method, ts, _traj(traj), preactuation, until,
                        max_samples, **limits)
 
 
-def simulate(plant_, method, ts=DEFAULT_TS, traj=None, preactuation=None, until=None,
-             feedback=True, controller=None, phase_margin=DEFAULT_PHASE_MARGIN_DEG,
-             true_plant=None, wrong_error=False, max_samples=None, **limits):
-    """Design ``method`` and simulate the 2-DOF loop (``nmp simulate``).
+def simulate(
+    plant: _PlantLike,
+    method: str,
+    ts: float = DEFAULT_TS,
+    traj: _TrajLike = None,
+    preactuation: _t.Optional[float] = None,
+    until: _t.Optional[float] = None,
+    feedback: bool = True,
+    controller: _ControllerLike = None,
+    phase_margin: float = DEFAULT_PHASE_MARGIN_DEG,
+    true_plant: _t.Optional[_PlantLike] = None,
+    wrong_error: bool = False,
+    max_samples: _t.Optional[int] = None,
+    **limits: _Limit,
+) -> _Record:
+    """Design ``method`` on ``plant`` and simulate the 2-DOF loop (``nmp simulate``).
 
-    Returns a dict: ``metrics`` (the record of ``nmp simulate --json``), ``trace`` and
-    ``intersample`` (dicts of float64 arrays). ``feedback=False``: feedforward alone;
-    ``controller``: a dict with a controller file's contents or its path (default: the
-    automatic PID for ``phase_margin`` degrees)."""
-    if isinstance(controller, os.PathLike):
-        controller = os.fspath(controller)
-    return _nmp.simulate(plant(plant_), method, ts, _traj(traj), preactuation, until,
-                         feedback, controller, phase_margin, _opt_plant(true_plant),
-                         wrong_error, max_samples, **limits)
+    The plant is simulated exactly (ZOH), between the samples too. The feedback acts on
+    ``y_nominal - y``, the design model's output less the plant's: on the nominal plant it
+    sees no error and ``u_fb`` is zero, the feedforward alone tracks; it acts where the plant
+    driven is not the model (``true_plant``). ``wrong_error=True`` makes it act on ``r - y``
+    instead (Fig. 2.23).
+
+    Parameters
+    ----------
+    plant : Plant, str, os.PathLike or transfer function
+        The design model (see :func:`plant`); also the plant driven unless ``true_plant``.
+    method : str
+        A method name (:func:`methods`); ``"fb-only"`` is the feedback alone.
+    ts : float
+        The sampling period T_u [s].
+    {traj}
+    preactuation : float, optional
+        The preactuation time [s] (``None``: the method's default).
+    until : float, optional
+        The end of the simulated window [s], after the end of the motion (default: the
+        motion plus four durations, or the postactuation's settling time).
+    feedback : bool
+        ``False``: the feedforward alone, open loop.
+    controller : dict, str, os.PathLike or None
+        The feedback controller: a dict with a controller file's contents
+        (``{"pid": {"kp": 5000.0, "ki": 1e4, "kd": 30.0, "tau_d": 1e-3}}``, or ``"tf"`` /
+        ``"zpk"`` sections) or the path of such a TOML file; ``None``: the automatic PID with
+        its shaping filter designed for ``phase_margin``. A controller that makes the loop
+        unstable is refused; one with small margins runs, with a note in
+        ``metrics["feedback"]["notes"]``.
+    phase_margin : float
+        The phase margin [deg] the automatic PID is designed for.
+    true_plant : Plant, str, os.PathLike, transfer function or None
+        The plant actually driven (model mismatch); ``None``: ``plant`` itself. The
+        feedforward and ``y_nominal`` stay those of ``plant``.
+    wrong_error : bool
+        Let the feedback act on ``r - y`` (the wrong 2-DOF error of Fig. 2.23).
+    max_samples : int, optional
+        The most samples and intersample points the run may store (tables and traces; default
+        5e7); larger runs are refused with their count before they allocate.
+    **limits
+        As :func:`design`: ``frame_samples``, ``redundancy``, ``mode``, ``umax``, ``umin``,
+        ``ymax``, ``ymin``, ``emax``, ``emin``, ``objective``.
+
+    Returns
+    -------
+    dict
+        ``metrics``: the record of ``nmp simulate --json`` (largest errors at the samples, the
+        frames and between the samples, peak inputs, the ``feedback`` record with its margins
+        and notes); ``trace``: float64 arrays at the samples, ``t``, ``r``, ``y``,
+        ``y_nominal``, ``u_ff``, ``u_fb``, ``u`` (``u_ff + u_fb``), ``error`` (``r - y``);
+        ``intersample``: ``t``, ``r``, ``y``, ``error`` on the fine grid (20 points a sample).
+
+    Raises
+    ------
+    ValueError
+        Bad input, a method that does not apply, a controller that destabilizes the loop.
+    InfeasibleError
+        No input meets the bounds.
+    """
+    return _nmp.simulate(_as_plant(plant), method, ts, _traj(traj), preactuation, until,
+                         feedback, _controller(controller), phase_margin,
+                         _opt_plant(true_plant), wrong_error, max_samples, **limits)
 
 
-def compare(plant_=None, traj=None, ts=DEFAULT_TS, methods=None, controller=None,
-            phase_margin=DEFAULT_PHASE_MARGIN_DEG, preactuation=None, **limits):
-    """Every method (or ``methods``, a list of names) on one plant and move in the loop: the
-    record of ``nmp compare --json`` as a dict (default plant ``stage-case8``)."""
-    if isinstance(controller, os.PathLike):
-        controller = os.fspath(controller)
-    return _nmp.compare(_opt_plant(plant_), _traj(traj), ts, methods, controller,
+def compare(
+    plant: _t.Optional[_PlantLike] = None,
+    traj: _TrajLike = None,
+    ts: float = DEFAULT_TS,
+    methods: _t.Optional[_t.Sequence[str]] = None,
+    controller: _ControllerLike = None,
+    phase_margin: float = DEFAULT_PHASE_MARGIN_DEG,
+    preactuation: _t.Optional[float] = None,
+    **limits: _Limit,
+) -> _Record:
+    """Every method (or ``methods``) on one plant and move in the 2-DOF loop (``nmp compare``).
+
+    Parameters
+    ----------
+    plant : Plant, str, os.PathLike, transfer function or None
+        The plant (``None``: ``"stage-case8"``).
+    {traj}
+    ts : float
+        The sampling period [s].
+    methods : sequence of str, optional
+        The method names (default: every method).
+    controller : dict, str, os.PathLike or None
+        The feedback controller, as in :func:`simulate`.
+    phase_margin : float
+        The phase margin [deg] of the automatic PID.
+    preactuation : float, optional
+        The preactuation budget [s] of the finite-preactuation methods (default 2.4 τ).
+    **limits
+        As :func:`design`.
+
+    Returns
+    -------
+    dict
+        The record of ``nmp compare --json`` (``methods`` a list of records, one a method,
+        which ``pandas.DataFrame`` takes as they are).
+    """
+    return _nmp.compare(_opt_plant(plant), _traj(traj), ts, methods, _controller(controller),
                         phase_margin, preactuation, **limits)
 
 
-def advise(plant_, traj=None, ts=DEFAULT_TS, preactuation_budget=None, controller=None,
-           **limits):
-    """Chapter 9's guide for the preactuation you can afford: the record of ``nmp advise
-    --json`` as a dict."""
-    if isinstance(controller, os.PathLike):
-        controller = os.fspath(controller)
-    return _nmp.advise(plant(plant_), _traj(traj), ts, preactuation_budget, controller,
-                       **limits)
+def advise(
+    plant: _PlantLike,
+    traj: _TrajLike = None,
+    ts: float = DEFAULT_TS,
+    preactuation_budget: _t.Optional[float] = None,
+    controller: _ControllerLike = None,
+    **limits: _Limit,
+) -> _Record:
+    """Chapter 9's guide for the preactuation you can afford (``nmp advise``).
+
+    Parameters
+    ----------
+    plant : Plant, str, os.PathLike or transfer function
+        The plant.
+    {traj}
+    ts : float
+        The sampling period [s].
+    preactuation_budget : float, optional
+        The preactuation [s] the application allows: ``None`` unlimited (PPTC), a finite one
+        (FPPTC and its rivals), 0 none (optmrff and the single-rate methods).
+    controller : dict, str, os.PathLike or None
+        The feedback controller, as in :func:`simulate`.
+    **limits
+        ``umax`` and ``emax`` bound the candidates (and the constrained designs); the rest as
+        :func:`design`.
+
+    Returns
+    -------
+    dict
+        The record of ``nmp advise --json``: ``recommendation``, ``guide``, ``class``,
+        ``reason``, ``smallest_error``, ``candidates``.
+    """
+    return _nmp.advise(_as_plant(plant), _traj(traj), ts, preactuation_budget,
+                       _controller(controller), **limits)
 
 
-def sweep(plant_=None, methods=None, preactuation=(0.5, 8.0, 16), in_tau=True, traj=None,
-          ts=DEFAULT_TS, controller=None):
-    """The largest error against the preactuation time ``(FROM, TO, COUNT)`` (in units of τ
-    with ``in_tau``): the record of ``nmp sweep --json`` as a dict."""
-    if isinstance(controller, os.PathLike):
-        controller = os.fspath(controller)
-    return _nmp.sweep(_opt_plant(plant_), methods, tuple(preactuation), in_tau, _traj(traj),
-                      ts, controller)
+def sweep(
+    plant: _t.Optional[_PlantLike] = None,
+    methods: _t.Optional[_t.Sequence[str]] = None,
+    preactuation: _t.Tuple[float, float, int] = (0.5, 8.0, 16),
+    in_tau: bool = True,
+    traj: _TrajLike = None,
+    ts: float = DEFAULT_TS,
+    controller: _ControllerLike = None,
+) -> _Record:
+    """The largest error against the preactuation time (``nmp sweep``; Figs. 3.7, 9.1).
+
+    Parameters
+    ----------
+    plant : Plant, str, os.PathLike, transfer function or None
+        The plant (``None``: ``"stage-case8"``).
+    methods : sequence of str, optional
+        Default ``pptc-truncated``, ``cpmi-truncated``, ``tsa``, ``fpptc``.
+    preactuation : (float, float, int)
+        ``(FROM, TO, COUNT)``: ``COUNT`` preactuation times from ``FROM`` to ``TO``.
+    in_tau : bool
+        ``FROM`` and ``TO`` in units of τ, the time constant of the slowest unstable zero
+        (``False``: seconds).
+    {traj}
+    ts : float
+        The sampling period [s].
+    controller : dict, str, os.PathLike or None
+        The feedback controller, as in :func:`simulate`.
+
+    Returns
+    -------
+    dict
+        The record of ``nmp sweep --json``.
+    """
+    start, stop, count = preactuation  # a list or any triple
+    return _nmp.sweep(_opt_plant(plant), methods, (start, stop, count), in_tau, _traj(traj),
+                      ts, _controller(controller))
 
 
-def robust(plant_=None, perturb=None, methods=None, samples=500, seed=1,
-           distribution="uniform", quantization=0.0, noise=0.0, sweep=None, traj=None,
-           ts=DEFAULT_TS, preactuation=None, controller=None,
-           phase_margin=DEFAULT_PHASE_MARGIN_DEG, max_seconds=DEFAULT_MAX_SECONDS, **limits):
-    """Every method designed on the nominal plant and run on ``samples`` perturbed plants
-    (``perturb="gain=5%,wn=3%,zeta=30%,delay=0:200e-6"``, drawn ``"uniform"`` or ``"normal"``),
-    with an encoder step ``quantization`` and white noise ``noise`` (RMS) on the sensor, and/or
-    the sensitivity sweep ``sweep="pole2.wn:-10%:10%:21"``: the record of ``nmp robust
-    --json`` as a dict (default plant ``stage-case8``). The first runs are timed and a study
-    estimated beyond ``max_seconds`` (the time budget, ``DEFAULT_MAX_SECONDS`` = 600 s) is refused with a ``ValueError``
-    that gives the estimate."""
-    if isinstance(controller, os.PathLike):
-        controller = os.fspath(controller)
-    return _nmp.robust(_opt_plant(plant_), perturb, methods, samples, seed, distribution,
-                       quantization, noise, sweep, _traj(traj), ts, preactuation, controller,
-                       phase_margin, max_seconds, **limits)
+def robust(
+    plant: _t.Optional[_PlantLike] = None,
+    perturb: _t.Optional[str] = None,
+    methods: _t.Optional[_t.Sequence[str]] = None,
+    samples: int = 500,
+    seed: int = 1,
+    distribution: str = "uniform",
+    quantization: float = 0.0,
+    noise: float = 0.0,
+    sweep: _t.Optional[str] = None,
+    traj: _TrajLike = None,
+    ts: float = DEFAULT_TS,
+    preactuation: _t.Optional[float] = None,
+    controller: _ControllerLike = None,
+    phase_margin: float = DEFAULT_PHASE_MARGIN_DEG,
+    max_seconds: float = DEFAULT_MAX_SECONDS,
+    **limits: _Limit,
+) -> _Record:
+    """Every method designed on the nominal plant and run on perturbed plants, and/or the
+    sensitivity sweep of one parameter (``nmp robust``).
+
+    The feedback is the nominal plant's and acts on ``y_nominal - y`` (the sensor's reading,
+    with ``quantization`` and ``noise``), so it acts on the mismatch of each perturbed plant.
+    The first runs are timed and a study estimated beyond ``max_seconds`` is refused with a
+    ``ValueError`` that gives the estimate.
+
+    Parameters
+    ----------
+    plant : Plant, str, os.PathLike, transfer function or None
+        The nominal plant (``None``: ``"stage-case8"``).
+    perturb : str, optional
+        Relative uncertainties of the ZPK form: ``"gain=5%,wn=3%,zeta=30%,delay=0:200e-6"``
+        (``gain`` the gain, ``wn`` every pole's and zero's natural frequency, ``zeta`` every
+        complex pair's damping, ``delay=LO:HI`` an extra input delay in seconds).
+    methods : sequence of str, optional
+        Default ``fb-only``, ``zpetc``, ``zmetc``, ``npzi``, ``cpmi``, ``pptc``, ``fpptc``,
+        ``mintime``.
+    samples : int
+        The number of perturbed plants (at least 1).
+    seed : int
+        The seed of the draws (the same seed gives the CLI's draws).
+    distribution : str
+        ``"uniform"`` on ``[-a, a]`` or ``"normal"`` with σ = a, truncated at 3σ.
+    quantization : float
+        The encoder step of the sensor (0: none).
+    noise : float
+        The RMS of the sensor's white noise (0: none).
+    sweep : str, optional
+        The sensitivity sweep ``"PARAM:FROM:TO:N"``, ``PARAM`` one of ``gain``, ``wn``,
+        ``zeta``, ``delay``, ``pole<i>.wn``, ``pole<i>.zeta``, ``zero<i>.wn``,
+        ``zero<i>.zeta`` (root groups numbered from 1 by natural frequency, a pair once; an
+        integrator has no natural frequency, a real root no damping), e.g.
+        ``"pole2.wn:-10%:10%:21"``. At least one of ``perturb`` and ``sweep``.
+    {traj}
+    ts : float
+        The sampling period [s].
+    preactuation : float, optional
+        The preactuation budget [s] of the finite-preactuation methods.
+    controller : dict, str, os.PathLike or None
+        The feedback controller, as in :func:`simulate`.
+    phase_margin : float
+        The phase margin [deg] of the automatic PID.
+    max_seconds : float
+        The time budget [s] (``DEFAULT_MAX_SECONDS``, 600 s).
+    **limits
+        As :func:`design`.
+
+    Returns
+    -------
+    dict
+        The record of ``nmp robust --json``.
+    """
+    return _nmp.robust(_opt_plant(plant), perturb, methods, samples, seed, distribution,
+                       quantization, noise, sweep, _traj(traj), ts, preactuation,
+                       _controller(controller), phase_margin, max_seconds, **limits)
 
 
-def mrff(plant_=None, ts=DEFAULT_TS, traj=None):
-    """The multirate feedforward realizations and Table 6.1: the record of ``nmp mrff --json``
-    as a dict (default plant ``ch6``)."""
-    return _mrff(_opt_plant(plant_), ts, _traj(traj))
+def mrff(
+    plant: _t.Optional[_PlantLike] = None, ts: float = DEFAULT_TS, traj: _TrajLike = None
+) -> _Record:
+    """The multirate feedforward realizations and Table 6.1 (``nmp mrff``).
+
+    Parameters
+    ----------
+    plant : Plant, str, os.PathLike, transfer function or None
+        The plant (``None``: ``"ch6"``).
+    ts : float
+        The sampling period [s].
+    {traj}
+
+    Returns
+    -------
+    dict
+        The record of ``nmp mrff --json``.
+    """
+    return _nmp.mrff(_opt_plant(plant), ts, _traj(traj))
+
+
+# one description of `traj` in every docstring that takes one
+for _f in (design, simulate, compare, advise, sweep, robust, mrff):
+    _f.__doc__ = (_f.__doc__ or "").replace("{traj}", _TRAJ_DOC)
+del _f

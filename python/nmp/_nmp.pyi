@@ -164,7 +164,7 @@ def robust(
     controller: ControllerLike = None,
     phase_margin: float = ...,
     max_seconds: float = ...,
-    **limits: float,
+    **limits: Any,
 ) -> Record:
     """The record of `nmp robust --json`; refused beyond the time budget `max_seconds`."""
 

@@ -12,11 +12,20 @@ import pytest
 ROOT = pathlib.Path(__file__).resolve().parents[2]
 
 
+def cli_path(env=os.environ):
+    """The `nmp` binary the tests run: NMP_BIN, else `release/nmp` in cargo's target directory
+    (CARGO_TARGET_DIR, relative to the repository root where cargo is run, else `target`)."""
+    if env.get("NMP_BIN"):
+        return pathlib.Path(env["NMP_BIN"])
+    target = ROOT / env.get("CARGO_TARGET_DIR", "target")
+    return target / "release" / ("nmp.exe" if os.name == "nt" else "nmp")
+
+
 @pytest.fixture(scope="session")
 def cli():
-    """Runs the `nmp` binary (NMP_BIN, else target/release/nmp, built if missing) and returns
-    (exit code, stdout, stderr)."""
-    path = os.environ.get("NMP_BIN") or str(ROOT / "target" / "release" / "nmp")
+    """Runs the `nmp` binary (`cli_path()`, built if missing) and returns (exit code, stdout,
+    stderr)."""
+    path = str(cli_path())
     if not os.path.exists(path):
         subprocess.run(
             ["cargo", "build", "--release", "-p", "nmp-cli"], cwd=ROOT, check=True

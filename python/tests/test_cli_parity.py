@@ -72,14 +72,14 @@ def test_pneumatic_equals_the_cli(cli_json):
 @pytest.mark.parametrize(
     "args,kwargs",
     [
-        (["--plant", "stage-case8", "--method", "pptc"], dict(plant_="stage-case8", method="pptc")),
+        (["--plant", "stage-case8", "--method", "pptc"], dict(plant="stage-case8", method="pptc")),
         (
             ["--plant", "gantry:lm=0.3", "--method", "zpetc", "--no-feedback"],
-            dict(plant_="gantry:lm=0.3", method="zpetc", feedback=False),
+            dict(plant="gantry:lm=0.3", method="zpetc", feedback=False),
         ),
         (
             ["--plant", "stage-case6", "--method", "fpptc", "--preactuation", "0.02"],
-            dict(plant_="stage-case6", method="fpptc", preactuation=0.02),
+            dict(plant="stage-case6", method="fpptc", preactuation=0.02),
         ),
     ],
 )
