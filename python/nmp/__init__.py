@@ -147,6 +147,21 @@ def plant(x: _PlantLike, name: _t.Optional[str] = None) -> Plant:
 _as_plant = plant
 
 
+def _request(args: _t.Dict[str, _t.Any]) -> _t.Dict[str, _t.Any]:
+    """The keyword arguments of a study's request (``nmp::study::request``): the function's
+    own with its ``**limits`` merged, plants as :class:`Plant`, paths as strings."""
+    kw = dict(args)
+    kw.update(kw.pop("limits", None) or {})
+    for key in ("plant", "true_plant"):
+        if kw.get(key) is not None:
+            kw[key] = _as_plant(kw[key])
+    if kw.get("traj") is not None:
+        kw["traj"] = _traj(kw["traj"])
+    if kw.get("controller") is not None:
+        kw["controller"] = _controller(kw["controller"])
+    return kw
+
+
 def _opt_plant(x: _t.Optional[_PlantLike]) -> _t.Optional[Plant]:
     return None if x is None else _as_plant(x)
 
@@ -247,8 +262,7 @@ def design(
     InfeasibleError
         No input meets the bounds.
     """
-    return _nmp.design(_as_plant(plant), method, ts, _traj(traj), preactuation, until,
-                       max_samples, **limits)
+    return _nmp.design(**_request(locals()))
 
 
 def simulate(
@@ -327,9 +341,7 @@ def simulate(
     InfeasibleError
         No input meets the bounds.
     """
-    return _nmp.simulate(_as_plant(plant), method, ts, _traj(traj), preactuation, until,
-                         feedback, _controller(controller), phase_margin,
-                         _opt_plant(true_plant), wrong_error, max_samples, **limits)
+    return _nmp.simulate(**_request(locals()))
 
 
 def compare(
@@ -368,8 +380,7 @@ def compare(
         The record of ``nmp compare --json`` (``methods`` a list of records, one a method,
         which ``pandas.DataFrame`` takes as they are).
     """
-    return _nmp.compare(_opt_plant(plant), _traj(traj), ts, methods, _controller(controller),
-                        phase_margin, preactuation, **limits)
+    return _nmp.compare(**_request(locals()))
 
 
 def advise(
@@ -404,8 +415,7 @@ def advise(
         The record of ``nmp advise --json``: ``recommendation``, ``guide``, ``class``,
         ``reason``, ``smallest_error``, ``candidates``.
     """
-    return _nmp.advise(_as_plant(plant), _traj(traj), ts, preactuation_budget,
-                       _controller(controller), **limits)
+    return _nmp.advise(**_request(locals()))
 
 
 def sweep(
@@ -441,9 +451,7 @@ def sweep(
     dict
         The record of ``nmp sweep --json``.
     """
-    start, stop, count = preactuation  # a list or any triple
-    return _nmp.sweep(_opt_plant(plant), methods, (start, stop, count), in_tau, _traj(traj),
-                      ts, _controller(controller))
+    return _nmp.sweep(**_request(locals()))
 
 
 def robust(
@@ -518,9 +526,7 @@ def robust(
     dict
         The record of ``nmp robust --json``.
     """
-    return _nmp.robust(_opt_plant(plant), perturb, methods, samples, seed, distribution,
-                       quantization, noise, sweep, _traj(traj), ts, preactuation,
-                       _controller(controller), phase_margin, max_seconds, **limits)
+    return _nmp.robust(**_request(locals()))
 
 
 def mrff(

@@ -86,87 +86,17 @@ class Reference:
     def degree(self) -> int: ...
     def eval(self, t: Sequence[float], derivative: int = 0) -> FloatArray: ...
 
-def design(
-    plant: PlantLike,
-    method: str,
-    ts: float = ...,
-    traj: TrajLike = None,
-    preactuation: Optional[float] = None,
-    until: Optional[float] = None,
-    max_samples: Optional[int] = None,
-    **limits: Any,
-) -> Record:
-    """t, u, y_nominal (float64 arrays), u_final, k0, method, ts, diagnostics."""
-
-def simulate(
-    plant: PlantLike,
-    method: str,
-    ts: float = ...,
-    traj: TrajLike = None,
-    preactuation: Optional[float] = None,
-    until: Optional[float] = None,
-    feedback: bool = True,
-    controller: ControllerLike = None,
-    phase_margin: float = ...,
-    true_plant: Optional[PlantLike] = None,
-    wrong_error: bool = False,
-    max_samples: Optional[int] = None,
-    **limits: Any,
-) -> Record:
-    """metrics (the record of `nmp simulate --json`), trace and intersample (float64 arrays)."""
-
-def compare(
-    plant: Optional[PlantLike] = None,
-    traj: TrajLike = None,
-    ts: float = ...,
-    methods: Optional[Sequence[str]] = None,
-    controller: ControllerLike = None,
-    phase_margin: float = ...,
-    preactuation: Optional[float] = None,
-    **limits: Any,
-) -> Record:
-    """The record of `nmp compare --json`."""
-
-def advise(
-    plant: PlantLike,
-    traj: TrajLike = None,
-    ts: float = ...,
-    preactuation_budget: Optional[float] = None,
-    controller: ControllerLike = None,
-    **limits: Any,
-) -> Record:
-    """The record of `nmp advise --json`."""
-
-def sweep(
-    plant: Optional[PlantLike] = None,
-    methods: Optional[Sequence[str]] = None,
-    preactuation: tuple[float, float, int] = (0.5, 8.0, 16),
-    in_tau: bool = True,
-    traj: TrajLike = None,
-    ts: float = ...,
-    controller: ControllerLike = None,
-) -> Record:
-    """The record of `nmp sweep --json`."""
-
-def robust(
-    plant: Optional[PlantLike] = None,
-    perturb: Optional[str] = None,
-    methods: Optional[Sequence[str]] = None,
-    samples: int = 500,
-    seed: int = 1,
-    distribution: str = "uniform",
-    quantization: float = 0.0,
-    noise: float = 0.0,
-    sweep: Optional[str] = None,
-    traj: TrajLike = None,
-    ts: float = ...,
-    preactuation: Optional[float] = None,
-    controller: ControllerLike = None,
-    phase_margin: float = ...,
-    max_seconds: float = ...,
-    **limits: Any,
-) -> Record:
-    """The record of `nmp robust --json`; refused beyond the time budget `max_seconds`."""
+# The studies of the loop take the keys of their request (`nmp::study::request`: DesignRequest,
+# SimulateRequest, CompareRequest, AdviseRequest, SweepRequest, RobustRequest) as keyword
+# arguments; the typed signatures are those of the `nmp` package's wrappers.
+def design(**request: Any) -> Record: ...
+def simulate(**request: Any) -> Record: ...
+def compare(**request: Any) -> Record: ...
+def advise(**request: Any) -> Record: ...
+def sweep(**request: Any) -> Record: ...
+def robust(**request: Any) -> Record: ...
+def request_defaults(study: str) -> Record:
+    """The keys and default values of a study's request."""
 
 def mrff(plant: Optional[PlantLike] = None, ts: float = ..., traj: TrajLike = None) -> Record:
     """The record of `nmp mrff --json`."""

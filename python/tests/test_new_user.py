@@ -204,3 +204,43 @@ def test_the_feedback_on_the_nominal_error_is_documented_and_holds():
     assert np.max(np.abs(nominal)) == 0.0
     other = nmp.simulate("stage-case8", "zpetc", true_plant="stage-case6")["trace"]["u_fb"]
     assert np.max(np.abs(other)) > 0.0
+
+
+# issue 25: a default is written once, in the library's request ---------------------------------
+
+
+@pytest.mark.parametrize(
+    "study", ["design", "simulate", "compare", "advise", "sweep", "robust"]
+)
+def test_the_signatures_defaults_are_the_requests(study):
+    import inspect
+
+    from nmp import _nmp
+
+    defaults = _nmp.request_defaults(study)
+    params = inspect.signature(getattr(nmp, study)).parameters
+    checked = 0
+    for name, p in params.items():
+        if p.kind is p.VAR_KEYWORD or p.default is inspect.Parameter.empty:
+            continue
+        # every keyword of the wrapper is a key of the request
+        assert name in defaults, f"{study}({name}=...) is not a key of its request"
+        if p.default is None:
+            # None is passed as absent: the request's own default
+            continue
+        want = defaults[name]
+        if isinstance(want, list):
+            want = tuple(want)
+        assert p.default == want, f"{study}({name}={p.default!r}): the request says {want!r}"
+        checked += 1
+    assert checked >= 1
+
+
+def test_an_unknown_keyword_names_the_keys_the_study_takes():
+    with pytest.raises(TypeError, match="unexpected keyword argument 'umaxx'.*umax"):
+        nmp.design("stage-case8", "pptc", umaxx=1.0)
+
+
+def test_a_value_of_the_wrong_kind_is_a_value_error():
+    with pytest.raises(ValueError):
+        nmp.robust(perturb="wn=3%", seed=-1)

@@ -12,10 +12,13 @@
 //! `sweep` run in a worker thread and give way to Ctrl-C (`KeyboardInterrupt`; the worker
 //! finishes its computation in the background and its result is dropped).
 
-use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, PidDesign, design_pid};
-use nmp::ff::{FfError, Method, Problem, design as ff_design};
-use nmp::sim::{ErrorMode, SimOptions, metrics, simulate as sim_run};
-use nmp::study::contract::{self, Limits};
+use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
+use nmp::ff::{FfError, Problem};
+use nmp::study::contract;
+use nmp::study::request::{
+    AdviseRequest, CompareRequest, ControllerSource, DesignRequest, PlantSource, RobustRequest,
+    Setup, SimulateRequest, SweepRequest, TrajSource,
+};
 use nmp::traj::PiecewisePolynomial;
 use num_complex::Complex64;
 use numpy::PyArray1;
@@ -34,8 +37,7 @@ create_exception!(
     "No input meets the constraints (bounds on the input, output or error, or the preactuation budget)."
 );
 
-/// The default sampling period \[s\] (the CLI's `--ts`).
-const DEFAULT_TS: f64 = 400e-6;
+use nmp::study::request::DEFAULT_TS;
 
 // ---------------------------------------------------------------------------------------------
 // errors and the GIL
@@ -107,11 +109,6 @@ fn interruptible<T: Send + 'static>(
             }
         }
     }
-}
-
-/// A bad-input error with the message `m`.
-fn bad(m: impl Into<String>) -> nmp::Error {
-    nmp::Error::Ff(FfError::InvalidArgument(m.into()))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -534,136 +531,183 @@ fn traj_arg(
     })
 }
 
-/// The feedback controller of a `controller=` argument: `None` the automatic PID at `pm`, a
-/// dict the contents of a controller file, otherwise the path of one.
-#[derive(Clone)]
-enum ControllerArg {
-    Automatic,
-    Toml(String),
-    File(std::path::PathBuf),
+/// The reference of a `traj=` argument: a `Reference` (with its spec) or a spec string.
+fn traj_source(obj: &Bound<'_, PyAny>) -> PyResult<TrajSource> {
+    if let Ok(r) = obj.downcast::<Reference>() {
+        let r = r.get();
+        return Ok(TrajSource::Given {
+            spec: r.spec.clone(),
+            reference: Box::new(r.inner.clone()),
+        });
+    }
+    obj.extract::<String>().map(TrajSource::Spec).map_err(|_| {
+        PyTypeError::new_err("traj must be a nmp.Reference or a reference spec string")
+    })
 }
 
-fn controller_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<ControllerArg> {
+/// The feedback controller of a `controller=` argument: `None` the automatic PID, a dict the
+/// contents of a controller file, otherwise the path of one.
+fn controller_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<ControllerSource>> {
     let Some(o) = obj.filter(|o| !o.is_none()) else {
-        return Ok(ControllerArg::Automatic);
+        return Ok(None);
     };
     if o.is_instance_of::<PyDict>() {
         let v = from_py(o)?;
         let text = toml::to_string(&v).map_err(|e| {
             PyValueError::new_err(format!("controller: not a controller description: {e}"))
         })?;
-        return Ok(ControllerArg::Toml(text));
+        return Ok(Some(ControllerSource::Toml {
+            text,
+            origin: "<dict>".into(),
+        }));
     }
-    Ok(ControllerArg::File(
+    Ok(Some(ControllerSource::File(
         o.extract::<std::path::PathBuf>().map_err(|_| {
             PyTypeError::new_err("controller must be a dict or the path of a controller file")
         })?,
-    ))
+    )))
 }
 
-impl ControllerArg {
-    fn design(&self, plant: &nmp::Plant, ts: f64, pm: f64) -> Result<PidDesign, nmp::Error> {
-        Ok(match self {
-            ControllerArg::Automatic => design_pid(plant, ts, pm)?,
-            ControllerArg::Toml(t) => nmp::control::user::from_toml_str(t, "<dict>", plant, ts)?,
-            ControllerArg::File(p) => nmp::control::user::from_file(p, plant, ts)?,
-        })
+// ---------------------------------------------------------------------------------------------
+// the studies' requests: keyword arguments in, through serde
+
+/// The requests the keyword arguments of a study deserialize into
+/// ([`nmp::study::request`]): the plain values through `pythonize`, the arguments that may be
+/// Python objects (a `Plant`, a `Reference`, a controller dict) set here.
+trait PyRequest: serde::de::DeserializeOwned + serde::Serialize + Default {
+    /// The plant, reference and sampling period.
+    fn setup(&mut self) -> &mut Setup;
+    /// The controller, where the study takes one.
+    fn controller(&mut self) -> Option<&mut Option<ControllerSource>> {
+        None
+    }
+    /// The plant driven, where the study takes one.
+    fn true_plant(&mut self) -> Option<&mut Option<PlantSource>> {
+        None
     }
 }
 
-/// The limits of `**limits` (frame_samples, redundancy, mode, umax, umin, ymax, ymin, emax,
-/// emin, objective).
-fn limits_arg(kw: Option<&Bound<'_, PyDict>>) -> PyResult<Limits> {
-    let mut l = Limits::default();
-    let Some(kw) = kw else { return Ok(l) };
-    for (k, v) in kw.iter() {
-        let key: String = k.extract()?;
-        let f = || -> PyResult<Option<f64>> { v.extract() };
-        match key.as_str() {
-            "frame_samples" => l.frame_samples = v.extract()?,
-            "redundancy" => l.redundancy = v.extract()?,
-            "mode" => l.mode = v.extract()?,
-            "umax" => l.umax = f()?,
-            "umin" => l.umin = f()?,
-            "ymax" => l.ymax = f()?,
-            "ymin" => l.ymin = f()?,
-            "emax" => l.emax = f()?,
-            "emin" => l.emin = f()?,
-            "objective" => l.objective = v.extract()?,
-            other => {
-                return Err(PyTypeError::new_err(format!(
-                    "unexpected keyword argument '{other}' (limits: frame_samples, redundancy, mode, umax, umin, ymax, ymin, emax, emin, objective)"
-                )));
+impl PyRequest for DesignRequest {
+    fn setup(&mut self) -> &mut Setup {
+        &mut self.setup
+    }
+}
+
+impl PyRequest for SimulateRequest {
+    fn setup(&mut self) -> &mut Setup {
+        &mut self.design.setup
+    }
+    fn controller(&mut self) -> Option<&mut Option<ControllerSource>> {
+        Some(&mut self.feedback_settings.controller)
+    }
+    fn true_plant(&mut self) -> Option<&mut Option<PlantSource>> {
+        Some(&mut self.true_plant)
+    }
+}
+
+macro_rules! py_request {
+    ($($t:ty => $($c:ident).+),* $(,)?) => {$(
+        impl PyRequest for $t {
+            fn setup(&mut self) -> &mut Setup {
+                &mut self.setup
+            }
+            fn controller(&mut self) -> Option<&mut Option<ControllerSource>> {
+                Some(&mut self.$($c).+)
             }
         }
-    }
-    Ok(l)
+    )*};
 }
 
-fn methods_arg(list: Option<Vec<String>>) -> Result<Option<Vec<Method>>, nmp::Error> {
-    let Some(list) = list else { return Ok(None) };
-    let m = list
-        .iter()
-        .map(|s| Method::parse(s))
-        .collect::<Result<Vec<_>, _>>()?;
-    if m.is_empty() {
-        return Err(bad("methods is empty"));
+py_request!(
+    CompareRequest => feedback_settings.controller,
+    AdviseRequest => controller,
+    SweepRequest => controller,
+    RobustRequest => feedback_settings.controller,
+);
+
+/// The keys a request takes: those of its default, serialized (every field is written, the
+/// flattened groups' too).
+fn known_keys<R: PyRequest>() -> PyResult<Vec<String>> {
+    match serde_json::to_value(R::default()) {
+        Ok(Value::Object(m)) => Ok(m.keys().cloned().collect()),
+        _ => Err(PyRuntimeError::new_err(
+            "internal error: a request's default is not a record",
+        )),
     }
-    Ok(Some(m))
 }
 
-/// A problem as the CLI's `simulate` and `design` set it up.
-fn problem<'a>(
-    plant: &'a nmp::Plant,
-    r: &'a PiecewisePolynomial,
-    ts: f64,
-    preactuation: Option<f64>,
-    until: Option<f64>,
-    max_samples: Option<usize>,
-    limits: &Limits,
-) -> Result<Problem<'a>, nmp::Error> {
-    let mut p = Problem::new(plant, r, ts, preactuation)?;
-    if let Some(t) = until {
-        contract::set_until(&mut p, t)?;
+/// The request of the keyword arguments `kw`: an unknown keyword is a `TypeError`, a value of
+/// the wrong kind a `ValueError` naming it, `None` the request's default.
+fn request<R: PyRequest>(py: Python<'_>, kw: Option<&Bound<'_, PyDict>>) -> PyResult<R> {
+    let known = known_keys::<R>()?;
+    let plain = PyDict::new(py);
+    let (mut plant, mut traj, mut controller, mut true_plant) = (None, None, None, None);
+    for (k, v) in kw.into_iter().flat_map(|d| d.iter()) {
+        let key: String = k.extract()?;
+        if !known.contains(&key) {
+            let mut keys = known.clone();
+            keys.sort();
+            return Err(PyTypeError::new_err(format!(
+                "unexpected keyword argument '{key}' (this study takes: {})",
+                keys.join(", ")
+            )));
+        }
+        if v.is_none() {
+            continue;
+        }
+        match key.as_str() {
+            "plant" => plant = Some(PlantSource::Given(Box::new(plant_arg(&v)?))),
+            "true_plant" => true_plant = Some(PlantSource::Given(Box::new(plant_arg(&v)?))),
+            "traj" => traj = Some(traj_source(&v)?),
+            "controller" => controller = controller_arg(Some(&v))?,
+            _ => plain.set_item(k, v)?,
+        }
     }
-    if let Some(b) = max_samples {
-        p.sample_budget = b;
+    let mut r: R = guarded(|| {
+        pythonize::depythonize(plain.as_any()).map_err(|e| PyValueError::new_err(e.to_string()))
+    })?;
+    if let Some(p) = plant {
+        r.setup().plant = Some(p);
     }
-    limits.apply(&mut p)?;
-    Ok(p)
+    if let Some(t) = traj {
+        r.setup().traj = t;
+    }
+    if let (Some(c), Some(slot)) = (controller, r.controller()) {
+        *slot = Some(c);
+    }
+    if let (Some(t), Some(slot)) = (true_plant, r.true_plant()) {
+        *slot = Some(t);
+    }
+    Ok(r)
+}
+
+/// A record as Python objects: through [`Value`], so that the dict equals the CLI's `--json`
+/// (a NaN is `None` there as in the JSON).
+fn record<'py, T: serde::Serialize>(py: Python<'py>, report: &T) -> PyResult<Bound<'py, PyAny>> {
+    let v = serde_json::to_value(report)
+        .map_err(|e| PyRuntimeError::new_err(format!("internal error: {e}")))?;
+    pythonize::pythonize(py, &v)
+        .map_err(|e| PyRuntimeError::new_err(format!("internal error: {e}")))
 }
 
 // ---------------------------------------------------------------------------------------------
 // design and simulate
 
-/// Designs the feedforward `method` for `plant` and the reference `traj` at `ts`; returns a
-/// dict: `t`, `u`, `y_nominal` (float64 arrays of one length: the input table from `t[0]`, held
-/// for one sample each, and the design model's output at the same samples), `u_final` (held
-/// after the table), `k0` (index of the first sample), `method`, `ts` and `diagnostics`
+/// Designs a feedforward ([`DesignRequest`]'s keys: `plant`, `method`, `ts`, `traj`,
+/// `preactuation`, `until`, `max_samples` and the limits); returns a dict: `t`, `u`,
+/// `y_nominal` (float64 arrays of one length: the input table from `t[0]`, held for one sample
+/// each, and the design model's output at the same samples), `u_final` (held after the
+/// table), `k0` (index of the first sample), `method`, `ts` and `diagnostics`
 /// (`frame_samples`, `preactuation_time`, `preview_samples`, `lifted_condition_number`,
 /// `lifted_condition_number_balanced`, `shift`, `notes`).
 #[pyfunction]
-#[pyo3(signature = (plant, method, ts = DEFAULT_TS, traj = None, preactuation = None, until = None, max_samples = None, **limits))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (**kwargs))]
 fn design<'py>(
     py: Python<'py>,
-    plant: &Bound<'py, PyAny>,
-    method: &str,
-    ts: f64,
-    traj: Option<&Bound<'py, PyAny>>,
-    preactuation: Option<f64>,
-    until: Option<f64>,
-    max_samples: Option<usize>,
-    limits: Option<&Bound<'py, PyDict>>,
+    kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let plant = plant_arg(plant)?;
-    let (_, r) = traj_arg(traj, plant.order())?;
-    let limits = limits_arg(limits)?;
-    let ff = detached(py, || {
-        let m = Method::parse(method)?;
-        let p = problem(&plant, &r, ts, preactuation, until, max_samples, &limits)?;
-        Ok(ff_design(m, &p)?)
-    })?;
+    let req: DesignRequest = request(py, kwargs)?;
+    let ff = detached(py, move || Ok(req.run()?.ff))?;
     let d = PyDict::new(py);
     let t: Vec<f64> = (0..ff.u.len()).map(|i| ff.time(i)).collect();
     d.set_item("t", array(py, t))?;
@@ -688,68 +732,25 @@ fn design<'py>(
     Ok(d)
 }
 
-/// Designs `method` and simulates the 2-DOF loop (the CLI's `nmp simulate`); returns a dict:
-/// `metrics` (the record of `nmp simulate --json`: errors, peak inputs, the feedback's margins),
-/// `trace` (float64 arrays at the samples: `t`, `r`, `y`, `y_nominal`, `u_ff`, `u_fb`, `u`,
-/// `error`) and `intersample` (`t`, `r`, `y`, `error` on the fine grid).
-///
-/// `feedback=False` runs the feedforward alone; otherwise the loop is closed with `controller`
-/// (a dict with the contents of a controller file, or its path) or, without one, the automatic
-/// PID designed for `phase_margin` degrees.
+/// Designs and simulates the 2-DOF loop ([`SimulateRequest`]'s keys); returns a dict:
+/// `metrics` (the record of `nmp simulate --json`), `trace` (float64 arrays at the samples:
+/// `t`, `r`, `y`, `y_nominal`, `u_ff`, `u_fb`, `u`, `error`) and `intersample` (`t`, `r`, `y`,
+/// `error` on the fine grid).
 #[pyfunction]
-#[pyo3(signature = (plant, method, ts = DEFAULT_TS, traj = None, preactuation = None, until = None, feedback = true, controller = None, phase_margin = DEFAULT_PHASE_MARGIN_DEG, true_plant = None, wrong_error = false, max_samples = None, **limits))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (**kwargs))]
 fn simulate<'py>(
     py: Python<'py>,
-    plant: &Bound<'py, PyAny>,
-    method: &str,
-    ts: f64,
-    traj: Option<&Bound<'py, PyAny>>,
-    preactuation: Option<f64>,
-    until: Option<f64>,
-    feedback: bool,
-    controller: Option<&Bound<'py, PyAny>>,
-    phase_margin: f64,
-    true_plant: Option<&Bound<'py, PyAny>>,
-    wrong_error: bool,
-    max_samples: Option<usize>,
-    limits: Option<&Bound<'py, PyDict>>,
+    kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let plant = plant_arg(plant)?;
-    let (spec, r) = traj_arg(traj, plant.order())?;
-    let truth = true_plant
-        .filter(|t| !t.is_none())
-        .map(plant_arg)
-        .transpose()?;
-    let controller = controller_arg(controller)?;
-    let limits = limits_arg(limits)?;
-    let (record, tr) = detached(py, || {
-        let m = Method::parse(method)?;
-        let p = problem(&plant, &r, ts, preactuation, until, max_samples, &limits)?;
-        let ff = ff_design(m, &p)?;
-        let fb = if feedback {
-            Some(controller.design(&plant, p.ts, phase_margin)?)
-        } else {
-            None
-        };
-        let opts = SimOptions {
-            feedback: fb.as_ref(),
-            error_mode: if wrong_error {
-                ErrorMode::Reference
-            } else {
-                ErrorMode::Nominal
-            },
-            true_plant: truth.as_ref(),
-            ..Default::default()
-        };
-        let tr = sim_run(&p, &ff, &opts)?;
-        let mut v = contract::simulate_record(&ff, &metrics(&p, &tr), fb.as_ref());
-        v["plant"] = Value::from(plant.name());
-        v["traj"] = Value::from(spec.as_str());
-        Ok((v, tr))
-    })?;
+    let mut req: SimulateRequest = request(py, kwargs)?;
+    req.keep_trace = true;
+    let run = detached(py, move || req.run())?;
+    let tr = run
+        .trace
+        .as_ref()
+        .ok_or_else(|| PyRuntimeError::new_err("internal error: the trace was not kept"))?;
     let d = PyDict::new(py);
-    d.set_item("metrics", to_py(py, &record)?)?;
+    d.set_item("metrics", record(py, &run.report)?)?;
     let n = tr.y.len();
     let trace = PyDict::new(py);
     trace.set_item("t", array(py, (0..n).map(|i| tr.time(i)).collect()))?;
@@ -788,214 +789,73 @@ fn simulate<'py>(
 // ---------------------------------------------------------------------------------------------
 // studies: the records of the CLI's --json
 
-/// Every method (or `methods`) on one plant and move in the loop with the feedback (the CLI's
-/// `nmp compare --json`, as a dict).
+/// Every method (or `methods`) on one plant and move in the loop ([`CompareRequest`]'s keys;
+/// the CLI's `nmp compare --json`, as a dict).
 #[pyfunction]
-#[pyo3(signature = (plant = None, traj = None, ts = DEFAULT_TS, methods = None, controller = None, phase_margin = DEFAULT_PHASE_MARGIN_DEG, preactuation = None, **limits))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (**kwargs))]
 fn compare<'py>(
     py: Python<'py>,
-    plant: Option<&Bound<'py, PyAny>>,
-    traj: Option<&Bound<'py, PyAny>>,
-    ts: f64,
-    methods: Option<Vec<String>>,
-    controller: Option<&Bound<'py, PyAny>>,
-    phase_margin: f64,
-    preactuation: Option<f64>,
-    limits: Option<&Bound<'py, PyDict>>,
+    kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let plant = match plant {
-        Some(p) if !p.is_none() => plant_arg(p)?,
-        _ => nmp::plants::from_spec("stage-case8").map_err(|e| py_err(e.into()))?,
-    };
-    let (spec, r) = traj_arg(traj, plant.order())?;
-    let controller = controller_arg(controller)?;
-    let limits = limits_arg(limits)?;
-    let v = interruptible(py, move || {
-        let methods = methods_arg(methods)?.unwrap_or_else(|| Method::ALL.to_vec());
-        let mut p = Problem::new(&plant, &r, ts, None)?;
-        limits.apply(&mut p)?;
-        let fb = controller.design(&plant, p.ts, phase_margin)?;
-        let c = nmp::study::compare(&p, &methods, &fb, preactuation)?;
-        Ok(contract::compare_record(&plant, &spec, &p, &c, &fb))
-    })?;
-    to_py(py, &v)
+    let req: CompareRequest = request(py, kwargs)?;
+    let report = interruptible(py, move || Ok(req.run()?.report))?;
+    record(py, &report)
 }
 
-/// Chapter 9's guide for the preactuation `preactuation_budget` \[s\] (`None` unlimited, 0
-/// none) within `umax`/`emax` (the CLI's `nmp advise --json`, as a dict).
+/// Chapter 9's guide ([`AdviseRequest`]'s keys; the CLI's `nmp advise --json`, as a dict).
 #[pyfunction]
-#[pyo3(signature = (plant, traj = None, ts = DEFAULT_TS, preactuation_budget = None, controller = None, **limits))]
+#[pyo3(signature = (**kwargs))]
 fn advise<'py>(
     py: Python<'py>,
-    plant: &Bound<'py, PyAny>,
-    traj: Option<&Bound<'py, PyAny>>,
-    ts: f64,
-    preactuation_budget: Option<f64>,
-    controller: Option<&Bound<'py, PyAny>>,
-    limits: Option<&Bound<'py, PyDict>>,
+    kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let plant = plant_arg(plant)?;
-    let (spec, r) = traj_arg(traj, plant.order())?;
-    let controller = controller_arg(controller)?;
-    let limits = limits_arg(limits)?;
-    let v = interruptible(py, move || {
-        let mut base = Problem::new(&plant, &r, ts, None)?;
-        limits.apply(&mut base)?;
-        let fb = controller.design(&plant, base.ts, DEFAULT_PHASE_MARGIN_DEG)?;
-        let advice = nmp::study::advise(&base, &fb, preactuation_budget, limits.umax, limits.emax)?;
-        Ok(contract::advise_record(&plant, &spec, &base, &advice))
-    })?;
-    to_py(py, &v)
+    let req: AdviseRequest = request(py, kwargs)?;
+    let report = interruptible(py, move || Ok(req.run()?.report))?;
+    record(py, &report)
 }
 
-/// The largest error against the preactuation time (the CLI's `nmp sweep --json`, as a dict):
-/// `preactuation=(FROM, TO, COUNT)`, in units of τ with `in_tau` (the default), else seconds.
+/// The largest error against the preactuation time ([`SweepRequest`]'s keys; the CLI's `nmp
+/// sweep --json`, as a dict).
 #[pyfunction]
-#[pyo3(signature = (plant = None, methods = None, preactuation = (0.5, 8.0, 16), in_tau = true, traj = None, ts = DEFAULT_TS, controller = None))]
-#[allow(clippy::too_many_arguments)]
-fn sweep<'py>(
-    py: Python<'py>,
-    plant: Option<&Bound<'py, PyAny>>,
-    methods: Option<Vec<String>>,
-    preactuation: (f64, f64, usize),
-    in_tau: bool,
-    traj: Option<&Bound<'py, PyAny>>,
-    ts: f64,
-    controller: Option<&Bound<'py, PyAny>>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let plant = match plant {
-        Some(p) if !p.is_none() => plant_arg(p)?,
-        _ => nmp::plants::from_spec("stage-case8").map_err(|e| py_err(e.into()))?,
-    };
-    let (spec, r) = traj_arg(traj, plant.order())?;
-    let controller = controller_arg(controller)?;
-    let methods = methods.unwrap_or_else(|| {
-        ["pptc-truncated", "cpmi-truncated", "tsa", "fpptc"]
-            .map(String::from)
-            .to_vec()
-    });
-    let v = interruptible(py, move || {
-        let methods = methods_arg(Some(methods))?.unwrap_or_default();
-        let base = Problem::new(&plant, &r, ts, None)?;
-        let (from, to, count) = preactuation;
-        let times = contract::sweep_times(&base, from, to, count, in_tau)?;
-        let fb = controller.design(&plant, base.ts, DEFAULT_PHASE_MARGIN_DEG)?;
-        let points = nmp::study::sweep(&base, &methods, &times, &fb, &|| {})?;
-        Ok(contract::sweep_record(
-            &plant, &spec, &base, &methods, &points,
-        ))
-    })?;
-    to_py(py, &v)
+#[pyo3(signature = (**kwargs))]
+fn sweep<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+    let req: SweepRequest = request(py, kwargs)?;
+    let report = interruptible(py, move || Ok(req.run(&|| {})?.report))?;
+    record(py, &report)
 }
 
-/// Every method designed on the nominal plant and run on perturbed plants, with sensor
-/// quantization and noise, and/or the sensitivity sweep of one parameter (the CLI's `nmp
-/// robust --json`, as a dict; [`nmp::study::robust`]). `perturb` as `"gain=5%,wn=3%,zeta=30%,
-/// delay=0:200e-6"`, `sweep` as `"pole2.wn:-10%:10%:21"`, `distribution` `"uniform"` (the
-/// default) or `"normal"`. `max_seconds` is the time budget: the first runs are timed and a
-/// study estimated to take longer is refused (`ValueError` with the estimate) before it goes
-/// on.
+/// Every method on perturbed plants and/or the sensitivity sweep of one parameter
+/// ([`RobustRequest`]'s keys; the CLI's `nmp robust --json`, as a dict). A study estimated
+/// from its first runs beyond `max_seconds` is refused (`ValueError` with the estimate).
 #[pyfunction]
-#[pyo3(signature = (plant = None, perturb = None, methods = None, samples = 500, seed = 1, distribution = "uniform", quantization = 0.0, noise = 0.0, sweep = None, traj = None, ts = DEFAULT_TS, preactuation = None, controller = None, phase_margin = DEFAULT_PHASE_MARGIN_DEG, max_seconds = nmp::study::robust::DEFAULT_MAX_SECONDS, **limits))]
-#[allow(clippy::too_many_arguments)]
+#[pyo3(signature = (**kwargs))]
 fn robust<'py>(
     py: Python<'py>,
-    plant: Option<&Bound<'py, PyAny>>,
-    perturb: Option<String>,
-    methods: Option<Vec<String>>,
-    samples: i64,
-    seed: u64,
-    distribution: &str,
-    quantization: f64,
-    noise: f64,
-    sweep: Option<String>,
-    traj: Option<&Bound<'py, PyAny>>,
-    ts: f64,
-    preactuation: Option<f64>,
-    controller: Option<&Bound<'py, PyAny>>,
-    phase_margin: f64,
-    max_seconds: f64,
-    limits: Option<&Bound<'py, PyDict>>,
+    kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    use nmp::study::robust::{Distribution, Perturbation, RobustSettings, SweepGrid};
-    // a count below zero is refused as the library refuses zero (pyo3 would raise an
-    // OverflowError converting it to a size)
-    let samples = usize::try_from(samples).map_err(|_| {
-        PyValueError::new_err(format!(
-            "a robustness study needs at least one sample, got samples = {samples}"
-        ))
+    let req: RobustRequest = request(py, kwargs)?;
+    let report = interruptible(py, move || {
+        Ok(req
+            .run(&|_, _| -> Box<dyn nmp::study::robust::Progress> { Box::new(|| {}) })?
+            .report)
     })?;
-    let plant = match plant {
-        Some(p) if !p.is_none() => plant_arg(p)?,
-        _ => nmp::plants::from_spec("stage-case8").map_err(|e| py_err(e.into()))?,
-    };
-    let (spec, r) = traj_arg(traj, plant.order())?;
-    let controller = controller_arg(controller)?;
-    let limits = limits_arg(limits)?;
-    let distribution = Distribution::parse(distribution).map_err(|e| py_err(e.into()))?;
-    let v = interruptible(py, move || {
-        let perturbation = perturb.as_deref().map(Perturbation::parse).transpose()?;
-        let grid = sweep.as_deref().map(SweepGrid::parse).transpose()?;
-        let settings = RobustSettings {
-            perturbation: perturbation.unwrap_or_default(),
-            distribution,
-            samples,
-            seed,
-            quantization,
-            noise_rms: noise,
-            max_seconds,
-        };
-        // refused before the feedback is designed (the sensor and the budget first, as the
-        // CLI does)
-        settings.check_sensor()?;
-        if perturbation.is_none() && grid.is_none() {
-            return Err(bad(
-                "give perturb (e.g. \"wn=3%\"), sweep (\"PARAM:FROM:TO:N\"), or both",
-            ));
-        }
-        if perturbation.is_some() {
-            settings.check()?;
-        }
-        let methods =
-            methods_arg(methods)?.unwrap_or_else(|| nmp::study::robust::DEFAULT_METHODS.to_vec());
-        let mut p = Problem::new(&plant, &r, ts, None)?;
-        limits.apply(&mut p)?;
-        let fb = controller.design(&plant, p.ts, phase_margin)?;
-        let study = match perturbation {
-            Some(_) => Some(nmp::study::robust::robust(
-                &p,
-                &methods,
-                &fb,
-                preactuation,
-                &settings,
-                &|| {},
-            )?),
-            None => None,
-        };
-        let sens = match &grid {
-            Some(g) => Some(nmp::study::robust::sensitivity(
-                &p,
-                &methods,
-                &fb,
-                preactuation,
-                g,
-                &settings,
-                &|| {},
-            )?),
-            None => None,
-        };
-        Ok(contract::robust_record(
-            &plant,
-            &spec,
-            p.ts,
-            perturb.as_deref().unwrap_or_default(),
-            &settings,
-            study.as_ref(),
-            sens.as_ref(),
-        ))
-    })?;
-    to_py(py, &v)
+    record(py, &report)
+}
+
+/// The keys and default values of a study's request (`"design"`, `"simulate"`, `"compare"`,
+/// `"advise"`, `"sweep"`, `"robust"`), as a dict: the one place the defaults are written; the
+/// package's tests check its signatures against it.
+#[pyfunction]
+fn request_defaults<'py>(py: Python<'py>, study: &str) -> PyResult<Bound<'py, PyAny>> {
+    match study {
+        "design" => record(py, &DesignRequest::default()),
+        "simulate" => record(py, &SimulateRequest::default()),
+        "compare" => record(py, &CompareRequest::default()),
+        "advise" => record(py, &AdviseRequest::default()),
+        "sweep" => record(py, &SweepRequest::default()),
+        "robust" => record(py, &RobustRequest::default()),
+        other => Err(PyValueError::new_err(format!("no study '{other}'"))),
+    }
 }
 
 /// The multirate feedforward realizations and Table 6.1 (the CLI's `nmp mrff --json`, as a
@@ -1122,6 +982,7 @@ fn _nmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(wave, m)?)?;
     m.add_function(wrap_pyfunction!(pneumatic, m)?)?;
     m.add_function(wrap_pyfunction!(methods, m)?)?;
+    m.add_function(wrap_pyfunction!(request_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(plants, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
     Ok(())

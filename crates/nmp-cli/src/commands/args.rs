@@ -51,7 +51,7 @@ impl TrajArgs {
     /// The setup on `plant`.
     pub fn setup(&self, plant: &str) -> Setup {
         Setup {
-            plant: PlantSource::Spec(plant.to_string()),
+            plant: Some(PlantSource::Spec(plant.to_string())),
             traj: TrajSource::Spec(self.traj.clone()),
             ts: self.ts,
         }

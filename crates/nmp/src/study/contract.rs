@@ -1,18 +1,9 @@
-//! The JSON contracts of the studies: the records `nmp … --json` prints and the Python package
-//! returns, built in one place from the library's results so that both front ends give the
-//! same keys and the same figures.
-//!
-//! - [`simulate_record`]: one designed and simulated method (`nmp simulate`, each row of `nmp
-//!   compare`);
-//! - [`compare_record`], [`advise_record`], [`sweep_record`]: `nmp compare`, `nmp advise`, `nmp
-//!   sweep`;
-//! - [`MrffStudy`], [`WaveStudy`], [`PneumaticStudy`]: the computations of `nmp mrff`, `nmp
-//!   wave` and `nmp pneumatic` with their records.
-//!
-//! Every record is a [`serde_json::Value`]; its keys are the contract both front ends keep.
+//! What is left of the hand-built records: [`MrffStudy`], [`WaveStudy`], [`PneumaticStudy`]
+//! (the computations of `nmp mrff`, `nmp wave` and `nmp pneumatic` with their records, as
+//! [`serde_json::Value`]s), the problem settings [`Limits`] and [`set_until`], and
+//! [`sweep_times`]. The studies of the loop (simulate, design, compare, advise, sweep, robust)
+//! are typed requests and records in [`super::request`].
 
-use super::{Advice, Comparison, SweepPoint, exponential_fit};
-use crate::control::PidDesign;
 use crate::delay::DelayError;
 use crate::delay::pneumatic::{
     Configuration, PrintedLoop, ScanRun, ScanSpec, StageParams, TABLE_7_1, TABLE_7_2, TABLE_7_3,
@@ -25,105 +16,9 @@ use crate::delay::wave::{
     LoopOptions, PeakRemoval, PressureLoop, ShapingError, WaveMode, WaveModel, WaveParams,
 };
 use crate::ff::modal::{ModalForm, lift_mode};
-use crate::ff::{Feedforward, FfError, LiftedPlant, Method, Problem, design};
-use crate::plants::Plant;
-use crate::sim::{Metrics, SimOptions, metrics, simulate};
+use crate::ff::{FfError, LiftedPlant, Method, Problem, design};
+use crate::sim::{SimOptions, metrics, simulate};
 use serde_json::{Value, json};
-
-/// The record of one designed method and the metrics of its run, with the feedback's summary
-/// where `fb` is given (the keys of the `simulate` contract; `nmp compare` lists these records
-/// without the feedback).
-pub fn simulate_record(ff: &Feedforward, m: &Metrics, fb: Option<&PidDesign>) -> Value {
-    let mut v = json!({
-        "method": ff.method.name(),
-        "ts": ff.ts,
-        "frame_samples": ff.frame_samples,
-        "preactuation_time": ff.preactuation_time,
-        "max_error_frames": m.max_error_frames,
-        "max_error_samples": m.max_error_samples,
-        "max_error_intersample": m.max_error_intersample,
-        "max_error_after_preactuation": m.max_error_after_preactuation,
-        "max_abs_input": m.max_abs_input,
-        "max_abs_feedback": m.max_abs_feedback,
-        "lifted_condition_number": ff.lifted_condition_number,
-        "lifted_condition_number_balanced": ff.lifted_condition_number_balanced,
-        "max_error_between_frames": m.max_error_between_frames,
-        "max_error_after_motion": m.max_error_after_motion,
-        "rms_error_samples": m.rms_error_samples,
-        "undershoot": m.undershoot,
-        "feasible": true,
-        "minimal_preactuation_time": if ff.method == Method::Mintime { Some(ff.preactuation_time) } else { None },
-        "preview_samples": ff.preview_samples,
-        "shift": ff.shift,
-        "notes": ff.notes,
-    });
-    if let Some(fb) = fb {
-        v["feedback"] = json!({
-            "phase_margin_deg": fb.margins.phase_margin_deg,
-            "gain_margin_db": fb.margins.gain_margin_db,
-            "gain_crossover_hz": fb.margins.gain_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
-            "phase_crossover_hz": fb.margins.phase_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
-            "target_phase_margin_deg": fb.target_phase_margin_deg.is_finite().then_some(fb.target_phase_margin_deg),
-            "margins_met": fb.margins_met,
-            "source": fb.source,
-            "shape": fb.shape,
-            "notes": fb.notes,
-        });
-    }
-    v
-}
-
-/// The feedback's summary in a comparison: margins, crossover, where it came from, its
-/// sections.
-pub fn feedback_record(fb: &PidDesign) -> Value {
-    json!({
-        "phase_margin_deg": fb.margins.phase_margin_deg,
-        "gain_margin_db": fb.margins.gain_margin_db,
-        "gain_crossover_hz": fb.margins.gain_crossover_rad_s.map(|w| w / std::f64::consts::TAU),
-        "target_phase_margin_deg": fb.target_phase_margin_deg.is_finite().then_some(fb.target_phase_margin_deg),
-        "source": fb.source,
-        "notes": fb.notes,
-        "sections": fb.sections,
-    })
-}
-
-/// The record of a comparison ([`super::compare`]) of `p` (plant `plant`, reference spec
-/// `traj`) in the loop with `fb`.
-pub fn compare_record(
-    plant: &Plant,
-    traj: &str,
-    p: &Problem,
-    comparison: &Comparison,
-    fb: &PidDesign,
-) -> Value {
-    json!({
-        "plant": plant.name(),
-        "traj": traj,
-        "ts": p.ts,
-        "methods": comparison.rows.iter().map(|row| simulate_record(&row.ff, &row.metrics, None)).collect::<Vec<_>>(),
-        "skipped": comparison.skipped,
-        "feedback": feedback_record(fb),
-        "table_2_2_ordering": comparison.table_2_2_ordering(),
-        "table_3_1_ordering": comparison.table_3_1_ordering(p),
-        "finite_preactuation_time": p.finite_preactuation_frames() as f64 * plant.order() as f64 * p.ts,
-        "tau": p.dominant_time_constant(),
-    })
-}
-
-/// The record of an advice ([`super::advise()`]) on `base` (plant `plant`, reference spec
-/// `traj`).
-pub fn advise_record(plant: &Plant, traj: &str, base: &Problem, advice: &Advice) -> Value {
-    json!({
-        "plant": plant.name(), "traj": traj, "ts": base.ts, "tau": base.dominant_time_constant(),
-        "class": advice.class, "guide": advice.guide.name(),
-        "recommendation": advice.recommendation.map(|m| m.name()), "reason": advice.reason,
-        "smallest_error": advice.smallest_error.map(|m| m.name()),
-        "candidates": advice.candidates.iter().map(|c| json!({
-            "method": c.method.name(), "max_error": c.max_error, "peak_input": c.peak_input,
-            "preactuation_time": c.preactuation_time, "meets_limits": c.meets_limits, "refused": c.refused,
-        })).collect::<Vec<_>>(),
-    })
-}
 
 /// The preactuation times of a sweep: `count` points evenly from `from` to `to`, in seconds or
 /// (`in_tau`) in units of the dominant unstable zero's time constant of `base`. Refuses
@@ -160,46 +55,6 @@ pub fn sweep_times(
             x * unit
         })
         .collect())
-}
-
-/// The record of a sweep ([`super::sweep()`]) of `methods` on `base` (plant `plant`, reference
-/// spec `traj`): per method the preactuation times used (also in τ), the largest errors, and
-/// for truncated PPTC the exponential fit of Section 3.4.
-pub fn sweep_record(
-    plant: &Plant,
-    traj: &str,
-    base: &Problem,
-    methods: &[Method],
-    points: &[SweepPoint],
-) -> Value {
-    let tau = base.dominant_time_constant();
-    let height = base.reference.final_value().abs();
-    let tau_or = |t: f64| tau.map(|tau| t / tau);
-    let mut per_method = Vec::new();
-    for m in methods {
-        let pts: Vec<&SweepPoint> = points.iter().filter(|p| p.method == *m).collect();
-        let mut entry = json!({
-            "method": m.name(),
-            "preactuation_time": pts.iter().map(|p| p.preactuation_time).collect::<Vec<_>>(),
-            "preactuation_tau": pts.iter().map(|p| tau_or(p.preactuation_time)).collect::<Vec<_>>(),
-            "max_error": pts.iter().map(|p| p.max_error).collect::<Vec<_>>(),
-            "max_error_after_preactuation": pts.iter().map(|p| p.max_error_after_preactuation).collect::<Vec<_>>(),
-        });
-        if let (Method::PptcTruncated, Some(tau)) = (*m, tau) {
-            let data: Vec<(f64, f64)> = pts
-                .iter()
-                .map(|p| (p.preactuation_time / tau, p.max_error))
-                .collect();
-            if let Some((slope, intercept, used)) = exponential_fit(&data, 1e-12 * height) {
-                entry["fit"] = json!({"slope_per_tau": slope, "intercept": intercept, "points": used,
-                    "model": "max_error ≈ exp(slope_per_tau · t_pa/τ + intercept)"});
-            }
-        }
-        per_method.push(entry);
-    }
-    json!({
-        "plant": plant.name(), "traj": traj, "ts": base.ts, "tau": tau, "methods": per_method
-    })
 }
 
 /// `nmp mrff`: the realizations of the multirate feedforward on `p` (the CCF lift, which may be
@@ -682,44 +537,4 @@ pub fn set_until(p: &mut Problem, until: f64) -> Result<(), FfError> {
     }
     p.t_stop = until;
     Ok(())
-}
-
-/// The record of `nmp robust --json` (a contract: `methods[]` with `method`, `median`, `p90`,
-/// `p99`, `max`, `unstable_fraction`, `rms_feedback`; `samples`, `seed`, `perturb`), from the
-/// study and the sweep that ran.
-pub fn robust_record(
-    plant: &Plant,
-    traj: &str,
-    ts: f64,
-    spec: &str,
-    settings: &super::robust::RobustSettings,
-    study: Option<&super::robust::Robustness>,
-    sweep: Option<&super::robust::Sensitivity>,
-) -> Value {
-    let mut v = json!({
-        "plant": plant.name(),
-        "traj": traj,
-        "ts": ts,
-        "samples": settings.samples,
-        "seed": settings.seed,
-        "perturb": {
-            "spec": spec,
-            "gain": settings.perturbation.gain,
-            "wn": settings.perturbation.wn,
-            "zeta": settings.perturbation.zeta,
-            "delay": [settings.perturbation.delay_min, settings.perturbation.delay_max],
-            "distribution": settings.distribution,
-        },
-        "quantization": settings.quantization,
-        "noise": settings.noise_rms,
-    });
-    if let Some(s) = study {
-        v["methods"] = json!(s.methods);
-        v["skipped"] = json!(s.skipped);
-        v["unstable_samples"] = json!(s.unstable_samples);
-    }
-    if let Some(s) = sweep {
-        v["sweep"] = json!(s);
-    }
-    v
 }

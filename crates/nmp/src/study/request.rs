@@ -26,6 +26,9 @@ use crate::traj::PiecewisePolynomial;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 
+/// The plant of the studies that have a default one (`compare`, `sweep`, `robust`).
+pub const DEFAULT_PLANT: &str = "stage-case8";
+
 /// The default sampling period \[s\] of every study (the dissertation's 400 µs).
 pub const DEFAULT_TS: f64 = 400e-6;
 
@@ -88,11 +91,16 @@ impl Default for TrajSource {
 }
 
 /// Plant, reference and sampling period: the setting every study of the loop starts from.
+///
+/// The plant is optional here because the studies differ in their default (`compare`,
+/// `sweep`, `robust` take `stage-case8`, the others need one): a flattened group is
+/// deserialized with its own `Default`, so the study passes its default to
+/// [`Setup::resolve`].
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default)]
 pub struct Setup {
-    /// The plant.
-    pub plant: PlantSource,
+    /// The plant (`None`: the study's default, where it has one).
+    pub plant: Option<PlantSource>,
     /// The reference (default [`crate::traj::DEFAULT_STEP_SPEC`]).
     pub traj: TrajSource,
     /// The sampling period `T_u` \[s\].
@@ -103,15 +111,19 @@ impl Setup {
     /// A setup on `plant` with the default reference and sampling period.
     pub fn on(plant: impl Into<PlantSource>) -> Self {
         Setup {
-            plant: plant.into(),
+            plant: Some(plant.into()),
             traj: TrajSource::default(),
             ts: DEFAULT_TS,
         }
     }
 
-    /// The plant and the reference, resolved.
-    pub fn resolve(&self) -> Result<Resolved, crate::Error> {
-        let plant = self.plant.resolve()?;
+    /// The plant (`default_plant` where none is given) and the reference, resolved.
+    pub fn resolve(&self, default_plant: Option<&str>) -> Result<Resolved, crate::Error> {
+        let plant = match (&self.plant, default_plant) {
+            (Some(p), _) => p.resolve()?,
+            (None, Some(spec)) => crate::plants::from_spec(spec)?,
+            (None, None) => PlantSource::Spec(String::new()).resolve()?,
+        };
         let (traj, reference) = match &self.traj {
             TrajSource::Spec(s) => {
                 let spec = crate::traj::step_spec_for_order(s, plant.order());
@@ -131,7 +143,11 @@ impl Setup {
 
 impl Default for Setup {
     fn default() -> Self {
-        Setup::on("")
+        Setup {
+            plant: None,
+            traj: TrajSource::default(),
+            ts: DEFAULT_TS,
+        }
     }
 }
 
@@ -297,7 +313,7 @@ impl DesignRequest {
 
     /// Designs the feedforward.
     pub fn run(&self) -> Result<Designed, crate::Error> {
-        let setup = self.setup.resolve()?;
+        let setup = self.setup.resolve(None)?;
         let method = self.validate()?;
         let p = self.window.problem(&setup, &self.limits)?;
         let ff = design(method, &p)?;
@@ -361,7 +377,7 @@ impl SimulateRequest {
     /// Designs and simulates.
     pub fn run(&self) -> Result<Simulated, crate::Error> {
         let d = &self.design;
-        let setup = d.setup.resolve()?;
+        let setup = d.setup.resolve(None)?;
         let method = d.validate()?;
         let truth = self.true_plant.as_ref().map(|t| t.resolve()).transpose()?;
         let p = d.window.problem(&setup, &d.limits)?;
@@ -601,7 +617,7 @@ fn check_ts(ts: f64) -> Result<(), crate::Error> {
 
 /// `nmp compare` / `nmp.compare`: every method (or `methods`) on one plant and move in the
 /// loop with the feedback ([`super::compare`], Table 2.2).
-#[derive(Debug, Clone, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(default)]
 pub struct CompareRequest {
     /// Plant (default `stage-case8`), reference, sampling period.
@@ -618,18 +634,6 @@ pub struct CompareRequest {
     /// Frame length, bounds and objective.
     #[serde(flatten)]
     pub limits: Limits,
-}
-
-impl Default for CompareRequest {
-    fn default() -> Self {
-        CompareRequest {
-            setup: Setup::on("stage-case8"),
-            methods: None,
-            feedback_settings: FeedbackSettings::default(),
-            preactuation: None,
-            limits: Limits::default(),
-        }
-    }
 }
 
 /// The result of a [`CompareRequest`].
@@ -659,7 +663,7 @@ impl Compared {
 impl CompareRequest {
     /// Runs the comparison.
     pub fn run(&self) -> Result<Compared, crate::Error> {
-        let setup = self.setup.resolve()?;
+        let setup = self.setup.resolve(Some(DEFAULT_PLANT))?;
         let methods = methods_or(&self.methods, &Method::ALL)?;
         let mut p = setup.problem(None)?;
         self.limits.apply(&mut p)?;
@@ -764,7 +768,7 @@ impl AdviseRequest {
 
     /// Runs the guide.
     pub fn run(&self) -> Result<Advised, crate::Error> {
-        let setup = self.setup.resolve()?;
+        let setup = self.setup.resolve(None)?;
         self.validate()?;
         let mut base = setup.problem(None)?;
         self.limits.apply(&mut base)?;
@@ -882,7 +886,7 @@ pub struct SweepRequest {
 impl Default for SweepRequest {
     fn default() -> Self {
         SweepRequest {
-            setup: Setup::on("stage-case8"),
+            setup: Setup::default(),
             methods: None,
             preactuation: (0.5, 8.0, 16),
             in_tau: true,
@@ -909,7 +913,7 @@ pub struct Swept {
 impl SweepRequest {
     /// Runs the sweep; `progress` is called once per point.
     pub fn run(&self, progress: &(dyn Fn() + Sync)) -> Result<Swept, crate::Error> {
-        let setup = self.setup.resolve()?;
+        let setup = self.setup.resolve(Some(DEFAULT_PLANT))?;
         let methods = methods_or(&self.methods, &SWEEP_METHODS)?;
         let base = setup.problem(None)?;
         let (from, to, count) = self.preactuation;
@@ -1059,6 +1063,7 @@ pub struct RobustRequest {
     /// (truncated at 3σ).
     pub distribution: String,
     /// Perturbed plants (at most 1 000 000).
+    #[serde(deserialize_with = "sample_count")]
     pub samples: usize,
     /// Seed of the draws (sample `i` uses stream `i`).
     pub seed: u64,
@@ -1075,7 +1080,7 @@ pub struct RobustRequest {
 impl Default for RobustRequest {
     fn default() -> Self {
         RobustRequest {
-            setup: Setup::on("stage-case8"),
+            setup: Setup::default(),
             methods: None,
             preactuation: None,
             feedback_settings: FeedbackSettings::default(),
@@ -1090,6 +1095,18 @@ impl Default for RobustRequest {
             sweep: None,
         }
     }
+}
+
+/// A count of perturbed plants, refused below one with the study's own words (not serde's
+/// "expected usize").
+fn sample_count<'de, D: serde::Deserializer<'de>>(d: D) -> Result<usize, D::Error> {
+    let n = i64::deserialize(d)?;
+    if n < 1 {
+        return Err(serde::de::Error::custom(format!(
+            "a robustness study needs at least one sample, got samples = {n}"
+        )));
+    }
+    Ok(n as usize)
 }
 
 /// The refusal of a [`RobustRequest`] that asks for neither perturbed plants nor a sweep (a
@@ -1185,7 +1202,7 @@ impl RobustRequest {
         progress: &dyn Fn(RobustPhase, usize) -> Box<dyn super::robust::Progress + 'a>,
     ) -> Result<Robusted, crate::Error> {
         let plan = self.validate()?;
-        let setup = self.setup.resolve()?;
+        let setup = self.setup.resolve(Some(DEFAULT_PLANT))?;
         let methods = methods_or(&self.methods, &super::robust::DEFAULT_METHODS)?;
         let mut p = setup.problem(None)?;
         self.limits.apply(&mut p)?;
@@ -1301,4 +1318,107 @@ pub struct PerturbRecord {
     pub delay: [f64; 2],
     /// How the deviations are drawn.
     pub distribution: super::robust::Distribution,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A request read from nothing is its default: the flattened groups keep their own
+    /// defaults (the sampling period, the reference, the phase margin, the limits).
+    #[test]
+    fn an_empty_request_is_the_default() {
+        let r: RobustRequest = serde_json::from_str("{}").unwrap();
+        assert_eq!(r.setup.ts, DEFAULT_TS);
+        assert!(r.setup.plant.is_none());
+        assert_eq!(r.samples, 500);
+        assert_eq!(r.distribution, "uniform");
+        assert_eq!(r.feedback_settings.phase_margin, DEFAULT_PHASE_MARGIN_DEG);
+        assert_eq!(r.limits, Limits::default());
+        let s: SimulateRequest = serde_json::from_str("{}").unwrap();
+        assert!(s.feedback);
+        assert_eq!(s.design.window.max_samples, DEFAULT_SAMPLE_BUDGET as f64);
+        assert!(
+            matches!(s.design.setup.traj, TrajSource::Spec(ref t) if t == crate::traj::DEFAULT_STEP_SPEC)
+        );
+    }
+
+    /// The keys are flat: a limit and a plant sit beside the study's own keys.
+    #[test]
+    fn keys_are_flat() {
+        let r: SimulateRequest = serde_json::from_str(
+            r#"{"plant": "stage-case6", "method": "mintime", "umax": 120, "ts": 0.001, "wrong_error": true}"#,
+        )
+        .unwrap();
+        assert!(
+            matches!(r.design.setup.plant, Some(PlantSource::Spec(ref p)) if p == "stage-case6")
+        );
+        assert_eq!(r.design.method, "mintime");
+        assert_eq!(r.design.limits.umax, Some(120.0));
+        assert_eq!(r.design.setup.ts, 0.001);
+        assert!(r.wrong_error);
+        let v = serde_json::to_value(SimulateRequest::default()).unwrap();
+        for key in [
+            "plant",
+            "traj",
+            "ts",
+            "method",
+            "umax",
+            "objective",
+            "until",
+            "controller",
+        ] {
+            assert!(v.get(key).is_some(), "no key {key}");
+        }
+    }
+
+    /// A count below one is refused in the study's words.
+    #[test]
+    fn a_negative_sample_count_is_refused_in_words() {
+        let e = serde_json::from_str::<RobustRequest>(r#"{"samples": -1}"#).unwrap_err();
+        assert!(e.to_string().contains("needs at least one sample"), "{e}");
+    }
+
+    /// The studies with a default plant take it; the others say one is needed.
+    #[test]
+    fn the_default_plant_is_the_studys() {
+        let setup = Setup::default();
+        assert_eq!(
+            setup.resolve(Some(DEFAULT_PLANT)).unwrap().plant.name(),
+            "stage-case8"
+        );
+        let e = setup.resolve(None).unwrap_err().to_string();
+        assert!(e.contains("no plant given"), "{e}");
+    }
+
+    /// The simulate record carries the feedback's summary, the comparison's its sections.
+    #[test]
+    fn simulate_and_compare_records_keep_their_keys() {
+        let sim = SimulateRequest {
+            design: DesignRequest {
+                setup: Setup::on("stage-case8"),
+                method: "zpetc".into(),
+                ..Default::default()
+            },
+            ..Default::default()
+        }
+        .run()
+        .unwrap();
+        let v = serde_json::to_value(&sim.report).unwrap();
+        for key in [
+            "method",
+            "max_error_samples",
+            "feedback",
+            "plant",
+            "traj",
+            "notes",
+        ] {
+            assert!(v.get(key).is_some(), "simulate: no key {key}");
+        }
+        assert!(v["feedback"].get("margins_met").is_some());
+        assert!(v["feedback"].get("sections").is_none());
+        let fb = FeedbackRecord::with_sections(sim.feedback.as_ref().unwrap());
+        let f = serde_json::to_value(&fb).unwrap();
+        assert!(f.get("sections").is_some() && f.get("margins_met").is_none());
+    }
 }
