@@ -996,7 +996,7 @@ fn mrff<'py>(
     let (_, r) = traj_arg(traj, plant.order())?;
     let v = interruptible(py, move || {
         let p = Problem::new(&plant, &r, ts, None)?;
-        Ok(contract::MrffStudy::run(&p)?.record)
+        Ok(nmp::study::MrffStudy::run(&p)?.record)
     })?;
     to_py(py, &v)
 }
@@ -1018,7 +1018,7 @@ fn wave<'py>(
     crossover: Option<f64>,
     traces: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let req = contract::WaveRequest {
+    let req = nmp::study::WaveRequest {
         length,
         position,
         k1,
@@ -1029,7 +1029,7 @@ fn wave<'py>(
         crossover,
         traces,
     };
-    let v = interruptible(py, move || Ok(contract::WaveStudy::run(&req)?.record()?))?;
+    let v = interruptible(py, move || Ok(nmp::study::WaveStudy::run(&req)?.record()?))?;
     to_py(py, &v)
 }
 
@@ -1044,7 +1044,7 @@ fn pneumatic<'py>(
     disturbance: f64,
     traces: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let req = contract::PneumaticRequest {
+    let req = nmp::study::PneumaticRequest {
         delay,
         velocity,
         disturbance,
@@ -1052,7 +1052,7 @@ fn pneumatic<'py>(
     };
     let v = interruptible(
         py,
-        move || Ok(contract::PneumaticStudy::run(&req)?.record()),
+        move || Ok(nmp::study::PneumaticStudy::run(&req)?.record()),
     )?;
     to_py(py, &v)
 }

@@ -5,18 +5,23 @@
 //! delays, the dissertation's plant library, and (in later modules) its feedforward methods.
 //!
 //! Layers look only down (checked by `tests/layers.rs`): [`poly`] → [`lti`] → [`delay`],
-//! [`plants`], [`traj`] → [`control`] → [`ff`] → [`sim`] → [`study`].
+//! [`plants`], [`traj`] → [`control`] → [`ff`] → [`sim`] → [`pneumatic`] → [`acoustic`] →
+//! [`study`]. The pneumatic scan stage of Chapter 7 ([`pneumatic`]) and the damped acoustic wave
+//! model of Chapter 8 ([`acoustic`]) are applications above the general layers: [`delay`] keeps
+//! the rational approximations and the Smith predictors they use.
 //!
 //! Conventions: SI units; `f64`; continuous and discrete models are distinct types
 //! ([`lti::Continuous`], [`lti::Discrete`]); library code returns typed errors and never panics
 //! on user input.
 
+pub mod acoustic;
 pub mod control;
 pub mod delay;
 pub mod ff;
 pub mod linalg;
 pub mod lti;
 pub mod plants;
+pub mod pneumatic;
 pub mod poly;
 pub mod sim;
 pub mod study;
@@ -38,7 +43,8 @@ pub enum Error {
     /// Plant library and plant files.
     #[error(transparent)]
     Plant(#[from] PlantError),
-    /// Delay approximations and models.
+    /// Delay approximations and predictors, and the models of Chapters 7-8 ([`pneumatic`],
+    /// [`acoustic`]).
     #[error(transparent)]
     Delay(#[from] delay::DelayError),
     /// References.

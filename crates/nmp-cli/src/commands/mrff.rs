@@ -31,7 +31,7 @@ pub fn run(a: &MrffArgs) -> CliResult {
     let traj = super::sim::traj_for(&a.traj, plant.order());
     let r = nmp::traj::from_spec(&traj)?;
     let p = Problem::new(&plant, &r, a.ts, None)?;
-    let study = nmp::study::contract::MrffStudy::run(&p)?;
+    let study = nmp::study::MrffStudy::run(&p)?;
     let v = &study.record;
     if a.json {
         return print_json(v);

@@ -5,8 +5,9 @@
 use crate::error::CliResult;
 use crate::output::print_json;
 use clap::Args;
-use nmp::delay::pneumatic::{PrintedLoop, TABLE_7_1, TABLE_7_2, TABLE_7_3};
-use nmp::study::contract::{PneumaticRequest, PneumaticStudy};
+use nmp::pneumatic::{PrintedLoop, TABLE_7_1, TABLE_7_2};
+use nmp::study::printed::TABLE_7_3;
+use nmp::study::{PneumaticRequest, PneumaticStudy};
 
 /// Arguments of `nmp pneumatic`.
 #[derive(Args, Debug)]

@@ -5,7 +5,8 @@
 use crate::error::CliResult;
 use crate::output::print_json;
 use clap::Args;
-use nmp::study::contract::{WaveRequest, WaveStudy};
+use nmp::study::printed::FIG_8_14_D_DB;
+use nmp::study::{WaveRequest, WaveStudy};
 
 /// Arguments of `nmp wave`.
 #[derive(Args, Debug)]
@@ -93,7 +94,7 @@ pub fn run(a: &WaveArgs) -> CliResult {
     println!(
         "resonance peaks above 1/s before and after the filter (Fig. 8.14(b); the hardware's removal of Fig. 8.14(d) in brackets):"
     );
-    for (r, d) in removal.iter().zip(nmp::delay::wave::FIG_8_14_D_DB) {
+    for (r, d) in removal.iter().zip(FIG_8_14_D_DB) {
         println!(
             "  mode {} at {:7.2} Hz: {:6.1} dB -> {:6.2} dB, removal {:5.1} dB [{:.0} dB]",
             r.mode, r.hz, r.plant_db, r.shaped_db, r.removal_db, d

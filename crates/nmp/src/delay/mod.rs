@@ -1,14 +1,18 @@
-//! Delays: rational approximations of `e^{-τs}` (1.6)-(1.11), the Smith and modified Smith
-//! predictors (Chapter 7, [`smith`]), and the damped acoustic wave model with its wave
-//! cancellation filter (Chapter 8, [`wave`]).
+//! Delays: rational approximations of `e^{-τs}` (1.6)-(1.11) ([`approx`]), and the Smith and
+//! modified Smith predictors with the analysis and design of loops around them on the exact
+//! delays (Figs. 7.5-7.6, [`smith`]).
+//!
+//! Only what does not depend on a particular plant lives here. The applications of Chapters 7
+//! and 8 are modules of their own above this layer: the pneumatic scan stage with its pressure
+//! plant, its loops and the modified Smith predictor applied to them (`nmp::pneumatic`), and
+//! the damped acoustic wave model of a chamber with its wave cancellation filter
+//! (`nmp::acoustic`). They return this module's [`DelayError`].
 //!
 //! Exact delays in frequency-domain analysis need no approximation: see
 //! [`crate::lti::FrequencyResponse::with_delay`].
 
 pub mod approx;
-pub mod pneumatic;
 pub mod smith;
-pub mod wave;
 
 pub use approx::{kautz, laguerre, pade, series_coefficients};
 
@@ -49,18 +53,6 @@ pub(crate) fn tustin_biquads(tf: &Tf<Continuous>, ts: f64) -> Result<Vec<Biquad>
         .into_iter()
         .map(Biquad::from_array)
         .collect())
-}
-
-/// The valve low-pass `Π ω_i²/(s² + 2ζ_i ω_i s + ω_i²)` of (8.29), `ω_i` in Hz.
-pub(crate) fn valve_lowpass(zeta: [f64; 2], hz: [f64; 2]) -> Result<Tf<Continuous>, DelayError> {
-    let mut num = 1.0;
-    let mut den = crate::poly::Poly::constant(1.0);
-    for (z, f) in zeta.iter().zip(&hz) {
-        let w = 2.0 * std::f64::consts::PI * f;
-        num *= w * w;
-        den = &den * &crate::poly::Poly::from_descending(&[1.0, 2.0 * z * w, w * w]);
-    }
-    Ok(Tf::new(crate::poly::Poly::constant(num), den)?)
 }
 
 impl From<nmp_rt::RtError> for DelayError {

@@ -16,6 +16,10 @@
 //! - [`robust`](robust::robust): every method on perturbed plants, with sensor quantization
 //!   and noise: the distribution of the largest error, and its sensitivity to one parameter
 //!   (`nmp robust`);
+//! - [`mrff`], [`wave`] and [`pneumatic`]: the realizations of the multirate feedforward and
+//!   Table 6.1 (`nmp mrff`), the wave model of Chapter 8 with its filter and pressure loop (`nmp
+//!   wave`), the pneumatic stage of Chapter 7 with its three configurations (`nmp pneumatic`),
+//!   each with its record;
 //! - [`request`]: the typed requests of the studies and their records (the JSON contracts);
 //! - [`contract`]: the JSON records the CLI prints and the Python package returns;
 //! - [`printed`]: the dissertation's printed figures the studies are compared with.
@@ -24,16 +28,22 @@ pub mod advise;
 pub mod contract;
 pub mod fit;
 pub mod frf;
+pub mod mrff;
+pub mod pneumatic;
 pub mod printed;
 pub mod report;
 pub mod request;
 pub mod robust;
 pub mod sweep;
 pub mod tables;
+pub mod wave;
 
 pub use advise::{Advice, AdviceCandidate, advise};
+pub use mrff::MrffStudy;
+pub use pneumatic::{PneumaticRequest, PneumaticStudy};
 pub use sweep::{SweepPoint, exponential_fit, sweep};
 pub use tables::{TableOutcome, TableRow, Tables, tables};
+pub use wave::{WaveRequest, WaveStudy};
 
 use crate::control::PidDesign;
 use crate::ff::{Feedforward, FfError, Method, Problem, design};

@@ -1,8 +1,11 @@
 //! The dissertation's printed figures that the studies are checked against, one typed constant
-//! per table (Chapter 7's are in [`crate::delay::pneumatic`] and [`crate::delay::smith`], Chapter
-//! 8's in [`crate::delay::wave`], beside the models they belong to).
+//! per table. Figures a model is built or designed to stay beside it: Fig. 7.4's valve delay
+//! ([`crate::pneumatic::FIG_7_4_DELAY`], the default pressure plant's) and Tables 7.1-7.2
+//! ([`crate::pneumatic::TABLE_7_1`], [`crate::pneumatic::TABLE_7_2`], the targets the loops of
+//! the pneumatic stage are designed to); the figures here are only compared with.
 
 use crate::ff::Method;
+use serde::Serialize;
 
 /// Table 2.2's simulation row \[m\]: the largest tracking error of each method on the
 /// dissertation's 8th-order stage model at `T_u = 400 µs` (ours runs (2.56), `stage-case8`).
@@ -208,3 +211,36 @@ pub const TABLES_9: [Table9Row; 11] = [
         perfect_tracking: "every n T_u for t ≥ t_traj",
     },
 ];
+
+/// A scan's figures as printed in Table 7.3 \[m\].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct PrintedScan {
+    /// Configuration.
+    pub name: &'static str,
+    /// Maximum tracking error \[m\].
+    pub max_error: f64,
+    /// Standard deviation of the tracking error \[m\].
+    pub std_error: f64,
+}
+
+/// Table 7.3: the scan, Conv, Prop and Prop2.
+pub const TABLE_7_3: [PrintedScan; 3] = [
+    PrintedScan {
+        name: "conv",
+        max_error: 508e-6,
+        std_error: 114e-6,
+    },
+    PrintedScan {
+        name: "prop",
+        max_error: 418e-6,
+        std_error: 94.0e-6,
+    },
+    PrintedScan {
+        name: "prop2",
+        max_error: 135e-6,
+        std_error: 19.5e-6,
+    },
+];
+
+/// The hardware's peak removal of Fig. 8.14(d): modes 1-3 \[dB\].
+pub const FIG_8_14_D_DB: [f64; 3] = [19.0, 23.0, 16.0];

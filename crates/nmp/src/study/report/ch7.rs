@@ -3,20 +3,21 @@
 
 use super::{BodeCurve, Chapter, Curve, Plot, ReportRow, Scale};
 use crate::Error;
-use crate::delay::pneumatic::{
-    ScanSpec, StageParams, TABLE_7_1, TABLE_7_2, TABLE_7_3, configurations, scan, valve_step,
+use crate::delay::smith::Predictor;
+use crate::pneumatic::{
+    FIG_7_4_DELAY, ScanSpec, StageParams, TABLE_7_1, TABLE_7_2, configurations, scan, valve_step,
 };
-use crate::delay::smith::{FIG_7_4_DELAY, Predictor};
+use crate::study::printed::TABLE_7_3;
 use num_complex::Complex64;
 use std::f64::consts::TAU;
 
 /// Chapter 7 on our model of the stage (the parameters the text does not give are documented in
-/// [`crate::delay::pneumatic`]).
+/// [`crate::pneumatic`]).
 pub fn chapter7() -> Result<Chapter, Error> {
     let mut sec = Chapter::new(
         "ch7",
         "Chapter 7: pneumatic scan stage and the modified Smith predictor",
-        "Our model of the stage (parameters the text does not give are documented in nmp::delay::pneumatic); the dissertation's figures are measurements on its hardware.",
+        "Our model of the stage (parameters the text does not give are documented in nmp::pneumatic); the dissertation's figures are measurements on its hardware.",
     );
     let p = StageParams::default();
     let cfgs = configurations(&p)?;
@@ -225,7 +226,7 @@ pub fn chapter7() -> Result<Chapter, Error> {
         let (mut re, mut im) = (Vec::new(), Vec::new());
         for f in crate::lti::logspace(2.0, 300.0, 1500) {
             let s = Complex64::new(0.0, TAU * f);
-            let c = crate::delay::wave::pi_lead(wc, 1.0, s);
+            let c = crate::acoustic::pi_lead(wc, 1.0, s);
             let g = p.valve.response(s)
                 + if with {
                     pred.response(s)

@@ -3,8 +3,9 @@
 
 use super::{BodeCurve, Chapter, Curve, Plot, ReportRow, Scale};
 use crate::Error;
-use crate::delay::wave::{FIG_8_14_D_DB, LoopOptions, WaveModel, WaveParams, WaveResponse};
+use crate::acoustic::{LoopOptions, WaveModel, WaveParams, WaveResponse};
 use crate::lti::freq::unwrap_deg;
+use crate::study::printed::FIG_8_14_D_DB;
 
 /// A Bode curve of one of the responses of [`WaveModel::response`].
 fn wave_curve(

@@ -39,8 +39,17 @@
 //! [`WaveModel::peak_removal`]: how far each resonance peak of (8.25) is brought down to `1/s`.
 //! The undamped filter (8.33) is [`WaveModel::undamped_wcf`]. The pressure loop of Fig. 8.15
 //! ([`WaveModel::pressure_loop`]) runs the PI and phase-lead of the text ([`pi_lead`]).
+//!
+//! # Layout
+//!
+//! The model is an application of the delay layer, not a part of it: [`crate::delay`] keeps
+//! what holds for any delay (the rational approximations, the Smith predictors and the loop
+//! analysis), and this module the chamber of Chapter 8. Its valves are the poppet valves of
+//! Chapter 7, whose low-pass (8.29) lives with the pressure plant in [`crate::pneumatic`]; the
+//! hardware's figures it is compared with (Fig. 8.14(d)) are in the study layer's module of
+//! printed figures.
 
-use super::DelayError;
+use crate::delay::{DelayError, tustin_biquads, zoh_biquads};
 use num_complex::Complex64;
 use serde::Serialize;
 
@@ -605,9 +614,9 @@ impl WaveModel {
         } else {
             crate::lti::Tf::from_descending(&[wc, wc * wc / 4.0], &[1.0, 0.0])?
         };
-        let pi_sections = super::tustin_biquads(&pi_tf, ts)?;
-        let valve_sections = super::zoh_biquads(
-            &super::valve_lowpass(self.params.valve_zeta, self.params.valve_hz)?,
+        let pi_sections = tustin_biquads(&pi_tf, ts)?;
+        let valve_sections = zoh_biquads(
+            &crate::pneumatic::valve_lowpass(self.params.valve_zeta, self.params.valve_hz)?,
             ts,
         )?;
         let delay = nmp_rt::FractionalDelay::lagrange(self.params.input_delay / ts, 3)
@@ -744,9 +753,6 @@ pub struct PeakRemoval {
     /// `plant - shaped` \[dB\]: how far the filter brings the peak down.
     pub removal_db: f64,
 }
-
-/// The hardware's peak removal of Fig. 8.14(d): modes 1-3 \[dB\].
-pub const FIG_8_14_D_DB: [f64; 3] = [19.0, 23.0, 16.0];
 
 /// One frequency of [`WaveModel::response`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]

@@ -37,7 +37,7 @@
 //! `τ_n = 10 ms` (`K_1 = 0.3`, `K_2 = 0.4`, `ε = 2π rad/s`).
 //!
 //! The controllers are designed on the linearised loops with the exact delays
-//! ([`super::smith::design_to_print`]) to the printed targets of Tables 7.1-7.2: the printed
+//! ([`crate::delay::smith::design_to_print`]) to the printed targets of Tables 7.1-7.2: the printed
 //! phase margin **at the printed gain crossover** (Conv pressure 35° at 6.9 Hz, Prop 35° at
 //! 27 Hz; Conv position 22° at 5.9 Hz, Prop2 26° at 10 Hz), with the largest gain margin any
 //! PI + lead gives there; Prop keeps Conv's position controller (Case 2). Where the printed
@@ -59,11 +59,32 @@
 //! pressure 2 bar (7.7), valves of 2 mm² effective area (`C_d = 0.8`), air at 20 °C; control
 //! at 2 kHz. The scan ([`ScanSpec::default`]) moves at 0.1 m/s for 1 s after a 0.2 s
 //! sin²-shaped acceleration.
+//!
+//! # Layout
+//!
+//! The stage is an application of the delay layer, not a part of it: [`crate::delay`] keeps
+//! the rational approximations and the Smith and modified Smith predictor structures with the
+//! analysis and design of loops around them ([`crate::delay::smith`]), which hold for any
+//! plant; this module holds the plant of Chapter 7 and everything fitted to it. The pressure
+//! plant of one chamber and its loops (Table 7.1, the disturbance test) are in [`pressure`]
+//! (re-exported here); the two-chamber stage, its configurations and scans (Tables 7.2-7.3)
+//! in this file. Tables 7.1 and 7.2 stay beside the designs because they are their targets
+//! ([`configurations`] designs to them); Table 7.3, which only the studies compare with, is in
+//! the study layer's module of printed figures. Chapter 8's wave model, which feeds the same
+//! valves into a long chamber, is `nmp::acoustic`.
 
-use super::DelayError;
-use super::smith::{
-    Design, LoopFigures, PiLead, Predictor, PressurePlant, PrintedTarget, SMITH_LINE, SmithBlock,
-    design_pressure, design_to_print, loop_figures, pressure_figures,
+pub mod pressure;
+
+pub(crate) use pressure::valve_lowpass;
+pub use pressure::{
+    DisturbanceOffset, FIG_7_4_DELAY, PressurePlant, design_pressure, disturbance_offset,
+    pressure_figures,
+};
+
+use crate::delay::DelayError;
+use crate::delay::smith::{
+    Design, LoopFigures, PiLead, Predictor, PrintedTarget, SMITH_LINE, SmithBlock, design_to_print,
+    loop_figures,
 };
 use num_complex::Complex64;
 use serde::Serialize;
@@ -98,17 +119,6 @@ impl PrintedLoop {
     }
 }
 
-/// A scan's figures as printed in Table 7.3 \[m\].
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
-pub struct PrintedScan {
-    /// Configuration.
-    pub name: &'static str,
-    /// Maximum tracking error \[m\].
-    pub max_error: f64,
-    /// Standard deviation of the tracking error \[m\].
-    pub std_error: f64,
-}
-
 const fn printed(
     name: &'static str,
     bw: f64,
@@ -136,25 +146,6 @@ pub const TABLE_7_2: [PrintedLoop; 3] = [
     printed("conv", 5.3, (22.0, 5.9), (7.0, 9.0)),
     printed("prop", 7.7, (53.0, 3.2), (17.0, 30.0)),
     printed("prop2", 11.0, (26.0, 10.0), (9.6, 30.0)),
-];
-
-/// Table 7.3: the scan, Conv, Prop and Prop2.
-pub const TABLE_7_3: [PrintedScan; 3] = [
-    PrintedScan {
-        name: "conv",
-        max_error: 508e-6,
-        std_error: 114e-6,
-    },
-    PrintedScan {
-        name: "prop",
-        max_error: 418e-6,
-        std_error: 94.0e-6,
-    },
-    PrintedScan {
-        name: "prop2",
-        max_error: 135e-6,
-        std_error: 19.5e-6,
-    },
 ];
 
 /// Physical parameters of the stage (the values the text does not give are documented in the
@@ -760,10 +751,10 @@ pub fn scan(p: &StageParams, cfg: &Configuration, spec: &ScanSpec) -> Result<Sca
     spec.check(p)?;
     let ts = p.ts;
     let n = (spec.duration() / ts).round() as usize;
-    let mut cx = super::tustin_biquads(&cfg.position.tf()?, ts)?;
+    let mut cx = crate::delay::tustin_biquads(&cfg.position.tf()?, ts)?;
     let mut cp = [
-        super::tustin_biquads(&cfg.pressure[0].controller.tf()?, ts)?,
-        super::tustin_biquads(&cfg.pressure[1].controller.tf()?, ts)?,
+        crate::delay::tustin_biquads(&cfg.pressure[0].controller.tf()?, ts)?,
+        crate::delay::tustin_biquads(&cfg.pressure[1].controller.tf()?, ts)?,
     ];
     let mut preds = match &cfg.predictors {
         Some(pr) => Some([SmithBlock::new(&pr[0], ts)?, SmithBlock::new(&pr[1], ts)?]),
