@@ -2,7 +2,7 @@
 //!
 //! Every function calls the library (`nmp::plants`, `nmp::ff`, `nmp::sim`, `nmp::study`) the
 //! way the CLI does and renders its results as Python objects: numpy arrays for signals, and
-//! the records of [`nmp::study::contract`] (the CLI's `--json`) as dicts and lists with the
+//! the records of [`nmp::study::request`] (the CLI's `--json`) as dicts and lists with the
 //! same keys. The bindings hold no logic of their own.
 //!
 //! Errors: the library's verdicts on the input raise `ValueError` with the library's message
@@ -14,7 +14,6 @@
 
 use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
 use nmp::ff::{FfError, Problem};
-use nmp::study::contract;
 use nmp::study::request::{
     AdviseRequest, CompareRequest, ControllerSource, DesignRequest, PlantSource, RobustRequest,
     Setup, SimulateRequest, SweepRequest, TrajSource,
@@ -875,7 +874,7 @@ fn mrff<'py>(
     let (_, r) = traj_arg(traj, plant.order())?;
     let v = interruptible(py, move || {
         let p = Problem::new(&plant, &r, ts, None)?;
-        Ok(contract::MrffStudy::run(&p)?.record)
+        Ok(nmp::study::MrffStudy::run(&p)?.record)
     })?;
     to_py(py, &v)
 }
@@ -897,7 +896,7 @@ fn wave<'py>(
     crossover: Option<f64>,
     traces: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let req = contract::WaveRequest {
+    let req = nmp::study::WaveRequest {
         length,
         position,
         k1,
@@ -908,7 +907,7 @@ fn wave<'py>(
         crossover,
         traces,
     };
-    let v = interruptible(py, move || Ok(contract::WaveStudy::run(&req)?.record()?))?;
+    let v = interruptible(py, move || Ok(nmp::study::WaveStudy::run(&req)?.record()?))?;
     to_py(py, &v)
 }
 
@@ -923,16 +922,15 @@ fn pneumatic<'py>(
     disturbance: f64,
     traces: bool,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let req = contract::PneumaticRequest {
+    let req = nmp::study::PneumaticRequest {
         delay,
         velocity,
         disturbance,
         traces,
     };
-    let v = interruptible(
-        py,
-        move || Ok(contract::PneumaticStudy::run(&req)?.record()),
-    )?;
+    let v = interruptible(py, move || {
+        Ok(nmp::study::PneumaticStudy::run(&req)?.record())
+    })?;
     to_py(py, &v)
 }
 
