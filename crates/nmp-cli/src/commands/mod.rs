@@ -48,6 +48,37 @@ pub fn whole<T: std::str::FromStr>(s: &str) -> Result<T, String> {
     })
 }
 
+/// The arguments `A` of a command parsed from `argv` (the command's name first), as clap
+/// parses them (`try_parse_from`); for the tests that a command's defaults are its request's.
+#[cfg(test)]
+pub fn parse_args<A: clap::Args>(argv: &[&str]) -> A {
+    let cmd = A::augment_args(clap::Command::new("nmp"));
+    let m = cmd.try_get_matches_from(argv).unwrap();
+    A::from_arg_matches(&m).unwrap()
+}
+
+/// Asserts that the request a command maps its flags to equals the request's `Default`, key
+/// by key through serde; with `default_plant`, the command's `--plant` default must be that
+/// spec, which the request leaves to the study (`plant: None`).
+#[cfg(test)]
+pub fn assert_default_request(
+    cli: impl serde::Serialize,
+    default: impl serde::Serialize,
+    default_plant: Option<&str>,
+) {
+    let mut cli = serde_json::to_value(cli).unwrap();
+    let default = serde_json::to_value(default).unwrap();
+    if let Some(plant) = default_plant {
+        assert_eq!(cli["plant"], plant, "the default plant");
+        cli["plant"] = serde_json::Value::Null;
+    }
+    let (c, d) = (cli.as_object().unwrap(), default.as_object().unwrap());
+    for (k, v) in d {
+        assert_eq!(c.get(k), Some(v), "the default of {k}");
+    }
+    assert_eq!(c.len(), d.len(), "the same keys");
+}
+
 #[cfg(test)]
 mod tests {
     #[test]

@@ -13,7 +13,7 @@ use serde_json::json;
 use std::path::PathBuf;
 
 use super::args::PlantOrDefault;
-pub use super::args::{CONTROLLER_HELP, DEFAULT_TRAJ, LimitArgs};
+pub use super::args::{DEFAULT_TRAJ, LimitArgs};
 use super::args::{LoopArgs, PlantArgs, TrajArgs, WindowArgs};
 use crate::output::to_json;
 pub use nmp::study::request::DEFAULT_TS;
@@ -198,20 +198,6 @@ pub fn problem<'a>(
 
 pub fn feedback(plant: &Plant, ts: f64, pm: f64) -> CliResult<PidDesign> {
     Ok(design_pid(plant, ts, pm)?)
-}
-
-/// The user's controller (`--controller FILE`) where given, else the automatic design at
-/// phase margin `pm`.
-pub fn feedback_from(
-    plant: &Plant,
-    ts: f64,
-    pm: f64,
-    controller: Option<&std::path::Path>,
-) -> CliResult<PidDesign> {
-    match controller {
-        Some(path) => Ok(nmp::control::user::from_file(path, plant, ts)?),
-        None => feedback(plant, ts, pm),
-    }
 }
 
 fn trace_csv(tr: &Trace) -> CliResult<Vec<u8>> {

@@ -42,7 +42,10 @@ pub use advise::{Advice, AdviceCandidate, advise};
 pub use mrff::MrffStudy;
 pub use pneumatic::{PneumaticRequest, PneumaticStudy};
 pub use sweep::{SweepPoint, exponential_fit, sweep};
-pub use tables::{TableOutcome, TableRow, Tables, tables};
+pub use tables::{
+    TableOutcome, TableRecord, TableRow, TableRun, Tables, TablesReport, TablesRequest, Tabulated,
+    tables,
+};
 pub use wave::{WaveRequest, WaveStudy};
 
 use crate::control::PidDesign;
