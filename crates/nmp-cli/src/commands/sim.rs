@@ -4,12 +4,8 @@
 use crate::error::{CliError, CliResult};
 use crate::output::{csv_bytes, print_json, write_atomic};
 use clap::Args;
-use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, PidDesign, design_pid};
-use nmp::ff::{Method, Problem, design};
-use nmp::plants::Plant;
-use nmp::sim::{SimOptions, Trace, metrics, simulate};
-use nmp::traj::PiecewisePolynomial;
-use serde_json::json;
+use nmp::ff::Method;
+use nmp::sim::Trace;
 use std::path::PathBuf;
 
 use super::args::PlantOrDefault;
@@ -176,28 +172,6 @@ pub struct CasesArgs {
 /// inverse needs (2.28); any spec the user gave is kept as given.
 pub fn traj_for(spec: &str, order: usize) -> String {
     nmp::traj::step_spec_for_order(spec, order)
-}
-
-pub fn load_traj(spec: &str) -> CliResult<PiecewisePolynomial> {
-    Ok(nmp::traj::from_spec(spec)?)
-}
-
-pub fn problem<'a>(
-    plant: &'a Plant,
-    r: &'a PiecewisePolynomial,
-    ts: f64,
-    pre: Option<f64>,
-    until: Option<f64>,
-) -> CliResult<Problem<'a>> {
-    let mut p = Problem::new(plant, r, ts, pre)?;
-    if let Some(t) = until {
-        nmp::study::contract::set_until(&mut p, t)?;
-    }
-    Ok(p)
-}
-
-pub fn feedback(plant: &Plant, ts: f64, pm: f64) -> CliResult<PidDesign> {
-    Ok(design_pid(plant, ts, pm)?)
 }
 
 fn trace_csv(tr: &Trace) -> CliResult<Vec<u8>> {
@@ -488,82 +462,47 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
     Ok(())
 }
 
-/// Runs `nmp cases`: Section 2.5's eight zero placements.
-pub fn run_cases(a: &CasesArgs) -> CliResult {
-    let r = load_traj(DEFAULT_TRAJ)?;
-    let mut out = Vec::new();
-    for case in 1..=8 {
-        let plant = nmp::plants::stage_case(case)?;
-        let p = problem(&plant, &r, a.ts, None, None)?;
-        let fb = feedback(&plant, p.ts, DEFAULT_PHASE_MARGIN_DEG)?;
-        let ff = design(Method::Pptc, &p)?;
-        let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb))?;
-        let m = metrics(&p, &tr);
-        let umax = ff.u.iter().fold(0.0f64, |x, v| x.max(v.abs()));
-        let tol = 1e-9 * umax;
-        let first =
-            ff.u.iter()
-                .position(|v| v.abs() > tol)
-                .map(|i| ff.time(i))
-                .unwrap_or(0.0);
-        let last =
-            ff.u.iter()
-                .rposition(|v| (v - ff.u_final).abs() > tol)
-                .map(|i| ff.time(i + 1))
-                .unwrap_or(0.0);
-        let zeros = plant.zpk().zeros();
-        let stable = zeros.iter().filter(|z| z.re < 0.0).count();
-        let unstable = zeros.len() - stable;
-        let needs = match (stable, unstable) {
-            (0, 0) => "preview T_r only",
-            (_, 0) => "preview T_r + postactuation",
-            (0, _) => "infinite preview + preactuation",
-            _ => "infinite preview + preactuation + postactuation",
-        };
-        out.push(json!({
-            "case": case,
-            "plant": plant.name(),
-            "zeros": nmp::plants::complex_pairs(zeros),
-            "needs": needs,
-            "preview_samples": ff.preview_samples,
-            "preactuation_time": (-first).max(0.0),
-            "postactuation_time": (last - r.end()).max(0.0),
-            "max_error_frames": m.max_error_frames,
-            "max_error_samples": m.max_error_samples,
-            "max_abs_feedback": m.max_abs_feedback,
-        }));
+impl CasesArgs {
+    /// The request these flags ask for.
+    pub fn request(&self) -> nmp::study::CasesRequest {
+        nmp::study::CasesRequest { ts: self.ts }
     }
+}
+
+/// Runs `nmp cases`: Section 2.5's eight zero placements ([`nmp::study::CasesRequest`]).
+pub fn run_cases(a: &CasesArgs) -> CliResult {
+    let report = a.request().run()?;
     if a.json {
-        return print_json(&json!({"ts": a.ts, "cases": out}));
+        return print_json(&to_json(&report)?);
     }
     println!(
         "Section 2.5: the eight zero placements, PPTC on the default step, Ts = {} s",
-        a.ts
+        report.ts
     );
     println!(
         "{:<6} {:<44} {:<46} {:>9} {:>9} {:>13}",
         "case", "continuous zeros", "needs", "pre [s]", "post [s]", "|e| frames"
     );
-    for c in &out {
-        let zs: Vec<String> = c["zeros"]
-            .as_array()
-            .unwrap()
+    for c in &report.cases {
+        let zs: Vec<String> = c
+            .zeros
             .iter()
-            .map(|z| crate::output::fmt_complex(z[0].as_f64().unwrap(), z[1].as_f64().unwrap()))
+            .map(|z| crate::output::fmt_complex(z[0], z[1]))
             .collect();
         let zs = if zs.is_empty() {
             "none".to_string()
         } else {
             zs.join(", ")
         };
+        // the case number unpadded, as this table has always printed it
         println!(
-            "{:<6} {:<44} {:<46} {:>9.4} {:>9.4} {:>13.3e}",
-            c["case"],
+            "{} {:<44} {:<46} {:>9.4} {:>9.4} {:>13.3e}",
+            c.case,
             zs.chars().take(44).collect::<String>(),
-            c["needs"].as_str().unwrap(),
-            c["preactuation_time"].as_f64().unwrap(),
-            c["postactuation_time"].as_f64().unwrap(),
-            c["max_error_frames"].as_f64().unwrap()
+            c.needs,
+            c.preactuation_time,
+            c.postactuation_time,
+            c.max_error_frames
         );
     }
     println!(
@@ -573,4 +512,20 @@ pub fn run_cases(a: &CasesArgs) -> CliResult {
         "both to 1e-9 of the peak input. The error at every frame is the tracking error of the closed loop, in m."
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod cases_tests {
+    use super::*;
+
+    /// `nmp cases`'s defaults are the request's.
+    #[test]
+    fn the_cases_defaults_are_the_requests() {
+        let a: CasesArgs = super::super::parse_args(&["cases"]);
+        super::super::assert_default_request(
+            a.request(),
+            nmp::study::CasesRequest::default(),
+            None,
+        );
+    }
 }

@@ -9,6 +9,7 @@
 //! - [`sweep`](sweep()): the largest error against the preactuation time, and the exponential
 //!   fit of Section 3.4 (`nmp sweep`);
 //! - [`tables`](tables()): Tables 9.1-9.3 on one of our plants (`nmp tables`);
+//! - [`cases`]: Section 2.5's eight zero placements with PPTC (`nmp cases`);
 //! - [`report`]: the report's experiments chapter by chapter (`nmp reproduce`), and the page of
 //!   a comparison (`nmp compare --report`), as tables and figure data;
 //! - [`frf`] and [`fit`]: from a periodic measurement to its frequency response and a model
@@ -25,6 +26,7 @@
 //! - [`printed`]: the dissertation's printed figures the studies are compared with.
 
 pub mod advise;
+pub mod cases;
 pub mod contract;
 pub mod fit;
 pub mod frf;
@@ -39,6 +41,7 @@ pub mod tables;
 pub mod wave;
 
 pub use advise::{Advice, AdviceCandidate, advise};
+pub use cases::{CaseRecord, CasesReport, CasesRequest};
 pub use mrff::MrffStudy;
 pub use pneumatic::{PneumaticRequest, PneumaticStudy};
 pub use sweep::{SweepPoint, exponential_fit, sweep};
