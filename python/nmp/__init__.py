@@ -162,10 +162,6 @@ def _request(args: _t.Dict[str, _t.Any]) -> _t.Dict[str, _t.Any]:
     return kw
 
 
-def _opt_plant(x: _t.Optional[_PlantLike]) -> _t.Optional[Plant]:
-    return None if x is None else _as_plant(x)
-
-
 def _traj(x: _TrajLike) -> _t.Union[Reference, str, None]:
     return _os.fspath(x) if isinstance(x, _os.PathLike) else x
 
@@ -547,7 +543,7 @@ def mrff(
     dict
         The record of ``nmp mrff --json``.
     """
-    return _nmp.mrff(_opt_plant(plant), ts, _traj(traj))
+    return _nmp.mrff(**_request(locals()))
 
 
 # one description of `traj` in every docstring that takes one

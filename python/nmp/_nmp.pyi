@@ -87,7 +87,8 @@ class Reference:
     def eval(self, t: Sequence[float], derivative: int = 0) -> FloatArray: ...
 
 # The studies of the loop take the keys of their request (`nmp::study::request`: DesignRequest,
-# SimulateRequest, CompareRequest, AdviseRequest, SweepRequest, RobustRequest) as keyword
+# SimulateRequest, CompareRequest, AdviseRequest, SweepRequest, RobustRequest, and the study
+# modules' MrffRequest, WaveRequest, PneumaticRequest) as keyword
 # arguments; the typed signatures are those of the `nmp` package's wrappers.
 def design(**request: Any) -> Record: ...
 def simulate(**request: Any) -> Record: ...
@@ -98,7 +99,7 @@ def robust(**request: Any) -> Record: ...
 def request_defaults(study: str) -> Record:
     """The keys and default values of a study's request."""
 
-def mrff(plant: Optional[PlantLike] = None, ts: float = ..., traj: TrajLike = None) -> Record:
+def mrff(**request: Any) -> Record:
     """The record of `nmp mrff --json`."""
 
 def wave(

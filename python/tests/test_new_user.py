@@ -210,7 +210,7 @@ def test_the_feedback_on_the_nominal_error_is_documented_and_holds():
 
 
 @pytest.mark.parametrize(
-    "study", ["design", "simulate", "compare", "advise", "sweep", "robust"]
+    "study", ["design", "simulate", "compare", "advise", "sweep", "robust", "mrff"]
 )
 def test_the_signatures_defaults_are_the_requests(study):
     import inspect

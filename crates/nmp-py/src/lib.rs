@@ -13,7 +13,8 @@
 //! finishes its computation in the background and its result is dropped).
 
 use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
-use nmp::ff::{FfError, Problem};
+use nmp::ff::FfError;
+use nmp::study::MrffRequest;
 use nmp::study::request::{
     AdviseRequest, CompareRequest, ControllerSource, DesignRequest, PlantSource, RobustRequest,
     Setup, SimulateRequest, SweepRequest, TrajSource,
@@ -505,31 +506,6 @@ fn plant_arg(obj: &Bound<'_, PyAny>) -> PyResult<nmp::Plant> {
     ))
 }
 
-/// A reference argument (`None`: the default step, raised to degree `2n-1` for `n > 8`, as in
-/// the CLI) with the spec the records show.
-fn traj_arg(
-    obj: Option<&Bound<'_, PyAny>>,
-    order: usize,
-) -> PyResult<(String, PiecewisePolynomial)> {
-    let spec = match obj {
-        Some(o) if !o.is_none() => {
-            if let Ok(r) = o.downcast::<Reference>() {
-                let r = r.get();
-                return Ok((r.spec.clone(), r.inner.clone()));
-            }
-            o.extract::<String>().map_err(|_| {
-                PyTypeError::new_err("traj must be a nmp.Reference or a reference spec string")
-            })?
-        }
-        _ => nmp::traj::DEFAULT_STEP_SPEC.to_string(),
-    };
-    guarded(|| {
-        let spec = nmp::traj::step_spec_for_order(&spec, order);
-        let r = nmp::traj::from_spec(&spec).map_err(|e| py_err(e.into()))?;
-        Ok((spec, r))
-    })
-}
-
 /// The reference of a `traj=` argument: a `Reference` (with its spec) or a spec string.
 fn traj_source(obj: &Bound<'_, PyAny>) -> PyResult<TrajSource> {
     if let Ok(r) = obj.downcast::<Reference>() {
@@ -574,8 +550,10 @@ fn controller_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<ControllerS
 /// ([`nmp::study::request`]): the plain values through `pythonize`, the arguments that may be
 /// Python objects (a `Plant`, a `Reference`, a controller dict) set here.
 trait PyRequest: serde::de::DeserializeOwned + serde::Serialize + Default {
-    /// The plant, reference and sampling period.
-    fn setup(&mut self) -> &mut Setup;
+    /// The plant, reference and sampling period, where the study takes them.
+    fn setup(&mut self) -> Option<&mut Setup> {
+        None
+    }
     /// The controller, where the study takes one.
     fn controller(&mut self) -> Option<&mut Option<ControllerSource>> {
         None
@@ -587,14 +565,20 @@ trait PyRequest: serde::de::DeserializeOwned + serde::Serialize + Default {
 }
 
 impl PyRequest for DesignRequest {
-    fn setup(&mut self) -> &mut Setup {
-        &mut self.setup
+    fn setup(&mut self) -> Option<&mut Setup> {
+        Some(&mut self.setup)
+    }
+}
+
+impl PyRequest for MrffRequest {
+    fn setup(&mut self) -> Option<&mut Setup> {
+        Some(&mut self.setup)
     }
 }
 
 impl PyRequest for SimulateRequest {
-    fn setup(&mut self) -> &mut Setup {
-        &mut self.design.setup
+    fn setup(&mut self) -> Option<&mut Setup> {
+        Some(&mut self.design.setup)
     }
     fn controller(&mut self) -> Option<&mut Option<ControllerSource>> {
         Some(&mut self.feedback_settings.controller)
@@ -607,8 +591,8 @@ impl PyRequest for SimulateRequest {
 macro_rules! py_request {
     ($($t:ty => $($c:ident).+),* $(,)?) => {$(
         impl PyRequest for $t {
-            fn setup(&mut self) -> &mut Setup {
-                &mut self.setup
+            fn setup(&mut self) -> Option<&mut Setup> {
+                Some(&mut self.setup)
             }
             fn controller(&mut self) -> Option<&mut Option<ControllerSource>> {
                 Some(&mut self.$($c).+)
@@ -665,11 +649,11 @@ fn request<R: PyRequest>(py: Python<'_>, kw: Option<&Bound<'_, PyDict>>) -> PyRe
     let mut r: R = guarded(|| {
         pythonize::depythonize(plain.as_any()).map_err(|e| PyValueError::new_err(e.to_string()))
     })?;
-    if let Some(p) = plant {
-        r.setup().plant = Some(p);
+    if let (Some(p), Some(setup)) = (plant, r.setup()) {
+        setup.plant = Some(p);
     }
-    if let Some(t) = traj {
-        r.setup().traj = t;
+    if let (Some(t), Some(setup)) = (traj, r.setup()) {
+        setup.traj = t;
     }
     if let (Some(c), Some(slot)) = (controller, r.controller()) {
         *slot = Some(c);
@@ -842,7 +826,7 @@ fn robust<'py>(
 }
 
 /// The keys and default values of a study's request (`"design"`, `"simulate"`, `"compare"`,
-/// `"advise"`, `"sweep"`, `"robust"`), as a dict: the one place the defaults are written; the
+/// `"advise"`, `"sweep"`, `"robust"`, `"mrff"`), as a dict: the one place the defaults are written; the
 /// package's tests check its signatures against it.
 #[pyfunction]
 fn request_defaults<'py>(py: Python<'py>, study: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -853,30 +837,19 @@ fn request_defaults<'py>(py: Python<'py>, study: &str) -> PyResult<Bound<'py, Py
         "advise" => record(py, &AdviseRequest::default()),
         "sweep" => record(py, &SweepRequest::default()),
         "robust" => record(py, &RobustRequest::default()),
+        "mrff" => record(py, &MrffRequest::default()),
         other => Err(PyValueError::new_err(format!("no study '{other}'"))),
     }
 }
 
-/// The multirate feedforward realizations and Table 6.1 (the CLI's `nmp mrff --json`, as a
-/// dict).
+/// The multirate feedforward realizations and Table 6.1 ([`MrffRequest`]'s keys: `plant`,
+/// `traj`, `ts`; the CLI's `nmp mrff --json`, as a dict).
 #[pyfunction]
-#[pyo3(signature = (plant = None, ts = DEFAULT_TS, traj = None))]
-fn mrff<'py>(
-    py: Python<'py>,
-    plant: Option<&Bound<'py, PyAny>>,
-    ts: f64,
-    traj: Option<&Bound<'py, PyAny>>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let plant = match plant {
-        Some(p) if !p.is_none() => plant_arg(p)?,
-        _ => nmp::plants::from_spec("ch6").map_err(|e| py_err(e.into()))?,
-    };
-    let (_, r) = traj_arg(traj, plant.order())?;
-    let v = interruptible(py, move || {
-        let p = Problem::new(&plant, &r, ts, None)?;
-        Ok(nmp::study::MrffStudy::run(&p)?.record)
-    })?;
-    to_py(py, &v)
+#[pyo3(signature = (**kwargs))]
+fn mrff<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+    let req: MrffRequest = request(py, kwargs)?;
+    let report = interruptible(py, move || Ok(req.run()?.report))?;
+    record(py, &report)
 }
 
 /// The damped wave model of a chamber and its wave cancellation filter (the CLI's `nmp wave

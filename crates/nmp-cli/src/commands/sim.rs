@@ -167,13 +167,6 @@ pub struct CasesArgs {
     pub json: bool,
 }
 
-/// The reference spec actually used: the default step is raised from degree 15 to `2n - 1` for
-/// a plant of order `n > 8`, so that it has the `n - 1` continuous derivatives the multirate
-/// inverse needs (2.28); any spec the user gave is kept as given.
-pub fn traj_for(spec: &str, order: usize) -> String {
-    nmp::traj::step_spec_for_order(spec, order)
-}
-
 fn trace_csv(tr: &Trace) -> CliResult<Vec<u8>> {
     csv_bytes(
         &["t", "r", "y", "y_nominal", "u_ff", "u_fb", "u", "error"],

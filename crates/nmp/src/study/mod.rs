@@ -42,7 +42,7 @@ pub mod wave;
 
 pub use advise::{Advice, AdviceCandidate, advise};
 pub use cases::{CaseRecord, CasesReport, CasesRequest};
-pub use mrff::MrffStudy;
+pub use mrff::{MrffReport, MrffRequest, MrffStudy};
 pub use pneumatic::{PneumaticRequest, PneumaticStudy};
 pub use sweep::{SweepPoint, exponential_fit, sweep};
 pub use tables::{
