@@ -44,7 +44,6 @@ from ._nmp import (
     methods,
     pneumatic,
     plants,
-    wave,
 )
 
 __version__: str = _nmp.__version__
@@ -544,6 +543,49 @@ def mrff(
         The record of ``nmp mrff --json``.
     """
     return _nmp.mrff(**_request(locals()))
+
+
+def wave(
+    length: float = 2.2,
+    position: float = 0.0,
+    k1: float = 0.92,
+    k2: float = 0.92,
+    c0: float = 343.4,
+    modes: int = 3,
+    points: int = 0,
+    crossover: _t.Optional[float] = None,
+    traces: bool = False,
+) -> _Record:
+    """The damped wave model of a chamber (8.25), its wave cancellation filter (8.34) and the
+    pressure loop of Fig. 8.15 with and without it (``nmp wave``; Chapter 8).
+
+    Parameters
+    ----------
+    length : float
+        The chamber length L [m] (Table 8.2: 2.2).
+    position : float
+        The pressure sensor's position x from the valve end [m], 0 <= x <= L.
+    k1, k2 : float
+        The reflection (damping) coefficients, in (0, 1) (Table 8.2: 0.92).
+    c0 : float
+        The speed of sound [m/s] (Table 8.2: 343.4).
+    modes : int
+        How many modes to list.
+    points : int
+        Frequencies of the response over 1-500 Hz, log-spaced, in ``response`` (0: none).
+    crossover : float, optional
+        The PI crossover of the pressure loop [Hz] (``None``: the highest that keeps 6 dB gain
+        margin without the filter).
+    traces : bool
+        Include the step responses (every 1 ms) and the error spectrum (``step_response``,
+        ``error_spectrum``; ``None`` otherwise).
+
+    Returns
+    -------
+    dict
+        The record of ``nmp wave --json``.
+    """
+    return _nmp.wave(**_request(locals()))
 
 
 # one description of `traj` in every docstring that takes one

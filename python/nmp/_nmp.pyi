@@ -102,17 +102,7 @@ def request_defaults(study: str) -> Record:
 def mrff(**request: Any) -> Record:
     """The record of `nmp mrff --json`."""
 
-def wave(
-    length: float = 2.2,
-    position: float = 0.0,
-    k1: float = 0.92,
-    k2: float = 0.92,
-    c0: float = 343.4,
-    modes: int = 3,
-    points: int = 0,
-    crossover: Optional[float] = None,
-    traces: bool = False,
-) -> Record:
+def wave(**request: Any) -> Record:
     """The record of `nmp wave --json`."""
 
 def pneumatic(

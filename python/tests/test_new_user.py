@@ -18,7 +18,9 @@ from conftest import ROOT, cli_path
 NAN = float("nan")
 
 # the public functions written in Python (the rest come from the compiled core)
-WRAPPERS = ["plant", "step", "design", "simulate", "compare", "advise", "sweep", "robust", "mrff"]
+WRAPPERS = [
+    "plant", "step", "design", "simulate", "compare", "advise", "sweep", "robust", "mrff", "wave"
+]
 # those that take a plant
 WITH_PLANT = ["design", "simulate", "compare", "advise", "sweep", "robust", "mrff"]
 
@@ -210,7 +212,7 @@ def test_the_feedback_on_the_nominal_error_is_documented_and_holds():
 
 
 @pytest.mark.parametrize(
-    "study", ["design", "simulate", "compare", "advise", "sweep", "robust", "mrff"]
+    "study", ["design", "simulate", "compare", "advise", "sweep", "robust", "mrff", "wave"]
 )
 def test_the_signatures_defaults_are_the_requests(study):
     import inspect

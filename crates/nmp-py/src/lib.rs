@@ -14,11 +14,11 @@
 
 use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
 use nmp::ff::FfError;
-use nmp::study::MrffRequest;
 use nmp::study::request::{
     AdviseRequest, CompareRequest, ControllerSource, DesignRequest, PlantSource, RobustRequest,
     Setup, SimulateRequest, SweepRequest, TrajSource,
 };
+use nmp::study::{MrffRequest, WaveRequest};
 use nmp::traj::PiecewisePolynomial;
 use num_complex::Complex64;
 use numpy::PyArray1;
@@ -576,6 +576,8 @@ impl PyRequest for MrffRequest {
     }
 }
 
+impl PyRequest for WaveRequest {}
+
 impl PyRequest for SimulateRequest {
     fn setup(&mut self) -> Option<&mut Setup> {
         Some(&mut self.design.setup)
@@ -826,7 +828,7 @@ fn robust<'py>(
 }
 
 /// The keys and default values of a study's request (`"design"`, `"simulate"`, `"compare"`,
-/// `"advise"`, `"sweep"`, `"robust"`, `"mrff"`), as a dict: the one place the defaults are written; the
+/// `"advise"`, `"sweep"`, `"robust"`, `"mrff"`, `"wave"`), as a dict: the one place the defaults are written; the
 /// package's tests check its signatures against it.
 #[pyfunction]
 fn request_defaults<'py>(py: Python<'py>, study: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -838,6 +840,7 @@ fn request_defaults<'py>(py: Python<'py>, study: &str) -> PyResult<Bound<'py, Py
         "sweep" => record(py, &SweepRequest::default()),
         "robust" => record(py, &RobustRequest::default()),
         "mrff" => record(py, &MrffRequest::default()),
+        "wave" => record(py, &WaveRequest::default()),
         other => Err(PyValueError::new_err(format!("no study '{other}'"))),
     }
 }
@@ -852,36 +855,14 @@ fn mrff<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<B
     record(py, &report)
 }
 
-/// The damped wave model of a chamber and its wave cancellation filter (the CLI's `nmp wave
-/// --json`, as a dict).
+/// The damped wave model of a chamber and its wave cancellation filter ([`WaveRequest`]'s
+/// keys; the CLI's `nmp wave --json`, as a dict).
 #[pyfunction]
-#[pyo3(signature = (length = 2.2, position = 0.0, k1 = 0.92, k2 = 0.92, c0 = 343.4, modes = 3, points = 0, crossover = None, traces = false))]
-#[allow(clippy::too_many_arguments)]
-fn wave<'py>(
-    py: Python<'py>,
-    length: f64,
-    position: f64,
-    k1: f64,
-    k2: f64,
-    c0: f64,
-    modes: usize,
-    points: usize,
-    crossover: Option<f64>,
-    traces: bool,
-) -> PyResult<Bound<'py, PyAny>> {
-    let req = nmp::study::WaveRequest {
-        length,
-        position,
-        k1,
-        k2,
-        c0,
-        modes,
-        points,
-        crossover,
-        traces,
-    };
-    let v = interruptible(py, move || Ok(nmp::study::WaveStudy::run(&req)?.record()?))?;
-    to_py(py, &v)
+#[pyo3(signature = (**kwargs))]
+fn wave<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+    let req: WaveRequest = request(py, kwargs)?;
+    let report = interruptible(py, move || Ok(req.run()?.report))?;
+    record(py, &report)
 }
 
 /// The pneumatic scan stage with the modified Smith predictor (the CLI's `nmp pneumatic

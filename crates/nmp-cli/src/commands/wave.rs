@@ -3,10 +3,9 @@
 //! Fig. 8.15 with and without the filter (mode attenuation, step responses of Fig. 8.16).
 
 use crate::error::CliResult;
-use crate::output::print_json;
+use crate::output::{print_json, to_json};
 use clap::Args;
-use nmp::study::printed::FIG_8_14_D_DB;
-use nmp::study::{WaveRequest, WaveStudy};
+use nmp::study::WaveRequest;
 
 /// Arguments of `nmp wave`.
 #[derive(Args, Debug)]
@@ -45,38 +44,39 @@ pub struct WaveArgs {
     pub json: bool,
 }
 
+impl WaveArgs {
+    /// The request these flags ask for.
+    pub fn request(&self) -> WaveRequest {
+        WaveRequest {
+            length: self.length,
+            position: self.position,
+            k1: self.k1,
+            k2: self.k2,
+            c0: self.c0,
+            modes: self.modes,
+            points: self.points,
+            crossover: self.crossover,
+            traces: self.traces,
+        }
+    }
+}
+
 /// Runs `nmp wave`.
 pub fn run(a: &WaveArgs) -> CliResult {
-    let study = WaveStudy::run(&WaveRequest {
-        length: a.length,
-        position: a.position,
-        k1: a.k1,
-        k2: a.k2,
-        c0: a.c0,
-        modes: a.modes,
-        points: a.points,
-        crossover: a.crossover,
-        traces: a.traces,
-    })?;
+    let report = a.request().run()?.report;
     if a.json {
-        return print_json(&study.record()?);
+        return print_json(&to_json(&report)?);
     }
-    let (m, modes, shaping, lp, removal) = (
-        &study.model,
-        &study.modes,
-        &study.shaping,
-        &study.pressure_loop,
-        &study.removal,
-    );
+    let (p, lp) = (&report.params, &report.pressure_loop);
     println!(
         "damped wave model (8.25): L = {} m, x = {} m, c0 = {} m/s, k1 = {}, k2 = {}",
-        a.length, a.position, a.c0, a.k1, a.k2
+        report.length, report.position, p.c0, p.k1, p.k2
     );
     println!(
         "{:>6} {:>14} {:>14} {:>10}",
         "mode", "damped [Hz]", "natural [Hz]", "ζ"
     );
-    for (k, md) in modes.iter().enumerate() {
+    for (k, md) in report.modes.iter().enumerate() {
         println!(
             "{:>6} {:>14.3} {:>14.3} {:>10.5}",
             k + 1,
@@ -87,14 +87,18 @@ pub fn run(a: &WaveArgs) -> CliResult {
     }
     println!(
         "wave cancellation filter (8.34): C_wcf·G_wv against e^(-s x/c0)/s over 1-500 Hz: {:.2e} dB, {:.2e}° (transport delay x/c0 = {:.3} ms, left by any causal filter)",
-        shaping.max_gain_error_db,
-        shaping.max_phase_error_deg,
-        m.transport_delay() * 1e3
+        report.wcf_max_gain_error_db,
+        report.wcf_max_phase_error_deg,
+        report.transport_delay_s * 1e3
     );
     println!(
         "resonance peaks above 1/s before and after the filter (Fig. 8.14(b); the hardware's removal of Fig. 8.14(d) in brackets):"
     );
-    for (r, d) in removal.iter().zip(FIG_8_14_D_DB) {
+    for (r, d) in report
+        .peak_removal
+        .iter()
+        .zip(report.dissertation.peak_removal_db)
+    {
         println!(
             "  mode {} at {:7.2} Hz: {:6.1} dB -> {:6.2} dB, removal {:5.1} dB [{:.0} dB]",
             r.mode, r.hz, r.plant_db, r.shaped_db, r.removal_db, d
@@ -123,8 +127,20 @@ pub fn run(a: &WaveArgs) -> CliResult {
     };
     println!(
         "highest PI crossover with 6 dB gain margin (Fig. 8.17): without the filter {}, with it {}",
-        hz(lp.max_crossover_without_wcf_hz),
-        hz(lp.max_crossover_with_wcf_hz)
+        hz(lp.max_crossover_hz.without_wcf),
+        hz(lp.max_crossover_hz.with_wcf)
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The flags' defaults are the request's ([`WaveRequest::default`]).
+    #[test]
+    fn the_defaults_are_the_requests() {
+        let a: WaveArgs = super::super::parse_args(&["wave"]);
+        assert_eq!(a.request(), WaveRequest::default());
+    }
 }

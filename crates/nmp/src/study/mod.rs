@@ -49,7 +49,7 @@ pub use tables::{
     TableOutcome, TableRecord, TableRow, TableRun, Tables, TablesReport, TablesRequest, Tabulated,
     tables,
 };
-pub use wave::{WaveRequest, WaveStudy};
+pub use wave::{WaveReport, WaveRequest, WaveStudy};
 
 use crate::control::PidDesign;
 use crate::ff::{Feedforward, FfError, Method, Problem, design};
