@@ -42,7 +42,6 @@ from ._nmp import (
     Plant,
     Reference,
     methods,
-    pneumatic,
     plants,
 )
 
@@ -586,6 +585,32 @@ def wave(
         The record of ``nmp wave --json``.
     """
     return _nmp.wave(**_request(locals()))
+
+
+def pneumatic(
+    delay: float = 10e-3, velocity: float = 0.1, disturbance: float = 1e4, traces: bool = False
+) -> _Record:
+    """The pneumatic scan stage of Chapter 7 with its three configurations (Tables 7.1-7.3),
+    their scans and the steady offset under a constant input disturbance (``nmp pneumatic``).
+
+    Parameters
+    ----------
+    delay : float
+        The delay from valve command to pressure [s] (Fig. 7.4: about 10 ms): the valve
+        low-pass of (8.29) plus a pure delay making up the rest.
+    velocity : float
+        The scan velocity [m/s].
+    disturbance : float
+        The constant input disturbance of the offset test [Pa/s] (a leak of 10 kPa/s).
+    traces : bool
+        Include each scan's traces (every 5 ms) as ``scan[name]["traces"]``.
+
+    Returns
+    -------
+    dict
+        The record of ``nmp pneumatic --json``.
+    """
+    return _nmp.pneumatic(**_request(locals()))
 
 
 # one description of `traj` in every docstring that takes one

@@ -105,9 +105,7 @@ def mrff(**request: Any) -> Record:
 def wave(**request: Any) -> Record:
     """The record of `nmp wave --json`."""
 
-def pneumatic(
-    delay: float = 10e-3, velocity: float = 0.1, disturbance: float = 1e4, traces: bool = False
-) -> Record:
+def pneumatic(**request: Any) -> Record:
     """The record of `nmp pneumatic --json`."""
 
 def methods() -> list[tuple[str, str]]: ...

@@ -19,7 +19,8 @@ NAN = float("nan")
 
 # the public functions written in Python (the rest come from the compiled core)
 WRAPPERS = [
-    "plant", "step", "design", "simulate", "compare", "advise", "sweep", "robust", "mrff", "wave"
+    "plant", "step", "design", "simulate", "compare", "advise", "sweep", "robust", "mrff", "wave",
+    "pneumatic",
 ]
 # those that take a plant
 WITH_PLANT = ["design", "simulate", "compare", "advise", "sweep", "robust", "mrff"]
@@ -212,7 +213,8 @@ def test_the_feedback_on_the_nominal_error_is_documented_and_holds():
 
 
 @pytest.mark.parametrize(
-    "study", ["design", "simulate", "compare", "advise", "sweep", "robust", "mrff", "wave"]
+    "study",
+    ["design", "simulate", "compare", "advise", "sweep", "robust", "mrff", "wave", "pneumatic"],
 )
 def test_the_signatures_defaults_are_the_requests(study):
     import inspect

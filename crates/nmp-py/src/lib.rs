@@ -18,7 +18,7 @@ use nmp::study::request::{
     AdviseRequest, CompareRequest, ControllerSource, DesignRequest, PlantSource, RobustRequest,
     Setup, SimulateRequest, SweepRequest, TrajSource,
 };
-use nmp::study::{MrffRequest, WaveRequest};
+use nmp::study::{MrffRequest, PneumaticRequest, WaveRequest};
 use nmp::traj::PiecewisePolynomial;
 use num_complex::Complex64;
 use numpy::PyArray1;
@@ -578,6 +578,8 @@ impl PyRequest for MrffRequest {
 
 impl PyRequest for WaveRequest {}
 
+impl PyRequest for PneumaticRequest {}
+
 impl PyRequest for SimulateRequest {
     fn setup(&mut self) -> Option<&mut Setup> {
         Some(&mut self.design.setup)
@@ -828,7 +830,7 @@ fn robust<'py>(
 }
 
 /// The keys and default values of a study's request (`"design"`, `"simulate"`, `"compare"`,
-/// `"advise"`, `"sweep"`, `"robust"`, `"mrff"`, `"wave"`), as a dict: the one place the defaults are written; the
+/// `"advise"`, `"sweep"`, `"robust"`, `"mrff"`, `"wave"`, `"pneumatic"`), as a dict: the one place the defaults are written; the
 /// package's tests check its signatures against it.
 #[pyfunction]
 fn request_defaults<'py>(py: Python<'py>, study: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -841,6 +843,7 @@ fn request_defaults<'py>(py: Python<'py>, study: &str) -> PyResult<Bound<'py, Py
         "robust" => record(py, &RobustRequest::default()),
         "mrff" => record(py, &MrffRequest::default()),
         "wave" => record(py, &WaveRequest::default()),
+        "pneumatic" => record(py, &PneumaticRequest::default()),
         other => Err(PyValueError::new_err(format!("no study '{other}'"))),
     }
 }
@@ -865,27 +868,17 @@ fn wave<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<B
     record(py, &report)
 }
 
-/// The pneumatic scan stage with the modified Smith predictor (the CLI's `nmp pneumatic
-/// --json`, as a dict).
+/// The pneumatic scan stage with the modified Smith predictor ([`PneumaticRequest`]'s keys;
+/// the CLI's `nmp pneumatic --json`, as a dict).
 #[pyfunction]
-#[pyo3(signature = (delay = 10e-3, velocity = 0.1, disturbance = 1e4, traces = false))]
+#[pyo3(signature = (**kwargs))]
 fn pneumatic<'py>(
     py: Python<'py>,
-    delay: f64,
-    velocity: f64,
-    disturbance: f64,
-    traces: bool,
+    kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let req = nmp::study::PneumaticRequest {
-        delay,
-        velocity,
-        disturbance,
-        traces,
-    };
-    let v = interruptible(py, move || {
-        Ok(nmp::study::PneumaticStudy::run(&req)?.record())
-    })?;
-    to_py(py, &v)
+    let req: PneumaticRequest = request(py, kwargs)?;
+    let report = interruptible(py, move || Ok(req.run()?.report))?;
+    record(py, &report)
 }
 
 /// The feedforward methods: a list of `(name, summary)`.

@@ -3,11 +3,11 @@
 //! (Table 7.3) and the steady offset under a constant input disturbance.
 
 use crate::error::CliResult;
-use crate::output::print_json;
+use crate::output::{print_json, to_json};
 use clap::Args;
 use nmp::pneumatic::{PrintedLoop, TABLE_7_1, TABLE_7_2};
+use nmp::study::PneumaticRequest;
 use nmp::study::printed::TABLE_7_3;
-use nmp::study::{PneumaticRequest, PneumaticStudy};
 
 /// Arguments of `nmp pneumatic`.
 #[derive(Args, Debug)]
@@ -30,17 +30,25 @@ pub struct PneumaticArgs {
     pub json: bool,
 }
 
-/// Printed loop figures keyed by configuration, with the keys of `pressure_loop`.
-pub fn run(a: &PneumaticArgs) -> CliResult {
-    let study = PneumaticStudy::run(&PneumaticRequest {
-        delay: a.delay,
-        velocity: a.velocity,
-        disturbance: a.disturbance,
-        traces: a.traces,
-    })?;
-    if a.json {
-        return print_json(&study.record());
+impl PneumaticArgs {
+    /// The request these flags ask for.
+    pub fn request(&self) -> PneumaticRequest {
+        PneumaticRequest {
+            delay: self.delay,
+            velocity: self.velocity,
+            disturbance: self.disturbance,
+            traces: self.traces,
+        }
     }
+}
+
+/// Runs `nmp pneumatic`.
+pub fn run(a: &PneumaticArgs) -> CliResult {
+    let study = a.request().run()?;
+    if a.json {
+        return print_json(&to_json(&study.report)?);
+    }
+    let a = &study.request;
     let (p, cfgs, step, runs, off_s, off_m) = (
         &study.params,
         &study.configurations,
@@ -112,4 +120,16 @@ pub fn run(a: &PneumaticArgs) -> CliResult {
         a.disturbance, off_s.offset, off_s.predicted, off_m.offset
     );
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The flags' defaults are the request's ([`PneumaticRequest::default`]).
+    #[test]
+    fn the_defaults_are_the_requests() {
+        let a: PneumaticArgs = super::super::parse_args(&["pneumatic"]);
+        assert_eq!(a.request(), PneumaticRequest::default());
+    }
 }

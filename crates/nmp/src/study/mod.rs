@@ -43,7 +43,7 @@ pub mod wave;
 pub use advise::{Advice, AdviceCandidate, advise};
 pub use cases::{CaseRecord, CasesReport, CasesRequest};
 pub use mrff::{MrffReport, MrffRequest, MrffStudy};
-pub use pneumatic::{PneumaticRequest, PneumaticStudy};
+pub use pneumatic::{PneumaticReport, PneumaticRequest, PneumaticStudy};
 pub use sweep::{SweepPoint, exponential_fit, sweep};
 pub use tables::{
     TableOutcome, TableRecord, TableRow, TableRun, Tables, TablesReport, TablesRequest, Tabulated,
