@@ -352,7 +352,7 @@ fn report(
                 position: c.position,
             })
             .collect(),
-        params: p.clone(),
+        params: *p,
         scan_spec: *spec,
         dissertation: PneumaticDissertation {
             pressure_loop: printed_by_name(&TABLE_7_1),
