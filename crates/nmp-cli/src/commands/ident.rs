@@ -3,14 +3,13 @@
 
 use super::reproduce::{check_report_dir, write_report};
 use crate::error::{CliError, CliResult};
-use crate::output::{csv_bytes, print_json, write_atomic};
+use crate::output::{csv_bytes, print_json, to_json, write_atomic};
 use crate::plot::{BodeCurve, Curve, Scale, bode_svg, lines_svg};
 use clap::Args;
-use nmp::study::fit::{DelayChoice, Fit, FitData, FitOptions, Order, fit};
-use nmp::study::frf::{Frf, FrfOptions, Record, frf};
+use nmp::study::fit::{Fit, FitData, FitRequest};
+use nmp::study::frf::{Frf, FrfRequest};
 use nmp::study::report::{Chapter, Plot, ReportRow};
 use num_complex::Complex64;
-use serde_json::json;
 use std::path::PathBuf;
 
 /// The measurement: a CSV file and the columns of input and output.
@@ -41,38 +40,17 @@ pub struct DataArgs {
 }
 
 impl DataArgs {
-    /// The FRF of the measurement.
-    fn frf(&self) -> CliResult<(Frf, String, String)> {
-        let path = self
-            .data
-            .as_ref()
-            .ok_or_else(|| CliError::input("--data FILE.csv is required"))?;
-        let input = self
-            .input
-            .as_deref()
-            .ok_or_else(|| CliError::input("--input COLUMN is required with --data"))?;
-        let output = self
-            .output
-            .as_deref()
-            .ok_or_else(|| CliError::input("--output COLUMN is required with --data"))?;
-        let rec = Record::from_path(path)?;
-        let u = rec.column(input)?;
-        let y = rec.column(output)?;
-        let fs = match (self.fs, rec.sampling_frequency()?) {
-            (Some(f), _) => f,
-            (None, Some(f)) => f,
-            (None, None) => {
-                return Err(CliError::input(
-                    "the data has no time column 't': give the sampling frequency with --fs",
-                ));
-            }
-        };
-        let opts = FrfOptions {
+    /// The measurement these flags name.
+    pub fn request(&self) -> FrfRequest {
+        FrfRequest {
+            data: self.data.clone(),
+            input: self.input.clone(),
+            output: self.output.clone(),
             period: self.period,
             skip: self.skip,
+            fs: self.fs,
             lines: self.lines.clone(),
-        };
-        Ok((frf(u, y, fs, &opts)?, input.to_string(), output.to_string()))
+        }
     }
 }
 
@@ -90,23 +68,6 @@ pub struct FrfArgs {
     /// Write a Bode plot of the FRF with its noise band and the spectra (SVG).
     #[arg(long)]
     pub plot: Option<PathBuf>,
-}
-
-fn frf_json(f: &Frf) -> serde_json::Value {
-    json!({
-        "fs": f.fs,
-        "period_samples": f.period_samples,
-        "periods": f.periods,
-        "skipped_periods": f.skipped_periods,
-        "period_detected": f.period_detected,
-        "lines_detected": f.lines_detected,
-        "lines": f.lines,
-        "spectrum": {
-            "hz": (0..f.input_spectrum.len()).map(|k| f.line_hz(k)).collect::<Vec<_>>(),
-            "input_amplitude": f.input_spectrum,
-            "output_amplitude": f.output_spectrum,
-        },
-    })
 }
 
 fn frf_csv(f: &Frf) -> CliResult<Vec<u8>> {
@@ -171,11 +132,12 @@ fn measured_and_model(f: &Fit, data: &FitData) -> Vec<BodeCurve> {
 
 /// Runs `nmp frf`.
 pub fn run_frf(a: &FrfArgs) -> CliResult {
-    let (f, input, output) = a.data.frf()?;
-    let csv = a.out.as_ref().map(|_| frf_csv(&f)).transpose()?;
+    let study = a.data.request().run()?;
+    let (f, input, output) = (&study.frf, &study.input, &study.output);
+    let csv = a.out.as_ref().map(|_| frf_csv(f)).transpose()?;
     let svg = match &a.plot {
         Some(_) => {
-            let data = FitData::from_frf(&f);
+            let data = FitData::from_frf(f);
             let top = lines_svg(
                 &format!("Spectra of {input} and {output}"),
                 "frequency [Hz]",
@@ -211,7 +173,7 @@ pub fn run_frf(a: &FrfArgs) -> CliResult {
         write_atomic(p, s.as_bytes())?;
     }
     if a.json {
-        return print_json(&frf_json(&f));
+        return print_json(&to_json(&study.report)?);
     }
     let mut sr: Vec<f64> = f.lines.iter().map(|l| l.std_relative).collect();
     sr.sort_by(|a, b| a.total_cmp(b));
@@ -318,20 +280,20 @@ pub struct FitArgs {
     pub report: Option<PathBuf>,
 }
 
-fn fit_json(f: &Fit, lines: usize) -> serde_json::Value {
-    json!({
-        "model": f.model,
-        "fit": f.fit,
-        "resonances": f.resonances,
-        "antiresonances": f.antiresonances,
-        "relative_degree": f.relative_degree,
-        "integrators": f.integrators,
-        "unstable_zeros": f.unstable_zeros,
-        "lines": lines,
-        "criterion": f.criterion,
-        "candidates": f.candidates,
-        "notes": f.notes,
-    })
+impl FitArgs {
+    /// The request these flags ask for.
+    pub fn request(&self) -> FitRequest {
+        FitRequest {
+            frf: self.frf.clone(),
+            data: self.data.request(),
+            integrators: self.integrators,
+            order: self.order.clone(),
+            zeros: self.zeros,
+            max_order: self.max_order,
+            delay: self.delay.clone(),
+            ts: self.ts,
+        }
+    }
 }
 
 /// The report page of a fit: the measured FRF with its noise band against the model, the
@@ -463,69 +425,35 @@ pub fn run_fit(a: &FitArgs) -> CliResult {
     if let Some(dir) = &a.report {
         check_report_dir(dir, "--report")?;
     }
-    let order = match a.order.as_str() {
-        "auto" => Order::Auto,
-        s => Order::Poles(s.parse().map_err(|_| {
-            CliError::input(if s.parse::<f64>().is_ok_and(|v| v < 0.0) {
-                format!("--order {s}: a negative number of poles; give a count of poles or 'auto'")
-            } else {
-                format!("--order must be a number of poles or 'auto', got '{s}'")
-            })
-        })?),
-    };
-    let delay = match a.delay.as_str() {
-        "auto" => DelayChoice::Auto,
-        "samples" => DelayChoice::WholeSamples(a.ts),
-        s => DelayChoice::Fixed(s.parse().map_err(|_| {
-            CliError::input(format!(
-                "--delay must be seconds, 'auto' or 'samples', got '{s}'"
-            ))
-        })?),
-    };
-    super::check_ts(Some(a.ts))?;
-    let opts = FitOptions {
-        integrators: a.integrators,
-        order,
-        zeros: a.zeros,
-        delay,
-        max_poles: a.max_order,
-    };
     // the settings are refused before the data is read
-    opts.check()?;
-    let (data, name, input, output) = match &a.frf {
-        Some(p) => (
-            FitData::from_path(p)?,
-            p.file_stem()
-                .map_or("model".into(), |s| s.to_string_lossy().into_owned()),
-            "u".to_string(),
-            "y".to_string(),
-        ),
-        None => {
-            let (f, i, o) = a.data.frf()?;
-            (FitData::from_frf(&f), format!("{i} to {o}"), i, o)
-        }
-    };
-    let f = fit(&data, &opts)?;
+    let study = a.request().run()?;
+    let (f, data, name, input, output) = (
+        &study.fit,
+        &study.data,
+        &study.name,
+        &study.input,
+        &study.output,
+    );
     let toml = a.out.as_ref().map(|_| {
         f.plant_toml(
-            &name,
+            name,
             &format!(
                 "fitted to {} lines, median relative error {:.4}",
                 data.hz.len(),
                 f.fit.median_relative_error
             ),
-            &input,
-            &output,
+            input,
+            output,
         )
     });
     // everything is computed before anything is written
     let page = match &a.report {
-        Some(_) => Some(fit_page(&f, &data, a.ts, &name)?),
+        Some(_) => Some(fit_page(f, data, a.ts, name)?),
         None => None,
     };
     let svg = match &a.plot {
         Some(_) => {
-            let curves = measured_and_model(&f, &data);
+            let curves = measured_and_model(f, data);
             Some(
                 bode_svg(&format!("{name}: measurement and model"), &curves)
                     .map_err(CliError::Internal)?,
@@ -545,7 +473,7 @@ pub fn run_fit(a: &FitArgs) -> CliResult {
         write_report(dir, &[page], "nmp fit")?;
     }
     if a.json {
-        return print_json(&fit_json(&f, data.hz.len()));
+        return print_json(&to_json(&study.report)?);
     }
     println!(
         "{name}: {} poles ({} integrators), {} zeros, delay {:.4e} s, relative degree {}",
@@ -579,4 +507,18 @@ pub fn run_fit(a: &FitArgs) -> CliResult {
         println!("model: {}", p.display());
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// `nmp frf`'s and `nmp fit`'s defaults are their requests'.
+    #[test]
+    fn the_defaults_are_the_requests() {
+        let a: FrfArgs = super::super::parse_args(&["frf"]);
+        assert_eq!(a.data.request(), FrfRequest::default());
+        let a: FitArgs = super::super::parse_args(&["fit"]);
+        super::super::assert_default_request(a.request(), FitRequest::default(), None);
+    }
 }

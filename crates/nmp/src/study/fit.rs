@@ -1046,6 +1046,190 @@ impl Fit {
     }
 }
 
+/// `nmp fit` / `nmp.fit`: a model fitted to a measured FRF ([`fit`]), from a file of `nmp frf
+/// --out` / `--json` (`frf`) or from a measurement ([`super::frf::FrfRequest`]'s keys). Its
+/// messages name the CLI's flags.
+#[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct FitRequest {
+    /// A measured FRF: the CSV of `nmp frf --out` or the JSON of `nmp frf --json` (instead of
+    /// `data`).
+    pub frf: Option<std::path::PathBuf>,
+    /// The measurement the FRF is computed from.
+    #[serde(flatten)]
+    pub data: super::frf::FrfRequest,
+    /// Integrators (poles at the origin, fixed).
+    pub integrators: usize,
+    /// Poles besides the integrators, or `auto` (chosen on held-out lines).
+    pub order: String,
+    /// Zeros (`None`: every count up to the poles is tried).
+    pub zeros: Option<usize>,
+    /// The largest number of poles `auto` tries.
+    pub max_order: usize,
+    /// Input delay: `auto` (fitted, >= 0), `samples` (fitted as whole samples of `ts`) or
+    /// seconds (0: none).
+    pub delay: String,
+    /// Sampling period \[s\] of `delay = samples` (and at which the CLI's report shows the
+    /// discrete zeros).
+    pub ts: f64,
+}
+
+impl Default for FitRequest {
+    fn default() -> Self {
+        let opts = FitOptions::default();
+        FitRequest {
+            frf: None,
+            data: super::frf::FrfRequest::default(),
+            integrators: opts.integrators,
+            order: "auto".into(),
+            zeros: opts.zeros,
+            max_order: opts.max_poles,
+            delay: "0".into(),
+            ts: super::request::DEFAULT_TS,
+        }
+    }
+}
+
+/// The result of a [`FitRequest`].
+#[derive(Debug, Clone)]
+pub struct FitStudy {
+    /// The record (the `fit` contract).
+    pub report: FitReport,
+    /// The fit.
+    pub fit: Fit,
+    /// The lines fitted.
+    pub data: FitData,
+    /// The model's name: the FRF file's stem, or `INPUT to OUTPUT`.
+    pub name: String,
+    /// The input's name (`u` from an FRF file).
+    pub input: String,
+    /// The output's name (`y` from an FRF file).
+    pub output: String,
+}
+
+/// The record of `nmp fit --json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FitReport {
+    /// The model.
+    pub model: FittedModel,
+    /// Its errors over every line.
+    pub fit: FitErrors,
+    /// Complex pole pairs, by frequency.
+    pub resonances: Vec<Mode>,
+    /// Complex zero pairs, by frequency.
+    pub antiresonances: Vec<Mode>,
+    /// Poles less zeros.
+    pub relative_degree: usize,
+    /// Integrators.
+    pub integrators: usize,
+    /// Zeros in the right half plane `[re, im]` \[rad/s\].
+    pub unstable_zeros: Vec<[f64; 2]>,
+    /// The lines fitted.
+    pub lines: usize,
+    /// How the structure was chosen.
+    pub criterion: String,
+    /// The structures tried.
+    pub candidates: Vec<Candidate>,
+    /// What the data do not determine.
+    pub notes: Vec<String>,
+}
+
+impl FitReport {
+    /// The record of `f` fitted to `lines` lines.
+    pub fn new(f: &Fit, lines: usize) -> Self {
+        FitReport {
+            model: f.model.clone(),
+            fit: f.fit,
+            resonances: f.resonances.clone(),
+            antiresonances: f.antiresonances.clone(),
+            relative_degree: f.relative_degree,
+            integrators: f.integrators,
+            unstable_zeros: f.unstable_zeros.clone(),
+            lines,
+            criterion: f.criterion.clone(),
+            candidates: f.candidates.clone(),
+            notes: f.notes.clone(),
+        }
+    }
+}
+
+impl FitRequest {
+    /// The settings of the fit, refused before any data is read: the order, the delay, the
+    /// sampling period, then [`FitOptions::check`].
+    pub fn validate(&self) -> Result<FitOptions, IdentError> {
+        let bad = |m: String| IdentError::InvalidArgument(m);
+        let order = match self.order.as_str() {
+            "auto" => Order::Auto,
+            s => Order::Poles(s.parse().map_err(|_| {
+                bad(if s.parse::<f64>().is_ok_and(|v| v < 0.0) {
+                    format!(
+                        "--order {s}: a negative number of poles; give a count of poles or 'auto'"
+                    )
+                } else {
+                    format!("--order must be a number of poles or 'auto', got '{s}'")
+                })
+            })?),
+        };
+        let delay = match self.delay.as_str() {
+            "auto" => DelayChoice::Auto,
+            "samples" => DelayChoice::WholeSamples(self.ts),
+            s => DelayChoice::Fixed(s.parse().map_err(|_| {
+                bad(format!(
+                    "--delay must be seconds, 'auto' or 'samples', got '{s}'"
+                ))
+            })?),
+        };
+        if !(self.ts.is_finite() && self.ts > 0.0) {
+            return Err(bad(format!(
+                "--ts must be a positive number of seconds, got {}",
+                self.ts
+            )));
+        }
+        if self.frf.is_some() && self.data.data.is_some() {
+            return Err(bad(
+                "give a measured FRF (frf) or a measurement (data), not both".into(),
+            ));
+        }
+        let opts = FitOptions {
+            integrators: self.integrators,
+            order,
+            zeros: self.zeros,
+            delay,
+            max_poles: self.max_order,
+        };
+        opts.check()?;
+        Ok(opts)
+    }
+
+    /// Checks the settings, reads the data and fits.
+    pub fn run(&self) -> Result<FitStudy, IdentError> {
+        let opts = self.validate()?;
+        let (data, name, input, output) = match &self.frf {
+            Some(p) => (
+                FitData::from_path(p)?,
+                p.file_stem()
+                    .map_or("model".into(), |s| s.to_string_lossy().into_owned()),
+                "u".to_string(),
+                "y".to_string(),
+            ),
+            None => {
+                let m = self.data.run()?;
+                let name = format!("{} to {}", m.input, m.output);
+                (FitData::from_frf(&m.frf), name, m.input, m.output)
+            }
+        };
+        let f = fit(&data, &opts)?;
+        Ok(FitStudy {
+            report: FitReport::new(&f, data.hz.len()),
+            fit: f,
+            data,
+            name,
+            input,
+            output,
+        })
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -1075,5 +1259,31 @@ mod tests {
             ..FitOptions::default()
         };
         assert!(too_many.check().is_err());
+    }
+
+    /// A fit request refuses its settings before it reads any data, in the CLI's words, and
+    /// one read from nothing is its default.
+    #[test]
+    fn a_fit_request_refuses_its_settings_first() {
+        let r: FitRequest = serde_json::from_str("{}").unwrap();
+        assert_eq!(r, FitRequest::default());
+        let refusal = |r: FitRequest| r.run().unwrap_err().to_string();
+        let e = refusal(FitRequest {
+            order: "-2".into(),
+            ..Default::default()
+        });
+        assert!(e.contains("a negative number of poles"), "{e}");
+        let e = refusal(FitRequest {
+            delay: "soon".into(),
+            ..Default::default()
+        });
+        assert!(e.contains("--delay must be seconds"), "{e}");
+        let e = refusal(FitRequest {
+            ts: 0.0,
+            ..Default::default()
+        });
+        assert!(e.contains("--ts must be a positive"), "{e}");
+        // the settings pass; then the data is asked for
+        assert!(refusal(FitRequest::default()).contains("--data"));
     }
 }

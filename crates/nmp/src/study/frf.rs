@@ -418,3 +418,156 @@ pub fn frf(u: &[f64], y: &[f64], fs: f64, opts: &FrfOptions) -> Result<Frf, Iden
         output_spectrum: y_mean.iter().map(|c| c.norm()).collect(),
     })
 }
+
+/// `nmp frf` / `nmp.frf`: the FRF of a measurement, a CSV file with a header row and the
+/// columns of input and output ([`frf`]). Its messages name the CLI's flags.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
+#[serde(default)]
+pub struct FrfRequest {
+    /// The CSV file (a time column `t` gives the sampling frequency).
+    pub data: Option<std::path::PathBuf>,
+    /// The input column.
+    pub input: Option<String>,
+    /// The output column.
+    pub output: Option<String>,
+    /// Samples per period (`None`: detected from the input).
+    pub period: Option<usize>,
+    /// Periods left out at the start, the transient (`None`: 1).
+    pub skip: Option<usize>,
+    /// Sampling frequency \[Hz\] (`None`: from the column `t`).
+    pub fs: Option<f64>,
+    /// The excited lines as DFT indices (`None`: found from the input spectrum).
+    pub lines: Option<Vec<usize>>,
+}
+
+/// The result of an [`FrfRequest`].
+#[derive(Debug, Clone)]
+pub struct FrfStudy {
+    /// The record (the `frf` contract).
+    pub report: FrfReport,
+    /// The FRF.
+    pub frf: Frf,
+    /// The input column's name.
+    pub input: String,
+    /// The output column's name.
+    pub output: String,
+}
+
+/// The record of `nmp frf --json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FrfReport {
+    /// Sampling frequency \[Hz\].
+    pub fs: f64,
+    /// Samples per period.
+    pub period_samples: usize,
+    /// Periods averaged.
+    pub periods: usize,
+    /// Periods left out at the start.
+    pub skipped_periods: usize,
+    /// Whether the period was detected.
+    pub period_detected: bool,
+    /// Whether the lines were found from the input.
+    pub lines_detected: bool,
+    /// The excited lines.
+    pub lines: Vec<FrfLine>,
+    /// The spectra at every line of the period's DFT.
+    pub spectrum: SpectrumRecord,
+}
+
+/// The spectra of an [`FrfReport`].
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SpectrumRecord {
+    /// The frequency of each line \[Hz\].
+    pub hz: Vec<f64>,
+    /// `|Ū_k|`.
+    pub input_amplitude: Vec<f64>,
+    /// `|Ȳ_k|`.
+    pub output_amplitude: Vec<f64>,
+}
+
+impl FrfReport {
+    /// The record of `f`.
+    pub fn new(f: &Frf) -> Self {
+        FrfReport {
+            fs: f.fs,
+            period_samples: f.period_samples,
+            periods: f.periods,
+            skipped_periods: f.skipped_periods,
+            period_detected: f.period_detected,
+            lines_detected: f.lines_detected,
+            lines: f.lines.clone(),
+            spectrum: SpectrumRecord {
+                hz: (0..f.input_spectrum.len()).map(|k| f.line_hz(k)).collect(),
+                input_amplitude: f.input_spectrum.clone(),
+                output_amplitude: f.output_spectrum.clone(),
+            },
+        }
+    }
+}
+
+impl FrfRequest {
+    /// The data file and the input and output columns, which are required.
+    pub fn validate(&self) -> Result<(&Path, &str, &str), IdentError> {
+        let bad = |m: &str| IdentError::InvalidArgument(m.into());
+        let path = self
+            .data
+            .as_deref()
+            .ok_or_else(|| bad("--data FILE.csv is required"))?;
+        let input = self
+            .input
+            .as_deref()
+            .ok_or_else(|| bad("--input COLUMN is required with --data"))?;
+        let output = self
+            .output
+            .as_deref()
+            .ok_or_else(|| bad("--output COLUMN is required with --data"))?;
+        Ok((path, input, output))
+    }
+
+    /// Reads the data and computes the FRF.
+    pub fn run(&self) -> Result<FrfStudy, IdentError> {
+        let (path, input, output) = self.validate()?;
+        let rec = Record::from_path(path)?;
+        let u = rec.column(input)?;
+        let y = rec.column(output)?;
+        let fs = match (self.fs, rec.sampling_frequency()?) {
+            (Some(f), _) => f,
+            (None, Some(f)) => f,
+            (None, None) => {
+                return Err(IdentError::InvalidArgument(
+                    "the data has no time column 't': give the sampling frequency with --fs".into(),
+                ));
+            }
+        };
+        let opts = FrfOptions {
+            period: self.period,
+            skip: self.skip,
+            lines: self.lines.clone(),
+        };
+        let frf = frf(u, y, fs, &opts)?;
+        Ok(FrfStudy {
+            report: FrfReport::new(&frf),
+            frf,
+            input: input.to_string(),
+            output: output.to_string(),
+        })
+    }
+}
+
+#[cfg(test)]
+mod request_tests {
+    use super::*;
+
+    /// The file and both columns are required, in that order.
+    #[test]
+    fn the_data_and_columns_are_required() {
+        let mut r = FrfRequest::default();
+        assert!(r.run().unwrap_err().to_string().contains("--data"));
+        r.data = Some("x.csv".into());
+        assert!(r.run().unwrap_err().to_string().contains("--input"));
+        r.input = Some("u".into());
+        assert!(r.run().unwrap_err().to_string().contains("--output"));
+        let r: FrfRequest = serde_json::from_str(r#"{"data": "m.csv", "lines": [3, 5]}"#).unwrap();
+        assert_eq!(r.lines, Some(vec![3, 5]));
+    }
+}
