@@ -56,6 +56,9 @@ __all__ = [
     "Plant",
     "Reference",
     "advise",
+    "cases",
+    "fit",
+    "frf",
     "robust",
     "compare",
     "design",
@@ -67,6 +70,7 @@ __all__ = [
     "simulate",
     "step",
     "sweep",
+    "tables",
     "wave",
 ]
 
@@ -157,6 +161,9 @@ def _request(args: _t.Dict[str, _t.Any]) -> _t.Dict[str, _t.Any]:
         kw["traj"] = _traj(kw["traj"])
     if kw.get("controller") is not None:
         kw["controller"] = _controller(kw["controller"])
+    for key in ("data", "frf"):
+        if isinstance(kw.get(key), _os.PathLike):
+            kw[key] = _os.fspath(kw[key])
     return kw
 
 
@@ -613,7 +620,140 @@ def pneumatic(
     return _nmp.pneumatic(**_request(locals()))
 
 
+def tables(
+    plant: _t.Optional[_PlantLike] = None,
+    traj: _TrajLike = None,
+    ts: float = DEFAULT_TS,
+    controller: _ControllerLike = None,
+) -> _Record:
+    """Chapter 9's comparison, Tables 9.1-9.3, computed on one plant beside the
+    dissertation's figures (``nmp tables``).
+
+    Parameters
+    ----------
+    plant : Plant, str, os.PathLike, transfer function or None
+        The plant (``None``: ``"stage-case8"``); it needs an unstable zero, for τ.
+    {traj}
+    ts : float
+        The sampling period [s].
+    controller : dict, str, os.PathLike or None
+        The feedback controller, as in :func:`simulate` (``None``: the automatic PID at the
+        default phase margin).
+
+    Returns
+    -------
+    dict
+        The record of ``nmp tables --json``.
+    """
+    return _nmp.tables(**_request(locals()))
+
+
+def cases(ts: float = DEFAULT_TS) -> _Record:
+    """Section 2.5's eight zero placements of the stage with PPTC on the default step: the
+    preview, preactuation and postactuation each needs (``nmp cases``).
+
+    Parameters
+    ----------
+    ts : float
+        The sampling period [s].
+
+    Returns
+    -------
+    dict
+        The record of ``nmp cases --json``.
+    """
+    return _nmp.cases(**_request(locals()))
+
+
+_Path = _t.Union[str, _os.PathLike[str]]
+
+
+def frf(
+    data: _Path,
+    input: str,
+    output: str,
+    period: _t.Optional[int] = None,
+    skip: _t.Optional[int] = None,
+    fs: _t.Optional[float] = None,
+    lines: _t.Optional[_t.Sequence[int]] = None,
+) -> _Record:
+    """The frequency response of a periodic measurement (``nmp frf``; Section 2.6.2).
+
+    Parameters
+    ----------
+    data : str or os.PathLike
+        A CSV file with a header row (a time column ``t`` gives the sampling frequency).
+    input, output : str
+        The input and output columns.
+    period : int, optional
+        Samples per period (default: detected from the input).
+    skip : int, optional
+        Periods left out at the start, the transient (default 1).
+    fs : float, optional
+        The sampling frequency [Hz] (default: from the column ``t``).
+    lines : sequence of int, optional
+        The excited lines as DFT indices (default: found from the input spectrum).
+
+    Returns
+    -------
+    dict
+        The record of ``nmp frf --json``.
+    """
+    return _nmp.frf(**_request(locals()))
+
+
+def fit(
+    data: _t.Optional[_Path] = None,
+    input: _t.Optional[str] = None,
+    output: _t.Optional[str] = None,
+    frf: _t.Optional[_Path] = None,
+    integrators: int = 0,
+    order: _t.Union[int, str] = "auto",
+    zeros: _t.Optional[int] = None,
+    max_order: int = 8,
+    delay: _t.Union[float, str] = "0",
+    ts: float = DEFAULT_TS,
+    period: _t.Optional[int] = None,
+    skip: _t.Optional[int] = None,
+    fs: _t.Optional[float] = None,
+    lines: _t.Optional[_t.Sequence[int]] = None,
+) -> _Record:
+    """A model fitted to a measured frequency response (``nmp fit``).
+
+    Parameters
+    ----------
+    data, input, output : optional
+        A measurement and its columns, as in :func:`frf` (or give ``frf``).
+    frf : str or os.PathLike, optional
+        A measured FRF instead: the CSV of ``nmp frf --out`` or the JSON of ``nmp frf --json``.
+    integrators : int
+        Poles at the origin (fixed).
+    order : int or str
+        Poles besides the integrators, or ``"auto"`` (chosen on held-out lines).
+    zeros : int, optional
+        Zeros (default: every count up to the poles is tried).
+    max_order : int
+        The largest number of poles ``"auto"`` tries.
+    delay : float or str
+        The input delay: ``"auto"`` (fitted, >= 0), ``"samples"`` (fitted as whole samples
+        of ``ts``) or seconds (0: none).
+    ts : float
+        The sampling period [s] of ``delay="samples"``.
+    period, skip, fs, lines : optional
+        As in :func:`frf`.
+
+    Returns
+    -------
+    dict
+        The record of ``nmp fit --json``.
+    """
+    kw = _request(locals())
+    kw["order"] = str(kw["order"])
+    kw["delay"] = str(kw["delay"])
+    return _nmp.fit(**kw)
+
+
 # one description of `traj` in every docstring that takes one
-for _f in (design, simulate, compare, advise, sweep, robust, mrff):
+for _f in (design, simulate, compare, advise, sweep, robust, mrff, tables):
     _f.__doc__ = (_f.__doc__ or "").replace("{traj}", _TRAJ_DOC)
 del _f

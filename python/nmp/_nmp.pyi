@@ -88,7 +88,8 @@ class Reference:
 
 # The studies of the loop take the keys of their request (`nmp::study::request`: DesignRequest,
 # SimulateRequest, CompareRequest, AdviseRequest, SweepRequest, RobustRequest, and the study
-# modules' MrffRequest, WaveRequest, PneumaticRequest) as keyword
+# modules' MrffRequest, WaveRequest, PneumaticRequest, TablesRequest, CasesRequest, FrfRequest,
+# FitRequest) as keyword
 # arguments; the typed signatures are those of the `nmp` package's wrappers.
 def design(**request: Any) -> Record: ...
 def simulate(**request: Any) -> Record: ...
@@ -107,6 +108,18 @@ def wave(**request: Any) -> Record:
 
 def pneumatic(**request: Any) -> Record:
     """The record of `nmp pneumatic --json`."""
+
+def tables(**request: Any) -> Record:
+    """The record of `nmp tables --json`."""
+
+def cases(**request: Any) -> Record:
+    """The record of `nmp cases --json`."""
+
+def frf(**request: Any) -> Record:
+    """The record of `nmp frf --json`."""
+
+def fit(**request: Any) -> Record:
+    """The record of `nmp fit --json`."""
 
 def methods() -> list[tuple[str, str]]: ...
 def plants() -> list[tuple[str, str]]: ...

@@ -3,7 +3,7 @@
 import pytest
 
 import nmp
-from conftest import assert_same
+from conftest import ROOT, assert_same
 
 
 def test_compare_defaults_equal_the_cli(cli_json):
@@ -99,3 +99,22 @@ def test_a_controller_dict_equals_the_same_controller_file(cli_json, tmp_path):
         for k in ("max_error_samples", "max_abs_feedback"):
             assert_same(ours[k], cli[k])
         assert_same(ours["feedback"]["phase_margin_deg"], cli["feedback"]["phase_margin_deg"])
+
+
+def test_tables_and_cases_equal_the_cli(cli_json):
+    assert_same(nmp.tables(), cli_json("tables"))
+    assert_same(nmp.cases(ts=1e-3), cli_json("cases", "--ts", "1e-3"))
+
+
+def test_frf_and_fit_equal_the_cli(cli_json):
+    import pathlib
+
+    data = pathlib.Path(ROOT) / "crates/nmp-cli/tests/data/multisine_a_4periods.csv"
+    cols = ("--data", str(data), "--input", "iq", "--output", "theta_load")
+    assert_same(nmp.frf(data, "iq", "theta_load"), cli_json("frf", *cols))
+    assert_same(
+        nmp.fit(data=data, input="iq", output="theta_load", integrators=2, order=4),
+        cli_json("fit", *cols, "--integrators", "2", "--order", "4"),
+    )
+    with pytest.raises(ValueError, match="--order must be a number of poles"):
+        nmp.fit(data=data, input="iq", output="theta_load", order="many")

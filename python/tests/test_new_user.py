@@ -20,10 +20,10 @@ NAN = float("nan")
 # the public functions written in Python (the rest come from the compiled core)
 WRAPPERS = [
     "plant", "step", "design", "simulate", "compare", "advise", "sweep", "robust", "mrff", "wave",
-    "pneumatic",
+    "pneumatic", "tables", "cases", "frf", "fit",
 ]
 # those that take a plant
-WITH_PLANT = ["design", "simulate", "compare", "advise", "sweep", "robust", "mrff"]
+WITH_PLANT = ["design", "simulate", "compare", "advise", "sweep", "robust", "mrff", "tables"]
 
 
 def _cli_message(cli, *args):
@@ -214,7 +214,10 @@ def test_the_feedback_on_the_nominal_error_is_documented_and_holds():
 
 @pytest.mark.parametrize(
     "study",
-    ["design", "simulate", "compare", "advise", "sweep", "robust", "mrff", "wave", "pneumatic"],
+    [
+        "design", "simulate", "compare", "advise", "sweep", "robust", "mrff", "wave", "pneumatic",
+        "tables", "cases", "frf", "fit",
+    ],
 )
 def test_the_signatures_defaults_are_the_requests(study):
     import inspect
@@ -225,18 +228,18 @@ def test_the_signatures_defaults_are_the_requests(study):
     params = inspect.signature(getattr(nmp, study)).parameters
     checked = 0
     for name, p in params.items():
-        if p.kind is p.VAR_KEYWORD or p.default is inspect.Parameter.empty:
+        if p.kind is p.VAR_KEYWORD:
             continue
-        # every keyword of the wrapper is a key of the request
+        # every parameter of the wrapper, required or not, is a key of the request
         assert name in defaults, f"{study}({name}=...) is not a key of its request"
-        if p.default is None:
-            # None is passed as absent: the request's own default
+        checked += 1
+        if p.default is inspect.Parameter.empty or p.default is None:
+            # required, or None passed as absent: the request's own default
             continue
         want = defaults[name]
         if isinstance(want, list):
             want = tuple(want)
         assert p.default == want, f"{study}({name}={p.default!r}): the request says {want!r}"
-        checked += 1
     assert checked >= 1
 
 

@@ -14,11 +14,13 @@
 
 use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
 use nmp::ff::FfError;
+use nmp::study::fit::FitRequest;
+use nmp::study::frf::FrfRequest;
 use nmp::study::request::{
     AdviseRequest, CompareRequest, ControllerSource, DesignRequest, PlantSource, RobustRequest,
     Setup, SimulateRequest, SweepRequest, TrajSource,
 };
-use nmp::study::{MrffRequest, PneumaticRequest, WaveRequest};
+use nmp::study::{CasesRequest, MrffRequest, PneumaticRequest, TablesRequest, WaveRequest};
 use nmp::traj::PiecewisePolynomial;
 use num_complex::Complex64;
 use numpy::PyArray1;
@@ -580,6 +582,12 @@ impl PyRequest for WaveRequest {}
 
 impl PyRequest for PneumaticRequest {}
 
+impl PyRequest for CasesRequest {}
+
+impl PyRequest for FrfRequest {}
+
+impl PyRequest for FitRequest {}
+
 impl PyRequest for SimulateRequest {
     fn setup(&mut self) -> Option<&mut Setup> {
         Some(&mut self.design.setup)
@@ -610,6 +618,7 @@ py_request!(
     AdviseRequest => controller,
     SweepRequest => controller,
     RobustRequest => feedback_settings.controller,
+    TablesRequest => controller,
 );
 
 /// The keys a request takes: those of its default, serialized (every field is written, the
@@ -830,7 +839,8 @@ fn robust<'py>(
 }
 
 /// The keys and default values of a study's request (`"design"`, `"simulate"`, `"compare"`,
-/// `"advise"`, `"sweep"`, `"robust"`, `"mrff"`, `"wave"`, `"pneumatic"`), as a dict: the one place the defaults are written; the
+/// `"advise"`, `"sweep"`, `"robust"`, `"mrff"`, `"wave"`, `"pneumatic"`, `"tables"`, `"cases"`, `"frf"`, `"fit"`), as a
+/// dict: the one place the defaults are written; the
 /// package's tests check its signatures against it.
 #[pyfunction]
 fn request_defaults<'py>(py: Python<'py>, study: &str) -> PyResult<Bound<'py, PyAny>> {
@@ -844,6 +854,10 @@ fn request_defaults<'py>(py: Python<'py>, study: &str) -> PyResult<Bound<'py, Py
         "mrff" => record(py, &MrffRequest::default()),
         "wave" => record(py, &WaveRequest::default()),
         "pneumatic" => record(py, &PneumaticRequest::default()),
+        "tables" => record(py, &TablesRequest::default()),
+        "cases" => record(py, &CasesRequest::default()),
+        "frf" => record(py, &FrfRequest::default()),
+        "fit" => record(py, &FitRequest::default()),
         other => Err(PyValueError::new_err(format!("no study '{other}'"))),
     }
 }
@@ -877,6 +891,49 @@ fn pneumatic<'py>(
     kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let req: PneumaticRequest = request(py, kwargs)?;
+    let report = interruptible(py, move || Ok(req.run()?.report))?;
+    record(py, &report)
+}
+
+/// Tables 9.1-9.3 on one plant ([`TablesRequest`]'s keys; the CLI's `nmp tables --json`, as
+/// a dict).
+#[pyfunction]
+#[pyo3(signature = (**kwargs))]
+fn tables<'py>(
+    py: Python<'py>,
+    kwargs: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let req: TablesRequest = request(py, kwargs)?;
+    let report = interruptible(py, move || Ok(req.run()?.report))?;
+    record(py, &report)
+}
+
+/// Section 2.5's eight zero placements ([`CasesRequest`]'s keys; the CLI's `nmp cases
+/// --json`, as a dict).
+#[pyfunction]
+#[pyo3(signature = (**kwargs))]
+fn cases<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+    let req: CasesRequest = request(py, kwargs)?;
+    let report = interruptible(py, move || req.run())?;
+    record(py, &report)
+}
+
+/// The FRF of a periodic measurement ([`FrfRequest`]'s keys; the CLI's `nmp frf --json`, as a
+/// dict).
+#[pyfunction]
+#[pyo3(signature = (**kwargs))]
+fn frf<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+    let req: FrfRequest = request(py, kwargs)?;
+    let report = interruptible(py, move || Ok(req.run()?.report))?;
+    record(py, &report)
+}
+
+/// A model fitted to a measured FRF ([`FitRequest`]'s keys; the CLI's `nmp fit --json`, as a
+/// dict).
+#[pyfunction]
+#[pyo3(signature = (**kwargs))]
+fn fit<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+    let req: FitRequest = request(py, kwargs)?;
     let report = interruptible(py, move || Ok(req.run()?.report))?;
     record(py, &report)
 }
@@ -926,6 +983,10 @@ fn _nmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(mrff, m)?)?;
     m.add_function(wrap_pyfunction!(wave, m)?)?;
     m.add_function(wrap_pyfunction!(pneumatic, m)?)?;
+    m.add_function(wrap_pyfunction!(tables, m)?)?;
+    m.add_function(wrap_pyfunction!(cases, m)?)?;
+    m.add_function(wrap_pyfunction!(frf, m)?)?;
+    m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add_function(wrap_pyfunction!(methods, m)?)?;
     m.add_function(wrap_pyfunction!(request_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(plants, m)?)?;

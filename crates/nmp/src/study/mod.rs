@@ -21,8 +21,11 @@
 //!   Table 6.1 (`nmp mrff`), the wave model of Chapter 8 with its filter and pressure loop (`nmp
 //!   wave`), the pneumatic stage of Chapter 7 with its three configurations (`nmp pneumatic`),
 //!   each with its record;
-//! - [`request`]: the typed requests of the studies and their records (the JSON contracts);
-//! - [`contract`]: the JSON records the CLI prints and the Python package returns;
+//! - [`request`]: the typed requests of the studies of the loop and their records (the JSON
+//!   contracts); the other studies' requests and records live in their modules
+//!   ([`TablesRequest`], [`CasesRequest`], [`MrffRequest`], [`WaveRequest`],
+//!   [`PneumaticRequest`], [`frf::FrfRequest`], [`fit::FitRequest`]);
+//! - [`contract`]: the problem settings the requests share ([`contract::Limits`]);
 //! - [`printed`]: the dissertation's printed figures the studies are compared with.
 
 pub mod advise;
