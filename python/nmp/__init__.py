@@ -223,7 +223,7 @@ def design(
     plant : Plant, str, os.PathLike or transfer function
         The design model (see :func:`plant`).
     method : str
-        A method name (:func:`methods` lists them: ``"pptc"``, ``"zpetc"``, ``"mintime"``, …).
+        A method name (:func:`methods` lists them: ``"pptc"``, ``"zpetc"``, …).
     ts : float
         The sampling period T_u [s].
     {traj}
@@ -434,7 +434,7 @@ def sweep(
     plant : Plant, str, os.PathLike, transfer function or None
         The plant (``None``: ``"stage-case8"``).
     methods : sequence of str, optional
-        Default ``pptc-truncated``, ``cpmi-truncated``, ``tsa``, ``fpptc``.
+        Default {sweep_methods}.
     preactuation : (float, float, int)
         ``(FROM, TO, COUNT)``: ``COUNT`` preactuation times from ``FROM`` to ``TO``.
     in_tau : bool
@@ -489,8 +489,7 @@ def robust(
         (``gain`` the gain, ``wn`` every pole's and zero's natural frequency, ``zeta`` every
         complex pair's damping, ``delay=LO:HI`` an extra input delay in seconds).
     methods : sequence of str, optional
-        Default ``fb-only``, ``zpetc``, ``zmetc``, ``npzi``, ``cpmi``, ``pptc``, ``fpptc``,
-        ``mintime``.
+        Default {robust_methods}.
     samples : int
         The number of perturbed plants (at least 1).
     seed : int
@@ -550,7 +549,14 @@ def mrff(
     return _nmp.mrff(_opt_plant(plant), ts, _traj(traj))
 
 
-# one description of `traj` in every docstring that takes one
+# one description of `traj` in every docstring that takes one; the default method lists from
+# the library
+_FILL = {
+    "{traj}": _TRAJ_DOC,
+    "{sweep_methods}": ", ".join(f"``{m}``" for m in _nmp.SWEEP_METHODS),
+    "{robust_methods}": ", ".join(f"``{m}``" for m in _nmp.ROBUST_METHODS),
+}
 for _f in (design, simulate, compare, advise, sweep, robust, mrff):
-    _f.__doc__ = (_f.__doc__ or "").replace("{traj}", _TRAJ_DOC)
-del _f
+    for _key, _text in _FILL.items():
+        _f.__doc__ = (_f.__doc__ or "").replace(_key, _text)
+del _f, _key, _text, _FILL

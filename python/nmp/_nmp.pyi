@@ -11,6 +11,8 @@ DEFAULT_TS: float
 DEFAULT_MAX_SECONDS: float
 DEFAULT_TRAJ: str
 DEFAULT_PHASE_MARGIN_DEG: float
+SWEEP_METHODS: list[str]
+ROBUST_METHODS: list[str]
 
 Record = dict[str, Any]
 FloatArray = npt.NDArray[np.float64]

@@ -968,6 +968,18 @@ fn _nmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
         nmp::study::robust::DEFAULT_MAX_SECONDS,
     )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
+    m.add(
+        "SWEEP_METHODS",
+        nmp::study::request::SWEEP_METHODS
+            .map(|m| m.name())
+            .to_vec(),
+    )?;
+    m.add(
+        "ROBUST_METHODS",
+        nmp::study::robust::DEFAULT_METHODS
+            .map(|m| m.name())
+            .to_vec(),
+    )?;
     m.add_class::<Plant>()?;
     m.add_class::<Reference>()?;
     m.add_function(wrap_pyfunction!(design, m)?)?;

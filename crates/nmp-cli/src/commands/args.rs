@@ -10,6 +10,7 @@
 
 use clap::Args;
 use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
+use nmp::ff::{Setting, method_names};
 use nmp::study::contract::Limits;
 use nmp::study::request::{
     ControllerSource, DEFAULT_TS, FeedbackSettings, PlantSource, Setup, TrajSource, Window,
@@ -112,19 +113,13 @@ impl WindowArgs {
 /// (mintime, optmrff).
 #[derive(Args, Debug, Clone, Default)]
 pub struct LimitArgs {
-    /// Samples per frame N >= n of the multirate methods (pptc, pptc-truncated, fpptc, mintime,
-    /// optmrff; default: n where that lift meets the frames, else the smallest well-conditioned
-    /// N, reported as frame_samples).
-    #[arg(long, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
+    #[arg(long, allow_hyphen_values = true, value_parser = super::whole::<usize>, help = frame_samples_help())]
     pub frame_samples: Option<usize>,
-    /// FPPTC's redundancy n_r (3.10): the regenerating polynomial's degree above 2n - 1.
-    #[arg(long, default_value_t = nmp::ff::fpptc::DEFAULT_REDUNDANCY, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
+    #[arg(long, default_value_t = nmp::ff::fpptc::DEFAULT_REDUNDANCY, allow_hyphen_values = true, value_parser = super::whole::<usize>, help = redundancy_help())]
     pub redundancy: usize,
-    /// The mode the modal schemes (mrff-modal, pptc-modal) make exact: 0 the slowest.
-    #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = super::whole::<usize>, help = mode_help())]
     pub mode: usize,
-    /// Upper input bound (mintime, optmrff).
-    #[arg(long, allow_hyphen_values = true)]
+    #[arg(long, allow_hyphen_values = true, help = umax_help())]
     pub umax: Option<f64>,
     /// Lower input bound (default: -umax).
     #[arg(long, allow_hyphen_values = true)]
@@ -144,6 +139,44 @@ pub struct LimitArgs {
     /// Objective of the regeneration: e1, e2, einf, du.
     #[arg(long, default_value = "einf")]
     pub objective: String,
+}
+
+/// The help of `--frame-samples`, naming the multirate methods of the registry.
+fn frame_samples_help() -> String {
+    format!(
+        "Samples per frame N >= n of the multirate methods ({}; default: n where that lift meets the frames, else the smallest well-conditioned N, reported as frame_samples)",
+        method_names(|i| i.multirate)
+    )
+}
+
+/// The help of `--redundancy`, naming the methods that read it.
+fn redundancy_help() -> String {
+    format!(
+        "FPPTC's redundancy n_r (3.10): the regenerating polynomial's degree above 2n - 1 (read by {})",
+        method_names(|i| i.settings.contains(&Setting::FpptcRedundancy))
+    )
+}
+
+/// The help of `--mode`, naming the methods that read it.
+fn mode_help() -> String {
+    format!(
+        "The mode the modal schemes ({}) make exact: 0 the slowest",
+        method_names(|i| i.settings.contains(&Setting::ModalMode))
+    )
+}
+
+/// The help of `--umax`, naming the constrained methods.
+fn umax_help() -> String {
+    format!("Upper input bound ({})", method_names(|i| i.constrained))
+}
+
+/// A list of methods as the comma-separated value of `--methods`.
+pub fn methods_flag(methods: &[nmp::ff::Method]) -> String {
+    methods
+        .iter()
+        .map(|m| m.name())
+        .collect::<Vec<_>>()
+        .join(",")
 }
 
 impl LimitArgs {

@@ -14,15 +14,12 @@ use nmp::study::request::{NO_ROBUST_STUDY, RobustPhase, RobustRequest};
 use nmp::study::robust::{DEFAULT_MAX_SECONDS, Distribution, Estimate, Progress, duration_text};
 use std::path::PathBuf;
 
-/// The methods `nmp robust` runs by default (Table 2.2's and the finite-preactuation ones).
-pub const DEFAULT_METHODS: &str = "fb-only,zpetc,zmetc,npzi,cpmi,pptc,fpptc,mintime";
-
 /// Arguments of `nmp robust`.
 #[derive(Args, Debug)]
 pub struct RobustArgs {
     #[command(flatten)]
     pub plant: PlantOrDefault,
-    #[arg(help = super::sim::method_help("Comma-separated methods"), long, default_value = DEFAULT_METHODS)]
+    #[arg(help = super::sim::method_help("Comma-separated methods"), long, default_value_t = super::args::methods_flag(&nmp::study::robust::DEFAULT_METHODS))]
     pub methods: String,
     #[command(flatten)]
     pub traj: TrajArgs,
@@ -291,18 +288,4 @@ pub fn run(a: &RobustArgs) -> CliResult {
         }
     }
     Ok(())
-}
-
-#[cfg(test)]
-mod tests {
-    /// The `--methods` default names the library's default list, in its order.
-    #[test]
-    fn the_default_methods_are_the_librarys() {
-        let methods: Vec<nmp::ff::Method> = super::super::sim::method_list(super::DEFAULT_METHODS)
-            .unwrap()
-            .iter()
-            .map(|m| nmp::ff::Method::parse(m).unwrap())
-            .collect();
-        assert_eq!(methods, nmp::study::robust::DEFAULT_METHODS.to_vec());
-    }
 }

@@ -17,7 +17,7 @@ pub struct SweepArgs {
     pub plant: PlantOrDefault,
     #[arg(long, help = CONTROLLER_HELP)]
     pub controller: Option<std::path::PathBuf>,
-    #[arg(help = super::sim::method_help("Comma-separated methods"), long, default_value = "pptc-truncated,cpmi-truncated,tsa,fpptc")]
+    #[arg(help = super::sim::method_help("Comma-separated methods"), long, default_value_t = super::args::methods_flag(&nmp::study::request::SWEEP_METHODS))]
     pub methods: String,
     /// Preactuation times FROM:TO:COUNT \[s\] (with --in-tau, in units of τ).
     #[arg(long, default_value = "0.5:8:16", allow_hyphen_values = true)]

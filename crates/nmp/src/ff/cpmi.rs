@@ -11,8 +11,9 @@ use super::{
 };
 use crate::lti::{LtiError, Ss, ZohSimulator};
 
-/// CPMI sampled at `t_k = k T_u + shift`.
-pub fn design(p: &Problem, shift: f64) -> Result<Feedforward, FfError> {
+/// CPMI sampled at `t_k = k T_u + shift` (2.16)-(2.22), labelled `method` (`cpmi`,
+/// `cpmi-truncated`, or `cpmi-shifted`, which reports its shift).
+pub fn design(method: Method, p: &Problem, shift: f64) -> Result<Feedforward, FfError> {
     let tf = p.tf();
     if !tf.is_strictly_proper() {
         return Err(FfError::Lti(LtiError::NotStrictlyProper { what: "CPMI" }));
@@ -32,13 +33,8 @@ pub fn design(p: &Problem, shift: f64) -> Result<Feedforward, FfError> {
     let inverse = ContinuousInverse::new(tf);
     let u: Vec<f64> = (0..len).map(|k| inverse.input(grid.at(k))).collect();
     let y_nominal = nominal_output(p.plant, p.ts, &u)?;
-    let method = if shift == 0.0 {
-        Method::Cpmi
-    } else {
-        Method::CpmiShifted
-    };
     let diagnostics = Diagnostics {
-        shift: (shift != 0.0).then_some(shift),
+        shift: (method == Method::CpmiShifted).then_some(shift),
         ..Diagnostics::single_rate(-(k0 as f64) * p.ts, 0)
     };
     Feedforward::new(method, p.ts, k0, u, p.final_input(), y_nominal, diagnostics)
@@ -116,7 +112,7 @@ pub fn open_loop_intersample_error(
 pub fn design_best_shift(p: &Problem) -> Result<Feedforward, FfError> {
     let tau = p.plant.delay();
     let cost = |d: f64| -> Result<f64, FfError> {
-        open_loop_intersample_error(p, &design(p, tau + d)?, 20)
+        open_loop_intersample_error(p, &design(Method::CpmiShifted, p, tau + d)?, 20)
     };
     let span = 1.5 * p.ts;
     let count = 31;
@@ -151,8 +147,7 @@ pub fn design_best_shift(p: &Problem) -> Result<Feedforward, FfError> {
     }
     let (d, c) = if f1 < f2 { (x1, f1) } else { (x2, f2) };
     let d = if c < best.1 { d } else { best.0 };
-    let mut ff = design(p, tau + d.max(f64::MIN_POSITIVE))?;
-    ff.method = Method::CpmiShifted;
+    let mut ff = design(Method::CpmiShifted, p, tau + d.max(f64::MIN_POSITIVE))?;
     ff.shift = Some(d);
     ff.notes.push(format!(
         "best shift {:.4} samples ({:.3e} s) of the CPMI input",
@@ -177,7 +172,7 @@ mod tests {
             let plant = from_spec(spec).unwrap();
             let r = default_step();
             let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
-            let ff = design(&p, 0.0).unwrap();
+            let ff = design(Method::Cpmi, &p, 0.0).unwrap();
             let (mut on_time, mut late) = (0.0f64, 0.0f64);
             for (i, y) in ff.y_nominal.iter().enumerate() {
                 let t = ff.time(i);

@@ -172,7 +172,7 @@ pub enum FfError {
     /// A method whose windows or modal frames take no fractional input delay (the optimal
     /// regenerations and Chapter 6's modal designs).
     #[error(
-        "{method} takes input delays of whole samples only: the plant's input delay of {delay:e} s is {samples:.4} samples of {ts:e} s; pptc, fpptc, ptc, the single-rate methods (npzi, zpetc, zmetc, tsa) and cpmi design on the delayed model, or sample at a period that divides the delay (nmp fit --delay samples --ts T fits it so)"
+        "{method} takes input delays of whole samples only: the plant's input delay of {delay:e} s is {samples:.4} samples of {ts:e} s; {accepted} design on the delayed model, or sample at a period that divides the delay (nmp fit --delay samples --ts T fits it so)"
     )]
     FractionalDelay {
         /// The method.
@@ -183,6 +183,8 @@ pub enum FfError {
         samples: f64,
         /// The sampling period \[s\].
         ts: f64,
+        /// The methods that take a fractional delay ([`DelayPolicy`]).
+        accepted: String,
     },
     /// Should not happen.
     #[error("internal: {0}")]
@@ -349,12 +351,14 @@ pub enum Method {
     PptcModal,
 }
 
-/// What a method is and what it takes: the one table a method is added to (its name, its
-/// help line, which shared settings it reads), beside its design function in [`design`].
+/// What a method is, what it takes and how it is designed: the one table a method is added
+/// to (its name, its help line, which shared settings it reads, how it takes a fractional input
+/// delay, its design function); [`design`], the CLI's help, `compare`'s finite-preactuation
+/// budget and the refusals read it, so no list of methods is written anywhere else.
 /// A table of descriptors rather than a trait object per method: the methods share one
 /// [`Problem`] and differ only in a few flags and settings, and a `const` table keeps the
 /// order of Tables 2.2 and 3.1, the CLI's help and [`Method::ALL`] in one place.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy)]
 pub struct MethodInfo {
     /// The method.
     pub method: Method,
@@ -368,158 +372,295 @@ pub struct MethodInfo {
     pub multirate: bool,
     /// It takes the bounds and objective ([`Problem::constraints`], [`Problem::objective`]).
     pub constrained: bool,
-    /// The fields of [`MethodSettings`] it reads.
-    pub settings: &'static [&'static str],
+    /// The settings of [`MethodSettings`] it reads.
+    pub settings: &'static [Setting],
+    /// How it takes an input delay that is not a whole number of samples.
+    pub delay: DelayPolicy,
+    /// Its design on a plant without an input delay, or with one it takes itself
+    /// ([`DelayPolicy::OwnDelay`]).
+    pub design: fn(&Problem) -> Result<Feedforward, FfError>,
 }
 
-const fn info(
-    method: Method,
-    name: &'static str,
-    summary: &'static str,
-    flags: (bool, bool, bool),
-    settings: &'static [&'static str],
-) -> MethodInfo {
-    MethodInfo {
-        method,
-        name,
-        summary,
-        finite_preactuation: flags.0,
-        multirate: flags.1,
-        constrained: flags.2,
-        settings,
-    }
+/// A setting of [`MethodSettings`], read by the methods whose [`MethodInfo::settings`] name it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Setting {
+    /// [`MethodSettings::fpptc_redundancy`] (the CLI's `--redundancy`).
+    FpptcRedundancy,
+    /// [`MethodSettings::modal_mode`] (the CLI's `--mode`).
+    ModalMode,
+}
+
+/// How a method designs for a plant whose input delay is `d T + θ` with `0 < θ < T`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DelayPolicy {
+    /// The frame lifts take the fraction `θ`, the input is advanced by the `d` whole samples
+    /// (the PPTC family, [`LiftedPlant::with_delay`]).
+    Lifted,
+    /// The method designs on the delayed plant itself (the single-rate inverses invert the
+    /// sampled delayed model; the shifted CPMI searches its shift on it).
+    OwnDelay,
+    /// The continuous inverse sampled the delay early (CPMI).
+    SampledEarly,
+    /// Whole samples only: a fractional delay is refused ([`FfError::FractionalDelay`]).
+    WholeSamples,
 }
 
 /// Every method, in the order of Tables 2.2 and 3.1 (plus the shifted CPMI and plain PTC, and
-/// Chapter 6's): flags are (finite preactuation, multirate, constrained).
+/// Chapter 6's).
 pub const METHODS: [MethodInfo; 18] = [
-    info(
-        Method::FbOnly,
-        "fb-only",
-        "no feedforward: the feedback acts on r - y",
-        (false, false, false),
-        &[],
-    ),
-    info(
-        Method::Npzi,
-        "npzi",
-        "nonminimum-phase zeros ignored (2.11)",
-        (false, false, false),
-        &[],
-    ),
-    info(
-        Method::Zmetc,
-        "zmetc",
-        "zero-magnitude-error tracking control (2.15)",
-        (false, false, false),
-        &[],
-    ),
-    info(
-        Method::Zpetc,
-        "zpetc",
-        "zero-phase-error tracking control (2.12)-(2.14)",
-        (false, false, false),
-        &[],
-    ),
-    info(
-        Method::Cpmi,
-        "cpmi",
-        "continuous-time preactuated model inversion, sampled (2.16)-(2.22)",
-        (false, false, false),
-        &[],
-    ),
-    info(
-        Method::CpmiShifted,
-        "cpmi-shifted",
-        "CPMI sampled at the best shift (Fig. 2.22)",
-        (false, false, false),
-        &[],
-    ),
-    info(
-        Method::Ptc,
-        "ptc",
-        "multirate perfect tracking control, plants without unstable zeros",
-        (false, true, false),
-        &[],
-    ),
-    info(
-        Method::Pptc,
-        "pptc",
-        "preactuation perfect tracking control (2.23)-(2.38)",
-        (false, true, false),
-        &[],
-    ),
-    info(
-        Method::CpmiTruncated,
-        "cpmi-truncated",
-        "CPMI truncated at the finite preactuation",
-        (true, false, false),
-        &[],
-    ),
-    info(
-        Method::PptcTruncated,
-        "pptc-truncated",
-        "PPTC truncated at the finite preactuation (3.2)",
-        (true, true, false),
-        &[],
-    ),
-    info(
-        Method::Tsa,
-        "tsa",
-        "truncated series approximation of the unstable zeros (3.1)",
-        (true, false, false),
-        &[],
-    ),
-    info(
-        Method::Fpptc,
-        "fpptc",
-        "finite preactuation PTC, trajectory regenerated by a redundant polynomial (3.3)-(3.12)",
-        (true, true, false),
-        &["fpptc_redundancy"],
-    ),
-    info(
-        Method::Mintime,
-        "mintime",
-        "minimum-time preactuation under input/output bounds (Chapter 4)",
-        (false, true, true),
-        &[],
-    ),
-    info(
-        Method::Optmrff,
-        "optmrff",
-        "optimal regeneration without preactuation (Chapter 5)",
-        (false, true, true),
-        &[],
-    ),
-    info(
-        Method::MrffCcf,
-        "mrff-ccf",
-        "full-order multirate feedforward on the CCF lift alone (Table 6.1)",
-        (false, false, false),
-        &[],
-    ),
-    info(
-        Method::MrffModal,
-        "mrff-modal",
-        "two-sample multirate feedforward on one mode of the modal form (6.26)-(6.29)",
-        (false, false, false),
-        &["modal_mode"],
-    ),
-    info(
-        Method::Mrff2ndApprox,
-        "mrff-2nd-approx",
-        "the slowest mode alone as the plant (Section 6.3.5)",
-        (false, false, false),
-        &[],
-    ),
-    info(
-        Method::PptcModal,
-        "pptc-modal",
-        "PPTC's trajectory through the modal scheme",
-        (false, false, false),
-        &["modal_mode"],
-    ),
+    MethodInfo {
+        method: Method::FbOnly,
+        name: "fb-only",
+        summary: "no feedforward: the feedback acts on r - y",
+        finite_preactuation: false,
+        multirate: false,
+        constrained: false,
+        settings: &[],
+        delay: DelayPolicy::OwnDelay,
+        design: design_fb_only,
+    },
+    MethodInfo {
+        method: Method::Npzi,
+        name: "npzi",
+        summary: "nonminimum-phase zeros ignored (2.11)",
+        finite_preactuation: false,
+        multirate: false,
+        constrained: false,
+        settings: &[],
+        delay: DelayPolicy::OwnDelay,
+        design: design_npzi,
+    },
+    MethodInfo {
+        method: Method::Zmetc,
+        name: "zmetc",
+        summary: "zero-magnitude-error tracking control (2.15)",
+        finite_preactuation: false,
+        multirate: false,
+        constrained: false,
+        settings: &[],
+        delay: DelayPolicy::OwnDelay,
+        design: design_zmetc,
+    },
+    MethodInfo {
+        method: Method::Zpetc,
+        name: "zpetc",
+        summary: "zero-phase-error tracking control (2.12)-(2.14)",
+        finite_preactuation: false,
+        multirate: false,
+        constrained: false,
+        settings: &[],
+        delay: DelayPolicy::OwnDelay,
+        design: design_zpetc,
+    },
+    MethodInfo {
+        method: Method::Cpmi,
+        name: "cpmi",
+        summary: "continuous-time preactuated model inversion, sampled (2.16)-(2.22)",
+        finite_preactuation: false,
+        multirate: false,
+        constrained: false,
+        settings: &[],
+        delay: DelayPolicy::SampledEarly,
+        design: design_cpmi,
+    },
+    MethodInfo {
+        method: Method::CpmiShifted,
+        name: "cpmi-shifted",
+        summary: "CPMI sampled at the best shift (Fig. 2.22)",
+        finite_preactuation: false,
+        multirate: false,
+        constrained: false,
+        settings: &[],
+        delay: DelayPolicy::OwnDelay,
+        design: cpmi::design_best_shift,
+    },
+    MethodInfo {
+        method: Method::Ptc,
+        name: "ptc",
+        summary: "multirate perfect tracking control, plants without unstable zeros",
+        finite_preactuation: false,
+        multirate: true,
+        constrained: false,
+        settings: &[],
+        delay: DelayPolicy::Lifted,
+        design: design_ptc,
+    },
+    MethodInfo {
+        method: Method::Pptc,
+        name: "pptc",
+        summary: "preactuation perfect tracking control (2.23)-(2.38)",
+        finite_preactuation: false,
+        multirate: true,
+        constrained: false,
+        settings: &[],
+        delay: DelayPolicy::Lifted,
+        design: design_pptc,
+    },
+    MethodInfo {
+        method: Method::CpmiTruncated,
+        name: "cpmi-truncated",
+        summary: "CPMI truncated at the finite preactuation",
+        finite_preactuation: true,
+        multirate: false,
+        constrained: false,
+        settings: &[],
+        delay: DelayPolicy::SampledEarly,
+        design: design_cpmi_truncated,
+    },
+    MethodInfo {
+        method: Method::PptcTruncated,
+        name: "pptc-truncated",
+        summary: "PPTC truncated at the finite preactuation (3.2)",
+        finite_preactuation: true,
+        multirate: true,
+        constrained: false,
+        settings: &[],
+        delay: DelayPolicy::Lifted,
+        design: design_pptc_truncated,
+    },
+    MethodInfo {
+        method: Method::Tsa,
+        name: "tsa",
+        summary: "truncated series approximation of the unstable zeros (3.1)",
+        finite_preactuation: true,
+        multirate: false,
+        constrained: false,
+        settings: &[],
+        delay: DelayPolicy::OwnDelay,
+        design: design_tsa,
+    },
+    MethodInfo {
+        method: Method::Fpptc,
+        name: "fpptc",
+        summary: "finite preactuation PTC, trajectory regenerated by a redundant polynomial (3.3)-(3.12)",
+        finite_preactuation: true,
+        multirate: true,
+        constrained: false,
+        settings: &[Setting::FpptcRedundancy],
+        delay: DelayPolicy::Lifted,
+        design: fpptc::design,
+    },
+    MethodInfo {
+        method: Method::Mintime,
+        name: "mintime",
+        summary: "minimum-time preactuation under input/output bounds (Chapter 4)",
+        finite_preactuation: false,
+        multirate: true,
+        constrained: true,
+        settings: &[],
+        delay: DelayPolicy::WholeSamples,
+        design: optimal::design_mintime,
+    },
+    MethodInfo {
+        method: Method::Optmrff,
+        name: "optmrff",
+        summary: "optimal regeneration without preactuation (Chapter 5)",
+        finite_preactuation: false,
+        multirate: true,
+        constrained: true,
+        settings: &[],
+        delay: DelayPolicy::WholeSamples,
+        design: optimal::design_optmrff,
+    },
+    MethodInfo {
+        method: Method::MrffCcf,
+        name: "mrff-ccf",
+        summary: "full-order multirate feedforward on the CCF lift alone (Table 6.1)",
+        finite_preactuation: false,
+        multirate: false,
+        constrained: false,
+        settings: &[],
+        delay: DelayPolicy::Lifted,
+        design: design_mrff_ccf,
+    },
+    MethodInfo {
+        method: Method::MrffModal,
+        name: "mrff-modal",
+        summary: "two-sample multirate feedforward on one mode of the modal form (6.26)-(6.29)",
+        finite_preactuation: false,
+        multirate: false,
+        constrained: false,
+        settings: &[Setting::ModalMode],
+        delay: DelayPolicy::WholeSamples,
+        design: design_mrff_modal,
+    },
+    MethodInfo {
+        method: Method::Mrff2ndApprox,
+        name: "mrff-2nd-approx",
+        summary: "the slowest mode alone as the plant (Section 6.3.5)",
+        finite_preactuation: false,
+        multirate: false,
+        constrained: false,
+        settings: &[],
+        delay: DelayPolicy::WholeSamples,
+        design: design_mrff_2nd_approx,
+    },
+    MethodInfo {
+        method: Method::PptcModal,
+        name: "pptc-modal",
+        summary: "PPTC's trajectory through the modal scheme",
+        finite_preactuation: false,
+        multirate: false,
+        constrained: false,
+        settings: &[Setting::ModalMode],
+        delay: DelayPolicy::WholeSamples,
+        design: design_pptc_modal,
+    },
 ];
+
+/// The names of the methods of [`METHODS`] for which `pred` holds, comma-separated, in the
+/// table's order (for help texts and messages).
+pub fn method_names(pred: impl Fn(&MethodInfo) -> bool) -> String {
+    METHODS
+        .iter()
+        .filter(|i| pred(i))
+        .map(|i| i.name)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn design_fb_only(p: &Problem) -> Result<Feedforward, FfError> {
+    zero_feedforward(p)
+}
+fn design_npzi(p: &Problem) -> Result<Feedforward, FfError> {
+    single_rate::design(Method::Npzi, p)
+}
+fn design_zmetc(p: &Problem) -> Result<Feedforward, FfError> {
+    single_rate::design(Method::Zmetc, p)
+}
+fn design_zpetc(p: &Problem) -> Result<Feedforward, FfError> {
+    single_rate::design(Method::Zpetc, p)
+}
+fn design_tsa(p: &Problem) -> Result<Feedforward, FfError> {
+    single_rate::design(Method::Tsa, p)
+}
+fn design_cpmi(p: &Problem) -> Result<Feedforward, FfError> {
+    cpmi::design(Method::Cpmi, p, 0.0)
+}
+fn design_cpmi_truncated(p: &Problem) -> Result<Feedforward, FfError> {
+    cpmi::design(Method::CpmiTruncated, &p.with_finite_preactuation(), 0.0)
+}
+fn design_ptc(p: &Problem) -> Result<Feedforward, FfError> {
+    pptc::design(p, pptc::Kind::Plain)
+}
+fn design_pptc(p: &Problem) -> Result<Feedforward, FfError> {
+    pptc::design(p, pptc::Kind::Infinite)
+}
+fn design_pptc_truncated(p: &Problem) -> Result<Feedforward, FfError> {
+    pptc::design(p, pptc::Kind::Truncated)
+}
+fn design_mrff_ccf(p: &Problem) -> Result<Feedforward, FfError> {
+    pptc::design(p, pptc::Kind::CcfOnly)
+}
+fn design_mrff_modal(p: &Problem) -> Result<Feedforward, FfError> {
+    modal::design(p, Method::MrffModal)
+}
+fn design_mrff_2nd_approx(p: &Problem) -> Result<Feedforward, FfError> {
+    modal::design(p, Method::Mrff2ndApprox)
+}
+fn design_pptc_modal(p: &Problem) -> Result<Feedforward, FfError> {
+    modal::design(p, Method::PptcModal)
+}
 
 /// Settings of single methods (the table's `settings` say which method reads which).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -768,6 +909,18 @@ impl<'a> Problem<'a> {
         self.finite_preactuation_frames_of(self.plant.order())
     }
 
+    /// This problem with the preactuation set to the finite budget in whole frames of `n`
+    /// samples ([`Problem::finite_preactuation_frames`]): the single-rate finite-preactuation
+    /// methods (CPMI truncated) take exactly the time the multirate ones do.
+    pub fn with_finite_preactuation(&self) -> Problem<'a> {
+        Problem {
+            preactuation: Some(
+                self.finite_preactuation_frames() as f64 * self.plant.order() as f64 * self.ts,
+            ),
+            ..self.clone()
+        }
+    }
+
     /// The finite preactuation budget rounded to whole frames of `frame` samples.
     pub fn finite_preactuation_frames_of(&self, frame: usize) -> usize {
         let tr = frame as f64 * self.ts;
@@ -962,45 +1115,28 @@ pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError>
     if theta == 0.0 {
         return design_delayed(method, problem);
     }
-    // a fractional delay: the single-rate methods invert the sampled delayed model, CPMI
-    // samples its continuous inverse the delay early, the PPTC family lifts the delayed frames
-    // (the fraction) and advances them by the whole samples
-    match method {
-        Method::Ptc | Method::Pptc | Method::PptcTruncated | Method::MrffCcf | Method::Fpptc => {
-            design_delayed(method, problem)
-        }
-        Method::FbOnly
-        | Method::Npzi
-        | Method::Zpetc
-        | Method::Zmetc
-        | Method::Tsa
-        | Method::CpmiShifted => design_delay_free(method, problem),
-        Method::Cpmi | Method::CpmiTruncated => {
-            let p = if method == Method::CpmiTruncated {
-                Problem {
-                    preactuation: Some(
-                        problem.finite_preactuation_frames() as f64
-                            * problem.plant.order() as f64
-                            * problem.ts,
-                    ),
-                    ..problem.clone()
-                }
+    // a fractional delay: as the method's row says
+    match method.info().delay {
+        DelayPolicy::Lifted => design_delayed(method, problem),
+        DelayPolicy::OwnDelay => design_delay_free(method, problem),
+        DelayPolicy::SampledEarly => {
+            let p = if method.finite_preactuation() {
+                problem.with_finite_preactuation()
             } else {
                 problem.clone()
             };
-            let mut ff = cpmi::design(&p, delay)?;
-            ff.method = method;
-            ff.shift = None;
+            let mut ff = cpmi::design(method, &p, delay)?;
             ff.notes.push(format!(
                 "the continuous inverse sampled {delay:e} s early, the plant's input delay"
             ));
             Ok(ff)
         }
-        _ => Err(FfError::FractionalDelay {
+        DelayPolicy::WholeSamples => Err(FfError::FractionalDelay {
             method: method.name(),
             delay,
             samples: delay / problem.ts,
             ts: problem.ts,
+            accepted: method_names(|i| i.delay != DelayPolicy::WholeSamples),
         }),
     }
 }
@@ -1059,33 +1195,7 @@ pub(crate) fn frame_delay(p: &Problem) -> Result<f64, FfError> {
 }
 
 fn design_delay_free(method: Method, problem: &Problem) -> Result<Feedforward, FfError> {
-    match method {
-        Method::FbOnly => zero_feedforward(problem),
-        Method::Npzi | Method::Zpetc | Method::Zmetc => single_rate::design(method, problem),
-        Method::Cpmi => cpmi::design(problem, 0.0),
-        Method::CpmiShifted => cpmi::design_best_shift(problem),
-        Method::Ptc => pptc::design(problem, pptc::Kind::Plain),
-        Method::Pptc => pptc::design(problem, pptc::Kind::Infinite),
-        Method::PptcTruncated => pptc::design(problem, pptc::Kind::Truncated),
-        Method::CpmiTruncated => {
-            let frames = problem.finite_preactuation_frames();
-            let p = Problem {
-                preactuation: Some(frames as f64 * problem.plant.order() as f64 * problem.ts),
-                ..problem.clone()
-            };
-            let mut ff = cpmi::design(&p, 0.0)?;
-            ff.method = Method::CpmiTruncated;
-            Ok(ff)
-        }
-        Method::Tsa => single_rate::design(method, problem),
-        Method::Fpptc => fpptc::design(problem),
-        Method::Mintime => optimal::design_mintime(problem),
-        Method::Optmrff => optimal::design_optmrff(problem),
-        Method::MrffCcf => pptc::design(problem, pptc::Kind::CcfOnly),
-        Method::MrffModal | Method::Mrff2ndApprox | Method::PptcModal => {
-            modal::design(problem, method)
-        }
-    }
+    (method.info().design)(problem)
 }
 
 fn zero_feedforward(p: &Problem) -> Result<Feedforward, FfError> {
@@ -1217,7 +1327,7 @@ mod registry_tests {
         assert_eq!(Method::ALL.len(), METHODS.len());
         for (i, info) in METHODS.iter().enumerate() {
             assert_eq!(Method::parse(info.name).unwrap(), info.method);
-            assert_eq!(info.method.info(), info);
+            assert_eq!(info.method.info().name, info.name);
             assert!(
                 METHODS[i + 1..]
                     .iter()
