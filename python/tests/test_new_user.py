@@ -244,3 +244,14 @@ def test_an_unknown_keyword_names_the_keys_the_study_takes():
 def test_a_value_of_the_wrong_kind_is_a_value_error():
     with pytest.raises(ValueError):
         nmp.robust(perturb="wn=3%", seed=-1)
+
+
+def test_messages_name_the_keyword_not_the_cli_flag(cli):
+    with pytest.raises(ValueError) as e:
+        nmp.simulate("stage-case8", "pptc", until=0.01)
+    msg = str(e.value)
+    assert msg.startswith("until must be after the end of the motion"), msg
+    assert "--" not in msg
+    cli_msg = _cli_message(cli, "simulate", "--plant", "stage-case8", "--method", "pptc",
+                           "--until", "0.01")
+    assert cli_msg == "--" + msg

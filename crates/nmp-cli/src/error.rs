@@ -42,10 +42,17 @@ impl From<nmp::Error> for CliError {
     fn from(e: nmp::Error) -> Self {
         match e {
             nmp::Error::Ff(nmp::ff::FfError::Internal(m))
-            | nmp::Error::Ident(nmp::study::frf::IdentError::Internal(m)) => CliError::Internal(m),
-            other => CliError::Input(other.to_string()),
+            | nmp::Error::Ident(nmp::study::frf::IdentError::Internal(m)) => {
+                CliError::Internal(nmp::settings_as(&m, flag))
+            }
+            other => CliError::Input(other.with_settings_as(flag)),
         }
     }
+}
+
+/// A library setting as the CLI's flag: `max_samples` is `--max-samples`.
+pub fn flag(setting: &str) -> String {
+    format!("--{}", setting.replace('_', "-"))
 }
 
 macro_rules! via_library_error {

@@ -43,10 +43,12 @@ use nmp::study::request::DEFAULT_TS;
 
 /// The Python exception of a library error.
 fn py_err(e: nmp::Error) -> PyErr {
+    // the settings the message names are this package's keywords
+    let msg = e.with_settings_as(str::to_string);
     match &e {
-        nmp::Error::Ff(FfError::Infeasible(_)) => InfeasibleError::new_err(e.to_string()),
-        _ if e.is_internal() => PyRuntimeError::new_err(e.to_string()),
-        _ => PyValueError::new_err(e.to_string()),
+        nmp::Error::Ff(FfError::Infeasible(_)) => InfeasibleError::new_err(msg),
+        _ if e.is_internal() => PyRuntimeError::new_err(msg),
+        _ => PyValueError::new_err(msg),
     }
 }
 

@@ -32,6 +32,10 @@ pub use plants::{Plant, PlantError};
 pub use poly::{Poly, PolyError};
 
 /// Any error of the library, for callers that do not care which layer failed.
+///
+/// Messages name the request's settings between backticks, as the field is spelled
+/// (`` `max_samples` ``, `` `until` ``): the CLI shows them as its flags (`--max-samples`), the
+/// Python package as its keywords (`max_samples`) ([`Error::with_settings_as`]).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Error {
     /// Polynomial layer.
@@ -62,6 +66,12 @@ pub enum Error {
 }
 
 impl Error {
+    /// The message with every setting named between backticks (`` `max_samples` ``) written as
+    /// `render` spells it (the CLI: `--max-samples`; Python: `max_samples`).
+    pub fn with_settings_as(&self, render: impl Fn(&str) -> String) -> String {
+        settings_as(&self.to_string(), render)
+    }
+
     /// Whether the error is an internal failure (a numerical method that stopped without an
     /// answer), not a verdict on the user's input: exit code 1 in the CLI, 2 for the rest.
     pub fn is_internal(&self) -> bool {
@@ -69,5 +79,51 @@ impl Error {
             self,
             Error::Ff(ff::FfError::Internal(_)) | Error::Ident(study::frf::IdentError::Internal(_))
         )
+    }
+}
+
+/// `text` with each `` `name` `` (a lower-case identifier between backticks) replaced by
+/// `render(name)`; other backticks are kept.
+pub fn settings_as(text: &str, render: impl Fn(&str) -> String) -> String {
+    let mut out = String::with_capacity(text.len());
+    let mut rest = text;
+    while let Some(i) = rest.find('`') {
+        out.push_str(&rest[..i]);
+        let after = &rest[i + 1..];
+        match after.find('`') {
+            Some(j)
+                if j > 0
+                    && after[..j]
+                        .chars()
+                        .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
+                    && after.as_bytes()[0].is_ascii_lowercase() =>
+            {
+                out.push_str(&render(&after[..j]));
+                rest = &after[j + 1..];
+            }
+            _ => {
+                out.push('`');
+                rest = after;
+            }
+        }
+    }
+    out.push_str(rest);
+    out
+}
+
+#[cfg(test)]
+mod settings_tests {
+    #[test]
+    fn settings_between_backticks_are_rendered() {
+        let flag = |s: &str| format!("--{}", s.replace('_', "-"));
+        assert_eq!(
+            super::settings_as("raise `max_samples` or `until`", flag),
+            "raise --max-samples or --until"
+        );
+        assert_eq!(
+            super::settings_as("a `Not setting` and `", flag),
+            "a `Not setting` and `"
+        );
+        assert_eq!(super::settings_as("``", flag), "``");
     }
 }

@@ -113,7 +113,7 @@ pub enum FfError {
     Infeasible(String),
     /// A table or trace larger than the budget.
     #[error(
-        "{what} would store {points:.3e} points ({}), beyond the budget of {budget:.2e}: shorten the window (--until, --preactuation) or raise the budget (--max-samples)",
+        "{what} would store {points:.3e} points ({}), beyond the budget of {budget:.2e}: shorten the window (`until`, `preactuation`) or raise the budget (`max_samples`)",
         bytes(*points)
     )]
     TooLarge {

@@ -18,13 +18,13 @@ pub fn sweep_times(
 ) -> Result<Vec<f64>, FfError> {
     if !(from.is_finite() && to.is_finite() && from > 0.0 && to >= from && count >= 1) {
         return Err(FfError::InvalidArgument(format!(
-            "--preactuation needs 0 < FROM ≤ TO and COUNT ≥ 1, got {from}:{to}:{count}"
+            "`preactuation` needs 0 < FROM ≤ TO and COUNT ≥ 1, got {from}:{to}:{count}"
         )));
     }
     let unit = if in_tau {
         base.dominant_time_constant().ok_or_else(|| {
             FfError::InvalidArgument(format!(
-                "{} has no unstable zero, so no τ: give the preactuation in seconds with --in-tau false",
+                "{} has no unstable zero, so no τ: give the preactuation in seconds with `in_tau` false",
                 base.plant.name()
             ))
         })?
@@ -126,7 +126,7 @@ impl Limits {
 pub fn set_until(p: &mut Problem, until: f64) -> Result<(), FfError> {
     if !(until.is_finite() && until > p.reference.end()) {
         return Err(FfError::InvalidArgument(format!(
-            "--until must be after the end of the motion ({} s), got {until}",
+            "`until` must be after the end of the motion ({} s), got {until}",
             p.reference.end()
         )));
     }

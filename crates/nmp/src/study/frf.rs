@@ -280,7 +280,7 @@ pub fn frf(u: &[f64], y: &[f64], fs: f64, opts: &FrfOptions) -> Result<Frf, Iden
         Some(p) => (p, false),
         None => (
             detect_period(u).ok_or_else(|| {
-                data_err("no period found in the input: give the samples per period (--period)")
+                data_err("no period found in the input: give the samples per period (`period`)")
             })?,
             true,
         ),

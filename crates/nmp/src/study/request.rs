@@ -256,7 +256,7 @@ impl Window {
     pub fn budget(&self) -> Result<usize, FfError> {
         if !(self.max_samples.is_finite() && self.max_samples >= 1.0 && self.max_samples <= 1e15) {
             return Err(FfError::InvalidArgument(format!(
-                "--max-samples must lie in [1, 1e15], got {}",
+                "`max_samples` must lie in [1, 1e15], got {}",
                 self.max_samples
             )));
         }
@@ -608,7 +608,7 @@ fn methods_or(list: &Option<Vec<String>>, default: &[Method]) -> Result<Vec<Meth
 fn check_ts(ts: f64) -> Result<(), crate::Error> {
     if !(ts.is_finite() && ts > 0.0) {
         return Err(FfError::InvalidArgument(format!(
-            "--ts must be a positive number of seconds, got {ts}"
+            "`ts` must be a positive number of seconds, got {ts}"
         ))
         .into());
     }
@@ -759,7 +759,7 @@ impl AdviseRequest {
             && !(b.is_finite() && b >= 0.0)
         {
             return Err(FfError::InvalidArgument(format!(
-                "--preactuation-budget must be a non-negative number of seconds, got {b}"
+                "`preactuation_budget` must be a non-negative number of seconds, got {b}"
             ))
             .into());
         }

@@ -1052,7 +1052,7 @@ impl SweepGrid {
     /// values evenly from `FROM` to `TO`, relative (a `%` suffix or a fraction) or seconds for
     /// the delay.
     pub fn parse(spec: &str) -> Result<Self, FfError> {
-        let bad = |why: &str| FfError::InvalidArgument(format!("--sweep '{spec}': {why}"));
+        let bad = |why: &str| FfError::InvalidArgument(format!("`sweep` '{spec}': {why}"));
         let parts: Vec<&str> = spec.split(':').collect();
         if parts.len() != 4 {
             return Err(bad("expected PARAM:FROM:TO:N, e.g. pole2.wn:-10%:10%:21"));
