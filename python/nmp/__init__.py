@@ -32,7 +32,7 @@ import typing as _t
 
 import numpy as _np
 
-from . import _nmp
+from . import _nmp, records
 from ._nmp import (
     DEFAULT_MAX_SECONDS,
     DEFAULT_PHASE_MARGIN_DEG,
@@ -65,6 +65,7 @@ __all__ = [
     "mrff",
     "plant",
     "plants",
+    "records",
     "pneumatic",
     "simulate",
     "step",
@@ -353,7 +354,7 @@ def compare(
     phase_margin: float = DEFAULT_PHASE_MARGIN_DEG,
     preactuation: _t.Optional[float] = None,
     **limits: _Limit,
-) -> _Record:
+) -> records.CompareReport:
     """Every method (or ``methods``) on one plant and move in the 2-DOF loop (``nmp compare``).
 
     Parameters
@@ -380,7 +381,7 @@ def compare(
         The record of ``nmp compare --json`` (``methods`` a list of records, one a method,
         which ``pandas.DataFrame`` takes as they are).
     """
-    return _nmp.compare(**_request(locals()))
+    return _t.cast(records.CompareReport, _nmp.compare(**_request(locals())))
 
 
 def advise(
@@ -390,7 +391,7 @@ def advise(
     preactuation_budget: _t.Optional[float] = None,
     controller: _ControllerLike = None,
     **limits: _Limit,
-) -> _Record:
+) -> records.AdviseReport:
     """Chapter 9's guide for the preactuation you can afford (``nmp advise``).
 
     Parameters
@@ -415,7 +416,7 @@ def advise(
         The record of ``nmp advise --json``: ``recommendation``, ``guide``, ``class``,
         ``reason``, ``smallest_error``, ``candidates``.
     """
-    return _nmp.advise(**_request(locals()))
+    return _t.cast(records.AdviseReport, _nmp.advise(**_request(locals())))
 
 
 def sweep(
@@ -426,7 +427,7 @@ def sweep(
     traj: _TrajLike = None,
     ts: float = DEFAULT_TS,
     controller: _ControllerLike = None,
-) -> _Record:
+) -> records.SweepReport:
     """The largest error against the preactuation time (``nmp sweep``; Figs. 3.7, 9.1).
 
     Parameters
@@ -451,7 +452,7 @@ def sweep(
     dict
         The record of ``nmp sweep --json``.
     """
-    return _nmp.sweep(**_request(locals()))
+    return _t.cast(records.SweepReport, _nmp.sweep(**_request(locals())))
 
 
 def robust(
@@ -471,7 +472,7 @@ def robust(
     phase_margin: float = DEFAULT_PHASE_MARGIN_DEG,
     max_seconds: float = DEFAULT_MAX_SECONDS,
     **limits: _Limit,
-) -> _Record:
+) -> records.RobustReport:
     """Every method designed on the nominal plant and run on perturbed plants, and/or the
     sensitivity sweep of one parameter (``nmp robust``).
 
@@ -525,7 +526,7 @@ def robust(
     dict
         The record of ``nmp robust --json``.
     """
-    return _nmp.robust(**_request(locals()))
+    return _t.cast(records.RobustReport, _nmp.robust(**_request(locals())))
 
 
 def mrff(

@@ -1,0 +1,50 @@
+"""The TypedDicts of ``nmp.records`` name exactly the keys the library's records have."""
+
+import typing
+
+import nmp
+from nmp import records as R
+
+
+def keys(td):
+    return set(typing.get_type_hints(td)) | set(td.__annotations__)
+
+
+def check(record, td, where):
+    required = getattr(td, "__required_keys__", set())
+    assert required <= set(record), f"{where}: missing {sorted(required - set(record))}"
+    assert set(record) <= keys(td), f"{where}: keys not in {td.__name__}: {sorted(set(record) - keys(td))}"
+
+
+def test_compare_and_simulate_records():
+    c = nmp.compare(methods=["zpetc", "pptc"])
+    check(c, R.CompareReport, "compare")
+    for m in c["methods"]:
+        check(m, R.MethodRecord, "compare.methods[]")
+    check(c["feedback"], R.FeedbackSections, "compare.feedback")
+    check(c["table_2_2_ordering"], R.Ordering, "compare.table_2_2_ordering")
+    s = nmp.simulate("stage-case8", "pptc")["metrics"]
+    check(s, R.SimulateMetrics, "simulate.metrics")
+    check(s["feedback"], R.FeedbackSummary, "simulate.metrics.feedback")
+
+
+def test_advise_sweep_and_robust_records():
+    a = nmp.advise("stage-case8")
+    check(a, R.AdviseReport, "advise")
+    for c in a["candidates"]:
+        check(c, R.AdviseCandidate, "advise.candidates[]")
+    w = nmp.sweep(preactuation=(0.5, 6, 3))
+    check(w, R.SweepReport, "sweep")
+    for m in w["methods"]:
+        check(m, R.SweepMethod, "sweep.methods[]")
+        if "fit" in m:
+            check(m["fit"], R.SweepFit, "sweep.methods[].fit")
+    r = nmp.robust(perturb="wn=3%", samples=4, methods=["pptc", "zpetc"],
+                   sweep="pole2.wn:-5%:5%:3")
+    check(r, R.RobustReport, "robust")
+    check(r["perturb"], R.Perturbation, "robust.perturb")
+    for m in r["methods"]:
+        check(m, R.MethodRobustness, "robust.methods[]")
+    check(r["sweep"], R.Sensitivity, "robust.sweep")
+    for c in r["sweep"]["curves"]:
+        check(c, R.SensitivityCurve, "robust.sweep.curves[]")
