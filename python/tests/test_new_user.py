@@ -255,3 +255,12 @@ def test_messages_name_the_keyword_not_the_cli_flag(cli):
     cli_msg = _cli_message(cli, "simulate", "--plant", "stage-case8", "--method", "pptc",
                            "--until", "0.01")
     assert cli_msg == "--" + msg
+
+
+def test_a_keyword_added_to_a_request_reaches_python_without_a_binding():
+    # `substeps` is one field of SimulateRequest and one flag of `nmp simulate`
+    fine = nmp.simulate("stage-case8", "zpetc", substeps=5)
+    n = len(fine["trace"]["t"])
+    assert len(fine["intersample"]["t"]) == 5 * (n - 1) + 1 or len(fine["intersample"]["t"]) == 5 * n
+    with pytest.raises(ValueError, match="substeps must be a whole number from 1 to 1000"):
+        nmp.simulate("stage-case8", "zpetc", substeps=0)

@@ -67,6 +67,9 @@ pub struct SimulateArgs {
     /// Write the intersample output as CSV.
     #[arg(long)]
     pub out_intersample: Option<PathBuf>,
+    /// Points per sample of the intersample grid (the largest error between the samples).
+    #[arg(long, default_value_t = nmp::sim::DEFAULT_SUBSTEPS, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
+    pub substeps: usize,
 }
 
 impl SimulateArgs {
@@ -85,6 +88,7 @@ impl SimulateArgs {
             wrong_error: self.wrong_error,
             true_plant: self.true_plant.clone().map(PlantSource::Spec),
             keep_trace: self.out.is_some() || self.out_intersample.is_some(),
+            substeps: self.substeps,
         }
     }
 }

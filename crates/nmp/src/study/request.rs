@@ -341,6 +341,9 @@ pub struct SimulateRequest {
     /// Keep the trace at the samples and between them (`false`: metrics taken while stepping,
     /// without storing the run).
     pub keep_trace: bool,
+    /// Points per sample of the intersample grid on which the largest error between the
+    /// samples is measured (at least 1).
+    pub substeps: usize,
 }
 
 impl Default for SimulateRequest {
@@ -352,6 +355,7 @@ impl Default for SimulateRequest {
             wrong_error: false,
             true_plant: None,
             keep_trace: false,
+            substeps: crate::sim::DEFAULT_SUBSTEPS,
         }
     }
 }
@@ -380,6 +384,13 @@ impl SimulateRequest {
         let setup = d.setup.resolve(None)?;
         let method = d.validate()?;
         let truth = self.true_plant.as_ref().map(|t| t.resolve()).transpose()?;
+        if !(1..=1000).contains(&self.substeps) {
+            return Err(FfError::InvalidArgument(format!(
+                "`substeps` must be a whole number from 1 to 1000, got {}",
+                self.substeps
+            ))
+            .into());
+        }
         let p = d.window.problem(&setup, &d.limits)?;
         let ff = design(method, &p)?;
         let fb = if self.feedback {
@@ -395,6 +406,7 @@ impl SimulateRequest {
                 ErrorMode::Nominal
             },
             true_plant: truth.as_ref(),
+            substeps: self.substeps,
             ..Default::default()
         };
         let (m, trace) = if self.keep_trace {
