@@ -710,25 +710,25 @@ fn design<'py>(
     let req: DesignRequest = request(py, kwargs)?;
     let ff = detached(py, move || Ok(req.run()?.ff))?;
     let d = PyDict::new(py);
-    let t: Vec<f64> = (0..ff.u.len()).map(|i| ff.time(i)).collect();
+    let t: Vec<f64> = (0..ff.u().len()).map(|i| ff.time(i)).collect();
     d.set_item("t", array(py, t))?;
-    d.set_item("u", PyArray1::from_slice(py, &ff.u))?;
-    d.set_item("y_nominal", PyArray1::from_slice(py, &ff.y_nominal))?;
-    d.set_item("u_final", ff.u_final)?;
-    d.set_item("k0", ff.k0)?;
-    d.set_item("method", ff.method.name())?;
-    d.set_item("ts", ff.ts)?;
+    d.set_item("u", PyArray1::from_slice(py, ff.u()))?;
+    d.set_item("y_nominal", PyArray1::from_slice(py, ff.y_nominal()))?;
+    d.set_item("u_final", ff.u_final())?;
+    d.set_item("k0", ff.k0())?;
+    d.set_item("method", ff.method().name())?;
+    d.set_item("ts", ff.ts())?;
     let g = PyDict::new(py);
-    g.set_item("frame_samples", ff.frame_samples)?;
-    g.set_item("preactuation_time", ff.preactuation_time)?;
-    g.set_item("preview_samples", ff.preview_samples)?;
-    g.set_item("lifted_condition_number", ff.lifted_condition_number)?;
+    g.set_item("frame_samples", ff.frame_samples())?;
+    g.set_item("preactuation_time", ff.preactuation_time())?;
+    g.set_item("preview_samples", ff.preview_samples())?;
+    g.set_item("lifted_condition_number", ff.lifted_condition_number())?;
     g.set_item(
         "lifted_condition_number_balanced",
-        ff.lifted_condition_number_balanced,
+        ff.lifted_condition_number_balanced(),
     )?;
-    g.set_item("shift", ff.shift)?;
-    g.set_item("notes", ff.notes.clone())?;
+    g.set_item("shift", ff.shift())?;
+    g.set_item("notes", ff.notes().to_vec())?;
     d.set_item("diagnostics", g)?;
     Ok(d)
 }

@@ -77,8 +77,8 @@ fn closed_loop(c: &mut Criterion) {
             let mut arr = [Biquad::new(1.0, 0.0, 0.0, 0.0, 0.0); 3];
             arr[..sections.len()].copy_from_slice(&sections);
             let mut ctrl = TwoDof::<3, 1>::new(
-                TablePlayback::new(&ff.u, ff.k0, ff.u_final, ff.k0),
-                Nominal::Table(TablePlayback::new(&ff.y_nominal, ff.k0, 0.0, ff.k0)),
+                TablePlayback::new(ff.u(), ff.k0(), ff.u_final(), ff.k0()),
+                Nominal::Table(TablePlayback::new(ff.y_nominal(), ff.k0(), 0.0, ff.k0())),
                 arr,
             );
             let mut worst: f64 = 0.0;
@@ -144,12 +144,12 @@ fn pptc_design(c: &mut Criterion) {
     let r = default_step();
     let mut p = Problem::new(&plant, &r, TS, None).unwrap();
     p.t_stop = 40.0;
-    let samples = design(Method::Pptc, &p).unwrap().u.len();
+    let samples = design(Method::Pptc, &p).unwrap().u().len();
     let mut g = c.benchmark_group("pptc_design_stage_case8");
     g.throughput(Throughput::Elements(samples as u64));
     g.sample_size(10);
     g.bench_function("per_sample", |b| {
-        b.iter(|| design(Method::Pptc, black_box(&p)).unwrap().u.len())
+        b.iter(|| design(Method::Pptc, black_box(&p)).unwrap().u().len())
     });
     g.finish();
 }

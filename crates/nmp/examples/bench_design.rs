@@ -13,7 +13,7 @@ fn one() -> Result<usize, nmp::Error> {
     let r = nmp::traj::from_spec(&spec)?;
     let mut p = Problem::new(&plant, &r, 400e-6, None)?;
     Limits::default().apply(&mut p)?;
-    Ok(design(Method::Pptc, &p)?.u.len())
+    Ok(design(Method::Pptc, &p)?.u().len())
 }
 
 fn main() -> Result<(), nmp::Error> {

@@ -28,7 +28,7 @@ fn best_of<T>(runs: usize, mut f: impl FnMut() -> T) -> (f64, T) {
 
 fn verdict(r: &Result<nmp::ff::Feedforward, FfError>) -> String {
     match r {
-        Ok(ff) => format!("feasible, preactuation {:.4} s", ff.preactuation_time),
+        Ok(ff) => format!("feasible, preactuation {:.4} s", ff.preactuation_time()),
         Err(FfError::Infeasible(_)) => "infeasible (proven)".into(),
         Err(e) => format!("error: {e}"),
     }
@@ -50,7 +50,7 @@ fn main() {
         let (opt, fo) = best_of(3, || design(Method::Optmrff, &base));
         let peak = |f: &Result<nmp::ff::Feedforward, FfError>| {
             f.as_ref()
-                .map(|f| f.u.iter().fold(0.0f64, |m, v| m.max(v.abs())))
+                .map(|f| f.u().iter().fold(0.0f64, |m, v| m.max(v.abs())))
                 .unwrap_or(1.0)
         };
         let bounded = Problem {

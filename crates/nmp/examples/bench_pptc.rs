@@ -38,7 +38,7 @@ fn main() {
     let probe = Problem::new(&plant, &r, TS, None).expect("problem");
     let t_pa = design(Method::Pptc, &probe)
         .expect("pptc")
-        .preactuation_time;
+        .preactuation_time();
     let frames_pa = (t_pa / (n as f64 * TS)).round() as i64;
     let frames = (SAMPLES / n) as i64;
     let mut problem = Problem::new(&plant, &r, TS, Some(t_pa)).expect("problem");
@@ -50,7 +50,7 @@ fn main() {
         let t = Instant::now();
         let ff = design(Method::Pptc, &problem).expect("pptc");
         nmp_times.push(t.elapsed().as_secs_f64());
-        u_nmp = ff.u;
+        u_nmp = ff.into_u();
     }
     assert_eq!(u_nmp.len(), SAMPLES, "nmp table length");
 

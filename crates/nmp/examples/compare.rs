@@ -14,7 +14,7 @@ fn main() -> Result<(), nmp::Error> {
         let m = &row.metrics;
         println!(
             "{:16} {:10.3e} m at the samples, {:10.3e} m at the frames",
-            row.ff.method.name(),
+            row.ff.method().name(),
             m.max_error_samples,
             m.max_error_frames
         );

@@ -112,7 +112,7 @@ impl Oracle {
             gamma,
             // samples per frame: the plant's order, or the longer frames of a plant whose
             // n-sample lift is ill-conditioned
-            n: pptc.frame_samples,
+            n: pptc.frame_samples(),
             pptc,
         }
     }
@@ -133,13 +133,13 @@ impl Oracle {
     }
 
     fn peak(&self) -> f64 {
-        self.pptc.u.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+        self.pptc.u().iter().fold(0.0f64, |m, v| m.max(v.abs()))
     }
 
     /// PPTC's inputs before sample `k` and from it on.
     fn split(&self, k: i64) -> (&[f64], &[f64]) {
-        let at = (k - self.pptc.k0).clamp(0, self.pptc.u.len() as i64) as usize;
-        self.pptc.u.split_at(at)
+        let at = (k - self.pptc.k0()).clamp(0, self.pptc.u().len() as i64) as usize;
+        self.pptc.u().split_at(at)
     }
 
     /// `t*(frames)` for the mintime window `[-frames T_r, 0]`.
@@ -200,7 +200,9 @@ fn with_bound<'a>(p: &Problem<'a>, umax: f64, pre: Option<f64>) -> Problem<'a> {
 /// The production minimal frame count (None: proven infeasible).
 fn production_frames(p: &Problem) -> Option<usize> {
     match design(Method::Mintime, p) {
-        Ok(ff) => Some((ff.preactuation_time / (ff.frame_samples as f64 * p.ts)).round() as usize),
+        Ok(ff) => {
+            Some((ff.preactuation_time() / (ff.frame_samples() as f64 * p.ts)).round() as usize)
+        }
         Err(FfError::Infeasible(_)) => None,
         Err(e) => panic!("mintime on {}: {e}", p.plant.name()),
     }
@@ -224,8 +226,13 @@ fn gantry_minimal_preactuation_is_the_plain_lps() {
     );
     // the default bound (PPTC's peak) and 1.1 x that peak
     let ff = design(Method::Mintime, &p).unwrap();
-    assert_eq!((ff.preactuation_time / 2e-3).round(), 8.0, "{:?}", ff.notes);
-    assert!(ff.notes[0].contains("7 frames") && ff.notes[0].contains("infeasible"));
+    assert_eq!(
+        (ff.preactuation_time() / 2e-3).round(),
+        8.0,
+        "{:?}",
+        ff.notes()
+    );
+    assert!(ff.notes()[0].contains("7 frames") && ff.notes()[0].contains("infeasible"));
     assert_eq!(
         production_frames(&with_bound(&p, 1.1 * peak, None)),
         Some(7)
@@ -256,9 +263,9 @@ fn optmrff_on_the_gantry_is_feasible_and_beats_zpetc_and_zmetc() {
     let (opt, ff) = run(Method::Optmrff);
     let (zpetc, zff) = run(Method::Zpetc);
     let (zmetc, _) = run(Method::Zmetc);
-    let zpetc_peak = zff.u.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    let zpetc_peak = zff.u().iter().fold(0.0f64, |m, v| m.max(v.abs()));
     assert!(opt.max_abs_input <= zpetc_peak * (1.0 + 1e-6));
-    assert_eq!(ff.preactuation_time, 0.0);
+    assert_eq!(ff.preactuation_time(), 0.0);
     assert!(
         opt.max_error_samples < zpetc.max_error_samples,
         "{:e} vs ZPETC {:e}",
@@ -311,7 +318,7 @@ fn unit_invariance_of_the_gantry() {
         let p = problem(&plant, &r);
         let peak = {
             let ff = design(Method::Pptc, &p).unwrap();
-            ff.u.iter().fold(0.0f64, |m, v| m.max(v.abs()))
+            ff.u().iter().fold(0.0f64, |m, v| m.max(v.abs()))
         };
         let mut out = Vec::new();
         for (m, bound) in [(Method::Mintime, peak), (Method::Optmrff, 2.46 * peak)] {
@@ -320,7 +327,7 @@ fn unit_invariance_of_the_gantry() {
             let tr = nmp::sim::simulate(&q, &ff, &nmp::sim::SimOptions::default()).unwrap();
             let met = nmp::sim::metrics(&q, &tr);
             out.push((
-                ff.preactuation_time,
+                ff.preactuation_time(),
                 met.max_error_samples,
                 met.max_abs_input / bound,
             ));
@@ -483,12 +490,12 @@ enum Outcome {
 /// The frame error of a design from `t = 0` on: the largest `|r - y|` of its nominal output
 /// (the design model's) at the frames, relative to the move.
 fn frame_error_from_t0(p: &Problem, ff: &nmp::ff::Feedforward) -> f64 {
-    let n = ff.frame_samples as i64;
+    let n = ff.frame_samples() as i64;
     let h = p.move_height();
-    ff.y_nominal
+    ff.y_nominal()
         .iter()
         .enumerate()
-        .map(|(i, y)| (ff.k0 + i as i64, y))
+        .map(|(i, y)| (ff.k0() + i as i64, y))
         .filter(|(k, _)| *k >= 0 && k % n == 0)
         .map(|(k, y)| (p.reference.eval(k as f64 * p.ts, 0) - y).abs() / h)
         .fold(0.0, f64::max)
@@ -537,9 +544,9 @@ fn stage_case(s: &Stage, f1: f64, f2: f64) -> Result<Outcome, TestCaseError> {
                 frame_error = frame_error.max(frame_error_from_t0(&q, &ff));
                 eprintln!(
                     "mintime at {f:.2}: {}",
-                    ff.notes.last().map_or("", |s| s.as_str())
+                    ff.notes().last().map_or("", |s| s.as_str())
                 );
-                Some((ff.preactuation_time / (ff.frame_samples as f64 * TS)).round() as usize)
+                Some((ff.preactuation_time() / (ff.frame_samples() as f64 * TS)).round() as usize)
             }
             Err(FfError::Infeasible(_)) => None,
             Err(e) => {
@@ -551,7 +558,9 @@ fn stage_case(s: &Stage, f1: f64, f2: f64) -> Result<Outcome, TestCaseError> {
         frames[i] = got;
         if let Ok(want) = oracle.mintime_frames(u, 64, 1e-4) {
             // the production search caps at twice PPTC's preactuation (at least 16 frames)
-            let cap = (2.0 * oracle.pptc.preactuation_time / tr).round().max(16.0) as usize;
+            let cap = (2.0 * oracle.pptc.preactuation_time() / tr)
+                .round()
+                .max(16.0) as usize;
             let want = want.filter(|k| *k <= cap);
             prop_assert_eq!(got, want, "{:?} at {} x the peak after t = 0", s, f);
             eprintln!(
@@ -592,7 +601,7 @@ fn stage_case(s: &Stage, f1: f64, f2: f64) -> Result<Outcome, TestCaseError> {
                     "{} frames minimal, {} not refused as infeasible: {:?}",
                     k,
                     k - 1,
-                    shorter.map(|ff| ff.preactuation_time)
+                    shorter.map(|ff| ff.preactuation_time())
                 );
             }
         }

@@ -121,7 +121,7 @@ fn every_method_on_a_whole_sample_delay_gives_the_delay_free_output_at_the_same_
     ] {
         let ff_free = design(m, &pf.for_method(m, None)).unwrap();
         let ff_del = design(m, &pd.for_method(m, None)).unwrap();
-        assert_eq!(ff_del.k0, ff_free.k0 - 3, "{m:?}");
+        assert_eq!(ff_del.k0(), ff_free.k0() - 3, "{m:?}");
         let tf = simulate(&pf, &ff_free, &SimOptions::default()).unwrap();
         let td = simulate(&pd, &ff_del, &SimOptions::default()).unwrap();
         let at = |t: &nmp::sim::Trace, k: i64| t.y[(k - t.k0) as usize];
@@ -185,9 +185,9 @@ fn the_single_rate_methods_and_cpmi_take_a_fractional_delay() {
     for method in [Method::Zpetc, Method::Npzi, Method::Zmetc, Method::Cpmi] {
         let ff = design(method, &pd).unwrap();
         // the design's nominal output is the delayed plant's (fine-grid simulation, independent)
-        let y = fine_reference(&ss, ts, steps, m, &ff.u);
+        let y = fine_reference(&ss, ts, steps, m, ff.u());
         let h = r.final_value();
-        for (k, (a, b)) in y.iter().zip(&ff.y_nominal).enumerate() {
+        for (k, (a, b)) in y.iter().zip(ff.y_nominal()).enumerate() {
             assert!(
                 (a - b).abs() <= 1e-9 * h,
                 "{method:?} sample {k}: {a:e} against {b:e}"
@@ -235,7 +235,7 @@ fn the_frame_methods_take_a_fractional_delay_exactly() {
         let pf = Problem::new(free, &r, ts, None).unwrap();
         let u_free = design(Method::Pptc, &pf)
             .unwrap()
-            .u
+            .u()
             .iter()
             .fold(0.0f64, |a, v| a.max(v.abs()));
         let ss = free.realization().unwrap();
@@ -250,9 +250,9 @@ fn the_frame_methods_take_a_fractional_delay_exactly() {
                 let pm = pd.for_method(method, None);
                 let ff = design(method, &pm)
                     .unwrap_or_else(|e| panic!("{name} {steps} {method:?}: {e}"));
-                let y = fine_reference(&ss, ts, steps, m, &ff.u);
-                let scale = ff.y_nominal.iter().fold(h, |a, v| a.max(v.abs()));
-                for (k, (a, b)) in y.iter().zip(&ff.y_nominal).enumerate() {
+                let y = fine_reference(&ss, ts, steps, m, ff.u());
+                let scale = ff.y_nominal().iter().fold(h, |a, v| a.max(v.abs()));
+                for (k, (a, b)) in y.iter().zip(ff.y_nominal()).enumerate() {
                     assert!(
                         (a - b).abs() <= 1e-9 * scale,
                         "{name} {steps}/{m} {method:?} sample {k}: {a:e} against {b:e}"
@@ -261,7 +261,7 @@ fn the_frame_methods_take_a_fractional_delay_exactly() {
                 if method != Method::Pptc {
                     continue;
                 }
-                let peak = ff.u.iter().fold(0.0f64, |a, v| a.max(v.abs()));
+                let peak = ff.u().iter().fold(0.0f64, |a, v| a.max(v.abs()));
                 assert!(
                     peak <= 1.5 * u_free && peak >= u_free / 1.5,
                     "{name} {steps}/{m}: max |u| {peak:e} against {u_free:e} without the delay"
@@ -278,9 +278,9 @@ fn the_frame_methods_take_a_fractional_delay_exactly() {
                 assert!(e <= 1e-10 * h, "{name} {steps}/{m}: frame error {e:e}");
                 if steps == 36 {
                     assert!(
-                        ff.notes.iter().any(|n| n.contains("grow without bound")),
+                        ff.notes().iter().any(|n| n.contains("grow without bound")),
                         "{name}: {:?}",
-                        ff.notes
+                        ff.notes()
                     );
                 }
             }

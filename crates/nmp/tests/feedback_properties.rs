@@ -78,8 +78,8 @@ fn feedback_case(
             // unverifiable where two independent realizations disagree by more than 1e-10
             prop_assume!(common::spread(&p, &ff) <= 1e-10);
             let sim = ZohSimulator::new(&truth, TS, 1).unwrap();
-            let y = sim.simulate(&ff.u, None).unwrap().samples;
-            let n = ff.frame_samples;
+            let y = sim.simulate(ff.u(), None).unwrap().samples;
+            let n = ff.frame_samples();
             let worst = y
                 .iter()
                 .enumerate()

@@ -57,7 +57,7 @@ fn frame_error(p: &Problem, ff: &nmp::ff::Feedforward, from: f64) -> f64 {
     let worst = y
         .iter()
         .enumerate()
-        .step_by(ff.frame_samples)
+        .step_by(ff.frame_samples())
         .filter(|(i, _)| ff.time(*i) >= from - 1e-12)
         .map(|(i, yk)| (p.reference.eval(ff.time(i), 0) - yk).abs())
         .fold(0.0, f64::max);
@@ -78,13 +78,13 @@ fn the_order_12_plant_is_exact_at_its_frames_open_loop_and_in_the_loop() {
     let ff = design(Method::Pptc, &p).unwrap();
     assert!(spread(&p, &ff) <= 1e-10, "the realizations disagree");
     // the 12-sample lifts are singular: longer frames, chosen well conditioned
-    assert!(ff.frame_samples > 12, "{}", ff.frame_samples);
-    let cond = ff.lifted_condition_number.unwrap();
+    assert!(ff.frame_samples() > 12, "{}", ff.frame_samples());
+    let cond = ff.lifted_condition_number().unwrap();
     assert!(cond <= 1e8, "condition {cond:e}");
     assert!(
-        ff.notes[0].contains(&format!("frames of {} samples", ff.frame_samples)),
+        ff.notes()[0].contains(&format!("frames of {} samples", ff.frame_samples())),
         "{:?}",
-        ff.notes
+        ff.notes()
     );
     let e = frame_error(&p, &ff, f64::NEG_INFINITY);
     assert!(e <= 1e-9, "open-loop frame error {e:e} of the move");
@@ -118,7 +118,7 @@ fn a_given_frame_length_is_kept_and_a_short_one_refused() {
     let mut p = Problem::new(&plant, &r, 400e-6, None).unwrap();
     p.frame_samples = Some(200);
     let ff = design(Method::Pptc, &p).unwrap();
-    assert_eq!(ff.frame_samples, 200);
+    assert_eq!(ff.frame_samples(), 200);
     assert!(frame_error(&p, &ff, f64::NEG_INFINITY) <= 1e-9);
     p.frame_samples = Some(11);
     let e = design(Method::Pptc, &p).unwrap_err();
@@ -143,7 +143,7 @@ fn a_given_frame_length_is_kept_and_a_short_one_refused() {
     let r8 = nmp::traj::default_step();
     let mut p8 = Problem::new(&case8, &r8, 400e-6, None).unwrap();
     let auto = design(Method::Pptc, &p8).unwrap();
-    assert_eq!(auto.frame_samples, case8.order());
+    assert_eq!(auto.frame_samples(), case8.order());
     p8.frame_samples = Some(case8.order());
     assert_eq!(design(Method::Pptc, &p8).unwrap(), auto);
 }
@@ -155,16 +155,16 @@ fn fpptc_and_mintime_run_on_the_long_frames() {
     let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
     let pptc = design(Method::Pptc, &p).unwrap();
     let fpptc = design(Method::Fpptc, &p).unwrap();
-    assert!(fpptc.frame_samples > 12);
+    assert!(fpptc.frame_samples() > 12);
     // exact from the end of its finite preactuation on (the regenerated output before it)
     let e = frame_error(&p, &fpptc, 0.0);
     assert!(e <= 1e-9, "FPPTC frame error {e:e} after t = 0");
-    assert!(fpptc.preactuation_time < pptc.preactuation_time);
+    assert!(fpptc.preactuation_time() < pptc.preactuation_time());
     let mt = design(Method::Mintime, &p).unwrap();
-    assert_eq!(mt.frame_samples, pptc.frame_samples);
+    assert_eq!(mt.frame_samples(), pptc.frame_samples());
     let e = frame_error(&p, &mt, 0.0);
     assert!(e <= 1e-9, "mintime frame error {e:e} after t = 0");
-    assert!(mt.preactuation_time < pptc.preactuation_time);
+    assert!(mt.preactuation_time() < pptc.preactuation_time());
 }
 
 /// A random stage: 0-2 integrators, lightly damped modes at least `min_ratio` of the Nyquist
@@ -269,7 +269,7 @@ fn slow_modes_case(
         eprintln!(
             "order {} at {ts:.1e} s: {}-sample frames, unverifiable (realizations disagree by {spread:.1e})",
             plant.order(),
-            ff.frame_samples
+            ff.frame_samples()
         );
         return Ok(Outcome::Unverifiable);
     }
@@ -279,13 +279,13 @@ fn slow_modes_case(
         "order {} at {:.1e} s, {}-sample frames: frame error {:e}",
         plant.order(),
         ts,
-        ff.frame_samples,
+        ff.frame_samples(),
         e
     );
     eprintln!(
         "order {} at {ts:.1e} s: {}-sample frames, frame error {e:.1e}",
         plant.order(),
-        ff.frame_samples
+        ff.frame_samples()
     );
     Ok(Outcome::Exact(e))
 }

@@ -110,8 +110,8 @@ fn pptc_case(poles: &[Root], zeros: &[Root]) -> Result<Outcome, TestCaseError> {
         return Ok(Outcome::Unverifiable);
     }
     let sim = ZohSimulator::new(&truth, 400e-6, 1).unwrap();
-    let y = sim.simulate(&ff.u, None).unwrap().samples;
-    let n = ff.frame_samples;
+    let y = sim.simulate(ff.u(), None).unwrap().samples;
+    let n = ff.frame_samples();
     let mut worst: f64 = 0.0;
     for (i, yk) in y.iter().enumerate().step_by(n) {
         worst = worst.max((r.eval(ff.time(i), 0) - yk).abs());
@@ -124,7 +124,7 @@ fn pptc_case(poles: &[Root], zeros: &[Root]) -> Result<Outcome, TestCaseError> {
         "frame error {:e} of a swing {:e} (cond {:e})",
         worst,
         swing,
-        ff.lifted_condition_number.unwrap()
+        ff.lifted_condition_number().unwrap()
     );
     Ok(Outcome::Exact(worst / swing))
 }

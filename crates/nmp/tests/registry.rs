@@ -137,7 +137,7 @@ fn the_delay_policy_is_what_the_design_does() {
             (_, Err(e @ FfError::FractionalDelay { .. })) => {
                 panic!("{} takes a fractional delay but refused: {e}", info.name)
             }
-            (_, Ok(ff)) => assert_eq!(ff.method, info.method, "{}'s label", info.name),
+            (_, Ok(ff)) => assert_eq!(ff.method(), info.method, "{}'s label", info.name),
             (_, Err(e)) => assert!(
                 !matches!(e, FfError::Internal(_)),
                 "{}: internal error {e}",

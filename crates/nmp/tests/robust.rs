@@ -38,7 +38,7 @@ fn a_zero_perturbation_reproduces_compare_bit_for_bit() {
     assert_eq!(out.methods.len(), 8);
     assert!(out.unstable_samples.is_empty());
     for (row, m) in cmp.rows.iter().zip(&out.methods) {
-        assert_eq!(row.ff.method, m.method);
+        assert_eq!(row.ff.method(), m.method);
         let e = row.metrics.max_error_samples;
         for &x in &m.errors {
             assert_eq!(x.to_bits(), e.to_bits(), "{}", m.method.name());

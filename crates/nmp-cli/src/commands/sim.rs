@@ -289,14 +289,16 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
     let u = plant.units();
     println!(
         "{} on {} ({}), Ts = {} s",
-        ff.method.name(),
+        ff.method().name(),
         plant.name(),
         run.setup.traj,
-        ff.ts
+        ff.ts()
     );
     println!(
         "  frame: {} samples; preactuation {} s; preview {} samples",
-        ff.frame_samples, ff.preactuation_time, ff.preview_samples
+        ff.frame_samples(),
+        ff.preactuation_time(),
+        ff.preview_samples()
     );
     for (label, value, unit) in [
         ("max error at frames", m.max_error_frames, &u.output),
@@ -318,10 +320,10 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
     ] {
         println!("  {label:<28} {}", eng(value, unit));
     }
-    if let Some(cn) = ff.lifted_condition_number {
+    if let Some(cn) = ff.lifted_condition_number() {
         println!(
             "  lifted condition number      {cn:.3e} (CCF), {:.3e} (balanced, solved)",
-            ff.lifted_condition_number_balanced.unwrap_or(f64::NAN)
+            ff.lifted_condition_number_balanced().unwrap_or(f64::NAN)
         );
     }
     if let Some(fb) = fb {
@@ -348,7 +350,7 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
             println!("  feedback note: {n}");
         }
     }
-    for n in &ff.notes {
+    for n in ff.notes() {
         println!("  note: {n}");
     }
     Ok(())
@@ -361,7 +363,7 @@ pub fn run_design(a: &DesignArgs) -> CliResult {
         .ff;
     let bytes = csv_bytes(
         &["t", "u", "y_nominal"],
-        (0..ff.u.len()).map(|i| vec![ff.time(i), ff.u[i], ff.y_nominal[i]]),
+        (0..ff.u().len()).map(|i| vec![ff.time(i), ff.u()[i], ff.y_nominal()[i]]),
     )?;
     match &a.out {
         Some(path) => {
@@ -369,9 +371,9 @@ pub fn run_design(a: &DesignArgs) -> CliResult {
             eprintln!(
                 "wrote {} ({} samples from t = {} s, then u = {} held)",
                 path.display(),
-                ff.u.len(),
+                ff.u().len(),
                 ff.time(0),
-                ff.u_final
+                ff.u_final()
             );
         }
         None => print!("{}", String::from_utf8_lossy(&bytes)),
@@ -456,9 +458,9 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
     for row in rows {
         let diss = TABLE_2_2_SIM
             .iter()
-            .find(|(m, _)| *m == row.ff.method)
+            .find(|(m, _)| *m == row.ff.method())
             .map(|(_, v)| *v);
-        let shown = row.metrics.table_error(row.ff.method);
+        let shown = row.metrics.table_error(row.ff.method());
         let cmp = match (default_setup, diss) {
             (true, Some(d)) => format!(
                 "   {:>10} ({:+.1} %)",
@@ -469,12 +471,12 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
         };
         println!(
             "{:<13} {:>14} {:>14} {:>14} {:>14} {:>11.4} {:>12}{}",
-            row.ff.method.name(),
+            row.ff.method().name(),
             eng(row.metrics.max_error_samples, unit),
             eng(row.metrics.max_error_between_frames, unit),
             eng(row.metrics.max_error_intersample, unit),
             eng(row.metrics.max_error_frames, unit),
-            row.ff.preactuation_time,
+            row.ff.preactuation_time(),
             eng(row.metrics.max_abs_input, &plant.units().input),
             cmp
         );
@@ -517,18 +519,20 @@ pub fn run_cases(a: &CasesArgs) -> CliResult {
         let ff = design(Method::Pptc, &p)?;
         let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb))?;
         let m = metrics(&p, &tr);
-        let umax = ff.u.iter().fold(0.0f64, |x, v| x.max(v.abs()));
+        let umax = ff.u().iter().fold(0.0f64, |x, v| x.max(v.abs()));
         let tol = 1e-9 * umax;
-        let first =
-            ff.u.iter()
-                .position(|v| v.abs() > tol)
-                .map(|i| ff.time(i))
-                .unwrap_or(0.0);
-        let last =
-            ff.u.iter()
-                .rposition(|v| (v - ff.u_final).abs() > tol)
-                .map(|i| ff.time(i + 1))
-                .unwrap_or(0.0);
+        let first = ff
+            .u()
+            .iter()
+            .position(|v| v.abs() > tol)
+            .map(|i| ff.time(i))
+            .unwrap_or(0.0);
+        let last = ff
+            .u()
+            .iter()
+            .rposition(|v| (v - ff.u_final()).abs() > tol)
+            .map(|i| ff.time(i + 1))
+            .unwrap_or(0.0);
         let zeros = plant.zpk().zeros();
         let stable = zeros.iter().filter(|z| z.re < 0.0).count();
         let unstable = zeros.len() - stable;
@@ -543,7 +547,7 @@ pub fn run_cases(a: &CasesArgs) -> CliResult {
             "plant": plant.name(),
             "zeros": nmp::plants::complex_pairs(zeros),
             "needs": needs,
-            "preview_samples": ff.preview_samples,
+            "preview_samples": ff.preview_samples(),
             "preactuation_time": (-first).max(0.0),
             "postactuation_time": (last - r.end()).max(0.0),
             "max_error_frames": m.max_error_frames,

@@ -934,35 +934,37 @@ impl<'a> Problem<'a> {
     }
 }
 
-/// A designed feedforward.
+/// A designed feedforward: built by [`Feedforward::new`], which checks the table (finite,
+/// lengths, whole frames), and read through its accessors, so that a caller cannot break those
+/// invariants (the fields are the crate's).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Feedforward {
     /// The method.
-    pub method: Method,
+    pub(crate) method: Method,
     /// Sampling period.
-    pub ts: f64,
+    pub(crate) ts: f64,
     /// Index of the first sample: `u[0]` acts on `[k0 T, (k0+1) T)`.
-    pub k0: i64,
+    pub(crate) k0: i64,
     /// Inputs.
-    pub u: Vec<f64>,
+    pub(crate) u: Vec<f64>,
     /// The input held after the table.
-    pub u_final: f64,
+    pub(crate) u_final: f64,
     /// Nominal output of the design model at the same samples.
-    pub y_nominal: Vec<f64>,
+    pub(crate) y_nominal: Vec<f64>,
     /// Samples per frame (1 for single-rate methods).
-    pub frame_samples: usize,
+    pub(crate) frame_samples: usize,
     /// Preactuation before `t = 0` \[s\] (positive).
-    pub preactuation_time: f64,
+    pub(crate) preactuation_time: f64,
     /// Preview of the reference \[samples\] beyond what preactuation implies.
-    pub preview_samples: usize,
+    pub(crate) preview_samples: usize,
     /// Condition number of the CCF lifted input matrix, where a lifted model is used.
-    pub lifted_condition_number: Option<f64>,
+    pub(crate) lifted_condition_number: Option<f64>,
     /// Condition number of the matrix actually factorized (balanced coordinates).
-    pub lifted_condition_number_balanced: Option<f64>,
+    pub(crate) lifted_condition_number_balanced: Option<f64>,
     /// Shift of the CPMI input \[s\] (cpmi-shifted).
-    pub shift: Option<f64>,
+    pub(crate) shift: Option<f64>,
     /// Remarks on the design (defaults taken, truncation).
-    pub notes: Vec<String>,
+    pub(crate) notes: Vec<String>,
 }
 
 /// What a design reports beside its input table ([`Feedforward::new`]).
@@ -1012,6 +1014,78 @@ impl Diagnostics {
 }
 
 impl Feedforward {
+    // accessors: the fields are the crate's, so that the table's invariants hold
+
+    /// The method.
+    pub fn method(&self) -> Method {
+        self.method
+    }
+
+    /// The sampling period \\[s\\].
+    pub fn ts(&self) -> f64 {
+        self.ts
+    }
+
+    /// The index of the first sample: `u()[0]` acts on `[k0 T, (k0+1) T)`.
+    pub fn k0(&self) -> i64 {
+        self.k0
+    }
+
+    /// The input held after the table.
+    pub fn u_final(&self) -> f64 {
+        self.u_final
+    }
+
+    /// Samples per frame (1 for single-rate methods).
+    pub fn frame_samples(&self) -> usize {
+        self.frame_samples
+    }
+
+    /// Preactuation before `t = 0` \\[s\\] (positive).
+    pub fn preactuation_time(&self) -> f64 {
+        self.preactuation_time
+    }
+
+    /// Preview of the reference \\[samples\\] beyond what preactuation implies.
+    pub fn preview_samples(&self) -> usize {
+        self.preview_samples
+    }
+
+    /// Condition number of the CCF lifted input matrix, where a lifted model is used.
+    pub fn lifted_condition_number(&self) -> Option<f64> {
+        self.lifted_condition_number
+    }
+
+    /// Condition number of the matrix actually factorized (balanced coordinates).
+    pub fn lifted_condition_number_balanced(&self) -> Option<f64> {
+        self.lifted_condition_number_balanced
+    }
+
+    /// Shift of the CPMI input \\[s\\] (cpmi-shifted).
+    pub fn shift(&self) -> Option<f64> {
+        self.shift
+    }
+
+    /// The inputs, one a sample from `k0()`.
+    pub fn u(&self) -> &[f64] {
+        &self.u
+    }
+
+    /// The design model's output at the same samples.
+    pub fn y_nominal(&self) -> &[f64] {
+        &self.y_nominal
+    }
+
+    /// Remarks on the design (defaults taken, truncation).
+    pub fn notes(&self) -> &[String] {
+        &self.notes
+    }
+
+    /// The input table, by value.
+    pub fn into_u(self) -> Vec<f64> {
+        self.u
+    }
+
     /// A design's result: the input table `u` from sample `k0` on (then `u_final`), the design
     /// model's nominal output at the same samples, and its diagnostics. Every design goes through
     /// here, which checks what the simulator and the runtime rely on: a table of at least one

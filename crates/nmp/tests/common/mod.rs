@@ -96,7 +96,7 @@ pub fn cascade(zpk: &Zpk<Continuous>) -> Option<Ss<Continuous>> {
 /// The output of the feedforward alone on a realization.
 pub fn response(p: &Problem, ff: &Feedforward, ss: &Ss<Continuous>) -> Vec<f64> {
     let sim = ZohSimulator::new(ss, p.ts, 1).unwrap();
-    sim.simulate(&ff.u, None).unwrap().samples
+    sim.simulate(ff.u(), None).unwrap().samples
 }
 
 /// How far two independent realizations (the cascade, the block-modal one) disagree on the
