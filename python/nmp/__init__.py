@@ -42,9 +42,7 @@ from ._nmp import (
     Plant,
     Reference,
     methods,
-    pneumatic,
     plants,
-    wave,
 )
 
 __version__: str = _nmp.__version__
@@ -161,10 +159,6 @@ def _request(args: _t.Dict[str, _t.Any]) -> _t.Dict[str, _t.Any]:
     if kw.get("controller") is not None:
         kw["controller"] = _controller(kw["controller"])
     return kw
-
-
-def _opt_plant(x: _t.Optional[_PlantLike]) -> _t.Optional[Plant]:
-    return None if x is None else _as_plant(x)
 
 
 def _traj(x: _TrajLike) -> _t.Union[Reference, str, None]:
@@ -547,7 +541,76 @@ def mrff(
     dict
         The record of ``nmp mrff --json``.
     """
-    return _nmp.mrff(_opt_plant(plant), ts, _traj(traj))
+    return _nmp.mrff(**_request(locals()))
+
+
+def wave(
+    length: float = 2.2,
+    position: float = 0.0,
+    k1: float = 0.92,
+    k2: float = 0.92,
+    c0: float = 343.4,
+    modes: int = 3,
+    points: int = 0,
+    crossover: _t.Optional[float] = None,
+    traces: bool = False,
+) -> _Record:
+    """The damped wave model of a chamber (8.25), its wave cancellation filter (8.34) and the
+    pressure loop of Fig. 8.15 with and without it (``nmp wave``; Chapter 8).
+
+    Parameters
+    ----------
+    length : float
+        The chamber length L [m] (Table 8.2: 2.2).
+    position : float
+        The pressure sensor's position x from the valve end [m], 0 <= x <= L.
+    k1, k2 : float
+        The reflection (damping) coefficients, in (0, 1) (Table 8.2: 0.92).
+    c0 : float
+        The speed of sound [m/s] (Table 8.2: 343.4).
+    modes : int
+        How many modes to list.
+    points : int
+        Frequencies of the response over 1-500 Hz, log-spaced, in ``response`` (0: none).
+    crossover : float, optional
+        The PI crossover of the pressure loop [Hz] (``None``: the highest that keeps 6 dB gain
+        margin without the filter).
+    traces : bool
+        Include the step responses (every 1 ms) and the error spectrum (``step_response``,
+        ``error_spectrum``; ``None`` otherwise).
+
+    Returns
+    -------
+    dict
+        The record of ``nmp wave --json``.
+    """
+    return _nmp.wave(**_request(locals()))
+
+
+def pneumatic(
+    delay: float = 10e-3, velocity: float = 0.1, disturbance: float = 1e4, traces: bool = False
+) -> _Record:
+    """The pneumatic scan stage of Chapter 7 with its three configurations (Tables 7.1-7.3),
+    their scans and the steady offset under a constant input disturbance (``nmp pneumatic``).
+
+    Parameters
+    ----------
+    delay : float
+        The delay from valve command to pressure [s] (Fig. 7.4: about 10 ms): the valve
+        low-pass of (8.29) plus a pure delay making up the rest.
+    velocity : float
+        The scan velocity [m/s].
+    disturbance : float
+        The constant input disturbance of the offset test [Pa/s] (a leak of 10 kPa/s).
+    traces : bool
+        Include each scan's traces (every 5 ms) as ``scan[name]["traces"]``.
+
+    Returns
+    -------
+    dict
+        The record of ``nmp pneumatic --json``.
+    """
+    return _nmp.pneumatic(**_request(locals()))
 
 
 # one description of `traj` in every docstring that takes one; the default method lists from

@@ -89,7 +89,8 @@ class Reference:
     def eval(self, t: Sequence[float], derivative: int = 0) -> FloatArray: ...
 
 # The studies of the loop take the keys of their request (`nmp::study::request`: DesignRequest,
-# SimulateRequest, CompareRequest, AdviseRequest, SweepRequest, RobustRequest) as keyword
+# SimulateRequest, CompareRequest, AdviseRequest, SweepRequest, RobustRequest, and the study
+# modules' MrffRequest, WaveRequest, PneumaticRequest) as keyword
 # arguments; the typed signatures are those of the `nmp` package's wrappers.
 def design(**request: Any) -> Record: ...
 def simulate(**request: Any) -> Record: ...
@@ -100,25 +101,13 @@ def robust(**request: Any) -> Record: ...
 def request_defaults(study: str) -> Record:
     """The keys and default values of a study's request."""
 
-def mrff(plant: Optional[PlantLike] = None, ts: float = ..., traj: TrajLike = None) -> Record:
+def mrff(**request: Any) -> Record:
     """The record of `nmp mrff --json`."""
 
-def wave(
-    length: float = 2.2,
-    position: float = 0.0,
-    k1: float = 0.92,
-    k2: float = 0.92,
-    c0: float = 343.4,
-    modes: int = 3,
-    points: int = 0,
-    crossover: Optional[float] = None,
-    traces: bool = False,
-) -> Record:
+def wave(**request: Any) -> Record:
     """The record of `nmp wave --json`."""
 
-def pneumatic(
-    delay: float = 10e-3, velocity: float = 0.1, disturbance: float = 1e4, traces: bool = False
-) -> Record:
+def pneumatic(**request: Any) -> Record:
     """The record of `nmp pneumatic --json`."""
 
 def methods() -> list[tuple[str, str]]: ...
