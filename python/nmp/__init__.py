@@ -32,7 +32,7 @@ import typing as _t
 
 import numpy as _np
 
-from . import _nmp
+from . import _nmp, records
 from ._nmp import (
     DEFAULT_MAX_SECONDS,
     DEFAULT_PHASE_MARGIN_DEG,
@@ -66,6 +66,7 @@ __all__ = [
     "mrff",
     "plant",
     "plants",
+    "records",
     "pneumatic",
     "simulate",
     "step",
@@ -224,7 +225,7 @@ def design(
     plant : Plant, str, os.PathLike or transfer function
         The design model (see :func:`plant`).
     method : str
-        A method name (:func:`methods` lists them: ``"pptc"``, ``"zpetc"``, ``"mintime"``, …).
+        A method name (:func:`methods` lists them: ``"pptc"``, ``"zpetc"``, …).
     ts : float
         The sampling period T_u [s].
     {traj}
@@ -354,7 +355,7 @@ def compare(
     phase_margin: float = DEFAULT_PHASE_MARGIN_DEG,
     preactuation: _t.Optional[float] = None,
     **limits: _Limit,
-) -> _Record:
+) -> records.CompareReport:
     """Every method (or ``methods``) on one plant and move in the 2-DOF loop (``nmp compare``).
 
     Parameters
@@ -381,7 +382,7 @@ def compare(
         The record of ``nmp compare --json`` (``methods`` a list of records, one a method,
         which ``pandas.DataFrame`` takes as they are).
     """
-    return _nmp.compare(**_request(locals()))
+    return _t.cast(records.CompareReport, _nmp.compare(**_request(locals())))
 
 
 def advise(
@@ -391,7 +392,7 @@ def advise(
     preactuation_budget: _t.Optional[float] = None,
     controller: _ControllerLike = None,
     **limits: _Limit,
-) -> _Record:
+) -> records.AdviseReport:
     """Chapter 9's guide for the preactuation you can afford (``nmp advise``).
 
     Parameters
@@ -416,7 +417,7 @@ def advise(
         The record of ``nmp advise --json``: ``recommendation``, ``guide``, ``class``,
         ``reason``, ``smallest_error``, ``candidates``.
     """
-    return _nmp.advise(**_request(locals()))
+    return _t.cast(records.AdviseReport, _nmp.advise(**_request(locals())))
 
 
 def sweep(
@@ -427,7 +428,7 @@ def sweep(
     traj: _TrajLike = None,
     ts: float = DEFAULT_TS,
     controller: _ControllerLike = None,
-) -> _Record:
+) -> records.SweepReport:
     """The largest error against the preactuation time (``nmp sweep``; Figs. 3.7, 9.1).
 
     Parameters
@@ -435,7 +436,7 @@ def sweep(
     plant : Plant, str, os.PathLike, transfer function or None
         The plant (``None``: ``"stage-case8"``).
     methods : sequence of str, optional
-        Default ``pptc-truncated``, ``cpmi-truncated``, ``tsa``, ``fpptc``.
+        Default {sweep_methods}.
     preactuation : (float, float, int)
         ``(FROM, TO, COUNT)``: ``COUNT`` preactuation times from ``FROM`` to ``TO``.
     in_tau : bool
@@ -452,7 +453,7 @@ def sweep(
     dict
         The record of ``nmp sweep --json``.
     """
-    return _nmp.sweep(**_request(locals()))
+    return _t.cast(records.SweepReport, _nmp.sweep(**_request(locals())))
 
 
 def robust(
@@ -472,7 +473,7 @@ def robust(
     phase_margin: float = DEFAULT_PHASE_MARGIN_DEG,
     max_seconds: float = DEFAULT_MAX_SECONDS,
     **limits: _Limit,
-) -> _Record:
+) -> records.RobustReport:
     """Every method designed on the nominal plant and run on perturbed plants, and/or the
     sensitivity sweep of one parameter (``nmp robust``).
 
@@ -490,8 +491,7 @@ def robust(
         (``gain`` the gain, ``wn`` every pole's and zero's natural frequency, ``zeta`` every
         complex pair's damping, ``delay=LO:HI`` an extra input delay in seconds).
     methods : sequence of str, optional
-        Default ``fb-only``, ``zpetc``, ``zmetc``, ``npzi``, ``cpmi``, ``pptc``, ``fpptc``,
-        ``mintime``.
+        Default {robust_methods}.
     samples : int
         The number of perturbed plants (at least 1).
     seed : int
@@ -527,7 +527,7 @@ def robust(
     dict
         The record of ``nmp robust --json``.
     """
-    return _nmp.robust(**_request(locals()))
+    return _t.cast(records.RobustReport, _nmp.robust(**_request(locals())))
 
 
 def mrff(
@@ -753,7 +753,14 @@ def fit(
     return _nmp.fit(**kw)
 
 
-# one description of `traj` in every docstring that takes one
+# one description of `traj` in every docstring that takes one; the default method lists from
+# the library
+_FILL = {
+    "{traj}": _TRAJ_DOC,
+    "{sweep_methods}": ", ".join(f"``{m}``" for m in _nmp.SWEEP_METHODS),
+    "{robust_methods}": ", ".join(f"``{m}``" for m in _nmp.ROBUST_METHODS),
+}
 for _f in (design, simulate, compare, advise, sweep, robust, mrff, tables):
-    _f.__doc__ = (_f.__doc__ or "").replace("{traj}", _TRAJ_DOC)
-del _f
+    for _key, _text in _FILL.items():
+        _f.__doc__ = (_f.__doc__ or "").replace(_key, _text)
+del _f, _key, _text, _FILL

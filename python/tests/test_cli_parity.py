@@ -116,5 +116,5 @@ def test_frf_and_fit_equal_the_cli(cli_json):
         nmp.fit(data=data, input="iq", output="theta_load", integrators=2, order=4),
         cli_json("fit", *cols, "--integrators", "2", "--order", "4"),
     )
-    with pytest.raises(ValueError, match="--order must be a number of poles"):
+    with pytest.raises(ValueError, match="^order must be a number of poles"):
         nmp.fit(data=data, input="iq", output="theta_load", order="many")

@@ -63,6 +63,9 @@ pub struct SimulateArgs {
     /// Write the intersample output as CSV.
     #[arg(long)]
     pub out_intersample: Option<PathBuf>,
+    /// Points per sample of the intersample grid (the largest error between the samples).
+    #[arg(long, default_value_t = nmp::sim::DEFAULT_SUBSTEPS, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
+    pub substeps: usize,
 }
 
 impl SimulateArgs {
@@ -81,6 +84,7 @@ impl SimulateArgs {
             wrong_error: self.wrong_error,
             true_plant: self.true_plant.clone().map(PlantSource::Spec),
             keep_trace: self.out.is_some() || self.out_intersample.is_some(),
+            substeps: self.substeps,
         }
     }
 }
@@ -238,14 +242,16 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
     let u = plant.units();
     println!(
         "{} on {} ({}), Ts = {} s",
-        ff.method.name(),
+        ff.method().name(),
         plant.name(),
         run.setup.traj,
-        ff.ts
+        ff.ts()
     );
     println!(
         "  frame: {} samples; preactuation {} s; preview {} samples",
-        ff.frame_samples, ff.preactuation_time, ff.preview_samples
+        ff.frame_samples(),
+        ff.preactuation_time(),
+        ff.preview_samples()
     );
     for (label, value, unit) in [
         ("max error at frames", m.max_error_frames, &u.output),
@@ -267,10 +273,10 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
     ] {
         println!("  {label:<28} {}", eng(value, unit));
     }
-    if let Some(cn) = ff.lifted_condition_number {
+    if let Some(cn) = ff.lifted_condition_number() {
         println!(
             "  lifted condition number      {cn:.3e} (CCF), {:.3e} (balanced, solved)",
-            ff.lifted_condition_number_balanced.unwrap_or(f64::NAN)
+            ff.lifted_condition_number_balanced().unwrap_or(f64::NAN)
         );
     }
     if let Some(fb) = fb {
@@ -297,7 +303,7 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
             println!("  feedback note: {n}");
         }
     }
-    for n in &ff.notes {
+    for n in ff.notes() {
         println!("  note: {n}");
     }
     Ok(())
@@ -310,7 +316,7 @@ pub fn run_design(a: &DesignArgs) -> CliResult {
         .ff;
     let bytes = csv_bytes(
         &["t", "u", "y_nominal"],
-        (0..ff.u.len()).map(|i| vec![ff.time(i), ff.u[i], ff.y_nominal[i]]),
+        (0..ff.u().len()).map(|i| vec![ff.time(i), ff.u()[i], ff.y_nominal()[i]]),
     )?;
     match &a.out {
         Some(path) => {
@@ -318,9 +324,9 @@ pub fn run_design(a: &DesignArgs) -> CliResult {
             eprintln!(
                 "wrote {} ({} samples from t = {} s, then u = {} held)",
                 path.display(),
-                ff.u.len(),
+                ff.u().len(),
                 ff.time(0),
-                ff.u_final
+                ff.u_final()
             );
         }
         None => print!("{}", String::from_utf8_lossy(&bytes)),
@@ -405,9 +411,9 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
     for row in rows {
         let diss = TABLE_2_2_SIM
             .iter()
-            .find(|(m, _)| *m == row.ff.method)
+            .find(|(m, _)| *m == row.ff.method())
             .map(|(_, v)| *v);
-        let shown = row.metrics.table_error(row.ff.method);
+        let shown = row.metrics.table_error(row.ff.method());
         let cmp = match (default_setup, diss) {
             (true, Some(d)) => format!(
                 "   {:>10} ({:+.1} %)",
@@ -418,12 +424,12 @@ pub fn run_compare(a: &CompareArgs) -> CliResult {
         };
         println!(
             "{:<13} {:>14} {:>14} {:>14} {:>14} {:>11.4} {:>12}{}",
-            row.ff.method.name(),
+            row.ff.method().name(),
             eng(row.metrics.max_error_samples, unit),
             eng(row.metrics.max_error_between_frames, unit),
             eng(row.metrics.max_error_intersample, unit),
             eng(row.metrics.max_error_frames, unit),
-            row.ff.preactuation_time,
+            row.ff.preactuation_time(),
             eng(row.metrics.max_abs_input, &plant.units().input),
             cmp
         );

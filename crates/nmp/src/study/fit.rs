@@ -1047,8 +1047,7 @@ impl Fit {
 }
 
 /// `nmp fit` / `nmp.fit`: a model fitted to a measured FRF ([`fit`]), from a file of `nmp frf
-/// --out` / `--json` (`frf`) or from a measurement ([`super::frf::FrfRequest`]'s keys). Its
-/// messages name the CLI's flags.
+/// --out` / `--json` (`frf`) or from a measurement ([`super::frf::FrfRequest`]'s keys).
 #[derive(Debug, Clone, PartialEq, Serialize, serde::Deserialize)]
 #[serde(default)]
 pub struct FitRequest {
@@ -1163,10 +1162,10 @@ impl FitRequest {
             s => Order::Poles(s.parse().map_err(|_| {
                 bad(if s.parse::<f64>().is_ok_and(|v| v < 0.0) {
                     format!(
-                        "--order {s}: a negative number of poles; give a count of poles or 'auto'"
+                        "`order` {s}: a negative number of poles; give a count of poles or 'auto'"
                     )
                 } else {
-                    format!("--order must be a number of poles or 'auto', got '{s}'")
+                    format!("`order` must be a number of poles or 'auto', got '{s}'")
                 })
             })?),
         };
@@ -1175,19 +1174,19 @@ impl FitRequest {
             "samples" => DelayChoice::WholeSamples(self.ts),
             s => DelayChoice::Fixed(s.parse().map_err(|_| {
                 bad(format!(
-                    "--delay must be seconds, 'auto' or 'samples', got '{s}'"
+                    "`delay` must be seconds, 'auto' or 'samples', got '{s}'"
                 ))
             })?),
         };
         if !(self.ts.is_finite() && self.ts > 0.0) {
             return Err(bad(format!(
-                "--ts must be a positive number of seconds, got {}",
+                "`ts` must be a positive number of seconds, got {}",
                 self.ts
             )));
         }
         if self.frf.is_some() && self.data.data.is_some() {
             return Err(bad(
-                "give a measured FRF (frf) or a measurement (data), not both".into(),
+                "give a measured FRF (`frf`) or a measurement (`data`), not both".into(),
             ));
         }
         let opts = FitOptions {
@@ -1277,13 +1276,13 @@ mod tests {
             delay: "soon".into(),
             ..Default::default()
         });
-        assert!(e.contains("--delay must be seconds"), "{e}");
+        assert!(e.contains("`delay` must be seconds"), "{e}");
         let e = refusal(FitRequest {
             ts: 0.0,
             ..Default::default()
         });
-        assert!(e.contains("--ts must be a positive"), "{e}");
+        assert!(e.contains("`ts` must be a positive"), "{e}");
         // the settings pass; then the data is asked for
-        assert!(refusal(FitRequest::default()).contains("--data"));
+        assert!(refusal(FitRequest::default()).contains("`data`"));
     }
 }

@@ -280,7 +280,7 @@ pub fn frf(u: &[f64], y: &[f64], fs: f64, opts: &FrfOptions) -> Result<Frf, Iden
         Some(p) => (p, false),
         None => (
             detect_period(u).ok_or_else(|| {
-                data_err("no period found in the input: give the samples per period (--period)")
+                data_err("no period found in the input: give the samples per period (`period`)")
             })?,
             true,
         ),
@@ -420,7 +420,7 @@ pub fn frf(u: &[f64], y: &[f64], fs: f64, opts: &FrfOptions) -> Result<Frf, Iden
 }
 
 /// `nmp frf` / `nmp.frf`: the FRF of a measurement, a CSV file with a header row and the
-/// columns of input and output ([`frf`]). Its messages name the CLI's flags.
+/// columns of input and output ([`frf`]).
 #[derive(Debug, Clone, Default, PartialEq, Serialize, serde::Deserialize)]
 #[serde(default)]
 pub struct FrfRequest {
@@ -512,15 +512,15 @@ impl FrfRequest {
         let path = self
             .data
             .as_deref()
-            .ok_or_else(|| bad("--data FILE.csv is required"))?;
+            .ok_or_else(|| bad("`data` FILE.csv is required"))?;
         let input = self
             .input
             .as_deref()
-            .ok_or_else(|| bad("--input COLUMN is required with --data"))?;
+            .ok_or_else(|| bad("`input` COLUMN is required with `data`"))?;
         let output = self
             .output
             .as_deref()
-            .ok_or_else(|| bad("--output COLUMN is required with --data"))?;
+            .ok_or_else(|| bad("`output` COLUMN is required with `data`"))?;
         Ok((path, input, output))
     }
 
@@ -535,7 +535,7 @@ impl FrfRequest {
             (None, Some(f)) => f,
             (None, None) => {
                 return Err(IdentError::InvalidArgument(
-                    "the data has no time column 't': give the sampling frequency with --fs".into(),
+                    "the data has no time column 't': give the sampling frequency with `fs`".into(),
                 ));
             }
         };
@@ -562,11 +562,11 @@ mod request_tests {
     #[test]
     fn the_data_and_columns_are_required() {
         let mut r = FrfRequest::default();
-        assert!(r.run().unwrap_err().to_string().contains("--data"));
+        assert!(r.run().unwrap_err().to_string().contains("`data`"));
         r.data = Some("x.csv".into());
-        assert!(r.run().unwrap_err().to_string().contains("--input"));
+        assert!(r.run().unwrap_err().to_string().contains("`input`"));
         r.input = Some("u".into());
-        assert!(r.run().unwrap_err().to_string().contains("--output"));
+        assert!(r.run().unwrap_err().to_string().contains("`output`"));
         let r: FrfRequest = serde_json::from_str(r#"{"data": "m.csv", "lines": [3, 5]}"#).unwrap();
         assert_eq!(r.lines, Some(vec![3, 5]));
     }
