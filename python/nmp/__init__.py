@@ -532,7 +532,7 @@ def robust(
 
 def mrff(
     plant: _t.Optional[_PlantLike] = None, ts: float = DEFAULT_TS, traj: _TrajLike = None
-) -> _Record:
+) -> records.MrffReport:
     """The multirate feedforward realizations and Table 6.1 (``nmp mrff``).
 
     Parameters
@@ -548,7 +548,7 @@ def mrff(
     dict
         The record of ``nmp mrff --json``.
     """
-    return _nmp.mrff(**_request(locals()))
+    return _t.cast(records.MrffReport, _nmp.mrff(**_request(locals())))
 
 
 def wave(
@@ -561,7 +561,7 @@ def wave(
     points: int = 0,
     crossover: _t.Optional[float] = None,
     traces: bool = False,
-) -> _Record:
+) -> records.WaveReport:
     """The damped wave model of a chamber (8.25), its wave cancellation filter (8.34) and the
     pressure loop of Fig. 8.15 with and without it (``nmp wave``; Chapter 8).
 
@@ -591,12 +591,12 @@ def wave(
     dict
         The record of ``nmp wave --json``.
     """
-    return _nmp.wave(**_request(locals()))
+    return _t.cast(records.WaveReport, _nmp.wave(**_request(locals())))
 
 
 def pneumatic(
     delay: float = 10e-3, velocity: float = 0.1, disturbance: float = 1e4, traces: bool = False
-) -> _Record:
+) -> records.PneumaticReport:
     """The pneumatic scan stage of Chapter 7 with its three configurations (Tables 7.1-7.3),
     their scans and the steady offset under a constant input disturbance (``nmp pneumatic``).
 
@@ -617,7 +617,7 @@ def pneumatic(
     dict
         The record of ``nmp pneumatic --json``.
     """
-    return _nmp.pneumatic(**_request(locals()))
+    return _t.cast(records.PneumaticReport, _nmp.pneumatic(**_request(locals())))
 
 
 def tables(
@@ -625,7 +625,7 @@ def tables(
     traj: _TrajLike = None,
     ts: float = DEFAULT_TS,
     controller: _ControllerLike = None,
-) -> _Record:
+) -> records.TablesReport:
     """Chapter 9's comparison, Tables 9.1-9.3, computed on one plant beside the
     dissertation's figures (``nmp tables``).
 
@@ -645,10 +645,10 @@ def tables(
     dict
         The record of ``nmp tables --json``.
     """
-    return _nmp.tables(**_request(locals()))
+    return _t.cast(records.TablesReport, _nmp.tables(**_request(locals())))
 
 
-def cases(ts: float = DEFAULT_TS) -> _Record:
+def cases(ts: float = DEFAULT_TS) -> records.CasesReport:
     """Section 2.5's eight zero placements of the stage with PPTC on the default step: the
     preview, preactuation and postactuation each needs (``nmp cases``).
 
@@ -662,7 +662,7 @@ def cases(ts: float = DEFAULT_TS) -> _Record:
     dict
         The record of ``nmp cases --json``.
     """
-    return _nmp.cases(**_request(locals()))
+    return _t.cast(records.CasesReport, _nmp.cases(**_request(locals())))
 
 
 _Path = _t.Union[str, _os.PathLike[str]]
@@ -676,7 +676,7 @@ def frf(
     skip: _t.Optional[int] = None,
     fs: _t.Optional[float] = None,
     lines: _t.Optional[_t.Sequence[int]] = None,
-) -> _Record:
+) -> records.FrfReport:
     """The frequency response of a periodic measurement (``nmp frf``; Section 2.6.2).
 
     Parameters
@@ -699,7 +699,7 @@ def frf(
     dict
         The record of ``nmp frf --json``.
     """
-    return _nmp.frf(**_request(locals()))
+    return _t.cast(records.FrfReport, _nmp.frf(**_request(locals())))
 
 
 def fit(
@@ -717,7 +717,7 @@ def fit(
     skip: _t.Optional[int] = None,
     fs: _t.Optional[float] = None,
     lines: _t.Optional[_t.Sequence[int]] = None,
-) -> _Record:
+) -> records.FitReport:
     """A model fitted to a measured frequency response (``nmp fit``).
 
     Parameters
@@ -750,7 +750,7 @@ def fit(
     kw = _request(locals())
     kw["order"] = str(kw["order"])
     kw["delay"] = str(kw["delay"])
-    return _nmp.fit(**kw)
+    return _t.cast(records.FitReport, _nmp.fit(**kw))
 
 
 # one description of `traj` in every docstring that takes one; the default method lists from

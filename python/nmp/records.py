@@ -217,3 +217,102 @@ class RobustReport(_t.TypedDict, total=False):
     skipped: _t.List[Skipped]
     unstable_samples: _t.List[int]
     sweep: Sensitivity
+
+
+# The records of the other studies, their top-level keys (nested parts as plain dicts and lists)
+
+_Any = _t.Any
+
+
+class MrffReport(_t.TypedDict):
+    """The record of ``mrff`` (``nmp mrff --json``: the realizations and Table 6.1)."""
+
+    plant: str
+    ts: float
+    realizations: _t.List[_t.Dict[str, _Any]]
+    table_6_1: _t.List[_t.Dict[str, _Any]]
+    modes: _t.List[_t.Dict[str, _Any]]
+
+
+class TablesReport(_t.TypedDict):
+    """The record of ``tables`` (``nmp tables --json``: Tables 9.1-9.3)."""
+
+    plant: str
+    traj: str
+    ts: float
+    tau: _t.Optional[float]
+    note: str
+    rows: _t.List[_t.Dict[str, _Any]]
+
+
+class CasesReport(_t.TypedDict):
+    """The record of ``cases`` (``nmp cases --json``: Section 2.5's zero placements)."""
+
+    ts: float
+    cases: _t.List[_t.Dict[str, _Any]]
+
+
+class WaveReport(_t.TypedDict):
+    """The record of ``wave`` (``nmp wave --json``: Chapter 8's model and filter)."""
+
+    length: float
+    position: float
+    params: _t.Dict[str, _Any]
+    transport_delay_s: float
+    resonances_hz: _t.List[float]
+    modes: _t.List[_t.Dict[str, _Any]]
+    mode_attenuation_db: _Any
+    peak_removal: _Any
+    peak_removal_db: _Any
+    pressure_loop: _t.Dict[str, _Any]
+    wcf_target: _Any
+    wcf_max_gain_error_db: float
+    wcf_max_phase_error_deg: float
+    dissertation: _t.Dict[str, _Any]
+    response: _Any
+    step_response: _Any
+    error_spectrum: _Any
+
+
+class FrfReport(_t.TypedDict):
+    """The record of ``frf`` (``nmp frf --json``: the measured frequency response)."""
+
+    fs: float
+    period_samples: int
+    period_detected: bool
+    periods: int
+    skipped_periods: int
+    lines_detected: bool
+    lines: _t.List[_t.Dict[str, _Any]]
+    spectrum: _Any
+
+
+class FitReport(_t.TypedDict):
+    """The record of ``fit`` (``nmp fit --json``: the fitted model and its validation)."""
+
+    model: _t.Dict[str, _Any]
+    integrators: int
+    relative_degree: int
+    fit: _t.Dict[str, _Any]
+    criterion: _Any
+    candidates: _t.List[_t.Dict[str, _Any]]
+    resonances: _t.List[_t.Dict[str, _Any]]
+    antiresonances: _t.List[_t.Dict[str, _Any]]
+    unstable_zeros: _t.List[_Any]
+    lines: _t.List[_t.Dict[str, _Any]]
+    notes: _t.List[str]
+
+
+class PneumaticReport(_t.TypedDict):
+    """The record of ``pneumatic`` (``nmp pneumatic --json``: Chapter 7's scan stage)."""
+
+    params: _t.Dict[str, _Any]
+    controllers: _Any
+    design_notes: _t.List[str]
+    pressure_loop: _t.Dict[str, _Any]
+    position_loop: _t.Dict[str, _Any]
+    disturbance_offset: _t.Dict[str, _Any]
+    valve_step: _t.Dict[str, _Any]
+    scan_spec: _t.Dict[str, _Any]
+    scan: _Any
+    dissertation: _t.Dict[str, _Any]

@@ -48,3 +48,17 @@ def test_advise_sweep_and_robust_records():
     check(r["sweep"], R.Sensitivity, "robust.sweep")
     for c in r["sweep"]["curves"]:
         check(c, R.SensitivityCurve, "robust.sweep.curves[]")
+
+
+def test_the_other_studies_records():
+    data = "crates/nmp-cli/tests/data/multisine_a_4periods.csv"
+    import pathlib
+
+    data = str(pathlib.Path(__file__).resolve().parents[2] / data)
+    check(nmp.mrff(), R.MrffReport, "mrff")
+    check(nmp.tables(), R.TablesReport, "tables")
+    check(nmp.cases(), R.CasesReport, "cases")
+    check(nmp.wave(), R.WaveReport, "wave")
+    check(nmp.pneumatic(), R.PneumaticReport, "pneumatic")
+    check(nmp.frf(data=data, input="iq", output="theta_load"), R.FrfReport, "frf")
+    check(nmp.fit(data=data, input="iq", output="theta_load"), R.FitReport, "fit")

@@ -27,7 +27,7 @@ use numpy::PyArray1;
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use pyo3::types::PyDict;
 use serde_json::Value;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::Duration;
@@ -113,81 +113,6 @@ fn interruptible<T: Send + 'static>(
             }
         }
     }
-}
-
-// ---------------------------------------------------------------------------------------------
-// conversions
-
-/// A JSON value as a Python object: objects as dicts, arrays as lists, integers as `int`, other
-/// numbers as `float`, null as `None`.
-fn to_py<'py>(py: Python<'py>, v: &Value) -> PyResult<Bound<'py, PyAny>> {
-    Ok(match v {
-        Value::Null => py.None().into_bound(py),
-        Value::Bool(b) => PyBool::new(py, *b).to_owned().into_any(),
-        Value::Number(n) => {
-            if let Some(i) = n.as_i64() {
-                i.into_pyobject(py)?.into_any()
-            } else if let Some(u) = n.as_u64() {
-                u.into_pyobject(py)?.into_any()
-            } else {
-                PyFloat::new(py, n.as_f64().unwrap_or(f64::NAN)).into_any()
-            }
-        }
-        Value::String(s) => PyString::new(py, s).into_any(),
-        Value::Array(a) => {
-            let l = PyList::empty(py);
-            for x in a {
-                l.append(to_py(py, x)?)?;
-            }
-            l.into_any()
-        }
-        Value::Object(o) => {
-            let d = PyDict::new(py);
-            for (k, x) in o {
-                d.set_item(k, to_py(py, x)?)?;
-            }
-            d.into_any()
-        }
-    })
-}
-
-/// A Python object (dict, list, tuple, str, bool, int, float, None) as a JSON value.
-fn from_py(obj: &Bound<'_, PyAny>) -> PyResult<Value> {
-    if obj.is_none() {
-        return Ok(Value::Null);
-    }
-    if let Ok(b) = obj.downcast::<PyBool>() {
-        return Ok(Value::Bool(b.is_true()));
-    }
-    if obj.is_instance_of::<PyInt>() {
-        return Ok(Value::from(obj.extract::<i64>()?));
-    }
-    if let Ok(s) = obj.downcast::<PyString>() {
-        return Ok(Value::String(s.to_cow()?.into_owned()));
-    }
-    if let Ok(d) = obj.downcast::<PyDict>() {
-        let mut m = serde_json::Map::new();
-        for (k, v) in d.iter() {
-            m.insert(k.str()?.to_cow()?.into_owned(), from_py(&v)?);
-        }
-        return Ok(Value::Object(m));
-    }
-    if obj.is_instance_of::<PyList>() || obj.is_instance_of::<PyTuple>() {
-        return Ok(Value::Array(
-            obj.try_iter()?
-                .map(|x| from_py(&x?))
-                .collect::<PyResult<_>>()?,
-        ));
-    }
-    if let Ok(x) = obj.extract::<f64>() {
-        return Ok(serde_json::Number::from_f64(x)
-            .map(Value::Number)
-            .unwrap_or(Value::Null));
-    }
-    Err(PyTypeError::new_err(format!(
-        "cannot read a {} in a controller description",
-        obj.get_type().name()?
-    )))
 }
 
 fn array<'py>(py: Python<'py>, v: Vec<f64>) -> Bound<'py, PyArray1<f64>> {
@@ -361,7 +286,7 @@ impl Plant {
                 nmp::Error::Ff(FfError::Internal(format!("JSON encoding failed: {e}")))
             })
         })?;
-        to_py(py, &v)
+        record(py, &v)
     }
 
     /// The frequency response at `omega` \[rad/s\] (complex128 array): `G(jω)`, or with `ts`
@@ -531,7 +456,9 @@ fn controller_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<ControllerS
         return Ok(None);
     };
     if o.is_instance_of::<PyDict>() {
-        let v = from_py(o)?;
+        let v: Value = pythonize::depythonize(o).map_err(|e| {
+            PyTypeError::new_err(format!("controller: not a controller description: {e}"))
+        })?;
         let text = toml::to_string(&v).map_err(|e| {
             PyValueError::new_err(format!("controller: not a controller description: {e}"))
         })?;
