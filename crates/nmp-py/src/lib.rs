@@ -8,9 +8,10 @@
 //! Errors: the library's verdicts on the input raise `ValueError` with the library's message
 //! (the line the CLI prints after `nmp: `), infeasible constraints `nmp.InfeasibleError` (a
 //! `ValueError`), internal failures and panics `RuntimeError`; no panic reaches the
-//! interpreter. The GIL is released while the library computes; `compare`, `advise` and
-//! `sweep` run in a worker thread and give way to Ctrl-C (`KeyboardInterrupt`; the worker
-//! finishes its computation in the background and its result is dropped).
+//! interpreter. The GIL is released while the library computes; the studies (`compare`,
+//! `advise`, `sweep`, `robust`, `mrff`, `wave`, `pneumatic`, `tables`, `cases`, `frf`, `fit`)
+//! run in a worker thread and give way to Ctrl-C (`KeyboardInterrupt`; the worker finishes its
+//! computation in the background and its result is dropped).
 
 use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
 use nmp::ff::FfError;
