@@ -30,9 +30,9 @@ pub fn method_long_help(what: &str) -> String {
     format!("{what}:\n{}", lines.join("\n"))
 }
 
-/// Arguments of `nmp simulate`.
+/// What `nmp simulate` and `nmp design` share: the design asked for.
 #[derive(Args, Debug)]
-pub struct SimulateArgs {
+pub struct DesignSpec {
     #[command(flatten)]
     pub plant: PlantArgs,
     #[command(flatten)]
@@ -43,6 +43,25 @@ pub struct SimulateArgs {
     pub limits: LimitArgs,
     #[arg(long, help = method_help("Method"), long_help = method_long_help("Method"))]
     pub method: String,
+}
+
+impl DesignSpec {
+    /// The design request these flags ask for.
+    pub fn request(&self) -> DesignRequest {
+        DesignRequest {
+            setup: self.traj.setup(&self.plant.plant),
+            method: self.method.clone(),
+            window: self.window.window(),
+            limits: self.limits.limits(),
+        }
+    }
+}
+
+/// Arguments of `nmp simulate`.
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    #[command(flatten)]
+    pub spec: DesignSpec,
     #[command(flatten)]
     pub loop_args: LoopArgs,
     /// Run the feedforward alone, without feedback.
@@ -72,13 +91,7 @@ impl SimulateArgs {
     /// The request these flags ask for.
     pub fn request(&self) -> SimulateRequest {
         SimulateRequest {
-            design: design_request(
-                &self.plant,
-                &self.traj,
-                &self.window,
-                &self.limits,
-                &self.method,
-            ),
+            design: self.spec.request(),
             feedback_settings: self.loop_args.settings(),
             feedback: !self.no_feedback,
             wrong_error: self.wrong_error,
@@ -93,33 +106,10 @@ impl SimulateArgs {
 #[derive(Args, Debug)]
 pub struct DesignArgs {
     #[command(flatten)]
-    pub plant: PlantArgs,
-    #[command(flatten)]
-    pub traj: TrajArgs,
-    #[command(flatten)]
-    pub window: WindowArgs,
-    #[command(flatten)]
-    pub limits: LimitArgs,
-    #[arg(long, help = method_help("Method"), long_help = method_long_help("Method"))]
-    pub method: String,
+    pub spec: DesignSpec,
     /// Output CSV (t, u, y_nominal); standard output if absent.
     #[arg(long)]
     pub out: Option<PathBuf>,
-}
-
-fn design_request(
-    plant: &PlantArgs,
-    traj: &TrajArgs,
-    window: &WindowArgs,
-    limits: &LimitArgs,
-    method: &str,
-) -> DesignRequest {
-    DesignRequest {
-        setup: traj.setup(&plant.plant),
-        method: method.to_string(),
-        window: window.window(),
-        limits: limits.limits(),
-    }
 }
 
 /// Arguments of `nmp compare`.
@@ -311,9 +301,7 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
 
 /// Runs `nmp design`.
 pub fn run_design(a: &DesignArgs) -> CliResult {
-    let ff = design_request(&a.plant, &a.traj, &a.window, &a.limits, &a.method)
-        .run()?
-        .ff;
+    let ff = a.spec.request().run()?.ff;
     let bytes = csv_bytes(
         &["t", "u", "y_nominal"],
         (0..ff.u().len()).map(|i| vec![ff.time(i), ff.u()[i], ff.y_nominal()[i]]),

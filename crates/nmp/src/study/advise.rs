@@ -16,8 +16,8 @@ use crate::control::PidDesign;
 use crate::ff::{FfError, Method, Problem, design};
 use crate::sim::{SimOptions, metrics, simulate};
 
-/// One candidate of [`advise`].
-#[derive(Debug, Clone, PartialEq)]
+/// One candidate of [`advise`] (serialized as the `advise` record's `candidates[]`).
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
 pub struct AdviceCandidate {
     /// The method.
     pub method: Method,

@@ -99,22 +99,19 @@ impl Limits {
         };
         // the bounds as given first, so that a refusal names the one the user set (a NaN
         // umax is not reported as its mirror umin)
-        crate::ff::optimal::Constraints {
+        let given = crate::ff::optimal::Constraints {
             umax: self.umax,
             umin: self.umin,
             ymax: self.ymax,
             ymin: self.ymin,
             emax: self.emax,
             emin: self.emin,
-        }
-        .validate()?;
+        };
+        given.validate()?;
         p.constraints = crate::ff::optimal::Constraints {
-            umax: self.umax,
-            umin: self.umin.or(self.umax.map(|u| -u)),
-            ymax: self.ymax,
-            ymin: self.ymin,
-            emax: self.emax,
-            emin: self.emin.or(self.emax.map(|e| -e)),
+            umin: given.umin.or(given.umax.map(|u| -u)),
+            emin: given.emin.or(given.emax.map(|e| -e)),
+            ..given
         };
         p.constraints.validate()?;
         p.objective = crate::ff::optimal::Objective::parse(&self.objective)?;

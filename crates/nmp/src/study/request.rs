@@ -806,18 +806,7 @@ impl AdviseRequest {
             recommendation: advice.recommendation,
             reason: advice.reason.clone(),
             smallest_error: advice.smallest_error,
-            candidates: advice
-                .candidates
-                .iter()
-                .map(|c| AdviseCandidateRecord {
-                    method: c.method,
-                    max_error: c.max_error,
-                    peak_input: c.peak_input,
-                    preactuation_time: c.preactuation_time,
-                    meets_limits: c.meets_limits,
-                    refused: c.refused.clone(),
-                })
-                .collect(),
+            candidates: advice.candidates.clone(),
         };
         Ok(Advised {
             report,
@@ -849,24 +838,7 @@ pub struct AdviseReport {
     /// The candidate with the smallest predicted error within the limits.
     pub smallest_error: Option<Method>,
     /// Every candidate.
-    pub candidates: Vec<AdviseCandidateRecord>,
-}
-
-/// One candidate of an advice.
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct AdviseCandidateRecord {
-    /// The method.
-    pub method: Method,
-    /// Its predicted largest error.
-    pub max_error: Option<f64>,
-    /// Its peak input.
-    pub peak_input: Option<f64>,
-    /// Its preactuation \[s\].
-    pub preactuation_time: Option<f64>,
-    /// Whether it meets `umax` and `emax`.
-    pub meets_limits: bool,
-    /// Why it was refused, or a warning.
-    pub refused: Option<String>,
+    pub candidates: Vec<super::AdviceCandidate>,
 }
 
 /// The methods `nmp sweep` compares by default.
