@@ -489,7 +489,9 @@ def robust(
     perturb : str, optional
         Relative uncertainties of the ZPK form: ``"gain=5%,wn=3%,zeta=30%,delay=0:200e-6"``
         (``gain`` the gain, ``wn`` every pole's and zero's natural frequency, ``zeta`` every
-        complex pair's damping, ``delay=LO:HI`` an extra input delay in seconds).
+        complex pair's damping, ``delay=LO:HI`` an extra input delay in seconds), or
+        ``"fit"``: each root's spread from the plant file's measured ``[uncertainty]`` (what
+        :func:`fit` writes), reported in ``fit_spread``.
     methods : sequence of str, optional
         Default {robust_methods}.
     samples : int
@@ -707,12 +709,15 @@ def fit(
     input: _t.Optional[str] = None,
     output: _t.Optional[str] = None,
     frf: _t.Optional[_Path] = None,
-    integrators: int = 0,
+    integrators: _t.Union[int, str] = "auto",
     order: _t.Union[int, str] = "auto",
     zeros: _t.Optional[int] = None,
-    max_order: int = 8,
-    delay: _t.Union[float, str] = "0",
+    max_order: int = 6,
+    delay: _t.Union[float, str] = "auto",
     ts: float = DEFAULT_TS,
+    band: _t.Optional[_t.Tuple[float, float]] = None,
+    weights: str = "total",
+    validate: _t.Optional[_Path] = None,
     period: _t.Optional[int] = None,
     skip: _t.Optional[int] = None,
     fs: _t.Optional[float] = None,
@@ -720,14 +725,19 @@ def fit(
 ) -> records.FitReport:
     """A model fitted to a measured frequency response (``nmp fit``).
 
+    With no option the fit decides everything from the data: the integrators from the slope
+    and phase of the lowest lines, the order and the delay on held-out lines, every root but
+    the integrators within ``band``, no near-cancelling pairs.
+
     Parameters
     ----------
     data, input, output : optional
         A measurement and its columns, as in :func:`frf` (or give ``frf``).
     frf : str or os.PathLike, optional
         A measured FRF instead: the CSV of ``nmp frf --out`` or the JSON of ``nmp frf --json``.
-    integrators : int
-        Poles at the origin (fixed).
+    integrators : int or str
+        Poles at the origin, or ``"auto"`` (with one fewer and a real pole, the viscous rigid
+        body, as a candidate beside them).
     order : int or str
         Poles besides the integrators, or ``"auto"`` (chosen on held-out lines).
     zeros : int, optional
@@ -735,21 +745,36 @@ def fit(
     max_order : int
         The largest number of poles ``"auto"`` tries.
     delay : float or str
-        The input delay: ``"auto"`` (fitted, >= 0), ``"samples"`` (fitted as whole samples
-        of ``ts``) or seconds (0: none).
+        The input delay: ``"auto"`` (fitted where the held-out lines ask for one),
+        ``"fitted"`` (always, >= 0), ``"samples"`` (fitted as whole samples of ``ts``) or
+        seconds (0: none).
     ts : float
         The sampling period [s] of ``delay="samples"``.
+    band : (float, float), optional
+        The band [Hz] every root but the integrators must lie in (default: from 1/20 of the
+        lowest line to 4 times the highest).
+    weights : str
+        ``"total"`` (the spread over periods and the nonlinear distortion), ``"spread"`` or
+        ``"uniform"``.
+    validate : str or os.PathLike, optional
+        A second measurement with the same columns (or a second FRF file, with ``frf``): the
+        record's ``validation`` gives the chosen model's errors on its lines.
     period, skip, fs, lines : optional
         As in :func:`frf`.
 
     Returns
     -------
     dict
-        The record of ``nmp fit --json``.
+        The record of ``nmp fit --json``: ``model`` (with ``roots``), ``fit`` (with
+        ``holdout_median_relative_error``), ``uncertainty``, ``band``, ``candidates``, ...
     """
     kw = _request(locals())
-    kw["order"] = str(kw["order"])
-    kw["delay"] = str(kw["delay"])
+    for key in ("integrators", "order", "delay"):
+        kw[key] = str(kw[key])
+    if kw.get("band") is not None:
+        kw["band"] = [float(x) for x in kw["band"]]
+    if isinstance(kw.get("validate"), _os.PathLike):
+        kw["validate"] = _os.fspath(kw["validate"])
     return _t.cast(records.FitReport, _nmp.fit(**kw))
 
 

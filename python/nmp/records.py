@@ -166,6 +166,7 @@ class Perturbation(_t.TypedDict):
     wn: float
     zeta: float
     delay: _t.List[float]
+    fit: bool
     distribution: str
 
 
@@ -216,6 +217,7 @@ class RobustReport(_t.TypedDict, total=False):
     methods: _t.List[MethodRobustness]
     skipped: _t.List[Skipped]
     unstable_samples: _t.List[int]
+    fit_spread: _t.Dict[str, _t.Any]
     sweep: Sensitivity
 
 
@@ -294,12 +296,19 @@ class FitReport(_t.TypedDict):
     integrators: int
     relative_degree: int
     fit: _t.Dict[str, _Any]
+    validation: _t.Optional[_t.Dict[str, float]]
+    uncertainty: _t.List[_t.Dict[str, float]]
+    uncertainty_quantile: float
+    band: _t.Dict[str, float]
+    measured_band: _t.Dict[str, float]
+    integrator_estimate: _t.Dict[str, _Any]
+    weights: str
     criterion: _Any
     candidates: _t.List[_t.Dict[str, _Any]]
     resonances: _t.List[_t.Dict[str, _Any]]
     antiresonances: _t.List[_t.Dict[str, _Any]]
     unstable_zeros: _t.List[_Any]
-    lines: _t.List[_t.Dict[str, _Any]]
+    lines: int
     notes: _t.List[str]
 
 

@@ -61,4 +61,8 @@ def test_the_other_studies_records():
     check(nmp.wave(), R.WaveReport, "wave")
     check(nmp.pneumatic(), R.PneumaticReport, "pneumatic")
     check(nmp.frf(data=data, input="iq", output="theta_load"), R.FrfReport, "frf")
-    check(nmp.fit(data=data, input="iq", output="theta_load"), R.FitReport, "fit")
+    f = nmp.fit(data=data, input="iq", output="theta_load", band=(0.5, 1000.0))
+    check(f, R.FitReport, "fit")
+    assert f["band"] == {"from_hz": 0.5, "to_hz": 1000.0}
+    assert all(r["in_band"] for r in f["model"]["roots"])
+    assert f["fit"]["holdout_median_relative_error"] > 0

@@ -1277,16 +1277,9 @@ fn frf_and_fit_contracts_on_the_measured_rig() {
     ]);
     assert!(out.status.success());
     // the fit from the FRF file equals the fit from the data
-    let from_file = json(&[
-        "fit",
-        "--frf",
-        frf_csv.to_str().unwrap(),
-        "--integrators",
-        "2",
-        "--delay",
-        "auto",
-        "--json",
-    ]);
+    let rel = |x: &Value| x["fit"]["median_relative_error"].as_f64().unwrap();
+    // no option: the README's plain example
+    let from_file = json(&["fit", "--frf", frf_csv.to_str().unwrap(), "--json"]);
     let v = json(&[
         "fit",
         "--data",
@@ -1295,39 +1288,82 @@ fn frf_and_fit_contracts_on_the_measured_rig() {
         "iq",
         "--output",
         "theta_load",
-        "--integrators",
-        "2",
-        "--delay",
-        "auto",
+        "--validate",
+        &data,
         "--out",
         model.to_str().unwrap(),
         "--json",
     ]);
-    for key in ["zeros", "poles", "gain", "delay"] {
+    for key in ["zeros", "poles", "gain", "delay", "roots"] {
         assert!(!v["model"][key].is_null(), "model.{key}");
     }
     for key in [
         "median_relative_error",
         "p90_relative_error",
         "max_relative_error",
+        "holdout_median_relative_error",
     ] {
         assert!(v["fit"][key].is_f64(), "fit.{key}");
     }
     assert_eq!(v["relative_degree"], 4);
-    assert!(v["fit"]["median_relative_error"].as_f64().unwrap() <= 0.10);
+    assert!(v["fit"]["median_relative_error"].as_f64().unwrap() <= 0.073);
+    // every root but the integrators in the band, each with its frequency and damping
+    let (lo, hi) = (
+        v["band"]["from_hz"].as_f64().unwrap(),
+        v["band"]["to_hz"].as_f64().unwrap(),
+    );
+    assert_eq!((lo, hi), (11.0 / 20.0, 250.0 * 4.0));
+    for r in v["model"]["roots"].as_array().unwrap() {
+        let hz = r["hz"].as_f64().unwrap();
+        assert!(r["zeta"].is_f64() && r["kind"].is_string());
+        assert!(r["in_band"].as_bool().unwrap());
+        assert!(r["kind"] == "integrator" || (lo..=hi).contains(&hz), "{r}");
+    }
+    let w = v["uncertainty"].as_array().unwrap();
+    assert!(w.len() >= 4 && w.iter().all(|p| p["hz"].is_f64() && p["relative"].is_f64()));
+    // validated on the measurement it was fitted to: its own figures
+    let own = v["validation"]["median_relative_error"].as_f64().unwrap();
+    assert!((own / rel(&v) - 1.0).abs() < 1e-9, "{own}");
     let r = &v["resonances"][0];
     assert!((r["hz"].as_f64().unwrap() - 76.4).abs() <= 0.5 && r["zeta"].is_f64());
     assert!(v["antiresonances"].is_array());
-    let rel = |x: &Value| x["fit"]["median_relative_error"].as_f64().unwrap();
     assert!(
         (rel(&from_file) / rel(&v) - 1.0).abs() < 1e-6,
         "{} {}",
         rel(&from_file),
         rel(&v)
     );
-    // the model file is a plant file
-    let p = json(&["plant", "--plant", model.to_str().unwrap(), "--json"]);
+    // the model file is a plant file, PPTC is exact at its frames, and robust draws plants
+    // from the uncertainty it carries
+    let m = model.to_str().unwrap();
+    let p = json(&["plant", "--plant", m, "--json"]);
     assert_eq!(p["continuous"]["relative_degree"], 4);
+    let s = json(&["simulate", "--plant", m, "--method", "pptc", "--json"]);
+    let frames = s["max_error_frames"].as_f64().unwrap();
+    assert!(s["preactuation_time"].as_f64().unwrap() < 0.01, "{s}");
+    assert!(frames < 1e-12 * 1.6e-3, "{frames:e}");
+    let r = json(&[
+        "robust",
+        "--plant",
+        m,
+        "--perturb",
+        "fit",
+        "--samples",
+        "100",
+        "--json",
+    ]);
+    assert_eq!(r["perturb"]["fit"], true);
+    let spread = &r["fit_spread"];
+    assert!(spread["gain_sigma"].as_f64().unwrap() > 0.0);
+    assert!(
+        spread["roots"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .any(|g| g["wn_sigma"].as_f64().unwrap() > 0.0)
+    );
+    assert_eq!(spread["draws"].as_array().unwrap().len(), w.len());
+    assert!(r["methods"].as_array().unwrap().len() > 3);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -1644,7 +1680,10 @@ fn negative_numbers_are_refused_by_their_domain_not_by_the_parser() {
             "a negative delay (-0.001 s)",
         ),
         (vec!["fit", "--order", "-2"], "a negative number of poles"),
-        (vec!["fit", "--integrators", "-1"], "a negative count"),
+        (
+            vec!["fit", "--integrators", "-1"],
+            "a negative number of integrators",
+        ),
         (
             vec!["robust", "--perturb", "wn=3%", "--quantization", "-1"],
             "a negative quantization step",

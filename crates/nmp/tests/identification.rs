@@ -4,7 +4,7 @@
 //! record of `../shared/data/fditools-multisine/`.
 
 use nmp::lti::{Continuous, Discrete, Zpk, c2d_zoh_zpk};
-use nmp::study::fit::{DelayChoice, FitData, FitOptions, Order, fit};
+use nmp::study::fit::{DelayChoice, FitData, FitOptions, Integrators, Order, fit};
 use nmp::study::frf::{FrfOptions, Record, frf};
 use num_complex::Complex64;
 use std::f64::consts::TAU;
@@ -187,7 +187,7 @@ fn a_fit_of_noisy_data_recovers_poles_and_zeros_an_unstable_zero_included() {
     let f = fit(
         &data,
         &FitOptions {
-            integrators: 1,
+            integrators: Integrators::Count(1),
             order: Order::Poles(3),
             zeros: Some(2),
             delay: DelayChoice::Fixed(0.0),
@@ -215,7 +215,8 @@ fn a_fit_of_noisy_data_recovers_poles_and_zeros_an_unstable_zero_included() {
     let auto = fit(
         &data,
         &FitOptions {
-            integrators: 1,
+            integrators: Integrators::Count(1),
+            delay: DelayChoice::Fixed(0.0),
             ..FitOptions::default()
         },
     )
@@ -242,9 +243,10 @@ fn a_delay_is_fitted_with_the_model() {
     let f = fit(
         &data,
         &FitOptions {
+            integrators: Integrators::Count(0),
             order: Order::Poles(2),
             zeros: Some(0),
-            delay: DelayChoice::Auto,
+            delay: DelayChoice::Fitted,
             ..FitOptions::default()
         },
     )
@@ -264,17 +266,138 @@ fn measured() -> Option<Record> {
     .map(|p| Record::from_path(p).unwrap())
 }
 
+/// Synthetic lines of `truth` (with `delay`) at 11-250 Hz, every 1 Hz (the rig's lines), with
+/// complex Gaussian noise of RMS `noise` relative to the response.
+fn synthetic(truth: &Zpk<Continuous>, delay: f64, noise: f64, seed: u64) -> FitData {
+    let mut rng = Rng(seed);
+    let hz: Vec<f64> = (11..=250).map(f64::from).collect();
+    let response = hz
+        .iter()
+        .map(|&f| {
+            let g = truth.freq_response(TAU * f) * c(0.0, -TAU * f * delay).exp();
+            g * (1.0 + c(noise * rng.normal(), noise * rng.normal()) / 2f64.sqrt())
+        })
+        .collect();
+    FitData {
+        std_relative: Some(vec![noise; hz.len()]),
+        hz,
+        response,
+    }
+}
+
+/// Every root but the integrators in the fit's band, and no two closer than 5 %.
+fn assert_plausible(f: &nmp::study::fit::Fit) {
+    let (lo, hi) = f.band;
+    for r in &f.model.roots {
+        assert!(
+            r.kind == "integrator" || (lo..=hi).contains(&r.hz),
+            "{r:?} outside {lo}-{hi} Hz"
+        );
+        assert!(r.in_band);
+    }
+    let zpk = f.zpk().unwrap();
+    let free: Vec<Complex64> = zpk
+        .poles()
+        .iter()
+        .copied()
+        .filter(|p| p.norm() > 0.0)
+        .collect();
+    for (i, p) in free.iter().enumerate() {
+        for z in zpk.zeros() {
+            assert!(
+                (p - z).norm() >= 0.05 * p.norm().max(z.norm()),
+                "{p} and {z}"
+            );
+        }
+        for o in &free[i + 1..] {
+            if o.im != -p.im || p.im == 0.0 {
+                assert!(
+                    (p - o).norm() >= 0.05 * p.norm().max(o.norm()),
+                    "{p} and {o}"
+                );
+            }
+        }
+    }
+}
+
+/// The plausibility rules must not remove a real unstable zero: a double integrator, a
+/// resonance at 80 Hz and a zero at +2π·30 rad/s inside the measured band, 1 % noise, fitted
+/// with every setting left to `auto`.
+#[test]
+fn a_real_unstable_zero_inside_the_band_is_kept() {
+    let truth = Zpk::new(
+        vec![c(TAU * 30.0, 0.0)],
+        vec![
+            c(
+                -0.02 * TAU * 80.0,
+                TAU * 80.0 * (1.0f64 - 0.02f64.powi(2)).sqrt(),
+            ),
+            c(
+                -0.02 * TAU * 80.0,
+                -TAU * 80.0 * (1.0f64 - 0.02f64.powi(2)).sqrt(),
+            ),
+            c(0.0, 0.0),
+            c(0.0, 0.0),
+        ],
+        -3e4,
+    )
+    .unwrap();
+    let noise = 0.01;
+    let data = synthetic(&truth, 0.0, noise, 5);
+    let f = fit(&data, &FitOptions::default()).unwrap();
+    assert_plausible(&f);
+    assert_eq!(f.unstable_zeros.len(), 1, "{:?}", f.model.roots);
+    let z = f.unstable_zeros[0];
+    assert!(
+        z[1] == 0.0 && (z[0] / (TAU * 30.0) - 1.0).abs() < 0.02,
+        "{z:?}"
+    );
+    assert_eq!(f.integrators, 2, "{:?}", f.model.roots);
+    assert!(
+        (f.resonances[0].hz - 80.0).abs() < 0.1,
+        "{:?}",
+        f.resonances
+    );
+    // within the noise: the median |e| of a complex Gaussian of RMS 1 % is 0.83 %
+    assert!(f.fit.median_relative_error < 0.0105, "{:?}", f.fit);
+    assert!(f.holdout_median_relative_error.unwrap() < 0.011);
+}
+
+/// A rigid body with a resonance and a delay, and no low zero, is fitted without one.
+#[test]
+fn a_rigid_body_with_a_resonance_is_fitted_without_a_low_zero() {
+    let w = TAU * 76.0;
+    let zeta: f64 = 0.02;
+    let wd = w * (1.0 - zeta * zeta).sqrt();
+    let truth = Zpk::new(
+        vec![],
+        vec![
+            c(-zeta * w, wd),
+            c(-zeta * w, -wd),
+            c(0.0, 0.0),
+            c(0.0, 0.0),
+        ],
+        -2e7,
+    )
+    .unwrap();
+    let noise = 0.02;
+    let data = synthetic(&truth, 1e-4, noise, 9);
+    let f = fit(&data, &FitOptions::default()).unwrap();
+    assert_plausible(&f);
+    assert!(f.model.zeros.is_empty(), "{:?}", f.model.roots);
+    assert_eq!(f.relative_degree, 4, "{:?}", f.model.roots);
+    assert!((f.model.delay - 1e-4).abs() < 5e-6, "{}", f.model.delay);
+    assert!(f.fit.median_relative_error < 0.021, "{:?}", f.fit);
+}
+
 #[test]
 fn the_measured_rig_load_and_motor_sides() {
     let rec =
         measured().expect("the measured record ../shared/data/fditools-multisine/multisine_a.csv");
     let fs = rec.sampling_frequency().unwrap().unwrap();
     assert_eq!(fs.round(), 2500.0);
-    let opts = FitOptions {
-        integrators: 2,
-        delay: DelayChoice::Auto,
-        ..FitOptions::default()
-    };
+    // no option: everything decided from the data
+    let opts = FitOptions::default();
     let load = frf(
         rec.column("iq").unwrap(),
         rec.column("theta_load").unwrap(),
@@ -285,13 +408,15 @@ fn the_measured_rig_load_and_motor_sides() {
     assert_eq!(load.lines.len(), 240);
     assert_eq!((load.lines[0].hz, load.lines[239].hz), (11.0, 250.0));
     let f = fit(&FitData::from_frf(&load), &opts).unwrap();
+    assert_plausible(&f);
     assert_eq!(f.relative_degree, 4, "{:?}", f.model);
-    assert!(f.fit.median_relative_error <= 0.10, "{:?}", f.fit);
+    assert!(f.fit.median_relative_error <= 0.073, "{:?}", f.fit);
+    assert!(!f.uncertainty.is_empty());
     let r = f
         .resonances
         .iter()
-        .find(|m| (m.hz - 76.4).abs() <= 0.5)
-        .expect("the resonance near 76.4 Hz");
+        .find(|m| (m.hz - 76.2).abs() <= 0.5)
+        .expect("the resonance at 76.2 Hz");
     assert!((0.01..=0.03).contains(&r.zeta), "{r:?}");
     // relative degree 4 sampled at 400 µs: a discretization zero near -5 - 2√6 = -9.9
     // (Table 1.1), outside the unit circle, without the delay
@@ -299,7 +424,7 @@ fn the_measured_rig_load_and_motor_sides() {
     assert!(
         dz.zeros()
             .iter()
-            .any(|z| z.im == 0.0 && (-10.5..=-9.3).contains(&z.re)),
+            .any(|z| z.im == 0.0 && (-10.5..=-9.0).contains(&z.re)),
         "{:?}",
         dz.zeros()
     );
@@ -311,14 +436,15 @@ fn the_measured_rig_load_and_motor_sides() {
     )
     .unwrap();
     let f = fit(&FitData::from_frf(&motor), &opts).unwrap();
-    assert!(f.fit.median_relative_error <= 0.06, "{:?}", f.fit);
+    assert_plausible(&f);
+    assert!(f.fit.median_relative_error <= 0.038, "{:?}", f.fit);
     assert!(
         f.antiresonances.iter().any(|m| (m.hz - 54.0).abs() < 3.0),
         "{:?}",
         f.antiresonances
     );
     assert!(
-        f.resonances.iter().any(|m| (m.hz - 76.4).abs() <= 0.5),
+        f.resonances.iter().any(|m| (m.hz - 76.2).abs() <= 0.5),
         "{:?}",
         f.resonances
     );

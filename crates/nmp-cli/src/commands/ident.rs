@@ -246,9 +246,11 @@ pub struct FitArgs {
     pub frf: Option<PathBuf>,
     #[command(flatten)]
     pub data: DataArgs,
-    /// Integrators (poles at the origin, fixed).
-    #[arg(long, default_value_t = 0, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
-    pub integrators: usize,
+    /// Integrators (poles at the origin): `auto` (from the slope and phase of the lowest lines,
+    /// with one integrator fewer and a real pole, the viscous rigid body, as a candidate beside
+    /// them) or a count.
+    #[arg(long, default_value = "auto", allow_hyphen_values = true)]
+    pub integrators: String,
     /// Poles besides the integrators, or `auto` (chosen on held-out lines).
     #[arg(long, default_value = "auto", allow_hyphen_values = true)]
     pub order: String,
@@ -256,12 +258,26 @@ pub struct FitArgs {
     #[arg(long, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub zeros: Option<usize>,
     /// The largest number of poles `--order auto` tries.
-    #[arg(long, default_value_t = 8, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
+    #[arg(long, default_value_t = 6, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub max_order: usize,
-    /// Input delay: `auto` (fitted, >= 0), `samples` (fitted as whole samples of --ts, which
-    /// the feedforward designs advance exactly) or seconds (0: none).
-    #[arg(long, default_value = "0", allow_hyphen_values = true)]
+    /// Input delay: `auto` (fitted where the held-out lines ask for one), `fitted` (always
+    /// fitted, >= 0), `samples` (fitted as whole samples of --ts, which the feedforward
+    /// designs advance exactly) or seconds (0: none).
+    #[arg(long, default_value = "auto", allow_hyphen_values = true)]
     pub delay: String,
+    /// The band FROM_HZ:TO_HZ every root but the integrators must lie in (default: from 1/20
+    /// of the lowest measured line to 4 times the highest).
+    #[arg(long, value_name = "FROM_HZ:TO_HZ", allow_hyphen_values = true, value_parser = parse_band)]
+    pub band: Option<[f64; 2]>,
+    /// How the lines are weighted: `total` (the spread over periods and the nonlinear
+    /// distortion, from the residuals' scatter over neighbouring lines), `spread` (over
+    /// periods alone) or `uniform`.
+    #[arg(long, default_value = "total")]
+    pub weights: String,
+    /// A second measurement with the same columns (or a second FRF file, with --frf): the
+    /// chosen model's errors on its lines.
+    #[arg(long, value_name = "FILE")]
+    pub validate: Option<PathBuf>,
     /// Sampling period \[s\] at which the report shows the discrete zeros (and of `--delay
     /// samples`).
     #[arg(long, default_value_t = 400e-6, allow_hyphen_values = true)]
@@ -286,19 +302,41 @@ impl FitArgs {
         FitRequest {
             frf: self.frf.clone(),
             data: self.data.request(),
-            integrators: self.integrators,
+            integrators: self.integrators.clone(),
             order: self.order.clone(),
             zeros: self.zeros,
             max_order: self.max_order,
             delay: self.delay.clone(),
             ts: self.ts,
+            band: self.band,
+            weights: self.weights.clone(),
+            validate: self.validate.clone(),
         }
     }
 }
 
+/// `FROM_HZ:TO_HZ`.
+fn parse_band(s: &str) -> Result<[f64; 2], String> {
+    let (a, b) = s
+        .split_once(':')
+        .ok_or_else(|| format!("'{s}': expected FROM_HZ:TO_HZ, e.g. 0.5:1000"))?;
+    let num = |v: &str| {
+        v.trim()
+            .parse::<f64>()
+            .map_err(|_| format!("'{s}': '{v}' is not a number of Hz"))
+    };
+    Ok([num(a)?, num(b)?])
+}
+
 /// The report page of a fit: the measured FRF with its noise band against the model, the
 /// relative error per line, the pole-zero map and the discrete zeros at `ts`.
-fn fit_page(f: &Fit, data: &FitData, ts: f64, name: &str) -> CliResult<Chapter> {
+fn fit_page(
+    f: &Fit,
+    data: &FitData,
+    validation: Option<&nmp::study::fit::FitErrors>,
+    ts: f64,
+    name: &str,
+) -> CliResult<Chapter> {
     let mut sec = Chapter::new(
         "fit",
         "Fit of a measured frequency response",
@@ -333,6 +371,27 @@ fn fit_page(f: &Fit, data: &FitData, ts: f64, name: &str) -> CliResult<Chapter> 
                 data.hz.clone(),
                 f.relative_errors.clone(),
             )],
+            (Scale::Log, Scale::Log),
+        ),
+    );
+    sec.figure(
+        "fit_uncertainty.svg",
+        format!(
+            "The model's uncertainty W(f): the {:.0}th percentile of |P/P_model - 1| over the lines near each point (each line's error plus its measurement noise), beside the error per line.",
+            100.0 * nmp::study::fit::UNCERTAINTY_QUANTILE
+        ),
+        Plot::lines(
+            "Uncertainty of the model",
+            "frequency [Hz]",
+            "relative",
+            vec![
+                Curve::new("|G_model/G - 1| per line", data.hz.clone(), f.relative_errors.clone()),
+                Curve::new(
+                    "W(f)",
+                    f.uncertainty.iter().map(|p| p.hz).collect(),
+                    f.uncertainty.iter().map(|p| p.relative).collect(),
+                ),
+            ],
             (Scale::Log, Scale::Log),
         ),
     );
@@ -375,13 +434,66 @@ fn fit_page(f: &Fit, data: &FitData, ts: f64, name: &str) -> CliResult<Chapter> 
         ),
         ReportRow::new(
             "fit",
+            "median relative error, held out",
+            None,
+            f.holdout_median_relative_error,
+            "",
+            &format!(
+                "{}-fold: every {}th line predicted by the model refitted on the others",
+                nmp::study::fit::FOLDS,
+                nmp::study::fit::FOLDS
+            ),
+        ),
+        ReportRow::new(
+            "fit",
             "relative degree",
             None,
             Some(f.relative_degree as f64),
             "",
             "poles less zeros",
         ),
+        ReportRow::new(
+            "band",
+            "from [Hz]",
+            None,
+            Some(f.band.0),
+            "",
+            "every root but the integrators must lie in the band",
+        ),
+        ReportRow::new("band", "to [Hz]", None, Some(f.band.1), "", ""),
     ];
+    if let Some(v) = validation {
+        rows.push(ReportRow::new(
+            "validation",
+            "median relative error",
+            None,
+            Some(v.median_relative_error),
+            "",
+            "on the validation measurement's lines",
+        ));
+        rows.push(ReportRow::new(
+            "validation",
+            "90th percentile relative error",
+            None,
+            Some(v.p90_relative_error),
+            "",
+            "",
+        ));
+    }
+    for r in f.model.roots.iter().filter(|r| r.kind != "integrator") {
+        rows.push(ReportRow::new(
+            "roots",
+            &format!("{} at {:.3} Hz: damping", r.kind.replace('_', " "), r.hz),
+            None,
+            Some(r.zeta),
+            "",
+            match (r.in_band, r.measured) {
+                (true, true) => "in band, within the measured lines",
+                (true, false) => "in band, beyond the measured lines",
+                (false, _) => "outside the band",
+            },
+        ));
+    }
     for m in &f.resonances {
         rows.push(ReportRow::new(
             "fit",
@@ -448,7 +560,13 @@ pub fn run_fit(a: &FitArgs) -> CliResult {
     });
     // everything is computed before anything is written
     let page = match &a.report {
-        Some(_) => Some(fit_page(f, data, a.ts, name)?),
+        Some(_) => Some(fit_page(
+            f,
+            data,
+            study.report.validation.as_ref(),
+            a.ts,
+            name,
+        )?),
         None => None,
     };
     let svg = match &a.plot {
@@ -490,6 +608,22 @@ pub fn run_fit(a: &FitArgs) -> CliResult {
         f.fit.p90_relative_error,
         f.fit.max_relative_error
     );
+    if let Some(h) = f.holdout_median_relative_error {
+        println!(
+            "held out ({}-fold, every {}th line): median {h:.4}",
+            nmp::study::fit::FOLDS,
+            nmp::study::fit::FOLDS
+        );
+    }
+    if let (Some(v), Some(lines)) = (&study.report.validation, &study.validation) {
+        println!(
+            "validation on {} lines: median {:.4}, 90th percentile {:.4}, largest {:.4}",
+            lines.hz.len(),
+            v.median_relative_error,
+            v.p90_relative_error,
+            v.max_relative_error
+        );
+    }
     for m in &f.resonances {
         println!("resonance      {:>10.3} Hz, damping {:.4}", m.hz, m.zeta);
     }
@@ -499,6 +633,68 @@ pub fn run_fit(a: &FitArgs) -> CliResult {
     for z in &f.unstable_zeros {
         println!("unstable zero  {:.4} {:+.4}j rad/s", z[0], z[1]);
     }
+    println!(
+        "roots (band {}-{} Hz, measured lines {}-{} Hz):",
+        f.band.0,
+        f.band.1,
+        data.hz[0],
+        data.hz[data.hz.len() - 1]
+    );
+    for r in &f.model.roots {
+        if r.kind == "integrator" {
+            println!("  integrator");
+            continue;
+        }
+        println!(
+            "  {:<13}{:>10.3} Hz  damping {:>7.4}  {}{}",
+            r.kind.replace('_', " "),
+            r.hz,
+            r.zeta,
+            if r.in_band {
+                "in band"
+            } else {
+                "OUTSIDE the band"
+            },
+            if r.measured {
+                ", measured"
+            } else {
+                ", beyond the measured lines"
+            }
+        );
+    }
+    if let (Some(lo), Some(hi)) = (
+        f.uncertainty
+            .iter()
+            .min_by(|a, b| a.relative.total_cmp(&b.relative)),
+        f.uncertainty
+            .iter()
+            .max_by(|a, b| a.relative.total_cmp(&b.relative)),
+    ) {
+        println!(
+            "uncertainty W(f), the {:.0}th percentile of |P/P_model - 1|: from {:.3} at {:.1} Hz to {:.3} at {:.1} Hz ({} points)",
+            100.0 * nmp::study::fit::UNCERTAINTY_QUANTILE,
+            lo.relative,
+            lo.hz,
+            hi.relative,
+            hi.hz,
+            f.uncertainty.len()
+        );
+    }
+    let e = &f.integrator_estimate;
+    println!(
+        "rigid body: {} integrator(s){}; the lowest {} lines show {} (slope {:.2}, phase {:.1}°); weights: {}",
+        f.integrators,
+        if f.integrators < e.integrators {
+            " and a real pole (viscous)"
+        } else {
+            ""
+        },
+        e.lines,
+        e.integrators,
+        e.slope,
+        e.phase_deg,
+        study.report.weights
+    );
     println!("order: {}", f.criterion);
     for n in &f.notes {
         println!("note: {n}");

@@ -33,7 +33,8 @@ pub struct RobustArgs {
     /// Relative uncertainties of the ZPK form and an extra delay, e.g.
     /// gain=5%,wn=3%,zeta=30%,delay=0:200e-6 (gain: the ZPK gain; wn: every pole's and zero's
     /// natural frequency, each drawn on its own; zeta: every complex pair's damping; delay:
-    /// LO:HI seconds, drawn uniformly).
+    /// LO:HI seconds, drawn uniformly), or `fit`: each root's spread from the plant file's
+    /// measured [uncertainty] (what `nmp fit` writes), normal draws.
     #[arg(long)]
     pub perturb: Option<String>,
     /// How the relative deviations are drawn: uniform on [-a, a] or normal with σ = a
@@ -245,6 +246,31 @@ pub fn run(a: &RobustArgs) -> CliResult {
         }
         for sk in &s.skipped {
             println!("{:<13} not applicable: {}", sk.method.name(), sk.reason);
+        }
+        if let Some(f) = &s.fit_spread {
+            println!();
+            println!(
+                "spreads from the measured uncertainty W (σ, relative; gain {:.4}):",
+                f.gain_sigma
+            );
+            for r in f.roots.iter().filter(|r| r.hz > 0.0) {
+                println!(
+                    "  {:<5} {:>10.3} Hz  damping {:>7.4}  W {:.3}  σ_wn {:.2e}  σ_zeta {:.2e}",
+                    r.kind, r.hz, r.zeta, r.w, r.wn_sigma, r.zeta_sigma
+                );
+            }
+            if let Some(worst) = f
+                .draws
+                .iter()
+                .max_by(|a, b| (a.p90 / a.w).total_cmp(&(b.p90 / b.w)))
+            {
+                println!(
+                    "  the draws' |P_i/P - 1|, 90th percentile, against W at its {} points: at most {:.2} W (at {:.1} Hz)",
+                    f.draws.len(),
+                    worst.p90 / worst.w,
+                    worst.hz
+                );
+            }
         }
     }
     if let Some(s) = &sens {

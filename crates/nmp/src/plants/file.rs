@@ -21,7 +21,14 @@
 //! ```
 //!
 //! Either form may carry an input delay, `delay = 1.2e-4` (seconds, `>= 0`): the model is then
-//! `e^{-s delay} G(s)` (what `nmp fit --delay auto` writes).
+//! `e^{-s delay} G(s)` (what `nmp fit --delay auto` writes), and the model's measured
+//! uncertainty (what `nmp fit` writes; `nmp robust --perturb fit` draws plants from it):
+//!
+//! ```toml
+//! [uncertainty]                     # optional: a bound on |P/P_model - 1|
+//! hz = [11.0, 13.0, 15.3]           # increasing
+//! relative = [0.08, 0.07, 0.09]     # >= 0, one per frequency
+//! ```
 
 use super::{Plant, PlantError, Units};
 use crate::lti::{Tf, Zpk};
@@ -50,6 +57,16 @@ pub struct FileUnits {
     pub output: Option<String>,
 }
 
+/// The `[uncertainty]` table.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FileUncertainty {
+    /// Frequencies \[Hz\], increasing.
+    pub hz: Vec<f64>,
+    /// The bound on `|P/P_model - 1|` at each.
+    pub relative: Vec<f64>,
+}
+
 /// The contents of a plant file.
 #[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -72,6 +89,8 @@ pub struct PlantFile {
     pub delay: Option<f64>,
     /// Units.
     pub units: Option<FileUnits>,
+    /// The model's measured uncertainty.
+    pub uncertainty: Option<FileUncertainty>,
 }
 
 pub(super) fn from_path(path: &Path) -> Result<Plant, PlantError> {
@@ -200,10 +219,17 @@ pub fn from_toml_str(text: &str, path: &str) -> Result<Plant, PlantError> {
         Model::Tf(tf) => Plant::new(name, description, units, tf),
         Model::Zpk(zpk) => Plant::from_zpk(name, description, units, zpk),
     }?;
-    match f.delay {
-        None => Ok(plant),
+    let plant = match f.delay {
+        None => plant,
         Some(t) => plant
             .with_delay(t)
-            .map_err(|e| file_err(path, format!("delay: {e}"))),
+            .map_err(|e| file_err(path, format!("delay: {e}")))?,
+    };
+    match f.uncertainty {
+        None => Ok(plant),
+        Some(u) => Ok(plant.with_uncertainty(
+            super::Uncertainty::new(u.hz, u.relative)
+                .map_err(|e| file_err(path, format!("[uncertainty]: {e}")))?,
+        )),
     }
 }

@@ -113,6 +113,69 @@ pub struct Plant {
     tf: Tf<Continuous>,
     zpk: Zpk<Continuous>,
     delay: f64,
+    uncertainty: Option<Uncertainty>,
+}
+
+/// A model's multiplicative uncertainty `W(f)`: a bound on `|P/P_model - 1|`, given at
+/// increasing frequencies (what `nmp fit` measures, the plant file's `[uncertainty]` table).
+/// Between the points it is read linearly in `log f`; beyond the ends it is the end's value.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Uncertainty {
+    hz: Vec<f64>,
+    relative: Vec<f64>,
+}
+
+impl Uncertainty {
+    /// The bound `relative[i]` at `hz[i]`: refused unless the lists are of one length (at
+    /// least one point), the frequencies positive and increasing and the bounds finite and
+    /// `>= 0`.
+    pub fn new(hz: Vec<f64>, relative: Vec<f64>) -> Result<Self, String> {
+        if hz.is_empty() || hz.len() != relative.len() {
+            return Err(format!(
+                "hz and relative must be lists of one length, at least one point (got {} and {})",
+                hz.len(),
+                relative.len()
+            ));
+        }
+        if let Some(i) = (0..hz.len()).find(|&i| !(hz[i].is_finite() && hz[i] > 0.0)) {
+            return Err(format!("hz[{i}] = {} is not a positive frequency", hz[i]));
+        }
+        if hz.windows(2).any(|w| w[1] <= w[0]) {
+            return Err("hz must increase".into());
+        }
+        if let Some(i) = (0..hz.len()).find(|&i| !(relative[i].is_finite() && relative[i] >= 0.0)) {
+            return Err(format!(
+                "relative[{i}] = {} is not a bound >= 0",
+                relative[i]
+            ));
+        }
+        Ok(Self { hz, relative })
+    }
+
+    /// The frequencies \[Hz\].
+    pub fn hz(&self) -> &[f64] {
+        &self.hz
+    }
+
+    /// The bounds at them.
+    pub fn relative(&self) -> &[f64] {
+        &self.relative
+    }
+
+    /// `W` at `hz`.
+    pub fn at(&self, hz: f64) -> f64 {
+        let (f, w) = (&self.hz, &self.relative);
+        let last = f.len() - 1;
+        if hz <= f[0] {
+            return w[0];
+        }
+        if hz >= f[last] {
+            return w[last];
+        }
+        let j = f.partition_point(|x| *x <= hz).clamp(1, last);
+        let t = (hz / f[j - 1]).ln() / (f[j] / f[j - 1]).ln();
+        w[j - 1] + t * (w[j] - w[j - 1])
+    }
 }
 
 /// Relative tolerance under which a zero and a pole count as the same point.
@@ -140,6 +203,7 @@ impl Plant {
             tf,
             zpk,
             delay: 0.0,
+            uncertainty: None,
         })
     }
 
@@ -163,6 +227,7 @@ impl Plant {
             tf: zpk.to_tf()?,
             zpk,
             delay: 0.0,
+            uncertainty: None,
         })
     }
 
@@ -213,6 +278,18 @@ impl Plant {
         }
         self.delay = delay;
         Ok(self)
+    }
+
+    /// The model's measured uncertainty, where it carries one (a plant file's
+    /// `[uncertainty]`, written by `nmp fit`).
+    pub fn uncertainty(&self) -> Option<&Uncertainty> {
+        self.uncertainty.as_ref()
+    }
+
+    /// The same plant with the uncertainty `w`.
+    pub fn with_uncertainty(mut self, w: Uncertainty) -> Self {
+        self.uncertainty = Some(w);
+        self
     }
 }
 

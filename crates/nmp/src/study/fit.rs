@@ -53,7 +53,7 @@ use serde::Serialize;
 use std::f64::consts::TAU;
 
 /// Structures within this factor of the best held-out median error count as equally good.
-pub const VALIDATION_MARGIN: f64 = 1.3;
+pub const VALIDATION_MARGIN: f64 = 1.1;
 
 /// The measured response a model is fitted to.
 #[derive(Debug, Clone, PartialEq)]
@@ -132,20 +132,6 @@ impl FitData {
                 .map(|s| idx.iter().map(|&i| s[i]).collect()),
         }
     }
-
-    /// The weight of each line: `1/σ_k`, `σ_k` floored at a quarter of the median (1 where not
-    /// measured).
-    fn weights(&self) -> Vec<f64> {
-        match &self.std_relative {
-            None => vec![1.0; self.hz.len()],
-            Some(s) => {
-                let mut sorted = s.clone();
-                sorted.sort_by(|a, b| a.total_cmp(b));
-                let floor = (0.25 * sorted[sorted.len() / 2]).max(1e-6);
-                s.iter().map(|v| 1.0 / v.max(floor)).collect()
-            }
-        }
-    }
 }
 
 /// How many poles, or `Auto`.
@@ -157,13 +143,28 @@ pub enum Order {
     Poles(usize),
 }
 
+/// How many integrators (poles at the origin), or decided from the data.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Integrators {
+    /// From the low-frequency slope and phase ([`estimate_integrators`]); with `q` of them
+    /// found, `q - 1` integrators and a free real pole (the viscous rigid body) are a candidate
+    /// beside `q`.
+    Auto,
+    /// This many.
+    Count(usize),
+}
+
 /// The input delay: none, given, or fitted.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum DelayChoice {
     /// Given \[s\] (0: none).
     Fixed(f64),
-    /// Fitted (`τ ≥ 0`).
+    /// Fitted where the data show one (the default): every structure is a candidate with a
+    /// fitted delay and without one, and the held-out lines decide (a delay is one parameter
+    /// more, so it is kept only where it earns its place).
     Auto,
+    /// Always fitted (`τ ≥ 0`).
+    Fitted,
     /// Fitted as a whole number of samples of this period \[s\] (0 to
     /// [`MAX_DELAY_SAMPLES`]), so that the feedforward designs advance the input by it exactly.
     WholeSamples(f64),
@@ -172,11 +173,38 @@ pub enum DelayChoice {
 /// The largest delay [`DelayChoice::WholeSamples`] tries, in samples.
 pub const MAX_DELAY_SAMPLES: usize = 6;
 
+/// How the lines are weighted against each other (the module docs compare them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Weighting {
+    /// By the total error level: the spread over periods and the nonlinear distortion, from
+    /// the scatter of a pilot fit's residuals over neighbouring lines (the default).
+    #[default]
+    Total,
+    /// By the spread over periods alone.
+    Spread,
+    /// Every line alike.
+    Uniform,
+}
+
+impl Weighting {
+    /// `total`, `spread` or `uniform`.
+    pub fn parse(s: &str) -> Result<Self, IdentError> {
+        match s.trim() {
+            "total" => Ok(Weighting::Total),
+            "spread" => Ok(Weighting::Spread),
+            "uniform" => Ok(Weighting::Uniform),
+            other => Err(IdentError::InvalidArgument(format!(
+                "`weights` must be total, spread or uniform, got '{other}'"
+            ))),
+        }
+    }
+}
+
 /// Settings of [`fit`].
 #[derive(Debug, Clone, PartialEq)]
 pub struct FitOptions {
-    /// Integrators `q` (poles at the origin, fixed).
-    pub integrators: usize,
+    /// Integrators (poles at the origin, fixed), or decided from the data.
+    pub integrators: Integrators,
     /// Poles besides the integrators.
     pub order: Order,
     /// Zeros (`None`: every count from 0 to the number of poles is tried, the model strictly
@@ -186,15 +214,34 @@ pub struct FitOptions {
     pub delay: DelayChoice,
     /// The largest number of poles `auto` tries.
     pub max_poles: usize,
+    /// The band \[Hz\] every root other than the integrators must lie in (`None`: from
+    /// 1/[`BAND_BELOW`] of the lowest line to [`BAND_ABOVE`] times the highest).
+    pub band: Option<(f64, f64)>,
+    /// How the lines are weighted.
+    pub weighting: Weighting,
 }
+
+/// The default band reaches this factor below the lowest measured line.
+pub const BAND_BELOW: f64 = 20.0;
+/// The default band reaches this factor above the highest measured line.
+pub const BAND_ABOVE: f64 = 4.0;
+/// Two roots closer than this, relative to the larger modulus, are a near-cancelling pair
+/// (pole and zero) or a split of one pole (two poles): an implausible structure.
+pub const MIN_ROOT_SEPARATION: f64 = 0.05;
+/// The held-out lines are every `FOLDS`-th line, each of the `FOLDS` offsets in turn.
+pub const FOLDS: usize = 4;
+/// A real pole below this fraction of the lowest line acts as an integrator on every line
+/// (it changes the response there by less than this, relative) and is counted as one.
+pub const AT_THE_ORIGIN: f64 = 1e-3;
 
 impl FitOptions {
     /// Refuses settings no fit takes, before any data is read: more than 4 integrators, a
     /// given delay that is negative or not finite, a delay in whole samples of a period that
-    /// is not positive.
+    /// is not positive, a band that is not `0 < from < to`.
     pub fn check(&self) -> Result<(), IdentError> {
-        let q = self.integrators;
-        if q > 4 {
+        if let Integrators::Count(q) = self.integrators
+            && q > 4
+        {
             return Err(IdentError::InvalidArgument(format!(
                 "{q} integrators: at most 4"
             )));
@@ -218,6 +265,13 @@ impl FitOptions {
                 "the sampling period of a delay in whole samples must be positive, got {t}"
             )));
         }
+        if let Some((a, b)) = self.band
+            && !(a.is_finite() && b.is_finite() && a > 0.0 && b > a)
+        {
+            return Err(IdentError::InvalidArgument(format!(
+                "`band` {a}:{b}: needs 0 < FROM_HZ < TO_HZ"
+            )));
+        }
         Ok(())
     }
 }
@@ -225,11 +279,13 @@ impl FitOptions {
 impl Default for FitOptions {
     fn default() -> Self {
         Self {
-            integrators: 0,
+            integrators: Integrators::Auto,
             order: Order::Auto,
             zeros: None,
-            delay: DelayChoice::Fixed(0.0),
-            max_poles: 8,
+            delay: DelayChoice::Auto,
+            max_poles: 6,
+            band: None,
+            weighting: Weighting::Total,
         }
     }
 }
@@ -254,6 +310,9 @@ pub struct FittedModel {
     pub gain: f64,
     /// Input delay \[s\].
     pub delay: f64,
+    /// Every root, a conjugate pair once, with its frequency, damping and whether it lies in
+    /// the band.
+    pub roots: Vec<Root>,
 }
 
 /// Relative error figures over the lines used.
@@ -274,21 +333,46 @@ pub struct Candidate {
     pub poles: usize,
     /// Zeros.
     pub zeros: usize,
+    /// Integrators.
+    pub integrators: usize,
+    /// Whether it has an input delay (fitted or given).
+    pub delay: bool,
     /// Free parameters.
     pub parameters: usize,
-    /// Median relative error on the held-out (odd) lines, `None` where the fit failed.
+    /// Median relative error on held-out lines ([`FOLDS`]-fold), `None` where the fit failed
+    /// or the structure is implausible.
     pub validation_median: Option<f64>,
+    /// Median relative error on the lines it was fitted to.
+    pub in_sample_median: Option<f64>,
+    /// Fitted, with every root in the band and none too close to another.
+    pub plausible: bool,
+    /// Why it is not (`None` where it is).
+    pub rejected: Option<String>,
 }
 
 /// The result of [`fit`].
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct Fit {
     /// The model.
     pub model: FittedModel,
     /// Its errors over every line.
     pub fit: FitErrors,
+    /// The median relative error of the lines when held out ([`FOLDS`]-fold), `None` where a
+    /// fold's refit failed.
+    pub holdout_median_relative_error: Option<f64>,
     /// The relative error at each line, in the data's order.
     pub relative_errors: Vec<f64>,
+    /// The noise of each line relative to `|G|` that weighted it (the total error level, or the
+    /// spread over periods: [`Weighting`]).
+    pub noise: Vec<f64>,
+    /// The band \[Hz\] the roots were held to.
+    pub band: (f64, f64),
+    /// What the lowest lines say about the integrators.
+    pub integrator_estimate: IntegratorEstimate,
+    /// How the lines were weighted.
+    pub weighting: Weighting,
+    /// The model's uncertainty `W(f)` ([`uncertainty_of`]).
+    pub uncertainty: Vec<UncertaintyPoint>,
     /// Complex pole pairs, by frequency.
     pub resonances: Vec<Mode>,
     /// Complex zero pairs, by frequency.
@@ -299,7 +383,7 @@ pub struct Fit {
     pub relative_degree: usize,
     /// Integrators.
     pub integrators: usize,
-    /// The structures tried (empty where the order was given).
+    /// The structures tried (empty where the structure was given).
     pub candidates: Vec<Candidate>,
     /// How the structure was chosen.
     pub criterion: String,
@@ -345,34 +429,91 @@ impl Shape {
     /// (p = -e^a), pole pairs (b, c) (ω = e^b, ζ = e^c), real zeros z, zero pairs (b, ζ),
     /// delay d (τ ω₀ = d²)]`.
     fn eval(&self, th: &[f64], s: Complex64) -> Complex64 {
+        self.factors(th).eval(s.im)
+    }
+
+    /// The factors of `θ`, each parameter's transform taken once (the fit evaluates them on
+    /// every line).
+    fn factors(&self, th: &[f64]) -> Factors {
         let mut i = 1;
-        let mut g = Complex64::new(th[0], 0.0);
+        let mut f = Factors {
+            gain: th[0],
+            real_poles: Vec::with_capacity(self.real_poles),
+            pairs: Vec::with_capacity(self.pole_pairs + self.zero_pairs),
+            real_zeros: Vec::with_capacity(self.real_zeros),
+            zero_pairs: self.zero_pairs,
+            integrators: self.integrators as i32,
+            delay: 0.0,
+        };
         for _ in 0..self.real_poles {
-            g /= s + th[i].exp();
+            f.real_poles.push(th[i].exp());
             i += 1;
         }
         for _ in 0..self.pole_pairs {
             let (w, z) = (th[i].exp(), th[i + 1].exp());
-            g /= s * s + s * (2.0 * z * w) + w * w;
+            f.pairs.push((w * w, 2.0 * z * w));
             i += 2;
         }
         for _ in 0..self.real_zeros {
-            g *= s - th[i];
+            f.real_zeros.push(th[i]);
             i += 1;
         }
         for _ in 0..self.zero_pairs {
             let (w, z) = (th[i].exp(), th[i + 1]);
-            g *= s * s + s * (2.0 * z * w) + w * w;
+            f.pairs.push((w * w, 2.0 * z * w));
             i += 2;
         }
-        for _ in 0..self.integrators {
-            g /= s;
-        }
         if self.free_delay {
-            let d = th[i];
-            g *= (-s * d * d).exp();
+            f.delay = th[i] * th[i];
         }
-        g
+        f
+    }
+}
+
+/// A structure's factors for given parameters: `K Π(s - z) Π(s² + b s + a)_zeros / (s^q Π(s +
+/// p) Π(s² + b s + a)_poles) e^{-s d}` in the normalized frequency.
+struct Factors {
+    gain: f64,
+    real_poles: Vec<f64>,
+    /// `(a, b)` of the pole pairs, then of the zero pairs.
+    pairs: Vec<(f64, f64)>,
+    real_zeros: Vec<f64>,
+    zero_pairs: usize,
+    integrators: i32,
+    delay: f64,
+}
+
+impl Factors {
+    /// The response at `s = jx`: numerator and denominator multiplied out apart, one division.
+    fn eval(&self, x: f64) -> Complex64 {
+        let s = Complex64::new(0.0, x);
+        let mut num = Complex64::new(self.gain, 0.0);
+        let mut den = Complex64::new(1.0, 0.0);
+        for p in &self.real_poles {
+            den *= Complex64::new(*p, x);
+        }
+        let poles = self.pairs.len() - self.zero_pairs;
+        for (k, (a, b)) in self.pairs.iter().enumerate() {
+            let f = Complex64::new(a - x * x, b * x);
+            if k < poles {
+                den *= f;
+            } else {
+                num *= f;
+            }
+        }
+        for z in &self.real_zeros {
+            num *= Complex64::new(-z, x);
+        }
+        if self.integrators > 0 {
+            den *= s.powi(self.integrators);
+        }
+        let g = num / den;
+        if self.delay != 0.0 {
+            let (sin, cos) = (x * self.delay).sin_cos();
+            g * Complex64::new(cos, -sin)
+        } else {
+            g
+        }
     }
 }
 
@@ -439,7 +580,7 @@ fn levenberg_marquardt(
                     c = c2;
                     mu = (mu * 0.3).max(1e-12);
                     improved = true;
-                    if rel < 1e-10 || dc < 1e-12 {
+                    if rel < 1e-10 || dc < 1e-10 {
                         return Some((th, c));
                     }
                     break;
@@ -688,55 +829,89 @@ fn numerator_start(
     Some((shape, th))
 }
 
-/// Fits one structure; the best of the delay starts.
-#[allow(clippy::too_many_arguments)]
-fn fit_structure(
-    data: &FitData,
+/// How a structure's delay is found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Tau {
+    /// Given \[s\].
+    Fixed(f64),
+    /// A free parameter `τ ≥ 0`.
+    Free,
+    /// The best whole number of samples of this period.
+    Whole(f64),
+}
+
+/// One structure: integrators, poles besides them, zeros, the delay.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Structure {
+    q: usize,
     n: usize,
     m: usize,
-    q: usize,
-    delay: DelayChoice,
-    w0: f64,
-) -> Option<Fitted> {
-    let weights = data.weights();
+    tau: Tau,
+}
+
+impl Structure {
+    fn parameters(&self) -> usize {
+        1 + self.n + self.m + usize::from(self.tau == Tau::Free)
+    }
+}
+
+/// The weighted relative residuals `(G_model/G - 1) w_k` of `th` on the lines `sn` (normalized)
+/// against `target`, the inverse measured responses with the fixed delay taken out, weighted:
+/// `target_k = w_k e^{-jω_k τ} / G_k` (see [`targets`]).
+fn residuals(
+    shape: &Shape,
+    th: &[f64],
+    sn: &[Complex64],
+    target: &[Complex64],
+    w: &[f64],
+) -> Option<Vec<f64>> {
+    let f = shape.factors(th);
+    let mut out = Vec::with_capacity(2 * sn.len());
+    for k in 0..sn.len() {
+        let e = f.eval(sn[k].im) * target[k] - w[k];
+        if !(e.re.is_finite() && e.im.is_finite()) {
+            return None;
+        }
+        out.push(e.re);
+        out.push(e.im);
+    }
+    Some(out)
+}
+
+/// The lines' targets of [`residuals`]: `w_k e^{-j 2π f_k τ} / G_k`, so that `(G_model
+/// e^{-jωτ}/G_k - 1) w_k = G_model target_k - w_k`.
+fn targets(data: &FitData, weights: &[f64], tau: f64) -> Vec<Complex64> {
+    data.hz
+        .iter()
+        .zip(&data.response)
+        .zip(weights)
+        .map(|((&f, g), w)| *w * Complex64::new(0.0, -TAU * f * tau).exp() / g)
+        .collect()
+}
+
+/// Fits one structure to `data` weighted by `weights`: the best of every start (poles by
+/// vector fitting and by Sanathanan-Koerner, each delay start) after Levenberg-Marquardt.
+fn fit_structure(data: &FitData, weights: &[f64], st: Structure, w0: f64) -> Option<Fitted> {
     let f_max = *data.hz.last()?;
-    let delay_starts: Vec<f64> = match delay {
-        DelayChoice::Fixed(t) => vec![t],
-        DelayChoice::Auto => [0.0, 0.3, 1.0, 2.0]
+    let delay_starts: Vec<f64> = match st.tau {
+        Tau::Fixed(t) => vec![t],
+        Tau::Free => [0.0, 0.3, 1.0, 2.0]
             .iter()
             .map(|k| k / (TAU * f_max))
             .collect(),
-        DelayChoice::WholeSamples(ts) => (0..=MAX_DELAY_SAMPLES).map(|k| k as f64 * ts).collect(),
+        Tau::Whole(ts) => (0..=MAX_DELAY_SAMPLES).map(|k| k as f64 * ts).collect(),
     };
-    let free = delay == DelayChoice::Auto;
-    let sn: Vec<Complex64> = data
-        .hz
-        .iter()
-        .map(|f| Complex64::new(0.0, TAU * f / w0))
-        .collect();
+    let free = st.tau == Tau::Free;
+    let sn = normalized(&data.hz, w0);
     let mut best: Option<(f64, Fitted)> = None;
     for (tau0, (shape, th0)) in delay_starts.iter().flat_map(|&t| {
-        starts(data, &sn, &weights, n, m, q, t, free, w0)
+        starts(data, &sn, weights, st.n, st.m, st.q, t, free, w0)
             .into_iter()
             .map(move |s| (t, s))
     }) {
         let fixed_delay = if free { 0.0 } else { tau0 };
-        let resid = |th: &[f64]| -> Option<Vec<f64>> {
-            let mut out = Vec::with_capacity(2 * sn.len());
-            for (k, s) in sn.iter().enumerate() {
-                let mut g = shape.eval(th, *s);
-                if !free {
-                    g *= Complex64::new(0.0, -TAU * data.hz[k] * fixed_delay).exp();
-                }
-                let e = (g / data.response[k] - 1.0) * weights[k];
-                if !(e.re.is_finite() && e.im.is_finite()) {
-                    return None;
-                }
-                out.push(e.re);
-                out.push(e.im);
-            }
-            Some(out)
-        };
+        let target = targets(data, weights, fixed_delay);
+        let resid = |th: &[f64]| residuals(&shape, th, &sn, &target, weights);
         let Some((th, cost)) = levenberg_marquardt(th0, &resid, 200) else {
             continue;
         };
@@ -755,144 +930,584 @@ fn fit_structure(
     best.map(|b| b.1)
 }
 
+fn normalized(hz: &[f64], w0: f64) -> Vec<Complex64> {
+    hz.iter()
+        .map(|f| Complex64::new(0.0, TAU * f / w0))
+        .collect()
+}
+
+impl Fitted {
+    /// The same structure refitted to `data` from this fit's parameters (the held-out folds).
+    fn refit(&self, data: &FitData, weights: &[f64]) -> Option<Fitted> {
+        let sn = normalized(&data.hz, self.w0);
+        let target = targets(data, weights, self.delay);
+        let resid = |th: &[f64]| residuals(&self.shape, th, &sn, &target, weights);
+        let (theta, _) = levenberg_marquardt(self.theta.clone(), &resid, 100)?;
+        Some(Fitted {
+            shape: self.shape.clone(),
+            theta,
+            w0: self.w0,
+            delay: self.delay,
+        })
+    }
+
+    /// The relative error of each line when it is held out: the lines split into [`FOLDS`]
+    /// folds (every `FOLDS`-th line), each fold predicted by the structure refitted on the
+    /// others.
+    fn holdout_errors(&self, data: &FitData, weights: &[f64]) -> Option<Vec<f64>> {
+        let mut out = vec![f64::NAN; data.hz.len()];
+        for j in 0..FOLDS {
+            let train = data.subset(|i| i % FOLDS != j);
+            let tw: Vec<f64> = (0..weights.len())
+                .filter(|i| i % FOLDS != j)
+                .map(|i| weights[i])
+                .collect();
+            let f = self.refit(&train, &tw)?;
+            for i in (j..data.hz.len()).step_by(FOLDS) {
+                out[i] = (f.response(data.hz[i]) / data.response[i] - 1.0).norm();
+            }
+        }
+        out.iter().all(|e| e.is_finite()).then_some(out)
+    }
+}
+
+/// The integrators the low-frequency lines show ([`Integrators::Auto`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct IntegratorEstimate {
+    /// The slope of `log |G|` against `log f` over the lowest lines (`-q` for `q` integrators).
+    pub slope: f64,
+    /// Their mean phase \[°\], in (-180, 180].
+    pub phase_deg: f64,
+    /// The lines used (from the lowest up to 1.8 times its frequency, at least 4).
+    pub lines: usize,
+    /// The count decided: the slope rounded, checked against the phase (`q` integrators turn the
+    /// phase by `-90 q`°, up to the sign of the gain).
+    pub integrators: usize,
+}
+
+/// Decides the integrators from the lowest lines: the slope of `log |G|` rounded (clamped to
+/// 0..=4), then moved by one where the phase, taken modulo 180° (the gain's sign is free),
+/// disagrees by more than 45° and the neighbour count agrees with it.
+pub fn estimate_integrators(data: &FitData) -> IntegratorEstimate {
+    let f0 = data.hz[0];
+    let k = data
+        .hz
+        .iter()
+        .take_while(|&&f| f <= 1.8 * f0)
+        .count()
+        .max(4)
+        .min(data.hz.len());
+    let x: Vec<f64> = data.hz[..k].iter().map(|f| f.ln()).collect();
+    let y: Vec<f64> = data.response[..k].iter().map(|g| g.norm().ln()).collect();
+    let (mx, my) = (
+        x.iter().sum::<f64>() / k as f64,
+        y.iter().sum::<f64>() / k as f64,
+    );
+    let sxy: f64 = x.iter().zip(&y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+    let slope = if sxx > 0.0 { sxy / sxx } else { 0.0 };
+    // the mean direction of the lowest lines' responses
+    let mean: Complex64 = data.response[..k].iter().map(|g| g / g.norm()).sum();
+    let phase_deg = mean.arg().to_degrees();
+    // the distance of the phase from -90 q modulo 180
+    let off = |q: usize| {
+        let d = (phase_deg + 90.0 * q as f64).rem_euclid(180.0);
+        d.min(180.0 - d)
+    };
+    let mut q = (-slope).round().clamp(0.0, 4.0) as usize;
+    if off(q) > 45.0 {
+        let near = [q.wrapping_sub(1), q + 1]
+            .into_iter()
+            .filter(|&c| c <= 4 && (c as f64 + slope).abs() < 1.0 && off(c) <= 45.0)
+            .min_by(|&a, &b| off(a).total_cmp(&off(b)));
+        if let Some(c) = near {
+            q = c;
+        }
+    }
+    IntegratorEstimate {
+        slope,
+        phase_deg,
+        lines: k,
+        integrators: q,
+    }
+}
+
+impl FitData {
+    /// The noise of each line relative to `|G|`: the spread over periods where measured (see
+    /// [`FitData::weights`] for its floor), 0 otherwise.
+    fn spread(&self) -> Vec<f64> {
+        self.std_relative
+            .clone()
+            .unwrap_or_else(|| vec![0.0; self.hz.len()])
+    }
+}
+
+/// Half-width, in lines, of the window over which a line's residual scatter is measured.
+pub const SCATTER_HALF_WIDTH: usize = 8;
+
+/// The residual scatter of each line: from the second differences `d_k = e_{k-1} - 2 e_k +
+/// e_{k+1}` of the complex relative residuals `e` of a model (which cancel a residual that is
+/// smooth over three lines, so a model's own misfit hardly counts), `σ_k² = median |d_j|² /
+/// (6 ln 2)` over the lines within [`SCATTER_HALF_WIDTH`] of `k`: for independent residuals of
+/// variance `σ²`, `|d|²` is exponential with mean `6σ²` and median `6σ² ln 2`.
+pub fn residual_scatter(e: &[Complex64]) -> Vec<f64> {
+    let n = e.len();
+    if n < 3 {
+        return vec![0.0; n];
+    }
+    let d2: Vec<f64> = (0..n)
+        .map(|k| {
+            let k = k.clamp(1, n - 2);
+            (e[k - 1] - 2.0 * e[k] + e[k + 1]).norm_sqr()
+        })
+        .collect();
+    (0..n)
+        .map(|k| {
+            let lo = k.saturating_sub(SCATTER_HALF_WIDTH);
+            let hi = (k + SCATTER_HALF_WIDTH + 1).min(n);
+            let mut w: Vec<f64> = d2[lo..hi].to_vec();
+            w.sort_by(|a, b| a.total_cmp(b));
+            (w[w.len() / 2] / (6.0 * std::f64::consts::LN_2)).sqrt()
+        })
+        .collect()
+}
+
+/// The weight of each line, `1/σ_k` with `σ_k` floored at a quarter of its median (and
+/// `1e-6`), so that no quiet line dominates.
+fn weights_of(sigma: &[f64]) -> Vec<f64> {
+    let mut sorted = sigma.to_vec();
+    sorted.sort_by(|a, b| a.total_cmp(b));
+    let floor = (0.25 * sorted[sorted.len() / 2]).max(1e-6);
+    sigma.iter().map(|v| 1.0 / v.max(floor)).collect()
+}
+
+/// A root of the model as the record lists it (a conjugate pair once).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Root {
+    /// `integrator`, `real_pole`, `complex_pole`, `real_zero` or `complex_zero`.
+    pub kind: &'static str,
+    /// Natural frequency `|z|/2π` \[Hz\] (0 for an integrator).
+    pub hz: f64,
+    /// Damping `-Re z/|z|`: 1 for a stable real root, -1 for an unstable one, negative for a
+    /// pair in the right half plane (0 for an integrator).
+    pub zeta: f64,
+    /// The root `[re, im]` \[rad/s\] (the one with `im >= 0` of a pair).
+    pub s: [f64; 2],
+    /// Inside the fit's band (`band`); an integrator always is.
+    pub in_band: bool,
+    /// Between the lowest and the highest measured line.
+    pub measured: bool,
+}
+
+/// The roots of a model, poles first, each by frequency.
+fn roots_of(
+    zeros: &[Complex64],
+    poles: &[Complex64],
+    band: (f64, f64),
+    measured: (f64, f64),
+) -> Vec<Root> {
+    let mut out = Vec::new();
+    for (is_pole, v) in [(true, poles), (false, zeros)] {
+        let mut these: Vec<Root> = v
+            .iter()
+            .filter(|z| z.im >= 0.0)
+            .map(|z| {
+                let hz = z.norm() / TAU;
+                let real = z.im == 0.0;
+                let kind = match (is_pole, real, z.norm() == 0.0) {
+                    (true, _, true) => "integrator",
+                    (true, true, _) => "real_pole",
+                    (true, false, _) => "complex_pole",
+                    (false, true, _) => "real_zero",
+                    (false, false, _) => "complex_zero",
+                };
+                Root {
+                    kind,
+                    hz,
+                    zeta: if hz == 0.0 { 0.0 } else { -z.re / z.norm() },
+                    s: [z.re, z.im],
+                    in_band: hz == 0.0 || (band.0..=band.1).contains(&hz),
+                    measured: (measured.0..=measured.1).contains(&hz),
+                }
+            })
+            .collect();
+        these.sort_by(|a, b| a.hz.total_cmp(&b.hz));
+        out.extend(these);
+    }
+    out
+}
+
+/// Why a model is implausible, or `None`: a root other than an integrator outside `band`
+/// \[Hz\], a pole and a zero (or two poles) within [`MIN_ROOT_SEPARATION`] of each other
+/// relative to the larger modulus.
+fn implausible(zeros: &[Complex64], poles: &[Complex64], band: (f64, f64)) -> Option<String> {
+    let free: Vec<Complex64> = poles.iter().copied().filter(|p| p.norm() > 0.0).collect();
+    for (what, v) in [("pole", &free), ("zero", &zeros.to_vec())] {
+        if let Some(z) = v
+            .iter()
+            .find(|z| !(band.0..=band.1).contains(&(z.norm() / TAU)))
+        {
+            return Some(format!(
+                "a {what} at {} lies outside the band {}-{} Hz",
+                root_text(*z),
+                sig(band.0),
+                sig(band.1)
+            ));
+        }
+    }
+    let close =
+        |a: Complex64, b: Complex64| (a - b).norm() < MIN_ROOT_SEPARATION * a.norm().max(b.norm());
+    for (i, p) in free.iter().enumerate() {
+        if let Some(z) = zeros.iter().find(|z| close(*p, **z)) {
+            return Some(format!(
+                "the pole at {} and the zero at {} are within {:.0} % of each other",
+                root_text(*p),
+                root_text(*z),
+                100.0 * MIN_ROOT_SEPARATION
+            ));
+        }
+        if let Some(o) = free[i + 1..]
+            .iter()
+            .find(|o| close(*p, **o) && (o.im != -p.im || p.im == 0.0))
+        {
+            return Some(format!(
+                "the poles at {} and {} are within {:.0} % of each other",
+                root_text(*p),
+                root_text(*o),
+                100.0 * MIN_ROOT_SEPARATION
+            ));
+        }
+    }
+    None
+}
+
+/// Why the roots below the lowest line `f_lo` \[Hz\] are more than a rigid body's, or `None`:
+/// any zero or complex pole there, or more real poles than `viscous` (the real poles that stand
+/// for the integrators the model has fewer of than the lowest lines show).
+fn below_the_lines(
+    zeros: &[Complex64],
+    poles: &[Complex64],
+    f_lo: f64,
+    viscous: usize,
+) -> Option<String> {
+    let below = |z: &&Complex64| z.norm() > 0.0 && z.norm() / TAU < f_lo;
+    if let Some(z) = zeros.iter().find(below) {
+        return Some(format!(
+            "a zero at {} lies below the lowest line ({} Hz), where the data show only the rigid body",
+            root_text(*z),
+            sig(f_lo)
+        ));
+    }
+    if let Some(p) = poles.iter().filter(below).find(|p| p.im != 0.0) {
+        return Some(format!(
+            "a complex pole at {} lies below the lowest line ({} Hz), where the data show only the rigid body",
+            root_text(*p),
+            sig(f_lo)
+        ));
+    }
+    let real = poles.iter().filter(below).count();
+    (real > viscous).then(|| {
+        format!(
+            "{real} real pole(s) lie below the lowest line ({} Hz), where the rigid body has {viscous}",
+            sig(f_lo)
+        )
+    })
+}
+
+/// A number to four significant digits.
+fn sig(x: f64) -> String {
+    format!("{}", format!("{x:.4e}").parse::<f64>().unwrap_or(x))
+}
+
+/// A root as `f Hz (re±im j rad/s)`.
+fn root_text(z: Complex64) -> String {
+    let hz = z.norm() / TAU;
+    if z.im == 0.0 {
+        format!("{} Hz ({} rad/s)", sig(hz), sig(z.re))
+    } else {
+        format!("{} Hz ({}±{}j rad/s)", sig(hz), sig(z.re), sig(z.im.abs()))
+    }
+}
+
+/// One structure's outcome in the search.
+struct Scored {
+    st: Structure,
+    fitted: Option<Fitted>,
+    in_sample: Option<f64>,
+    holdout: Option<f64>,
+    holdout_errors: Option<Vec<f64>>,
+    rejected: Option<String>,
+}
+
 /// Fits a model to `data`: see the module documentation. Refused with the reason where the data
 /// cannot be fitted (too few lines, bad values) or the settings are out of range; a fit that
 /// fails numerically for the structure asked is an internal error.
 pub fn fit(data: &FitData, opts: &FitOptions) -> Result<Fit, IdentError> {
     opts.check()?;
     data.check()?;
-    let q = opts.integrators;
     let f_lo = data.hz[0];
     let f_hi = *data.hz.last().unwrap_or(&f_lo);
+    let band = opts.band.unwrap_or((f_lo / BAND_BELOW, f_hi * BAND_ABOVE));
+    let measured_band = (f_lo, f_hi);
     let w0 = TAU * (f_lo * f_hi).sqrt();
     let lines = data.hz.len();
-    let structures: Vec<(usize, usize)> = match opts.order {
-        Order::Poles(n) => {
-            if n > 24 {
-                return Err(IdentError::InvalidArgument(format!(
-                    "{n} poles: at most 24"
-                )));
+    let estimate = estimate_integrators(data);
+    let qs: Vec<usize> = match opts.integrators {
+        Integrators::Count(q) => vec![q],
+        Integrators::Auto => {
+            let q = estimate.integrators;
+            if q >= 1 { vec![q, q - 1] } else { vec![0] }
+        }
+    };
+    let taus: Vec<Tau> = match opts.delay {
+        DelayChoice::Fixed(t) => vec![Tau::Fixed(t)],
+        DelayChoice::Fitted => vec![Tau::Free],
+        DelayChoice::Auto => vec![Tau::Fixed(0.0), Tau::Free],
+        DelayChoice::WholeSamples(ts) => vec![Tau::Whole(ts)],
+    };
+    let ns: Vec<usize> = match opts.order {
+        Order::Poles(n) if n > 24 => {
+            return Err(IdentError::InvalidArgument(format!(
+                "{n} poles: at most 24"
+            )));
+        }
+        Order::Poles(n) => vec![n],
+        Order::Auto => (1..=opts.max_poles.max(1)).collect(),
+    };
+    let mut structures = Vec::new();
+    for &q in &qs {
+        for &n in &ns {
+            // the viscous rigid body: one integrator fewer takes a real pole among its poles
+            if q + 1 < qs[0] + 1 && n == 0 {
+                continue;
             }
-            match opts.zeros {
-                Some(m) => vec![(n, m)],
-                None => (0..=n).filter(|&m| m < n + q).map(|m| (n, m)).collect(),
+            let zs: Vec<usize> = match opts.zeros {
+                Some(m) => vec![m],
+                None => (0..=n).filter(|&m| m < n + q).collect(),
+            };
+            for m in zs {
+                for &tau in &taus {
+                    structures.push(Structure { q, n, m, tau });
+                }
             }
         }
-        Order::Auto => (1..=opts.max_poles.max(1))
-            .flat_map(|n| {
-                let zs: Vec<usize> = match opts.zeros {
-                    Some(m) => vec![m],
-                    None => (0..=n).filter(|&m| m < n + q).collect(),
-                };
-                zs.into_iter().map(move |m| (n, m))
-            })
-            .collect(),
-    };
-    let params = |n: usize, m: usize| 1 + n + m + usize::from(opts.delay == DelayChoice::Auto);
-    if let [(n, m)] = structures[..]
-        && 2 * lines <= params(n, m) + 1
+    }
+    if let [st] = structures[..]
+        && 2 * lines <= st.parameters() + 1
     {
         return Err(IdentError::Data(format!(
-            "{lines} lines are too few for {n} poles and {m} zeros ({} parameters)",
-            params(n, m)
+            "{lines} lines are too few for {} poles and {} zeros ({} parameters)",
+            st.n,
+            st.m,
+            st.parameters()
         )));
     }
-    let structures: Vec<(usize, usize)> = structures
-        .into_iter()
-        .filter(|&(n, m)| 2 * (lines / 2) > params(n, m) + 1)
-        .collect();
-    let (chosen, candidates, criterion) = if structures.len() == 1 {
-        (
-            structures[0],
-            Vec::new(),
-            "the structure asked for".to_string(),
-        )
-    } else if structures.is_empty() {
+    // every fold's training lines must outnumber the parameters
+    let train_lines = lines - lines.div_ceil(FOLDS);
+    structures.retain(|st| 2 * train_lines > st.parameters() + 1);
+    if structures.is_empty() {
         return Err(IdentError::Data(format!(
             "{lines} lines are too few for any structure asked"
         )));
-    } else {
-        let train = data.subset(|i| i % 2 == 0);
-        let valid = data.subset(|i| i % 2 == 1);
-        let scored: Vec<Candidate> = structures
-            .par_iter()
-            .map(|&(n, m)| {
-                let v = fit_structure(&train, n, m, q, opts.delay, w0).map(|f| {
-                    let mut e = f.relative_errors(&valid);
-                    e.sort_by(|a, b| a.total_cmp(b));
-                    quantile(&e, 0.5)
-                });
-                Candidate {
-                    poles: n,
-                    zeros: m,
-                    parameters: params(n, m),
-                    validation_median: v.filter(|x| x.is_finite()),
-                }
-            })
-            .collect();
-        let best = scored
-            .iter()
-            .filter_map(|c| c.validation_median)
-            .fold(f64::INFINITY, f64::min);
-        if !best.is_finite() {
-            return Err(IdentError::Internal(
-                "no structure could be fitted (every vector fitting or refinement failed)".into(),
-            ));
+    }
+    // the weights: the spread over periods, then (Total) the scatter of a pilot fit's residuals
+    let spread = data.spread();
+    let spread_weights = match (&data.std_relative, opts.weighting) {
+        (None, _) | (_, Weighting::Uniform) => vec![1.0; lines],
+        (Some(_), _) => weights_of(&spread),
+    };
+    let (weights, sigma) = if opts.weighting == Weighting::Total {
+        let pilot = [(4, 2), (2, 0), (1, 0)].iter().find_map(|&(n, m)| {
+            fit_structure(
+                data,
+                &spread_weights,
+                Structure {
+                    q: qs[0],
+                    n,
+                    m,
+                    tau: Tau::Free,
+                },
+                w0,
+            )
+        });
+        match pilot {
+            Some(p) => {
+                let e: Vec<Complex64> = data
+                    .hz
+                    .iter()
+                    .zip(&data.response)
+                    .map(|(&f, g)| p.response(f) / g - 1.0)
+                    .collect();
+                let sigma: Vec<f64> = residual_scatter(&e)
+                    .iter()
+                    .zip(&spread)
+                    .map(|(a, b)| a.max(*b))
+                    .collect();
+                (weights_of(&sigma), sigma)
+            }
+            None => (spread_weights, spread.clone()),
         }
-        let pick = scored
+    } else {
+        (spread_weights, spread.clone())
+    };
+    let search = structures.len() > 1;
+    let scored: Vec<Scored> = structures
+        .par_iter()
+        .map(|&st| {
+            let Some(mut f) = fit_structure(data, &weights, st, w0) else {
+                return Scored {
+                    st,
+                    fitted: None,
+                    in_sample: None,
+                    holdout: None,
+                    holdout_errors: None,
+                    rejected: Some("the fit failed (vector fitting or refinement)".into()),
+                };
+            };
+            f.integrators_at_origin(f_lo);
+            let (zeros, poles, _) = f.zpk();
+            let mut rejected = implausible(&zeros, &poles, band);
+            // a pole gone to the origin under `auto`: more integrators than the lowest lines show
+            if opts.integrators == Integrators::Auto
+                && rejected.is_none()
+                && f.shape.integrators > qs[0]
+            {
+                rejected = Some(format!(
+                    "a real pole went to the origin: {} integrators where the lowest lines show {}",
+                    f.shape.integrators, qs[0]
+                ));
+            }
+            // below the lowest line the data show only the rigid body: its integrators, and
+            // the viscous body's one real pole where it has one integrator fewer
+            if opts.integrators == Integrators::Auto && rejected.is_none() {
+                rejected =
+                    below_the_lines(&zeros, &poles, f_lo, qs[0] - f.shape.integrators.min(qs[0]));
+            }
+            let in_sample = Some(median(&f.relative_errors(data)));
+            // the held-out error of a rejected candidate is not needed where there is a choice
+            let holdout_errors = if rejected.is_some() && search {
+                None
+            } else {
+                f.holdout_errors(data, &weights)
+            };
+            Scored {
+                st,
+                fitted: Some(f),
+                in_sample,
+                holdout: holdout_errors.as_deref().map(median),
+                holdout_errors,
+                rejected,
+            }
+        })
+        .collect();
+    let candidates: Vec<Candidate> = scored
+        .iter()
+        .map(|s| Candidate {
+            poles: s.st.n,
+            zeros: s.st.m,
+            integrators: s.st.q,
+            delay: s.st.tau != Tau::Fixed(0.0),
+            parameters: s.st.parameters(),
+            validation_median: s.holdout,
+            in_sample_median: s.in_sample,
+            plausible: s.fitted.is_some() && s.rejected.is_none(),
+            rejected: s.rejected.clone(),
+        })
+        .collect();
+    let (chosen, criterion) = if !search {
+        let s = &scored[0];
+        if s.fitted.is_none() {
+            return Err(IdentError::Internal(format!(
+                "the fit of {} poles and {} zeros failed (vector fitting or refinement)",
+                s.st.n, s.st.m
+            )));
+        }
+        (0, "the structure asked for".to_string())
+    } else {
+        let ok: Vec<usize> = (0..scored.len())
+            .filter(|&i| scored[i].rejected.is_none() && scored[i].holdout.is_some())
+            .collect();
+        if ok.is_empty() {
+            let why: Vec<String> = scored
+                .iter()
+                .filter_map(|s| {
+                    s.rejected.as_ref().map(|r| {
+                        format!(
+                            "{} integrator(s), {} poles, {} zeros: {r}",
+                            s.st.q, s.st.n, s.st.m
+                        )
+                    })
+                })
+                .take(6)
+                .collect();
+            return Err(IdentError::Data(format!(
+                "no plausible model among the {} structures tried (every root but the integrators within {}-{} Hz, no two within {:.0} %); for example {}",
+                scored.len(),
+                sig(band.0),
+                sig(band.1),
+                100.0 * MIN_ROOT_SEPARATION,
+                why.join("; ")
+            )));
+        }
+        let best = ok
             .iter()
-            .filter(|c| {
-                c.validation_median
-                    .is_some_and(|v| v <= VALIDATION_MARGIN * best)
+            .copied()
+            .min_by(|&a, &b| scored[a].holdout.total_cmp_opt(&scored[b].holdout))
+            .unwrap_or(ok[0]);
+        let best_errors = scored[best].holdout_errors.as_deref().unwrap_or(&[]);
+        let pick = ok
+            .iter()
+            .copied()
+            .filter(|&i| {
+                let e = scored[i].holdout_errors.as_deref().unwrap_or(&[]);
+                median(e) - median(best_errors) <= standard_error_of_difference(e, best_errors)
             })
-            .min_by(|a, b| {
-                a.parameters.cmp(&b.parameters).then(
-                    a.validation_median
-                        .partial_cmp(&b.validation_median)
-                        .unwrap_or(std::cmp::Ordering::Equal),
-                )
+            .min_by(|&a, &b| {
+                scored[a]
+                    .st
+                    .parameters()
+                    .cmp(&scored[b].st.parameters())
+                    .then(scored[a].holdout.total_cmp_opt(&scored[b].holdout))
             })
-            .map(|c| (c.poles, c.zeros))
-            .unwrap_or((1, 0));
+            .unwrap_or(best);
         (
             pick,
-            scored,
             format!(
-                "fewest parameters within {VALIDATION_MARGIN} of the best median relative error ({best:.4}) on the held-out odd lines, fitted on the even ones"
+                "the plausible structure with the fewest parameters whose median relative error on held-out lines ({FOLDS}-fold: every {FOLDS}th line held out in turn) is within one standard error of the best's ({})",
+                sig(scored[best].holdout.unwrap_or(f64::NAN))
             ),
         )
     };
-    let (n, m) = chosen;
-    let f = fit_structure(data, n, m, q, opts.delay, w0).ok_or_else(|| {
-        IdentError::Internal(format!(
-            "the fit of {n} poles and {m} zeros failed (vector fitting or refinement)"
-        ))
-    })?;
+    let s = &scored[chosen];
+    let f = s
+        .fitted
+        .as_ref()
+        .ok_or_else(|| IdentError::Internal("the chosen structure has no fit".into()))?;
     let rel = f.relative_errors(data);
-    let (zeros, mut poles, gain) = f.zpk();
-    // a real pole driven to the origin (its logarithm to -∞) is an integrator more than asked
+    let (zeros, poles, gain) = f.zpk();
+    let q = poles.iter().filter(|p| p.norm() == 0.0).count();
     let mut notes = Vec::new();
-    let tiny = 1e-9 * TAU * f_lo;
-    let extra = poles.iter().filter(|p| p.norm() < tiny).count() - q;
-    if extra > 0 {
-        for p in poles.iter_mut().filter(|p| p.norm() < tiny) {
-            *p = Complex64::new(0.0, 0.0);
-        }
+    if q > s.st.q {
         notes.push(format!(
-            "{extra} real pole(s) went to the origin: the data ask for {} integrator(s), not {q}",
-            q + extra
+            "{} real pole(s) fell below {AT_THE_ORIGIN} of the lowest line, where they act as integrators: counted as {q} integrator(s)",
+            q - s.st.q
         ));
     }
-    for (what, v) in [("pole", &poles), ("zero", &zeros)] {
-        for z in v.iter().filter(|z| z.im >= 0.0 && z.norm() > 0.0) {
-            let hz = z.norm() / TAU;
-            if hz < f_lo / 2.0 || hz > 2.0 * f_hi {
-                notes.push(format!(
-                    "the {what} {:.4}{:+.4}j rad/s ({hz:.4} Hz) lies outside the measured band {f_lo}-{f_hi} Hz: the data hardly determine it",
-                    z.re, z.im
-                ));
-            }
-        }
+    if let Some(r) = &s.rejected {
+        notes.push(format!("not a plausible model: {r}"));
+    }
+    let roots = roots_of(&zeros, &poles, band, measured_band);
+    for r in roots
+        .iter()
+        .filter(|r| r.kind != "integrator" && !r.measured)
+    {
+        notes.push(format!(
+            "the {} at {} lies outside the measured lines ({}-{} Hz): the data determine it less well",
+            r.kind.replace('_', " "),
+            root_text(Complex64::new(r.s[0], r.s[1])),
+            sig(f_lo),
+            sig(f_hi)
+        ));
     }
     let mode = |v: &[Complex64]| -> Vec<Mode> {
         let mut out: Vec<Mode> = v
@@ -907,6 +1522,11 @@ pub fn fit(data: &FitData, opts: &FitOptions) -> Result<Fit, IdentError> {
         out
     };
     let pairs = |v: &[Complex64]| v.iter().map(|z| [z.re, z.im]).collect::<Vec<_>>();
+    let holdout = match s.holdout {
+        Some(h) => Some(h),
+        None => f.holdout_errors(data, &weights).map(|e| median(&e)),
+    };
+    let uncertainty = uncertainty_of(&data.hz, &rel, &spread);
     Ok(Fit {
         resonances: mode(&poles),
         antiresonances: mode(&zeros),
@@ -924,13 +1544,156 @@ pub fn fit(data: &FitData, opts: &FitOptions) -> Result<Fit, IdentError> {
             poles: pairs(&poles),
             gain,
             delay: f.delay_s(),
+            roots,
         },
         fit: errors_of(&rel),
+        holdout_median_relative_error: holdout,
         relative_errors: rel,
-        candidates,
+        noise: sigma,
+        band,
+        integrator_estimate: estimate,
+        weighting: opts.weighting,
+        uncertainty,
+        candidates: if search { candidates } else { Vec::new() },
         criterion,
         notes,
     })
+}
+
+/// One point of the model's uncertainty bound `W(f)` ([`uncertainty_of`]).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, serde::Deserialize)]
+pub struct UncertaintyPoint {
+    /// Frequency \[Hz\].
+    pub hz: f64,
+    /// The bound on `|P/P_model - 1|` there.
+    pub relative: f64,
+}
+
+/// The quantile of the per-line bounds that `W(f)` states.
+pub const UNCERTAINTY_QUANTILE: f64 = 0.9;
+
+/// `sqrt(ln 10)`: the 90th percentile of the magnitude of a complex Gaussian of unit RMS (its
+/// magnitude is Rayleigh, `P(|n| > x) = exp(-x²)`).
+const RAYLEIGH_90: f64 = 1.517_427_129_385_146_6;
+
+/// The model's multiplicative uncertainty `W(f)`: a bound on the relative error
+/// `|P/P_model - 1|` between the plant and the model over the measured band.
+///
+/// Per line `k` the plant's response is known up to the measurement's own noise: the measured
+/// `G_k = P(jω_k)(1 + n_k)` with `n_k` of RMS `σ_k` (the spread of the mean over periods), so
+/// `|P/P_model - 1| ≤ |e_k| + |n_k|` to first order, `e_k = P_model/G_k - 1`. The line's bound
+/// is `b_k = |e_k| + 1.52 σ_k` (`1.52 σ` is the 90th percentile of `|n_k|`); the nonlinear
+/// distortion is in `e_k`, as it is in what the plant does that the model does not. `W` is
+/// given on a grid log-spaced over the measured lines (a point per fifth of an octave, at least
+/// 4): at each point, the [`UNCERTAINTY_QUANTILE`] of the bounds of the lines within one grid
+/// step of it; between points it is read linearly in `log f`, beyond the ends it is the end's
+/// value.
+pub fn uncertainty_of(hz: &[f64], rel: &[f64], sigma: &[f64]) -> Vec<UncertaintyPoint> {
+    let (lo, hi) = (hz[0], hz[hz.len() - 1]);
+    let octaves = (hi / lo).log2();
+    let points = ((5.0 * octaves).ceil() as usize + 1).max(4);
+    let step = (hi / lo).ln() / (points - 1) as f64;
+    let b: Vec<f64> = rel
+        .iter()
+        .zip(sigma)
+        .map(|(e, s)| e + RAYLEIGH_90 * s)
+        .collect();
+    (0..points)
+        .map(|j| {
+            let f = lo * (step * j as f64).exp();
+            let mut near: Vec<f64> = hz
+                .iter()
+                .zip(&b)
+                .filter(|(h, _)| (h.ln() - f.ln()).abs() <= step * (1.0 + 1e-9))
+                .map(|(_, v)| *v)
+                .collect();
+            if near.is_empty() {
+                // the nearest line
+                let k = (0..hz.len())
+                    .min_by(|&a, &c| {
+                        (hz[a].ln() - f.ln())
+                            .abs()
+                            .total_cmp(&(hz[c].ln() - f.ln()).abs())
+                    })
+                    .unwrap_or(0);
+                near.push(b[k]);
+            }
+            near.sort_by(|a, c| a.total_cmp(c));
+            UncertaintyPoint {
+                hz: f,
+                relative: quantile(&near, UNCERTAINTY_QUANTILE),
+            }
+        })
+        .collect()
+}
+
+impl Fitted {
+    /// Counts as integrators the real poles below [`AT_THE_ORIGIN`] of the lowest line
+    /// `f_lo` \[Hz\], where they act as integrators on every line.
+    fn integrators_at_origin(&mut self, f_lo: f64) {
+        let limit = AT_THE_ORIGIN * TAU * f_lo / self.w0;
+        let mut k = 0;
+        while k < self.shape.real_poles {
+            if self.theta[1 + k].exp() < limit {
+                self.theta.remove(1 + k);
+                self.shape.real_poles -= 1;
+                self.shape.integrators += 1;
+            } else {
+                k += 1;
+            }
+        }
+    }
+}
+
+trait TotalCmpOpt {
+    fn total_cmp_opt(&self, other: &Self) -> std::cmp::Ordering;
+}
+
+impl TotalCmpOpt for Option<f64> {
+    fn total_cmp_opt(&self, other: &Self) -> std::cmp::Ordering {
+        self.unwrap_or(f64::INFINITY)
+            .total_cmp(&other.unwrap_or(f64::INFINITY))
+    }
+}
+
+/// Resamples of [`standard_error_of_difference`].
+pub const BOOTSTRAP_RESAMPLES: usize = 200;
+
+/// The bootstrap standard error of `median(a) - median(b)` for errors paired by line
+/// ([`BOOTSTRAP_RESAMPLES`] resamples of the lines, from a fixed seed: the same data give the
+/// same choice).
+fn standard_error_of_difference(a: &[f64], b: &[f64]) -> f64 {
+    let n = a.len().min(b.len());
+    if n == 0 {
+        return 0.0;
+    }
+    let mut state = 0x2545_f491_4f6c_dd1d_u64;
+    let mut next = || {
+        state = state.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) % n as u64) as usize
+    };
+    let (mut ra, mut rb) = (vec![0.0; n], vec![0.0; n]);
+    let d: Vec<f64> = (0..BOOTSTRAP_RESAMPLES)
+        .map(|_| {
+            for k in 0..n {
+                let i = next();
+                ra[k] = a[i];
+                rb[k] = b[i];
+            }
+            median(&ra) - median(&rb)
+        })
+        .collect();
+    let mean = d.iter().sum::<f64>() / d.len() as f64;
+    (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (d.len() - 1) as f64).sqrt()
+}
+
+fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    quantile(&s, 0.5)
 }
 
 impl FitData {
@@ -1042,6 +1805,20 @@ impl Fit {
             q(input),
             q(output)
         ));
+        if !self.uncertainty.is_empty() {
+            let list = |v: Vec<f64>| {
+                v.iter()
+                    .map(|x| format!("{x:e}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            };
+            t.push_str(&format!(
+                "\n# the model's uncertainty: the {}th percentile of |P/P_model - 1| over the measured lines\n[uncertainty]\nhz = [{}]\nrelative = [{}]\n",
+                (100.0 * UNCERTAINTY_QUANTILE).round(),
+                list(self.uncertainty.iter().map(|p| p.hz).collect()),
+                list(self.uncertainty.iter().map(|p| p.relative).collect())
+            ));
+        }
         t
     }
 }
@@ -1057,20 +1834,30 @@ pub struct FitRequest {
     /// The measurement the FRF is computed from.
     #[serde(flatten)]
     pub data: super::frf::FrfRequest,
-    /// Integrators (poles at the origin, fixed).
-    pub integrators: usize,
+    /// Integrators (poles at the origin): `auto` (from the low-frequency slope and phase) or a
+    /// count.
+    pub integrators: String,
     /// Poles besides the integrators, or `auto` (chosen on held-out lines).
     pub order: String,
     /// Zeros (`None`: every count up to the poles is tried).
     pub zeros: Option<usize>,
     /// The largest number of poles `auto` tries.
     pub max_order: usize,
-    /// Input delay: `auto` (fitted, >= 0), `samples` (fitted as whole samples of `ts`) or
-    /// seconds (0: none).
+    /// Input delay: `auto` (fitted where the held-out lines ask for one), `fitted` (always
+    /// fitted, >= 0), `samples` (fitted as whole samples of `ts`) or seconds (0: none).
     pub delay: String,
     /// Sampling period \[s\] of `delay = samples` (and at which the CLI's report shows the
     /// discrete zeros).
     pub ts: f64,
+    /// The band `[from_hz, to_hz]` every root but the integrators must lie in (`None`: from
+    /// 1/20 of the lowest line to 4 times the highest).
+    pub band: Option<[f64; 2]>,
+    /// How the lines are weighted: `total` (the spread over periods and the nonlinear
+    /// distortion), `spread` or `uniform`.
+    pub weights: String,
+    /// A second measurement with the same columns (or a second FRF file, where `frf` is given)
+    /// on which the chosen model is validated.
+    pub validate: Option<std::path::PathBuf>,
 }
 
 impl Default for FitRequest {
@@ -1079,12 +1866,15 @@ impl Default for FitRequest {
         FitRequest {
             frf: None,
             data: super::frf::FrfRequest::default(),
-            integrators: opts.integrators,
+            integrators: "auto".into(),
             order: "auto".into(),
             zeros: opts.zeros,
             max_order: opts.max_poles,
-            delay: "0".into(),
+            delay: "auto".into(),
             ts: super::request::DEFAULT_TS,
+            band: None,
+            weights: "total".into(),
+            validate: None,
         }
     }
 }
@@ -1098,6 +1888,8 @@ pub struct FitStudy {
     pub fit: Fit,
     /// The lines fitted.
     pub data: FitData,
+    /// The lines of the validation measurement, where one was given.
+    pub validation: Option<FitData>,
     /// The model's name: the FRF file's stem, or `INPUT to OUTPUT`.
     pub name: String,
     /// The input's name (`u` from an FRF file).
@@ -1106,13 +1898,46 @@ pub struct FitStudy {
     pub output: String,
 }
 
+/// The fit's errors in the record: over every line, and held out.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct FitSummary {
+    /// Over every line.
+    #[serde(flatten)]
+    pub errors: FitErrors,
+    /// The median relative error of the lines when held out ([`FOLDS`]-fold).
+    pub holdout_median_relative_error: Option<f64>,
+}
+
+/// A band of frequencies.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Band {
+    /// From \[Hz\].
+    pub from_hz: f64,
+    /// To \[Hz\].
+    pub to_hz: f64,
+}
+
 /// The record of `nmp fit --json`.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FitReport {
     /// The model.
     pub model: FittedModel,
-    /// Its errors over every line.
-    pub fit: FitErrors,
+    /// Its errors over every line, and held out.
+    pub fit: FitSummary,
+    /// The chosen model's errors on the validation measurement's lines (`validate`).
+    pub validation: Option<FitErrors>,
+    /// The model's uncertainty `W(f)`: a bound on `|P/P_model - 1|` ([`uncertainty_of`]).
+    pub uncertainty: Vec<UncertaintyPoint>,
+    /// The quantile `W` states.
+    pub uncertainty_quantile: f64,
+    /// The band the roots were held to.
+    pub band: Band,
+    /// The measured lines' band.
+    pub measured_band: Band,
+    /// What the lowest lines say about the integrators.
+    pub integrator_estimate: IntegratorEstimate,
+    /// How the lines were weighted (`total`, `spread`, `uniform`).
+    pub weights: &'static str,
     /// Complex pole pairs, by frequency.
     pub resonances: Vec<Mode>,
     /// Complex zero pairs, by frequency.
@@ -1133,18 +1958,45 @@ pub struct FitReport {
     pub notes: Vec<String>,
 }
 
+impl Weighting {
+    /// Its name in the request.
+    pub fn name(self) -> &'static str {
+        match self {
+            Weighting::Total => "total",
+            Weighting::Spread => "spread",
+            Weighting::Uniform => "uniform",
+        }
+    }
+}
+
 impl FitReport {
-    /// The record of `f` fitted to `lines` lines.
-    pub fn new(f: &Fit, lines: usize) -> Self {
+    /// The record of `f` fitted to `data`, validated on `validation` where given.
+    pub fn new(f: &Fit, data: &FitData, validation: Option<&FitData>) -> Self {
         FitReport {
             model: f.model.clone(),
-            fit: f.fit,
+            fit: FitSummary {
+                errors: f.fit,
+                holdout_median_relative_error: f.holdout_median_relative_error,
+            },
+            validation: validation.map(|v| errors_of(&f.relative_errors_on(v))),
+            uncertainty: f.uncertainty.clone(),
+            uncertainty_quantile: UNCERTAINTY_QUANTILE,
+            band: Band {
+                from_hz: f.band.0,
+                to_hz: f.band.1,
+            },
+            measured_band: Band {
+                from_hz: data.hz[0],
+                to_hz: data.hz[data.hz.len() - 1],
+            },
+            integrator_estimate: f.integrator_estimate,
+            weights: f.weighting.name(),
             resonances: f.resonances.clone(),
             antiresonances: f.antiresonances.clone(),
             relative_degree: f.relative_degree,
             integrators: f.integrators,
             unstable_zeros: f.unstable_zeros.clone(),
-            lines,
+            lines: data.hz.len(),
             criterion: f.criterion.clone(),
             candidates: f.candidates.clone(),
             notes: f.notes.clone(),
@@ -1152,29 +2004,46 @@ impl FitReport {
     }
 }
 
+impl Fit {
+    /// The model's relative error `|G_model/G - 1|` at each line of `data`.
+    pub fn relative_errors_on(&self, data: &FitData) -> Vec<f64> {
+        data.hz
+            .iter()
+            .zip(&data.response)
+            .map(|(&f, g)| (self.response(f) / g - 1.0).norm())
+            .collect()
+    }
+}
+
 impl FitRequest {
-    /// The settings of the fit, refused before any data is read: the order, the delay, the
-    /// sampling period, then [`FitOptions::check`].
+    /// The settings of the fit, refused before any data is read: the integrators, the order,
+    /// the delay, the sampling period, the weights, then [`FitOptions::check`].
     pub fn validate(&self) -> Result<FitOptions, IdentError> {
         let bad = |m: String| IdentError::InvalidArgument(m);
-        let order = match self.order.as_str() {
-            "auto" => Order::Auto,
-            s => Order::Poles(s.parse().map_err(|_| {
-                bad(if s.parse::<f64>().is_ok_and(|v| v < 0.0) {
-                    format!(
-                        "`order` {s}: a negative number of poles; give a count of poles or 'auto'"
-                    )
-                } else {
-                    format!("`order` must be a number of poles or 'auto', got '{s}'")
-                })
-            })?),
+        let count = |key: &str, s: &str, what: &str| -> Result<Option<usize>, IdentError> {
+            match s {
+                "auto" => Ok(None),
+                s => s.parse().map(Some).map_err(|_| {
+                    bad(if s.parse::<f64>().is_ok_and(|v| v < 0.0) {
+                        format!(
+                            "`{key}` {s}: a negative number of {what}; give a count of {what} or 'auto'"
+                        )
+                    } else {
+                        format!("`{key}` must be a number of {what} or 'auto', got '{s}'")
+                    })
+                }),
+            }
         };
+        let order = count("order", &self.order, "poles")?.map_or(Order::Auto, Order::Poles);
+        let integrators = count("integrators", &self.integrators, "integrators")?
+            .map_or(Integrators::Auto, Integrators::Count);
         let delay = match self.delay.as_str() {
             "auto" => DelayChoice::Auto,
+            "fitted" => DelayChoice::Fitted,
             "samples" => DelayChoice::WholeSamples(self.ts),
             s => DelayChoice::Fixed(s.parse().map_err(|_| {
                 bad(format!(
-                    "`delay` must be seconds, 'auto' or 'samples', got '{s}'"
+                    "`delay` must be seconds, 'auto', 'fitted' or 'samples', got '{s}'"
                 ))
             })?),
         };
@@ -1190,11 +2059,13 @@ impl FitRequest {
             ));
         }
         let opts = FitOptions {
-            integrators: self.integrators,
+            integrators,
             order,
             zeros: self.zeros,
             delay,
             max_poles: self.max_order,
+            band: self.band.map(|[a, b]| (a, b)),
+            weighting: Weighting::parse(&self.weights)?,
         };
         opts.check()?;
         Ok(opts)
@@ -1217,11 +2088,24 @@ impl FitRequest {
                 (FitData::from_frf(&m.frf), name, m.input, m.output)
             }
         };
+        // the validation measurement is read (and refused) before the fit's time is spent
+        let validation = match (&self.validate, &self.frf) {
+            (None, _) => None,
+            (Some(v), Some(_)) => Some(FitData::from_path(v)?),
+            (Some(v), None) => {
+                let req = super::frf::FrfRequest {
+                    data: Some(v.clone()),
+                    ..self.data.clone()
+                };
+                Some(FitData::from_frf(&req.run()?.frf))
+            }
+        };
         let f = fit(&data, &opts)?;
         Ok(FitStudy {
-            report: FitReport::new(&f, data.hz.len()),
+            report: FitReport::new(&f, &data, validation.as_ref()),
             fit: f,
             data,
+            validation,
             name,
             input,
             output,
@@ -1254,7 +2138,7 @@ mod tests {
         assert!(e.contains("finite"), "{e}");
         assert!(opts(DelayChoice::WholeSamples(-4e-4)).check().is_err());
         let too_many = FitOptions {
-            integrators: 5,
+            integrators: Integrators::Count(5),
             ..FitOptions::default()
         };
         assert!(too_many.check().is_err());

@@ -1232,6 +1232,7 @@ impl RobustRequest {
                 wn: s.perturbation.wn,
                 zeta: s.perturbation.zeta,
                 delay: [s.perturbation.delay_min, s.perturbation.delay_max],
+                fit: s.perturbation.fit,
                 distribution: s.distribution,
             },
             quantization: s.quantization,
@@ -1239,6 +1240,7 @@ impl RobustRequest {
             methods: study.as_ref().map(|r| r.methods.clone()),
             skipped: study.as_ref().map(|r| r.skipped.clone()),
             unstable_samples: study.as_ref().map(|r| r.unstable_samples.clone()),
+            fit_spread: study.as_ref().and_then(|r| r.fit_spread.clone()),
             sweep: sensitivity.clone(),
         };
         Ok(Robusted {
@@ -1282,6 +1284,10 @@ pub struct RobustReport {
     /// The samples whose loop is unstable (with `perturb`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub unstable_samples: Option<Vec<usize>>,
+    /// The spreads drawn from the plant's measured uncertainty, and the draws against it
+    /// (`perturb = fit`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fit_spread: Option<super::robust::FitSpread>,
     /// The sensitivity sweep (with `sweep`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sweep: Option<super::robust::Sensitivity>,
@@ -1300,6 +1306,8 @@ pub struct PerturbRecord {
     pub zeta: f64,
     /// The extra delay's range \[s\].
     pub delay: [f64; 2],
+    /// Whether the spreads come from the plant's measured uncertainty (`fit`).
+    pub fit: bool,
     /// How the deviations are drawn.
     pub distribution: super::robust::Distribution,
 }

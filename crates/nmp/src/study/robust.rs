@@ -28,6 +28,21 @@
 //!   uniformly on `[lo, hi]` in either distribution: a delay is known by its bounds, not by a
 //!   spread.
 //!
+//! - `fit`: the spreads measured with the model, from the plant file's `[uncertainty]` table
+//!   (what `nmp fit` writes: `W(f)`, the 90th percentile of `|P/P_model - 1|` over the measured
+//!   lines; [`FitSpread`]). Each root group alone is given the spread that moves the response
+//!   at its own frequency by `W` there at the same percentile. To first order, a pair
+//!   `s² + 2ζω s + ω²` whose `ω` moves by the fraction `δ` changes the response at `ω` by
+//!   `|δ|/|ζ|`, and by `|δ_ζ|` where its damping moves by the fraction `δ_ζ`; a real root at
+//!   `a` changes it by `|δ|/√2` at `a`. So, with `W_r = W(f_r)` and `z₉₀ = 1.645` (the 90th
+//!   percentile of `|N(0, 1)|`), the draws are normal (truncated at 3σ) with `σ_ω = |ζ| W_r /
+//!   z₉₀` and `σ_ζ = W_r / z₉₀` for a pair, `σ_ω = √2 W_r / z₉₀` for a real root, and `σ_k =
+//!   min_f W / z₉₀` for the gain (which moves every frequency alike), each at most 0.3 (a
+//!   factor `1 + δ` stays positive). The study reports these spreads and, at the points of
+//!   `W`, the median and 90th percentile of its draws' `|P_i/P - 1|`, so that the draws can be
+//!   held against the measured bound. It may be combined with `delay=LO:HI`, not with `gain`,
+//!   `wn` or `zeta`.
+//!
 //! The relative deviations are drawn uniformly on `[-a, a]` for the stated `a`
 //! ([`Distribution::Uniform`], the default: a tolerance band, every plant inside it equally
 //! likely, nothing outside) or normally with standard deviation `a`, truncated at `±3a` by
@@ -146,6 +161,8 @@ pub struct Perturbation {
     pub delay_min: f64,
     /// Largest extra input delay \[s\].
     pub delay_max: f64,
+    /// The spreads measured with the model (`fit`: [`FitSpread`]).
+    pub fit: bool,
 }
 
 /// A relative value: `5%` or `0.05`.
@@ -160,17 +177,24 @@ fn relative(v: &str) -> Option<f64> {
 
 impl Perturbation {
     /// Parses `gain=5%,wn=3%,zeta=30%,delay=0:200e-6` (any subset; relative values as a
-    /// percentage or a fraction; the delay as `lo:hi` or one value, in seconds). A bad token is
-    /// an error naming it.
+    /// percentage or a fraction; the delay as `lo:hi` or one value, in seconds), or `fit` (with
+    /// `delay=` if wanted). A bad token is an error naming it.
     pub fn parse(spec: &str) -> Result<Self, FfError> {
         let mut p = Perturbation::default();
         let bad = |token: &str, why: &str| {
             FfError::InvalidArgument(format!("perturbation '{spec}': bad token '{token}': {why}"))
         };
         for token in spec.split(',').map(str::trim).filter(|t| !t.is_empty()) {
-            let (key, value) = token
-                .split_once('=')
-                .ok_or_else(|| bad(token, "expected KEY=VALUE with KEY gain, wn, zeta or delay"))?;
+            if token == "fit" {
+                p.fit = true;
+                continue;
+            }
+            let (key, value) = token.split_once('=').ok_or_else(|| {
+                bad(
+                    token,
+                    "expected fit or KEY=VALUE with KEY gain, wn, zeta or delay",
+                )
+            })?;
             match key.trim() {
                 k @ ("gain" | "wn" | "zeta") => {
                     let a = relative(value).filter(|a| *a >= 0.0).ok_or_else(|| {
@@ -212,8 +236,13 @@ impl Perturbation {
         Ok(p)
     }
 
-    /// Refuses widths the distribution cannot take.
+    /// Refuses widths the distribution cannot take, and `fit` beside `gain`, `wn` or `zeta`.
     pub fn check(&self, distribution: Distribution) -> Result<(), FfError> {
+        if self.fit && (self.gain != 0.0 || self.wn != 0.0 || self.zeta != 0.0) {
+            return Err(FfError::InvalidArgument(
+                "perturbation fit draws every spread from the plant's measured uncertainty: give it alone (or with delay=LO:HI), not beside gain, wn or zeta".into(),
+            ));
+        }
         let max = distribution.max_width();
         for (name, a) in [("gain", self.gain), ("wn", self.wn), ("zeta", self.zeta)] {
             if !(a.is_finite() && a >= 0.0 && a < max) {
@@ -312,15 +341,33 @@ impl Deviation {
         let d = |a: f64, counter: u64| distribution.draw(a, seed, sample, counter);
         let np = root_groups(plant.zpk().poles()).len();
         let nz = root_groups(plant.zpk().zeros()).len();
+        // the measured spreads, per group (a plant without them is refused by the study)
+        let spread = perturbation
+            .fit
+            .then(|| FitSpread::of(plant).ok())
+            .flatten();
+        let widths = |g: usize| match &spread {
+            Some(s) => (s.roots[g].wn_sigma, s.roots[g].zeta_sigma),
+            None => (perturbation.wn, perturbation.zeta),
+        };
+        let dist = if spread.is_some() {
+            Distribution::Normal
+        } else {
+            distribution
+        };
         let pair = |g: usize| {
+            let (aw, az) = widths(g);
             (
-                d(perturbation.wn, 2 + 2 * g as u64),
-                d(perturbation.zeta, 3 + 2 * g as u64),
+                dist.draw(aw, seed, sample, 2 + 2 * g as u64),
+                dist.draw(az, seed, sample, 3 + 2 * g as u64),
             )
         };
         let span = perturbation.delay_max - perturbation.delay_min;
         Deviation {
-            gain: d(perturbation.gain, 0),
+            gain: match &spread {
+                Some(s) => dist.draw(s.gain_sigma, seed, sample, 0),
+                None => d(perturbation.gain, 0),
+            },
             poles: (0..np).map(pair).collect(),
             zeros: (np..np + nz).map(pair).collect(),
             delay: if span > 0.0 {
@@ -378,6 +425,138 @@ fn perturb_root(z: Complex64, dw: f64, dz: f64) -> Complex64 {
     let wn = z.norm() * (1.0 + dw);
     let zeta = (-z.re / z.norm() * (1.0 + dz)).clamp(-MAX_DAMPING, MAX_DAMPING);
     Complex64::new(-zeta * wn, z.im.signum() * wn * (1.0 - zeta * zeta).sqrt())
+}
+
+/// The draws [`FitSpread::draws`] is measured on: the study's first ones, at most this many.
+pub const MAX_SPREAD_DRAWS: usize = 2000;
+
+/// The 90th percentile of `|N(0, 1)|`.
+const NORMAL_90: f64 = 1.644_853_626_951_472_2;
+
+/// The largest spread [`FitSpread`] gives a parameter (a normal draw truncated at 3σ keeps
+/// every factor `1 + δ` positive below 1/3).
+pub const MAX_FIT_SIGMA: f64 = 0.3;
+
+/// The spread `--perturb fit` draws one root group with (the module docs derive it).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct RootSpread {
+    /// `pole` or `zero`.
+    pub kind: &'static str,
+    /// Its natural frequency \[Hz\].
+    pub hz: f64,
+    /// Its damping `-Re z/|z|` (1 for a stable real root).
+    pub zeta: f64,
+    /// The measured uncertainty `W` at its frequency.
+    pub w: f64,
+    /// The relative standard deviation of its natural frequency.
+    pub wn_sigma: f64,
+    /// The relative standard deviation of its damping (0 for a real root).
+    pub zeta_sigma: f64,
+}
+
+/// The draws' deviation from the model at one point of `W`.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct DrawSpread {
+    /// Frequency \[Hz\].
+    pub hz: f64,
+    /// The measured bound there.
+    pub w: f64,
+    /// The median over the draws of `|P_i/P - 1|`.
+    pub median: f64,
+    /// Its 90th percentile (what `W` bounds).
+    pub p90: f64,
+}
+
+/// The spreads of `--perturb fit`, from a plant's measured uncertainty (the module docs).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FitSpread {
+    /// The relative standard deviation of the gain.
+    pub gain_sigma: f64,
+    /// Per root group (poles, then zeros, each by natural frequency, as the draws count them).
+    pub roots: Vec<RootSpread>,
+    /// The draws against `W` (filled in by [`robust`], over its first [`MAX_SPREAD_DRAWS`]
+    /// draws at most).
+    pub draws: Vec<DrawSpread>,
+}
+
+impl FitSpread {
+    /// The spreads of `plant`'s roots; refused where it carries no uncertainty.
+    pub fn of(plant: &Plant) -> Result<Self, FfError> {
+        let w = plant.uncertainty().ok_or_else(|| {
+            FfError::InvalidArgument(format!(
+                "perturbation fit: the plant {} carries no measured uncertainty (the [uncertainty] table that nmp fit writes into its plant file)",
+                plant.name()
+            ))
+        })?;
+        let cap = |x: f64| x.min(MAX_FIT_SIGMA);
+        let mut roots = Vec::new();
+        for (kind, list) in [("pole", plant.zpk().poles()), ("zero", plant.zpk().zeros())] {
+            for g in root_groups(list) {
+                let z = list[g[0]];
+                let wn = z.norm();
+                let hz = wn / std::f64::consts::TAU;
+                let wr = w.at(hz);
+                let (zeta, wn_sigma, zeta_sigma) = if wn == 0.0 {
+                    (0.0, 0.0, 0.0)
+                } else if is_real(z) {
+                    (
+                        -z.re.signum(),
+                        cap(std::f64::consts::SQRT_2 * wr / NORMAL_90),
+                        0.0,
+                    )
+                } else {
+                    let zeta = -z.re / wn;
+                    (zeta, cap(zeta.abs() * wr / NORMAL_90), cap(wr / NORMAL_90))
+                };
+                roots.push(RootSpread {
+                    kind,
+                    hz,
+                    zeta,
+                    w: wr,
+                    wn_sigma,
+                    zeta_sigma,
+                });
+            }
+        }
+        let w_min = w.relative().iter().copied().fold(f64::INFINITY, f64::min);
+        Ok(FitSpread {
+            gain_sigma: cap(w_min / NORMAL_90),
+            roots,
+            draws: Vec::new(),
+        })
+    }
+
+    /// The draws' `|P_i/P - 1|` at the points of `plant`'s uncertainty, `plants` the draws.
+    fn with_draws(mut self, plant: &Plant, plants: &[Plant]) -> Self {
+        let Some(w) = plant.uncertainty() else {
+            return self;
+        };
+        let tau = std::f64::consts::TAU;
+        let response = |p: &Plant, hz: f64| {
+            p.zpk().freq_response(tau * hz) * Complex64::new(0.0, -tau * hz * p.delay()).exp()
+        };
+        self.draws = w
+            .hz()
+            .iter()
+            .zip(w.relative())
+            .map(|(&hz, &wr)| {
+                let g = response(plant, hz);
+                let mut d: Vec<f64> = plants
+                    .iter()
+                    .map(|p| (response(p, hz) / g - 1.0).norm())
+                    .filter(|x| x.is_finite())
+                    .collect();
+                d.sort_by(f64::total_cmp);
+                DrawSpread {
+                    hz,
+                    w: wr,
+                    median: quantile(&d, 0.5),
+                    p90: quantile(&d, 0.9),
+                }
+            })
+            .collect();
+        self
+    }
 }
 
 /// The methods `nmp robust` compares by default (the table: the baselines, CPMI and
@@ -649,6 +828,8 @@ pub struct Robustness {
     pub skipped: Vec<Skipped>,
     /// The samples whose loop is unstable.
     pub unstable_samples: Vec<usize>,
+    /// The spreads drawn from the plant's measured uncertainty (`--perturb fit`).
+    pub fit_spread: Option<FitSpread>,
 }
 
 impl Robustness {
@@ -773,6 +954,25 @@ pub fn robust(
     let started = std::time::Instant::now();
     settings.check()?;
     check_delays(p, settings.perturbation.delay_max)?;
+    let fit_spread = if settings.perturbation.fit {
+        let spread = FitSpread::of(p.plant)?;
+        let plants = (0..settings.samples.min(MAX_SPREAD_DRAWS))
+            .into_par_iter()
+            .map(|i| {
+                Deviation::draw(
+                    p.plant,
+                    &settings.perturbation,
+                    settings.distribution,
+                    settings.seed,
+                    i as u64,
+                )
+                .apply(p.plant)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        Some(spread.with_draws(p.plant, &plants))
+    } else {
+        None
+    };
     let (designs, skipped) = designs(p, methods, finite_preactuation)?;
     let keep = |runs: Option<Vec<RunFigures>>| runs.map(|r| r.iter().map(Kept::from).collect());
     // the nominal plant's errors with the same sensor (stream of the first sample)
@@ -871,6 +1071,7 @@ pub fn robust(
         methods: rows,
         skipped,
         unstable_samples,
+        fit_spread,
     })
 }
 
