@@ -295,3 +295,36 @@ fn example_plant_files_load() {
         assert!((a - b).norm() <= 1e-6 * b.norm(), "{a} vs {b}");
     }
 }
+
+/// A plant file's `[uncertainty]` is read, read between its points linearly in `log f`, and
+/// refused with the reason where it is not a bound.
+#[test]
+fn a_plant_files_uncertainty_is_read_and_checked() {
+    let base = "poles = [0.0, -10.0]\ngain = 1.0\n";
+    let p = from_toml_str(
+        &format!("{base}[uncertainty]\nhz = [10.0, 100.0]\nrelative = [0.1, 0.3]\n"),
+        "u.toml",
+    )
+    .unwrap();
+    let w = p.uncertainty().unwrap();
+    assert_eq!(w.at(1.0), 0.1);
+    assert!((w.at(10f64.powf(1.5)) - 0.2).abs() < 1e-12);
+    assert_eq!(w.at(1e4), 0.3);
+    assert!(
+        from_toml_str(base, "u.toml")
+            .unwrap()
+            .uncertainty()
+            .is_none()
+    );
+    for (table, needle) in [
+        ("hz = [10.0, 5.0]\nrelative = [0.1, 0.1]\n", "increase"),
+        ("hz = [10.0]\nrelative = [0.1, 0.1]\n", "one length"),
+        ("hz = [10.0]\nrelative = [-0.1]\n", "bound >= 0"),
+        ("hz = [0.0]\nrelative = [0.1]\n", "positive frequency"),
+    ] {
+        let e = from_toml_str(&format!("{base}[uncertainty]\n{table}"), "u.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("[uncertainty]") && e.contains(needle), "{e}");
+    }
+}

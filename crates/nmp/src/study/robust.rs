@@ -1410,6 +1410,90 @@ mod tests {
     use std::sync::atomic::{AtomicUsize, Ordering};
     use std::time::{Duration, Instant};
 
+    /// `--perturb fit`'s spreads move the response at each root's frequency by `W` at the
+    /// 90th percentile: checked on the exact response, each parameter alone at `1.645 σ`.
+    #[test]
+    fn the_fit_spreads_move_the_response_by_w_at_each_root() {
+        let tau = std::f64::consts::TAU;
+        let (f, zeta) = (50.0, 0.02);
+        let w = tau * f;
+        let wd = w * (1.0f64 - zeta * zeta).sqrt();
+        let zpk = Zpk::new(
+            vec![],
+            vec![
+                Complex64::new(-zeta * w, wd),
+                Complex64::new(-zeta * w, -wd),
+                Complex64::new(-tau * 5.0, 0.0),
+            ],
+            1e6,
+        )
+        .unwrap();
+        let unc = crate::plants::Uncertainty::new(vec![1.0, 1000.0], vec![0.05, 0.05]).unwrap();
+        let plant = Plant::from_zpk("p", "p", Default::default(), zpk.clone())
+            .unwrap()
+            .with_uncertainty(unc);
+        let s = FitSpread::of(&plant).unwrap();
+        assert_eq!(s.roots.len(), 2);
+        let moved = |dev: Deviation, hz: f64| {
+            let p = dev.apply(&plant).unwrap();
+            (p.zpk().freq_response(tau * hz) / zpk.freq_response(tau * hz) - 1.0).norm()
+        };
+        let none = Deviation::zero(&plant);
+        // groups by natural frequency: the real pole at 5 Hz, then the pair at 50 Hz
+        let (real, pair) = (&s.roots[0], &s.roots[1]);
+        assert!((pair.hz - f).abs() < 1e-9 && (real.hz - 5.0).abs() < 1e-9);
+        for (dev, hz) in [
+            (
+                Deviation {
+                    poles: vec![(0.0, 0.0), (NORMAL_90 * pair.wn_sigma, 0.0)],
+                    ..none.clone()
+                },
+                f,
+            ),
+            (
+                Deviation {
+                    poles: vec![(0.0, 0.0), (0.0, NORMAL_90 * pair.zeta_sigma)],
+                    ..none.clone()
+                },
+                f,
+            ),
+            (
+                Deviation {
+                    poles: vec![(NORMAL_90 * real.wn_sigma, 0.0), (0.0, 0.0)],
+                    ..none.clone()
+                },
+                5.0,
+            ),
+            (
+                Deviation {
+                    gain: NORMAL_90 * s.gain_sigma,
+                    ..none.clone()
+                },
+                f,
+            ),
+        ] {
+            let m = moved(dev, hz);
+            // first order: within a tenth of W
+            assert!((m / 0.05 - 1.0).abs() < 0.1, "{m}");
+        }
+        // a plant without a measured uncertainty is refused
+        let bare = Plant::from_zpk("p", "p", Default::default(), zpk).unwrap();
+        assert!(
+            FitSpread::of(&bare)
+                .unwrap_err()
+                .to_string()
+                .contains("[uncertainty]")
+        );
+        let p = Perturbation::parse("fit,delay=0:1e-4").unwrap();
+        assert!(p.fit && p.delay_max == 1e-4);
+        assert!(
+            Perturbation::parse("fit,wn=3%")
+                .unwrap()
+                .check(Distribution::Uniform)
+                .is_err()
+        );
+    }
+
     /// Counts the runs and the estimates it is told of.
     #[derive(Default)]
     struct Count {
