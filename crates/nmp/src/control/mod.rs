@@ -352,6 +352,66 @@ fn sampled_state(
     Ok((phi, gamma, c, delayed))
 }
 
+/// The sampled 2-DOF loop as a map from the feedforward input to the output (the nominal
+/// output held at zero, the feedback acting on `-y`): `x⁺ = A x + B u_ff`, `y = C x`, the
+/// plant's states (its input delay included) first, then the controller's. Without feedback it
+/// is the sampled plant. Refused where the sampled plant has a feedthrough (a delay of whole
+/// samples puts none there).
+#[allow(clippy::type_complexity)]
+pub fn feedforward_loop(
+    plant: &Plant,
+    ts: f64,
+    feedback: Option<&PidDesign>,
+) -> Result<
+    (
+        nalgebra::DMatrix<f64>,
+        nalgebra::DVector<f64>,
+        nalgebra::RowDVector<f64>,
+    ),
+    ControlError,
+> {
+    let (phi, gamma, cp, delayed) = sampled_state(plant, ts)?;
+    if delayed.as_ref().is_some_and(|d| d.d() != 0.0) {
+        return Err(LtiError::InvalidArgument(
+            "the sampled plant has a feedthrough: its delay is not a whole number of samples"
+                .into(),
+        )
+        .into());
+    }
+    let np = phi.nrows();
+    let Some(fb) = feedback else {
+        return Ok((phi, gamma, cp));
+    };
+    let cs = crate::lti::Ss::from_tf(&fb.discrete.to_tf()?)?;
+    let nc = cs.order();
+    let n = np + nc;
+    let dc = cs.d();
+    let mut a = nalgebra::DMatrix::zeros(n, n);
+    for i in 0..np {
+        for j in 0..np {
+            a[(i, j)] = phi[(i, j)] - gamma[i] * dc * cp[j];
+        }
+        for j in 0..nc {
+            a[(i, np + j)] = gamma[i] * cs.c()[j];
+        }
+    }
+    for i in 0..nc {
+        for j in 0..np {
+            a[(np + i, j)] = -cs.b()[i] * cp[j];
+        }
+        for j in 0..nc {
+            a[(np + i, np + j)] = cs.a()[(i, j)];
+        }
+    }
+    let mut b = nalgebra::DVector::zeros(n);
+    let mut c = nalgebra::RowDVector::zeros(n);
+    for i in 0..np {
+        b[i] = gamma[i];
+        c[i] = cp[i];
+    }
+    Ok((a, b, c))
+}
+
 /// Whether the discrete controller of `feedback` stabilizes the sampled loop on `plant` (its
 /// input delay included), by the eigenvalues of the closed-loop state matrix as the automatic
 /// design and a user's controller are checked: the check of a

@@ -33,6 +33,7 @@ pub mod cases;
 pub mod contract;
 pub mod fit;
 pub mod frf;
+pub mod learn;
 pub mod mrff;
 pub mod pneumatic;
 pub mod printed;

@@ -1,0 +1,345 @@
+//! Learning from trials: iterative learning control (ILC) on the feedforward (`nmp learn`).
+//!
+//! PPTC is exact on its model, and the model is never exact: on stage-case8 at ±3 % natural
+//! frequency its largest error grows from nanometres to tens of micrometres. A machine that
+//! repeats a move closes that gap from its own trials (the dissertation's references [123, 124]
+//! and the repetitive PTC of Fig. 1.11): after each trial the measured error corrects the next
+//! trial's feedforward.
+//!
+//! # The learning model
+//!
+//! The map from the feedforward input to the output of the nominal 2-DOF loop (Fig. 2.4) with
+//! the user's feedback ([`crate::control::feedforward_loop`]): `x⁺ = A x + B u_ff`, `y = C x`,
+//! the sampled plant's states and the controller's. Over a trial of `N` samples it is the
+//! lower-triangular Toeplitz operator `G`: a change `Δu` of the feedforward changes the output
+//! by `G Δu` and the error `e = r - y` by `-G Δu`, whatever the reference and the nominal output
+//! the feedback tracks (they enter the loop additively).
+//!
+//! # The law: norm-optimal ILC
+//!
+//! The next trial's input minimizes, on the model,
+//!
+//! ```text
+//! J(Δu) = ‖e_k - G Δu‖² + β_Δ g² ‖Δu‖² + β_u g² ‖u_k + Δu‖²,   u_{k+1} = u_k + Δu,
+//! ```
+//!
+//! `g` the largest gain of `G` over frequency (so that the weights `β` are dimensionless):
+//! `Δu = (GᵀG + (β_Δ + β_u) g² I)⁻¹ (Gᵀ e_k - β_u g² u_k)`. On the model the error never grows
+//! (`Δu = 0` is a candidate), and the weights regularize what `G` does not reach: the first
+//! samples of a trial, whose directions the plant's unstable zeros make unreachable (singular
+//! values of `G` down to 1e-21 on stage-case8), and the last ones, where an input acts on
+//! nothing the trial sees.
+//!
+//! The update is computed as the finite-horizon LQ problem it is ([`NormOptimal::update`]): a
+//! backward Riccati recursion with its affine term, then one forward pass, `O(N n³)` time and
+//! `O(N n)` memory for `n` loop states, never the `N × N` matrix. The dense lifted solution
+//! ([`NormOptimal::update_dense`]) is the tests' oracle on short trials.
+
+use crate::control::PidDesign;
+use crate::ff::FfError;
+use crate::plants::Plant;
+use nalgebra::{DMatrix, DVector, RowDVector};
+
+/// The nominal loop from the feedforward input to the output, sampled.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoopModel {
+    a: DMatrix<f64>,
+    b: DVector<f64>,
+    c: RowDVector<f64>,
+    gain: f64,
+}
+
+impl LoopModel {
+    /// The loop of `plant` at `ts` closed by `feedback` (`None`: the plant alone).
+    pub fn new(plant: &Plant, ts: f64, feedback: Option<&PidDesign>) -> Result<Self, crate::Error> {
+        let (a, b, c) = crate::control::feedforward_loop(plant, ts, feedback)?;
+        let mut m = LoopModel { a, b, c, gain: 1.0 };
+        m.gain = m.peak_gain();
+        if !(m.gain.is_finite() && m.gain > 0.0) {
+            return Err(FfError::Internal(format!(
+                "the loop from the feedforward to the output has no finite gain ({})",
+                m.gain
+            ))
+            .into());
+        }
+        Ok(m)
+    }
+
+    /// States.
+    pub fn order(&self) -> usize {
+        self.a.nrows()
+    }
+
+    /// Its largest gain over frequency, on 400 log-spaced points up to the Nyquist frequency.
+    pub fn peak_gain(&self) -> f64 {
+        let n = self.order();
+        let a = self.a.map(|x| num_complex::Complex64::new(x, 0.0));
+        let b = self.b.map(|x| num_complex::Complex64::new(x, 0.0));
+        let c = self.c.map(|x| num_complex::Complex64::new(x, 0.0));
+        (0..400)
+            .map(|i| {
+                let w = std::f64::consts::PI * 10f64.powf(-5.0 * (1.0 - i as f64 / 399.0));
+                let z = num_complex::Complex64::from_polar(1.0, w);
+                let m = DMatrix::<num_complex::Complex64>::identity(n, n) * z - &a;
+                m.lu()
+                    .solve(&b)
+                    .map(|x| (&c * x)[(0, 0)].norm())
+                    .unwrap_or(f64::INFINITY)
+            })
+            .fold(0.0, f64::max)
+    }
+
+    /// `G u`: the output of the loop from rest for the input `u`.
+    pub fn response(&self, u: &[f64]) -> Vec<f64> {
+        let mut x = DVector::zeros(self.order());
+        u.iter()
+            .map(|&v| {
+                let y = (&self.c * &x)[(0, 0)];
+                x = &self.a * &x + &self.b * v;
+                y
+            })
+            .collect()
+    }
+
+    /// The lifted `N × N` matrix `G` (for tests: `N` small).
+    pub fn lifted(&self, n: usize) -> DMatrix<f64> {
+        let mut markov = Vec::with_capacity(n);
+        let mut x = self.b.clone();
+        markov.push(0.0);
+        for _ in 1..n {
+            markov.push((&self.c * &x)[(0, 0)]);
+            x = &self.a * &x;
+        }
+        DMatrix::from_fn(n, n, |i, j| if i >= j { markov[i - j] } else { 0.0 })
+    }
+}
+
+/// The weights of norm-optimal ILC (the module docs), relative to the model's largest gain.
+#[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
+pub struct NormOptimal {
+    /// `β_Δ`: the weight of the input's change from trial to trial.
+    pub change_weight: f64,
+    /// `β_u`: the weight of the input itself.
+    pub input_weight: f64,
+}
+
+impl NormOptimal {
+    /// Refuses weights that are negative or not finite, or that are both zero (the update
+    /// would invert `G`, whose first directions are unreachable).
+    pub fn check(&self) -> Result<(), FfError> {
+        for (name, v) in [
+            ("change_weight", self.change_weight),
+            ("input_weight", self.input_weight),
+        ] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(FfError::InvalidArgument(format!(
+                    "`{name}` must be a finite number >= 0, got {v}"
+                )));
+            }
+        }
+        if self.change_weight + self.input_weight <= 0.0 {
+            return Err(FfError::InvalidArgument(
+                "`change_weight` and `input_weight` cannot both be 0: the update would invert the loop, which does not reach a trial's first samples".into(),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The next trial's input from this trial's input `u` and measured error `e` (`r - y`,
+    /// same samples), by the backward Riccati recursion of the LQ problem
+    /// `min Σ_t (e_t - y_t)² + ρ v_t² + σ (u_t + v_t)²` with `x_{t+1} = A x_t + B v_t`, `y_t =
+    /// C x_t`, `x_0 = 0` (`ρ = β_Δ g²`, `σ = β_u g²`). Value function `xᵀ P_t x + 2 p_tᵀ x`:
+    ///
+    /// ```text
+    /// h_t = ρ + σ + Bᵀ P_{t+1} B,   k_t = Bᵀ P_{t+1} A,   f_t = σ u_t + Bᵀ p_{t+1}
+    /// P_t = CᵀC + Aᵀ P_{t+1} A - k_tᵀ k_t / h_t
+    /// p_t = -Cᵀ e_t + Aᵀ p_{t+1} - k_tᵀ f_t / h_t
+    /// v_t = -(k_t x_t + f_t) / h_t
+    /// ```
+    pub fn update(&self, model: &LoopModel, u: &[f64], e: &[f64]) -> Result<Vec<f64>, FfError> {
+        self.check()?;
+        check_trial(u, e)?;
+        let g2 = model.gain * model.gain;
+        let (rho, sigma) = (self.change_weight * g2, self.input_weight * g2);
+        let n = model.order();
+        let len = u.len();
+        let (a, b, c) = (&model.a, &model.b, &model.c);
+        let at = a.transpose();
+        let ct = c.transpose();
+        let ctc = &ct * c;
+        let mut p = DMatrix::<f64>::zeros(n, n);
+        let mut pv = DVector::<f64>::zeros(n);
+        // the gains k_t / h_t and offsets f_t / h_t, backwards
+        let mut gains = vec![0.0; len * n];
+        let mut offsets = vec![0.0; len];
+        for t in (0..len).rev() {
+            let pb = &p * b;
+            let h = rho + sigma + b.dot(&pb);
+            let k = pb.transpose() * a; // Bᵀ P A (P symmetric)
+            let f = sigma * u[t] + b.dot(&pv);
+            let kh = &k / h;
+            for j in 0..n {
+                gains[t * n + j] = kh[j];
+            }
+            offsets[t] = f / h;
+            let pa = &p * a;
+            let mut next = &ctc + &at * pa - kh.transpose() * &k;
+            // keep P symmetric against rounding
+            next = (&next + next.transpose()) * 0.5;
+            pv = &ct * (-e[t]) + &at * &pv - kh.transpose() * f;
+            p = next;
+        }
+        let mut x = DVector::<f64>::zeros(n);
+        let mut out = Vec::with_capacity(len);
+        for t in 0..len {
+            let mut v = -offsets[t];
+            for j in 0..n {
+                v -= gains[t * n + j] * x[j];
+            }
+            out.push(u[t] + v);
+            x = a * &x + b * v;
+        }
+        if let Some(i) = out.iter().position(|v| !v.is_finite()) {
+            return Err(FfError::Internal(format!(
+                "the learning update is not finite at sample {i}"
+            )));
+        }
+        Ok(out)
+    }
+
+    /// The same update from the dense lifted matrix (`O(N³)`: the tests' oracle).
+    pub fn update_dense(
+        &self,
+        model: &LoopModel,
+        u: &[f64],
+        e: &[f64],
+    ) -> Result<Vec<f64>, FfError> {
+        self.check()?;
+        check_trial(u, e)?;
+        let n = u.len();
+        let g = model.lifted(n);
+        let g2 = model.gain * model.gain;
+        let sigma = self.input_weight * g2;
+        let w = (self.change_weight + self.input_weight) * g2;
+        let lhs = g.transpose() * &g + DMatrix::<f64>::identity(n, n) * w;
+        let uv = DVector::from_column_slice(u);
+        let rhs = g.transpose() * DVector::from_column_slice(e) - &uv * sigma;
+        let du = lhs
+            .cholesky()
+            .ok_or_else(|| FfError::Internal("the lifted normal equations are singular".into()))?
+            .solve(&rhs);
+        Ok((uv + du).iter().copied().collect())
+    }
+}
+
+fn check_trial(u: &[f64], e: &[f64]) -> Result<(), FfError> {
+    if u.is_empty() || u.len() != e.len() {
+        return Err(FfError::InvalidArgument(format!(
+            "a trial needs its input and its error on the same samples: {} inputs, {} errors",
+            u.len(),
+            e.len()
+        )));
+    }
+    if let Some(i) = e.iter().chain(u).position(|v| !v.is_finite()) {
+        return Err(FfError::InvalidArgument(format!(
+            "the trial is not finite at value {i} (a missing or NaN sample)"
+        )));
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn model(feedback: bool) -> (Plant, LoopModel) {
+        let plant = crate::plants::from_spec("stage-case8").unwrap();
+        let fb = crate::control::design_pid(&plant, 400e-6, 37.0).unwrap();
+        let m = LoopModel::new(&plant, 400e-6, feedback.then_some(&fb)).unwrap();
+        (plant, m)
+    }
+
+    /// The Riccati update equals the dense lifted one on short trials, with and without the
+    /// feedback, for weights from near-inversion to heavy.
+    #[test]
+    fn the_riccati_update_equals_the_dense_lifted_one() {
+        for fb in [true, false] {
+            let (_, m) = model(fb);
+            let n = 240;
+            let u: Vec<f64> = (0..n).map(|i| (i as f64 * 0.07).sin() * 1e-2).collect();
+            let e: Vec<f64> = (0..n)
+                .map(|i| (i as f64 * 0.031).cos() * 1e-6 + 1e-7 * (i as f64 * 1.7).sin())
+                .collect();
+            for (dw, iw) in [(1e-6, 0.0), (1e-3, 1e-4), (0.0, 1e-2), (1.0, 1.0)] {
+                let law = NormOptimal {
+                    change_weight: dw,
+                    input_weight: iw,
+                };
+                let fast = law.update(&m, &u, &e).unwrap();
+                let dense = law.update_dense(&m, &u, &e).unwrap();
+                let du: Vec<f64> = dense.iter().zip(&u).map(|(a, b)| a - b).collect();
+                let scale = du.iter().fold(0.0f64, |s, v| s.max(v.abs()));
+                let diff = fast
+                    .iter()
+                    .zip(&dense)
+                    .fold(0.0f64, |s, (a, b)| s.max((a - b).abs()));
+                assert!(
+                    diff <= 1e-9 * scale,
+                    "feedback {fb}, weights ({dw}, {iw}): {diff:e} of {scale:e}"
+                );
+            }
+        }
+    }
+
+    /// On the model the error never grows from trial to trial, and on a reachable target it
+    /// falls to a fraction of a thousandth in eight trials.
+    #[test]
+    fn on_the_model_the_error_falls_monotonically() {
+        let (_, m) = model(true);
+        let n = 600;
+        // a target the loop reaches: the response to a smooth input
+        let u_true: Vec<f64> = (0..n)
+            .map(|i| {
+                let t = i as f64 / n as f64;
+                (std::f64::consts::PI * t).sin().powi(4)
+            })
+            .collect();
+        let target = m.response(&u_true);
+        let law = NormOptimal {
+            change_weight: 1e-6,
+            input_weight: 0.0,
+        };
+        let mut u = vec![0.0; n];
+        let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        let err = |u: &[f64]| -> Vec<f64> {
+            let y = m.response(u);
+            target.iter().zip(&y).map(|(r, y)| r - y).collect()
+        };
+        let mut last = norm(&err(&u));
+        let first = last;
+        for _ in 0..8 {
+            let e = err(&u);
+            u = law.update(&m, &u, &e).unwrap();
+            let now = norm(&err(&u));
+            assert!(now <= last * (1.0 + 1e-12), "{now:e} > {last:e}");
+            last = now;
+        }
+        assert!(last < 1e-3 * first, "{last:e} of {first:e}");
+    }
+
+    #[test]
+    fn bad_trials_and_weights_are_refused() {
+        let (_, m) = model(true);
+        let law = NormOptimal {
+            change_weight: 1e-6,
+            input_weight: 0.0,
+        };
+        assert!(law.update(&m, &[0.0; 3], &[0.0; 2]).is_err());
+        assert!(law.update(&m, &[0.0; 3], &[0.0, f64::NAN, 0.0]).is_err());
+        let none = NormOptimal {
+            change_weight: 0.0,
+            input_weight: 0.0,
+        };
+        assert!(none.update(&m, &[0.0; 3], &[0.0; 3]).is_err());
+    }
+}
