@@ -63,6 +63,12 @@ enum Command {
         after_help = "Examples:\n  nmp robust --perturb wn=3% --samples 500 --seed 1\n  nmp robust --perturb gain=5%,wn=3%,zeta=30%,delay=0:200e-6 --distribution normal --quantization 1e-9 --noise 2e-9 --json\n  nmp robust --sweep pole2.wn:-10%:10%:21 --report robust"
     )]
     Robust(commands::robust::RobustArgs),
+    /// Iterative learning control on the feedforward: trials on true plants, the feedforward
+    /// corrected after each by norm-optimal ILC on the nominal loop.
+    #[command(
+        after_help = "Examples:\n  nmp learn --plant stage-case8 --perturb wn=3% --samples 50 --seed 1 --trials 10\n  nmp learn --plant stage-case8 --perturb wn=3% --trials 10 --noise 2e-9 --json"
+    )]
+    Learn(commands::learn::LearnArgs),
     /// Chapter 9's Tables 9.1-9.3 computed on one plant, beside the dissertation's figures.
     #[command(after_help = "Example:\n  nmp tables --plant stage-case8 --json")]
     Tables(commands::tables::TablesArgs),
@@ -91,7 +97,7 @@ enum Command {
     Frf(commands::ident::FrfArgs),
     /// A continuous-time model fitted to a measured frequency response, as a plant file.
     #[command(
-        after_help = "Example:\n  nmp fit --data multisine_a.csv --input iq --output theta_load --integrators 2 --delay auto --out load.toml"
+        after_help = "Examples:\n  nmp fit --data multisine_a.csv --input iq --output theta_load --out load.toml\n  nmp fit --data multisine_a.csv --input iq --output theta_motor --band 0.5:1000 --validate second.csv --json"
     )]
     Fit(commands::ident::FitArgs),
     /// The built-in plant library.
@@ -110,6 +116,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Cases(a) => commands::sim::run_cases(&a),
         Command::Sweep(a) => commands::sweep::run(&a),
         Command::Robust(a) => commands::robust::run(&a),
+        Command::Learn(a) => commands::learn::run(&a),
         Command::Tables(a) => commands::tables::run(&a),
         Command::Mrff(a) => commands::mrff::run(&a),
         Command::Wave(a) => commands::wave::run(&a),

@@ -1751,3 +1751,87 @@ fn negative_numbers_are_refused_by_their_domain_not_by_the_parser() {
         assert!(!out.exists(), "{args:?} wrote");
     }
 }
+
+/// `nmp learn`'s contract and the figures the issue asks for: stage-case8 at ±3 % natural
+/// frequency, ten trials, without and with a 2 nm sensor.
+#[test]
+fn learn_json_contract_and_convergence() {
+    let base = [
+        "learn",
+        "--plant",
+        "stage-case8",
+        "--perturb",
+        "wn=3%",
+        "--samples",
+        "50",
+        "--seed",
+        "1",
+        "--trials",
+        "10",
+        "--json",
+    ];
+    let clean = json(&base);
+    for key in [
+        "trials",
+        "monotone_fraction",
+        "diverged_fraction",
+        "samples",
+        "seed",
+        "law",
+    ] {
+        assert!(clean.get(key).is_some(), "missing {key}");
+    }
+    let trials = clean["trials"].as_array().unwrap();
+    assert_eq!(trials.len(), 11);
+    for key in [
+        "trial",
+        "median_max_error",
+        "p90_max_error",
+        "max_max_error",
+        "median_max_error_intersample",
+        "median_rms_error",
+        "max_abs_input",
+    ] {
+        assert!(trials[10].get(key).is_some(), "trials[].{key}");
+    }
+    let at = |v: &Value, k: usize, key: &str| v["trials"][k][key].as_f64().unwrap();
+    assert!(at(&clean, 0, "median_max_error") > 1e-5);
+    assert!(at(&clean, 10, "median_max_error") <= 1e-9, "{clean}");
+    assert_eq!(clean["monotone_fraction"], 1.0);
+    let noisy = json(&[&base[..], &["--noise", "2e-9"]].concat());
+    assert!(at(&noisy, 10, "median_max_error") <= 10e-9, "{noisy}");
+    assert!(at(&noisy, 10, "max_max_error") <= 20e-9, "{noisy}");
+    assert!(
+        at(&noisy, 10, "median_max_error_intersample") <= 20e-9,
+        "{noisy}"
+    );
+    assert_eq!(noisy["diverged_fraction"], 0.0);
+    // the gantry: after ten trials at most 1 % of trial 0's median, no divergence
+    let g = json(&[
+        "learn",
+        "--plant",
+        "gantry:lm=0.3",
+        "--perturb",
+        "wn=3%",
+        "--samples",
+        "20",
+        "--trials",
+        "10",
+        "--json",
+    ]);
+    assert!(at(&g, 10, "median_max_error") <= 0.01 * at(&g, 0, "median_max_error"));
+    assert_eq!(g["diverged_fraction"], 0.0);
+    // refusals before any run
+    let e = assert_bad_input(&["learn", "--plant", "stage-case8"]);
+    assert!(e.contains("true-plant") || e.contains("perturb"), "{e}");
+    let e = assert_bad_input(&[
+        "learn",
+        "--plant",
+        "stage-case8",
+        "--perturb",
+        "wn=3%",
+        "--noise",
+        "-1",
+    ]);
+    assert!(e.contains("noise"), "{e}");
+}

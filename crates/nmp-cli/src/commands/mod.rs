@@ -4,6 +4,7 @@ pub mod advise;
 pub mod args;
 pub mod bode;
 pub mod ident;
+pub mod learn;
 pub mod mrff;
 pub mod plant;
 pub mod pneumatic;

@@ -35,10 +35,15 @@
 //! `O(N n)` memory for `n` loop states, never the `N × N` matrix. The dense lifted solution
 //! ([`NormOptimal::update_dense`]) is the tests' oracle on short trials.
 
-use crate::control::PidDesign;
-use crate::ff::FfError;
+use super::request::{DesignRequest, FeedbackSettings, PlantSource};
+use super::robust::{Deviation, Distribution, Perturbation, quantile};
+use crate::control::{PidDesign, stabilizes};
+use crate::ff::{Diagnostics, Feedforward, FfError, design};
 use crate::plants::Plant;
+use crate::sim::{ErrorMode, Sensor, SimOptions, simulate};
 use nalgebra::{DMatrix, DVector, RowDVector};
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 
 /// The nominal loop from the feedforward input to the output, sampled.
 #[derive(Debug, Clone, PartialEq)]
@@ -229,6 +234,392 @@ impl NormOptimal {
             .ok_or_else(|| FfError::Internal("the lifted normal equations are singular".into()))?
             .solve(&rhs);
         Ok((uv + du).iter().copied().collect())
+    }
+}
+
+/// `nmp learn` / `nmp.learn` in simulation: method `M`'s feedforward designed on the nominal
+/// plant, then `trials` trials on each true plant (`true_plant`, or `samples` plants drawn by
+/// `perturb`), each with fresh sensor noise, the feedforward updated after each by
+/// [`NormOptimal`] on the nominal loop.
+#[derive(Debug, Clone, Serialize, Deserialize)]
+#[serde(default)]
+pub struct LearnRequest {
+    /// Plant (the model), reference, sampling period, method (default PPTC), window, limits.
+    #[serde(flatten)]
+    pub design: DesignRequest,
+    /// The feedback controller, designed on the model.
+    #[serde(flatten)]
+    pub feedback_settings: FeedbackSettings,
+    /// Close the loop (`false`: the feedforward alone is learned).
+    pub feedback: bool,
+    /// The plant the trials run on (instead of `perturb`).
+    pub true_plant: Option<PlantSource>,
+    /// The plants the trials run on, drawn from the model ([`Perturbation::parse`]).
+    pub perturb: Option<String>,
+    /// How `perturb`'s deviations are drawn: `uniform` or `normal`.
+    pub distribution: String,
+    /// Plants drawn by `perturb`.
+    pub samples: usize,
+    /// Seed of the draws and of the sensor noise.
+    pub seed: u64,
+    /// Learning trials after the first run (trial 0).
+    pub trials: usize,
+    /// RMS of the sensor's white noise \[output unit\] (0: none).
+    pub noise: f64,
+    /// The sensor's quantization step \[output unit\] (0: none).
+    pub quantization: f64,
+    /// `β_Δ` (`None`: [`default_law`]).
+    pub change_weight: Option<f64>,
+    /// `β_u` (`None`: [`default_law`]).
+    pub input_weight: Option<f64>,
+}
+
+impl Default for LearnRequest {
+    fn default() -> Self {
+        LearnRequest {
+            design: DesignRequest {
+                method: "pptc".into(),
+                ..DesignRequest::default()
+            },
+            feedback_settings: FeedbackSettings::default(),
+            feedback: true,
+            true_plant: None,
+            perturb: None,
+            distribution: "uniform".into(),
+            samples: 50,
+            seed: 1,
+            trials: 10,
+            noise: 0.0,
+            quantization: 0.0,
+            change_weight: None,
+            input_weight: None,
+        }
+    }
+}
+
+/// The most trials a study runs.
+pub const MAX_TRIALS: usize = 1000;
+
+/// The default weights for a sensor of noise RMS `noise` (the module docs give the
+/// measurements they come from).
+pub fn default_law(noise: f64) -> NormOptimal {
+    if noise > 0.0 {
+        NormOptimal {
+            change_weight: DEFAULT_CHANGE_WEIGHT_NOISY,
+            input_weight: DEFAULT_INPUT_WEIGHT_NOISY,
+        }
+    } else {
+        NormOptimal {
+            change_weight: DEFAULT_CHANGE_WEIGHT,
+            input_weight: 0.0,
+        }
+    }
+}
+
+/// `β_Δ` without sensor noise: nearly the inverse of the loop.
+pub const DEFAULT_CHANGE_WEIGHT: f64 = 1e-10;
+/// `β_Δ` with sensor noise: each trial corrects less of what it measured, so that the noise
+/// of one trial is not copied whole into the next.
+pub const DEFAULT_CHANGE_WEIGHT_NOISY: f64 = 1e-8;
+/// `β_u` with sensor noise (an input weight biases the whole move's input towards zero: on
+/// stage-case8 even 1e-6 left 2.4 µm after ten trials).
+pub const DEFAULT_INPUT_WEIGHT_NOISY: f64 = 0.0;
+
+/// The figures of one trial over the plants.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct TrialRecord {
+    /// The trial (0: before learning).
+    pub trial: usize,
+    /// Median over the plants of the largest true `|r - y|` on the samples.
+    pub median_max_error: f64,
+    /// Its 90th percentile.
+    pub p90_max_error: f64,
+    /// Its largest.
+    pub max_max_error: f64,
+    /// Median of the largest true `|r - y|` on the intersample grid.
+    pub median_max_error_intersample: f64,
+    /// Median of the RMS of the true `r - y` on the samples.
+    pub median_rms_error: f64,
+    /// The largest `|u|` (feedforward and feedback) over the plants.
+    pub max_abs_input: f64,
+}
+
+/// The record of `nmp learn --json` (a contract: `trials[]`, `monotone_fraction`,
+/// `diverged_fraction`, `samples`, `seed`, `law`).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LearnReport {
+    /// The model's name.
+    pub plant: String,
+    /// The method the learning starts from.
+    pub method: String,
+    /// The reference.
+    pub traj: String,
+    /// Sampling period \[s\].
+    pub ts: f64,
+    /// Samples per trial.
+    pub trial_samples: usize,
+    /// The trial's first sample's time \[s\].
+    pub trial_start: f64,
+    /// Per trial, over the plants whose loop is stable.
+    pub trials: Vec<TrialRecord>,
+    /// Plants whose `‖e‖₂` (true, on the samples) never rose from trial to trial.
+    pub monotone_fraction: f64,
+    /// Plants whose last trial's `‖e‖₂` exceeds the first's, or is not finite.
+    pub diverged_fraction: f64,
+    /// Plants whose loop the feedback does not stabilize (left out of the figures).
+    pub unstable_fraction: f64,
+    /// Plants.
+    pub samples: usize,
+    /// Seed.
+    pub seed: u64,
+    /// The learning law.
+    pub law: &'static str,
+    /// Its weights.
+    pub weights: NormOptimal,
+    /// The sensor noise RMS and quantization step.
+    pub noise: f64,
+    /// The quantization step.
+    pub quantization: f64,
+}
+
+/// One plant's trials.
+struct PlantTrials {
+    figures: Vec<TrialRecord>,
+    norms: Vec<f64>,
+}
+
+impl LearnRequest {
+    /// Checks the settings before any plant is loaded.
+    pub fn validate(&self) -> Result<NormOptimal, crate::Error> {
+        let bad = |m: String| -> crate::Error { FfError::InvalidArgument(m).into() };
+        if self.trials > MAX_TRIALS {
+            return Err(bad(format!(
+                "`trials` {}: at most {MAX_TRIALS}",
+                self.trials
+            )));
+        }
+        for (name, v) in [("noise", self.noise), ("quantization", self.quantization)] {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(bad(format!(
+                    "`{name}` must be a finite number >= 0 in the output's unit, got {v}"
+                )));
+            }
+        }
+        match (&self.true_plant, &self.perturb) {
+            (Some(_), Some(_)) => {
+                return Err(bad(
+                    "give the plant the trials run on (`true_plant`) or the plants to draw (`perturb`), not both".into(),
+                ));
+            }
+            (None, None) => {
+                return Err(bad(
+                    "give the plant the trials run on (`true_plant`) or the plants to draw (`perturb`, e.g. wn=3%)".into(),
+                ));
+            }
+            _ => {}
+        }
+        if self.perturb.is_some() && !(1..=super::robust::MAX_SAMPLES).contains(&self.samples) {
+            return Err(bad(format!(
+                "`samples` must lie in [1, {}], got {}",
+                super::robust::MAX_SAMPLES,
+                self.samples
+            )));
+        }
+        let d = default_law(self.noise);
+        let law = NormOptimal {
+            change_weight: self.change_weight.unwrap_or(d.change_weight),
+            input_weight: self.input_weight.unwrap_or(d.input_weight),
+        };
+        law.check()?;
+        Ok(law)
+    }
+
+    /// Designs, draws the plants and runs the trials (plants in parallel; the figures do not
+    /// depend on the number of threads).
+    pub fn run(&self) -> Result<LearnReport, crate::Error> {
+        let law = self.validate()?;
+        let d = &self.design;
+        let method = d.validate()?;
+        let setup = d.setup.resolve(Some(super::request::DEFAULT_PLANT))?;
+        let p = d.window.problem(&setup, &d.limits)?;
+        let ff0 = design(method, &p)?;
+        let fb = if self.feedback {
+            Some(self.feedback_settings.design(&setup.plant, p.ts)?)
+        } else {
+            None
+        };
+        let model = LoopModel::new(&setup.plant, p.ts, fb.as_ref())?;
+        let error_mode = if method.feedback_on_reference() {
+            ErrorMode::Reference
+        } else {
+            ErrorMode::Nominal
+        };
+        // the trial's samples and the nominal output the feedback tracks, from the nominal run
+        let nominal = simulate(
+            &p,
+            &ff0,
+            &SimOptions {
+                feedback: fb.as_ref(),
+                error_mode,
+                substeps: 0,
+                ..Default::default()
+            },
+        )?;
+        let (k0, len) = (nominal.k0, nominal.y.len());
+        let u0: Vec<f64> = (0..len).map(|i| ff0.input_at(k0 + i as i64)).collect();
+        let table = |u: Vec<f64>| -> Result<Feedforward, FfError> {
+            let last = *u.last().unwrap_or(&0.0);
+            Feedforward::new(
+                method,
+                p.ts,
+                k0,
+                u,
+                last,
+                nominal.y_nominal.clone(),
+                Diagnostics::frames(ff0.frame_samples(), ff0.preactuation_time(), 0),
+            )
+        };
+        let plants: Vec<Plant> = match (&self.true_plant, &self.perturb) {
+            (Some(t), _) => vec![t.resolve()?],
+            (None, Some(spec)) => {
+                let pert = Perturbation::parse(spec)?;
+                let dist = Distribution::parse(&self.distribution)?;
+                pert.check(dist)?;
+                (0..self.samples)
+                    .map(|i| {
+                        Deviation::draw(&setup.plant, &pert, dist, self.seed, i as u64)
+                            .apply(&setup.plant)
+                    })
+                    .collect::<Result<_, _>>()?
+            }
+            (None, None) => Vec::new(),
+        };
+        let substeps = crate::sim::DEFAULT_SUBSTEPS;
+        let trials = self.trials;
+        let runs: Vec<Option<PlantTrials>> = plants
+            .par_iter()
+            .enumerate()
+            .map(|(j, plant)| -> Result<Option<PlantTrials>, crate::Error> {
+                if let Some(fb) = &fb
+                    && !stabilizes(plant, p.ts, fb)?
+                {
+                    return Ok(None);
+                }
+                let mut u = u0.clone();
+                let mut figures = Vec::with_capacity(trials + 1);
+                let mut norms = Vec::with_capacity(trials + 1);
+                for k in 0..=trials {
+                    let ff = table(u.clone())?;
+                    let sensor = (self.noise > 0.0 || self.quantization > 0.0).then_some(Sensor {
+                        quantization: self.quantization,
+                        noise_rms: self.noise,
+                        seed: self.seed,
+                        stream: (j * (trials + 1) + k) as u64,
+                    });
+                    let tr = simulate(
+                        &p,
+                        &ff,
+                        &SimOptions {
+                            feedback: fb.as_ref(),
+                            error_mode,
+                            true_plant: Some(plant),
+                            substeps,
+                            sensor,
+                        },
+                    )?;
+                    let n = tr.y.len().min(len);
+                    let truth: Vec<f64> =
+                        (0..n).map(|i| tr.r[i] - tr.y_fine[i * substeps]).collect();
+                    let max = truth.iter().fold(0.0f64, |m, e| m.max(e.abs()));
+                    let inter = tr
+                        .r_fine
+                        .iter()
+                        .zip(&tr.y_fine)
+                        .fold(0.0f64, |m, (r, y)| m.max((r - y).abs()));
+                    let norm = truth.iter().map(|e| e * e).sum::<f64>().sqrt();
+                    let u_max = tr
+                        .u_ff
+                        .iter()
+                        .zip(&tr.u_fb)
+                        .fold(0.0f64, |m, (a, b)| m.max((a + b).abs()));
+                    figures.push(TrialRecord {
+                        trial: k,
+                        median_max_error: max,
+                        p90_max_error: max,
+                        max_max_error: max,
+                        median_max_error_intersample: inter,
+                        median_rms_error: norm / (n.max(1) as f64).sqrt(),
+                        max_abs_input: u_max,
+                    });
+                    norms.push(norm);
+                    if k < trials {
+                        let e: Vec<f64> = (0..len)
+                            .map(|i| if i < n { tr.r[i] - tr.y[i] } else { 0.0 })
+                            .collect();
+                        u = law.update(&model, &u, &e)?;
+                    }
+                }
+                Ok(Some(PlantTrials { figures, norms }))
+            })
+            .collect::<Result<_, _>>()?;
+        let stable: Vec<&PlantTrials> = runs.iter().flatten().collect();
+        let per = |k: usize, f: fn(&TrialRecord) -> f64| -> Vec<f64> {
+            let mut v: Vec<f64> = stable.iter().map(|r| f(&r.figures[k])).collect();
+            v.sort_by(f64::total_cmp);
+            v
+        };
+        let trials_out = (0..=trials)
+            .map(|k| {
+                let max = per(k, |t| t.max_max_error);
+                TrialRecord {
+                    trial: k,
+                    median_max_error: quantile(&max, 0.5),
+                    p90_max_error: quantile(&max, 0.9),
+                    max_max_error: max.last().copied().unwrap_or(f64::NAN),
+                    median_max_error_intersample: quantile(
+                        &per(k, |t| t.median_max_error_intersample),
+                        0.5,
+                    ),
+                    median_rms_error: quantile(&per(k, |t| t.median_rms_error), 0.5),
+                    max_abs_input: per(k, |t| t.max_abs_input)
+                        .last()
+                        .copied()
+                        .unwrap_or(f64::NAN),
+                }
+            })
+            .collect();
+        let count = stable.len().max(1) as f64;
+        let monotone = stable
+            .iter()
+            .filter(|r| r.norms.windows(2).all(|w| w[1] <= w[0]))
+            .count() as f64
+            / count;
+        let diverged = stable
+            .iter()
+            .filter(|r| {
+                let (a, b) = (r.norms[0], r.norms[r.norms.len() - 1]);
+                !b.is_finite() || b > a
+            })
+            .count() as f64
+            / count;
+        Ok(LearnReport {
+            plant: setup.plant.name().to_string(),
+            method: method.name().to_string(),
+            traj: setup.traj.clone(),
+            ts: p.ts,
+            trial_samples: len,
+            trial_start: k0 as f64 * p.ts,
+            trials: trials_out,
+            monotone_fraction: monotone,
+            diverged_fraction: diverged,
+            unstable_fraction: (plants.len() - stable.len()) as f64 / plants.len().max(1) as f64,
+            samples: plants.len(),
+            seed: self.seed,
+            law: "norm-optimal",
+            weights: law,
+            noise: self.noise,
+            quantization: self.quantization,
+        })
     }
 }
 

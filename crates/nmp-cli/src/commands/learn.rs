@@ -1,0 +1,144 @@
+//! `nmp learn`: iterative learning control on the feedforward, in simulation
+//! ([`nmp::study::learn`]).
+
+use super::args::{LimitArgs, LoopArgs, PlantArgs, TrajArgs, WindowArgs};
+use crate::error::CliResult;
+use crate::output::{print_json, to_json};
+use clap::Args;
+use nmp::study::learn::LearnRequest;
+use nmp::study::request::{DesignRequest, PlantSource};
+
+/// Arguments of `nmp learn`.
+#[derive(Args, Debug)]
+pub struct LearnArgs {
+    #[command(flatten)]
+    pub plant: PlantArgs,
+    #[command(flatten)]
+    pub traj: TrajArgs,
+    #[command(flatten)]
+    pub window: WindowArgs,
+    #[command(flatten)]
+    pub limits: LimitArgs,
+    /// The method whose feedforward the learning starts from.
+    #[arg(long, default_value = "pptc")]
+    pub method: String,
+    #[command(flatten)]
+    pub loop_args: LoopArgs,
+    /// Learn the feedforward alone, without feedback.
+    #[arg(long)]
+    pub no_feedback: bool,
+    /// The plant the trials run on, a plant spec (instead of --perturb).
+    #[arg(long, conflicts_with = "perturb")]
+    pub true_plant: Option<String>,
+    /// The plants the trials run on, drawn from the model as by `nmp robust --perturb`
+    /// (e.g. wn=3%).
+    #[arg(long)]
+    pub perturb: Option<String>,
+    /// How --perturb's deviations are drawn: uniform or normal.
+    #[arg(long, default_value = "uniform")]
+    pub distribution: String,
+    /// Plants drawn by --perturb.
+    #[arg(long, default_value_t = 50, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
+    pub samples: usize,
+    /// Seed of the draws and of the sensor noise.
+    #[arg(long, default_value_t = 1, allow_hyphen_values = true, value_parser = super::whole::<u64>)]
+    pub seed: u64,
+    /// Learning trials after the first run (trial 0).
+    #[arg(long, default_value_t = 10, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
+    pub trials: usize,
+    /// RMS of the sensor's white noise [output unit], fresh each trial (0: none).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub noise: f64,
+    /// The sensor's quantization step [output unit] (0: none).
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub quantization: f64,
+    /// The weight of the input's change from trial to trial, relative to the loop's largest
+    /// gain squared (default: 1e-10 without sensor noise, 1e-8 with it).
+    #[arg(long, allow_hyphen_values = true)]
+    pub change_weight: Option<f64>,
+    /// The weight of the input itself, relative likewise (default: 0).
+    #[arg(long, allow_hyphen_values = true)]
+    pub input_weight: Option<f64>,
+    /// Print JSON.
+    #[arg(long)]
+    pub json: bool,
+}
+
+impl LearnArgs {
+    /// The request these flags ask for.
+    pub fn request(&self) -> LearnRequest {
+        LearnRequest {
+            design: DesignRequest {
+                setup: self.traj.setup(&self.plant.plant),
+                method: self.method.clone(),
+                window: self.window.window(),
+                limits: self.limits.limits(),
+            },
+            feedback_settings: self.loop_args.settings(),
+            feedback: !self.no_feedback,
+            true_plant: self.true_plant.clone().map(PlantSource::Spec),
+            perturb: self.perturb.clone(),
+            distribution: self.distribution.clone(),
+            samples: self.samples,
+            seed: self.seed,
+            trials: self.trials,
+            noise: self.noise,
+            quantization: self.quantization,
+            change_weight: self.change_weight,
+            input_weight: self.input_weight,
+        }
+    }
+}
+
+/// Runs `nmp learn`.
+pub fn run(a: &LearnArgs) -> CliResult {
+    let r = a.request().run()?;
+    if a.json {
+        return print_json(&to_json(&r)?);
+    }
+    println!(
+        "{} on {} ({}), Ts = {} s: {} trials of {} samples from t = {:.4} s on {} plant(s), {} (change weight {:e}, input weight {:e}){}",
+        r.method,
+        r.plant,
+        r.traj,
+        r.ts,
+        r.trials.len() - 1,
+        r.trial_samples,
+        r.trial_start,
+        r.samples,
+        r.law,
+        r.weights.change_weight,
+        r.weights.input_weight,
+        if r.noise > 0.0 || r.quantization > 0.0 {
+            format!(
+                "; sensor noise {:e} RMS, step {:e}",
+                r.noise, r.quantization
+            )
+        } else {
+            String::new()
+        }
+    );
+    println!(
+        "{:>5} {:>13} {:>13} {:>13} {:>13} {:>13} {:>13}",
+        "trial", "median max", "p90 max", "max max", "median inter", "median rms", "max |u|"
+    );
+    for t in &r.trials {
+        println!(
+            "{:>5} {:>13.4e} {:>13.4e} {:>13.4e} {:>13.4e} {:>13.4e} {:>13.4e}",
+            t.trial,
+            t.median_max_error,
+            t.p90_max_error,
+            t.max_max_error,
+            t.median_max_error_intersample,
+            t.median_rms_error,
+            t.max_abs_input
+        );
+    }
+    println!(
+        "monotone {:.1} %, diverged {:.1} %, unstable loops {:.1} %",
+        100.0 * r.monotone_fraction,
+        100.0 * r.diverged_fraction,
+        100.0 * r.unstable_fraction
+    );
+    Ok(())
+}
