@@ -59,6 +59,7 @@ __all__ = [
     "cases",
     "fit",
     "frf",
+    "learn",
     "robust",
     "compare",
     "design",
@@ -530,6 +531,69 @@ def robust(
         The record of ``nmp robust --json``.
     """
     return _t.cast(records.RobustReport, _nmp.robust(**_request(locals())))
+
+
+def learn(
+    plant: _t.Optional[_PlantLike] = None,
+    true_plant: _t.Optional[_PlantLike] = None,
+    perturb: _t.Optional[str] = None,
+    method: str = "pptc",
+    trials: int = 10,
+    samples: int = 50,
+    seed: int = 1,
+    distribution: str = "uniform",
+    noise: float = 0.0,
+    quantization: float = 0.0,
+    change_weight: _t.Optional[float] = None,
+    input_weight: _t.Optional[float] = None,
+    feedback: bool = True,
+    traj: _TrajLike = None,
+    ts: float = DEFAULT_TS,
+    preactuation: _t.Optional[float] = None,
+    until: _t.Optional[float] = None,
+    controller: _ControllerLike = None,
+    phase_margin: float = DEFAULT_PHASE_MARGIN_DEG,
+    **limits: _Limit,
+) -> records.LearnReport:
+    """Iterative learning control on the feedforward, in simulation (``nmp learn``).
+
+    ``method``'s feedforward is designed on ``plant`` (the model), then run ``trials`` times
+    after a first run on each true plant (``true_plant``, or ``samples`` plants drawn by
+    ``perturb`` as in :func:`robust`), each trial with fresh sensor noise; after each trial the
+    feedforward is corrected by norm-optimal ILC on the nominal loop (``nmp::study::learn``).
+
+    Parameters
+    ----------
+    plant : Plant, str, os.PathLike, transfer function or None
+        The model (``None``: ``"stage-case8"``).
+    true_plant : Plant, str, os.PathLike or transfer function, optional
+        The plant the trials run on (or give ``perturb``).
+    perturb : str, optional
+        The plants the trials run on, drawn from the model (e.g. ``"wn=3%"``).
+    method : str
+        The method the learning starts from.
+    trials : int
+        Learning trials after the first run (trial 0).
+    samples, seed, distribution : optional
+        The draws of ``perturb`` (and the seed of the noise).
+    noise, quantization : float
+        The sensor's noise RMS and quantization step [output unit].
+    change_weight, input_weight : float, optional
+        The weights of the input's change and of the input, relative to the loop's largest
+        gain squared (default: 1e-10 and 0 without noise, 1e-8 and 0 with it).
+    feedback : bool
+        Close the loop (``False``: the feedforward alone).
+    traj, ts, preactuation, until, controller, phase_margin, **limits
+        As in :func:`simulate`.
+
+    Returns
+    -------
+    dict
+        The record of ``nmp learn --json``: ``trials[]`` with ``median_max_error``,
+        ``p90_max_error``, ``max_max_error``, ``median_max_error_intersample``,
+        ``median_rms_error``, ``max_abs_input``; ``monotone_fraction``, ``diverged_fraction``.
+    """
+    return _t.cast(records.LearnReport, _nmp.learn(**_request(locals())))
 
 
 def mrff(

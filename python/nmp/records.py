@@ -325,3 +325,36 @@ class PneumaticReport(_t.TypedDict):
     scan_spec: _t.Dict[str, _Any]
     scan: _Any
     dissertation: _t.Dict[str, _Any]
+
+
+class LearnTrial(_t.TypedDict):
+    """One trial of ``learn`` over the plants."""
+
+    trial: int
+    median_max_error: float
+    p90_max_error: float
+    max_max_error: float
+    median_max_error_intersample: float
+    median_rms_error: float
+    max_abs_input: float
+
+
+class LearnReport(_t.TypedDict):
+    """The record of ``learn`` (``nmp learn --json``)."""
+
+    plant: str
+    method: str
+    traj: str
+    ts: float
+    trial_samples: int
+    trial_start: float
+    trials: _t.List[LearnTrial]
+    monotone_fraction: float
+    diverged_fraction: float
+    unstable_fraction: float
+    samples: int
+    seed: int
+    law: str
+    weights: _t.Dict[str, float]
+    noise: float
+    quantization: float

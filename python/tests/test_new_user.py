@@ -20,7 +20,7 @@ NAN = float("nan")
 # the public functions written in Python (the rest come from the compiled core)
 WRAPPERS = [
     "plant", "step", "design", "simulate", "compare", "advise", "sweep", "robust", "mrff", "wave",
-    "pneumatic", "tables", "cases", "frf", "fit",
+    "pneumatic", "tables", "cases", "frf", "fit", "learn",
 ]
 # those that take a plant
 WITH_PLANT = ["design", "simulate", "compare", "advise", "sweep", "robust", "mrff", "tables"]
@@ -216,7 +216,7 @@ def test_the_feedback_on_the_nominal_error_is_documented_and_holds():
     "study",
     [
         "design", "simulate", "compare", "advise", "sweep", "robust", "mrff", "wave", "pneumatic",
-        "tables", "cases", "frf", "fit",
+        "tables", "cases", "frf", "fit", "learn",
     ],
 )
 def test_the_signatures_defaults_are_the_requests(study):

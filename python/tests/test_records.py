@@ -66,3 +66,11 @@ def test_the_other_studies_records():
     assert f["band"] == {"from_hz": 0.5, "to_hz": 1000.0}
     assert all(r["in_band"] for r in f["model"]["roots"])
     assert f["fit"]["holdout_median_relative_error"] > 0
+
+
+def test_the_learn_record():
+    r = nmp.learn("stage-case8", perturb="wn=3%", samples=3, trials=2)
+    check(r, R.LearnReport, "learn")
+    for t in r["trials"]:
+        check(t, R.LearnTrial, "learn.trials[]")
+    assert r["trials"][2]["median_max_error"] < 1e-2 * r["trials"][0]["median_max_error"]

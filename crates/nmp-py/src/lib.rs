@@ -17,6 +17,7 @@ use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
 use nmp::ff::FfError;
 use nmp::study::fit::FitRequest;
 use nmp::study::frf::FrfRequest;
+use nmp::study::learn::LearnRequest;
 use nmp::study::request::{
     AdviseRequest, CompareRequest, ControllerSource, DesignRequest, PlantSource, RobustRequest,
     Setup, SimulateRequest, SweepRequest, TrajSource,
@@ -518,6 +519,18 @@ impl PyRequest for FrfRequest {}
 
 impl PyRequest for FitRequest {}
 
+impl PyRequest for LearnRequest {
+    fn setup(&mut self) -> Option<&mut Setup> {
+        Some(&mut self.design.setup)
+    }
+    fn controller(&mut self) -> Option<&mut Option<ControllerSource>> {
+        Some(&mut self.feedback_settings.controller)
+    }
+    fn true_plant(&mut self) -> Option<&mut Option<PlantSource>> {
+        Some(&mut self.true_plant)
+    }
+}
+
 impl PyRequest for SimulateRequest {
     fn setup(&mut self) -> Option<&mut Setup> {
         Some(&mut self.design.setup)
@@ -768,8 +781,18 @@ fn robust<'py>(
     record(py, &report)
 }
 
+/// Iterative learning control on the feedforward in simulation ([`LearnRequest`]'s keys; the
+/// CLI's `nmp learn --json`, as a dict).
+#[pyfunction]
+#[pyo3(signature = (**kwargs))]
+fn learn<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+    let req: LearnRequest = request(py, kwargs)?;
+    let report = interruptible(py, move || req.run())?;
+    record(py, &report)
+}
+
 /// The keys and default values of a study's request (`"design"`, `"simulate"`, `"compare"`,
-/// `"advise"`, `"sweep"`, `"robust"`, `"mrff"`, `"wave"`, `"pneumatic"`, `"tables"`, `"cases"`, `"frf"`, `"fit"`), as a
+/// `"advise"`, `"sweep"`, `"robust"`, `"mrff"`, `"wave"`, `"pneumatic"`, `"tables"`, `"cases"`, `"frf"`, `"fit"`, `"learn"`), as a
 /// dict: the one place the defaults are written; the
 /// package's tests check its signatures against it.
 #[pyfunction]
@@ -788,6 +811,7 @@ fn request_defaults<'py>(py: Python<'py>, study: &str) -> PyResult<Bound<'py, Py
         "cases" => record(py, &CasesRequest::default()),
         "frf" => record(py, &FrfRequest::default()),
         "fit" => record(py, &FitRequest::default()),
+        "learn" => record(py, &LearnRequest::default()),
         other => Err(PyValueError::new_err(format!("no study '{other}'"))),
     }
 }
@@ -929,6 +953,7 @@ fn _nmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(cases, m)?)?;
     m.add_function(wrap_pyfunction!(frf, m)?)?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
+    m.add_function(wrap_pyfunction!(learn, m)?)?;
     m.add_function(wrap_pyfunction!(methods, m)?)?;
     m.add_function(wrap_pyfunction!(request_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(plants, m)?)?;
