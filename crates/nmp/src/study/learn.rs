@@ -33,7 +33,32 @@
 //! The update is computed as the finite-horizon LQ problem it is ([`NormOptimal::update`]): a
 //! backward Riccati recursion with its affine term, then one forward pass, `O(N n³)` time and
 //! `O(N n)` memory for `n` loop states, never the `N × N` matrix. The dense lifted solution
-//! ([`NormOptimal::update_dense`]) is the tests' oracle on short trials.
+//! ([`NormOptimal::update_dense`]) is the tests' oracle on short trials. A 100 000-sample
+//! trial's update takes 132 ms on the 2-core VM (`cargo run --release -p nmp --example
+//! bench_learn`; nine loop states).
+//!
+//! # The weights, measured
+//!
+//! On stage-case8 at ±3 % natural frequency (`nmp learn --plant stage-case8 --perturb wn=3%
+//! --samples 50 --seed 1 --trials 10`, the automatic PID), the median over the plants of the
+//! largest true error on the samples after ten trials, from 79.6 µm at trial 0:
+//!
+//! | `β_Δ` (no noise) | 1e-8 | 1e-10 | 1e-12 |
+//! |---|---|---|---|
+//! | trial 10 | 3.95 nm | 0.27 nm | 7.5e-15 m |
+//! | monotone plants | 100 % | 100 % | 95 % |
+//!
+//! | `β_Δ` (2 nm RMS sensor) | 1e-10 | 1e-9 | 1e-8 | 1e-7 | 1e-6 |
+//! |---|---|---|---|---|---|
+//! | median | 5.39 nm | 4.62 nm | 4.95 nm | 5.67 nm | 16.8 nm |
+//! | worst plant | 8.90 nm | 10.0 nm | 7.42 nm | 9.21 nm | 43.5 nm |
+//!
+//! So [`default_law`] takes `β_Δ = 1e-10` without noise (near the inverse, monotone on every
+//! plant; 1e-12 reaches the rounding floor but lets 5 % of the plants rise once) and 1e-8 with
+//! noise (each trial corrects less of the noise it measured: the best worst case). An input
+//! weight `β_u` biases the whole move's input towards zero: with noise, 1e-6 left 2.4 µm and
+//! 1e-4 diverged on 4 % of the plants; the default is 0. The intersample error (4.7-8 nm)
+//! stays above the samples': the trials measure only the samples.
 
 use super::request::{DesignRequest, FeedbackSettings, PlantSource};
 use super::robust::{Deviation, Distribution, Perturbation, quantile};
