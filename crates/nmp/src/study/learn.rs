@@ -45,8 +45,8 @@
 //!
 //! | `β_Δ` (no noise) | 1e-8 | 1e-10 | 1e-12 |
 //! |---|---|---|---|
-//! | trial 10 | 3.95 nm | 0.27 nm | 7.5e-15 m |
-//! | monotone plants | 100 % | 100 % | 95 % |
+//! | trial 10 | 3.95 nm | 0.27 nm | 1.0e-15 m |
+//! | monotone plants | 100 % | 100 % | 92 % |
 //!
 //! | `β_Δ` (2 nm RMS sensor) | 1e-10 | 1e-9 | 1e-8 | 1e-7 | 1e-6 |
 //! |---|---|---|---|---|---|
@@ -54,7 +54,7 @@
 //! | worst plant | 8.90 nm | 10.0 nm | 7.42 nm | 9.21 nm | 43.5 nm |
 //!
 //! So [`default_law`] takes `β_Δ = 1e-10` without noise (near the inverse, monotone on every
-//! plant; 1e-12 reaches the rounding floor but lets 5 % of the plants rise once) and 1e-8 with
+//! plant; 1e-12 reaches the rounding floor but lets 8 % of the plants rise once) and 1e-8 with
 //! noise (each trial corrects less of the noise it measured: the best worst case). An input
 //! weight `β_u` biases the whole move's input towards zero: with noise, 1e-6 left 2.4 µm and
 //! 1e-4 diverged on 4 % of the plants; the default is 0. The intersample error (4.7-8 nm)
