@@ -1835,3 +1835,132 @@ fn learn_json_contract_and_convergence() {
     ]);
     assert!(e.contains("noise"), "{e}");
 }
+
+/// On the machine: the next feedforward from the one that ran and a measured trial equals the
+/// simulation path's trial-1 feedforward (run with `simulate --ff`, it gives the simulation
+/// path's trial-1 error); bad trials are refused and nothing is written.
+#[test]
+fn learn_from_a_measured_trial_round_trip() {
+    let dir = std::env::temp_dir().join(format!("nmp-learn-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = |name: &str| dir.join(name).to_str().unwrap().to_string();
+    // the true plant: stage-case8's poles 2 % faster
+    std::fs::write(
+        p("T.toml"),
+        "zeros = [140.0, 250.0]\npoles = [-10200.0, [-42.33, -19.824507560088346], [-42.33, 19.824507560088346], [-12.75, -106.21599455825852], [-12.75, 106.21599455825852]]\ngain = 498.76776\n",
+    )
+    .unwrap();
+    let ok = |args: &[&str]| {
+        let out = nmp(args);
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    };
+    ok(&[
+        "design",
+        "--plant",
+        "stage-case8",
+        "--method",
+        "pptc",
+        "--out",
+        &p("ff.csv"),
+    ]);
+    ok(&[
+        "simulate",
+        "--plant",
+        "stage-case8",
+        "--true-plant",
+        &p("T.toml"),
+        "--method",
+        "pptc",
+        "--out",
+        &p("trial.csv"),
+    ]);
+    let next = json(&[
+        "learn",
+        "--plant",
+        "stage-case8",
+        "--ff",
+        &p("ff.csv"),
+        "--trial",
+        &p("trial.csv"),
+        "--out",
+        &p("next.csv"),
+        "--json",
+    ]);
+    assert!(
+        next["predicted_max_error"].as_f64().unwrap()
+            < 1e-3 * next["measured_max_error"].as_f64().unwrap()
+    );
+    let sim = json(&[
+        "learn",
+        "--plant",
+        "stage-case8",
+        "--true-plant",
+        &p("T.toml"),
+        "--trials",
+        "1",
+        "--json",
+    ]);
+    let replay = json(&[
+        "simulate",
+        "--plant",
+        "stage-case8",
+        "--true-plant",
+        &p("T.toml"),
+        "--method",
+        "pptc",
+        "--ff",
+        &p("next.csv"),
+        "--json",
+    ]);
+    let (a, b) = (
+        sim["trials"][1]["max_max_error"].as_f64().unwrap(),
+        replay["max_error_samples"].as_f64().unwrap(),
+    );
+    assert!(a < 0.1 * sim["trials"][0]["max_max_error"].as_f64().unwrap());
+    assert!((a - b).abs() <= 1e-9 * a, "{a:e} against {b:e}");
+    // refused: times that are not the samples, a missing value, no error column
+    let text = std::fs::read_to_string(p("trial.csv")).unwrap();
+    let mut lines: Vec<String> = text.lines().map(String::from).collect();
+    let shifted: Vec<String> = lines
+        .iter()
+        .enumerate()
+        .map(|(i, l)| {
+            if i == 5 {
+                let mut f: Vec<&str> = l.split(',').collect();
+                f[0] = "1.2345";
+                f.join(",")
+            } else {
+                l.clone()
+            }
+        })
+        .collect();
+    std::fs::write(p("bad_times.csv"), shifted.join("\n")).unwrap();
+    lines[7] = lines[7].replacen(',', ",nan,", 1);
+    std::fs::write(p("bad_nan.csv"), lines.join("\n")).unwrap();
+    std::fs::write(p("bad_cols.csv"), "t,z\n0,1\n0.0004,2\n").unwrap();
+    for (file, needle) in [
+        ("bad_times.csv", "not the sample"),
+        ("bad_nan.csv", ""),
+        ("bad_cols.csv", "'error'"),
+    ] {
+        let out_path = p("never.csv");
+        let e = assert_bad_input(&[
+            "learn",
+            "--plant",
+            "stage-case8",
+            "--ff",
+            &p("ff.csv"),
+            "--trial",
+            &p(file),
+            "--out",
+            &out_path,
+        ]);
+        assert!(e.contains(needle), "{file}: {e}");
+        assert!(!std::path::Path::new(&out_path).exists(), "{file}: wrote");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -3,10 +3,11 @@
 
 use super::args::{LimitArgs, LoopArgs, PlantArgs, TrajArgs, WindowArgs};
 use crate::error::CliResult;
-use crate::output::{print_json, to_json};
+use crate::output::{csv_bytes, print_json, to_json, write_atomic};
 use clap::Args;
 use nmp::study::learn::LearnRequest;
 use nmp::study::request::{DesignRequest, PlantSource};
+use std::path::PathBuf;
 
 /// Arguments of `nmp learn`.
 #[derive(Args, Debug)]
@@ -59,6 +60,17 @@ pub struct LearnArgs {
     /// The weight of the input itself, relative likewise (default: 0).
     #[arg(long, allow_hyphen_values = true)]
     pub input_weight: Option<f64>,
+    /// On the machine: the feedforward that ran (the CSV of `nmp design --out` or of a
+    /// previous `nmp learn --out`: t,u,y_nominal), with --trial.
+    #[arg(long, value_name = "FILE", requires = "trial", conflicts_with_all = ["true_plant", "perturb"])]
+    pub ff: Option<PathBuf>,
+    /// On the machine: the measured trial, a CSV with t and error (r - y, as `nmp simulate
+    /// --out` writes) or t and y, on the same samples.
+    #[arg(long, value_name = "FILE", requires = "ff")]
+    pub trial: Option<PathBuf>,
+    /// Write the next feedforward (t,u,y_nominal on the trial's samples), with --ff.
+    #[arg(long, value_name = "FILE", requires = "ff")]
+    pub out: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -86,12 +98,17 @@ impl LearnArgs {
             quantization: self.quantization,
             change_weight: self.change_weight,
             input_weight: self.input_weight,
+            ff: self.ff.clone(),
+            trial: self.trial.clone(),
         }
     }
 }
 
 /// Runs `nmp learn`.
 pub fn run(a: &LearnArgs) -> CliResult {
+    if a.ff.is_some() {
+        return run_next(a);
+    }
     let r = a.request().run()?;
     if a.json {
         return print_json(&to_json(&r)?);
@@ -140,5 +157,38 @@ pub fn run(a: &LearnArgs) -> CliResult {
         100.0 * r.diverged_fraction,
         100.0 * r.unstable_fraction
     );
+    Ok(())
+}
+
+/// `nmp learn --ff --trial [--out]`: the next feedforward from a measured trial.
+fn run_next(a: &LearnArgs) -> CliResult {
+    let (next, report) = a.request().next()?;
+    let bytes = csv_bytes(
+        &["t", "u", "y_nominal"],
+        next.table.rows().map(|r| r.to_vec()),
+    )?;
+    match &a.out {
+        Some(p) => write_atomic(p, &bytes)?,
+        None if !a.json => print!("{}", String::from_utf8_lossy(&bytes)),
+        None => {}
+    }
+    if a.json {
+        return print_json(&to_json(&report)?);
+    }
+    if let Some(p) = &a.out {
+        println!(
+            "{}: the next feedforward, {} samples from t = {} s ({}, change weight {:e}, input weight {:e})",
+            p.display(),
+            report.samples,
+            report.trial_start,
+            report.law,
+            report.weights.change_weight,
+            report.weights.input_weight
+        );
+        println!(
+            "largest |r - y| measured {:.4e}; the model predicts {:.4e} for the next trial",
+            report.measured_max_error, report.predicted_max_error
+        );
+    }
     Ok(())
 }

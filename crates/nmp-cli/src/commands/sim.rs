@@ -85,6 +85,10 @@ pub struct SimulateArgs {
     /// Points per sample of the intersample grid (the largest error between the samples).
     #[arg(long, default_value_t = nmp::sim::DEFAULT_SUBSTEPS, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub substeps: usize,
+    /// Run this feedforward table (t,u,y_nominal: the CSV of `nmp design --out` or `nmp learn
+    /// --out`) instead of designing one; --method then only labels the run.
+    #[arg(long, value_name = "FILE")]
+    pub ff: Option<PathBuf>,
 }
 
 impl SimulateArgs {
@@ -98,6 +102,7 @@ impl SimulateArgs {
             true_plant: self.true_plant.clone().map(PlantSource::Spec),
             keep_trace: self.out.is_some() || self.out_intersample.is_some(),
             substeps: self.substeps,
+            ff: self.ff.clone(),
         }
     }
 }

@@ -297,6 +297,11 @@ pub struct LearnRequest {
     pub change_weight: Option<f64>,
     /// `β_u` (`None`: [`default_law`]).
     pub input_weight: Option<f64>,
+    /// On the machine: the feedforward that ran (the CSV of `nmp design --out`, `t,u,y_nominal`),
+    /// with `trial` instead of `true_plant`/`perturb` ([`LearnRequest::next`]).
+    pub ff: Option<std::path::PathBuf>,
+    /// On the machine: the measured trial, a CSV with `t` and `error` (`r - y`) or `y`.
+    pub trial: Option<std::path::PathBuf>,
 }
 
 impl Default for LearnRequest {
@@ -318,6 +323,8 @@ impl Default for LearnRequest {
             quantization: 0.0,
             change_weight: None,
             input_weight: None,
+            ff: None,
+            trial: None,
         }
     }
 }
@@ -430,7 +437,20 @@ impl LearnRequest {
                 )));
             }
         }
+        let machine = self.ff.is_some() || self.trial.is_some();
         match (&self.true_plant, &self.perturb) {
+            _ if machine => {
+                if self.ff.is_none() || self.trial.is_none() {
+                    return Err(bad(
+                        "learning from a measured trial takes the feedforward that ran (`ff`) and the trial (`trial`)".into(),
+                    ));
+                }
+                if self.true_plant.is_some() || self.perturb.is_some() {
+                    return Err(bad(
+                        "give a measured trial (`ff` and `trial`) or plants to simulate (`true_plant`, `perturb`), not both".into(),
+                    ));
+                }
+            }
             (Some(_), Some(_)) => {
                 return Err(bad(
                     "give the plant the trials run on (`true_plant`) or the plants to draw (`perturb`), not both".into(),
@@ -459,10 +479,71 @@ impl LearnRequest {
         Ok(law)
     }
 
+    /// On the machine: the next feedforward from the one that ran (`ff`) and the measured
+    /// `trial`, on the model's loop with the feedback (the defaults of [`default_law`] follow
+    /// `noise`). Refused, before anything is computed, where the files' times are not the
+    /// samples of `ts`, a value is missing or not finite, or the trial starts before the
+    /// feedforward's table.
+    pub fn next(&self) -> Result<(NextTrial, NextTrialReport), crate::Error> {
+        let law = self.validate()?;
+        let (Some(ffp), Some(trp)) = (&self.ff, &self.trial) else {
+            return Err(FfError::InvalidArgument(
+                "learning from a measured trial takes `ff` and `trial`".into(),
+            )
+            .into());
+        };
+        let d = &self.design;
+        let setup = d.setup.resolve(Some(super::request::DEFAULT_PLANT))?;
+        let read = |p: &std::path::Path| {
+            std::fs::read_to_string(p).map_err(|e| {
+                crate::Error::from(FfError::InvalidArgument(format!(
+                    "cannot read '{}': {e}",
+                    p.display()
+                )))
+            })
+        };
+        let ts = setup.ts;
+        let ff = FeedforwardTable::from_csv_str(&read(ffp)?, &ffp.display().to_string(), ts)?;
+        let trial =
+            MeasuredTrial::from_csv_str(&read(trp)?, &trp.display().to_string(), ts, &|t| {
+                setup.reference.eval(t, 0)
+            })?;
+        if trial.k0 < ff.k0 {
+            return Err(FfError::InvalidArgument(format!(
+                "the trial starts at t = {} s, before the feedforward's table (t = {} s): they are not the same run",
+                trial.k0 as f64 * ts,
+                ff.k0 as f64 * ts
+            ))
+            .into());
+        }
+        let fb = if self.feedback {
+            Some(self.feedback_settings.design(&setup.plant, ts)?)
+        } else {
+            None
+        };
+        let model = LoopModel::new(&setup.plant, ts, fb.as_ref())?;
+        let next = next_from_trial(&model, &law, &ff, &trial)?;
+        let report = NextTrialReport {
+            samples: trial.error.len(),
+            trial_start: trial.k0 as f64 * ts,
+            measured_max_error: next.measured_max_error,
+            predicted_max_error: next.predicted_max_error,
+            law: "norm-optimal",
+            weights: law,
+        };
+        Ok((next, report))
+    }
+
     /// Designs, draws the plants and runs the trials (plants in parallel; the figures do not
     /// depend on the number of threads).
     pub fn run(&self) -> Result<LearnReport, crate::Error> {
         let law = self.validate()?;
+        if self.ff.is_some() {
+            return Err(FfError::InvalidArgument(
+                "a measured trial (`ff`, `trial`) gives the next feedforward (LearnRequest::next), not a simulated study".into(),
+            )
+            .into());
+        }
         let d = &self.design;
         let method = d.validate()?;
         let setup = d.setup.resolve(Some(super::request::DEFAULT_PLANT))?;
@@ -646,6 +727,210 @@ impl LearnRequest {
             quantization: self.quantization,
         })
     }
+}
+
+/// A feedforward table on the samples: what `nmp design --out` writes (`t,u,y_nominal`), and
+/// what the learning from a measured trial writes for the next one.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FeedforwardTable {
+    /// The first sample's index (`t = k0 Ts`).
+    pub k0: i64,
+    /// The sampling period \[s\].
+    pub ts: f64,
+    /// The feedforward input at each sample (held after the last).
+    pub u: Vec<f64>,
+    /// The nominal output the feedback tracks (held after the last).
+    pub y_nominal: Vec<f64>,
+}
+
+/// The first sample index of the times `t` at period `ts`, refused unless they are the samples
+/// `k0, k0 + 1, …` (within 1e-6 of a period) and finite.
+fn sample_times(t: &[f64], ts: f64, source: &str) -> Result<i64, FfError> {
+    let bad = |m: String| FfError::InvalidArgument(format!("{source}: {m}"));
+    let Some(&t0) = t.first() else {
+        return Err(bad("no samples".into()));
+    };
+    let k0 = (t0 / ts).round();
+    for (i, &ti) in t.iter().enumerate() {
+        let want = (k0 + i as f64) * ts;
+        if !ti.is_finite() || (ti - want).abs() > 1e-6 * ts {
+            return Err(bad(format!(
+                "line {}: t = {ti} s is not the sample {} of Ts = {ts} s (t = {want} s): the times must be the samples one after another",
+                i + 2,
+                k0 as i64 + i as i64
+            )));
+        }
+    }
+    Ok(k0 as i64)
+}
+
+impl FeedforwardTable {
+    /// Reads `t,u,y_nominal` (the CSV of `nmp design --out`) at period `ts`.
+    pub fn from_csv_str(text: &str, source: &str, ts: f64) -> Result<Self, crate::Error> {
+        let rec = super::frf::Record::from_csv_str(text, source)?;
+        let col = |name: &str| -> Result<Vec<f64>, crate::Error> { Ok(rec.column(name)?.to_vec()) };
+        let t = col("t")?;
+        Ok(FeedforwardTable {
+            k0: sample_times(&t, ts, source)?,
+            ts,
+            u: col("u")?,
+            y_nominal: col("y_nominal")?,
+        })
+    }
+
+    /// The table of a design.
+    pub fn of(ff: &Feedforward) -> Self {
+        FeedforwardTable {
+            k0: ff.k0(),
+            ts: ff.ts(),
+            u: ff.u().to_vec(),
+            y_nominal: ff.y_nominal().to_vec(),
+        }
+    }
+
+    /// The input at sample `k`: 0 before the table, the last value after.
+    pub fn u_at(&self, k: i64) -> f64 {
+        hold(&self.u, k - self.k0)
+    }
+
+    /// The nominal output at sample `k`: 0 before the table, the last value after.
+    pub fn y_nominal_at(&self, k: i64) -> f64 {
+        hold(&self.y_nominal, k - self.k0)
+    }
+
+    /// The table as a feedforward of `method` (its name labels the runs).
+    pub fn feedforward(&self, method: crate::ff::Method) -> Result<Feedforward, FfError> {
+        Feedforward::new(
+            method,
+            self.ts,
+            self.k0,
+            self.u.clone(),
+            *self.u.last().unwrap_or(&0.0),
+            self.y_nominal.clone(),
+            Diagnostics::single_rate(0.0, 0),
+        )
+    }
+
+    /// Its rows `[t, u, y_nominal]`.
+    pub fn rows(&self) -> impl Iterator<Item = [f64; 3]> + '_ {
+        (0..self.u.len()).map(|i| {
+            [
+                (self.k0 + i as i64) as f64 * self.ts,
+                self.u[i],
+                self.y_nominal[i],
+            ]
+        })
+    }
+}
+
+fn hold(v: &[f64], i: i64) -> f64 {
+    if i < 0 {
+        0.0
+    } else {
+        v.get(i as usize)
+            .copied()
+            .unwrap_or_else(|| *v.last().unwrap_or(&0.0))
+    }
+}
+
+/// A measured trial: the error `r - y` at the samples from `k0`, from a CSV with `t` and
+/// `error` (what `nmp simulate --out` writes), or `t` and `y` (the error then against `r` if
+/// given, else against the reference of the request).
+#[derive(Debug, Clone, PartialEq)]
+pub struct MeasuredTrial {
+    /// The first sample's index.
+    pub k0: i64,
+    /// The error at each sample.
+    pub error: Vec<f64>,
+}
+
+impl MeasuredTrial {
+    /// Reads the trial at period `ts`; `reference(t)` gives `r` where the file has only `y`.
+    pub fn from_csv_str(
+        text: &str,
+        source: &str,
+        ts: f64,
+        reference: &dyn Fn(f64) -> f64,
+    ) -> Result<Self, crate::Error> {
+        let rec = super::frf::Record::from_csv_str(text, source)?;
+        let t = rec.column("t")?.to_vec();
+        let k0 = sample_times(&t, ts, source)?;
+        let error = match rec.column("error") {
+            Ok(e) => e.to_vec(),
+            Err(_) => {
+                let y = rec.column("y").map_err(|_| {
+                    FfError::InvalidArgument(format!(
+                        "{source}: a trial needs a column 'error' (r - y) or 'y'"
+                    ))
+                })?;
+                match rec.column("r") {
+                    Ok(r) => r.iter().zip(y).map(|(r, y)| r - y).collect(),
+                    Err(_) => t.iter().zip(y).map(|(&t, y)| reference(t) - y).collect(),
+                }
+            }
+        };
+        Ok(MeasuredTrial { k0, error })
+    }
+}
+
+/// The next trial's feedforward from a measured one ([`next_from_trial`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct NextTrial {
+    /// The next feedforward on the trial's samples.
+    pub table: FeedforwardTable,
+    /// The largest `|r - y|` measured in the trial.
+    pub measured_max_error: f64,
+    /// The largest error the model predicts for the next trial (`e - G Δu`).
+    pub predicted_max_error: f64,
+}
+
+/// The record of `nmp learn --ff --trial --json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct NextTrialReport {
+    /// Samples of the trial (and of the next feedforward).
+    pub samples: usize,
+    /// The trial's first sample's time \[s\].
+    pub trial_start: f64,
+    /// The largest `|r - y|` measured.
+    pub measured_max_error: f64,
+    /// The largest error the model predicts for the next trial.
+    pub predicted_max_error: f64,
+    /// The learning law.
+    pub law: &'static str,
+    /// Its weights.
+    pub weights: NormOptimal,
+}
+
+/// The next feedforward after the trial `trial`, run with `ff` on the loop `model`: `ff`
+/// is read on the trial's samples (0 before its table, its last values after) and updated by
+/// `law`. A trial with a non-finite sample is refused.
+pub fn next_from_trial(
+    model: &LoopModel,
+    law: &NormOptimal,
+    ff: &FeedforwardTable,
+    trial: &MeasuredTrial,
+) -> Result<NextTrial, FfError> {
+    let k0 = trial.k0;
+    let n = trial.error.len();
+    let u: Vec<f64> = (0..n).map(|i| ff.u_at(k0 + i as i64)).collect();
+    let next = law.update(model, &u, &trial.error)?;
+    let du: Vec<f64> = next.iter().zip(&u).map(|(a, b)| a - b).collect();
+    let dy = model.response(&du);
+    let predicted = trial
+        .error
+        .iter()
+        .zip(&dy)
+        .fold(0.0f64, |m, (e, d)| m.max((e - d).abs()));
+    Ok(NextTrial {
+        table: FeedforwardTable {
+            k0,
+            ts: ff.ts,
+            u: next,
+            y_nominal: (0..n).map(|i| ff.y_nominal_at(k0 + i as i64)).collect(),
+        },
+        measured_max_error: trial.error.iter().fold(0.0f64, |m, e| m.max(e.abs())),
+        predicted_max_error: predicted,
+    })
 }
 
 fn check_trial(u: &[f64], e: &[f64]) -> Result<(), FfError> {

@@ -344,6 +344,9 @@ pub struct SimulateRequest {
     /// Points per sample of the intersample grid on which the largest error between the
     /// samples is measured (at least 1).
     pub substeps: usize,
+    /// A feedforward table to run instead of designing one (the CSV of `nmp design --out` or
+    /// of `nmp learn --out`: `t,u,y_nominal`); `method` then only labels the run.
+    pub ff: Option<std::path::PathBuf>,
 }
 
 impl Default for SimulateRequest {
@@ -356,6 +359,7 @@ impl Default for SimulateRequest {
             true_plant: None,
             keep_trace: false,
             substeps: crate::sim::DEFAULT_SUBSTEPS,
+            ff: None,
         }
     }
 }
@@ -392,7 +396,20 @@ impl SimulateRequest {
             .into());
         }
         let p = d.window.problem(&setup, &d.limits)?;
-        let ff = design(method, &p)?;
+        let ff = match &self.ff {
+            None => design(method, &p)?,
+            Some(path) => {
+                let text = std::fs::read_to_string(path).map_err(|e| {
+                    FfError::InvalidArgument(format!("cannot read '{}': {e}", path.display()))
+                })?;
+                super::learn::FeedforwardTable::from_csv_str(
+                    &text,
+                    &path.display().to_string(),
+                    p.ts,
+                )?
+                .feedforward(method)?
+            }
+        };
         let fb = if self.feedback {
             Some(self.feedback_settings.design(&setup.plant, p.ts)?)
         } else {
