@@ -546,6 +546,7 @@ def learn(
     quantization: float = 0.0,
     change_weight: _t.Optional[float] = None,
     input_weight: _t.Optional[float] = None,
+    learning_gain: _t.Optional[float] = None,
     feedback: bool = True,
     traj: _TrajLike = None,
     ts: float = DEFAULT_TS,
@@ -581,6 +582,9 @@ def learn(
     change_weight, input_weight : float, optional
         The weights of the input's change and of the input, relative to the loop's largest
         gain squared (default: 1e-10 and 0 without noise, 1e-8 and 0 with it).
+    learning_gain : float, optional
+        The fraction of the optimal change taken each trial (default: 1, lowered where a
+        trial would amplify the error on a plant; ``contraction`` in the record).
     feedback : bool
         Close the loop (``False``: the feedforward alone).
     traj, ts, preactuation, until, controller, phase_margin, **limits

@@ -352,6 +352,9 @@ class LearnReport(_t.TypedDict):
     monotone_fraction: float
     diverged_fraction: float
     unstable_fraction: float
+    contraction: float
+    contraction_hz: float
+    notes: _t.List[str]
     samples: int
     seed: int
     law: str

@@ -1778,6 +1778,8 @@ fn learn_json_contract_and_convergence() {
         "samples",
         "seed",
         "law",
+        "contraction",
+        "contraction_hz",
     ] {
         assert!(clean.get(key).is_some(), "missing {key}");
     }
@@ -1798,6 +1800,7 @@ fn learn_json_contract_and_convergence() {
     assert!(at(&clean, 0, "median_max_error") > 1e-5);
     assert!(at(&clean, 10, "median_max_error") <= 1e-9, "{clean}");
     assert_eq!(clean["monotone_fraction"], 1.0);
+    assert!(clean["contraction"].as_f64().unwrap() < 1.0);
     let noisy = json(&[&base[..], &["--noise", "2e-9"]].concat());
     assert!(at(&noisy, 10, "median_max_error") <= 10e-9, "{noisy}");
     assert!(at(&noisy, 10, "max_max_error") <= 20e-9, "{noisy}");
@@ -1821,6 +1824,10 @@ fn learn_json_contract_and_convergence() {
     ]);
     assert!(at(&g, 10, "median_max_error") <= 0.01 * at(&g, 0, "median_max_error"));
     assert_eq!(g["diverged_fraction"], 0.0);
+    // there the gain 1 would let a trial amplify the error (1.047 at 33 Hz): lowered, said so
+    assert!(g["contraction"].as_f64().unwrap() < 1.0, "{g}");
+    assert!(g["weights"]["learning_gain"].as_f64().unwrap() < 1.0);
+    assert!(!g["notes"].as_array().unwrap().is_empty());
     // refusals before any run
     let e = assert_bad_input(&["learn", "--plant", "stage-case8"]);
     assert!(e.contains("true-plant") || e.contains("perturb"), "{e}");

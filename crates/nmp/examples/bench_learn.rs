@@ -19,6 +19,7 @@ fn main() {
     let law = NormOptimal {
         change_weight: 1e-10,
         input_weight: 0.0,
+        learning_gain: 1.0,
     };
     let mut best = f64::INFINITY;
     for _ in 0..5 {

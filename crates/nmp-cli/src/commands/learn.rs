@@ -60,6 +60,10 @@ pub struct LearnArgs {
     /// The weight of the input itself, relative likewise (default: 0).
     #[arg(long, allow_hyphen_values = true)]
     pub input_weight: Option<f64>,
+    /// The fraction of the optimal change taken each trial, in (0, 1] (default: 1, lowered
+    /// where a trial would amplify the error on a plant).
+    #[arg(long, allow_hyphen_values = true)]
+    pub learning_gain: Option<f64>,
     /// On the machine: the feedforward that ran (the CSV of `nmp design --out` or of a
     /// previous `nmp learn --out`: t,u,y_nominal), with --trial.
     #[arg(long, value_name = "FILE", requires = "trial", conflicts_with_all = ["true_plant", "perturb"])]
@@ -98,6 +102,7 @@ impl LearnArgs {
             quantization: self.quantization,
             change_weight: self.change_weight,
             input_weight: self.input_weight,
+            learning_gain: self.learning_gain,
             ff: self.ff.clone(),
             trial: self.trial.clone(),
         }

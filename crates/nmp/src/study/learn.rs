@@ -37,6 +37,21 @@
 //! trial's update takes 132 ms on the 2-core VM (`cargo run --release -p nmp --example
 //! bench_learn`; nine loop states).
 //!
+//! # Convergence on the plants
+//!
+//! On the model the law never lets the error grow; on another plant it may. For each true
+//! plant of a study the one-trial amplification of long trials, `max_ω |1 - G_true L|`
+//! ([`contraction`]), is computed before the trials (`contraction`, `contraction_hz` in the
+//! record: the worst plant). Where it is not below 1 and the user set no gain, the learning gain
+//! `γ` is lowered in turn ([`LOWER_GAINS`]), then the change weight raised (up to
+//! [`MAX_CHANGE_WEIGHT`]), and `notes` say so. A gain below 1 is tried first because it keeps
+//! the learning fast where the model is right: on `gantry:lm=0.3` at ±3 % the gain 1 gives 1.047
+//! at 33 Hz (the true loop's gain there twice the model's on some plant), 0.9 gives 0.981 and
+//! the median falls from 80 µm to 0.53 nm in ten trials, where raising the change weight until
+//! the bound held (1e-2) left 8.2 µm. Where nothing brings it below 1 (the true loop's phase
+//! more than 90° from the model's), the note says so; the study is not refused, because the
+//! bound is sufficient, not necessary, and the trials it runs show what happens.
+//!
 //! # The weights, measured
 //!
 //! On stage-case8 at ±3 % natural frequency (`nmp learn --plant stage-case8 --perturb wn=3%
@@ -100,23 +115,37 @@ impl LoopModel {
         self.a.nrows()
     }
 
-    /// Its largest gain over frequency, on 400 log-spaced points up to the Nyquist frequency.
+    /// Its largest gain over frequency, on [`GRID_POINTS`] log-spaced points up to the Nyquist
+    /// frequency.
     pub fn peak_gain(&self) -> f64 {
-        let n = self.order();
-        let a = self.a.map(|x| num_complex::Complex64::new(x, 0.0));
-        let b = self.b.map(|x| num_complex::Complex64::new(x, 0.0));
-        let c = self.c.map(|x| num_complex::Complex64::new(x, 0.0));
-        (0..400)
-            .map(|i| {
-                let w = std::f64::consts::PI * 10f64.powf(-5.0 * (1.0 - i as f64 / 399.0));
-                let z = num_complex::Complex64::from_polar(1.0, w);
-                let m = DMatrix::<num_complex::Complex64>::identity(n, n) * z - &a;
-                m.lu()
-                    .solve(&b)
-                    .map(|x| (&c * x)[(0, 0)].norm())
-                    .unwrap_or(f64::INFINITY)
+        grid()
+            .map(|w| self.frequency_response(w).norm())
+            .fold(0.0, |m: f64, g| {
+                if g.is_finite() {
+                    m.max(g)
+                } else {
+                    f64::INFINITY
+                }
             })
-            .fold(0.0, f64::max)
+    }
+
+    /// The frequency response `C (z I - A)⁻¹ B` at `z = e^{jω}` (`ω` in radians per sample).
+    pub fn frequency_response(&self, w: f64) -> num_complex::Complex64 {
+        let n = self.order();
+        let z = num_complex::Complex64::from_polar(1.0, w);
+        let m = DMatrix::<num_complex::Complex64>::from_fn(n, n, |i, j| {
+            let d = if i == j {
+                z
+            } else {
+                num_complex::Complex64::new(0.0, 0.0)
+            };
+            d - self.a[(i, j)]
+        });
+        let b = self.b.map(|x| num_complex::Complex64::new(x, 0.0));
+        match m.lu().solve(&b) {
+            Some(x) => (0..n).map(|i| x[i] * self.c[i]).sum(),
+            None => num_complex::Complex64::new(f64::INFINITY, 0.0),
+        }
     }
 
     /// `G u`: the output of the loop from rest for the input `u`.
@@ -144,6 +173,32 @@ impl LoopModel {
     }
 }
 
+/// Points of the frequency grids (log-spaced from 1e-5 of the Nyquist frequency to it).
+pub const GRID_POINTS: usize = 400;
+
+fn grid() -> impl Iterator<Item = f64> {
+    (0..GRID_POINTS).map(|i| {
+        std::f64::consts::PI * 10f64.powf(-5.0 * (1.0 - i as f64 / (GRID_POINTS - 1) as f64))
+    })
+}
+
+/// The one-trial amplification of the error by `law` on the loop `truth` when it learns on
+/// `model`, in the frequency domain of long trials: `max_ω |1 - G_true(ω) L(ω)|` with
+/// `L = γ G* / (|G|² + (β_Δ + β_u) g²)` (below 1: every trial shrinks the error at every
+/// frequency; the input weight's own term, which pulls the input towards zero, left out).
+/// Returns it and the frequency \[rad/sample\] where it is largest.
+pub fn contraction(model: &LoopModel, truth: &LoopModel, law: &NormOptimal) -> (f64, f64) {
+    let w2 = (law.change_weight + law.input_weight) * model.gain * model.gain;
+    grid()
+        .map(|w| {
+            let g = model.frequency_response(w);
+            let gt = truth.frequency_response(w);
+            let l = g.conj() * law.learning_gain / (g.norm_sqr() + w2);
+            ((1.0 - gt * l).norm(), w)
+        })
+        .fold((0.0, 0.0), |best, c| if c.0 > best.0 { c } else { best })
+}
+
 /// The weights of norm-optimal ILC (the module docs), relative to the model's largest gain.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct NormOptimal {
@@ -151,6 +206,8 @@ pub struct NormOptimal {
     pub change_weight: f64,
     /// `β_u`: the weight of the input itself.
     pub input_weight: f64,
+    /// `γ` in `(0, 1]`: the fraction of the optimal change taken each trial.
+    pub learning_gain: f64,
 }
 
 impl NormOptimal {
@@ -166,6 +223,12 @@ impl NormOptimal {
                     "`{name}` must be a finite number >= 0, got {v}"
                 )));
             }
+        }
+        if !(self.learning_gain > 0.0 && self.learning_gain <= 1.0) {
+            return Err(FfError::InvalidArgument(format!(
+                "`learning_gain` must lie in (0, 1], got {}",
+                self.learning_gain
+            )));
         }
         if self.change_weight + self.input_weight <= 0.0 {
             return Err(FfError::InvalidArgument(
@@ -226,7 +289,7 @@ impl NormOptimal {
             for j in 0..n {
                 v -= gains[t * n + j] * x[j];
             }
-            out.push(u[t] + v);
+            out.push(u[t] + self.learning_gain * v);
             x = a * &x + b * v;
         }
         if let Some(i) = out.iter().position(|v| !v.is_finite()) {
@@ -258,7 +321,7 @@ impl NormOptimal {
             .cholesky()
             .ok_or_else(|| FfError::Internal("the lifted normal equations are singular".into()))?
             .solve(&rhs);
-        Ok((uv + du).iter().copied().collect())
+        Ok((uv + du * self.learning_gain).iter().copied().collect())
     }
 }
 
@@ -297,6 +360,8 @@ pub struct LearnRequest {
     pub change_weight: Option<f64>,
     /// `β_u` (`None`: [`default_law`]).
     pub input_weight: Option<f64>,
+    /// `γ` (`None`: 1, lowered where a trial would amplify the error on a plant).
+    pub learning_gain: Option<f64>,
     /// On the machine: the feedforward that ran (the CSV of `nmp design --out`, `t,u,y_nominal`),
     /// with `trial` instead of `true_plant`/`perturb` ([`LearnRequest::next`]).
     pub ff: Option<std::path::PathBuf>,
@@ -323,11 +388,18 @@ impl Default for LearnRequest {
             quantization: 0.0,
             change_weight: None,
             input_weight: None,
+            learning_gain: None,
             ff: None,
             trial: None,
         }
     }
 }
+
+/// The learning gains tried, in turn, where a trial would amplify the error with the gain 1.
+pub const LOWER_GAINS: [f64; 5] = [0.9, 0.8, 0.7, 0.5, 0.3];
+
+/// The largest change weight the study raises `β_Δ` to where a trial would amplify the error.
+pub const MAX_CHANGE_WEIGHT: f64 = 1e-2;
 
 /// The most trials a study runs.
 pub const MAX_TRIALS: usize = 1000;
@@ -339,11 +411,13 @@ pub fn default_law(noise: f64) -> NormOptimal {
         NormOptimal {
             change_weight: DEFAULT_CHANGE_WEIGHT_NOISY,
             input_weight: DEFAULT_INPUT_WEIGHT_NOISY,
+            learning_gain: 1.0,
         }
     } else {
         NormOptimal {
             change_weight: DEFAULT_CHANGE_WEIGHT,
             input_weight: 0.0,
+            learning_gain: 1.0,
         }
     }
 }
@@ -400,6 +474,13 @@ pub struct LearnReport {
     pub diverged_fraction: f64,
     /// Plants whose loop the feedback does not stabilize (left out of the figures).
     pub unstable_fraction: f64,
+    /// The largest one-trial amplification over the stable plants ([`contraction`]): below 1,
+    /// every trial shrinks the error at every frequency on every plant.
+    pub contraction: f64,
+    /// The frequency where it is largest \[Hz\].
+    pub contraction_hz: f64,
+    /// What the study found that the figures do not say.
+    pub notes: Vec<String>,
     /// Plants.
     pub samples: usize,
     /// Seed.
@@ -474,6 +555,7 @@ impl LearnRequest {
         let law = NormOptimal {
             change_weight: self.change_weight.unwrap_or(d.change_weight),
             input_weight: self.input_weight.unwrap_or(d.input_weight),
+            learning_gain: self.learning_gain.unwrap_or(1.0),
         };
         law.check()?;
         Ok(law)
@@ -537,7 +619,7 @@ impl LearnRequest {
     /// Designs, draws the plants and runs the trials (plants in parallel; the figures do not
     /// depend on the number of threads).
     pub fn run(&self) -> Result<LearnReport, crate::Error> {
-        let law = self.validate()?;
+        let mut law = self.validate()?;
         if self.ff.is_some() {
             return Err(FfError::InvalidArgument(
                 "a measured trial (`ff`, `trial`) gives the next feedforward (LearnRequest::next), not a simulated study".into(),
@@ -600,15 +682,67 @@ impl LearnRequest {
             }
             (None, None) => Vec::new(),
         };
+        // each stable plant's loop, and the law's one-trial amplification on it
+        let truths: Vec<Option<LoopModel>> = plants
+            .par_iter()
+            .map(|plant| -> Result<Option<LoopModel>, crate::Error> {
+                if let Some(fb) = &fb
+                    && !stabilizes(plant, p.ts, fb)?
+                {
+                    return Ok(None);
+                }
+                Ok(Some(LoopModel::new(plant, p.ts, fb.as_ref())?))
+            })
+            .collect::<Result<_, _>>()?;
+        let worst = |law: &NormOptimal| {
+            truths
+                .par_iter()
+                .flatten()
+                .map(|t| contraction(&model, t, law))
+                .reduce(|| (0.0, 0.0), |b, c| if c.0 > b.0 { c } else { b })
+        };
+        let mut notes = Vec::new();
+        let mut amplification = worst(&law);
+        if amplification.0 >= 1.0 && self.learning_gain.is_none() {
+            let asked = amplification.0;
+            for g in LOWER_GAINS {
+                law.learning_gain = g;
+                amplification = worst(&law);
+                if amplification.0 < 1.0 {
+                    break;
+                }
+            }
+            notes.push(format!(
+                "with the learning gain 1 a trial could amplify the error on some plant by {asked:.4}; lowered to {}, where the largest one-trial amplification is {:.4}",
+                law.learning_gain, amplification.0
+            ));
+        }
+        if amplification.0 >= 1.0 && self.change_weight.is_none() {
+            let asked = law.change_weight;
+            while amplification.0 >= 1.0 && law.change_weight < MAX_CHANGE_WEIGHT {
+                law.change_weight *= 10.0;
+                amplification = worst(&law);
+            }
+            notes.push(format!(
+                "the change weight {asked:e} let a trial amplify the error on some plant; raised to {:e}, where the largest one-trial amplification is {:.4}",
+                law.change_weight, amplification.0
+            ));
+        }
+        let hz = |w: f64| w / (std::f64::consts::TAU * p.ts);
+        if amplification.0 >= 1.0 {
+            notes.push(format!(
+                "on some plant a trial amplifies the error by {:.4} at {:.1} Hz: the true loop's phase is more than 90° from the model's there (or its gain far larger), which no weight of the law removes; the frequency-domain bound is sufficient, not necessary, and the trials above show what happens",
+                amplification.0,
+                hz(amplification.1)
+            ));
+        }
         let substeps = crate::sim::DEFAULT_SUBSTEPS;
         let trials = self.trials;
         let runs: Vec<Option<PlantTrials>> = plants
             .par_iter()
             .enumerate()
             .map(|(j, plant)| -> Result<Option<PlantTrials>, crate::Error> {
-                if let Some(fb) = &fb
-                    && !stabilizes(plant, p.ts, fb)?
-                {
+                if truths[j].is_none() {
                     return Ok(None);
                 }
                 let mut u = u0.clone();
@@ -709,6 +843,9 @@ impl LearnRequest {
             .count() as f64
             / count;
         Ok(LearnReport {
+            contraction: amplification.0,
+            contraction_hz: hz(amplification.1),
+            notes,
             plant: setup.plant.name().to_string(),
             method: method.name().to_string(),
             traj: setup.traj.clone(),
@@ -975,6 +1112,7 @@ mod tests {
                 let law = NormOptimal {
                     change_weight: dw,
                     input_weight: iw,
+                    learning_gain: 1.0,
                 };
                 let fast = law.update(&m, &u, &e).unwrap();
                 let dense = law.update_dense(&m, &u, &e).unwrap();
@@ -1009,6 +1147,7 @@ mod tests {
         let law = NormOptimal {
             change_weight: 1e-6,
             input_weight: 0.0,
+            learning_gain: 1.0,
         };
         let mut u = vec![0.0; n];
         let norm = |v: &[f64]| v.iter().map(|x| x * x).sum::<f64>().sqrt();
@@ -1034,12 +1173,14 @@ mod tests {
         let law = NormOptimal {
             change_weight: 1e-6,
             input_weight: 0.0,
+            learning_gain: 1.0,
         };
         assert!(law.update(&m, &[0.0; 3], &[0.0; 2]).is_err());
         assert!(law.update(&m, &[0.0; 3], &[0.0, f64::NAN, 0.0]).is_err());
         let none = NormOptimal {
             change_weight: 0.0,
             input_weight: 0.0,
+            learning_gain: 1.0,
         };
         assert!(none.update(&m, &[0.0; 3], &[0.0; 3]).is_err());
     }
