@@ -6,7 +6,6 @@
 use nmp::Zpk;
 use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
 use nmp::ff::{FfError, Method, Problem, design};
-use nmp::lti::ZohSimulator;
 use nmp::plants::{Plant, Units};
 use num_complex::Complex64;
 use proptest::prelude::*;
@@ -75,25 +74,21 @@ fn feedback_case(
             let Some(truth) = common::cascade(plant.zpk()) else {
                 return Ok(Outcome::NoCascade);
             };
-            // unverifiable where two independent realizations disagree by more than 1e-10
-            prop_assume!(common::spread(&p, &ff) <= 1e-10);
-            let sim = ZohSimulator::new(&truth, TS, 1).unwrap();
-            let y = sim.simulate(ff.u(), None).unwrap().samples;
-            let n = ff.frame_samples();
-            let worst = y
-                .iter()
-                .enumerate()
-                .step_by(n)
-                .map(|(i, yk)| (r.eval(ff.time(i), 0) - yk).abs())
-                .fold(0.0, f64::max);
-            let swing = y.iter().fold(1.6e-3f64, |m, v| m.max(v.abs()));
+            // every frame boundary of the table, the one after its last sample included, on the
+            // double-double ZOH of the tests' own cascade: independent of the library's
+            // realizations and of double-precision stepping (which, where the block-modal
+            // output cancels, cannot tell 1e-9 of the move)
+            let e = common::reference_frame_error(&p, &ff, &truth, f64::NEG_INFINITY);
+            prop_assert!(e.is_some(), "the table is not whole frames");
+            let e = e.unwrap();
             prop_assert!(
-                worst <= 1e-9 * swing,
-                "order {}: frame error {:e}",
+                e <= 1e-9,
+                "order {}, {}-sample frames: frame error {:e} of the swing",
                 plant.order(),
-                worst
+                ff.frame_samples(),
+                e
             );
-            Ok(Outcome::Exact(worst / swing))
+            Ok(Outcome::Exact(e))
         }
         Err(e @ FfError::IllConditionedFrames { .. }) => Err(TestCaseError::fail(format!(
             "order {}: refused although its modes are above 1e-4 of the Nyquist frequency: {e}",
@@ -110,7 +105,8 @@ enum Outcome {
     NoPlant,
     /// PPTC designed; the zeros do not fit the cascade realization that checks it.
     NoCascade,
-    /// Exact at the frames on the cascade: the frame error relative to the swing.
+    /// Exact at the frames on the cascade's double-double reference: the frame error relative
+    /// to the swing.
     Exact(f64),
 }
 
@@ -131,8 +127,9 @@ proptest! {
 /// Found by the property (issue 24): an order-9 plant (two integrators, modes at 1.05, 4.75 and
 /// 831 Hz, a real pole at 5.3 rad/s) that PPTC refused: "the best lift (frames of 2029
 /// samples, condition number 9.984e1) misses them by 6.1e-10 of the move".
+/// Its block-modal output cancels (its partial fractions' terms 2.5e6 times the plant at
+/// 100 rad/s): met since the lifts' tables are refined in double-double (`ff::refine`).
 #[test]
-#[ignore = "PPTC refuses it (issue 24): being fixed"]
 fn slow_modes_and_a_real_pole_at_order_9() {
     let outcome = feedback_case(
         2,

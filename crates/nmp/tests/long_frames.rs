@@ -263,17 +263,14 @@ fn slow_modes_case(
             )));
         }
     };
-    // and the same on PPTC's own input, whose long frames excite what the probe may not
-    let spread = spread(&p, &ff);
-    if spread > 1e-10 {
-        eprintln!(
-            "order {} at {ts:.1e} s: {}-sample frames, unverifiable (realizations disagree by {spread:.1e})",
-            plant.order(),
-            ff.frame_samples()
-        );
-        return Ok(Outcome::Unverifiable);
-    }
-    let e = frame_error(&p, &ff, f64::NEG_INFINITY);
+    // every frame boundary of the table (and the one after it) on the double-double ZOH of the
+    // tests' cascade: PPTC's long frames excite what the probe may not, where double-precision
+    // stepping of two independent realizations disagrees by more than the promise (3.6e-9 on
+    // the order-12 plant at 1.9 ms below), and the reference does not
+    let e =
+        common::reference_frame_error(&p, &ff, &cascade(plant.zpk()).unwrap(), f64::NEG_INFINITY);
+    prop_assert!(e.is_some(), "the table is not whole frames");
+    let e = e.unwrap();
     prop_assert!(
         e <= 1e-9,
         "order {} at {:.1e} s, {}-sample frames: frame error {:e}",
@@ -297,9 +294,8 @@ enum Outcome {
     NoPlant,
     /// Refused below 1e-3 of the Nyquist frequency.
     Refused,
-    /// The realizations disagree on PPTC's input by more than 1e-10.
-    Unverifiable,
-    /// Exact at the frames on the cascade: the frame error relative to the move.
+    /// Exact at the frames on the cascade's double-double reference: the frame error relative
+    /// to the move.
     Exact(f64),
 }
 
@@ -321,7 +317,9 @@ proptest! {
 }
 
 /// Found by the property (issue 24): order 12 at 1.9 ms, 880-sample frames, a frame error of
-/// 1.03e-9 of the move on the cascade realization.
+/// 1.03e-9 of the move on the cascade realization. Now 320-sample frames refined in
+/// double-double (`ff::refine`), checked on the cascade's double-double reference (double
+/// stepping of the cascade and of the block-modal realization disagree by 3.6e-9 on them).
 #[test]
 fn slow_modes_order_12_at_1_9_ms() {
     let outcome = slow_modes_case(

@@ -11,7 +11,6 @@
 
 use nmp::Zpk;
 use nmp::ff::{Method, Problem, design};
-use nmp::lti::ZohSimulator;
 use nmp::plants::{Plant, Units};
 use nmp::traj::default_step;
 use num_complex::Complex64;
@@ -105,28 +104,20 @@ fn pptc_case(poles: &[Root], zeros: &[Root]) -> Result<Outcome, TestCaseError> {
         }
         Err(e) => return Err(TestCaseError::fail(e.to_string())),
     };
-    // unverifiable where two independent realizations disagree by more than 1e-10
-    if common::spread(&problem, &ff) > 1e-10 {
-        return Ok(Outcome::Unverifiable);
-    }
-    let sim = ZohSimulator::new(&truth, 400e-6, 1).unwrap();
-    let y = sim.simulate(ff.u(), None).unwrap().samples;
-    let n = ff.frame_samples();
-    let mut worst: f64 = 0.0;
-    for (i, yk) in y.iter().enumerate().step_by(n) {
-        worst = worst.max((r.eval(ff.time(i), 0) - yk).abs());
-    }
-    // relative to the move, or to the output's own swing where the anti-causal
-    // preactuation makes it larger than the move (slow unstable zeros, fast move)
-    let swing = y.iter().fold(1.6e-3f64, |m, v| m.max(v.abs()));
+    // every frame boundary of the table (and the one after it) on the double-double ZOH of the
+    // tests' cascade, relative to the move or to the output's own swing where the anti-causal
+    // preactuation makes it larger (slow unstable zeros, fast move): independent of the
+    // library's realizations and of double-precision stepping
+    let e = common::reference_frame_error(&problem, &ff, &truth, f64::NEG_INFINITY);
+    prop_assert!(e.is_some(), "the table is not whole frames");
+    let e = e.unwrap();
     prop_assert!(
-        worst <= 1e-9 * swing,
-        "frame error {:e} of a swing {:e} (cond {:e})",
-        worst,
-        swing,
+        e <= 1e-9,
+        "frame error {:e} of the swing (cond {:e})",
+        e,
         ff.lifted_condition_number().unwrap()
     );
-    Ok(Outcome::Exact(worst / swing))
+    Ok(Outcome::Exact(e))
 }
 
 /// What [`pptc_case`] found.
@@ -138,10 +129,10 @@ enum Outcome {
     NoCascade,
     /// Refused: the lifted matrix numerically singular.
     Refused,
-    /// The realizations disagree by more than 1e-10 (and PPTC refused, or its table cannot be
-    /// checked).
+    /// The realizations disagree by more than 1e-10 and PPTC refused.
     Unverifiable,
-    /// Exact at the frames on the cascade: the frame error relative to the swing.
+    /// Exact at the frames on the cascade's double-double reference: the frame error relative
+    /// to the swing.
     Exact(f64),
 }
 
@@ -162,10 +153,11 @@ proptest! {
 /// 74-2000 rad/s. The cascade and the plant's own realization disagree by 1.3e-9 of the move on
 /// the continuous inverse's response, and every lift misses its own frames by 1.2e-9-1.3e-9
 /// whatever its condition number (3.7e6 down to 98): the output is a sum of terms far larger
-/// than itself, which double precision cannot resolve to 1e-9. PPTC refuses; it must not
-/// return a table.
+/// than itself, which double precision cannot resolve to 1e-9. PPTC refused it then; since its
+/// tables are checked and refined in double-double (`ff::refine`) it meets the frames, to
+/// 5.2e-13 of the swing on the cascade's double-double reference.
 #[test]
-fn five_slow_unstable_zeros_are_refused_not_designed_wrong() {
+fn five_slow_unstable_zeros_are_met_not_designed_wrong() {
     let outcome = pptc_case(
         &[
             Root::Pair(2.221915315190052, 0.1, false),
@@ -180,5 +172,8 @@ fn five_slow_unstable_zeros_are_refused_not_designed_wrong() {
         ],
     )
     .unwrap();
-    assert_eq!(outcome, Outcome::Unverifiable);
+    let Outcome::Exact(e) = outcome else {
+        panic!("not checked: {outcome:?}")
+    };
+    assert!(e <= 1e-9, "frame error {e:e}");
 }

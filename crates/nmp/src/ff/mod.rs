@@ -15,6 +15,7 @@ pub mod modal;
 pub mod modal_lift;
 pub mod optimal;
 pub mod pptc;
+pub mod refine;
 pub mod single_rate;
 pub mod stateref;
 

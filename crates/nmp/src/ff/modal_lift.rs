@@ -19,6 +19,7 @@
 //! degree), and nothing larger than the operands is ever formed. Measured frame errors on the
 //! true plant: 4e-17 (order 10) to 5e-16 (order 24) of the move.
 
+use super::refine::{Dd, DdLift, Refined};
 use super::{DerivativeGrid, FfError, Problem};
 use crate::linalg::{axpy, dot};
 use crate::lti::block_modal::{Block, BlockModal};
@@ -224,6 +225,32 @@ impl ModalLift {
             u,
         )
     }
+
+    /// The table `u` (from [`ModalLift::inputs`] over the grid of desired CCF frame states)
+    /// refined once with its residuals in double-double ([`super::refine`]), and the plant's
+    /// output less the desired one at every frame boundary. `None` behind a fractional input
+    /// delay (not refined), or where the lift's solve fails.
+    pub(crate) fn refine(&self, grid: &DerivativeGrid, u: &[f64]) -> Option<Refined> {
+        if self.carry.is_some() {
+            return None;
+        }
+        let frames = u.len() / self.frame;
+        if grid.len() < frames + 1 {
+            return None;
+        }
+        let lift = self.model.dd_lift(self.frame);
+        let targets: Vec<Vec<Dd>> = (0..=frames)
+            .map(|i| self.model.to_state_dd(grid.at(i)))
+            .collect();
+        super::refine::refine(&lift, &targets, u, self.model.c.as_slice(), |r| {
+            self.solve(r)
+        })
+    }
+
+    /// The realization it lifts.
+    pub(crate) fn conditioning(&self) -> &FrameConditioning {
+        &self.model
+    }
 }
 
 /// The block-modal realization at the sampling period, from which lifts of any frame length and
@@ -241,6 +268,8 @@ pub struct FrameConditioning {
     gamma: DVector<f64>,
     /// `Γ₁ = e^{A(T-θ)} Γ(θ)` of a fractional input delay ([`crate::lti::c2d::zoh_split`]).
     gamma1: Option<DVector<f64>>,
+    /// The sampling period.
+    ts: f64,
 }
 
 impl FrameConditioning {
@@ -275,7 +304,74 @@ impl FrameConditioning {
             phi,
             gamma,
             gamma1,
+            ts: p.ts,
         })
+    }
+
+    /// [`FrameConditioning::to_state`] in double-double.
+    pub(crate) fn to_state_dd(&self, x_ccf: &[f64]) -> Vec<Dd> {
+        let mut out = Vec::with_capacity(self.n);
+        for (bi, b) in self.blocks.iter().enumerate() {
+            let mut d: Vec<Dd> = x_ccf.iter().map(|v| Dd::new(*v)).collect();
+            for (j, o) in self.blocks.iter().enumerate() {
+                if j != bi {
+                    for f in &o.factors {
+                        d = super::refine::apply_factor(f, &d);
+                    }
+                }
+            }
+            out.extend(d.iter().take(b.order()).map(|v| v.div_f64(self.b0_ccf)));
+        }
+        out.iter()
+            .zip(&self.balancing)
+            .map(|(z, d)| z.div_f64(*d))
+            .collect()
+    }
+
+    /// The ZOH of the balanced block-modal model in double-double, each block's from its
+    /// denominator multiplied out in double-double, lifted to frames of `frame` samples
+    /// (without a fractional input delay).
+    pub(crate) fn dd_lift(&self, frame: usize) -> DdLift {
+        let mut at = 0;
+        let mut blocks = Vec::with_capacity(self.blocks.len());
+        for b in &self.blocks {
+            let k = b.order();
+            let den = super::refine::factor_product(&b.factors);
+            let (phi, gamma) = super::refine::block_zoh(&den, &self.balancing[at..at + k], self.ts);
+            blocks.push(super::refine::lift_block(at, &phi, &gamma, frame));
+            at += k;
+        }
+        DdLift {
+            n: self.n,
+            frame,
+            blocks,
+        }
+    }
+
+    /// The plant's output less the desired trajectory's at every frame boundary of the table
+    /// `u` (and the one after it), the frames' desired CCF states `grid`, on the double-double
+    /// model ([`super::refine::frame_misses`]); `None` behind a fractional input delay.
+    pub(crate) fn dd_frame_misses(
+        &self,
+        u: &[f64],
+        grid: &DerivativeGrid,
+        frame: usize,
+    ) -> Option<Vec<f64>> {
+        if self.gamma1.is_some() {
+            return None;
+        }
+        let frames = u.len() / frame;
+        if grid.len() < frames + 1 {
+            return None;
+        }
+        let lift = self.dd_lift(frame);
+        Some(super::refine::frame_misses(
+            &lift,
+            &|i| self.to_state_dd(grid.at(i)),
+            &|i| grid.at(i),
+            u,
+            self.c.as_slice(),
+        ))
     }
 
     /// `Φ^{N-1} Γ₁` of a fractional input delay for frames of `frame` samples.

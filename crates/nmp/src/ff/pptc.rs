@@ -41,6 +41,18 @@
 //! If none meets the frames, the refusal ([`FfError::IllConditionedFrames`]) names the best
 //! lift's frame length, condition number and frame error, and what to change. `mrff-ccf`
 //! ([`Kind::CcfOnly`]) is the CCF lift alone (Table 6.1).
+//!
+//! # Frames checked in double-double
+//!
+//! A lift that meets its frames on the double-precision model is checked again on the
+//! block-modal model's ZOH in double-double ([`super::refine`]): where the relative degree is
+//! high the block-modal output cancels (its partial fractions' terms up to 1e6-1e8 times the
+//! plant above the slowest pole), and the double-precision check of a table that missed the
+//! plant by 3.7e-9 of the move said 4.4e-10. A modal lift's table that misses there is refined
+//! once, its residuals in double-double and the corrections through the lift's own solve
+//! (order 9, all poles, 167-sample frames: 6.4e-9 before, 2.6e-14 after, against the tests'
+//! independent double-double reference); the frame error the lift is judged by is the
+//! double-double one. Behind a fractional input delay only the double-precision check is made.
 
 use super::modal_lift::{FrameConditioning, ModalLift};
 use super::{
@@ -188,7 +200,7 @@ pub fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
 /// modal one of `N ≥ n` samples.
 pub enum FrameLift {
     /// The balanced CCF lift (2.36), and the block-modal model its frames are checked on.
-    Ccf(Box<LiftedPlant>, Option<FrameConditioning>),
+    Ccf(Box<LiftedPlant>, Option<Box<FrameConditioning>>),
     /// The lift in modal coordinates ([`super::modal_lift`]).
     Modal(Box<ModalLift>),
 }
@@ -256,6 +268,14 @@ impl FrameLift {
         }
     }
 
+    /// The block-modal realization its frames are checked on, if any.
+    fn conditioning(&self) -> Option<&FrameConditioning> {
+        match self {
+            FrameLift::Ccf(_, fc) => fc.as_deref(),
+            FrameLift::Modal(m) => Some(m.conditioning()),
+        }
+    }
+
     /// The design model's free response from the CCF state `x0` over `samples` samples.
     fn free_output(&self, x0: &[f64], samples: usize) -> Vec<f64> {
         self.output_from(&vec![0.0; samples], x0)
@@ -297,7 +317,7 @@ pub(crate) fn on_frames(
         match LiftedPlant::with_delay(p.tf(), p.ts, theta) {
             Ok(l) => {
                 let cond = l.condition_number_balanced();
-                let lift = FrameLift::Ccf(Box::new(l), fc.as_ref().ok().cloned());
+                let lift = FrameLift::Ccf(Box::new(l), fc.as_ref().ok().cloned().map(Box::new));
                 if let Some(miss) = lift.carried_miss("CCF") {
                     misses.push(miss);
                 } else {
@@ -525,7 +545,7 @@ pub(crate) fn frames_feedforward(
     let nf = lift.frame_samples();
     let (x_end, first_eq) = rest_of(p, grid, n);
     let u_eq = p.final_input();
-    let (u, y_nominal) = match lift {
+    let (mut u, mut y_nominal) = match lift {
         FrameLift::Ccf(l, _) => {
             let u = l.inputs(grid, first_eq, &x_end, u_eq);
             let (y, _) = l.nominal_output_about(
@@ -578,11 +598,48 @@ pub(crate) fn frames_feedforward(
         p.reference.final_value(),
         worst,
     );
-    let err = if worst.is_finite() && crate::linalg::first_non_finite(&y_check).is_none() {
+    let mut err = if worst.is_finite() && crate::linalg::first_non_finite(&y_check).is_none() {
         worst / swing
     } else {
         f64::INFINITY
     };
+    // the double-precision check above cannot see what the block-modal model's cancelling
+    // output loses (see `super::refine`): the frames are checked again on the double-double
+    // model, and a modal lift's table that misses them there is refined
+    let mut notes = notes;
+    let relative = |misses: &[f64], swing: f64| {
+        let m = misses.iter().fold(0.0f64, |w, e| w.max(e.abs()));
+        if m.is_finite() {
+            m / swing
+        } else {
+            f64::INFINITY
+        }
+    };
+    if err <= FRAME_TOLERANCE
+        && let Some(fc) = lift.conditioning()
+        && let Some(misses) = fc.dd_frame_misses(&u, grid, nf)
+    {
+        let checked = relative(&misses, swing);
+        err = err.max(checked);
+    }
+    if err > FRAME_TOLERANCE
+        && let FrameLift::Modal(m) = lift
+        && let Some(r) = m.refine(grid, &u)
+    {
+        let (y, _) = m.nominal_output(&r.u, nalgebra::DVector::zeros(n));
+        let swing = crate::linalg::max_abs(&y, p.move_height());
+        let refined = if crate::linalg::first_non_finite(&y).is_none() {
+            relative(&r.output_miss, swing)
+        } else {
+            f64::INFINITY
+        };
+        if refined < err {
+            notes.push(format!(
+                "frames refined in double-double: {err:.1e} of the move before, {refined:.1e} after"
+            ));
+            (u, y_nominal, err) = (r.u, y, refined);
+        }
+    }
     let mut ff = framed(p, grid, method, nf, u, y_nominal, notes)?;
     ff.lifted_condition_number = Some(lift.condition_number());
     if let FrameLift::Ccf(l, _) = lift {

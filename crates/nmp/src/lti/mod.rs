@@ -17,6 +17,7 @@
 
 pub mod block_modal;
 pub mod c2d;
+pub mod cascade;
 pub mod freq;
 pub mod sim;
 pub mod sos;

@@ -217,11 +217,21 @@ fn setup(p: &Problem, what: &'static str) -> Result<Setup, FfError> {
     })
 }
 
-/// The window's realization: the plant's own ([`crate::plants::Plant::realization`], the
-/// block-modal one the simulator runs), whose ZOH keeps every mode to rounding at any order and
-/// with close or repeated poles.
+/// The window's realization: the cascade of the plant's real factors
+/// ([`crate::lti::cascade`]), whose output is the last section's and does not cancel, so that
+/// the window's departure from PPTC's state is measured to rounding of the output itself (on
+/// the block-modal realization the simulator runs, the output sums the blocks' terms, up to
+/// 1e6 times the output where the relative degree is high, and the departure of a window that
+/// meets PPTC's state to rounding measured 2.2e-9 of the move); the plant's own
+/// ([`crate::plants::Plant::realization`]) where there is no cascade.
 fn window_realization(p: &Problem) -> Result<WindowMaps, FfError> {
-    let ss = p.plant.realization()?;
+    let ss = match crate::lti::cascade::Cascade::new(
+        p.plant.zpk(),
+        crate::lti::cascade::SectionOrder::SlowestFirst,
+    ) {
+        Ok(c) => c.ss,
+        Err(_) => p.plant.realization()?,
+    };
     Ok(WindowMaps::new(
         ss.a(),
         ss.b(),

@@ -1,0 +1,516 @@
+//! One step of iterative refinement of PPTC's modal-lift table (2.38), its residuals in
+//! double-double arithmetic: where the block-modal output cancels, the frames met to the last
+//! digit on the double-precision model.
+//!
+//! The block-modal output is a sum over the blocks, `y = Σ_B c_B z_B`, and where the relative
+//! degree is high its partial fractions cancel above the slowest pole: on an all-pole plant of
+//! order 9 (two integrators, modes at 1.05, 4.75 and 831 Hz, a real pole at 5.3 rad/s)
+//! `Σ_B |N_B/d_B| / |P|` at `jω` is 2.5e6 at 100 rad/s and 2.7e8 at 215 rad/s. Every rounding
+//! of a block's state (of its target, of the solve, of the model's coefficients) reaches the
+//! output amplified that much: tables exact on the double-precision model to 5e-10 of the move
+//! missed the plant by 5e-9, and the same check could not tell.
+//!
+//! What the output of the plant is at a frame does not need `c` to be accurate: the state of
+//! block `B` is `[w_B, w_B', …]` with `w_B = u/d_B(ρ)` (the blocks' denominators, products of
+//! the real factors of the poles), so if the plant's state at frame `i` is the desired one,
+//! `z_i = z_d[i]` with `z_d = R_B(ρ) x1 / b0` (2.23)-(2.34), its output is the desired output
+//! exactly, and otherwise it misses by `c (z_i - z_d[i])`, a product of `c` with a small
+//! difference. Both `z_i` and `z_d[i]` are computed here in double-double (about 32 digits):
+//! the ZOH of each block (2.35) from its denominator multiplied out in double-double, lifted
+//! to the frame, stepped under the table; the target through the other blocks' factors as
+//! [`super::modal_lift::FrameConditioning::to_state`] does. The residual of each frame, its
+//! target less the state the table's earlier frames (already corrected) and its own inputs
+//! bring, is rounded to double and solved by the lift's own factorization for the
+//! minimum-norm correction (the same backward-stable solve as the design, on a right-hand
+//! side as small as the design's misses). What is left is the table's own rounding, which the
+//! next frame corrects again.
+
+use nalgebra::DVector;
+
+/// A double-double number `hi + lo` (`|lo| ≤ ulp(hi)/2`): about 32 significant digits.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct Dd {
+    hi: f64,
+    lo: f64,
+}
+
+impl Dd {
+    pub(crate) const ZERO: Dd = Dd { hi: 0.0, lo: 0.0 };
+
+    pub(crate) fn new(v: f64) -> Self {
+        Dd { hi: v, lo: 0.0 }
+    }
+
+    pub(crate) fn to_f64(self) -> f64 {
+        self.hi + self.lo
+    }
+
+    fn two_sum(a: f64, b: f64) -> (f64, f64) {
+        let s = a + b;
+        let bb = s - a;
+        (s, (a - (s - bb)) + (b - bb))
+    }
+
+    fn quick(hi: f64, lo: f64) -> Self {
+        let s = hi + lo;
+        Dd {
+            hi: s,
+            lo: lo - (s - hi),
+        }
+    }
+
+    pub(crate) fn add(self, o: Dd) -> Dd {
+        let (s, e) = Self::two_sum(self.hi, o.hi);
+        let (t, f) = Self::two_sum(self.lo, o.lo);
+        let q = Self::quick(s, e + t);
+        Self::quick(q.hi, q.lo + f)
+    }
+
+    pub(crate) fn neg(self) -> Dd {
+        Dd {
+            hi: -self.hi,
+            lo: -self.lo,
+        }
+    }
+
+    pub(crate) fn sub(self, o: Dd) -> Dd {
+        self.add(o.neg())
+    }
+
+    pub(crate) fn mul(self, o: Dd) -> Dd {
+        let p = self.hi * o.hi;
+        let e = self.hi.mul_add(o.hi, -p);
+        Self::quick(p, e + (self.hi * o.lo + self.lo * o.hi))
+    }
+
+    /// `self · v` for a double `v`.
+    pub(crate) fn mul_f64(self, v: f64) -> Dd {
+        let p = self.hi * v;
+        let e = self.hi.mul_add(v, -p);
+        Self::quick(p, e + self.lo * v)
+    }
+
+    /// `self / v` for a double `v ≠ 0`.
+    pub(crate) fn div_f64(self, v: f64) -> Dd {
+        let q = self.hi / v;
+        let r = self.sub(Dd::new(v).mul_f64(q));
+        Self::quick(q, r.hi / v)
+    }
+}
+
+/// A dense double-double matrix, row-major.
+#[derive(Debug, Clone)]
+pub(crate) struct DdMat {
+    n: usize,
+    m: usize,
+    v: Vec<Dd>,
+}
+
+impl DdMat {
+    pub(crate) fn zeros(n: usize, m: usize) -> Self {
+        DdMat {
+            n,
+            m,
+            v: vec![Dd::ZERO; n * m],
+        }
+    }
+
+    pub(crate) fn identity(n: usize) -> Self {
+        let mut out = Self::zeros(n, n);
+        for i in 0..n {
+            out.v[i * n + i] = Dd::new(1.0);
+        }
+        out
+    }
+
+    pub(crate) fn at(&self, i: usize, j: usize) -> Dd {
+        self.v[i * self.m + j]
+    }
+
+    pub(crate) fn set(&mut self, i: usize, j: usize, x: Dd) {
+        self.v[i * self.m + j] = x;
+    }
+
+    pub(crate) fn mul(&self, o: &DdMat) -> DdMat {
+        let mut out = DdMat::zeros(self.n, o.m);
+        for i in 0..self.n {
+            for k in 0..self.m {
+                let a = self.at(i, k);
+                if a.hi == 0.0 {
+                    continue;
+                }
+                for j in 0..o.m {
+                    let v = out.at(i, j).add(a.mul(o.at(k, j)));
+                    out.set(i, j, v);
+                }
+            }
+        }
+        out
+    }
+
+    /// `self · x`.
+    pub(crate) fn mul_vec(&self, x: &[Dd]) -> Vec<Dd> {
+        (0..self.n)
+            .map(|i| {
+                self.v[i * self.m..(i + 1) * self.m]
+                    .iter()
+                    .zip(x)
+                    .fold(Dd::ZERO, |acc, (a, v)| acc.add(a.mul(*v)))
+            })
+            .collect()
+    }
+
+    /// `self^k` by repeated squaring.
+    pub(crate) fn pow(&self, mut k: usize) -> DdMat {
+        let mut out = DdMat::identity(self.n);
+        let mut base = self.clone();
+        while k > 0 {
+            if k & 1 == 1 {
+                out = out.mul(&base);
+            }
+            k >>= 1;
+            if k > 0 {
+                base = base.mul(&base);
+            }
+        }
+        out
+    }
+
+    /// `e^M` of a square matrix: scaling until `‖M‖∞ ≤ 1/2`, a Taylor series of 30 terms
+    /// (its truncation below 1e-40), squaring back.
+    pub(crate) fn expm(&self) -> DdMat {
+        let n = self.n;
+        let norm = (0..n)
+            .map(|i| (0..n).map(|j| self.at(i, j).to_f64().abs()).sum::<f64>())
+            .fold(0.0, f64::max);
+        let mut s = 0;
+        while norm / 2f64.powi(s) > 0.5 && s < 1000 {
+            s += 1;
+        }
+        let scale = 2f64.powi(-s);
+        let a = DdMat {
+            n,
+            m: n,
+            v: self.v.iter().map(|x| x.mul_f64(scale)).collect(),
+        };
+        let mut sum = DdMat::identity(n);
+        let mut term = DdMat::identity(n);
+        for k in 1..=30 {
+            term = term.mul(&a);
+            let inv = recip(k as f64);
+            for v in term.v.iter_mut() {
+                *v = v.mul(inv);
+            }
+            for (sv, tv) in sum.v.iter_mut().zip(&term.v) {
+                *sv = sv.add(*tv);
+            }
+        }
+        for _ in 0..s {
+            sum = sum.mul(&sum);
+        }
+        sum
+    }
+}
+
+/// `1/k` in double-double.
+fn recip(k: f64) -> Dd {
+    let hi = 1.0 / k;
+    // the residual 1 - k hi, exact by the fused multiply-add
+    let r = (-k).mul_add(hi, 1.0);
+    Dd { hi, lo: r / k }
+}
+
+/// The coefficients (ascending, monic) of a product of real factors `s + a1` / `s² + a1 s +
+/// a0`, multiplied out in double-double.
+pub(crate) fn factor_product(factors: &[crate::lti::block_modal::Factor]) -> Vec<Dd> {
+    let mut p = vec![Dd::new(1.0)];
+    for f in factors {
+        let q: Vec<Dd> = if f.order == 2 {
+            vec![Dd::new(f.a0), Dd::new(f.a1), Dd::new(1.0)]
+        } else {
+            vec![Dd::new(f.a1), Dd::new(1.0)]
+        };
+        let mut out = vec![Dd::ZERO; p.len() + q.len() - 1];
+        for (i, a) in p.iter().enumerate() {
+            for (j, b) in q.iter().enumerate() {
+                out[i + j] = out[i + j].add(a.mul(*b));
+            }
+        }
+        p = out;
+    }
+    p
+}
+
+/// A real factor applied as a differential operator to a vector of derivatives, in
+/// double-double (as [`crate::lti::block_modal::Factor::apply`]).
+pub(crate) fn apply_factor(f: &crate::lti::block_modal::Factor, d: &[Dd]) -> Vec<Dd> {
+    if f.order == 2 {
+        (0..d.len().saturating_sub(2))
+            .map(|k| d[k + 2].add(d[k + 1].mul_f64(f.a1)).add(d[k].mul_f64(f.a0)))
+            .collect()
+    } else {
+        (0..d.len().saturating_sub(1))
+            .map(|k| d[k + 1].add(d[k].mul_f64(f.a1)))
+            .collect()
+    }
+}
+
+/// One block of the double-double lifted model: rows `at..at + k` of the state.
+#[derive(Debug, Clone)]
+pub(crate) struct DdBlock {
+    pub(crate) at: usize,
+    /// `Φ_B^N` (`k × k`).
+    pub(crate) a_lift: DdMat,
+    /// `B_{N,B} = [Φ_B^{N-1}Γ_B … Γ_B]` (`k × N`).
+    pub(crate) b_lift: DdMat,
+}
+
+/// The block-modal model lifted to frames of `N` samples, in double-double, block by block.
+#[derive(Debug, Clone)]
+pub(crate) struct DdLift {
+    pub(crate) n: usize,
+    pub(crate) frame: usize,
+    pub(crate) blocks: Vec<DdBlock>,
+}
+
+impl DdLift {
+    /// `z ← Φ^N z + B_N u` (the frame's `N` inputs).
+    pub(crate) fn step(&self, z: &[Dd], u: &[f64]) -> Vec<Dd> {
+        let mut out = vec![Dd::ZERO; self.n];
+        for b in &self.blocks {
+            let k = b.a_lift.n;
+            let zb = &z[b.at..b.at + k];
+            let free = b.a_lift.mul_vec(zb);
+            for (i, o) in out[b.at..b.at + k].iter_mut().enumerate() {
+                let row = &b.b_lift.v[i * self.frame..(i + 1) * self.frame];
+                *o = row
+                    .iter()
+                    .zip(u)
+                    .fold(free[i], |acc, (g, uj)| acc.add(g.mul_f64(*uj)));
+            }
+        }
+        out
+    }
+}
+
+/// The double-double ZOH of one balanced block `[A_B T, b_B T; 0, 0]`: `A_B` the companion
+/// matrix of `den` (ascending, monic) balanced by `d` (`z = D z̃`), `b_B = e_k / d_k`.
+pub(crate) fn block_zoh(den: &[Dd], d: &[f64], ts: f64) -> (DdMat, Vec<Dd>) {
+    let k = den.len() - 1;
+    let mut m = DdMat::zeros(k + 1, k + 1);
+    for i in 0..k.saturating_sub(1) {
+        // ż_i = z_{i+1}: in the balanced coordinates z̃_i' = (d_{i+1}/d_i) z̃_{i+1}
+        m.set(i, i + 1, Dd::new(d[i + 1] / d[i] * ts));
+    }
+    for j in 0..k {
+        m.set(k - 1, j, den[j].neg().mul_f64(d[j] / d[k - 1] * ts));
+    }
+    m.set(k - 1, k, Dd::new(ts / d[k - 1]));
+    let e = m.expm();
+    let mut phi = DdMat::zeros(k, k);
+    for i in 0..k {
+        for j in 0..k {
+            phi.set(i, j, e.at(i, j));
+        }
+    }
+    let gamma = (0..k).map(|i| e.at(i, k)).collect();
+    (phi, gamma)
+}
+
+/// The lift of a block's ZOH `(Φ_B, Γ_B)` to frames of `frame` samples.
+pub(crate) fn lift_block(at: usize, phi: &DdMat, gamma: &[Dd], frame: usize) -> DdBlock {
+    let k = phi.n;
+    let mut b_lift = DdMat::zeros(k, frame);
+    let mut col = gamma.to_vec();
+    for j in (0..frame).rev() {
+        for (i, v) in col.iter().enumerate() {
+            b_lift.set(i, j, *v);
+        }
+        if j > 0 {
+            col = phi.mul_vec(&col);
+        }
+    }
+    DdBlock {
+        at,
+        a_lift: phi.pow(frame),
+        b_lift,
+    }
+}
+
+/// The plant's output less the desired trajectory's, `c (z_i - z_d[i])`, at every frame
+/// boundary of the table `u` (whole frames) and the one after it, on the double-double model
+/// from the first target: `target(i)` the desired state at frame `i`, `key(i)` what it is
+/// computed from (two equal keys, equal targets). Over the resting tail (from the frame at
+/// which the inputs repeat one frame's and the targets stay one state) the deviation from that
+/// state, `δ ← Φ^N δ + g` with `g` the frame's own residual at the state, both taken from the
+/// double-double model, is stepped in double: it is small, and its rounding relative to
+/// itself.
+pub(crate) fn frame_misses<'g>(
+    lift: &DdLift,
+    target: &dyn Fn(usize) -> Vec<Dd>,
+    key: &dyn Fn(usize) -> &'g [f64],
+    u: &[f64],
+    c: &[f64],
+) -> Vec<f64> {
+    let nf = lift.frame;
+    let frames = u.len() / nf;
+    let used = &u[..frames * nf];
+    // the first frame from which the inputs repeat the last frame's and the targets the last
+    let mut tail = match crate::linalg::last_unrepeated(used, nf) {
+        Some(k) => k / nf + 1,
+        None => frames.min(1),
+    };
+    while tail < frames && key(tail) != key(frames) {
+        tail += 1;
+    }
+    let miss = |z: &[Dd], t: &[Dd]| -> f64 {
+        z.iter()
+            .zip(t)
+            .zip(c)
+            .map(|((a, b), c)| c * a.sub(*b).to_f64())
+            .sum()
+    };
+    let mut out = Vec::with_capacity(frames + 1);
+    let mut z = target(0);
+    let mut t = z.clone();
+    out.push(0.0);
+    for i in 0..tail {
+        z = lift.step(&z, &used[i * nf..(i + 1) * nf]);
+        t = target(i + 1);
+        out.push(miss(&z, &t));
+    }
+    if tail < frames {
+        let n = lift.n;
+        let last = &used[(frames - 1) * nf..];
+        let g: Vec<f64> = lift
+            .step(&t, last)
+            .iter()
+            .zip(&t)
+            .map(|(a, b)| a.sub(*b).to_f64())
+            .collect();
+        let mut d: Vec<f64> = z.iter().zip(&t).map(|(a, b)| a.sub(*b).to_f64()).collect();
+        // Φ^N in double, block-diagonal: d ← Φ^N d + g block by block
+        let blocks: Vec<(usize, usize, Vec<f64>)> = lift
+            .blocks
+            .iter()
+            .map(|b| {
+                let k = b.a_lift.n;
+                (b.at, k, b.a_lift.v.iter().map(|v| v.to_f64()).collect())
+            })
+            .collect();
+        let mut next = vec![0.0; n];
+        for _ in tail..frames {
+            nmp_rt::flush_tiny(&mut d);
+            for (at, k, a) in &blocks {
+                for i in 0..*k {
+                    next[at + i] = g[at + i]
+                        + a[i * k..(i + 1) * k]
+                            .iter()
+                            .zip(&d[*at..at + k])
+                            .map(|(a, v)| a * v)
+                            .sum::<f64>();
+                }
+            }
+            std::mem::swap(&mut d, &mut next);
+            out.push(crate::linalg::dot(c, &d));
+        }
+    }
+    out
+}
+
+/// The outcome of a refinement: the corrected table, and at every frame boundary of the
+/// table (and the one after it) the plant's output less the desired trajectory's,
+/// `c (z_i - z_d[i])`.
+#[derive(Debug, Clone)]
+pub(crate) struct Refined {
+    pub(crate) u: Vec<f64>,
+    pub(crate) output_miss: Vec<f64>,
+}
+
+/// The refinement of the module documentation: `targets` the desired states at the frames
+/// (`frames + 1` of them), `u` the table to correct (whole frames), `solve` the lift's
+/// minimum-norm solve of `B_N Δu = r`, `c` the output row.
+pub(crate) fn refine(
+    lift: &DdLift,
+    targets: &[Vec<Dd>],
+    u: &[f64],
+    c: &[f64],
+    solve: impl Fn(&DVector<f64>) -> Option<DVector<f64>>,
+) -> Option<Refined> {
+    let nf = lift.frame;
+    let frames = u.len() / nf;
+    if targets.len() < frames + 1 {
+        return None;
+    }
+    let umax = crate::linalg::max_abs(u, 0.0);
+    let mut out = u.to_vec();
+    let mut z = targets[0].clone();
+    let mut miss = Vec::with_capacity(frames + 1);
+    let output_miss = |z: &[Dd], t: &[Dd]| -> f64 {
+        z.iter()
+            .zip(t)
+            .zip(c)
+            .map(|((a, b), c)| c * a.sub(*b).to_f64())
+            .sum()
+    };
+    miss.push(0.0);
+    for i in 0..frames {
+        let chunk = &mut out[i * nf..(i + 1) * nf];
+        let reached = lift.step(&z, chunk);
+        let rhs = DVector::from_iterator(
+            lift.n,
+            targets[i + 1]
+                .iter()
+                .zip(&reached)
+                .map(|(t, r)| t.sub(*r).to_f64()),
+        );
+        if rhs.iter().any(|v| *v != 0.0) {
+            let du = solve(&rhs)?;
+            // corrections below a thousandth of the table's last digit change nothing a
+            // double can hold (and would leave a resting input of zero not quite zero)
+            if du.iter().any(|d| d.abs() > 1e-3 * f64::EPSILON * umax) {
+                for (v, d) in chunk.iter_mut().zip(du.iter()) {
+                    *v += d;
+                }
+                z = lift.step(&z, chunk);
+            } else {
+                z = reached;
+            }
+        } else {
+            z = reached;
+        }
+        miss.push(output_miss(&z, &targets[i + 1]));
+    }
+    if out.iter().any(|v| !v.is_finite()) {
+        return None;
+    }
+    Some(Refined {
+        u: out,
+        output_miss: miss,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn double_double_keeps_what_double_loses() {
+        let a = Dd::new(1.0).add(Dd::new(1e-20));
+        assert_eq!(a.sub(Dd::new(1.0)).to_f64(), 1e-20);
+        let third = Dd::new(1.0).div_f64(3.0);
+        let back = third.mul_f64(3.0).sub(Dd::new(1.0)).to_f64();
+        assert!(back.abs() < 1e-31, "{back:e}");
+    }
+
+    #[test]
+    fn expm_of_a_rotation() {
+        let w = 0.7;
+        let mut m = DdMat::zeros(2, 2);
+        m.set(0, 1, Dd::new(w));
+        m.set(1, 0, Dd::new(-w));
+        let e = m.expm();
+        assert!((e.at(0, 0).to_f64() - w.cos()).abs() < 1e-16);
+        assert!((e.at(0, 1).to_f64() - w.sin()).abs() < 1e-16);
+    }
+}
