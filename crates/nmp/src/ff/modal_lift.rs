@@ -223,6 +223,7 @@ impl ModalLift {
             &self.model.c,
             self.to_modal(x_ccf),
             u,
+            0.0,
         )
     }
 
@@ -348,15 +349,19 @@ impl FrameConditioning {
         }
     }
 
-    /// The plant's output less the desired trajectory's at every frame boundary of the table
-    /// `u` (and the one after it), the frames' desired CCF states `grid`, on the double-double
-    /// model ([`super::refine::frame_misses`]); `None` behind a fractional input delay.
+    /// The largest miss of the plant's output against the desired trajectory's at the frame
+    /// boundaries of the table `u` (and the one after it), the frames' desired CCF states `grid`, the desired output the
+    /// final value from frame `settled` on, where the trajectory rests at `x_eq` under `u_eq`,
+    /// on the double-double model ([`super::refine::frame_misses`]); `None` behind a fractional
+    /// input delay.
     pub(crate) fn dd_frame_misses(
         &self,
         u: &[f64],
         grid: &DerivativeGrid,
         frame: usize,
-    ) -> Option<Vec<f64>> {
+        settled: usize,
+        (x_eq, u_eq): (&[f64], f64),
+    ) -> Option<f64> {
         if self.gamma1.is_some() {
             return None;
         }
@@ -365,12 +370,16 @@ impl FrameConditioning {
             return None;
         }
         let lift = self.dd_lift(frame);
+        let z_eq = self.to_state_dd(x_eq);
         Some(super::refine::frame_misses(
             &lift,
             &|i| self.to_state_dd(grid.at(i)),
-            &|i| grid.at(i),
+            settled,
+            &z_eq,
+            u_eq,
             u,
             self.c.as_slice(),
+            &|a, b, d, du, off| lifted_frame_outputs(a, b, None, &self.c, d, du, off),
         ))
     }
 
@@ -423,6 +432,7 @@ impl FrameConditioning {
             &self.c,
             self.to_state(x_ccf),
             u,
+            0.0,
         )
     }
 
@@ -555,7 +565,7 @@ fn stepped_output(
     (y, DVector::from_vec(z))
 }
 
-/// `c z_i` at the frame boundaries of `z_{i+1} = A_N z_i + B_N u_i` (whole frames of `u`; plus
+/// `c z_i` at the frame boundaries of `z_{i+1} = A_N z_i + B_N (u_i - offset)` (whole frames of `u`; plus
 /// `carry` times the previous frame's last input behind a fractional delay), without
 /// allocation per frame.
 ///
@@ -572,6 +582,7 @@ fn lifted_frame_outputs(
     c: &DVector<f64>,
     z0: DVector<f64>,
     u: &[f64],
+    offset: f64,
 ) -> Vec<f64> {
     let (n, frame) = (b_lift.nrows(), b_lift.ncols());
     // nalgebra stores column-major: column j is a[j n .. (j + 1) n]
@@ -601,11 +612,11 @@ fn lifted_frame_outputs(
             axpy(&mut next, col, *zj);
         }
         for (col, uj) in b.chunks_exact(n).zip(chunk) {
-            axpy(&mut next, col, *uj);
+            axpy(&mut next, col, *uj - offset);
         }
         if let Some(carry) = carry {
             axpy(&mut next, carry.as_slice(), u_last);
-            u_last = chunk[frame - 1];
+            u_last = chunk[frame - 1] - offset;
         }
         std::mem::swap(&mut z, &mut next);
     }
@@ -613,10 +624,10 @@ fn lifted_frame_outputs(
         // z ← A_N z + g with g = B_N u_last_frame (+ carry · its last input)
         let mut g = vec![0.0; n];
         for (col, uj) in b.chunks_exact(n).zip(last) {
-            axpy(&mut g, col, *uj);
+            axpy(&mut g, col, *uj - offset);
         }
         if let Some(carry) = carry {
-            axpy(&mut g, carry.as_slice(), last[frame - 1]);
+            axpy(&mut g, carry.as_slice(), last[frame - 1] - offset);
         }
         affine_outputs(a, &g, c, &mut z, frames - tail, &mut y);
     }
@@ -793,7 +804,7 @@ mod tests {
             }
             for cr in [None, Some(&carry)] {
                 let z0 = DVector::from_vec(vec![0.2, -0.1, 0.05, 1.5]);
-                let y = lifted_frame_outputs(&a, &b, cr, &c, z0.clone(), &u);
+                let y = lifted_frame_outputs(&a, &b, cr, &c, z0.clone(), &u, 0.0);
                 let (mut z, mut last) = (z0, 0.0);
                 let mut want = Vec::new();
                 for chunk in u.chunks_exact(frame) {

@@ -568,45 +568,13 @@ pub(crate) fn frames_feedforward(
     let b = p.tf().num();
     let b_norm: Vec<f64> = (0..=b.degree()).map(|k| b.coeff(k) / b.coeff(0)).collect();
     let first_frame = (grid.t0 / grid.h).round() as i64;
-    let y_check = lift.checked_frame_outputs(&u, grid.at(0));
-    let swing = crate::linalg::max_abs(
-        &y_nominal,
-        crate::linalg::max_abs(&y_check, p.move_height()),
-    );
-    // frame by frame up to the end of the motion (and of the regenerated trajectory), then
-    // against the final value in one scan
-    let frames = y_check.len().min(grid.len());
     let time = |i: usize| (first_frame + i as i64) as f64 * grid.h;
+    // frame by frame up to the end of the motion (and of the regenerated trajectory), then
+    // against the final value
+    let frames = (u.len() / nf + 1).min(grid.len());
     let settled = (0..frames)
         .find(|&i| time(i) >= p.reference.end() && time(i) >= regenerated_until - 1e-9 * grid.h)
         .unwrap_or(frames);
-    let worst = y_check[..settled]
-        .iter()
-        .enumerate()
-        .map(|(i, y)| {
-            let t = time(i);
-            let desired = if t < regenerated_until - 1e-9 * grid.h {
-                b_norm.iter().zip(grid.at(i)).map(|(c, v)| c * v).sum()
-            } else {
-                p.reference.eval(t, 0)
-            };
-            (desired - y).abs()
-        })
-        .fold(0.0, f64::max);
-    let worst = crate::linalg::max_abs_deviation(
-        &y_check[settled..frames],
-        p.reference.final_value(),
-        worst,
-    );
-    let mut err = if worst.is_finite() && crate::linalg::first_non_finite(&y_check).is_none() {
-        worst / swing
-    } else {
-        f64::INFINITY
-    };
-    // the double-precision check above cannot see what the block-modal model's cancelling
-    // output loses (see `super::refine`): the frames are checked again on the double-double
-    // model, and a modal lift's table that misses them there is refined
-    let mut notes = notes;
     let relative = |misses: &[f64], swing: f64| {
         let m = misses.iter().fold(0.0f64, |w, e| w.max(e.abs()));
         if m.is_finite() {
@@ -615,13 +583,56 @@ pub(crate) fn frames_feedforward(
             f64::INFINITY
         }
     };
-    if err <= FRAME_TOLERANCE
-        && let Some(fc) = lift.conditioning()
-        && let Some(misses) = fc.dd_frame_misses(&u, grid, nf)
+    // on the block-modal model's ZOH in double-double (see `super::refine`): a check in double
+    // precision cannot see what that model's cancelling output loses; in double precision
+    // only behind a fractional input delay, or without a block-modal form
+    let mut err = match lift
+        .conditioning()
+        .and_then(|fc| fc.dd_frame_misses(&u, grid, nf, settled, (&x_end, u_eq)))
     {
-        let checked = relative(&misses, swing);
-        err = err.max(checked);
-    }
+        Some(miss) => {
+            let swing = crate::linalg::max_abs(&y_nominal, p.move_height());
+            if miss.is_finite() {
+                miss / swing
+            } else {
+                f64::INFINITY
+            }
+        }
+        None => {
+            let y_check = lift.checked_frame_outputs(&u, grid.at(0));
+            let swing = crate::linalg::max_abs(
+                &y_nominal,
+                crate::linalg::max_abs(&y_check, p.move_height()),
+            );
+            let frames = frames.min(y_check.len());
+            let settled = settled.min(frames);
+            let worst = y_check[..settled]
+                .iter()
+                .enumerate()
+                .map(|(i, y)| {
+                    let t = time(i);
+                    let desired = if t < regenerated_until - 1e-9 * grid.h {
+                        b_norm.iter().zip(grid.at(i)).map(|(c, v)| c * v).sum()
+                    } else {
+                        p.reference.eval(t, 0)
+                    };
+                    (desired - y).abs()
+                })
+                .fold(0.0, f64::max);
+            let worst = crate::linalg::max_abs_deviation(
+                &y_check[settled..frames],
+                p.reference.final_value(),
+                worst,
+            );
+            if worst.is_finite() && crate::linalg::first_non_finite(&y_check).is_none() {
+                worst / swing
+            } else {
+                f64::INFINITY
+            }
+        }
+    };
+    // a modal lift's table that misses the frames is refined once
+    let mut notes = notes;
     if err > FRAME_TOLERANCE
         && let FrameLift::Modal(m) = lift
         && let Some(r) = m.refine(grid, &u)

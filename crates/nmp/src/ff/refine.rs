@@ -25,7 +25,7 @@
 //! side as small as the design's misses). What is left is the table's own rounding, which the
 //! next frame corrects again.
 
-use nalgebra::DVector;
+use nalgebra::{DMatrix, DVector};
 
 /// A double-double number `hi + lo` (`|lo| ≤ ulp(hi)/2`): about 32 significant digits.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
@@ -337,85 +337,82 @@ pub(crate) fn lift_block(at: usize, phi: &DdMat, gamma: &[Dd], frame: usize) -> 
     }
 }
 
-/// The plant's output less the desired trajectory's, `c (z_i - z_d[i])`, at every frame
-/// boundary of the table `u` (whole frames) and the one after it, on the double-double model
-/// from the first target: `target(i)` the desired state at frame `i`, `key(i)` what it is
-/// computed from (two equal keys, equal targets). Over the resting tail (from the frame at
-/// which the inputs repeat one frame's and the targets stay one state) the deviation from that
-/// state, `δ ← Φ^N δ + g` with `g` the frame's own residual at the state, both taken from the
-/// double-double model, is stepped in double: it is small, and its rounding relative to
-/// itself.
-pub(crate) fn frame_misses<'g>(
+/// The double-precision frame recursion `(Φ^N, B_N, z0, u, offset) ↦ c z_i` at the frame
+/// boundaries of `z ← Φ^N z + B_N (u_i - offset)` that [`frame_misses`] steps the resting
+/// tail's deviation with.
+pub(crate) type TailOutputs<'a> =
+    dyn Fn(&DMatrix<f64>, &DMatrix<f64>, DVector<f64>, &[f64], f64) -> Vec<f64> + 'a;
+
+/// The largest miss of the plant's output against the desired trajectory's, `|c (z_i -
+/// z_d[i])|`, over every frame boundary of the table `u` (whole frames) and the one after it,
+/// on the double-double model from the first target (`target(i)` the desired state at frame
+/// `i`), stepped in double-double up to frame `settled`. From there the desired output is the
+/// final value, `c z_d[i] = c z_eq` with `z_eq` the rest state that the inputs `u_eq` hold, and
+/// the miss is `c δ_i` with `δ = z - z_eq`, which obeys `δ ← Φ^N δ + B_N (u_i - u_eq)`
+/// exactly: small, it is stepped in double (`tail_outputs`, [`super::modal_lift`]'s frame
+/// recursion, blocks of frames where the inputs repeat), its rounding relative to itself.
+/// Infinite where an output is not finite.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn frame_misses(
     lift: &DdLift,
     target: &dyn Fn(usize) -> Vec<Dd>,
-    key: &dyn Fn(usize) -> &'g [f64],
+    settled: usize,
+    z_eq: &[Dd],
+    u_eq: f64,
     u: &[f64],
     c: &[f64],
-) -> Vec<f64> {
+    tail_outputs: &TailOutputs<'_>,
+) -> f64 {
     let nf = lift.frame;
     let frames = u.len() / nf;
-    let used = &u[..frames * nf];
-    // the first frame from which the inputs repeat the last frame's and the targets the last
-    let mut tail = match crate::linalg::last_unrepeated(used, nf) {
-        Some(k) => k / nf + 1,
-        None => frames.min(1),
-    };
-    while tail < frames && key(tail) != key(frames) {
-        tail += 1;
-    }
+    let settled = settled.min(frames);
     let miss = |z: &[Dd], t: &[Dd]| -> f64 {
         z.iter()
             .zip(t)
             .zip(c)
             .map(|((a, b), c)| c * a.sub(*b).to_f64())
-            .sum()
+            .sum::<f64>()
+            .abs()
     };
-    let mut out = Vec::with_capacity(frames + 1);
+    let worst = |w: f64, m: f64| {
+        if m.is_nan() || w.is_nan() {
+            f64::NAN
+        } else {
+            w.max(m)
+        }
+    };
     let mut z = target(0);
-    let mut t = z.clone();
-    out.push(0.0);
-    for i in 0..tail {
-        z = lift.step(&z, &used[i * nf..(i + 1) * nf]);
-        t = target(i + 1);
-        out.push(miss(&z, &t));
+    let mut w = if settled == 0 { miss(&z, z_eq) } else { 0.0 };
+    for i in 0..settled {
+        z = lift.step(&z, &u[i * nf..(i + 1) * nf]);
+        let m = if i + 1 < settled {
+            miss(&z, &target(i + 1))
+        } else {
+            miss(&z, z_eq)
+        };
+        w = worst(w, m);
     }
-    if tail < frames {
+    if settled < frames {
         let n = lift.n;
-        let last = &used[(frames - 1) * nf..];
-        let g: Vec<f64> = lift
-            .step(&t, last)
-            .iter()
-            .zip(&t)
-            .map(|(a, b)| a.sub(*b).to_f64())
-            .collect();
-        let mut d: Vec<f64> = z.iter().zip(&t).map(|(a, b)| a.sub(*b).to_f64()).collect();
-        // Φ^N in double, block-diagonal: d ← Φ^N d + g block by block
-        let blocks: Vec<(usize, usize, Vec<f64>)> = lift
-            .blocks
-            .iter()
-            .map(|b| {
-                let k = b.a_lift.n;
-                (b.at, k, b.a_lift.v.iter().map(|v| v.to_f64()).collect())
-            })
-            .collect();
-        let mut next = vec![0.0; n];
-        for _ in tail..frames {
-            nmp_rt::flush_tiny(&mut d);
-            for (at, k, a) in &blocks {
-                for i in 0..*k {
-                    next[at + i] = g[at + i]
-                        + a[i * k..(i + 1) * k]
-                            .iter()
-                            .zip(&d[*at..at + k])
-                            .map(|(a, v)| a * v)
-                            .sum::<f64>();
+        let (mut a, mut b) = (DMatrix::zeros(n, n), DMatrix::zeros(n, nf));
+        for blk in &lift.blocks {
+            let k = blk.a_lift.n;
+            for i in 0..k {
+                for j in 0..k {
+                    a[(blk.at + i, blk.at + j)] = blk.a_lift.at(i, j).to_f64();
+                }
+                for j in 0..nf {
+                    b[(blk.at + i, j)] = blk.b_lift.at(i, j).to_f64();
                 }
             }
-            std::mem::swap(&mut d, &mut next);
-            out.push(crate::linalg::dot(c, &d));
+        }
+        let d = DVector::from_iterator(n, z.iter().zip(z_eq).map(|(a, b)| a.sub(*b).to_f64()));
+        // its first output is frame `settled`'s, already counted
+        for m in tail_outputs(&a, &b, d, &u[settled * nf..frames * nf], u_eq) {
+            w = worst(w, m.abs());
         }
     }
-    out
+    if w.is_finite() { w } else { f64::INFINITY }
 }
 
 /// The outcome of a refinement: the corrected table, and at every frame boundary of the

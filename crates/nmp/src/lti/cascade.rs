@@ -4,7 +4,7 @@
 //! canonical form of its own denominator, the sections in series from the slowest to the
 //! fastest and the result balanced by a diagonal similarity of powers of two.
 //!
-//! It is the window's realization of mintime and optmrff ([`crate::ff::optimal`]), whose
+//! It is the window's realization of mintime and optmrff (the constrained feedforward), whose
 //! check of the window's departure from PPTC's state reads the output.
 //!
 //! Why beside the block-modal form ([`super::block_modal`]): there the output is a sum over
