@@ -44,15 +44,17 @@
 //!
 //! # Frames checked in double-double
 //!
-//! A lift that meets its frames on the double-precision model is checked again on the
-//! block-modal model's ZOH in double-double ([`super::refine`]): where the relative degree is
-//! high the block-modal output cancels (its partial fractions' terms up to 1e6-1e8 times the
-//! plant above the slowest pole), and the double-precision check of a table that missed the
-//! plant by 3.7e-9 of the move said 4.4e-10. A modal lift's table that misses there is refined
-//! once, its residuals in double-double and the corrections through the lift's own solve
-//! (order 9, all poles, 167-sample frames: 6.4e-9 before, 2.6e-14 after, against the tests'
-//! independent double-double reference); the frame error the lift is judged by is the
-//! double-double one. Behind a fractional input delay only the double-precision check is made.
+//! Each lift's frames are checked on the block-modal model's ZOH in double-double
+//! ([`super::refine`]; in double precision only behind a fractional input delay or without a
+//! block-modal form): where the relative degree is high the block-modal output cancels (its
+//! partial fractions' terms up to 1e6-1e8 times the plant above the slowest pole), and a
+//! double-precision check of a table that missed the plant by 3.7e-9 of the move said
+//! 4.4e-10. A modal lift's table that misses there is refined once, its residuals in
+//! double-double and the corrections through the lift's own solve (order 9, all poles,
+//! 167-sample frames: 6.4e-9 before, 2.6e-14 after, against the tests' independent
+//! double-double reference of a cascade realization). The check steps double-double up to the
+//! end of the motion and the small deviation from rest after it in double, so that it costs
+//! about what the double-precision check did.
 
 use super::modal_lift::{FrameConditioning, ModalLift};
 use super::{
