@@ -235,13 +235,12 @@ fn slow_modes_case(
     prop_assume!(cascade(plant.zpk()).is_some());
     let r = step_for(plant.order());
     let p = Problem::new(&plant, &r, ts, None).unwrap();
-    // where two independent realizations (the cascade, the block-modal one) disagree on
-    // the response to the continuous inverse's input by more than a tenth of the promise,
-    // double precision cannot tell whether frames are met: such plants (lightly damped
-    // modes far below the sampling rate, ζ 0.005 at 2e-4 of the Nyquist frequency) are left
-    // out, whether PPTC designs or refuses them
+    // how far two independent realizations (the cascade, the block-modal one) stepped in
+    // double precision disagree on the response to the continuous inverse's input: no
+    // longer a filter (plants where it passed a tenth of the promise, lightly damped modes
+    // far below the sampling rate, were left out while the frames were checked in double
+    // precision), only said in a failure
     let probe = spread(&p, &design(Method::Cpmi, &p).unwrap());
-    prop_assume!(probe <= 1e-10, "the realizations disagree by {:e}", probe);
     let ff = match design(Method::Pptc, &p) {
         Ok(ff) => ff,
         // below 1e-3 of the Nyquist frequency a refusal (with the lifts' condition numbers
@@ -343,4 +342,48 @@ fn slow_modes_order_12_at_1_9_ms() {
         panic!("not checked: {outcome:?}")
     };
     eprintln!("frame error {e:.1e} of the move");
+}
+
+/// Found by the property's 1000 random cases on the issue24-cascade branch (commit d9a9745):
+/// order 9 at 150 µs, an integrator and four modes (three at 3-7e-4 of the Nyquist frequency,
+/// ζ 0.03-0.08), where that branch's table missed the double-double reference by 6.4e-9 of
+/// the move. Met since the frames are checked and refined in double-double (`ff::refine`).
+#[test]
+fn slow_modes_order_9_at_150_us() {
+    let outcome = slow_modes_case(
+        1,
+        &[
+            (-3.5131118247311033, 0.08014394784599127),
+            (-3.1646344080809836, 0.03189408581345327),
+            (-3.379053991262647, 0.08405706177336833),
+            (-1.0229935595885218, 0.06086158770001457),
+        ],
+        &[],
+        -3.823009505449436,
+    )
+    .unwrap();
+    assert!(matches!(outcome, Outcome::Exact(_)), "{outcome:?}");
+}
+
+/// Found by the property's 1000 random cases on the issue24-cascade branch (commit 524a26e):
+/// order 10 at 410 µs, five modes (the slowest at 2.6e-4 of the Nyquist frequency with ζ
+/// 0.005) and two unstable real zeros, where that branch's table missed the double-double
+/// reference by 1.5e-9 of the move. Met since the frames are checked and refined in
+/// double-double (`ff::refine`).
+#[test]
+fn slow_modes_order_10_at_410_us() {
+    let outcome = slow_modes_case(
+        0,
+        &[
+            (-3.5423604701890783, 0.08150436859957659),
+            (-2.6782486484807584, 0.07647829420241493),
+            (-3.1105706792523597, 0.0643697305492335),
+            (-3.5900741448533706, 0.00528444887721388),
+            (-1.1846749424111058, 0.02440584759719028),
+        ],
+        &[(-1.3237660223770842, true), (-2.2169334840878037, true)],
+        -3.3865910286917393,
+    )
+    .unwrap();
+    assert!(matches!(outcome, Outcome::Exact(_)), "{outcome:?}");
 }
