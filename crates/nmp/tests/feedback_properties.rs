@@ -147,3 +147,26 @@ fn slow_modes_and_a_real_pole_at_order_9() {
     };
     eprintln!("frame error {e:.1e} of the swing");
 }
+
+/// Found by the property's 1000 random cases (issue 24, this session's second run), not fixed:
+/// an order-6 plant, three modes of ζ 0.003 at 1.0-1.2 Hz and an unstable real zero at
+/// 31.6 rad/s. The automatic PID design fails ("no PID crossover between 0.013 and 104.167 Hz
+/// gives a stable loop with 37° phase margin and 6 dB gain margin; ask for a smaller phase
+/// margin"), before PPTC is reached: a limit of `control::design_pid` on three lightly damped
+/// modes within 20 % of each other with a slow unstable zero, not of the feedforward.
+#[test]
+#[ignore = "design_pid refuses it (issue 24, open: outside PPTC)"]
+fn three_lightly_damped_modes_near_1_hz_and_an_unstable_zero() {
+    let outcome = feedback_case(
+        0,
+        &[
+            (0.07579032174163042, 0.003),
+            (0.05743401540822008, 0.003),
+            (0.0, 0.003),
+        ],
+        &[1.5],
+        None,
+    )
+    .unwrap();
+    assert!(matches!(outcome, Outcome::Exact(_)), "{outcome:?}");
+}
