@@ -19,6 +19,7 @@
 //! degree), and nothing larger than the operands is ever formed. Measured frame errors on the
 //! true plant: 4e-17 (order 10) to 5e-16 (order 24) of the move.
 
+use super::refine::{Dd, DdLift, Refined};
 use super::{DerivativeGrid, FfError, Problem};
 use crate::linalg::{axpy, dot};
 use crate::lti::block_modal::{Block, BlockModal};
@@ -222,7 +223,34 @@ impl ModalLift {
             &self.model.c,
             self.to_modal(x_ccf),
             u,
+            0.0,
         )
+    }
+
+    /// The table `u` (from [`ModalLift::inputs`] over the grid of desired CCF frame states)
+    /// refined once with its residuals in double-double ([`super::refine`]), and the plant's
+    /// output less the desired one at every frame boundary. `None` behind a fractional input
+    /// delay (not refined), or where the lift's solve fails.
+    pub(crate) fn refine(&self, grid: &DerivativeGrid, u: &[f64]) -> Option<Refined> {
+        if self.carry.is_some() {
+            return None;
+        }
+        let frames = u.len() / self.frame;
+        if grid.len() < frames + 1 {
+            return None;
+        }
+        let lift = self.model.dd_lift(self.frame);
+        let targets: Vec<Vec<Dd>> = (0..=frames)
+            .map(|i| self.model.to_state_dd(grid.at(i)))
+            .collect();
+        super::refine::refine(&lift, &targets, u, self.model.c.as_slice(), |r| {
+            self.solve(r)
+        })
+    }
+
+    /// The realization it lifts.
+    pub(crate) fn conditioning(&self) -> &FrameConditioning {
+        &self.model
     }
 }
 
@@ -241,6 +269,8 @@ pub struct FrameConditioning {
     gamma: DVector<f64>,
     /// `Γ₁ = e^{A(T-θ)} Γ(θ)` of a fractional input delay ([`crate::lti::c2d::zoh_split`]).
     gamma1: Option<DVector<f64>>,
+    /// The sampling period.
+    ts: f64,
 }
 
 impl FrameConditioning {
@@ -275,7 +305,82 @@ impl FrameConditioning {
             phi,
             gamma,
             gamma1,
+            ts: p.ts,
         })
+    }
+
+    /// [`FrameConditioning::to_state`] in double-double.
+    pub(crate) fn to_state_dd(&self, x_ccf: &[f64]) -> Vec<Dd> {
+        let mut out = Vec::with_capacity(self.n);
+        for (bi, b) in self.blocks.iter().enumerate() {
+            let mut d: Vec<Dd> = x_ccf.iter().map(|v| Dd::new(*v)).collect();
+            for (j, o) in self.blocks.iter().enumerate() {
+                if j != bi {
+                    for f in &o.factors {
+                        d = super::refine::apply_factor(f, &d);
+                    }
+                }
+            }
+            out.extend(d.iter().take(b.order()).map(|v| v.div_f64(self.b0_ccf)));
+        }
+        out.iter()
+            .zip(&self.balancing)
+            .map(|(z, d)| z.div_f64(*d))
+            .collect()
+    }
+
+    /// The ZOH of the balanced block-modal model in double-double, each block's from its
+    /// denominator multiplied out in double-double, lifted to frames of `frame` samples
+    /// (without a fractional input delay).
+    pub(crate) fn dd_lift(&self, frame: usize) -> DdLift {
+        let mut at = 0;
+        let mut blocks = Vec::with_capacity(self.blocks.len());
+        for b in &self.blocks {
+            let k = b.order();
+            let den = super::refine::factor_product(&b.factors);
+            let (phi, gamma) = super::refine::block_zoh(&den, &self.balancing[at..at + k], self.ts);
+            blocks.push(super::refine::lift_block(at, &phi, &gamma, frame));
+            at += k;
+        }
+        DdLift {
+            n: self.n,
+            frame,
+            blocks,
+        }
+    }
+
+    /// The largest miss of the plant's output against the desired trajectory's at the frame
+    /// boundaries of the table `u` (and the one after it), the frames' desired CCF states `grid`, the desired output the
+    /// final value from frame `settled` on, where the trajectory rests at `x_eq` under `u_eq`,
+    /// on the double-double model ([`super::refine::frame_misses`]); `None` behind a fractional
+    /// input delay.
+    pub(crate) fn dd_frame_misses(
+        &self,
+        u: &[f64],
+        grid: &DerivativeGrid,
+        frame: usize,
+        settled: usize,
+        (x_eq, u_eq): (&[f64], f64),
+    ) -> Option<f64> {
+        if self.gamma1.is_some() {
+            return None;
+        }
+        let frames = u.len() / frame;
+        if grid.len() < frames + 1 {
+            return None;
+        }
+        let lift = self.dd_lift(frame);
+        let z_eq = self.to_state_dd(x_eq);
+        Some(super::refine::frame_misses(
+            &lift,
+            &|i| self.to_state_dd(grid.at(i)),
+            settled,
+            &z_eq,
+            u_eq,
+            u,
+            self.c.as_slice(),
+            &|a, b, d, du, off| lifted_frame_outputs(a, b, None, &self.c, d, du, off),
+        ))
     }
 
     /// `Φ^{N-1} Γ₁` of a fractional input delay for frames of `frame` samples.
@@ -327,6 +432,7 @@ impl FrameConditioning {
             &self.c,
             self.to_state(x_ccf),
             u,
+            0.0,
         )
     }
 
@@ -459,7 +565,7 @@ fn stepped_output(
     (y, DVector::from_vec(z))
 }
 
-/// `c z_i` at the frame boundaries of `z_{i+1} = A_N z_i + B_N u_i` (whole frames of `u`; plus
+/// `c z_i` at the frame boundaries of `z_{i+1} = A_N z_i + B_N (u_i - offset)` (whole frames of `u`; plus
 /// `carry` times the previous frame's last input behind a fractional delay), without
 /// allocation per frame.
 ///
@@ -476,6 +582,7 @@ fn lifted_frame_outputs(
     c: &DVector<f64>,
     z0: DVector<f64>,
     u: &[f64],
+    offset: f64,
 ) -> Vec<f64> {
     let (n, frame) = (b_lift.nrows(), b_lift.ncols());
     // nalgebra stores column-major: column j is a[j n .. (j + 1) n]
@@ -505,11 +612,11 @@ fn lifted_frame_outputs(
             axpy(&mut next, col, *zj);
         }
         for (col, uj) in b.chunks_exact(n).zip(chunk) {
-            axpy(&mut next, col, *uj);
+            axpy(&mut next, col, *uj - offset);
         }
         if let Some(carry) = carry {
             axpy(&mut next, carry.as_slice(), u_last);
-            u_last = chunk[frame - 1];
+            u_last = chunk[frame - 1] - offset;
         }
         std::mem::swap(&mut z, &mut next);
     }
@@ -517,10 +624,10 @@ fn lifted_frame_outputs(
         // z ← A_N z + g with g = B_N u_last_frame (+ carry · its last input)
         let mut g = vec![0.0; n];
         for (col, uj) in b.chunks_exact(n).zip(last) {
-            axpy(&mut g, col, *uj);
+            axpy(&mut g, col, *uj - offset);
         }
         if let Some(carry) = carry {
-            axpy(&mut g, carry.as_slice(), last[frame - 1]);
+            axpy(&mut g, carry.as_slice(), last[frame - 1] - offset);
         }
         affine_outputs(a, &g, c, &mut z, frames - tail, &mut y);
     }
@@ -697,7 +804,7 @@ mod tests {
             }
             for cr in [None, Some(&carry)] {
                 let z0 = DVector::from_vec(vec![0.2, -0.1, 0.05, 1.5]);
-                let y = lifted_frame_outputs(&a, &b, cr, &c, z0.clone(), &u);
+                let y = lifted_frame_outputs(&a, &b, cr, &c, z0.clone(), &u, 0.0);
                 let (mut z, mut last) = (z0, 0.0);
                 let mut want = Vec::new();
                 for chunk in u.chunks_exact(frame) {

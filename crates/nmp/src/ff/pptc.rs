@@ -41,6 +41,20 @@
 //! If none meets the frames, the refusal ([`FfError::IllConditionedFrames`]) names the best
 //! lift's frame length, condition number and frame error, and what to change. `mrff-ccf`
 //! ([`Kind::CcfOnly`]) is the CCF lift alone (Table 6.1).
+//!
+//! # Frames checked in double-double
+//!
+//! Each lift's frames are checked on the block-modal model's ZOH in double-double
+//! ([`super::refine`]; in double precision only behind a fractional input delay or without a
+//! block-modal form): where the relative degree is high the block-modal output cancels (its
+//! partial fractions' terms up to 1e6-1e8 times the plant above the slowest pole), and a
+//! double-precision check of a table that missed the plant by 3.7e-9 of the move said
+//! 4.4e-10. A modal lift's table that misses there is refined once, its residuals in
+//! double-double and the corrections through the lift's own solve (order 9, all poles,
+//! 167-sample frames: 6.4e-9 before, 2.6e-14 after, against the tests' independent
+//! double-double reference of a cascade realization). The check steps double-double up to the
+//! end of the motion and the small deviation from rest after it in double, so that it costs
+//! about what the double-precision check did.
 
 use super::modal_lift::{FrameConditioning, ModalLift};
 use super::{
@@ -188,7 +202,7 @@ pub fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
 /// modal one of `N ≥ n` samples.
 pub enum FrameLift {
     /// The balanced CCF lift (2.36), and the block-modal model its frames are checked on.
-    Ccf(Box<LiftedPlant>, Option<FrameConditioning>),
+    Ccf(Box<LiftedPlant>, Option<Box<FrameConditioning>>),
     /// The lift in modal coordinates ([`super::modal_lift`]).
     Modal(Box<ModalLift>),
 }
@@ -256,6 +270,14 @@ impl FrameLift {
         }
     }
 
+    /// The block-modal realization its frames are checked on, if any.
+    fn conditioning(&self) -> Option<&FrameConditioning> {
+        match self {
+            FrameLift::Ccf(_, fc) => fc.as_deref(),
+            FrameLift::Modal(m) => Some(m.conditioning()),
+        }
+    }
+
     /// The design model's free response from the CCF state `x0` over `samples` samples.
     fn free_output(&self, x0: &[f64], samples: usize) -> Vec<f64> {
         self.output_from(&vec![0.0; samples], x0)
@@ -297,7 +319,7 @@ pub(crate) fn on_frames(
         match LiftedPlant::with_delay(p.tf(), p.ts, theta) {
             Ok(l) => {
                 let cond = l.condition_number_balanced();
-                let lift = FrameLift::Ccf(Box::new(l), fc.as_ref().ok().cloned());
+                let lift = FrameLift::Ccf(Box::new(l), fc.as_ref().ok().cloned().map(Box::new));
                 if let Some(miss) = lift.carried_miss("CCF") {
                     misses.push(miss);
                 } else {
@@ -525,7 +547,7 @@ pub(crate) fn frames_feedforward(
     let nf = lift.frame_samples();
     let (x_end, first_eq) = rest_of(p, grid, n);
     let u_eq = p.final_input();
-    let (u, y_nominal) = match lift {
+    let (mut u, mut y_nominal) = match lift {
         FrameLift::Ccf(l, _) => {
             let u = l.inputs(grid, first_eq, &x_end, u_eq);
             let (y, _) = l.nominal_output_about(
@@ -548,41 +570,89 @@ pub(crate) fn frames_feedforward(
     let b = p.tf().num();
     let b_norm: Vec<f64> = (0..=b.degree()).map(|k| b.coeff(k) / b.coeff(0)).collect();
     let first_frame = (grid.t0 / grid.h).round() as i64;
-    let y_check = lift.checked_frame_outputs(&u, grid.at(0));
-    let swing = crate::linalg::max_abs(
-        &y_nominal,
-        crate::linalg::max_abs(&y_check, p.move_height()),
-    );
-    // frame by frame up to the end of the motion (and of the regenerated trajectory), then
-    // against the final value in one scan
-    let frames = y_check.len().min(grid.len());
     let time = |i: usize| (first_frame + i as i64) as f64 * grid.h;
+    // frame by frame up to the end of the motion (and of the regenerated trajectory), then
+    // against the final value
+    let frames = (u.len() / nf + 1).min(grid.len());
     let settled = (0..frames)
         .find(|&i| time(i) >= p.reference.end() && time(i) >= regenerated_until - 1e-9 * grid.h)
         .unwrap_or(frames);
-    let worst = y_check[..settled]
-        .iter()
-        .enumerate()
-        .map(|(i, y)| {
-            let t = time(i);
-            let desired = if t < regenerated_until - 1e-9 * grid.h {
-                b_norm.iter().zip(grid.at(i)).map(|(c, v)| c * v).sum()
-            } else {
-                p.reference.eval(t, 0)
-            };
-            (desired - y).abs()
-        })
-        .fold(0.0, f64::max);
-    let worst = crate::linalg::max_abs_deviation(
-        &y_check[settled..frames],
-        p.reference.final_value(),
-        worst,
-    );
-    let err = if worst.is_finite() && crate::linalg::first_non_finite(&y_check).is_none() {
-        worst / swing
-    } else {
-        f64::INFINITY
+    let relative = |misses: &[f64], swing: f64| {
+        let m = misses.iter().fold(0.0f64, |w, e| w.max(e.abs()));
+        if m.is_finite() {
+            m / swing
+        } else {
+            f64::INFINITY
+        }
     };
+    // on the block-modal model's ZOH in double-double (see `super::refine`): a check in double
+    // precision cannot see what that model's cancelling output loses; in double precision
+    // only behind a fractional input delay, or without a block-modal form
+    let mut err = match lift
+        .conditioning()
+        .and_then(|fc| fc.dd_frame_misses(&u, grid, nf, settled, (&x_end, u_eq)))
+    {
+        Some(miss) => {
+            let swing = crate::linalg::max_abs(&y_nominal, p.move_height());
+            if miss.is_finite() {
+                miss / swing
+            } else {
+                f64::INFINITY
+            }
+        }
+        None => {
+            let y_check = lift.checked_frame_outputs(&u, grid.at(0));
+            let swing = crate::linalg::max_abs(
+                &y_nominal,
+                crate::linalg::max_abs(&y_check, p.move_height()),
+            );
+            let frames = frames.min(y_check.len());
+            let settled = settled.min(frames);
+            let worst = y_check[..settled]
+                .iter()
+                .enumerate()
+                .map(|(i, y)| {
+                    let t = time(i);
+                    let desired = if t < regenerated_until - 1e-9 * grid.h {
+                        b_norm.iter().zip(grid.at(i)).map(|(c, v)| c * v).sum()
+                    } else {
+                        p.reference.eval(t, 0)
+                    };
+                    (desired - y).abs()
+                })
+                .fold(0.0, f64::max);
+            let worst = crate::linalg::max_abs_deviation(
+                &y_check[settled..frames],
+                p.reference.final_value(),
+                worst,
+            );
+            if worst.is_finite() && crate::linalg::first_non_finite(&y_check).is_none() {
+                worst / swing
+            } else {
+                f64::INFINITY
+            }
+        }
+    };
+    // a modal lift's table that misses the frames is refined once
+    let mut notes = notes;
+    if err > FRAME_TOLERANCE
+        && let FrameLift::Modal(m) = lift
+        && let Some(r) = m.refine(grid, &u)
+    {
+        let (y, _) = m.nominal_output(&r.u, nalgebra::DVector::zeros(n));
+        let swing = crate::linalg::max_abs(&y, p.move_height());
+        let refined = if crate::linalg::first_non_finite(&y).is_none() {
+            relative(&r.output_miss, swing)
+        } else {
+            f64::INFINITY
+        };
+        if refined < err {
+            notes.push(format!(
+                "frames refined in double-double: {err:.1e} of the move before, {refined:.1e} after"
+            ));
+            (u, y_nominal, err) = (r.u, y, refined);
+        }
+    }
     let mut ff = framed(p, grid, method, nf, u, y_nominal, notes)?;
     ff.lifted_condition_number = Some(lift.condition_number());
     if let FrameLift::Ccf(l, _) = lift {
