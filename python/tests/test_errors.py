@@ -63,5 +63,8 @@ def test_ctrl_c_interrupts_a_comparison():
     threading.Timer(0.3, _thread.interrupt_main).start()
     t0 = time.monotonic()
     with pytest.raises(KeyboardInterrupt):
-        nmp.sweep()  # seconds of work; the worker finishes it in the background
+        # seconds of work (a sweep now takes 0.4 s, too close to the timer's 0.3 s; these
+        # 4000 plants take about 2 s on an idle 2-core machine); the worker finishes it in
+        # the background
+        nmp.robust(perturb="wn=3%", samples=4000)
     assert time.monotonic() - t0 < 5.0
