@@ -60,6 +60,18 @@ def test_a_panic_becomes_runtime_error_and_the_interpreter_goes_on():
 
 
 def test_ctrl_c_interrupts_a_comparison():
+    import signal
+
+    # a process started in the background by a shell without job control inherits SIGINT
+    # ignored, and interrupt_main then does nothing: give Python's own handler back
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        _interrupt_a_study()
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def _interrupt_a_study():
     threading.Timer(0.3, _thread.interrupt_main).start()
     t0 = time.monotonic()
     with pytest.raises(KeyboardInterrupt):
