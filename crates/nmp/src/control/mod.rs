@@ -238,14 +238,14 @@ fn closed_loop_poles(
     closed_loop_poles_of(&p.phi, &p.gamma, &p.c, c)
 }
 
-/// The eigenvalues of the closed-loop state matrix of the sampled plant `(Φ, Γ, c)` and the
-/// controller `c`.
-fn closed_loop_poles_of(
+/// The closed-loop state matrix of the sampled plant `(Φ, Γ, c)` and the controller `c` acting
+/// on `-y`: the plant's states first, then the controller's.
+fn closed_loop_matrix(
     phi: &nalgebra::DMatrix<f64>,
     gamma: &nalgebra::DVector<f64>,
     cp: &nalgebra::RowDVector<f64>,
     c: &Tf<Discrete>,
-) -> Result<Vec<num_complex::Complex64>, LtiError> {
+) -> Result<nalgebra::DMatrix<f64>, LtiError> {
     let cs = crate::lti::Ss::from_tf(c)?;
     let (np, nc) = (phi.nrows(), cs.order());
     let n = np + nc;
@@ -267,6 +267,18 @@ fn closed_loop_poles_of(
             a[(np + i, np + j)] = cs.a()[(i, j)];
         }
     }
+    Ok(a)
+}
+
+/// The eigenvalues of the closed-loop state matrix of the sampled plant `(Φ, Γ, c)` and the
+/// controller `c`.
+fn closed_loop_poles_of(
+    phi: &nalgebra::DMatrix<f64>,
+    gamma: &nalgebra::DVector<f64>,
+    cp: &nalgebra::RowDVector<f64>,
+    c: &Tf<Discrete>,
+) -> Result<Vec<num_complex::Complex64>, LtiError> {
+    let mut a = closed_loop_matrix(phi, gamma, cp, c)?;
     crate::linalg::balance(&mut a);
     Ok(a.complex_eigenvalues()
         .iter()
@@ -382,27 +394,8 @@ pub fn feedforward_loop(
     let Some(fb) = feedback else {
         return Ok((phi, gamma, cp));
     };
-    let cs = crate::lti::Ss::from_tf(&fb.discrete.to_tf()?)?;
-    let nc = cs.order();
-    let n = np + nc;
-    let dc = cs.d();
-    let mut a = nalgebra::DMatrix::zeros(n, n);
-    for i in 0..np {
-        for j in 0..np {
-            a[(i, j)] = phi[(i, j)] - gamma[i] * dc * cp[j];
-        }
-        for j in 0..nc {
-            a[(i, np + j)] = gamma[i] * cs.c()[j];
-        }
-    }
-    for i in 0..nc {
-        for j in 0..np {
-            a[(np + i, j)] = -cs.b()[i] * cp[j];
-        }
-        for j in 0..nc {
-            a[(np + i, np + j)] = cs.a()[(i, j)];
-        }
-    }
+    let a = closed_loop_matrix(&phi, &gamma, &cp, &fb.discrete.to_tf()?)?;
+    let n = a.nrows();
     let mut b = nalgebra::DVector::zeros(n);
     let mut c = nalgebra::RowDVector::zeros(n);
     for i in 0..np {

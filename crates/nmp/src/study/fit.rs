@@ -1522,10 +1522,12 @@ pub fn fit(data: &FitData, opts: &FitOptions) -> Result<Fit, IdentError> {
                 why.join("; ")
             )));
         }
+        // every structure in `ok` has its held-out errors and their median
+        let score = |i: usize| scored[i].holdout.unwrap_or(f64::INFINITY);
         let best = ok
             .iter()
             .copied()
-            .min_by(|&a, &b| scored[a].holdout.total_cmp_opt(&scored[b].holdout))
+            .min_by(|&a, &b| score(a).total_cmp(&score(b)))
             .unwrap_or(ok[0]);
         let best_errors = scored[best].holdout_errors.as_deref().unwrap_or(&[]);
         let pick = ok
@@ -1533,14 +1535,14 @@ pub fn fit(data: &FitData, opts: &FitOptions) -> Result<Fit, IdentError> {
             .copied()
             .filter(|&i| {
                 let e = scored[i].holdout_errors.as_deref().unwrap_or(&[]);
-                median(e) - median(best_errors) <= standard_error_of_difference(e, best_errors)
+                score(i) - score(best) <= standard_error_of_difference(e, best_errors)
             })
             .min_by(|&a, &b| {
                 scored[a]
                     .st
                     .parameters()
                     .cmp(&scored[b].st.parameters())
-                    .then(scored[a].holdout.total_cmp_opt(&scored[b].holdout))
+                    .then(score(a).total_cmp(&score(b)))
             })
             .unwrap_or(best);
         (
@@ -1715,17 +1717,6 @@ impl Fitted {
                 k += 1;
             }
         }
-    }
-}
-
-trait TotalCmpOpt {
-    fn total_cmp_opt(&self, other: &Self) -> std::cmp::Ordering;
-}
-
-impl TotalCmpOpt for Option<f64> {
-    fn total_cmp_opt(&self, other: &Self) -> std::cmp::Ordering {
-        self.unwrap_or(f64::INFINITY)
-            .total_cmp(&other.unwrap_or(f64::INFINITY))
     }
 }
 

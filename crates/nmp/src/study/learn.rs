@@ -118,8 +118,9 @@ impl LoopModel {
     /// Its largest gain over frequency, on [`GRID_POINTS`] log-spaced points up to the Nyquist
     /// frequency.
     pub fn peak_gain(&self) -> f64 {
-        grid()
-            .map(|w| self.frequency_response(w).norm())
+        self.grid_response()
+            .iter()
+            .map(|g| g.norm())
             .fold(0.0, |m: f64, g| {
                 if g.is_finite() {
                     m.max(g)
@@ -127,6 +128,11 @@ impl LoopModel {
                     f64::INFINITY
                 }
             })
+    }
+
+    /// The frequency response on the [`GRID_POINTS`] points of the grid.
+    pub fn grid_response(&self) -> Vec<num_complex::Complex64> {
+        grid().map(|w| self.frequency_response(w)).collect()
     }
 
     /// The frequency response `C (z I - A)⁻¹ B` at `z = e^{jω}` (`ω` in radians per sample).
@@ -188,11 +194,26 @@ fn grid() -> impl Iterator<Item = f64> {
 /// frequency; the input weight's own term, which pulls the input towards zero, left out).
 /// Returns it and the frequency \[rad/sample\] where it is largest.
 pub fn contraction(model: &LoopModel, truth: &LoopModel, law: &NormOptimal) -> (f64, f64) {
-    let w2 = (law.change_weight + law.input_weight) * model.gain * model.gain;
+    contraction_on(
+        &model.grid_response(),
+        &truth.grid_response(),
+        model.gain,
+        law,
+    )
+}
+
+/// [`contraction`] from the two loops' responses on the grid (`g` the model's, of largest gain
+/// `gain`), which a study computes once and tries every law on.
+fn contraction_on(
+    g: &[num_complex::Complex64],
+    gt: &[num_complex::Complex64],
+    gain: f64,
+    law: &NormOptimal,
+) -> (f64, f64) {
+    let w2 = (law.change_weight + law.input_weight) * gain * gain;
     grid()
-        .map(|w| {
-            let g = model.frequency_response(w);
-            let gt = truth.frequency_response(w);
+        .zip(g.iter().zip(gt))
+        .map(|(w, (g, gt))| {
             let l = g.conj() * law.learning_gain / (g.norm_sqr() + w2);
             ((1.0 - gt * l).norm(), w)
         })
@@ -496,8 +517,16 @@ pub struct LearnReport {
 }
 
 /// One plant's trials.
+/// One plant's figures of one trial (true errors).
+struct PlantTrial {
+    max_error: f64,
+    max_error_intersample: f64,
+    rms_error: f64,
+    max_abs_input: f64,
+}
+
 struct PlantTrials {
-    figures: Vec<TrialRecord>,
+    figures: Vec<PlantTrial>,
     norms: Vec<f64>,
 }
 
@@ -576,16 +605,8 @@ impl LearnRequest {
         };
         let d = &self.design;
         let setup = d.setup.resolve(Some(super::request::DEFAULT_PLANT))?;
-        let read = |p: &std::path::Path| {
-            std::fs::read_to_string(p).map_err(|e| {
-                crate::Error::from(FfError::InvalidArgument(format!(
-                    "cannot read '{}': {e}",
-                    p.display()
-                )))
-            })
-        };
         let ts = setup.ts;
-        let ff = FeedforwardTable::from_csv_str(&read(ffp)?, &ffp.display().to_string(), ts)?;
+        let ff = FeedforwardTable::from_path(ffp, ts)?;
         let trial =
             MeasuredTrial::from_csv_str(&read(trp)?, &trp.display().to_string(), ts, &|t| {
                 setup.reference.eval(t, 0)
@@ -683,22 +704,26 @@ impl LearnRequest {
             (None, None) => Vec::new(),
         };
         // each stable plant's loop, and the law's one-trial amplification on it
-        let truths: Vec<Option<LoopModel>> = plants
+        // (each stable plant's loop response on the grid, computed once for every law tried)
+        let truths: Vec<Option<Vec<num_complex::Complex64>>> = plants
             .par_iter()
-            .map(|plant| -> Result<Option<LoopModel>, crate::Error> {
+            .map(|plant| -> Result<Option<_>, crate::Error> {
                 if let Some(fb) = &fb
                     && !stabilizes(plant, p.ts, fb)?
                 {
                     return Ok(None);
                 }
-                Ok(Some(LoopModel::new(plant, p.ts, fb.as_ref())?))
+                Ok(Some(
+                    LoopModel::new(plant, p.ts, fb.as_ref())?.grid_response(),
+                ))
             })
             .collect::<Result<_, _>>()?;
+        let nominal_grid = model.grid_response();
         let worst = |law: &NormOptimal| {
             truths
                 .par_iter()
                 .flatten()
-                .map(|t| contraction(&model, t, law))
+                .map(|t| contraction_on(&nominal_grid, t, model.gain, law))
                 .reduce(|| (0.0, 0.0), |b, c| if c.0 > b.0 { c } else { b })
         };
         let mut notes = Vec::new();
@@ -782,13 +807,10 @@ impl LearnRequest {
                         .iter()
                         .zip(&tr.u_fb)
                         .fold(0.0f64, |m, (a, b)| m.max((a + b).abs()));
-                    figures.push(TrialRecord {
-                        trial: k,
-                        median_max_error: max,
-                        p90_max_error: max,
-                        max_max_error: max,
-                        median_max_error_intersample: inter,
-                        median_rms_error: norm / (n.max(1) as f64).sqrt(),
+                    figures.push(PlantTrial {
+                        max_error: max,
+                        max_error_intersample: inter,
+                        rms_error: norm / (n.max(1) as f64).sqrt(),
                         max_abs_input: u_max,
                     });
                     norms.push(norm);
@@ -803,24 +825,24 @@ impl LearnRequest {
             })
             .collect::<Result<_, _>>()?;
         let stable: Vec<&PlantTrials> = runs.iter().flatten().collect();
-        let per = |k: usize, f: fn(&TrialRecord) -> f64| -> Vec<f64> {
+        let per = |k: usize, f: fn(&PlantTrial) -> f64| -> Vec<f64> {
             let mut v: Vec<f64> = stable.iter().map(|r| f(&r.figures[k])).collect();
             v.sort_by(f64::total_cmp);
             v
         };
         let trials_out = (0..=trials)
             .map(|k| {
-                let max = per(k, |t| t.max_max_error);
+                let max = per(k, |t| t.max_error);
                 TrialRecord {
                     trial: k,
                     median_max_error: quantile(&max, 0.5),
                     p90_max_error: quantile(&max, 0.9),
                     max_max_error: max.last().copied().unwrap_or(f64::NAN),
                     median_max_error_intersample: quantile(
-                        &per(k, |t| t.median_max_error_intersample),
+                        &per(k, |t| t.max_error_intersample),
                         0.5,
                     ),
-                    median_rms_error: quantile(&per(k, |t| t.median_rms_error), 0.5),
+                    median_rms_error: quantile(&per(k, |t| t.rms_error), 0.5),
                     max_abs_input: per(k, |t| t.max_abs_input)
                         .last()
                         .copied()
@@ -915,6 +937,11 @@ impl FeedforwardTable {
         })
     }
 
+    /// Reads the file of [`FeedforwardTable::from_csv_str`].
+    pub fn from_path(path: &std::path::Path, ts: f64) -> Result<Self, crate::Error> {
+        Self::from_csv_str(&read(path)?, &path.display().to_string(), ts)
+    }
+
     /// The table of a design.
     pub fn of(ff: &Feedforward) -> Self {
         FeedforwardTable {
@@ -958,6 +985,13 @@ impl FeedforwardTable {
             ]
         })
     }
+}
+
+/// A file's text, refused with its path where it cannot be read.
+fn read(path: &std::path::Path) -> Result<String, crate::Error> {
+    std::fs::read_to_string(path).map_err(|e| {
+        FfError::InvalidArgument(format!("cannot read '{}': {e}", path.display())).into()
+    })
 }
 
 fn hold(v: &[f64], i: i64) -> f64 {

@@ -399,15 +399,7 @@ impl SimulateRequest {
         let ff = match &self.ff {
             None => design(method, &p)?,
             Some(path) => {
-                let text = std::fs::read_to_string(path).map_err(|e| {
-                    FfError::InvalidArgument(format!("cannot read '{}': {e}", path.display()))
-                })?;
-                super::learn::FeedforwardTable::from_csv_str(
-                    &text,
-                    &path.display().to_string(),
-                    p.ts,
-                )?
-                .feedforward(method)?
+                super::learn::FeedforwardTable::from_path(path, p.ts)?.feedforward(method)?
             }
         };
         let fb = if self.feedback {
