@@ -8,6 +8,14 @@
 //! of both inputs on an exact ZOH simulation of the plant. The two differ most at the end of the
 //! move, where the monomial form of the degree-15 polynomial (which dsmc evaluates) loses about
 //! ten digits (see `nmp::traj::PiecewisePolynomial`); the frame errors tell which input tracks.
+//!
+//! Each library runs once untimed, then 11 times; the medians are reported, with the minor page
+//! faults per run (`nmp_page_faults`, `dsmc_page_faults`). The design returns two 2 MB tables
+//! (the input and the nominal output): freed before the next design (`nmp_seconds_freed_first`,
+//! `nmp_page_faults_freed_first`), glibc's allocator trims them back to the kernel and the next
+//! design page-faults them in again, which on a virtual machine costs more than the design's
+//! arithmetic (2-3 µs per 4 KiB page on the development VM). That was the "four times slower"
+//! of the PPTC design: its arithmetic did not change.
 
 use dsmc::feedforward::ptc::LiftedDiscretizedSystem;
 use dsmc::laplace_transform::PiecewisePolynomial as DsmcPiecewise;
@@ -22,7 +30,55 @@ const SAMPLES: usize = 250_000;
 const TS: f64 = 400e-6;
 const HEIGHT: f64 = 1.6e-3;
 const DURATION: f64 = 0.05;
-const REPEATS: usize = 5;
+const REPEATS: usize = 11;
+
+/// Minor page faults of this process so far (`/proc/self/stat`, field 10); `None` off Linux.
+fn minor_faults() -> Option<u64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // the command name (field 2) may hold spaces: count from the closing parenthesis
+    let rest = &stat[stat.rfind(')')? + 2..];
+    rest.split_whitespace().nth(7)?.parse().ok()
+}
+
+/// Runs `f` once untimed (the heap grows to its working size), then `REPEATS` times: the median
+/// time in seconds, the minor page faults per timed run and the last result. Each result is
+/// freed after the next one is made, outside the timing. (Freed before it, glibc's allocator
+/// returns the multi-megabyte table to the kernel whenever the freed top of the heap exceeds its
+/// trim threshold, and the next design page-faults it back: see `timed_freed_first`.)
+fn timed<T>(mut f: impl FnMut() -> T) -> (f64, Option<f64>, T) {
+    let mut last = f();
+    let mut times = Vec::with_capacity(REPEATS);
+    let faults0 = minor_faults();
+    for _ in 0..REPEATS {
+        let t = Instant::now();
+        let out = f();
+        times.push(t.elapsed().as_secs_f64());
+        // the previous result is freed outside the timing, as a caller's loop would
+        drop(std::mem::replace(&mut last, out));
+    }
+    let faults = faults0
+        .zip(minor_faults())
+        .map(|(a, b)| (b - a) as f64 / REPEATS as f64);
+    (median(times), faults, last)
+}
+
+/// As [`timed`], with each result freed before the next run: the median time and the minor page
+/// faults per run.
+fn timed_freed_first<T>(mut f: impl FnMut() -> T) -> (f64, Option<f64>) {
+    drop(f());
+    let mut times = Vec::with_capacity(REPEATS);
+    let faults0 = minor_faults();
+    for _ in 0..REPEATS {
+        let t = Instant::now();
+        let out = f();
+        times.push(t.elapsed().as_secs_f64());
+        drop(out);
+    }
+    let faults = faults0
+        .zip(minor_faults())
+        .map(|(a, b)| (b - a) as f64 / REPEATS as f64);
+    (median(times), faults)
+}
 
 fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
@@ -44,14 +100,10 @@ fn main() {
     let mut problem = Problem::new(&plant, &r, TS, Some(t_pa)).expect("problem");
     problem.t_stop = (frames - frames_pa) as f64 * n as f64 * TS;
 
-    let mut nmp_times = Vec::new();
-    let mut u_nmp = Vec::new();
-    for _ in 0..REPEATS {
-        let t = Instant::now();
-        let ff = design(Method::Pptc, &problem).expect("pptc");
-        nmp_times.push(t.elapsed().as_secs_f64());
-        u_nmp = ff.into_u();
-    }
+    let (nmp_s, nmp_faults, ff) = timed(|| design(Method::Pptc, &problem).expect("pptc"));
+    let u_nmp = ff.into_u();
+    let (nmp_freed_s, nmp_freed_faults) =
+        timed_freed_first(|| design(Method::Pptc, &problem).expect("pptc"));
     assert_eq!(u_nmp.len(), SAMPLES, "nmp table length");
 
     // dsmc: the same plant, the move starting at t = t_pa on its time axis t = k Ts
@@ -62,17 +114,12 @@ fn main() {
     let ccf = StateSpace::normalized_controllable_canonical(&tf).expect("dsmc realization");
     let y_d: DsmcPiecewise<f64> =
         dsmc::trajectory::smoothstep::piecewise(HEIGHT, DURATION, t_pa, 7);
-    let mut dsmc_times = Vec::new();
-    let mut u_dsmc = Vec::new();
-    for _ in 0..REPEATS {
-        let t = Instant::now();
+    let (dsmc_s, dsmc_faults, u_dsmc) = timed(|| {
         let lifted = LiftedDiscretizedSystem::new(&ccf, TS).expect("dsmc lift");
-        let u = lifted
+        lifted
             .calculate_ptc_input_for_reference_output(&y_d, SAMPLES)
-            .expect("dsmc ptc");
-        dsmc_times.push(t.elapsed().as_secs_f64());
-        u_dsmc = u;
-    }
+            .expect("dsmc ptc")
+    });
     let umax = u_nmp.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let diff = u_nmp
         .iter()
@@ -101,8 +148,7 @@ fn main() {
         .map(|(a, b)| (a - b).abs())
         .enumerate()
         .fold((0, 0.0), |m, (k, d)| if d > m.1 { (k, d) } else { m });
-    let nmp_s = median(nmp_times);
-    let dsmc_s = median(dsmc_times);
+    let faults = |f: Option<f64>| f.map_or("null".to_string(), |f| format!("{f:.0}"));
     println!(
         "stage-case8, {SAMPLES} samples at Ts = {TS} s, preactuation {t_pa} s, median of {REPEATS}"
     );
@@ -110,6 +156,11 @@ fn main() {
         "  nmp  PPTC design: {:.3} ms ({:.1} ns per sample)",
         nmp_s * 1e3,
         nmp_s / SAMPLES as f64 * 1e9
+    );
+    println!(
+        "  nmp  the same, each design freed before the next: {:.3} ms, {} page faults per design",
+        nmp_freed_s * 1e3,
+        faults(nmp_freed_faults)
     );
     println!(
         "  dsmc PTC input:   {:.3} ms ({:.1} ns per sample)",
@@ -129,7 +180,15 @@ fn main() {
         "  largest error at the frames, relative to the move: nmp {e_nmp:.3e}, dsmc {e_dsmc:.3e}"
     );
     println!(
-        "{{\"nmp_seconds\": {nmp_s:e}, \"dsmc_seconds\": {dsmc_s:e}, \"ratio\": {:.3}, \"max_input_difference_relative\": {diff:e}, \"nmp_frame_error_relative\": {e_nmp:e}, \"dsmc_frame_error_relative\": {e_dsmc:e}}}",
-        dsmc_s / nmp_s
+        "  minor page faults per design: nmp {}, dsmc {}",
+        faults(nmp_faults),
+        faults(dsmc_faults)
+    );
+    println!(
+        "{{\"nmp_seconds\": {nmp_s:e}, \"dsmc_seconds\": {dsmc_s:e}, \"ratio\": {:.3}, \"max_input_difference_relative\": {diff:e}, \"nmp_frame_error_relative\": {e_nmp:e}, \"dsmc_frame_error_relative\": {e_dsmc:e}, \"nmp_page_faults\": {}, \"dsmc_page_faults\": {}, \"nmp_seconds_freed_first\": {nmp_freed_s:e}, \"nmp_page_faults_freed_first\": {}}}",
+        dsmc_s / nmp_s,
+        faults(nmp_faults),
+        faults(dsmc_faults),
+        faults(nmp_freed_faults)
     );
 }
