@@ -547,6 +547,9 @@ def learn(
     change_weight: _t.Optional[float] = None,
     input_weight: _t.Optional[float] = None,
     learning_gain: _t.Optional[float] = None,
+    law: str = "norm-optimal",
+    error_filter_hz: _t.Optional[float] = None,
+    frf: _t.Union[str, _os.PathLike[str], None] = None,
     feedback: bool = True,
     traj: _TrajLike = None,
     ts: float = DEFAULT_TS,
@@ -585,6 +588,15 @@ def learn(
     learning_gain : float, optional
         The fraction of the optimal change taken each trial (default: 1, lowered where a
         trial would amplify the error on a plant; ``contraction`` in the record).
+    law : str
+        ``"norm-optimal"`` or ``"inverse"`` (the lifted pseudo-inverse of the nominal loop,
+        with ``learning_gain``: default 1, or 0.5 with noise).
+    error_filter_hz : float, optional
+        The cutoff [Hz] of a zero-phase low-pass on the measured error before each update.
+    frf : str or os.PathLike, optional
+        A measured FRF of the plant (what :func:`frf` writes): the law's one-trial
+        amplification on the measured loop (``frf_contraction`` in the record), the gain
+        lowered where it exceeds 1.
     feedback : bool
         Close the loop (``False``: the feedforward alone).
     traj, ts, preactuation, until, controller, phase_margin, **limits

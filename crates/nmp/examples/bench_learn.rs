@@ -20,6 +20,7 @@ fn main() {
         change_weight: 1e-10,
         input_weight: 0.0,
         learning_gain: 1.0,
+        error_filter_hz: None,
     };
     let mut best = f64::INFINITY;
     for _ in 0..5 {

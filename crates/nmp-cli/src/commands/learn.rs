@@ -64,6 +64,21 @@ pub struct LearnArgs {
     /// where a trial would amplify the error on a plant).
     #[arg(long, allow_hyphen_values = true)]
     pub learning_gain: Option<f64>,
+    /// The learning law: norm-optimal (weights on the error, the input's change and the
+    /// input) or inverse (the lifted pseudo-inverse of the nominal loop, with --learning-gain,
+    /// default 1, or 0.5 with --noise, and --error-filter).
+    #[arg(long, default_value = "norm-optimal")]
+    pub law: String,
+    /// The cutoff [Hz] of a zero-phase low-pass on the measured error before the update
+    /// (default: none).
+    #[arg(long, value_name = "HZ", allow_hyphen_values = true)]
+    pub error_filter: Option<f64>,
+    /// A measured FRF of the plant (the CSV of `nmp frf --out` or its JSON): the law's
+    /// one-trial amplification is checked on the measured loop at every line below the
+    /// Nyquist frequency (`frf_contraction` in the JSON), and the gain lowered where it
+    /// exceeds 1; in simulation and on the machine.
+    #[arg(long, value_name = "FILE")]
+    pub frf: Option<PathBuf>,
     /// On the machine: the feedforward that ran (the CSV of `nmp design --out` or of a
     /// previous `nmp learn --out`: t,u,y_nominal), with --trial.
     #[arg(long, value_name = "FILE", requires = "trial", conflicts_with_all = ["true_plant", "perturb"])]
@@ -103,6 +118,9 @@ impl LearnArgs {
             change_weight: self.change_weight,
             input_weight: self.input_weight,
             learning_gain: self.learning_gain,
+            law: self.law.clone(),
+            error_filter_hz: self.error_filter,
+            frf: self.frf.clone(),
             ff: self.ff.clone(),
             trial: self.trial.clone(),
         }
@@ -162,6 +180,12 @@ pub fn run(a: &LearnArgs) -> CliResult {
         100.0 * r.diverged_fraction,
         100.0 * r.unstable_fraction
     );
+    if let (Some(c), Some(hz)) = (r.frf_contraction, r.frf_contraction_hz) {
+        println!("one-trial amplification on the measured loop: {c:.4} (largest at {hz:.1} Hz)");
+    }
+    for n in &r.notes {
+        println!("note: {n}");
+    }
     Ok(())
 }
 
@@ -194,6 +218,14 @@ fn run_next(a: &LearnArgs) -> CliResult {
             "largest |r - y| measured {:.4e}; the model predicts {:.4e} for the next trial",
             report.measured_max_error, report.predicted_max_error
         );
+        if let (Some(c), Some(hz)) = (report.contraction, report.contraction_hz) {
+            println!(
+                "one-trial amplification on the measured loop: {c:.4} (largest at {hz:.1} Hz)"
+            );
+        }
+        for n in &report.notes {
+            println!("note: {n}");
+        }
     }
     Ok(())
 }

@@ -74,6 +74,37 @@
 //! weight `β_u` biases the whole move's input towards zero: with noise, 1e-6 left 2.4 µm and
 //! 1e-4 diverged on 4 % of the plants; the default is 0. The intersample error (4.7-8 nm)
 //! stays above the samples': the trials measure only the samples.
+//!
+//! # The laws compared: why norm-optimal is the default
+//!
+//! The inversion-based law (`--law inverse`, [`LawKind::Inverse`]) takes `Δu = γ G⁺ Q e`:
+//! `G⁺` the lifted pseudo-inverse of the nominal loop in its Tikhonov form (the same Riccati
+//! update at `β_Δ` = [`INVERSE_REGULARIZATION`], which cuts the directions a trial cannot
+//! reach), `γ` the learning gain and `Q` an optional zero-phase low-pass on the error
+//! (`--error-filter HZ`). Both laws on the same studies (`nmp learn --plant P --perturb wn=3%
+//! --samples 50 --seed 1 --trials 10 [--noise 2e-9] [--law inverse] [--learning-gain G]
+//! [--error-filter HZ]`; median / worst plant of the largest error on the samples after ten
+//! trials, the median on the intersample grid, the plants whose `‖e‖₂` never rose):
+//!
+//! | case | norm-optimal (default) | inverse, `γ` = 1 | inverse, `γ` = 0.5 | inverse, `Q` at 200 Hz |
+//! |---|---|---|---|---|
+//! | stage-case8, no noise | 0.27 / 0.28 nm, 4.7 nm, 100 % | 1.0e-15 m / 9.6 pm, 4.7 nm, 96 % | | 275 / 540 nm, 480 nm, 100 % |
+//! | stage-case8, 2 nm sensor | 4.95 / 7.42 nm, 8.1 nm | 7.6 / 21 nm, 10.4 nm | 78 / 641 nm | 275 / 539 nm |
+//! | the same, 30 trials | 4.63 / 5.62 nm, 6.8 nm | 7.2 / 17 nm, 9.1 nm | 4.36 / 8.0 nm, 5.5 nm | |
+//! | gantry:lm=0.3, no noise (`γ` lowered to 0.9 by the check) | 0.54 / 1.8 nm, 100 % | 0.013 / 1.8 nm, 100 % | | |
+//! | gantry:lm=0.3, 2 nm sensor | 4.33 / 5.67 nm | 7.16 / 14.7 nm (`γ` 1 given: amplification 1.047 at 33 Hz) | | |
+//!
+//! The inverse reaches the rounding floor on the samples without noise, where norm-optimal
+//! stops at a fraction of a nanometre; but it lets 4 % of the plants' `‖e‖₂` rise on some trial,
+//! it copies the sensor's noise whole into the next trial (7.6 nm against 4.95 after ten trials,
+//! 21 nm against 7.4 on the worst plant), and a lower gain that averages the noise (0.5: 4.36 nm
+//! after 30 trials) converges too slowly for ten (78 nm). The error filter never helps on these
+//! plants: the error of a mismatched resonance lies partly above any cutoff that the loop
+//! passes, and what `Q` stops is never learned (0.1-0.6 µm left at 100-400 Hz); it is there for
+//! a loop whose true phase leaves the model's at high frequency, where the check of the
+//! section above finds an amplification that no gain removes. Norm-optimal is monotone on every
+//! plant, holds the noise best at both horizons and needs no filter: it is the default. The
+//! inverse's gain is 1 with or without noise (the better of the two at ten trials).
 
 use super::request::{DesignRequest, FeedbackSettings, PlantSource};
 use super::robust::{Deviation, Distribution, Perturbation, quantile};
@@ -92,13 +123,20 @@ pub struct LoopModel {
     b: DVector<f64>,
     c: RowDVector<f64>,
     gain: f64,
+    ts: f64,
 }
 
 impl LoopModel {
     /// The loop of `plant` at `ts` closed by `feedback` (`None`: the plant alone).
     pub fn new(plant: &Plant, ts: f64, feedback: Option<&PidDesign>) -> Result<Self, crate::Error> {
         let (a, b, c) = crate::control::feedforward_loop(plant, ts, feedback)?;
-        let mut m = LoopModel { a, b, c, gain: 1.0 };
+        let mut m = LoopModel {
+            a,
+            b,
+            c,
+            gain: 1.0,
+            ts,
+        };
         m.gain = m.peak_gain();
         if !(m.gain.is_finite() && m.gain > 0.0) {
             return Err(FfError::Internal(format!(
@@ -189,15 +227,17 @@ fn grid() -> impl Iterator<Item = f64> {
 }
 
 /// The one-trial amplification of the error by `law` on the loop `truth` when it learns on
-/// `model`, in the frequency domain of long trials: `max_ω |1 - G_true(ω) L(ω)|` with
-/// `L = γ G* / (|G|² + (β_Δ + β_u) g²)` (below 1: every trial shrinks the error at every
-/// frequency; the input weight's own term, which pulls the input towards zero, left out).
+/// `model`, in the frequency domain of long trials: `max_ω |1 - G_true(ω) L(ω) Q(ω)|` with
+/// `L = γ G* / (|G|² + (β_Δ + β_u) g²)` and `Q = |H|²` the zero-phase filter on the error
+/// (1 without one) (below 1: every trial shrinks the error at every frequency; the input
+/// weight's own term, which pulls the input towards zero, left out).
 /// Returns it and the frequency \[rad/sample\] where it is largest.
 pub fn contraction(model: &LoopModel, truth: &LoopModel, law: &NormOptimal) -> (f64, f64) {
     contraction_on(
         &model.grid_response(),
         &truth.grid_response(),
         model.gain,
+        model.ts,
         law,
     )
 }
@@ -208,19 +248,72 @@ fn contraction_on(
     g: &[num_complex::Complex64],
     gt: &[num_complex::Complex64],
     gain: f64,
+    ts: f64,
+    law: &NormOptimal,
+) -> (f64, f64) {
+    contraction_at(grid(), g, gt, gain, ts, law)
+}
+
+/// [`contraction_on`] at the frequencies `ws` \[rad/sample\] of the responses.
+fn contraction_at(
+    ws: impl Iterator<Item = f64>,
+    g: &[num_complex::Complex64],
+    gt: &[num_complex::Complex64],
+    gain: f64,
+    ts: f64,
     law: &NormOptimal,
 ) -> (f64, f64) {
     let w2 = (law.change_weight + law.input_weight) * gain * gain;
-    grid()
-        .zip(g.iter().zip(gt))
+    let filter = law.error_filter_hz.map(|hz| ErrorFilter::new(hz, ts));
+    ws.zip(g.iter().zip(gt))
         .map(|(w, (g, gt))| {
-            let l = g.conj() * law.learning_gain / (g.norm_sqr() + w2);
+            let q = filter.as_ref().map_or(1.0, |f| f.zero_phase_gain(w));
+            let l = g.conj() * (law.learning_gain * q) / (g.norm_sqr() + w2);
             ((1.0 - gt * l).norm(), w)
         })
         .fold((0.0, 0.0), |best, c| if c.0 > best.0 { c } else { best })
 }
 
-/// The weights of norm-optimal ILC (the module docs), relative to the model's largest gain.
+/// The learning laws (the module docs compare them).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LawKind {
+    /// Norm-optimal ILC: the weights `β_Δ`, `β_u` set what a trial corrects.
+    NormOptimal,
+    /// Inversion-based ILC through the lifted pseudo-inverse of the nominal loop (its
+    /// Tikhonov form at [`INVERSE_REGULARIZATION`]), with a learning gain and an optional
+    /// zero-phase filter on the error.
+    Inverse,
+}
+
+impl LawKind {
+    /// `norm-optimal` or `inverse`.
+    pub fn parse(s: &str) -> Result<Self, FfError> {
+        match s {
+            "norm-optimal" | "normoptimal" | "no" => Ok(LawKind::NormOptimal),
+            "inverse" | "inversion" => Ok(LawKind::Inverse),
+            _ => Err(FfError::InvalidArgument(format!(
+                "unknown learning law `{s}`: norm-optimal or inverse"
+            ))),
+        }
+    }
+
+    /// Its name in the records.
+    pub fn name(self) -> &'static str {
+        match self {
+            LawKind::NormOptimal => "norm-optimal",
+            LawKind::Inverse => "inverse",
+        }
+    }
+}
+
+/// The regularization `β` of the inversion-based law's pseudo-inverse, relative to the loop's
+/// largest gain squared: directions of `G` whose singular value is below `√β g` = 1e-7 of the
+/// largest (the unreachable first samples, 1e-21 to 1e-25 on stage-case8) are cut, the rest
+/// inverted.
+pub const INVERSE_REGULARIZATION: f64 = 1e-14;
+
+/// The weights of norm-optimal ILC (the module docs), relative to the model's largest gain;
+/// the inversion-based law is the same update at `β_Δ` = [`INVERSE_REGULARIZATION`], `β_u` = 0.
 #[derive(Debug, Clone, Copy, PartialEq, serde::Serialize)]
 pub struct NormOptimal {
     /// `β_Δ`: the weight of the input's change from trial to trial.
@@ -229,6 +322,10 @@ pub struct NormOptimal {
     pub input_weight: f64,
     /// `γ` in `(0, 1]`: the fraction of the optimal change taken each trial.
     pub learning_gain: f64,
+    /// The cutoff \[Hz\] of the zero-phase low-pass `Q` on the measured error (a second-order
+    /// Butterworth section run forwards, then backwards), `None`: the error as measured.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error_filter_hz: Option<f64>,
 }
 
 impl NormOptimal {
@@ -256,7 +353,36 @@ impl NormOptimal {
                 "`change_weight` and `input_weight` cannot both be 0: the update would invert the loop, which does not reach a trial's first samples".into(),
             ));
         }
+        if let Some(hz) = self.error_filter_hz
+            && !(hz.is_finite() && hz > 0.0)
+        {
+            return Err(FfError::InvalidArgument(format!(
+                "`error_filter_hz` must be a frequency > 0 in Hz, got {hz}"
+            )));
+        }
         Ok(())
+    }
+
+    /// [`NormOptimal::check`], and the error filter's cutoff below the Nyquist frequency of
+    /// `ts`.
+    fn check_at(&self, ts: f64) -> Result<(), FfError> {
+        self.check()?;
+        match self.error_filter_hz {
+            Some(hz) if hz >= 0.5 / ts => Err(FfError::InvalidArgument(format!(
+                "`error_filter_hz` {hz} Hz must lie below the Nyquist frequency {} Hz",
+                0.5 / ts
+            ))),
+            _ => Ok(()),
+        }
+    }
+
+    /// The measured error as the update uses it: through the zero-phase filter where there is
+    /// one.
+    fn filtered<'a>(&self, e: &'a [f64], ts: f64) -> std::borrow::Cow<'a, [f64]> {
+        match self.error_filter_hz {
+            Some(hz) => std::borrow::Cow::Owned(ErrorFilter::new(hz, ts).zero_phase(e)),
+            None => std::borrow::Cow::Borrowed(e),
+        }
     }
 
     /// The next trial's input from this trial's input `u` and measured error `e` (`r - y`,
@@ -271,8 +397,9 @@ impl NormOptimal {
     /// v_t = -(k_t x_t + f_t) / h_t
     /// ```
     pub fn update(&self, model: &LoopModel, u: &[f64], e: &[f64]) -> Result<Vec<f64>, FfError> {
-        self.check()?;
+        self.check_at(model.ts)?;
         check_trial(u, e)?;
+        let e = self.filtered(e, model.ts);
         let g2 = model.gain * model.gain;
         let (rho, sigma) = (self.change_weight * g2, self.input_weight * g2);
         let n = model.order();
@@ -328,8 +455,9 @@ impl NormOptimal {
         u: &[f64],
         e: &[f64],
     ) -> Result<Vec<f64>, FfError> {
-        self.check()?;
+        self.check_at(model.ts)?;
         check_trial(u, e)?;
+        let e = self.filtered(e, model.ts);
         let n = u.len();
         let g = model.lifted(n);
         let g2 = model.gain * model.gain;
@@ -337,12 +465,158 @@ impl NormOptimal {
         let w = (self.change_weight + self.input_weight) * g2;
         let lhs = g.transpose() * &g + DMatrix::<f64>::identity(n, n) * w;
         let uv = DVector::from_column_slice(u);
-        let rhs = g.transpose() * DVector::from_column_slice(e) - &uv * sigma;
+        let rhs = g.transpose() * DVector::from_column_slice(&e) - &uv * sigma;
         let du = lhs
             .cholesky()
             .ok_or_else(|| FfError::Internal("the lifted normal equations are singular".into()))?
             .solve(&rhs);
         Ok((uv + du * self.learning_gain).iter().copied().collect())
+    }
+}
+
+/// The loop from the feedforward to the output as measured: at each line of a measured FRF of
+/// the plant `P_m(f)` below the Nyquist frequency, `G_m = P̂ / (1 + C P̂)` with `P̂ = P_m
+/// (1 - e^{-jωTs}) / (jωTs)` the sampled plant (the hold's response; aliasing left out, as the
+/// plant rolls off) and `C(e^{jωTs})` the discrete feedback (`G_m = P̂` without feedback),
+/// beside the model's loop at the same frequencies. The check that frequency-domain ILC
+/// practice uses, because it needs no parametric model: [`MeasuredLoop::contraction`].
+#[derive(Debug, Clone)]
+pub struct MeasuredLoop {
+    /// The lines used \[rad/sample\].
+    pub w: Vec<f64>,
+    /// The model's loop there.
+    pub model: Vec<num_complex::Complex64>,
+    /// The measured loop there.
+    pub measured: Vec<num_complex::Complex64>,
+    /// Lines at or above the Nyquist frequency, left out.
+    pub above_nyquist: usize,
+    gain: f64,
+    ts: f64,
+}
+
+impl MeasuredLoop {
+    /// The loop of the FRF `frf` (frequencies in Hz) closed by `feedback` beside `model`.
+    pub fn new(
+        frf: &super::fit::FitData,
+        model: &LoopModel,
+        feedback: Option<&PidDesign>,
+    ) -> Result<Self, FfError> {
+        use num_complex::Complex64;
+        let ts = model.ts;
+        let (mut w, mut mdl, mut measured) = (Vec::new(), Vec::new(), Vec::new());
+        let mut above = 0;
+        for (&hz, &p) in frf.hz.iter().zip(&frf.response) {
+            let wn = std::f64::consts::TAU * hz * ts;
+            if !(hz > 0.0 && wn < std::f64::consts::PI) {
+                above += usize::from(hz > 0.0);
+                continue;
+            }
+            let jw = Complex64::new(0.0, wn);
+            let hold = (1.0 - (-jw).exp()) / jw;
+            let ph = p * hold;
+            let g = match feedback {
+                Some(fb) => {
+                    let c = fb.discrete.eval(Complex64::from_polar(1.0, wn));
+                    ph / (1.0 + c * ph)
+                }
+                None => ph,
+            };
+            if !(g.re.is_finite() && g.im.is_finite()) {
+                return Err(FfError::InvalidArgument(format!(
+                    "the measured loop is not finite at {hz} Hz"
+                )));
+            }
+            w.push(wn);
+            mdl.push(model.frequency_response(wn));
+            measured.push(g);
+        }
+        if w.is_empty() {
+            return Err(FfError::InvalidArgument(format!(
+                "the FRF has no line between 0 and the Nyquist frequency {} Hz of Ts = {ts} s",
+                0.5 / ts
+            )));
+        }
+        Ok(MeasuredLoop {
+            w,
+            model: mdl,
+            measured,
+            above_nyquist: above,
+            gain: model.gain,
+            ts,
+        })
+    }
+
+    /// `max |1 - G_m L Q|` over the lines ([`contraction`]'s bound on the measured loop) and
+    /// the line \[rad/sample\] where it is largest.
+    pub fn contraction(&self, law: &NormOptimal) -> (f64, f64) {
+        contraction_at(
+            self.w.iter().copied(),
+            &self.model,
+            &self.measured,
+            self.gain,
+            self.ts,
+            law,
+        )
+    }
+}
+
+/// The zero-phase low-pass `Q` on the measured error: a second-order Butterworth section
+/// (bilinear, prewarped to the cutoff) run forwards, then backwards over the trial, each pass
+/// starting at rest at the trial's first (last) value, so that an error that does not end at
+/// zero is not cut at the trial's end. `|Q| = |H|²`, no phase.
+#[derive(Debug, Clone, Copy)]
+struct ErrorFilter {
+    b: [f64; 3],
+    a: [f64; 2],
+}
+
+impl ErrorFilter {
+    fn new(hz: f64, ts: f64) -> Self {
+        let k = (std::f64::consts::PI * hz * ts).tan();
+        let (k2, r2) = (k * k, std::f64::consts::SQRT_2 * k);
+        let norm = 1.0 / (1.0 + r2 + k2);
+        let b0 = k2 * norm;
+        ErrorFilter {
+            b: [b0, 2.0 * b0, b0],
+            a: [2.0 * (k2 - 1.0) * norm, (1.0 - r2 + k2) * norm],
+        }
+    }
+
+    /// One pass (transposed direct form II) from the steady state of the first value.
+    fn pass(&self, x: impl Iterator<Item = f64>, first: f64, out: &mut Vec<f64>) {
+        let [b0, b1, b2] = self.b;
+        let [a1, a2] = self.a;
+        // unit DC gain: at rest on x the output is x
+        let mut s = [first * (1.0 - b0), first * (b2 - a2)];
+        for v in x {
+            let y = b0 * v + s[0];
+            s[0] = b1 * v - a1 * y + s[1];
+            s[1] = b2 * v - a2 * y;
+            out.push(y);
+        }
+    }
+
+    fn zero_phase(&self, e: &[f64]) -> Vec<f64> {
+        let mut fwd = Vec::with_capacity(e.len());
+        self.pass(
+            e.iter().copied(),
+            e.first().copied().unwrap_or(0.0),
+            &mut fwd,
+        );
+        let mut back = Vec::with_capacity(e.len());
+        let last = fwd.last().copied().unwrap_or(0.0);
+        self.pass(fwd.iter().rev().copied(), last, &mut back);
+        back.reverse();
+        back
+    }
+
+    /// `|H(e^{jω})|²` at `ω` radians per sample.
+    fn zero_phase_gain(&self, w: f64) -> f64 {
+        let z1 = num_complex::Complex64::from_polar(1.0, -w);
+        let z2 = z1 * z1;
+        let h =
+            (self.b[0] + self.b[1] * z1 + self.b[2] * z2) / (1.0 + self.a[0] * z1 + self.a[1] * z2);
+        h.norm_sqr()
     }
 }
 
@@ -383,6 +657,14 @@ pub struct LearnRequest {
     pub input_weight: Option<f64>,
     /// `γ` (`None`: 1, lowered where a trial would amplify the error on a plant).
     pub learning_gain: Option<f64>,
+    /// The learning law: `norm-optimal` (the default) or `inverse` ([`LawKind`]).
+    pub law: String,
+    /// The cutoff \[Hz\] of the zero-phase low-pass on the measured error (`None`: none).
+    pub error_filter_hz: Option<f64>,
+    /// A measured FRF of the plant (what `nmp frf` writes, CSV or JSON): the law's one-trial
+    /// amplification on the measured loop is checked at every line below the Nyquist
+    /// frequency, with the plants' ([`MeasuredLoop`]).
+    pub frf: Option<std::path::PathBuf>,
     /// On the machine: the feedforward that ran (the CSV of `nmp design --out`, `t,u,y_nominal`),
     /// with `trial` instead of `true_plant`/`perturb` ([`LearnRequest::next`]).
     pub ff: Option<std::path::PathBuf>,
@@ -410,11 +692,19 @@ impl Default for LearnRequest {
             change_weight: None,
             input_weight: None,
             learning_gain: None,
+            law: "norm-optimal".into(),
+            error_filter_hz: None,
+            frf: None,
             ff: None,
             trial: None,
         }
     }
 }
+
+/// How far above 1 the one-trial amplification may lie and still count as not amplifying: at
+/// frequencies that the error filter stops (or that the loop does not pass) a trial leaves the
+/// error as it was, an amplification of 1 to rounding.
+pub const CONTRACTION_SLACK: f64 = 1e-9;
 
 /// The learning gains tried, in turn, where a trial would amplify the error with the gain 1.
 pub const LOWER_GAINS: [f64; 5] = [0.9, 0.8, 0.7, 0.5, 0.3];
@@ -425,19 +715,29 @@ pub const MAX_CHANGE_WEIGHT: f64 = 1e-2;
 /// The most trials a study runs.
 pub const MAX_TRIALS: usize = 1000;
 
-/// The default weights for a sensor of noise RMS `noise` (the module docs give the
-/// measurements they come from).
-pub fn default_law(noise: f64) -> NormOptimal {
+/// The default weights of the law `kind` for a sensor of noise RMS `noise` (the module docs
+/// give the measurements they come from).
+pub fn default_law(kind: LawKind, noise: f64) -> NormOptimal {
+    if kind == LawKind::Inverse {
+        return NormOptimal {
+            change_weight: INVERSE_REGULARIZATION,
+            input_weight: 0.0,
+            learning_gain: 1.0,
+            error_filter_hz: None,
+        };
+    }
     if noise > 0.0 {
         NormOptimal {
             change_weight: DEFAULT_CHANGE_WEIGHT_NOISY,
             input_weight: DEFAULT_INPUT_WEIGHT_NOISY,
+            error_filter_hz: None,
             learning_gain: 1.0,
         }
     } else {
         NormOptimal {
             change_weight: DEFAULT_CHANGE_WEIGHT,
             input_weight: 0.0,
+            error_filter_hz: None,
             learning_gain: 1.0,
         }
     }
@@ -500,6 +800,13 @@ pub struct LearnReport {
     pub contraction: f64,
     /// The frequency where it is largest \[Hz\].
     pub contraction_hz: f64,
+    /// With `frf`: the one-trial amplification on the measured loop (included in
+    /// `contraction`), and the line where it is largest \[Hz\].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frf_contraction: Option<f64>,
+    /// Its line \[Hz\].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frf_contraction_hz: Option<f64>,
     /// What the study found that the figures do not say.
     pub notes: Vec<String>,
     /// Plants.
@@ -532,7 +839,7 @@ struct PlantTrials {
 
 impl LearnRequest {
     /// Checks the settings before any plant is loaded.
-    pub fn validate(&self) -> Result<NormOptimal, crate::Error> {
+    pub fn validate(&self) -> Result<(LawKind, NormOptimal), crate::Error> {
         let bad = |m: String| -> crate::Error { FfError::InvalidArgument(m).into() };
         if self.trials > MAX_TRIALS {
             return Err(bad(format!(
@@ -580,14 +887,21 @@ impl LearnRequest {
                 self.samples
             )));
         }
-        let d = default_law(self.noise);
+        let kind = LawKind::parse(&self.law)?;
+        if kind == LawKind::Inverse && self.input_weight.is_some_and(|w| w != 0.0) {
+            return Err(bad(
+                "the inversion-based law has no input weight: give `input_weight` with the norm-optimal law".into(),
+            ));
+        }
+        let d = default_law(kind, self.noise);
         let law = NormOptimal {
             change_weight: self.change_weight.unwrap_or(d.change_weight),
             input_weight: self.input_weight.unwrap_or(d.input_weight),
-            learning_gain: self.learning_gain.unwrap_or(1.0),
+            error_filter_hz: self.error_filter_hz,
+            learning_gain: self.learning_gain.unwrap_or(d.learning_gain),
         };
         law.check()?;
-        Ok(law)
+        Ok((kind, law))
     }
 
     /// On the machine: the next feedforward from the one that ran (`ff`) and the measured
@@ -596,7 +910,7 @@ impl LearnRequest {
     /// samples of `ts`, a value is missing or not finite, or the trial starts before the
     /// feedforward's table.
     pub fn next(&self) -> Result<(NextTrial, NextTrialReport), crate::Error> {
-        let law = self.validate()?;
+        let (kind, mut law) = self.validate()?;
         let (Some(ffp), Some(trp)) = (&self.ff, &self.trial) else {
             return Err(FfError::InvalidArgument(
                 "learning from a measured trial takes `ff` and `trial`".into(),
@@ -625,22 +939,97 @@ impl LearnRequest {
             None
         };
         let model = LoopModel::new(&setup.plant, ts, fb.as_ref())?;
+        let measured = self.measured_loop(&model, fb.as_ref())?;
+        let mut notes = Vec::new();
+        let amplification = measured
+            .as_ref()
+            .map(|m| self.settle(kind, &mut law, &|l| m.contraction(l), ts, &mut notes));
         let next = next_from_trial(&model, &law, &ff, &trial)?;
         let report = NextTrialReport {
             samples: trial.error.len(),
             trial_start: trial.k0 as f64 * ts,
             measured_max_error: next.measured_max_error,
             predicted_max_error: next.predicted_max_error,
-            law: "norm-optimal",
+            contraction: amplification.map(|a| a.0),
+            contraction_hz: amplification.map(|a| a.1 / (std::f64::consts::TAU * ts)),
+            notes,
+            law: kind.name(),
             weights: law,
         };
         Ok((next, report))
     }
 
+    /// The measured loop of `frf` beside `model` (`None` without `frf`).
+    fn measured_loop(
+        &self,
+        model: &LoopModel,
+        fb: Option<&PidDesign>,
+    ) -> Result<Option<MeasuredLoop>, crate::Error> {
+        let Some(path) = &self.frf else {
+            return Ok(None);
+        };
+        let data = super::fit::FitData::from_path(path)?;
+        Ok(Some(MeasuredLoop::new(&data, model, fb)?))
+    }
+
+    /// Adjusts `law` until `worst` (its largest one-trial amplification, and where) no longer
+    /// exceeds 1: the gain lowered in turn where the user gave none, then (norm-optimal) the
+    /// change weight raised; what was done goes to `notes`. Returns the amplification reached.
+    fn settle(
+        &self,
+        kind: LawKind,
+        law: &mut NormOptimal,
+        worst: &dyn Fn(&NormOptimal) -> (f64, f64),
+        ts: f64,
+        notes: &mut Vec<String>,
+    ) -> (f64, f64) {
+        let mut amplification = worst(law);
+        let default_gain = law.learning_gain;
+        if amplification.0 > 1.0 + CONTRACTION_SLACK && self.learning_gain.is_none() {
+            let asked = amplification.0;
+            for g in LOWER_GAINS.iter().map(|g| g * default_gain) {
+                law.learning_gain = g;
+                amplification = worst(law);
+                if amplification.0 <= 1.0 + CONTRACTION_SLACK {
+                    break;
+                }
+            }
+            notes.push(format!(
+                "with the learning gain {default_gain} a trial could amplify the error on some plant by {asked:.4}; lowered to {}, where the largest one-trial amplification is {:.4}",
+                law.learning_gain, amplification.0
+            ));
+        }
+        // the inverse's regularization only cuts unreachable directions: raising it would make
+        // the law norm-optimal
+        if amplification.0 > 1.0 + CONTRACTION_SLACK
+            && self.change_weight.is_none()
+            && kind == LawKind::NormOptimal
+        {
+            let asked = law.change_weight;
+            while amplification.0 > 1.0 + CONTRACTION_SLACK && law.change_weight < MAX_CHANGE_WEIGHT
+            {
+                law.change_weight *= 10.0;
+                amplification = worst(law);
+            }
+            notes.push(format!(
+                "the change weight {asked:e} let a trial amplify the error on some plant; raised to {:e}, where the largest one-trial amplification is {:.4}",
+                law.change_weight, amplification.0
+            ));
+        }
+        if amplification.0 > 1.0 + CONTRACTION_SLACK {
+            notes.push(format!(
+                "on some plant a trial amplifies the error by {:.4} at {:.1} Hz: the true loop's phase is more than 90° from the model's there (or its gain far larger), which no weight of the law removes; the frequency-domain bound is sufficient, not necessary, and the trials show what happens",
+                amplification.0,
+                amplification.1 / (std::f64::consts::TAU * ts)
+            ));
+        }
+        amplification
+    }
+
     /// Designs, draws the plants and runs the trials (plants in parallel; the figures do not
     /// depend on the number of threads).
     pub fn run(&self) -> Result<LearnReport, crate::Error> {
-        let mut law = self.validate()?;
+        let (kind, mut law) = self.validate()?;
         if self.ff.is_some() {
             return Err(FfError::InvalidArgument(
                 "a measured trial (`ff`, `trial`) gives the next feedforward (LearnRequest::next), not a simulated study".into(),
@@ -694,6 +1083,10 @@ impl LearnRequest {
                 let pert = Perturbation::parse(spec)?;
                 let dist = Distribution::parse(&self.distribution)?;
                 pert.check(dist)?;
+                if pert.fit {
+                    // the spreads come from the plant file's [uncertainty]: refused without one
+                    super::robust::FitSpread::of(&setup.plant)?;
+                }
                 (0..self.samples)
                     .map(|i| {
                         Deviation::draw(&setup.plant, &pert, dist, self.seed, i as u64)
@@ -723,44 +1116,24 @@ impl LearnRequest {
             truths
                 .par_iter()
                 .flatten()
-                .map(|t| contraction_on(&nominal_grid, t, model.gain, law))
+                .map(|t| contraction_on(&nominal_grid, t, model.gain, p.ts, law))
                 .reduce(|| (0.0, 0.0), |b, c| if c.0 > b.0 { c } else { b })
         };
-        let mut notes = Vec::new();
-        let mut amplification = worst(&law);
-        if amplification.0 >= 1.0 && self.learning_gain.is_none() {
-            let asked = amplification.0;
-            for g in LOWER_GAINS {
-                law.learning_gain = g;
-                amplification = worst(&law);
-                if amplification.0 < 1.0 {
-                    break;
+        let measured = self.measured_loop(&model, fb.as_ref())?;
+        let worst_all = |law: &NormOptimal| {
+            let plants = worst(law);
+            match &measured {
+                Some(m) => {
+                    let f = m.contraction(law);
+                    if f.0 > plants.0 { f } else { plants }
                 }
+                None => plants,
             }
-            notes.push(format!(
-                "with the learning gain 1 a trial could amplify the error on some plant by {asked:.4}; lowered to {}, where the largest one-trial amplification is {:.4}",
-                law.learning_gain, amplification.0
-            ));
-        }
-        if amplification.0 >= 1.0 && self.change_weight.is_none() {
-            let asked = law.change_weight;
-            while amplification.0 >= 1.0 && law.change_weight < MAX_CHANGE_WEIGHT {
-                law.change_weight *= 10.0;
-                amplification = worst(&law);
-            }
-            notes.push(format!(
-                "the change weight {asked:e} let a trial amplify the error on some plant; raised to {:e}, where the largest one-trial amplification is {:.4}",
-                law.change_weight, amplification.0
-            ));
-        }
+        };
+        let mut notes = Vec::new();
+        let amplification = self.settle(kind, &mut law, &worst_all, p.ts, &mut notes);
+        let frf_amp = measured.as_ref().map(|m| m.contraction(&law));
         let hz = |w: f64| w / (std::f64::consts::TAU * p.ts);
-        if amplification.0 >= 1.0 {
-            notes.push(format!(
-                "on some plant a trial amplifies the error by {:.4} at {:.1} Hz: the true loop's phase is more than 90° from the model's there (or its gain far larger), which no weight of the law removes; the frequency-domain bound is sufficient, not necessary, and the trials above show what happens",
-                amplification.0,
-                hz(amplification.1)
-            ));
-        }
         let substeps = crate::sim::DEFAULT_SUBSTEPS;
         let trials = self.trials;
         let runs: Vec<Option<PlantTrials>> = plants
@@ -867,6 +1240,8 @@ impl LearnRequest {
         Ok(LearnReport {
             contraction: amplification.0,
             contraction_hz: hz(amplification.1),
+            frf_contraction: frf_amp.map(|a| a.0),
+            frf_contraction_hz: frf_amp.map(|a| hz(a.1)),
             notes,
             plant: setup.plant.name().to_string(),
             method: method.name().to_string(),
@@ -880,7 +1255,7 @@ impl LearnRequest {
             unstable_fraction: (plants.len() - stable.len()) as f64 / plants.len().max(1) as f64,
             samples: plants.len(),
             seed: self.seed,
-            law: "norm-optimal",
+            law: kind.name(),
             weights: law,
             noise: self.noise,
             quantization: self.quantization,
@@ -1066,6 +1441,14 @@ pub struct NextTrialReport {
     pub measured_max_error: f64,
     /// The largest error the model predicts for the next trial.
     pub predicted_max_error: f64,
+    /// With `frf`: the law's one-trial amplification on the measured loop.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contraction: Option<f64>,
+    /// The line where it is largest \[Hz\].
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub contraction_hz: Option<f64>,
+    /// How the law was adjusted to the measured loop, and what the check found.
+    pub notes: Vec<String>,
     /// The learning law.
     pub law: &'static str,
     /// Its weights.
@@ -1146,6 +1529,7 @@ mod tests {
                 let law = NormOptimal {
                     change_weight: dw,
                     input_weight: iw,
+                    error_filter_hz: None,
                     learning_gain: 1.0,
                 };
                 let fast = law.update(&m, &u, &e).unwrap();
@@ -1181,6 +1565,7 @@ mod tests {
         let law = NormOptimal {
             change_weight: 1e-6,
             input_weight: 0.0,
+            error_filter_hz: None,
             learning_gain: 1.0,
         };
         let mut u = vec![0.0; n];
@@ -1202,11 +1587,145 @@ mod tests {
     }
 
     #[test]
+    fn the_inverse_law_removes_a_reachable_error_in_one_trial() {
+        let (_, model) = model(true);
+        let law = default_law(LawKind::Inverse, 0.0);
+        // an error the loop can produce: the response to an input that starts after the
+        // unreachable first samples and ends before the trial's last ones
+        let n = 300;
+        let v: Vec<f64> = (0..n)
+            .map(|i| {
+                let t = i as f64 / n as f64;
+                if (0.2..0.7).contains(&t) {
+                    (std::f64::consts::TAU * 3.0 * t).sin()
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let e = model.response(&v);
+        let u = vec![0.0; n];
+        let next = law.update(&model, &u, &e).unwrap();
+        let after: Vec<f64> = e
+            .iter()
+            .zip(model.response(&next))
+            .map(|(e, y)| e - y)
+            .collect();
+        let norm = |x: &[f64]| x.iter().map(|v| v * v).sum::<f64>().sqrt();
+        assert!(
+            norm(&after) < 1e-6 * norm(&e),
+            "{:e} of the error left",
+            norm(&after) / norm(&e)
+        );
+        // norm-optimal's default leaves more of it: the two laws differ
+        let no = default_law(LawKind::NormOptimal, 0.0)
+            .update(&model, &u, &e)
+            .unwrap();
+        let left: Vec<f64> = e
+            .iter()
+            .zip(model.response(&no))
+            .map(|(e, y)| e - y)
+            .collect();
+        assert!(norm(&left) > 10.0 * norm(&after));
+    }
+
+    #[test]
+    fn the_error_filter_is_zero_phase_with_half_power_at_its_cutoff() {
+        let ts = 1e-3;
+        let f = ErrorFilter::new(50.0, ts);
+        let wc = std::f64::consts::TAU * 50.0 * ts;
+        assert!((f.zero_phase_gain(wc) - 0.5).abs() < 1e-12);
+        assert!((f.zero_phase_gain(1e-6) - 1.0).abs() < 1e-9);
+        // a constant passes unchanged, ends included
+        let c = f.zero_phase(&[2.5; 200]);
+        assert!(c.iter().all(|v| (v - 2.5).abs() < 1e-12), "{c:?}");
+        // a slow sine keeps its phase; one at the cutoff is halved in amplitude
+        let sine = |hz: f64| -> Vec<f64> {
+            (0..4000)
+                .map(|k| (std::f64::consts::TAU * hz * k as f64 * ts).sin())
+                .collect()
+        };
+        for (hz, gain) in [
+            (2.0, f.zero_phase_gain(std::f64::consts::TAU * 2.0 * ts)),
+            (50.0, 0.5),
+        ] {
+            let x = sine(hz);
+            let y = f.zero_phase(&x);
+            // away from the ends, y = gain · x sample by sample (no lag)
+            for k in 1000..3000 {
+                assert!(
+                    (y[k] - gain * x[k]).abs() < 1e-3,
+                    "{hz} Hz, sample {k}: {} against {}",
+                    y[k],
+                    gain * x[k]
+                );
+            }
+        }
+        // the contraction counts what the filter stops as left alone, not as amplified
+        let (_, m) = model(true);
+        let law = NormOptimal {
+            error_filter_hz: Some(100.0),
+            ..default_law(LawKind::NormOptimal, 0.0)
+        };
+        let (c, _) = contraction(&m, &m, &law);
+        assert!(c <= 1.0 + CONTRACTION_SLACK, "{c}");
+    }
+
+    /// The measured loop of an FRF taken from the model plant's own continuous response is the
+    /// model's sampled loop, to the hold's aliasing: within 1 % up to a tenth of the Nyquist
+    /// frequency, and the law's amplification on it is the model-on-model one there.
+    #[test]
+    fn a_measured_loop_of_the_models_own_response_is_the_model_loop() {
+        let plant = crate::plants::from_spec("stage-case8").unwrap();
+        let ts = 400e-6;
+        let fb = crate::control::design_pid(&plant, ts, 37.0).unwrap();
+        let model = LoopModel::new(&plant, ts, Some(&fb)).unwrap();
+        let hz: Vec<f64> = (1..=120).map(|k| k as f64 * 1.0).chain([5000.0]).collect();
+        let data = crate::study::fit::FitData {
+            response: hz
+                .iter()
+                .map(|f| plant.tf().freq_response(std::f64::consts::TAU * f))
+                .collect(),
+            hz: hz.clone(),
+            std_relative: None,
+        };
+        let m = MeasuredLoop::new(&data, &model, Some(&fb)).unwrap();
+        assert_eq!(m.above_nyquist, 1);
+        assert_eq!(m.w.len(), 120);
+        for (k, (g, gm)) in m.model.iter().zip(&m.measured).enumerate() {
+            let rel = (g - gm).norm() / g.norm();
+            assert!(rel < 1e-2, "{} Hz: {rel:e}", hz[k]);
+        }
+        let law = default_law(LawKind::NormOptimal, 0.0);
+        let (c, _) = m.contraction(&law);
+        let (c_model, _) = contraction_at(
+            m.w.iter().copied(),
+            &m.model,
+            &m.model,
+            model.gain,
+            ts,
+            &law,
+        );
+        assert!(
+            c < 1.0 && (c - c_model).abs() < 0.05,
+            "{c} against {c_model}"
+        );
+        // without lines below the Nyquist frequency the check is refused
+        let high = crate::study::fit::FitData {
+            hz: vec![2000.0],
+            response: vec![num_complex::Complex64::new(1e-9, 0.0)],
+            std_relative: None,
+        };
+        assert!(MeasuredLoop::new(&high, &model, Some(&fb)).is_err());
+    }
+
+    #[test]
     fn bad_trials_and_weights_are_refused() {
         let (_, m) = model(true);
         let law = NormOptimal {
             change_weight: 1e-6,
             input_weight: 0.0,
+            error_filter_hz: None,
             learning_gain: 1.0,
         };
         assert!(law.update(&m, &[0.0; 3], &[0.0; 2]).is_err());
@@ -1214,6 +1733,7 @@ mod tests {
         let none = NormOptimal {
             change_weight: 0.0,
             input_weight: 0.0,
+            error_filter_hz: None,
             learning_gain: 1.0,
         };
         assert!(none.update(&m, &[0.0; 3], &[0.0; 3]).is_err());
