@@ -550,6 +550,7 @@ def learn(
     law: str = "norm-optimal",
     error_filter_hz: _t.Optional[float] = None,
     frf: _t.Union[str, _os.PathLike[str], None] = None,
+    trial_start: _t.Optional[float] = None,
     feedback: bool = True,
     traj: _TrajLike = None,
     ts: float = DEFAULT_TS,
@@ -597,6 +598,9 @@ def learn(
         A measured FRF of the plant (what :func:`frf` writes): the law's one-trial
         amplification on the measured loop (``frf_contraction`` in the record), the gain
         lowered where it exceeds 1.
+    trial_start : float, optional
+        The trial's first sample's time [s] (default: the starting feedforward's first
+        sample); earlier, the feedforward starts at zero there and the learning may preactuate.
     feedback : bool
         Close the loop (``False``: the feedforward alone).
     traj, ts, preactuation, until, controller, phase_margin, **limits

@@ -64,11 +64,12 @@ enum Command {
     )]
     Robust(commands::robust::RobustArgs),
     /// Iterative learning control on the feedforward: trials on true plants, the feedforward
-    /// corrected after each by norm-optimal ILC on the nominal loop.
+    /// corrected after each by norm-optimal (or inversion-based) ILC on the nominal loop; or
+    /// the next feedforward from a measured trial.
     #[command(
-        after_help = "Examples:\n  nmp learn --plant stage-case8 --perturb wn=3% --samples 50 --seed 1 --trials 10\n  nmp learn --plant stage-case8 --perturb wn=3% --trials 10 --noise 2e-9 --json"
+        after_help = "Examples:\n  nmp learn --plant stage-case8 --perturb wn=3% --samples 50 --seed 1 --trials 10\n  nmp learn --plant stage-case8 --perturb wn=3% --trials 10 --noise 2e-9 --json\n  nmp learn --plant rig.toml --perturb fit --frf frf.csv --report learn\n  nmp learn --plant stage-case8 --ff ff.csv --trial trial.csv --out next.csv"
     )]
-    Learn(commands::learn::LearnArgs),
+    Learn(Box<commands::learn::LearnArgs>),
     /// Chapter 9's Tables 9.1-9.3 computed on one plant, beside the dissertation's figures.
     #[command(after_help = "Example:\n  nmp tables --plant stage-case8 --json")]
     Tables(commands::tables::TablesArgs),

@@ -1971,3 +1971,84 @@ fn learn_from_a_measured_trial_round_trip() {
     }
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Learning on the measured rig: the model fitted to the first four periods carries its
+/// uncertainty, `--perturb fit` draws the plants from it, `--frf` checks the law on the
+/// measured loop; the inversion-based law runs beside the default; the page is written; bad
+/// settings are refused.
+#[test]
+fn learn_on_the_fitted_rig_with_its_measured_frf() {
+    let data = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests/data/multisine_a_4periods.csv")
+        .display()
+        .to_string();
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).display().to_string();
+    let cols = ["--data", &data, "--input", "iq", "--output", "theta_load"];
+    json(&[&["frf"][..], &cols, &["--out", &p("frf.csv"), "--json"]].concat());
+    json(&[&["fit"][..], &cols, &["--out", &p("rig.toml"), "--json"]].concat());
+    let base = [
+        "learn",
+        "--plant",
+        &p("rig.toml"),
+        "--perturb",
+        "fit",
+        "--samples",
+        "12",
+        "--trials",
+        "10",
+        "--frf",
+        &p("frf.csv"),
+        "--json",
+    ];
+    let v = json(&[&base[..], &["--report", &p("page")]].concat());
+    let at = |v: &Value, k: usize| v["trials"][k]["median_max_error"].as_f64().unwrap();
+    let frf = v["frf_contraction"].as_f64().expect("frf_contraction");
+    assert!(frf < 1.0, "{v}");
+    assert!(v["frf_contraction_hz"].as_f64().unwrap() > 0.0);
+    assert!(v["contraction"].as_f64().unwrap() >= frf);
+    assert!(at(&v, 10) <= 0.01 * at(&v, 0), "{v}");
+    assert_eq!(v["diverged_fraction"], 0.0);
+    for f in [
+        "index.html",
+        "learn_error_per_trial.svg",
+        "learn_error_first_last.svg",
+    ] {
+        assert!(dir.path().join("page").join(f).exists(), "{f}");
+    }
+    let inv = json(&[&base[..], &["--law", "inverse"]].concat());
+    assert_eq!(inv["law"], "inverse");
+    assert!(at(&inv, 10) <= 0.01 * at(&inv, 0), "{inv}");
+    assert_eq!(inv["diverged_fraction"], 0.0);
+    // a plant without a measured uncertainty cannot be drawn from it
+    let e = assert_bad_input(&[
+        "learn",
+        "--plant",
+        "stage-case8",
+        "--perturb",
+        "fit",
+        "--trials",
+        "1",
+    ]);
+    assert!(e.contains("uncertainty"), "{e}");
+    let e = assert_bad_input(&[
+        "learn",
+        "--plant",
+        "stage-case8",
+        "--perturb",
+        "wn=3%",
+        "--error-filter",
+        "5000",
+    ]);
+    assert!(e.contains("Nyquist"), "{e}");
+    let e = assert_bad_input(&[
+        "learn",
+        "--plant",
+        "stage-case8",
+        "--perturb",
+        "wn=3%",
+        "--law",
+        "magic",
+    ]);
+    assert!(e.contains("norm-optimal"), "{e}");
+}

@@ -73,6 +73,11 @@ pub struct LearnArgs {
     /// (default: none).
     #[arg(long, value_name = "HZ", allow_hyphen_values = true)]
     pub error_filter: Option<f64>,
+    /// The trial's first sample's time [s] (default: the starting feedforward's first
+    /// sample, -t_pa for PPTC); earlier, the feedforward starts at zero there and the learning
+    /// may preactuate (what a start without preactuation, zpetc or fb-only, needs).
+    #[arg(long, value_name = "SECONDS", allow_hyphen_values = true)]
+    pub trial_start: Option<f64>,
     /// A measured FRF of the plant (the CSV of `nmp frf --out` or its JSON): the law's
     /// one-trial amplification is checked on the measured loop at every line below the
     /// Nyquist frequency (`frf_contraction` in the JSON), and the gain lowered where it
@@ -90,6 +95,10 @@ pub struct LearnArgs {
     /// Write the next feedforward (t,u,y_nominal on the trial's samples), with --ff.
     #[arg(long, value_name = "FILE", requires = "ff")]
     pub out: Option<PathBuf>,
+    /// Write an HTML page with the error against the trial (median and spread over the
+    /// plants) and the errors of the first and last trial into this directory.
+    #[arg(long, value_name = "DIR", conflicts_with = "ff")]
+    pub report: Option<PathBuf>,
     /// Print JSON.
     #[arg(long)]
     pub json: bool,
@@ -121,6 +130,8 @@ impl LearnArgs {
             law: self.law.clone(),
             error_filter_hz: self.error_filter,
             frf: self.frf.clone(),
+            trial_start: self.trial_start,
+            traces: self.report.is_some(),
             ff: self.ff.clone(),
             trial: self.trial.clone(),
         }
@@ -132,7 +143,19 @@ pub fn run(a: &LearnArgs) -> CliResult {
     if a.ff.is_some() {
         return run_next(a);
     }
-    let r = a.request().run()?;
+    if let Some(dir) = &a.report {
+        super::reproduce::check_report_dir(dir, "--report")?;
+    }
+    let request = a.request();
+    let r = request.run()?;
+    if let Some(dir) = &a.report {
+        let setup = request
+            .design
+            .setup
+            .resolve(Some(nmp::study::request::DEFAULT_PLANT))?;
+        let page = nmp::study::report::learning_page(&r, &setup.plant.units().output);
+        super::reproduce::write_report(dir, &[page], "nmp learn")?;
+    }
     if a.json {
         return print_json(&to_json(&r)?);
     }

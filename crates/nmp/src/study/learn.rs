@@ -661,6 +661,15 @@ pub struct LearnRequest {
     pub law: String,
     /// The cutoff \[Hz\] of the zero-phase low-pass on the measured error (`None`: none).
     pub error_filter_hz: Option<f64>,
+    /// Keep the errors of the first and last trial of the median plant (`traces` in the
+    /// report, for its plots; not in the JSON, nor a key of the request).
+    #[serde(skip)]
+    pub traces: bool,
+    /// The trial's first sample's time \[s\] (`None`: the starting feedforward's first
+    /// sample, e.g. `-t_pa` for PPTC): where it is earlier, the feedforward is zero from there
+    /// to its table, and the learning may preactuate (a start without preactuation, ZPETC's or
+    /// none, cannot learn what the unstable zeros ask before `t = 0` without it).
+    pub trial_start: Option<f64>,
     /// A measured FRF of the plant (what `nmp frf` writes, CSV or JSON): the law's one-trial
     /// amplification on the measured loop is checked at every line below the Nyquist
     /// frequency, with the plants' ([`MeasuredLoop`]).
@@ -694,6 +703,8 @@ impl Default for LearnRequest {
             learning_gain: None,
             law: "norm-optimal".into(),
             error_filter_hz: None,
+            traces: false,
+            trial_start: None,
             frf: None,
             ff: None,
             trial: None,
@@ -821,6 +832,9 @@ pub struct LearnReport {
     pub noise: f64,
     /// The quantization step.
     pub quantization: f64,
+    /// With `traces`: the median plant's errors of the first and last trial (not in the JSON).
+    #[serde(skip)]
+    pub traces: Option<LearnTraces>,
 }
 
 /// One plant's trials.
@@ -835,6 +849,22 @@ struct PlantTrial {
 struct PlantTrials {
     figures: Vec<PlantTrial>,
     norms: Vec<f64>,
+    /// With `traces`: the true error on the samples of the first and the last trial.
+    errors: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+/// The errors of one plant's first and last trial (`traces` of [`LearnRequest`]): the plant
+/// whose last trial's largest error is the median.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct LearnTraces {
+    /// The plant's index among the draws.
+    pub plant: usize,
+    /// Sample times \[s\].
+    pub t: Vec<f64>,
+    /// `r - y` on the samples of trial 0.
+    pub first: Vec<f64>,
+    /// `r - y` on the samples of the last trial.
+    pub last: Vec<f64>,
 }
 
 impl LearnRequest {
@@ -900,7 +930,7 @@ impl LearnRequest {
             error_filter_hz: self.error_filter_hz,
             learning_gain: self.learning_gain.unwrap_or(d.learning_gain),
         };
-        law.check()?;
+        law.check_at(self.design.setup.ts)?;
         Ok((kind, law))
     }
 
@@ -1063,7 +1093,25 @@ impl LearnRequest {
                 ..Default::default()
             },
         )?;
-        let (k0, len) = (nominal.k0, nominal.y.len());
+        // an earlier trial start: the nominal output at rest before the simulated window
+        let pad = match self.trial_start {
+            Some(t) => {
+                if !t.is_finite() {
+                    return Err(FfError::InvalidArgument(format!(
+                        "`trial_start` must be a time in seconds, got {t}"
+                    ))
+                    .into());
+                }
+                (nominal.k0 - (t / p.ts).round() as i64).max(0) as usize
+            }
+            None => 0,
+        };
+        let k0 = nominal.k0 - pad as i64;
+        let len = nominal.y.len() + pad;
+        let y_nominal: Vec<f64> =
+            std::iter::repeat_n(nominal.y_nominal.first().copied().unwrap_or(0.0), pad)
+                .chain(nominal.y_nominal.iter().copied())
+                .collect();
         let u0: Vec<f64> = (0..len).map(|i| ff0.input_at(k0 + i as i64)).collect();
         let table = |u: Vec<f64>| -> Result<Feedforward, FfError> {
             let last = *u.last().unwrap_or(&0.0);
@@ -1073,7 +1121,7 @@ impl LearnRequest {
                 k0,
                 u,
                 last,
-                nominal.y_nominal.clone(),
+                y_nominal.clone(),
                 Diagnostics::frames(ff0.frame_samples(), ff0.preactuation_time(), 0),
             )
         };
@@ -1146,6 +1194,7 @@ impl LearnRequest {
                 let mut u = u0.clone();
                 let mut figures = Vec::with_capacity(trials + 1);
                 let mut norms = Vec::with_capacity(trials + 1);
+                let (mut first, mut last) = (Vec::new(), Vec::new());
                 for k in 0..=trials {
                     let ff = table(u.clone())?;
                     let sensor = (self.noise > 0.0 || self.quantization > 0.0).then_some(Sensor {
@@ -1180,6 +1229,12 @@ impl LearnRequest {
                         .iter()
                         .zip(&tr.u_fb)
                         .fold(0.0f64, |m, (a, b)| m.max((a + b).abs()));
+                    if self.traces && k == 0 {
+                        first = truth.clone();
+                    }
+                    if self.traces && k == trials {
+                        last = truth.clone();
+                    }
                     figures.push(PlantTrial {
                         max_error: max,
                         max_error_intersample: inter,
@@ -1194,10 +1249,35 @@ impl LearnRequest {
                         u = law.update(&model, &u, &e)?;
                     }
                 }
-                Ok(Some(PlantTrials { figures, norms }))
+                Ok(Some(PlantTrials {
+                    figures,
+                    norms,
+                    errors: self.traces.then_some((first, last)),
+                }))
             })
             .collect::<Result<_, _>>()?;
         let stable: Vec<&PlantTrials> = runs.iter().flatten().collect();
+        let traces = if self.traces {
+            let mut order: Vec<(usize, f64)> = runs
+                .iter()
+                .enumerate()
+                .filter_map(|(j, r)| r.as_ref().map(|r| (j, r.figures[trials].max_error)))
+                .collect();
+            order.sort_by(|a, b| a.1.total_cmp(&b.1));
+            order.get(order.len() / 2).and_then(|&(j, _)| {
+                let (first, last) = runs[j].as_ref()?.errors.clone()?;
+                Some(LearnTraces {
+                    plant: j,
+                    t: (0..first.len())
+                        .map(|i| (k0 + i as i64) as f64 * p.ts)
+                        .collect(),
+                    first,
+                    last,
+                })
+            })
+        } else {
+            None
+        };
         let per = |k: usize, f: fn(&PlantTrial) -> f64| -> Vec<f64> {
             let mut v: Vec<f64> = stable.iter().map(|r| f(&r.figures[k])).collect();
             v.sort_by(f64::total_cmp);
@@ -1259,6 +1339,7 @@ impl LearnRequest {
             weights: law,
             noise: self.noise,
             quantization: self.quantization,
+            traces,
         })
     }
 }

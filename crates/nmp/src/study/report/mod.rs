@@ -13,6 +13,7 @@ mod ch3;
 mod ch6;
 mod ch7;
 mod ch8;
+pub mod learning;
 pub mod robustness;
 
 pub use ch2::chapter2;
@@ -20,6 +21,7 @@ pub use ch3::chapters3to5;
 pub use ch6::chapter6;
 pub use ch7::chapter7;
 pub use ch8::chapter8;
+pub use learning::{chapter_learning, learning_page};
 pub use robustness::{chapter_robustness, robustness_page};
 
 use super::Comparison;
@@ -339,13 +341,14 @@ impl Chapter {
 pub type ChapterFn = fn() -> Result<Chapter, Error>;
 
 /// The chapters of `nmp reproduce` with a short name each (for progress), in order.
-pub const CHAPTERS: [(&str, ChapterFn); 6] = [
+pub const CHAPTERS: [(&str, ChapterFn); 7] = [
     ("Chapter 2", chapter2),
     ("Chapters 3-5, 9", chapters3to5),
     ("Chapter 6", chapter6),
     ("Chapter 7", chapter7),
     ("Chapter 8", chapter8),
     ("Robustness", chapter_robustness),
+    ("Learning from trials", chapter_learning),
 ];
 
 /// What the report does not reproduce, and why.
