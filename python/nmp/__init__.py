@@ -60,6 +60,7 @@ __all__ = [
     "fit",
     "frf",
     "learn",
+    "learn_from_trial",
     "robust",
     "compare",
     "design",
@@ -163,7 +164,7 @@ def _request(args: _t.Dict[str, _t.Any]) -> _t.Dict[str, _t.Any]:
         kw["traj"] = _traj(kw["traj"])
     if kw.get("controller") is not None:
         kw["controller"] = _controller(kw["controller"])
-    for key in ("data", "frf"):
+    for key in ("data", "frf", "ff", "trial"):
         if isinstance(kw.get(key), _os.PathLike):
             kw[key] = _os.fspath(kw[key])
     return kw
@@ -614,6 +615,51 @@ def learn(
         ``median_rms_error``, ``max_abs_input``; ``monotone_fraction``, ``diverged_fraction``.
     """
     return _t.cast(records.LearnReport, _nmp.learn(**_request(locals())))
+
+
+def learn_from_trial(
+    ff: _t.Union[str, _os.PathLike[str]],
+    trial: _t.Union[str, _os.PathLike[str]],
+    plant: _t.Optional[_PlantLike] = None,
+    noise: float = 0.0,
+    change_weight: _t.Optional[float] = None,
+    input_weight: _t.Optional[float] = None,
+    learning_gain: _t.Optional[float] = None,
+    law: str = "norm-optimal",
+    error_filter_hz: _t.Optional[float] = None,
+    frf: _t.Union[str, _os.PathLike[str], None] = None,
+    feedback: bool = True,
+    traj: _TrajLike = None,
+    ts: float = DEFAULT_TS,
+    controller: _ControllerLike = None,
+    phase_margin: float = DEFAULT_PHASE_MARGIN_DEG,
+) -> _t.Dict[str, _t.Any]:
+    """On the machine: the next feedforward from the one that ran and a measured trial
+    (``nmp learn --ff FF --trial TRIAL``).
+
+    Parameters
+    ----------
+    ff : str or os.PathLike
+        The feedforward that ran: the CSV of ``nmp design --out`` (``t,u,y_nominal``) or of a
+        previous ``nmp learn --out``.
+    trial : str or os.PathLike
+        The measured trial: a CSV with ``t`` and ``error`` (``r - y``) or ``y``, on the same
+        samples.
+    plant : Plant, str, os.PathLike, transfer function or None
+        The model the update learns on (``None``: ``"stage-case8"``).
+    noise, change_weight, input_weight, learning_gain, law, error_filter_hz, frf
+        As in :func:`learn`.
+    feedback, traj, ts, controller, phase_margin
+        As in :func:`simulate`: the loop the trial ran in.
+
+    Returns
+    -------
+    dict
+        ``t``, ``u``, ``y_nominal`` (float64 arrays: the next feedforward, to write as CSV
+        with the same header) and ``report`` (``measured_max_error``,
+        ``predicted_max_error``, ``law``, ``weights``, ``notes``).
+    """
+    return _nmp.learn_from_trial(**_request(locals()))
 
 
 def mrff(

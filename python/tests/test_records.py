@@ -74,3 +74,26 @@ def test_the_learn_record():
     for t in r["trials"]:
         check(t, R.LearnTrial, "learn.trials[]")
     assert r["trials"][2]["median_max_error"] < 1e-2 * r["trials"][0]["median_max_error"]
+
+
+def test_learning_from_a_measured_trial(tmp_path):
+    """The machine path from Python: the next feedforward from the CSVs of ``design --out``
+    and a trial (here ``simulate``'s trace on another plant), as the CLI's ``learn --ff
+    --trial`` gives it."""
+    import numpy as np
+
+    ff = nmp.design("stage-case8", "pptc")
+    (tmp_path / "ff.csv").write_text(
+        "t,u,y_nominal\n"
+        + "".join(f"{float(t)!r},{float(u)!r},{float(y)!r}\n" for t, u, y in zip(ff["t"], ff["u"], ff["y_nominal"]))
+    )
+    tr = nmp.simulate("stage-case8", "pptc", true_plant="stage-case6")["trace"]
+    (tmp_path / "trial.csv").write_text(
+        "t,error\n" + "".join(f"{float(t)!r},{float(e)!r}\n" for t, e in zip(tr["t"], tr["error"]))
+    )
+    nxt = nmp.learn_from_trial(tmp_path / "ff.csv", tmp_path / "trial.csv", plant="stage-case8")
+    assert len(nxt["t"]) == len(nxt["u"]) == len(nxt["y_nominal"]) == len(tr["t"])
+    r = nxt["report"]
+    assert r["law"] == "norm-optimal"
+    assert r["predicted_max_error"] < r["measured_max_error"]
+    assert np.max(np.abs(nxt["u"] - np.interp(nxt["t"], ff["t"], ff["u"]))) > 0.0

@@ -791,6 +791,28 @@ fn learn<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<
     record(py, &report)
 }
 
+/// On the machine: the next feedforward from the one that ran (`ff`, the CSV of `nmp design
+/// --out`) and the measured trial (`trial`, a CSV with `t` and `error` or `y`), on the model's
+/// loop ([`LearnRequest::next`]); returns a dict: `t`, `u`, `y_nominal` (float64 arrays: the
+/// next feedforward on the trial's samples) and `report` (the record of `nmp learn --ff
+/// --trial --json`).
+#[pyfunction]
+#[pyo3(signature = (**kwargs))]
+fn learn_from_trial<'py>(
+    py: Python<'py>,
+    kwargs: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let req: LearnRequest = request(py, kwargs)?;
+    let (next, report) = interruptible(py, move || req.next())?;
+    let d = PyDict::new(py);
+    let rows: Vec<[f64; 3]> = next.table.rows().collect();
+    d.set_item("t", array(py, rows.iter().map(|r| r[0]).collect()))?;
+    d.set_item("u", array(py, rows.iter().map(|r| r[1]).collect()))?;
+    d.set_item("y_nominal", array(py, rows.iter().map(|r| r[2]).collect()))?;
+    d.set_item("report", record(py, &report)?)?;
+    Ok(d)
+}
+
 /// The keys and default values of a study's request (`"design"`, `"simulate"`, `"compare"`,
 /// `"advise"`, `"sweep"`, `"robust"`, `"mrff"`, `"wave"`, `"pneumatic"`, `"tables"`, `"cases"`, `"frf"`, `"fit"`, `"learn"`), as a
 /// dict: the one place the defaults are written; the
@@ -954,6 +976,7 @@ fn _nmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(frf, m)?)?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
     m.add_function(wrap_pyfunction!(learn, m)?)?;
+    m.add_function(wrap_pyfunction!(learn_from_trial, m)?)?;
     m.add_function(wrap_pyfunction!(methods, m)?)?;
     m.add_function(wrap_pyfunction!(request_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(plants, m)?)?;
