@@ -44,6 +44,16 @@ enum Command {
     /// Design a feedforward and write it (t, u, y_nominal) as CSV.
     #[command(after_help = "Example:\n  nmp design --plant stage-case8 --method pptc --out ff.csv")]
     Design(commands::sim::DesignArgs),
+    /// Export a design for a C controller: DIR/nmp_design.h (C99 tables, sections, sampled
+    /// plant, NMP_DESIGN_INIT for the nmp-c crate's nmp.h) and DIR/design.json.
+    #[command(after_help = "The C side: cargo build --release -p nmp-c, then
+  cc -O2 -std=c99 -I crates/nmp-c/include -I DIR examples/c/closed_loop.c target/release/libnmp_c.a -lpthread -ldl -lm -o loop
+(crates/nmp-c/README.md). Refused (exit 2, nothing written): fb-only, a sampled plant of more than 32 states, a controller of more than 6 sections.
+
+Examples:
+  nmp export --plant stage-case8 --method pptc --out design
+  nmp export --plant gantry:lm=0.3 --method zpetc --controller pid.toml --out design")]
+    Export(commands::export::ExportArgs),
     /// Compare every feedforward method on one plant and move (Table 2.2).
     #[command(
         after_help = "Examples:\n  nmp compare\n  nmp compare --plant stage-case6 --methods zpetc,cpmi,pptc --json"
@@ -112,6 +122,7 @@ fn run(cli: Cli) -> Result<(), CliError> {
         Command::Plants => commands::plant::list(),
         Command::Simulate(a) => commands::sim::run_simulate(&a),
         Command::Design(a) => commands::sim::run_design(&a),
+        Command::Export(a) => commands::export::run(&a),
         Command::Compare(a) => commands::sim::run_compare(&a),
         Command::Cases(a) => commands::sim::run_cases(&a),
         Command::Sweep(a) => commands::sweep::run(&a),

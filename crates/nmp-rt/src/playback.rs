@@ -54,14 +54,15 @@ impl<'a> TablePlayback<'a> {
 /// Multirate feedforward by frames: at the start of frame `j` the `F`-sample input
 /// `u_j = G_next x_{j+1} + G_prev x_j` is computed from the desired frame states (`n` per
 /// frame, `x_0, x_1, …`) through the lifted inverse, `G_next = B_l⁻¹`, `G_prev = -B_l⁻¹ A^F`
-/// (row-major `F × n`); the samples are played one per step. After the last frame the input is
-/// `final_value`.
+/// (row-major `f × n`); the samples are played one per step. After the last frame the input is
+/// `final_value`. `F` is the capacity: frames of `f ≤ F` samples ([`FramePlayback::with_frame`]).
 #[derive(Debug, Clone, PartialEq)]
 pub struct FramePlayback<'a, const F: usize> {
     states: &'a [f64],
     g_next: &'a [f64],
     g_prev: &'a [f64],
     n: usize,
+    frame_len: usize,
     frames: usize,
     final_value: f64,
     buf: [f64; F],
@@ -79,14 +80,32 @@ impl<'a, const F: usize> FramePlayback<'a, F> {
         g_prev: &'a [f64],
         final_value: f64,
     ) -> Result<Self, RtError> {
+        Self::with_frame(states, n, F, g_next, g_prev, final_value)
+    }
+
+    /// The playback of frames of `frame ≤ F` samples: `g_next`, `g_prev` are `frame × n`.
+    pub fn with_frame(
+        states: &'a [f64],
+        n: usize,
+        frame: usize,
+        g_next: &'a [f64],
+        g_prev: &'a [f64],
+        final_value: f64,
+    ) -> Result<Self, RtError> {
+        if frame == 0 || frame > F {
+            return Err(RtError::CapacityExceeded {
+                needed: frame,
+                capacity: F,
+            });
+        }
         if n == 0 || !states.len().is_multiple_of(n) || states.len() < 2 * n {
             return Err(RtError::InvalidParameter(
                 "frame states must hold at least two frames of n values",
             ));
         }
-        if g_next.len() != F * n || g_prev.len() != F * n {
+        if g_next.len() != frame * n || g_prev.len() != frame * n {
             return Err(RtError::InvalidParameter(
-                "lifted gains must be F × n, row-major",
+                "lifted gains must be frame × n, row-major",
             ));
         }
         Ok(Self {
@@ -94,11 +113,12 @@ impl<'a, const F: usize> FramePlayback<'a, F> {
             g_next,
             g_prev,
             n,
+            frame_len: frame,
             frames: states.len() / n - 1,
             final_value,
             buf: [0.0; F],
             frame: 0,
-            idx: F,
+            idx: frame,
         })
     }
 
@@ -106,7 +126,7 @@ impl<'a, const F: usize> FramePlayback<'a, F> {
         let n = self.n;
         let x0 = &self.states[self.frame * n..(self.frame + 1) * n];
         let x1 = &self.states[(self.frame + 1) * n..(self.frame + 2) * n];
-        for (i, slot) in self.buf.iter_mut().enumerate() {
+        for (i, slot) in self.buf[..self.frame_len].iter_mut().enumerate() {
             let gn = &self.g_next[i * n..(i + 1) * n];
             let gp = &self.g_prev[i * n..(i + 1) * n];
             let mut acc = 0.0;
@@ -120,7 +140,7 @@ impl<'a, const F: usize> FramePlayback<'a, F> {
     /// The input of the current sample; moves to the next.
     #[inline]
     pub fn step(&mut self) -> f64 {
-        if self.idx == F {
+        if self.idx == self.frame_len {
             if self.frame >= self.frames {
                 return self.final_value;
             }

@@ -24,6 +24,7 @@ pub struct TwoDof<'a, const S: usize, const N: usize> {
     fb: [Biquad; S],
     last_ff: f64,
     last_fb: f64,
+    last_nominal: f64,
 }
 
 impl<'a, const S: usize, const N: usize> TwoDof<'a, S, N> {
@@ -46,6 +47,7 @@ impl<'a, const S: usize, const N: usize> TwoDof<'a, S, N> {
             fb,
             last_ff: 0.0,
             last_fb: 0.0,
+            last_nominal: 0.0,
         }
     }
 
@@ -60,12 +62,23 @@ impl<'a, const S: usize, const N: usize> TwoDof<'a, S, N> {
         let ufb = cascade_step(&mut self.fb, yn - y);
         self.last_ff = uff;
         self.last_fb = ufb;
+        self.last_nominal = yn;
         uff + ufb
     }
 
     /// The feedforward and feedback parts of the last step.
     pub const fn last_parts(&self) -> (f64, f64) {
         (self.last_ff, self.last_fb)
+    }
+
+    /// The nominal output of the last step (the error it fed back was `y_nominal - y`).
+    pub const fn last_nominal(&self) -> f64 {
+        self.last_nominal
+    }
+
+    /// The number of feedback sections `S` (identity sections included).
+    pub const fn sections(&self) -> usize {
+        S
     }
 }
 

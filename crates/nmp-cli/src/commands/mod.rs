@@ -3,6 +3,7 @@
 pub mod advise;
 pub mod args;
 pub mod bode;
+pub mod export;
 pub mod ident;
 pub mod learn;
 pub mod mrff;

@@ -292,6 +292,16 @@ impl ZohSimulator {
     /// The runtime block of the sampled plant ([`nmp_rt::StateSpace`], capacity `N`).
     pub fn runtime<const N: usize>(&self) -> Result<nmp_rt::StateSpace<N>, LtiError> {
         let n = self.order();
+        let (a, b, c, d) = self.runtime_matrices();
+        nmp_rt::StateSpace::new(&a, &b, &c, d).map_err(|e| {
+            LtiError::InvalidArgument(format!("plant of order {n} for the runtime block: {e}"))
+        })
+    }
+
+    /// The sampled model `x⁺ = Φ x + Γ u`, `y = C x + D u` as the runtime block takes it:
+    /// `Φ` row-major, `Γ`, `C`, `D`.
+    pub fn runtime_matrices(&self) -> (Vec<f64>, Vec<f64>, Vec<f64>, f64) {
+        let n = self.order();
         let mut a = Vec::with_capacity(n * n);
         for i in 0..n {
             for j in 0..n {
@@ -300,9 +310,7 @@ impl ZohSimulator {
         }
         let b: Vec<f64> = self.gamma.iter().copied().collect();
         let c: Vec<f64> = self.c.iter().copied().collect();
-        nmp_rt::StateSpace::new(&a, &b, &c, self.d).map_err(|e| {
-            LtiError::InvalidArgument(format!("plant of order {n} for the runtime block: {e}"))
-        })
+        (a, b, c, self.d)
     }
 
     /// `x ← Φ x + Γ u`.

@@ -407,6 +407,28 @@ impl MetricsAccumulator {
     }
 }
 
+/// The plant block of the loop: `plant` (its delay included) sampled exactly at `ts` with
+/// `substeps` intersample points (at least one), its order checked against the runtime
+/// block's capacity. `nmp::study::export` writes the same matrices for a C loop.
+pub fn sampled_plant(plant: &Plant, ts: f64, substeps: usize) -> Result<ZohSimulator, FfError> {
+    check_loop_states(plant, ts)?;
+    let ss: Ss<Continuous> = plant.realization()?;
+    Ok(ZohSimulator::with_delay(
+        &ss,
+        ts,
+        substeps.max(1),
+        plant.delay(),
+    )?)
+}
+
+/// The samples the loop runs over: the first sample index (the feedforward's first sample, or
+/// `t = 0` if later) and the count, to the problem's `t_stop`.
+pub fn loop_window(p: &Problem, ff: &Feedforward) -> (i64, usize) {
+    let k0 = ff.k0.min(0);
+    let k1 = p.sample_ceil(p.t_stop);
+    (k0, (k1 - k0).max(1) as usize)
+}
+
 /// Runs the loop, handing every sample to `sink`.
 fn simulate_into(
     p: &Problem,
@@ -415,9 +437,7 @@ fn simulate_into(
     sink: &mut impl Sink,
 ) -> Result<(), FfError> {
     let plant = opts.true_plant.unwrap_or(p.plant);
-    check_loop_states(plant, p.ts)?;
-    let ss: Ss<Continuous> = plant.realization()?;
-    let sim = ZohSimulator::with_delay(&ss, p.ts, opts.substeps.max(1), plant.delay())?;
+    let sim = sampled_plant(plant, p.ts, opts.substeps)?;
     // a plant block sized to the order (its loops unroll), up to order 12; larger ones share
     // the capacity-48 block
     // and a controller block sized to the feedback's sections (2: the automatic PID; 3: with
@@ -448,9 +468,7 @@ fn run<const N: usize, const S: usize>(
 ) -> Result<(), FfError> {
     let fine = opts.substeps > 0;
     let substeps = if fine { sim.substeps() } else { 0 };
-    let k0 = ff.k0.min(0);
-    let k1 = p.sample_ceil(p.t_stop);
-    let len = (k1 - k0).max(1) as usize;
+    let (k0, len) = loop_window(p, ff);
     // the feedback sections, padded with identity sections; none at all: a zero gain
     let mut sections = [Biquad::new(1.0, 0.0, 0.0, 0.0, 0.0); S];
     match opts.feedback {

@@ -31,6 +31,7 @@
 pub mod advise;
 pub mod cases;
 pub mod contract;
+pub mod export;
 pub mod fit;
 pub mod frf;
 pub mod learn;
