@@ -63,6 +63,7 @@ __all__ = [
     "robust",
     "compare",
     "design",
+    "export",
     "methods",
     "mrff",
     "plant",
@@ -266,6 +267,82 @@ def design(
         No input meets the bounds.
     """
     return _nmp.design(**_request(locals()))
+
+
+def export(
+    plant: _PlantLike,
+    method: str,
+    out: _t.Union[str, _os.PathLike[str], None] = None,
+    ts: float = DEFAULT_TS,
+    traj: _TrajLike = None,
+    preactuation: _t.Optional[float] = None,
+    until: _t.Optional[float] = None,
+    controller: _ControllerLike = None,
+    phase_margin: float = DEFAULT_PHASE_MARGIN_DEG,
+    max_samples: _t.Optional[int] = None,
+    **limits: _Limit,
+) -> _Record:
+    """Export the design ``method`` on ``plant`` for a C controller (``nmp export``): the
+    feedforward table and nominal output, the feedback sections, the sampled plant and the
+    simulated run, for the nmp-c crate's ABI (``crates/nmp-c/include/nmp.h``).
+
+    Parameters
+    ----------
+    plant, method, ts, traj, preactuation, until, max_samples, **limits
+        As in :func:`design`.
+    out : str or os.PathLike, optional
+        A directory to write ``nmp_design.h`` and ``design.json`` into (created if missing;
+        the files are written to temporary names first and renamed, so a failure leaves the
+        directory as it was); ``None``: nothing is written.
+    controller, phase_margin
+        As in :func:`simulate`: the feedback sections exported (the automatic PID by default).
+
+    Returns
+    -------
+    dict
+        ``design``: the record of ``design.json`` (``nmp_version``, ``plant``, ``method``,
+        ``traj``, ``units``, ``ts``, ``k0``, ``t0``, ``u_ff``, ``u_ff_final``, ``y_nominal``,
+        ``y_nominal_final``, ``frame_samples``, ``preactuation_time``, ``feedback`` with
+        ``source`` and ``sections`` (``[b0, b1, b2, a1, a2]`` each), ``plant_model`` with
+        ``order``, ``a`` (row-major), ``b``, ``c``, ``d``, and ``run`` with ``start``,
+        ``t_start``, ``samples``, ``reference``); ``header``: the text of ``nmp_design.h``.
+
+    Raises
+    ------
+    ValueError
+        Bad input, or what C cannot run: ``fb-only`` (no feedforward table), a sampled plant
+        above the C ABI's 32 states, a controller of more than 6 sections.
+    """
+    args = dict(locals())
+    args.pop("out")
+    result: _Record = _nmp.export(**_request(args))
+    if out is not None:
+        _write_export(_os.fspath(out), result)
+    return result
+
+
+def _write_export(out: str, result: _Record) -> None:
+    """``nmp_design.h`` and ``design.json`` into ``out``: temporary files first, then renamed."""
+    import json
+
+    _os.makedirs(out, exist_ok=True)
+    files = {
+        "nmp_design.h": result["header"],
+        "design.json": json.dumps(result["design"], indent=2, sort_keys=True) + "\n",
+    }
+    staged = []
+    try:
+        for name, text in files.items():
+            tmp = _os.path.join(out, f".{name}.{_os.getpid()}.tmp")
+            staged.append(tmp)
+            with open(tmp, "w", encoding="utf-8") as f:
+                f.write(text)
+        for (name, _), tmp in zip(files.items(), staged):
+            _os.replace(tmp, _os.path.join(out, name))
+    finally:
+        for tmp in staged:
+            if _os.path.exists(tmp):
+                _os.remove(tmp)
 
 
 def simulate(

@@ -271,3 +271,31 @@ def test_a_keyword_added_to_a_request_reaches_python_without_a_binding():
     assert len(fine["intersample"]["t"]) == 5 * (n - 1) + 1 or len(fine["intersample"]["t"]) == 5 * n
     with pytest.raises(ValueError, match="substeps must be a whole number from 1 to 1000"):
         nmp.simulate("stage-case8", "zpetc", substeps=0)
+
+
+# issue 28: the export for a C controller ---------------------------------------------------------
+
+
+def test_export_gives_the_cli_s_files(cli, tmp_path):
+    import json
+
+    from nmp import _nmp
+
+    got = nmp.export("stage-case8", "pptc", out=tmp_path / "py")
+    code, _, err = cli(
+        "export", "--plant", "stage-case8", "--method", "pptc", "--out", str(tmp_path / "cli")
+    )
+    assert code == 0, err
+    assert (tmp_path / "py" / "nmp_design.h").read_text() == (
+        tmp_path / "cli" / "nmp_design.h"
+    ).read_text()
+    assert json.loads((tmp_path / "py" / "design.json").read_text()) == json.loads(
+        (tmp_path / "cli" / "design.json").read_text()
+    )
+    assert got["design"]["run"]["samples"] == len(got["design"]["run"]["reference"])
+    assert "NMP_DESIGN_INIT" in got["header"]
+    with pytest.raises(ValueError, match="no feedforward table"):
+        nmp.export("stage-case8", "fb-only", out=tmp_path / "none")
+    assert not (tmp_path / "none").exists()
+    defaults = _nmp.request_defaults("export")
+    assert "controller" in defaults and "out" not in defaults

@@ -337,8 +337,9 @@ NmpStatus nmp_controller_init(NmpController *controller, const NmpControllerConf
 
 /**
  * One control step: the measured output `y` of this sample in, the parts of the plant input
- * out (`out->u` is what to apply). `NMP_ERROR_NOT_FINITE` for a NaN or infinite `y`: the
- * controller is not advanced and `out` not written (hold the last input, or stop).
+ * out (`out->u` is what to apply). Checked in this order: `NMP_ERROR_NULL` (`controller` or
+ * `out`), `NMP_ERROR_NOT_FINITE` (a NaN or infinite `y`: the controller is not advanced and
+ * `out` not written; hold the last input, or stop), `NMP_ERROR_UNINITIALIZED`.
  *
  * # Safety
  * `controller` is null or points to an `NmpController`; `out` is null or writable.

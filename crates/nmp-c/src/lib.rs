@@ -77,11 +77,16 @@
 //! ```
 //!
 //! (`rustc --print native-static-libs` lists the same; on glibc ≥ 2.34 `-lpthread -ldl` are
-//! empty stubs but harmless.) Without `std`, for an embedded target that has the target
-//! installed (`rustup target add thumbv7em-none-eabihf`):
-//! `cargo build --release -p nmp-c --no-default-features --target thumbv7em-none-eabihf`; the
-//! library then needs no C library but `libm`'s functions are compiled in (pure Rust), and a
-//! panic (unreachable) loops forever.
+//! empty stubs but harmless.) Without `std`, for an embedded target that is installed
+//! (`rustup target add thumbv7em-none-eabihf`):
+//! `cargo build --release -p nmp-c --no-default-features --target thumbv7em-none-eabihf`; that
+//! library needs no C library (`libm`'s functions are compiled in, pure Rust), and a panic
+//! (unreachable) loops forever. On a host (`cargo build -p nmp-c --no-default-features`, which
+//! `.ci/run` builds) the code is `core` alone too, but a staticlib for a target whose panics
+//! unwind cannot be linked without std's panic runtime, so that build links std for it.
+//!
+//! The C side of an exported design: `crates/nmp-c/README.md` and `examples/c/closed_loop.c`
+//! (`nmp export`; the library's `nmp::study::export`).
 
 #![cfg_attr(not(feature = "std"), no_std)]
 #![allow(non_camel_case_types)]
@@ -291,19 +296,19 @@ struct Slot<T> {
     value: T,
 }
 
-const TAG_CONTROLLER: u64 = 0x6e6d_7063_746c_0001;
+// one tag a size of the controller: the step's check of the tag is its dispatch too
+const TAG_CONTROLLER_2: u64 = 0x6e6d_7063_746c_0002;
+const TAG_CONTROLLER_3: u64 = 0x6e6d_7063_746c_0003;
+const TAG_CONTROLLER_6: u64 = 0x6e6d_7063_746c_0006;
 const TAG_STATE_SPACE: u64 = 0x6e6d_7073_7370_0001;
 const TAG_FRAMES: u64 = 0x6e6d_7066_726d_0001;
 const TAG_SMITH: u64 = 0x6e6d_7073_6d74_0001;
 const TAG_WAVE_FILTER: u64 = 0x6e6d_7077_6366_0001;
 const TAG_WAVE_CHAMBER: u64 = 0x6e6d_7077_6368_0001;
 
-/// The controller as `nmp simulate` sizes it: 2 sections for up to two, 3 for three, 6 beyond.
-enum Controller {
-    S2(TwoDof<'static, 2, 1>),
-    S3(TwoDof<'static, 3, 1>),
-    S6(TwoDof<'static, 6, 1>),
-}
+/// The controller as `nmp simulate` sizes it: 2 sections for up to two, 3 for three, 6 beyond
+/// (identity sections pad), each under its own tag.
+type Controller<const S: usize> = TwoDof<'static, S, 1>;
 
 type Plant = StateSpace<NMP_MAX_ORDER>;
 type Frames = FramePlayback<'static, NMP_MAX_FRAME>;
@@ -318,7 +323,7 @@ macro_rules! fits {
         );
     };
 }
-fits!(Controller, NMP_CONTROLLER_WORDS);
+fits!(Controller<6>, NMP_CONTROLLER_WORDS);
 fits!(Plant, NMP_STATE_SPACE_WORDS);
 fits!(Frames, NMP_FRAME_PLAYBACK_WORDS);
 fits!(Smith, NMP_SMITH_WORDS);
@@ -439,6 +444,61 @@ fn finite(values: &[f64]) -> Result<(), NmpStatus> {
     }
 }
 
+/// One sample of a single-input block: the block tagged `tag` at `p` steps on the finite
+/// input `u`, its output goes to `out` (the `_step` functions of the Smith predictor and the
+/// wave blocks).
+///
+/// # Safety
+/// As [`block`]; `out` is null or writable.
+#[inline(always)]
+unsafe fn scalar_step<T>(
+    p: *mut u64,
+    tag: u64,
+    u: f64,
+    out: *mut f64,
+    step: impl FnOnce(&mut T, f64) -> f64,
+) -> NmpStatus {
+    // SAFETY: the caller's contract
+    let b = match unsafe { block::<T>(p, tag) } {
+        Ok(b) => b,
+        Err(e) => return e,
+    };
+    if out.is_null() {
+        return NMP_ERROR_NULL;
+    }
+    if !u.is_finite() {
+        return NMP_ERROR_NOT_FINITE;
+    }
+    // SAFETY: non-null, the caller's contract
+    unsafe { out.write(step(b, u)) };
+    NMP_OK
+}
+
+/// Builds a wave block (`new`: the filter's or the model's constructor) of `chamber` at `ts`.
+///
+/// # Safety
+/// `p` is null or points to storage for the block; `chamber` is null or readable.
+unsafe fn wave_init<T>(
+    p: *mut u64,
+    tag: u64,
+    chamber: *const NmpChamber,
+    ts: f64,
+    order: usize,
+    new: fn(Chamber, f64, usize) -> Result<T, nmp_rt::RtError>,
+) -> NmpStatus {
+    if p.is_null() {
+        return NMP_ERROR_NULL;
+    }
+    // SAFETY: the caller's contract
+    unsafe {
+        install(p, tag, || {
+            let c = read_chamber(chamber)?;
+            finite(&[ts])?;
+            new(c, ts, order).map_err(rt)
+        })
+    }
+}
+
 fn rt(e: nmp_rt::RtError) -> NmpStatus {
     match e {
         nmp_rt::RtError::InvalidParameter(_) => NMP_ERROR_PARAMETER,
@@ -504,51 +564,54 @@ pub unsafe extern "C" fn nmp_controller_init(
     }
     // SAFETY: non-null, the caller's contract
     let c = unsafe { *config };
+    let p = controller.cast::<u64>();
+    // SAFETY: `p` points to an NmpController (the caller's contract), which holds any size
     unsafe {
-        install(controller.cast(), TAG_CONTROLLER, || {
-            let u_ff = table(c.u_ff, c.u_ff_len)?;
-            let y_nominal = table(c.y_nominal, c.y_nominal_len)?;
-            finite(&[c.u_ff_final, c.y_nominal_final])?;
-            if c.k0.unsigned_abs() > NMP_MAX_SAMPLE_INDEX as u64
-                || c.start.unsigned_abs() > NMP_MAX_SAMPLE_INDEX as u64
-            {
-                return Err(NMP_ERROR_PARAMETER);
+        match c.n_sections {
+            0..=2 => install(p, TAG_CONTROLLER_2, || two_dof::<2>(&c)),
+            3 => install(p, TAG_CONTROLLER_3, || two_dof::<3>(&c)),
+            4..=NMP_MAX_SECTIONS => install(p, TAG_CONTROLLER_6, || two_dof::<6>(&c)),
+            _ => {
+                p.write(0);
+                NMP_ERROR_CAPACITY
             }
-            if c.n_sections > NMP_MAX_SECTIONS {
-                return Err(NMP_ERROR_CAPACITY);
-            }
-            let ff = TablePlayback::new(u_ff, c.k0, c.u_ff_final, c.start);
-            let nominal = Nominal::Table(TablePlayback::new(
-                y_nominal,
-                c.k0,
-                c.y_nominal_final,
-                c.start,
-            ));
-            // as the simulator: identity pads; no section at all is a zero gain
-            let pad = |s: &mut [Biquad]| {
-                if c.n_sections == 0 {
-                    s[0] = ZERO;
-                }
-            };
-            Ok(match c.n_sections {
-                0..=2 => {
-                    let mut s = sections::<2>(c.sections, c.n_sections, IDENTITY)?;
-                    pad(&mut s);
-                    Controller::S2(TwoDof::new(ff, nominal, s))
-                }
-                3 => Controller::S3(TwoDof::new(
-                    ff,
-                    nominal,
-                    sections::<3>(c.sections, c.n_sections, IDENTITY)?,
-                )),
-                _ => Controller::S6(TwoDof::new(
-                    ff,
-                    nominal,
-                    sections::<6>(c.sections, c.n_sections, IDENTITY)?,
-                )),
-            })
-        })
+        }
     }
+}
+
+/// The controller of `c` with `S` sections (validated; see `nmp_controller_init`).
+fn two_dof<const S: usize>(c: &NmpControllerConfig) -> Result<Controller<S>, NmpStatus> {
+    // SAFETY: the tables' pointers and lengths are the caller's contract
+    let u_ff = unsafe { table(c.u_ff, c.u_ff_len)? };
+    let y_nominal = unsafe { table(c.y_nominal, c.y_nominal_len)? };
+    finite(&[c.u_ff_final, c.y_nominal_final])?;
+    if c.k0.unsigned_abs() > NMP_MAX_SAMPLE_INDEX as u64
+        || c.start.unsigned_abs() > NMP_MAX_SAMPLE_INDEX as u64
+    {
+        return Err(NMP_ERROR_PARAMETER);
+    }
+    // as the simulator: identity pads; no section at all is a zero gain
+    let mut fb = unsafe { sections::<S>(c.sections, c.n_sections, IDENTITY)? };
+    if c.n_sections == 0 {
+        fb[0] = ZERO;
+    }
+    let ff = TablePlayback::new(u_ff, c.k0, c.u_ff_final, c.start);
+    let nominal = Nominal::Table(TablePlayback::new(
+        y_nominal,
+        c.k0,
+        c.y_nominal_final,
+        c.start,
+    ));
+    Ok(TwoDof::new(ff, nominal, fb))
+}
+
+/// The controller of size `S` inside `p`.
+///
+/// # Safety
+/// `p` points to an `NmpController` whose tag is that of size `S`.
+#[inline(always)]
+unsafe fn sized<'a, const S: usize>(p: *mut u64) -> &'a mut Controller<S> {
+    unsafe { &mut (*p.cast::<Slot<Controller<S>>>()).value }
 }
 
 #[inline(always)]
@@ -566,8 +629,9 @@ fn step_two_dof<const S: usize>(t: &mut TwoDof<'static, S, 1>, y: f64) -> NmpSte
 }
 
 /// One control step: the measured output `y` of this sample in, the parts of the plant input
-/// out (`out->u` is what to apply). `NMP_ERROR_NOT_FINITE` for a NaN or infinite `y`: the
-/// controller is not advanced and `out` not written (hold the last input, or stop).
+/// out (`out->u` is what to apply). Checked in this order: `NMP_ERROR_NULL` (`controller` or
+/// `out`), `NMP_ERROR_NOT_FINITE` (a NaN or infinite `y`: the controller is not advanced and
+/// `out` not written; hold the last input, or stop), `NMP_ERROR_UNINITIALIZED`.
 ///
 /// # Safety
 /// `controller` is null or points to an `NmpController`; `out` is null or writable.
@@ -577,21 +641,22 @@ pub unsafe extern "C" fn nmp_controller_step(
     y: f64,
     out: *mut NmpStepParts,
 ) -> NmpStatus {
-    // SAFETY: the caller's contract
-    let c = match unsafe { block::<Controller>(controller.cast(), TAG_CONTROLLER) } {
-        Ok(c) => c,
-        Err(e) => return e,
-    };
-    if out.is_null() {
+    if controller.is_null() || out.is_null() {
         return NMP_ERROR_NULL;
     }
     if !y.is_finite() {
         return NMP_ERROR_NOT_FINITE;
     }
-    let parts = match c {
-        Controller::S2(t) => step_two_dof(t, y),
-        Controller::S3(t) => step_two_dof(t, y),
-        Controller::S6(t) => step_two_dof(t, y),
+    let p = controller.cast::<u64>();
+    // SAFETY: `p` points to an NmpController (the caller's contract); its tag says which size
+    // it holds
+    let parts = unsafe {
+        match p.read() {
+            TAG_CONTROLLER_2 => step_two_dof(sized::<2>(p), y),
+            TAG_CONTROLLER_3 => step_two_dof(sized::<3>(p), y),
+            TAG_CONTROLLER_6 => step_two_dof(sized::<6>(p), y),
+            _ => return NMP_ERROR_UNINITIALIZED,
+        }
     };
     // SAFETY: non-null, the caller's contract
     unsafe { out.write(parts) };
@@ -605,12 +670,18 @@ pub unsafe extern "C" fn nmp_controller_step(
 /// `controller` is null or points to an `NmpController`.
 #[unsafe(no_mangle)]
 pub unsafe extern "C" fn nmp_controller_flush_tiny(controller: *mut NmpController) -> NmpStatus {
-    // SAFETY: the caller's contract
-    match unsafe { block::<Controller>(controller.cast(), TAG_CONTROLLER) } {
-        Ok(Controller::S2(t)) => t.flush_tiny(),
-        Ok(Controller::S3(t)) => t.flush_tiny(),
-        Ok(Controller::S6(t)) => t.flush_tiny(),
-        Err(e) => return e,
+    if controller.is_null() {
+        return NMP_ERROR_NULL;
+    }
+    let p = controller.cast::<u64>();
+    // SAFETY: as in `nmp_controller_step`
+    unsafe {
+        match p.read() {
+            TAG_CONTROLLER_2 => sized::<2>(p).flush_tiny(),
+            TAG_CONTROLLER_3 => sized::<3>(p).flush_tiny(),
+            TAG_CONTROLLER_6 => sized::<6>(p).flush_tiny(),
+            _ => return NMP_ERROR_UNINITIALIZED,
+        }
     }
     NMP_OK
 }
@@ -864,18 +935,7 @@ pub unsafe extern "C" fn nmp_smith_step(
     correction: *mut f64,
 ) -> NmpStatus {
     // SAFETY: the caller's contract
-    let s = match unsafe { block::<Smith>(smith.cast(), TAG_SMITH) } {
-        Ok(s) => s,
-        Err(e) => return e,
-    };
-    if correction.is_null() {
-        return NMP_ERROR_NULL;
-    }
-    if !u.is_finite() {
-        return NMP_ERROR_NOT_FINITE;
-    }
-    unsafe { correction.write(s.step(u)) };
-    NMP_OK
+    unsafe { scalar_step(smith.cast(), TAG_SMITH, u, correction, Smith::step) }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -913,15 +973,16 @@ pub unsafe extern "C" fn nmp_wave_filter_init(
     ts: f64,
     order: usize,
 ) -> NmpStatus {
-    if filter.is_null() {
-        return NMP_ERROR_NULL;
-    }
+    // SAFETY: the caller's contract
     unsafe {
-        install(filter.cast(), TAG_WAVE_FILTER, || {
-            let c = read_chamber(chamber)?;
-            finite(&[ts])?;
-            WaveFilter::new(c, ts, order).map_err(rt)
-        })
+        wave_init(
+            filter.cast(),
+            TAG_WAVE_FILTER,
+            chamber,
+            ts,
+            order,
+            WaveFilter::new,
+        )
     }
 }
 
@@ -936,18 +997,7 @@ pub unsafe extern "C" fn nmp_wave_filter_step(
     out: *mut f64,
 ) -> NmpStatus {
     // SAFETY: the caller's contract
-    let f = match unsafe { block::<WaveFilter>(filter.cast(), TAG_WAVE_FILTER) } {
-        Ok(f) => f,
-        Err(e) => return e,
-    };
-    if out.is_null() {
-        return NMP_ERROR_NULL;
-    }
-    if !u.is_finite() {
-        return NMP_ERROR_NOT_FINITE;
-    }
-    unsafe { out.write(f.step(u)) };
-    NMP_OK
+    unsafe { scalar_step(filter.cast(), TAG_WAVE_FILTER, u, out, WaveFilter::step) }
 }
 
 /// Builds the discrete damped wave model (8.25) of `chamber` at `ts` (as
@@ -962,15 +1012,16 @@ pub unsafe extern "C" fn nmp_wave_chamber_init(
     ts: f64,
     order: usize,
 ) -> NmpStatus {
-    if model.is_null() {
-        return NMP_ERROR_NULL;
-    }
+    // SAFETY: the caller's contract
     unsafe {
-        install(model.cast(), TAG_WAVE_CHAMBER, || {
-            let c = read_chamber(chamber)?;
-            finite(&[ts])?;
-            WaveModel::new(c, ts, order).map_err(rt)
-        })
+        wave_init(
+            model.cast(),
+            TAG_WAVE_CHAMBER,
+            chamber,
+            ts,
+            order,
+            WaveModel::new,
+        )
     }
 }
 
@@ -986,18 +1037,7 @@ pub unsafe extern "C" fn nmp_wave_chamber_step(
     pressure: *mut f64,
 ) -> NmpStatus {
     // SAFETY: the caller's contract
-    let m = match unsafe { block::<WaveModel>(model.cast(), TAG_WAVE_CHAMBER) } {
-        Ok(m) => m,
-        Err(e) => return e,
-    };
-    if pressure.is_null() {
-        return NMP_ERROR_NULL;
-    }
-    if !u.is_finite() {
-        return NMP_ERROR_NOT_FINITE;
-    }
-    unsafe { pressure.write(m.step(u)) };
-    NMP_OK
+    unsafe { scalar_step(model.cast(), TAG_WAVE_CHAMBER, u, pressure, WaveModel::step) }
 }
 
 // ---------------------------------------------------------------------------------------------

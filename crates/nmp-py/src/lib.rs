@@ -15,6 +15,7 @@
 
 use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
 use nmp::ff::FfError;
+use nmp::study::export::ExportRequest;
 use nmp::study::fit::FitRequest;
 use nmp::study::frf::FrfRequest;
 use nmp::study::learn::LearnRequest;
@@ -531,6 +532,15 @@ impl PyRequest for LearnRequest {
     }
 }
 
+impl PyRequest for ExportRequest {
+    fn setup(&mut self) -> Option<&mut Setup> {
+        Some(&mut self.design.setup)
+    }
+    fn controller(&mut self) -> Option<&mut Option<ControllerSource>> {
+        Some(&mut self.feedback_settings.controller)
+    }
+}
+
 impl PyRequest for SimulateRequest {
     fn setup(&mut self) -> Option<&mut Setup> {
         Some(&mut self.design.setup)
@@ -671,6 +681,23 @@ fn design<'py>(
     Ok(d)
 }
 
+/// A design made ready for a C controller ([`ExportRequest`]'s keys: the design's and
+/// `controller`, `phase_margin`); returns a dict: `design` (the record of `design.json`) and
+/// `header` (the text of `nmp_design.h`), as `nmp export` writes them.
+#[pyfunction]
+#[pyo3(signature = (**kwargs))]
+fn export<'py>(
+    py: Python<'py>,
+    kwargs: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyDict>> {
+    let req: ExportRequest = request(py, kwargs)?;
+    let e = detached(py, move || req.run())?;
+    let d = PyDict::new(py);
+    d.set_item("design", record(py, &e.record)?)?;
+    d.set_item("header", e.header)?;
+    Ok(d)
+}
+
 /// Designs and simulates the 2-DOF loop ([`SimulateRequest`]'s keys); returns a dict:
 /// `metrics` (the record of `nmp simulate --json`), `trace` (float64 arrays at the samples:
 /// `t`, `r`, `y`, `y_nominal`, `u_ff`, `u_fb`, `u`, `error`) and `intersample` (`t`, `r`, `y`,
@@ -792,13 +819,14 @@ fn learn<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<
 }
 
 /// The keys and default values of a study's request (`"design"`, `"simulate"`, `"compare"`,
-/// `"advise"`, `"sweep"`, `"robust"`, `"mrff"`, `"wave"`, `"pneumatic"`, `"tables"`, `"cases"`, `"frf"`, `"fit"`, `"learn"`), as a
+/// `"advise"`, `"sweep"`, `"robust"`, `"export"`, `"mrff"`, `"wave"`, `"pneumatic"`, `"tables"`, `"cases"`, `"frf"`, `"fit"`, `"learn"`), as a
 /// dict: the one place the defaults are written; the
 /// package's tests check its signatures against it.
 #[pyfunction]
 fn request_defaults<'py>(py: Python<'py>, study: &str) -> PyResult<Bound<'py, PyAny>> {
     match study {
         "design" => record(py, &DesignRequest::default()),
+        "export" => record(py, &ExportRequest::default()),
         "simulate" => record(py, &SimulateRequest::default()),
         "compare" => record(py, &CompareRequest::default()),
         "advise" => record(py, &AdviseRequest::default()),
@@ -942,6 +970,7 @@ fn _nmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Reference>()?;
     m.add_function(wrap_pyfunction!(design, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(export, m)?)?;
     m.add_function(wrap_pyfunction!(compare, m)?)?;
     m.add_function(wrap_pyfunction!(advise, m)?)?;
     m.add_function(wrap_pyfunction!(sweep, m)?)?;
