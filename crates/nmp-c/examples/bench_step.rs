@@ -4,7 +4,8 @@
 //! filter; a 1160-sample table). Medians (and the fastest) of 11 timed runs of 2e6 steps each, interleaved, after one
 //! untimed.
 //!
-//! `cargo run --release -p nmp-c --example bench_step`
+//! `cargo run --release -p nmp-c --example bench_step`. On the development machine (2 shared
+//! cores): C ABI 8.6 ns, Rust out of line 7.4 ns (ratio 1.17), Rust inlined 3.9 ns (2.24).
 
 use nmp_c::{
     NmpController, NmpControllerConfig, NmpSection, NmpStatus, NmpStepParts, nmp_controller_init,
