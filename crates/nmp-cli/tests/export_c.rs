@@ -347,3 +347,15 @@ fn the_header_capacities_are_the_libraries() {
     );
     assert_eq!(define("NMP_MAX_SECTIONS"), nmp::sim::RUNTIME_SECTIONS);
 }
+
+#[test]
+fn the_c_bench_builds() {
+    // examples/c/bench_step.c is run by hand (README of nmp-c); built here so that it keeps up
+    // with the header
+    let dir = tempfile::tempdir().unwrap();
+    compile(
+        &root().join("examples/c/bench_step.c"),
+        None,
+        &dir.path().join("bench_step"),
+    );
+}
