@@ -27,7 +27,8 @@
 //! assertions below keep each block within its words.
 //!
 //! A struct is usable after its `init` returned `NMP_OK`; a zeroed struct (a `static`) or one
-//! whose `init` failed is *uninitialized*: its functions return `NMP_ERROR_UNINITIALIZED` and
+//! whose `init` failed (for any reason but a null struct pointer, also when it held a block
+//! before) is *uninitialized*: its functions return `NMP_ERROR_UNINITIALIZED` and
 //! touch nothing (each struct starts with a tag word that `init` sets last). A controller and a
 //! frame playback *borrow* the tables of their configuration: the arrays must outlive the
 //! struct (the `static const` arrays of an exported `nmp_design.h` do). Copying a struct with
@@ -559,12 +560,17 @@ pub unsafe extern "C" fn nmp_controller_init(
     controller: *mut NmpController,
     config: *const NmpControllerConfig,
 ) -> NmpStatus {
-    if controller.is_null() || config.is_null() {
+    if controller.is_null() {
+        return NMP_ERROR_NULL;
+    }
+    let p = controller.cast::<u64>();
+    if config.is_null() {
+        // SAFETY: `p` points to an NmpController (the caller's contract): now uninitialized
+        unsafe { p.write(0) };
         return NMP_ERROR_NULL;
     }
     // SAFETY: non-null, the caller's contract
     let c = unsafe { *config };
-    let p = controller.cast::<u64>();
     // SAFETY: `p` points to an NmpController (the caller's contract), which holds any size
     unsafe {
         match c.n_sections {
@@ -710,11 +716,11 @@ pub unsafe extern "C" fn nmp_state_space_init(
     if plant.is_null() {
         return NMP_ERROR_NULL;
     }
-    if n > NMP_MAX_ORDER {
-        return NMP_ERROR_CAPACITY;
-    }
     unsafe {
         install(plant.cast(), TAG_STATE_SPACE, || {
+            if n > NMP_MAX_ORDER {
+                return Err(NMP_ERROR_CAPACITY);
+            }
             let a = table(a, n * n)?;
             let b = table(b, n)?;
             let c = table(c, n)?;
@@ -833,14 +839,14 @@ pub unsafe extern "C" fn nmp_frame_playback_init(
     if playback.is_null() {
         return NMP_ERROR_NULL;
     }
-    if frame == 0 || frame > NMP_MAX_FRAME || n > NMP_MAX_ORDER {
-        return NMP_ERROR_CAPACITY;
-    }
-    if n == 0 || !states_len.is_multiple_of(n) || states_len < 2 * n {
-        return NMP_ERROR_LENGTH;
-    }
     unsafe {
         install(playback.cast(), TAG_FRAMES, || {
+            if frame == 0 || frame > NMP_MAX_FRAME || n > NMP_MAX_ORDER {
+                return Err(NMP_ERROR_CAPACITY);
+            }
+            if n == 0 || !states_len.is_multiple_of(n) || states_len < 2 * n {
+                return Err(NMP_ERROR_LENGTH);
+            }
             let states = table(states, states_len)?;
             let g_next = table(g_next, frame * n)?;
             let g_prev = table(g_prev, frame * n)?;

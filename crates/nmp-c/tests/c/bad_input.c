@@ -145,6 +145,14 @@ int main(void) {
     EXPECT(nmp_frame_playback_init(&frames, states, 4, 2, 1, g, g, 7.0), NMP_OK);
     EXPECT(nmp_frame_playback_step(&frames, &y), NMP_OK);
     EXPECT(nmp_frame_playback_step(&frames, NULL), NMP_ERROR_NULL);
+    /* a failed re-init leaves a good struct uninitialized, whatever the reason */
+    EXPECT(nmp_state_space_init(&plant, NMP_MAX_ORDER + 1, table, table, table, 0.0),
+           NMP_ERROR_CAPACITY);
+    EXPECT(nmp_state_space_output(&plant, &y), NMP_ERROR_UNINITIALIZED);
+    EXPECT(nmp_controller_init(&ctrl, NULL), NMP_ERROR_NULL);
+    EXPECT(nmp_controller_step(&ctrl, 0.0, &parts), NMP_ERROR_UNINITIALIZED);
+    EXPECT(nmp_frame_playback_init(&frames, states, 3, 2, 1, g, g, 7.0), NMP_ERROR_LENGTH);
+    EXPECT(nmp_frame_playback_step(&frames, &y), NMP_ERROR_UNINITIALIZED);
     if (nmp_controller_size() != sizeof(NmpController) ||
         nmp_state_space_size() != sizeof(NmpStateSpace) ||
         nmp_frame_playback_size() != sizeof(NmpFramePlayback) ||
