@@ -1,6 +1,8 @@
 //! `nmp`: feedforward and analysis for nonminimum-phase motion systems.
 
 mod commands;
+#[cfg(test)]
+mod docs;
 mod error;
 mod output;
 mod plot;

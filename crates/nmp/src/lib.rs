@@ -13,6 +13,41 @@
 //! Conventions: SI units; `f64`; continuous and discrete models are distinct types
 //! ([`lti::Continuous`], [`lti::Discrete`]); library code returns typed errors and never panics
 //! on user input.
+//!
+//! # PPTC on a plant with two unstable zeros
+//!
+//! The fine stage `stage-case8` ((2.56): zeros at +250 and +140 rad/s), the dissertation's
+//! 1.6 mm step in 50 ms, sampled at 400 µs: PPTC's feedforward is designed from the plant and
+//! the reference ([`ff::design`]), then run in the 2-DOF loop with the automatic PID
+//! ([`control::design_pid`], [`sim::simulate`]). On the design model it tracks exactly at the
+//! frames and to nanometres between them; ZPETC, the single-rate approximate inverse, misses by
+//! about a millimetre:
+//!
+//! ```
+//! use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
+//! use nmp::ff::{Method, Problem};
+//! use nmp::sim::{SimOptions, metrics, simulate};
+//!
+//! let plant = nmp::plants::from_spec("stage-case8")?;
+//! let step = nmp::traj::default_step(); // 1.6e-3 m in 0.05 s, degree 15
+//! let problem = Problem::new(&plant, &step, 400e-6, None)?;
+//! let pid = design_pid(&plant, problem.ts, DEFAULT_PHASE_MARGIN_DEG)?;
+//! let opts = SimOptions { feedback: Some(&pid), ..SimOptions::default() };
+//!
+//! let pptc = nmp::ff::design(Method::Pptc, &problem)?;
+//! let run = metrics(&problem, &simulate(&problem, &pptc, &opts)?);
+//! assert!(run.max_error_frames < 1e-12); // exact at the frames (of a 1.6e-3 m move)
+//! assert!(run.max_error_samples < 1e-8); // 4.9 nm between them (Table 2.2: 0.00491 µm)
+//!
+//! let zpetc = nmp::ff::design(Method::Zpetc, &problem)?;
+//! let run = metrics(&problem, &simulate(&problem, &zpetc, &opts)?);
+//! assert!(run.max_error_samples > 5e-4); // about 1 mm
+//! # Ok::<(), nmp::Error>(())
+//! ```
+//!
+//! The studies of the CLI are library calls too: [`study::compare`] runs every method on one
+//! problem, and each study has a typed request and record in [`study::request`] (what the CLI
+//! and the Python package call).
 
 pub mod acoustic;
 pub mod control;
