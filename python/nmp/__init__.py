@@ -128,6 +128,15 @@ def plant(x: _PlantLike, name: _t.Optional[str] = None) -> Plant:
         A bad spec, file or transfer function (the library's message).
     TypeError
         ``x`` is none of the above.
+
+    Examples
+    --------
+    >>> import nmp
+    >>> p = nmp.plant("stage-case8")
+    >>> p.order
+    5
+    >>> [complex(z) for z in p.zeros]
+    [(140+0j), (250+0j)]
     """
     if isinstance(x, Plant):
         return x
@@ -197,6 +206,13 @@ def step(
     Returns
     -------
     Reference
+
+    Examples
+    --------
+    >>> import nmp
+    >>> r = nmp.step(1.6e-3, 0.05)
+    >>> r.eval([0.0, 0.025, 0.05], 0).tolist()
+    [0.0, 0.0008, 0.0016]
     """
     return Reference.step(height, duration, degree, start)
 
@@ -264,6 +280,13 @@ def design(
         Bad input, or a method that does not apply to the plant (the library's message).
     InfeasibleError
         No input meets the bounds.
+
+    Examples
+    --------
+    >>> import nmp
+    >>> ff = nmp.design("stage-case8", "pptc")
+    >>> ff["u"].dtype, ff["diagnostics"]["frame_samples"]
+    (dtype('float64'), 5)
     """
     return _nmp.design(**_request(locals()))
 
@@ -343,6 +366,15 @@ def simulate(
         Bad input, a method that does not apply, a controller that destabilizes the loop.
     InfeasibleError
         No input meets the bounds.
+
+    Examples
+    --------
+    >>> import nmp
+    >>> out = nmp.simulate("stage-case8", "pptc")
+    >>> f"{out['metrics']['max_error_frames']:.1e} m at the frames, {out['metrics']['max_error_samples']:.3e} m on the samples"
+    '1.6e-16 m at the frames, 4.913e-09 m on the samples'
+    >>> out["trace"]["error"].shape == out["trace"]["t"].shape
+    True
     """
     return _nmp.simulate(**_request(locals()))
 
@@ -382,6 +414,13 @@ def compare(
     dict
         The record of ``nmp compare --json`` (``methods`` a list of records, one a method,
         which ``pandas.DataFrame`` takes as they are).
+
+    Examples
+    --------
+    >>> import nmp
+    >>> table = nmp.compare(methods=["zpetc", "cpmi", "pptc"])
+    >>> [(m["method"], f"{m['max_error_samples']:.3e}") for m in table["methods"]]
+    [('zpetc', '1.009e-03'), ('cpmi', '2.011e-05'), ('pptc', '4.913e-09')]
     """
     return _t.cast(records.CompareReport, _nmp.compare(**_request(locals())))
 
@@ -417,6 +456,13 @@ def advise(
     dict
         The record of ``nmp advise --json``: ``recommendation``, ``guide``, ``class``,
         ``reason``, ``smallest_error``, ``candidates``.
+
+    Examples
+    --------
+    >>> import nmp
+    >>> a = nmp.advise("stage-case8", preactuation_budget=0.02)
+    >>> a["recommendation"], a["class"]
+    ('fpptc', 'finite preactuation')
     """
     return _t.cast(records.AdviseReport, _nmp.advise(**_request(locals())))
 
@@ -529,6 +575,13 @@ def robust(
     -------
     dict
         The record of ``nmp robust --json``.
+
+    Examples
+    --------
+    >>> import nmp
+    >>> study = nmp.robust("stage-case8", perturb="wn=3%", methods=["zpetc", "pptc"], samples=20)
+    >>> [(m["method"], f"{m['median']:.3e}") for m in study["methods"]]
+    [('zpetc', '1.015e-03'), ('pptc', '1.118e-04')]
     """
     return _t.cast(records.RobustReport, _nmp.robust(**_request(locals())))
 
@@ -617,6 +670,12 @@ def mrff(
     -------
     dict
         The record of ``nmp mrff --json``.
+
+    Examples
+    --------
+    >>> import nmp
+    >>> [(r["name"], r["frame_samples"], f"{r['condition_number']:.3e}") for r in nmp.mrff()["realizations"]]
+    [('ccf', 4, '1.360e+11'), ('modal', 2, '4.996e+03')]
     """
     return _t.cast(records.MrffReport, _nmp.mrff(**_request(locals())))
 
@@ -660,6 +719,12 @@ def wave(
     -------
     dict
         The record of ``nmp wave --json``.
+
+    Examples
+    --------
+    >>> import nmp
+    >>> [round(x, 1) for x in nmp.wave(length=2.2, position=0.22)["peak_removal_db"]]
+    [36.7, 41.4, 42.1]
     """
     return _t.cast(records.WaveReport, _nmp.wave(**_request(locals())))
 
@@ -768,6 +833,13 @@ def frf(
     -------
     dict
         The record of ``nmp frf --json``.
+
+    Examples
+    --------
+    >>> import nmp
+    >>> g = nmp.frf("crates/nmp-cli/tests/data/multisine_a_4periods.csv", "iq", "theta_load")
+    >>> len(g["lines"]), g["periods"], g["period_samples"]
+    (240, 3, 2500)
     """
     return _t.cast(records.FrfReport, _nmp.frf(**_request(locals())))
 
@@ -835,6 +907,15 @@ def fit(
     dict
         The record of ``nmp fit --json``: ``model`` (with ``roots``), ``fit`` (with
         ``holdout_median_relative_error``), ``uncertainty``, ``band``, ``candidates``, ...
+
+    Examples
+    --------
+    >>> import nmp
+    >>> f = nmp.fit("crates/nmp-cli/tests/data/multisine_a_4periods.csv", "iq", "theta_load")
+    >>> [(r["kind"], round(r["hz"], 2)) for r in f["model"]["roots"]]
+    [('integrator', 0.0), ('real_pole', 2.05), ('complex_pole', 76.25)]
+    >>> round(f["fit"]["holdout_median_relative_error"], 3)
+    0.109
     """
     kw = _request(locals())
     for key in ("integrators", "order", "delay"):

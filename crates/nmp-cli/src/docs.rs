@@ -14,9 +14,14 @@ fn root() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
 }
 
-/// One line of help text: clap's help as written in the doc comments, line breaks joined.
+/// One line of help text: clap's help as written in the doc comments, line breaks joined, and
+/// `<` `>` escaped (a `pole<i>` is text, not an HTML tag).
 fn one_line(s: &str) -> String {
-    s.split_whitespace().collect::<Vec<_>>().join(" ")
+    s.split_whitespace()
+        .collect::<Vec<_>>()
+        .join(" ")
+        .replace('<', "\\<")
+        .replace('>', "\\>")
 }
 
 /// `--flag <VALUE>` as the usage line spells it.
