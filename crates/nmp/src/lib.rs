@@ -45,9 +45,38 @@
 //! # Ok::<(), nmp::Error>(())
 //! ```
 //!
-//! The studies of the CLI are library calls too: [`study::compare`] runs every method on one
-//! problem, and each study has a typed request and record in [`study::request`] (what the CLI
-//! and the Python package call).
+//! # The same through a study's request
+//!
+//! Each study of the CLI is a typed request with every default in its `Default`, and its
+//! `run()` returns a typed record whose `Serialize` is the command's `--json` contract
+//! ([`study::request`]; the CLI and the Python package build the same requests). PPTC on the
+//! gantry (1.5), whose sensor offset puts an unstable zero near +141 rad/s:
+//!
+//! ```
+//! use nmp::study::request::{DesignRequest, PlantSource, Setup, SimulateRequest};
+//!
+//! let request = SimulateRequest {
+//!     design: DesignRequest {
+//!         setup: Setup {
+//!             plant: Some(PlantSource::Spec("gantry:lm=0.3".into())),
+//!             ..Setup::default()
+//!         },
+//!         method: "pptc".into(),
+//!         ..DesignRequest::default()
+//!     },
+//!     ..SimulateRequest::default()
+//! };
+//! let run = request.run()?;
+//! assert!(run.metrics.max_error_frames < 1e-12 * 1.6e-3);
+//! // the record of `nmp simulate --plant gantry:lm=0.3 --method pptc --json`
+//! let record = serde_json::to_value(&run.report).unwrap();
+//! assert_eq!(record["method"], "pptc");
+//! assert_eq!(record["frame_samples"], 5);
+//! # Ok::<(), nmp::Error>(())
+//! ```
+//!
+//! [`study::compare`] runs every method on one problem; [`study::robust`], [`study::fit`] and
+//! the other studies follow the same pattern.
 
 pub mod acoustic;
 pub mod control;
