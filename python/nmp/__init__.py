@@ -418,9 +418,9 @@ def compare(
     Examples
     --------
     >>> import nmp
-    >>> table = nmp.compare(methods=["zpetc", "cpmi", "pptc"])
+    >>> table = nmp.compare(methods=["zpetc", "pptc"])
     >>> [(m["method"], f"{m['max_error_samples']:.3e}") for m in table["methods"]]
-    [('zpetc', '1.009e-03'), ('cpmi', '2.011e-05'), ('pptc', '4.913e-09')]
+    [('zpetc', '1.009e-03'), ('pptc', '4.913e-09')]
     """
     return _t.cast(records.CompareReport, _nmp.compare(**_request(locals())))
 

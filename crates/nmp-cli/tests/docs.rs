@@ -6,9 +6,10 @@
 //! The pages' commands are written as a user runs them, from the repository's root. Each page
 //! runs in a scratch directory of its own that holds links to the repository's entries
 //! (`crates`, `examples`, …), so its paths resolve as in a clone and the files it writes (a
-//! fitted `rig.toml`, plots) land in the scratch directory, not in the working tree. The pages
-//! run one after another (the working directory is the process's); the blocks of one page run
-//! in order, so a page can use a file an earlier block wrote.
+//! fitted `rig.toml`, plots) land in the scratch directory, not in the working tree. Each page
+//! runs in a child process of the test (the working directory is a process's), as many at a
+//! time as there are cores; the blocks of one page run in order, so a page can use a file an
+//! earlier block wrote.
 //!
 //! `TRYCMD=overwrite cargo test --release -p nmp-cli --test docs` rewrites the outputs in the
 //! pages from the current binary (then read the diff before committing it).
@@ -55,35 +56,60 @@ fn scratch(root: &Path) -> tempfile::TempDir {
     dir
 }
 
+/// Runs one page's console blocks in the working directory (the child's side of
+/// [`console_blocks_of_the_pages`]).
+fn run_page(page: &Path) {
+    trycmd::TestCases::new()
+        .register_bin("nmp", trycmd::cargo::cargo_bin!("nmp"))
+        .register_bin("cat", Path::new("/bin/cat"))
+        .register_bin("cp", Path::new("/bin/cp"))
+        .case(page)
+        .run();
+}
+
+/// Every page with a console block, each in a child process of this test binary (this test
+/// alone, `NMP_DOCS_PAGE` naming the page) whose working directory is the page's scratch
+/// directory: the pages run side by side, as many at a time as there are cores.
 #[test]
 fn console_blocks_of_the_pages() {
-    let root = root();
-    let nmp = trycmd::cargo::cargo_bin!("nmp");
-    let mut failed = Vec::new();
-    let mut ran = 0;
-    for page in pages(&root) {
-        let text = std::fs::read_to_string(&page).unwrap();
-        if !text.contains("```console") {
-            continue;
-        }
-        ran += 1;
-        let dir = scratch(&root);
-        std::env::set_current_dir(dir.path()).unwrap();
-        let case = page.clone();
-        let result = std::panic::catch_unwind(|| {
-            trycmd::TestCases::new()
-                .register_bin("nmp", nmp)
-                .register_bin("cat", Path::new("/bin/cat"))
-                .register_bin("cp", Path::new("/bin/cp"))
-                .case(&case)
-                .run();
-        });
-        if result.is_err() {
-            failed.push(page.strip_prefix(&root).unwrap().display().to_string());
-        }
-        std::env::set_current_dir(&root).unwrap();
+    if let Some(page) = std::env::var_os("NMP_DOCS_PAGE") {
+        run_page(Path::new(&page));
+        return;
     }
-    assert!(ran > 0, "no page with a console block");
+    let root = root();
+    let exe = std::env::current_exe().unwrap();
+    let todo: Vec<PathBuf> = pages(&root)
+        .into_iter()
+        .filter(|p| std::fs::read_to_string(p).unwrap().contains("```console"))
+        .collect();
+    assert!(!todo.is_empty(), "no page with a console block");
+    let at_once = std::thread::available_parallelism().map_or(2, |n| n.get());
+    let mut failed = Vec::new();
+    for batch in todo.chunks(at_once) {
+        let running: Vec<_> = batch
+            .iter()
+            .map(|page| {
+                let dir = scratch(&root);
+                let child = std::process::Command::new(&exe)
+                    .args(["--exact", "console_blocks_of_the_pages", "--nocapture"])
+                    .env("NMP_DOCS_PAGE", page)
+                    .current_dir(dir.path())
+                    .stdout(std::process::Stdio::piped())
+                    .stderr(std::process::Stdio::piped())
+                    .spawn()
+                    .unwrap();
+                (page, dir, child)
+            })
+            .collect();
+        for (page, _dir, child) in running {
+            let out = child.wait_with_output().unwrap();
+            if !out.status.success() {
+                eprintln!("{}", String::from_utf8_lossy(&out.stdout));
+                eprintln!("{}", String::from_utf8_lossy(&out.stderr));
+                failed.push(page.strip_prefix(&root).unwrap().display().to_string());
+            }
+        }
+    }
     assert!(
         failed.is_empty(),
         "pages whose console blocks no longer give the output they show: {}\n\
