@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# The README's Speed table for PPTC's design: `bench_pptc` (stage-case8, 250 000 samples, nmp
+# The Speed table (docs/src/reference/speed.md) for PPTC's design: `bench_pptc` (stage-case8, 250 000 samples, nmp
 # beside the crate dsmc in the same process) run RUNS times (default 3), one Markdown row each
 # under glibc's default allocator settings and one with the heap kept (trim and mmap thresholds
 # raised to 1 GB through GLIBC_TUNABLES, so that no design page-faults its tables in again),

@@ -184,13 +184,13 @@ def test_the_cli_is_looked_for_in_cargos_target_directory(tmp_path):
     )
 
 
-def _readme_python_section():
-    text = (ROOT / "README.md").read_text(encoding="utf-8")
-    return text.split("\n## Python\n", 1)[1].split("\n## ", 1)[0]
+def _python_page():
+    """The docs' Python page (the README's Python section moved there, issue 29)."""
+    return (ROOT / "docs" / "src" / "howto" / "python.md").read_text(encoding="utf-8")
 
 
-def test_the_readme_says_how_to_run_the_python_tests():
-    section = _readme_python_section()
+def test_the_python_page_says_how_to_run_the_python_tests():
+    section = _python_page()
     assert "python -m pytest" in section and "python/tests" in section
     assert "CARGO_TARGET_DIR" in section
 
@@ -199,7 +199,7 @@ def test_the_readme_says_how_to_run_the_python_tests():
 
 
 def test_the_feedback_on_the_nominal_error_is_documented_and_holds():
-    for doc in (nmp.simulate.__doc__, nmp.__doc__, _readme_python_section()):
+    for doc in (nmp.simulate.__doc__, nmp.__doc__, _python_page()):
         assert "y_nominal - y" in doc
     assert "u_fb" in nmp.simulate.__doc__ and "zero" in nmp.simulate.__doc__
     # as documented: no feedback input on the nominal plant, some on another one
