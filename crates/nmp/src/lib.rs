@@ -13,6 +13,70 @@
 //! Conventions: SI units; `f64`; continuous and discrete models are distinct types
 //! ([`lti::Continuous`], [`lti::Discrete`]); library code returns typed errors and never panics
 //! on user input.
+//!
+//! # PPTC on a plant with two unstable zeros
+//!
+//! The fine stage `stage-case8` ((2.56): zeros at +250 and +140 rad/s), the dissertation's
+//! 1.6 mm step in 50 ms, sampled at 400 µs: PPTC's feedforward is designed from the plant and
+//! the reference ([`ff::design`]), then run in the 2-DOF loop with the automatic PID
+//! ([`control::design_pid`], [`sim::simulate`]). On the design model it tracks exactly at the
+//! frames and to nanometres between them; ZPETC, the single-rate approximate inverse, misses by
+//! about a millimetre:
+//!
+//! ```
+//! use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
+//! use nmp::ff::{Method, Problem};
+//! use nmp::sim::{SimOptions, metrics, simulate};
+//!
+//! let plant = nmp::plants::from_spec("stage-case8")?;
+//! let step = nmp::traj::default_step(); // 1.6e-3 m in 0.05 s, degree 15
+//! let problem = Problem::new(&plant, &step, 400e-6, None)?;
+//! let pid = design_pid(&plant, problem.ts, DEFAULT_PHASE_MARGIN_DEG)?;
+//! let opts = SimOptions { feedback: Some(&pid), ..SimOptions::default() };
+//!
+//! let pptc = nmp::ff::design(Method::Pptc, &problem)?;
+//! let run = metrics(&problem, &simulate(&problem, &pptc, &opts)?);
+//! assert!(run.max_error_frames < 1e-12); // exact at the frames (of a 1.6e-3 m move)
+//! assert!(run.max_error_samples < 1e-8); // 4.9 nm between them (Table 2.2: 0.00491 µm)
+//!
+//! let zpetc = nmp::ff::design(Method::Zpetc, &problem)?;
+//! let run = metrics(&problem, &simulate(&problem, &zpetc, &opts)?);
+//! assert!(run.max_error_samples > 5e-4); // about 1 mm
+//! # Ok::<(), nmp::Error>(())
+//! ```
+//!
+//! # The same through a study's request
+//!
+//! Each study of the CLI is a typed request with every default in its `Default`, and its
+//! `run()` returns a typed record whose `Serialize` is the command's `--json` contract
+//! ([`study::request`]; the CLI and the Python package build the same requests). PPTC on the
+//! gantry (1.5), whose sensor offset puts an unstable zero near +141 rad/s:
+//!
+//! ```
+//! use nmp::study::request::{DesignRequest, PlantSource, Setup, SimulateRequest};
+//!
+//! let request = SimulateRequest {
+//!     design: DesignRequest {
+//!         setup: Setup {
+//!             plant: Some(PlantSource::Spec("gantry:lm=0.3".into())),
+//!             ..Setup::default()
+//!         },
+//!         method: "pptc".into(),
+//!         ..DesignRequest::default()
+//!     },
+//!     ..SimulateRequest::default()
+//! };
+//! let run = request.run()?;
+//! assert!(run.metrics.max_error_frames < 1e-12 * 1.6e-3);
+//! // the record of `nmp simulate --plant gantry:lm=0.3 --method pptc --json`
+//! let record = serde_json::to_value(&run.report).unwrap();
+//! assert_eq!(record["method"], "pptc");
+//! assert_eq!(record["frame_samples"], 5);
+//! # Ok::<(), nmp::Error>(())
+//! ```
+//!
+//! [`study::compare`] runs every method on one problem; [`study::robust`], [`study::fit`] and
+//! the other studies follow the same pattern.
 
 pub mod acoustic;
 pub mod control;
