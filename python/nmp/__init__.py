@@ -304,6 +304,7 @@ def export(
     controller: _ControllerLike = None,
     phase_margin: float = DEFAULT_PHASE_MARGIN_DEG,
     max_samples: _t.Optional[int] = None,
+    ff: _t.Union[str, _os.PathLike[str], None] = None,
     **limits: _Limit,
 ) -> _Record:
     """Export the design ``method`` on ``plant`` for a C controller (``nmp export``): the
@@ -320,6 +321,10 @@ def export(
         directory as it was); ``None``: nothing is written.
     controller, phase_margin
         As in :func:`simulate`: the feedback sections exported (the automatic PID by default).
+    ff : str or os.PathLike, optional
+        A feedforward table to export instead of designing one (the CSV of ``nmp design
+        --out`` or ``nmp learn --out``; e.g. what :func:`learn_from_trial` gave, written as
+        CSV); ``method`` then only labels it.
 
     Returns
     -------

@@ -2052,3 +2052,61 @@ fn learn_on_the_fitted_rig_with_its_measured_frf() {
     ]);
     assert!(e.contains("norm-optimal"), "{e}");
 }
+
+/// `nmp export --ff`: a feedforward table from a file (here the design's own CSV) is exported
+/// as the design is, to the CSV's 16 digits; a learned one the same way.
+#[test]
+fn export_takes_a_feedforward_table() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = |name: &str| dir.path().join(name).display().to_string();
+    let plant = ["--plant", "stage-case8", "--method", "pptc"];
+    let out = nmp(&[&["design"][..], &plant, &["--out", &p("ff.csv")]].concat());
+    assert!(out.status.success());
+    for (dir, extra) in [("plain", vec![]), ("table", vec!["--ff", &p("ff.csv")])] {
+        let out = nmp(&[&["export"][..], &plant, &["--out", &p(dir)], &extra].concat());
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+    }
+    let read = |d: &str| -> Value {
+        serde_json::from_str(
+            &std::fs::read_to_string(dir.path().join(d).join("design.json")).unwrap(),
+        )
+        .unwrap()
+    };
+    let (a, b) = (read("plain"), read("table"));
+    let col = |v: &Value, k: &str| -> Vec<f64> {
+        v[k].as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .collect()
+    };
+    let (ua, ub) = (col(&a, "u_ff"), col(&b, "u_ff"));
+    assert_eq!(ua.len(), ub.len());
+    let peak = ua.iter().fold(0.0f64, |m, v| m.max(v.abs()));
+    for (x, y) in ua.iter().zip(&ub) {
+        assert!((x - y).abs() <= 1e-15 * peak, "{x} against {y}");
+    }
+    assert_eq!(a["k0"], b["k0"]);
+    let pa = |v: &Value| v["preactuation_time"].as_f64().unwrap();
+    assert!(
+        (pa(&a) - pa(&b)).abs() < 1e-12,
+        "{} against {}",
+        pa(&a),
+        pa(&b)
+    );
+    // a table that is not on the samples of --ts is refused, nothing written
+    let e = assert_bad_input(
+        &[
+            &["export"][..],
+            &plant,
+            &["--ts", "1e-3", "--ff", &p("ff.csv"), "--out", &p("bad")],
+        ]
+        .concat(),
+    );
+    assert!(!e.is_empty());
+    assert!(!dir.path().join("bad").join("design.json").exists());
+}

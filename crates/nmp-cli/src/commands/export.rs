@@ -20,6 +20,11 @@ pub struct ExportArgs {
     /// files are replaced together, or nothing is written).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
+    /// Export this feedforward table instead of designing one (the CSV of `nmp design --out`
+    /// or of `nmp learn --out`: t,u,y_nominal, e.g. one learned from trials); --method then
+    /// only labels it.
+    #[arg(long, value_name = "FILE")]
+    pub ff: Option<PathBuf>,
 }
 
 impl ExportArgs {
@@ -28,6 +33,7 @@ impl ExportArgs {
         ExportRequest {
             design: self.spec.request(),
             feedback_settings: self.loop_args.settings(),
+            ff: self.ff.clone(),
         }
     }
 }

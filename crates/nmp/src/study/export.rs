@@ -37,6 +37,10 @@ pub struct ExportRequest {
     /// The feedback controller (a controller file, or the automatic PID).
     #[serde(flatten)]
     pub feedback_settings: FeedbackSettings,
+    /// A feedforward table to export instead of designing one (the CSV of `nmp design --out`
+    /// or of `nmp learn --out`: `t,u,y_nominal`, e.g. a feedforward learned from trials);
+    /// `method` then only labels it.
+    pub ff: Option<std::path::PathBuf>,
 }
 
 /// Units of the exported data.
@@ -150,7 +154,12 @@ impl ExportRequest {
             .into());
         }
         let p = d.window.problem(&setup, &d.limits)?;
-        let ff = design(method, &p)?;
+        let ff = match &self.ff {
+            None => design(method, &p)?,
+            Some(path) => {
+                super::learn::FeedforwardTable::from_path(path, p.ts)?.feedforward(method)?
+            }
+        };
         let fb = self.feedback_settings.design(&setup.plant, p.ts)?;
         if fb.sections.len() > C_MAX_SECTIONS {
             return Err(FfError::InvalidArgument(format!(

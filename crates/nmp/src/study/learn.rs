@@ -1418,7 +1418,8 @@ impl FeedforwardTable {
         hold(&self.y_nominal, k - self.k0)
     }
 
-    /// The table as a feedforward of `method` (its name labels the runs).
+    /// The table as a [`Feedforward`] labelled `method`: single-rate (the frames it was designed on are
+    /// not in the file), its preactuation time how far its first sample lies before `t = 0`.
     pub fn feedforward(&self, method: crate::ff::Method) -> Result<Feedforward, FfError> {
         Feedforward::new(
             method,
@@ -1427,7 +1428,8 @@ impl FeedforwardTable {
             self.u.clone(),
             *self.u.last().unwrap_or(&0.0),
             self.y_nominal.clone(),
-            Diagnostics::single_rate(0.0, 0),
+            // a table carries no frames; its preactuation is how far it starts before t = 0
+            Diagnostics::single_rate((-(self.k0 as f64) * self.ts).max(0.0), 0),
         )
     }
 
