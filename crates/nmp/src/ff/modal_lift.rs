@@ -379,11 +379,7 @@ impl FrameConditioning {
             u_eq,
             u,
             self.c.as_slice(),
-            &|a, b, d, du, off| {
-                let mut m = MaxAbs::default();
-                lifted_frame_outputs_into(a, b, None, &self.c, d, du, off, &mut m);
-                m.0
-            },
+            &|a, b, d, du, off| lifted_frame_outputs(a, b, None, &self.c, d, du, off),
         ))
     }
 
@@ -588,61 +584,6 @@ fn lifted_frame_outputs(
     u: &[f64],
     offset: f64,
 ) -> Vec<f64> {
-    let mut y = Vec::with_capacity(u.len() / b_lift.ncols().max(1) + 1);
-    lifted_frame_outputs_into(a_lift, b_lift, carry, c, z0, u, offset, &mut y);
-    y
-}
-
-/// Where the frame recursion's outputs go: a table (`Vec<f64>`), or only their largest
-/// magnitude ([`MaxAbs`]) for a check that needs no table of its own (a table of one output
-/// per frame is 400 kB on a 250 000-sample design, and on glibc a freed block of that size
-/// beside the design's own tables tips the heap over its trim threshold: the next design then
-/// page-faults its tables in again, see `examples/bench_pptc.rs`).
-pub(crate) trait Outputs {
-    fn push(&mut self, v: f64);
-    fn extend_from_slice(&mut self, v: &[f64]);
-}
-
-impl Outputs for Vec<f64> {
-    fn push(&mut self, v: f64) {
-        Vec::push(self, v);
-    }
-    fn extend_from_slice(&mut self, v: &[f64]) {
-        Vec::extend_from_slice(self, v);
-    }
-}
-
-/// The largest magnitude of the outputs pushed, NaN once any is NaN.
-#[derive(Debug, Clone, Copy, Default)]
-pub(crate) struct MaxAbs(pub(crate) f64);
-
-impl Outputs for MaxAbs {
-    fn push(&mut self, v: f64) {
-        self.0 = if self.0.is_nan() || v.is_nan() {
-            f64::NAN
-        } else {
-            self.0.max(v.abs())
-        };
-    }
-    fn extend_from_slice(&mut self, v: &[f64]) {
-        for x in v {
-            self.push(*x);
-        }
-    }
-}
-
-/// [`lifted_frame_outputs`] into any [`Outputs`].
-#[allow(clippy::too_many_arguments)]
-pub(crate) fn lifted_frame_outputs_into(
-    a_lift: &DMatrix<f64>,
-    b_lift: &DMatrix<f64>,
-    carry: Option<&DVector<f64>>,
-    c: &DVector<f64>,
-    z0: DVector<f64>,
-    u: &[f64],
-    offset: f64,
-    y: &mut impl Outputs,
-) {
     let (n, frame) = (b_lift.nrows(), b_lift.ncols());
     // nalgebra stores column-major: column j is a[j n .. (j + 1) n]
     let a = a_lift.as_slice();
@@ -650,6 +591,7 @@ pub(crate) fn lifted_frame_outputs_into(
     let c = c.as_slice();
     let mut z: Vec<f64> = z0.iter().copied().collect();
     let frames = u.len() / frame;
+    let mut y = Vec::with_capacity(frames + 1);
     // the first frame from which every frame (and the one before it, whose last input is
     // carried) repeats the last frame's inputs
     let used = &u[..frames * frame];
@@ -687,9 +629,10 @@ pub(crate) fn lifted_frame_outputs_into(
         if let Some(carry) = carry {
             axpy(&mut g, carry.as_slice(), last[frame - 1] - offset);
         }
-        affine_outputs(a, &g, c, &mut z, frames - tail, y);
+        affine_outputs(a, &g, c, &mut z, frames - tail, &mut y);
     }
     y.push(dot(c, &z));
+    y
 }
 
 /// Frames of an affine recursion taken a block at a time.
@@ -702,14 +645,7 @@ const AFFINE_BLOCK: usize = 64;
 /// block are `n` updates of a vector of length `M` (vectorized), where stepping would chain
 /// `M` dependent products: the same model, rounded differently (by a few units of the last
 /// place of the state).
-fn affine_outputs(
-    a: &[f64],
-    g: &[f64],
-    c: &[f64],
-    z: &mut [f64],
-    steps: usize,
-    y: &mut impl Outputs,
-) {
+fn affine_outputs(a: &[f64], g: &[f64], c: &[f64], z: &mut [f64], steps: usize, y: &mut Vec<f64>) {
     let n = z.len();
     let m = AFFINE_BLOCK.min(steps.max(1));
     // rows c A^j (j = 0..m) and offsets c S_j g, built by stepping A on the rows' transposes:

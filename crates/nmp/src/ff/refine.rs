@@ -337,11 +337,11 @@ pub(crate) fn lift_block(at: usize, phi: &DdMat, gamma: &[Dd], frame: usize) -> 
     }
 }
 
-/// The double-precision frame recursion `(Φ^N, B_N, z0, u, offset) ↦ max_i |c z_i|` over the
-/// frame boundaries of `z ← Φ^N z + B_N (u_i - offset)` (NaN where one is NaN) that
-/// [`frame_misses`] steps the resting tail's deviation with.
+/// The double-precision frame recursion `(Φ^N, B_N, z0, u, offset) ↦ c z_i` at the frame
+/// boundaries of `z ← Φ^N z + B_N (u_i - offset)` that [`frame_misses`] steps the resting
+/// tail's deviation with.
 pub(crate) type TailOutputs<'a> =
-    dyn Fn(&DMatrix<f64>, &DMatrix<f64>, DVector<f64>, &[f64], f64) -> f64 + 'a;
+    dyn Fn(&DMatrix<f64>, &DMatrix<f64>, DVector<f64>, &[f64], f64) -> Vec<f64> + 'a;
 
 /// The largest miss of the plant's output against the desired trajectory's, `|c (z_i -
 /// z_d[i])|`, over every frame boundary of the table `u` (whole frames) and the one after it,
@@ -408,10 +408,9 @@ pub(crate) fn frame_misses(
         }
         let d = DVector::from_iterator(n, z.iter().zip(z_eq).map(|(a, b)| a.sub(*b).to_f64()));
         // its first output is frame `settled`'s, already counted
-        w = worst(
-            w,
-            tail_outputs(&a, &b, d, &u[settled * nf..frames * nf], u_eq),
-        );
+        for m in tail_outputs(&a, &b, d, &u[settled * nf..frames * nf], u_eq) {
+            w = worst(w, m.abs());
+        }
     }
     if w.is_finite() { w } else { f64::INFINITY }
 }
