@@ -226,20 +226,7 @@ fn library_trace(flags: &[&str], controller: Option<&Path>) -> Vec<[f64; 8]> {
     req.feedback_settings.controller = controller.map(|c| ControllerSource::File(c.into()));
     req.keep_trace = true;
     let tr = req.run().unwrap().trace.unwrap();
-    (0..tr.y.len())
-        .map(|i| {
-            [
-                tr.time(i),
-                tr.r[i],
-                tr.y[i],
-                tr.y_nominal[i],
-                tr.u_ff[i],
-                tr.u_fb[i],
-                tr.u_ff[i] + tr.u_fb[i],
-                tr.r[i] - tr.y[i],
-            ]
-        })
-        .collect()
+    (0..tr.y.len()).map(|i| tr.row(i)).collect()
 }
 
 #[test]

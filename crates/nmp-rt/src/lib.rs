@@ -124,6 +124,13 @@ impl Biquad {
     pub fn reset(&mut self) {
         self.s = [0.0, 0.0];
     }
+
+    /// Sets the state to rest under the constant input `x` with the output `y` (`y = H(1) x`;
+    /// `x` for a section of unit DC gain), so that a run that starts on a nonzero value has no
+    /// start-up transient.
+    pub fn set_rest(&mut self, x: f64, y: f64) {
+        self.s = [y - self.b[0] * x, self.b[2] * x - self.a[1] * y];
+    }
 }
 
 /// Steps a cascade of sections: the output of each feeds the next.

@@ -168,19 +168,8 @@ pub struct CasesArgs {
 
 fn trace_csv(tr: &Trace) -> CliResult<Vec<u8>> {
     csv_bytes(
-        &["t", "r", "y", "y_nominal", "u_ff", "u_fb", "u", "error"],
-        (0..tr.y.len()).map(|i| {
-            vec![
-                tr.time(i),
-                tr.r[i],
-                tr.y[i],
-                tr.y_nominal[i],
-                tr.u_ff[i],
-                tr.u_fb[i],
-                tr.u_ff[i] + tr.u_fb[i],
-                tr.r[i] - tr.y[i],
-            ]
-        }),
+        &nmp::sim::TRACE_COLUMNS,
+        (0..tr.y.len()).map(|i| tr.row(i).to_vec()),
     )
 }
 

@@ -153,7 +153,25 @@ impl Trace {
     pub fn time(&self, i: usize) -> f64 {
         (self.k0 + i as i64) as f64 * self.ts
     }
+
+    /// The row of sample `i` in the columns [`TRACE_COLUMNS`] (what `nmp simulate --out`
+    /// writes and the C loop of `nmp export` prints): `u = u_ff + u_fb`, `error = r - y`.
+    pub fn row(&self, i: usize) -> [f64; 8] {
+        [
+            self.time(i),
+            self.r[i],
+            self.y[i],
+            self.y_nominal[i],
+            self.u_ff[i],
+            self.u_fb[i],
+            self.u_ff[i] + self.u_fb[i],
+            self.r[i] - self.y[i],
+        ]
+    }
 }
+
+/// The columns of a trace's rows ([`Trace::row`]).
+pub const TRACE_COLUMNS: [&str; 8] = ["t", "r", "y", "y_nominal", "u_ff", "u_fb", "u", "error"];
 
 // the loop's capacity and its check live with the feedback design, which samples the same loop
 pub use crate::control::{RUNTIME_ORDER, check_loop_states};

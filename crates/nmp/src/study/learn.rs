@@ -566,8 +566,7 @@ impl MeasuredLoop {
 /// zero is not cut at the trial's end. `|Q| = |H|²`, no phase.
 #[derive(Debug, Clone, Copy)]
 struct ErrorFilter {
-    b: [f64; 3],
-    a: [f64; 2],
+    section: nmp_rt::Biquad,
 }
 
 impl ErrorFilter {
@@ -577,23 +576,21 @@ impl ErrorFilter {
         let norm = 1.0 / (1.0 + r2 + k2);
         let b0 = k2 * norm;
         ErrorFilter {
-            b: [b0, 2.0 * b0, b0],
-            a: [2.0 * (k2 - 1.0) * norm, (1.0 - r2 + k2) * norm],
+            section: nmp_rt::Biquad::new(
+                b0,
+                2.0 * b0,
+                b0,
+                2.0 * (k2 - 1.0) * norm,
+                (1.0 - r2 + k2) * norm,
+            ),
         }
     }
 
-    /// One pass (transposed direct form II) from the steady state of the first value.
+    /// One pass from rest at the first value (unit DC gain: the output there is the value).
     fn pass(&self, x: impl Iterator<Item = f64>, first: f64, out: &mut Vec<f64>) {
-        let [b0, b1, b2] = self.b;
-        let [a1, a2] = self.a;
-        // unit DC gain: at rest on x the output is x
-        let mut s = [first * (1.0 - b0), first * (b2 - a2)];
-        for v in x {
-            let y = b0 * v + s[0];
-            s[0] = b1 * v - a1 * y + s[1];
-            s[1] = b2 * v - a2 * y;
-            out.push(y);
-        }
+        let mut section = self.section;
+        section.set_rest(first, first);
+        out.extend(x.map(|v| section.step(v)));
     }
 
     fn zero_phase(&self, e: &[f64]) -> Vec<f64> {
@@ -614,8 +611,8 @@ impl ErrorFilter {
     fn zero_phase_gain(&self, w: f64) -> f64 {
         let z1 = num_complex::Complex64::from_polar(1.0, -w);
         let z2 = z1 * z1;
-        let h =
-            (self.b[0] + self.b[1] * z1 + self.b[2] * z2) / (1.0 + self.a[0] * z1 + self.a[1] * z2);
+        let [b0, b1, b2, a1, a2] = self.section.coefficients();
+        let h = (b0 + b1 * z1 + b2 * z2) / (1.0 + a1 * z1 + a2 * z2);
         h.norm_sqr()
     }
 }
