@@ -42,7 +42,8 @@ impl From<nmp::Error> for CliError {
     fn from(e: nmp::Error) -> Self {
         match e {
             nmp::Error::Ff(nmp::ff::FfError::Internal(m))
-            | nmp::Error::Ident(nmp::study::frf::IdentError::Internal(m)) => {
+            | nmp::Error::Ident(nmp::study::frf::IdentError::Internal(m))
+            | nmp::Error::Control(nmp::control::ControlError::Internal(m)) => {
                 CliError::Internal(nmp::settings_as(&m, flag))
             }
             other => CliError::Input(other.with_settings_as(flag)),

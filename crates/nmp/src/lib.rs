@@ -141,7 +141,9 @@ impl Error {
     pub fn is_internal(&self) -> bool {
         matches!(
             self,
-            Error::Ff(ff::FfError::Internal(_)) | Error::Ident(study::frf::IdentError::Internal(_))
+            Error::Ff(ff::FfError::Internal(_))
+                | Error::Ident(study::frf::IdentError::Internal(_))
+                | Error::Control(control::ControlError::Internal(_))
         )
     }
 }

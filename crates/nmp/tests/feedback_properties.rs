@@ -148,14 +148,17 @@ fn slow_modes_and_a_real_pole_at_order_9() {
     eprintln!("frame error {e:.1e} of the swing");
 }
 
-/// Found by the property's 1000 random cases (issue 24, this session's second run), not fixed:
-/// an order-6 plant, three modes of ζ 0.003 at 1.0-1.2 Hz and an unstable real zero at
-/// 31.6 rad/s. The automatic PID design fails ("no PID crossover between 0.013 and 104.167 Hz
-/// gives a stable loop with 37° phase margin and 6 dB gain margin; ask for a smaller phase
-/// margin"), before PPTC is reached: a limit of `control::design_pid` on three lightly damped
-/// modes within 20 % of each other with a slow unstable zero, not of the feedforward.
+/// Found by the property's 1000 random cases (issue 24): an order-6 plant, three modes of
+/// ζ 0.003 at 1.0-1.2 Hz and an unstable real zero at 31.6 rad/s, on which the automatic PID
+/// design refused ("no PID crossover between 0.013 and 104.167 Hz gives a stable loop with 37°
+/// phase margin and 6 dB gain margin"). Two causes: the search's lowest corner (1e-5 of the
+/// Nyquist frequency) lay above the band where these peaks can be held, and the controllers
+/// of corners that low (poles within 1e-5 of z = 1) were judged on the companion form of their
+/// expanded polynomial, whose eigenvalues no longer placed them (unstable at every gain). The
+/// design now goes below its band where nothing there is stable (`control::design_pid`),
+/// discretizes root by root (`lti::tustin_zpk`) and judges the sections that run; a 60-digit
+/// check of the closed loop's poles agrees (`scripts/clpoles.py`).
 #[test]
-#[ignore = "design_pid refuses it (issue 24, open: outside PPTC)"]
 fn three_lightly_damped_modes_near_1_hz_and_an_unstable_zero() {
     let outcome = feedback_case(
         0,

@@ -26,7 +26,7 @@ pub mod user;
 
 use crate::lti::freq::{Margins, margins};
 use crate::lti::sos::{Section, to_sections};
-use crate::lti::{Continuous, Discrete, LtiError, Tf, Zpk, c2d_zoh_zpk, tustin};
+use crate::lti::{Continuous, Discrete, LtiError, Tf, Zpk, c2d_zoh_zpk, tustin_zpk};
 use crate::plants::Plant;
 use crate::poly::Poly;
 use serde::Serialize;
@@ -57,6 +57,9 @@ pub enum ControlError {
     /// Bad request.
     #[error("{0}")]
     InvalidArgument(String),
+    /// A numerical method stopped without an answer (not a verdict on the plant).
+    #[error("{0}")]
+    Internal(String),
     /// A user's controller that makes the closed loop unstable.
     #[error(
         "{controller} makes the closed loop unstable: closed-loop poles outside the unit circle {poles}"
@@ -176,19 +179,34 @@ const FALLBACK_SHAPES: [PidShape; 8] = [
     },
 ];
 
-fn prototype(wc: f64, k: f64, shape: &PidShape) -> Result<Tf<Continuous>, LtiError> {
-    let d = |v: &[f64]| Poly::from_descending(v);
+fn prototype(wc: f64, k: f64, shape: &PidShape) -> Result<Zpk<Continuous>, LtiError> {
+    use num_complex::Complex64 as C;
     let wi = shape.integral * wc;
     let sr = shape.lead_ratio.sqrt();
     let (wz, wp) = (wc / sr, wc * sr);
     let wf = shape.lowpass * wc;
-    let mut num = &d(&[1.0, wi]) * &Poly::constant(wf * wf * k);
-    let mut den = &d(&[1.0, 0.0]) * &d(&[1.0, 2.0 * 0.7 * wf, wf * wf]);
+    // the low-pass ω_f²/(s² + 2·0.7·ω_f s + ω_f²)
+    let (re, im) = (-0.7 * wf, wf * (1.0f64 - 0.49).sqrt());
+    let mut zeros = vec![C::new(-wi, 0.0)];
+    let mut poles = vec![C::new(0.0, 0.0), C::new(re, im), C::new(re, -im)];
     for _ in 0..shape.leads {
-        num = &num * &d(&[1.0 / wz, 1.0]);
-        den = &den * &d(&[1.0 / wp, 1.0]);
+        zeros.push(C::new(-wz, 0.0));
+        poles.push(C::new(-wp, 0.0));
     }
-    Tf::new(num, den)
+    // K (s + ω_i) ω_f² Π(s/ω_z + 1) / (s (…) Π(s/ω_p + 1)) in ZPK form
+    let gain = k * wf * wf * (wp / wz).powi(shape.leads as i32);
+    Zpk::new(zeros, poles, gain)
+}
+
+/// The discrete controller of the search: [`prototype`] by Tustin prewarped at `ω_c`, root by
+/// root ([`crate::lti::tustin_zpk`]).
+fn discrete_prototype(
+    wc: f64,
+    k: f64,
+    shape: &PidShape,
+    ts: f64,
+) -> Result<Zpk<Discrete>, LtiError> {
+    tustin_zpk(&prototype(wc, k, shape)?, ts, Some(wc))
 }
 
 struct Candidate {
@@ -224,7 +242,7 @@ struct Sampled {
 /// `[[Φ - Γ D_c c, Γ C_c], [-B_c c, A_c]]` (balanced): the roots of `den_P den_C + num_P num_C`
 /// in polynomial form are not accurate enough once the plant's order passes ten (poles
 /// clustered at z = 1), and called unstable loops stable.
-fn closed_loop_stable(p: &Sampled, c: &Tf<Discrete>) -> Result<bool, LtiError> {
+fn closed_loop_stable(p: &Sampled, c: &[Section]) -> Result<bool, ControlError> {
     Ok(closed_loop_poles(p, c)?
         .iter()
         .all(|z| z.is_finite() && z.norm() < 1.0))
@@ -233,38 +251,95 @@ fn closed_loop_stable(p: &Sampled, c: &Tf<Discrete>) -> Result<bool, LtiError> {
 /// The eigenvalues of the closed-loop state matrix (see [`closed_loop_stable`]).
 fn closed_loop_poles(
     p: &Sampled,
-    c: &Tf<Discrete>,
-) -> Result<Vec<num_complex::Complex64>, LtiError> {
+    c: &[Section],
+) -> Result<Vec<num_complex::Complex64>, ControlError> {
     closed_loop_poles_of(&p.phi, &p.gamma, &p.c, c)
 }
 
-/// The closed-loop state matrix of the sampled plant `(Φ, Γ, c)` and the controller `c` acting
-/// on `-y`: the plant's states first, then the controller's.
+/// The state space `(A, b, c, d)` of a cascade of sections as the runtime steps them
+/// (`nmp_rt::Biquad`, transposed direct form II: `y = b₀x + s₀`, `s₀⁺ = b₁x - a₁y + s₁`,
+/// `s₁⁺ = b₂x - a₂y`), one state for a first-order section, each section's output the next
+/// one's input.
+///
+/// The controller's stability is judged on this realization rather than on the companion form
+/// of its expanded transfer function: a controller with corners far below the sampling rate
+/// has poles within 1e-5 of `z = 1`, which the expanded polynomial's coefficients no longer
+/// place (the companion form of such a PID on a plant with 1 Hz modes at 400 µs had unstable
+/// eigenvalues at every gain); the sections are what runs.
+#[allow(clippy::type_complexity)]
+fn sections_state_space(
+    sections: &[Section],
+) -> (
+    nalgebra::DMatrix<f64>,
+    nalgebra::DVector<f64>,
+    nalgebra::RowDVector<f64>,
+    f64,
+) {
+    let mut a = nalgebra::DMatrix::<f64>::zeros(0, 0);
+    let mut b = nalgebra::DVector::<f64>::zeros(0);
+    let mut c = nalgebra::RowDVector::<f64>::zeros(0);
+    let mut d = 1.0;
+    for &[b0, b1, b2, a1, a2] in sections {
+        // this section alone
+        let second = a2 != 0.0 || b2 != 0.0;
+        let (sa, sb) = if second {
+            (
+                nalgebra::DMatrix::from_row_slice(2, 2, &[-a1, 1.0, -a2, 0.0]),
+                nalgebra::DVector::from_vec(vec![b1 - a1 * b0, b2 - a2 * b0]),
+            )
+        } else {
+            (
+                nalgebra::DMatrix::from_element(1, 1, -a1),
+                nalgebra::DVector::from_element(1, b1 - a1 * b0),
+            )
+        };
+        let m = sa.nrows();
+        let mut sc = nalgebra::RowDVector::zeros(m);
+        sc[0] = 1.0;
+        // in series after the cascade so far: x_s⁺ = A_s x_s + b_s (c x + d u)
+        let n = a.nrows();
+        let mut a2m = nalgebra::DMatrix::zeros(n + m, n + m);
+        a2m.view_mut((0, 0), (n, n)).copy_from(&a);
+        a2m.view_mut((n, n), (m, m)).copy_from(&sa);
+        a2m.view_mut((n, 0), (m, n)).copy_from(&(&sb * &c));
+        let mut b2v = nalgebra::DVector::zeros(n + m);
+        b2v.rows_mut(0, n).copy_from(&b);
+        b2v.rows_mut(n, m).copy_from(&(&sb * d));
+        let mut c2v = nalgebra::RowDVector::zeros(n + m);
+        c2v.columns_mut(0, n).copy_from(&(&c * b0));
+        c2v.columns_mut(n, m).copy_from(&sc);
+        (a, b, c, d) = (a2m, b2v, c2v, b0 * d);
+    }
+    (a, b, c, d)
+}
+
+/// The closed-loop state matrix of the sampled plant `(Φ, Γ, c)` and the controller's sections
+/// acting on `-y`: the plant's states first, then the controller's
+/// ([`sections_state_space`]).
 fn closed_loop_matrix(
     phi: &nalgebra::DMatrix<f64>,
     gamma: &nalgebra::DVector<f64>,
     cp: &nalgebra::RowDVector<f64>,
-    c: &Tf<Discrete>,
+    c: &[Section],
 ) -> Result<nalgebra::DMatrix<f64>, LtiError> {
-    let cs = crate::lti::Ss::from_tf(c)?;
-    let (np, nc) = (phi.nrows(), cs.order());
+    let (ca, cb, cc, dc) = sections_state_space(c);
+    let (np, nc) = (phi.nrows(), ca.nrows());
     let n = np + nc;
-    let dc = cs.d();
     let mut a = nalgebra::DMatrix::zeros(n, n);
     for i in 0..np {
         for j in 0..np {
             a[(i, j)] = phi[(i, j)] - gamma[i] * dc * cp[j];
         }
         for j in 0..nc {
-            a[(i, np + j)] = gamma[i] * cs.c()[j];
+            a[(i, np + j)] = gamma[i] * cc[j];
         }
     }
     for i in 0..nc {
         for j in 0..np {
-            a[(np + i, j)] = -cs.b()[i] * cp[j];
+            a[(np + i, j)] = -cb[i] * cp[j];
         }
         for j in 0..nc {
-            a[(np + i, np + j)] = cs.a()[(i, j)];
+            a[(np + i, np + j)] = ca[(i, j)];
         }
     }
     Ok(a)
@@ -276,14 +351,17 @@ fn closed_loop_poles_of(
     phi: &nalgebra::DMatrix<f64>,
     gamma: &nalgebra::DVector<f64>,
     cp: &nalgebra::RowDVector<f64>,
-    c: &Tf<Discrete>,
-) -> Result<Vec<num_complex::Complex64>, LtiError> {
-    let mut a = closed_loop_matrix(phi, gamma, cp, c)?;
-    crate::linalg::balance(&mut a);
-    Ok(a.complex_eigenvalues()
-        .iter()
-        .map(|z| num_complex::Complex64::new(z.re, z.im))
-        .collect())
+    c: &[Section],
+) -> Result<Vec<num_complex::Complex64>, ControlError> {
+    let a = closed_loop_matrix(phi, gamma, cp, c)?;
+    // balanced, with a bounded number of QR sweeps (nalgebra's unbounded iteration never
+    // returned on a fitted model's closed loop)
+    crate::lti::ss::eigenvalues(&a).map_err(|e| {
+        ControlError::Internal(format!(
+            "the eigenvalues of the closed loop's state matrix (order {}) did not converge: {e}",
+            a.nrows()
+        ))
+    })
 }
 
 impl Sampled {
@@ -394,7 +472,7 @@ pub fn feedforward_loop(
     let Some(fb) = feedback else {
         return Ok((phi, gamma, cp));
     };
-    let a = closed_loop_matrix(&phi, &gamma, &cp, &fb.discrete.to_tf()?)?;
+    let a = closed_loop_matrix(&phi, &gamma, &cp, &fb.sections)?;
     let n = a.nrows();
     let mut b = nalgebra::DVector::zeros(n);
     let mut c = nalgebra::RowDVector::zeros(n);
@@ -411,8 +489,7 @@ pub fn feedforward_loop(
 /// perturbed plant in the robustness study.
 pub fn stabilizes(plant: &Plant, ts: f64, feedback: &PidDesign) -> Result<bool, ControlError> {
     let (phi, gamma, c, _) = sampled_state(plant, ts)?;
-    let tf = feedback.discrete.to_tf()?;
-    Ok(closed_loop_poles_of(&phi, &gamma, &c, &tf)?
+    Ok(closed_loop_poles_of(&phi, &gamma, &c, &feedback.sections)?
         .iter()
         .all(|z| z.is_finite() && z.norm() < 1.0))
 }
@@ -424,18 +501,20 @@ fn evaluate(
     k: f64,
     ts: f64,
     pm: f64,
-) -> Result<Candidate, LtiError> {
-    let c_tf = tustin(&prototype(wc, k * sp.sign, shape)?, ts, Some(wc))?;
-    let c = c_tf.to_zpk()?;
+) -> Result<Candidate, ControlError> {
+    let c = discrete_prototype(wc, k * sp.sign, shape, ts)?;
     let l = |w: f64| sp.response(w) * c.freq_response(w);
     let nyq = std::f64::consts::PI / ts;
-    let m = margins(&l, nyq * 1e-6, nyq * 0.999_999, 2500);
-    let stable = closed_loop_stable(sp, &c_tf)?;
+    // two decades below the corners at least: the extended search's crossovers lie below
+    // the default grid's lowest frequency
+    let w_lo = (nyq * 1e-6).min(wc * 1e-2);
+    let m = margins(&l, w_lo, nyq * 0.999_999, 2500);
+    let stable = closed_loop_stable(sp, &to_sections(&c)?)?;
     let ok = stable
         && m.phase_margin_deg.is_some_and(|p| p >= pm)
         && m.gain_margin_db.is_none_or(|g| g >= MIN_GAIN_MARGIN_DB);
     // the first frequency where |L| drops below 1: the band where feedback acts
-    let grid = crate::lti::logspace(nyq * 1e-6, nyq, 2500);
+    let grid = crate::lti::logspace(w_lo, nyq, 2500);
     let first_crossover = grid
         .windows(2)
         .find(|w| l(w[0]).norm() >= 1.0 && l(w[1]).norm() < 1.0)
@@ -455,6 +534,13 @@ fn evaluate(
 /// (stable, phase margin `≥ pm_deg`, gain margin `≥ 6 dB`) whose loop gain stays above 1 up to
 /// the highest frequency (first gain crossover) is kept, and its gain then raised by bisection
 /// until a margin binds.
+///
+/// The corners are searched from `1e-5` of the Nyquist frequency up to a twelfth of it. Where
+/// no crossover there stabilizes the loop (lightly damped modes far below the sampling rate
+/// whose peaks no PID band can hold: three modes of ζ 0.003 at 1.0-1.2 Hz with an unstable
+/// zero at 5 Hz, sampled at 400 µs), the search goes on below, decade by decade, down to a
+/// tenth of `ω_n ζ` of the slowest-decaying pole ([`lowest_crossover`]), and the notes say so.
+/// Only where none of that stabilizes the loop is the design refused.
 pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, ControlError> {
     if !(pm_deg.is_finite() && pm_deg > 0.0 && pm_deg < 90.0) {
         return Err(ControlError::InvalidArgument(format!(
@@ -470,18 +556,33 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
     let mut notes = Vec::new();
     let mut found = None;
     let mut reachable: Option<(PidShape, f64, f64, f64)> = None; // best phase margin, stable
-    for shape in std::iter::once(DEFAULT_SHAPE).chain(FALLBACK_SHAPES) {
-        let (best, best_pm) = search(&sp, &shape, lo, hi, ts, pm_deg)?;
-        if let Some((wc, k, _)) = best {
-            found = Some((shape, wc, k));
+    let mut range = (lo, hi, 48);
+    let mut failed = None;
+    let lowest = lowest_crossover(plant, lo);
+    loop {
+        for shape in std::iter::once(DEFAULT_SHAPE).chain(FALLBACK_SHAPES) {
+            let (best, best_pm) = search(&sp, &shape, range, ts, pm_deg, &mut failed)?;
+            if let Some((wc, k, _)) = best {
+                found = Some((shape, wc, k));
+                break;
+            }
+            if let Some((wc, k, p)) = best_pm
+                && reachable.is_none_or(|r| p > r.3)
+            {
+                reachable = Some((shape, wc, k, p));
+            }
+        }
+        if found.is_some() || reachable.is_some() || range.0 <= lowest {
             break;
         }
-        if let Some((wc, k, p)) = best_pm
-            && reachable.is_none_or(|r| p > r.3)
-        {
-            reachable = Some((shape, wc, k, p));
-        }
+        // nothing stable in the band: lower crossovers, below the plant's resonances, where
+        // a lightly damped mode's peak stays inside the unit circle (gain stabilization)
+        let decades = (range.0 / lowest).log10().min(3.0);
+        let next = range.0 / 10f64.powf(decades);
+        range = (next, range.0, (12.0 * decades).ceil() as usize + 1);
     }
+    let below = (range.1 < hi).then_some(range.1);
+    let lo = range.0;
     let (shape, wc, k0, met) = match (found, reachable) {
         (Some((shape, wc, k)), _) => (shape, wc, k, true),
         (None, Some((shape, wc, k, p))) => {
@@ -491,6 +592,11 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
             (shape, wc, k, false)
         }
         (None, None) => {
+            if let Some(m) = failed {
+                return Err(ControlError::Internal(format!(
+                    "no candidate PID stabilizes the loop, and some could not be judged: {m}"
+                )));
+            }
             return Err(ControlError::Unachievable {
                 pm_deg,
                 lo_hz: lo / (2.0 * std::f64::consts::PI),
@@ -498,6 +604,13 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
             });
         }
     };
+    if let Some(from) = below {
+        notes.push(format!(
+            "no crossover from {:.3} Hz up gives a stable loop: the controller's corners are placed at {:.2e} Hz, below the plant's resonances, and its feedback is weak above them",
+            from / std::f64::consts::TAU,
+            wc / std::f64::consts::TAU
+        ));
+    }
     if shape != DEFAULT_SHAPE {
         notes.push(format!(
             "PI corner {:.2} ω_c, {} lead(s) of ratio {}, low-pass at {} ω_c (the default shape cannot meet the margins)",
@@ -509,7 +622,7 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
     } else {
         reachable.map_or(pm_deg, |r| r.3)
     };
-    let ok = |k: f64| -> Result<bool, LtiError> {
+    let ok = |k: f64| -> Result<bool, ControlError> {
         Ok(evaluate(&sp, &shape, wc, k, ts, target - 1e-9)?.ok)
     };
     // raise the gain until a margin binds (within 0.1 %)
@@ -533,7 +646,8 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
     let k = a;
     let c = evaluate(&sp, &shape, wc, k, ts, target - 1e-9)?;
     let continuous = prototype(wc, k * sp.sign, &shape)?;
-    let discrete = tustin(&continuous, ts, Some(wc))?.to_zpk()?;
+    let discrete = tustin_zpk(&continuous, ts, Some(wc))?;
+    let continuous = continuous.to_tf()?;
     let sections = to_sections(&discrete)?;
     Ok(PidDesign {
         crossover_rad_s: c.margins.gain_crossover_rad_s.unwrap_or(wc),
@@ -558,21 +672,29 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
 fn search(
     sp: &Sampled,
     shape: &PidShape,
-    lo: f64,
-    hi: f64,
+    (lo, hi, points): (f64, f64, usize),
     ts: f64,
     pm_deg: f64,
-) -> Result<(Option<(f64, f64, f64)>, Option<(f64, f64, f64)>), LtiError> {
+    failed: &mut Option<String>,
+) -> Result<(Option<(f64, f64, f64)>, Option<(f64, f64, f64)>), ControlError> {
     let mut best: Option<(f64, f64, f64)> = None; // (wc, k, bandwidth)
     let mut best_pm: Option<(f64, f64, f64)> = None; // (wc, k, phase margin)
-    for &wc in &crate::lti::logspace(lo, hi, 48) {
-        let c1 = tustin(&prototype(wc, 1.0, shape)?, ts, Some(wc))?.to_zpk()?;
+    for &wc in &crate::lti::logspace(lo, hi, points) {
+        let c1 = discrete_prototype(wc, 1.0, shape, ts)?;
         let k1 = 1.0 / (sp.response(wc) * c1.freq_response(wc)).norm();
         if !k1.is_finite() {
             continue;
         }
         for &f in &crate::lti::logspace(0.1, 10.0, 11) {
-            let c = evaluate(sp, shape, wc, k1 * f, ts, pm_deg)?;
+            // a candidate whose closed-loop eigenvalues did not converge is passed over; the
+            // design says so rather than refuse where it was the only one left
+            let c = match evaluate(sp, shape, wc, k1 * f, ts, pm_deg) {
+                Err(ControlError::Internal(m)) => {
+                    failed.get_or_insert(m);
+                    continue;
+                }
+                other => other?,
+            };
             if c.ok && best.is_none_or(|b| c.bandwidth > b.2) {
                 best = Some((wc, k1 * f, c.bandwidth));
             }
@@ -588,6 +710,23 @@ fn search(
         }
     }
     Ok((best, best_pm))
+}
+
+/// The lowest crossover parameter the design's search goes down to where no crossover from
+/// `lo` up gives a stable loop: a decade below `ω_n ζ` of the plant's slowest-decaying pole,
+/// where the loop gain at that mode's resonance peak (`≈ 1/(2ζ)` times its static gain) is
+/// well inside the unit circle; never above `lo`, nor more than four decades below it. Poles
+/// under `lo` count as integrators (a fitted model's pole at -4e-96 rad/s is one), whose
+/// `ω_n ζ` bounds nothing.
+fn lowest_crossover(plant: &Plant, lo: f64) -> f64 {
+    plant
+        .zpk()
+        .poles()
+        .iter()
+        .filter(|p| p.norm() >= lo)
+        .map(|p| 0.1 * p.norm() * (-p.re / p.norm()).clamp(1e-4, 1.0))
+        .fold(lo, f64::min)
+        .max(lo * 1e-4)
 }
 
 /// Capacity of the runtime plant block: plants up to this order are simulated (`nmp::sim`).
@@ -673,6 +812,41 @@ mod tests {
         let d = design_pid(&from_spec("stage-case8").unwrap(), 400e-6, 37.0).unwrap();
         assert_eq!(d.shape, Some(DEFAULT_SHAPE));
         assert!(d.notes.is_empty());
+    }
+
+    /// Three modes of ζ 0.003 at 1.0-1.2 Hz with an unstable zero at 31.6 rad/s, sampled at
+    /// 400 µs (issue 24): no corner in the default band holds their peaks; the design goes
+    /// below it, says so, and its loop is stable (60-digit check of the exported design:
+    /// python/tests/test_closed_loop_poles.py).
+    #[test]
+    fn lightly_damped_modes_far_below_the_sampling_rate_get_a_pid_below_them() {
+        use num_complex::Complex64;
+        let mut poles = vec![];
+        for hz in [10f64.powf(0.0758), 10f64.powf(0.0574), 1.0] {
+            let (w, z) = (std::f64::consts::TAU * hz, 0.003);
+            poles.push(Complex64::new(-z * w, w * (1.0 - z * z).sqrt()));
+            poles.push(Complex64::new(-z * w, -w * (1.0 - z * z).sqrt()));
+        }
+        let zpk = Zpk::new(vec![Complex64::new(10f64.powf(1.5), 0.0)], poles, 1.0).unwrap();
+        let plant = Plant::from_zpk("x", "x", crate::plants::Units::default(), zpk).unwrap();
+        let d = design_pid(&plant, 400e-6, 37.0).unwrap();
+        assert!(stabilizes(&plant, 400e-6, &d).unwrap());
+        assert!(
+            d.notes
+                .iter()
+                .any(|n| n.contains("below the plant's resonances")),
+            "{:?}",
+            d.notes
+        );
+        // the corners under the default band's floor (1e-5 of Nyquist, 0.078 rad/s), above
+        // the extended search's (four decades lower)
+        assert!(
+            d.shape_rad_s < 0.078 && d.shape_rad_s > 0.078e-4,
+            "{}",
+            d.shape_rad_s
+        );
+        let pm = d.margins.phase_margin_deg.unwrap();
+        assert!(d.margins_met && pm >= 37.0 - 1e-6, "{:?}", d.margins);
     }
 
     #[test]

@@ -30,7 +30,7 @@
 use super::{ControlError, PidDesign, closed_loop_poles, sampled};
 use crate::lti::freq::margins;
 use crate::lti::sos::to_sections;
-use crate::lti::{Continuous, Discrete, Tf, Zpk, tustin};
+use crate::lti::{Continuous, Discrete, Tf, Zpk, tustin_zpk};
 use crate::plants::Plant;
 use crate::poly::Poly;
 use num_complex::Complex64;
@@ -269,12 +269,14 @@ pub fn from_toml_str(
             "the controller is improper (more zeros than poles)".into()
         ));
     }
-    let discrete: Tf<Discrete> = match discrete_given {
-        Some(d) => d,
+    let discrete: Zpk<Discrete> = match discrete_given {
+        Some(d) => d.to_zpk()?,
         None => {
             let c = continuous.as_ref().expect("continuous controller");
             let w = prewarp.map(|hz| 2.0 * std::f64::consts::PI * hz);
-            tustin(c, ts, w)?
+            // root by root: a controller with corners far below the sampling rate keeps its
+            // poles near z = 1 (see `tustin_zpk`)
+            tustin_zpk(&c.to_zpk()?, ts, w)?
         }
     };
     analyse(plant, ts, continuous, discrete, name)
@@ -285,19 +287,21 @@ fn analyse(
     plant: &Plant,
     ts: f64,
     continuous: Option<Tf<Continuous>>,
-    discrete: Tf<Discrete>,
+    c: Zpk<Discrete>,
     name: &str,
 ) -> Result<PidDesign, ControlError> {
     let sp = sampled(plant, ts)?;
-    let c = discrete.to_zpk()?;
     let l = |w: f64| sp.response(w) * c.freq_response(w);
     let nyq = std::f64::consts::PI / ts;
     let m = margins(&l, nyq * 1e-6, nyq * 0.999_999, 20_000);
-    let poles = closed_loop_poles(&sp, &discrete)?;
-    let unstable: Vec<&Complex64> = poles
+    let sections = to_sections(&c)?;
+    let poles = closed_loop_poles(&sp, &sections)?;
+    let mut unstable: Vec<&Complex64> = poles
         .iter()
         .filter(|z| !(z.is_finite() && z.norm() < 1.0))
         .collect();
+    // the farthest out first, each conjugate pair with its upper member first
+    unstable.sort_by(|a, b| b.norm().total_cmp(&a.norm()).then(b.im.total_cmp(&a.im)));
     if !unstable.is_empty() {
         let list = unstable
             .iter()
@@ -342,7 +346,6 @@ fn analyse(
             super::MIN_GAIN_MARGIN_DB
         ));
     }
-    let sections = to_sections(&c)?;
     Ok(PidDesign {
         crossover_rad_s: m.gain_crossover_rad_s.unwrap_or(f64::NAN),
         shape_rad_s: f64::NAN,

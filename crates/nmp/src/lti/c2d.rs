@@ -159,6 +159,68 @@ fn zoh_numerator(
     Ok((num, zpoles, domain))
 }
 
+/// The Tustin map's constant `k` of `s = k (z-1)/(z+1)`: `2/T`, or `ω/tan(ωT/2)` prewarped at
+/// `ω` [rad/s].
+fn tustin_constant(ts: f64, prewarp: Option<f64>) -> Result<f64, LtiError> {
+    match prewarp {
+        None => Ok(2.0 / ts),
+        Some(w) => {
+            if !(w > 0.0 && w * ts < std::f64::consts::PI) {
+                return Err(LtiError::InvalidArgument(format!(
+                    "Tustin prewarp frequency must lie in (0, π/T) = (0, {:.6e}) rad/s, got {w}",
+                    std::f64::consts::PI / ts
+                )));
+            }
+            Ok(w / (w * ts / 2.0).tan())
+        }
+    }
+}
+
+/// Tustin discretization of a ZPK model root by root: each root `a` maps to
+/// `(k + a)/(k - a)`, the gain to `K Π(k - zᵢ)/Π(k - pᵢ)`, and the surplus poles put zeros at
+/// `z = -1`. The same map as [`tustin`], without its polynomials: a controller whose corners
+/// lie far below the sampling rate (`ωT` of 1e-6) has its poles within 1e-5 of `z = 1`, where
+/// the expanded polynomial's coefficients no longer determine them (roots clustered at
+/// `z = 1` move by the cube root of the rounding), while each mapped root keeps its relative
+/// accuracy.
+pub fn tustin_zpk(
+    zpk: &Zpk<Continuous>,
+    ts: f64,
+    prewarp: Option<f64>,
+) -> Result<Zpk<Discrete>, LtiError> {
+    let domain = Discrete::new(ts)?;
+    let k = tustin_constant(ts, prewarp)?;
+    // (a `Zpk` has no more zeros than poles)
+    let mut gain = Complex64::new(zpk.gain(), 0.0);
+    let mut map = |roots: &[Complex64], num: bool| -> Result<Vec<Complex64>, LtiError> {
+        roots
+            .iter()
+            .map(|a| {
+                let d = Complex64::new(k, 0.0) - a;
+                if d.norm() <= f64::EPSILON * k {
+                    return Err(LtiError::InvalidArgument(format!(
+                        "a root at s = {a} lies on the Tustin map's pole s = 2/T (prewarped {k:.6e})"
+                    )));
+                }
+                gain = if num { gain * d } else { gain / d };
+                Ok((Complex64::new(k, 0.0) + a) / d)
+            })
+            .collect()
+    };
+    let mut zeros = map(zpk.zeros(), true)?;
+    let poles = map(zpk.poles(), false)?;
+    zeros.extend(std::iter::repeat_n(
+        Complex64::new(-1.0, 0.0),
+        poles.len() - zpk.zeros().len(),
+    ));
+    Zpk::with_domain(
+        crate::poly::symmetrize(zeros),
+        crate::poly::symmetrize(poles),
+        gain.re,
+        domain,
+    )
+}
+
 /// Tustin (bilinear) discretization `s = (2/T)(z-1)/(z+1)`, optionally prewarped so that the
 /// response at `prewarp` [rad/s] is matched exactly. Meant for controllers.
 pub fn tustin(
@@ -167,18 +229,7 @@ pub fn tustin(
     prewarp: Option<f64>,
 ) -> Result<Tf<Discrete>, LtiError> {
     let domain = Discrete::new(ts)?;
-    let k = match prewarp {
-        None => 2.0 / ts,
-        Some(w) => {
-            if !(w > 0.0 && w * ts < std::f64::consts::PI) {
-                return Err(LtiError::InvalidArgument(format!(
-                    "Tustin prewarp frequency must lie in (0, π/T) = (0, {:.6e}) rad/s, got {w}",
-                    std::f64::consts::PI / ts
-                )));
-            }
-            w / (w * ts / 2.0).tan()
-        }
-    };
+    let k = tustin_constant(ts, prewarp)?;
     let n = tf.order();
     let zm1 = Poly::from_descending(&[1.0, -1.0]);
     let zp1 = Poly::from_descending(&[1.0, 1.0]);
@@ -443,5 +494,65 @@ mod tests {
         let dw = tustin(&lp, 0.05, Some(w)).unwrap();
         assert!((dw.freq_response(w) - lp.freq_response(w)).norm() < 1e-12);
         assert!(tustin(&lp, 0.05, Some(1e3)).is_err());
+    }
+
+    /// The root-by-root Tustin map against the substitution it stands for: at every frequency,
+    /// the discrete response equals the continuous model's at `s = k (z-1)/(z+1)`, evaluated
+    /// directly; on a PID-like controller with corners at ωT of 1e-3 (where the polynomial
+    /// map also holds) and of 4e-7 (poles within 1e-6 of z = 1).
+    #[test]
+    fn tustin_zpk_is_the_substitution() {
+        let ts = 400e-6;
+        for wc in [2.5, 1e-3] {
+            let zpk = Zpk::new(
+                vec![
+                    Complex64::new(-0.2 * wc, 0.0),
+                    Complex64::new(-wc / 3.0, 0.0),
+                ],
+                vec![
+                    Complex64::new(0.0, 0.0),
+                    Complex64::new(-3.0 * wc, 0.0),
+                    Complex64::new(-5.6 * wc, 5.7 * wc),
+                    Complex64::new(-5.6 * wc, -5.7 * wc),
+                ],
+                7.0,
+            )
+            .unwrap();
+            let d = tustin_zpk(&zpk, ts, Some(wc)).unwrap();
+            let k = wc / (wc * ts / 2.0).tan();
+            // a root stored in double near z = 1 keeps its distance to 1 to ε/(1 - |z|)
+            // (2.2e-16/4e-7 = 5.6e-10 for the slowest corner), whatever the map
+            let floor = d
+                .poles()
+                .iter()
+                .chain(d.zeros())
+                .map(|r| f64::EPSILON / (Complex64::new(1.0, 0.0) - r).norm())
+                .sum::<f64>();
+            for w in crate::lti::logspace(wc * 1e-2, 0.99 * std::f64::consts::PI / ts, 200) {
+                let z = Complex64::from_polar(1.0, w * ts);
+                let s = k * (z - 1.0) / (z + 1.0);
+                let want = zpk.eval(s);
+                let got = d.freq_response(w);
+                let rel = (got - want).norm() / want.norm();
+                assert!(
+                    rel < 1e-12 + 4.0 * floor,
+                    "wc {wc}, ω {w}: relative error {rel:e} (floor {floor:e})"
+                );
+            }
+            // exact at the prewarp frequency
+            let at = d.freq_response(wc) - zpk.freq_response(wc);
+            assert!(at.norm() < (1e-12 + 4.0 * floor) * zpk.freq_response(wc).norm());
+            if wc > 1.0 {
+                // the polynomial map agrees, to its own rounding: 2.2e-7 of the response here,
+                // with four poles within 2e-2 of z = 1
+                let p = tustin(&zpk.to_tf().unwrap(), ts, Some(wc)).unwrap();
+                let r = d.freq_response(10.0);
+                let e = (p.freq_response(10.0) - r).norm() / r.norm();
+                assert!(e < 1e-6, "{e:e}");
+            }
+        }
+        // a pole on the map's own pole s = k is refused
+        let on_k = Zpk::new(vec![], vec![Complex64::new(2.0 / ts, 0.0)], 1.0).unwrap();
+        assert!(tustin_zpk(&on_k, ts, None).is_err());
     }
 }

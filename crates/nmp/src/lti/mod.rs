@@ -27,7 +27,7 @@ pub mod zpk;
 
 pub use c2d::{
     DiscreteZero, ZeroKind, c2d_zoh, c2d_zoh_zpk, c2d_zoh_zpk_delayed, classify_discrete_zeros,
-    euler_frobenius, tustin,
+    euler_frobenius, tustin, tustin_zpk,
 };
 pub use freq::{
     Bandwidth, FrequencyResponse, Margins, bandwidth, logspace, margins, nyquist_stable,
