@@ -75,23 +75,85 @@ pub fn c2d_zoh_zpk(zpk: &Zpk<Continuous>, ts: f64) -> Result<Zpk<Discrete>, LtiE
     let tf = zpk.to_tf()?;
     let (num, zpoles, domain) = zoh_numerator(&tf, zpk.poles(), ts)?;
     let ss = Ss::from_tf(&tf)?.c2d_zoh(ts)?;
-    let zeros: Vec<Complex64> = num
-        .roots()?
-        .into_iter()
-        .map(|z| polish_zero(&ss, z))
-        .collect();
+    // the zeros are polished on the sampled cascade realization where the model has one: the
+    // companion form's G(z) loses the intrinsic zeros of a 12th-order stage (both unstable
+    // ones, e^{60T} and e^{150T}, went to 1.0618), the block-modal one cancels where the
+    // relative degree is high (`super::cascade`)
+    let polish_on =
+        match super::cascade::Cascade::new(zpk, super::cascade::SectionOrder::SlowestFirst) {
+            Ok(c) => c.ss.c2d_zoh(ts)?,
+            Err(_) => ss.clone(),
+        };
     let gain = if ss.d() != 0.0 {
         ss.d()
     } else {
         (ss.c() * ss.b())[0]
     };
-    Zpk::with_domain(crate::poly::symmetrize(zeros), zpoles, gain, domain)
+    // two sets of starts: the interpolated numerator's roots, and the same with the intrinsic
+    // zeros started at e^{zT} (the numerator's roots clustered near z = 1 are placed only to
+    // the root of its rounding); the set whose polished zeros reproduce G(z) best is kept
+    let roots = num.roots()?;
+    let mut sampling = roots.clone();
+    let mut mapped = Vec::with_capacity(roots.len());
+    for z in zpk.zeros() {
+        let e = (z * ts).exp();
+        if let Some((i, _)) = sampling
+            .iter()
+            .enumerate()
+            .min_by(|a, b| (a.1 - e).norm().total_cmp(&(b.1 - e).norm()))
+        {
+            sampling.swap_remove(i);
+            mapped.push(e);
+        }
+    }
+    mapped.extend(sampling);
+    let mut best: Option<(f64, Vec<Complex64>)> = None;
+    for starts in [roots, mapped] {
+        // the upper member of each conjugate pair polished, its conjugate added (and deflated)
+        let mut zeros: Vec<Complex64> = Vec::with_capacity(starts.len());
+        for z0 in crate::poly::symmetrize(starts) {
+            if z0.im < 0.0 {
+                continue;
+            }
+            let z = polish_zero(&polish_on, z0, &zeros);
+            zeros.push(z);
+            if z.im != 0.0 {
+                zeros.push(z.conj());
+            }
+        }
+        let zeros = crate::poly::symmetrize(zeros);
+        let candidate = Zpk::with_domain(zeros.clone(), zpoles.clone(), gain, domain)?;
+        let miss = response_miss(&candidate, &polish_on, ts);
+        if best.as_ref().is_none_or(|b| miss < b.0) {
+            best = Some((miss, zeros));
+        }
+    }
+    let zeros = best.map(|b| b.1).unwrap_or_default();
+    Zpk::with_domain(zeros, zpoles, gain, domain)
 }
 
-/// Newton steps on `G(z) = c (zI - Φ)⁻¹ γ + d` itself (`G' = -c (zI - Φ)⁻² γ`), accepted only
-/// while `|G|` falls. `G` is evaluated without any polynomial, so zeros clustered at `z = 1` by
-/// fast sampling are recovered to the accuracy of the state-space model.
-fn polish_zero(ss: &Ss<Discrete>, z0: Complex64) -> Complex64 {
+/// The largest relative difference between `zpk`'s response and the sampled realization's
+/// `c (zI - Φ)⁻¹ γ + d` on 48 frequencies from 1e-6 of the Nyquist frequency up to it.
+fn response_miss(zpk: &Zpk<Discrete>, ss: &Ss<Discrete>, ts: f64) -> f64 {
+    let nyq = std::f64::consts::PI / ts;
+    super::logspace(nyq * 1e-6, nyq * 0.999, 48)
+        .iter()
+        .map(|&w| {
+            let z = Complex64::from_polar(1.0, w * ts);
+            let want = ss.eval(z);
+            let got = zpk.eval(z);
+            let m = (got - want).norm() / want.norm();
+            if m.is_finite() { m } else { f64::INFINITY }
+        })
+        .fold(0.0, f64::max)
+}
+
+/// Newton steps on `G(z) = c (zI - Φ)⁻¹ γ + d` itself (`G' = -c (zI - Φ)⁻² γ`), deflated by
+/// the zeros polished before (`f = G / Π (z - zⱼ)`, `f'/f = G'/G - Σ 1/(z - zⱼ)`, Maehly's
+/// form, so that two starts near one zero do not both end on it), accepted only while `|f|`
+/// falls. `G` is evaluated without any polynomial, so zeros clustered at `z = 1` by fast
+/// sampling are recovered to the accuracy of the state-space model.
+fn polish_zero(ss: &Ss<Discrete>, z0: Complex64, found: &[Complex64]) -> Complex64 {
     let n = ss.order();
     let gamma =
         DVector::<Complex64>::from_iterator(n, ss.b().iter().map(|v| Complex64::new(*v, 0.0)));
@@ -111,29 +173,38 @@ fn polish_zero(ss: &Ss<Discrete>, z0: Complex64) -> Complex64 {
         }
         Some((g, dg))
     };
+    // |f| and the Newton step f/f' at z
+    let deflated = |z: Complex64| -> Option<(f64, Complex64)> {
+        let (g, dg) = eval(z)?;
+        let mut size = g.norm();
+        let mut log_derivative = dg / g;
+        for &r in found {
+            size /= (z - r).norm();
+            log_derivative -= (z - r).inv();
+        }
+        (size.is_finite() && log_derivative.is_finite() && log_derivative.norm() > 0.0)
+            .then(|| (size, log_derivative.inv()))
+    };
     let mut z = z0;
-    let Some((mut g, mut dg)) = eval(z) else {
+    let Some((mut size, mut step)) = deflated(z) else {
         return z0;
     };
-    for _ in 0..8 {
-        if dg.norm() == 0.0 || !g.norm().is_finite() {
-            break;
-        }
-        let step = g / dg;
+    for _ in 0..16 {
         let cand = if z.im == 0.0 {
             Complex64::new((z - step).re, 0.0)
         } else {
             z - step
         };
-        match eval(cand) {
-            Some((gc, dgc)) if gc.norm() < g.norm() => {
+        let done = step.norm() <= 4.0 * f64::EPSILON * z.norm();
+        match deflated(cand) {
+            Some((sc, stc)) if sc < size => {
                 z = cand;
-                g = gc;
-                dg = dgc;
+                size = sc;
+                step = stc;
             }
             _ => break,
         }
-        if step.norm() <= 4.0 * f64::EPSILON * z.norm() {
+        if done {
             break;
         }
     }
@@ -554,5 +625,38 @@ mod tests {
         // a pole on the map's own pole s = k is refused
         let on_k = Zpk::new(vec![], vec![Complex64::new(2.0 / ts, 0.0)], 1.0).unwrap();
         assert!(tustin_zpk(&on_k, ts, None).is_err());
+    }
+
+    /// The 12th-order stage at 400 µs: its discrete zeros were wrong (both unstable ones on
+    /// e^{150T}, the slow complex pair at |z| = 0.915), and with them the sampled response at
+    /// low frequency (154 times too large at 0.01 Hz). Below a hundredth of the Nyquist
+    /// frequency the ZOH response is the continuous one delayed by half a sample, to (ωT)²:
+    /// an independent check of the zeros and the gain.
+    #[test]
+    fn order12_keeps_its_intrinsic_zeros_and_its_low_frequency_response() {
+        let plant = crate::plants::from_spec("order12").unwrap();
+        let ts = 400e-6;
+        let d = c2d_zoh_zpk(plant.zpk(), ts).unwrap();
+        for hz in [0.01, 0.1, 1.0] {
+            let w = std::f64::consts::TAU * hz;
+            let want = plant.zpk().freq_response(w) * Complex64::from_polar(1.0, -w * ts / 2.0);
+            let rel = (d.freq_response(w) - want).norm() / want.norm();
+            assert!(
+                rel < 10.0 * (w * ts).powi(2),
+                "{hz} Hz: relative miss {rel:e}"
+            );
+        }
+        for z in plant.zpk().zeros() {
+            let e = (z * ts).exp();
+            let near = d
+                .zeros()
+                .iter()
+                .map(|q| (q - e).norm())
+                .fold(f64::INFINITY, f64::min);
+            assert!(
+                near < 1e-3 * (e - 1.0).norm(),
+                "no discrete zero near e^({z} T)"
+            );
+        }
     }
 }
