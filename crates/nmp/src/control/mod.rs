@@ -18,9 +18,21 @@
 //! is searched: PI corner, lead ratio, one or two leads and the low-pass ([`PidShape`]), from
 //! the mildest; a mass gets 37° with a lead of ratio 16, a triple integrator 30° with two leads.
 //! Where no shape meets them, the best reachable phase margin (with the 6 dB gain margin) is
-//! designed and run, and [`PidDesign::notes`] says so; only where no shape stabilizes the loop
-//! is the design refused. The default margin, 37°, lies in the
-//! 35-40° range of Fig. 2.19 (designed there: 37.2° at 2.8 Hz, 14.2 dB at 10 Hz).
+//! designed and run, and [`PidDesign::notes`] says so; where no corner in the usual band
+//! stabilizes the loop, lower corners are searched ([`design_pid`]); only where none of that
+//! stabilizes the loop is the design refused, and where a candidate's closed-loop eigenvalues
+//! do not converge the answer is an internal error, not a refusal.
+//!
+//! Numerics: the candidate controllers are discretized root by root
+//! ([`crate::lti::tustin_zpk`]) and judged on their sections as the runtime steps them
+//! (`sections_state_space`), not on the companion form of the expanded transfer function:
+//! with corners at `ω_c T` of 1e-5 the controller's poles lie within 1e-5 of `z = 1`, where the
+//! expanded polynomial no longer places them (that form called every such loop unstable on a
+//! plant of three 1 Hz modes, issue 24), and the polynomial map lost 2.2e-7 of the response
+//! even at `ω_c T` = 1e-3.
+//!
+//! The default margin, 37°, lies in the 35-40° range of Fig. 2.19 (designed there: 37.2° at
+//! 2.8 Hz, 14.2 dB at 10 Hz).
 
 pub mod user;
 

@@ -127,6 +127,11 @@ pub fn c2d_zoh_zpk(zpk: &Zpk<Continuous>, ts: f64) -> Result<Zpk<Discrete>, LtiE
         if best.as_ref().is_none_or(|b| miss < b.0) {
             best = Some((miss, zeros));
         }
+        // the numerator's own roots, polished, reproduce G(z) to rounding on most plants:
+        // the second set only where they do not (stage-case8: 27 µs a model, 90 with both)
+        if best.as_ref().is_some_and(|b| b.0 <= 1e-10) {
+            break;
+        }
     }
     let zeros = best.map(|b| b.1).unwrap_or_default();
     Zpk::with_domain(zeros, zpoles, gain, domain)
