@@ -234,7 +234,8 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
     println!(
         "  frame: {} samples; preactuation {} s; preview {} samples",
         ff.frame_samples(),
-        ff.preactuation_time(),
+        // a whole number of samples times Ts is 0.018000000000000002 in full
+        thirteen_digits(ff.preactuation_time()),
         ff.preview_samples()
     );
     for (label, value, unit) in [
@@ -493,6 +494,11 @@ pub fn run_cases(a: &CasesArgs) -> CliResult {
         "both to 1e-9 of the peak input. The error at every frame is the tracking error of the closed loop, in m."
     );
     Ok(())
+}
+
+/// `x` rounded to 13 significant digits, printed as the shortest text that reads back to it.
+fn thirteen_digits(x: f64) -> f64 {
+    format!("{x:.12e}").parse().unwrap_or(x)
 }
 
 #[cfg(test)]
