@@ -173,3 +173,26 @@ fn three_lightly_damped_modes_near_1_hz_and_an_unstable_zero() {
     .unwrap();
     assert!(matches!(outcome, Outcome::Exact(_)), "{outcome:?}");
 }
+
+/// Found by the property's 1000 random cases (issue 24, after the order-6 case was fixed): an
+/// all-pole plant of order 11 (two integrators, modes at 1, 8.1, 24 and 134 Hz, a real pole at
+/// 17 rad/s) on which the PID design refused in the whole band. Its sampled ZPK model was
+/// wrong: the largest discretization zero came out at -9.8e8 instead of -1932, and the response
+/// 5e5 times too small, so the gain of every candidate was off by as much. The zeros are now
+/// also started at their Euler-Frobenius limits (`lti::c2d_zoh_zpk`).
+#[test]
+fn an_all_pole_plant_of_relative_degree_11() {
+    let outcome = feedback_case(
+        2,
+        &[
+            (0.9092350701209675, 0.27258131551796105),
+            (1.3840380303500712, 0.1046880834650574),
+            (2.126800976955486, 0.15890372109224435),
+            (0.0, 0.2968476305864921),
+        ],
+        &[],
+        Some(1.2388618400083098),
+    )
+    .unwrap();
+    assert!(matches!(outcome, Outcome::Exact(_)), "{outcome:?}");
+}

@@ -106,9 +106,23 @@ pub fn c2d_zoh_zpk(zpk: &Zpk<Continuous>, ts: f64) -> Result<Zpk<Discrete>, LtiE
             mapped.push(e);
         }
     }
+    // and a third: the discretization zeros started at their limits as T → 0, the roots of
+    // the Euler-Frobenius polynomial (Table 1.1); at relative degree 11 the numerator's
+    // largest root came out at -9.8e8 for -1977
+    let mut limits = mapped.clone();
+    limits.truncate(mapped.len() - sampling.len());
+    let r = zpk.poles().len() - zpk.zeros().len();
+    if r >= 2
+        && let Ok(ef) = euler_frobenius(r).and_then(|p| Ok(p.roots()?))
+        && ef.len() == sampling.len()
+    {
+        limits.extend(ef);
+    } else {
+        limits.extend(sampling.iter().copied());
+    }
     mapped.extend(sampling);
     let mut best: Option<(f64, Vec<Complex64>)> = None;
-    for starts in [roots, mapped] {
+    for starts in [roots, mapped, limits] {
         // the upper member of each conjugate pair polished, its conjugate added (and deflated)
         let mut zeros: Vec<Complex64> = Vec::with_capacity(starts.len());
         for z0 in crate::poly::symmetrize(starts) {
@@ -642,15 +656,7 @@ mod tests {
         let plant = crate::plants::from_spec("order12").unwrap();
         let ts = 400e-6;
         let d = c2d_zoh_zpk(plant.zpk(), ts).unwrap();
-        for hz in [0.01, 0.1, 1.0] {
-            let w = std::f64::consts::TAU * hz;
-            let want = plant.zpk().freq_response(w) * Complex64::from_polar(1.0, -w * ts / 2.0);
-            let rel = (d.freq_response(w) - want).norm() / want.norm();
-            assert!(
-                rel < 10.0 * (w * ts).powi(2),
-                "{hz} Hz: relative miss {rel:e}"
-            );
-        }
+        low_frequency_response_is_the_continuous_one(&plant, &d, ts);
         for z in plant.zpk().zeros() {
             let e = (z * ts).exp();
             let near = d
@@ -663,5 +669,50 @@ mod tests {
                 "no discrete zero near e^({z} T)"
             );
         }
+    }
+
+    /// Below a hundredth of the Nyquist frequency, the ZOH response is the continuous one
+    /// delayed by half a sample, to (ωT)².
+    fn low_frequency_response_is_the_continuous_one(
+        plant: &crate::plants::Plant,
+        d: &Zpk<Discrete>,
+        ts: f64,
+    ) {
+        for hz in [0.01, 0.1, 1.0] {
+            let w = std::f64::consts::TAU * hz;
+            let want = plant.zpk().freq_response(w) * Complex64::from_polar(1.0, -w * ts / 2.0);
+            let rel = (d.freq_response(w) - want).norm() / want.norm();
+            assert!(
+                rel < 10.0 * (w * ts).powi(2),
+                "{hz} Hz: relative miss {rel:e}"
+            );
+        }
+    }
+
+    /// An all-pole plant of relative degree 11 (two integrators, modes at 1, 8.1, 24 and
+    /// 134 Hz, a real pole at 17 rad/s): the numerator's largest root came out at -9.8e8, not
+    /// near the Euler-Frobenius limit -1977, and the response 5e5 times too small.
+    #[test]
+    fn relative_degree_11_keeps_its_largest_discretization_zero() {
+        let mut poles = vec![Complex64::new(0.0, 0.0); 2];
+        for (hz, z) in [(8.11, 0.273), (24.2, 0.105), (134.0, 0.159), (1.0, 0.297)] {
+            let w = std::f64::consts::TAU * hz;
+            poles.push(Complex64::new(-z * w, w * (1.0f64 - z * z).sqrt()));
+            poles.push(Complex64::new(-z * w, -w * (1.0f64 - z * z).sqrt()));
+        }
+        poles.push(Complex64::new(-17.3, 0.0));
+        let zpk = Zpk::new(vec![], poles, 1.0).unwrap();
+        let plant = crate::plants::Plant::from_zpk(
+            "all-pole",
+            "all-pole",
+            crate::plants::Units::default(),
+            zpk,
+        )
+        .unwrap();
+        let ts = 400e-6;
+        let d = c2d_zoh_zpk(plant.zpk(), ts).unwrap();
+        low_frequency_response_is_the_continuous_one(&plant, &d, ts);
+        let largest = d.zeros().iter().map(|z| z.norm()).fold(0.0, f64::max);
+        assert!(largest > 1000.0 && largest < 3000.0, "{largest}");
     }
 }
