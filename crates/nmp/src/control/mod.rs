@@ -550,8 +550,8 @@ fn evaluate(
 /// The corners are searched from `1e-5` of the Nyquist frequency up to a twelfth of it. Where
 /// no crossover there stabilizes the loop (lightly damped modes far below the sampling rate
 /// whose peaks no PID band can hold: three modes of ζ 0.003 at 1.0-1.2 Hz with an unstable
-/// zero at 5 Hz, sampled at 400 µs), the search goes on below, decade by decade, down to a
-/// tenth of `ω_n ζ` of the slowest-decaying pole ([`lowest_crossover`]), and the notes say so.
+/// zero at 5 Hz, sampled at 400 µs), the search goes on below, up to three decades at a step, down to a
+/// tenth of `ω_n ζ` of the slowest-decaying pole (four decades at most), and the notes say so.
 /// Only where none of that stabilizes the loop is the design refused.
 pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, ControlError> {
     if !(pm_deg.is_finite() && pm_deg > 0.0 && pm_deg < 90.0) {
