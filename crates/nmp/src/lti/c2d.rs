@@ -57,7 +57,7 @@ impl Ss<Continuous> {
 /// and any polynomial (`Tf`) form loses digits there (the denominator's value at `z ≈ 1` is a
 /// cancellation); [`c2d_zoh_zpk`] keeps the exact poles and evaluates accurately everywhere.
 pub fn c2d_zoh(tf: &Tf<Continuous>, ts: f64) -> Result<Tf<Discrete>, LtiError> {
-    let (num, zpoles, domain) = zoh_numerator(tf, &tf.poles()?, ts)?;
+    let (num, zpoles, domain, _) = zoh_numerator(tf, &tf.poles()?, ts)?;
     Tf::with_domain(num, Poly::from_roots(&zpoles)?, domain)
 }
 
@@ -73,8 +73,7 @@ pub fn c2d_zoh(tf: &Tf<Continuous>, ts: f64) -> Result<Tf<Discrete>, LtiError> {
 /// digits, but `G(z)` does not.
 pub fn c2d_zoh_zpk(zpk: &Zpk<Continuous>, ts: f64) -> Result<Zpk<Discrete>, LtiError> {
     let tf = zpk.to_tf()?;
-    let (num, zpoles, domain) = zoh_numerator(&tf, zpk.poles(), ts)?;
-    let ss = Ss::from_tf(&tf)?.c2d_zoh(ts)?;
+    let (num, zpoles, domain, ss) = zoh_numerator(&tf, zpk.poles(), ts)?;
     // the zeros are polished on the sampled cascade realization where the model has one: the
     // companion form's G(z) loses the intrinsic zeros of a 12th-order stage (both unstable
     // ones, e^{60T} and e^{150T}, went to 1.0618), the block-modal one cancels where the
@@ -230,12 +229,13 @@ fn polish_zero(ss: &Ss<Discrete>, z0: Complex64, found: &[Complex64]) -> Complex
     z
 }
 
-/// The discrete numerator (monic denominator), the exact discrete poles and the domain.
+/// The discrete numerator (monic denominator), the exact discrete poles, the domain, and the
+/// sampled companion realization the numerator was interpolated on.
 fn zoh_numerator(
     tf: &Tf<Continuous>,
     poles: &[Complex64],
     ts: f64,
-) -> Result<(Poly, Vec<Complex64>, Discrete), LtiError> {
+) -> Result<(Poly, Vec<Complex64>, Discrete, Ss<Discrete>), LtiError> {
     let domain = Discrete::new(ts)?;
     let zpoles: Vec<Complex64> = poles.iter().map(|p| (p * ts).exp()).collect();
     let den = Poly::from_roots(&zpoles)?;
@@ -246,7 +246,7 @@ fn zoh_numerator(
         tf.order()
     };
     let num = numerator_by_interpolation(|z| ss.eval(z), &den, degree, 1.0);
-    Ok((num, zpoles, domain))
+    Ok((num, zpoles, domain, ss))
 }
 
 /// The Tustin map's constant `k` of `s = k (z-1)/(z+1)`: `2/T`, or `ω/tan(ωT/2)` prewarped at
