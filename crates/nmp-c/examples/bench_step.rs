@@ -5,7 +5,7 @@
 //! untimed.
 //!
 //! `cargo run --release -p nmp-c --example bench_step`. On the development machine (2 shared
-//! cores): C ABI 8.6 ns, Rust out of line 7.4 ns (ratio 1.17), Rust inlined 3.9 ns (2.24).
+//! cores): C ABI 8.6 ns, Rust out of line 7.4 ns (ratio 1.16), Rust inlined 3.9 ns (2.22).
 
 use nmp_c::{
     NmpController, NmpControllerConfig, NmpSection, NmpStatus, NmpStepParts, nmp_controller_init,

@@ -9,6 +9,14 @@
  * NmpStatus (NMP_OK = 0) or is infallible. The blocks are caller-owned structs of fixed size
  * with private contents: initialize with nmp_*_init before use; a zeroed struct reports
  * NMP_ERROR_UNINITIALIZED. Link on Linux with: libnmp_c.a -lpthread -ldl -lm
+ *
+ * The rule on an error: an nmp_*_init that fails (for any reason but a null struct pointer)
+ * leaves the struct uninitialized, and every later call on it returns NMP_ERROR_UNINITIALIZED
+ * until an init succeeds. Every other call that fails writes nothing to its outputs and
+ * leaves the block's state as it was. NMP_OK comes only with finite outputs: a NaN or
+ * infinite input is NMP_ERROR_NOT_FINITE, and so is a call whose output (for
+ * nmp_state_space_advance, the new state) would not be finite because the block's state
+ * overflowed.
  */
 
 #ifndef NMP_H
@@ -93,7 +101,8 @@ typedef enum {
    */
   NMP_ERROR_NULL = 1,
   /**
-   * A length of zero, or lengths that disagree.
+   * A length of zero, or lengths that disagree (`u_ff_len != y_nominal_len`, `states_len`
+   * not a multiple of `n`).
    */
   NMP_ERROR_LENGTH = 2,
   /**
@@ -102,7 +111,8 @@ typedef enum {
    */
   NMP_ERROR_CAPACITY = 3,
   /**
-   * A NaN or infinite value (coefficient, table entry, measured output).
+   * A NaN or infinite value: an argument (coefficient, table entry, input, measured output),
+   * or a result that would be one (a state or output that overflowed).
    */
   NMP_ERROR_NOT_FINITE = 4,
   /**
@@ -177,7 +187,7 @@ typedef struct {
    */
   const double *y_nominal;
   /**
-   * Entries of `y_nominal` (at least 1).
+   * Entries of `y_nominal`: as many as `u_ff`.
    */
   size_t y_nominal_len;
   /**
@@ -325,7 +335,8 @@ size_t nmp_wave_size(void);
  * `y_nominal - y` goes through the sections, `u = u_ff + u_fb`.
  *
  * Errors: `NMP_ERROR_NULL` (`controller`, `config`, a table, or `sections` with
- * `n_sections > 0`), `NMP_ERROR_LENGTH` (a table of length 0), `NMP_ERROR_CAPACITY`
+ * `n_sections > 0`), `NMP_ERROR_LENGTH` (a table of length 0, or `u_ff_len !=
+ * y_nominal_len`), `NMP_ERROR_CAPACITY`
  * (`n_sections > NMP_MAX_SECTIONS`), `NMP_ERROR_NOT_FINITE` (a table entry, final value or
  * coefficient), `NMP_ERROR_PARAMETER` (`|k0|` or `|start|` above `NMP_MAX_SAMPLE_INDEX`).
  *
@@ -338,8 +349,12 @@ NmpStatus nmp_controller_init(NmpController *controller, const NmpControllerConf
 /**
  * One control step: the measured output `y` of this sample in, the parts of the plant input
  * out (`out->u` is what to apply). Checked in this order: `NMP_ERROR_NULL` (`controller` or
- * `out`), `NMP_ERROR_NOT_FINITE` (a NaN or infinite `y`: the controller is not advanced and
- * `out` not written; hold the last input, or stop), `NMP_ERROR_UNINITIALIZED`.
+ * `out`), `NMP_ERROR_UNINITIALIZED`, `NMP_ERROR_NOT_FINITE` (a NaN or infinite `y`, or a
+ * plant input or an error `y_nominal - y` that would not be finite: the error or a feedback
+ * state overflowed). On an error the controller is not advanced and `out` not written: hold
+ * the last input, or stop. A feedback state that overflows while the plant input is still
+ * finite is refused at the next step (the states are not checked one by one: that would
+ * slow every step by a sixth).
  *
  * # Safety
  * `controller` is null or points to an `NmpController`; `out` is null or writable.
@@ -375,6 +390,7 @@ NmpStatus nmp_state_space_init(NmpStateSpace *plant,
 
 /**
  * The output before this sample's input acts, `C x` (what a sensor reads at the sample).
+ * `NMP_ERROR_NOT_FINITE` when it would not be finite (`C x` overflowed; `y` not written).
  *
  * # Safety
  * `plant` is null or points to an `NmpStateSpace`; `y` is null or writable.
@@ -383,7 +399,8 @@ NmpStatus nmp_state_space_output(const NmpStateSpace *plant, double *y);
 
 /**
  * The output with the feedthrough of the input `u`, `C x + D u` (what `nmp simulate`
- * records as `y`).
+ * records as `y`). `NMP_ERROR_NOT_FINITE` for a NaN or infinite `u`, or an output that would
+ * not be finite (`y` not written).
  *
  * # Safety
  * As `nmp_state_space_output`.
@@ -392,7 +409,8 @@ NmpStatus nmp_state_space_output_with_input(const NmpStateSpace *plant, double u
 
 /**
  * Advances the state under the input `u` held over the sample, `x <- A x + B u`.
- * `NMP_ERROR_NOT_FINITE` for a NaN or infinite `u` (the state is not changed).
+ * `NMP_ERROR_NOT_FINITE` for a NaN or infinite `u`, or a state that would not be finite (it
+ * overflowed): the state is not changed.
  *
  * # Safety
  * `plant` is null or points to an `NmpStateSpace`.
@@ -432,7 +450,9 @@ NmpStatus nmp_frame_playback_init(NmpFramePlayback *playback,
                                   double final_value);
 
 /**
- * The input of this sample; moves to the next.
+ * The input of this sample; moves to the next. `NMP_ERROR_NOT_FINITE` when it would not be
+ * finite (a frame's `G_next x_{j+1} + G_prev x_j` overflowed): `u` is not written and the
+ * playback does not move on.
  *
  * # Safety
  * `playback` is null or points to an `NmpFramePlayback`; `u` is null or writable.
@@ -463,7 +483,8 @@ NmpStatus nmp_smith_init(NmpSmithPredictor *smith,
 
 /**
  * Feeds the plant input `u` of this sample; writes the correction to add to the measured
- * output. `NMP_ERROR_NOT_FINITE` for a NaN or infinite `u` (nothing changes).
+ * output. `NMP_ERROR_NOT_FINITE` for a NaN or infinite `u`, or a correction that would not be
+ * finite (a state that overflowed): nothing changes.
  *
  * # Safety
  * `smith` is null or points to an `NmpSmithPredictor`; `correction` is null or writable.
@@ -474,8 +495,10 @@ NmpStatus nmp_smith_step(NmpSmithPredictor *smith, double u, double *correction)
  * Builds the wave cancellation filter (8.34) of `chamber` sampled at `ts` \[s\], delays read
  * by Lagrange interpolation of odd order `order` (1 to 7; 3 is the usual).
  *
- * Errors: `NMP_ERROR_NULL`, `NMP_ERROR_NOT_FINITE`, `NMP_ERROR_PARAMETER` (a chamber
- * parameter out of its range, `ts ≤ 0`, an even or out-of-range order),
+ * Errors: `NMP_ERROR_NULL`, `NMP_ERROR_NOT_FINITE` (a NaN or infinite parameter, or one of
+ * the filter's coefficients that overflowed: a `k1` near 0, a `ts` near the smallest
+ * double), `NMP_ERROR_PARAMETER` (a chamber parameter out of its range, `ts ≤ 0`, an even or
+ * out-of-range order),
  * `NMP_ERROR_CAPACITY` (a round trip `2 length / c0` of `NMP_MAX_DELAY` samples or more).
  *
  * # Safety
@@ -488,6 +511,8 @@ NmpStatus nmp_wave_filter_init(NmpWaveFilter *filter,
 
 /**
  * One sample of the filter: the command `u` in, the filtered command out (Pa/s).
+ * `NMP_ERROR_NOT_FINITE` for a NaN or infinite `u`, or an output that would not be finite:
+ * nothing changes.
  *
  * # Safety
  * `filter` is null or points to an `NmpWaveFilter`; `out` is null or writable.
@@ -508,7 +533,8 @@ NmpStatus nmp_wave_chamber_init(NmpWaveChamber *model,
 
 /**
  * One sample of the model: the valve's pressure-rate command in \[Pa/s\], the sensor's
- * pressure out \[Pa\].
+ * pressure out \[Pa\]. `NMP_ERROR_NOT_FINITE` for a NaN or infinite `u`, or a pressure that
+ * would not be finite: nothing changes.
  *
  * # Safety
  * `model` is null or points to an `NmpWaveChamber`; `pressure` is null or writable.
@@ -517,7 +543,8 @@ NmpStatus nmp_wave_chamber_step(NmpWaveChamber *model, double u, double *pressur
 
 /**
  * The PID `kp + ki/s + kd s/(1 + s tf)` discretized by Tustin at `ts` \[s\] as one section.
- * `NMP_ERROR_PARAMETER` for a non-finite gain, `tf ≤ 0` or `ts ≤ 0`.
+ * `NMP_ERROR_NOT_FINITE` for a NaN or infinite argument or coefficient,
+ * `NMP_ERROR_PARAMETER` for `tf ≤ 0` or `ts ≤ 0`.
  *
  * # Safety
  * `out` is null or writable.
@@ -526,7 +553,8 @@ NmpStatus nmp_section_pid(double kp, double ki, double kd, double tf, double ts,
 
 /**
  * The notch `(s² + 2 ζz ω s + ω²)/(s² + 2 ζp ω s + ω²)` at `hz` (depth `ζz/ζp`), Tustin at
- * `ts` prewarped at `hz`. `NMP_ERROR_PARAMETER` for `ζz < 0`, `ζp ≤ 0`, `hz` outside
+ * `ts` prewarped at `hz`. `NMP_ERROR_NOT_FINITE` for a NaN or infinite argument or
+ * coefficient, `NMP_ERROR_PARAMETER` for `ζz < 0`, `ζp ≤ 0`, `ts ≤ 0`, `hz` outside
  * `(0, Nyquist)`.
  *
  * # Safety
@@ -540,7 +568,8 @@ NmpStatus nmp_section_notch(double hz,
 
 /**
  * The lead `(1 + s √r/ω)/(1 + s/(√r ω))` centred on `hz` with ratio `r ≥ 1`, Tustin at `ts`
- * prewarped at `hz`.
+ * prewarped at `hz`. `NMP_ERROR_NOT_FINITE` for a NaN or infinite argument or coefficient,
+ * `NMP_ERROR_PARAMETER` for `r < 1`, `ts ≤ 0`, `hz` outside `(0, Nyquist)`.
  *
  * # Safety
  * `out` is null or writable.

@@ -26,10 +26,9 @@
 //! that the header it was compiled with and the library it links agree. The compile-time
 //! assertions below keep each block within its words.
 //!
-//! A struct is usable after its `init` returned `NMP_OK`; a zeroed struct (a `static`) or one
-//! whose `init` failed (for any reason but a null struct pointer, also when it held a block
-//! before) is *uninitialized*: its functions return `NMP_ERROR_UNINITIALIZED` and
-//! touch nothing (each struct starts with a tag word that `init` sets last). A controller and a
+//! A struct is usable after its `init` returned `NMP_OK`; a zeroed struct (a `static`) is
+//! *uninitialized*: its functions return `NMP_ERROR_UNINITIALIZED` and touch nothing (each
+//! struct starts with a tag word that `init` sets last). A controller and a
 //! frame playback *borrow* the tables of their configuration: the arrays must outlive the
 //! struct (the `static const` arrays of an exported `nmp_design.h` do). Copying a struct with
 //! `memcpy` copies its state (the copy steps on its own); structs are not thread-safe, one
@@ -39,17 +38,29 @@
 //!
 //! Every entry point returns an [`NmpStatus`] (or is infallible: the `_size()` functions).
 //! `NMP_OK` (0); `NMP_ERROR_NULL` a required pointer is null; `NMP_ERROR_LENGTH` a length of
-//! zero, or lengths that disagree; `NMP_ERROR_CAPACITY` a count above the capacity
-//! (`NMP_MAX_SECTIONS`, `NMP_MAX_ORDER`, `NMP_MAX_FRAME`, `NMP_MAX_DELAY`);
-//! `NMP_ERROR_NOT_FINITE` a NaN or infinite value (a coefficient, a table entry, a measured
-//! output); `NMP_ERROR_PARAMETER` a value out of its range (the message of the Rust block is
-//! not carried over: the function's documentation lists the ranges);
-//! `NMP_ERROR_UNINITIALIZED` the struct was not initialized; `NMP_ERROR_INTERNAL` a panic was
-//! caught (none is reachable: every input is validated before a block is built). On an error
-//! nothing is written to the outputs and the block's state is unchanged. No panic crosses the
-//! boundary: the inputs are checked before any `nmp-rt` call, and with the `std` feature (the
-//! default) the initializers also run under `catch_unwind`. The steps are branch-light and
-//! do not allocate (`tests/no_alloc.rs` counts).
+//! zero, or lengths that disagree (`u_ff_len != y_nominal_len`; `states_len` not a multiple of
+//! `n`); `NMP_ERROR_CAPACITY` a count above the capacity (`NMP_MAX_SECTIONS`,
+//! `NMP_MAX_ORDER`, `NMP_MAX_FRAME`, `NMP_MAX_DELAY`); `NMP_ERROR_NOT_FINITE` a NaN or
+//! infinite value: an argument (a coefficient, a table entry, an input, a measured output), or
+//! a result that would be one (a state or an output that overflowed); `NMP_ERROR_PARAMETER` a
+//! value out of its range (the message of the Rust block is not carried over: the function's
+//! documentation lists the ranges); `NMP_ERROR_UNINITIALIZED` the struct was not initialized;
+//! `NMP_ERROR_INTERNAL` a panic was caught (none is reachable: every input is validated before
+//! a block is built).
+//!
+//! **The rule on an error.** An `nmp_*_init` that fails (for any reason but a null struct
+//! pointer, also when the struct held a block before) leaves the struct uninitialized: every
+//! later call on it returns `NMP_ERROR_UNINITIALIZED` until an `init` succeeds. Every other
+//! call that fails (a step, an output, an advance, a flush, a section constructor) writes
+//! nothing to its outputs and leaves the block's state as it was, as if it had not been made.
+//! `NMP_OK` comes only with finite outputs: a NaN or infinite input is `NMP_ERROR_NOT_FINITE`,
+//! and so is a call whose output (for `nmp_state_space_advance`, the new state) would not be
+//! finite because the block's state overflowed (an unstable loop, an input near `DBL_MAX`);
+//! the block stays as it was: hold the last input, or initialize it again.
+//!
+//! No panic crosses the boundary: the inputs are checked before any `nmp-rt` call, and with
+//! the `std` feature (the default) the initializers also run under `catch_unwind`. The steps
+//! are branch-light and do not allocate (`tests/no_alloc.rs` counts).
 //!
 //! ## Capacities
 //!
@@ -140,12 +151,14 @@ pub enum NmpStatus {
     NMP_OK = 0,
     /// A required pointer is null.
     NMP_ERROR_NULL = 1,
-    /// A length of zero, or lengths that disagree.
+    /// A length of zero, or lengths that disagree (`u_ff_len != y_nominal_len`, `states_len`
+    /// not a multiple of `n`).
     NMP_ERROR_LENGTH = 2,
     /// A count above the capacity (`NMP_MAX_SECTIONS`, `NMP_MAX_ORDER`, `NMP_MAX_FRAME`,
     /// `NMP_MAX_DELAY`).
     NMP_ERROR_CAPACITY = 3,
-    /// A NaN or infinite value (coefficient, table entry, measured output).
+    /// A NaN or infinite value: an argument (coefficient, table entry, input, measured output),
+    /// or a result that would be one (a state or output that overflowed).
     NMP_ERROR_NOT_FINITE = 4,
     /// A value outside its range (see the function's documentation).
     NMP_ERROR_PARAMETER = 5,
@@ -205,7 +218,7 @@ pub struct NmpControllerConfig {
     pub u_ff_final: f64,
     /// The nominal output `y_nominal[k - k0]` \[output unit\] the error is taken against.
     pub y_nominal: *const f64,
-    /// Entries of `y_nominal` (at least 1).
+    /// Entries of `y_nominal`: as many as `u_ff`.
     pub y_nominal_len: usize,
     /// The nominal output held after the table.
     pub y_nominal_final: f64,
@@ -447,7 +460,8 @@ fn finite(values: &[f64]) -> Result<(), NmpStatus> {
 
 /// One sample of a single-input block: the block tagged `tag` at `p` steps on the finite
 /// input `u`, its output goes to `out` (the `_step` functions of the Smith predictor and the
-/// wave blocks).
+/// wave blocks). `step` is the block's checked step: `None` (the block as it was) for an
+/// output that would not be finite.
 ///
 /// # Safety
 /// As [`block`]; `out` is null or writable.
@@ -457,7 +471,7 @@ unsafe fn scalar_step<T>(
     tag: u64,
     u: f64,
     out: *mut f64,
-    step: impl FnOnce(&mut T, f64) -> f64,
+    step: impl FnOnce(&mut T, f64) -> Option<f64>,
 ) -> NmpStatus {
     // SAFETY: the caller's contract
     let b = match unsafe { block::<T>(p, tag) } {
@@ -470,9 +484,14 @@ unsafe fn scalar_step<T>(
     if !u.is_finite() {
         return NMP_ERROR_NOT_FINITE;
     }
-    // SAFETY: non-null, the caller's contract
-    unsafe { out.write(step(b, u)) };
-    NMP_OK
+    match step(b, u) {
+        Some(v) => {
+            // SAFETY: non-null, the caller's contract
+            unsafe { out.write(v) };
+            NMP_OK
+        }
+        None => NMP_ERROR_NOT_FINITE,
+    }
 }
 
 /// Builds a wave block (`new`: the filter's or the model's constructor) of `chamber` at `ts`.
@@ -486,6 +505,7 @@ unsafe fn wave_init<T>(
     ts: f64,
     order: usize,
     new: fn(Chamber, f64, usize) -> Result<T, nmp_rt::RtError>,
+    finite_block: fn(&T) -> bool,
 ) -> NmpStatus {
     if p.is_null() {
         return NMP_ERROR_NULL;
@@ -495,7 +515,13 @@ unsafe fn wave_init<T>(
         install(p, tag, || {
             let c = read_chamber(chamber)?;
             finite(&[ts])?;
-            new(c, ts, order).map_err(rt)
+            let b = new(c, ts, order).map_err(rt)?;
+            // parameters in their ranges can still overflow a coefficient
+            if finite_block(&b) {
+                Ok(b)
+            } else {
+                Err(NMP_ERROR_NOT_FINITE)
+            }
         })
     }
 }
@@ -548,7 +574,8 @@ pub extern "C" fn nmp_wave_size() -> usize {
 /// `y_nominal - y` goes through the sections, `u = u_ff + u_fb`.
 ///
 /// Errors: `NMP_ERROR_NULL` (`controller`, `config`, a table, or `sections` with
-/// `n_sections > 0`), `NMP_ERROR_LENGTH` (a table of length 0), `NMP_ERROR_CAPACITY`
+/// `n_sections > 0`), `NMP_ERROR_LENGTH` (a table of length 0, or `u_ff_len !=
+/// y_nominal_len`), `NMP_ERROR_CAPACITY`
 /// (`n_sections > NMP_MAX_SECTIONS`), `NMP_ERROR_NOT_FINITE` (a table entry, final value or
 /// coefficient), `NMP_ERROR_PARAMETER` (`|k0|` or `|start|` above `NMP_MAX_SAMPLE_INDEX`).
 ///
@@ -590,6 +617,9 @@ fn two_dof<const S: usize>(c: &NmpControllerConfig) -> Result<Controller<S>, Nmp
     // SAFETY: the tables' pointers and lengths are the caller's contract
     let u_ff = unsafe { table(c.u_ff, c.u_ff_len)? };
     let y_nominal = unsafe { table(c.y_nominal, c.y_nominal_len)? };
+    if u_ff.len() != y_nominal.len() {
+        return Err(NMP_ERROR_LENGTH);
+    }
     finite(&[c.u_ff_final, c.y_nominal_final])?;
     if c.k0.unsigned_abs() > NMP_MAX_SAMPLE_INDEX as u64
         || c.start.unsigned_abs() > NMP_MAX_SAMPLE_INDEX as u64
@@ -620,24 +650,43 @@ unsafe fn sized<'a, const S: usize>(p: *mut u64) -> &'a mut Controller<S> {
     unsafe { &mut (*p.cast::<Slot<Controller<S>>>()).value }
 }
 
+/// The checked step, its parts written to `out`: `NMP_ERROR_NOT_FINITE` (the controller as it
+/// was, `out` not written) for a plant input or an error that would not be finite.
+///
+/// # Safety
+/// `out` is non-null and writable.
 #[inline(always)]
-fn step_two_dof<const S: usize>(t: &mut TwoDof<'static, S, 1>, y: f64) -> NmpStepParts {
-    let u = t.step(y);
+unsafe fn step_two_dof<const S: usize>(
+    t: &mut TwoDof<'static, S, 1>,
+    y: f64,
+    out: *mut NmpStepParts,
+) -> NmpStatus {
+    let Some(u) = t.try_step(y) else {
+        return NMP_ERROR_NOT_FINITE;
+    };
     let (u_ff, u_fb) = t.last_parts();
     let y_nominal = t.last_nominal();
-    NmpStepParts {
-        u,
-        u_ff,
-        u_fb,
-        y_nominal,
-        feedback_error: y_nominal - y,
-    }
+    // SAFETY: the caller's contract
+    unsafe {
+        out.write(NmpStepParts {
+            u,
+            u_ff,
+            u_fb,
+            y_nominal,
+            feedback_error: y_nominal - y,
+        })
+    };
+    NMP_OK
 }
 
 /// One control step: the measured output `y` of this sample in, the parts of the plant input
 /// out (`out->u` is what to apply). Checked in this order: `NMP_ERROR_NULL` (`controller` or
-/// `out`), `NMP_ERROR_NOT_FINITE` (a NaN or infinite `y`: the controller is not advanced and
-/// `out` not written; hold the last input, or stop), `NMP_ERROR_UNINITIALIZED`.
+/// `out`), `NMP_ERROR_UNINITIALIZED`, `NMP_ERROR_NOT_FINITE` (a NaN or infinite `y`, or a
+/// plant input or an error `y_nominal - y` that would not be finite: the error or a feedback
+/// state overflowed). On an error the controller is not advanced and `out` not written: hold
+/// the last input, or stop. A feedback state that overflows while the plant input is still
+/// finite is refused at the next step (the states are not checked one by one: that would
+/// slow every step by a sixth).
 ///
 /// # Safety
 /// `controller` is null or points to an `NmpController`; `out` is null or writable.
@@ -650,23 +699,19 @@ pub unsafe extern "C" fn nmp_controller_step(
     if controller.is_null() || out.is_null() {
         return NMP_ERROR_NULL;
     }
-    if !y.is_finite() {
-        return NMP_ERROR_NOT_FINITE;
-    }
     let p = controller.cast::<u64>();
+    // a NaN or infinite `y` makes the error `y_nominal - y` non-finite: the checked step
+    // refuses it (the tables are finite)
     // SAFETY: `p` points to an NmpController (the caller's contract); its tag says which size
-    // it holds
-    let parts = unsafe {
+    // it holds; `out` is non-null
+    unsafe {
         match p.read() {
-            TAG_CONTROLLER_2 => step_two_dof(sized::<2>(p), y),
-            TAG_CONTROLLER_3 => step_two_dof(sized::<3>(p), y),
-            TAG_CONTROLLER_6 => step_two_dof(sized::<6>(p), y),
-            _ => return NMP_ERROR_UNINITIALIZED,
+            TAG_CONTROLLER_2 => step_two_dof(sized::<2>(p), y, out),
+            TAG_CONTROLLER_3 => step_two_dof(sized::<3>(p), y, out),
+            TAG_CONTROLLER_6 => step_two_dof(sized::<6>(p), y, out),
+            _ => NMP_ERROR_UNINITIALIZED,
         }
-    };
-    // SAFETY: non-null, the caller's contract
-    unsafe { out.write(parts) };
-    NMP_OK
+    }
 }
 
 /// Sets the controller's feedback states below 1e-200 to zero (call every `NMP_FLUSH_EVERY`
@@ -731,6 +776,7 @@ pub unsafe extern "C" fn nmp_state_space_init(
 }
 
 /// The output before this sample's input acts, `C x` (what a sensor reads at the sample).
+/// `NMP_ERROR_NOT_FINITE` when it would not be finite (`C x` overflowed; `y` not written).
 ///
 /// # Safety
 /// `plant` is null or points to an `NmpStateSpace`; `y` is null or writable.
@@ -747,12 +793,18 @@ pub unsafe extern "C" fn nmp_state_space_output(
     if y.is_null() {
         return NMP_ERROR_NULL;
     }
-    unsafe { y.write(p.output()) };
+    let v = p.output();
+    if !v.is_finite() {
+        return NMP_ERROR_NOT_FINITE;
+    }
+    // SAFETY: non-null, the caller's contract
+    unsafe { y.write(v) };
     NMP_OK
 }
 
 /// The output with the feedthrough of the input `u`, `C x + D u` (what `nmp simulate`
-/// records as `y`).
+/// records as `y`). `NMP_ERROR_NOT_FINITE` for a NaN or infinite `u`, or an output that would
+/// not be finite (`y` not written).
 ///
 /// # Safety
 /// As `nmp_state_space_output`.
@@ -770,12 +822,21 @@ pub unsafe extern "C" fn nmp_state_space_output_with_input(
     if y.is_null() {
         return NMP_ERROR_NULL;
     }
-    unsafe { y.write(p.output() + p.feedthrough() * u) };
+    if !u.is_finite() {
+        return NMP_ERROR_NOT_FINITE;
+    }
+    let v = p.output() + p.feedthrough() * u;
+    if !v.is_finite() {
+        return NMP_ERROR_NOT_FINITE;
+    }
+    // SAFETY: non-null, the caller's contract
+    unsafe { y.write(v) };
     NMP_OK
 }
 
 /// Advances the state under the input `u` held over the sample, `x <- A x + B u`.
-/// `NMP_ERROR_NOT_FINITE` for a NaN or infinite `u` (the state is not changed).
+/// `NMP_ERROR_NOT_FINITE` for a NaN or infinite `u`, or a state that would not be finite (it
+/// overflowed): the state is not changed.
 ///
 /// # Safety
 /// `plant` is null or points to an `NmpStateSpace`.
@@ -786,10 +847,9 @@ pub unsafe extern "C" fn nmp_state_space_advance(plant: *mut NmpStateSpace, u: f
         Ok(p) => p,
         Err(e) => return e,
     };
-    if !u.is_finite() {
+    if !u.is_finite() || !p.try_advance(u) {
         return NMP_ERROR_NOT_FINITE;
     }
-    p.advance(u);
     NMP_OK
 }
 
@@ -856,7 +916,9 @@ pub unsafe extern "C" fn nmp_frame_playback_init(
     }
 }
 
-/// The input of this sample; moves to the next.
+/// The input of this sample; moves to the next. `NMP_ERROR_NOT_FINITE` when it would not be
+/// finite (a frame's `G_next x_{j+1} + G_prev x_j` overflowed): `u` is not written and the
+/// playback does not move on.
 ///
 /// # Safety
 /// `playback` is null or points to an `NmpFramePlayback`; `u` is null or writable.
@@ -873,8 +935,14 @@ pub unsafe extern "C" fn nmp_frame_playback_step(
     if u.is_null() {
         return NMP_ERROR_NULL;
     }
-    unsafe { u.write(p.step()) };
-    NMP_OK
+    match p.try_step() {
+        Some(v) => {
+            // SAFETY: non-null, the caller's contract
+            unsafe { u.write(v) };
+            NMP_OK
+        }
+        None => NMP_ERROR_NOT_FINITE,
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -930,7 +998,8 @@ pub unsafe extern "C" fn nmp_smith_init(
 }
 
 /// Feeds the plant input `u` of this sample; writes the correction to add to the measured
-/// output. `NMP_ERROR_NOT_FINITE` for a NaN or infinite `u` (nothing changes).
+/// output. `NMP_ERROR_NOT_FINITE` for a NaN or infinite `u`, or a correction that would not be
+/// finite (a state that overflowed): nothing changes.
 ///
 /// # Safety
 /// `smith` is null or points to an `NmpSmithPredictor`; `correction` is null or writable.
@@ -941,7 +1010,7 @@ pub unsafe extern "C" fn nmp_smith_step(
     correction: *mut f64,
 ) -> NmpStatus {
     // SAFETY: the caller's contract
-    unsafe { scalar_step(smith.cast(), TAG_SMITH, u, correction, Smith::step) }
+    unsafe { scalar_step(smith.cast(), TAG_SMITH, u, correction, Smith::try_step) }
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -966,8 +1035,10 @@ fn read_chamber(c: *const NmpChamber) -> Result<Chamber, NmpStatus> {
 /// Builds the wave cancellation filter (8.34) of `chamber` sampled at `ts` \[s\], delays read
 /// by Lagrange interpolation of odd order `order` (1 to 7; 3 is the usual).
 ///
-/// Errors: `NMP_ERROR_NULL`, `NMP_ERROR_NOT_FINITE`, `NMP_ERROR_PARAMETER` (a chamber
-/// parameter out of its range, `ts ≤ 0`, an even or out-of-range order),
+/// Errors: `NMP_ERROR_NULL`, `NMP_ERROR_NOT_FINITE` (a NaN or infinite parameter, or one of
+/// the filter's coefficients that overflowed: a `k1` near 0, a `ts` near the smallest
+/// double), `NMP_ERROR_PARAMETER` (a chamber parameter out of its range, `ts ≤ 0`, an even or
+/// out-of-range order),
 /// `NMP_ERROR_CAPACITY` (a round trip `2 length / c0` of `NMP_MAX_DELAY` samples or more).
 ///
 /// # Safety
@@ -988,11 +1059,14 @@ pub unsafe extern "C" fn nmp_wave_filter_init(
             ts,
             order,
             WaveFilter::new,
+            WaveFilter::is_finite,
         )
     }
 }
 
 /// One sample of the filter: the command `u` in, the filtered command out (Pa/s).
+/// `NMP_ERROR_NOT_FINITE` for a NaN or infinite `u`, or an output that would not be finite:
+/// nothing changes.
 ///
 /// # Safety
 /// `filter` is null or points to an `NmpWaveFilter`; `out` is null or writable.
@@ -1003,7 +1077,7 @@ pub unsafe extern "C" fn nmp_wave_filter_step(
     out: *mut f64,
 ) -> NmpStatus {
     // SAFETY: the caller's contract
-    unsafe { scalar_step(filter.cast(), TAG_WAVE_FILTER, u, out, WaveFilter::step) }
+    unsafe { scalar_step(filter.cast(), TAG_WAVE_FILTER, u, out, WaveFilter::try_step) }
 }
 
 /// Builds the discrete damped wave model (8.25) of `chamber` at `ts` (as
@@ -1027,12 +1101,14 @@ pub unsafe extern "C" fn nmp_wave_chamber_init(
             ts,
             order,
             WaveModel::new,
+            WaveModel::is_finite,
         )
     }
 }
 
 /// One sample of the model: the valve's pressure-rate command in \[Pa/s\], the sensor's
-/// pressure out \[Pa\].
+/// pressure out \[Pa\]. `NMP_ERROR_NOT_FINITE` for a NaN or infinite `u`, or a pressure that
+/// would not be finite: nothing changes.
 ///
 /// # Safety
 /// `model` is null or points to an `NmpWaveChamber`; `pressure` is null or writable.
@@ -1043,18 +1119,33 @@ pub unsafe extern "C" fn nmp_wave_chamber_step(
     pressure: *mut f64,
 ) -> NmpStatus {
     // SAFETY: the caller's contract
-    unsafe { scalar_step(model.cast(), TAG_WAVE_CHAMBER, u, pressure, WaveModel::step) }
+    unsafe {
+        scalar_step(
+            model.cast(),
+            TAG_WAVE_CHAMBER,
+            u,
+            pressure,
+            WaveModel::try_step,
+        )
+    }
 }
 
 // ---------------------------------------------------------------------------------------------
 // section constructors
 
-/// Writes the section `b` to `out` (the constructors below).
-fn section_out(out: *mut NmpSection, b: Result<Biquad, nmp_rt::RtError>) -> NmpStatus {
+/// Writes the section `build` makes of the finite `args` to `out` (the constructors below).
+fn section_out(
+    out: *mut NmpSection,
+    args: &[f64],
+    build: impl FnOnce() -> Result<Biquad, nmp_rt::RtError>,
+) -> NmpStatus {
     if out.is_null() {
         return NMP_ERROR_NULL;
     }
-    match b {
+    if let Err(e) = finite(args) {
+        return e;
+    }
+    match build() {
         Ok(b) => {
             let s = NmpSection::from_biquad(b);
             if s.biquad().is_err() {
@@ -1069,7 +1160,8 @@ fn section_out(out: *mut NmpSection, b: Result<Biquad, nmp_rt::RtError>) -> NmpS
 }
 
 /// The PID `kp + ki/s + kd s/(1 + s tf)` discretized by Tustin at `ts` \[s\] as one section.
-/// `NMP_ERROR_PARAMETER` for a non-finite gain, `tf ≤ 0` or `ts ≤ 0`.
+/// `NMP_ERROR_NOT_FINITE` for a NaN or infinite argument or coefficient,
+/// `NMP_ERROR_PARAMETER` for `tf ≤ 0` or `ts ≤ 0`.
 ///
 /// # Safety
 /// `out` is null or writable.
@@ -1082,11 +1174,14 @@ pub unsafe extern "C" fn nmp_section_pid(
     ts: f64,
     out: *mut NmpSection,
 ) -> NmpStatus {
-    section_out(out, nmp_rt::pid::pid(kp, ki, kd, tf, ts))
+    section_out(out, &[kp, ki, kd, tf, ts], || {
+        nmp_rt::pid::pid(kp, ki, kd, tf, ts)
+    })
 }
 
 /// The notch `(s² + 2 ζz ω s + ω²)/(s² + 2 ζp ω s + ω²)` at `hz` (depth `ζz/ζp`), Tustin at
-/// `ts` prewarped at `hz`. `NMP_ERROR_PARAMETER` for `ζz < 0`, `ζp ≤ 0`, `hz` outside
+/// `ts` prewarped at `hz`. `NMP_ERROR_NOT_FINITE` for a NaN or infinite argument or
+/// coefficient, `NMP_ERROR_PARAMETER` for `ζz < 0`, `ζp ≤ 0`, `ts ≤ 0`, `hz` outside
 /// `(0, Nyquist)`.
 ///
 /// # Safety
@@ -1099,11 +1194,14 @@ pub unsafe extern "C" fn nmp_section_notch(
     ts: f64,
     out: *mut NmpSection,
 ) -> NmpStatus {
-    section_out(out, nmp_rt::pid::notch(hz, zeta_zero, zeta_pole, ts))
+    section_out(out, &[hz, zeta_zero, zeta_pole, ts], || {
+        nmp_rt::pid::notch(hz, zeta_zero, zeta_pole, ts)
+    })
 }
 
 /// The lead `(1 + s √r/ω)/(1 + s/(√r ω))` centred on `hz` with ratio `r ≥ 1`, Tustin at `ts`
-/// prewarped at `hz`.
+/// prewarped at `hz`. `NMP_ERROR_NOT_FINITE` for a NaN or infinite argument or coefficient,
+/// `NMP_ERROR_PARAMETER` for `r < 1`, `ts ≤ 0`, `hz` outside `(0, Nyquist)`.
 ///
 /// # Safety
 /// `out` is null or writable.
@@ -1114,5 +1212,5 @@ pub unsafe extern "C" fn nmp_section_lead(
     ts: f64,
     out: *mut NmpSection,
 ) -> NmpStatus {
-    section_out(out, nmp_rt::pid::lead(hz, ratio, ts))
+    section_out(out, &[hz, ratio, ts], || nmp_rt::pid::lead(hz, ratio, ts))
 }

@@ -49,6 +49,27 @@ impl<const N: usize> DelayLine<N> {
         self.buf[self.head] = x;
     }
 
+    /// What the next [`DelayLine::push`] overwrites: the head and the slot after it, for
+    /// [`DelayLine::undo_push`].
+    #[inline(always)]
+    pub(crate) fn before_push(&self) -> (usize, f64) {
+        if N == 0 {
+            return (0, 0.0);
+        }
+        let next = if self.head + 1 == N { 0 } else { self.head + 1 };
+        (self.head, self.buf[next])
+    }
+
+    /// Undoes the one push after [`DelayLine::before_push`] returned `saved`.
+    #[inline(always)]
+    pub(crate) fn undo_push(&mut self, saved: (usize, f64)) {
+        if N == 0 {
+            return;
+        }
+        self.buf[self.head] = saved.1;
+        self.head = saved.0;
+    }
+
     /// The sample pushed `k` pushes ago (`k = 0`: the newest); zero beyond the capacity.
     #[inline]
     pub fn tap(&self, k: usize) -> f64 {

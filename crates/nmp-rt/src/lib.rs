@@ -115,6 +115,16 @@ impl Biquad {
         y
     }
 
+    /// [`Biquad::step`] without the state change: the output and the states it would leave
+    /// (the same operations).
+    #[inline(always)]
+    pub(crate) fn peek(&self, x: f64) -> (f64, [f64; 2]) {
+        let y = self.b[0] * x + self.s[0];
+        let s0 = self.b[1] * x - self.a[0] * y + self.s[1];
+        let s1 = self.b[2] * x - self.a[1] * y;
+        (y, [s0, s1])
+    }
+
     /// Sets states below [`STATE_FLUSH`] to zero (see [`FLUSH_EVERY`]).
     pub fn flush_tiny(&mut self) {
         flush_tiny(&mut self.s);
@@ -125,12 +135,55 @@ impl Biquad {
         self.s = [0.0, 0.0];
     }
 
+    /// The two states (for the checked steps' undo).
+    #[inline(always)]
+    pub(crate) const fn state(&self) -> [f64; 2] {
+        self.s
+    }
+
+    /// Puts back the states [`Biquad::state`] returned.
+    #[inline(always)]
+    pub(crate) fn set_state(&mut self, s: [f64; 2]) {
+        self.s = s;
+    }
+
+    /// Whether both states are finite (no short circuit: one branch for many checks).
+    #[inline(always)]
+    pub(crate) fn finite_state(&self) -> bool {
+        self.s[0].is_finite() & self.s[1].is_finite()
+    }
+
+    /// Whether the five coefficients are finite.
+    pub fn is_finite(&self) -> bool {
+        self.coefficients().iter().all(|v| v.is_finite())
+    }
+
     /// Sets the state to rest under the constant input `x` with the output `y` (`y = H(1) x`;
     /// `x` for a section of unit DC gain), so that a run that starts on a nonzero value has no
     /// start-up transient.
     pub fn set_rest(&mut self, x: f64, y: f64) {
         self.s = [y - self.b[0] * x, self.b[2] * x - self.a[1] * y];
     }
+}
+
+/// The states of a cascade (for the checked steps' undo).
+#[inline(always)]
+pub(crate) fn cascade_state<const S: usize>(sections: &[Biquad; S]) -> [[f64; 2]; S] {
+    core::array::from_fn(|i| sections[i].state())
+}
+
+/// Puts back the states [`cascade_state`] returned.
+#[inline(always)]
+pub(crate) fn set_cascade_state<const S: usize>(sections: &mut [Biquad; S], s: [[f64; 2]; S]) {
+    for (b, s) in sections.iter_mut().zip(s) {
+        b.set_state(s);
+    }
+}
+
+/// Whether every state of a cascade is finite.
+#[inline(always)]
+pub(crate) fn cascade_finite(sections: &[Biquad]) -> bool {
+    sections.iter().fold(true, |ok, b| ok & b.finite_state())
 }
 
 /// Steps a cascade of sections: the output of each feeds the next.

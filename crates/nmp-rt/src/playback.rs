@@ -49,6 +49,12 @@ impl<'a> TablePlayback<'a> {
     pub const fn position(&self) -> i64 {
         self.k
     }
+
+    /// Moves the playback to sample `k` (the checked steps' undo).
+    #[inline(always)]
+    pub(crate) fn set_position(&mut self, k: i64) {
+        self.k = k;
+    }
 }
 
 /// Multirate feedforward by frames: at the start of frame `j` the `F`-sample input
@@ -152,6 +158,29 @@ impl<'a, const F: usize> FramePlayback<'a, F> {
         self.idx += 1;
         v
     }
+
+    /// [`FramePlayback::step`] when the input is finite (the same arithmetic): `None`, and the
+    /// playback does not move on, when a frame's input would not be finite (the product of
+    /// the gains and the states overflowed) or the final value is not.
+    #[inline]
+    pub fn try_step(&mut self) -> Option<f64> {
+        if self.idx == self.frame_len {
+            if self.frame >= self.frames {
+                return self.final_value.is_finite().then_some(self.final_value);
+            }
+            self.load();
+            // on a refusal `idx` stays at the end of the frame: the buffer is reloaded first
+            // at the next call, so what `load` wrote is never played
+            if !self.buf[..self.frame_len].iter().all(|v| v.is_finite()) {
+                return None;
+            }
+            self.frame += 1;
+            self.idx = 0;
+        }
+        let v = self.buf[self.idx];
+        self.idx += 1;
+        Some(v)
+    }
 }
 
 #[cfg(test)]
@@ -189,9 +218,30 @@ mod tests {
             assert!((p.step() - uk).abs() < 1e-12);
         }
         assert_eq!(p.step(), 9.0);
+        let mut q = FramePlayback::<2>::new(&states, 2, &g_next, &g_prev, 9.0).unwrap();
+        let mut p = FramePlayback::<2>::new(&states, 2, &g_next, &g_prev, 9.0).unwrap();
+        for _ in 0..8 {
+            assert_eq!(q.try_step().map(f64::to_bits), Some(p.step().to_bits()));
+        }
         let mut t = TablePlayback::new(&u, 3, -1.0, 2);
         assert_eq!(t.step(), 0.0);
         assert_eq!(t.step(), 0.3);
         assert_eq!(t.at(100), -1.0);
+    }
+
+    #[test]
+    fn try_step_refuses_a_frame_that_overflows_and_does_not_move_on() {
+        // frames of one sample, n = 1: u_j = x_{j+1} + x_j; the third frame overflows (the
+        // second is MAX + 2, which rounds to MAX)
+        let states = [1.0, 2.0, f64::MAX, f64::MAX, 0.0];
+        let g = [1.0];
+        let mut p = FramePlayback::<4>::with_frame(&states, 1, 1, &g, &g, 9.0).unwrap();
+        assert_eq!(p.try_step(), Some(3.0));
+        assert_eq!(p.try_step(), Some(f64::MAX));
+        let before = (p.frame, p.idx);
+        for _ in 0..3 {
+            assert_eq!(p.try_step(), None);
+            assert_eq!((p.frame, p.idx), before);
+        }
     }
 }

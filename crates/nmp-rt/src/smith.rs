@@ -7,7 +7,7 @@
 //! [`DelayLine`] read.
 
 use crate::delay::{DelayLine, FractionalDelay};
-use crate::{Biquad, RtError, cascade_step};
+use crate::{Biquad, RtError, cascade_finite, cascade_state, cascade_step, set_cascade_state};
 
 /// The predictor's correction signal, `N` samples of delay line, `S` sections of nominal model.
 #[derive(Debug, Clone, PartialEq)]
@@ -63,6 +63,27 @@ impl<const N: usize, const S: usize> SmithPredictor<N, S> {
         self.gain * d
     }
 
+    /// [`SmithPredictor::step`] when the correction and the new state are finite (the same
+    /// arithmetic): `None`, and the predictor as it was, when one would not be (a NaN or
+    /// infinite `u`, a state that overflowed).
+    #[inline]
+    pub fn try_step(&mut self, u: f64) -> Option<f64> {
+        let model = cascade_state(&self.model);
+        let hpf = self.hpf.as_ref().map(Biquad::state);
+        let line = self.line.before_push();
+        let c = self.step(u);
+        let hpf_ok = self.hpf.as_ref().is_none_or(Biquad::finite_state);
+        if c.is_finite() & self.line.tap(0).is_finite() & cascade_finite(&self.model) & hpf_ok {
+            return Some(c);
+        }
+        set_cascade_state(&mut self.model, model);
+        if let (Some(h), Some(s)) = (self.hpf.as_mut(), hpf) {
+            h.set_state(s);
+        }
+        self.line.undo_push(line);
+        None
+    }
+
     /// Clears the state.
     pub fn reset(&mut self) {
         self.model.iter_mut().for_each(Biquad::reset);
@@ -70,5 +91,34 @@ impl<const N: usize, const S: usize> SmithPredictor<N, S> {
             h.reset();
         }
         self.line.reset();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn try_step_is_step_until_the_correction_would_overflow() {
+        let model = [
+            Biquad::new(2.0, 0.0, 0.0, 0.0, 0.0),
+            Biquad::new(0.0, 0.1, 0.0, -0.9, 0.0),
+            Biquad::new(1.0, 0.0, 0.0, 0.0, 0.0),
+        ];
+        let hpf = Some(Biquad::new(0.99, -0.99, 0.0, -0.98, 0.0));
+        let mut a = SmithPredictor::<16, 3>::new(model, 3.5, 0.7, hpf).unwrap();
+        let mut b = a.clone();
+        for k in 0..100 {
+            let u = (k % 7) as f64 - 3.0;
+            assert_eq!(b.try_step(u).map(f64::to_bits), Some(a.step(u).to_bits()));
+        }
+        for u in [f64::NAN, f64::INFINITY, f64::MAX] {
+            assert_eq!(b.try_step(u), None, "{u}");
+            assert_eq!(a, b);
+        }
+        assert_eq!(
+            b.try_step(1.0).map(f64::to_bits),
+            Some(a.step(1.0).to_bits())
+        );
     }
 }

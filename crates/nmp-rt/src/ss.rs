@@ -85,6 +85,25 @@ impl<const N: usize> StateSpace<N> {
     /// block to the plant for speed.
     #[inline]
     pub fn advance(&mut self, u: f64) {
+        self.compute_next(u);
+        self.commit_next();
+    }
+
+    /// [`StateSpace::advance`] when the new state is finite (the same arithmetic): `false`, and
+    /// the state unchanged, when a state would overflow or `u` is not finite.
+    #[inline]
+    pub fn try_advance(&mut self, u: f64) -> bool {
+        self.compute_next(u);
+        if !self.next[..self.n].iter().all(|v| v.is_finite()) {
+            return false;
+        }
+        self.commit_next();
+        true
+    }
+
+    /// The next state `A x + B u` into `next` (the state itself unchanged).
+    #[inline(always)]
+    fn compute_next(&mut self, u: f64) {
         if self.n == N {
             for i in 0..N {
                 let mut acc = 0.0;
@@ -93,7 +112,6 @@ impl<const N: usize> StateSpace<N> {
                 }
                 self.next[i] = acc + self.b[i] * u;
             }
-            self.x = self.next;
             return;
         }
         let n = self.n;
@@ -105,7 +123,16 @@ impl<const N: usize> StateSpace<N> {
             }
             self.next[i] = acc + self.b[i] * u;
         }
-        self.x[..n].copy_from_slice(&self.next[..n]);
+    }
+
+    #[inline(always)]
+    fn commit_next(&mut self) {
+        if self.n == N {
+            self.x = self.next;
+        } else {
+            let n = self.n;
+            self.x[..n].copy_from_slice(&self.next[..n]);
+        }
     }
 
     /// One sample: returns `y = C x + D u`, then advances.
@@ -124,6 +151,18 @@ impl<const N: usize> StateSpace<N> {
     /// The state.
     pub fn state(&self) -> &[f64] {
         &self.x[..self.n]
+    }
+
+    /// The whole state array (the checked steps' undo).
+    #[inline(always)]
+    pub(crate) const fn saved_state(&self) -> [f64; N] {
+        self.x
+    }
+
+    /// Puts back the state [`StateSpace::saved_state`] returned.
+    #[inline(always)]
+    pub(crate) fn restore_state(&mut self, x: [f64; N]) {
+        self.x = x;
     }
 
     /// Clears the state.
@@ -149,5 +188,34 @@ mod tests {
             StateSpace::<1>::new(&[1.0, 1.0, 0.0, 1.0], &[0.5, 1.0], &[1.0, 0.0], 0.0).is_err()
         );
         assert!(StateSpace::<4>::new(&[1.0], &[0.5, 1.0], &[1.0, 0.0], 0.0).is_err());
+    }
+
+    #[test]
+    fn try_advance_is_advance_until_the_state_would_overflow() {
+        // both loops (n < N and n = N): bit for bit the same states, then a refusal that
+        // leaves the state as it was
+        fn check<const N: usize>() {
+            let a = [1.5, 0.25, 0.0, 2.0];
+            let mut s = StateSpace::<N>::new(&a, &[0.5, 1.0], &[1.0, -1.0], 0.0).unwrap();
+            let mut t = s.clone();
+            let mut k = 0;
+            loop {
+                let u = (k % 5) as f64 - 2.0;
+                if !t.try_advance(u) {
+                    break;
+                }
+                s.advance(u);
+                assert_eq!(s.state(), t.state());
+                k += 1;
+            }
+            assert!(k > 500, "{k}");
+            let before = t.state().to_vec();
+            assert!(before.iter().all(|v| v.is_finite()));
+            assert!(!t.try_advance(0.0));
+            assert!(!t.try_advance(f64::NAN));
+            assert_eq!(t.state(), &before[..]);
+        }
+        check::<2>();
+        check::<4>();
     }
 }

@@ -138,6 +138,34 @@ impl<const N: usize> WaveChamber<N> {
         self.gain * q
     }
 
+    /// [`WaveChamber::step`] when the pressure and the new state are finite (the same
+    /// arithmetic): `None`, and the model as it was, when one would not be (a NaN or infinite
+    /// `u`, a state that overflowed; the sensor may not see it yet, the delay lines do).
+    #[inline]
+    pub fn try_step(&mut self, u: f64) -> Option<f64> {
+        let integ = self.integ.state();
+        let (w, q) = (self.w.before_push(), self.q.before_push());
+        let p = self.step(u);
+        if p.is_finite()
+            & self.integ.finite_state()
+            & self.w.tap(0).is_finite()
+            & self.q.tap(0).is_finite()
+        {
+            return Some(p);
+        }
+        self.integ.set_state(integ);
+        self.q.undo_push(q);
+        self.w.undo_push(w);
+        None
+    }
+
+    /// Whether every coefficient is finite: parameters within their ranges can still overflow
+    /// one (a `k1` near zero, a `ts` near the smallest double), and such a model's outputs are
+    /// NaN.
+    pub fn is_finite(&self) -> bool {
+        self.integ.is_finite() && self.gain.is_finite()
+    }
+
     /// Clears the state.
     pub fn reset(&mut self) {
         self.integ.reset();
@@ -190,6 +218,28 @@ impl<const N: usize> WaveCancellation<N> {
         y
     }
 
+    /// [`WaveCancellation::step`] when its output and its new state are finite (the same
+    /// arithmetic): `None`, and the filter as it was, when one would not be (a NaN or infinite
+    /// `u`, a state that overflowed).
+    #[inline]
+    pub fn try_step(&mut self, u: f64) -> Option<f64> {
+        let low = self.low.state();
+        let (w, y) = (self.w.before_push(), self.y.before_push());
+        let out = self.step(u);
+        if out.is_finite() & self.low.finite_state() & self.w.tap(0).is_finite() {
+            return Some(out);
+        }
+        self.low.set_state(low);
+        self.y.undo_push(y);
+        self.w.undo_push(w);
+        None
+    }
+
+    /// Whether every coefficient is finite (as [`WaveChamber::is_finite`]).
+    pub fn is_finite(&self) -> bool {
+        self.low.is_finite()
+    }
+
     /// Clears the state.
     pub fn reset(&mut self) {
         self.low.reset();
@@ -228,6 +278,61 @@ mod tests {
             let want = n as f64 * ts - x / 343.4 - ts / 2.0;
             assert!((y - want).abs() < 2e-3 * want, "x {x}: {y} vs {want}");
         }
+    }
+
+    #[test]
+    fn try_step_is_step_until_the_output_would_overflow() {
+        let ts = 1e-4;
+        let mut f = WaveCancellation::<512>::new(chamber(0.5), ts, 3).unwrap();
+        let mut g = WaveChamber::<512>::new(chamber(0.5), ts, 5).unwrap();
+        let (mut f2, mut g2) = (f.clone(), g.clone());
+        assert!(f.is_finite() && g.is_finite());
+        for k in 0..3000 {
+            let u = if k < 1000 { 1.0 } else { -0.5 };
+            let v = f.step(u);
+            assert_eq!(f2.try_step(u).map(f64::to_bits), Some(v.to_bits()));
+            let p = g.step(v);
+            assert_eq!(g2.try_step(v).map(f64::to_bits), Some(p.to_bits()));
+        }
+        assert_eq!((&f, &g), (&f2, &g2));
+        for u in [f64::NAN, f64::INFINITY] {
+            assert_eq!(f2.try_step(u), None, "{u}");
+            assert_eq!(g2.try_step(u), None, "{u}");
+            assert_eq!((&f, &g), (&f2, &g2));
+        }
+        assert_eq!(
+            f2.try_step(0.5).map(f64::to_bits),
+            Some(f.step(0.5).to_bits())
+        );
+        // a command of MAX, held, overflows a state (the model's integrator, the filter's DC
+        // gain of 24) within a few samples: refused, the block as it was
+        fn overflow<B: Clone + PartialEq + core::fmt::Debug>(
+            b: &mut B,
+            step: fn(&mut B, f64) -> Option<f64>,
+        ) {
+            for _ in 0..1000 {
+                let before = b.clone();
+                match step(b, f64::MAX) {
+                    Some(v) => assert!(v.is_finite()),
+                    None => {
+                        assert_eq!(*b, before);
+                        return;
+                    }
+                }
+            }
+            panic!("no overflow");
+        }
+        overflow(&mut f2, WaveCancellation::try_step);
+        overflow(&mut g2, WaveChamber::try_step);
+        // parameters within their ranges whose coefficients overflow
+        let tiny = Chamber {
+            c0: 1.0,
+            length: 1e-300,
+            position: 0.0,
+            k1: 1e-10,
+            k2: 0.5,
+        };
+        assert!(!WaveChamber::<64>::new(tiny, 1e-300, 3).unwrap().is_finite());
     }
 
     #[test]

@@ -43,6 +43,7 @@ int main(void) {
 
     /* uninitialized (zeroed) structs */
     EXPECT(nmp_controller_step(&ctrl, 0.0, &parts), NMP_ERROR_UNINITIALIZED);
+    EXPECT(nmp_controller_step(&ctrl, NAN, &parts), NMP_ERROR_UNINITIALIZED); /* checked first */
     EXPECT(nmp_controller_flush_tiny(&ctrl), NMP_ERROR_UNINITIALIZED);
     EXPECT(nmp_state_space_output(&plant, &y), NMP_ERROR_UNINITIALIZED);
     EXPECT(nmp_state_space_advance(&plant, 1.0), NMP_ERROR_UNINITIALIZED);
@@ -153,6 +154,119 @@ int main(void) {
     EXPECT(nmp_controller_step(&ctrl, 0.0, &parts), NMP_ERROR_UNINITIALIZED);
     EXPECT(nmp_frame_playback_init(&frames, states, 3, 2, 1, g, g, 7.0), NMP_ERROR_LENGTH);
     EXPECT(nmp_frame_playback_step(&frames, &y), NMP_ERROR_UNINITIALIZED);
+
+    /* issue 36 item 11: a NaN input to every entry point that takes a value */
+    EXPECT(nmp_state_space_init(&plant, 1, table, table, table, 2.0), NMP_OK);
+    y = -12345.0;
+    EXPECT(nmp_state_space_output_with_input(&plant, NAN, &y), NMP_ERROR_NOT_FINITE);
+    EXPECT(nmp_state_space_output_with_input(&plant, -INFINITY, &y), NMP_ERROR_NOT_FINITE);
+    EXPECT(nmp_state_space_advance(&plant, NAN), NMP_ERROR_NOT_FINITE);
+    EXPECT(nmp_smith_step(&smith, NAN, &y), NMP_ERROR_NOT_FINITE);
+    EXPECT(nmp_wave_chamber_step(&wave, INFINITY, &y), NMP_ERROR_NOT_FINITE);
+    EXPECT(nmp_controller_init(&ctrl, &c), NMP_OK);
+    EXPECT(nmp_controller_step(&ctrl, INFINITY, &parts), NMP_ERROR_NOT_FINITE);
+    EXPECT(nmp_section_pid(NAN, 1.0, 0.0, 1e-3, 1e-3, &sections[0]), NMP_ERROR_NOT_FINITE);
+    EXPECT(nmp_section_notch(100.0, 0.01, 0.5, INFINITY, &sections[0]), NMP_ERROR_NOT_FINITE);
+    EXPECT(nmp_section_lead(NAN, 9.0, 1e-3, &sections[0]), NMP_ERROR_NOT_FINITE);
+    if (y != -12345.0) {
+        fprintf(stderr, "a refused call wrote its output (%g)\n", y);
+        failures++;
+    }
+
+    /* the state overflows: the advance is refused, the state and the output stay finite */
+    {
+        const double two = 2.0, one = 1.0;
+        double last = 0.0;
+        NmpStatus st = NMP_OK;
+        int k;
+        EXPECT(nmp_state_space_init(&plant, 1, &two, &one, &one, 0.0), NMP_OK);
+        for (k = 0; k < 2000 && st == NMP_OK; k++) {
+            st = nmp_state_space_advance(&plant, 1e300);
+            if (st == NMP_OK) {
+                EXPECT(nmp_state_space_output(&plant, &last), NMP_OK);
+            }
+        }
+        EXPECT(st, NMP_ERROR_NOT_FINITE);
+        EXPECT(nmp_state_space_output(&plant, &y), NMP_OK);
+        if (!(y == last && isfinite(y) && y > 1e307)) {
+            fprintf(stderr, "after a refused advance the output is %g (want %g)\n", y, last);
+            failures++;
+        }
+        /* a finite state whose output C x overflows */
+        const double zero = 0.0, huge = 1e300;
+        EXPECT(nmp_state_space_init(&plant, 1, &zero, &one, &huge, huge), NMP_OK);
+        EXPECT(nmp_state_space_advance(&plant, 1e300), NMP_OK);
+        EXPECT(nmp_state_space_output(&plant, &y), NMP_ERROR_NOT_FINITE);
+        EXPECT(nmp_state_space_output_with_input(&plant, 0.0, &y), NMP_ERROR_NOT_FINITE);
+        EXPECT(nmp_state_space_advance(&plant, 0.0), NMP_OK);
+        EXPECT(nmp_state_space_output_with_input(&plant, 1e300, &y), NMP_ERROR_NOT_FINITE);
+        EXPECT(nmp_state_space_output(&plant, &y), NMP_OK);
+    }
+
+    /* tables that disagree: u_ff_len != y_nominal_len, either way */
+    NmpControllerConfig shorter = c;
+    shorter.y_nominal_len = 3;
+    EXPECT(nmp_controller_init(&ctrl, &shorter), NMP_ERROR_LENGTH);
+    EXPECT(nmp_controller_step(&ctrl, 0.0, &parts), NMP_ERROR_UNINITIALIZED);
+    shorter = c;
+    shorter.u_ff_len = 3;
+    EXPECT(nmp_controller_init(&ctrl, &shorter), NMP_ERROR_LENGTH);
+
+    /* the rule: a refused step leaves the controller's bytes as they were */
+    {
+        static NmpController copy;
+        NmpSection unstable[2] = {sections[0], {1.0, 0.0, 0.0, -2.0, 0.0}};
+        NmpControllerConfig growing = c;
+        NmpStatus st = NMP_OK;
+        int k;
+        growing.sections = unstable;
+        EXPECT(nmp_controller_init(&ctrl, &c), NMP_OK);
+        EXPECT(nmp_controller_step(&ctrl, 0.0, &parts), NMP_OK);
+        memcpy(&copy, &ctrl, sizeof ctrl);
+        EXPECT(nmp_controller_step(&ctrl, NAN, &parts), NMP_ERROR_NOT_FINITE);
+        EXPECT(nmp_controller_step(&ctrl, 1e308, &parts), NMP_ERROR_NOT_FINITE);
+        if (memcmp(&copy, &ctrl, sizeof ctrl) != 0) {
+            fprintf(stderr, "a refused controller step changed the controller\n");
+            failures++;
+        }
+        /* the feedback doubles every sample until it would overflow */
+        EXPECT(nmp_controller_init(&ctrl, &growing), NMP_OK);
+        for (k = 0; k < 5000 && st == NMP_OK; k++) {
+            memcpy(&copy, &ctrl, sizeof ctrl);
+            st = nmp_controller_step(&ctrl, 1e-3, &parts);
+            if (st == NMP_OK && !isfinite(parts.u)) {
+                fprintf(stderr, "NMP_OK with u = %g\n", parts.u);
+                failures++;
+            }
+        }
+        EXPECT(st, NMP_ERROR_NOT_FINITE);
+        if (memcmp(&copy, &ctrl, sizeof ctrl) != 0) {
+            fprintf(stderr, "a refused (overflowing) controller step changed the controller\n");
+            failures++;
+        }
+    }
+
+    /* a frame whose input overflows: refused, and the playback does not move on */
+    {
+        const double big_states[4] = {1.0, 2.0, 1.5e308, 0.0};
+        const double g_next[2] = {1.0, 2.0}, g_prev[2] = {1.0, 1.0};
+        EXPECT(nmp_frame_playback_init(&frames, big_states, 4, 1, 2, g_next, g_prev, 0.0),
+               NMP_OK);
+        EXPECT(nmp_frame_playback_step(&frames, &y), NMP_OK);
+        EXPECT(nmp_frame_playback_step(&frames, &y), NMP_OK);
+        EXPECT(nmp_frame_playback_step(&frames, &y), NMP_ERROR_NOT_FINITE);
+        EXPECT(nmp_frame_playback_step(&frames, &y), NMP_ERROR_NOT_FINITE);
+        if (y != 5.0) {
+            fprintf(stderr, "the frame playback wrote %g on a refusal (want 5)\n", y);
+            failures++;
+        }
+    }
+
+    /* in-range chamber parameters whose coefficients overflow */
+    NmpChamber tiny = {1.0, 1e-300, 0.0, 1e-10, 0.5};
+    EXPECT(nmp_wave_filter_init(&wcf, &tiny, 1e-300, 3), NMP_ERROR_NOT_FINITE);
+    EXPECT(nmp_wave_filter_step(&wcf, 1.0, &y), NMP_ERROR_UNINITIALIZED);
+
     if (nmp_controller_size() != sizeof(NmpController) ||
         nmp_state_space_size() != sizeof(NmpStateSpace) ||
         nmp_frame_playback_size() != sizeof(NmpFramePlayback) ||
