@@ -24,7 +24,11 @@ perturbed plants of :func:`robust` and on sensor noise. ``wrong_error=True`` in
 
 Errors: bad input raises ``ValueError`` with the library's message (the CLI's, after
 ``nmp: ``), constraints no input meets :class:`InfeasibleError` (a ``ValueError``), internal
-failures (a panic included) ``RuntimeError``.
+failures (a panic included) ``RuntimeError``. A keyword's value of the wrong type (``"no"`` for
+a bool, ``3`` for a method name, ``2.5`` for a count) raises ``TypeError`` naming the keyword,
+a negative count (``trials=-1``) ``ValueError`` in the CLI's words. Where a list is expected
+(``methods``, ``lines``, ``band``, ``preactuation``) a str is read as the CLI reads the flag:
+``"zpetc,pptc"`` (commas), ``"0.5:1000"`` (colons).
 """
 
 import os as _os
@@ -280,6 +284,8 @@ def design(
     ------
     ValueError
         Bad input, or a method that does not apply to the plant (the library's message).
+    TypeError
+        No method (``None``) or a method that is not a str, a keyword of the wrong type.
     InfeasibleError
         No input meets the bounds.
 
@@ -295,7 +301,7 @@ def design(
 
 def export(
     plant: _PlantLike,
-    method: str,
+    method: _t.Optional[str] = None,
     out: _t.Union[str, _os.PathLike[str], None] = None,
     ts: float = DEFAULT_TS,
     traj: _TrajLike = None,
@@ -316,15 +322,17 @@ def export(
     plant, method, ts, traj, preactuation, until, max_samples, **limits
         As in :func:`design`.
     out : str or os.PathLike, optional
-        A directory to write ``nmp_design.h`` and ``design.json`` into (created if missing;
-        the files are written to temporary names first and renamed, so a failure leaves the
-        directory as it was); ``None``: nothing is written.
+        A directory to write ``nmp_design.h`` and ``design.json`` into, as ``nmp export
+        --out`` does: the files go into a staging directory beside it first and are renamed
+        into place (the whole directory, if it is new), so a failure leaves neither a
+        half-written file nor a partial directory; ``None``: nothing is written.
     controller, phase_margin
         As in :func:`simulate`: the feedback sections exported (the automatic PID by default).
     ff : str or os.PathLike, optional
         A feedforward table to export instead of designing one (the CSV of ``nmp design
         --out`` or ``nmp learn --out``; e.g. what :func:`learn_from_trial` gave, written as
-        CSV); ``method`` then only labels it.
+        CSV), exported as it is: give it without ``method`` (the record's ``method`` is
+        ``table``); ``method`` is required otherwise.
 
     Returns
     -------
@@ -340,7 +348,8 @@ def export(
     ------
     ValueError
         Bad input, or what C cannot run: ``fb-only`` (no feedforward table), a sampled plant
-        above the C ABI's 32 states, a controller of more than 6 sections.
+        above the C ABI's 32 states, a controller of more than 6 sections; an ``out`` that
+        cannot be written (the path and the reason).
     """
     args = dict(locals())
     args.pop("out")
@@ -351,27 +360,39 @@ def export(
 
 
 def _write_export(out: str, result: _Record) -> None:
-    """``nmp_design.h`` and ``design.json`` into ``out``: temporary files first, then renamed."""
+    """``nmp_design.h`` and ``design.json`` into ``out`` as ``nmp export --out`` writes them:
+    into a staging directory beside ``out``, then renamed into place (the whole directory if
+    it is new); a failure removes the staging directory and raises ``ValueError`` with the
+    path and the reason."""
     import json
+    import shutil
 
-    _os.makedirs(out, exist_ok=True)
     files = {
         "nmp_design.h": result["header"],
         "design.json": json.dumps(result["design"], indent=2, sort_keys=True) + "\n",
     }
-    staged = []
+    if _os.path.exists(out) and not _os.path.isdir(out):
+        raise ValueError(f"the export directory '{out}' exists and is not a directory")
+    target = _os.path.abspath(out)
+    parent, name = _os.path.split(target)
+    stage = _os.path.join(parent, f".{name}.{_os.getpid()}.tmp")
     try:
-        for name, text in files.items():
-            tmp = _os.path.join(out, f".{name}.{_os.getpid()}.tmp")
-            staged.append(tmp)
-            with open(tmp, "w", encoding="utf-8") as f:
+        _os.makedirs(parent, exist_ok=True)
+        _os.makedirs(stage, exist_ok=True)
+        for file, text in files.items():
+            with open(_os.path.join(stage, file), "w", encoding="utf-8") as f:
                 f.write(text)
-        for (name, _), tmp in zip(files.items(), staged):
-            _os.replace(tmp, _os.path.join(out, name))
-    finally:
-        for tmp in staged:
-            if _os.path.exists(tmp):
-                _os.remove(tmp)
+        if _os.path.isdir(target):
+            for file in files:
+                _os.replace(_os.path.join(stage, file), _os.path.join(target, file))
+            _os.rmdir(stage)
+        else:
+            _os.rename(stage, target)
+    except OSError as e:
+        shutil.rmtree(stage, ignore_errors=True)
+        raise ValueError(
+            f"cannot create the export directory '{out}': {e.strerror or e}"
+        ) from e
 
 
 def simulate(
@@ -412,7 +433,8 @@ def simulate(
         The end of the simulated window [s], after the end of the motion (default: the
         motion plus four durations, or the postactuation's settling time).
     feedback : bool
-        ``False``: the feedforward alone, open loop.
+        ``False``: the feedforward alone, open loop (a bool: ``"no"`` or ``0`` is a
+        ``TypeError``, as for every bool keyword).
     controller : dict, str, os.PathLike or None
         The feedback controller: a dict with a controller file's contents
         (``{"pid": {"kp": 5000.0, "ki": 1e4, "kd": 30.0, "tau_d": 1e-3}}``, or ``"tf"`` /
@@ -466,7 +488,7 @@ def compare(
     plant: _t.Optional[_PlantLike] = None,
     traj: _TrajLike = None,
     ts: float = DEFAULT_TS,
-    methods: _t.Optional[_t.Sequence[str]] = None,
+    methods: _t.Union[str, _t.Sequence[str], None] = None,
     controller: _ControllerLike = None,
     phase_margin: float = DEFAULT_PHASE_MARGIN_DEG,
     preactuation: _t.Optional[float] = None,
@@ -481,8 +503,9 @@ def compare(
     {traj}
     ts : float
         The sampling period [s].
-    methods : sequence of str, optional
-        The method names (default: every method).
+    methods : sequence of str or str, optional
+        The method names (default: every method); a str is the CLI's comma-separated
+        ``--methods`` list (``"zpetc,pptc"``; ``"pptc"`` one method).
     controller : dict, str, os.PathLike or None
         The feedback controller, as in :func:`simulate`.
     phase_margin : float
@@ -552,8 +575,8 @@ def advise(
 
 def sweep(
     plant: _t.Optional[_PlantLike] = None,
-    methods: _t.Optional[_t.Sequence[str]] = None,
-    preactuation: _t.Tuple[float, float, int] = (0.5, 8.0, 16),
+    methods: _t.Union[str, _t.Sequence[str], None] = None,
+    preactuation: _t.Union[_t.Tuple[float, float, int], str] = (0.5, 8.0, 16),
     in_tau: bool = True,
     traj: _TrajLike = None,
     ts: float = DEFAULT_TS,
@@ -565,10 +588,12 @@ def sweep(
     ----------
     plant : Plant, str, os.PathLike, transfer function or None
         The plant (``None``: ``"stage-case8"``).
-    methods : sequence of str, optional
-        Default {sweep_methods}.
-    preactuation : (float, float, int)
-        ``(FROM, TO, COUNT)``: ``COUNT`` preactuation times from ``FROM`` to ``TO``.
+    methods : sequence of str or str, optional
+        The method names, or a str, the CLI's comma-separated ``--methods`` list; default
+        {sweep_methods}.
+    preactuation : (float, float, int) or str
+        ``(FROM, TO, COUNT)``: ``COUNT`` preactuation times from ``FROM`` to ``TO`` (or the
+        CLI's ``"FROM:TO:COUNT"``).
     in_tau : bool
         ``FROM`` and ``TO`` in units of τ, the time constant of the slowest unstable zero
         (``False``: seconds).
@@ -589,7 +614,7 @@ def sweep(
 def robust(
     plant: _t.Optional[_PlantLike] = None,
     perturb: _t.Optional[str] = None,
-    methods: _t.Optional[_t.Sequence[str]] = None,
+    methods: _t.Union[str, _t.Sequence[str], None] = None,
     samples: int = 500,
     seed: int = 1,
     distribution: str = "uniform",
@@ -621,9 +646,11 @@ def robust(
         (``gain`` the gain, ``wn`` every pole's and zero's natural frequency, ``zeta`` every
         complex pair's damping, ``delay=LO:HI`` an extra input delay in seconds), or
         ``"fit"``: each root's spread from the plant file's measured ``[uncertainty]`` (what
-        :func:`fit` writes), reported in ``fit_spread``.
-    methods : sequence of str, optional
-        Default {robust_methods}.
+        :func:`fit` writes with ``out``), reported in ``fit_spread``. No default, as ``nmp
+        robust`` has none: give ``perturb``, ``sweep`` or both (neither is a ``ValueError``).
+    methods : sequence of str or str, optional
+        The method names, or a str, the CLI's comma-separated ``--methods`` list; default
+        {robust_methods}.
     samples : int
         The number of perturbed plants (at least 1).
     seed : int
@@ -954,7 +981,7 @@ def frf(
     period: _t.Optional[int] = None,
     skip: _t.Optional[int] = None,
     fs: _t.Optional[float] = None,
-    lines: _t.Optional[_t.Sequence[int]] = None,
+    lines: _t.Union[str, _t.Sequence[int], None] = None,
 ) -> records.FrfReport:
     """The frequency response of a periodic measurement (``nmp frf``; Section 2.6.2).
 
@@ -970,8 +997,9 @@ def frf(
         Periods left out at the start, the transient (default 1).
     fs : float, optional
         The sampling frequency [Hz] (default: from the column ``t``).
-    lines : sequence of int, optional
-        The excited lines as DFT indices (default: found from the input spectrum).
+    lines : sequence of int or str, optional
+        The excited lines as DFT indices (default: found from the input spectrum); a str is
+        the CLI's comma-separated ``--lines`` (``"3,5,7"``).
 
     Returns
     -------
@@ -999,13 +1027,14 @@ def fit(
     max_order: int = 6,
     delay: _t.Union[float, str] = "auto",
     ts: float = DEFAULT_TS,
-    band: _t.Optional[_t.Tuple[float, float]] = None,
+    band: _t.Union[_t.Tuple[float, float], str, None] = None,
     weights: str = "total",
     validate: _t.Optional[_Path] = None,
     period: _t.Optional[int] = None,
     skip: _t.Optional[int] = None,
     fs: _t.Optional[float] = None,
-    lines: _t.Optional[_t.Sequence[int]] = None,
+    lines: _t.Union[str, _t.Sequence[int], None] = None,
+    out: _t.Optional[_Path] = None,
 ) -> records.FitReport:
     """A model fitted to a measured frequency response (``nmp fit``).
 
@@ -1027,16 +1056,16 @@ def fit(
     zeros : int, optional
         Zeros (default: every count up to the poles is tried).
     max_order : int
-        The largest number of poles ``"auto"`` tries.
+        The largest number of poles (besides the integrators) ``order="auto"`` tries, >= 1.
     delay : float or str
         The input delay: ``"auto"`` (fitted where the held-out lines ask for one),
         ``"fitted"`` (always, >= 0), ``"samples"`` (fitted as whole samples of ``ts``) or
         seconds (0: none).
     ts : float
         The sampling period [s] of ``delay="samples"``.
-    band : (float, float), optional
+    band : (float, float) or str, optional
         The band [Hz] every root but the integrators must lie in (default: from 1/20 of the
-        lowest line to 4 times the highest).
+        lowest line to 4 times the highest), or the CLI's ``"FROM_HZ:TO_HZ"``.
     weights : str
         ``"total"`` (the spread over periods and the nonlinear distortion), ``"spread"`` or
         ``"uniform"``.
@@ -1045,12 +1074,24 @@ def fit(
         record's ``validation`` gives the chosen model's errors on its lines.
     period, skip, fs, lines : optional
         As in :func:`frf`.
+    out : str or os.PathLike, optional
+        Write the model there as a plant file (TOML), the one ``nmp fit --out`` writes: it
+        loads with :func:`plant` and carries the measured ``[uncertainty]`` that
+        ``robust(perturb="fit")`` draws from. Written to a temporary file in the same directory
+        and renamed, after the fit: a path that cannot be written raises ``ValueError`` with
+        the path and the reason and leaves nothing.
 
     Returns
     -------
     dict
         The record of ``nmp fit --json``: ``model`` (with ``roots``), ``fit`` (with
         ``holdout_median_relative_error``), ``uncertainty``, ``band``, ``candidates``, ...
+
+    Raises
+    ------
+    ValueError
+        Bad settings (``max_order=0``, ``order="many"``) or data, an ``out`` that cannot be
+        written.
 
     Examples
     --------
@@ -1064,10 +1105,11 @@ def fit(
     kw = _request(locals())
     for key in ("integrators", "order", "delay"):
         kw[key] = str(kw[key])
-    if kw.get("band") is not None:
+    if kw.get("band") is not None and not isinstance(kw["band"], str):
         kw["band"] = [float(x) for x in kw["band"]]
-    if isinstance(kw.get("validate"), _os.PathLike):
-        kw["validate"] = _os.fspath(kw["validate"])
+    for key in ("validate", "out"):
+        if isinstance(kw.get(key), _os.PathLike):
+            kw[key] = _os.fspath(kw[key])
     return _t.cast(records.FitReport, _nmp.fit(**kw))
 
 

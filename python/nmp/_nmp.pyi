@@ -92,7 +92,9 @@ class Reference:
 # SimulateRequest, CompareRequest, AdviseRequest, SweepRequest, RobustRequest, and the study
 # modules' MrffRequest, WaveRequest, PneumaticRequest, TablesRequest, CasesRequest, FrfRequest,
 # FitRequest) as keyword
-# arguments; the typed signatures are those of the `nmp` package's wrappers.
+# arguments; the typed signatures are those of the `nmp` package's wrappers. Each value is
+# checked against its request field first: the wrong type is a TypeError naming the keyword, a
+# negative count a ValueError, a str where a list is expected the CLI's list ("zpetc,pptc").
 def design(**request: Any) -> Record: ...
 def simulate(**request: Any) -> Record: ...
 def export(**request: Any) -> Record:
@@ -125,8 +127,9 @@ def cases(**request: Any) -> Record:
 def frf(**request: Any) -> Record:
     """The record of `nmp frf --json`."""
 
-def fit(**request: Any) -> Record:
-    """The record of `nmp fit --json`."""
+def fit(*, out: Union[str, PathLike[str], None] = None, **request: Any) -> Record:
+    """The record of `nmp fit --json`; with `out`, the model also written there as the plant
+    file of `nmp fit --out` (atomically; a path that cannot be written is a ValueError)."""
 
 def methods() -> list[tuple[str, str]]: ...
 def plants() -> list[tuple[str, str]]: ...

@@ -10,7 +10,14 @@ import typing as _t
 # `total=True`: every key is present (a key the JSON may hold as null is Optional)
 
 
-class FeedbackSummary(_t.TypedDict):
+class _AutomaticFeedback(_t.TypedDict, total=False):
+    """The key of the automatic PID's feedback only (absent for a user's controller)."""
+
+    # the margin that bounds the PID's gain: "phase" or "gain"
+    binding_margin: str
+
+
+class FeedbackSummary(_AutomaticFeedback):
     """The feedback of ``simulate`` (``metrics["feedback"]``)."""
 
     phase_margin_deg: _t.Optional[float]
@@ -24,7 +31,7 @@ class FeedbackSummary(_t.TypedDict):
     notes: _t.List[str]
 
 
-class FeedbackSections(_t.TypedDict):
+class FeedbackSections(_AutomaticFeedback):
     """The feedback of ``compare``, with its second-order sections."""
 
     phase_margin_deg: _t.Optional[float]

@@ -83,16 +83,19 @@ def test_a_nan_bound_is_named_as_given(cli, bound):
 
 
 def test_pptc_at_a_too_long_period_is_told_to_sample_faster(cli):
+    # a 5 s move: the periods have samples within the motion (a period longer than the move is
+    # refused as such first)
+    move = "step:duration=5"
     with pytest.raises(ValueError) as e:
-        nmp.design("stage-case8", "pptc", ts=1.0)
+        nmp.design("stage-case8", "pptc", ts=1.0, traj=move)
     msg = str(e.value)
     assert "every mode above the Nyquist frequency" in msg, msg
     assert "use a shorter sampling period" in msg, msg
     assert "longer sampling period" not in msg, msg
     assert msg == _cli_message(cli, "design", "--plant", "stage-case8", "--method", "pptc",
-                               "--ts", "1.0")
+                               "--ts", "1.0", "--traj", move)
     # and the advice holds: a shorter period designs
-    assert nmp.design("stage-case8", "pptc", ts=0.1)["method"] == "pptc"
+    assert nmp.design("stage-case8", "pptc", ts=0.1, traj=move)["method"] == "pptc"
 
 
 # 5. ------------------------------------------------------------------------------------------
@@ -229,6 +232,9 @@ def test_the_signatures_defaults_are_the_requests(study):
     checked = 0
     for name, p in params.items():
         if p.kind is p.VAR_KEYWORD:
+            continue
+        if (study, name) == ("fit", "out"):
+            # the file the wrapper writes (as the CLI's --out), not a setting of the study
             continue
         # every parameter of the wrapper, required or not, is a key of the request
         assert name in defaults, f"{study}({name}=...) is not a key of its request"

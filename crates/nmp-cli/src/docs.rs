@@ -5,7 +5,7 @@
 //!
 //! `NMP_DOCS=overwrite cargo test --release -p nmp-cli --bin nmp docs` rewrites them.
 
-use clap::{Arg, ArgAction, Command, CommandFactory};
+use clap::{Arg, ArgAction, Command};
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
@@ -103,7 +103,7 @@ fn command_md(out: &mut String, path: &str, cmd: &mut Command) {
 
 /// The whole reference page.
 fn markdown() -> String {
-    let mut cmd = crate::Cli::command();
+    let mut cmd = crate::command();
     cmd.build();
     let mut out = String::new();
     out.push_str(
@@ -151,7 +151,7 @@ fn markdown() -> String {
 
 /// The man pages: `nmp.1` and one `nmp-<command>.1` a subcommand.
 fn man_pages() -> Vec<(String, Vec<u8>)> {
-    let mut cmd = crate::Cli::command();
+    let mut cmd = crate::command();
     cmd.build();
     let mut pages = Vec::new();
     let mut top = Vec::new();

@@ -51,9 +51,14 @@ impl From<nmp::Error> for CliError {
     }
 }
 
-/// A library setting as the CLI's flag: `max_samples` is `--max-samples`.
+/// A library setting as the CLI's flag: `max_samples` is `--max-samples`; the settings whose
+/// flag is named otherwise are listed.
 pub fn flag(setting: &str) -> String {
-    format!("--{}", setting.replace('_', "-"))
+    match setting {
+        "error_filter_hz" => "--error-filter".into(),
+        "feedback" => "--no-feedback".into(),
+        s => format!("--{}", s.replace('_', "-")),
+    }
 }
 
 macro_rules! via_library_error {

@@ -142,9 +142,40 @@ fn run(cli: Cli) -> Result<(), CliError> {
     }
 }
 
+/// The command line as clap builds it from the derive, with the help texts cleaned of the
+/// escapes rustdoc needs in the doc comments they come from (`\[s\]` prints as `[s]`); the
+/// help, the man pages and the command reference are made from it.
+pub(crate) fn command() -> clap::Command {
+    use clap::CommandFactory;
+    clean_help(Cli::command())
+}
+
+fn clean_help(cmd: clap::Command) -> clap::Command {
+    let clean = |s: &clap::builder::StyledStr| {
+        clap::builder::StyledStr::from(s.to_string().replace("\\[", "[").replace("\\]", "]"))
+    };
+    cmd.mut_args(|a| {
+        let help = a.get_help().map(clean);
+        let long = a.get_long_help().map(clean);
+        let a = match help {
+            Some(h) => a.help(h),
+            None => a,
+        };
+        match long {
+            Some(h) => a.long_help(h),
+            None => a,
+        }
+    })
+    .mut_subcommands(clean_help)
+}
+
 /// Parses the command line; usage errors become one line on stderr and exit code 2.
 fn parse() -> Cli {
-    match Cli::try_parse() {
+    use clap::FromArgMatches;
+    match command()
+        .try_get_matches()
+        .and_then(|m| Cli::from_arg_matches(&m))
+    {
         Ok(c) => c,
         Err(e) => {
             use clap::error::ErrorKind;
@@ -206,4 +237,65 @@ fn main() {
         Err(_) => 1,
     };
     std::process::exit(code);
+}
+
+/// The numeric options of every command (by their value parser's type), against the list the
+/// extreme-value property test (`tests/extremes.rs`) feeds: a new numeric option must join it.
+#[cfg(test)]
+mod numeric_options {
+    /// `command flag` of each option whose value is a number.
+    pub fn numeric_options() -> Vec<String> {
+        use std::any::TypeId;
+        let numeric = [
+            TypeId::of::<f64>(),
+            TypeId::of::<usize>(),
+            TypeId::of::<u64>(),
+            TypeId::of::<u32>(),
+            TypeId::of::<i64>(),
+        ];
+        let mut out = Vec::new();
+        for sub in super::command().get_subcommands() {
+            for a in sub.get_arguments() {
+                let t = a.get_value_parser().type_id();
+                if let Some(long) = a.get_long()
+                    && numeric.iter().any(|n| t == *n)
+                {
+                    out.push(format!("{} --{long}", sub.get_name()));
+                }
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_extreme_value_test_knows_every_numeric_option() {
+        let listed = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/numeric_options.txt"
+        ))
+        .unwrap_or_default();
+        let listed: Vec<String> = listed
+            .lines()
+            .map(str::trim)
+            .filter(|l| !l.is_empty() && !l.starts_with('#'))
+            .map(str::to_string)
+            .collect();
+        let have = numeric_options();
+        if std::env::var("NMP_DOCS").is_ok_and(|v| v == "overwrite") {
+            let text = format!(
+                "# `command --flag` of every numeric option (generated: NMP_DOCS=overwrite cargo test -p nmp-cli --bin nmp numeric)\n{}\n",
+                have.join("\n")
+            );
+            std::fs::write(
+                concat!(env!("CARGO_MANIFEST_DIR"), "/tests/numeric_options.txt"),
+                text,
+            )
+            .unwrap();
+            return;
+        }
+        assert_eq!(
+            listed, have,
+            "tests/numeric_options.txt differs from the commands' numeric options: regenerate with NMP_DOCS=overwrite cargo test --release -p nmp-cli --bin nmp numeric"
+        );
+    }
 }

@@ -549,7 +549,7 @@ fn method_and_reference_errors_exit_2() {
         ),
         (
             vec!["reproduce", "--quiet", "--out", "/proc/nmp-report"],
-            "cannot create the report directory",
+            "--out '/proc/nmp-report': cannot write into '/proc'",
         ),
     ];
     for (args, needle) in cases {
@@ -1917,8 +1917,6 @@ fn learn_from_a_measured_trial_round_trip() {
         "stage-case8",
         "--true-plant",
         &p("T.toml"),
-        "--method",
-        "pptc",
         "--ff",
         &p("next.csv"),
         "--json",
@@ -2062,8 +2060,15 @@ fn export_takes_a_feedforward_table() {
     let plant = ["--plant", "stage-case8", "--method", "pptc"];
     let out = nmp(&[&["design"][..], &plant, &["--out", &p("ff.csv")]].concat());
     assert!(out.status.success());
-    for (dir, extra) in [("plain", vec![]), ("table", vec!["--ff", &p("ff.csv")])] {
-        let out = nmp(&[&["export"][..], &plant, &["--out", &p(dir)], &extra].concat());
+    // a table is exported as it is, without --method (its record's method is `table`)
+    for (dir, args) in [
+        ("plain", plant.to_vec()),
+        (
+            "table",
+            vec!["--plant", "stage-case8", "--ff", &p("ff.csv")],
+        ),
+    ] {
+        let out = nmp(&[&["export"][..], &args, &["--out", &p(dir)]].concat());
         assert!(
             out.status.success(),
             "{}",
@@ -2077,6 +2082,10 @@ fn export_takes_a_feedforward_table() {
         .unwrap()
     };
     let (a, b) = (read("plain"), read("table"));
+    assert_eq!(
+        (a["method"].as_str(), b["method"].as_str()),
+        (Some("pptc"), Some("table"))
+    );
     let col = |v: &Value, k: &str| -> Vec<f64> {
         v[k].as_array()
             .unwrap()
@@ -2101,8 +2110,7 @@ fn export_takes_a_feedforward_table() {
     // a table that is not on the samples of --ts is refused, nothing written
     let e = assert_bad_input(
         &[
-            &["export"][..],
-            &plant,
+            &["export", "--plant", "stage-case8"][..],
             &["--ts", "1e-3", "--ff", &p("ff.csv"), "--out", &p("bad")],
         ]
         .concat(),

@@ -30,7 +30,7 @@ use numpy::PyArray1;
 use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
-use pyo3::types::PyDict;
+use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use serde_json::Value;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::Duration;
@@ -351,10 +351,11 @@ impl Reference {
     }
 
     /// The polynomial step from 0 to `height` over `duration` seconds from `start`, of odd
-    /// `degree` (its derivatives up to `(degree-1)/2` vanish at both ends).
+    /// `degree` (its derivatives up to `(degree-1)/2` vanish at both ends; the library refuses
+    /// any other degree, a negative one included, in its words).
     #[staticmethod]
     #[pyo3(signature = (height = 1.6e-3, duration = 0.05, degree = 15, start = 0.0))]
-    fn step(height: f64, duration: f64, degree: usize, start: f64) -> PyResult<Self> {
+    fn step(height: f64, duration: f64, degree: i64, start: f64) -> PyResult<Self> {
         Self::from_spec(&format!(
             "step:height={height:e},duration={duration:e},degree={degree},start={start:e}"
         ))
@@ -405,14 +406,20 @@ impl Reference {
         self.inner.degree()
     }
 
-    /// The `derivative`-th derivative at the times `t` (float64 array).
+    /// The `derivative`-th derivative at the times `t` (float64 array); a negative order is a
+    /// `ValueError`.
     #[pyo3(signature = (t, derivative = 0))]
     fn eval<'py>(
         &self,
         py: Python<'py>,
         t: Vec<f64>,
-        derivative: usize,
+        derivative: i64,
     ) -> PyResult<Bound<'py, PyArray1<f64>>> {
+        let derivative = usize::try_from(derivative).map_err(|_| {
+            PyValueError::new_err(format!(
+                "derivative order must be >= 0 (0: the value, 1: the velocity, ...), got {derivative}"
+            ))
+        })?;
         let v = guarded(|| Ok(t.iter().map(|x| self.inner.eval(*x, derivative)).collect()))?;
         Ok(array(py, v))
     }
@@ -574,31 +581,214 @@ py_request!(
     TablesRequest => controller,
 );
 
-/// The keys a request takes: those of its default, serialized (every field is written, the
-/// flattened groups' too).
-fn known_keys<R: PyRequest>() -> PyResult<Vec<String>> {
+/// The default of a request as a JSON object: its keys are the keys the request takes (every
+/// field is written, the flattened groups' too).
+fn default_record<R: PyRequest>() -> PyResult<serde_json::Map<String, Value>> {
     match serde_json::to_value(R::default()) {
-        Ok(Value::Object(m)) => Ok(m.keys().cloned().collect()),
+        Ok(Value::Object(m)) => Ok(m),
         _ => Err(PyRuntimeError::new_err(
             "internal error: a request's default is not a record",
         )),
     }
 }
 
+/// Whether the request takes the JSON value `v` for `key` (the other keys at their defaults):
+/// serde's message where it does not. The types of the keywords are checked this way, against
+/// the request itself, before pythonize converts them (pythonize reads a bool as the value's
+/// truth, and its errors for an unsigned count are Python's `OverflowError`, without the key).
+fn takes<R: PyRequest>(key: &str, v: Value) -> Result<(), String> {
+    let mut m = serde_json::Map::new();
+    m.insert(key.to_string(), v);
+    serde_json::from_value::<R>(Value::Object(m))
+        .map(drop)
+        .map_err(|e| e.to_string())
+}
+
+/// A keyword's value as the requests read it: a numpy scalar or array as the Python value or
+/// list of its `tolist()`, an `os.PathLike` as its path string.
+fn normalized<'py>(v: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    let numpy = v
+        .get_type()
+        .module()
+        .is_ok_and(|m| m.to_cow().is_ok_and(|m| m.starts_with("numpy")));
+    if numpy && v.hasattr("tolist")? {
+        return v.call_method0("tolist");
+    }
+    if !v.is_instance_of::<PyString>() && v.hasattr("__fspath__")? {
+        return v.py().import("os")?.call_method1("fspath", (v,));
+    }
+    Ok(v.clone())
+}
+
+/// The JSON of a plain value, to check its type with [`takes`]; `None` for what JSON does not
+/// hold (an int beyond 64 bits, a dict, another object), left to pythonize. A float that is
+/// not finite is checked as 0.0: its type is what counts, its value the study's to judge.
+fn probe_json(v: &Bound<'_, PyAny>) -> Option<Value> {
+    if v.is_none() {
+        return Some(Value::Null);
+    }
+    if let Ok(b) = v.downcast::<PyBool>() {
+        return Some(Value::Bool(b.is_true()));
+    }
+    if v.is_instance_of::<PyInt>() {
+        return v
+            .extract::<i64>()
+            .ok()
+            .map(Value::from)
+            .or_else(|| v.extract::<u64>().ok().map(Value::from));
+    }
+    if let Ok(s) = v.downcast::<PyString>() {
+        return s.to_cow().ok().map(|s| Value::String(s.into_owned()));
+    }
+    if v.is_instance_of::<PyFloat>() {
+        let x: f64 = v.extract().ok()?;
+        return Some(Value::from(if x.is_finite() { x } else { 0.0 }));
+    }
+    if v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>() {
+        let items = v.try_iter().ok()?;
+        return items
+            .map(|e| e.ok().and_then(|e| probe_json(&normalized(&e).ok()?)))
+            .collect::<Option<Vec<_>>>()
+            .map(Value::Array);
+    }
+    None
+}
+
+/// The entries of a str given where a list is expected, as the CLI reads its list flags: split
+/// at commas (`--methods`, `--lines`), or, with none, at colons (`--band FROM_HZ:TO_HZ`,
+/// `--preactuation FROM:TO:COUNT`); each entry trimmed, the empty ones skipped.
+fn cli_list(s: &str) -> Vec<&str> {
+    let sep = if s.contains(',') { ',' } else { ':' };
+    s.split(sep)
+        .map(str::trim)
+        .filter(|e| !e.is_empty())
+        .collect()
+}
+
+/// One plain keyword's value, checked against the request's field before serde sees it: a
+/// str where the field is a list becomes the CLI's list ([`cli_list`]); a value of the wrong
+/// type is a `TypeError` naming the keyword, a negative count a `ValueError` in the CLI's words
+/// ([`refusal`]).
+fn checked<'py, R: PyRequest>(key: &str, v: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+    let v = normalized(v)?;
+    let Some(j) = probe_json(&v) else {
+        return Ok(v);
+    };
+    let Err(msg) = takes::<R>(key, j.clone()) else {
+        return Ok(v);
+    };
+    if let Value::String(s) = &j {
+        let list_expected = [
+            "expected a sequence",
+            "expected a tuple",
+            "expected an array",
+        ]
+        .iter()
+        .any(|e| msg.contains(e));
+        if list_expected {
+            let entries = cli_list(s);
+            if entries.is_empty() {
+                return Err(PyValueError::new_err(format!(
+                    "{key} is empty (a str here is a comma-separated list, as the CLI's)"
+                )));
+            }
+            let py = v.py();
+            let strings = entries.iter().map(|e| Value::String(e.to_string()));
+            if takes::<R>(key, Value::Array(strings.collect())).is_ok() {
+                return Ok(PyList::new(py, &entries)?.into_any());
+            }
+            // numbers where they read as numbers (`--lines 3,5,7`, `--band 0.5:1000`)
+            let items = PyList::empty(py);
+            for e in &entries {
+                if let Ok(n) = e.parse::<i64>() {
+                    items.append(n)?;
+                } else if let Ok(x) = e.parse::<f64>() {
+                    items.append(x)?;
+                } else {
+                    items.append(*e)?;
+                }
+            }
+            return checked::<R>(key, items.as_any());
+        }
+    }
+    Err(refusal(key, &v, &msg))
+}
+
+/// The exception of a value the request refuses for `key`, serde's message `msg` in the
+/// domain's words: serde's "invalid type" a `TypeError` saying what the keyword takes, a
+/// negative integer where a count is expected a `ValueError` with the CLI's words (`--samples
+/// -1`), the request's own messages as they are.
+fn refusal(key: &str, v: &Bound<'_, PyAny>, msg: &str) -> PyErr {
+    let repr = v.repr().map_or_else(|_| "?".into(), |r| r.to_string());
+    let kind = v
+        .get_type()
+        .name()
+        .map_or_else(|_| "?".into(), |n| n.to_string());
+    if let Some(rest) = msg.strip_prefix("invalid type: ") {
+        let (got, expected) = rest.rsplit_once(", expected ").unwrap_or((rest, ""));
+        let wants = match expected {
+            "a boolean" => "True or False (a bool)".to_string(),
+            "a string" | "path string" => "a str".to_string(),
+            "usize" | "u64" | "u32" | "u16" | "u8" => "a whole number >= 0 (an int)".to_string(),
+            "isize" | "i64" | "i32" | "i16" | "i8" => "a whole number (an int)".to_string(),
+            "f64" | "f32" => "a number (an int or a float)".to_string(),
+            "a sequence" => "a list".to_string(),
+            other => other.to_string(),
+        };
+        if key == "method" {
+            return PyTypeError::new_err(format!(
+                "method takes a method name (a str), one of {}; got {kind} {repr}",
+                method_names()
+            ));
+        }
+        // a list whose entry is of the wrong type (serde names the entry, not the list)
+        let entry = (v.is_instance_of::<PyList>() || v.is_instance_of::<PyTuple>())
+            && !got.starts_with("sequence");
+        return PyTypeError::new_err(if entry {
+            format!("{key} = {repr}: an entry is not {wants}")
+        } else {
+            format!("{key} takes {wants}, got {kind} {repr}")
+        });
+    }
+    if msg.starts_with("invalid value: integer `-") {
+        return PyValueError::new_err(format!(
+            "{key} = {repr}: a negative count: this takes a whole number >= 0"
+        ));
+    }
+    if msg.contains(key) {
+        return PyValueError::new_err(msg.to_string());
+    }
+    PyValueError::new_err(format!("{key} = {repr}: {msg}"))
+}
+
+/// The feedforward methods' names, for the messages.
+fn method_names() -> String {
+    nmp::ff::METHODS
+        .iter()
+        .map(|i| i.name)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// The request of the keyword arguments `kw`: an unknown keyword is a `TypeError`, a value of
-/// the wrong kind a `ValueError` naming it, `None` the request's default.
+/// the wrong type a `TypeError` naming it, a value the request refuses a `ValueError` naming
+/// it ([`checked`]), `None` the request's default; a request whose `method` has no default
+/// (design, simulate, export) needs one.
 fn request<R: PyRequest>(py: Python<'_>, kw: Option<&Bound<'_, PyDict>>) -> PyResult<R> {
-    let known = known_keys::<R>()?;
+    let defaults = default_record::<R>()?;
     let plain = PyDict::new(py);
     let (mut plant, mut traj, mut controller, mut true_plant) = (None, None, None, None);
     for (k, v) in kw.into_iter().flat_map(|d| d.iter()) {
         let key: String = k.extract()?;
-        if !known.contains(&key) {
-            let mut keys = known.clone();
+        if !defaults.contains_key(&key) {
+            let mut keys: Vec<&String> = defaults.keys().collect();
             keys.sort();
             return Err(PyTypeError::new_err(format!(
                 "unexpected keyword argument '{key}' (this study takes: {})",
-                keys.join(", ")
+                keys.iter()
+                    .map(|k| k.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", ")
             )));
         }
         if v.is_none() {
@@ -609,11 +799,35 @@ fn request<R: PyRequest>(py: Python<'_>, kw: Option<&Bound<'_, PyDict>>) -> PyRe
             "true_plant" => true_plant = Some(PlantSource::Given(Box::new(plant_arg(&v)?))),
             "traj" => traj = Some(traj_source(&v)?),
             "controller" => controller = controller_arg(Some(&v))?,
-            _ => plain.set_item(k, v)?,
+            _ => plain.set_item(k, checked::<R>(&key, &v)?)?,
         }
     }
+    // a table run or exported as it is (`ff`) takes no method
+    if defaults.get("method") == Some(&Value::String(String::new()))
+        && !plain.contains("method")?
+        && !plain.contains("ff")?
+    {
+        return Err(PyTypeError::new_err(format!(
+            "method is required: a method name (a str), one of {}",
+            method_names()
+        )));
+    }
     let mut r: R = guarded(|| {
-        pythonize::depythonize(plain.as_any()).map_err(|e| PyValueError::new_err(e.to_string()))
+        pythonize::depythonize(plain.as_any()).map_err(|e| {
+            // the keyword it came from: the first one refused alone
+            let key = plain.iter().find_map(|(k, v)| {
+                let one = PyDict::new(py);
+                one.set_item(&k, v).ok()?;
+                pythonize::depythonize::<R>(one.as_any())
+                    .is_err()
+                    .then(|| k.to_string())
+            });
+            let msg = e.to_string();
+            PyValueError::new_err(match key {
+                Some(k) if !msg.contains(&k) => format!("{k}: {msg}"),
+                _ => msg,
+            })
+        })
     })?;
     if let (Some(p), Some(setup)) = (plant, r.setup()) {
         setup.plant = Some(p);
@@ -933,13 +1147,107 @@ fn frf<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bo
 }
 
 /// A model fitted to a measured FRF ([`FitRequest`]'s keys; the CLI's `nmp fit --json`, as a
-/// dict).
+/// dict). With `out`, the model is also written there as a plant file, the one `nmp fit --out`
+/// writes ([`nmp::study::fit::Fit::plant_toml`], checked to load as a plant), atomically: a
+/// path that cannot be written is a `ValueError` and leaves nothing.
 #[pyfunction]
-#[pyo3(signature = (**kwargs))]
-fn fit<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
+#[pyo3(signature = (*, out = None, **kwargs))]
+fn fit<'py>(
+    py: Python<'py>,
+    out: Option<std::path::PathBuf>,
+    kwargs: Option<&Bound<'py, PyDict>>,
+) -> PyResult<Bound<'py, PyAny>> {
     let req: FitRequest = request(py, kwargs)?;
-    let report = interruptible(py, move || Ok(req.run()?.report))?;
+    // `auto` tries 1 to max_order poles; the library reads 0 as 1 (an order given is not capped)
+    if req.max_order < 1 {
+        return Err(PyValueError::new_err(format!(
+            "max_order must be >= 1 (order='auto' tries 1 to max_order poles besides the integrators), got {}",
+            req.max_order
+        )));
+    }
+    // a path that cannot take the file is refused before the fit's time is spent
+    if let Some(path) = &out {
+        file_target(path)?;
+    }
+    let write = out.is_some();
+    let (report, toml) = interruptible(py, move || {
+        let study = req.run()?;
+        // the description `nmp fit --out` gives the file
+        let toml = write.then(|| {
+            study.fit.plant_toml(
+                &study.name,
+                &format!(
+                    "fitted to {} lines, median relative error {}",
+                    study.data.hz.len(),
+                    nmp::fmt::ratio(study.fit.fit.median_relative_error)
+                ),
+                &study.input,
+                &study.output,
+            )
+        });
+        Ok((study.report, toml))
+    })?;
+    if let (Some(path), Some(text)) = (&out, &toml) {
+        guarded(|| {
+            nmp::plants::from_toml_str(text, &path.display().to_string())
+                .map_err(|e| py_err(e.into()))
+        })?;
+        write_atomic(path, text.as_bytes())?;
+    }
     record(py, &report)
+}
+
+/// The directory and the file name of a file to write at `path`: a `ValueError` where the
+/// directory does not exist or `path` is one (the CLI's words).
+fn file_target(path: &std::path::Path) -> PyResult<(std::path::PathBuf, std::ffi::OsString)> {
+    let dir = match path.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p.to_path_buf(),
+        _ => std::path::PathBuf::from("."),
+    };
+    if !dir.is_dir() {
+        return Err(PyValueError::new_err(format!(
+            "cannot write '{}': directory '{}' does not exist",
+            path.display(),
+            dir.display()
+        )));
+    }
+    if path.is_dir() {
+        return Err(PyValueError::new_err(format!(
+            "cannot write '{}': it is a directory",
+            path.display()
+        )));
+    }
+    let name = path
+        .file_name()
+        .ok_or_else(|| PyValueError::new_err(format!("'{}' is not a file path", path.display())))?;
+    Ok((dir, name.to_os_string()))
+}
+
+/// Writes `contents` to `path` as one step, as the CLI's `--out` does: into a temporary file in
+/// the same directory, then renamed over `path`. A directory that does not exist or a failed
+/// write is a `ValueError` with the path and the reason, and leaves neither file.
+fn write_atomic(path: &std::path::Path, contents: &[u8]) -> PyResult<()> {
+    use std::io::Write;
+    let (dir, name) = file_target(path)?;
+    let tmp = dir.join(format!(
+        ".{}.{}.tmp",
+        name.to_string_lossy(),
+        std::process::id()
+    ));
+    let result = (|| -> std::io::Result<()> {
+        let mut f = std::fs::File::create(&tmp)?;
+        f.write_all(contents)?;
+        f.sync_all()?;
+        std::fs::rename(&tmp, path)
+    })();
+    if let Err(e) = result {
+        let _ = std::fs::remove_file(&tmp);
+        return Err(PyValueError::new_err(format!(
+            "cannot write '{}': {e}",
+            path.display()
+        )));
+    }
+    Ok(())
 }
 
 /// The feedforward methods: a list of `(name, summary)`.

@@ -82,6 +82,7 @@ pub mod acoustic;
 pub mod control;
 pub mod delay;
 pub mod ff;
+pub mod fmt;
 pub mod linalg;
 pub mod lti;
 pub mod plants;

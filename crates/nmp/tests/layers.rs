@@ -8,7 +8,8 @@ use std::path::Path;
 /// The layers, lowest first; a module may use those before it in this list. The applications
 /// of Chapters 7 and 8 (`pneumatic`, `acoustic`) sit above the general layers they use and
 /// below the studies.
-const LAYERS: [&str; 12] = [
+const LAYERS: [&str; 13] = [
+    "fmt",
     "linalg",
     "poly",
     "lti",

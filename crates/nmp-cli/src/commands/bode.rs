@@ -44,6 +44,7 @@ enum Format {
 
 /// Runs `nmp bode`.
 pub fn run(a: &BodeArgs) -> CliResult {
+    crate::output::check_outputs(&[(Some(a.out.as_path()), "--out", false)])?;
     let format = match a
         .out
         .extension()

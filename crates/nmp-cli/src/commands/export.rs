@@ -16,13 +16,13 @@ pub struct ExportArgs {
     pub spec: DesignSpec,
     #[command(flatten)]
     pub loop_args: LoopArgs,
-    /// The directory to write nmp_design.h and design.json into (created if missing; the two
-    /// files are replaced together, or nothing is written).
+    /// The directory to write nmp_design.h and design.json into (created if missing, in an
+    /// existing parent; the two files are replaced together, or nothing is written).
     #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Export this feedforward table instead of designing one (the CSV of `nmp design --out`
-    /// or of `nmp learn --out`: t,u,y_nominal, e.g. one learned from trials); --method then
-    /// only labels it.
+    /// or of `nmp learn --out`: t,u,y_nominal, e.g. one learned from trials), as it is (no
+    /// --method then; the record's method is `table`).
     #[arg(long, value_name = "FILE")]
     pub ff: Option<PathBuf>,
 }
@@ -40,6 +40,7 @@ impl ExportArgs {
 
 /// Runs `nmp export`.
 pub fn run(a: &ExportArgs) -> CliResult {
+    crate::output::check_outputs(&[(Some(a.out.as_path()), "--out", true)])?;
     let e = a.request().run()?;
     let mut json = serde_json::to_string_pretty(&to_json(&e.record)?)
         .map_err(|e| CliError::Internal(format!("JSON encoding failed: {e}")))?;
@@ -54,13 +55,17 @@ pub fn run(a: &ExportArgs) -> CliResult {
     )?;
     let r = &e.record;
     eprintln!(
-        "wrote {}/nmp_design.h and design.json: {} on {}, {} samples from t = {} s, {} feedback sections, plant of order {}",
+        "wrote {}/nmp_design.h and design.json: {} on {}, {} from t = {} s, {}, plant of order {}",
         a.out.display(),
         r.method,
         r.plant,
-        r.u_ff.len(),
-        r.t0,
-        r.feedback.sections.len(),
+        nmp::fmt::count(r.u_ff.len(), "sample", "samples"),
+        nmp::fmt::seconds(r.t0),
+        nmp::fmt::count(
+            r.feedback.sections.len(),
+            "feedback section",
+            "feedback sections"
+        ),
         r.plant_model.order
     );
     Ok(())

@@ -1,11 +1,12 @@
 //! `nmp frf` and `nmp fit`: from a periodic measurement to a frequency response and a model
 //! ([`nmp::study::frf`], [`nmp::study::fit`]).
 
-use super::reproduce::{check_report_dir, write_report};
+use super::reproduce::add_report;
 use crate::error::{CliError, CliResult};
-use crate::output::{csv_bytes, print_json, to_json, write_atomic};
+use crate::output::{Outputs, check_outputs, csv_bytes, print_json, to_json};
 use crate::plot::{BodeCurve, Curve, Scale, bode_svg, lines_svg};
 use clap::Args;
+use nmp::fmt::ratio;
 use nmp::study::fit::{Fit, FitData, FitRequest};
 use nmp::study::frf::{Frf, FrfRequest};
 use nmp::study::report::{Chapter, Plot, ReportRow};
@@ -132,6 +133,10 @@ fn measured_and_model(f: &Fit, data: &FitData) -> Vec<BodeCurve> {
 
 /// Runs `nmp frf`.
 pub fn run_frf(a: &FrfArgs) -> CliResult {
+    check_outputs(&[
+        (a.out.as_deref(), "--out", false),
+        (a.plot.as_deref(), "--plot", false),
+    ])?;
     let study = a.data.request().run()?;
     let (f, input, output) = (&study.frf, &study.input, &study.output);
     let csv = a.out.as_ref().map(|_| frf_csv(f)).transpose()?;
@@ -166,12 +171,14 @@ pub fn run_frf(a: &FrfArgs) -> CliResult {
         }
         None => None,
     };
-    if let (Some(p), Some(b)) = (&a.out, &csv) {
-        write_atomic(p, b)?;
+    let mut outputs = Outputs::new();
+    if let (Some(p), Some(b)) = (&a.out, csv) {
+        outputs.file(p, b);
     }
-    if let (Some(p), Some(s)) = (&a.plot, &svg) {
-        write_atomic(p, s.as_bytes())?;
+    if let (Some(p), Some(s)) = (&a.plot, svg) {
+        outputs.file(p, s);
     }
+    outputs.commit()?;
     if a.json {
         return print_json(&to_json(&study.report)?);
     }
@@ -193,9 +200,9 @@ pub fn run_frf(a: &FrfArgs) -> CliResult {
         }
     );
     println!(
-        "noise of one period relative to |G|: median {:.4}, largest {:.4}",
-        sr[sr.len() / 2],
-        sr.last().copied().unwrap_or(f64::NAN)
+        "noise of one period relative to |G|: median {}, largest {}",
+        ratio(sr[sr.len() / 2]),
+        ratio(sr.last().copied().unwrap_or(f64::NAN))
     );
     println!(
         "{:>10} {:>12} {:>10} {:>10}",
@@ -534,9 +541,11 @@ fn fit_page(
 
 /// Runs `nmp fit`.
 pub fn run_fit(a: &FitArgs) -> CliResult {
-    if let Some(dir) = &a.report {
-        check_report_dir(dir, "--report")?;
-    }
+    check_outputs(&[
+        (a.out.as_deref(), "--out", false),
+        (a.plot.as_deref(), "--plot", false),
+        (a.report.as_deref(), "--report", true),
+    ])?;
     // the settings are refused before the data is read
     let study = a.request().run()?;
     let (f, data, name, input, output) = (
@@ -550,9 +559,9 @@ pub fn run_fit(a: &FitArgs) -> CliResult {
         f.plant_toml(
             name,
             &format!(
-                "fitted to {} lines, median relative error {:.4}",
+                "fitted to {} lines, median relative error {}",
                 data.hz.len(),
-                f.fit.median_relative_error
+                ratio(f.fit.median_relative_error)
             ),
             input,
             output,
@@ -579,17 +588,19 @@ pub fn run_fit(a: &FitArgs) -> CliResult {
         }
         None => None,
     };
+    let mut outputs = Outputs::new();
     if let (Some(p), Some(t)) = (&a.out, &toml) {
         // the file must load as a plant
         nmp::plants::from_toml_str(t, &p.display().to_string())?;
-        write_atomic(p, t.as_bytes())?;
+        outputs.file(p, t.as_bytes());
     }
-    if let (Some(p), Some(s)) = (&a.plot, &svg) {
-        write_atomic(p, s.as_bytes())?;
+    if let (Some(p), Some(s)) = (&a.plot, svg) {
+        outputs.file(p, s);
     }
     if let (Some(dir), Some(page)) = (&a.report, page) {
-        write_report(dir, &[page], "nmp fit")?;
+        add_report(&mut outputs, dir, &[page], "nmp fit")?;
     }
+    outputs.commit()?;
     if a.json {
         return print_json(&to_json(&study.report)?);
     }
@@ -602,26 +613,27 @@ pub fn run_fit(a: &FitArgs) -> CliResult {
         f.relative_degree
     );
     println!(
-        "relative error over {} lines: median {:.4}, 90th percentile {:.4}, largest {:.4}",
+        "relative error over {} lines: median {}, 90th percentile {}, largest {}",
         data.hz.len(),
-        f.fit.median_relative_error,
-        f.fit.p90_relative_error,
-        f.fit.max_relative_error
+        ratio(f.fit.median_relative_error),
+        ratio(f.fit.p90_relative_error),
+        ratio(f.fit.max_relative_error)
     );
     if let Some(h) = f.holdout_median_relative_error {
         println!(
-            "held out ({}-fold, every {}th line): median {h:.4}",
+            "held out ({}-fold, every {}th line): median {}",
             nmp::study::fit::FOLDS,
-            nmp::study::fit::FOLDS
+            nmp::study::fit::FOLDS,
+            ratio(h)
         );
     }
     if let (Some(v), Some(lines)) = (&study.report.validation, &study.validation) {
         println!(
-            "validation on {} lines: median {:.4}, 90th percentile {:.4}, largest {:.4}",
+            "validation on {} lines: median {}, 90th percentile {}, largest {}",
             lines.hz.len(),
-            v.median_relative_error,
-            v.p90_relative_error,
-            v.max_relative_error
+            ratio(v.median_relative_error),
+            ratio(v.p90_relative_error),
+            ratio(v.max_relative_error)
         );
     }
     for m in &f.resonances {

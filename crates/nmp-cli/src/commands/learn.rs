@@ -140,11 +140,12 @@ impl LearnArgs {
 
 /// Runs `nmp learn`.
 pub fn run(a: &LearnArgs) -> CliResult {
+    crate::output::check_outputs(&[
+        (a.out.as_deref(), "--out", false),
+        (a.report.as_deref(), "--report", true),
+    ])?;
     if a.ff.is_some() {
         return run_next(a);
-    }
-    if let Some(dir) = &a.report {
-        super::reproduce::check_report_dir(dir, "--report")?;
     }
     let request = a.request();
     let r = request.run()?;
@@ -229,13 +230,13 @@ fn run_next(a: &LearnArgs) -> CliResult {
     }
     if let Some(p) = &a.out {
         println!(
-            "{}: the next feedforward, {} samples from t = {} s ({}, change weight {:e}, input weight {:e})",
+            "{}: the next feedforward, {} from t = {} s ({}, change weight {}, input weight {})",
             p.display(),
-            report.samples,
-            report.trial_start,
+            nmp::fmt::count(report.samples, "sample", "samples"),
+            nmp::fmt::seconds(report.trial_start),
             report.law,
-            report.weights.change_weight,
-            report.weights.input_weight
+            nmp::fmt::scientific(report.weights.change_weight, 1),
+            nmp::fmt::scientific(report.weights.input_weight, 1)
         );
         println!(
             "largest |r - y| measured {:.4e}; the model predicts {:.4e} for the next trial",

@@ -54,8 +54,9 @@ pub fn run(a: &PlantArgs) -> CliResult {
     });
     let mut discrete_view = None;
     if let Some(ts) = ts {
-        let d = c2d_zoh(tf, ts)?;
+        // the ZPK form first: it checks the period against the zeros too
         let dz = c2d_zoh_zpk(zpk, ts)?;
+        let d = c2d_zoh(tf, ts)?;
         let zeros = dz.zeros().to_vec();
         let poles = dz.poles().to_vec();
         let kinds = classify_discrete_zeros(zpk.zeros(), &zeros, ts);

@@ -156,9 +156,7 @@ impl Drop for Bar {
 
 /// Runs `nmp robust`.
 pub fn run(a: &RobustArgs) -> CliResult {
-    if let Some(dir) = &a.report {
-        super::reproduce::check_report_dir(dir, "--report")?;
-    }
+    crate::output::check_outputs(&[(a.report.as_deref(), "--report", true)])?;
     let request = a.request()?;
     // the settings are refused before the plant is loaded and the feedback designed, the
     // sensor and the budget even before a study is asked for

@@ -2,7 +2,7 @@
 //! simulation of Chapter 2.
 
 use crate::error::{CliError, CliResult};
-use crate::output::{csv_bytes, print_json, write_atomic};
+use crate::output::{Outputs, check_outputs, csv_bytes, print_json, write_atomic};
 use clap::Args;
 use nmp::ff::Method;
 use nmp::sim::Trace;
@@ -41,16 +41,18 @@ pub struct DesignSpec {
     pub window: WindowArgs,
     #[command(flatten)]
     pub limits: LimitArgs,
+    /// (`nmp design` needs it; `simulate` and `export` take it or `--ff`.)
     #[arg(long, help = method_help("Method"), long_help = method_long_help("Method"))]
-    pub method: String,
+    pub method: Option<String>,
 }
 
 impl DesignSpec {
-    /// The design request these flags ask for.
+    /// The design request these flags ask for (an empty method where none is given: the
+    /// library refuses it, or runs `--ff`'s table).
     pub fn request(&self) -> DesignRequest {
         DesignRequest {
             setup: self.traj.setup(&self.plant.plant),
-            method: self.method.clone(),
+            method: self.method.clone().unwrap_or_default(),
             window: self.window.window(),
             limits: self.limits.limits(),
         }
@@ -85,8 +87,9 @@ pub struct SimulateArgs {
     /// Points per sample of the intersample grid (the largest error between the samples).
     #[arg(long, default_value_t = nmp::sim::DEFAULT_SUBSTEPS, allow_hyphen_values = true, value_parser = super::whole::<usize>)]
     pub substeps: usize,
-    /// Run this feedforward table (t,u,y_nominal: the CSV of `nmp design --out` or `nmp learn
-    /// --out`) instead of designing one; --method then only labels the run.
+    /// Run this feedforward table as it is (t,u,y_nominal: the CSV of `nmp design --out` or
+    /// `nmp learn --out`) instead of designing one (no --method then; the run is labelled
+    /// `table`).
     #[arg(long, value_name = "FILE")]
     pub ff: Option<PathBuf>,
 }
@@ -183,61 +186,59 @@ fn intersample_csv(tr: &Trace) -> CliResult<Vec<u8>> {
     )
 }
 
-/// Formats `v` with an SI prefix: `20.1 µm`.
+/// Formats `v` with an SI prefix: `20.1 µm` ([`nmp::fmt::quantity`]).
 pub fn eng(v: f64, unit: &str) -> String {
-    if v == 0.0 || !v.is_finite() {
-        return format!("{v} {unit}");
-    }
-    let prefixes = [
-        (1e-15, "f"),
-        (1e-12, "p"),
-        (1e-9, "n"),
-        (1e-6, "µ"),
-        (1e-3, "m"),
-        (1.0, ""),
-        (1e3, "k"),
-        (1e6, "M"),
-    ];
-    let a = v.abs();
-    let (s, p) = prefixes
-        .iter()
-        .rev()
-        .find(|(s, _)| a >= *s)
-        .copied()
-        .unwrap_or((1e-15, "f"));
-    format!("{:.4} {p}{unit}", v / s)
+    nmp::fmt::quantity(v, unit)
 }
 
 /// Runs `nmp simulate`.
 pub fn run_simulate(a: &SimulateArgs) -> CliResult {
+    check_outputs(&[
+        (a.out.as_deref(), "--out", false),
+        (a.out_intersample.as_deref(), "--out-intersample", false),
+    ])?;
     let run = a.request().run()?;
     if let Some(tr) = &run.trace {
+        let mut outputs = Outputs::new();
         if let Some(path) = &a.out {
-            write_atomic(path, &trace_csv(tr)?)?;
+            outputs.file(path, trace_csv(tr)?);
         }
         if let Some(path) = &a.out_intersample {
-            write_atomic(path, &intersample_csv(tr)?)?;
+            outputs.file(path, intersample_csv(tr)?);
         }
+        outputs.commit()?;
     }
     if a.json {
         return print_json(&to_json(&run.report)?);
     }
     let (plant, ff, m, fb) = (&run.setup.plant, &run.ff, &run.metrics, &run.feedback);
     let u = plant.units();
+    let label = match ff.table_source() {
+        Some(file) => format!("{} {file}", ff.label()),
+        None => ff.label().to_string(),
+    };
     println!(
-        "{} on {} ({}), Ts = {} s",
-        ff.method().name(),
+        "{label} on {} ({}), Ts = {} s",
         plant.name(),
         run.setup.traj,
-        ff.ts()
+        nmp::fmt::seconds(ff.ts())
     );
-    println!(
-        "  frame: {} samples; preactuation {} s; preview {} samples",
-        ff.frame_samples(),
-        // a whole number of samples times Ts is 0.018000000000000002 in full
-        thirteen_digits(ff.preactuation_time()),
-        ff.preview_samples()
-    );
+    if ff.table_source().is_some() {
+        println!(
+            "  table: {} from t = {} s; preactuation {} s",
+            nmp::fmt::count(ff.u().len(), "sample", "samples"),
+            nmp::fmt::seconds(ff.time(0)),
+            nmp::fmt::seconds(ff.preactuation_time()),
+        );
+    } else {
+        println!(
+            "  frame: {}; preactuation {} s; preview {}",
+            nmp::fmt::count(ff.frame_samples(), "sample", "samples"),
+            // a whole number of samples times Ts is 0.018000000000000002 in full
+            nmp::fmt::seconds(ff.preactuation_time()),
+            nmp::fmt::count(ff.preview_samples(), "sample", "samples")
+        );
+    }
     for (label, value, unit) in [
         ("max error at frames", m.max_error_frames, &u.output),
         ("max error at samples", m.max_error_samples, &u.output),
@@ -260,8 +261,11 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
     }
     if let Some(cn) = ff.lifted_condition_number() {
         println!(
-            "  lifted condition number      {cn:.3e} (CCF), {:.3e} (balanced, solved)",
-            ff.lifted_condition_number_balanced().unwrap_or(f64::NAN)
+            "  lifted condition number      {cn:.3e} (CCF), {}",
+            match ff.lifted_condition_number_balanced() {
+                Some(b) if b.is_finite() => format!("{b:.3e} (balanced, solved)"),
+                _ => "the balanced one (of the system solved) not available".into(),
+            }
         );
     }
     if let Some(fb) = fb {
@@ -274,7 +278,14 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
             },
             fb.margins.phase_margin_deg.unwrap_or(f64::NAN),
             if fb.target_phase_margin_deg.is_finite() {
-                format!(" (asked {:.1}°)", fb.target_phase_margin_deg)
+                match fb.binding_margin {
+                    Some("gain") => format!(
+                        " (asked {:.1}°; the {} dB gain margin binds)",
+                        fb.target_phase_margin_deg,
+                        nmp::control::MIN_GAIN_MARGIN_DB
+                    ),
+                    _ => format!(" (asked {:.1}°)", fb.target_phase_margin_deg),
+                }
             } else {
                 String::new()
             },
@@ -296,7 +307,9 @@ pub fn run_simulate(a: &SimulateArgs) -> CliResult {
 
 /// Runs `nmp design`.
 pub fn run_design(a: &DesignArgs) -> CliResult {
-    let ff = a.spec.request().run()?.ff;
+    check_outputs(&[(a.out.as_deref(), "--out", false)])?;
+    let designed = a.spec.request().run()?;
+    let ff = designed.ff;
     let bytes = csv_bytes(
         &["t", "u", "y_nominal"],
         (0..ff.u().len()).map(|i| vec![ff.time(i), ff.u()[i], ff.y_nominal()[i]]),
@@ -305,11 +318,11 @@ pub fn run_design(a: &DesignArgs) -> CliResult {
         Some(path) => {
             write_atomic(path, &bytes)?;
             eprintln!(
-                "wrote {} ({} samples from t = {} s, then u = {} held)",
+                "wrote {} ({} from t = {} s, then u = {} held)",
                 path.display(),
-                ff.u().len(),
-                ff.time(0),
-                ff.u_final()
+                nmp::fmt::count(ff.u().len(), "sample", "samples"),
+                nmp::fmt::seconds(ff.time(0)),
+                eng(ff.u_final(), &designed.setup.plant.units().input)
             );
         }
         None => print!("{}", String::from_utf8_lossy(&bytes)),
@@ -336,6 +349,7 @@ pub fn method_list(list: &str) -> CliResult<Vec<String>> {
 
 /// Runs `nmp compare`.
 pub fn run_compare(a: &CompareArgs) -> CliResult {
+    check_outputs(&[(a.report.as_deref(), "--report", true)])?;
     let request = a.request()?;
     let run = request.run()?;
     let (plant, traj, fb, comparison, report) = (
@@ -494,11 +508,6 @@ pub fn run_cases(a: &CasesArgs) -> CliResult {
         "both to 1e-9 of the peak input. The error at every frame is the tracking error of the closed loop, in m."
     );
     Ok(())
-}
-
-/// `x` rounded to 13 significant digits, printed as the shortest text that reads back to it.
-fn thirteen_digits(x: f64) -> f64 {
-    format!("{x:.12e}").parse().unwrap_or(x)
 }
 
 #[cfg(test)]

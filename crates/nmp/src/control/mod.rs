@@ -113,6 +113,21 @@ pub struct PidDesign {
     pub continuous: Option<Tf<Continuous>>,
     /// Where the controller comes from: `automatic`, or the user's file.
     pub source: String,
+    /// The margin that stopped the gain's rise ([`binding_margin`]): `phase` where the phase
+    /// margin sits at the one asked (within 0.5°), `gain` where the gain margin sits at
+    /// [`MIN_GAIN_MARGIN_DB`] (within 0.1 dB) and the phase margin is above the one asked
+    /// (stage-case8's PID: PM 89.3° where 37° was asked, GM 6.0 dB), `None` for a user's
+    /// controller or where neither does.
+    pub binding_margin: Option<&'static str>,
+}
+
+/// Which margin binds in `m` for a design asked `pm_deg` ([`PidDesign::binding_margin`]).
+pub fn binding_margin(m: &Margins, pm_deg: f64) -> Option<&'static str> {
+    match (m.phase_margin_deg, m.gain_margin_db) {
+        (Some(pm), _) if pm <= pm_deg + 0.5 => Some("phase"),
+        (_, Some(gm)) if gm <= MIN_GAIN_MARGIN_DB + 0.1 => Some("gain"),
+        _ => None,
+    }
 }
 
 /// The shape of the controller around its crossover parameter `ω_c`: PI corner `ρ ω_c`, one
@@ -674,6 +689,7 @@ pub fn design_pid(plant: &Plant, ts: f64, pm_deg: f64) -> Result<PidDesign, Cont
         discrete,
         continuous: Some(continuous),
         source: "automatic".into(),
+        binding_margin: binding_margin(&c.margins, target),
     })
 }
 

@@ -359,6 +359,7 @@ fn analyse(
         discrete: c,
         continuous,
         source: format!("controller file {name}"),
+        binding_margin: None,
     })
 }
 

@@ -709,6 +709,12 @@ impl Method {
     /// Parses a CLI name.
     pub fn parse(s: &str) -> Result<Method, FfError> {
         let s = s.trim().to_ascii_lowercase();
+        if s.is_empty() {
+            return Err(FfError::InvalidArgument(format!(
+                "no method given: `method` is one of {}",
+                METHODS.map(|i| i.name).join(", ")
+            )));
+        }
         METHODS
             .iter()
             .find(|i| i.name == s)
@@ -758,6 +764,66 @@ pub struct Problem<'a> {
     pub sample_budget: usize,
 }
 
+/// The largest `σ T` of a root `s = σ + jω` with `σ > 0` that a sampled model holds:
+/// `e^{σT}` (the root's image under `z = e^{sT}`, Table 1.1) overflows double precision beyond
+/// 709.8; 700 keeps a margin for the products a design forms with it.
+pub const MAX_UNSTABLE_EXPONENT: f64 = 700.0;
+
+/// Refuses a sampling period `ts` that the plant's time scales or the move cannot take, with
+/// one message naming the bound and each reason that binds:
+/// - the move (the reference from its start to its end) must hold a sample: `Ts` no longer
+///   than its duration (a period beyond it samples a step, and the multirate methods' frames,
+///   each `n` samples, would not meet the motion at all);
+/// - every root with a positive real part `σ` (unstable zeros, unstable poles) must map to a
+///   finite `e^{σT}` ([`MAX_UNSTABLE_EXPONENT`]): beyond it the sampled model is not a number
+///   (the stable inverse's recursions then do not terminate).
+///
+/// Checked once, by [`Problem::new`], before anything is sized or designed by `ts`.
+pub fn check_sampling_period(
+    plant: &Plant,
+    reference: &PiecewisePolynomial,
+    ts: f64,
+) -> Result<(), FfError> {
+    let mut bound = f64::INFINITY;
+    let mut reasons = Vec::new();
+    let duration = reference.end() - reference.start();
+    if duration > 0.0 && ts > duration {
+        bound = bound.min(duration);
+        reasons.push(format!(
+            "the move lasts {} s, and a longer period has no sample within the motion",
+            crate::fmt::seconds(duration)
+        ));
+    }
+    let zpk = plant.zpk();
+    let fastest = zpk
+        .zeros()
+        .iter()
+        .map(|z| (z.re, "zero"))
+        .chain(zpk.poles().iter().map(|p| (p.re, "pole")))
+        .filter(|(re, _)| *re > 0.0)
+        .max_by(|a, b| a.0.total_cmp(&b.0));
+    if let Some((sigma, what)) = fastest {
+        let limit = MAX_UNSTABLE_EXPONENT / sigma;
+        if ts > limit {
+            bound = bound.min(limit);
+            reasons.push(format!(
+                "the unstable {what} at s = {} rad/s maps to e^(s Ts), which leaves double precision beyond {} s",
+                crate::fmt::significant(sigma, 6),
+                crate::fmt::significant(limit, 4)
+            ));
+        }
+    }
+    if reasons.is_empty() {
+        return Ok(());
+    }
+    Err(FfError::InvalidArgument(format!(
+        "the sampling period `ts` = {} s is too long for this plant and move: it must be at most {} s ({})",
+        crate::fmt::seconds(ts),
+        crate::fmt::seconds(bound),
+        reasons.join("; ")
+    )))
+}
+
 /// The default [`Problem::sample_budget`]: 5e7 points (400 MB of one `f64` table).
 pub const DEFAULT_SAMPLE_BUDGET: usize = 50_000_000;
 
@@ -777,6 +843,7 @@ impl<'a> Problem<'a> {
         preactuation: Option<f64>,
     ) -> Result<Self, FfError> {
         let ts = crate::lti::Discrete::new(ts)?.period();
+        check_sampling_period(plant, reference, ts)?;
         if let Some(p) = preactuation.filter(|p| !(p.is_finite() && *p >= 0.0)) {
             return Err(FfError::InvalidArgument(format!(
                 "preactuation must be a non-negative number of seconds, got {p}"
@@ -966,7 +1033,14 @@ pub struct Feedforward {
     pub(crate) shift: Option<f64>,
     /// Remarks on the design (defaults taken, truncation).
     pub(crate) notes: Vec<String>,
+    /// Where the table was read from, for a table run as it is (`simulate --ff`, `export
+    /// --ff`): the run is then labelled [`TABLE_LABEL`], not by `method`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub(crate) table: Option<String>,
 }
+
+/// The label of a feedforward table run as it is ([`Feedforward::label`]).
+pub const TABLE_LABEL: &str = "table";
 
 /// What a design reports beside its input table ([`Feedforward::new`]).
 #[derive(Debug, Clone, PartialEq)]
@@ -1020,6 +1094,27 @@ impl Feedforward {
     /// The method.
     pub fn method(&self) -> Method {
         self.method
+    }
+
+    /// What the run is called: the method's name, or [`TABLE_LABEL`] for a table read from a
+    /// file ([`Feedforward::table_source`]).
+    pub fn label(&self) -> &'static str {
+        if self.table.is_some() {
+            TABLE_LABEL
+        } else {
+            self.method.name()
+        }
+    }
+
+    /// The file a table run as it is was read from.
+    pub fn table_source(&self) -> Option<&str> {
+        self.table.as_deref()
+    }
+
+    /// The same feedforward marked as a table read from `source` (labelled [`TABLE_LABEL`]).
+    pub fn as_table(mut self, source: impl Into<String>) -> Self {
+        self.table = Some(source.into());
+        self
     }
 
     /// The sampling period \\[s\\].
@@ -1148,6 +1243,7 @@ impl Feedforward {
             lifted_condition_number_balanced,
             shift,
             notes,
+            table: None,
         })
     }
 

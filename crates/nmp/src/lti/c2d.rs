@@ -49,6 +49,62 @@ impl Ss<Continuous> {
     }
 }
 
+/// The largest `σ T` of a root with `σ > 0` a sampled model holds: `e^{σT}` (Table 1.1)
+/// overflows double precision beyond 709.8.
+pub const MAX_EXPONENT: f64 = 700.0;
+
+/// Refuses a period `ts` at which `e^{σT}` of a root of `roots` with `σ > 0` would leave double
+/// precision ([`LtiError::SamplingPeriodTooLong`]): the sampled model is then not a number, and
+/// what iterates on it (the zeros' polishing, a design) would not end.
+/// The least `|s| T` of the fastest root a sampled model resolves: every image `e^{sT}` then
+/// lies within `|s| T` of 1, where a double holds `1 - z` to `ε / (|s| T)`, nine digits at
+/// 1e-7, and the roots of a loop's characteristic polynomial, clustered there, are found to
+/// fewer (stage-case8 loops sampled at 1e-12 s and 4e-17 s failed in the PID's eigenvalues;
+/// at 1e-11 s, `|s| T` = 1e-7, the PID design refuses with its reason).
+pub const MIN_EXPONENT: f64 = 1e-7;
+
+/// Refuses a period `ts` at which `e^{σT}` of a root of `roots` with `σ > 0` would leave double
+/// precision ([`LtiError::SamplingPeriodTooLong`]): the sampled model is then not a number, and
+/// what iterates on it (the zeros' polishing, a design) would not end; and one at which every
+/// root's image lies within [`MIN_EXPONENT`] of 1 (the fastest root's `|s| T` below it) ([`LtiError::SamplingPeriodTooShort`]),
+/// where the sampled model keeps no digits of the dynamics.
+pub fn check_period(roots: &[Complex64], what: &'static str, ts: f64) -> Result<(), LtiError> {
+    check_exponents(roots, what, ts)?;
+    if let Some(fastest) = roots
+        .iter()
+        .map(|r| r.norm())
+        .max_by(|a, b| a.total_cmp(b))
+        .filter(|&m| m > 0.0)
+        && fastest * ts < MIN_EXPONENT
+    {
+        return Err(LtiError::SamplingPeriodTooShort {
+            ts,
+            what,
+            omega: fastest,
+            limit: MIN_EXPONENT / fastest,
+        });
+    }
+    Ok(())
+}
+
+fn check_exponents(roots: &[Complex64], what: &'static str, ts: f64) -> Result<(), LtiError> {
+    if let Some(sigma) = roots
+        .iter()
+        .map(|r| r.re)
+        .filter(|&re| re > 0.0)
+        .max_by(|a, b| a.total_cmp(b))
+        && sigma * ts > MAX_EXPONENT
+    {
+        return Err(LtiError::SamplingPeriodTooLong {
+            ts,
+            what,
+            sigma,
+            limit: MAX_EXPONENT / sigma,
+        });
+    }
+    Ok(())
+}
+
 /// ZOH discretization of a transfer function (2.7): the poles map exactly to `e^{p T}`; the
 /// numerator is recovered from the discretized balanced realization by interpolation on the
 /// unit circle.
@@ -72,6 +128,9 @@ pub fn c2d_zoh(tf: &Tf<Continuous>, ts: f64) -> Result<Tf<Discrete>, LtiError> {
 /// the intrinsic zeros cluster within `|ζ|T` of `z = 1`, where roots of a `z` polynomial lose
 /// digits, but `G(z)` does not.
 pub fn c2d_zoh_zpk(zpk: &Zpk<Continuous>, ts: f64) -> Result<Zpk<Discrete>, LtiError> {
+    // the fastest of the zeros and the poles counts for the short period
+    let roots: Vec<Complex64> = zpk.zeros().iter().chain(zpk.poles()).copied().collect();
+    check_period(&roots, "root", ts)?;
     let tf = zpk.to_tf()?;
     let (num, zpoles, domain, ss) = zoh_numerator(&tf, zpk.poles(), ts)?;
     // the zeros are polished on the sampled cascade realization where the model has one: the
@@ -237,6 +296,7 @@ fn zoh_numerator(
     ts: f64,
 ) -> Result<(Poly, Vec<Complex64>, Discrete, Ss<Discrete>), LtiError> {
     let domain = Discrete::new(ts)?;
+    check_period(poles, "pole", ts)?;
     let zpoles: Vec<Complex64> = poles.iter().map(|p| (p * ts).exp()).collect();
     let den = Poly::from_roots(&zpoles)?;
     let ss = Ss::from_tf(tf)?.c2d_zoh(ts)?;

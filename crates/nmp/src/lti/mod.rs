@@ -78,6 +78,40 @@ pub enum LtiError {
     /// Sampling period not strictly positive (or not finite).
     #[error("sampling period must be positive and finite, got {0}")]
     InvalidSamplingTime(f64),
+    /// A sampling period at which `e^{σT}` of an unstable root overflows.
+    #[error(
+        "the sampling period {} s is too long for this plant: its unstable {what} at s = {} rad/s maps to e^(s Ts), which leaves double precision beyond {} s",
+        crate::fmt::seconds(*.ts),
+        crate::fmt::significant(*.sigma, 6),
+        crate::fmt::significant(*.limit, 4)
+    )]
+    SamplingPeriodTooLong {
+        /// The period.
+        ts: f64,
+        /// `pole` or `zero`.
+        what: &'static str,
+        /// The root's real part \[rad/s\].
+        sigma: f64,
+        /// The longest period it allows \[s\].
+        limit: f64,
+    },
+    /// A sampling period so short that every root's image lies within 1e-7 of 1.
+    #[error(
+        "the sampling period {} s is too short for this plant: even its fastest {what} (|s| = {} rad/s) maps to e^(s Ts) within 1e-7 of 1, where the sampled model keeps too few digits of the dynamics; sample at {} s or longer",
+        crate::fmt::seconds(*.ts),
+        crate::fmt::significant(*.omega, 6),
+        crate::fmt::significant(*.limit, 4)
+    )]
+    SamplingPeriodTooShort {
+        /// The period.
+        ts: f64,
+        /// `pole` or `root`.
+        what: &'static str,
+        /// The fastest root's magnitude \[rad/s\].
+        omega: f64,
+        /// The shortest period it allows \[s\].
+        limit: f64,
+    },
     /// The controllable canonical form (2.4) divides by `b0 = B(0)`.
     #[error(
         "the controllable canonical form (2.4) normalizes by b0 = B(0), but this plant has a zero at s = 0 (b0 = 0); remove the zero at the origin (e.g. model the differentiator separately)"

@@ -53,6 +53,11 @@ pub enum PlantError {
     /// An input delay that is not a finite number of seconds `>= 0`.
     #[error("the input delay must be a finite number of seconds >= 0, got {0}")]
     BadDelay(f64),
+    /// A plant spec that names a directory.
+    #[error(
+        "the plant '{0}' is a directory: give a plant file (.toml) in it, or a plant's name (nmp plants lists them)"
+    )]
+    Directory(String),
     /// A plant file that cannot be read or parsed.
     #[error("plant file '{path}': {message}")]
     File {
@@ -641,6 +646,9 @@ pub fn from_spec(spec: &str) -> Result<Plant, PlantError> {
         });
     }
     let path = std::path::Path::new(spec);
+    if path.is_dir() {
+        return Err(PlantError::Directory(spec.to_string()));
+    }
     if spec.to_ascii_lowercase().ends_with(".toml") || path.is_file() {
         return file::from_path(path);
     }

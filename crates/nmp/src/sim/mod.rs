@@ -363,7 +363,12 @@ impl MetricsAccumulator {
             n: header.frame_samples.max(1) as i64,
             ts: header.ts,
             substeps: header.substeps,
-            sign: p.reference.final_value().signum(),
+            // the move's direction: a step's final value, a scan's stroke (a scan ends at
+            // rest, where the final value's sign is rounding); no motion, no undershoot
+            sign: match p.reference.extreme() {
+                0.0 => 0.0,
+                x => x.signum(),
+            },
             end: p.reference.end(),
             sq: 0.0,
             sq_fb: 0.0,
@@ -611,7 +616,11 @@ pub struct Metrics {
     pub max_abs_input: f64,
     /// Largest `|u_fb|`.
     pub max_abs_feedback: f64,
-    /// Largest excursion of `y` opposite to the move (on the intersample grid).
+    /// Largest excursion of `y` beyond the rest (0) opposite to the move (on the intersample
+    /// grid), the move's direction being that of the reference's largest excursion
+    /// ([`crate::traj::PiecewisePolynomial::extreme`]): a step's final value, a scan's stroke.
+    /// A scan's return to rest is not undershoot; its overshoot beyond the stroke is not
+    /// counted here either.
     pub undershoot: f64,
     /// RMS of `r - y` at the samples.
     pub rms_error_samples: f64,

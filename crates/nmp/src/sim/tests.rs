@@ -824,3 +824,46 @@ fn a_delay_longer_than_the_loop_holds_is_refused_by_the_simulation_and_the_feedb
         .unwrap();
     assert!(check_loop_states(&over, ts).is_err());
 }
+
+/// A scan (up 1 mm, a dwell, back to rest) has no undershoot under PPTC: the return to rest is
+/// not an excursion against the move, even where the reference's final value rounds to a tiny
+/// negative number (it did: the whole stroke, 1.0000 mm, was reported as undershoot).
+#[test]
+fn a_scans_return_to_rest_is_not_undershoot() {
+    let plant = from_spec("stage-case8").unwrap();
+    let h = 1e-3;
+    let up = crate::traj::PiecewisePolynomial::step(h, 0.04, 15, 0.0).unwrap();
+    let s = up.pieces()[0].clone();
+    let down = &(&crate::poly::Poly::constant(h) - &s) - &crate::poly::Poly::constant(5e-13);
+    let scan = crate::traj::PiecewisePolynomial::new(
+        vec![0.0, 0.04, 0.06, 0.1],
+        vec![s, crate::poly::Poly::constant(h), down],
+    )
+    .unwrap();
+    assert!(
+        scan.final_value() < 0.0 && scan.extreme() >= h * (1.0 - 1e-12),
+        "final {:e}, extreme {:e}",
+        scan.final_value(),
+        scan.extreme()
+    );
+    let fb = design_pid(&plant, 400e-6, DEFAULT_PHASE_MARGIN_DEG).unwrap();
+    let opts = SimOptions {
+        feedback: Some(&fb),
+        ..Default::default()
+    };
+    let undershoot = |r: &crate::traj::PiecewisePolynomial| {
+        let p = Problem::new(&plant, r, 400e-6, None).unwrap();
+        let ff = design(Method::Pptc, &p).unwrap();
+        simulate_metrics(&p, &ff, &opts).unwrap().undershoot
+    };
+    let (u_scan, u_step) = (undershoot(&scan), undershoot(&up));
+    assert!(
+        u_scan < 0.1 * h,
+        "scan undershoot {u_scan:e} of a {h:e} stroke"
+    );
+    // on the way up the scan is the step: what it dips before the motion, it dips
+    assert!(
+        u_scan >= u_step * (1.0 - 1e-6),
+        "scan {u_scan:e}, step {u_step:e}"
+    );
+}

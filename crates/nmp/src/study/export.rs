@@ -38,8 +38,9 @@ pub struct ExportRequest {
     #[serde(flatten)]
     pub feedback_settings: FeedbackSettings,
     /// A feedforward table to export instead of designing one (the CSV of `nmp design --out`
-    /// or of `nmp learn --out`: `t,u,y_nominal`, e.g. a feedforward learned from trials);
-    /// `method` then only labels it.
+    /// or of `nmp learn --out`: `t,u,y_nominal`, e.g. a feedforward learned from trials),
+    /// exported as it is: `method` must then be empty, and the record's `method` is `table`
+    /// ([`super::learn::table_run`]).
     pub ff: Option<std::path::PathBuf>,
 }
 
@@ -98,7 +99,7 @@ pub struct ExportRecord {
     pub nmp_version: String,
     /// The plant's name.
     pub plant: String,
-    /// The method.
+    /// The method (`table` for a table exported as it is).
     pub method: String,
     /// The reference's spec.
     pub traj: String,
@@ -145,7 +146,12 @@ impl ExportRequest {
     pub fn run(&self) -> Result<Exported, crate::Error> {
         let d = &self.design;
         let setup = d.setup.resolve(None)?;
-        let method = d.validate()?;
+        // a table exported as it is has no method (`table_run` refuses one)
+        let method = if self.ff.is_some() {
+            crate::ff::Method::Pptc
+        } else {
+            d.validate()?
+        };
         if method.feedback_on_reference() {
             return Err(FfError::InvalidArgument(format!(
                 "method {} has no feedforward table to export (its feedback acts on r - y): export a method with one, e.g. pptc",
@@ -156,9 +162,7 @@ impl ExportRequest {
         let p = d.window.problem(&setup, &d.limits)?;
         let ff = match &self.ff {
             None => design(method, &p)?,
-            Some(path) => {
-                super::learn::FeedforwardTable::from_path(path, p.ts)?.feedforward(method)?
-            }
+            Some(path) => super::learn::table_run(path, d, &p)?,
         };
         let fb = self.feedback_settings.design(&setup.plant, p.ts)?;
         if fb.sections.len() > C_MAX_SECTIONS {
@@ -185,7 +189,7 @@ impl ExportRequest {
         let record = ExportRecord {
             nmp_version: env!("CARGO_PKG_VERSION").to_string(),
             plant: setup.plant.name().to_string(),
-            method: method.name().to_string(),
+            method: ff.label().to_string(),
             traj: setup.traj.clone(),
             units: ExportUnits {
                 time: "s".into(),

@@ -312,6 +312,12 @@ impl FitOptions {
     /// given delay that is negative or not finite, a delay in whole samples of a period that
     /// is not positive, a band that is not `0 < from < to`.
     pub fn check(&self) -> Result<(), IdentError> {
+        if !(1..=24).contains(&self.max_poles) {
+            return Err(IdentError::InvalidArgument(format!(
+                "`max_order` {}: the structure search needs at least 1 pole and takes at most 24",
+                self.max_poles
+            )));
+        }
         if let Integrators::Count(q) = self.integrators
             && q > 4
         {
@@ -2165,8 +2171,19 @@ impl FitRequest {
             }
         };
         let f = fit(&data, &opts)?;
+        let report = FitReport::new(&f, &data, validation.as_ref());
+        if let (Some(v), Some(path)) = (&report.validation, &self.validate)
+            && !(v.median_relative_error.is_finite() && v.max_relative_error.is_finite())
+        {
+            return Err(IdentError::Data(format!(
+                "{}: the model's errors on the validation measurement (`validate`) are not finite (median {}, largest {}): its response is zero or not a number at some line",
+                path.display(),
+                v.median_relative_error,
+                v.max_relative_error
+            )));
+        }
         Ok(FitStudy {
-            report: FitReport::new(&f, &data, validation.as_ref()),
+            report,
             fit: f,
             data,
             validation,

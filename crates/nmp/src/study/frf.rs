@@ -50,6 +50,10 @@ fn data_err(m: impl Into<String>) -> IdentError {
     IdentError::Data(m.into())
 }
 
+/// The largest magnitude of a value in a [`Record`]: beyond it its square overflows double
+/// precision (spectra, norms and fits square the data), and no measurement gives such a number.
+pub const MAX_VALUE: f64 = 1e150;
+
 /// A table of named columns of numbers (a CSV file with a header).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Record {
@@ -57,6 +61,8 @@ pub struct Record {
     pub names: Vec<String>,
     /// Columns, each as long as the record.
     pub columns: Vec<Vec<f64>>,
+    /// Where it was read from (the file's path), which its errors name.
+    pub source: String,
 }
 
 impl Record {
@@ -98,13 +104,23 @@ impl Record {
                         names[j]
                     )));
                 }
+                if v.abs() > MAX_VALUE {
+                    return Err(data_err(format!(
+                        "{source}: line {line}, column '{}': {cell} is beyond the largest magnitude a record may hold ({MAX_VALUE:e}, whose square overflows double precision: spectra, norms and fits square the data)",
+                        names[j]
+                    )));
+                }
                 columns[j].push(v);
             }
         }
         if columns[0].is_empty() {
             return Err(data_err(format!("{source}: no data rows")));
         }
-        Ok(Self { names, columns })
+        Ok(Self {
+            names,
+            columns,
+            source: source.to_string(),
+        })
     }
 
     /// Reads a CSV file ([`Record::from_csv_str`]).
@@ -122,7 +138,8 @@ impl Record {
             .map(|j| self.columns[j].as_slice())
             .ok_or_else(|| {
                 data_err(format!(
-                    "no column '{name}' in the data; its columns: {}",
+                    "{}: no column '{name}' in the data; its columns: {}",
+                    self.source,
                     self.names.join(", ")
                 ))
             })
@@ -135,15 +152,22 @@ impl Record {
             return Ok(None);
         };
         if t.len() < 2 {
-            return Err(data_err("the time column 't' has fewer than two samples"));
+            return Err(data_err(format!(
+                "{}: the time column 't' has fewer than two samples",
+                self.source
+            )));
         }
         let dt = (t[t.len() - 1] - t[0]) / (t.len() - 1) as f64;
         if dt.is_nan() || dt <= 0.0 {
-            return Err(data_err("the time column 't' does not increase"));
+            return Err(data_err(format!(
+                "{}: the time column 't' does not increase",
+                self.source
+            )));
         }
         if let Some(k) = (1..t.len()).find(|&k| ((t[k] - t[k - 1]) - dt).abs() > 1e-3 * dt) {
             return Err(data_err(format!(
-                "the time column 't' is not uniform: step {:e} s at row {} against {dt:e} s on average",
+                "{}: the time column 't' is not uniform: step {:e} s at row {} against {dt:e} s on average",
+                self.source,
                 t[k] - t[k - 1],
                 k + 2
             )));
@@ -528,6 +552,21 @@ impl FrfRequest {
     pub fn run(&self) -> Result<FrfStudy, IdentError> {
         let (path, input, output) = self.validate()?;
         let rec = Record::from_path(path)?;
+        // what is wrong with the data names its file (a fit reads two: the data and the
+        // validation measurement)
+        let source = path.display().to_string();
+        self.frf_of(&rec, input, output).map_err(|e| match e {
+            IdentError::Data(m) if !m.starts_with(&source) => {
+                IdentError::Data(format!("{source}: {m}"))
+            }
+            IdentError::InvalidArgument(m) if m.contains("the data") => {
+                IdentError::InvalidArgument(format!("{source}: {m}"))
+            }
+            e => e,
+        })
+    }
+
+    fn frf_of(&self, rec: &Record, input: &str, output: &str) -> Result<FrfStudy, IdentError> {
         let u = rec.column(input)?;
         let y = rec.column(output)?;
         let fs = match (self.fs, rec.sampling_frequency()?) {

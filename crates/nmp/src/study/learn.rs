@@ -292,7 +292,7 @@ impl LawKind {
             "norm-optimal" | "normoptimal" | "no" => Ok(LawKind::NormOptimal),
             "inverse" | "inversion" => Ok(LawKind::Inverse),
             _ => Err(FfError::InvalidArgument(format!(
-                "unknown learning law `{s}`: norm-optimal or inverse"
+                "unknown learning law '{s}' (`law`): norm-optimal or inverse"
             ))),
         }
     }
@@ -880,6 +880,13 @@ impl LearnRequest {
                     "`{name}` must be a finite number >= 0 in the output's unit, got {v}"
                 )));
             }
+            // the noise's samples reach several times its RMS: a tenth of the table bound keeps
+            // every measured error's square finite
+            if v > MAX_SENSOR_LEVEL {
+                return Err(bad(format!(
+                    "`{name}` = {v:e} is beyond {MAX_SENSOR_LEVEL:e}: the trials' errors would exceed {MAX_TABLE_VALUE:e}, whose square overflows double precision"
+                )));
+            }
         }
         let machine = self.ff.is_some() || self.trial.is_some();
         match (&self.true_plant, &self.perturb) {
@@ -952,14 +959,7 @@ impl LearnRequest {
             MeasuredTrial::from_csv_str(&read(trp)?, &trp.display().to_string(), ts, &|t| {
                 setup.reference.eval(t, 0)
             })?;
-        if trial.k0 < ff.k0 {
-            return Err(FfError::InvalidArgument(format!(
-                "the trial starts at t = {} s, before the feedforward's table (t = {} s): they are not the same run",
-                trial.k0 as f64 * ts,
-                ff.k0 as f64 * ts
-            ))
-            .into());
-        }
+        check_coverage(&ff, &trial, ffp, trp)?;
         let fb = if self.feedback {
             Some(self.feedback_settings.design(&setup.plant, ts)?)
         } else {
@@ -1091,18 +1091,7 @@ impl LearnRequest {
             },
         )?;
         // an earlier trial start: the nominal output at rest before the simulated window
-        let pad = match self.trial_start {
-            Some(t) => {
-                if !t.is_finite() {
-                    return Err(FfError::InvalidArgument(format!(
-                        "`trial_start` must be a time in seconds, got {t}"
-                    ))
-                    .into());
-                }
-                (nominal.k0 - (t / p.ts).round() as i64).max(0) as usize
-            }
-            None => 0,
-        };
+        let pad = trial_padding(self.trial_start, nominal.k0, nominal.y.len(), &p)?;
         let k0 = nominal.k0 - pad as i64;
         let len = nominal.y.len() + pad;
         let y_nominal: Vec<f64> =
@@ -1341,6 +1330,42 @@ impl LearnRequest {
     }
 }
 
+/// The samples a trial starting at `trial_start` adds before the nominal run's first sample
+/// `k0` (of `len` samples): refused where `trial_start` is not a time, lies after `k0` (a trial
+/// starts at or before the feedforward's first sample, or it would not see the preactuation),
+/// or makes the window exceed the sample budget (checked on the count, before anything is
+/// allocated, as `until` is).
+fn trial_padding(
+    trial_start: Option<f64>,
+    k0: i64,
+    len: usize,
+    p: &crate::ff::Problem,
+) -> Result<usize, crate::Error> {
+    let Some(t) = trial_start else {
+        return Ok(0);
+    };
+    let bad = |m: String| -> crate::Error { FfError::InvalidArgument(m).into() };
+    if !t.is_finite() {
+        return Err(bad(format!(
+            "`trial_start` must be a time in seconds, got {t}"
+        )));
+    }
+    let first = k0 as f64 * p.ts;
+    let pad = (k0 as f64 - (t / p.ts).round()).max(0.0);
+    if t > first + 0.5 * p.ts {
+        return Err(bad(format!(
+            "`trial_start` = {} s lies after the feedforward's first sample (t = {} s): a trial starts at or before it",
+            crate::fmt::seconds(t),
+            crate::fmt::seconds(first)
+        )));
+    }
+    p.check_budget(
+        "the trial window (`trial_start` to the window's end)",
+        pad + len as f64,
+    )?;
+    Ok(pad as usize)
+}
+
 /// A feedforward table on the samples: what `nmp design --out` writes (`t,u,y_nominal`), and
 /// what the learning from a measured trial writes for the next one.
 #[derive(Debug, Clone, PartialEq)]
@@ -1376,11 +1401,84 @@ fn sample_times(t: &[f64], ts: f64, source: &str) -> Result<i64, FfError> {
     Ok(k0 as i64)
 }
 
+/// The largest magnitude a value of a table or a trial may have: beyond it its square (the
+/// norms of the learning law, the RMS of the metrics) overflows double precision, and no
+/// actuator or sensor gives such a number.
+pub const MAX_TABLE_VALUE: f64 = super::frf::MAX_VALUE;
+
+/// Refuses a trial that does not cover the feedforward's samples exactly from its first one to
+/// its last (a trial stopped mid-move, one started late or early, a single row: the next
+/// table would be cut to the trial, or hold values the trial never measured), with both ranges.
+fn check_coverage(
+    ff: &FeedforwardTable,
+    trial: &MeasuredTrial,
+    ff_path: &std::path::Path,
+    trial_path: &std::path::Path,
+) -> Result<(), FfError> {
+    let ff_last = ff.k0 + ff.u.len() as i64 - 1;
+    let trial_last = trial.k0 + trial.error.len() as i64 - 1;
+    if trial.k0 == ff.k0 && trial_last >= ff_last {
+        return Ok(());
+    }
+    let range = |k0: i64, last: i64, n: usize| {
+        format!(
+            "t = {} to {} s ({})",
+            crate::fmt::seconds(k0 as f64 * ff.ts),
+            crate::fmt::seconds(last as f64 * ff.ts),
+            crate::fmt::count(n, "sample", "samples")
+        )
+    };
+    let why = if trial.k0 != ff.k0 {
+        "a trial starts on the feedforward's first sample"
+    } else {
+        "a trial covers the feedforward to its last sample (a run stopped mid-move cannot say what the rest of the table did)"
+    };
+    Err(FfError::InvalidArgument(format!(
+        "the trial '{}' covers {}, the feedforward '{}' {}: {why}",
+        trial_path.display(),
+        range(trial.k0, trial_last, trial.error.len()),
+        ff_path.display(),
+        range(ff.k0, ff_last, ff.u.len()),
+    )))
+}
+
+/// The largest sensor noise RMS or quantization step a simulated trial may have
+/// ([`MAX_TABLE_VALUE`] over ten: the noise's samples stay below the table bound).
+pub const MAX_SENSOR_LEVEL: f64 = 1e149;
+
+/// Refuses a column whose values are not finite or beyond [`MAX_TABLE_VALUE`], naming the file,
+/// the column and the line.
+fn check_values(values: &[f64], column: &str, source: &str) -> Result<(), FfError> {
+    if let Some(i) = values
+        .iter()
+        .position(|v| !(v.is_finite() && v.abs() <= MAX_TABLE_VALUE))
+    {
+        return Err(FfError::InvalidArgument(format!(
+            "{source}: line {}: {column} = {:e} is {}",
+            i + 2,
+            values[i],
+            if values[i].is_finite() {
+                format!(
+                    "beyond the largest magnitude a table may hold ({MAX_TABLE_VALUE:e}, whose square overflows double precision)"
+                )
+            } else {
+                "not a number".into()
+            }
+        )));
+    }
+    Ok(())
+}
+
 impl FeedforwardTable {
-    /// Reads `t,u,y_nominal` (the CSV of `nmp design --out`) at period `ts`.
+    /// Reads `t,u,y_nominal` (the CSV of `nmp design --out`) at period `ts`; refused where a
+    /// value is not finite or beyond [`MAX_TABLE_VALUE`].
     pub fn from_csv_str(text: &str, source: &str, ts: f64) -> Result<Self, crate::Error> {
         let rec = super::frf::Record::from_csv_str(text, source)?;
-        let col = |name: &str| -> Result<Vec<f64>, crate::Error> { Ok(rec.column(name)?.to_vec()) };
+        let col = |name: &str| -> Result<Vec<f64>, crate::Error> {
+            let v = rec.column(name)?.to_vec();
+            check_values(&v, name, source)?;
+            Ok(v)
+        };
         let t = col("t")?;
         Ok(FeedforwardTable {
             k0: sample_times(&t, ts, source)?,
@@ -1388,6 +1486,14 @@ impl FeedforwardTable {
             u: col("u")?,
             y_nominal: col("y_nominal")?,
         })
+    }
+
+    /// The samples it covers, as times: `[first, last]` \[s\].
+    pub fn range(&self) -> (f64, f64) {
+        (
+            self.k0 as f64 * self.ts,
+            (self.k0 + self.u.len() as i64 - 1) as f64 * self.ts,
+        )
     }
 
     /// Reads the file of [`FeedforwardTable::from_csv_str`].
@@ -1440,6 +1546,68 @@ impl FeedforwardTable {
             ]
         })
     }
+}
+
+/// A table read from `path` and run as it is (`simulate --ff`, `export --ff`): labelled
+/// [`crate::ff::TABLE_LABEL`] with the file's name, on the samples of `p`. Refused where the
+/// request also asks what only a design honours (`method`, `preactuation`, a frame length, a
+/// bound or an objective: the table is not redesigned), and where the table's nominal output
+/// ends elsewhere than the reference (more than 1 % of the move apart: the table was made for
+/// another move, and its error against this reference would be the difference).
+pub fn table_run(
+    path: &std::path::Path,
+    design: &DesignRequest,
+    p: &crate::ff::Problem,
+) -> Result<Feedforward, crate::Error> {
+    let bad = |m: String| -> crate::Error { FfError::InvalidArgument(m).into() };
+    if !design.method.trim().is_empty() {
+        return Err(bad(format!(
+            "`ff` runs the table '{}' as it is: `method` designs a feedforward instead; give one of them",
+            path.display()
+        )));
+    }
+    let mut unhonoured = Vec::new();
+    if design.window.preactuation.is_some() {
+        unhonoured.push("`preactuation`");
+    }
+    let (l, d) = (&design.limits, super::contract::Limits::default());
+    for (given, name) in [
+        (l.frame_samples.is_some(), "`frame_samples`"),
+        (l.redundancy != d.redundancy, "`redundancy`"),
+        (l.mode != d.mode, "`mode`"),
+        (l.umax.is_some(), "`umax`"),
+        (l.umin.is_some(), "`umin`"),
+        (l.ymax.is_some(), "`ymax`"),
+        (l.ymin.is_some(), "`ymin`"),
+        (l.emax.is_some(), "`emax`"),
+        (l.emin.is_some(), "`emin`"),
+        (l.objective != d.objective, "`objective`"),
+    ] {
+        if given {
+            unhonoured.push(name);
+        }
+    }
+    if !unhonoured.is_empty() {
+        return Err(bad(format!(
+            "`ff` runs the table '{}' as it is, which {} would shape only in a design: drop {}",
+            path.display(),
+            unhonoured.join(", "),
+            if unhonoured.len() == 1 { "it" } else { "them" }
+        )));
+    }
+    let table = FeedforwardTable::from_path(path, p.ts)?;
+    let end = *table.y_nominal.last().unwrap_or(&0.0);
+    let want = p.reference.final_value();
+    let scale = p.move_height().max(end.abs());
+    if (end - want).abs() > 1e-2 * scale {
+        return Err(bad(format!(
+            "the table '{}' ends at y_nominal = {end:e}, the reference at {want:e}: the table was made for another move (give the `traj` it was designed for)",
+            path.display()
+        )));
+    }
+    Ok(table
+        .feedforward(crate::ff::Method::Pptc)?
+        .as_table(path.display().to_string()))
 }
 
 /// A file's text, refused with its path where it cannot be read.
@@ -1495,6 +1663,7 @@ impl MeasuredTrial {
                 }
             }
         };
+        check_values(&error, "the error", source)?;
         Ok(MeasuredTrial { k0, error })
     }
 }

@@ -107,7 +107,7 @@ impl Comparison {
         if p.dominant_time_constant().is_none() {
             return Ordering {
                 holds: None,
-                verdict: "not applicable: without unstable zeros the finite-preactuation methods need no preactuation and coincide".into(),
+                verdict: "not applicable: the plant has no unstable continuous-time zero (unstable sampled zeros need no preactuation), so the finite-preactuation methods need none and coincide".into(),
             };
         }
         self.ordering(&[Method::Fpptc, Method::PptcTruncated, Method::Tsa])

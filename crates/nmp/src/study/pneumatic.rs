@@ -223,6 +223,14 @@ impl PneumaticRequest {
 impl PneumaticStudy {
     /// Runs the study.
     pub fn run(a: &PneumaticRequest) -> Result<Self, crate::delay::DelayError> {
+        // the settings are refused before the loops are designed (a NaN disturbance ran the
+        // whole study)
+        if !(a.disturbance.is_finite() && a.disturbance.abs() <= 1e150) {
+            return Err(crate::delay::DelayError::InvalidParameter(format!(
+                "`disturbance` must be a finite number of Pa/s within ±1e150, got {}",
+                a.disturbance
+            )));
+        }
         let mut p = StageParams::default();
         p.valve =
             PressurePlant::with_apparent_delay(a.delay, p.valve.valve_zeta, p.valve.valve_hz)?;
@@ -233,6 +241,13 @@ impl PneumaticStudy {
         // the scan is refused before the loops are designed (a negative velocity was refused
         // by the first scan, after the 12 s of the pressure-loop designs)
         spec.check(&p)?;
+        if a.delay > spec.duration() {
+            return Err(crate::delay::DelayError::InvalidParameter(format!(
+                "`delay` = {} s is longer than the scan ({} s): the valve's delay is milliseconds (Fig. 7.4: about 10 ms)",
+                crate::fmt::seconds(a.delay),
+                crate::fmt::seconds(spec.duration())
+            )));
+        }
         let cfgs = configurations(&p)?;
         // Fig. 7.4: the supply valve opened to 20 % at t = 0, chamber 1 at the set pressure
         let step = valve_step(&p, 0.2, 0.06)?;

@@ -344,8 +344,9 @@ pub struct SimulateRequest {
     /// Points per sample of the intersample grid on which the largest error between the
     /// samples is measured (at least 1).
     pub substeps: usize,
-    /// A feedforward table to run instead of designing one (the CSV of `nmp design --out` or
-    /// of `nmp learn --out`: `t,u,y_nominal`); `method` then only labels the run.
+    /// A feedforward table to run as it is instead of designing one (the CSV of `nmp design
+    /// --out` or of `nmp learn --out`: `t,u,y_nominal`): `method` must then be empty, and the
+    /// record's `method` is `table`, its `table` the file ([`super::learn::table_run`]).
     pub ff: Option<std::path::PathBuf>,
 }
 
@@ -386,7 +387,12 @@ impl SimulateRequest {
     pub fn run(&self) -> Result<Simulated, crate::Error> {
         let d = &self.design;
         let setup = d.setup.resolve(None)?;
-        let method = d.validate()?;
+        // a table run as it is has no method (`table_run` refuses one)
+        let method = if self.ff.is_some() {
+            Method::Pptc
+        } else {
+            d.validate()?
+        };
         let truth = self.true_plant.as_ref().map(|t| t.resolve()).transpose()?;
         if !(1..=1000).contains(&self.substeps) {
             return Err(FfError::InvalidArgument(format!(
@@ -398,9 +404,7 @@ impl SimulateRequest {
         let p = d.window.problem(&setup, &d.limits)?;
         let ff = match &self.ff {
             None => design(method, &p)?,
-            Some(path) => {
-                super::learn::FeedforwardTable::from_path(path, p.ts)?.feedforward(method)?
-            }
+            Some(path) => super::learn::table_run(path, d, &p)?,
         };
         let fb = if self.feedback {
             Some(self.feedback_settings.design(&setup.plant, p.ts)?)
@@ -487,13 +491,17 @@ pub struct MethodRecord {
     pub shift: Option<f64>,
     /// The design's notes.
     pub notes: Vec<String>,
+    /// The file of a table run as it is (`ff`; `method` is then `table`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub table: Option<String>,
 }
 
 impl MethodRecord {
     /// The record of `ff` and the metrics `m` of its run.
     pub fn new(ff: &Feedforward, m: &Metrics) -> Self {
         MethodRecord {
-            method: ff.method.name().to_string(),
+            method: ff.label().to_string(),
+            table: ff.table_source().map(str::to_string),
             ts: ff.ts,
             frame_samples: ff.frame_samples,
             preactuation_time: ff.preactuation_time,
@@ -539,6 +547,11 @@ pub struct FeedbackRecord {
     pub margins_met: Option<bool>,
     /// `automatic` or the controller file.
     pub source: String,
+    /// The margin that bounds the automatic PID's gain: `phase` or `gain` (absent for a
+    /// user's controller): stage-case8's PID has PM 89.3° where 37° was asked, because its
+    /// gain margin of 6 dB binds first.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub binding_margin: Option<&'static str>,
     /// The automatic PID's shape (in `simulate`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub shape: Option<Option<PidShape>>,
@@ -563,6 +576,7 @@ impl FeedbackRecord {
                 .then_some(fb.target_phase_margin_deg),
             margins_met: None,
             source: fb.source.clone(),
+            binding_margin: fb.binding_margin,
             shape: None,
             notes: fb.notes.clone(),
             sections: None,

@@ -4,12 +4,12 @@
 //!
 //! The experiments are the library's ([`nmp::study::report`], one function per chapter); this
 //! module renders them (SVG through [`crate::plot`], the page through [`html`]) and writes the
-//! directory in one step ([`crate::output::write_dir_atomic`]).
+//! directory in one step ([`crate::output::Outputs`]).
 
 mod html;
 
 use crate::error::{CliError, CliResult};
-use crate::output::write_dir_atomic;
+use crate::output::{Outputs, check_dir};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use nmp::study::report::{CHAPTERS, Chapter, ReportRow, chapters};
@@ -28,20 +28,16 @@ pub struct ReproduceArgs {
     pub quiet: bool,
 }
 
-/// Refuses a report path that exists and is not a directory (before anything is computed).
+/// Refuses, before anything is computed, a report directory that cannot be written
+/// ([`check_dir`]: its parent must exist; the directory is created).
 pub fn check_report_dir(dir: &Path, flag: &str) -> CliResult {
-    if dir.exists() && !dir.is_dir() {
-        return Err(CliError::input(format!(
-            "{flag} '{}' exists and is not a directory",
-            dir.display()
-        )));
-    }
-    Ok(())
+    check_dir(dir, flag)
 }
 
-/// Renders `sections` (every figure as SVG, the page, `results.json`) and writes them into
-/// `dir` atomically; returns the table rows.
-pub fn write_report(
+/// Renders `sections` (every figure as SVG, the page, `results.json`) into the directory
+/// `dir` of `outputs` (written with the command's other outputs); returns the table rows.
+pub fn add_report(
+    outputs: &mut Outputs,
     dir: &Path,
     sections: &[Chapter],
     generated_by: &str,
@@ -62,8 +58,23 @@ pub fn write_report(
     let text = serde_json::to_string_pretty(&results)
         .map_err(|e| CliError::Internal(format!("JSON encoding failed: {e}")))?;
     files.push(("results.json".into(), text.into_bytes()));
-    files.push(("index.html".into(), html::page(sections).into_bytes()));
-    write_dir_atomic(dir, "report directory", &files)?;
+    files.push((
+        "index.html".into(),
+        html::page(sections, generated_by).into_bytes(),
+    ));
+    outputs.dir(dir, "report directory", files);
+    Ok(rows)
+}
+
+/// Renders `sections` and writes them into `dir` in one step ([`add_report`]).
+pub fn write_report(
+    dir: &Path,
+    sections: &[Chapter],
+    generated_by: &str,
+) -> CliResult<Vec<ReportRow>> {
+    let mut o = Outputs::new();
+    let rows = add_report(&mut o, dir, sections, generated_by)?;
+    o.commit()?;
     Ok(rows)
 }
 

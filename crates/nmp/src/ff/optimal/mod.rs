@@ -243,6 +243,37 @@ fn window_realization(p: &Problem) -> Result<WindowMaps, FfError> {
 
 /// The bounds with both input bounds set: as given, a one-sided bound mirrored, or `±peak`
 /// where none is given (`peak` is then called; the second value says so).
+/// How far beyond the problem's own scale (PPTC's peak input, the move's height) a bound may
+/// lie: the regenerated window's inputs reach the bound, and the state after it is then
+/// computed with a rounding of 1e-16 of the bound, which beyond 1e12 of the scale exceeds
+/// 1e-4 of the move (mintime at `--umax 1e50` on stage-case8 missed PPTC's state by 2e15).
+pub const MAX_BOUND_RATIO: f64 = 1e12;
+
+/// Refuses bounds more than [`MAX_BOUND_RATIO`] beyond the scale of what they bound (`u` by
+/// PPTC's peak input `u_scale`, `y` and `e` by the move's height `y_scale`): a bad input, named,
+/// not a numerical failure of the regeneration.
+fn check_bound_scale(c: &Constraints, u_scale: f64, y_scale: f64) -> Result<(), FfError> {
+    for (name, v, scale, of) in [
+        ("umin", c.umin, u_scale, "PPTC's peak input"),
+        ("umax", c.umax, u_scale, "PPTC's peak input"),
+        ("ymin", c.ymin, y_scale, "the move"),
+        ("ymax", c.ymax, y_scale, "the move"),
+        ("emin", c.emin, y_scale, "the move"),
+        ("emax", c.emax, y_scale, "the move"),
+    ] {
+        if let Some(v) = v
+            && scale > 0.0
+            && v.abs() > MAX_BOUND_RATIO * scale
+        {
+            return Err(FfError::InvalidArgument(format!(
+                "`{name}` = {v:e} is {:.1e} times {of} ({scale:.4e}): a regeneration with inputs or outputs that large cannot keep the move's digits in double precision; give a bound within {MAX_BOUND_RATIO:e} of it",
+                v.abs() / scale
+            )));
+        }
+    }
+    Ok(())
+}
+
 fn input_bounded(
     c: &Constraints,
     peak: impl FnOnce() -> Result<f64, FfError>,
@@ -579,6 +610,7 @@ pub fn design_mintime(p: &Problem) -> Result<Feedforward, FfError> {
     let mut s = setup(p, "mintime")?;
     // without an input bound the shortest preactuation is a single frame with huge inputs: the
     // default input bound is PPTC's own peak input
+    check_bound_scale(&p.constraints, peak_input(&s.pptc), p.move_height())?;
     let (c, defaulted) = input_bounded(&p.constraints, || Ok(peak_input(&s.pptc)))?;
     let default_name = defaulted.then_some("PPTC's peak input");
     let fixed = fixed_after(&s, 0);
@@ -698,6 +730,7 @@ pub fn design_mintime(p: &Problem) -> Result<Feedforward, FfError> {
 pub fn design_optmrff(p: &Problem) -> Result<Feedforward, FfError> {
     let mut s = setup(p, "optmrff")?;
     // default input bound, where none is given: the peak input of ZPETC (Section 5.4)
+    check_bound_scale(&p.constraints, peak_input(&s.pptc), p.move_height())?;
     let (c, defaulted) = input_bounded(&p.constraints, || {
         Ok(peak_input(&super::single_rate::design(Method::Zpetc, p)?))
     })?;
