@@ -136,17 +136,52 @@ enum Outcome {
     Exact(f64),
 }
 
-proptest! {
-    #![proptest_config(propcfg::prop_config(40))]
-
-    #[test]
-    fn pptc_is_exact_at_every_frame(
-        poles in prop::collection::vec(root(0.1), 2..6).prop_filter("order 3-8", |v| (3..=8).contains(&degree(v))),
-        zeros in prop::collection::vec(root(0.3), 0..4),
-    ) {
-        let outcome = pptc_case(&poles, &zeros)?;
-        eprintln!("{poles:?} {zeros:?}: {outcome:?}");
+impl Outcome {
+    /// Its name in the tally.
+    fn name(&self) -> &'static str {
+        match self {
+            Outcome::NoPlant => "no plant",
+            Outcome::NoCascade => "no cascade",
+            Outcome::Refused => "refused (singular lift)",
+            Outcome::Unverifiable => "unverifiable (realizations disagree)",
+            Outcome::Exact(_) => "exact",
+        }
     }
+}
+
+/// The least share of exact answers among the cases: measured 100 % (43 of 43 cases, the regressions replayed included) on the CI seed's
+/// 40 cases; a change that refused plants it answers today fails.
+const MIN_EXACT_SHARE: f64 = 0.9;
+
+/// The cases drawn (`PROPTEST_CASES` overrides); at least half must make a plant.
+const CASES: usize = 40;
+
+#[test]
+fn pptc_is_exact_at_every_frame() {
+    let config = propcfg::prop_config(CASES as u32);
+    let drawn = config.cases as usize;
+    let counts = propcfg::tally(
+        config,
+        file!(),
+        (
+            prop::collection::vec(root(0.1), 2..6)
+                .prop_filter("order 3-8", |v| (3..=8).contains(&degree(v))),
+            prop::collection::vec(root(0.3), 0..4),
+        ),
+        |(poles, zeros)| {
+            let outcome = pptc_case(&poles, &zeros)?;
+            eprintln!("{poles:?} {zeros:?}: {outcome:?}");
+            Ok(outcome.name())
+        },
+    );
+    let (exact, plants) = propcfg::share(&counts, "exact");
+    assert!(
+        exact >= MIN_EXACT_SHARE && 2 * plants >= drawn,
+        "exact in {:.1} % of {plants} plants, at least {:.1} % of at least {} expected: {counts:?}",
+        100.0 * exact,
+        100.0 * MIN_EXACT_SHARE,
+        drawn / 2
+    );
 }
 
 /// Found by 1000 random cases (issue 24): five unstable zeros at 10-28 rad/s below poles at

@@ -1511,8 +1511,9 @@ mod tests {
         }
     }
 
-    /// 100 000 runs of 20 ms would take at least 1000 s on two threads: refused after a
-    /// quarter of a second of them, with the estimate, not after hours.
+    /// 100 000 runs of 20 ms would take at least 1000 s on two threads: refused after its first
+    /// runs (a quarter of a second of them, fewer than 1000), with the estimate, not after
+    /// hours.
     #[test]
     fn a_run_beyond_the_time_budget_is_refused_from_its_first_runs() {
         let count = Count::default();
@@ -1530,8 +1531,8 @@ mod tests {
             },
         )
         .unwrap_err();
-        let elapsed = started.elapsed().as_secs_f64();
-        assert!(elapsed < 5.0, "refused after {elapsed} s");
+        // refused from its first runs (a count, not the wall clock: a loaded machine slows
+        // the test, not the rule; the speed of the refusal is the bench's to show)
         let crate::Error::Ff(FfError::TooLong {
             seconds,
             timed,
@@ -1542,6 +1543,7 @@ mod tests {
             panic!("{e}")
         };
         assert!(seconds > 100.0 && max_seconds == 5.0, "{seconds}");
+        assert!(timed < 1000, "refused after {timed} of the 100000 runs");
         assert_eq!(count.done.load(Ordering::Relaxed), timed);
         assert_eq!(count.estimates.load(Ordering::Relaxed), 0);
         let text = e.to_string();

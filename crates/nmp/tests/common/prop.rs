@@ -44,3 +44,45 @@ pub fn prop_config(cases: u32) -> Config {
         ..Config::default()
     }
 }
+
+/// Runs `test` on `config.cases` draws of `strategy` (the regressions file of `source_file`
+/// replayed first, as `proptest!` does), counts the outcome each case names, prints the counts
+/// and returns them: a property whose cases may end in a proven refusal asserts the share of
+/// exact answers from them, so that a change refusing every plant fails.
+#[allow(dead_code)] // the properties with refusals tally; the others include this file too
+pub fn tally<S: proptest::strategy::Strategy>(
+    mut config: Config,
+    source_file: &'static str,
+    strategy: S,
+    test: impl Fn(S::Value) -> Result<&'static str, proptest::test_runner::TestCaseError>,
+) -> std::collections::BTreeMap<&'static str, usize> {
+    config.source_file = Some(source_file);
+    let counts = std::sync::Mutex::new(std::collections::BTreeMap::new());
+    let mut runner = proptest::test_runner::TestRunner::new(config);
+    let result = runner.run(&strategy, |v| {
+        let outcome = test(v)?;
+        *counts.lock().unwrap().entry(outcome).or_insert(0) += 1;
+        Ok(())
+    });
+    if let Err(e) = result {
+        panic!("{e}");
+    }
+    let counts = counts.into_inner().unwrap();
+    eprintln!("outcomes: {counts:?}");
+    counts
+}
+
+/// The share of `name` among the cases of `counts` that made a plant (those named
+/// `no plant`, the strategy's draws that are not one, left out), and how many made one.
+#[allow(dead_code)]
+pub fn share(counts: &std::collections::BTreeMap<&'static str, usize>, name: &str) -> (f64, usize) {
+    let plants: usize = counts
+        .iter()
+        .filter(|(k, _)| **k != "no plant")
+        .map(|(_, v)| v)
+        .sum();
+    (
+        counts.get(name).copied().unwrap_or(0) as f64 / plants.max(1) as f64,
+        plants,
+    )
+}
