@@ -309,3 +309,16 @@ def test_a_directory_as_plant_says_so(tmp_path):
     with pytest.raises(ValueError) as e:
         nmp.plant(str(tmp_path))
     assert "is a directory" in str(e.value)
+
+
+def test_a_table_is_exported_as_it_is(cli, tmp_path):
+    """Issue 36, item 5 from Python: ``export(ff=...)`` without a method exports the table
+    (labelled ``table``); with a method beside it, it is refused in the CLI's words."""
+    ff = tmp_path / "ff.csv"
+    code, _, err = cli("design", "--plant", "stage-case8", "--method", "pptc", "--out", str(ff))
+    assert code == 0, err
+    r = nmp.export("stage-case8", ff=str(ff))
+    assert r["design"]["method"] == "table"
+    with pytest.raises(ValueError) as e:
+        nmp.export("stage-case8", "pptc", ff=str(ff))
+    assert "as it is" in str(e.value)
