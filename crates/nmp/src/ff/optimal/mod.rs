@@ -296,6 +296,23 @@ fn input_bounded(
     Ok((out, defaulted))
 }
 
+/// The value of `values` (with its index) that lies farthest outside `[lo - tol, hi + tol]`:
+/// the one that breaks a bound, not the one of the largest magnitude (with bounds [-1, 10] the
+/// inputs {-2, 5} break it at -2); `None` where every value is within.
+fn worst_violation(
+    values: impl Iterator<Item = f64>,
+    lo: f64,
+    hi: f64,
+    tol: f64,
+) -> Option<(usize, f64)> {
+    values
+        .enumerate()
+        .map(|(k, v)| (k, v, (lo - v).max(v - hi)))
+        .filter(|(_, _, by)| *by > tol)
+        .max_by(|a, b| a.2.total_cmp(&b.2))
+        .map(|(k, v, _)| (k, v))
+}
+
 fn peak_input(ff: &Feedforward) -> f64 {
     ff.u.iter().fold(0.0f64, |m, v| m.max(v.abs()))
 }
@@ -360,19 +377,8 @@ fn check_rest_and_fixed(
     }
     let t0 = fixed.k_from as f64 * p.ts;
     let u_final = s.pptc.u_final;
-    if fixed
-        .u
-        .iter()
-        .chain([&u_final])
-        .any(|v| outside(*v, c.umin, c.umax, tol_u))
+    if let Some((k, v)) = worst_violation(fixed.u.iter().chain([&u_final]).copied(), lo, hi, tol_u)
     {
-        let (k, v) = fixed
-            .u
-            .iter()
-            .chain([&u_final])
-            .enumerate()
-            .max_by(|a, b| a.1.abs().total_cmp(&b.1.abs()))
-            .expect("a fixed input outside the bounds");
         return Err(FfError::Infeasible(format!(
             "{what}: the input after the window (PPTC's, from t = {t0:.6} s on) reaches {v:.4e} at t = {:.6} s, outside the input bounds [{lo:.4e}, {hi:.4e}]: no regeneration of the window can change it",
             t0 + k as f64 * p.ts
@@ -764,6 +770,24 @@ pub fn design_optmrff(p: &Problem) -> Result<Feedforward, FfError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The input named as outside the bounds is the one that breaks them: with bounds
+    /// [-1, 10] and inputs {-2, 5} it is -2 (the largest |u|, 5, is within).
+    #[test]
+    fn the_input_that_breaks_the_bound_is_named() {
+        assert_eq!(
+            worst_violation([-2.0, 5.0].into_iter(), -1.0, 10.0, 0.0),
+            Some((0, -2.0))
+        );
+        assert_eq!(
+            worst_violation([0.5, 12.0, -3.0].into_iter(), -1.0, 10.0, 0.0),
+            Some((2, -3.0))
+        );
+        assert_eq!(
+            worst_violation([-1.0, 10.0].into_iter(), -1.0, 10.0, 1e-9),
+            None
+        );
+    }
     use crate::plants::from_spec;
     use crate::traj::default_step;
 
