@@ -77,6 +77,7 @@
 //!
 //! [`study::compare`] runs every method on one problem; [`study::robust`], [`study::fit`] and
 //! the other studies follow the same pattern.
+#![forbid(unsafe_code)]
 
 pub mod acoustic;
 pub mod control;
