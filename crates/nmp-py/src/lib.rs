@@ -1158,7 +1158,8 @@ fn fit<'py>(
     kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
     let req: FitRequest = request(py, kwargs)?;
-    // `auto` tries 1 to max_order poles; the library reads 0 as 1 (an order given is not capped)
+    // `auto` tries 1 to max_order poles; the library refuses 0 too (FitOptions::check), in the
+    // words of its settings: this message, which the tests hold, names the keyword first
     if req.max_order < 1 {
         return Err(PyValueError::new_err(format!(
             "max_order must be >= 1 (order='auto' tries 1 to max_order poles besides the integrators), got {}",

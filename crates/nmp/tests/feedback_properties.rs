@@ -145,14 +145,7 @@ fn feedback_is_designed_and_pptc_is_exact_or_refused() {
             Ok(feedback_case(integrators, &modes, &unstable, real_pole)?.name())
         },
     );
-    let (exact, plants) = propcfg::share(&counts, "exact");
-    assert!(
-        exact >= MIN_EXACT_SHARE && 2 * plants >= drawn,
-        "exact in {:.1} % of {plants} plants, at least {:.1} % of at least {} expected: {counts:?}",
-        100.0 * exact,
-        100.0 * MIN_EXACT_SHARE,
-        drawn / 2
-    );
+    propcfg::require_exact(&counts, MIN_EXACT_SHARE, drawn);
 }
 
 /// Found by the property (issue 24): an order-9 plant (two integrators, modes at 1.05, 4.75 and

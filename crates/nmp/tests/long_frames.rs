@@ -336,14 +336,7 @@ fn pptc_is_exact_on_plants_with_slow_modes() {
             Ok(slow_modes_case(integrators, &modes, &zeros, log_ts)?.name())
         },
     );
-    let (exact, plants) = propcfg::share(&counts, "exact");
-    assert!(
-        exact >= MIN_EXACT_SHARE && 2 * plants >= drawn,
-        "exact in {:.1} % of {plants} plants, at least {:.1} % of at least {} expected: {counts:?}",
-        100.0 * exact,
-        100.0 * MIN_EXACT_SHARE,
-        drawn / 2
-    );
+    propcfg::require_exact(&counts, MIN_EXACT_SHARE, drawn);
 }
 
 /// Found by the property (issue 24): order 12 at 1.9 ms, 880-sample frames, a frame error of

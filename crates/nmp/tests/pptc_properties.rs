@@ -174,14 +174,7 @@ fn pptc_is_exact_at_every_frame() {
             Ok(outcome.name())
         },
     );
-    let (exact, plants) = propcfg::share(&counts, "exact");
-    assert!(
-        exact >= MIN_EXACT_SHARE && 2 * plants >= drawn,
-        "exact in {:.1} % of {plants} plants, at least {:.1} % of at least {} expected: {counts:?}",
-        100.0 * exact,
-        100.0 * MIN_EXACT_SHARE,
-        drawn / 2
-    );
+    propcfg::require_exact(&counts, MIN_EXACT_SHARE, drawn);
 }
 
 /// Found by 1000 random cases (issue 24): five unstable zeros at 10-28 rad/s below poles at

@@ -764,18 +764,14 @@ pub struct Problem<'a> {
     pub sample_budget: usize,
 }
 
-/// The largest `σ T` of a root `s = σ + jω` with `σ > 0` that a sampled model holds:
-/// `e^{σT}` (the root's image under `z = e^{sT}`, Table 1.1) overflows double precision beyond
-/// 709.8; 700 keeps a margin for the products a design forms with it.
-pub const MAX_UNSTABLE_EXPONENT: f64 = 700.0;
-
 /// Refuses a sampling period `ts` that the plant's time scales or the move cannot take, with
 /// one message naming the bound and each reason that binds:
 /// - the move (the reference from its start to its end) must hold a sample: `Ts` no longer
 ///   than its duration (a period beyond it samples a step, and the multirate methods' frames,
 ///   each `n` samples, would not meet the motion at all);
 /// - every root with a positive real part `σ` (unstable zeros, unstable poles) must map to a
-///   finite `e^{σT}` ([`MAX_UNSTABLE_EXPONENT`]): beyond it the sampled model is not a number
+///   finite `e^{σT}` ([`crate::lti::MAX_EXPONENT`], the bound the sampled model itself
+///   checks in [`crate::lti::check_period`]): beyond it the sampled model is not a number
 ///   (the stable inverse's recursions then do not terminate).
 ///
 /// Checked once, by [`Problem::new`], before anything is sized or designed by `ts`.
@@ -795,15 +791,13 @@ pub fn check_sampling_period(
         ));
     }
     let zpk = plant.zpk();
-    let fastest = zpk
-        .zeros()
-        .iter()
-        .map(|z| (z.re, "zero"))
-        .chain(zpk.poles().iter().map(|p| (p.re, "pole")))
-        .filter(|(re, _)| *re > 0.0)
+    let unstable = |roots, what| crate::lti::fastest_unstable(roots).map(|s| (s, what));
+    let fastest = [unstable(zpk.zeros(), "zero"), unstable(zpk.poles(), "pole")]
+        .into_iter()
+        .flatten()
         .max_by(|a, b| a.0.total_cmp(&b.0));
     if let Some((sigma, what)) = fastest {
-        let limit = MAX_UNSTABLE_EXPONENT / sigma;
+        let limit = crate::lti::MAX_EXPONENT / sigma;
         if ts > limit {
             bound = bound.min(limit);
             reasons.push(format!(

@@ -53,9 +53,6 @@ impl Ss<Continuous> {
 /// overflows double precision beyond 709.8.
 pub const MAX_EXPONENT: f64 = 700.0;
 
-/// Refuses a period `ts` at which `e^{σT}` of a root of `roots` with `σ > 0` would leave double
-/// precision ([`LtiError::SamplingPeriodTooLong`]): the sampled model is then not a number, and
-/// what iterates on it (the zeros' polishing, a design) would not end.
 /// The least `|s| T` of the fastest root a sampled model resolves: every image `e^{sT}` then
 /// lies within `|s| T` of 1, where a double holds `1 - z` to `ε / (|s| T)`, nine digits at
 /// 1e-7, and the roots of a loop's characteristic polynomial, clustered there, are found to
@@ -66,8 +63,9 @@ pub const MIN_EXPONENT: f64 = 1e-7;
 /// Refuses a period `ts` at which `e^{σT}` of a root of `roots` with `σ > 0` would leave double
 /// precision ([`LtiError::SamplingPeriodTooLong`]): the sampled model is then not a number, and
 /// what iterates on it (the zeros' polishing, a design) would not end; and one at which every
-/// root's image lies within [`MIN_EXPONENT`] of 1 (the fastest root's `|s| T` below it) ([`LtiError::SamplingPeriodTooShort`]),
-/// where the sampled model keeps no digits of the dynamics.
+/// root's image lies within [`MIN_EXPONENT`] of 1 (the fastest root's `|s| T` below it,
+/// [`LtiError::SamplingPeriodTooShort`]), where the sampled model keeps too few digits of the
+/// dynamics.
 pub fn check_period(roots: &[Complex64], what: &'static str, ts: f64) -> Result<(), LtiError> {
     check_exponents(roots, what, ts)?;
     if let Some(fastest) = roots
@@ -87,12 +85,18 @@ pub fn check_period(roots: &[Complex64], what: &'static str, ts: f64) -> Result<
     Ok(())
 }
 
-fn check_exponents(roots: &[Complex64], what: &'static str, ts: f64) -> Result<(), LtiError> {
-    if let Some(sigma) = roots
+/// The largest real part `σ > 0` among `roots` (`None` without an unstable root): the root
+/// whose `e^{σT}` bounds the sampling period at `MAX_EXPONENT / σ`.
+pub fn fastest_unstable(roots: &[Complex64]) -> Option<f64> {
+    roots
         .iter()
         .map(|r| r.re)
         .filter(|&re| re > 0.0)
         .max_by(|a, b| a.total_cmp(b))
+}
+
+fn check_exponents(roots: &[Complex64], what: &'static str, ts: f64) -> Result<(), LtiError> {
+    if let Some(sigma) = fastest_unstable(roots)
         && sigma * ts > MAX_EXPONENT
     {
         return Err(LtiError::SamplingPeriodTooLong {

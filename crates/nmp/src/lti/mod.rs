@@ -26,8 +26,8 @@ pub mod tf;
 pub mod zpk;
 
 pub use c2d::{
-    DiscreteZero, ZeroKind, c2d_zoh, c2d_zoh_zpk, c2d_zoh_zpk_delayed, classify_discrete_zeros,
-    euler_frobenius, tustin, tustin_zpk,
+    DiscreteZero, MAX_EXPONENT, MIN_EXPONENT, ZeroKind, c2d_zoh, c2d_zoh_zpk, c2d_zoh_zpk_delayed,
+    check_period, classify_discrete_zeros, euler_frobenius, fastest_unstable, tustin, tustin_zpk,
 };
 pub use freq::{
     Bandwidth, FrequencyResponse, Margins, bandwidth, logspace, margins, nyquist_stable,

@@ -15,7 +15,7 @@
 //! [`C_MAX_SECTIONS`] sections.
 
 use super::request::{DesignRequest, FeedbackSettings};
-use crate::ff::{FfError, design};
+use crate::ff::FfError;
 use crate::sim::{loop_window, sampled_plant};
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -146,24 +146,16 @@ impl ExportRequest {
     pub fn run(&self) -> Result<Exported, crate::Error> {
         let d = &self.design;
         let setup = d.setup.resolve(None)?;
-        // a table exported as it is has no method (`table_run` refuses one)
-        let method = if self.ff.is_some() {
-            crate::ff::Method::Pptc
-        } else {
-            d.validate()?
-        };
-        if method.feedback_on_reference() {
+        let method = d.method_unless_table(self.ff.as_deref())?;
+        if let Some(m) = method.filter(|m| m.feedback_on_reference()) {
             return Err(FfError::InvalidArgument(format!(
                 "method {} has no feedforward table to export (its feedback acts on r - y): export a method with one, e.g. pptc",
-                method.name()
+                m.name()
             ))
             .into());
         }
         let p = d.window.problem(&setup, &d.limits)?;
-        let ff = match &self.ff {
-            None => design(method, &p)?,
-            Some(path) => super::learn::table_run(path, d, &p)?,
-        };
+        let ff = d.feedforward(method, self.ff.as_deref(), &p)?;
         let fb = self.feedback_settings.design(&setup.plant, p.ts)?;
         if fb.sections.len() > C_MAX_SECTIONS {
             return Err(FfError::InvalidArgument(format!(

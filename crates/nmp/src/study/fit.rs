@@ -1351,7 +1351,7 @@ pub fn fit(data: &FitData, opts: &FitOptions) -> Result<Fit, IdentError> {
             )));
         }
         Order::Poles(n) => vec![n],
-        Order::Auto => (1..=opts.max_poles.max(1)).collect(),
+        Order::Auto => (1..=opts.max_poles).collect(),
     };
     let mut structures = Vec::new();
     for &q in &qs {

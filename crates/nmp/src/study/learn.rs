@@ -1401,9 +1401,9 @@ fn sample_times(t: &[f64], ts: f64, source: &str) -> Result<i64, FfError> {
     Ok(k0 as i64)
 }
 
-/// The largest magnitude a value of a table or a trial may have: beyond it its square (the
-/// norms of the learning law, the RMS of the metrics) overflows double precision, and no
-/// actuator or sensor gives such a number.
+/// The largest magnitude a value of a table or a trial may have, the bound of every record
+/// ([`super::frf::MAX_VALUE`]): beyond it its square (the norms of the learning law, the RMS of
+/// the metrics) overflows double precision, and no actuator or sensor gives such a number.
 pub const MAX_TABLE_VALUE: f64 = super::frf::MAX_VALUE;
 
 /// Refuses a trial that does not cover the feedforward's samples exactly from its first one to
@@ -1446,39 +1446,12 @@ fn check_coverage(
 /// ([`MAX_TABLE_VALUE`] over ten: the noise's samples stay below the table bound).
 pub const MAX_SENSOR_LEVEL: f64 = 1e149;
 
-/// Refuses a column whose values are not finite or beyond [`MAX_TABLE_VALUE`], naming the file,
-/// the column and the line.
-fn check_values(values: &[f64], column: &str, source: &str) -> Result<(), FfError> {
-    if let Some(i) = values
-        .iter()
-        .position(|v| !(v.is_finite() && v.abs() <= MAX_TABLE_VALUE))
-    {
-        return Err(FfError::InvalidArgument(format!(
-            "{source}: line {}: {column} = {:e} is {}",
-            i + 2,
-            values[i],
-            if values[i].is_finite() {
-                format!(
-                    "beyond the largest magnitude a table may hold ({MAX_TABLE_VALUE:e}, whose square overflows double precision)"
-                )
-            } else {
-                "not a number".into()
-            }
-        )));
-    }
-    Ok(())
-}
-
 impl FeedforwardTable {
-    /// Reads `t,u,y_nominal` (the CSV of `nmp design --out`) at period `ts`; refused where a
-    /// value is not finite or beyond [`MAX_TABLE_VALUE`].
+    /// Reads `t,u,y_nominal` (the CSV of `nmp design --out`) at period `ts`; the record
+    /// refuses a value that is not finite or beyond [`MAX_TABLE_VALUE`], naming its line.
     pub fn from_csv_str(text: &str, source: &str, ts: f64) -> Result<Self, crate::Error> {
         let rec = super::frf::Record::from_csv_str(text, source)?;
-        let col = |name: &str| -> Result<Vec<f64>, crate::Error> {
-            let v = rec.column(name)?.to_vec();
-            check_values(&v, name, source)?;
-            Ok(v)
-        };
+        let col = |name: &str| -> Result<Vec<f64>, crate::Error> { Ok(rec.column(name)?.to_vec()) };
         let t = col("t")?;
         Ok(FeedforwardTable {
             k0: sample_times(&t, ts, source)?,
@@ -1663,7 +1636,7 @@ impl MeasuredTrial {
                 }
             }
         };
-        check_values(&error, "the error", source)?;
+        // `r` and `y` within the record's bound, their difference is finite
         Ok(MeasuredTrial { k0, error })
     }
 }

@@ -311,6 +311,34 @@ impl DesignRequest {
         Ok(Method::parse(&self.method)?)
     }
 
+    /// The method, checked, of a feedforward that is designed; `None` where it is the table
+    /// `table`, run as it is (`simulate --ff`, `export --ff`: [`super::learn::table_run`]
+    /// refuses a method beside it).
+    pub fn method_unless_table(
+        &self,
+        table: Option<&std::path::Path>,
+    ) -> Result<Option<Method>, crate::Error> {
+        match table {
+            Some(_) => Ok(None),
+            None => self.validate().map(Some),
+        }
+    }
+
+    /// The feedforward on `p`: the table `table` as it is, or `method` designed
+    /// ([`DesignRequest::method_unless_table`]).
+    pub fn feedforward(
+        &self,
+        method: Option<Method>,
+        table: Option<&std::path::Path>,
+        p: &Problem,
+    ) -> Result<Feedforward, crate::Error> {
+        match (table, method) {
+            (Some(path), _) => super::learn::table_run(path, self, p),
+            (None, Some(m)) => Ok(design(m, p)?),
+            (None, None) => Ok(design(self.validate()?, p)?),
+        }
+    }
+
     /// Designs the feedforward.
     pub fn run(&self) -> Result<Designed, crate::Error> {
         let setup = self.setup.resolve(None)?;
@@ -387,12 +415,7 @@ impl SimulateRequest {
     pub fn run(&self) -> Result<Simulated, crate::Error> {
         let d = &self.design;
         let setup = d.setup.resolve(None)?;
-        // a table run as it is has no method (`table_run` refuses one)
-        let method = if self.ff.is_some() {
-            Method::Pptc
-        } else {
-            d.validate()?
-        };
+        let method = d.method_unless_table(self.ff.as_deref())?;
         let truth = self.true_plant.as_ref().map(|t| t.resolve()).transpose()?;
         if !(1..=1000).contains(&self.substeps) {
             return Err(FfError::InvalidArgument(format!(
@@ -402,10 +425,7 @@ impl SimulateRequest {
             .into());
         }
         let p = d.window.problem(&setup, &d.limits)?;
-        let ff = match &self.ff {
-            None => design(method, &p)?,
-            Some(path) => super::learn::table_run(path, d, &p)?,
-        };
+        let ff = d.feedforward(method, self.ff.as_deref(), &p)?;
         let fb = if self.feedback {
             Some(self.feedback_settings.design(&setup.plant, p.ts)?)
         } else {

@@ -326,7 +326,8 @@ impl PiecewisePolynomial {
         out
     }
 
-    /// The value of `r` of the largest magnitude, with its sign (sampled as [`Self::peak_abs`]):
+    /// The value of `r` of the largest magnitude, with its sign (65 points a piece and the final
+    /// value; [`Self::peak_abs`] is its magnitude):
     /// the direction of the move, a step's final value or a scan's stroke (which ends at
     /// rest, where the final value's sign says nothing).
     pub fn extreme(&self) -> f64 {
@@ -345,17 +346,7 @@ impl PiecewisePolynomial {
 
     /// Largest `|r|` at the knots and piece extrema (sampled), for relative tolerances.
     pub fn peak_abs(&self) -> f64 {
-        let mut m = self.final_value.abs();
-        for i in 0..self.pieces.len() {
-            let len = self.knots[i + 1] - self.knots[i];
-            for j in 0..=64 {
-                m = m.max(
-                    self.piece_derivative(i, 0, self.knots[i] + len * j as f64 / 64.0)
-                        .abs(),
-                );
-            }
-        }
-        m
+        self.extreme().abs()
     }
 
     /// Jump of the `k`-th derivative at knot `i` (right limit minus left limit), with rest

@@ -72,17 +72,26 @@ pub fn tally<S: proptest::strategy::Strategy>(
     counts
 }
 
-/// The share of `name` among the cases of `counts` that made a plant (those named
-/// `no plant`, the strategy's draws that are not one, left out), and how many made one.
+/// Fails unless `exact` answers make at least `min_share` of the cases of `counts` that made a
+/// plant (those named `no plant`, the strategy's draws that are not one, left out), and unless
+/// at least half of the `drawn` cases made one.
 #[allow(dead_code)]
-pub fn share(counts: &std::collections::BTreeMap<&'static str, usize>, name: &str) -> (f64, usize) {
+pub fn require_exact(
+    counts: &std::collections::BTreeMap<&'static str, usize>,
+    min_share: f64,
+    drawn: usize,
+) {
     let plants: usize = counts
         .iter()
         .filter(|(k, _)| **k != "no plant")
         .map(|(_, v)| v)
         .sum();
-    (
-        counts.get(name).copied().unwrap_or(0) as f64 / plants.max(1) as f64,
-        plants,
-    )
+    let exact = counts.get("exact").copied().unwrap_or(0) as f64 / plants.max(1) as f64;
+    assert!(
+        exact >= min_share && 2 * plants >= drawn,
+        "exact in {:.1} % of {plants} plants, at least {:.1} % of at least {} expected: {counts:?}",
+        100.0 * exact,
+        100.0 * min_share,
+        drawn / 2
+    );
 }
