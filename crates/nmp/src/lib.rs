@@ -90,6 +90,7 @@ pub mod plants;
 pub mod pneumatic;
 pub mod poly;
 pub mod sim;
+pub mod stats;
 pub mod study;
 pub mod traj;
 

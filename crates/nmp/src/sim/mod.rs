@@ -14,8 +14,6 @@
 //! metrics at the samples are those of the measured output (the error a stage reports, as the
 //! experiment row of Table 2.2); the intersample grid stays the plant's true output.
 
-pub mod random;
-
 use crate::control::PidDesign;
 use crate::ff::{Feedforward, FfError, Problem};
 use crate::lti::{Continuous, Ss, ZohSimulator};
@@ -65,7 +63,7 @@ impl Default for SimOptions<'_> {
 /// A position sensor at the samples: white Gaussian noise of RMS `noise_rms` added to the
 /// output, then quantized to `quantization` (the encoder step: the reading is a whole number
 /// of steps). The noise of sample `k` is the normal draw at counter `k` of stream `stream` of
-/// `seed` ([`random::normal`]), so it depends on the time, not on the run: two methods run
+/// `seed` ([`crate::stats::random::normal`]), so it depends on the time, not on the run: two methods run
 /// with the same sensor see the same noise at the same instants.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct Sensor {
@@ -87,7 +85,8 @@ impl Sensor {
     #[inline]
     pub fn measure(&self, k: i64, y: f64) -> f64 {
         let noisy = if self.noise_rms > 0.0 {
-            y + self.noise_rms * random::normal(self.seed ^ NOISE_KEY, self.stream, k as u64)
+            y + self.noise_rms
+                * crate::stats::random::normal(self.seed ^ NOISE_KEY, self.stream, k as u64)
         } else {
             y
         };

@@ -115,6 +115,7 @@
 
 use super::frf::{Frf, IdentError};
 use crate::lti::{Continuous, Zpk};
+use crate::stats::{median, quantile};
 use dsmc::FrequencyResponse;
 use dsmc::system_identification::frequency_response::levy::{
     SanathananKoernerOptions, sanathanan_koerner_weighted,
@@ -594,12 +595,6 @@ impl Factors {
             g
         }
     }
-}
-
-/// Sorted copy and its `q`-quantile (nearest rank).
-fn quantile(sorted: &[f64], q: f64) -> f64 {
-    let i = ((sorted.len() as f64 - 1.0) * q).round() as usize;
-    sorted[i.min(sorted.len() - 1)]
 }
 
 fn errors_of(rel: &[f64]) -> FitErrors {
@@ -1758,12 +1753,6 @@ fn standard_error_of_difference(a: &[f64], b: &[f64]) -> f64 {
         .collect();
     let mean = d.iter().sum::<f64>() / d.len() as f64;
     (d.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / (d.len() - 1) as f64).sqrt()
-}
-
-fn median(v: &[f64]) -> f64 {
-    let mut s = v.to_vec();
-    s.sort_by(|a, b| a.total_cmp(b));
-    quantile(&s, 0.5)
 }
 
 impl FitData {

@@ -53,7 +53,7 @@
 //! # Seeds and threads
 //!
 //! Sample `i`'s draws are the counter-based draws of stream `i` of the seed
-//! ([`crate::sim::random`]): the gain at counter 0, the delay at 1, pole group `g`'s `δ_ω` and
+//! ([`crate::stats::random`]): the gain at counter 0, the delay at 1, pole group `g`'s `δ_ω` and
 //! `δ_ζ` at `2 + 2g` and `3 + 2g`, the zero groups after the poles (groups ordered by natural
 //! frequency, a conjugate pair counted once). Its sensor noise is the same stream's noise at
 //! each sample time, identical for every method. The samples run in parallel (rayon) and are
@@ -84,7 +84,9 @@ use crate::control::{PidDesign, stabilizes};
 use crate::ff::{Feedforward, FfError, Method, Problem, design};
 use crate::lti::Zpk;
 use crate::plants::Plant;
-use crate::sim::{RunFigures, SimOptions, random, simulate_figures};
+use crate::sim::{RunFigures, SimOptions, simulate_figures};
+pub use crate::stats::quantile;
+use crate::stats::random;
 use num_complex::Complex64;
 use rayon::prelude::*;
 use serde::Serialize;
@@ -836,22 +838,6 @@ impl Robustness {
     /// The figures of `method`, if it ran.
     pub fn method(&self, method: Method) -> Option<&MethodRobustness> {
         self.methods.iter().find(|m| m.method == method)
-    }
-}
-
-/// The `q` quantile of sorted finite values (linear between order statistics); NaN if none.
-pub fn quantile(sorted: &[f64], q: f64) -> f64 {
-    if sorted.is_empty() {
-        return f64::NAN;
-    }
-    let pos = q.clamp(0.0, 1.0) * (sorted.len() - 1) as f64;
-    let lo = pos.floor() as usize;
-    let hi = (lo + 1).min(sorted.len() - 1);
-    let frac = pos - lo as f64;
-    if frac == 0.0 {
-        sorted[lo]
-    } else {
-        sorted[lo] + frac * (sorted[hi] - sorted[lo])
     }
 }
 
