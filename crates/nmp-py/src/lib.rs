@@ -1016,7 +1016,7 @@ fn robust<'py>(
     let req: RobustRequest = request(py, kwargs)?;
     let report = interruptible(py, move || {
         Ok(req
-            .run(&|_, _| -> Box<dyn nmp::study::robust::Progress> { Box::new(|| {}) })?
+            .run(&|_, _| -> Box<dyn nmp::robust::Progress> { Box::new(|| {}) })?
             .report)
     })?;
     record(py, &report)
@@ -1282,7 +1282,7 @@ fn _nmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_PHASE_MARGIN_DEG", DEFAULT_PHASE_MARGIN_DEG)?;
     m.add(
         "DEFAULT_MAX_SECONDS",
-        nmp::study::robust::DEFAULT_MAX_SECONDS,
+        nmp::robust::DEFAULT_MAX_SECONDS,
     )?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add(
@@ -1293,7 +1293,7 @@ fn _nmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     )?;
     m.add(
         "ROBUST_METHODS",
-        nmp::study::robust::DEFAULT_METHODS
+        nmp::robust::DEFAULT_METHODS
             .map(|m| m.name())
             .to_vec(),
     )?;

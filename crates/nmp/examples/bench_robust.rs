@@ -10,8 +10,9 @@
 use nmp::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
 use nmp::ff::{Method, Problem};
 use nmp::plants::from_spec;
+use nmp::plants::perturb::{Distribution, Perturbation};
+use nmp::robust::{RobustSettings, Robustness, robust};
 use nmp::study::report::robustness::ROBUST_METHODS;
-use nmp::study::robust::{Distribution, Perturbation, RobustSettings, Robustness, robust};
 use nmp::traj::default_step;
 use std::time::Instant;
 

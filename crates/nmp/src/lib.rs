@@ -75,7 +75,7 @@
 //! # Ok::<(), nmp::Error>(())
 //! ```
 //!
-//! [`study::compare`] runs every method on one problem; [`study::robust`], [`study::fit`] and
+//! [`study::compare`] runs every method on one problem; [`robust`], [`study::fit`] and
 //! the other studies follow the same pattern.
 #![forbid(unsafe_code)]
 
@@ -89,6 +89,7 @@ pub mod lti;
 pub mod plants;
 pub mod pneumatic;
 pub mod poly;
+pub mod robust;
 pub mod sim;
 pub mod stats;
 pub mod study;

@@ -8,7 +8,8 @@ use std::path::Path;
 /// The layers, lowest first; a module may use those before it in this list. The applications
 /// of Chapters 7 and 8 (`pneumatic`, `acoustic`) sit above the general layers they use and
 /// below the studies.
-const LAYERS: [&str; 13] = [
+const LAYERS: [&str; 15] = [
+    "stats",
     "fmt",
     "linalg",
     "poly",
@@ -19,6 +20,7 @@ const LAYERS: [&str; 13] = [
     "control",
     "ff",
     "sim",
+    "robust",
     "pneumatic",
     "acoustic",
     "study",

@@ -1,18 +1,16 @@
-//! The robustness study (`nmp::study::robust`): a zero perturbation reproduces `compare`, a
+//! The robustness study (`nmp::robust`): a zero perturbation reproduces `compare`, a
 //! sample equals `simulate` on its perturbed plant, the figures do not depend on the thread
 //! count, PPTC beats ZPETC under 3 % frequency mismatch, and a sensor sets PPTC's floor.
 
 use nmp::control::design_pid;
 use nmp::ff::{Method, Problem};
 use nmp::plants::from_spec;
+use nmp::plants::perturb::{Deviation, Distribution, Perturbation};
+use nmp::robust::{RobustSettings, SweepGrid, SweepParameter, robust, sensitivity};
 use nmp::sim::{SimOptions, metrics, simulate};
-use nmp::study::robust::{
-    Deviation, Distribution, Perturbation, RobustSettings, SweepGrid, SweepParameter, robust,
-    sensitivity,
-};
 use nmp::traj::default_step;
 
-const EIGHT: [Method; 8] = nmp::study::robust::DEFAULT_METHODS;
+const EIGHT: [Method; 8] = nmp::robust::DEFAULT_METHODS;
 
 fn settings(spec: &str, samples: usize, seed: u64) -> RobustSettings {
     RobustSettings {
@@ -236,7 +234,7 @@ fn an_unstable_loop_is_counted_not_dropped_and_a_sweep_is_deterministic() {
     )
     .unwrap();
     // NaN marks the unstable point: compared by their bits
-    let bits = |s: &nmp::study::robust::Sensitivity| {
+    let bits = |s: &nmp::robust::Sensitivity| {
         s.curves
             .iter()
             .flat_map(|c| {

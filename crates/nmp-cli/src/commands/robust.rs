@@ -1,5 +1,5 @@
 //! `nmp robust`: every method designed on the nominal model and run on perturbed plants, with
-//! sensor quantization and noise ([`nmp::study::robust`], in parallel over the samples, with a
+//! sensor quantization and noise ([`nmp::robust`], in parallel over the samples, with a
 //! progress bar); the deterministic sensitivity sweep of one parameter (`--sweep`).
 
 use super::args::{LimitArgs, LoopArgs, PlantOrDefault, TrajArgs};
@@ -9,9 +9,10 @@ use crate::output::{print_json, to_json};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use nmp::ff::FfError;
+use nmp::plants::perturb::Distribution;
+use nmp::robust::{DEFAULT_MAX_SECONDS, Estimate, Progress, duration_text};
 use nmp::study::report::robustness_page;
 use nmp::study::request::{NO_ROBUST_STUDY, RobustPhase, RobustRequest};
-use nmp::study::robust::{DEFAULT_MAX_SECONDS, Distribution, Estimate, Progress, duration_text};
 use std::path::PathBuf;
 
 /// Arguments of `nmp robust`.
@@ -19,7 +20,7 @@ use std::path::PathBuf;
 pub struct RobustArgs {
     #[command(flatten)]
     pub plant: PlantOrDefault,
-    #[arg(help = super::sim::method_help("Comma-separated methods"), long, default_value_t = super::args::methods_flag(&nmp::study::robust::DEFAULT_METHODS))]
+    #[arg(help = super::sim::method_help("Comma-separated methods"), long, default_value_t = super::args::methods_flag(&nmp::robust::DEFAULT_METHODS))]
     pub methods: String,
     #[command(flatten)]
     pub traj: TrajArgs,

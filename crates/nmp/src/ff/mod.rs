@@ -210,6 +210,17 @@ impl FfError {
     }
 }
 
+/// A method that does not apply to the problem, with the reason (the refusal's message,
+/// [`FfError::is_not_applicable`]): what a comparison or a robustness study reports beside its
+/// table instead of failing.
+#[derive(Debug, Clone, PartialEq, serde::Serialize)]
+pub struct Skipped {
+    /// The method.
+    pub method: Method,
+    /// Why it does not apply.
+    pub reason: String,
+}
+
 /// Where the plant's modes lie against the Nyquist frequency, with the changes that help the
 /// lift of [`FfError::IllConditionedFrames`] there: modes far below it (a short sampling period
 /// for the slowest mode: its columns of the lift barely differ) call for a longer period or

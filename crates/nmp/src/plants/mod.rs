@@ -11,6 +11,7 @@
 //! | `path/to/plant.toml` | a plant file, see [`from_toml_str`] |
 
 mod file;
+pub mod perturb;
 
 pub use file::{PlantFile, from_toml_str};
 
@@ -80,6 +81,10 @@ pub enum PlantError {
     #[error("a plant needs at least one pole (a static gain is not a dynamic plant)")]
     NoDynamics,
     /// The LTI core refused the model.
+    /// A perturbation of the model that is malformed or out of its domain
+    /// ([`perturb::Perturbation`]), or a plant it cannot be applied to.
+    #[error("{0}")]
+    Perturbation(String),
     #[error(transparent)]
     Lti(#[from] LtiError),
 }

@@ -100,7 +100,7 @@
 //! a bound on `|P/P_model - 1|`; `W(f)`, the 90th percentile of those bounds near each point of
 //! a log-spaced grid, is in the record (`uncertainty[]`) and in the plant file
 //! (`[uncertainty]`), where `nmp robust --perturb fit` draws plants from it
-//! ([`crate::study::robust`] says how).
+//! ([`crate::robust`] says how).
 //!
 //! # Choices measured
 //!

@@ -107,11 +107,12 @@
 //! inverse's gain is 1 with or without noise (the better of the two at ten trials).
 
 use super::request::{DesignRequest, FeedbackSettings, PlantSource};
-use super::robust::{Deviation, Distribution, Perturbation, quantile};
 use crate::control::{PidDesign, stabilizes};
 use crate::ff::{Diagnostics, Feedforward, FfError, design};
 use crate::plants::Plant;
+use crate::plants::perturb::{Deviation, Distribution, Perturbation};
 use crate::sim::{ErrorMode, Sensor, SimOptions, simulate};
+use crate::stats::quantile;
 use nalgebra::{DMatrix, DVector, RowDVector};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
@@ -914,10 +915,10 @@ impl LearnRequest {
             }
             _ => {}
         }
-        if self.perturb.is_some() && !(1..=super::robust::MAX_SAMPLES).contains(&self.samples) {
+        if self.perturb.is_some() && !(1..=crate::robust::MAX_SAMPLES).contains(&self.samples) {
             return Err(bad(format!(
                 "`samples` must lie in [1, {}], got {}",
-                super::robust::MAX_SAMPLES,
+                crate::robust::MAX_SAMPLES,
                 self.samples
             )));
         }
@@ -1119,7 +1120,7 @@ impl LearnRequest {
                 pert.check(dist)?;
                 if pert.fit {
                     // the spreads come from the plant file's [uncertainty]: refused without one
-                    super::robust::FitSpread::of(&setup.plant)?;
+                    crate::plants::perturb::FitSpread::of(&setup.plant)?;
                 }
                 (0..self.samples)
                     .map(|i| {

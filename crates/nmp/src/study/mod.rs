@@ -38,9 +38,9 @@ pub mod learn;
 pub mod mrff;
 pub mod pneumatic;
 pub mod printed;
+pub mod registry;
 pub mod report;
 pub mod request;
-pub mod robust;
 pub mod sweep;
 pub mod tables;
 pub mod wave;
@@ -49,6 +49,7 @@ pub use advise::{Advice, AdviceCandidate, advise};
 pub use cases::{CaseRecord, CasesReport, CasesRequest};
 pub use mrff::{MrffReport, MrffRequest, MrffStudy};
 pub use pneumatic::{PneumaticReport, PneumaticRequest, PneumaticStudy};
+pub use registry::Study;
 pub use sweep::{SweepPoint, exponential_fit, sweep};
 pub use tables::{
     TableOutcome, TableRecord, TableRow, TableRun, Tables, TablesReport, TablesRequest, Tabulated,
@@ -57,7 +58,7 @@ pub use tables::{
 pub use wave::{WaveReport, WaveRequest, WaveStudy};
 
 use crate::control::PidDesign;
-use crate::ff::{Feedforward, FfError, Method, Problem, design};
+use crate::ff::{Feedforward, FfError, Method, Problem, Skipped, design};
 use crate::sim::{Metrics, SimOptions, metrics, simulate};
 use serde::Serialize;
 
@@ -68,15 +69,6 @@ pub struct CompareRow {
     pub ff: Feedforward,
     /// The metrics of the run in the loop.
     pub metrics: Metrics,
-}
-
-/// A method that does not apply to the problem, with the reason (the refusal's message).
-#[derive(Debug, Clone, PartialEq, Serialize)]
-pub struct Skipped {
-    /// The method.
-    pub method: Method,
-    /// Why it does not apply.
-    pub reason: String,
 }
 
 /// The result of [`compare`].

@@ -764,7 +764,7 @@ pub struct CompareReport {
     /// The methods that ran, in the order asked.
     pub methods: Vec<MethodRecord>,
     /// The methods that do not apply, with why.
-    pub skipped: Vec<super::Skipped>,
+    pub skipped: Vec<crate::ff::Skipped>,
     /// The feedback controller, with its sections.
     pub feedback: FeedbackRecord,
     /// Table 2.2's ordering ZPETC < NPZI < ZMETC < FB only.
@@ -1073,7 +1073,7 @@ pub struct RobustRequest {
     /// Plant (default `stage-case8`), reference, sampling period.
     #[serde(flatten)]
     pub setup: Setup,
-    /// The methods (`None`: [`super::robust::DEFAULT_METHODS`]).
+    /// The methods (`None`: [`crate::robust::DEFAULT_METHODS`]).
     pub methods: Option<Vec<String>>,
     /// Preactuation budget of the finite-preactuation methods \[s\] (`None`: 2.4 τ).
     pub preactuation: Option<f64>,
@@ -1084,7 +1084,7 @@ pub struct RobustRequest {
     #[serde(flatten)]
     pub limits: Limits,
     /// The uncertainties, e.g. `gain=5%,wn=3%,zeta=30%,delay=0:200e-6`
-    /// ([`super::robust::Perturbation::parse`]).
+    /// ([`crate::robust::Perturbation::parse`]).
     pub perturb: Option<String>,
     /// How the relative deviations are drawn: `uniform` on `[-a, a]` or `normal` with `σ = a`
     /// (truncated at 3σ).
@@ -1100,7 +1100,7 @@ pub struct RobustRequest {
     pub noise: f64,
     /// The time budget \[s\]: a study estimated from its first runs to take longer is refused.
     pub max_seconds: f64,
-    /// A deterministic sensitivity sweep `PARAM:FROM:TO:N` ([`super::robust::SweepGrid::parse`]).
+    /// A deterministic sensitivity sweep `PARAM:FROM:TO:N` ([`crate::robust::SweepGrid::parse`]).
     pub sweep: Option<String>,
 }
 
@@ -1118,7 +1118,7 @@ impl Default for RobustRequest {
             seed: 1,
             quantization: 0.0,
             noise: 0.0,
-            max_seconds: super::robust::DEFAULT_MAX_SECONDS,
+            max_seconds: crate::robust::DEFAULT_MAX_SECONDS,
             sweep: None,
         }
     }
@@ -1144,11 +1144,11 @@ pub const NO_ROBUST_STUDY: &str = "give perturb (e.g. wn=3%), sweep (PARAM:FROM:
 #[derive(Debug, Clone)]
 pub struct RobustPlan {
     /// The settings of the runs.
-    pub settings: super::robust::RobustSettings,
+    pub settings: crate::robust::RobustSettings,
     /// Whether perturbed plants are drawn.
     pub perturbed: bool,
     /// The sensitivity sweep.
-    pub grid: Option<super::robust::SweepGrid>,
+    pub grid: Option<crate::robust::SweepGrid>,
 }
 
 /// Which part of a robustness study reports its progress.
@@ -1166,9 +1166,9 @@ pub struct Robusted {
     /// The record (the `robust` contract).
     pub report: RobustReport,
     /// The study on perturbed plants.
-    pub study: Option<super::robust::Robustness>,
+    pub study: Option<crate::robust::Robustness>,
     /// The sensitivity sweep.
-    pub sensitivity: Option<super::robust::Sensitivity>,
+    pub sensitivity: Option<crate::robust::Sensitivity>,
     /// The feedback controller.
     pub feedback: PidDesign,
     /// The plant and reference.
@@ -1192,7 +1192,8 @@ impl RobustRequest {
     /// Parses and checks the settings, before any plant is loaded: the sensor first, then
     /// that a study is asked for, then the perturbed plants' count and budget.
     pub fn validate(&self) -> Result<RobustPlan, crate::Error> {
-        use super::robust::{Distribution, Perturbation, RobustSettings, SweepGrid};
+        use crate::plants::perturb::{Distribution, Perturbation};
+        use crate::robust::{RobustSettings, SweepGrid};
         let distribution = Distribution::parse(&self.distribution)?;
         let perturbation = self
             .perturb
@@ -1226,17 +1227,17 @@ impl RobustRequest {
     /// Runs the study; `progress(phase, runs)` gives the progress of each part.
     pub fn run<'a>(
         &self,
-        progress: &dyn Fn(RobustPhase, usize) -> Box<dyn super::robust::Progress + 'a>,
+        progress: &dyn Fn(RobustPhase, usize) -> Box<dyn crate::robust::Progress + 'a>,
     ) -> Result<Robusted, crate::Error> {
         let plan = self.validate()?;
         let setup = self.setup.resolve(Some(DEFAULT_PLANT))?;
-        let methods = methods_or(&self.methods, &super::robust::DEFAULT_METHODS)?;
+        let methods = methods_or(&self.methods, &crate::robust::DEFAULT_METHODS)?;
         let mut p = setup.problem(None)?;
         self.limits.apply(&mut p)?;
         let fb = self.feedback_settings.design(&setup.plant, p.ts)?;
         let study = if plan.perturbed {
             let bar = progress(RobustPhase::Perturbed, plan.settings.samples);
-            Some(super::robust::robust(
+            Some(crate::robust::robust(
                 &p,
                 &methods,
                 &fb,
@@ -1250,7 +1251,7 @@ impl RobustRequest {
         let sensitivity = match &plan.grid {
             Some(grid) => {
                 let bar = progress(RobustPhase::Sweep, grid.values.len());
-                Some(super::robust::sensitivity(
+                Some(crate::robust::sensitivity(
                     &p,
                     &methods,
                     &fb,
@@ -1320,20 +1321,20 @@ pub struct RobustReport {
     pub noise: f64,
     /// Per method, the distribution of the largest error (with `perturb`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub methods: Option<Vec<super::robust::MethodRobustness>>,
+    pub methods: Option<Vec<crate::robust::MethodRobustness>>,
     /// The methods that do not apply (with `perturb`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub skipped: Option<Vec<super::Skipped>>,
+    pub skipped: Option<Vec<crate::ff::Skipped>>,
     /// The samples whose loop is unstable (with `perturb`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub unstable_samples: Option<Vec<usize>>,
     /// The spreads drawn from the plant's measured uncertainty, and the draws against it
     /// (`perturb = fit`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub fit_spread: Option<super::robust::FitSpread>,
+    pub fit_spread: Option<crate::plants::perturb::FitSpread>,
     /// The sensitivity sweep (with `sweep`).
     #[serde(skip_serializing_if = "Option::is_none")]
-    pub sweep: Option<super::robust::Sensitivity>,
+    pub sweep: Option<crate::robust::Sensitivity>,
 }
 
 /// The uncertainties of a robustness record.
@@ -1352,7 +1353,7 @@ pub struct PerturbRecord {
     /// Whether the spreads come from the plant's measured uncertainty (`fit`).
     pub fit: bool,
     /// How the deviations are drawn.
-    pub distribution: super::robust::Distribution,
+    pub distribution: crate::plants::perturb::Distribution,
 }
 
 #[cfg(test)]

@@ -232,7 +232,7 @@ impl BoxStats {
     pub fn of(label: impl Into<String>, values: &[f64]) -> Self {
         let mut v: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
         v.sort_by(f64::total_cmp);
-        let q = |q: f64| super::robust::quantile(&v, q);
+        let q = |q: f64| crate::stats::quantile(&v, q);
         BoxStats {
             label: label.into(),
             min: q(0.0),

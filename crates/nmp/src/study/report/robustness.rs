@@ -1,19 +1,19 @@
 //! The robustness study's page (`nmp robust --report`) and the report's section on it: the
 //! table of percentiles, the error distribution per method as box plots, and the sensitivity
-//! curves ([`crate::study::robust`]).
+//! curves ([`crate::robust`]).
 
 use super::{BoxStats, Chapter, Curve, Plot, ReportRow, Scale, TS};
 use crate::Error;
 use crate::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
 use crate::ff::{Method, Problem};
-use crate::study::printed::TABLE_2_2_EXPERIMENT;
-use crate::study::robust::{
-    Distribution, Perturbation, RobustSettings, Robustness, Sensitivity, SweepGrid, SweepParameter,
-    robust, sensitivity,
+use crate::plants::perturb::{Distribution, Perturbation};
+use crate::robust::{
+    RobustSettings, Robustness, Sensitivity, SweepGrid, SweepParameter, robust, sensitivity,
 };
+use crate::study::printed::TABLE_2_2_EXPERIMENT;
 
 /// The eight methods of the report's robustness section: `nmp robust`'s default.
-pub use crate::study::robust::DEFAULT_METHODS as ROBUST_METHODS;
+pub use crate::robust::DEFAULT_METHODS as ROBUST_METHODS;
 
 /// Appends the table of percentiles of `r` and its box plot (files `{prefix}_box.svg`);
 /// `dissertation(method)` gives a printed value to put beside the median, with `note`.
