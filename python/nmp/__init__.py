@@ -528,7 +528,7 @@ def compare(
     >>> [(m["method"], f"{m['max_error_samples']:.3e}") for m in table["methods"]]
     [('zpetc', '1.009e-03'), ('pptc', '4.913e-09')]
     """
-    return _t.cast(records.CompareReport, _nmp.compare(**_request(locals())))
+    return _t.cast(records.CompareReport, _nmp.run_study("compare", **_request(locals())))
 
 
 def advise(
@@ -570,7 +570,7 @@ def advise(
     >>> a["recommendation"], a["class"]
     ('fpptc', 'finite preactuation')
     """
-    return _t.cast(records.AdviseReport, _nmp.advise(**_request(locals())))
+    return _t.cast(records.AdviseReport, _nmp.run_study("advise", **_request(locals())))
 
 
 def sweep(
@@ -608,7 +608,7 @@ def sweep(
     dict
         The record of ``nmp sweep --json``.
     """
-    return _t.cast(records.SweepReport, _nmp.sweep(**_request(locals())))
+    return _t.cast(records.SweepReport, _nmp.run_study("sweep", **_request(locals())))
 
 
 def robust(
@@ -693,7 +693,7 @@ def robust(
     >>> [(m["method"], f"{m['median']:.3e}") for m in study["methods"]]
     [('zpetc', '1.015e-03'), ('pptc', '1.118e-04')]
     """
-    return _t.cast(records.RobustReport, _nmp.robust(**_request(locals())))
+    return _t.cast(records.RobustReport, _nmp.run_study("robust", **_request(locals())))
 
 
 def learn(
@@ -776,7 +776,7 @@ def learn(
         ``p90_max_error``, ``max_max_error``, ``median_max_error_intersample``,
         ``median_rms_error``, ``max_abs_input``; ``monotone_fraction``, ``diverged_fraction``.
     """
-    return _t.cast(records.LearnReport, _nmp.learn(**_request(locals())))
+    return _t.cast(records.LearnReport, _nmp.run_study("learn", **_request(locals())))
 
 
 def learn_from_trial(
@@ -848,7 +848,7 @@ def mrff(
     >>> [(r["name"], r["frame_samples"], f"{r['condition_number']:.3e}") for r in nmp.mrff()["realizations"]]
     [('ccf', 4, '1.360e+11'), ('modal', 2, '4.996e+03')]
     """
-    return _t.cast(records.MrffReport, _nmp.mrff(**_request(locals())))
+    return _t.cast(records.MrffReport, _nmp.run_study("mrff", **_request(locals())))
 
 
 def wave(
@@ -897,7 +897,7 @@ def wave(
     >>> [round(x, 1) for x in nmp.wave(length=2.2, position=0.22)["peak_removal_db"]]
     [36.7, 41.4, 42.1]
     """
-    return _t.cast(records.WaveReport, _nmp.wave(**_request(locals())))
+    return _t.cast(records.WaveReport, _nmp.run_study("wave", **_request(locals())))
 
 
 def pneumatic(
@@ -923,7 +923,7 @@ def pneumatic(
     dict
         The record of ``nmp pneumatic --json``.
     """
-    return _t.cast(records.PneumaticReport, _nmp.pneumatic(**_request(locals())))
+    return _t.cast(records.PneumaticReport, _nmp.run_study("pneumatic", **_request(locals())))
 
 
 def tables(
@@ -951,7 +951,7 @@ def tables(
     dict
         The record of ``nmp tables --json``.
     """
-    return _t.cast(records.TablesReport, _nmp.tables(**_request(locals())))
+    return _t.cast(records.TablesReport, _nmp.run_study("tables", **_request(locals())))
 
 
 def cases(ts: float = DEFAULT_TS) -> records.CasesReport:
@@ -968,7 +968,7 @@ def cases(ts: float = DEFAULT_TS) -> records.CasesReport:
     dict
         The record of ``nmp cases --json``.
     """
-    return _t.cast(records.CasesReport, _nmp.cases(**_request(locals())))
+    return _t.cast(records.CasesReport, _nmp.run_study("cases", **_request(locals())))
 
 
 _Path = _t.Union[str, _os.PathLike[str]]
@@ -1013,7 +1013,7 @@ def frf(
     >>> len(g["lines"]), g["periods"], g["period_samples"]
     (240, 3, 2500)
     """
-    return _t.cast(records.FrfReport, _nmp.frf(**_request(locals())))
+    return _t.cast(records.FrfReport, _nmp.run_study("frf", **_request(locals())))
 
 
 def fit(

@@ -88,44 +88,29 @@ class Reference:
     def degree(self) -> int: ...
     def eval(self, t: Sequence[float], derivative: int = 0) -> FloatArray: ...
 
-# The studies of the loop take the keys of their request (`nmp::study::request`: DesignRequest,
-# SimulateRequest, CompareRequest, AdviseRequest, SweepRequest, RobustRequest, and the study
-# modules' MrffRequest, WaveRequest, PneumaticRequest, TablesRequest, CasesRequest, FrfRequest,
-# FitRequest) as keyword
-# arguments; the typed signatures are those of the `nmp` package's wrappers. Each value is
-# checked against its request field first: the wrong type is a TypeError naming the keyword, a
-# negative count a ValueError, a str where a list is expected the CLI's list ("zpetc,pptc").
+# The functions of the studies take the keys of their request as keyword arguments
+# (`nmp::study::request`: DesignRequest, SimulateRequest, ExportRequest and the requests of the
+# studies, `nmp::study::Study`); the typed signatures are those of the `nmp` package's wrappers.
+# Each value is checked against its request field first: the wrong type is a TypeError naming
+# the keyword, a negative count a ValueError, a str where a list is expected the CLI's list
+# ("zpetc,pptc").
 def design(**request: Any) -> Record: ...
 def simulate(**request: Any) -> Record: ...
 def export(**request: Any) -> Record:
     """`design` (the record of `design.json`) and `header` (`nmp_design.h`'s text)."""
 
-def compare(**request: Any) -> Record: ...
-def advise(**request: Any) -> Record: ...
-def sweep(**request: Any) -> Record: ...
-def robust(**request: Any) -> Record: ...
-def learn(**request: Any) -> Record: ...
+def run_study(name: str, /, **request: Any) -> Record:
+    """The record of `nmp NAME --json` of the study `name` ("compare", "robust", any of
+    `nmp::for_each_study!`); a name that is no study's is a ValueError naming the studies."""
+
+# each study is also `_nmp.NAME`, `run_study` bound to its name (functools.partial), but for
+# `simulate` and `fit`, whose own functions return more than the record; the package calls
+# `run_study`, so those names are left out of these stubs (no list of the studies to keep)
+
 def learn_from_trial(**request: Any) -> dict[str, Any]: ...
 def request_defaults(study: str) -> Record:
-    """The keys and default values of a study's request."""
-
-def mrff(**request: Any) -> Record:
-    """The record of `nmp mrff --json`."""
-
-def wave(**request: Any) -> Record:
-    """The record of `nmp wave --json`."""
-
-def pneumatic(**request: Any) -> Record:
-    """The record of `nmp pneumatic --json`."""
-
-def tables(**request: Any) -> Record:
-    """The record of `nmp tables --json`."""
-
-def cases(**request: Any) -> Record:
-    """The record of `nmp cases --json`."""
-
-def frf(**request: Any) -> Record:
-    """The record of `nmp frf --json`."""
+    """The keys and default values of a study's request (a name of `run_study`, "design" or
+    "export"); a name that is no study's is a ValueError."""
 
 def fit(*, out: Union[str, PathLike[str], None] = None, **request: Any) -> Record:
     """The record of `nmp fit --json`; with `out`, the model also written there as the plant

@@ -322,3 +322,37 @@ def test_a_table_is_exported_as_it_is(cli, tmp_path):
     with pytest.raises(ValueError) as e:
         nmp.export("stage-case8", "pptc", ff=str(ff))
     assert "as it is" in str(e.value)
+
+
+def _registered_studies():
+    """The studies of `nmp::for_each_study!`, as `run_study` names them when refusing a name."""
+    with pytest.raises(ValueError) as e:
+        _nmp.run_study("no-such-study")
+    msg = str(e.value)
+    prefix = "no study 'no-such-study' (the studies: "
+    assert msg.startswith(prefix) and msg.endswith(")"), msg
+    return msg[len(prefix):-1].split(", ")
+
+
+def test_run_study_refuses_a_name_that_is_no_study_naming_the_studies():
+    names = _registered_studies()
+    assert set(STUDIES) - {"design", "export"} <= set(names), names
+    for name in ("", "design", "export", "Compare", "learn_from_trial"):
+        with pytest.raises(ValueError, match=f"^no study '{name}' \\(the studies: "):
+            _nmp.run_study(name)
+    with pytest.raises(ValueError, match="^no study 'no-such-study' \\(the studies: design, "):
+        _nmp.request_defaults("no-such-study")
+
+
+@pytest.mark.parametrize("name", _registered_studies())
+def test_every_registered_study_is_reachable(name):
+    # its request's defaults, and run_study reaching that request: an unknown keyword is refused
+    # with the keys of this study (before anything runs)
+    keys = sorted(_nmp.request_defaults(name))
+    with pytest.raises(TypeError) as e:
+        _nmp.run_study(name, no_such_keyword=1)
+    assert str(e.value) == (
+        f"unexpected keyword argument 'no_such_keyword' (this study takes: {', '.join(keys)})"
+    )
+    # the native name and the package's function
+    assert callable(getattr(_nmp, name)) and callable(getattr(nmp, name))

@@ -8,22 +8,26 @@
 //! Errors: the library's verdicts on the input raise `ValueError` with the library's message
 //! (the line the CLI prints after `nmp: `), infeasible constraints `nmp.InfeasibleError` (a
 //! `ValueError`), internal failures and panics `RuntimeError`; no panic reaches the
-//! interpreter. The GIL is released while the library computes; the studies (`compare`,
-//! `advise`, `sweep`, `robust`, `mrff`, `wave`, `pneumatic`, `tables`, `cases`, `frf`, `fit`)
-//! run in a worker thread and give way to Ctrl-C (`KeyboardInterrupt`; the worker finishes its
-//! computation in the background and its result is dropped).
+//! interpreter. The GIL is released while the library computes.
+//!
+//! The studies ([`nmp::study::Study`], listed by [`nmp::for_each_study!`]) are one generic
+//! function, `study`: the keyword arguments parsed into the request (`request`), the study
+//! run in a worker thread that gives way to Ctrl-C (`KeyboardInterrupt`; the worker finishes
+//! its computation in the background and its result is dropped), its record returned.
+//! `run_study(name, **kwargs)` dispatches on the name, and each study is also `_nmp.NAME`
+//! (`run_study` bound to it); nothing here lists the studies. `design`, `export`, `simulate`,
+//! `learn_from_trial` and `fit` return more than a record and keep their own functions, parsed
+//! by the same `request`.
 
 use nmp::control::DEFAULT_PHASE_MARGIN_DEG;
 use nmp::ff::FfError;
+use nmp::study::Study;
 use nmp::study::export::ExportRequest;
 use nmp::study::fit::FitRequest;
-use nmp::study::frf::FrfRequest;
 use nmp::study::learn::LearnRequest;
 use nmp::study::request::{
-    AdviseRequest, CompareRequest, ControllerSource, DesignRequest, PlantSource, RobustRequest,
-    Setup, SimulateRequest, SweepRequest, TrajSource,
+    ControllerSource, DesignRequest, PlantSource, Setup, SimulateRequest, TrajSource,
 };
-use nmp::study::{CasesRequest, MrffRequest, PneumaticRequest, TablesRequest, WaveRequest};
 use nmp::traj::PiecewisePolynomial;
 use num_complex::Complex64;
 use numpy::PyArray1;
@@ -31,6 +35,8 @@ use pyo3::create_exception;
 use pyo3::exceptions::{PyRuntimeError, PyTypeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
 use serde_json::Value;
 use std::panic::{AssertUnwindSafe, catch_unwind};
 use std::time::Duration;
@@ -487,103 +493,74 @@ fn controller_arg(obj: Option<&Bound<'_, PyAny>>) -> PyResult<Option<ControllerS
 // ---------------------------------------------------------------------------------------------
 // the studies' requests: keyword arguments in, through serde
 
-/// The requests the keyword arguments of a study deserialize into
-/// ([`nmp::study::request`]): the plain values through `pythonize`, the arguments that may be
-/// Python objects (a `Plant`, a `Reference`, a controller dict) set here.
-trait PyRequest: serde::de::DeserializeOwned + serde::Serialize + Default {
-    /// The plant, reference and sampling period, where the study takes them.
-    fn setup(&mut self) -> Option<&mut Setup> {
+/// A request the keyword arguments deserialize into: the plain values through `pythonize`, the
+/// arguments that may be Python objects (a `Plant`, a `Reference`, a controller dict) set here
+/// in the slots the request gives them.
+///
+/// Every study is one ([`Study`] has the slots). The two requests that are not studies, the
+/// design's and the export's (their functions return a table and a header, not a study's
+/// record), are parsed the same way through the local wrappers [`Design`] and [`Export`],
+/// which give their slots: an `impl` for `DesignRequest` itself would overlap the one for
+/// every study (rustc cannot rule out that `nmp` makes it a `Study`), one for a local type
+/// does not.
+trait Request: Default + Serialize + DeserializeOwned {
+    /// The plant, reference and sampling period, where the request takes them.
+    fn setup_slot(&mut self) -> Option<&mut Setup>;
+    /// The controller, where the request takes one.
+    fn controller_slot(&mut self) -> Option<&mut Option<ControllerSource>>;
+    /// The plant driven instead of the model, where the request takes one.
+    fn true_plant_slot(&mut self) -> Option<&mut Option<PlantSource>>;
+}
+
+impl<S: Study> Request for S {
+    fn setup_slot(&mut self) -> Option<&mut Setup> {
+        self.setup_mut()
+    }
+    fn controller_slot(&mut self) -> Option<&mut Option<ControllerSource>> {
+        self.controller_mut()
+    }
+    fn true_plant_slot(&mut self) -> Option<&mut Option<PlantSource>> {
+        self.true_plant_mut()
+    }
+}
+
+/// The request of `design` ([`DesignRequest`], the same keys: `serde(transparent)`).
+#[derive(Default, Serialize, Deserialize)]
+#[serde(transparent)]
+struct Design(DesignRequest);
+
+impl Request for Design {
+    fn setup_slot(&mut self) -> Option<&mut Setup> {
+        Some(&mut self.0.setup)
+    }
+    fn controller_slot(&mut self) -> Option<&mut Option<ControllerSource>> {
         None
     }
-    /// The controller, where the study takes one.
-    fn controller(&mut self) -> Option<&mut Option<ControllerSource>> {
-        None
-    }
-    /// The plant driven, where the study takes one.
-    fn true_plant(&mut self) -> Option<&mut Option<PlantSource>> {
+    fn true_plant_slot(&mut self) -> Option<&mut Option<PlantSource>> {
         None
     }
 }
 
-impl PyRequest for DesignRequest {
-    fn setup(&mut self) -> Option<&mut Setup> {
-        Some(&mut self.setup)
+/// The request of `export` ([`ExportRequest`], the same keys: `serde(transparent)`).
+#[derive(Default, Serialize, Deserialize)]
+#[serde(transparent)]
+struct Export(ExportRequest);
+
+impl Request for Export {
+    fn setup_slot(&mut self) -> Option<&mut Setup> {
+        Some(&mut self.0.design.setup)
+    }
+    fn controller_slot(&mut self) -> Option<&mut Option<ControllerSource>> {
+        Some(&mut self.0.feedback_settings.controller)
+    }
+    fn true_plant_slot(&mut self) -> Option<&mut Option<PlantSource>> {
+        None
     }
 }
-
-impl PyRequest for MrffRequest {
-    fn setup(&mut self) -> Option<&mut Setup> {
-        Some(&mut self.setup)
-    }
-}
-
-impl PyRequest for WaveRequest {}
-
-impl PyRequest for PneumaticRequest {}
-
-impl PyRequest for CasesRequest {}
-
-impl PyRequest for FrfRequest {}
-
-impl PyRequest for FitRequest {}
-
-impl PyRequest for LearnRequest {
-    fn setup(&mut self) -> Option<&mut Setup> {
-        Some(&mut self.design.setup)
-    }
-    fn controller(&mut self) -> Option<&mut Option<ControllerSource>> {
-        Some(&mut self.feedback_settings.controller)
-    }
-    fn true_plant(&mut self) -> Option<&mut Option<PlantSource>> {
-        Some(&mut self.true_plant)
-    }
-}
-
-impl PyRequest for ExportRequest {
-    fn setup(&mut self) -> Option<&mut Setup> {
-        Some(&mut self.design.setup)
-    }
-    fn controller(&mut self) -> Option<&mut Option<ControllerSource>> {
-        Some(&mut self.feedback_settings.controller)
-    }
-}
-
-impl PyRequest for SimulateRequest {
-    fn setup(&mut self) -> Option<&mut Setup> {
-        Some(&mut self.design.setup)
-    }
-    fn controller(&mut self) -> Option<&mut Option<ControllerSource>> {
-        Some(&mut self.feedback_settings.controller)
-    }
-    fn true_plant(&mut self) -> Option<&mut Option<PlantSource>> {
-        Some(&mut self.true_plant)
-    }
-}
-
-macro_rules! py_request {
-    ($($t:ty => $($c:ident).+),* $(,)?) => {$(
-        impl PyRequest for $t {
-            fn setup(&mut self) -> Option<&mut Setup> {
-                Some(&mut self.setup)
-            }
-            fn controller(&mut self) -> Option<&mut Option<ControllerSource>> {
-                Some(&mut self.$($c).+)
-            }
-        }
-    )*};
-}
-
-py_request!(
-    CompareRequest => feedback_settings.controller,
-    AdviseRequest => controller,
-    SweepRequest => controller,
-    RobustRequest => feedback_settings.controller,
-    TablesRequest => controller,
-);
 
 /// The default of a request as a JSON object: its keys are the keys the request takes (every
 /// field is written, the flattened groups' too).
-fn default_record<R: PyRequest>() -> PyResult<serde_json::Map<String, Value>> {
+fn default_record<R: Request>() -> PyResult<serde_json::Map<String, Value>> {
     match serde_json::to_value(R::default()) {
         Ok(Value::Object(m)) => Ok(m),
         _ => Err(PyRuntimeError::new_err(
@@ -596,7 +573,7 @@ fn default_record<R: PyRequest>() -> PyResult<serde_json::Map<String, Value>> {
 /// serde's message where it does not. The types of the keywords are checked this way, against
 /// the request itself, before pythonize converts them (pythonize reads a bool as the value's
 /// truth, and its errors for an unsigned count are Python's `OverflowError`, without the key).
-fn takes<R: PyRequest>(key: &str, v: Value) -> Result<(), String> {
+fn takes<R: Request>(key: &str, v: Value) -> Result<(), String> {
     let mut m = serde_json::Map::new();
     m.insert(key.to_string(), v);
     serde_json::from_value::<R>(Value::Object(m))
@@ -669,7 +646,7 @@ fn cli_list(s: &str) -> Vec<&str> {
 /// str where the field is a list becomes the CLI's list ([`cli_list`]); a value of the wrong
 /// type is a `TypeError` naming the keyword, a negative count a `ValueError` in the CLI's words
 /// ([`refusal`]).
-fn checked<'py, R: PyRequest>(key: &str, v: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
+fn checked<'py, R: Request>(key: &str, v: &Bound<'py, PyAny>) -> PyResult<Bound<'py, PyAny>> {
     let v = normalized(v)?;
     let Some(j) = probe_json(&v) else {
         return Ok(v);
@@ -774,7 +751,7 @@ fn method_names() -> String {
 /// the wrong type a `TypeError` naming it, a value the request refuses a `ValueError` naming
 /// it ([`checked`]), `None` the request's default; a request whose `method` has no default
 /// (design, simulate, export) needs one.
-fn request<R: PyRequest>(py: Python<'_>, kw: Option<&Bound<'_, PyDict>>) -> PyResult<R> {
+fn request<R: Request>(py: Python<'_>, kw: Option<&Bound<'_, PyDict>>) -> PyResult<R> {
     let defaults = default_record::<R>()?;
     let plain = PyDict::new(py);
     let (mut plant, mut traj, mut controller, mut true_plant) = (None, None, None, None);
@@ -829,16 +806,16 @@ fn request<R: PyRequest>(py: Python<'_>, kw: Option<&Bound<'_, PyDict>>) -> PyRe
             })
         })
     })?;
-    if let (Some(p), Some(setup)) = (plant, r.setup()) {
+    if let (Some(p), Some(setup)) = (plant, r.setup_slot()) {
         setup.plant = Some(p);
     }
-    if let (Some(t), Some(setup)) = (traj, r.setup()) {
+    if let (Some(t), Some(setup)) = (traj, r.setup_slot()) {
         setup.traj = t;
     }
-    if let (Some(c), Some(slot)) = (controller, r.controller()) {
+    if let (Some(c), Some(slot)) = (controller, r.controller_slot()) {
         *slot = Some(c);
     }
-    if let (Some(t), Some(slot)) = (true_plant, r.true_plant()) {
+    if let (Some(t), Some(slot)) = (true_plant, r.true_plant_slot()) {
         *slot = Some(t);
     }
     Ok(r)
@@ -869,7 +846,7 @@ fn design<'py>(
     py: Python<'py>,
     kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let req: DesignRequest = request(py, kwargs)?;
+    let Design(req) = request(py, kwargs)?;
     let ff = detached(py, move || Ok(req.run()?.ff))?;
     let d = PyDict::new(py);
     let t: Vec<f64> = (0..ff.u().len()).map(|i| ff.time(i)).collect();
@@ -904,7 +881,7 @@ fn export<'py>(
     py: Python<'py>,
     kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let req: ExportRequest = request(py, kwargs)?;
+    let Export(req) = request(py, kwargs)?;
     let e = detached(py, move || req.run())?;
     let d = PyDict::new(py);
     d.set_item("design", record(py, &e.record)?)?;
@@ -969,67 +946,78 @@ fn simulate<'py>(
 // ---------------------------------------------------------------------------------------------
 // studies: the records of the CLI's --json
 
-/// Every method (or `methods`) on one plant and move in the loop ([`CompareRequest`]'s keys;
-/// the CLI's `nmp compare --json`, as a dict).
-#[pyfunction]
-#[pyo3(signature = (**kwargs))]
-fn compare<'py>(
+/// A study's record: the keyword arguments parsed into its request ([`request`]), the study
+/// run in a worker thread that gives way to Ctrl-C ([`interruptible`]), its record as a dict
+/// (the CLI's `nmp NAME --json`).
+fn study<'py, S: Study>(
     py: Python<'py>,
     kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let req: CompareRequest = request(py, kwargs)?;
-    let report = interruptible(py, move || Ok(req.run()?.report))?;
+    let req: S = request(py, kwargs)?;
+    let report = interruptible(py, move || req.report())?;
     record(py, &report)
 }
 
-/// Chapter 9's guide ([`AdviseRequest`]'s keys; the CLI's `nmp advise --json`, as a dict).
+/// The names of the studies ([`nmp::for_each_study!`]), in its order.
+fn study_names() -> Vec<&'static str> {
+    macro_rules! names {
+        ($($name:ident => $t:ty),* $(,)?) => {
+            vec![$(<$t as Study>::NAME),*]
+        };
+    }
+    nmp::for_each_study!(names)
+}
+
+/// The `ValueError` of a name that is no study's, with the names there are.
+fn no_study(name: &str, names: &[&str]) -> PyErr {
+    PyValueError::new_err(format!(
+        "no study '{name}' (the studies: {})",
+        names.join(", ")
+    ))
+}
+
+/// The record of the study `name` (`"compare"`, `"robust"`, any of [`nmp::for_each_study!`])
+/// with the keys of its request as keyword arguments: the CLI's `nmp NAME --json`, as a dict.
+/// A name that is no study's is a `ValueError` naming the studies.
 #[pyfunction]
-#[pyo3(signature = (**kwargs))]
-fn advise<'py>(
+#[pyo3(signature = (name, /, **kwargs))]
+fn run_study<'py>(
     py: Python<'py>,
+    name: &str,
     kwargs: Option<&Bound<'py, PyDict>>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let req: AdviseRequest = request(py, kwargs)?;
-    let report = interruptible(py, move || Ok(req.run()?.report))?;
-    record(py, &report)
+    macro_rules! dispatch {
+        ($($name:ident => $t:ty),* $(,)?) => {
+            $(if name == <$t as Study>::NAME {
+                return study::<$t>(py, kwargs);
+            })*
+        };
+    }
+    nmp::for_each_study!(dispatch);
+    Err(no_study(name, &study_names()))
 }
 
-/// The largest error against the preactuation time ([`SweepRequest`]'s keys; the CLI's `nmp
-/// sweep --json`, as a dict).
+/// The keys and default values of a study's request (a name of [`nmp::for_each_study!`], or
+/// `"design"` or `"export"`), as a dict: the one place the defaults are written; the package's
+/// tests check its signatures against it.
 #[pyfunction]
-#[pyo3(signature = (**kwargs))]
-fn sweep<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
-    let req: SweepRequest = request(py, kwargs)?;
-    let report = interruptible(py, move || Ok(req.run(&|| {})?.report))?;
-    record(py, &report)
-}
-
-/// Every method on perturbed plants and/or the sensitivity sweep of one parameter
-/// ([`RobustRequest`]'s keys; the CLI's `nmp robust --json`, as a dict). A study estimated
-/// from its first runs beyond `max_seconds` is refused (`ValueError` with the estimate).
-#[pyfunction]
-#[pyo3(signature = (**kwargs))]
-fn robust<'py>(
-    py: Python<'py>,
-    kwargs: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let req: RobustRequest = request(py, kwargs)?;
-    let report = interruptible(py, move || {
-        Ok(req
-            .run(&|_, _| -> Box<dyn nmp::robust::Progress> { Box::new(|| {}) })?
-            .report)
-    })?;
-    record(py, &report)
-}
-
-/// Iterative learning control on the feedforward in simulation ([`LearnRequest`]'s keys; the
-/// CLI's `nmp learn --json`, as a dict).
-#[pyfunction]
-#[pyo3(signature = (**kwargs))]
-fn learn<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
-    let req: LearnRequest = request(py, kwargs)?;
-    let report = interruptible(py, move || req.run())?;
-    record(py, &report)
+fn request_defaults<'py>(py: Python<'py>, study: &str) -> PyResult<Bound<'py, PyAny>> {
+    match study {
+        "design" => return record(py, &Design::default()),
+        "export" => return record(py, &Export::default()),
+        _ => {}
+    }
+    macro_rules! defaults {
+        ($($name:ident => $t:ty),* $(,)?) => {
+            $(if study == <$t as Study>::NAME {
+                return record(py, &<$t>::default());
+            })*
+        };
+    }
+    nmp::for_each_study!(defaults);
+    let mut names = vec!["design", "export"];
+    names.extend(study_names());
+    Err(no_study(study, &names))
 }
 
 /// On the machine: the next feedforward from the one that ran (`ff`, the CSV of `nmp design
@@ -1052,98 +1040,6 @@ fn learn_from_trial<'py>(
     d.set_item("y_nominal", array(py, rows.iter().map(|r| r[2]).collect()))?;
     d.set_item("report", record(py, &report)?)?;
     Ok(d)
-}
-
-/// The keys and default values of a study's request (`"design"`, `"simulate"`, `"compare"`,
-/// `"advise"`, `"sweep"`, `"robust"`, `"export"`, `"mrff"`, `"wave"`, `"pneumatic"`, `"tables"`, `"cases"`, `"frf"`, `"fit"`, `"learn"`), as a
-/// dict: the one place the defaults are written; the
-/// package's tests check its signatures against it.
-#[pyfunction]
-fn request_defaults<'py>(py: Python<'py>, study: &str) -> PyResult<Bound<'py, PyAny>> {
-    match study {
-        "design" => record(py, &DesignRequest::default()),
-        "export" => record(py, &ExportRequest::default()),
-        "simulate" => record(py, &SimulateRequest::default()),
-        "compare" => record(py, &CompareRequest::default()),
-        "advise" => record(py, &AdviseRequest::default()),
-        "sweep" => record(py, &SweepRequest::default()),
-        "robust" => record(py, &RobustRequest::default()),
-        "mrff" => record(py, &MrffRequest::default()),
-        "wave" => record(py, &WaveRequest::default()),
-        "pneumatic" => record(py, &PneumaticRequest::default()),
-        "tables" => record(py, &TablesRequest::default()),
-        "cases" => record(py, &CasesRequest::default()),
-        "frf" => record(py, &FrfRequest::default()),
-        "fit" => record(py, &FitRequest::default()),
-        "learn" => record(py, &LearnRequest::default()),
-        other => Err(PyValueError::new_err(format!("no study '{other}'"))),
-    }
-}
-
-/// The multirate feedforward realizations and Table 6.1 ([`MrffRequest`]'s keys: `plant`,
-/// `traj`, `ts`; the CLI's `nmp mrff --json`, as a dict).
-#[pyfunction]
-#[pyo3(signature = (**kwargs))]
-fn mrff<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
-    let req: MrffRequest = request(py, kwargs)?;
-    let report = interruptible(py, move || Ok(req.run()?.report))?;
-    record(py, &report)
-}
-
-/// The damped wave model of a chamber and its wave cancellation filter ([`WaveRequest`]'s
-/// keys; the CLI's `nmp wave --json`, as a dict).
-#[pyfunction]
-#[pyo3(signature = (**kwargs))]
-fn wave<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
-    let req: WaveRequest = request(py, kwargs)?;
-    let report = interruptible(py, move || Ok(req.run()?.report))?;
-    record(py, &report)
-}
-
-/// The pneumatic scan stage with the modified Smith predictor ([`PneumaticRequest`]'s keys;
-/// the CLI's `nmp pneumatic --json`, as a dict).
-#[pyfunction]
-#[pyo3(signature = (**kwargs))]
-fn pneumatic<'py>(
-    py: Python<'py>,
-    kwargs: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let req: PneumaticRequest = request(py, kwargs)?;
-    let report = interruptible(py, move || Ok(req.run()?.report))?;
-    record(py, &report)
-}
-
-/// Tables 9.1-9.3 on one plant ([`TablesRequest`]'s keys; the CLI's `nmp tables --json`, as
-/// a dict).
-#[pyfunction]
-#[pyo3(signature = (**kwargs))]
-fn tables<'py>(
-    py: Python<'py>,
-    kwargs: Option<&Bound<'py, PyDict>>,
-) -> PyResult<Bound<'py, PyAny>> {
-    let req: TablesRequest = request(py, kwargs)?;
-    let report = interruptible(py, move || Ok(req.run()?.report))?;
-    record(py, &report)
-}
-
-/// Section 2.5's eight zero placements ([`CasesRequest`]'s keys; the CLI's `nmp cases
-/// --json`, as a dict).
-#[pyfunction]
-#[pyo3(signature = (**kwargs))]
-fn cases<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
-    let req: CasesRequest = request(py, kwargs)?;
-    let report = interruptible(py, move || req.run())?;
-    record(py, &report)
-}
-
-/// The FRF of a periodic measurement ([`FrfRequest`]'s keys; the CLI's `nmp frf --json`, as a
-/// dict).
-#[pyfunction]
-#[pyo3(signature = (**kwargs))]
-fn frf<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bound<'py, PyAny>> {
-    let req: FrfRequest = request(py, kwargs)?;
-    let report = interruptible(py, move || Ok(req.run()?.report))?;
-    record(py, &report)
 }
 
 /// A model fitted to a measured FRF ([`FitRequest`]'s keys; the CLI's `nmp fit --json`, as a
@@ -1280,10 +1176,7 @@ fn _nmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("DEFAULT_TS", DEFAULT_TS)?;
     m.add("DEFAULT_TRAJ", nmp::traj::DEFAULT_STEP_SPEC)?;
     m.add("DEFAULT_PHASE_MARGIN_DEG", DEFAULT_PHASE_MARGIN_DEG)?;
-    m.add(
-        "DEFAULT_MAX_SECONDS",
-        nmp::robust::DEFAULT_MAX_SECONDS,
-    )?;
+    m.add("DEFAULT_MAX_SECONDS", nmp::robust::DEFAULT_MAX_SECONDS)?;
     m.add("__version__", env!("CARGO_PKG_VERSION"))?;
     m.add(
         "SWEEP_METHODS",
@@ -1293,31 +1186,29 @@ fn _nmp(m: &Bound<'_, PyModule>) -> PyResult<()> {
     )?;
     m.add(
         "ROBUST_METHODS",
-        nmp::robust::DEFAULT_METHODS
-            .map(|m| m.name())
-            .to_vec(),
+        nmp::robust::DEFAULT_METHODS.map(|m| m.name()).to_vec(),
     )?;
     m.add_class::<Plant>()?;
     m.add_class::<Reference>()?;
     m.add_function(wrap_pyfunction!(design, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(export, m)?)?;
-    m.add_function(wrap_pyfunction!(compare, m)?)?;
-    m.add_function(wrap_pyfunction!(advise, m)?)?;
-    m.add_function(wrap_pyfunction!(sweep, m)?)?;
-    m.add_function(wrap_pyfunction!(robust, m)?)?;
-    m.add_function(wrap_pyfunction!(mrff, m)?)?;
-    m.add_function(wrap_pyfunction!(wave, m)?)?;
-    m.add_function(wrap_pyfunction!(pneumatic, m)?)?;
-    m.add_function(wrap_pyfunction!(tables, m)?)?;
-    m.add_function(wrap_pyfunction!(cases, m)?)?;
-    m.add_function(wrap_pyfunction!(frf, m)?)?;
     m.add_function(wrap_pyfunction!(fit, m)?)?;
-    m.add_function(wrap_pyfunction!(learn, m)?)?;
     m.add_function(wrap_pyfunction!(learn_from_trial, m)?)?;
+    m.add_function(wrap_pyfunction!(run_study, m)?)?;
     m.add_function(wrap_pyfunction!(methods, m)?)?;
     m.add_function(wrap_pyfunction!(request_defaults, m)?)?;
     m.add_function(wrap_pyfunction!(plants, m)?)?;
     m.add_function(wrap_pyfunction!(_panic_for_tests, m)?)?;
+    // each study also under its own name, `run_study` bound to it (`_nmp.compare(**kw)` is
+    // `run_study("compare", **kw)`), but for those whose function above returns more than the
+    // record (`simulate`'s trace, `fit`'s `out`)
+    let partial = m.py().import("functools")?.getattr("partial")?;
+    let run = m.getattr("run_study")?;
+    for name in study_names() {
+        if !m.hasattr(name)? {
+            m.add(name, partial.call1((&run, name))?)?;
+        }
+    }
     Ok(())
 }
