@@ -1100,7 +1100,7 @@ def fit(
     >>> [(r["kind"], round(r["hz"], 2)) for r in f["model"]["roots"]]
     [('integrator', 0.0), ('real_pole', 2.05), ('complex_pole', 76.25)]
     >>> round(f["fit"]["holdout_median_relative_error"], 3)
-    0.109
+    0.108
     """
     kw = _request(locals())
     for key in ("integrators", "order", "delay"):
