@@ -71,6 +71,36 @@ impl Factor {
     }
 }
 
+/// The real factors of the roots `v` (one per real root, `s - p`, or conjugate pair,
+/// `s² - 2 Re p s + |p|²`, represented by its member with `Im p > 0`; a root with `Im p < 0`
+/// is taken to be the conjugate of one in `v`), sorted by modulus: the units of the block-modal
+/// partition and the sections of the cascade ([`super::cascade`]).
+pub(crate) fn real_factors(v: &[Complex64]) -> Vec<Factor> {
+    let mut out: Vec<Factor> = v
+        .iter()
+        .filter(|p| p.im >= 0.0)
+        .map(|p| {
+            if p.im > 0.0 {
+                Factor {
+                    order: 2,
+                    a1: -2.0 * p.re,
+                    a0: p.norm_sqr(),
+                    pole: *p,
+                }
+            } else {
+                Factor {
+                    order: 1,
+                    a1: -p.re,
+                    a0: 0.0,
+                    pole: *p,
+                }
+            }
+        })
+        .collect();
+    out.sort_by(|a, b| a.pole.norm().total_cmp(&b.pole.norm()));
+    out
+}
+
 /// A block of the realization: close poles together, `N_B(s)/d_B(s)` in the controllable
 /// canonical form of `d_B` (state `[w, w', …, w^{(k-1)}]`, `w = u/d_B(ρ)`).
 #[derive(Debug, Clone, PartialEq)]
@@ -94,28 +124,7 @@ impl Block {
 /// numerator from the partial fractions over coprime factors, `N_B R_B ≡ num (mod d_B)` with
 /// `R_B` the product of the other blocks' denominators.
 pub fn blocks(num: &Poly, poles: &[Complex64]) -> Result<Vec<Block>, LtiError> {
-    let mut units: Vec<Factor> = poles
-        .iter()
-        .filter(|p| p.im >= 0.0)
-        .map(|p| {
-            if p.im > 0.0 {
-                Factor {
-                    order: 2,
-                    a1: -2.0 * p.re,
-                    a0: p.norm_sqr(),
-                    pole: *p,
-                }
-            } else {
-                Factor {
-                    order: 1,
-                    a1: -p.re,
-                    a0: 0.0,
-                    pole: *p,
-                }
-            }
-        })
-        .collect();
-    units.sort_by(|a, b| a.pole.norm().total_cmp(&b.pole.norm()));
+    let units = real_factors(poles);
     let close = |a: &Factor, b: &Factor| {
         (a.pole - b.pole).norm() <= CLUSTER_DISTANCE * a.pole.norm().max(b.pole.norm())
     };

@@ -32,11 +32,10 @@
 //! `a₀/a₀'` at low frequency (where no section has room for a zero, the section nearest it is
 //! merged with its nearest neighbour, in the limit the companion form).
 
-use super::block_modal::Factor;
+use super::block_modal::{Factor, real_factors};
 use super::{Continuous, LtiError, Ss, Zpk};
 use crate::poly::Poly;
 use nalgebra::{DMatrix, DVector, RowDVector};
-use num_complex::Complex64;
 
 /// The order in which the sections are connected, from the input to the output.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -75,33 +74,6 @@ impl Section {
             .map(|f| f.pole.norm())
             .fold(f64::INFINITY, f64::min)
     }
-}
-
-/// The real factors of the roots `v` (one per real root or conjugate pair), sorted by modulus.
-pub fn real_factors(v: &[Complex64]) -> Vec<Factor> {
-    let mut out: Vec<Factor> = v
-        .iter()
-        .filter(|p| p.im >= 0.0)
-        .map(|p| {
-            if p.im > 0.0 {
-                Factor {
-                    order: 2,
-                    a1: -2.0 * p.re,
-                    a0: p.norm_sqr(),
-                    pole: *p,
-                }
-            } else {
-                Factor {
-                    order: 1,
-                    a1: -p.re,
-                    a0: 0.0,
-                    pole: *p,
-                }
-            }
-        })
-        .collect();
-    out.sort_by(|a, b| a.pole.norm().total_cmp(&b.pole.norm()));
-    out
 }
 
 fn product(factors: &[Factor]) -> Poly {
@@ -256,6 +228,7 @@ impl Cascade {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use num_complex::Complex64;
 
     fn pair(hz: f64, zeta: f64) -> [Complex64; 2] {
         let w = 2.0 * std::f64::consts::PI * hz;
