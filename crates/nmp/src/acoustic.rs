@@ -38,7 +38,8 @@
 //! What the filter does to the plant, the figure of Fig. 8.14, is
 //! [`WaveModel::peak_removal`]: how far each resonance peak of (8.25) is brought down to `1/s`.
 //! The undamped filter (8.33) is [`WaveModel::undamped_wcf`]. The pressure loop of Fig. 8.15
-//! ([`WaveModel::pressure_loop`]) runs the PI and phase-lead of the text ([`pi_lead`]).
+//! ([`WaveModel::pressure_loop`]) runs the PI and phase-lead of the text
+//! ([`PiLead::centred`], the delay layer's PI + lead).
 //!
 //! # Layout
 //!
@@ -49,6 +50,7 @@
 //! hardware's figures it is compared with (Fig. 8.14(d)) are in the study layer's module of
 //! printed figures.
 
+use crate::delay::smith::PiLead;
 use crate::delay::{DelayError, tustin_biquads, zoh_biquads};
 use num_complex::Complex64;
 use serde::Serialize;
@@ -374,16 +376,10 @@ pub struct LoopOptions {
 /// The lead ratio of the Fig. 8.15 controller: 3, 30° of phase at the crossover.
 pub const DEFAULT_LEAD_RATIO: f64 = 3.0;
 
-/// The Fig. 8.15 controller `C(s) = ω_c (s + ω_c/4)/s · (1 + s√r/ω_c)/(√r (1 + s/(√r ω_c)))`:
-/// a PI whose gain puts the crossover of the nominal loop `C/s` near `ω_c`, and a lead of ratio
-/// `r` centred there with unit gain at its centre.
-pub fn pi_lead(wc: f64, r: f64, s: Complex64) -> Complex64 {
-    let pi = (s + wc / 4.0) / s * wc;
-    if r > 1.0 {
-        pi * (1.0 + s * r.sqrt() / wc) / ((1.0 + s / (r.sqrt() * wc)) * r.sqrt())
-    } else {
-        pi
-    }
+/// The response at `s` of the Fig. 8.15 controller of crossover `wc` and lead ratio `r`
+/// ([`PiLead::centred`]).
+pub(crate) fn pi_lead(wc: f64, r: f64, s: Complex64) -> Complex64 {
+    PiLead::centred(wc, r).response(s)
 }
 
 impl Default for LoopOptions {
@@ -467,10 +463,10 @@ impl WaveModel {
         }
     }
 
-    /// The loop `C(s) · [C_wcf] · G_wv G_lpf e^{-τ_in s}` with the PI + lead [`pi_lead`] of
-    /// crossover `ω_c` (rad/s) and lead ratio `lead_ratio`: `None` if the closed loop is
-    /// unstable (Nyquist criterion on the exact delays), else the smallest gain margin over all
-    /// its phase crossovers \[dB\].
+    /// The loop `C(s) · [C_wcf] · G_wv G_lpf e^{-τ_in s}` with the PI + lead
+    /// [`PiLead::centred`] of crossover `ω_c` (rad/s) and lead ratio `lead_ratio`: `None` if the
+    /// closed loop is unstable (Nyquist criterion on the exact delays), else the smallest gain
+    /// margin over all its phase crossovers \[dB\].
     pub fn pi_loop_margin(
         &self,
         wc: f64,
@@ -479,9 +475,10 @@ impl WaveModel {
     ) -> Result<Option<f64>, DelayError> {
         let two_pi = 2.0 * std::f64::consts::PI;
         let (w_lo, w_hi) = (two_pi * 1e-3, two_pi * 5000.0);
+        let c = PiLead::centred(wc, lead_ratio);
         let l = |w: f64| {
             let s = Complex64::new(0.0, w);
-            let pi = pi_lead(wc, lead_ratio, s);
+            let pi = c.response(s);
             if with_wcf {
                 pi * self.wcf(s) * self.plant(s)
             } else {
@@ -518,7 +515,8 @@ impl WaveModel {
         Ok(best)
     }
 
-    /// The pressure loop of Fig. 8.15 in discrete time: PI + lead feedback [`pi_lead`] (Tustin),
+    /// The pressure loop of Fig. 8.15 in discrete time: PI + lead feedback [`PiLead::centred`]
+    /// (Tustin),
     /// the nominal feedforward `s · r` (the nominal model is `1/s`), optionally the wave
     /// cancellation filter (8.34), the valve (8.29) (ZOH sections and an input delay line) and
     /// the wave model (8.25), both of the latter as `nmp-rt` blocks with fractional delay
@@ -603,17 +601,7 @@ impl WaveModel {
             }
         };
         let ts = opts.ts;
-        let r = opts.lead_ratio;
-        let pi_tf = if r > 1.0 {
-            // ω_c (s + ω_c/4)/s · (√r/ω_c s + 1)/(√r (s/(√r ω_c) + 1))
-            let p = crate::poly::Poly::from_descending;
-            crate::lti::Tf::new(
-                &p(&[wc, wc * wc / 4.0]) * &p(&[r.sqrt() / wc, 1.0]),
-                &p(&[1.0, 0.0]) * &p(&[r.sqrt() / (r.sqrt() * wc), r.sqrt()]),
-            )?
-        } else {
-            crate::lti::Tf::from_descending(&[wc, wc * wc / 4.0], &[1.0, 0.0])?
-        };
+        let pi_tf = PiLead::centred(wc, opts.lead_ratio).tf()?;
         let pi_sections = tustin_biquads(&pi_tf, ts)?;
         let valve_sections = zoh_biquads(
             &crate::pneumatic::valve_lowpass(self.params.valve_zeta, self.params.valve_hz)?,

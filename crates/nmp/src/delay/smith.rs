@@ -3,8 +3,9 @@
 //!
 //! What is here holds for any plant with an input delay that the caller gives as a frequency
 //! response: the predictor ([`Predictor`]) and its runtime block, the PI + lead controller
-//! ([`PiLead`]), the loop's figures ([`loop_figures`]) and the design of a PI + lead to a printed
-//! phase margin, crossover and gain margin ([`design_to_print`]). The pressure plant of
+//! ([`PiLead`], also the one of Chapter 8's pressure loop, [`PiLead::centred`]), the loop's
+//! figures ([`loop_figures`]) and the design of a PI + lead to a printed phase margin,
+//! crossover and gain margin ([`design_to_print`]). The pressure plant of
 //! Chapter 7 they were written for, its loops and the disturbance test are in `nmp::pneumatic`
 //! (its `pressure` module), which applies them.
 //!
@@ -128,7 +129,10 @@ impl Predictor {
     }
 }
 
-/// A PI with an optional phase lead: `k (s + ω_i)/s · (1 + s√r/ω_l)/(1 + s/(√r ω_l))`.
+/// A PI with an optional phase lead, the controller of the loops of Chapters 7 and 8:
+/// `k (s + ω_i)/s · L(s)` with the lead of ratio `r > 1` centred at `ω_l`
+/// `L(s) = (1 + s√r/ω_l)/(1 + s/(√r ω_l))` (phase `asin((r-1)/(r+1))` at `ω_l`), divided by `√r`
+/// where its gain is one at its centre ([`LeadGain`]).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct PiLead {
     /// Gain `k`.
@@ -137,14 +141,54 @@ pub struct PiLead {
     pub integral_rad_s: f64,
     /// Lead centre `ω_l` \[rad/s\] and ratio `r > 1`, if any.
     pub lead: Option<(f64, f64)>,
+    /// Where the lead's gain is one (not serialized where it is the default, unit gain at
+    /// low frequency).
+    #[serde(skip_serializing_if = "LeadGain::is_unit_at_dc")]
+    pub lead_gain: LeadGain,
+}
+
+/// Where a lead `(1 + s√r/ω_l)/(1 + s/(√r ω_l))` of [`PiLead`] has unit gain.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum LeadGain {
+    /// At low frequency (`r` at high frequency): the lead as written, the PI + lead designs of
+    /// Tables 7.1-7.2 ([`design_to_print`]).
+    #[default]
+    UnitAtDc,
+    /// At its centre `ω_l`: the lead over `√r`, the PI + lead of Fig. 8.15
+    /// ([`PiLead::centred`]), whose gain `k` then sets the crossover alone.
+    UnitAtCentre,
+}
+
+impl LeadGain {
+    fn is_unit_at_dc(&self) -> bool {
+        *self == LeadGain::UnitAtDc
+    }
 }
 
 impl PiLead {
+    /// The PI + lead of Fig. 8.15 (also the PI of Fig. 7.7's pressure loop, `r = 1`) for a
+    /// crossover `ω_c` \[rad/s\]: `C(s) = ω_c (s + ω_c/4)/s · (1 + s√r/ω_c)/(√r (1 + s/(√r
+    /// ω_c)))`, a PI whose gain puts the crossover of the nominal loop `C/s` near `ω_c` and a
+    /// lead of ratio `r` centred there with unit gain at its centre (no lead for `r ≤ 1`).
+    pub fn centred(wc: f64, ratio: f64) -> Self {
+        Self {
+            gain: wc,
+            integral_rad_s: wc / 4.0,
+            lead: (ratio > 1.0).then_some((wc, ratio)),
+            lead_gain: LeadGain::UnitAtCentre,
+        }
+    }
+
     /// `C(s)`.
     pub fn response(&self, s: Complex64) -> Complex64 {
         let mut c = (s + self.integral_rad_s) / s * self.gain;
         if let Some((w, r)) = self.lead {
-            c *= (1.0 + s * r.sqrt() / w) / (1.0 + s / (w * r.sqrt()));
+            let (num, den) = (1.0 + s * r.sqrt() / w, 1.0 + s / (w * r.sqrt()));
+            match self.lead_gain {
+                LeadGain::UnitAtDc => c *= num / den,
+                LeadGain::UnitAtCentre => c = c * num / (den * r.sqrt()),
+            }
         }
         c
     }
@@ -156,7 +200,11 @@ impl PiLead {
         let mut den = p(&[1.0, 0.0]);
         if let Some((w, r)) = self.lead {
             num = &num * &p(&[r.sqrt() / w, 1.0]);
-            den = &den * &p(&[1.0 / (w * r.sqrt()), 1.0]);
+            den = &den
+                * &match self.lead_gain {
+                    LeadGain::UnitAtDc => p(&[1.0 / (w * r.sqrt()), 1.0]),
+                    LeadGain::UnitAtCentre => p(&[r.sqrt() / (r.sqrt() * w), r.sqrt()]),
+                };
         }
         Ok(Tf::new(num, den)?)
     }
@@ -291,6 +339,7 @@ fn candidates(
             gain: 1.0,
             integral_rad_s: rho * wc,
             lead: (ratio > 1.0).then_some((centre * wc, ratio)),
+            lead_gain: LeadGain::UnitAtDc,
         };
         let g = open_unit(&c, Complex64::new(0.0, wc)).norm();
         c.gain = 1.0 / g;
@@ -392,6 +441,7 @@ fn at_crossover(
             gain: 1.0,
             integral_rad_s: rho * wc,
             lead: (ratio > 1.0).then_some((centre * wc, ratio)),
+            lead_gain: LeadGain::UnitAtDc,
         };
         let l = open_unit(&c, Complex64::new(0.0, wc));
         c.gain = 1.0 / l.norm();
@@ -583,5 +633,76 @@ impl SmithBlock {
 
     pub(crate) fn step(&mut self, u_prev: f64) -> f64 {
         self.inner.step(u_prev)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::poly::Poly;
+
+    /// [`PiLead::centred`] is the controller of Fig. 8.15 as the text writes it,
+    /// `ω_c (s + ω_c/4)/s · (1 + s√r/ω_c)/((1 + s/(√r ω_c)) √r)`, evaluated in that order: the
+    /// same bits in its response and its transfer function.
+    #[test]
+    fn the_centred_pi_lead_is_fig_8_15_bit_for_bit() {
+        let bits = |c: Complex64| (c.re.to_bits(), c.im.to_bits());
+        for wc in [0.3, TWO_PI * 6.9, 123.456, TWO_PI * 16.8] {
+            for r in [0.5f64, 1.0, 1.000_000_1, 3.0, 12.0, 100.0] {
+                for w in logspace(1e-3, 1e5, 97) {
+                    let s = Complex64::new(0.0, w);
+                    let pi = (s + wc / 4.0) / s * wc;
+                    let written = if r > 1.0 {
+                        pi * (1.0 + s * r.sqrt() / wc) / ((1.0 + s / (r.sqrt() * wc)) * r.sqrt())
+                    } else {
+                        pi
+                    };
+                    assert_eq!(bits(PiLead::centred(wc, r).response(s)), bits(written));
+                }
+                let p = Poly::from_descending;
+                let written = if r > 1.0 {
+                    Tf::new(
+                        &p(&[wc, wc * wc / 4.0]) * &p(&[r.sqrt() / wc, 1.0]),
+                        &p(&[1.0, 0.0]) * &p(&[r.sqrt() / (r.sqrt() * wc), r.sqrt()]),
+                    )
+                } else {
+                    Tf::from_descending(&[wc, wc * wc / 4.0], &[1.0, 0.0])
+                };
+                assert_eq!(PiLead::centred(wc, r).tf().unwrap(), written.unwrap());
+            }
+        }
+    }
+
+    /// The lead of the Tables 7.1-7.2 designs has unit gain at low frequency and `r` at high
+    /// frequency; Fig. 8.15's has unit gain at its centre; both give `asin((r-1)/(r+1))` of
+    /// phase there.
+    #[test]
+    fn the_two_lead_gains() {
+        let (wc, r) = (TWO_PI * 10.0, 3.0f64);
+        let centred = PiLead::centred(wc, r);
+        let dc = PiLead {
+            lead_gain: LeadGain::UnitAtDc,
+            ..centred
+        };
+        let pi = PiLead {
+            lead: None,
+            ..centred
+        };
+        let lead = |c: &PiLead, w: f64| {
+            let s = Complex64::new(0.0, w);
+            c.response(s) / pi.response(s)
+        };
+        assert!((lead(&centred, wc).norm() - 1.0).abs() < 1e-12);
+        assert!((lead(&dc, wc).norm() - r.sqrt()).abs() < 1e-12);
+        assert!((lead(&dc, wc * 1e-6).norm() - 1.0).abs() < 1e-9);
+        let phase = ((r - 1.0) / (r + 1.0)).asin();
+        for c in [&centred, &dc] {
+            assert!((lead(c, wc).arg() - phase).abs() < 1e-12);
+        }
+        // serialized as before where the lead is the designs' (no `lead_gain` key)
+        let json = serde_json::to_value(dc).unwrap();
+        assert!(json.get("lead_gain").is_none(), "{json}");
+        let json = serde_json::to_value(centred).unwrap();
+        assert_eq!(json["lead_gain"], "unit_at_centre");
     }
 }

@@ -288,6 +288,7 @@ pub(crate) fn pressure_run(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::delay::smith::LeadGain;
     use crate::lti::logspace;
 
     #[test]
@@ -348,7 +349,7 @@ mod tests {
                     } else {
                         Complex64::new(0.0, 0.0)
                     };
-                    (1.0 + crate::acoustic::pi_lead(wc, 1.0, s) * (plant.response(s) + p)).norm()
+                    (1.0 + PiLead::centred(wc, 1.0).response(s) * (plant.response(s) + p)).norm()
                 })
                 .fold(f64::INFINITY, f64::min)
         };
@@ -366,6 +367,7 @@ mod tests {
             gain: 20.0,
             integral_rad_s: 5.0,
             lead: None,
+            lead_gain: LeadGain::UnitAtDc,
         };
         let f = pressure_figures(&plant, &c, None).unwrap();
         assert!((f.plant_input_phase_margin_deg.unwrap() - f.phase_margin_deg).abs() < 1e-9);
