@@ -36,6 +36,9 @@ use crate::poly::Poly;
 use num_complex::Complex64;
 use serde::Deserialize;
 
+/// A controller file as TOML holds it, every table optional: what [`Controller`] is read
+/// through, so that serde's messages (an unknown field, a missing `kp`) are those of the
+/// tables themselves.
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 struct ControllerFile {
@@ -46,6 +49,51 @@ struct ControllerFile {
     notch: Vec<NotchSpec>,
     tf: Option<TfSpec>,
     zpk: Option<ZpkSpec>,
+}
+
+/// A user's controller: exactly one of the forms of the module documentation. Deserialized
+/// from a [`ControllerFile`] (`try_from`): a file with none or more than one of `[pid]`,
+/// `[tf]` and `[zpk]` is refused ([`ONE_FORM`]), as is one with `[[lowpass]]` or `[[notch]]`
+/// beside a `[tf]` or `[zpk]` ([`SECTIONS_GO_WITH_PID`]).
+#[derive(Debug, Deserialize)]
+#[serde(try_from = "ControllerFile")]
+enum Controller {
+    /// `[pid]` and its low-pass and notch sections, in the order of the file.
+    Pid {
+        pid: PidSpec,
+        lowpass: Vec<LowpassSpec>,
+        notch: Vec<NotchSpec>,
+    },
+    /// `[tf]`.
+    Tf(TfSpec),
+    /// `[zpk]`.
+    Zpk(ZpkSpec),
+}
+
+/// The refusal of a file with none or more than one form.
+const ONE_FORM: &str =
+    "give exactly one of [pid] (with optional [[lowpass]] and [[notch]]), [tf] or [zpk]";
+
+/// The refusal of low-pass or notch sections beside a `[tf]` or `[zpk]`.
+const SECTIONS_GO_WITH_PID: &str = "[[lowpass]] and [[notch]] go with [pid]";
+
+impl TryFrom<ControllerFile> for Controller {
+    type Error = &'static str;
+
+    fn try_from(f: ControllerFile) -> Result<Self, Self::Error> {
+        let sections = !f.lowpass.is_empty() || !f.notch.is_empty();
+        match (f.pid, f.tf, f.zpk) {
+            (Some(pid), None, None) => Ok(Controller::Pid {
+                pid,
+                lowpass: f.lowpass,
+                notch: f.notch,
+            }),
+            (None, Some(_), None) | (None, None, Some(_)) if sections => Err(SECTIONS_GO_WITH_PID),
+            (None, Some(tf), None) => Ok(Controller::Tf(tf)),
+            (None, None, Some(zpk)) => Ok(Controller::Zpk(zpk)),
+            _ => Err(ONE_FORM),
+        }
+    }
 }
 
 #[derive(Debug, Deserialize)]
@@ -99,6 +147,18 @@ struct ZpkSpec {
     prewarp_hz: Option<f64>,
 }
 
+/// A controller's model as its file states it.
+enum Model {
+    /// In `s`: discretized by Tustin at the run's sampling period, prewarped at `prewarp_hz`
+    /// where given.
+    Continuous {
+        tf: Tf<Continuous>,
+        prewarp_hz: Option<f64>,
+    },
+    /// In `z`, at the run's sampling period.
+    Discrete(Tf<Discrete>),
+}
+
 /// The phase margin under which a user's controller runs with a warning \[deg\].
 pub const WARN_PHASE_MARGIN_DEG: f64 = 30.0;
 
@@ -122,20 +182,7 @@ pub fn from_toml_str(
     ts: f64,
 ) -> Result<PidDesign, ControlError> {
     let bad = |m: String| ControlError::InvalidArgument(format!("controller file '{name}': {m}"));
-    let f: ControllerFile = toml::from_str(text).map_err(|e| bad(e.message().to_string()))?;
-    let forms = [f.pid.is_some(), f.tf.is_some(), f.zpk.is_some()]
-        .iter()
-        .filter(|b| **b)
-        .count();
-    if forms != 1 {
-        return Err(bad(
-            "give exactly one of [pid] (with optional [[lowpass]] and [[notch]]), [tf] or [zpk]"
-                .into(),
-        ));
-    }
-    if f.pid.is_none() && (!f.lowpass.is_empty() || !f.notch.is_empty()) {
-        return Err(bad("[[lowpass]] and [[notch]] go with [pid]".into()));
-    }
+    let controller: Controller = toml::from_str(text).map_err(|e| bad(e.message().to_string()))?;
     let finite = |what: &str, v: f64| {
         if v.is_finite() {
             Ok(v)
@@ -143,107 +190,22 @@ pub fn from_toml_str(
             Err(bad(format!("{what} must be finite, got {v}")))
         }
     };
-    let (continuous, prewarp, discrete_given) = if let Some(pid) = &f.pid {
-        for (w, v) in [
-            ("kp", pid.kp),
-            ("ki", pid.ki),
-            ("kd", pid.kd),
-            ("tau_d", pid.tau_d),
-        ] {
-            finite(w, v)?;
-        }
-        if pid.tau_d < 0.0 || (pid.kd != 0.0 && pid.tau_d == 0.0) {
-            return Err(bad(format!(
-                "tau_d must be positive where kd is given (a pure derivative cannot be discretized), got {}",
-                pid.tau_d
-            )));
-        }
-        let d = Poly::from_descending;
-        // kp + ki/s + kd s/(tau_d s + 1), over s (tau_d s + 1) with the integral part, over
-        // (tau_d s + 1) without it
-        let derivative = pid.kd != 0.0 || pid.tau_d > 0.0;
-        let (mut num, mut den) = match (pid.ki != 0.0, derivative) {
-            (true, true) => (
-                d(&[
-                    pid.kp * pid.tau_d + pid.kd,
-                    pid.kp + pid.ki * pid.tau_d,
-                    pid.ki,
-                ]),
-                d(&[pid.tau_d, 1.0, 0.0]),
-            ),
-            (true, false) => (d(&[pid.kp, pid.ki]), d(&[1.0, 0.0])),
-            (false, true) => (
-                d(&[pid.kp * pid.tau_d + pid.kd, pid.kp]),
-                d(&[pid.tau_d, 1.0]),
-            ),
-            (false, false) => (d(&[pid.kp]), d(&[1.0])),
-        };
-        for lp in &f.lowpass {
-            let (hz, z) = (
-                finite("lowpass hz", lp.hz)?,
-                finite("lowpass zeta", lp.zeta)?,
-            );
-            if !(hz > 0.0 && z > 0.0) {
-                return Err(bad(format!(
-                    "a low-pass needs positive hz and zeta, got {hz} Hz, ζ = {z}"
-                )));
-            }
-            let w = 2.0 * std::f64::consts::PI * hz;
-            num = &num * &Poly::constant(w * w);
-            den = &den * &d(&[1.0, 2.0 * z * w, w * w]);
-        }
-        for n in &f.notch {
-            let (hz, depth, width) = (
-                finite("notch hz", n.hz)?,
-                finite("notch depth_db", n.depth_db)?,
-                finite("notch width", n.width)?,
-            );
-            if !(hz > 0.0 && depth >= 0.0 && width > 0.0) {
-                return Err(bad(format!(
-                    "a notch needs positive hz and width and a non-negative depth, got {hz} Hz, {depth} dB, width {width}"
-                )));
-            }
-            let w = 2.0 * std::f64::consts::PI * hz;
-            let zz = width * 10f64.powf(-depth / 20.0);
-            num = &num * &d(&[1.0, 2.0 * zz * w, w * w]);
-            den = &den * &d(&[1.0, 2.0 * width * w, w * w]);
-        }
-        (Some(Tf::<Continuous>::new(num, den)?), pid.prewarp_hz, None)
-    } else {
-        let (domain, model_ts, prewarp, model) = if let Some(t) = &f.tf {
-            for v in t.num.iter().chain(&t.den) {
-                finite("a tf coefficient", *v)?;
-            }
-            (
-                t.domain.as_str(),
-                t.ts,
-                t.prewarp_hz,
-                (Poly::from_descending(&t.num), Poly::from_descending(&t.den)),
-            )
-        } else {
-            let z = f.zpk.as_ref().expect("one form");
-            let roots = |v: &[[f64; 2]]| -> Vec<Complex64> {
-                v.iter().map(|[re, im]| Complex64::new(*re, *im)).collect()
-            };
-            let zpk = Zpk::<Continuous>::new(roots(&z.zeros), roots(&z.poles), z.gain)?;
-            let tf = zpk.to_tf()?;
-            (
-                z.domain.as_str(),
-                z.ts,
-                z.prewarp_hz,
-                (tf.num().clone(), tf.den().clone()),
-            )
-        };
+    // a `[tf]` or `[zpk]` model in the domain its file names
+    let in_domain = |domain: &str,
+                     model_ts: Option<f64>,
+                     prewarp_hz: Option<f64>,
+                     num: Poly,
+                     den: Poly|
+     -> Result<Model, ControlError> {
         match domain {
             "continuous" => {
                 if model_ts.is_some() {
                     return Err(bad("a continuous controller has no ts".into()));
                 }
-                (
-                    Some(Tf::<Continuous>::new(model.0, model.1)?),
-                    prewarp,
-                    None,
-                )
+                Ok(Model::Continuous {
+                    tf: Tf::<Continuous>::new(num, den)?,
+                    prewarp_hz,
+                })
             }
             "discrete" => {
                 let t =
@@ -253,31 +215,119 @@ pub fn from_toml_str(
                         "the controller is discrete at ts = {t} s, the run samples at {ts} s"
                     )));
                 }
-                (None, None, Some(Tf::new_discrete(model.0, model.1, ts)?))
+                Ok(Model::Discrete(Tf::new_discrete(num, den, ts)?))
             }
-            other => {
-                return Err(bad(format!(
-                    "domain must be \"continuous\" or \"discrete\", got \"{other}\""
-                )));
-            }
+            other => Err(bad(format!(
+                "domain must be \"continuous\" or \"discrete\", got \"{other}\""
+            ))),
         }
     };
-    if let Some(c) = &continuous
-        && c.num().degree() > c.den().degree()
-    {
-        return Err(bad(
-            "the controller is improper (more zeros than poles)".into()
-        ));
-    }
-    let discrete: Zpk<Discrete> = match discrete_given {
-        Some(d) => d.to_zpk()?,
-        None => {
-            let c = continuous.as_ref().expect("continuous controller");
-            let w = prewarp.map(|hz| 2.0 * std::f64::consts::PI * hz);
+    let model = match &controller {
+        Controller::Pid {
+            pid,
+            lowpass,
+            notch,
+        } => {
+            for (w, v) in [
+                ("kp", pid.kp),
+                ("ki", pid.ki),
+                ("kd", pid.kd),
+                ("tau_d", pid.tau_d),
+            ] {
+                finite(w, v)?;
+            }
+            if pid.tau_d < 0.0 || (pid.kd != 0.0 && pid.tau_d == 0.0) {
+                return Err(bad(format!(
+                    "tau_d must be positive where kd is given (a pure derivative cannot be discretized), got {}",
+                    pid.tau_d
+                )));
+            }
+            let d = Poly::from_descending;
+            // kp + ki/s + kd s/(tau_d s + 1), over s (tau_d s + 1) with the integral part, over
+            // (tau_d s + 1) without it
+            let derivative = pid.kd != 0.0 || pid.tau_d > 0.0;
+            let (mut num, mut den) = match (pid.ki != 0.0, derivative) {
+                (true, true) => (
+                    d(&[
+                        pid.kp * pid.tau_d + pid.kd,
+                        pid.kp + pid.ki * pid.tau_d,
+                        pid.ki,
+                    ]),
+                    d(&[pid.tau_d, 1.0, 0.0]),
+                ),
+                (true, false) => (d(&[pid.kp, pid.ki]), d(&[1.0, 0.0])),
+                (false, true) => (
+                    d(&[pid.kp * pid.tau_d + pid.kd, pid.kp]),
+                    d(&[pid.tau_d, 1.0]),
+                ),
+                (false, false) => (d(&[pid.kp]), d(&[1.0])),
+            };
+            for lp in lowpass {
+                let (hz, z) = (
+                    finite("lowpass hz", lp.hz)?,
+                    finite("lowpass zeta", lp.zeta)?,
+                );
+                if !(hz > 0.0 && z > 0.0) {
+                    return Err(bad(format!(
+                        "a low-pass needs positive hz and zeta, got {hz} Hz, ζ = {z}"
+                    )));
+                }
+                let w = 2.0 * std::f64::consts::PI * hz;
+                num = &num * &Poly::constant(w * w);
+                den = &den * &d(&[1.0, 2.0 * z * w, w * w]);
+            }
+            for n in notch {
+                let (hz, depth, width) = (
+                    finite("notch hz", n.hz)?,
+                    finite("notch depth_db", n.depth_db)?,
+                    finite("notch width", n.width)?,
+                );
+                if !(hz > 0.0 && depth >= 0.0 && width > 0.0) {
+                    return Err(bad(format!(
+                        "a notch needs positive hz and width and a non-negative depth, got {hz} Hz, {depth} dB, width {width}"
+                    )));
+                }
+                let w = 2.0 * std::f64::consts::PI * hz;
+                let zz = width * 10f64.powf(-depth / 20.0);
+                num = &num * &d(&[1.0, 2.0 * zz * w, w * w]);
+                den = &den * &d(&[1.0, 2.0 * width * w, w * w]);
+            }
+            Model::Continuous {
+                tf: Tf::<Continuous>::new(num, den)?,
+                prewarp_hz: pid.prewarp_hz,
+            }
+        }
+        Controller::Tf(t) => {
+            for v in t.num.iter().chain(&t.den) {
+                finite("a tf coefficient", *v)?;
+            }
+            let (num, den) = (Poly::from_descending(&t.num), Poly::from_descending(&t.den));
+            in_domain(&t.domain, t.ts, t.prewarp_hz, num, den)?
+        }
+        Controller::Zpk(z) => {
+            let roots = |v: &[[f64; 2]]| -> Vec<Complex64> {
+                v.iter().map(|[re, im]| Complex64::new(*re, *im)).collect()
+            };
+            let zpk = Zpk::<Continuous>::new(roots(&z.zeros), roots(&z.poles), z.gain)?;
+            let tf = zpk.to_tf()?;
+            let (num, den) = (tf.num().clone(), tf.den().clone());
+            in_domain(&z.domain, z.ts, z.prewarp_hz, num, den)?
+        }
+    };
+    let (continuous, discrete) = match model {
+        Model::Continuous { tf, prewarp_hz } => {
+            if tf.num().degree() > tf.den().degree() {
+                return Err(bad(
+                    "the controller is improper (more zeros than poles)".into()
+                ));
+            }
+            let w = prewarp_hz.map(|hz| 2.0 * std::f64::consts::PI * hz);
             // root by root: a controller with corners far below the sampling rate keeps its
             // poles near z = 1 (see `tustin_zpk`)
-            tustin_zpk(&c.to_zpk()?, ts, w)?
+            let discrete = tustin_zpk(&tf.to_zpk()?, ts, w)?;
+            (Some(tf), discrete)
         }
+        Model::Discrete(tf) => (None, tf.to_zpk()?),
     };
     analyse(plant, ts, continuous, discrete, name)
 }
@@ -426,6 +476,11 @@ mod tests {
             (
                 "[pid]\nkp = 1.0\n[tf]\ndomain = \"continuous\"\nnum = [1.0]\nden = [1.0, 0.0]\n",
                 "exactly one",
+            ),
+            ("", "exactly one"),
+            (
+                "[[lowpass]]\nhz = 300.0\nzeta = 0.7\n[tf]\ndomain = \"continuous\"\nnum = [1.0]\nden = [1.0, 0.0]\n",
+                "go with [pid]",
             ),
             ("[pid]\nkp = 1.0\nkd = 1.0\n", "tau_d"),
             (
