@@ -1,27 +1,28 @@
 //! Dense linear algebra the lowest layers share: Parlett-Reinsch balancing, bounded; and the
-//! scans of long tables ([`max_abs`], [`first_non_finite`], [`first_differing`],
-//! [`last_unrepeated`]) in lanes the compiler vectorizes.
+//! scans of long tables (`max_abs`, `first_non_finite`, `first_differing`, `last_unrepeated`)
+//! in lanes the compiler vectorizes. All of it is the crate's own machinery (`pub(crate)`):
+//! callers outside the crate reach it through the models and designs that use it.
 //!
 //! nalgebra's `balance_parlett_reinsch` loops until its sweep leaves every row alone, with no
 //! limit; on the matrix of a fitted stage model (a real pole at -4e-96 rad/s beside poles of
 //! 1e4) its scale factors never settle and the call does not return, which hung the PID design
-//! of `nmp simulate` on that plant. [`balance`] is the same algorithm with the same arithmetic
-//! (so the same result wherever nalgebra's converges), bounded: at most [`MAX_SWEEPS`] sweeps,
-//! each scaling loop at most [`MAX_STEPS`] halvings or doublings, and a row skipped whose norms
+//! of `nmp simulate` on that plant. `balance` is the same algorithm with the same arithmetic
+//! (so the same result wherever nalgebra's converges), bounded: at most `MAX_SWEEPS` sweeps,
+//! each scaling loop at most `MAX_STEPS` halvings or doublings, and a row skipped whose norms
 //! are not finite or whose scale would leave `2^±MAX_EXPONENT`. What it returns is always a
 //! similarity `D⁻¹ A D` with a diagonal `D` of powers of two, balanced as far as it got.
 
 use nalgebra::{DMatrix, DVector};
 
 /// The largest number of sweeps over the rows.
-pub const MAX_SWEEPS: usize = 200;
+pub(crate) const MAX_SWEEPS: usize = 200;
 /// The largest number of halvings or doublings of one row's scale in one sweep.
-pub const MAX_STEPS: usize = 2100;
+pub(crate) const MAX_STEPS: usize = 2100;
 /// The largest exponent of a scale factor.
-pub const MAX_EXPONENT: i32 = 900;
+pub(crate) const MAX_EXPONENT: i32 = 900;
 
 /// Balances `m` in place (`m ← D⁻¹ m D`) and returns the diagonal of `D`.
-pub fn balance(m: &mut DMatrix<f64>) -> DVector<f64> {
+pub(crate) fn balance(m: &mut DMatrix<f64>) -> DVector<f64> {
     let n = m.nrows();
     let radix = 2.0;
     let mut d = DVector::from_element(n, 1.0);
@@ -97,12 +98,12 @@ mod tests {
 }
 
 /// `Σ x_i y_i`, summed in order.
-pub fn dot(x: &[f64], y: &[f64]) -> f64 {
+pub(crate) fn dot(x: &[f64], y: &[f64]) -> f64 {
     x.iter().zip(y).map(|(p, q)| p * q).sum()
 }
 
 /// `v += s x`.
-pub fn axpy(v: &mut [f64], x: &[f64], s: f64) {
+pub(crate) fn axpy(v: &mut [f64], x: &[f64], s: f64) {
     for (v, x) in v.iter_mut().zip(x) {
         *v += x * s;
     }
@@ -113,13 +114,13 @@ pub fn axpy(v: &mut [f64], x: &[f64], s: f64) {
 const LANES: usize = 8;
 
 /// The largest `|v_k|`, and `init` if that is larger; NaNs are passed over as by `f64::max`.
-pub fn max_abs(v: &[f64], init: f64) -> f64 {
+pub(crate) fn max_abs(v: &[f64], init: f64) -> f64 {
     max_abs_deviation(v, 0.0, init)
 }
 
 /// The largest `|v_k - center|`, and `init` if that is larger; NaNs are passed over as by
 /// `f64::max` (an infinite entry gives infinity).
-pub fn max_abs_deviation(v: &[f64], center: f64, init: f64) -> f64 {
+pub(crate) fn max_abs_deviation(v: &[f64], center: f64, init: f64) -> f64 {
     let mut acc = [init; LANES];
     let chunks = v.chunks_exact(LANES);
     let rest = chunks.remainder();
@@ -135,7 +136,7 @@ pub fn max_abs_deviation(v: &[f64], center: f64, init: f64) -> f64 {
 }
 
 /// The index of the first entry that is NaN or infinite.
-pub fn first_non_finite(v: &[f64]) -> Option<usize> {
+pub(crate) fn first_non_finite(v: &[f64]) -> Option<usize> {
     // `x · 0` is 0 for every finite `x` and NaN otherwise: a lane's sum is NaN exactly when one
     // of its entries is not finite; only then is the entry looked for
     let mut acc = [0.0f64; LANES];
@@ -159,7 +160,7 @@ const SCAN_BLOCK: usize = 64;
 
 /// The index of the first entry of `v` whose bits differ from `value`'s (so `-0.0` differs
 /// from `0.0`, and a NaN from everything).
-pub fn first_differing(v: &[f64], value: f64) -> Option<usize> {
+pub(crate) fn first_differing(v: &[f64], value: f64) -> Option<usize> {
     let bits = value.to_bits();
     let mut from = 0;
     for block in v.chunks(SCAN_BLOCK) {
@@ -178,7 +179,7 @@ pub fn first_differing(v: &[f64], value: f64) -> Option<usize> {
 /// The largest `k ≥ lag` whose entry's bits differ from those of `v[k - lag]`: every entry
 /// after it repeats the one `lag` before it (a table that ends in repetitions of one frame
 /// of `lag` samples). `None` if there is none.
-pub fn last_unrepeated(v: &[f64], lag: usize) -> Option<usize> {
+pub(crate) fn last_unrepeated(v: &[f64], lag: usize) -> Option<usize> {
     if lag == 0 || v.len() <= lag {
         return None;
     }

@@ -91,7 +91,7 @@ pub(crate) fn means_of_ends(ends: impl IntoIterator<Item = f64>) -> Vec<f64> {
 }
 
 /// Largest intersample error `|r - y|` of the feedforward alone on the nominal plant.
-pub fn open_loop_intersample_error(
+pub(crate) fn open_loop_intersample_error(
     p: &Problem,
     ff: &Feedforward,
     substeps: usize,

@@ -63,7 +63,7 @@ fn gauss_legendre(m: usize) -> Vec<(f64, f64)> {
 
 /// A regenerated trajectory on `[-t_pa, 0]`.
 #[derive(Debug, Clone)]
-pub struct Regeneration {
+pub(crate) struct Regeneration {
     /// Preactuation `t_pa > 0` \[s\].
     pub t_pa: f64,
     /// Legendre coefficients of `x̃1` in `u = 2t/t_pa + 1`.
@@ -93,7 +93,7 @@ impl Regeneration {
 }
 
 /// Solves (3.11)-(3.12): `b` is `B(s)` normalized to `B(0) = 1`, `x0 = x_d(0)` (`n` values).
-pub fn regenerate(
+pub(crate) fn regenerate(
     b: &Poly,
     x0: &[f64],
     t_pa: f64,

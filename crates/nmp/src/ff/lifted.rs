@@ -310,7 +310,7 @@ impl LiftedPlant {
         crate::lti::c2d::zoh_matrices(&self.a_bal, &self.b_bal, tau)
     }
     /// `B̃⁻¹ M`, column by column, with the stored factors.
-    pub fn solve_matrix(&self, m: &DMatrix<f64>) -> DMatrix<f64> {
+    pub(crate) fn solve_matrix(&self, m: &DMatrix<f64>) -> DMatrix<f64> {
         let mut out = m.clone();
         for mut col in out.column_iter_mut() {
             let mut v: Vec<f64> = col
@@ -341,7 +341,7 @@ impl LiftedPlant {
     }
 
     /// Converts a CCF state to the balanced coordinates.
-    pub fn to_balanced(&self, x_ccf: &[f64]) -> DVector<f64> {
+    pub(crate) fn to_balanced(&self, x_ccf: &[f64]) -> DVector<f64> {
         DVector::from_iterator(self.n, x_ccf.iter().zip(self.d.iter()).map(|(x, d)| x / d))
     }
 

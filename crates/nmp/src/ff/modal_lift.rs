@@ -38,7 +38,7 @@ enum FrameSolver {
 /// The lift over frames of `N ≥ n` samples in modal coordinates with its row-equilibrated
 /// factors.
 #[derive(Debug, Clone)]
-pub struct ModalLift {
+pub(crate) struct ModalLift {
     /// The realization it lifts.
     model: FrameConditioning,
     frame: usize,
@@ -53,14 +53,9 @@ pub struct ModalLift {
 }
 
 /// The largest condition number of a frame lift that is factorized at all.
-pub const MAX_LIFT_CONDITION: f64 = 1e15;
+pub(crate) const MAX_LIFT_CONDITION: f64 = 1e15;
 
 impl ModalLift {
-    /// The `n`-sample lift of `p`'s plant at its sampling period.
-    pub fn new(p: &Problem) -> Result<Self, FfError> {
-        Self::with_frame(&FrameConditioning::new(p)?, p.plant.order())
-    }
-
     /// The lift over frames of `frame ≥ n` samples; refused with its condition number when that
     /// reaches [`MAX_LIFT_CONDITION`].
     pub fn with_frame(lift: &FrameConditioning, frame: usize) -> Result<Self, FfError> {
@@ -113,11 +108,6 @@ impl ModalLift {
     pub fn carried_input_gain(&self) -> Option<f64> {
         let c = self.carry.as_ref()?;
         Some(self.solve(c).map_or(f64::INFINITY, |v| -v[self.frame - 1]))
-    }
-
-    /// The plant's order `n` (states).
-    pub fn order(&self) -> usize {
-        self.model.n
     }
 
     /// The block-modal state of the CCF state `[x1, x1', …]` (see
@@ -257,7 +247,7 @@ impl ModalLift {
 /// The block-modal realization at the sampling period, from which lifts of any frame length and
 /// their condition numbers are formed.
 #[derive(Debug, Clone)]
-pub struct FrameConditioning {
+pub(crate) struct FrameConditioning {
     n: usize,
     blocks: Vec<Block>,
     b0_ccf: f64,
@@ -392,11 +382,6 @@ impl FrameConditioning {
             }
             v
         })
-    }
-
-    /// The plant's order.
-    pub fn order(&self) -> usize {
-        self.n
     }
 
     /// The balanced block-modal state of the CCF state `[x1, x1', …, x1^{(n-1)}]`: block by

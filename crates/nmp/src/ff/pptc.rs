@@ -40,7 +40,7 @@
 //! ([`FRAME_CONDITION_TARGETS`]). `--frame-samples N` ([`Problem::frame_samples`]) fixes `N`.
 //! If none meets the frames, the refusal ([`FfError::IllConditionedFrames`]) names the best
 //! lift's frame length, condition number and frame error, and what to change. `mrff-ccf`
-//! ([`Kind::CcfOnly`]) is the CCF lift alone (Table 6.1).
+//! ([`super::Method::MrffCcf`]) is the CCF lift alone (Table 6.1).
 //!
 //! # Frames checked in double-double
 //!
@@ -78,7 +78,7 @@ pub const MAX_FRAME_SAMPLES: usize = 16384;
 
 /// Which variant of the multirate state-trajectory feedforward.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Kind {
+pub(crate) enum Kind {
     /// Plain PTC: refuses unstable zeros.
     Plain,
     /// PPTC with the default (or given) preactuation.
@@ -90,7 +90,7 @@ pub enum Kind {
 }
 
 /// PPTC, plain PTC or truncated PPTC.
-pub fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
+pub(crate) fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
     let plain = kind == Kind::Plain;
     let truncated = kind == Kind::Truncated;
     let tf = p.tf();
@@ -200,7 +200,7 @@ pub fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
 
 /// A lift of the frame equations (2.35)-(2.38): the balanced CCF one of `n` samples, or the
 /// modal one of `N ≥ n` samples.
-pub enum FrameLift {
+pub(crate) enum FrameLift {
     /// The balanced CCF lift (2.36), and the block-modal model its frames are checked on.
     Ccf(Box<LiftedPlant>, Option<Box<FrameConditioning>>),
     /// The lift in modal coordinates ([`super::modal_lift`]).

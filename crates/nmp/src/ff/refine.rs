@@ -18,9 +18,9 @@
 //! difference. Both `z_i` and `z_d[i]` are computed here in double-double (about 32 digits):
 //! the ZOH of each block (2.35) from its denominator multiplied out in double-double, lifted
 //! to the frame, stepped under the table; the target through the other blocks' factors as
-//! [`super::modal_lift::FrameConditioning::to_state`] does. The residual of each frame, its
-//! target less the state the table's earlier frames (already corrected) and its own inputs
-//! bring, is rounded to double and solved by the lift's own factorization for the
+//! the state map of the block-modal lift ([`super::modal_lift`]) does. The residual of each
+//! frame, its target less the state the table's earlier frames (already corrected) and its own
+//! inputs bring, is rounded to double and solved by the lift's own factorization for the
 //! minimum-norm correction (the same backward-stable solve as the design, on a right-hand
 //! side as small as the design's misses). What is left is the table's own rounding, which the
 //! next frame corrects again.
