@@ -42,7 +42,7 @@ impl From<nmp::Error> for CliError {
     fn from(e: nmp::Error) -> Self {
         match e {
             nmp::Error::Ff(nmp::ff::FfError::Internal(m))
-            | nmp::Error::Ident(nmp::study::frf::IdentError::Internal(m))
+            | nmp::Error::Ident(nmp::ident::IdentError::Internal(m))
             | nmp::Error::Control(nmp::control::ControlError::Internal(m)) => {
                 CliError::Internal(nmp::settings_as(&m, flag))
             }
@@ -78,7 +78,7 @@ via_library_error!(
     nmp::traj::TrajError,
     nmp::control::ControlError,
     nmp::delay::DelayError,
-    nmp::study::frf::IdentError
+    nmp::ident::IdentError
 );
 
 /// Result of a command.

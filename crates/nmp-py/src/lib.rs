@@ -1148,7 +1148,7 @@ fn frf<'py>(py: Python<'py>, kwargs: Option<&Bound<'py, PyDict>>) -> PyResult<Bo
 
 /// A model fitted to a measured FRF ([`FitRequest`]'s keys; the CLI's `nmp fit --json`, as a
 /// dict). With `out`, the model is also written there as a plant file, the one `nmp fit --out`
-/// writes ([`nmp::study::fit::Fit::plant_toml`], checked to load as a plant), atomically: a
+/// writes ([`nmp::ident::Fit::plant_toml`], checked to load as a plant), atomically: a
 /// path that cannot be written is a `ValueError` and leaves nothing.
 #[pyfunction]
 #[pyo3(signature = (*, out = None, **kwargs))]

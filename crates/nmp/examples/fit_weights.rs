@@ -1,14 +1,13 @@
-//! The weightings of `nmp fit` compared on held-out lines (the figures of `nmp::study::fit`'s
-//! module docs): the measured rig's load and motor sides, and synthetic lines of known models
+//! The weightings of `nmp fit` compared on held-out lines (the figures of `nmp::ident`'s module
+//! docs): the measured rig's load and motor sides, and synthetic lines of known models
 //! whose noise grows towards the band's ends (as a measured rig's does).
 //!
 //! ```text
 //! cargo run --release -p nmp --example fit_weights [PATH/TO/multisine_a.csv]
 //! ```
 
+use nmp::ident::{FitData, FitOptions, FrfOptions, Record, Weighting, fit, frf};
 use nmp::lti::{Continuous, Zpk};
-use nmp::study::fit::{FitData, FitOptions, Weighting, fit};
-use nmp::study::frf::{FrfOptions, Record, frf};
 use num_complex::Complex64;
 use std::f64::consts::TAU;
 

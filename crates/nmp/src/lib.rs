@@ -5,10 +5,13 @@
 //! delays, the dissertation's plant library, and (in later modules) its feedforward methods.
 //!
 //! Layers look only down (checked by `tests/layers.rs`): [`poly`] → [`lti`] → [`delay`],
-//! [`plants`], [`traj`] → [`control`] → [`ff`] → [`sim`] → [`pneumatic`] → [`acoustic`] →
-//! [`study`]. The pneumatic scan stage of Chapter 7 ([`pneumatic`]) and the damped acoustic wave
-//! model of Chapter 8 ([`acoustic`]) are applications above the general layers: [`delay`] keeps
-//! the rational approximations and the Smith predictors they use.
+//! [`plants`], [`traj`], [`ident`] → [`control`] → [`ff`] → [`sim`] → [`pneumatic`] →
+//! [`acoustic`] → [`study`]. The pneumatic scan stage of Chapter 7 ([`pneumatic`]) and the damped
+//! acoustic wave model of Chapter 8 ([`acoustic`]) are applications above the general layers:
+//! [`delay`] keeps the rational approximations and the Smith predictors they use. Identification
+//! from measured data ([`ident`]: a periodic measurement's frequency response, a model fitted to
+//! it with its uncertainty) uses only [`lti`], [`poly`] and [`stats`]; the studies only turn a
+//! request into calls of the layers below and a report.
 //!
 //! Conventions: SI units; `f64`; continuous and discrete models are distinct types
 //! ([`lti::Continuous`], [`lti::Discrete`]); library code returns typed errors and never panics
@@ -75,8 +78,8 @@
 //! # Ok::<(), nmp::Error>(())
 //! ```
 //!
-//! [`study::compare`] runs every method on one problem; [`study::robust`], [`study::fit`] and
-//! the other studies follow the same pattern.
+//! [`study::compare`] runs every method on one problem; [`study::robust`], [`study::fit`] (the
+//! request of [`ident::fit()`]) and the other studies follow the same pattern.
 #![forbid(unsafe_code)]
 
 pub mod acoustic;
@@ -84,6 +87,7 @@ pub mod control;
 pub mod delay;
 pub mod ff;
 pub mod fmt;
+pub mod ident;
 pub mod linalg;
 pub mod lti;
 pub mod plants;
@@ -129,7 +133,7 @@ pub enum Error {
     Ff(#[from] ff::FfError),
     /// Measured data and identification.
     #[error(transparent)]
-    Ident(#[from] study::frf::IdentError),
+    Ident(#[from] ident::IdentError),
 }
 
 impl Error {
@@ -145,7 +149,7 @@ impl Error {
         matches!(
             self,
             Error::Ff(ff::FfError::Internal(_))
-                | Error::Ident(study::frf::IdentError::Internal(_))
+                | Error::Ident(ident::IdentError::Internal(_))
                 | Error::Control(control::ControlError::Internal(_))
         )
     }

@@ -3,9 +3,10 @@
 //! fit's poles and zeros against the truth, an unstable zero included) and on the measured
 //! record of `../shared/data/fditools-multisine/`.
 
+use nmp::ident::{
+    DelayChoice, FitData, FitOptions, FrfOptions, Integrators, Order, Record, fit, frf,
+};
 use nmp::lti::{Continuous, Discrete, Zpk, c2d_zoh_zpk};
-use nmp::study::fit::{DelayChoice, FitData, FitOptions, Integrators, Order, fit};
-use nmp::study::frf::{FrfOptions, Record, frf};
 use num_complex::Complex64;
 use std::f64::consts::TAU;
 
@@ -286,7 +287,7 @@ fn synthetic(truth: &Zpk<Continuous>, delay: f64, noise: f64, seed: u64) -> FitD
 }
 
 /// Every root but the integrators in the fit's band, and no two closer than 5 %.
-fn assert_plausible(f: &nmp::study::fit::Fit) {
+fn assert_plausible(f: &nmp::ident::Fit) {
     let (lo, hi) = f.band;
     for r in &f.model.roots {
         assert!(

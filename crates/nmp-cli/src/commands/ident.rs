@@ -1,5 +1,5 @@
 //! `nmp frf` and `nmp fit`: from a periodic measurement to a frequency response and a model
-//! ([`nmp::study::frf`], [`nmp::study::fit`]).
+//! ([`nmp::study::frf`], [`nmp::study::fit`]; the estimation and the fit are [`nmp::ident`]'s).
 
 use super::reproduce::add_report;
 use crate::error::{CliError, CliResult};
@@ -7,8 +7,9 @@ use crate::output::{Outputs, check_outputs, csv_bytes, print_json, to_json};
 use crate::plot::{BodeCurve, Curve, Scale, bode_svg, lines_svg};
 use clap::Args;
 use nmp::fmt::ratio;
-use nmp::study::fit::{Fit, FitData, FitRequest};
-use nmp::study::frf::{Frf, FrfRequest};
+use nmp::ident::{Fit, FitData, Frf};
+use nmp::study::fit::FitRequest;
+use nmp::study::frf::FrfRequest;
 use nmp::study::report::{Chapter, Plot, ReportRow};
 use num_complex::Complex64;
 use std::path::PathBuf;
@@ -340,7 +341,7 @@ fn parse_band(s: &str) -> Result<[f64; 2], String> {
 fn fit_page(
     f: &Fit,
     data: &FitData,
-    validation: Option<&nmp::study::fit::FitErrors>,
+    validation: Option<&nmp::ident::FitErrors>,
     ts: f64,
     name: &str,
 ) -> CliResult<Chapter> {
@@ -385,7 +386,7 @@ fn fit_page(
         "fit_uncertainty.svg",
         format!(
             "The model's uncertainty W(f): the {:.0}th percentile of |P/P_model - 1| over the lines near each point (each line's error plus its measurement noise), beside the error per line.",
-            100.0 * nmp::study::fit::UNCERTAINTY_QUANTILE
+            100.0 * nmp::ident::UNCERTAINTY_QUANTILE
         ),
         Plot::lines(
             "Uncertainty of the model",
@@ -447,8 +448,8 @@ fn fit_page(
             "",
             &format!(
                 "{}-fold: every {}th line predicted by the model refitted on the others",
-                nmp::study::fit::FOLDS,
-                nmp::study::fit::FOLDS
+                nmp::ident::FOLDS,
+                nmp::ident::FOLDS
             ),
         ),
         ReportRow::new(
@@ -622,8 +623,8 @@ pub fn run_fit(a: &FitArgs) -> CliResult {
     if let Some(h) = f.holdout_median_relative_error {
         println!(
             "held out ({}-fold, every {}th line): median {}",
-            nmp::study::fit::FOLDS,
-            nmp::study::fit::FOLDS,
+            nmp::ident::FOLDS,
+            nmp::ident::FOLDS,
             ratio(h)
         );
     }
@@ -684,7 +685,7 @@ pub fn run_fit(a: &FitArgs) -> CliResult {
     ) {
         println!(
             "uncertainty W(f), the {:.0}th percentile of |P/P_model - 1|: from {:.3} at {:.1} Hz to {:.3} at {:.1} Hz ({} points)",
-            100.0 * nmp::study::fit::UNCERTAINTY_QUANTILE,
+            100.0 * nmp::ident::UNCERTAINTY_QUANTILE,
             lo.relative,
             lo.hz,
             hi.relative,

@@ -12,8 +12,9 @@
 //! - [`cases`]: Section 2.5's eight zero placements with PPTC (`nmp cases`);
 //! - [`report`]: the report's experiments chapter by chapter (`nmp reproduce`), and the page of
 //!   a comparison (`nmp compare --report`), as tables and figure data;
-//! - [`frf`] and [`fit`]: from a periodic measurement to its frequency response and a model
-//!   (`nmp frf`, `nmp fit`);
+//! - [`frf`] and [`fit`]: the requests and records of `nmp frf` and `nmp fit`, from a periodic
+//!   measurement to its frequency response and a model; the estimation and the fit themselves
+//!   are [`crate::ident`]'s;
 //! - [`robust`](robust::robust): every method on perturbed plants, with sensor quantization
 //!   and noise: the distribution of the largest error, and its sensitivity to one parameter
 //!   (`nmp robust`);

@@ -1,0 +1,140 @@
+//! The rules of a plausible model, and the roots as the record lists them.
+
+use super::model::Root;
+use super::options::MIN_ROOT_SEPARATION;
+use num_complex::Complex64;
+use std::f64::consts::TAU;
+
+/// The roots of a model, poles first, each by frequency.
+pub(super) fn roots_of(
+    zeros: &[Complex64],
+    poles: &[Complex64],
+    band: (f64, f64),
+    measured: (f64, f64),
+) -> Vec<Root> {
+    let mut out = Vec::new();
+    for (is_pole, v) in [(true, poles), (false, zeros)] {
+        let mut these: Vec<Root> = v
+            .iter()
+            .filter(|z| z.im >= 0.0)
+            .map(|z| {
+                let hz = z.norm() / TAU;
+                let real = z.im == 0.0;
+                let kind = match (is_pole, real, z.norm() == 0.0) {
+                    (true, _, true) => "integrator",
+                    (true, true, _) => "real_pole",
+                    (true, false, _) => "complex_pole",
+                    (false, true, _) => "real_zero",
+                    (false, false, _) => "complex_zero",
+                };
+                Root {
+                    kind,
+                    hz,
+                    zeta: if hz == 0.0 { 0.0 } else { -z.re / z.norm() },
+                    s: [z.re, z.im],
+                    in_band: hz == 0.0 || (band.0..=band.1).contains(&hz),
+                    measured: (measured.0..=measured.1).contains(&hz),
+                }
+            })
+            .collect();
+        these.sort_by(|a, b| a.hz.total_cmp(&b.hz));
+        out.extend(these);
+    }
+    out
+}
+
+/// Why a model is implausible, or `None`: a root other than an integrator outside `band`
+/// \[Hz\], a pole and a zero (or two poles) within [`MIN_ROOT_SEPARATION`] of each other
+/// relative to the larger modulus.
+pub(super) fn implausible(
+    zeros: &[Complex64],
+    poles: &[Complex64],
+    band: (f64, f64),
+) -> Option<String> {
+    let free: Vec<Complex64> = poles.iter().copied().filter(|p| p.norm() > 0.0).collect();
+    for (what, v) in [("pole", &free), ("zero", &zeros.to_vec())] {
+        if let Some(z) = v
+            .iter()
+            .find(|z| !(band.0..=band.1).contains(&(z.norm() / TAU)))
+        {
+            return Some(format!(
+                "a {what} at {} lies outside the band {}-{} Hz",
+                root_text(*z),
+                sig(band.0),
+                sig(band.1)
+            ));
+        }
+    }
+    let close =
+        |a: Complex64, b: Complex64| (a - b).norm() < MIN_ROOT_SEPARATION * a.norm().max(b.norm());
+    for (i, p) in free.iter().enumerate() {
+        if let Some(z) = zeros.iter().find(|z| close(*p, **z)) {
+            return Some(format!(
+                "the pole at {} and the zero at {} are within {:.0} % of each other",
+                root_text(*p),
+                root_text(*z),
+                100.0 * MIN_ROOT_SEPARATION
+            ));
+        }
+        if let Some(o) = free[i + 1..]
+            .iter()
+            .find(|o| close(*p, **o) && (o.im != -p.im || p.im == 0.0))
+        {
+            return Some(format!(
+                "the poles at {} and {} are within {:.0} % of each other",
+                root_text(*p),
+                root_text(*o),
+                100.0 * MIN_ROOT_SEPARATION
+            ));
+        }
+    }
+    None
+}
+
+/// Why the roots below the lowest line `f_lo` \[Hz\] are more than a rigid body's, or `None`:
+/// any zero or complex pole there, or more real poles than `viscous` (the real poles that stand
+/// for the integrators the model has fewer of than the lowest lines show).
+pub(super) fn below_the_lines(
+    zeros: &[Complex64],
+    poles: &[Complex64],
+    f_lo: f64,
+    viscous: usize,
+) -> Option<String> {
+    let below = |z: &&Complex64| z.norm() > 0.0 && z.norm() / TAU < f_lo;
+    if let Some(z) = zeros.iter().find(below) {
+        return Some(format!(
+            "a zero at {} lies below the lowest line ({} Hz), where the data show only the rigid body",
+            root_text(*z),
+            sig(f_lo)
+        ));
+    }
+    if let Some(p) = poles.iter().filter(below).find(|p| p.im != 0.0) {
+        return Some(format!(
+            "a complex pole at {} lies below the lowest line ({} Hz), where the data show only the rigid body",
+            root_text(*p),
+            sig(f_lo)
+        ));
+    }
+    let real = poles.iter().filter(below).count();
+    (real > viscous).then(|| {
+        format!(
+            "{real} real pole(s) lie below the lowest line ({} Hz), where the rigid body has {viscous}",
+            sig(f_lo)
+        )
+    })
+}
+
+/// A number to four significant digits.
+pub(super) fn sig(x: f64) -> String {
+    format!("{}", format!("{x:.4e}").parse::<f64>().unwrap_or(x))
+}
+
+/// A root as `f Hz (re±im j rad/s)`.
+pub(super) fn root_text(z: Complex64) -> String {
+    let hz = z.norm() / TAU;
+    if z.im == 0.0 {
+        format!("{} Hz ({} rad/s)", sig(hz), sig(z.re))
+    } else {
+        format!("{} Hz ({}±{}j rad/s)", sig(hz), sig(z.re), sig(z.im.abs()))
+    }
+}
