@@ -85,11 +85,10 @@ impl Setting {
 /// cannot be fitted (too few lines, bad values) or the settings are out of range; a fit that
 /// fails numerically for the structure asked is an internal error.
 ///
-/// The phases, in order: the structures asked for ([`structures`]), the pilot fit and the
-/// lines' weights ([`weights`], [`pilot`]), the structure search ([`search`]: each structure
-/// fitted from its starts and refined by Levenberg-Marquardt, judged plausible, and validated
-/// on held-out lines), the choice among them ([`choose`]), and the chosen model with its notes
-/// and uncertainty ([`outcome`]).
+/// The phases, in order: the structures asked for, the pilot fit and the lines' weights, the
+/// structure search (each structure fitted from its starts and refined by Levenberg-Marquardt,
+/// judged plausible, and validated on held-out lines), the choice among them, and the chosen
+/// model with its notes and uncertainty.
 pub fn fit(data: &FitData, opts: &FitOptions) -> Result<Fit, IdentError> {
     opts.check()?;
     data.check()?;
