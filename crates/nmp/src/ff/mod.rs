@@ -775,7 +775,7 @@ pub struct Problem<'a> {
 ///   (the stable inverse's recursions then do not terminate).
 ///
 /// Checked once, by [`Problem::new`], before anything is sized or designed by `ts`.
-pub fn check_sampling_period(
+pub(crate) fn check_sampling_period(
     plant: &Plant,
     reference: &PiecewisePolynomial,
     ts: f64,
