@@ -167,10 +167,11 @@ impl LeadGain {
 }
 
 impl PiLead {
-    /// The PI + lead of Fig. 8.15 (also the PI of Fig. 7.7's pressure loop, `r = 1`) for a
-    /// crossover `ω_c` \[rad/s\]: `C(s) = ω_c (s + ω_c/4)/s · (1 + s√r/ω_c)/(√r (1 + s/(√r
-    /// ω_c)))`, a PI whose gain puts the crossover of the nominal loop `C/s` near `ω_c` and a
-    /// lead of ratio `r` centred there with unit gain at its centre (no lead for `r ≤ 1`).
+    /// The PI + lead of Fig. 8.15 for a crossover `ω_c` \[rad/s\] and a lead ratio `r` (also
+    /// the PI of Fig. 7.7's pressure loop, `r = 1`):
+    /// `C(s) = ω_c (s + ω_c/4)/s · (1 + s√r/ω_c)/(√r (1 + s/(√r ω_c)))`, a PI whose gain puts
+    /// the crossover of the nominal loop `C/s` near `ω_c` and a lead centred there with unit
+    /// gain at its centre (none for `r ≤ 1`).
     pub fn centred(wc: f64, ratio: f64) -> Self {
         Self {
             gain: wc,
