@@ -728,7 +728,7 @@ def learn(
     ``method``'s feedforward is designed on ``plant`` (the model), then run ``trials`` times
     after a first run on each true plant (``true_plant``, or ``samples`` plants drawn by
     ``perturb`` as in :func:`robust`), each trial with fresh sensor noise; after each trial the
-    feedforward is corrected by norm-optimal ILC on the nominal loop (``nmp::study::learn``).
+    feedforward is corrected by norm-optimal ILC on the nominal loop (``nmp::learn``).
 
     Parameters
     ----------

@@ -43,9 +43,7 @@ impl From<nmp::Error> for CliError {
         match e {
             nmp::Error::Ff(nmp::ff::FfError::Internal(m))
             | nmp::Error::Ident(nmp::ident::IdentError::Internal(m))
-            | nmp::Error::Control(nmp::control::ControlError::Internal(m)) => {
-                CliError::Internal(nmp::settings_as(&m, flag))
-            }
+            | nmp::Error::Control(nmp::control::ControlError::Internal(m)) => CliError::Internal(m),
             other => CliError::Input(other.with_settings_as(flag)),
         }
     }

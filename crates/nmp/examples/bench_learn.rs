@@ -5,7 +5,7 @@
 //! cargo run --release -p nmp --example bench_learn
 //! ```
 
-use nmp::study::learn::{LoopModel, NormOptimal};
+use nmp::learn::{LoopModel, NormOptimal};
 use std::time::Instant;
 
 fn main() {

@@ -515,52 +515,11 @@ impl WaveModel {
         Ok(best)
     }
 
-    /// The pressure loop of Fig. 8.15 in discrete time: PI + lead feedback [`PiLead::centred`]
-    /// (Tustin),
-    /// the nominal feedforward `s · r` (the nominal model is `1/s`), optionally the wave
-    /// cancellation filter (8.34), the valve (8.29) (ZOH sections and an input delay line) and
-    /// the wave model (8.25), both of the latter as `nmp-rt` blocks with fractional delay
-    /// lines ([`nmp_rt::WaveChamber`] with 5th-order, [`nmp_rt::WaveCancellation`] with
-    /// 3rd-order Lagrange read-out, so the filter is not a bit-exact inverse of the simulated
-    /// plant). The same PI runs with and without the filter; its crossover is chosen so that
-    /// the loop without the filter stays stable with 6 dB of gain margin at every phase
-    /// crossover (checked by the Nyquist criterion with the exact delays), which is what
-    /// limits the bandwidth without the filter (Section 8.5).
-    ///
-    /// The mode attenuation compares the peaks of the Hann-windowed spectrum of the pressure
-    /// error `r - P` near each mode `k c0/(2L)` (Fig. 8.16(c)).
-    pub fn pressure_loop(&self, opts: &LoopOptions) -> Result<PressureLoop, DelayError> {
+    /// The PI crossover \[rad/s\] of [`WaveModel::pressure_loop`] and the unfiltered loop's
+    /// worst gain margin there \[dB\]: `opts.crossover_hz` where given (refused where either
+    /// loop is unstable), else the highest on a log grid from 0.1 to 20 Hz that keeps 6 dB.
+    fn loop_crossover(&self, opts: &LoopOptions) -> Result<(f64, f64), DelayError> {
         let bad = |m: String| Err(DelayError::InvalidParameter(m));
-        if !(opts.ts.is_finite() && opts.ts > 0.0 && opts.ts <= 1e-3) {
-            return bad(format!(
-                "loop sampling period must lie in (0, 1 ms] to resolve the waves, got {} s",
-                opts.ts
-            ));
-        }
-        if !(opts.duration.is_finite() && opts.duration >= 0.2 && opts.duration <= 60.0) {
-            return bad(format!(
-                "loop duration must lie in [0.2, 60] s, got {} s",
-                opts.duration
-            ));
-        }
-        if !(opts.step_pa.is_finite() && opts.step_pa != 0.0) {
-            return bad(format!(
-                "pressure step must be finite and non-zero, got {}",
-                opts.step_pa
-            ));
-        }
-        if !(opts.lead_ratio.is_finite() && (1.0..=100.0).contains(&opts.lead_ratio)) {
-            return bad(format!(
-                "lead ratio must lie in [1, 100], got {}",
-                opts.lead_ratio
-            ));
-        }
-        if !(opts.alpha.is_finite() && opts.alpha > 0.0) {
-            return bad(format!(
-                "reference pole α must be positive, got {} rad/s",
-                opts.alpha
-            ));
-        }
         let two_pi = 2.0 * std::f64::consts::PI;
         let worst_gm = |wc: f64| -> Result<Option<f64>, DelayError> {
             // the filtered loop must be stable too; the margin is the unfiltered loop's
@@ -600,6 +559,27 @@ impl WaveModel {
                 })?
             }
         };
+        Ok((wc, gm))
+    }
+
+    /// The pressure loop of Fig. 8.15 in discrete time: PI + lead feedback [`PiLead::centred`]
+    /// (Tustin),
+    /// the nominal feedforward `s · r` (the nominal model is `1/s`), optionally the wave
+    /// cancellation filter (8.34), the valve (8.29) (ZOH sections and an input delay line) and
+    /// the wave model (8.25), both of the latter as `nmp-rt` blocks with fractional delay
+    /// lines ([`nmp_rt::WaveChamber`] with 5th-order, [`nmp_rt::WaveCancellation`] with
+    /// 3rd-order Lagrange read-out, so the filter is not a bit-exact inverse of the simulated
+    /// plant). The same PI runs with and without the filter; its crossover is chosen so that
+    /// the loop without the filter stays stable with 6 dB of gain margin at every phase
+    /// crossover (checked by the Nyquist criterion with the exact delays), which is what
+    /// limits the bandwidth without the filter (Section 8.5).
+    ///
+    /// The mode attenuation compares the peaks of the Hann-windowed spectrum of the pressure
+    /// error `r - P` near each mode `k c0/(2L)` (Fig. 8.16(c)).
+    pub fn pressure_loop(&self, opts: &LoopOptions) -> Result<PressureLoop, DelayError> {
+        check_loop_options(opts)?;
+        let two_pi = 2.0 * std::f64::consts::PI;
+        let (wc, gm) = self.loop_crossover(opts)?;
         let ts = opts.ts;
         let pi_tf = PiLead::centred(wc, opts.lead_ratio).tf()?;
         let pi_sections = tustin_biquads(&pi_tf, ts)?;
@@ -763,6 +743,44 @@ pub struct WaveResponse {
     pub shaped_db: f64,
     /// Its phase \[deg\], wrapped.
     pub shaped_deg: f64,
+}
+
+/// Refuses the options [`WaveModel::pressure_loop`] cannot run: a sampling period beyond 1 ms, a
+/// duration outside [0.2, 60] s, a zero pressure step, a lead ratio outside [1, 100], a
+/// reference pole that is not positive.
+fn check_loop_options(opts: &LoopOptions) -> Result<(), DelayError> {
+    let bad = |m: String| Err(DelayError::InvalidParameter(m));
+    if !(opts.ts.is_finite() && opts.ts > 0.0 && opts.ts <= 1e-3) {
+        return bad(format!(
+            "loop sampling period must lie in (0, 1 ms] to resolve the waves, got {} s",
+            opts.ts
+        ));
+    }
+    if !(opts.duration.is_finite() && opts.duration >= 0.2 && opts.duration <= 60.0) {
+        return bad(format!(
+            "loop duration must lie in [0.2, 60] s, got {} s",
+            opts.duration
+        ));
+    }
+    if !(opts.step_pa.is_finite() && opts.step_pa != 0.0) {
+        return bad(format!(
+            "pressure step must be finite and non-zero, got {}",
+            opts.step_pa
+        ));
+    }
+    if !(opts.lead_ratio.is_finite() && (1.0..=100.0).contains(&opts.lead_ratio)) {
+        return bad(format!(
+            "lead ratio must lie in [1, 100], got {}",
+            opts.lead_ratio
+        ));
+    }
+    if !(opts.alpha.is_finite() && opts.alpha > 0.0) {
+        return bad(format!(
+            "reference pole α must be positive, got {} rad/s",
+            opts.alpha
+        ));
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -4,14 +4,20 @@
 //! Applications to Positioning Stages*: models and numerics for plants with unstable zeros and
 //! delays, the dissertation's plant library, and (in later modules) its feedforward methods.
 //!
-//! Layers look only down (checked by `tests/layers.rs`): [`poly`] → [`lti`] → [`delay`],
-//! [`plants`], [`traj`], [`ident`] → [`control`] → [`ff`] → [`sim`] → [`pneumatic`] →
-//! [`acoustic`] → [`study`]. The pneumatic scan stage of Chapter 7 ([`pneumatic`]) and the damped
-//! acoustic wave model of Chapter 8 ([`acoustic`]) are applications above the general layers:
-//! [`delay`] keeps the rational approximations and the Smith predictors they use. Identification
-//! from measured data ([`ident`]: a periodic measurement's frequency response, a model fitted to
-//! it with its uncertainty) uses only [`lti`], [`poly`] and [`stats`]; the studies only turn a
-//! request into calls of the layers below and a report.
+//! Layers look only down, and no file imports one that imports it back (both checked by
+//! `tests/layers.rs`): [`setting`], [`stats`], [`fmt`], [`linalg`] at the bottom → [`poly`] →
+//! [`lti`] → [`delay`], [`plants`] (with [`plants::perturb`], the perturbed plants and their
+//! draws), [`traj`], [`ident`] → [`control`] → [`ff`] (with [`ff::table`], the tables that ran)
+//! → [`sim`] (with [`sim::compare`] and [`sim::sweep`]) → [`learn`], [`robust`] → [`pneumatic`] →
+//! [`acoustic`] → [`printed`] → [`study`]. Each layer holds algorithms of one kind: identification
+//! from measured data ([`ident`]: a periodic measurement's frequency response, a model fitted
+//! to it with its uncertainty) uses only [`lti`], [`poly`] and [`stats`]; learning from trials
+//! ([`learn`]) and the robustness study ([`robust`]) run on the loop of [`sim`]; the pneumatic
+//! scan stage of Chapter 7 ([`pneumatic`]) and the damped acoustic wave model of Chapter 8
+//! ([`acoustic`]) are applications above the general layers ([`delay`] keeps the rational
+//! approximations and the Smith predictors they use). The studies ([`study`]) only turn a
+//! request into calls of the layers below and a report, behind one trait
+//! ([`study::Study`]).
 //!
 //! Conventions: SI units; `f64`; continuous and discrete models are distinct types
 //! ([`lti::Continuous`], [`lti::Discrete`]); library code returns typed errors and never panics
@@ -78,7 +84,7 @@
 //! # Ok::<(), nmp::Error>(())
 //! ```
 //!
-//! [`study::compare`] runs every method on one problem; [`robust`], [`study::fit`] (the
+//! [`sim::compare`] runs every method on one problem; [`robust`], [`study::fit`] (the
 //! request of [`ident::fit()`]) and the other studies follow the same pattern.
 #![forbid(unsafe_code)]
 
@@ -88,12 +94,15 @@ pub mod delay;
 pub mod ff;
 pub mod fmt;
 pub mod ident;
+pub mod learn;
 pub mod linalg;
 pub mod lti;
 pub mod plants;
 pub mod pneumatic;
 pub mod poly;
+pub mod printed;
 pub mod robust;
+pub mod setting;
 pub mod sim;
 pub mod stats;
 pub mod study;
@@ -105,9 +114,10 @@ pub use poly::{Poly, PolyError};
 
 /// Any error of the library, for callers that do not care which layer failed.
 ///
-/// Messages name the request's settings between backticks, as the field is spelled
-/// (`` `max_samples` ``, `` `until` ``): the CLI shows them as its flags (`--max-samples`), the
-/// Python package as its keywords (`max_samples`) ([`Error::with_settings_as`]).
+/// An error about a request's settings carries them as typed keys ([`setting::SettingError`]):
+/// the library's message writes them between backticks, as the field is spelled
+/// (`` `max_samples` ``); the CLI renders them as its flags (`--max-samples`), the Python
+/// package as its keywords (`max_samples`) ([`Error::with_settings_as`]).
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum Error {
     /// Polynomial layer.
@@ -135,13 +145,35 @@ pub enum Error {
     /// Measured data and identification.
     #[error(transparent)]
     Ident(#[from] ident::IdentError),
+    /// A request's setting that cannot be run.
+    #[error(transparent)]
+    Setting(#[from] setting::SettingError),
 }
 
 impl Error {
-    /// The message with every setting named between backticks (`` `max_samples` ``) written as
-    /// `render` spells it (the CLI: `--max-samples`; Python: `max_samples`).
+    /// The error about a request's settings, with its keys, where it is one.
+    pub fn setting(&self) -> Option<setting::SettingError> {
+        match self {
+            Error::Setting(s)
+            | Error::Ff(ff::FfError::Setting(s))
+            | Error::Ident(ident::IdentError::Setting(s)) => Some(s.clone()),
+            Error::Ff(ff::FfError::TooLarge {
+                what,
+                points,
+                budget,
+            }) => Some(ff::too_large(what, *points, *budget)),
+            _ => None,
+        }
+    }
+
+    /// The message with every setting it names written as `render` spells it (the CLI:
+    /// `--max-samples`; Python: `max_samples`), from the keys of [`Error::setting`]; any other
+    /// error's message as it is.
     pub fn with_settings_as(&self, render: impl Fn(&str) -> String) -> String {
-        settings_as(&self.to_string(), render)
+        match self.setting() {
+            Some(s) => s.render(&render),
+            None => self.to_string(),
+        }
     }
 
     /// Whether the error is an internal failure (a numerical method that stopped without an
@@ -153,51 +185,5 @@ impl Error {
                 | Error::Ident(ident::IdentError::Internal(_))
                 | Error::Control(control::ControlError::Internal(_))
         )
-    }
-}
-
-/// `text` with each `` `name` `` (a lower-case identifier between backticks) replaced by
-/// `render(name)`; other backticks are kept.
-pub fn settings_as(text: &str, render: impl Fn(&str) -> String) -> String {
-    let mut out = String::with_capacity(text.len());
-    let mut rest = text;
-    while let Some(i) = rest.find('`') {
-        out.push_str(&rest[..i]);
-        let after = &rest[i + 1..];
-        match after.find('`') {
-            Some(j)
-                if j > 0
-                    && after[..j]
-                        .chars()
-                        .all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '_')
-                    && after.as_bytes()[0].is_ascii_lowercase() =>
-            {
-                out.push_str(&render(&after[..j]));
-                rest = &after[j + 1..];
-            }
-            _ => {
-                out.push('`');
-                rest = after;
-            }
-        }
-    }
-    out.push_str(rest);
-    out
-}
-
-#[cfg(test)]
-mod settings_tests {
-    #[test]
-    fn settings_between_backticks_are_rendered() {
-        let flag = |s: &str| format!("--{}", s.replace('_', "-"));
-        assert_eq!(
-            super::settings_as("raise `max_samples` or `until`", flag),
-            "raise --max-samples or --until"
-        );
-        assert_eq!(
-            super::settings_as("a `Not setting` and `", flag),
-            "a `Not setting` and `"
-        );
-        assert_eq!(super::settings_as("``", flag), "``");
     }
 }

@@ -30,7 +30,7 @@ fn a_zero_perturbation_reproduces_compare_bit_for_bit() {
     let r = default_step();
     let p = Problem::new(&plant, &r, 4e-4, None).unwrap();
     let fb = design_pid(&plant, p.ts, 37.0).unwrap();
-    let cmp = nmp::study::compare(&p, &EIGHT, &fb, None).unwrap();
+    let cmp = nmp::sim::compare::compare(&p, &EIGHT, &fb, None).unwrap();
     let s = settings("gain=0%,wn=0,zeta=0%,delay=0:0", 3, 1);
     let out = robust(&p, &EIGHT, &fb, None, &s, &|| {}).unwrap();
     assert_eq!(out.methods.len(), 8);
@@ -248,7 +248,7 @@ fn an_unstable_loop_is_counted_not_dropped_and_a_sweep_is_deterministic() {
     assert_eq!(bits(&sw), bits(&again));
     assert_eq!(sw.stable, again.stable);
     // the nominal point of the sweep is the nominal error
-    let cmp = nmp::study::compare(&p, &[Method::Pptc], &fb, None).unwrap();
+    let cmp = nmp::sim::compare::compare(&p, &[Method::Pptc], &fb, None).unwrap();
     assert_eq!(
         sw.curves[1].max_error[1].to_bits(),
         cmp.rows[0].metrics.max_error_samples.to_bits()

@@ -51,7 +51,7 @@ impl AdviseArgs {
     }
 }
 
-/// Runs `nmp advise` ([`nmp::study::advise`]).
+/// Runs `nmp advise` ([`nmp::sim::advise`]).
 pub fn run(a: &AdviseArgs) -> CliResult {
     let run = a.request().run()?;
     if a.json {
@@ -65,7 +65,7 @@ pub fn run(a: &AdviseArgs) -> CliResult {
         &advice.candidates,
     );
     let why = advice.reason.clone();
-    let meets = |c: &nmp::study::AdviceCandidate| c.meets_limits;
+    let meets = |c: &nmp::sim::advise::AdviceCandidate| c.meets_limits;
     let why = match best {
         Some(m) => format!(
             "{why} ({} has a smaller predicted error within the same limits)",

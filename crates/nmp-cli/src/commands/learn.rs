@@ -1,5 +1,5 @@
 //! `nmp learn`: iterative learning control on the feedforward, in simulation
-//! ([`nmp::study::learn`]).
+//! ([`nmp::learn`], its request [`nmp::study::learn`]).
 
 use super::args::{LimitArgs, LoopArgs, PlantArgs, TrajArgs, WindowArgs};
 use crate::error::CliResult;

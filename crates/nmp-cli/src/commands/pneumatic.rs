@@ -6,8 +6,8 @@ use crate::error::CliResult;
 use crate::output::{print_json, to_json};
 use clap::Args;
 use nmp::pneumatic::{PrintedLoop, TABLE_7_1, TABLE_7_2};
+use nmp::printed::TABLE_7_3;
 use nmp::study::PneumaticRequest;
-use nmp::study::printed::TABLE_7_3;
 
 /// Arguments of `nmp pneumatic`.
 #[derive(Args, Debug)]

@@ -330,7 +330,7 @@ pub fn run_design(a: &DesignArgs) -> CliResult {
     Ok(())
 }
 
-pub use nmp::study::printed::TABLE_2_2_SIM;
+pub use nmp::printed::TABLE_2_2_SIM;
 
 /// The entries of a comma-separated `--methods` list (empty entries skipped), refused when
 /// none is left; the names are checked by the study.

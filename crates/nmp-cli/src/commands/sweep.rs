@@ -1,5 +1,5 @@
 //! `nmp sweep`: the largest tracking error against the preactuation time (Figs. 3.7, 9.1,
-//! [`nmp::study::sweep`], in parallel) with a progress bar (indicatif), and the exponential fit
+//! [`nmp::sim::sweep`], in parallel) with a progress bar (indicatif), and the exponential fit
 //! of the truncated PPTC error (Section 3.4).
 
 use super::args::{CONTROLLER_HELP, PlantOrDefault, TrajArgs};

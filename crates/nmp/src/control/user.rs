@@ -227,76 +227,7 @@ pub fn from_toml_str(
             pid,
             lowpass,
             notch,
-        } => {
-            for (w, v) in [
-                ("kp", pid.kp),
-                ("ki", pid.ki),
-                ("kd", pid.kd),
-                ("tau_d", pid.tau_d),
-            ] {
-                finite(w, v)?;
-            }
-            if pid.tau_d < 0.0 || (pid.kd != 0.0 && pid.tau_d == 0.0) {
-                return Err(bad(format!(
-                    "tau_d must be positive where kd is given (a pure derivative cannot be discretized), got {}",
-                    pid.tau_d
-                )));
-            }
-            let d = Poly::from_descending;
-            // kp + ki/s + kd s/(tau_d s + 1), over s (tau_d s + 1) with the integral part, over
-            // (tau_d s + 1) without it
-            let derivative = pid.kd != 0.0 || pid.tau_d > 0.0;
-            let (mut num, mut den) = match (pid.ki != 0.0, derivative) {
-                (true, true) => (
-                    d(&[
-                        pid.kp * pid.tau_d + pid.kd,
-                        pid.kp + pid.ki * pid.tau_d,
-                        pid.ki,
-                    ]),
-                    d(&[pid.tau_d, 1.0, 0.0]),
-                ),
-                (true, false) => (d(&[pid.kp, pid.ki]), d(&[1.0, 0.0])),
-                (false, true) => (
-                    d(&[pid.kp * pid.tau_d + pid.kd, pid.kp]),
-                    d(&[pid.tau_d, 1.0]),
-                ),
-                (false, false) => (d(&[pid.kp]), d(&[1.0])),
-            };
-            for lp in lowpass {
-                let (hz, z) = (
-                    finite("lowpass hz", lp.hz)?,
-                    finite("lowpass zeta", lp.zeta)?,
-                );
-                if !(hz > 0.0 && z > 0.0) {
-                    return Err(bad(format!(
-                        "a low-pass needs positive hz and zeta, got {hz} Hz, ζ = {z}"
-                    )));
-                }
-                let w = 2.0 * std::f64::consts::PI * hz;
-                num = &num * &Poly::constant(w * w);
-                den = &den * &d(&[1.0, 2.0 * z * w, w * w]);
-            }
-            for n in notch {
-                let (hz, depth, width) = (
-                    finite("notch hz", n.hz)?,
-                    finite("notch depth_db", n.depth_db)?,
-                    finite("notch width", n.width)?,
-                );
-                if !(hz > 0.0 && depth >= 0.0 && width > 0.0) {
-                    return Err(bad(format!(
-                        "a notch needs positive hz and width and a non-negative depth, got {hz} Hz, {depth} dB, width {width}"
-                    )));
-                }
-                let w = 2.0 * std::f64::consts::PI * hz;
-                let zz = width * 10f64.powf(-depth / 20.0);
-                num = &num * &d(&[1.0, 2.0 * zz * w, w * w]);
-                den = &den * &d(&[1.0, 2.0 * width * w, w * w]);
-            }
-            Model::Continuous {
-                tf: Tf::<Continuous>::new(num, den)?,
-                prewarp_hz: pid.prewarp_hz,
-            }
-        }
+        } => pid_model(pid, lowpass, notch, &bad)?,
         Controller::Tf(t) => {
             for v in t.num.iter().chain(&t.den) {
                 finite("a tf coefficient", *v)?;
@@ -330,6 +261,91 @@ pub fn from_toml_str(
         Model::Discrete(tf) => (None, tf.to_zpk()?),
     };
     analyse(plant, ts, continuous, discrete, name)
+}
+
+/// The continuous model of a `[pid]` controller with its `[[lowpass]]` and `[[notch]]`
+/// sections, in the order of the file (`bad` words a refusal with the file's name).
+fn pid_model(
+    pid: &PidSpec,
+    lowpass: &[LowpassSpec],
+    notch: &[NotchSpec],
+    bad: &dyn Fn(String) -> ControlError,
+) -> Result<Model, ControlError> {
+    let finite = |what: &str, v: f64| {
+        if v.is_finite() {
+            Ok(v)
+        } else {
+            Err(bad(format!("{what} must be finite, got {v}")))
+        }
+    };
+    for (w, v) in [
+        ("kp", pid.kp),
+        ("ki", pid.ki),
+        ("kd", pid.kd),
+        ("tau_d", pid.tau_d),
+    ] {
+        finite(w, v)?;
+    }
+    if pid.tau_d < 0.0 || (pid.kd != 0.0 && pid.tau_d == 0.0) {
+        return Err(bad(format!(
+            "tau_d must be positive where kd is given (a pure derivative cannot be discretized), got {}",
+            pid.tau_d
+        )));
+    }
+    let d = Poly::from_descending;
+    // kp + ki/s + kd s/(tau_d s + 1), over s (tau_d s + 1) with the integral part, over
+    // (tau_d s + 1) without it
+    let derivative = pid.kd != 0.0 || pid.tau_d > 0.0;
+    let (mut num, mut den) = match (pid.ki != 0.0, derivative) {
+        (true, true) => (
+            d(&[
+                pid.kp * pid.tau_d + pid.kd,
+                pid.kp + pid.ki * pid.tau_d,
+                pid.ki,
+            ]),
+            d(&[pid.tau_d, 1.0, 0.0]),
+        ),
+        (true, false) => (d(&[pid.kp, pid.ki]), d(&[1.0, 0.0])),
+        (false, true) => (
+            d(&[pid.kp * pid.tau_d + pid.kd, pid.kp]),
+            d(&[pid.tau_d, 1.0]),
+        ),
+        (false, false) => (d(&[pid.kp]), d(&[1.0])),
+    };
+    for lp in lowpass {
+        let (hz, z) = (
+            finite("lowpass hz", lp.hz)?,
+            finite("lowpass zeta", lp.zeta)?,
+        );
+        if !(hz > 0.0 && z > 0.0) {
+            return Err(bad(format!(
+                "a low-pass needs positive hz and zeta, got {hz} Hz, ζ = {z}"
+            )));
+        }
+        let w = 2.0 * std::f64::consts::PI * hz;
+        num = &num * &Poly::constant(w * w);
+        den = &den * &d(&[1.0, 2.0 * z * w, w * w]);
+    }
+    for n in notch {
+        let (hz, depth, width) = (
+            finite("notch hz", n.hz)?,
+            finite("notch depth_db", n.depth_db)?,
+            finite("notch width", n.width)?,
+        );
+        if !(hz > 0.0 && depth >= 0.0 && width > 0.0) {
+            return Err(bad(format!(
+                "a notch needs positive hz and width and a non-negative depth, got {hz} Hz, {depth} dB, width {width}"
+            )));
+        }
+        let w = 2.0 * std::f64::consts::PI * hz;
+        let zz = width * 10f64.powf(-depth / 20.0);
+        num = &num * &d(&[1.0, 2.0 * zz * w, w * w]);
+        den = &den * &d(&[1.0, 2.0 * width * w, w * w]);
+    }
+    Ok(Model::Continuous {
+        tf: Tf::<Continuous>::new(num, den)?,
+        prewarp_hz: pid.prewarp_hz,
+    })
 }
 
 /// Margins, stability and runtime sections of a discrete controller on `plant`.

@@ -18,12 +18,14 @@ pub mod pptc;
 pub mod refine;
 pub mod single_rate;
 pub mod stateref;
+pub mod table;
 
 pub use lifted::LiftedPlant;
 pub use stateref::{DerivativeGrid, StableInverse};
 
 use crate::lti::{Continuous, LtiError, Tf};
 use crate::plants::Plant;
+use crate::setting::{Message, SettingError, key, text};
 use crate::traj::{PiecewisePolynomial, TrajError};
 use serde::Serialize;
 
@@ -109,17 +111,17 @@ pub enum FfError {
     /// A parameter out of range.
     #[error("{0}")]
     InvalidArgument(String),
+    /// A setting of the request out of range, named as a key ([`crate::setting`]).
+    #[error(transparent)]
+    Setting(#[from] crate::setting::SettingError),
     /// No trajectory meets the constraints.
     #[error("infeasible: {0}")]
     Infeasible(String),
     /// A table or trace larger than the budget.
-    #[error(
-        "{what} would store {points:.3e} points ({}), beyond the budget of {budget:.2e}: shorten the window (`until`, `preactuation`) or raise the budget (`max_samples`)",
-        bytes(*points)
-    )]
+    #[error("{}", too_large(what, *points, *budget))]
     TooLarge {
-        /// What would be stored.
-        what: String,
+        /// What would be stored (it may name settings).
+        what: crate::setting::Message,
         /// How many points.
         points: f64,
         /// The budget.
@@ -294,6 +296,24 @@ pub(crate) fn duration(seconds: f64) -> String {
     } else {
         format!("{:.1} days", seconds / 86_400.0)
     }
+}
+
+/// The message of [`FfError::TooLarge`], naming the settings that change it as keys.
+pub fn too_large(what: &Message, points: f64, budget: usize) -> SettingError {
+    SettingError::new(
+        "max_samples",
+        what.clone()
+            + format!(
+                " would store {points:.3e} points ({}), beyond the budget of {budget:.2e}: shorten the window (",
+                bytes(points)
+            )
+            + key("until")
+            + ", "
+            + key("preactuation")
+            + ") or raise the budget ("
+            + key("max_samples")
+            + ")",
+    )
 }
 
 fn bytes(points: f64) -> String {
@@ -721,10 +741,13 @@ impl Method {
     pub fn parse(s: &str) -> Result<Method, FfError> {
         let s = s.trim().to_ascii_lowercase();
         if s.is_empty() {
-            return Err(FfError::InvalidArgument(format!(
-                "no method given: `method` is one of {}",
-                METHODS.map(|i| i.name).join(", ")
-            )));
+            return Err(SettingError::new(
+                "method",
+                text("no method given: ")
+                    + key("method")
+                    + format!(" is one of {}", METHODS.map(|i| i.name).join(", ")),
+            )
+            .into());
         }
         METHODS
             .iter()
@@ -821,12 +844,18 @@ pub(crate) fn check_sampling_period(
     if reasons.is_empty() {
         return Ok(());
     }
-    Err(FfError::InvalidArgument(format!(
-        "the sampling period `ts` = {} s is too long for this plant and move: it must be at most {} s ({})",
-        crate::fmt::seconds(ts),
-        crate::fmt::seconds(bound),
-        reasons.join("; ")
-    )))
+    Err(SettingError::new(
+        "ts",
+        text("the sampling period ")
+            + key("ts")
+            + format!(
+                " = {} s is too long for this plant and move: it must be at most {} s ({})",
+                crate::fmt::seconds(ts),
+                crate::fmt::seconds(bound),
+                reasons.join("; ")
+            ),
+    )
+    .into())
 }
 
 /// The default [`Problem::sample_budget`]: 5e7 points (400 MB of one `f64` table).
@@ -898,10 +927,14 @@ impl<'a> Problem<'a> {
 
     /// Refuses to store `points` values (samples or intersample points) of `what` beyond the
     /// budget, naming the count and the memory (8 bytes a point) it would need.
-    pub fn check_budget(&self, what: &str, points: f64) -> Result<(), FfError> {
+    pub fn check_budget(
+        &self,
+        what: impl Into<crate::setting::Message>,
+        points: f64,
+    ) -> Result<(), FfError> {
         if !(points.is_finite() && points <= self.sample_budget as f64) {
             return Err(FfError::TooLarge {
-                what: what.to_string(),
+                what: what.into(),
                 points,
                 budget: self.sample_budget,
             });
@@ -1279,7 +1312,7 @@ pub const MODAL_FRAME_TOLERANCE: f64 = 1e-8;
 /// [`Problem::sample_budget`] first.
 pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError> {
     problem.check_budget(
-        &format!("the {} feedforward table", method.name()),
+        format!("the {} feedforward table", method.name()),
         problem.table_samples(),
     )?;
     problem.check_delay()?;
@@ -1407,154 +1440,4 @@ pub(crate) fn nominal_output(plant: &Plant, ts: f64, u: &[f64]) -> Result<Vec<f6
 }
 
 #[cfg(test)]
-mod registry_tests {
-    use super::*;
-
-    /// A plant file's `delay = 1e6` (seconds) ran 55 s and ended in a failed allocation: the
-    /// delay in samples and the window together are checked against the sample budget first,
-    /// the refusal naming the samples and the budget, for every method.
-    #[test]
-    fn a_delay_beyond_the_sample_budget_is_refused_before_the_design() {
-        let r = crate::traj::default_step();
-        for delay in [1e6, 1e300] {
-            let plant = crate::plants::from_spec("stage-case8")
-                .unwrap()
-                .with_delay(delay)
-                .unwrap();
-            let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
-            for method in Method::ALL {
-                let e = design(method, &p).unwrap_err();
-                assert!(
-                    matches!(
-                        e,
-                        FfError::DelayBeyondBudget {
-                            budget: DEFAULT_SAMPLE_BUDGET,
-                            ..
-                        }
-                    ),
-                    "{method:?}: {e}"
-                );
-            }
-            let text = p.check_delay().unwrap_err().to_string();
-            assert!(
-                text.contains("input delay") && text.contains("50000000 samples"),
-                "{text}"
-            );
-        }
-        // 300 whole samples: within the default budget, beyond a budget of the window alone
-        let plant = crate::plants::from_spec("stage-case8")
-            .unwrap()
-            .with_delay(300.0 * 400e-6)
-            .unwrap();
-        let mut p = Problem::new(&plant, &r, 400e-6, None).unwrap();
-        assert!(p.check_delay().is_ok());
-        p.sample_budget = p.table_samples().ceil() as usize + 10;
-        let e = p.check_delay().unwrap_err();
-        assert!(
-            matches!(e, FfError::DelayBeyondBudget { samples, .. } if (samples - 300.0).abs() < 1e-6),
-            "{e}"
-        );
-        // a plant without a delay is not concerned
-        let free = crate::plants::from_spec("stage-case8").unwrap();
-        let mut q = Problem::new(&free, &r, 400e-6, None).unwrap();
-        q.sample_budget = 1;
-        assert!(q.check_delay().is_ok());
-    }
-
-    #[test]
-    fn a_design_that_breaks_the_table_invariants_is_an_internal_error() {
-        let d = || Diagnostics::single_rate(0.0, 0);
-        let ok = Feedforward::new(
-            Method::Npzi,
-            1e-3,
-            -2,
-            vec![1.0, 2.0],
-            2.0,
-            vec![0.0, 1.0],
-            d(),
-        );
-        assert_eq!(ok.unwrap().time(1), -1e-3);
-        for (u, y, fin) in [
-            (vec![], vec![], 0.0),
-            (vec![1.0], vec![0.0, 0.0], 0.0),
-            (vec![1.0, f64::NAN], vec![0.0, 0.0], 0.0),
-            (vec![1.0], vec![0.0], f64::INFINITY),
-        ] {
-            let e = Feedforward::new(Method::Npzi, 1e-3, 0, u, fin, y, d()).unwrap_err();
-            assert!(
-                matches!(e, FfError::Internal(ref m) if m.starts_with("npzi: ")),
-                "{e}"
-            );
-        }
-        let e = Feedforward::new(
-            Method::Pptc,
-            1e-3,
-            0,
-            vec![1.0],
-            0.0,
-            vec![0.0],
-            Diagnostics::frames(0, 0.0, 0),
-        );
-        assert!(e.is_err());
-    }
-
-    #[test]
-    fn the_registry_names_every_method_once_and_parses_back() {
-        assert_eq!(Method::ALL.len(), METHODS.len());
-        for (i, info) in METHODS.iter().enumerate() {
-            assert_eq!(Method::parse(info.name).unwrap(), info.method);
-            assert_eq!(info.method.info().name, info.name);
-            assert!(
-                METHODS[i + 1..]
-                    .iter()
-                    .all(|o| o.method != info.method && o.name != info.name),
-                "{} twice",
-                info.name
-            );
-            // the flags agree with what the designs do
-            assert_eq!(info.method.finite_preactuation(), info.finite_preactuation);
-        }
-        assert!(
-            Method::parse("nope")
-                .unwrap_err()
-                .to_string()
-                .contains("pptc-modal")
-        );
-    }
-
-    #[test]
-    fn the_frames_refusal_advises_by_where_the_modes_lie() {
-        let refusal = |slowest, fastest| {
-            FfError::IllConditionedFrames {
-                order: 5,
-                frame_samples: 5,
-                condition: f64::INFINITY,
-                frame_error: None,
-                tried: "CCF 5 samples".into(),
-                slowest_mode_of_nyquist: slowest,
-                fastest_mode_of_nyquist: fastest,
-            }
-            .to_string()
-        };
-        // every mode above the Nyquist frequency: the period is too long
-        let e = refusal(15.0, 3e3);
-        assert!(e.contains("use a shorter sampling period"), "{e}");
-        assert!(!e.contains("longer sampling period"), "{e}");
-        // some above it, none far below: shorter too
-        let e = refusal(0.1, 3.0);
-        assert!(e.contains("use a shorter sampling period"), "{e}");
-        assert!(!e.contains("longer sampling period"), "{e}");
-        // every mode below it, the slowest far below: longer
-        let e = refusal(2e-4, 0.3);
-        assert!(e.contains("use a longer sampling period"), "{e}");
-        assert!(!e.contains("shorter"), "{e}");
-        // far below and above: neither period alone
-        let e = refusal(2e-4, 3.0);
-        assert!(!e.contains("use a longer sampling period"), "{e}");
-        assert!(!e.contains("use a shorter sampling period"), "{e}");
-        assert!(e.contains("longer frames"), "{e}");
-        // only integrators: no mode to place
-        let e = refusal(f64::INFINITY, 0.0);
-        assert!(e.contains("every pole at the origin"), "{e}");
-    }
-}
+mod registry_tests;

@@ -9,6 +9,9 @@ pub enum IdentError {
     /// A setting is out of range.
     #[error("{0}")]
     InvalidArgument(String),
+    /// A setting of the request out of range, named as a key ([`crate::setting`]).
+    #[error(transparent)]
+    Setting(#[from] crate::setting::SettingError),
     /// A fit failed numerically (not a verdict on the data).
     #[error("{0}")]
     Internal(String),

@@ -2,6 +2,7 @@
 //! `ident` say how).
 
 use super::error::{IdentError, data_err};
+use crate::setting::{SettingError, key, text};
 use rustfft::FftPlanner;
 use rustfft::num_complex::Complex64;
 use serde::Serialize;
@@ -179,7 +180,12 @@ pub fn frf(u: &[f64], y: &[f64], fs: f64, opts: &FrfOptions) -> Result<Frf, Iden
         Some(p) => (p, false),
         None => (
             detect_period(u).ok_or_else(|| {
-                data_err("no period found in the input: give the samples per period (`period`)")
+                IdentError::from(SettingError::new(
+                    "period",
+                    text("no period found in the input: give the samples per period (")
+                        + key("period")
+                        + ")",
+                ))
             })?,
             true,
         ),

@@ -30,7 +30,7 @@
 //! relative = [0.08, 0.07, 0.09]     # >= 0, one per frequency
 //! ```
 
-use super::{Plant, PlantError, Units};
+use super::plant::{Plant, PlantError, Uncertainty, Units};
 use crate::lti::{Tf, Zpk};
 use crate::poly::Poly;
 use num_complex::Complex64;
@@ -228,7 +228,7 @@ pub fn from_toml_str(text: &str, path: &str) -> Result<Plant, PlantError> {
     match f.uncertainty {
         None => Ok(plant),
         Some(u) => Ok(plant.with_uncertainty(
-            super::Uncertainty::new(u.hz, u.relative)
+            Uncertainty::new(u.hz, u.relative)
                 .map_err(|e| file_err(path, format!("[uncertainty]: {e}")))?,
         )),
     }

@@ -1,5 +1,7 @@
 use super::*;
 use crate::lti::{ZeroKind, c2d_zoh, classify_discrete_zeros};
+use crate::poly::Poly;
+use num_complex::Complex64;
 
 /// Printed discretizations (2.42)-(2.57) at Tu = 400 µs: gain and zeros.
 fn printed_discrete(case: usize) -> (f64, Vec<Poly>) {

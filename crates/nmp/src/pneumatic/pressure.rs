@@ -44,7 +44,7 @@ pub(crate) fn valve_lowpass(zeta: [f64; 2], hz: [f64; 2]) -> Result<Tf<Continuou
 /// (90 and 170 Hz, `ζ = 0.7`); its low-frequency lag is `Σ 2ζ_i/ω_i = 3.79 ms`. The default
 /// plant keeps that low-pass and shortens the pure delay to `10 - 3.79 = 6.21 ms`, so that the
 /// step response shows 10 ms ([`PressurePlant::apparent_delay`]; measured by
-/// [`crate::pneumatic::valve_step`]): the measured valve dynamics are kept, and the
+/// `pneumatic::valve_step`): the measured valve dynamics are kept, and the
 /// phase they cost above the loop's crossover (where a pure delay and a low-pass differ) is the
 /// valves'. (A 10 ms pure delay *and* the low-pass, as earlier versions had, made the plant
 /// behave like 13.8 ms.)

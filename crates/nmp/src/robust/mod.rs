@@ -5,7 +5,7 @@
 //! 0.00491 µm simulated, and CPMI to 72.3 µm against 20.0 (Table 2.2, experiment row). What
 //! separates the rows is the error of the model the feedforward is designed on, and the sensor.
 //! [`robust`] designs every method on the nominal model ([`Problem::for_method`], as
-//! [`compare`](super::compare) does) and runs each design in the 2-DOF loop of Fig. 2.4 on
+//! [`compare`](crate::sim::compare::compare) does) and runs each design in the 2-DOF loop of Fig. 2.4 on
 //! `samples` perturbed plants ([`SimOptions::true_plant`]), with the feedback controller of
 //! the nominal design, optionally measured by a quantizing, noisy [`Sensor`]. Per method it
 //! gives the distribution of the largest tracking error on the samples: median, 90th and 99th
@@ -40,7 +40,7 @@
 //! `|r - y|` on the samples of its window, `y` as measured where a sensor is given (the error
 //! a stage reports). Percentiles interpolate linearly between order statistics (the `q`
 //! quantile of `n` sorted values at position `q (n - 1)`). With a zero perturbation every
-//! sample's error is [`compare`](super::compare)'s `max_error_samples` exactly.
+//! sample's error is [`compare`](crate::sim::compare::compare)'s `max_error_samples` exactly.
 
 use crate::control::{PidDesign, stabilizes};
 use crate::ff::{Feedforward, FfError, Method, Problem, Skipped, design};
@@ -48,6 +48,7 @@ use crate::plants::Plant;
 use crate::plants::perturb::{
     Deviation, Distribution, FitSpread, MAX_SPREAD_DRAWS, Perturbation, is_real, root_groups,
 };
+use crate::setting::{SettingError, key};
 use crate::sim::{RunFigures, SimOptions, simulate_figures};
 use crate::stats::quantile;
 use num_complex::Complex64;
@@ -337,7 +338,7 @@ impl Robustness {
     }
 }
 
-/// The designs of `methods` on the nominal problem, as [`compare`](super::compare) makes them.
+/// The designs of `methods` on the nominal problem, as [`compare`](crate::sim::compare::compare) makes them.
 type Designs<'a> = Vec<(Problem<'a>, Feedforward)>;
 
 fn designs<'a>(
@@ -419,7 +420,7 @@ fn check_delays(p: &Problem, extra: f64) -> Result<(), crate::Error> {
 }
 
 /// Designs every method of `methods` on the nominal problem `p` (the finite-preactuation
-/// methods share `finite_preactuation`, as in [`compare`](super::compare)) and runs each
+/// methods share `finite_preactuation`, as in [`compare`](crate::sim::compare::compare)) and runs each
 /// design in the 2-DOF loop with `feedback` on `settings.samples` perturbed plants, in
 /// parallel; `progress` is told when a sample is done (from any thread) and, once the first
 /// samples are timed, the estimated time of the study, which is refused beyond
@@ -735,7 +736,9 @@ impl SweepGrid {
     /// values evenly from `FROM` to `TO`, relative (a `%` suffix or a fraction) or seconds for
     /// the delay.
     pub fn parse(spec: &str) -> Result<Self, FfError> {
-        let bad = |why: &str| FfError::InvalidArgument(format!("`sweep` '{spec}': {why}"));
+        let bad = |why: &str| -> FfError {
+            SettingError::new("sweep", key("sweep") + format!(" '{spec}': {why}")).into()
+        };
         let parts: Vec<&str> = spec.split(':').collect();
         if parts.len() != 4 {
             return Err(bad("expected PARAM:FROM:TO:N, e.g. pole2.wn:-10%:10%:21"));

@@ -14,6 +14,10 @@
 //! metrics at the samples are those of the measured output (the error a stage reports, as the
 //! experiment row of Table 2.2); the intersample grid stays the plant's true output.
 
+pub mod advise;
+pub mod compare;
+pub mod sweep;
+
 use crate::control::PidDesign;
 use crate::ff::{Feedforward, FfError, Problem};
 use crate::lti::{Continuous, Ss, ZohSimulator};

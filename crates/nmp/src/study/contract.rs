@@ -1,10 +1,11 @@
 //! The problem settings shared by the studies ([`Limits`], [`set_until`]) and the preactuation
 //! times of a sweep ([`sweep_times`]). The studies of the loop (simulate, design, compare,
-//! advise, sweep, robust) are typed requests and records in [`super::request`]; the
+//! advise, sweep, robust) are typed requests and records in `study::request`; the
 //! computations of `nmp mrff`, `nmp wave` and `nmp pneumatic` with their records are in their
-//! own modules ([`super::mrff`], [`super::wave`], [`super::pneumatic`]).
+//! own modules (`study::mrff`, `study::wave`, `study::pneumatic`).
 
 use crate::ff::{FfError, Problem};
+use crate::setting::{SettingError, key, text};
 
 /// The preactuation times of a sweep: `count` points evenly from `from` to `to`, in seconds or
 /// (`in_tau`) in units of the dominant unstable zero's time constant of `base`. Refuses
@@ -17,15 +18,22 @@ pub fn sweep_times(
     in_tau: bool,
 ) -> Result<Vec<f64>, FfError> {
     if !(from.is_finite() && to.is_finite() && from > 0.0 && to >= from && count >= 1) {
-        return Err(FfError::InvalidArgument(format!(
-            "`preactuation` needs 0 < FROM ≤ TO and COUNT ≥ 1, got {from}:{to}:{count}"
-        )));
+        return Err(SettingError::new(
+            "preactuation",
+            key("preactuation")
+                + format!(" needs 0 < FROM ≤ TO and COUNT ≥ 1, got {from}:{to}:{count}"),
+        )
+        .into());
     }
     let unit = if in_tau {
         base.dominant_time_constant().ok_or_else(|| {
-            FfError::InvalidArgument(format!(
-                "{} has no unstable zero, so no τ: give the preactuation in seconds with `in_tau` false",
-                base.plant.name()
+            FfError::from(SettingError::new(
+                "in_tau",
+                text(format!(
+                    "{} has no unstable zero, so no τ: give the preactuation in seconds with ",
+                    base.plant.name()
+                )) + key("in_tau")
+                    + " false",
             ))
         })?
     } else {
@@ -45,7 +53,7 @@ pub fn sweep_times(
 
 /// Frame length of the multirate methods, bounds and objective of the constrained methods (the
 /// CLI's `--frame-samples`, `--redundancy`, `--mode`, `--umax` … `--objective`; flattened into
-/// the requests of [`super::request`]).
+/// the requests of `study::request`).
 #[derive(Debug, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 #[serde(default)]
 pub struct Limits {
@@ -122,10 +130,15 @@ impl Limits {
 /// Ends the simulated window of `p` at `until` \[s\], which must lie after the motion.
 pub fn set_until(p: &mut Problem, until: f64) -> Result<(), FfError> {
     if !(until.is_finite() && until > p.reference.end()) {
-        return Err(FfError::InvalidArgument(format!(
-            "`until` must be after the end of the motion ({} s), got {until}",
-            p.reference.end()
-        )));
+        return Err(SettingError::new(
+            "until",
+            key("until")
+                + format!(
+                    " must be after the end of the motion ({} s), got {until}",
+                    p.reference.end()
+                ),
+        )
+        .into());
     }
     p.t_stop = until;
     Ok(())

@@ -40,7 +40,7 @@ pub struct ExportRequest {
     /// A feedforward table to export instead of designing one (the CSV of `nmp design --out`
     /// or of `nmp learn --out`: `t,u,y_nominal`, e.g. a feedforward learned from trials),
     /// exported as it is: `method` must then be empty, and the record's `method` is `table`
-    /// ([`super::learn::table_run`]).
+    /// ([`super::request::table_run`]).
     pub ff: Option<std::path::PathBuf>,
 }
 

@@ -8,10 +8,8 @@ use crate::ident::{
     IntegratorEstimate, Integrators, Mode, Order, UNCERTAINTY_QUANTILE, UncertaintyPoint,
     Weighting,
 };
+use crate::setting::{SettingError, key, text};
 use serde::Serialize;
-
-// merge: re-export for learn/robust/request, removed at the merge
-pub use crate::ident::FitData;
 
 /// `nmp fit` / `nmp.fit`: a model fitted to a measured FRF ([`ident::fit()`]), from a file of
 /// `nmp frf --out` / `--json` (`frf`) or from a measurement ([`super::frf::FrfRequest`]'s keys).
@@ -188,18 +186,19 @@ impl FitRequest {
     /// The settings of the fit, refused before any data is read: the integrators, the order,
     /// the delay, the sampling period, the weights, then [`FitOptions::check`].
     pub fn validate(&self) -> Result<FitOptions, IdentError> {
-        let bad = |m: String| IdentError::InvalidArgument(m);
-        let count = |key: &str, s: &str, what: &str| -> Result<Option<usize>, IdentError> {
+        let count = |k: &'static str, s: &str, what: &str| -> Result<Option<usize>, IdentError> {
             match s {
                 "auto" => Ok(None),
                 s => s.parse().map(Some).map_err(|_| {
-                    bad(if s.parse::<f64>().is_ok_and(|v| v < 0.0) {
-                        format!(
-                            "`{key}` {s}: a negative number of {what}; give a count of {what} or 'auto'"
-                        )
+                    let m = if s.parse::<f64>().is_ok_and(|v| v < 0.0) {
+                        key(k)
+                            + format!(
+                                " {s}: a negative number of {what}; give a count of {what} or 'auto'"
+                            )
                     } else {
-                        format!("`{key}` must be a number of {what} or 'auto', got '{s}'")
-                    })
+                        key(k) + format!(" must be a number of {what} or 'auto', got '{s}'")
+                    };
+                    SettingError::new(k, m).into()
                 }),
             }
         };
@@ -211,21 +210,30 @@ impl FitRequest {
             "fitted" => DelayChoice::Fitted,
             "samples" => DelayChoice::WholeSamples(self.ts),
             s => DelayChoice::Fixed(s.parse().map_err(|_| {
-                bad(format!(
-                    "`delay` must be seconds, 'auto', 'fitted' or 'samples', got '{s}'"
+                IdentError::from(SettingError::new(
+                    "delay",
+                    key("delay")
+                        + format!(" must be seconds, 'auto', 'fitted' or 'samples', got '{s}'"),
                 ))
             })?),
         };
         if !(self.ts.is_finite() && self.ts > 0.0) {
-            return Err(bad(format!(
-                "`ts` must be a positive number of seconds, got {}",
-                self.ts
-            )));
+            return Err(SettingError::new(
+                "ts",
+                key("ts") + format!(" must be a positive number of seconds, got {}", self.ts),
+            )
+            .into());
         }
         if self.frf.is_some() && self.data.data.is_some() {
-            return Err(bad(
-                "give a measured FRF (`frf`) or a measurement (`data`), not both".into(),
-            ));
+            return Err(SettingError::new(
+                "data",
+                text("give a measured FRF (")
+                    + key("frf")
+                    + ") or a measurement ("
+                    + key("data")
+                    + "), not both",
+            )
+            .into());
         }
         let opts = FitOptions {
             integrators,
@@ -274,12 +282,18 @@ impl FitRequest {
         if let (Some(v), Some(path)) = (&report.validation, &self.validate)
             && !(v.median_relative_error.is_finite() && v.max_relative_error.is_finite())
         {
-            return Err(IdentError::Data(format!(
-                "{}: the model's errors on the validation measurement (`validate`) are not finite (median {}, largest {}): its response is zero or not a number at some line",
-                path.display(),
-                v.median_relative_error,
-                v.max_relative_error
-            )));
+            return Err(SettingError::new(
+                "validate",
+                text(format!(
+                    "{}: the model's errors on the validation measurement (",
+                    path.display()
+                )) + key("validate")
+                    + format!(
+                        ") are not finite (median {}, largest {}): its response is zero or not a number at some line",
+                        v.median_relative_error, v.max_relative_error
+                    ),
+            )
+            .into());
         }
         Ok(FitStudy {
             report,

@@ -3,11 +3,9 @@
 //! how).
 
 use crate::ident::{self, Frf, FrfLine, FrfOptions, IdentError};
+use crate::setting::{SettingError, key, text};
 use serde::Serialize;
 use std::path::Path;
-
-// merge: re-export for learn/robust/request, removed at the merge
-pub use crate::ident::{MAX_VALUE, Record};
 
 /// `nmp frf` / `nmp.frf`: the FRF of a measurement, a CSV file with a header row and the
 /// columns of input and output ([`ident::frf()`]).
@@ -98,19 +96,30 @@ impl FrfReport {
 impl FrfRequest {
     /// The data file and the input and output columns, which are required.
     pub fn validate(&self) -> Result<(&Path, &str, &str), IdentError> {
-        let bad = |m: &str| IdentError::InvalidArgument(m.into());
+        let required = |k: &'static str, what: &str| -> IdentError {
+            let m = key(k) + format!(" {what} is required");
+            SettingError::new(
+                k,
+                if k == "data" {
+                    m
+                } else {
+                    m + " with " + key("data")
+                },
+            )
+            .into()
+        };
         let path = self
             .data
             .as_deref()
-            .ok_or_else(|| bad("`data` FILE.csv is required"))?;
+            .ok_or_else(|| required("data", "FILE.csv"))?;
         let input = self
             .input
             .as_deref()
-            .ok_or_else(|| bad("`input` COLUMN is required with `data`"))?;
+            .ok_or_else(|| required("input", "COLUMN"))?;
         let output = self
             .output
             .as_deref()
-            .ok_or_else(|| bad("`output` COLUMN is required with `data`"))?;
+            .ok_or_else(|| required("output", "COLUMN"))?;
         Ok((path, input, output))
     }
 
@@ -144,9 +153,12 @@ impl FrfRequest {
             (Some(f), _) => f,
             (None, Some(f)) => f,
             (None, None) => {
-                return Err(IdentError::InvalidArgument(
-                    "the data has no time column 't': give the sampling frequency with `fs`".into(),
-                ));
+                return Err(SettingError::new(
+                    "fs",
+                    text("the data has no time column 't': give the sampling frequency with ")
+                        + key("fs"),
+                )
+                .into());
             }
         };
         let opts = FrfOptions {

@@ -9,7 +9,8 @@ use crate::pneumatic::{
     TABLE_7_1, TABLE_7_2, ValveStep, configurations, design_pressure, disturbance_offset, scan,
     valve_step,
 };
-use crate::study::printed::TABLE_7_3;
+use crate::printed::TABLE_7_3;
+use crate::setting::{SettingError, key};
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeMap;
 
@@ -216,20 +217,25 @@ fn printed_by_name(t: &[PrintedLoop]) -> BTreeMap<&'static str, PrintedLoopRecor
 impl PneumaticRequest {
     /// Runs the study ([`PneumaticStudy::run`]).
     pub fn run(&self) -> Result<PneumaticStudy, crate::Error> {
-        Ok(PneumaticStudy::run(self)?)
+        PneumaticStudy::run(self)
     }
 }
 
 impl PneumaticStudy {
     /// Runs the study.
-    pub fn run(a: &PneumaticRequest) -> Result<Self, crate::delay::DelayError> {
+    pub fn run(a: &PneumaticRequest) -> Result<Self, crate::Error> {
         // the settings are refused before the loops are designed (a NaN disturbance ran the
         // whole study)
         if !(a.disturbance.is_finite() && a.disturbance.abs() <= 1e150) {
-            return Err(crate::delay::DelayError::InvalidParameter(format!(
-                "`disturbance` must be a finite number of Pa/s within ±1e150, got {}",
-                a.disturbance
-            )));
+            return Err(SettingError::new(
+                "disturbance",
+                key("disturbance")
+                    + format!(
+                        " must be a finite number of Pa/s within ±1e150, got {}",
+                        a.disturbance
+                    ),
+            )
+            .into());
         }
         let mut p = StageParams::default();
         p.valve =
@@ -242,11 +248,16 @@ impl PneumaticStudy {
         // by the first scan, after the 12 s of the pressure-loop designs)
         spec.check(&p)?;
         if a.delay > spec.duration() {
-            return Err(crate::delay::DelayError::InvalidParameter(format!(
-                "`delay` = {} s is longer than the scan ({} s): the valve's delay is milliseconds (Fig. 7.4: about 10 ms)",
-                crate::fmt::seconds(a.delay),
-                crate::fmt::seconds(spec.duration())
-            )));
+            return Err(SettingError::new(
+                "delay",
+                key("delay")
+                    + format!(
+                        " = {} s is longer than the scan ({} s): the valve's delay is milliseconds (Fig. 7.4: about 10 ms)",
+                        crate::fmt::seconds(a.delay),
+                        crate::fmt::seconds(spec.duration())
+                    ),
+            )
+            .into());
         }
         let cfgs = configurations(&p)?;
         // Fig. 7.4: the supply valve opened to 20 % at t = 0, chamber 1 at the set pressure

@@ -18,9 +18,11 @@
 
 use super::contract::{Limits, set_until};
 use crate::control::{DEFAULT_PHASE_MARGIN_DEG, PidDesign, PidShape, design_pid};
+use crate::ff::table::FeedforwardTable;
 use crate::ff::{DEFAULT_SAMPLE_BUDGET, Feedforward, FfError, Method, Problem, design};
 use crate::lti::sos::Section;
 use crate::plants::Plant;
+use crate::setting::{Message, SettingError, key, text};
 use crate::sim::{ErrorMode, Metrics, SimOptions, Trace, metrics, simulate, simulate_metrics};
 use crate::traj::PiecewisePolynomial;
 use serde::{Deserialize, Serialize};
@@ -255,10 +257,11 @@ impl Window {
     /// The sample budget as a count.
     pub fn budget(&self) -> Result<usize, FfError> {
         if !(self.max_samples.is_finite() && self.max_samples >= 1.0 && self.max_samples <= 1e15) {
-            return Err(FfError::InvalidArgument(format!(
-                "`max_samples` must lie in [1, 1e15], got {}",
-                self.max_samples
-            )));
+            return Err(SettingError::new(
+                "max_samples",
+                key("max_samples") + format!(" must lie in [1, 1e15], got {}", self.max_samples),
+            )
+            .into());
         }
         Ok(self.max_samples as usize)
     }
@@ -312,7 +315,7 @@ impl DesignRequest {
     }
 
     /// The method, checked, of a feedforward that is designed; `None` where it is the table
-    /// `table`, run as it is (`simulate --ff`, `export --ff`: [`super::learn::table_run`]
+    /// `table`, run as it is (`simulate --ff`, `export --ff`: [`table_run`]
     /// refuses a method beside it).
     pub fn method_unless_table(
         &self,
@@ -333,7 +336,7 @@ impl DesignRequest {
         p: &Problem,
     ) -> Result<Feedforward, crate::Error> {
         match (table, method) {
-            (Some(path), _) => super::learn::table_run(path, self, p),
+            (Some(path), _) => table_run(path, self, p),
             (None, Some(m)) => Ok(design(m, p)?),
             (None, None) => Ok(design(self.validate()?, p)?),
         }
@@ -374,7 +377,7 @@ pub struct SimulateRequest {
     pub substeps: usize,
     /// A feedforward table to run as it is instead of designing one (the CSV of `nmp design
     /// --out` or of `nmp learn --out`: `t,u,y_nominal`): `method` must then be empty, and the
-    /// record's `method` is `table`, its `table` the file ([`super::learn::table_run`]).
+    /// record's `method` is `table`, its `table` the file ([`table_run`]).
     pub ff: Option<std::path::PathBuf>,
 }
 
@@ -418,10 +421,14 @@ impl SimulateRequest {
         let method = d.method_unless_table(self.ff.as_deref())?;
         let truth = self.true_plant.as_ref().map(|t| t.resolve()).transpose()?;
         if !(1..=1000).contains(&self.substeps) {
-            return Err(FfError::InvalidArgument(format!(
-                "`substeps` must be a whole number from 1 to 1000, got {}",
-                self.substeps
-            ))
+            return Err(SettingError::new(
+                "substeps",
+                key("substeps")
+                    + format!(
+                        " must be a whole number from 1 to 1000, got {}",
+                        self.substeps
+                    ),
+            )
             .into());
         }
         let p = d.window.problem(&setup, &d.limits)?;
@@ -662,16 +669,17 @@ fn methods_or(list: &Option<Vec<String>>, default: &[Method]) -> Result<Vec<Meth
 /// Refuses a sampling period that is not a positive number of seconds.
 fn check_ts(ts: f64) -> Result<(), crate::Error> {
     if !(ts.is_finite() && ts > 0.0) {
-        return Err(FfError::InvalidArgument(format!(
-            "`ts` must be a positive number of seconds, got {ts}"
-        ))
+        return Err(SettingError::new(
+            "ts",
+            key("ts") + format!(" must be a positive number of seconds, got {ts}"),
+        )
         .into());
     }
     Ok(())
 }
 
 /// `nmp compare` / `nmp.compare`: every method (or `methods`) on one plant and move in the
-/// loop with the feedback ([`super::compare`], Table 2.2).
+/// loop with the feedback ([`crate::sim::compare::compare`], Table 2.2).
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(default)]
 pub struct CompareRequest {
@@ -697,7 +705,7 @@ pub struct Compared {
     /// The record (the `compare` contract).
     pub report: CompareReport,
     /// The comparison.
-    pub comparison: super::Comparison,
+    pub comparison: crate::sim::compare::Comparison,
     /// The feedback controller.
     pub feedback: PidDesign,
     /// The plant and reference.
@@ -723,7 +731,7 @@ impl CompareRequest {
         let mut p = setup.problem(None)?;
         self.limits.apply(&mut p)?;
         let fb = self.feedback_settings.design(&setup.plant, p.ts)?;
-        let comparison = super::compare(&p, &methods, &fb, self.preactuation)?;
+        let comparison = crate::sim::compare::compare(&p, &methods, &fb, self.preactuation)?;
         let report = CompareReport {
             plant: setup.plant.name().to_string(),
             traj: setup.traj.clone(),
@@ -768,9 +776,9 @@ pub struct CompareReport {
     /// The feedback controller, with its sections.
     pub feedback: FeedbackRecord,
     /// Table 2.2's ordering ZPETC < NPZI < ZMETC < FB only.
-    pub table_2_2_ordering: super::Ordering,
+    pub table_2_2_ordering: crate::sim::compare::Ordering,
     /// Table 3.1's ordering FPPTC < truncated PPTC < TSA.
-    pub table_3_1_ordering: super::Ordering,
+    pub table_3_1_ordering: crate::sim::compare::Ordering,
     /// The finite-preactuation methods' preactuation \[s\].
     pub finite_preactuation_time: f64,
     /// The dominant unstable zero's time constant \[s\].
@@ -778,7 +786,7 @@ pub struct CompareReport {
 }
 
 /// `nmp advise` / `nmp.advise`: Chapter 9's guide for the preactuation the application allows
-/// ([`super::advise()`]).
+/// ([`crate::sim::advise::advise()`]).
 #[derive(Debug, Clone, Default, Serialize, Deserialize)]
 #[serde(default)]
 pub struct AdviseRequest {
@@ -801,7 +809,7 @@ pub struct Advised {
     /// The record (the `advise` contract).
     pub report: AdviseReport,
     /// The advice.
-    pub advice: super::Advice,
+    pub advice: crate::sim::advise::Advice,
     /// The plant and reference.
     pub setup: Resolved,
 }
@@ -813,9 +821,11 @@ impl AdviseRequest {
         if let Some(b) = self.preactuation_budget
             && !(b.is_finite() && b >= 0.0)
         {
-            return Err(FfError::InvalidArgument(format!(
-                "`preactuation_budget` must be a non-negative number of seconds, got {b}"
-            ))
+            return Err(SettingError::new(
+                "preactuation_budget",
+                key("preactuation_budget")
+                    + format!(" must be a non-negative number of seconds, got {b}"),
+            )
             .into());
         }
         Ok(())
@@ -832,7 +842,7 @@ impl AdviseRequest {
             phase_margin: DEFAULT_PHASE_MARGIN_DEG,
         }
         .design(&setup.plant, base.ts)?;
-        let advice = super::advise(
+        let advice = crate::sim::advise::advise(
             &base,
             &fb,
             self.preactuation_budget,
@@ -881,7 +891,7 @@ pub struct AdviseReport {
     /// The candidate with the smallest predicted error within the limits.
     pub smallest_error: Option<Method>,
     /// Every candidate.
-    pub candidates: Vec<super::AdviceCandidate>,
+    pub candidates: Vec<crate::sim::advise::AdviceCandidate>,
 }
 
 /// The methods `nmp sweep` compares by default.
@@ -928,7 +938,7 @@ pub struct Swept {
     /// The record (the `sweep` contract).
     pub report: SweepReport,
     /// The points.
-    pub points: Vec<super::SweepPoint>,
+    pub points: Vec<crate::sim::sweep::SweepPoint>,
     /// The methods, in order.
     pub methods: Vec<Method>,
     /// The preactuation times asked \[s\].
@@ -950,7 +960,7 @@ impl SweepRequest {
             phase_margin: DEFAULT_PHASE_MARGIN_DEG,
         }
         .design(&setup.plant, base.ts)?;
-        let points = super::sweep(&base, &methods, &times, &fb, progress)?;
+        let points = crate::sim::sweep::sweep(&base, &methods, &times, &fb, progress)?;
         let report = SweepReport::new(&setup, &base, &methods, &points);
         Ok(Swept {
             report,
@@ -1014,7 +1024,7 @@ impl SweepReport {
         setup: &Resolved,
         base: &Problem,
         methods: &[Method],
-        points: &[super::SweepPoint],
+        points: &[crate::sim::sweep::SweepPoint],
     ) -> Self {
         let tau = base.dominant_time_constant();
         let height = base.reference.final_value().abs();
@@ -1022,7 +1032,7 @@ impl SweepReport {
         let methods = methods
             .iter()
             .map(|m| {
-                let pts: Vec<&super::SweepPoint> =
+                let pts: Vec<&crate::sim::sweep::SweepPoint> =
                     points.iter().filter(|p| p.method == *m).collect();
                 let fit = match (*m, tau) {
                     (Method::PptcTruncated, Some(tau)) => {
@@ -1030,7 +1040,7 @@ impl SweepReport {
                             .iter()
                             .map(|p| (p.preactuation_time / tau, p.max_error))
                             .collect();
-                        super::exponential_fit(&data, 1e-12 * height).map(
+                        crate::sim::sweep::exponential_fit(&data, 1e-12 * height).map(
                             |(slope_per_tau, intercept, points)| SweepFit {
                                 slope_per_tau,
                                 intercept,
@@ -1066,7 +1076,7 @@ impl SweepReport {
 
 /// `nmp robust` / `nmp.robust`: every method designed on the nominal plant and run on
 /// perturbed plants with sensor quantization and noise, and/or the sensitivity sweep of one
-/// parameter ([`super::robust`]).
+/// parameter ([`crate::robust`]).
 #[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(default)]
 pub struct RobustRequest {
@@ -1356,105 +1366,82 @@ pub struct PerturbRecord {
     pub distribution: crate::plants::perturb::Distribution,
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    /// A request read from nothing is its default: the flattened groups keep their own
-    /// defaults (the sampling period, the reference, the phase margin, the limits).
-    #[test]
-    fn an_empty_request_is_the_default() {
-        let r: RobustRequest = serde_json::from_str("{}").unwrap();
-        assert_eq!(r.setup.ts, DEFAULT_TS);
-        assert!(r.setup.plant.is_none());
-        assert_eq!(r.samples, 500);
-        assert_eq!(r.distribution, "uniform");
-        assert_eq!(r.feedback_settings.phase_margin, DEFAULT_PHASE_MARGIN_DEG);
-        assert_eq!(r.limits, Limits::default());
-        let s: SimulateRequest = serde_json::from_str("{}").unwrap();
-        assert!(s.feedback);
-        assert_eq!(s.design.window.max_samples, DEFAULT_SAMPLE_BUDGET as f64);
-        assert!(
-            matches!(s.design.setup.traj, TrajSource::Spec(ref t) if t == crate::traj::DEFAULT_STEP_SPEC)
-        );
-    }
-
-    /// The keys are flat: a limit and a plant sit beside the study's own keys.
-    #[test]
-    fn keys_are_flat() {
-        let r: SimulateRequest = serde_json::from_str(
-            r#"{"plant": "stage-case6", "method": "mintime", "umax": 120, "ts": 0.001, "wrong_error": true}"#,
-        )
-        .unwrap();
-        assert!(
-            matches!(r.design.setup.plant, Some(PlantSource::Spec(ref p)) if p == "stage-case6")
-        );
-        assert_eq!(r.design.method, "mintime");
-        assert_eq!(r.design.limits.umax, Some(120.0));
-        assert_eq!(r.design.setup.ts, 0.001);
-        assert!(r.wrong_error);
-        let v = serde_json::to_value(SimulateRequest::default()).unwrap();
-        for key in [
-            "plant",
-            "traj",
-            "ts",
+/// A table read from `path` and run as it is (`simulate --ff`, `export --ff`): labelled
+/// [`crate::ff::TABLE_LABEL`] with the file's name, on the samples of `p`. Refused where the
+/// request also asks what only a design honours (`method`, `preactuation`, a frame length, a
+/// bound or an objective: the table is not redesigned), and where the table's nominal output
+/// ends elsewhere than the reference (more than 1 % of the move apart: the table was made for
+/// another move, and its error against this reference would be the difference).
+pub fn table_run(
+    path: &std::path::Path,
+    design: &DesignRequest,
+    p: &crate::ff::Problem,
+) -> Result<Feedforward, crate::Error> {
+    let bad = |k: &'static str, m: Message| -> crate::Error { SettingError::new(k, m).into() };
+    if !design.method.trim().is_empty() {
+        return Err(bad(
             "method",
-            "umax",
-            "objective",
-            "until",
-            "controller",
-        ] {
-            assert!(v.get(key).is_some(), "no key {key}");
+            key("ff")
+                + format!(" runs the table '{}' as it is: ", path.display())
+                + key("method")
+                + " designs a feedforward instead; give one of them",
+        ));
+    }
+    let mut unhonoured: Vec<&'static str> = Vec::new();
+    if design.window.preactuation.is_some() {
+        unhonoured.push("preactuation");
+    }
+    let (l, d) = (&design.limits, Limits::default());
+    for (given, name) in [
+        (l.frame_samples.is_some(), "frame_samples"),
+        (l.redundancy != d.redundancy, "redundancy"),
+        (l.mode != d.mode, "mode"),
+        (l.umax.is_some(), "umax"),
+        (l.umin.is_some(), "umin"),
+        (l.ymax.is_some(), "ymax"),
+        (l.ymin.is_some(), "ymin"),
+        (l.emax.is_some(), "emax"),
+        (l.emin.is_some(), "emin"),
+        (l.objective != d.objective, "objective"),
+    ] {
+        if given {
+            unhonoured.push(name);
         }
     }
-
-    /// A count below one is refused in the study's words.
-    #[test]
-    fn a_negative_sample_count_is_refused_in_words() {
-        let e = serde_json::from_str::<RobustRequest>(r#"{"samples": -1}"#).unwrap_err();
-        assert!(e.to_string().contains("needs at least one sample"), "{e}");
-    }
-
-    /// The studies with a default plant take it; the others say one is needed.
-    #[test]
-    fn the_default_plant_is_the_studys() {
-        let setup = Setup::default();
-        assert_eq!(
-            setup.resolve(Some(DEFAULT_PLANT)).unwrap().plant.name(),
-            "stage-case8"
-        );
-        let e = setup.resolve(None).unwrap_err().to_string();
-        assert!(e.contains("no plant given"), "{e}");
-    }
-
-    /// The simulate record carries the feedback's summary, the comparison's its sections.
-    #[test]
-    fn simulate_and_compare_records_keep_their_keys() {
-        let sim = SimulateRequest {
-            design: DesignRequest {
-                setup: Setup::on("stage-case8"),
-                method: "zpetc".into(),
-                ..Default::default()
-            },
-            ..Default::default()
+    if let Some(&first) = unhonoured.first() {
+        let mut names = key(first);
+        for &k in &unhonoured[1..] {
+            names = names + ", " + key(k);
         }
-        .run()
-        .unwrap();
-        let v = serde_json::to_value(&sim.report).unwrap();
-        for key in [
-            "method",
-            "max_error_samples",
-            "feedback",
-            "plant",
+        return Err(bad(
+            first,
+            key("ff")
+                + format!(" runs the table '{}' as it is, which ", path.display())
+                + names
+                + format!(
+                    " would shape only in a design: drop {}",
+                    if unhonoured.len() == 1 { "it" } else { "them" }
+                ),
+        ));
+    }
+    let table = FeedforwardTable::from_path(path, p.ts)?;
+    let end = *table.y_nominal.last().unwrap_or(&0.0);
+    let want = p.reference.final_value();
+    let scale = p.move_height().max(end.abs());
+    if (end - want).abs() > 1e-2 * scale {
+        return Err(bad(
             "traj",
-            "notes",
-        ] {
-            assert!(v.get(key).is_some(), "simulate: no key {key}");
-        }
-        assert!(v["feedback"].get("margins_met").is_some());
-        assert!(v["feedback"].get("sections").is_none());
-        let fb = FeedbackRecord::with_sections(sim.feedback.as_ref().unwrap());
-        let f = serde_json::to_value(&fb).unwrap();
-        assert!(f.get("sections").is_some() && f.get("margins_met").is_none());
+            text(format!(
+                "the table '{}' ends at y_nominal = {end:e}, the reference at {want:e}: the table was made for another move (give the ",
+                path.display()
+            )) + key("traj")
+                + " it was designed for)",
+        ));
     }
+    Ok(table
+        .feedforward(crate::ff::Method::Pptc)?
+        .as_table(path.display().to_string()))
 }
+
+#[cfg(test)]
+mod tests;

@@ -2,10 +2,10 @@
 //! study `nmp tables` / `nmp.tables` as a typed request ([`TablesRequest`]) and record
 //! ([`TablesReport`], the JSON contract).
 
-use super::printed::{TABLES_9, Table9Row};
 use super::request::{ControllerSource, DEFAULT_PLANT, FeedbackSettings, Resolved, Setup};
 use crate::control::{DEFAULT_PHASE_MARGIN_DEG, PidDesign};
 use crate::ff::{FfError, Method, Problem, design};
+use crate::printed::{TABLES_9, Table9Row};
 use crate::sim::{SimOptions, metrics, simulate};
 use serde::{Deserialize, Serialize};
 

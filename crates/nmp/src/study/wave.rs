@@ -7,7 +7,7 @@ use crate::acoustic::{
     LoopOptions, ModeAttenuation, PeakRemoval, PressureLoop, ShapingError, SpectrumPoint, WaveMode,
     WaveModel, WaveParams, WaveResponse,
 };
-use crate::study::printed::FIG_8_14_D_DB;
+use crate::printed::FIG_8_14_D_DB;
 use serde::{Deserialize, Serialize};
 
 /// `nmp wave` / `nmp.wave`: the chamber (Table 8.2's by default), the modes to list, and what

@@ -265,10 +265,15 @@ fn check_bound_scale(c: &Constraints, u_scale: f64, y_scale: f64) -> Result<(), 
             && scale > 0.0
             && v.abs() > MAX_BOUND_RATIO * scale
         {
-            return Err(FfError::InvalidArgument(format!(
-                "`{name}` = {v:e} is {:.1e} times {of} ({scale:.4e}): a regeneration with inputs or outputs that large cannot keep the move's digits in double precision; give a bound within {MAX_BOUND_RATIO:e} of it",
-                v.abs() / scale
-            )));
+            return Err(crate::setting::SettingError::new(
+                name,
+                crate::setting::key(name)
+                    + format!(
+                        " = {v:e} is {:.1e} times {of} ({scale:.4e}): a regeneration with inputs or outputs that large cannot keep the move's digits in double precision; give a bound within {MAX_BOUND_RATIO:e} of it",
+                        v.abs() / scale
+                    ),
+            )
+            .into());
         }
     }
     Ok(())

@@ -768,32 +768,38 @@ impl WindowProblem<'_> {
             }
         }
         if self.objective == Objective::Du {
-            // |Δu| ≤ s (units of u_s), including the steps into and out of the window
-            let before = self.u_before / self.constraints_scale();
-            let after = self.u_after / self.constraints_scale();
-            for k in 0..=n_s {
-                let (entries, constant): (Vec<(usize, f64)>, f64) = if k == 0 {
-                    (vec![(0, 1.0)], -before)
-                } else if k == n_s {
-                    (vec![(n_s - 1, -1.0)], after)
-                } else {
-                    (vec![(k, 1.0), (k - 1, -1.0)], 0.0)
-                };
-                for sign in [1.0, -1.0] {
-                    let mut e: Vec<(usize, f64)> =
-                        entries.iter().map(|(j, a)| (*j, sign * a)).collect();
-                    e.push((lay.slack_from, -1.0));
-                    rows.push(Row {
-                        entries: e,
-                        exact: -sign * constant,
-                        relaxed: -sign * constant,
-                        tighten: 0.0,
-                        kind: Kind::Objective,
-                    });
-                }
-            }
+            self.du_rows(lay, &mut rows);
         }
         Ok(rows)
+    }
+
+    /// The epigraph rows of the objective `max |Δu|` ([`Objective::Du`]): `|Δu| ≤ s` (units of
+    /// `u_s`), including the steps into and out of the window.
+    fn du_rows(&self, lay: &Layout, rows: &mut Vec<Row>) {
+        let n_s = self.samples;
+        let before = self.u_before / self.constraints_scale();
+        let after = self.u_after / self.constraints_scale();
+        for k in 0..=n_s {
+            let (entries, constant): (Vec<(usize, f64)>, f64) = if k == 0 {
+                (vec![(0, 1.0)], -before)
+            } else if k == n_s {
+                (vec![(n_s - 1, -1.0)], after)
+            } else {
+                (vec![(k, 1.0), (k - 1, -1.0)], 0.0)
+            };
+            for sign in [1.0, -1.0] {
+                let mut e: Vec<(usize, f64)> =
+                    entries.iter().map(|(j, a)| (*j, sign * a)).collect();
+                e.push((lay.slack_from, -1.0));
+                rows.push(Row {
+                    entries: e,
+                    exact: -sign * constant,
+                    relaxed: -sign * constant,
+                    tighten: 0.0,
+                    kind: Kind::Objective,
+                });
+            }
+        }
     }
 
     /// `u_s = max(|u_min|, |u_max|)`.

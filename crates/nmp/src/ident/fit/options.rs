@@ -1,6 +1,7 @@
 //! The settings of a fit ([`FitOptions`]) and the constants of its rules.
 
 use crate::ident::error::IdentError;
+use crate::setting::{SettingError, key};
 
 /// How many poles, or `Auto`.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,9 +63,11 @@ impl Weighting {
             "total" => Ok(Weighting::Total),
             "spread" => Ok(Weighting::Spread),
             "uniform" => Ok(Weighting::Uniform),
-            other => Err(IdentError::InvalidArgument(format!(
-                "`weights` must be total, spread or uniform, got '{other}'"
-            ))),
+            other => Err(SettingError::new(
+                "weights",
+                key("weights") + format!(" must be total, spread or uniform, got '{other}'"),
+            )
+            .into()),
         }
     }
 
@@ -118,10 +121,15 @@ impl FitOptions {
     /// is not positive, a band that is not `0 < from < to`.
     pub fn check(&self) -> Result<(), IdentError> {
         if !(1..=24).contains(&self.max_poles) {
-            return Err(IdentError::InvalidArgument(format!(
-                "`max_order` {}: the structure search needs at least 1 pole and takes at most 24",
-                self.max_poles
-            )));
+            return Err(SettingError::new(
+                "max_order",
+                key("max_order")
+                    + format!(
+                        " {}: the structure search needs at least 1 pole and takes at most 24",
+                        self.max_poles
+                    ),
+            )
+            .into());
         }
         if let Integrators::Count(q) = self.integrators
             && q > 4
@@ -152,9 +160,11 @@ impl FitOptions {
         if let Some((a, b)) = self.band
             && !(a.is_finite() && b.is_finite() && a > 0.0 && b > a)
         {
-            return Err(IdentError::InvalidArgument(format!(
-                "`band` {a}:{b}: needs 0 < FROM_HZ < TO_HZ"
-            )));
+            return Err(SettingError::new(
+                "band",
+                key("band") + format!(" {a}:{b}: needs 0 < FROM_HZ < TO_HZ"),
+            )
+            .into());
         }
         Ok(())
     }

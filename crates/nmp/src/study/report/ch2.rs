@@ -1,13 +1,15 @@
 //! Chapter 2: PPTC against the classic single-rate inverses on the fine stage (Table 2.2, Table
 //! 1.1, Figs. 2.5-2.18).
 
-use super::{BodeCurve, Chapter, Curve, Plot, ReportRow, Scale, TS, margins_text, trace_figures};
+use super::page::{
+    BodeCurve, Chapter, Curve, Plot, ReportRow, Scale, TS, margins_text, trace_figures,
+};
 use crate::Error;
 use crate::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
 use crate::ff::{Method, Problem, design, stateref::StableInverse};
 use crate::plants::from_spec;
+use crate::printed::{TABLE_2_2_EXPERIMENT, TABLE_2_2_SIM, table_1_1};
 use crate::sim::{SimOptions, metrics, simulate};
-use crate::study::printed::{TABLE_2_2_EXPERIMENT, TABLE_2_2_SIM, table_1_1};
 
 /// Chapter 2's experiments: the Bode plot of the eight cases (2.41)-(2.56) (Fig. 2.7), Table
 /// 2.2 on case 8 with its traces (Figs. 2.8-2.15), Table 1.1, the z-plane of case 8 (Fig. 2.18)

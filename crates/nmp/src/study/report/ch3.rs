@@ -1,13 +1,13 @@
 //! Chapters 3-5 and 9: finite preactuation, minimum-time preactuation and no preactuation on
 //! the fine stage (Tables 9.1-9.3 and 3.1, Figs. 3.7-3.8, 4.3-4.9, 9.1).
 
-use super::{Chapter, Curve, Plot, ReportRow, Scale, TS};
+use super::page::{Chapter, Curve, Plot, ReportRow, Scale, TS};
 use crate::Error;
 use crate::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
 use crate::ff::{FfError, Method, Problem, design};
 use crate::plants::from_spec;
+use crate::printed::{TABLE_3_1, TABLE_3_1_PREACTUATION_TAUS};
 use crate::sim::{SimOptions, metrics, simulate};
-use crate::study::printed::{TABLE_3_1, TABLE_3_1_PREACTUATION_TAUS};
 use crate::study::{TableOutcome, tables};
 
 /// Tables 9.1-9.3 and 3.1 on `stage-case8`, the largest error against the preactuation time of

@@ -1,13 +1,13 @@
 //! Chapter 6: multirate feedforward in modal form (Tables 6.1-6.2, Figs. 6.2-6.7) and its
 //! accuracy against the plant order on the embedded high-order test plants.
 
-use super::{Chapter, Curve, Plot, ReportRow, Scale, TS, trace_figures};
+use super::page::{Chapter, Curve, Plot, ReportRow, Scale, TS, trace_figures};
 use crate::Error;
 use crate::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
 use crate::ff::{Method, Problem, design};
 use crate::plants::from_spec;
+use crate::printed::{TABLE_6_1, TABLE_6_2};
 use crate::sim::{SimOptions, metrics, simulate};
-use crate::study::printed::{TABLE_6_1, TABLE_6_2};
 
 /// The condition numbers of the CCF and modal lifts (Table 6.2) and the modal route's error on
 /// `ch6` (6.34)-(6.35), case 8 and `test10`-`test24`; Table 6.1 and the traces of Figs. 6.2-6.7

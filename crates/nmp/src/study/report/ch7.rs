@@ -1,13 +1,13 @@
 //! Chapter 7: the pneumatic scan stage and the modified Smith predictor (Fig. 7.4, Tables
 //! 7.1-7.3, Figs. 7.7, 7.10, 7.12).
 
-use super::{BodeCurve, Chapter, Curve, Plot, ReportRow, Scale};
+use super::page::{BodeCurve, Chapter, Curve, Plot, ReportRow, Scale};
 use crate::Error;
 use crate::delay::smith::Predictor;
 use crate::pneumatic::{
     FIG_7_4_DELAY, ScanSpec, StageParams, TABLE_7_1, TABLE_7_2, configurations, scan, valve_step,
 };
-use crate::study::printed::TABLE_7_3;
+use crate::printed::TABLE_7_3;
 use num_complex::Complex64;
 use std::f64::consts::TAU;
 

@@ -1,11 +1,11 @@
 //! Chapter 8: the damped acoustic wave model of a cylinder and the wave cancellation filter
 //! (Figs. 8.5-8.17, Section 8.5).
 
-use super::{BodeCurve, Chapter, Curve, Plot, ReportRow, Scale};
+use super::page::{BodeCurve, Chapter, Curve, Plot, ReportRow, Scale};
 use crate::Error;
 use crate::acoustic::{LoopOptions, WaveModel, WaveParams, WaveResponse};
 use crate::lti::freq::unwrap_deg;
-use crate::study::printed::FIG_8_14_D_DB;
+use crate::printed::FIG_8_14_D_DB;
 
 /// A Bode curve of one of the responses of [`WaveModel::response`].
 fn wave_curve(

@@ -2,7 +2,7 @@
 //! study (`nmp learn --report DIR`) and the section "Learning from trials" of `nmp reproduce`
 //! ([`chapter_learning`]).
 
-use super::{Chapter, Curve, Plot, ReportRow, Scale};
+use super::page::{Chapter, Curve, Plot, ReportRow, Scale};
 use crate::Error;
 use crate::ff::Method;
 use crate::study::learn::{LearnReport, LearnRequest};

@@ -2,15 +2,15 @@
 //! table of percentiles, the error distribution per method as box plots, and the sensitivity
 //! curves ([`crate::robust`]).
 
-use super::{BoxStats, Chapter, Curve, Plot, ReportRow, Scale, TS};
+use super::page::{BoxStats, Chapter, Curve, Plot, ReportRow, Scale, TS};
 use crate::Error;
 use crate::control::{DEFAULT_PHASE_MARGIN_DEG, design_pid};
 use crate::ff::{Method, Problem};
 use crate::plants::perturb::{Distribution, Perturbation};
+use crate::printed::TABLE_2_2_EXPERIMENT;
 use crate::robust::{
     RobustSettings, Robustness, Sensitivity, SweepGrid, SweepParameter, robust, sensitivity,
 };
-use crate::study::printed::TABLE_2_2_EXPERIMENT;
 
 /// The eight methods of the report's robustness section: `nmp robust`'s default.
 pub use crate::robust::DEFAULT_METHODS as ROBUST_METHODS;
