@@ -3,7 +3,7 @@
 //!
 //! - [`model`]: the nominal loop from the feedforward to the output ([`LoopModel`]);
 //! - [`law`]: the learning laws ([`NormOptimal`], [`LawKind`], [`default_law`]);
-//! - [`contraction`]: the one-trial amplification on the plants and on a measured FRF
+//! - [`mod@contraction`]: the one-trial amplification on the plants and on a measured FRF
 //!   ([`contraction()`], [`MeasuredLoop`]) and how a law is adjusted until it contracts
 //!   ([`settle`]);
 //! - [`trial`]: trials, simulated on a plant ([`run_trials`]) or measured on the machine
@@ -50,7 +50,7 @@
 //!
 //! On the model the law never lets the error grow; on another plant it may. For each true
 //! plant of a study the one-trial amplification of long trials, `max_ω |1 - G_true L|`
-//! ([`contraction`]), is computed before the trials (`contraction`, `contraction_hz` in the
+//! ([`contraction()`]), is computed before the trials (`contraction`, `contraction_hz` in the
 //! record: the worst plant). Where it is not below 1 and the user set no gain, the learning gain
 //! `γ` is lowered in turn ([`LOWER_GAINS`]), then the change weight raised (up to
 //! [`MAX_CHANGE_WEIGHT`]), and `notes` say so. A gain below 1 is tried first because it keeps

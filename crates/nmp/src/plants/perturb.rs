@@ -433,7 +433,7 @@ pub struct FitSpread {
     pub gain_sigma: f64,
     /// Per root group (poles, then zeros, each by natural frequency, as the draws count them).
     pub roots: Vec<RootSpread>,
-    /// The draws against `W` (filled in by [`robust`], over its first [`MAX_SPREAD_DRAWS`]
+    /// The draws against `W` (filled in by `nmp::robust::robust`, over its first [`MAX_SPREAD_DRAWS`]
     /// draws at most).
     pub draws: Vec<DrawSpread>,
 }

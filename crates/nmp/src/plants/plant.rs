@@ -68,7 +68,7 @@ pub enum PlantError {
     NoDynamics,
     /// The LTI core refused the model.
     /// A perturbation of the model that is malformed or out of its domain
-    /// ([`perturb::Perturbation`]), or a plant it cannot be applied to.
+    /// ([`super::perturb::Perturbation`]), or a plant it cannot be applied to.
     #[error("{0}")]
     Perturbation(String),
     #[error(transparent)]

@@ -163,7 +163,7 @@ pub struct LearnReport {
     pub diverged_fraction: f64,
     /// Plants whose loop the feedback does not stabilize (left out of the figures).
     pub unstable_fraction: f64,
-    /// The largest one-trial amplification over the stable plants ([`contraction`]): below 1,
+    /// The largest one-trial amplification over the stable plants ([`crate::learn::contraction()`]): below 1,
     /// every trial shrinks the error at every frequency on every plant.
     pub contraction: f64,
     /// The frequency where it is largest \[Hz\].

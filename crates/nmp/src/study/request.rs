@@ -1094,7 +1094,7 @@ pub struct RobustRequest {
     #[serde(flatten)]
     pub limits: Limits,
     /// The uncertainties, e.g. `gain=5%,wn=3%,zeta=30%,delay=0:200e-6`
-    /// ([`crate::robust::Perturbation::parse`]).
+    /// ([`crate::plants::perturb::Perturbation::parse`]).
     pub perturb: Option<String>,
     /// How the relative deviations are drawn: `uniform` on `[-a, a]` or `normal` with `σ = a`
     /// (truncated at 3σ).
