@@ -4,8 +4,9 @@
 //! Applications to Positioning Stages*: models and numerics for plants with unstable zeros and
 //! delays, the dissertation's plant library, and (in later modules) its feedforward methods.
 //!
-//! Layers look only down, and no file imports one that imports it back (both checked by
-//! `tests/layers.rs`): [`setting`], [`stats`], [`fmt`], [`linalg`] at the bottom → [`poly`] →
+//! Layers look only down, and no file imports one that imports it back but in [`ff`], whose
+//! `mod.rs` and method files still close circles (both checked by `tests/layers.rs`, which lists
+//! those): [`setting`], [`stats`], [`fmt`], [`linalg`] at the bottom → [`poly`] →
 //! [`lti`] → [`delay`], [`plants`] (with [`plants::perturb`], the perturbed plants and their
 //! draws), [`traj`], [`ident`] → [`control`] → [`ff`] (with [`ff::table`], the tables that ran)
 //! → [`sim`] (with [`sim::compare`] and [`sim::sweep`]) → [`learn`], [`robust`] → [`pneumatic`] →

@@ -1148,7 +1148,7 @@ fn no_circle_between_the_files_of_a_module() {
         .iter()
         .map(|e| format!("  {} -> {}: {}", e.1, e.2, witnesses(&edges[e])))
         .collect();
-    // the circles left in `ff` and `lti` (issue 37): none may be added, and one that is broken
+    // the circles left in `ff` (issue 37): none may be added, and one that is broken
     // must leave this list, so that it only shrinks
     let known: BTreeSet<String> = KNOWN_CIRCLES.iter().map(|c| format!("  {c}")).collect();
     let new: Vec<&String> = found.iter().filter(|c| !known.contains(*c)).collect();
@@ -1173,11 +1173,11 @@ fn no_circle_between_the_files_of_a_module() {
     );
 }
 
-/// The circles between files that remain, in `ff` (its `mod.rs` holds the types every method
-/// file uses and the dispatch that calls them) and `lti` (the sampled simulator and the ZOH
-/// sampling use each other): [`no_circle_between_the_files_of_a_module`] fails on any other,
-/// and on one of these once it is broken (then it leaves this list).
-const KNOWN_CIRCLES: [&str; 41] = [
+/// The circles between files that remain, all in `ff` (its `mod.rs` holds the types every
+/// method file uses and the dispatch that calls them):
+/// [`no_circle_between_the_files_of_a_module`] fails on any other, and on one of these once it
+/// is broken (then it leaves this list).
+const KNOWN_CIRCLES: [&str; 34] = [
     "ff/cpmi.rs -> ff/mod.rs -> ff/cpmi.rs",
     "ff/cpmi.rs -> ff/pptc.rs -> ff/cpmi.rs",
     "ff/fpptc.rs -> ff/mod.rs -> ff/fpptc.rs",
@@ -1212,11 +1212,4 @@ const KNOWN_CIRCLES: [&str; 41] = [
     "ff/mod.rs -> ff/optimal/ -> ff/pptc.rs -> ff/refine.rs -> ff/modal_lift.rs -> ff/mod.rs",
     "ff/cpmi.rs -> ff/pptc.rs -> ff/refine.rs -> ff/modal_lift.rs -> ff/mod.rs -> ff/fpptc.rs -> ff/cpmi.rs",
     "ff/optimal/mod.rs -> ff/optimal/window.rs -> ff/optimal/mod.rs",
-    "lti/block_modal.rs -> lti/cascade.rs -> lti/block_modal.rs",
-    "lti/c2d.rs -> lti/sim.rs -> lti/c2d.rs",
-    "lti/mod.rs -> lti/sim.rs -> lti/mod.rs",
-    "lti/c2d.rs -> lti/mod.rs -> lti/sim.rs -> lti/c2d.rs",
-    "lti/c2d.rs -> lti/cascade.rs -> lti/mod.rs -> lti/sim.rs -> lti/c2d.rs",
-    "lti/c2d.rs -> lti/ss.rs -> lti/mod.rs -> lti/sim.rs -> lti/c2d.rs",
-    "lti/block_modal.rs -> lti/mod.rs -> lti/sim.rs -> lti/c2d.rs -> lti/cascade.rs -> lti/block_modal.rs",
 ];

@@ -154,10 +154,10 @@ pub enum FfError {
     /// sample budget ([`Problem::check_delay`]).
     #[error(
         "the plant's input delay of {} s is {} samples at Ts = {} s: with the {} samples of the window the feedforward is designed on, that is beyond the sample budget of {budget} samples (max_samples): check the delay's unit (seconds), sample at a longer period, or raise the budget",
-        crate::lti::sim::number_text(*delay),
-        crate::lti::sim::count_text(*samples),
-        crate::lti::sim::number_text(*ts),
-        crate::lti::sim::count_text(*table)
+        crate::lti::number_text(*delay),
+        crate::lti::count_text(*samples),
+        crate::lti::number_text(*ts),
+        crate::lti::count_text(*table)
     )]
     DelayBeyondBudget {
         /// The delay \[s\].

@@ -74,7 +74,7 @@ impl Factor {
 /// The real factors of the roots `v` (one per real root, `s - p`, or conjugate pair,
 /// `s² - 2 Re p s + |p|²`, represented by its member with `Im p > 0`; a root with `Im p < 0`
 /// is taken to be the conjugate of one in `v`), sorted by modulus: the units of the block-modal
-/// partition and the sections of the cascade ([`super::cascade`]).
+/// partition and the sections of the cascade (`lti::cascade`).
 pub(crate) fn real_factors(v: &[Complex64]) -> Vec<Factor> {
     let mut out: Vec<Factor> = v
         .iter()

@@ -496,7 +496,7 @@ pub fn euler_frobenius(r: usize) -> Result<Poly, LtiError> {
 }
 
 /// ZOH discretization of `e^{-s delay} G(s)` in zero-pole-gain form: with `delay = d T + θ`
-/// ([`super::sim::split_delay`]) the sampled model is `z^{-m} N(z)/A(z)`, `A` the poles
+/// ([`super::delay_states::split_delay`]) the sampled model is `z^{-m} N(z)/A(z)`, `A` the poles
 /// `e^{pT}` and `m = d + [θ > 0]` poles at the origin; `N` is recovered by interpolation on the
 /// unit circle from the exact state-space model of the modified z-transform
 /// ([`super::ZohSimulator::with_delay`]). A fractional delay adds a zero (degree of `N` one
@@ -513,13 +513,13 @@ pub fn c2d_zoh_zpk_delayed(
     if delay == 0.0 {
         return Ok(plain);
     }
-    super::sim::check_delay_states(
+    super::delay_states::check_delay_states(
         delay,
         ts,
-        super::sim::MAX_DELAY_STATES,
+        super::delay_states::MAX_DELAY_STATES,
         "the sampled delayed model holds (one pole at the origin a sample)",
     )?;
-    let (d, theta) = super::sim::split_delay(delay, ts);
+    let (d, theta) = super::delay_states::split_delay(delay, ts);
     let m = d + usize::from(theta > 0.0);
     let mut poles = plain.poles().to_vec();
     poles.extend(std::iter::repeat_n(Complex64::new(0.0, 0.0), m));

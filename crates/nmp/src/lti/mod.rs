@@ -18,6 +18,7 @@
 pub mod block_modal;
 pub mod c2d;
 pub mod cascade;
+mod delay_states;
 pub mod freq;
 pub mod sim;
 pub mod sos;
@@ -139,9 +140,9 @@ pub enum LtiError {
     /// states (one a sample) can hold.
     #[error(
         "the input delay of {} s is {} samples at Ts = {} s, beyond the {limit} samples {holder}: check the delay's unit (seconds) or sample at a longer period",
-        sim::number_text(*delay),
-        sim::count_text(*samples),
-        sim::number_text(*ts)
+        number_text(*delay),
+        count_text(*samples),
+        number_text(*ts)
     )]
     DelayTooLong {
         /// The delay \[s\].
@@ -239,5 +240,23 @@ pub(crate) fn finite(what: &'static str, value: f64) -> Result<f64, LtiError> {
         Ok(value)
     } else {
         Err(LtiError::NonFinite { what, value })
+    }
+}
+/// A number as the messages write it: plain from 1e-4 to 1e6, else in exponent form (a
+/// delay of 1e300 s is not written out in 301 digits, a noise of 1e-9 not in ten).
+pub(crate) fn number_text(x: f64) -> String {
+    if x == 0.0 || (1e-4..1e6).contains(&x.abs()) {
+        format!("{x}")
+    } else {
+        format!("{x:e}")
+    }
+}
+
+/// A count of samples as text: the whole number below 1e12, else in exponent form.
+pub(crate) fn count_text(x: f64) -> String {
+    if x.is_finite() && x.abs() < 1e12 {
+        format!("{x:.0}")
+    } else {
+        format!("{x:.3e}")
     }
 }

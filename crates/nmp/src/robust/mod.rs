@@ -135,7 +135,7 @@ impl RobustSettings {
             if v < 0.0 {
                 return Err(FfError::InvalidArgument(format!(
                     "a negative {what} ({name} = {}) has no meaning: the sensor's {what} is a number >= 0 in the output's unit (0: none)",
-                    crate::lti::sim::number_text(v)
+                    crate::lti::number_text(v)
                 )));
             }
             if !v.is_finite() {
