@@ -112,17 +112,15 @@ impl RobustSettings {
     /// Refuses settings [`robust`] cannot run: a perturbation the distribution cannot take, no
     /// samples, and what [`RobustSettings::check_sensor`] refuses. (More than [`MAX_SAMPLES`]
     /// samples are refused by [`robust`] once the first are timed, with the estimate.)
-    pub fn check(&self) -> Result<(), FfError> {
-        // the perturbation's own refusal, as the settings' (its message unchanged)
-        self.perturbation
-            .check(self.distribution)
-            .map_err(|e| FfError::InvalidArgument(e.to_string()))?;
+    pub fn check(&self) -> Result<(), crate::Error> {
+        self.perturbation.check(self.distribution)?;
         if self.samples == 0 {
             return Err(FfError::InvalidArgument(
                 "a robustness study needs at least one sample".into(),
-            ));
+            )
+            .into());
         }
-        self.check_sensor()
+        Ok(self.check_sensor()?)
     }
 
     /// Refuses a negative or non-finite quantization step or noise, and a time budget that

@@ -531,25 +531,36 @@ impl LearnRequest {
                 Ok(Some(run_trials(&run, j, plant)?))
             })
             .collect::<Result<_, _>>()?;
-        let mut report = self.summary(&runs, k0, p.ts);
-        report.contraction = amplification.0;
-        report.contraction_hz = hz(amplification.1);
-        report.frf_contraction = frf_amp.map(|a| a.0);
-        report.frf_contraction_hz = frf_amp.map(|a| hz(a.1));
-        report.notes = notes;
-        report.plant = setup.plant.name().to_string();
-        report.method = method.name().to_string();
-        report.traj = setup.traj.clone();
-        report.trial_samples = len;
-        report.law = kind.name();
-        report.weights = law;
-        Ok(report)
+        let summary = self.summary(&runs, k0, p.ts);
+        Ok(LearnReport {
+            contraction: amplification.0,
+            contraction_hz: hz(amplification.1),
+            frf_contraction: frf_amp.map(|a| a.0),
+            frf_contraction_hz: frf_amp.map(|a| hz(a.1)),
+            notes,
+            plant: setup.plant.name().to_string(),
+            method: method.name().to_string(),
+            traj: setup.traj.clone(),
+            ts: p.ts,
+            trial_samples: len,
+            trial_start: k0 as f64 * p.ts,
+            trials: summary.trials,
+            monotone_fraction: summary.monotone_fraction,
+            diverged_fraction: summary.diverged_fraction,
+            unstable_fraction: summary.unstable_fraction,
+            samples: runs.len(),
+            seed: self.seed,
+            law: kind.name(),
+            weights: law,
+            noise: self.noise,
+            quantization: self.quantization,
+            traces: summary.traces,
+        })
     }
 
-    /// The record of the plants' trials `runs` (`None`: an unstable loop) from sample `k0` at
-    /// `ts`: the figures per trial over the stable plants, the fractions, the median plant's
-    /// traces; the fields of the design and the law are filled by [`LearnRequest::run`].
-    fn summary(&self, runs: &[Option<PlantTrials>], k0: i64, ts: f64) -> LearnReport {
+    /// The figures of the plants' trials `runs` (`None`: an unstable loop) from sample `k0` at
+    /// `ts`: per trial over the stable plants, the fractions, the median plant's traces.
+    fn summary(&self, runs: &[Option<PlantTrials>], k0: i64, ts: f64) -> TrialsSummary {
         let trials = self.trials;
         let stable: Vec<&PlantTrials> = runs.iter().flatten().collect();
         let traces = if self.traces {
@@ -612,36 +623,23 @@ impl LearnRequest {
             })
             .count() as f64
             / count;
-        LearnReport {
-            contraction: f64::NAN,
-            contraction_hz: f64::NAN,
-            frf_contraction: None,
-            frf_contraction_hz: None,
-            notes: Vec::new(),
-            plant: String::new(),
-            method: String::new(),
-            traj: String::new(),
-            ts,
-            trial_samples: 0,
-            trial_start: k0 as f64 * ts,
+        TrialsSummary {
             trials: trials_out,
             monotone_fraction: monotone,
             diverged_fraction: diverged,
             unstable_fraction: (runs.len() - stable.len()) as f64 / runs.len().max(1) as f64,
-            samples: runs.len(),
-            seed: self.seed,
-            law: "",
-            weights: NormOptimal {
-                change_weight: f64::NAN,
-                input_weight: f64::NAN,
-                learning_gain: f64::NAN,
-                error_filter_hz: None,
-            },
-            noise: self.noise,
-            quantization: self.quantization,
             traces,
         }
     }
+}
+
+/// What [`LearnRequest::run`] reads off the plants' trials for its record.
+struct TrialsSummary {
+    trials: Vec<TrialRecord>,
+    monotone_fraction: f64,
+    diverged_fraction: f64,
+    unstable_fraction: f64,
+    traces: Option<LearnTraces>,
 }
 
 /// The samples a trial starting at `trial_start` adds before the nominal run's first sample
