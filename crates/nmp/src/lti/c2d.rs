@@ -127,33 +127,39 @@ pub fn c2d_zoh(tf: &Tf<Continuous>, ts: f64) -> Result<Tf<Discrete>, LtiError> {
 /// Starting from a ZPK model matters for repeated poles: recomputed from polynomial
 /// coefficients, a `k`-fold root is only determined to about `ε^{1/k}`.
 ///
-/// The zeros start as roots of the interpolated numerator and are then polished by Newton's
-/// method on the state-space `G(z)` itself, and the gain is `c γ` (or `d`): with fast sampling
-/// the intrinsic zeros cluster within `|ζ|T` of `z = 1`, where roots of a `z` polynomial lose
-/// digits, but `G(z)` does not.
+/// The zeros start as roots of the interpolated numerator and are then found on the sampled
+/// state-space `G(z)` itself, in double-double, by a simultaneous iteration
+/// ([`super::sampled_zeros`]), and the gain is `c Γ` (or `d`), also in double-double: with fast
+/// sampling the intrinsic zeros cluster within `|ζ|T` of `z = 1`, where roots of a `z`
+/// polynomial lose digits, but `G(z)` does not; and where the relative degree is high, `G(z)`
+/// in double precision is itself a cancellation. Checked against the exact response in
+/// high-precision arithmetic (`python/tests/test_c2d_reference.py`): on 1 000 random plants of
+/// orders 2-10 (clustered zeros, zeros near poles, relative degree up to 10 at `|p|T` of 0.003)
+/// the response is right to 7.6e-11 relative at worst, median 6.3e-14.
 pub fn c2d_zoh_zpk(zpk: &Zpk<Continuous>, ts: f64) -> Result<Zpk<Discrete>, LtiError> {
     // the fastest of the zeros and the poles counts for the short period
     let roots: Vec<Complex64> = zpk.zeros().iter().chain(zpk.poles()).copied().collect();
     check_period(&roots, "root", ts)?;
     let tf = zpk.to_tf()?;
-    let (num, zpoles, domain, ss) = zoh_numerator(&tf, zpk.poles(), ts)?;
-    // the zeros are polished on the sampled cascade realization where the model has one: the
+    let (num, zpoles, domain, _) = zoh_numerator(&tf, zpk.poles(), ts)?;
+    // the zeros are found on the sampled cascade realization where the model has one: the
     // companion form's G(z) loses the intrinsic zeros of a 12th-order stage (both unstable
     // ones, e^{60T} and e^{150T}, went to 1.0618), the block-modal one cancels where the
     // relative degree is high (`super::cascade`)
-    let polish_on =
+    let realization =
         match super::cascade::Cascade::new(zpk, super::cascade::SectionOrder::SlowestFirst) {
-            Ok(c) => c.ss.c2d_zoh(ts)?,
-            Err(_) => ss.clone(),
+            Ok(c) => c.ss,
+            Err(_) => Ss::from_tf(&tf)?,
         };
-    let gain = if ss.d() != 0.0 {
-        ss.d()
-    } else {
-        (ss.c() * ss.b())[0]
-    };
-    // two sets of starts: the interpolated numerator's roots, and the same with the intrinsic
+    let coarse = realization.c2d_zoh(ts)?;
+    let exact = super::sampled_zeros::ExactZoh::new(&realization, ts);
+    let gain = exact.lead();
+    // three sets of starts: the interpolated numerator's roots; the same with the intrinsic
     // zeros started at e^{zT} (the numerator's roots clustered near z = 1 are placed only to
-    // the root of its rounding); the set whose polished zeros reproduce G(z) best is kept
+    // the root of its rounding); and those images with the discretization zeros started at
+    // their limits as T → 0, the roots of the Euler-Frobenius polynomial (Table 1.1): at
+    // relative degree 11 the numerator's largest root came out at -9.8e8 for -1977. The set
+    // whose zeros reproduce the exact response best is kept.
     let roots = num.roots()?;
     let mut sampling = roots.clone();
     let mut mapped = Vec::with_capacity(roots.len());
@@ -168,11 +174,7 @@ pub fn c2d_zoh_zpk(zpk: &Zpk<Continuous>, ts: f64) -> Result<Zpk<Discrete>, LtiE
             mapped.push(e);
         }
     }
-    // and a third: the discretization zeros started at their limits as T → 0, the roots of
-    // the Euler-Frobenius polynomial (Table 1.1); at relative degree 11 the numerator's
-    // largest root came out at -9.8e8 for -1977
     let mut limits = mapped.clone();
-    limits.truncate(mapped.len() - sampling.len());
     let r = zpk.poles().len() - zpk.zeros().len();
     if r >= 2
         && let Ok(ef) = euler_frobenius(r).and_then(|p| Ok(p.roots()?))
@@ -185,111 +187,25 @@ pub fn c2d_zoh_zpk(zpk: &Zpk<Continuous>, ts: f64) -> Result<Zpk<Discrete>, LtiE
     mapped.extend(sampling);
     let mut best: Option<(f64, Vec<Complex64>)> = None;
     for starts in [roots, mapped, limits] {
-        // the upper member of each conjugate pair polished, its conjugate added (and deflated)
-        let mut zeros: Vec<Complex64> = Vec::with_capacity(starts.len());
-        for z0 in crate::poly::symmetrize(starts) {
-            if z0.im < 0.0 {
-                continue;
-            }
-            let z = polish_zero(&polish_on, z0, &zeros);
-            zeros.push(z);
-            if z.im != 0.0 {
-                zeros.push(z.conj());
-            }
-        }
-        let zeros = crate::poly::symmetrize(zeros);
+        let zeros = super::sampled_zeros::aberth(
+            &starts,
+            &zpoles,
+            |z| super::sampled_zeros::eval_f64(&coarse, z),
+            |z| exact.eval(z),
+        );
         let candidate = Zpk::with_domain(zeros.clone(), zpoles.clone(), gain, domain)?;
-        let miss = response_miss(&candidate, &polish_on, ts);
+        let (miss, excess) = exact.response_miss(&candidate, ts);
         if best.as_ref().is_none_or(|b| miss < b.0) {
             best = Some((miss, zeros));
         }
-        // the numerator's own roots, polished, reproduce G(z) to rounding on most plants:
-        // the second set only where they do not (stage-case8: 27 µs a model, 90 with both)
-        if best.as_ref().is_some_and(|b| b.0 <= 1e-10) {
+        // the numerator's own roots reproduce G(z) to its rounding on most plants: the other
+        // sets only where they do not
+        if excess <= 1.0 {
             break;
         }
     }
     let zeros = best.map(|b| b.1).unwrap_or_default();
     Zpk::with_domain(zeros, zpoles, gain, domain)
-}
-
-/// The largest relative difference between `zpk`'s response and the sampled realization's
-/// `c (zI - Φ)⁻¹ γ + d` on 48 frequencies from 1e-6 of the Nyquist frequency up to it.
-fn response_miss(zpk: &Zpk<Discrete>, ss: &Ss<Discrete>, ts: f64) -> f64 {
-    let nyq = std::f64::consts::PI / ts;
-    super::logspace(nyq * 1e-6, nyq * 0.999, 48)
-        .iter()
-        .map(|&w| {
-            let z = Complex64::from_polar(1.0, w * ts);
-            let want = ss.eval(z);
-            let got = zpk.eval(z);
-            let m = (got - want).norm() / want.norm();
-            if m.is_finite() { m } else { f64::INFINITY }
-        })
-        .fold(0.0, f64::max)
-}
-
-/// Newton steps on `G(z) = c (zI - Φ)⁻¹ γ + d` itself (`G' = -c (zI - Φ)⁻² γ`), deflated by
-/// the zeros polished before (`f = G / Π (z - zⱼ)`, `f'/f = G'/G - Σ 1/(z - zⱼ)`, Maehly's
-/// form, so that two starts near one zero do not both end on it), accepted only while `|f|`
-/// falls. `G` is evaluated without any polynomial, so zeros clustered at `z = 1` by fast
-/// sampling are recovered to the accuracy of the state-space model.
-fn polish_zero(ss: &Ss<Discrete>, z0: Complex64, found: &[Complex64]) -> Complex64 {
-    let n = ss.order();
-    let gamma =
-        DVector::<Complex64>::from_iterator(n, ss.b().iter().map(|v| Complex64::new(*v, 0.0)));
-    let eval = |z: Complex64| -> Option<(Complex64, Complex64)> {
-        let m = DMatrix::<Complex64>::from_fn(n, n, |i, j| {
-            let v = Complex64::new(-ss.a()[(i, j)], 0.0);
-            if i == j { v + z } else { v }
-        });
-        let lu = m.lu();
-        let x = lu.solve(&gamma)?;
-        let x2 = lu.solve(&x)?;
-        let mut g = Complex64::new(ss.d(), 0.0);
-        let mut dg = Complex64::new(0.0, 0.0);
-        for i in 0..n {
-            g += x[i] * ss.c()[i];
-            dg -= x2[i] * ss.c()[i];
-        }
-        Some((g, dg))
-    };
-    // |f| and the Newton step f/f' at z
-    let deflated = |z: Complex64| -> Option<(f64, Complex64)> {
-        let (g, dg) = eval(z)?;
-        let mut size = g.norm();
-        let mut log_derivative = dg / g;
-        for &r in found {
-            size /= (z - r).norm();
-            log_derivative -= (z - r).inv();
-        }
-        (size.is_finite() && log_derivative.is_finite() && log_derivative.norm() > 0.0)
-            .then(|| (size, log_derivative.inv()))
-    };
-    let mut z = z0;
-    let Some((mut size, mut step)) = deflated(z) else {
-        return z0;
-    };
-    for _ in 0..16 {
-        let cand = if z.im == 0.0 {
-            Complex64::new((z - step).re, 0.0)
-        } else {
-            z - step
-        };
-        let done = step.norm() <= 4.0 * f64::EPSILON * z.norm();
-        match deflated(cand) {
-            Some((sc, stc)) if sc < size => {
-                z = cand;
-                size = sc;
-                step = stc;
-            }
-            _ => break,
-        }
-        if done {
-            break;
-        }
-    }
-    z
 }
 
 /// The discrete numerator (monic denominator), the exact discrete poles, the domain, and the

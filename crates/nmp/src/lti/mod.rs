@@ -20,6 +20,7 @@ pub mod c2d;
 pub mod cascade;
 mod delay_states;
 pub mod freq;
+mod sampled_zeros;
 pub mod sim;
 pub mod sos;
 pub mod ss;

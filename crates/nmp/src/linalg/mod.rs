@@ -1,6 +1,6 @@
 //! Dense linear algebra the lowest layers share: Parlett-Reinsch balancing, bounded; and the
 //! scans of long tables (`max_abs`, `first_non_finite`, `first_differing`, `last_unrepeated`)
-//! in lanes the compiler vectorizes. All of it is the crate's own machinery (`pub(crate)`):
+//! in lanes the compiler vectorizes; double-double numbers and matrices ([`dd`]). All of it is the crate's own machinery (`pub(crate)`):
 //! callers outside the crate reach it through the models and designs that use it.
 //!
 //! nalgebra's `balance_parlett_reinsch` loops until its sweep leaves every row alone, with no
@@ -11,6 +11,8 @@
 //! each scaling loop at most `MAX_STEPS` halvings or doublings, and a row skipped whose norms
 //! are not finite or whose scale would leave `2^±MAX_EXPONENT`. What it returns is always a
 //! similarity `D⁻¹ A D` with a diagonal `D` of powers of two, balanced as far as it got.
+
+pub(crate) mod dd;
 
 use nalgebra::{DMatrix, DVector};
 
