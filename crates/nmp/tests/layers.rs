@@ -1148,68 +1148,13 @@ fn no_circle_between_the_files_of_a_module() {
         .iter()
         .map(|e| format!("  {} -> {}: {}", e.1, e.2, witnesses(&edges[e])))
         .collect();
-    // the circles left in `ff` (issue 37): none may be added, and one that is broken
-    // must leave this list, so that it only shrinks
-    let known: BTreeSet<String> = KNOWN_CIRCLES.iter().map(|c| format!("  {c}")).collect();
-    let new: Vec<&String> = found.iter().filter(|c| !known.contains(*c)).collect();
-    let gone: Vec<&String> = known.iter().filter(|c| !found.contains(c)).collect();
     assert!(
-        new.is_empty() && gone.is_empty(),
-        "{} new circles between the files of a module:\n{}\n{} known circles no longer found \
-         (remove them from KNOWN_CIRCLES):\n{}\nthe {} edges on the circles, with the lines \
-         that make them:\n{}",
-        new.len(),
-        new.iter()
-            .map(|c| c.as_str())
-            .collect::<Vec<_>>()
-            .join("\n"),
-        gone.len(),
-        gone.iter()
-            .map(|c| c.as_str())
-            .collect::<Vec<_>>()
-            .join("\n"),
+        found.is_empty(),
+        "{} circles between the files of a module:\n{}\nthe {} edges on the circles, with the \
+         lines that make them:\n{}",
+        found.len(),
+        found.join("\n"),
         lines.len(),
         lines.join("\n")
     );
 }
-
-/// The circles between files that remain, all in `ff` (its `mod.rs` holds the types every
-/// method file uses and the dispatch that calls them):
-/// [`no_circle_between_the_files_of_a_module`] fails on any other, and on one of these once it
-/// is broken (then it leaves this list).
-const KNOWN_CIRCLES: [&str; 34] = [
-    "ff/cpmi.rs -> ff/mod.rs -> ff/cpmi.rs",
-    "ff/cpmi.rs -> ff/pptc.rs -> ff/cpmi.rs",
-    "ff/fpptc.rs -> ff/mod.rs -> ff/fpptc.rs",
-    "ff/mod.rs -> ff/modal.rs -> ff/mod.rs",
-    "ff/mod.rs -> ff/optimal/ -> ff/mod.rs",
-    "ff/mod.rs -> ff/pptc.rs -> ff/mod.rs",
-    "ff/mod.rs -> ff/single_rate.rs -> ff/mod.rs",
-    "ff/mod.rs -> ff/stateref.rs -> ff/mod.rs",
-    "ff/modal_lift.rs -> ff/pptc.rs -> ff/modal_lift.rs",
-    "ff/modal_lift.rs -> ff/refine.rs -> ff/modal_lift.rs",
-    "ff/cpmi.rs -> ff/mod.rs -> ff/fpptc.rs -> ff/cpmi.rs",
-    "ff/cpmi.rs -> ff/mod.rs -> ff/pptc.rs -> ff/cpmi.rs",
-    "ff/cpmi.rs -> ff/pptc.rs -> ff/mod.rs -> ff/cpmi.rs",
-    "ff/fpptc.rs -> ff/pptc.rs -> ff/mod.rs -> ff/fpptc.rs",
-    "ff/mod.rs -> ff/optimal/ -> ff/modal_lift.rs -> ff/mod.rs",
-    "ff/mod.rs -> ff/optimal/ -> ff/pptc.rs -> ff/mod.rs",
-    "ff/mod.rs -> ff/optimal/ -> ff/single_rate.rs -> ff/mod.rs",
-    "ff/mod.rs -> ff/pptc.rs -> ff/modal_lift.rs -> ff/mod.rs",
-    "ff/modal_lift.rs -> ff/pptc.rs -> ff/refine.rs -> ff/modal_lift.rs",
-    "ff/cpmi.rs -> ff/mod.rs -> ff/fpptc.rs -> ff/pptc.rs -> ff/cpmi.rs",
-    "ff/cpmi.rs -> ff/mod.rs -> ff/optimal/ -> ff/pptc.rs -> ff/cpmi.rs",
-    "ff/cpmi.rs -> ff/pptc.rs -> ff/mod.rs -> ff/fpptc.rs -> ff/cpmi.rs",
-    "ff/cpmi.rs -> ff/pptc.rs -> ff/modal_lift.rs -> ff/mod.rs -> ff/cpmi.rs",
-    "ff/fpptc.rs -> ff/pptc.rs -> ff/modal_lift.rs -> ff/mod.rs -> ff/fpptc.rs",
-    "ff/mod.rs -> ff/optimal/ -> ff/modal_lift.rs -> ff/pptc.rs -> ff/mod.rs",
-    "ff/mod.rs -> ff/optimal/ -> ff/pptc.rs -> ff/modal_lift.rs -> ff/mod.rs",
-    "ff/mod.rs -> ff/pptc.rs -> ff/refine.rs -> ff/modal_lift.rs -> ff/mod.rs",
-    "ff/cpmi.rs -> ff/mod.rs -> ff/optimal/ -> ff/modal_lift.rs -> ff/pptc.rs -> ff/cpmi.rs",
-    "ff/cpmi.rs -> ff/pptc.rs -> ff/modal_lift.rs -> ff/mod.rs -> ff/fpptc.rs -> ff/cpmi.rs",
-    "ff/cpmi.rs -> ff/pptc.rs -> ff/refine.rs -> ff/modal_lift.rs -> ff/mod.rs -> ff/cpmi.rs",
-    "ff/fpptc.rs -> ff/pptc.rs -> ff/refine.rs -> ff/modal_lift.rs -> ff/mod.rs -> ff/fpptc.rs",
-    "ff/mod.rs -> ff/optimal/ -> ff/pptc.rs -> ff/refine.rs -> ff/modal_lift.rs -> ff/mod.rs",
-    "ff/cpmi.rs -> ff/pptc.rs -> ff/refine.rs -> ff/modal_lift.rs -> ff/mod.rs -> ff/fpptc.rs -> ff/cpmi.rs",
-    "ff/optimal/mod.rs -> ff/optimal/window.rs -> ff/optimal/mod.rs",
-];

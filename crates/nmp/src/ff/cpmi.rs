@@ -5,10 +5,11 @@
 //! `u[k] = u_o(k T_u)`, ignores the hold: the output lags by about half a sample. `cpmi-shifted`
 //! samples `u_o(k T_u + δ)` with the `δ` that minimizes the largest intersample error (Fig. 2.22).
 
-use super::{
-    DEFAULT_TRUNCATION, Diagnostics, Feedforward, FfError, Method, Problem, StableInverse,
-    nominal_output,
-};
+use super::error::FfError;
+use super::feedforward::{Diagnostics, Feedforward, nominal_output};
+use super::method::Method;
+use super::problem::{DEFAULT_TRUNCATION, Problem};
+use super::stateref::{DerivativeGrid, StableInverse};
 use crate::lti::{LtiError, Ss, ZohSimulator};
 
 /// CPMI sampled at `t_k = k T_u + shift` (2.16)-(2.22), labelled `method` (`cpmi`,
@@ -66,10 +67,10 @@ impl ContinuousInverse {
 
 /// The mean of `u_o` at the two ends of every sample of a grid of `n + 1` derivatives at the
 /// sample boundaries (`len + 1` points give `len` values): the reference inputs of the long
-/// frames of [`super::pptc`].
+/// frames of `pptc`, which uses this file's inverse.
 pub(crate) fn held_means(
     tf: &crate::lti::Tf<crate::lti::Continuous>,
-    grid: &super::DerivativeGrid,
+    grid: &DerivativeGrid,
 ) -> Vec<f64> {
     let inverse = ContinuousInverse::new(tf);
     means_of_ends((0..grid.len()).map(|k| inverse.input(grid.at(k))))

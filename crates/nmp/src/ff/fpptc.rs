@@ -14,13 +14,16 @@
 //! quadrature, and the equality-constrained least-squares problem is solved through its KKT
 //! system with full pivoting.
 
-use super::{DerivativeGrid, Feedforward, FfError, Method, Problem, StableInverse};
+pub use super::method::DEFAULT_REDUNDANCY;
+
+use super::error::FfError;
+use super::feedforward::Feedforward;
+use super::method::Method;
+use super::problem::Problem;
+use super::stateref::{DerivativeGrid, StableInverse};
 use crate::lti::LtiError;
 use crate::poly::Poly;
 use nalgebra::{DMatrix, DVector};
-
-/// Default redundancy `n_r` of the polynomial (Fig. 3.13).
-pub const DEFAULT_REDUNDANCY: usize = 8;
 
 /// `P_k^{(j)}(u)` for `k = 0..=degree`, `j = 0..=derivs`, as `table[j][k]`.
 fn legendre_table(u: f64, degree: usize, derivs: usize) -> Vec<Vec<f64>> {
@@ -231,7 +234,7 @@ pub fn design_with(p: &Problem, redundancy: usize) -> Result<Feedforward, FfErro
     })
 }
 
-/// FPPTC with the problem's redundancy ([`super::MethodSettings::fpptc_redundancy`], default
+/// FPPTC with the problem's redundancy ([`MethodSettings::fpptc_redundancy`](super::method::MethodSettings::fpptc_redundancy), default
 /// [`DEFAULT_REDUNDANCY`]).
 pub fn design(p: &Problem) -> Result<Feedforward, FfError> {
     design_with(p, p.settings.fpptc_redundancy)

@@ -9,7 +9,8 @@
 //! (2.38) is applied to the design model's propagated state (see [`LiftedPlant::inputs`]). Both condition numbers are reported: that of the CCF lifted matrix `B` as the
 //! dissertation defines it (Table 6.2), and that of the matrix actually factorized.
 
-use super::{DerivativeGrid, FfError};
+use super::error::FfError;
+use super::stateref::DerivativeGrid;
 use crate::lti::c2d::zoh_matrices;
 use crate::lti::{Continuous, Ss, Tf};
 use nalgebra::{DMatrix, DVector, RowDVector};

@@ -14,7 +14,7 @@
 //! The two-sample scheme makes the *selected mode* exact every two samples; the other modes
 //! follow the same input only approximately. `pptc-modal` therefore checks the full output of
 //! the design model at every frame and refuses ([`FfError::InexactModalFrames`]) when it misses
-//! the reference by more than [`super::MODAL_FRAME_TOLERANCE`] of the move.
+//! the reference by more than [`MODAL_FRAME_TOLERANCE`] of the move.
 //!
 //! Known limitation: the full-order lift is built from the CCF of the transfer function, whose
 //! coefficients lose the plant for orders above about 10 at fast sampling (`test10`-`test16`
@@ -24,9 +24,12 @@
 //! (`scripts/reachability_conditioning.py`). A full-order lift on a realization built from the
 //! ZPK form, with the state trajectory mapped into it, is the route to exact PPTC there.
 
-use super::{
-    Diagnostics, Feedforward, FfError, LiftedPlant, Method, Problem, StableInverse, nominal_output,
-};
+use super::error::{FfError, MODAL_FRAME_TOLERANCE};
+use super::feedforward::{Diagnostics, Feedforward, nominal_output};
+use super::lifted::LiftedPlant;
+use super::method::Method;
+use super::problem::{DEFAULT_TRUNCATION, Problem};
+use super::stateref::StableInverse;
 use crate::lti::LtiError;
 use crate::lti::c2d::zoh_matrices;
 use crate::poly::Poly;
@@ -360,7 +363,7 @@ pub fn design(p: &Problem, method: Method) -> Result<Feedforward, FfError> {
         let inv = StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n)?;
         let pre = match (p.preactuation, inv.preactuation_rate()) {
             (Some(t), _) => t,
-            (None, Some(sigma)) => (10.0 / super::DEFAULT_TRUNCATION).ln() / sigma,
+            (None, Some(sigma)) => (10.0 / DEFAULT_TRUNCATION).ln() / sigma,
             (None, None) => 0.0,
         };
         let i0 = -((pre / h) - 1e-9).ceil() as i64;
@@ -427,7 +430,7 @@ pub fn design(p: &Problem, method: Method) -> Result<Feedforward, FfError> {
 /// `pptc-modal` promises PPTC's exactness at the frames: the full output of the design model
 /// is checked at every frame against the reference, and the design refused with the measured
 /// error and the full-order lift's condition number when it exceeds
-/// [`super::MODAL_FRAME_TOLERANCE`] of the move. The modal scheme makes the *selected mode*
+/// [`MODAL_FRAME_TOLERANCE`] of the move. The modal scheme makes the *selected mode*
 /// exact every frame (Table 6.1); the other modes follow only approximately, which is
 /// negligible on `ch6` but not on high-order plants with strong flexible modes.
 fn check_frames(p: &Problem, y: &[f64], k0: i64, frame: usize) -> Result<(), FfError> {
@@ -438,7 +441,7 @@ fn check_frames(p: &Problem, y: &[f64], k0: i64, frame: usize) -> Result<(), FfE
         .step_by(frame)
         .map(|(i, yi)| (p.reference.eval((k0 + i as i64) as f64 * p.ts, 0) - yi).abs())
         .fold(0.0, f64::max);
-    if error <= super::MODAL_FRAME_TOLERANCE * height {
+    if error <= MODAL_FRAME_TOLERANCE * height {
         return Ok(());
     }
     let ccf_condition = match LiftedPlant::new(p.tf(), p.ts) {

@@ -1,6 +1,6 @@
 //! PPTC through the full-order lift in block-modal coordinates: the route for plants whose
 //! lifted CCF matrix is numerically singular (orders 10-24 at 400 µs), over frames of `N ≥ n`
-//! samples ([`super::pptc`] chooses `N`).
+//! samples (`pptc` chooses `N`, and designs through this lift).
 //!
 //! The lift (2.36) of the CCF is a Vandermonde-like matrix in powers of the companion matrix;
 //! from order 10 on its condition number passes 1e16 at 400 µs and the balanced CCF route
@@ -19,8 +19,10 @@
 //! degree), and nothing larger than the operands is ever formed. Measured frame errors on the
 //! true plant: 4e-17 (order 10) to 5e-16 (order 24) of the move.
 
+use super::error::FfError;
+use super::problem::{Problem, frame_delay};
 use super::refine::{Dd, DdLift, Refined};
-use super::{DerivativeGrid, FfError, Problem};
+use super::stateref::DerivativeGrid;
 use crate::linalg::{axpy, dot};
 use crate::lti::block_modal::{Block, BlockModal};
 use nalgebra::{DMatrix, DVector};
@@ -48,7 +50,7 @@ pub(crate) struct ModalLift {
     solver: FrameSolver,
     cond: f64,
     /// `Φ^{N-1} Γ₁` of a fractional input delay: the previous frame's last input in this
-    /// frame's end state ([`super::LiftedPlant::with_delay`]).
+    /// frame's end state ([`super::lifted::LiftedPlant::with_delay`]).
     carry: Option<DVector<f64>>,
 }
 
@@ -102,7 +104,7 @@ impl ModalLift {
         self.frame
     }
 
-    /// As [`super::LiftedPlant::carried_input_gain`]: the factor by which a frame's last input
+    /// As [`super::lifted::LiftedPlant::carried_input_gain`]: the factor by which a frame's last input
     /// follows the frame before's behind a fractional input delay (the solution this lift
     /// takes, the minimum-norm one for `N > n`). `None` without a delay.
     pub fn carried_input_gain(&self) -> Option<f64> {
@@ -136,7 +138,7 @@ impl ModalLift {
     /// modal design model (2.38); from frame `first_eq` on, written about the equilibrium
     /// `(x_eq, u_eq)` so that a resting trajectory gives `u_eq` exactly. For `N > n` the frame
     /// equations leave `N - n` inputs free: each frame takes the solution nearest to `u_ref`
-    /// (the frame's samples of the continuous inverse, see [`super::pptc`]), or the
+    /// (the frame's samples of the continuous inverse, see `pptc`), or the
     /// minimum-norm one without it.
     pub fn inputs(
         &self,
@@ -278,7 +280,7 @@ impl FrameConditioning {
         let ccf = crate::lti::Ss::controllable_canonical(p.tf())?;
         let b0_ccf = ccf.b()[n - 1];
         let c = DVector::from_iterator(n, bm.ss.c().iter().copied());
-        let theta = super::frame_delay(p)?;
+        let theta = frame_delay(p)?;
         let (phi, gamma, gamma1) = if theta > 0.0 {
             let (phi, g0, g1) = crate::lti::c2d::zoh_split(bm.ss.a(), bm.ss.b(), p.ts, theta);
             (phi, g0, Some(g1))
@@ -422,7 +424,7 @@ impl FrameConditioning {
     }
 
     /// The lift `B_N = [Φ^{N-1}Γ … ΦΓ Γ]` (`n × N`; behind a fractional delay the columns of
-    /// [`super::LiftedPlant::with_delay`]), its row equilibration and the condition
+    /// [`super::lifted::LiftedPlant::with_delay`]), its row equilibration and the condition
     /// number of the equilibrated matrix (infinite below `N = n`).
     fn lift(&self, frame: usize) -> (DMatrix<f64>, Vec<f64>, f64) {
         let n = self.n;

@@ -5,7 +5,7 @@
 //! inputs of each frame. The output then equals the reference exactly at every frame.
 //!
 //! The default preactuation is the shortest whole number of frames for which truncating the
-//! input before it changes the output by at most [`super::DEFAULT_TRUNCATION`] of the move: the
+//! input before it changes the output by at most [`DEFAULT_TRUNCATION`] of the move: the
 //! truncation error is the free response of the plant from `-x_d(-t_pa)`, computed exactly on
 //! the design model, and the window is lengthened by the decay rate of the slowest unstable
 //! zero until it is small enough.
@@ -40,7 +40,7 @@
 //! ([`FRAME_CONDITION_TARGETS`]). `--frame-samples N` ([`Problem::frame_samples`]) fixes `N`.
 //! If none meets the frames, the refusal ([`FfError::IllConditionedFrames`]) names the best
 //! lift's frame length, condition number and frame error, and what to change. `mrff-ccf`
-//! ([`super::Method::MrffCcf`]) is the CCF lift alone (Table 6.1).
+//! ([`Method::MrffCcf`]) is the CCF lift alone (Table 6.1).
 //!
 //! # Frames checked in double-double
 //!
@@ -56,11 +56,13 @@
 //! end of the motion and the small deviation from rest after it in double, so that it costs
 //! about what the double-precision check did.
 
+use super::error::FfError;
+use super::feedforward::{Diagnostics, Feedforward};
+use super::lifted::LiftedPlant;
+use super::method::Method;
 use super::modal_lift::{FrameConditioning, ModalLift};
-use super::{
-    DEFAULT_TRUNCATION, DerivativeGrid, Diagnostics, Feedforward, FfError, LiftedPlant, Method,
-    Problem, StableInverse,
-};
+use super::problem::{DEFAULT_TRUNCATION, Problem, frame_delay};
+use super::stateref::{DerivativeGrid, StableInverse};
 use crate::lti::LtiError;
 
 /// The frame error on the design model, relative to the move (or to the output's own swing
@@ -169,7 +171,7 @@ pub(crate) fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
             // behind a fractional delay θ the plant holds sample k's input over
             // [kT + θ, (k+1)T + θ): the means over those intervals, from a grid a sample
             // earlier (which starts before the motion)
-            let theta = super::frame_delay(p)?;
+            let theta = frame_delay(p)?;
             if theta > 0.0 {
                 let at = inv1.evaluate(
                     p.reference,
@@ -314,7 +316,7 @@ pub(crate) fn on_frames(
     }
     let mut misses: Vec<Miss> = Vec::new();
     let fc = FrameConditioning::new(p);
-    let theta = super::frame_delay(p)?;
+    let theta = frame_delay(p)?;
     if p.frame_samples.is_none_or(|nf| nf == n) {
         match LiftedPlant::with_delay(p.tf(), p.ts, theta) {
             Ok(l) => {

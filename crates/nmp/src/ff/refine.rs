@@ -18,7 +18,7 @@
 //! difference. Both `z_i` and `z_d[i]` are computed here in double-double (about 32 digits):
 //! the ZOH of each block (2.35) from its denominator multiplied out in double-double, lifted
 //! to the frame, stepped under the table; the target through the other blocks' factors as
-//! the state map of the block-modal lift ([`super::modal_lift`]) does. The residual of each
+//! the state map of the block-modal lift (`modal_lift`, which refines through this file) does. The residual of each
 //! frame, its target less the state the table's earlier frames (already corrected) and its own
 //! inputs bring, is rounded to double and solved by the lift's own factorization for the
 //! minimum-norm correction (the same backward-stable solve as the design, on a right-hand
@@ -349,7 +349,7 @@ pub(crate) type TailOutputs<'a> =
 /// `i`), stepped in double-double up to frame `settled`. From there the desired output is the
 /// final value, `c z_d[i] = c z_eq` with `z_eq` the rest state that the inputs `u_eq` hold, and
 /// the miss is `c δ_i` with `δ = z - z_eq`, which obeys `δ ← Φ^N δ + B_N (u_i - u_eq)`
-/// exactly: small, it is stepped in double (`tail_outputs`, [`super::modal_lift`]'s frame
+/// exactly: small, it is stepped in double (`tail_outputs`, `modal_lift`'s frame
 /// recursion, blocks of frames where the inputs repeat), its rounding relative to itself.
 /// Infinite where an output is not finite.
 #[allow(clippy::too_many_arguments)]

@@ -18,7 +18,10 @@
 //! `Σ α_k z^k / (B^ust(1) Σ α_k)` (unit static gain), a non-causal FIR that needs `m_T` more
 //! samples of preview: `m_T` follows from the preactuation budget, `q + m_T` samples in all.
 
-use super::{Diagnostics, Feedforward, FfError, Method, Problem, nominal_output};
+use super::error::FfError;
+use super::feedforward::{Diagnostics, Feedforward, nominal_output};
+use super::method::Method;
+use super::problem::Problem;
 use crate::lti::sos::to_sections;
 use crate::lti::{Discrete, Zpk, c2d_zoh_zpk};
 use crate::poly::Poly;

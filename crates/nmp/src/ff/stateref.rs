@@ -18,7 +18,7 @@
 //! Derivatives of `x1` follow from the Markov parameters:
 //! `x1^{(i)} = Σ_parts c A^i w + Σ_{j<i} c A^{i-1-j} b r^{(j)}`.
 
-use super::FfError;
+use super::error::FfError;
 use crate::linalg::dot;
 use crate::lti::{Continuous, Domain, Ss, Tf};
 use crate::poly::Poly;

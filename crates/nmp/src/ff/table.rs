@@ -2,7 +2,9 @@
 //! --ff` and `learn` read ([`FeedforwardTable`]), and a trial measured on the machine
 //! ([`MeasuredTrial`]).
 
-use super::{Diagnostics, Feedforward, FfError};
+use super::error::FfError;
+use super::feedforward::{Diagnostics, Feedforward};
+use super::method::Method;
 
 /// A feedforward table on the samples: what `nmp design --out` writes (`t,u,y_nominal`), and
 /// what the learning from a measured trial writes for the next one.
@@ -130,7 +132,7 @@ impl FeedforwardTable {
 
     /// The table as a [`Feedforward`] labelled `method`: single-rate (the frames it was designed on are
     /// not in the file), its preactuation time how far its first sample lies before `t = 0`.
-    pub fn feedforward(&self, method: crate::ff::Method) -> Result<Feedforward, FfError> {
+    pub fn feedforward(&self, method: Method) -> Result<Feedforward, FfError> {
         Feedforward::new(
             method,
             self.ts,

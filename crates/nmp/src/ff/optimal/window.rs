@@ -53,8 +53,8 @@
 //! [`Verdict::Undecided`], with what happened: the next attempt (other bound margin, other
 //! solver settings) is tried, and the caller never turns it into "infeasible".
 
-use super::{Constraints, Objective};
-use crate::ff::FfError;
+use crate::ff::constraints::{Constraints, Objective};
+use crate::ff::error::FfError;
 use crate::lti::c2d::zoh_matrices;
 use crate::traj::PiecewisePolynomial;
 use clarabel::algebra::CscMatrix;
