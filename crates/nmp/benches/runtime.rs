@@ -45,8 +45,11 @@ fn control_step(c: &mut Criterion) {
 fn closed_loop(c: &mut Criterion) {
     let plant = from_spec("stage-case8").unwrap();
     let r = default_step();
-    let mut p = Problem::new(&plant, &r, TS, None).unwrap();
-    p.t_stop = 40.0; // 100 000 samples after the move
+    // 100 000 samples after the move
+    let p = Problem::new(&plant, &r, TS, None)
+        .unwrap()
+        .with_t_stop(40.0)
+        .unwrap();
     let ff = design(Method::Pptc, &p).unwrap();
     let pid_design = design_pid(&plant, TS, DEFAULT_PHASE_MARGIN_DEG).unwrap();
     let samples = simulate(
@@ -142,8 +145,10 @@ fn closed_loop(c: &mut Criterion) {
 fn pptc_design(c: &mut Criterion) {
     let plant = from_spec("stage-case8").unwrap();
     let r = default_step();
-    let mut p = Problem::new(&plant, &r, TS, None).unwrap();
-    p.t_stop = 40.0;
+    let p = Problem::new(&plant, &r, TS, None)
+        .unwrap()
+        .with_t_stop(40.0)
+        .unwrap();
     let samples = design(Method::Pptc, &p).unwrap().u().len();
     let mut g = c.benchmark_group("pptc_design_stage_case8");
     g.throughput(Throughput::Elements(samples as u64));

@@ -41,10 +41,10 @@ fn main() {
         let plant = from_spec(spec).expect("plant");
         let base = Problem::new(&plant, &r, 400e-6, None).expect("problem");
         let tau = base.dominant_time_constant().expect("unstable zero");
-        let fixed = Problem {
-            preactuation: Some(2.4 * tau),
-            ..base.clone()
-        };
+        let fixed = base
+            .clone()
+            .with_preactuation(Some(2.4 * tau))
+            .expect("a preactuation");
         let (single, ff) = best_of(3, || design(Method::Mintime, &fixed));
         let (bisect, ffb) = best_of(3, || design(Method::Mintime, &base));
         let (opt, fo) = best_of(3, || design(Method::Optmrff, &base));
@@ -53,26 +53,26 @@ fn main() {
                 .map(|f| f.u().iter().fold(0.0f64, |m, v| m.max(v.abs())))
                 .unwrap_or(1.0)
         };
-        let bounded = Problem {
-            constraints: Constraints {
+        let bounded = base
+            .clone()
+            .with_constraints(Constraints {
                 umax: Some(1.5 * peak(&fo)),
                 umin: Some(-1.5 * peak(&fo)),
                 ymin: Some(-1e-4),
                 ymax: Some(1.7e-3),
                 emax: Some(1e-3),
                 emin: Some(-1e-3),
-            },
-            ..base.clone()
-        };
+            })
+            .expect("bounds");
         let (opt_b, fob) = best_of(3, || design(Method::Optmrff, &bounded));
-        let tiny = Problem {
-            constraints: Constraints {
+        let tiny = base
+            .clone()
+            .with_constraints(Constraints {
                 umax: Some(1e-300),
                 umin: Some(-1e-300),
                 ..Default::default()
-            },
-            ..base.clone()
-        };
+            })
+            .expect("bounds");
         let (refuse, fr) = best_of(3, || design(Method::Mintime, &tiny));
         println!(
             "{spec:<14} order {}: one solve at 2.4 τ {:.1} ms ({}); search {:.1} ms ({}); optmrff {:.1} ms ({}); optmrff with y/e bounds {:.1} ms ({}); u_max = 1e-300 refused in {:.2} ms ({})",

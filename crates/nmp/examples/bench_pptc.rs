@@ -97,8 +97,10 @@ fn main() {
         .preactuation_time();
     let frames_pa = (t_pa / (n as f64 * TS)).round() as i64;
     let frames = (SAMPLES / n) as i64;
-    let mut problem = Problem::new(&plant, &r, TS, Some(t_pa)).expect("problem");
-    problem.t_stop = (frames - frames_pa) as f64 * n as f64 * TS;
+    let problem = Problem::new(&plant, &r, TS, Some(t_pa))
+        .expect("problem")
+        .with_t_stop((frames - frames_pa) as f64 * n as f64 * TS)
+        .expect("a window past the move");
 
     let (nmp_s, nmp_faults, ff) = timed(|| design(Method::Pptc, &problem).expect("pptc"));
     let u_nmp = ff.into_u();

@@ -20,7 +20,7 @@ fn main() {
     let plant = from_spec("stage-case8").expect("built-in plant");
     let r = default_step();
     let p = Problem::new(&plant, &r, 400e-6, None).expect("problem");
-    let fb = design_pid(&plant, p.ts, DEFAULT_PHASE_MARGIN_DEG).expect("pid");
+    let fb = design_pid(&plant, p.ts(), DEFAULT_PHASE_MARGIN_DEG).expect("pid");
     let settings = RobustSettings {
         perturbation: Perturbation::parse("wn=3%").expect("spec"),
         distribution: Distribution::Uniform,

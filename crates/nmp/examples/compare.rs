@@ -8,7 +8,7 @@ fn main() -> Result<(), nmp::Error> {
     let plant = nmp::plants::from_spec("stage-case8")?;
     let step = nmp::traj::default_step();
     let problem = Problem::new(&plant, &step, 400e-6, None)?;
-    let pid = design_pid(&plant, problem.ts, DEFAULT_PHASE_MARGIN_DEG)?;
+    let pid = design_pid(&plant, problem.ts(), DEFAULT_PHASE_MARGIN_DEG)?;
     let c = nmp::sim::compare::compare(&problem, &Method::ALL, &pid, None)?;
     for row in &c.rows {
         let m = &row.metrics;

@@ -105,7 +105,7 @@ struct Oracle {
 
 impl Oracle {
     fn new(p: &Problem) -> Oracle {
-        let (phi, gamma) = modal_zoh(p.plant);
+        let (phi, gamma) = modal_zoh(p.plant());
         let pptc = design(Method::Pptc, p).unwrap();
         Oracle {
             phi,
@@ -186,25 +186,25 @@ fn problem<'a>(plant: &'a Plant, r: &'a nmp::traj::PiecewisePolynomial) -> Probl
 }
 
 fn with_bound<'a>(p: &Problem<'a>, umax: f64, pre: Option<f64>) -> Problem<'a> {
-    Problem {
-        constraints: Constraints {
+    p.clone()
+        .with_constraints(Constraints {
             umax: Some(umax),
             umin: Some(-umax),
             ..Default::default()
-        },
-        preactuation: pre,
-        ..p.clone()
-    }
+        })
+        .unwrap()
+        .with_preactuation(pre)
+        .unwrap()
 }
 
 /// The production minimal frame count (None: proven infeasible).
 fn production_frames(p: &Problem) -> Option<usize> {
     match design(Method::Mintime, p) {
         Ok(ff) => {
-            Some((ff.preactuation_time() / (ff.frame_samples() as f64 * p.ts)).round() as usize)
+            Some((ff.preactuation_time() / (ff.frame_samples() as f64 * p.ts())).round() as usize)
         }
         Err(FfError::Infeasible(_)) => None,
-        Err(e) => panic!("mintime on {}: {e}", p.plant.name()),
+        Err(e) => panic!("mintime on {}: {e}", p.plant().name()),
     }
 }
 
@@ -497,7 +497,7 @@ fn frame_error_from_t0(p: &Problem, ff: &nmp::ff::Feedforward) -> f64 {
         .enumerate()
         .map(|(i, y)| (ff.k0() + i as i64, y))
         .filter(|(k, _)| *k >= 0 && k % n == 0)
-        .map(|(k, y)| (p.reference.eval(k as f64 * p.ts, 0) - y).abs() / h)
+        .map(|(k, y)| (p.reference().eval(k as f64 * p.ts(), 0) - y).abs() / h)
         .fold(0.0, f64::max)
 }
 
@@ -759,11 +759,11 @@ fn objectives_and_output_bounds_hold_on_the_intersample_grid() {
                 emax: Some(2.0 * base.max_error_samples),
                 emin: Some(-2.0 * base.max_error_samples),
             };
-            let q = Problem {
-                constraints: c,
-                objective,
-                ..p.clone()
-            };
+            let q = p
+                .clone()
+                .with_constraints(c)
+                .unwrap()
+                .with_objective(objective);
             let ff = design(method, &q).unwrap_or_else(|e| panic!("{method:?} {objective:?}: {e}"));
             let tr = simulate(&q, &ff, &SimOptions::default()).unwrap();
             let m = metrics(&q, &tr);

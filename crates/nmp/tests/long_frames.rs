@@ -52,14 +52,14 @@ fn order12() -> Plant {
 /// The largest error at the frames of the feedforward alone on the cascade realization,
 /// relative to the move (or the output's own swing where that is larger).
 fn frame_error(p: &Problem, ff: &nmp::ff::Feedforward, from: f64) -> f64 {
-    let ss = cascade(p.plant.zpk()).expect("the zeros fit the sections");
+    let ss = cascade(p.plant().zpk()).expect("the zeros fit the sections");
     let y = response(p, ff, &ss);
     let worst = y
         .iter()
         .enumerate()
         .step_by(ff.frame_samples())
         .filter(|(i, _)| ff.time(*i) >= from - 1e-12)
-        .map(|(i, yk)| (p.reference.eval(ff.time(i), 0) - yk).abs())
+        .map(|(i, yk)| (p.reference().eval(ff.time(i), 0) - yk).abs())
         .fold(0.0, f64::max);
     let swing = y.iter().fold(p.move_height(), |m, v| m.max(v.abs()));
     worst / swing
@@ -89,7 +89,7 @@ fn the_order_12_plant_is_exact_at_its_frames_open_loop_and_in_the_loop() {
     let e = frame_error(&p, &ff, f64::NEG_INFINITY);
     assert!(e <= 1e-9, "open-loop frame error {e:e} of the move");
     // in the 2-DOF loop with the automatic feedback
-    let fb = design_pid(&plant, p.ts, DEFAULT_PHASE_MARGIN_DEG).unwrap();
+    let fb = design_pid(&plant, p.ts(), DEFAULT_PHASE_MARGIN_DEG).unwrap();
     let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb)).unwrap();
     let m = metrics(&p, &tr);
     assert!(
@@ -115,17 +115,18 @@ fn the_order_12_plant_is_exact_at_its_frames_open_loop_and_in_the_loop() {
 fn a_given_frame_length_is_kept_and_a_short_one_refused() {
     let plant = order12();
     let r = step_for(12);
-    let mut p = Problem::new(&plant, &r, 400e-6, None).unwrap();
-    p.frame_samples = Some(200);
+    let mut p = Problem::new(&plant, &r, 400e-6, None)
+        .unwrap()
+        .with_frame_samples(Some(200));
     let ff = design(Method::Pptc, &p).unwrap();
     assert_eq!(ff.frame_samples(), 200);
     assert!(frame_error(&p, &ff, f64::NEG_INFINITY) <= 1e-9);
-    p.frame_samples = Some(11);
+    p = p.with_frame_samples(Some(11));
     let e = design(Method::Pptc, &p).unwrap_err();
     assert!(matches!(e, FfError::InvalidArgument(_)), "{e}");
     assert!(e.to_string().contains("order 12"), "{e}");
     // at 12 samples only the singular lifts are left: refused with their condition numbers
-    p.frame_samples = Some(12);
+    p = p.with_frame_samples(Some(12));
     let e = design(Method::Pptc, &p).unwrap_err();
     assert!(
         matches!(
@@ -141,10 +142,10 @@ fn a_given_frame_length_is_kept_and_a_short_one_refused() {
     // the dissertation's plants keep their n-sample frames, bit for bit
     let case8 = nmp::plants::from_spec("stage-case8").unwrap();
     let r8 = nmp::traj::default_step();
-    let mut p8 = Problem::new(&case8, &r8, 400e-6, None).unwrap();
+    let p8 = Problem::new(&case8, &r8, 400e-6, None).unwrap();
     let auto = design(Method::Pptc, &p8).unwrap();
     assert_eq!(auto.frame_samples(), case8.order());
-    p8.frame_samples = Some(case8.order());
+    let p8 = p8.with_frame_samples(Some(case8.order()));
     assert_eq!(design(Method::Pptc, &p8).unwrap(), auto);
 }
 

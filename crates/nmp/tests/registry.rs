@@ -112,9 +112,14 @@ fn the_delay_policy_is_what_the_design_does() {
         .with_delay(2.5 * 400e-6)
         .unwrap();
     let r = nmp::traj::from_spec(nmp::traj::DEFAULT_STEP_SPEC).unwrap();
-    let mut p = Problem::new(&plant, &r, 400e-6, None).unwrap();
-    p.constraints.umax = Some(200.0);
-    p.constraints.umin = Some(-200.0);
+    let p = Problem::new(&plant, &r, 400e-6, None)
+        .unwrap()
+        .with_constraints(nmp::ff::optimal::Constraints {
+            umax: Some(200.0),
+            umin: Some(-200.0),
+            ..Default::default()
+        })
+        .unwrap();
     for info in METHODS.iter() {
         let out = design(info.method, &p);
         match (info.delay, out) {

@@ -29,7 +29,7 @@ fn a_zero_perturbation_reproduces_compare_bit_for_bit() {
     let plant = from_spec("stage-case8").unwrap();
     let r = default_step();
     let p = Problem::new(&plant, &r, 4e-4, None).unwrap();
-    let fb = design_pid(&plant, p.ts, 37.0).unwrap();
+    let fb = design_pid(&plant, p.ts(), 37.0).unwrap();
     let cmp = nmp::sim::compare::compare(&p, &EIGHT, &fb, None).unwrap();
     let s = settings("gain=0%,wn=0,zeta=0%,delay=0:0", 3, 1);
     let out = robust(&p, &EIGHT, &fb, None, &s, &|| {}).unwrap();
@@ -57,7 +57,7 @@ fn a_sample_equals_simulate_on_its_perturbed_plant() {
     let plant = from_spec("stage-case8").unwrap();
     let r = default_step();
     let p = Problem::new(&plant, &r, 4e-4, None).unwrap();
-    let fb = design_pid(&plant, p.ts, 37.0).unwrap();
+    let fb = design_pid(&plant, p.ts(), 37.0).unwrap();
     let mut s = settings("gain=5%,wn=3%,zeta=30%,delay=0:200e-6", 4, 9);
     s.noise_rms = 2e-9;
     s.quantization = 1e-9;
@@ -67,7 +67,7 @@ fn a_sample_equals_simulate_on_its_perturbed_plant() {
     let dev = Deviation::draw(&plant, &s.perturbation, s.distribution, s.seed, i as u64);
     assert!(dev.gain != 0.0 && dev.delay > 0.0 && dev.delay < 200e-6);
     let truth = dev.apply(&plant).unwrap();
-    assert!(nmp::control::stabilizes(&truth, p.ts, &fb).unwrap());
+    assert!(nmp::control::stabilizes(&truth, p.ts(), &fb).unwrap());
     for m in &out.methods {
         let ff = nmp::ff::design(m.method, &p).unwrap();
         let opts = SimOptions {
@@ -112,7 +112,7 @@ fn three_percent_frequency_mismatch_pptc_beats_zpetc_on_any_thread_count() {
     let plant = from_spec("stage-case8").unwrap();
     let r = default_step();
     let p = Problem::new(&plant, &r, 4e-4, None).unwrap();
-    let fb = design_pid(&plant, p.ts, 37.0).unwrap();
+    let fb = design_pid(&plant, p.ts(), 37.0).unwrap();
     let s = settings("wn=3%", 40, 1);
     let run = |threads: usize| {
         rayon::ThreadPoolBuilder::new()
@@ -169,7 +169,7 @@ fn the_sensor_sets_pptcs_floor() {
     let plant = from_spec("stage-case8").unwrap();
     let r = default_step();
     let p = Problem::new(&plant, &r, 4e-4, None).unwrap();
-    let fb = design_pid(&plant, p.ts, 37.0).unwrap();
+    let fb = design_pid(&plant, p.ts(), 37.0).unwrap();
     let methods = [Method::Pptc];
     let exact = robust(&p, &methods, &fb, None, &settings("wn=0", 8, 1), &|| {}).unwrap();
     // on the model PPTC is exact at the frames
@@ -201,7 +201,7 @@ fn an_unstable_loop_is_counted_not_dropped_and_a_sweep_is_deterministic() {
     let plant = from_spec("stage-case8").unwrap();
     let r = default_step();
     let p = Problem::new(&plant, &r, 4e-4, None).unwrap();
-    let fb = design_pid(&plant, p.ts, 37.0).unwrap();
+    let fb = design_pid(&plant, p.ts(), 37.0).unwrap();
     // the PID has 6 dB of gain margin: twice the gain or more destabilizes every loop
     let values = [-0.5, 0.0, 1.5];
     let s = settings("", 1, 1);
@@ -354,7 +354,7 @@ fn the_feedback_rms_is_the_traces() {
     let plant = from_spec("stage-case8").unwrap();
     let r = default_step();
     let p = Problem::new(&plant, &r, 4e-4, None).unwrap();
-    let fb = design_pid(&plant, p.ts, 37.0).unwrap();
+    let fb = design_pid(&plant, p.ts(), 37.0).unwrap();
     let s = settings("gain=5%,wn=3%", 1, 5);
     let out = robust(&p, &[Method::Zpetc], &fb, None, &s, &|| {}).unwrap();
     let truth = Deviation::draw(&plant, &s.perturbation, s.distribution, 5, 0)

@@ -20,25 +20,39 @@ pub fn design(method: Method, p: &Problem, shift: f64) -> Result<Feedforward, Ff
         return Err(FfError::Lti(LtiError::NotStrictlyProper { what: "CPMI" }));
     }
     let n = tf.order();
-    p.reference.check_smooth(n, n)?;
-    let inv = StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n + 1)?;
-    let t_pa = match (p.preactuation, inv.preactuation_rate()) {
+    p.reference().check_smooth(n, n)?;
+    let inv = StableInverse::with_zeros(tf, p.plant().zpk().zeros(), n + 1)?;
+    let t_pa = match (p.preactuation(), inv.preactuation_rate()) {
         (Some(t), _) => t,
         (None, Some(sigma)) => (10.0 / DEFAULT_TRUNCATION).ln() / sigma,
         (None, None) => 0.0,
     };
-    let k0 = -((t_pa + shift.max(0.0)) / p.ts - 1e-9).ceil() as i64;
-    let k1 = p.sample_ceil(p.t_stop);
+    let k0 = -((t_pa + shift.max(0.0)) / p.ts() - 1e-9).ceil() as i64;
+    let k1 = p.sample_ceil(p.t_stop());
     let len = (k1 - k0) as usize;
-    let grid = inv.evaluate(p.reference, k0 as f64 * p.ts + shift, p.ts, len, n + 1)?;
+    let grid = inv.evaluate(
+        p.reference(),
+        k0 as f64 * p.ts() + shift,
+        p.ts(),
+        len,
+        n + 1,
+    )?;
     let inverse = ContinuousInverse::new(tf);
     let u: Vec<f64> = (0..len).map(|k| inverse.input(grid.at(k))).collect();
-    let y_nominal = nominal_output(p.plant, p.ts, &u)?;
+    let y_nominal = nominal_output(p.plant(), p.ts(), &u)?;
     let diagnostics = Diagnostics {
         shift: (method == Method::CpmiShifted).then_some(shift),
-        ..Diagnostics::single_rate(-(k0 as f64) * p.ts, 0)
+        ..Diagnostics::single_rate(-(k0 as f64) * p.ts(), 0)
     };
-    Feedforward::new(method, p.ts, k0, u, p.final_input(), y_nominal, diagnostics)
+    Feedforward::new(
+        method,
+        p.ts(),
+        k0,
+        u,
+        p.final_input(),
+        y_nominal,
+        diagnostics,
+    )
 }
 
 /// The continuous inverse's input `u_o = (1/b0) [a0 … a_{n-1} 1] [x1, ρx1, …, ρⁿx1]` (2.19)
@@ -97,12 +111,12 @@ pub(crate) fn open_loop_intersample_error(
     ff: &Feedforward,
     substeps: usize,
 ) -> Result<f64, FfError> {
-    let sim = ZohSimulator::with_delay(&Ss::from_tf(p.tf())?, p.ts, substeps, p.plant.delay())?;
+    let sim = ZohSimulator::with_delay(&Ss::from_tf(p.tf())?, p.ts(), substeps, p.plant().delay())?;
     let resp = sim.simulate(&ff.u, None)?;
     let mut worst: f64 = 0.0;
     for (j, y) in resp.intersample.iter().enumerate() {
-        let t = (ff.k0 as f64 + j as f64 / substeps as f64) * p.ts;
-        worst = worst.max((p.reference.eval(t, 0) - y).abs());
+        let t = (ff.k0 as f64 + j as f64 / substeps as f64) * p.ts();
+        worst = worst.max((p.reference().eval(t, 0) - y).abs());
     }
     Ok(worst)
 }
@@ -111,11 +125,11 @@ pub(crate) fn open_loop_intersample_error(
 /// 31 shifts, then golden-section refinement around the best. On a plant with an input delay
 /// `τ` the inverse is sampled `τ + δ` early, the error measured on the delayed plant.
 pub fn design_best_shift(p: &Problem) -> Result<Feedforward, FfError> {
-    let tau = p.plant.delay();
+    let tau = p.plant().delay();
     let cost = |d: f64| -> Result<f64, FfError> {
         open_loop_intersample_error(p, &design(Method::CpmiShifted, p, tau + d)?, 20)
     };
-    let span = 1.5 * p.ts;
+    let span = 1.5 * p.ts();
     let count = 31;
     let mut best = (0.0, f64::INFINITY);
     for i in 0..count {
@@ -152,7 +166,7 @@ pub fn design_best_shift(p: &Problem) -> Result<Feedforward, FfError> {
     ff.shift = Some(d);
     ff.notes.push(format!(
         "best shift {:.4} samples ({:.3e} s) of the CPMI input",
-        d / p.ts,
+        d / p.ts(),
         d
     ));
     Ok(ff)
@@ -178,7 +192,7 @@ mod tests {
             for (i, y) in ff.y_nominal.iter().enumerate() {
                 let t = ff.time(i);
                 on_time = on_time.max((y - r.eval(t, 0)).abs());
-                late = late.max((y - r.eval(t - 0.5 * p.ts, 0)).abs());
+                late = late.max((y - r.eval(t - 0.5 * p.ts(), 0)).abs());
             }
             assert!(late < 0.1 * on_time, "{spec}: {late:e} against {on_time:e}");
             assert!(ff.preactuation_time >= 0.0 && ff.shift.is_none());

@@ -172,9 +172,9 @@ pub fn design_with(p: &Problem, redundancy: usize) -> Result<Feedforward, FfErro
         return Err(FfError::Lti(LtiError::NotStrictlyProper { what: "FPPTC" }));
     }
     let n = tf.order();
-    p.reference.check_smooth(n, n)?;
-    let inv = StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n)?;
-    if p.reference.start() < 0.0 {
+    p.reference().check_smooth(n, n)?;
+    let inv = StableInverse::with_zeros(tf, p.plant().zpk().zeros(), n)?;
+    if p.reference().start() < 0.0 {
         return Err(FfError::InvalidArgument(
             "FPPTC regenerates the trajectory before t = 0: the motion must start at t ≥ 0".into(),
         ));
@@ -183,7 +183,7 @@ pub fn design_with(p: &Problem, redundancy: usize) -> Result<Feedforward, FfErro
     let b = tf.num().scale(1.0 / tf.num().coeff(0));
     super::pptc::on_frames(p, false, |lift| {
         let nf = lift.frame_samples();
-        let tr = nf as f64 * p.ts;
+        let tr = nf as f64 * p.ts();
         let n_pa = p.finite_preactuation_frames_of(nf) as i64;
         if n_pa < 1 {
             return Err(FfError::InvalidArgument(format!(
@@ -191,8 +191,8 @@ pub fn design_with(p: &Problem, redundancy: usize) -> Result<Feedforward, FfErro
             )));
         }
         let t_pa = n_pa as f64 * tr;
-        let i_stop = ((p.t_stop / tr) - 1e-9).ceil().max(1.0) as usize;
-        let after = inv.evaluate(p.reference, 0.0, tr, i_stop + 1, n)?;
+        let i_stop = ((p.t_stop() / tr) - 1e-9).ceil().max(1.0) as usize;
+        let after = inv.evaluate(p.reference(), 0.0, tr, i_stop + 1, n)?;
         let regen = regenerate(&b, after.at(0), t_pa, redundancy)?;
         let np = n_pa as usize;
         let mut data = Vec::with_capacity((np + after.rest_from) * n);
@@ -216,10 +216,10 @@ pub fn design_with(p: &Problem, redundancy: usize) -> Result<Feedforward, FfErro
             let samples = (grid.len() - 1) * nf;
             p.check_budget("the continuous inverse", (samples * (n + 1)) as f64)?;
             let inverse = super::cpmi::ContinuousInverse::new(tf);
-            let inv1 = StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n + 1)?;
-            let at = inv1.evaluate(p.reference, 0.0, p.ts, samples - before + 1, n + 1)?;
+            let inv1 = StableInverse::with_zeros(tf, p.plant().zpk().zeros(), n + 1)?;
+            let at = inv1.evaluate(p.reference(), 0.0, p.ts(), samples - before + 1, n + 1)?;
             let ends = (0..before)
-                .map(|k| inverse.input(&regen.derivatives(-t_pa + k as f64 * p.ts, n + 1)))
+                .map(|k| inverse.input(&regen.derivatives(-t_pa + k as f64 * p.ts(), n + 1)))
                 .chain((0..at.len()).map(|k| inverse.input(at.at(k))));
             Some(super::cpmi::means_of_ends(ends))
         } else {
@@ -237,7 +237,7 @@ pub fn design_with(p: &Problem, redundancy: usize) -> Result<Feedforward, FfErro
 /// FPPTC with the problem's redundancy ([`MethodSettings::fpptc_redundancy`](super::method::MethodSettings::fpptc_redundancy), default
 /// [`DEFAULT_REDUNDANCY`]).
 pub fn design(p: &Problem) -> Result<Feedforward, FfError> {
-    design_with(p, p.settings.fpptc_redundancy)
+    design_with(p, p.settings().fpptc_redundancy)
 }
 
 #[cfg(test)]

@@ -208,7 +208,7 @@ fn residual(
 impl ModalForm {
     /// The modal form of `p`'s plant.
     pub fn new(p: &Problem) -> Result<Self, FfError> {
-        let zpk = p.plant.zpk();
+        let zpk = p.plant().zpk();
         let modes = modes(zpk.zeros(), zpk.poles(), zpk.gain())?;
         let (a, b, c) = block_diagonal(&modes);
         let n = b.len();
@@ -321,9 +321,9 @@ pub fn lift_mode(m: &Mode, ts: f64) -> ModeLift {
 pub fn design(p: &Problem, method: Method) -> Result<Feedforward, FfError> {
     let tf = p.tf();
     let n = tf.order();
-    p.reference.check_smooth(n, n)?;
+    p.reference().check_smooth(n, n)?;
     let mf = ModalForm::new(p)?;
-    let sel = p.settings.modal_mode;
+    let sel = p.settings().modal_mode;
     if sel >= mf.modes.len() {
         return Err(FfError::InvalidArgument(format!(
             "modal_mode = {sel}: the modal form has {} modes (0 is the slowest)",
@@ -332,12 +332,12 @@ pub fn design(p: &Problem, method: Method) -> Result<Feedforward, FfError> {
     }
     let mode = mf.modes[sel];
     let k = mode.order;
-    let lift = lift_mode(&mode, p.ts);
+    let lift = lift_mode(&mode, p.ts());
     let frame = k; // samples per frame
-    let h = frame as f64 * p.ts;
+    let h = frame as f64 * p.ts();
     // the selected mode's offset in x_mf
     let offset: usize = mf.modes[..sel].iter().map(|m| m.order).sum();
-    let i_stop = ((p.t_stop / h) - 1e-9).ceil().max(1.0) as i64;
+    let i_stop = ((p.t_stop() / h) - 1e-9).ceil().max(1.0) as i64;
     let (states, i0, notes): (Vec<Vec<f64>>, i64, Vec<String>) = if method == Method::Mrff2ndApprox
     {
         // (6.41): the mode alone as the plant, its own state trajectory x = [x1, x1']
@@ -351,7 +351,7 @@ pub fn design(p: &Problem, method: Method) -> Result<Feedforward, FfError> {
         let _ = am;
         let approx = crate::lti::Tf::new(num, den)?;
         let inv = StableInverse::new(&approx, k)?;
-        let grid = inv.evaluate(p.reference, 0.0, h, (i_stop + 1) as usize, k)?;
+        let grid = inv.evaluate(p.reference(), 0.0, h, (i_stop + 1) as usize, k)?;
         // in the mode's CCF (6.15): x = [x1, x1'] scaled by b0 as in (2.4)
         let st = (0..grid.len()).map(|i| grid.at(i).to_vec()).collect();
         (
@@ -360,15 +360,15 @@ pub fn design(p: &Problem, method: Method) -> Result<Feedforward, FfError> {
             vec!["the plant approximated by its slowest mode alone (6.41)".into()],
         )
     } else {
-        let inv = StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n)?;
-        let pre = match (p.preactuation, inv.preactuation_rate()) {
+        let inv = StableInverse::with_zeros(tf, p.plant().zpk().zeros(), n)?;
+        let pre = match (p.preactuation(), inv.preactuation_rate()) {
             (Some(t), _) => t,
             (None, Some(sigma)) => (10.0 / DEFAULT_TRUNCATION).ln() / sigma,
             (None, None) => 0.0,
         };
         let i0 = -((pre / h) - 1e-9).ceil() as i64;
         let len = (i_stop - i0 + 1) as usize;
-        let grid = inv.evaluate(p.reference, i0 as f64 * h, h, len, n)?;
+        let grid = inv.evaluate(p.reference(), i0 as f64 * h, h, len, n)?;
         let st = (0..grid.len())
             .map(|i| {
                 let x = DVector::from_column_slice(grid.at(i));
@@ -408,7 +408,7 @@ pub fn design(p: &Problem, method: Method) -> Result<Feedforward, FfError> {
         })?;
         u.extend(sol.iter());
     }
-    let y_nominal = nominal_output(p.plant, p.ts, &u)?;
+    let y_nominal = nominal_output(p.plant(), p.ts(), &u)?;
     if method == Method::PptcModal {
         check_frames(p, &y_nominal, i0 * frame as i64, frame)?;
     }
@@ -418,7 +418,7 @@ pub fn design(p: &Problem, method: Method) -> Result<Feedforward, FfError> {
     };
     Feedforward::new(
         method,
-        p.ts,
+        p.ts(),
         i0 * frame as i64,
         u,
         p.final_input(),
@@ -439,12 +439,12 @@ fn check_frames(p: &Problem, y: &[f64], k0: i64, frame: usize) -> Result<(), FfE
         .iter()
         .enumerate()
         .step_by(frame)
-        .map(|(i, yi)| (p.reference.eval((k0 + i as i64) as f64 * p.ts, 0) - yi).abs())
+        .map(|(i, yi)| (p.reference().eval((k0 + i as i64) as f64 * p.ts(), 0) - yi).abs())
         .fold(0.0, f64::max);
     if error <= MODAL_FRAME_TOLERANCE * height {
         return Ok(());
     }
-    let ccf_condition = match LiftedPlant::new(p.tf(), p.ts) {
+    let ccf_condition = match LiftedPlant::new(p.tf(), p.ts()) {
         Ok(l) => Some(l.condition_number()),
         Err(_) => None,
     };

@@ -269,7 +269,7 @@ impl FrameConditioning {
     /// The ZOH of the block-modal realization of `p`'s plant
     /// ([`crate::lti::block_modal`]).
     pub fn new(p: &Problem) -> Result<Self, FfError> {
-        let zpk = p.plant.zpk();
+        let zpk = p.plant().zpk();
         if zpk.zeros().len() >= zpk.poles().len() {
             return Err(FfError::Lti(crate::lti::LtiError::NotStrictlyProper {
                 what: "the block-modal lift",
@@ -282,10 +282,10 @@ impl FrameConditioning {
         let c = DVector::from_iterator(n, bm.ss.c().iter().copied());
         let theta = frame_delay(p)?;
         let (phi, gamma, gamma1) = if theta > 0.0 {
-            let (phi, g0, g1) = crate::lti::c2d::zoh_split(bm.ss.a(), bm.ss.b(), p.ts, theta);
+            let (phi, g0, g1) = crate::lti::c2d::zoh_split(bm.ss.a(), bm.ss.b(), p.ts(), theta);
             (phi, g0, Some(g1))
         } else {
-            let (phi, g) = crate::lti::c2d::zoh_matrices(bm.ss.a(), bm.ss.b(), p.ts);
+            let (phi, g) = crate::lti::c2d::zoh_matrices(bm.ss.a(), bm.ss.b(), p.ts());
             (phi, g, None)
         };
         Ok(Self {
@@ -297,7 +297,7 @@ impl FrameConditioning {
             phi,
             gamma,
             gamma1,
-            ts: p.ts,
+            ts: p.ts(),
         })
     }
 

@@ -102,8 +102,8 @@ pub(crate) fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
         }));
     }
     let n = tf.order();
-    p.reference.check_smooth(n, n)?;
-    let inv = StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n)?;
+    p.reference().check_smooth(n, n)?;
+    let inv = StableInverse::with_zeros(tf, p.plant().zpk().zeros(), n)?;
     let unstable = inv.zeros().iter().filter(|z| z.re > 0.0).count();
     if plain && unstable > 0 {
         return Err(FfError::UnstableZerosForPtc { count: unstable });
@@ -119,14 +119,14 @@ pub(crate) fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
     // the budget in time: the finite-preactuation methods' common whole number of n-sample
     // frames (rounded again to this lift's frames below)
     let budget = if truncated {
-        Some(p.finite_preactuation_frames() as f64 * n as f64 * p.ts)
+        Some(p.finite_preactuation_frames() as f64 * n as f64 * p.ts())
     } else {
-        p.preactuation
+        p.preactuation()
     };
     on_frames(p, kind == Kind::CcfOnly, |lift| {
         let nf = lift.frame_samples();
-        let tr = nf as f64 * p.ts;
-        let i_stop = ((p.t_stop / tr) - 1e-9).ceil().max(1.0) as i64;
+        let tr = nf as f64 * p.ts();
+        let i_stop = ((p.t_stop() / tr) - 1e-9).ceil().max(1.0) as i64;
         let frames_for = |t: f64| ((t / tr) - 1e-9).ceil().max(0.0) as i64;
         let mut notes = Vec::new();
         let mut n_pa = match (budget, rate) {
@@ -138,7 +138,7 @@ pub(crate) fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
         let build = |n_pa: i64| -> Result<(DerivativeGrid, i64), FfError> {
             let i0 = -n_pa.max(0);
             let len = (i_stop - i0 + 1) as usize;
-            Ok((inv.evaluate(p.reference, i0 as f64 * tr, tr, len, n)?, i0))
+            Ok((inv.evaluate(p.reference(), i0 as f64 * tr, tr, len, n)?, i0))
         };
         let (mut grid, mut i0) = build(n_pa)?;
         if budget.is_none() {
@@ -167,22 +167,22 @@ pub(crate) fn design(p: &Problem, kind: Kind) -> Result<Feedforward, FfError> {
         let u_ref = if nf > n {
             let samples = (grid.len() - 1) * nf;
             p.check_budget("the continuous inverse", (samples * (n + 1)) as f64)?;
-            let inv1 = StableInverse::with_zeros(tf, p.plant.zpk().zeros(), n + 1)?;
+            let inv1 = StableInverse::with_zeros(tf, p.plant().zpk().zeros(), n + 1)?;
             // behind a fractional delay θ the plant holds sample k's input over
             // [kT + θ, (k+1)T + θ): the means over those intervals, from a grid a sample
             // earlier (which starts before the motion)
             let theta = frame_delay(p)?;
             if theta > 0.0 {
                 let at = inv1.evaluate(
-                    p.reference,
-                    grid.t0 - p.ts + theta,
-                    p.ts,
+                    p.reference(),
+                    grid.t0 - p.ts() + theta,
+                    p.ts(),
                     samples + 2,
                     n + 1,
                 )?;
                 Some(super::cpmi::held_means(tf, &at)[1..].to_vec())
             } else {
-                let at = inv1.evaluate(p.reference, grid.t0, p.ts, samples + 1, n + 1)?;
+                let at = inv1.evaluate(p.reference(), grid.t0, p.ts(), samples + 1, n + 1)?;
                 Some(super::cpmi::held_means(tf, &at))
             }
         } else {
@@ -295,8 +295,8 @@ pub(crate) fn on_frames(
     ccf_only: bool,
     mut attempt: impl FnMut(&FrameLift) -> Result<(Feedforward, f64), FfError>,
 ) -> Result<Feedforward, FfError> {
-    let n = p.plant.order();
-    if let Some(nf) = p.frame_samples {
+    let n = p.plant().order();
+    if let Some(nf) = p.frame_samples() {
         if nf < n {
             return Err(FfError::InvalidArgument(format!(
                 "frame_samples = {nf} is shorter than the plant's order {n}: a frame needs at least one sample per state"
@@ -317,8 +317,8 @@ pub(crate) fn on_frames(
     let mut misses: Vec<Miss> = Vec::new();
     let fc = FrameConditioning::new(p);
     let theta = frame_delay(p)?;
-    if p.frame_samples.is_none_or(|nf| nf == n) {
-        match LiftedPlant::with_delay(p.tf(), p.ts, theta) {
+    if p.frame_samples().is_none_or(|nf| nf == n) {
+        match LiftedPlant::with_delay(p.tf(), p.ts(), theta) {
             Ok(l) => {
                 let cond = l.condition_number_balanced();
                 let lift = FrameLift::Ccf(Box::new(l), fc.as_ref().ok().cloned().map(Box::new));
@@ -362,7 +362,7 @@ pub(crate) fn on_frames(
         Err(_) if !misses.is_empty() => return Err(refusal(p, &misses)),
         Err(e) => return Err(e),
     };
-    let mut next = match p.frame_samples {
+    let mut next = match p.frame_samples() {
         Some(nf) => vec![nf],
         None => vec![n],
     };
@@ -394,7 +394,7 @@ pub(crate) fn on_frames(
                     } else {
                         format!(
                             "{before}frames of {nf} samples ({:.6} s) in modal coordinates (condition {cond:.3e}), each frame's inputs nearest the continuous inverse's",
-                            nf as f64 * p.ts
+                            nf as f64 * p.ts()
                         )
                     };
                     ff.notes.insert(0, note);
@@ -419,7 +419,7 @@ pub(crate) fn on_frames(
             }),
             Err(e) => return Err(e),
         }
-        if p.frame_samples.is_none() {
+        if p.frame_samples().is_none() {
             for &target in targets.by_ref() {
                 if let Some((f, _)) = fc.smallest_frame(nf + 1, MAX_FRAME_SAMPLES, target) {
                     next.push(f);
@@ -472,7 +472,7 @@ fn refusal(p: &Problem, misses: &[Miss]) -> FfError {
                 .min_by(|a, b| a.condition.total_cmp(&b.condition))
         });
     let moduli = p
-        .plant
+        .plant()
         .zpk()
         .poles()
         .iter()
@@ -481,8 +481,8 @@ fn refusal(p: &Problem, misses: &[Miss]) -> FfError {
     let slowest = moduli.clone().fold(f64::INFINITY, f64::min);
     let fastest = moduli.fold(0.0, f64::max);
     FfError::IllConditionedFrames {
-        order: p.plant.order(),
-        frame_samples: best.map_or(p.plant.order(), |m| m.frame),
+        order: p.plant().order(),
+        frame_samples: best.map_or(p.plant().order(), |m| m.frame),
         condition: best.map_or(f64::INFINITY, |m| m.condition),
         frame_error: best.and_then(|m| m.error),
         tried: misses
@@ -490,8 +490,8 @@ fn refusal(p: &Problem, misses: &[Miss]) -> FfError {
             .map(|m| format!("{} {} samples {}", m.route, m.frame, m.describe()))
             .collect::<Vec<_>>()
             .join("; "),
-        slowest_mode_of_nyquist: slowest * p.ts / std::f64::consts::PI,
-        fastest_mode_of_nyquist: fastest * p.ts / std::f64::consts::PI,
+        slowest_mode_of_nyquist: slowest * p.ts() / std::f64::consts::PI,
+        fastest_mode_of_nyquist: fastest * p.ts() / std::f64::consts::PI,
     }
 }
 
@@ -499,9 +499,9 @@ fn refusal(p: &Problem, misses: &[Miss]) -> FfError {
 /// is there.
 pub(crate) fn rest_of(p: &Problem, grid: &DerivativeGrid, n: usize) -> (Vec<f64>, usize) {
     let mut x_end = vec![0.0; n];
-    x_end[0] = p.reference.final_value();
+    x_end[0] = p.reference().final_value();
     let first_eq = (0..grid.len())
-        .find(|&i| grid.time(i) >= p.reference.end() - 1e-9 * grid.h)
+        .find(|&i| grid.time(i) >= p.reference().end() - 1e-9 * grid.h)
         .unwrap_or(grid.len());
     (x_end, first_eq)
 }
@@ -519,7 +519,7 @@ fn framed(
     let first_frame = (grid.t0 / grid.h).round() as i64;
     Feedforward::new(
         method,
-        p.ts,
+        p.ts(),
         first_frame * frame as i64,
         u,
         p.final_input(),
@@ -545,7 +545,7 @@ pub(crate) fn frames_feedforward(
     u_ref: Option<&[f64]>,
     regenerated_until: f64,
 ) -> Result<(Feedforward, f64), FfError> {
-    let n = p.plant.order();
+    let n = p.plant().order();
     let nf = lift.frame_samples();
     let (x_end, first_eq) = rest_of(p, grid, n);
     let u_eq = p.final_input();
@@ -577,7 +577,7 @@ pub(crate) fn frames_feedforward(
     // against the final value
     let frames = (u.len() / nf + 1).min(grid.len());
     let settled = (0..frames)
-        .find(|&i| time(i) >= p.reference.end() && time(i) >= regenerated_until - 1e-9 * grid.h)
+        .find(|&i| time(i) >= p.reference().end() && time(i) >= regenerated_until - 1e-9 * grid.h)
         .unwrap_or(frames);
     let relative = |misses: &[f64], swing: f64| {
         let m = misses.iter().fold(0.0f64, |w, e| w.max(e.abs()));
@@ -618,14 +618,14 @@ pub(crate) fn frames_feedforward(
                     let desired = if t < regenerated_until - 1e-9 * grid.h {
                         b_norm.iter().zip(grid.at(i)).map(|(c, v)| c * v).sum()
                     } else {
-                        p.reference.eval(t, 0)
+                        p.reference().eval(t, 0)
                     };
                     (desired - y).abs()
                 })
                 .fold(0.0, f64::max);
             let worst = crate::linalg::max_abs_deviation(
                 &y_check[settled..frames],
-                p.reference.final_value(),
+                p.reference().final_value(),
                 worst,
             );
             if worst.is_finite() && crate::linalg::first_non_finite(&y_check).is_none() {
@@ -676,7 +676,7 @@ mod tests {
         let r = default_step();
         let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
         let ff = design(&p, Kind::Infinite).unwrap();
-        let sim = ZohSimulator::new(&Ss::from_tf(plant.tf()).unwrap(), p.ts, 1).unwrap();
+        let sim = ZohSimulator::new(&Ss::from_tf(plant.tf()).unwrap(), p.ts(), 1).unwrap();
         let y = sim.simulate(&ff.u, None).unwrap().samples;
         let n = ff.frame_samples;
         let mut worst: f64 = 0.0;

@@ -10,34 +10,30 @@ use crate::plants::Plant;
 use crate::setting::{SettingError, key, text};
 use crate::traj::PiecewisePolynomial;
 
-/// A feedforward design problem.
+/// A feedforward design problem: the plant, the reference, the sampling period, the window and
+/// the settings the methods read.
+///
+/// Built by [`Problem::new`], which checks the sampling period against the plant's unstable
+/// roots and the move, and the preactuation, and sets the default window; read through its
+/// accessors ([`Problem::ts`], [`Problem::plant`], …) and changed through its `with_*` methods,
+/// which check what they change as [`Problem::new`] does ([`Problem::with_plant`],
+/// [`Problem::with_preactuation`]) or as the requests check it ([`Problem::with_t_stop`]: after
+/// the motion; [`Problem::with_constraints`]: finite, ordered bounds). The fields are private so
+/// that an invalid problem cannot be built: a design or a simulation relies on a sampling
+/// period the plant can take and on consistent bounds without checking them again. (The one
+/// value taken unchecked is a comparison's shared budget, [`Problem::for_method`].)
 #[derive(Debug, Clone)]
 pub struct Problem<'a> {
-    /// The plant.
-    pub plant: &'a Plant,
-    /// The reference.
-    pub reference: &'a PiecewisePolynomial,
-    /// Sampling period `T_u` \[s\].
-    pub ts: f64,
-    /// Preactuation \[s\]: `None` for each method's default (PPTC: long enough that the
-    /// truncation stays below 1e-12 of the move).
-    pub preactuation: Option<f64>,
-    /// The last time \[s\] the feedforward table covers.
-    pub t_stop: f64,
-    /// Bounds for the constrained regenerations (mintime, optmrff).
-    pub constraints: Constraints,
-    /// Objective of the constrained regenerations.
-    pub objective: Objective,
-    /// Settings of single methods.
-    pub settings: MethodSettings,
-    /// Samples per frame of the multirate methods (PPTC, FPPTC and the constrained
-    /// regenerations built on PPTC): `None` for the automatic choice (the plant's order `n`
-    /// where that lift is exact, else the smallest well-conditioned `N > n`, see
-    /// `pptc`); at least `n`.
-    pub frame_samples: Option<usize>,
-    /// The most samples (and intersample points) a design or a simulation may store:
-    /// anything larger is refused before it allocates ([`FfError::TooLarge`]).
-    pub sample_budget: usize,
+    plant: &'a Plant,
+    reference: &'a PiecewisePolynomial,
+    ts: f64,
+    preactuation: Option<f64>,
+    t_stop: f64,
+    constraints: Constraints,
+    objective: Objective,
+    settings: MethodSettings,
+    frame_samples: Option<usize>,
+    sample_budget: usize,
 }
 
 /// Refuses a sampling period `ts` that the plant's time scales or the move cannot take, with
@@ -100,6 +96,17 @@ pub(crate) fn check_sampling_period(
     .into())
 }
 
+/// Refuses a preactuation that is not a non-negative number of seconds ([`Problem::new`],
+/// [`Problem::with_preactuation`]).
+fn check_preactuation(preactuation: Option<f64>) -> Result<(), FfError> {
+    if let Some(p) = preactuation.filter(|p| !(p.is_finite() && *p >= 0.0)) {
+        return Err(FfError::InvalidArgument(format!(
+            "preactuation must be a non-negative number of seconds, got {p}"
+        )));
+    }
+    Ok(())
+}
+
 /// The default [`Problem::sample_budget`]: 5e7 points (400 MB of one `f64` table).
 pub const DEFAULT_SAMPLE_BUDGET: usize = 50_000_000;
 
@@ -120,11 +127,7 @@ impl<'a> Problem<'a> {
     ) -> Result<Self, FfError> {
         let ts = crate::lti::Discrete::new(ts)?.period();
         check_sampling_period(plant, reference, ts)?;
-        if let Some(p) = preactuation.filter(|p| !(p.is_finite() && *p >= 0.0)) {
-            return Err(FfError::InvalidArgument(format!(
-                "preactuation must be a non-negative number of seconds, got {p}"
-            )));
-        }
+        check_preactuation(preactuation)?;
         let duration = reference.end() - reference.start();
         let mut post = 4.0 * duration;
         let num = plant.tf().num();
@@ -150,7 +153,8 @@ impl<'a> Problem<'a> {
 
     /// The problem as `method` takes it in a comparison: the finite-preactuation methods
     /// ([`Method::finite_preactuation`]) share `budget` (`None`: 2.4 τ), every other method
-    /// takes its own default preactuation.
+    /// takes its own default preactuation. The budget is taken as given, as the comparisons
+    /// always took it (not checked as [`Problem::with_preactuation`] checks a preactuation).
     pub fn for_method(&self, method: Method, budget: Option<f64>) -> Problem<'a> {
         Problem {
             preactuation: if method.finite_preactuation() {
@@ -159,6 +163,138 @@ impl<'a> Problem<'a> {
                 None
             },
             ..self.clone()
+        }
+    }
+
+    /// The plant.
+    pub fn plant(&self) -> &'a Plant {
+        self.plant
+    }
+
+    /// The reference.
+    pub fn reference(&self) -> &'a PiecewisePolynomial {
+        self.reference
+    }
+
+    /// Sampling period `T_u` \[s\].
+    pub fn ts(&self) -> f64 {
+        self.ts
+    }
+
+    /// Preactuation \[s\]: `None` for each method's default (PPTC: long enough that the
+    /// truncation stays below 1e-12 of the move).
+    pub fn preactuation(&self) -> Option<f64> {
+        self.preactuation
+    }
+
+    /// The last time \[s\] the feedforward table covers.
+    pub fn t_stop(&self) -> f64 {
+        self.t_stop
+    }
+
+    /// Bounds for the constrained regenerations (mintime, optmrff).
+    pub fn constraints(&self) -> &Constraints {
+        &self.constraints
+    }
+
+    /// Objective of the constrained regenerations.
+    pub fn objective(&self) -> Objective {
+        self.objective
+    }
+
+    /// Settings of single methods.
+    pub fn settings(&self) -> MethodSettings {
+        self.settings
+    }
+
+    /// Samples per frame of the multirate methods (PPTC, FPPTC and the constrained
+    /// regenerations built on PPTC): `None` for the automatic choice (the plant's order `n`
+    /// where that lift is exact, else the smallest well-conditioned `N > n`, see `pptc`); at
+    /// least `n`, which the multirate designs check.
+    pub fn frame_samples(&self) -> Option<usize> {
+        self.frame_samples
+    }
+
+    /// The most samples (and intersample points) a design or a simulation may store:
+    /// anything larger is refused before it allocates ([`FfError::TooLarge`]).
+    pub fn sample_budget(&self) -> usize {
+        self.sample_budget
+    }
+
+    /// The same problem on `plant` (the window and every setting kept as they are), its
+    /// sampling period checked against the new plant's unstable roots as [`Problem::new`]
+    /// checks it.
+    pub fn with_plant<'b>(self, plant: &'b Plant) -> Result<Problem<'b>, FfError>
+    where
+        'a: 'b,
+    {
+        check_sampling_period(plant, self.reference, self.ts)?;
+        Ok(Problem { plant, ..self })
+    }
+
+    /// The same problem with the preactuation `preactuation` (`None`: each method's default),
+    /// refused as [`Problem::new`] refuses it unless a non-negative number of seconds.
+    pub fn with_preactuation(self, preactuation: Option<f64>) -> Result<Self, FfError> {
+        check_preactuation(preactuation)?;
+        Ok(Problem {
+            preactuation,
+            ..self
+        })
+    }
+
+    /// The same problem with its window ending at `t_stop` \[s\], which must be finite and lie
+    /// after the end of the motion (refused as the key `until`, the requests' name for it).
+    pub fn with_t_stop(self, t_stop: f64) -> Result<Self, FfError> {
+        if !(t_stop.is_finite() && t_stop > self.reference.end()) {
+            return Err(SettingError::new(
+                "until",
+                key("until")
+                    + format!(
+                        " must be after the end of the motion ({} s), got {t_stop}",
+                        self.reference.end()
+                    ),
+            )
+            .into());
+        }
+        Ok(Problem { t_stop, ..self })
+    }
+
+    /// The same problem with the bounds `constraints`, refused unless every bound is finite
+    /// and every pair ordered ([`Constraints::validate`]).
+    pub fn with_constraints(self, constraints: Constraints) -> Result<Self, FfError> {
+        constraints.validate()?;
+        Ok(Problem {
+            constraints,
+            ..self
+        })
+    }
+
+    /// The same problem with the objective of the constrained regenerations.
+    pub fn with_objective(self, objective: Objective) -> Self {
+        Problem { objective, ..self }
+    }
+
+    /// The same problem with the settings of single methods (each method checks its own where
+    /// it reads it: the modal mode against the plant's modes).
+    pub fn with_settings(self, settings: MethodSettings) -> Self {
+        Problem { settings, ..self }
+    }
+
+    /// The same problem with `frame_samples` samples per frame (`None`: the automatic
+    /// choice); a frame shorter than the plant's order is refused by the multirate designs
+    /// that lift frames, not here, so that the other methods still take the problem.
+    pub fn with_frame_samples(self, frame_samples: Option<usize>) -> Self {
+        Problem {
+            frame_samples,
+            ..self
+        }
+    }
+
+    /// The same problem with the sample budget `sample_budget` (see [`Problem::sample_budget`]).
+    pub fn with_sample_budget(self, sample_budget: usize) -> Self {
+        Problem {
+            sample_budget,
+            ..self
         }
     }
 

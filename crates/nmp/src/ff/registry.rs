@@ -54,11 +54,11 @@ pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError>
         problem.table_samples(),
     )?;
     problem.check_delay()?;
-    let delay = problem.plant.delay();
+    let delay = problem.plant().delay();
     if delay == 0.0 {
         return design_delay_free(method, problem);
     }
-    let (_, theta) = crate::lti::sim::split_delay(delay, problem.ts);
+    let (_, theta) = crate::lti::sim::split_delay(delay, problem.ts());
     if theta == 0.0 {
         return design_delayed(method, problem);
     }
@@ -81,8 +81,8 @@ pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError>
         DelayPolicy::WholeSamples => Err(FfError::FractionalDelay {
             method: method.name(),
             delay,
-            samples: delay / problem.ts,
-            ts: problem.ts,
+            samples: delay / problem.ts(),
+            ts: problem.ts(),
             accepted: method_names(|i| i.delay != DelayPolicy::WholeSamples),
         }),
     }
@@ -96,16 +96,13 @@ pub fn design(method: Method, problem: &Problem) -> Result<Feedforward, FfError>
 /// samples. The nominal output is that design's at the same samples (rest for the `d`
 /// samples the table now starts earlier).
 fn design_delayed(method: Method, problem: &Problem) -> Result<Feedforward, FfError> {
-    let (d, theta) = crate::lti::sim::split_delay(problem.plant.delay(), problem.ts);
+    let (d, theta) = crate::lti::sim::split_delay(problem.plant().delay(), problem.ts());
     let free = problem
-        .plant
+        .plant()
         .clone()
         .with_delay(theta)
         .map_err(|e| FfError::Internal(e.to_string()))?;
-    let p = Problem {
-        plant: &free,
-        ..problem.clone()
-    };
+    let p = problem.clone().with_plant(&free)?;
     let mut ff = design_delay_free(method, &p)?;
     if d == 0 || method == Method::FbOnly {
         return Ok(ff);
@@ -131,10 +128,10 @@ fn design_delay_free(method: Method, problem: &Problem) -> Result<Feedforward, F
 }
 
 fn zero_feedforward(p: &Problem) -> Result<Feedforward, FfError> {
-    let len = p.sample_ceil(p.t_stop).max(1) as usize;
+    let len = p.sample_ceil(p.t_stop()).max(1) as usize;
     Feedforward::new(
         Method::FbOnly,
-        p.ts,
+        p.ts(),
         0,
         vec![0.0; len],
         0.0,

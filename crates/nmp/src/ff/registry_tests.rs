@@ -38,9 +38,11 @@ fn a_delay_beyond_the_sample_budget_is_refused_before_the_design() {
         .unwrap()
         .with_delay(300.0 * 400e-6)
         .unwrap();
-    let mut p = Problem::new(&plant, &r, 400e-6, None).unwrap();
+    let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
     assert!(p.check_delay().is_ok());
-    p.sample_budget = p.table_samples().ceil() as usize + 10;
+    let p = p
+        .clone()
+        .with_sample_budget(p.table_samples().ceil() as usize + 10);
     let e = p.check_delay().unwrap_err();
     assert!(
         matches!(e, FfError::DelayBeyondBudget { samples, .. } if (samples - 300.0).abs() < 1e-6),
@@ -48,8 +50,9 @@ fn a_delay_beyond_the_sample_budget_is_refused_before_the_design() {
     );
     // a plant without a delay is not concerned
     let free = crate::plants::from_spec("stage-case8").unwrap();
-    let mut q = Problem::new(&free, &r, 400e-6, None).unwrap();
-    q.sample_budget = 1;
+    let q = Problem::new(&free, &r, 400e-6, None)
+        .unwrap()
+        .with_sample_budget(1);
     assert!(q.check_delay().is_ok());
 }
 

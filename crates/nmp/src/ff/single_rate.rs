@@ -49,10 +49,10 @@ pub const UNIT_CIRCLE_MARGIN: f64 = 1e-9;
 pub fn design(method: Method, p: &Problem) -> Result<Feedforward, FfError> {
     // on a plant with an input delay, the sampled delayed model (poles at the origin for the
     // whole samples, a zero more for a fraction)
-    let dz = if p.plant.delay() > 0.0 {
-        crate::lti::c2d_zoh_zpk_delayed(p.plant.zpk(), p.ts, p.plant.delay())?
+    let dz = if p.plant().delay() > 0.0 {
+        crate::lti::c2d_zoh_zpk_delayed(p.plant().zpk(), p.ts(), p.plant().delay())?
     } else {
-        c2d_zoh_zpk(p.plant.zpk(), p.ts)?
+        c2d_zoh_zpk(p.plant().zpk(), p.ts())?
     };
     let n = dz.poles().len();
     let (st, ust): (Vec<Complex64>, Vec<Complex64>) = dz
@@ -139,7 +139,7 @@ pub fn design(method: Method, p: &Problem) -> Result<Feedforward, FfError> {
         }
     };
     poles.extend(origin(q));
-    let filter = Zpk::with_domain(zeros, poles, gain, Discrete::new(p.ts)?)?;
+    let filter = Zpk::with_domain(zeros, poles, gain, Discrete::new(p.ts())?)?;
     let mut sections: Vec<Biquad> = to_sections(&filter)?
         .iter()
         .map(|s| Biquad::from_array(*s))
@@ -147,7 +147,7 @@ pub fn design(method: Method, p: &Problem) -> Result<Feedforward, FfError> {
     // u[k] = F r[k + preview], from rest; k from -preview to the end of the window; TSA's FIR
     // (taps α_j at delays m_T - j) first
     let k0 = -(preview as i64);
-    let k1 = p.sample_ceil(p.t_stop);
+    let k1 = p.sample_ceil(p.t_stop());
     let len = (k1 - k0) as usize;
     let m_t = fir.len().saturating_sub(1);
     let mut past: std::collections::VecDeque<f64> =
@@ -155,7 +155,7 @@ pub fn design(method: Method, p: &Problem) -> Result<Feedforward, FfError> {
     let mut u = Vec::with_capacity(len);
     for i in 0..len {
         let k = k0 + i as i64;
-        let rk = p.reference.eval((k + preview as i64) as f64 * p.ts, 0);
+        let rk = p.reference().eval((k + preview as i64) as f64 * p.ts(), 0);
         let w = if fir.is_empty() {
             rk
         } else {
@@ -166,18 +166,18 @@ pub fn design(method: Method, p: &Problem) -> Result<Feedforward, FfError> {
         };
         u.push(nmp_rt::cascade_step(&mut sections, w));
     }
-    let y_nominal = nominal_output(p.plant, p.ts, &u)?;
+    let y_nominal = nominal_output(p.plant(), p.ts(), &u)?;
     let notes = vec![format!(
         "{ns} stable and {nu} unstable discrete zeros; q = {q}, preview {preview} samples"
     )];
     Feedforward::new(
         method,
-        p.ts,
+        p.ts(),
         k0,
         u,
         p.final_input(),
         y_nominal,
-        Diagnostics::single_rate(preview as f64 * p.ts, preview).with_notes(notes),
+        Diagnostics::single_rate(preview as f64 * p.ts(), preview).with_notes(notes),
     )
 }
 
@@ -197,7 +197,7 @@ mod tests {
             let r = default_step();
             let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
             let ff = design(Method::Zpetc, &p).unwrap();
-            let dz = c2d_zoh_zpk(plant.zpk(), p.ts).unwrap();
+            let dz = c2d_zoh_zpk(plant.zpk(), p.ts()).unwrap();
             let ust: Vec<Complex64> = dz
                 .zeros()
                 .iter()
@@ -221,12 +221,12 @@ mod tests {
                 let want: f64 = fir
                     .iter()
                     .enumerate()
-                    .map(|(m, c)| c * r.eval((k + m as i64 - nu as i64) as f64 * p.ts, 0))
+                    .map(|(m, c)| c * r.eval((k + m as i64 - nu as i64) as f64 * p.ts(), 0))
                     .sum();
                 worst = worst.max((y - want).abs());
             }
             assert!(worst <= 1e-9 * h, "{spec}: {worst:e}");
-            assert_eq!(ff.preview_samples as f64 * p.ts, ff.preactuation_time);
+            assert_eq!(ff.preview_samples as f64 * p.ts(), ff.preactuation_time);
         }
     }
 

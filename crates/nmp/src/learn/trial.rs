@@ -74,7 +74,7 @@ impl TrialRun<'_> {
         let last = *u.last().unwrap_or(&0.0);
         Feedforward::new(
             self.method,
-            self.problem.ts,
+            self.problem.ts(),
             self.k0,
             u,
             last,

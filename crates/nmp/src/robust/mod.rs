@@ -411,8 +411,8 @@ impl From<&RunFigures> for Kept {
 /// sampled loop cannot hold ([`crate::sim::check_loop_states`]), before anything runs.
 fn check_delays(p: &Problem, extra: f64) -> Result<(), crate::Error> {
     if extra > 0.0 {
-        let longest = p.plant.clone().with_delay(p.plant.delay() + extra)?;
-        crate::sim::check_loop_states(&longest, p.ts)?;
+        let longest = p.plant().clone().with_delay(p.plant().delay() + extra)?;
+        crate::sim::check_loop_states(&longest, p.ts())?;
     }
     Ok(())
 }
@@ -436,21 +436,21 @@ pub fn robust(
     settings.check()?;
     check_delays(p, settings.perturbation.delay_max)?;
     let fit_spread = if settings.perturbation.fit {
-        let spread = FitSpread::of(p.plant)?;
+        let spread = FitSpread::of(p.plant())?;
         let plants = (0..settings.samples.min(MAX_SPREAD_DRAWS))
             .into_par_iter()
             .map(|i| {
                 Deviation::draw(
-                    p.plant,
+                    p.plant(),
                     &settings.perturbation,
                     settings.distribution,
                     settings.seed,
                     i as u64,
                 )
-                .apply(p.plant)
+                .apply(p.plant())
             })
             .collect::<Result<Vec<_>, _>>()?;
-        Some(spread.with_draws(p.plant, &plants))
+        Some(spread.with_draws(p.plant(), &plants))
     } else {
         None
     };
@@ -458,8 +458,8 @@ pub fn robust(
     let keep = |runs: Option<Vec<RunFigures>>| runs.map(|r| r.iter().map(Kept::from).collect());
     // the nominal plant's errors with the same sensor (stream of the first sample)
     let nominal: Option<Vec<Kept>> = keep(run_on(
-        &Deviation::zero(p.plant).apply(p.plant)?,
-        p.ts,
+        &Deviation::zero(p.plant()).apply(p.plant())?,
+        p.ts(),
         &designs,
         feedback,
         settings.sensor(0),
@@ -476,16 +476,16 @@ pub fn robust(
         progress,
         |i| {
             let dev = Deviation::draw(
-                p.plant,
+                p.plant(),
                 &settings.perturbation,
                 settings.distribution,
                 settings.seed,
                 i as u64,
             );
-            let plant = dev.apply(p.plant)?;
+            let plant = dev.apply(p.plant())?;
             Ok(keep(run_on(
                 &plant,
-                p.ts,
+                p.ts(),
                 &designs,
                 feedback,
                 settings.sensor(i as u64),
@@ -841,15 +841,15 @@ pub fn sensitivity(
     }
     let plants: Vec<Plant> = values
         .iter()
-        .map(|&v| Ok(parameter.deviation(p.plant, v)?.apply(p.plant)?))
+        .map(|&v| Ok(parameter.deviation(p.plant(), v)?.apply(p.plant())?))
         .collect::<Result<_, crate::Error>>()?;
     // the longest delay swept, refused before the designs where the loop cannot hold it
     if let Some(longest) = plants
         .iter()
-        .filter(|q| q.delay() > p.plant.delay())
+        .filter(|q| q.delay() > p.plant().delay())
         .max_by(|a, b| a.delay().total_cmp(&b.delay()))
     {
-        crate::sim::check_loop_states(longest, p.ts)?;
+        crate::sim::check_loop_states(longest, p.ts())?;
     }
     let (designs, skipped) = designs(p, methods, finite_preactuation)?;
     let outcomes: Vec<Option<Vec<RunFigures>>> = run_timed(
@@ -859,7 +859,7 @@ pub fn sensitivity(
         started,
         settings.max_seconds,
         progress,
-        |i| run_on(&plants[i], p.ts, &designs, feedback, settings.sensor(0)),
+        |i| run_on(&plants[i], p.ts(), &designs, feedback, settings.sensor(0)),
     )?;
     let curves = designs
         .iter()

@@ -98,7 +98,7 @@ pub fn advise(
             Ok(ff) => {
                 let tr = simulate(&p, &ff, &SimOptions::with_feedback(feedback))?;
                 let x = metrics(&p, &tr);
-                let over = budget.is_some_and(|b| ff.preactuation_time > b + 0.5 * p.ts);
+                let over = budget.is_some_and(|b| ff.preactuation_time > b + 0.5 * p.ts());
                 AdviceCandidate {
                     method: m,
                     max_error: Some(x.max_error_intersample),
@@ -175,7 +175,7 @@ mod tests {
         let plant = crate::plants::from_spec("stage-case8").unwrap();
         let r = crate::traj::default_step();
         let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
-        let fb = design_pid(&plant, p.ts, DEFAULT_PHASE_MARGIN_DEG).unwrap();
+        let fb = design_pid(&plant, p.ts(), DEFAULT_PHASE_MARGIN_DEG).unwrap();
         let a = advise(&p, &fb, None, None, None).unwrap();
         assert_eq!(a.guide, Method::Pptc);
         assert_eq!(a.recommendation, Some(Method::Pptc));

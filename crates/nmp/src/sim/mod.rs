@@ -245,7 +245,7 @@ pub fn simulate_figures(
 /// The samples a run of `ff` steps, from its first sample (or `t = 0`) to `t_stop`, counted
 /// before anything is allocated.
 fn run_samples(p: &Problem, ff: &Feedforward) -> f64 {
-    (p.t_stop / p.ts).ceil() - (ff.k0.min(0) as f64)
+    (p.t_stop() / p.ts()).ceil() - (ff.k0.min(0) as f64)
 }
 
 /// What a run hands on at each sample: the reference, output, nominal output and inputs, and
@@ -368,11 +368,11 @@ impl MetricsAccumulator {
             substeps: header.substeps,
             // the move's direction: a step's final value, a scan's stroke (a scan ends at
             // rest, where the final value's sign is rounding); no motion, no undershoot
-            sign: match p.reference.extreme() {
+            sign: match p.reference().extreme() {
                 0.0 => 0.0,
                 x => x.signum(),
             },
-            end: p.reference.end(),
+            end: p.reference().end(),
             sq: 0.0,
             sq_fb: 0.0,
             samples: 0,
@@ -451,7 +451,7 @@ pub fn sampled_plant(plant: &Plant, ts: f64, substeps: usize) -> Result<ZohSimul
 /// `t = 0` if later) and the count, to the problem's `t_stop`.
 pub fn loop_window(p: &Problem, ff: &Feedforward) -> (i64, usize) {
     let k0 = ff.k0.min(0);
-    let k1 = p.sample_ceil(p.t_stop);
+    let k1 = p.sample_ceil(p.t_stop());
     (k0, (k1 - k0).max(1) as usize)
 }
 
@@ -462,8 +462,8 @@ fn simulate_into(
     opts: &SimOptions,
     sink: &mut impl Sink,
 ) -> Result<(), FfError> {
-    let plant = opts.true_plant.unwrap_or(p.plant);
-    let sim = sampled_plant(plant, p.ts, opts.substeps)?;
+    let plant = opts.true_plant.unwrap_or(p.plant());
+    let sim = sampled_plant(plant, p.ts(), opts.substeps)?;
     // a plant block sized to the order (its loops unroll), up to order 12; larger ones share
     // the capacity-48 block
     // and a controller block sized to the feedback's sections (2: the automatic PID; 3: with
@@ -519,16 +519,16 @@ fn run<const N: usize, const S: usize>(
     // the reference at the samples: the whole table where it is kept or fed back, else only
     // the samples of the motion (rest before it, the final value after it)
     let full = sink.stores() || mode == ErrorMode::Reference;
-    let at = |i: usize| p.reference.eval((k0 + i as i64) as f64 * p.ts, 0);
+    let at = |i: usize| p.reference().eval((k0 + i as i64) as f64 * p.ts(), 0);
     let (r_from, r_to) = if full {
         (0, len)
     } else {
-        let first = ((p.reference.start() / p.ts).floor() as i64 - 1 - k0).clamp(0, len as i64);
-        let last = ((p.reference.end() / p.ts).ceil() as i64 + 1 - k0).clamp(first, len as i64);
+        let first = ((p.reference().start() / p.ts()).floor() as i64 - 1 - k0).clamp(0, len as i64);
+        let last = ((p.reference().end() / p.ts()).ceil() as i64 + 1 - k0).clamp(first, len as i64);
         (first as usize, last as usize)
     };
     let r: Vec<f64> = (r_from..r_to).map(at).collect();
-    let r_final = p.reference.final_value();
+    let r_final = p.reference().final_value();
     let r_at = |i: usize| {
         if i < r_from {
             0.0
@@ -552,7 +552,7 @@ fn run<const N: usize, const S: usize>(
     let keep = sink.stores();
     let cap = if keep { len } else { 0 };
     let header = Trace {
-        ts: p.ts,
+        ts: p.ts(),
         k0,
         frame_samples: ff.frame_samples,
         // the reference table itself, moved in after the loop
@@ -583,9 +583,12 @@ fn run<const N: usize, const S: usize>(
             y_fine.clear();
             r_fine.clear();
             sim.intersample_from(block.state(), u, &mut y_fine);
-            let t = k as f64 * p.ts;
+            let t = k as f64 * p.ts();
             for j in 0..substeps {
-                r_fine.push(p.reference.eval(t + p.ts * j as f64 / substeps as f64, 0));
+                r_fine.push(
+                    p.reference()
+                        .eval(t + p.ts() * j as f64 / substeps as f64, 0),
+                );
             }
             sink.fine(i, &y_fine, &r_fine);
         }

@@ -40,10 +40,7 @@ pub fn sweep(
     let results: Vec<Result<SweepPoint, FfError>> = jobs
         .par_iter()
         .map(|&(method, t)| {
-            let p = Problem {
-                preactuation: Some(t),
-                ..base.clone()
-            };
+            let p = base.clone().with_preactuation(Some(t))?;
             let gap = SweepPoint {
                 method,
                 asked: t,

@@ -297,9 +297,10 @@ fn run_constrained(
 ) -> Result<(Metrics, Feedforward, Trace, Problem<'static>), FfError> {
     let plant: &'static crate::plants::Plant = Box::leak(Box::new(from_spec(spec).unwrap()));
     let r: &'static crate::traj::PiecewisePolynomial = Box::leak(Box::new(default_step()));
-    let mut p = Problem::new(plant, r, 400e-6, pre).unwrap();
-    p.constraints = c;
-    p.objective = obj;
+    let p = Problem::new(plant, r, 400e-6, pre)
+        .unwrap()
+        .with_constraints(c)?
+        .with_objective(obj);
     let ff = design(method, &p)?;
     let fb = design_pid(plant, 400e-6, DEFAULT_PHASE_MARGIN_DEG).unwrap();
     let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb)).unwrap();
@@ -598,12 +599,12 @@ fn orders_20_and_24_the_modal_lift_stays_conditioned_and_the_ccf_one_is_refused(
 /// The simulator before it stepped the runtime blocks (nalgebra state, its own loop): the
 /// reference the runtime-block simulation must reproduce.
 fn simulate_former(p: &Problem, ff: &Feedforward, opts: &SimOptions) -> Result<Trace, FfError> {
-    let plant = opts.true_plant.unwrap_or(p.plant);
+    let plant = opts.true_plant.unwrap_or(p.plant());
     let ss: Ss<Continuous> = plant.realization()?;
-    let sim = ZohSimulator::new(&ss, p.ts, opts.substeps.max(1))?;
+    let sim = ZohSimulator::new(&ss, p.ts(), opts.substeps.max(1))?;
     let substeps = sim.substeps();
     let k0 = ff.k0.min(0);
-    let k1 = p.sample_ceil(p.t_stop);
+    let k1 = p.sample_ceil(p.t_stop());
     let len = (k1 - k0).max(1) as usize;
     let mut biquads: Vec<Biquad> = opts
         .feedback
@@ -616,7 +617,7 @@ fn simulate_former(p: &Problem, ff: &Feedforward, opts: &SimOptions) -> Result<T
     };
     let mut x = DVector::zeros(sim.order());
     let mut tr = Trace {
-        ts: p.ts,
+        ts: p.ts(),
         k0,
         frame_samples: ff.frame_samples,
         r: Vec::with_capacity(len),
@@ -631,8 +632,8 @@ fn simulate_former(p: &Problem, ff: &Feedforward, opts: &SimOptions) -> Result<T
     let y_nom_final = ff.y_nominal.last().copied().unwrap_or(0.0);
     for i in 0..len {
         let k = k0 + i as i64;
-        let t = k as f64 * p.ts;
-        let r = p.reference.eval(t, 0);
+        let t = k as f64 * p.ts();
+        let r = p.reference().eval(t, 0);
         let y = sim.output(&x, 0.0);
         let yn = if k < ff.k0 {
             0.0
@@ -660,8 +661,10 @@ fn simulate_former(p: &Problem, ff: &Feedforward, opts: &SimOptions) -> Result<T
         tr.u_fb.push(ufb);
         sim.intersample(&x, u, &mut tr.y_fine);
         for j in 0..substeps {
-            tr.r_fine
-                .push(p.reference.eval(t + p.ts * j as f64 / substeps as f64, 0));
+            tr.r_fine.push(
+                p.reference()
+                    .eval(t + p.ts() * j as f64 / substeps as f64, 0),
+            );
         }
         sim.advance(&mut x, u);
     }
@@ -720,7 +723,7 @@ fn pptc_played_by_frames_through_the_lifted_inverse_matches_the_table() {
     let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
     let ff = design(Method::Pptc, &p).unwrap();
     let n = plant.order();
-    let tr = n as f64 * p.ts;
+    let tr = n as f64 * p.ts();
     let inv = crate::ff::StableInverse::with_zeros(plant.tf(), plant.zpk().zeros(), n).unwrap();
     assert_eq!(ff.k0 % n as i64, 0);
     let frames = ff.u.len() / n;
@@ -728,7 +731,7 @@ fn pptc_played_by_frames_through_the_lifted_inverse_matches_the_table() {
         .evaluate(&r, (ff.k0 / n as i64) as f64 * tr, tr, frames + 1, n)
         .unwrap();
     let states: Vec<f64> = (0..=frames).flat_map(|k| grid.at(k).to_vec()).collect();
-    let (g_next, g_prev) = crate::ff::LiftedPlant::new(plant.tf(), p.ts)
+    let (g_next, g_prev) = crate::ff::LiftedPlant::new(plant.tf(), p.ts())
         .unwrap()
         .playback_gains();
     let mut play =

@@ -98,7 +98,7 @@ impl CasesRequest {
         for case in CASES {
             let plant = crate::plants::stage_case(case)?;
             let p = Problem::new(&plant, &r, self.ts, None)?;
-            let fb = design_pid(&plant, p.ts, DEFAULT_PHASE_MARGIN_DEG)?;
+            let fb = design_pid(&plant, p.ts(), DEFAULT_PHASE_MARGIN_DEG)?;
             let ff = design(Method::Pptc, &p)?;
             let tr = simulate(&p, &ff, &SimOptions::with_feedback(&fb))?;
             let m = metrics(&p, &tr);

@@ -31,7 +31,7 @@ pub fn sweep_times(
                 "in_tau",
                 text(format!(
                     "{} has no unstable zero, so no τ: give the preactuation in seconds with ",
-                    base.plant.name()
+                    base.plant().name()
                 )) + key("in_tau")
                     + " false",
             ))
@@ -100,11 +100,6 @@ impl Limits {
     /// Applies the frame length, bounds and objective to `p`; refuses inconsistent bounds and
     /// unknown objectives.
     pub fn apply(&self, p: &mut Problem) -> Result<(), FfError> {
-        p.frame_samples = self.frame_samples;
-        p.settings = crate::ff::MethodSettings {
-            fpptc_redundancy: self.redundancy,
-            modal_mode: self.mode,
-        };
         // the bounds as given first, so that a refusal names the one the user set (a NaN
         // umax is not reported as its mirror umin)
         let given = crate::ff::optimal::Constraints {
@@ -116,30 +111,26 @@ impl Limits {
             emin: self.emin,
         };
         given.validate()?;
-        p.constraints = crate::ff::optimal::Constraints {
-            umin: given.umin.or(given.umax.map(|u| -u)),
-            emin: given.emin.or(given.emax.map(|e| -e)),
-            ..given
-        };
-        p.constraints.validate()?;
-        p.objective = crate::ff::optimal::Objective::parse(&self.objective)?;
+        let limited = p
+            .clone()
+            .with_frame_samples(self.frame_samples)
+            .with_settings(crate::ff::MethodSettings {
+                fpptc_redundancy: self.redundancy,
+                modal_mode: self.mode,
+            })
+            .with_constraints(crate::ff::optimal::Constraints {
+                umin: given.umin.or(given.umax.map(|u| -u)),
+                emin: given.emin.or(given.emax.map(|e| -e)),
+                ..given
+            })?;
+        *p = limited.with_objective(crate::ff::optimal::Objective::parse(&self.objective)?);
         Ok(())
     }
 }
 
-/// Ends the simulated window of `p` at `until` \[s\], which must lie after the motion.
+/// Ends the simulated window of `p` at `until` \[s\], which must lie after the motion
+/// ([`Problem::with_t_stop`]).
 pub fn set_until(p: &mut Problem, until: f64) -> Result<(), FfError> {
-    if !(until.is_finite() && until > p.reference.end()) {
-        return Err(SettingError::new(
-            "until",
-            key("until")
-                + format!(
-                    " must be after the end of the motion ({} s), got {until}",
-                    p.reference.end()
-                ),
-        )
-        .into());
-    }
-    p.t_stop = until;
+    *p = p.clone().with_t_stop(until)?;
     Ok(())
 }

@@ -156,7 +156,7 @@ impl ExportRequest {
         }
         let p = d.window.problem(&setup, &d.limits)?;
         let ff = d.feedforward(method, self.ff.as_deref(), &p)?;
-        let fb = self.feedback_settings.design(&setup.plant, p.ts)?;
+        let fb = self.feedback_settings.design(&setup.plant, p.ts())?;
         if fb.sections.len() > C_MAX_SECTIONS {
             return Err(FfError::InvalidArgument(format!(
                 "the feedback controller has {} sections; the C controller holds {C_MAX_SECTIONS} (NMP_MAX_SECTIONS)",
@@ -164,7 +164,7 @@ impl ExportRequest {
             ))
             .into());
         }
-        let sim = sampled_plant(&setup.plant, p.ts, 1)?;
+        let sim = sampled_plant(&setup.plant, p.ts(), 1)?;
         if sim.order() > C_MAX_ORDER {
             return Err(FfError::InvalidArgument(format!(
                 "the sampled plant has {} states (its delay's included); the C state-space block holds {C_MAX_ORDER} (NMP_MAX_ORDER): export a plant of lower order",
@@ -175,7 +175,7 @@ impl ExportRequest {
         let (a, b, c, dd) = sim.runtime_matrices();
         let (start, samples) = loop_window(&p, &ff);
         let reference = (0..samples)
-            .map(|i| p.reference.eval((start + i as i64) as f64 * p.ts, 0))
+            .map(|i| p.reference().eval((start + i as i64) as f64 * p.ts(), 0))
             .collect();
         let units = setup.plant.units();
         let record = ExportRecord {
@@ -188,9 +188,9 @@ impl ExportRequest {
                 input: units.input.clone(),
                 output: units.output.clone(),
             },
-            ts: p.ts,
+            ts: p.ts(),
             k0: ff.k0(),
-            t0: ff.k0() as f64 * p.ts,
+            t0: ff.k0() as f64 * p.ts(),
             u_ff: ff.u().to_vec(),
             u_ff_final: ff.u_final(),
             y_nominal: ff.y_nominal().to_vec(),
@@ -210,7 +210,7 @@ impl ExportRequest {
             },
             run: ExportRun {
                 start,
-                t_start: start as f64 * p.ts,
+                t_start: start as f64 * p.ts(),
                 samples,
                 reference,
             },

@@ -436,11 +436,11 @@ impl LearnRequest {
         let p = d.window.problem(&setup, &d.limits)?;
         let ff0 = design(method, &p)?;
         let fb = if self.feedback {
-            Some(self.feedback_settings.design(&setup.plant, p.ts)?)
+            Some(self.feedback_settings.design(&setup.plant, p.ts())?)
         } else {
             None
         };
-        let model = LoopModel::new(&setup.plant, p.ts, fb.as_ref())?;
+        let model = LoopModel::new(&setup.plant, p.ts(), fb.as_ref())?;
         let error_mode = if method.feedback_on_reference() {
             ErrorMode::Reference
         } else {
@@ -472,12 +472,12 @@ impl LearnRequest {
             .par_iter()
             .map(|plant| -> Result<Option<_>, crate::Error> {
                 if let Some(fb) = &fb
-                    && !stabilizes(plant, p.ts, fb)?
+                    && !stabilizes(plant, p.ts(), fb)?
                 {
                     return Ok(None);
                 }
                 Ok(Some(
-                    LoopModel::new(plant, p.ts, fb.as_ref())?.grid_response(),
+                    LoopModel::new(plant, p.ts(), fb.as_ref())?.grid_response(),
                 ))
             })
             .collect::<Result<_, _>>()?;
@@ -486,7 +486,7 @@ impl LearnRequest {
             truths
                 .par_iter()
                 .flatten()
-                .map(|t| contraction_on(&nominal_grid, t, model.gain(), p.ts, law))
+                .map(|t| contraction_on(&nominal_grid, t, model.gain(), p.ts(), law))
                 .reduce(|| (0.0, 0.0), |b, c| if c.0 > b.0 { c } else { b })
         };
         let measured = self.measured_loop(&model, fb.as_ref())?;
@@ -501,9 +501,9 @@ impl LearnRequest {
             }
         };
         let mut notes = Vec::new();
-        let amplification = settle(kind, &mut law, &worst_all, p.ts, self.given(), &mut notes);
+        let amplification = settle(kind, &mut law, &worst_all, p.ts(), self.given(), &mut notes);
         let frf_amp = measured.as_ref().map(|m| m.contraction(&law));
-        let hz = |w: f64| w / (std::f64::consts::TAU * p.ts);
+        let hz = |w: f64| w / (std::f64::consts::TAU * p.ts());
         let run = TrialRun {
             problem: &p,
             feedback: fb.as_ref(),
@@ -531,7 +531,7 @@ impl LearnRequest {
                 Ok(Some(run_trials(&run, j, plant)?))
             })
             .collect::<Result<_, _>>()?;
-        let summary = self.summary(&runs, k0, p.ts);
+        let summary = self.summary(&runs, k0, p.ts());
         Ok(LearnReport {
             contraction: amplification.0,
             contraction_hz: hz(amplification.1),
@@ -541,9 +541,9 @@ impl LearnRequest {
             plant: setup.plant.name().to_string(),
             method: method.name().to_string(),
             traj: setup.traj.clone(),
-            ts: p.ts,
+            ts: p.ts(),
             trial_samples: len,
-            trial_start: k0 as f64 * p.ts,
+            trial_start: k0 as f64 * p.ts(),
             trials: summary.trials,
             monotone_fraction: summary.monotone_fraction,
             diverged_fraction: summary.diverged_fraction,
@@ -662,9 +662,9 @@ fn trial_padding(
             key("trial_start") + format!(" must be a time in seconds, got {t}")
         ));
     }
-    let first = k0 as f64 * p.ts;
-    let pad = (k0 as f64 - (t / p.ts).round()).max(0.0);
-    if t > first + 0.5 * p.ts {
+    let first = k0 as f64 * p.ts();
+    let pad = (k0 as f64 - (t / p.ts()).round()).max(0.0);
+    if t > first + 0.5 * p.ts() {
         return Err(bad(key("trial_start")
             + format!(
                 " = {} s lies after the feedforward's first sample (t = {} s): a trial starts at or before it",

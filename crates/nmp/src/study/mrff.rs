@@ -139,11 +139,11 @@ impl MrffRequest {
     pub fn run(&self) -> Result<MrffStudy, crate::Error> {
         let setup = self.setup.resolve(Some(DEFAULT_PLANT))?;
         let p = setup.problem(None)?;
-        let plant = p.plant;
+        let plant = p.plant();
         // the CCF lift may be numerically singular for high orders: reported, not fatal
-        let lifted = LiftedPlant::new(plant.tf(), p.ts);
+        let lifted = LiftedPlant::new(plant.tf(), p.ts());
         let mf = ModalForm::new(&p)?;
-        let lift = lift_mode(&mf.modes[0], p.ts);
+        let lift = lift_mode(&mf.modes[0], p.ts());
         let ccf = match &lifted {
             Ok(l) => Realization::Ccf(CcfRealization {
                 name: "ccf",
@@ -197,7 +197,7 @@ impl MrffRequest {
         }
         let report = MrffReport {
             plant: plant.name().to_string(),
-            ts: p.ts,
+            ts: p.ts(),
             realizations: vec![ccf, modal],
             table_6_1: table,
             modes: mf.modes.clone(),

@@ -276,7 +276,7 @@ impl Window {
         if let Some(t) = self.until {
             set_until(&mut p, t)?;
         }
-        p.sample_budget = self.budget()?;
+        p = p.with_sample_budget(self.budget()?);
         limits.apply(&mut p)?;
         Ok(p)
     }
@@ -434,7 +434,7 @@ impl SimulateRequest {
         let p = d.window.problem(&setup, &d.limits)?;
         let ff = d.feedforward(method, self.ff.as_deref(), &p)?;
         let fb = if self.feedback {
-            Some(self.feedback_settings.design(&setup.plant, p.ts)?)
+            Some(self.feedback_settings.design(&setup.plant, p.ts())?)
         } else {
             None
         };
@@ -730,12 +730,12 @@ impl CompareRequest {
         let methods = methods_or(&self.methods, &Method::ALL)?;
         let mut p = setup.problem(None)?;
         self.limits.apply(&mut p)?;
-        let fb = self.feedback_settings.design(&setup.plant, p.ts)?;
+        let fb = self.feedback_settings.design(&setup.plant, p.ts())?;
         let comparison = crate::sim::compare::compare(&p, &methods, &fb, self.preactuation)?;
         let report = CompareReport {
             plant: setup.plant.name().to_string(),
             traj: setup.traj.clone(),
-            ts: p.ts,
+            ts: p.ts(),
             methods: comparison
                 .rows
                 .iter()
@@ -747,7 +747,7 @@ impl CompareRequest {
             table_3_1_ordering: comparison.table_3_1_ordering(&p),
             finite_preactuation_time: p.finite_preactuation_frames() as f64
                 * setup.plant.order() as f64
-                * p.ts,
+                * p.ts(),
             tau: p.dominant_time_constant(),
         };
         Ok(Compared {
@@ -841,7 +841,7 @@ impl AdviseRequest {
             controller: self.controller.clone(),
             phase_margin: DEFAULT_PHASE_MARGIN_DEG,
         }
-        .design(&setup.plant, base.ts)?;
+        .design(&setup.plant, base.ts())?;
         let advice = crate::sim::advise::advise(
             &base,
             &fb,
@@ -852,7 +852,7 @@ impl AdviseRequest {
         let report = AdviseReport {
             plant: setup.plant.name().to_string(),
             traj: setup.traj.clone(),
-            ts: base.ts,
+            ts: base.ts(),
             tau: base.dominant_time_constant(),
             class: advice.class.to_string(),
             guide: advice.guide,
@@ -959,7 +959,7 @@ impl SweepRequest {
             controller: self.controller.clone(),
             phase_margin: DEFAULT_PHASE_MARGIN_DEG,
         }
-        .design(&setup.plant, base.ts)?;
+        .design(&setup.plant, base.ts())?;
         let points = crate::sim::sweep::sweep(&base, &methods, &times, &fb, progress)?;
         let report = SweepReport::new(&setup, &base, &methods, &points);
         Ok(Swept {
@@ -1027,7 +1027,7 @@ impl SweepReport {
         points: &[crate::sim::sweep::SweepPoint],
     ) -> Self {
         let tau = base.dominant_time_constant();
-        let height = base.reference.final_value().abs();
+        let height = base.reference().final_value().abs();
         let tau_or = |t: f64| tau.map(|tau| t / tau);
         let methods = methods
             .iter()
@@ -1067,7 +1067,7 @@ impl SweepReport {
         SweepReport {
             plant: setup.plant.name().to_string(),
             traj: setup.traj.clone(),
-            ts: base.ts,
+            ts: base.ts(),
             tau,
             methods,
         }
@@ -1244,7 +1244,7 @@ impl RobustRequest {
         let methods = methods_or(&self.methods, &crate::robust::DEFAULT_METHODS)?;
         let mut p = setup.problem(None)?;
         self.limits.apply(&mut p)?;
-        let fb = self.feedback_settings.design(&setup.plant, p.ts)?;
+        let fb = self.feedback_settings.design(&setup.plant, p.ts())?;
         let study = if plan.perturbed {
             let bar = progress(RobustPhase::Perturbed, plan.settings.samples);
             Some(crate::robust::robust(
@@ -1277,7 +1277,7 @@ impl RobustRequest {
         let report = RobustReport {
             plant: setup.plant.name().to_string(),
             traj: setup.traj.clone(),
-            ts: p.ts,
+            ts: p.ts(),
             samples: s.samples,
             seed: s.seed,
             perturb: PerturbRecord {
@@ -1424,9 +1424,9 @@ pub fn table_run(
                 ),
         ));
     }
-    let table = FeedforwardTable::from_path(path, p.ts)?;
+    let table = FeedforwardTable::from_path(path, p.ts())?;
     let end = *table.y_nominal.last().unwrap_or(&0.0);
-    let want = p.reference.final_value();
+    let want = p.reference().final_value();
     let scale = p.move_height().max(end.abs());
     if (end - want).abs() > 1e-2 * scale {
         return Err(bad(

@@ -51,10 +51,9 @@ pub fn tables(base: &Problem, feedback: &PidDesign) -> Result<Tables, FfError> {
         .ok_or_else(|| no_unstable_zero(base))?;
     let mut rows = Vec::with_capacity(TABLES_9.len());
     for printed in TABLES_9 {
-        let p = Problem {
-            preactuation: printed.preactuation_taus.map(|k| k * tau),
-            ..base.clone()
-        };
+        let p = base
+            .clone()
+            .with_preactuation(printed.preactuation_taus.map(|k| k * tau))?;
         let ff = match design(printed.method, &p) {
             Ok(ff) => ff,
             // a method whose default bounds cannot be met on this plant is reported, not fatal
@@ -87,7 +86,7 @@ pub fn tables(base: &Problem, feedback: &PidDesign) -> Result<Tables, FfError> {
         });
     }
     Ok(Tables {
-        ts: base.ts,
+        ts: base.ts(),
         tau,
         rows,
     })
@@ -133,7 +132,7 @@ impl TablesRequest {
             controller: self.controller.clone(),
             phase_margin: DEFAULT_PHASE_MARGIN_DEG,
         }
-        .design(&setup.plant, base.ts)?;
+        .design(&setup.plant, base.ts())?;
         let tables = tables(&base, &fb)?;
         let report = TablesReport {
             plant: setup.plant.name().to_string(),
@@ -244,7 +243,7 @@ impl TableRecord {
 fn no_unstable_zero(base: &Problem) -> FfError {
     FfError::InvalidArgument(format!(
         "{} has no unstable zero: Chapter 9's tables need one (for τ)",
-        base.plant.name()
+        base.plant().name()
     ))
 }
 
@@ -258,7 +257,7 @@ mod tests {
         let plant = crate::plants::from_spec("ch6").unwrap();
         let r = crate::traj::default_step();
         let p = Problem::new(&plant, &r, 400e-6, None).unwrap();
-        let fb = design_pid(&plant, p.ts, DEFAULT_PHASE_MARGIN_DEG).unwrap();
+        let fb = design_pid(&plant, p.ts(), DEFAULT_PHASE_MARGIN_DEG).unwrap();
         let e = tables(&p, &fb).unwrap_err();
         assert!(e.to_string().contains("no unstable zero"), "{e}");
         for t in ["9.1", "9.2", "9.3"] {

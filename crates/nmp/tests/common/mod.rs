@@ -96,7 +96,7 @@ pub fn cascade(zpk: &Zpk<Continuous>) -> Option<Ss<Continuous>> {
 
 /// The output of the feedforward alone on a realization.
 pub fn response(p: &Problem, ff: &Feedforward, ss: &Ss<Continuous>) -> Vec<f64> {
-    let sim = ZohSimulator::new(ss, p.ts, 1).unwrap();
+    let sim = ZohSimulator::new(ss, p.ts(), 1).unwrap();
     sim.simulate(ff.u(), None).unwrap().samples
 }
 
@@ -106,8 +106,8 @@ pub fn response(p: &Problem, ff: &Feedforward, ss: &Ss<Continuous>) -> Vec<f64> 
 /// met.
 #[allow(dead_code)] // not every test binary probes it
 pub fn spread(p: &Problem, ff: &Feedforward) -> f64 {
-    let a = response(p, ff, &cascade(p.plant.zpk()).unwrap());
-    let b = response(p, ff, &p.plant.realization().unwrap());
+    let a = response(p, ff, &cascade(p.plant().zpk()).unwrap());
+    let b = response(p, ff, &p.plant().realization().unwrap());
     a.iter()
         .zip(&b)
         .map(|(u, v)| (u - v).abs())
@@ -320,13 +320,13 @@ pub fn reference_frame_error(
     if !ff.u().len().is_multiple_of(frame) {
         return None;
     }
-    let y = reference_frame_outputs(ss, p.ts, ff.u(), frame);
+    let y = reference_frame_outputs(ss, p.ts(), ff.u(), frame);
     let worst = y
         .iter()
         .enumerate()
         .map(|(i, yk)| (ff.time(i * frame), yk))
         .filter(|(t, _)| *t >= from - 1e-12)
-        .map(|(t, yk)| (p.reference.eval(t, 0) - yk).abs())
+        .map(|(t, yk)| (p.reference().eval(t, 0) - yk).abs())
         .fold(0.0, f64::max);
     let swing = response(p, ff, ss)
         .iter()

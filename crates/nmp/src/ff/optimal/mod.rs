@@ -116,17 +116,13 @@ fn setup(p: &Problem, what: &'static str) -> Result<Setup, FfError> {
     if !tf.is_strictly_proper() {
         return Err(FfError::Lti(LtiError::NotStrictlyProper { what }));
     }
-    p.constraints.validate()?;
-    if p.reference.start() < 0.0 {
+    if p.reference().start() < 0.0 {
         return Err(FfError::InvalidArgument(format!(
             "{what} regenerates the trajectory around t = 0: the motion must start at t ≥ 0"
         )));
     }
     let pptc = super::pptc::design(
-        &Problem {
-            preactuation: None,
-            ..p.clone()
-        },
+        &p.clone().with_preactuation(None)?,
         super::pptc::Kind::Infinite,
     )?;
     let maps = window_realization(p)?;
@@ -135,7 +131,7 @@ fn setup(p: &Problem, what: &'static str) -> Result<Setup, FfError> {
         pptc,
         maps,
         n,
-        tr: n as f64 * p.ts,
+        tr: n as f64 * p.ts(),
     })
 }
 
@@ -148,17 +144,17 @@ fn setup(p: &Problem, what: &'static str) -> Result<Setup, FfError> {
 /// ([`crate::plants::Plant::realization`]) where there is no cascade.
 fn window_realization(p: &Problem) -> Result<WindowMaps, FfError> {
     let ss = match crate::lti::cascade::Cascade::new(
-        p.plant.zpk(),
+        p.plant().zpk(),
         crate::lti::cascade::SectionOrder::SlowestFirst,
     ) {
         Ok(c) => c.ss,
-        Err(_) => p.plant.realization()?,
+        Err(_) => p.plant().realization()?,
     };
     Ok(WindowMaps::new(
         ss.a(),
         ss.b(),
         ss.c(),
-        p.ts,
+        p.ts(),
         CONSTRAINT_SUBSTEPS,
     ))
 }
@@ -302,13 +298,13 @@ fn check_rest_and_fixed(
             "{what}: the plant rests (u = 0, y = 0, e = 0) before the window, and the bounds exclude rest"
         )));
     }
-    let t0 = fixed.k_from as f64 * p.ts;
+    let t0 = fixed.k_from as f64 * p.ts();
     let u_final = s.pptc.u_final;
     if let Some((k, v)) = worst_violation(fixed.u.iter().chain([&u_final]).copied(), lo, hi, tol_u)
     {
         return Err(FfError::Infeasible(format!(
             "{what}: the input after the window (PPTC's, from t = {t0:.6} s on) reaches {v:.4e} at t = {:.6} s, outside the input bounds [{lo:.4e}, {hi:.4e}]: no regeneration of the window can change it",
-            t0 + k as f64 * p.ts
+            t0 + k as f64 * p.ts()
         )));
     }
     if c.ymin.is_none() && c.ymax.is_none() && c.emin.is_none() && c.emax.is_none() {
@@ -320,8 +316,8 @@ fn check_rest_and_fixed(
     for (k, uk) in fixed.u.iter().enumerate() {
         let (ys, next) = s.maps.step(&x, *uk);
         for (q, y) in ys.iter().enumerate() {
-            let t = t0 + (k as f64 + q as f64 / sub as f64) * p.ts;
-            let e = p.reference.eval(t, 0) - y;
+            let t = t0 + (k as f64 + q as f64 / sub as f64) * p.ts();
+            let e = p.reference().eval(t, 0) - y;
             if outside(*y, c.ymin, c.ymax, tol_y) || outside(e, c.emin, c.emax, tol_y) {
                 return Err(FfError::Infeasible(format!(
                     "{what}: after the window the output is fixed (PPTC's), and at t = {t:.6} s it is {y:.4e} (error {e:.4e}), outside the bounds on y or e"
@@ -330,7 +326,7 @@ fn check_rest_and_fixed(
         }
         x = next;
     }
-    let r_end = p.reference.final_value();
+    let r_end = p.reference().final_value();
     if outside(r_end, c.ymin, c.ymax, tol_y) {
         return Err(FfError::Infeasible(format!(
             "{what}: the move ends at {r_end:.4e}, outside the output bounds"
@@ -368,15 +364,15 @@ fn window_verdict(
     s.maps.grow(samples);
     WindowProblem {
         maps: &s.maps,
-        reference: p.reference,
-        t_from: (fixed.k_from - samples as i64) as f64 * p.ts,
-        ts: p.ts,
+        reference: p.reference(),
+        t_from: (fixed.k_from - samples as i64) as f64 * p.ts(),
+        ts: p.ts(),
         samples,
         target,
         u_before: 0.0,
         u_after: fixed.u.first().copied().unwrap_or(s.pptc.u_final),
         constraints: c,
-        objective: p.objective,
+        objective: p.objective(),
         height: height(p),
     }
     .solve()
@@ -433,7 +429,7 @@ fn assemble(
             height(p),
             |m, v| if v.is_finite() { m.max(v.abs()) } else { m },
         );
-    let r_at = |k: i64| p.reference.eval(k as f64 * p.ts, 0);
+    let r_at = |k: i64| p.reference().eval(k as f64 * p.ts(), 0);
     // the window's own miss: after it the inputs are PPTC's (plus the correction), so the design
     // model's state minus PPTC's obeys `δ_{k+1} = Φ δ_k + Γ δu_k` from `δ = dx` at the window's
     // end. Propagated alone, its output at the frames is exact to rounding relative to the
@@ -498,10 +494,18 @@ fn assemble(
     let diagnostics = Diagnostics {
         lifted_condition_number: s.pptc.lifted_condition_number,
         lifted_condition_number_balanced: s.pptc.lifted_condition_number_balanced,
-        ..Diagnostics::frames(n, (-k0).max(0) as f64 * p.ts, s.pptc.preview_samples)
+        ..Diagnostics::frames(n, (-k0).max(0) as f64 * p.ts(), s.pptc.preview_samples)
             .with_notes(notes)
     };
-    Feedforward::new(method, p.ts, k0, u, s.pptc.u_final, y_nominal, diagnostics)
+    Feedforward::new(
+        method,
+        p.ts(),
+        k0,
+        u,
+        s.pptc.u_final,
+        y_nominal,
+        diagnostics,
+    )
 }
 
 /// The larger of two values, NaN if either is (`f64::max` would skip a NaN).
@@ -517,7 +521,7 @@ fn nan_max(m: f64, v: f64) -> f64 {
 fn formulation_note(p: &Problem, sol: &WindowSolution) -> String {
     format!(
         "objective {:?} over the {} sample inputs of the window (normalized by the input bound), from rest to the state PPTC's table reaches at the window's end, equilibrated by the window's reachability Gramian (condition number {:.2e} with its diagonal scaled to one); bounds on u on the samples, on y and e also on the {}-point intersample grid, verified on the solution (worst {:.1e} relative; {}, attempt {})",
-        p.objective,
+        p.objective(),
         sol.u.len(),
         sol.reach_condition,
         CONSTRAINT_SUBSTEPS,
@@ -543,8 +547,8 @@ pub fn design_mintime(p: &Problem) -> Result<Feedforward, FfError> {
     let mut s = setup(p, "mintime")?;
     // without an input bound the shortest preactuation is a single frame with huge inputs: the
     // default input bound is PPTC's own peak input
-    check_bound_scale(&p.constraints, peak_input(&s.pptc), p.move_height())?;
-    let (c, defaulted) = input_bounded(&p.constraints, || Ok(peak_input(&s.pptc)))?;
+    check_bound_scale(p.constraints(), peak_input(&s.pptc), p.move_height())?;
+    let (c, defaulted) = input_bounded(p.constraints(), || Ok(peak_input(&s.pptc)))?;
     let default_name = defaulted.then_some("PPTC's peak input");
     let fixed = fixed_after(&s, 0);
     check_rest_and_fixed(p, &s, &c, &fixed, "mintime")?;
@@ -558,7 +562,7 @@ pub fn design_mintime(p: &Problem) -> Result<Feedforward, FfError> {
         ))
     };
     let mut notes = Vec::new();
-    let (frames, sol) = match p.preactuation {
+    let (frames, sol) = match p.preactuation() {
         Some(t) => {
             let frames = (t / tr).round().max(0.0) as usize;
             match verdict(frames)? {
@@ -663,12 +667,12 @@ pub fn design_mintime(p: &Problem) -> Result<Feedforward, FfError> {
 pub fn design_optmrff(p: &Problem) -> Result<Feedforward, FfError> {
     let mut s = setup(p, "optmrff")?;
     // default input bound, where none is given: the peak input of ZPETC (Section 5.4)
-    check_bound_scale(&p.constraints, peak_input(&s.pptc), p.move_height())?;
-    let (c, defaulted) = input_bounded(&p.constraints, || {
+    check_bound_scale(p.constraints(), peak_input(&s.pptc), p.move_height())?;
+    let (c, defaulted) = input_bounded(p.constraints(), || {
         Ok(peak_input(&super::single_rate::design(Method::Zpetc, p)?))
     })?;
     let default_name = defaulted.then_some("ZPETC's peak input");
-    let frames = ((p.reference.end() / s.tr) - 1e-9).ceil().max(1.0) as usize;
+    let frames = ((p.reference().end() / s.tr) - 1e-9).ceil().max(1.0) as usize;
     let t_end = frames as f64 * s.tr;
     let fixed = fixed_after(&s, (frames * s.n) as i64);
     check_rest_and_fixed(p, &s, &c, &fixed, "optmrff")?;
@@ -736,7 +740,7 @@ mod tests {
         for (i, y) in ff.y_nominal.iter().enumerate() {
             let k = ff.k0 + i as i64;
             if k >= 0 && k % n == 0 {
-                worst = worst.max((y - r.eval(k as f64 * p.ts, 0)).abs());
+                worst = worst.max((y - r.eval(k as f64 * p.ts(), 0)).abs());
             }
         }
         assert!(worst <= 1e-9 * r.final_value(), "{worst:e}");
@@ -755,7 +759,7 @@ mod tests {
         let mut worst: f64 = 0.0;
         for (i, y) in ff.y_nominal.iter().enumerate() {
             let k = ff.k0 + i as i64;
-            if k % n == 0 && k as f64 * p.ts >= r.end() {
+            if k % n == 0 && k as f64 * p.ts() >= r.end() {
                 worst = worst.max((y - r.final_value()).abs());
             }
         }

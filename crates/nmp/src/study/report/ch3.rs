@@ -59,10 +59,7 @@ pub fn chapters3to5() -> Result<Chapter, Error> {
     let at = TABLE_3_1_PREACTUATION_TAUS;
     let mut t31 = Vec::new();
     for row in TABLE_3_1 {
-        let p = Problem {
-            preactuation: Some(at * tau),
-            ..base.clone()
-        };
+        let p = base.clone().with_preactuation(Some(at * tau))?;
         let ours = run_not_applicable_as_none(
             row.method,
             &p,
@@ -94,10 +91,7 @@ pub fn chapters3to5() -> Result<Chapter, Error> {
         let pts = grid
             .par_iter()
             .map(|&k| {
-                let p = Problem {
-                    preactuation: Some(k * tau),
-                    ..base.clone()
-                };
+                let p = base.clone().with_preactuation(Some(k * tau))?;
                 Ok(run_not_applicable_as_none(
                     m,
                     &p,

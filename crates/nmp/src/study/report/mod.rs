@@ -82,12 +82,12 @@ pub fn comparison_page(
         "Comparison of feedforward methods",
         format!(
             "{} with {traj}, Tu = {} s, PID feedback: {}.",
-            p.plant.name(),
-            p.ts,
+            p.plant().name(),
+            p.ts(),
             margins_text(feedback)
         ),
     );
-    let unit = p.plant.units().output.clone();
+    let unit = p.plant().units().output.clone();
     let mut table = Vec::new();
     for r in &comparison.rows {
         let m = r.ff.method;

@@ -359,8 +359,8 @@ pub(crate) fn trace_figures(
         let u: Vec<f64> = tr.u_ff.iter().zip(&tr.u_fb).map(|(a, b)| a + b).collect();
         u_curves.push(Curve::new(ff.method.name(), tu, u));
     }
-    let units = p.plant.units();
-    let name = p.plant.name();
+    let units = p.plant().units();
+    let name = p.plant().name();
     let lin = (Scale::Linear, Scale::Linear);
     sec.figure(
         format!("{prefix}_outputs.svg"),

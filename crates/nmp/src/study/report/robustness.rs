@@ -139,13 +139,13 @@ pub fn robustness_page(
     s: Option<&Sensitivity>,
     perturbation_spec: &str,
 ) -> Chapter {
-    let units = p.plant.units();
+    let units = p.plant().units();
     let mut sec = Chapter::new(
         "robust",
         "Robustness: model mismatch, quantization and noise",
         format!(
             "{}: every method designed on the nominal model and run in the 2-DOF loop on perturbed plants ({perturbation_spec}); sensor quantization {} and noise {} RMS.",
-            p.plant.name(),
+            p.plant().name(),
             r.map_or(0.0, |r| r.settings.quantization),
             r.map_or(0.0, |r| r.settings.noise_rms),
         ),
