@@ -41,7 +41,7 @@
 //! let plant = nmp::plants::from_spec("stage-case8")?;
 //! let step = nmp::traj::default_step(); // 1.6e-3 m in 0.05 s, degree 15
 //! let problem = Problem::new(&plant, &step, 400e-6, None)?;
-//! let pid = design_pid(&plant, problem.ts, DEFAULT_PHASE_MARGIN_DEG)?;
+//! let pid = design_pid(&plant, problem.ts(), DEFAULT_PHASE_MARGIN_DEG)?;
 //! let opts = SimOptions { feedback: Some(&pid), ..SimOptions::default() };
 //!
 //! let pptc = nmp::ff::design(Method::Pptc, &problem)?;

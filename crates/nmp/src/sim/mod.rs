@@ -661,7 +661,7 @@ pub fn max_error_within(tr: &Trace, t_from: f64, t_to: f64) -> f64 {
         .fold(0.0, f64::max)
 }
 
-/// Computes the metrics of a trace for the reference `p.reference`.
+/// Computes the metrics of a trace for the reference `p.reference()`.
 pub fn metrics(p: &Problem, tr: &Trace) -> Metrics {
     let mut acc = MetricsAccumulator::new(p, tr);
     for i in 0..tr.y.len() {
