@@ -76,6 +76,13 @@ impl Dd {
         Self::quick(p, e + self.lo * v)
     }
 
+    /// `self / v` for a double `v ≠ 0`.
+    pub(crate) fn div_f64(self, v: f64) -> Dd {
+        let q = self.hi / v;
+        let r = self.sub(Dd::new(v).mul_f64(q));
+        Self::quick(q, r.hi / v)
+    }
+
     /// `self / o` (`o ≠ 0`): the quotient of the leading words, corrected once by the
     /// remainder computed in double-double.
     pub(crate) fn div(self, o: Dd) -> Dd {
@@ -172,9 +179,12 @@ impl Cdd {
 /// A dense double-double matrix, row-major.
 #[derive(Debug, Clone)]
 pub(crate) struct DdMat {
-    n: usize,
-    m: usize,
-    v: Vec<Dd>,
+    /// Rows.
+    pub(crate) n: usize,
+    /// Columns.
+    pub(crate) m: usize,
+    /// The entries, row-major.
+    pub(crate) v: Vec<Dd>,
 }
 
 impl DdMat {
@@ -214,6 +224,34 @@ impl DdMat {
                     let v = out.at(i, j).add(a.mul(o.at(k, j)));
                     out.set(i, j, v);
                 }
+            }
+        }
+        out
+    }
+
+    /// `self · x`.
+    pub(crate) fn mul_vec(&self, x: &[Dd]) -> Vec<Dd> {
+        (0..self.n)
+            .map(|i| {
+                self.v[i * self.m..(i + 1) * self.m]
+                    .iter()
+                    .zip(x)
+                    .fold(Dd::ZERO, |acc, (a, v)| acc.add(a.mul(*v)))
+            })
+            .collect()
+    }
+
+    /// `self^k` by repeated squaring.
+    pub(crate) fn pow(&self, mut k: usize) -> DdMat {
+        let mut out = DdMat::identity(self.n);
+        let mut base = self.clone();
+        while k > 0 {
+            if k & 1 == 1 {
+                out = out.mul(&base);
+            }
+            k >>= 1;
+            if k > 0 {
+                base = base.mul(&base);
             }
         }
         out
