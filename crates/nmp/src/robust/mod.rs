@@ -1150,8 +1150,12 @@ mod tests {
             perturbation: Perturbation::parse("delay=0:1").unwrap(),
             ..settings()
         };
-        let started = Instant::now();
-        let e = robust(&p, &[Method::Pptc], &fb, None, &s, &|| {}).unwrap_err();
+        // refused before any plant ran: the progress callback (one call a plant) never called
+        let ran = std::sync::atomic::AtomicUsize::new(0);
+        let tick = || {
+            ran.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        };
+        let e = robust(&p, &[Method::Pptc], &fb, None, &s, &tick).unwrap_err();
         assert!(
             matches!(
                 e,
@@ -1160,8 +1164,8 @@ mod tests {
             "{e}"
         );
         let grid = SweepGrid::parse("delay:0:1:3").unwrap();
-        let e = sensitivity(&p, &[Method::Pptc], &fb, None, &grid, &s, &|| {}).unwrap_err();
+        let e = sensitivity(&p, &[Method::Pptc], &fb, None, &grid, &s, &tick).unwrap_err();
         assert!(e.to_string().contains("2500 samples"), "{e}");
-        assert!(started.elapsed().as_secs_f64() < 5.0);
+        assert_eq!(ran.load(std::sync::atomic::Ordering::Relaxed), 0);
     }
 }
