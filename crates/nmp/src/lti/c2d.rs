@@ -194,7 +194,16 @@ pub fn c2d_zoh_zpk(zpk: &Zpk<Continuous>, ts: f64) -> Result<Zpk<Discrete>, LtiE
             |z| exact.eval(z),
         );
         let candidate = Zpk::with_domain(zeros.clone(), zpoles.clone(), gain, domain)?;
-        let (miss, excess) = exact.response_miss(&candidate, ts);
+        // the double-precision model first: zeros that reproduce it to its rounding are right
+        // (most plants; 24 double-double evaluations saved), the exact one where they do not
+        let (_, close) = super::sampled_zeros::response_miss(&candidate, ts, |z| {
+            super::sampled_zeros::eval_f64(&coarse, z)
+        });
+        if close <= 1.0 {
+            best = Some((0.0, zeros));
+            break;
+        }
+        let (miss, excess) = super::sampled_zeros::response_miss(&candidate, ts, |z| exact.eval(z));
         if best.as_ref().is_none_or(|b| miss < b.0) {
             best = Some((miss, zeros));
         }

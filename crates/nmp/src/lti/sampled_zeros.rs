@@ -19,7 +19,9 @@
 //! The starts are given by the caller ([`super::c2d::c2d_zoh_zpk`]: the interpolated
 //! numerator's roots, the images `e^{ζT}` of the continuous zeros, and the Euler-Frobenius
 //! limits of the discretization zeros), and the set whose zeros reproduce the exact response
-//! best is kept ([`ExactZoh::response_miss`]).
+//! best is kept ([`response_miss`]), checked first on the double-precision model (where the
+//! zeros reproduce it to its rounding they are right) and on the double-double one only where
+//! they do not.
 
 use super::{Continuous, Discrete, Ss, Zpk};
 use crate::linalg::dd::{Cdd, CddLu, Dd, DdMat};
@@ -106,39 +108,44 @@ impl ExactZoh {
         }
         Some((g.to_c64(), dg.to_c64()))
     }
-
-    /// How far `zpk`'s response is from this exact one on [`MISS_POINTS`] frequencies from
-    /// 1e-6 of the Nyquist frequency up to it: the largest relative difference, and the largest
-    /// ratio of that difference to what the model's own rounding allows there (`1e-12` plus
-    /// 16 ulps of each root over its distance to `z`, `Σ ε|r|/|z - r|`, the most a double
-    /// `e^{pT}` within `|p|T` of 1 can hold), at most 1 where the zeros are right.
-    pub(crate) fn response_miss(&self, zpk: &Zpk<Discrete>, ts: f64) -> (f64, f64) {
-        let nyq = std::f64::consts::PI / ts;
-        let mut worst = (0.0f64, 0.0f64);
-        for &w in &super::logspace(nyq * 1e-6, nyq * 0.999, MISS_POINTS) {
-            let z = Complex64::from_polar(1.0, w * ts);
-            let miss = match self.eval(z) {
-                Some((want, _)) => {
-                    let m = (zpk.eval(z) - want).norm() / want.norm();
-                    if m.is_finite() { m } else { f64::INFINITY }
-                }
-                None => f64::INFINITY,
-            };
-            let floor: f64 = zpk
-                .zeros()
-                .iter()
-                .chain(zpk.poles())
-                .map(|r| r.norm() / (z - r).norm())
-                .sum::<f64>()
-                * f64::EPSILON;
-            worst.0 = worst.0.max(miss);
-            worst.1 = worst.1.max(miss / (1e-12 + 16.0 * floor));
-        }
-        worst
-    }
 }
 
-/// The frequencies [`ExactZoh::response_miss`] compares on.
+/// How far `zpk`'s response is from the sampled model's `eval` (the double-double
+/// [`ExactZoh::eval`], or [`eval_f64`]) on [`MISS_POINTS`] frequencies from
+/// 1e-6 of the Nyquist frequency up to it: the largest relative difference, and the largest
+/// ratio of that difference to what the model's own rounding allows there (`1e-12` plus
+/// 16 ulps of each root over its distance to `z`, `Σ ε|r|/|z - r|`, the most a double
+/// `e^{pT}` within `|p|T` of 1 can hold), at most 1 where the zeros are right.
+pub(crate) fn response_miss(
+    zpk: &Zpk<Discrete>,
+    ts: f64,
+    eval: impl Fn(Complex64) -> Option<(Complex64, Complex64)>,
+) -> (f64, f64) {
+    let nyq = std::f64::consts::PI / ts;
+    let mut worst = (0.0f64, 0.0f64);
+    for &w in &super::logspace(nyq * 1e-6, nyq * 0.999, MISS_POINTS) {
+        let z = Complex64::from_polar(1.0, w * ts);
+        let miss = match eval(z) {
+            Some((want, _)) => {
+                let m = (zpk.eval(z) - want).norm() / want.norm();
+                if m.is_finite() { m } else { f64::INFINITY }
+            }
+            None => f64::INFINITY,
+        };
+        let floor: f64 = zpk
+            .zeros()
+            .iter()
+            .chain(zpk.poles())
+            .map(|r| r.norm() / (z - r).norm())
+            .sum::<f64>()
+            * f64::EPSILON;
+        worst.0 = worst.0.max(miss);
+        worst.1 = worst.1.max(miss / (1e-12 + 16.0 * floor));
+    }
+    worst
+}
+
+/// The frequencies [`response_miss`] compares on.
 const MISS_POINTS: usize = 24;
 
 /// `(G(z), G'(z))` of a double-precision sampled model (the first, cheap phase of the
@@ -174,6 +181,11 @@ const COARSE_STEP: f64 = 1e-10;
 /// discretization zeros -0.00104 and -0.0266 of an all-pole plant of order 10 at `|p|T` =
 /// 0.014), it takes about ten.
 const FINE_SWEEPS: usize = 60;
+/// The relative step below which the double-double phase stops: a sweep whose steps were all
+/// below it started within that of the zeros, and its (at least quadratic) steps left them
+/// within its square over the zeros' spacing, below rounding for spacings down to 1e-3 (one
+/// sweep saved on most plants: 0.4 ms of the 12th-order stage's 1.8 ms).
+const FINE_STEP: f64 = 1e-9;
 
 /// The zeros of `N(z) = G(z) Π(z - λ)` (`λ` the sampled poles) from `starts`, by
 /// Aberth-Ehrlich sweeps: `zᵢ ← zᵢ - 1/(N'/N(zᵢ) - Σ_{j≠i} 1/(zᵢ - zⱼ))`, on `coarse` until
@@ -188,7 +200,7 @@ pub(crate) fn aberth(
 ) -> Vec<Complex64> {
     let mut z = off_axis(starts);
     sweeps(&mut z, poles, &coarse, COARSE_SWEEPS, COARSE_STEP);
-    sweeps(&mut z, poles, &fine, FINE_SWEEPS, 4.0 * f64::EPSILON);
+    sweeps(&mut z, poles, &fine, FINE_SWEEPS, FINE_STEP);
     crate::poly::symmetrize(z)
 }
 
