@@ -174,8 +174,9 @@ pub use error::IdentError;
 pub use fit::{
     AT_THE_ORIGIN, BAND_ABOVE, BAND_BELOW, BOOTSTRAP_RESAMPLES, Candidate, DelayChoice, FOLDS, Fit,
     FitErrors, FitOptions, FittedModel, IntegratorEstimate, Integrators, MAX_DELAY_SAMPLES,
-    MIN_ROOT_SEPARATION, Mode, Order, Root, SCATTER_HALF_WIDTH, UNCERTAINTY_QUANTILE,
-    UncertaintyPoint, Weighting, estimate_integrators, fit, residual_scatter, uncertainty_of,
+    MAX_WEIGHT_ROUNDS, MIN_ROOT_SEPARATION, Mode, Order, Root, SCATTER_HALF_WIDTH,
+    UNCERTAINTY_QUANTILE, UncertaintyPoint, WeightRound, Weighting, WeightsFrom,
+    estimate_integrators, fit, residual_scatter, uncertainty_of,
 };
 pub use frf::{
     EXCITED_FLOOR, EXCITED_GAP_DB, EXCITED_SNR, Frf, FrfLine, FrfOptions, detect_period, frf,

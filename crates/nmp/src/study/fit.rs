@@ -6,7 +6,7 @@
 use crate::ident::{
     self, Candidate, DelayChoice, Fit, FitErrors, FitOptions, FittedModel, IdentError,
     IntegratorEstimate, Integrators, Mode, Order, UNCERTAINTY_QUANTILE, UncertaintyPoint,
-    Weighting,
+    Weighting, WeightsFrom,
 };
 use crate::setting::{SettingError, key, text};
 use serde::Serialize;
@@ -127,6 +127,9 @@ pub struct FitReport {
     pub integrator_estimate: IntegratorEstimate,
     /// How the lines were weighted (`total`, `spread`, `uniform`).
     pub weights: &'static str,
+    /// The structure whose fit gave the weights (`total`; null otherwise), the rounds it took
+    /// and whether it is the one chosen.
+    pub weights_from: Option<WeightsFrom>,
     /// Complex pole pairs, by frequency.
     pub resonances: Vec<Mode>,
     /// Complex zero pairs, by frequency.
@@ -169,6 +172,7 @@ impl FitReport {
             },
             integrator_estimate: f.integrator_estimate,
             weights: f.weighting.name(),
+            weights_from: f.weights_from.clone(),
             resonances: f.resonances.clone(),
             antiresonances: f.antiresonances.clone(),
             relative_degree: f.relative_degree,

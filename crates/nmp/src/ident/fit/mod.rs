@@ -16,10 +16,10 @@ mod weights;
 
 pub use bootstrap::BOOTSTRAP_RESAMPLES;
 pub use integrators::{IntegratorEstimate, estimate_integrators};
-pub use model::{Candidate, Fit, FitErrors, FittedModel, Mode, Root};
+pub use model::{Candidate, Fit, FitErrors, FittedModel, Mode, Root, WeightRound, WeightsFrom};
 pub use options::{
     AT_THE_ORIGIN, BAND_ABOVE, BAND_BELOW, DelayChoice, FOLDS, FitOptions, Integrators,
-    MAX_DELAY_SAMPLES, MIN_ROOT_SEPARATION, Order, Weighting,
+    MAX_DELAY_SAMPLES, MAX_WEIGHT_ROUNDS, MIN_ROOT_SEPARATION, Order, Weighting,
 };
 pub use search::fit;
 pub use uncertainty::{UNCERTAINTY_QUANTILE, UncertaintyPoint, uncertainty_of};

@@ -83,6 +83,52 @@ pub struct Candidate {
     pub plausible: bool,
     /// Why it is not (`None` where it is).
     pub rejected: Option<String>,
+    /// The bootstrap standard error of the difference of its held-out median and the best's
+    /// (the one-standard-error rule), `None` where it is not scored.
+    pub standard_error: Option<f64>,
+    /// Whether its held-out median is within one standard error of the best's.
+    pub within_one_standard_error: bool,
+    /// Its roots beyond the highest measured line, as text (empty where there are none): what
+    /// the physical tie-break reads.
+    pub beyond_the_lines: Vec<String>,
+    /// Whether it is the structure chosen.
+    pub chosen: bool,
+    /// Where it is within one standard error of the best: why it was chosen or passed over
+    /// (`None` elsewhere).
+    pub tie_break: Option<String>,
+}
+
+/// The structure whose fit gave the lines' weights ([`Weighting::Total`]), and the rounds of
+/// weights, search and choice it took to settle on it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WeightsFrom {
+    /// Integrators.
+    pub integrators: usize,
+    /// Poles besides the integrators.
+    pub poles: usize,
+    /// Zeros.
+    pub zeros: usize,
+    /// Whether it has an input delay (fitted or given).
+    pub delay: bool,
+    /// Whether it is the structure chosen (the rounds settled); where they did not within
+    /// [`MAX_WEIGHT_ROUNDS`](super::options::MAX_WEIGHT_ROUNDS), the last round's choice is kept.
+    pub settled: bool,
+    /// The rounds taken (1: the weights' structure was chosen at once).
+    pub rounds: usize,
+    /// Each round: the structure the weights came from and the one chosen with them.
+    pub history: Vec<WeightRound>,
+}
+
+/// One round of weights, search and choice.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct WeightRound {
+    /// The structure whose fit, weighted by the spread, gave the weights (`the pilot`: the
+    /// first round's, 4 poles and 2 zeros with a fitted delay).
+    pub weights_from: String,
+    /// The structure chosen with them.
+    pub chosen: String,
+    /// Its held-out median.
+    pub validation_median: Option<f64>,
 }
 
 /// The result of `fit`.
@@ -106,6 +152,8 @@ pub struct Fit {
     pub integrator_estimate: IntegratorEstimate,
     /// How the lines were weighted.
     pub weighting: Weighting,
+    /// The structure the weights came from ([`Weighting::Total`]; `None` otherwise).
+    pub weights_from: Option<WeightsFrom>,
     /// The model's uncertainty `W(f)` ([`uncertainty_of`](super::uncertainty::uncertainty_of)).
     pub uncertainty: Vec<UncertaintyPoint>,
     /// Complex pole pairs, by frequency.

@@ -111,6 +111,9 @@ pub const BAND_ABOVE: f64 = 4.0;
 pub const MIN_ROOT_SEPARATION: f64 = 0.05;
 /// The held-out lines are every `FOLDS`-th line, each of the `FOLDS` offsets in turn.
 pub const FOLDS: usize = 4;
+/// The most rounds of weights, search and choice [`Weighting::Total`] takes for the weights to
+/// come from the structure chosen with them (the module docs).
+pub const MAX_WEIGHT_ROUNDS: usize = 4;
 /// A real pole below this fraction of the lowest line acts as an integrator on every line
 /// (it changes the response there by less than this, relative) and is counted as one.
 pub const AT_THE_ORIGIN: f64 = 1e-3;

@@ -124,6 +124,102 @@ pub(super) fn below_the_lines(
     })
 }
 
+/// The roots of a model above the highest line `f_hi` \[Hz\], each as text (a pair once): a
+/// pole or zero the lines do not measure, which the physical tie-break passes over.
+pub(super) fn beyond_the_highest_line(
+    zeros: &[Complex64],
+    poles: &[Complex64],
+    f_hi: f64,
+) -> Vec<String> {
+    let mut out = Vec::new();
+    for (what, v) in [("pole", poles), ("zero", zeros)] {
+        for z in v.iter().filter(|z| z.im >= 0.0 && z.norm() / TAU > f_hi) {
+            let kind = if z.im == 0.0 { "real" } else { "complex" };
+            out.push(format!("a {kind} {what} at {}", root_text(*z)));
+        }
+    }
+    out
+}
+
+/// Unstable zeros beyond the highest line that a delay stands in for ([`delay_like`]).
+pub(super) struct DelayLike {
+    /// The zeros (a pair once) as text.
+    pub(super) zeros: String,
+    /// How many (a pair is two).
+    pub(super) count: usize,
+    /// The delay \[s\] whose phase is nearest to their all-pass phase on the lines.
+    pub(super) tau: f64,
+    /// The median over the lines of `|e^{j(φ(ω) + ωτ)} - 1|`, `φ` the all-pass phase.
+    pub(super) deviation: f64,
+}
+
+/// The unstable zeros of `zeros` above the highest of the lines `hz` \[Hz\], where on the lines
+/// a delay explains them: an unstable zero is its stable mirror times the all-pass `(s -
+/// z)/(s + z̄)`, whose phase `φ(ω) = -2 (atan((ω - Im z)/Re z) + atan(Im z/Re z))` falls from 0;
+/// where a delay `τ` (least squares, `φ ≈ -ωτ`) reproduces their summed phase on the lines
+/// within `tolerance` (the median of `|e^{j(φ + ωτ)} - 1|`, the relative error the delay leaves,
+/// against the fit's own median relative error), they are a delay's phase imitated by zeros,
+/// and `Some`. `None` where there are none, or where a delay does not explain them.
+pub(super) fn delay_like(zeros: &[Complex64], hz: &[f64], tolerance: f64) -> Option<DelayLike> {
+    let f_hi = *hz.last()?;
+    let unstable: Vec<Complex64> = zeros
+        .iter()
+        .copied()
+        .filter(|z| z.re > 0.0 && z.norm() / TAU > f_hi)
+        .collect();
+    if unstable.is_empty() {
+        return None;
+    }
+    let w: Vec<f64> = hz.iter().map(|f| TAU * f).collect();
+    let phase: Vec<f64> = w
+        .iter()
+        .map(|&w| {
+            unstable
+                .iter()
+                .map(|z| -2.0 * (((w - z.im) / z.re).atan() + (z.im / z.re).atan()))
+                .sum::<f64>()
+        })
+        .collect();
+    let tau = -phase.iter().zip(&w).map(|(p, w)| p * w).sum::<f64>()
+        / w.iter().map(|w| w * w).sum::<f64>();
+    let left: Vec<f64> = phase
+        .iter()
+        .zip(&w)
+        .map(|(p, w)| 2.0 * ((p + w * tau) / 2.0).sin().abs())
+        .collect();
+    let deviation = crate::stats::median(&left);
+    (deviation <= tolerance).then(|| DelayLike {
+        zeros: unstable
+            .iter()
+            .filter(|z| z.im >= 0.0)
+            .map(|z| root_text(*z))
+            .collect::<Vec<_>>()
+            .join(", "),
+        count: unstable.len(),
+        tau,
+        deviation,
+    })
+}
+
+impl DelayLike {
+    /// `an unstable zero pair at … beyond the highest line (… Hz), whose phase on the lines is a
+    /// delay's of … µs (…)`.
+    pub(super) fn text(&self, f_hi: f64) -> String {
+        let what = match self.count {
+            1 => "an unstable real zero",
+            2 if !self.zeros.contains(',') => "an unstable zero pair",
+            _ => "unstable zeros",
+        };
+        format!(
+            "{what} at {} beyond the highest line ({} Hz), whose phase on the lines is a delay's of {} µs (a median relative deviation of {})",
+            self.zeros,
+            sig(f_hi),
+            sig(1e6 * self.tau),
+            sig(self.deviation)
+        )
+    }
+}
+
 /// A number to four significant digits.
 pub(super) fn sig(x: f64) -> String {
     format!("{}", format!("{x:.4e}").parse::<f64>().unwrap_or(x))

@@ -4,12 +4,14 @@
 
 use super::bootstrap::standard_error_of_difference;
 use super::integrators::{IntegratorEstimate, estimate_integrators};
-use super::model::{Candidate, Fit, FitErrors, FittedModel, Mode, Root};
+use super::model::{Candidate, Fit, FitErrors, FittedModel, Mode, Root, WeightRound, WeightsFrom};
 use super::options::{
     AT_THE_ORIGIN, BAND_ABOVE, BAND_BELOW, DelayChoice, FOLDS, FitOptions, Integrators,
-    MIN_ROOT_SEPARATION, Order, Weighting,
+    MAX_WEIGHT_ROUNDS, MIN_ROOT_SEPARATION, Order, Weighting,
 };
-use super::plausible::{below_the_lines, implausible, root_text, roots_of, sig};
+use super::plausible::{
+    below_the_lines, beyond_the_highest_line, delay_like, implausible, root_text, roots_of, sig,
+};
 use super::structure::{Fitted, Structure, Tau, fit_structure};
 use super::uncertainty::uncertainty_of;
 use super::weights::{residual_scatter, weights_of};
@@ -36,6 +38,8 @@ struct Scored {
     holdout: Option<f64>,
     holdout_errors: Option<Vec<f64>>,
     rejected: Option<String>,
+    /// Its roots above the highest line, as text.
+    beyond: Vec<String>,
 }
 
 /// What the phases of a fit share: the measured lines' band, the band the roots are held to,
@@ -95,15 +99,8 @@ pub fn fit(data: &FitData, opts: &FitOptions) -> Result<Fit, IdentError> {
     let set = Setting::new(data, opts);
     let structures = structures(opts, &set, data.hz.len())?;
     let spread = data.spread();
-    let (weights, sigma) = weights(data, opts, &set, &spread);
-    let searched = search(data, opts, &set, &structures, &weights);
-    let choice = choose(&searched, &set)?;
-    let lines = Lines {
-        weights: &weights,
-        sigma,
-        spread: &spread,
-    };
-    outcome(data, opts, &set, &searched, choice, lines)
+    let settled = settle(data, opts, &set, &structures, &spread)?;
+    outcome(data, opts, &set, settled, &spread)
 }
 
 /// The structures asked for: each count of integrators, poles and zeros (strictly proper) and
@@ -168,58 +165,159 @@ fn structures(
     Ok(structures)
 }
 
-/// The pilot fit of [`Weighting::Total`]: 4 poles and 2 zeros with a fitted delay (else 2
-/// poles, else 1), weighted by the spread.
-fn pilot(data: &FitData, spread_weights: &[f64], q: usize, w0: f64) -> Option<Fitted> {
+/// The pilot fit of [`Weighting::Total`]'s first round: 4 poles and 2 zeros with a fitted delay
+/// (else 2 poles, else 1), weighted by the spread.
+fn pilot(data: &FitData, spread_weights: &[f64], q: usize, w0: f64) -> Option<(Structure, Fitted)> {
     [(4, 2), (2, 0), (1, 0)].iter().find_map(|&(n, m)| {
-        fit_structure(
-            data,
-            spread_weights,
-            Structure {
-                q,
-                n,
-                m,
-                tau: Tau::Free,
-            },
-            w0,
-        )
+        let st = Structure {
+            q,
+            n,
+            m,
+            tau: Tau::Free,
+        };
+        fit_structure(data, spread_weights, st, w0).map(|f| (st, f))
     })
 }
 
-/// The lines' weights and the error levels `σ_k` they invert: the spread over periods, then
-/// ([`Weighting::Total`]) the larger of it and the scatter of the pilot fit's residuals.
-fn weights(
+/// The lines' weights by the spread over periods ([`Weighting::Spread`], and what the fits of
+/// [`Weighting::Total`]'s weights are weighted by), or alike.
+fn spread_weights(data: &FitData, opts: &FitOptions, spread: &[f64]) -> Vec<f64> {
+    match (&data.std_relative, opts.weighting) {
+        (None, _) | (_, Weighting::Uniform) => vec![1.0; data.hz.len()],
+        (Some(_), _) => weights_of(spread),
+    }
+}
+
+/// [`Weighting::Total`]'s weights and the error levels `σ_k` they invert from the fit `p`: the
+/// larger of the spread and the scatter of its residuals over neighbouring lines.
+fn total_weights(data: &FitData, p: &Fitted, spread: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let e: Vec<Complex64> = data
+        .hz
+        .iter()
+        .zip(&data.response)
+        .map(|(&f, g)| p.response(f) / g - 1.0)
+        .collect();
+    let sigma: Vec<f64> = residual_scatter(&e)
+        .iter()
+        .zip(spread)
+        .map(|(a, b)| a.max(*b))
+        .collect();
+    (weights_of(&sigma), sigma)
+}
+
+/// The weights, the search with them and the choice among its structures.
+struct Settled {
+    weights: Vec<f64>,
+    /// The error levels the weights invert.
+    sigma: Vec<f64>,
+    searched: Searched,
+    choice: Choice,
+    /// The structure the weights came from ([`Weighting::Total`]).
+    from: Option<WeightsFrom>,
+}
+
+/// The weights and the structure chosen with them. [`Weighting::Total`] takes its weights from
+/// a fit's residuals ([`total_weights`]): in the first round the pilot's ([`pilot`], or the
+/// structure's where one is asked for), weighted by the spread; in each round after it the
+/// model the round before chose. The rounds end where the structure chosen is the one the
+/// weights came from, where it is one an earlier round's weights came from (a circle, which
+/// would repeat), or after [`MAX_WEIGHT_ROUNDS`] (the last round's choice kept, the record's
+/// `weights_from.settled` false and a note).
+fn settle(
     data: &FitData,
     opts: &FitOptions,
     set: &Setting,
+    structures: &[Structure],
     spread: &[f64],
-) -> (Vec<f64>, Vec<f64>) {
-    let lines = data.hz.len();
-    let spread_weights = match (&data.std_relative, opts.weighting) {
-        (None, _) | (_, Weighting::Uniform) => vec![1.0; lines],
-        (Some(_), _) => weights_of(spread),
-    };
-    if opts.weighting == Weighting::Total {
-        match pilot(data, &spread_weights, set.qs[0], set.w0) {
-            Some(p) => {
-                let e: Vec<Complex64> = data
-                    .hz
-                    .iter()
-                    .zip(&data.response)
-                    .map(|(&f, g)| p.response(f) / g - 1.0)
-                    .collect();
-                let sigma: Vec<f64> = residual_scatter(&e)
-                    .iter()
-                    .zip(spread)
-                    .map(|(a, b)| a.max(*b))
-                    .collect();
-                (weights_of(&sigma), sigma)
-            }
-            None => (spread_weights, spread.to_vec()),
-        }
-    } else {
-        (spread_weights, spread.to_vec())
+) -> Result<Settled, IdentError> {
+    let sw = spread_weights(data, opts, spread);
+    if opts.weighting != Weighting::Total {
+        let searched = search(data, opts, set, structures, &sw);
+        let choice = choose(&searched, set)?;
+        return Ok(Settled {
+            weights: sw,
+            sigma: spread.to_vec(),
+            searched,
+            choice,
+            from: None,
+        });
     }
+    let mut source: Option<Structure> = match structures {
+        [st] => Some(*st),
+        _ => None,
+    };
+    let mut sources: Vec<Structure> = Vec::new();
+    let mut history: Vec<WeightRound> = Vec::new();
+    let mut last: Option<(Settled, Option<Structure>)> = None;
+    for _ in 0..MAX_WEIGHT_ROUNDS {
+        // the first round's: the pilot's, or the structure asked for, weighted by the spread;
+        // each round after: the structure the round before chose, as it fitted it
+        let fitted = match (source, &last) {
+            (Some(st), Some((l, _))) => l.searched.scored[l.choice.index]
+                .fitted
+                .clone()
+                .map(|f| (st, f)),
+            (Some(st), None) => fit_structure(data, &sw, st, set.w0).map(|f| (st, f)),
+            (None, _) => pilot(data, &sw, set.qs[0], set.w0),
+        };
+        let (weights, sigma, from) = match &fitted {
+            Some((st, f)) => {
+                let (w, s) = total_weights(data, f, spread);
+                (w, s, Some(*st))
+            }
+            None => (sw.clone(), spread.to_vec(), None),
+        };
+        let searched = search(data, opts, set, structures, &weights);
+        let choice = match choose(&searched, set) {
+            Ok(c) => c,
+            // a later round's weights leave nothing plausible: the round before stands
+            Err(e) if last.is_none() => return Err(e),
+            Err(_) => break,
+        };
+        let chosen = searched.scored[choice.index].st;
+        let first = source.is_none();
+        history.push(WeightRound {
+            weights_from: match from {
+                Some(st) if first => format!("the pilot, {}", st.text()),
+                Some(st) => st.text(),
+                None => "the spread over periods (the fit of the weights' structure failed)".into(),
+            },
+            chosen: chosen.text(),
+            validation_median: searched.scored[choice.index].holdout,
+        });
+        let stays = from == Some(chosen);
+        let circle = sources.contains(&chosen);
+        if let Some(st) = from {
+            sources.push(st);
+        }
+        last = Some((
+            Settled {
+                weights,
+                sigma,
+                searched,
+                choice,
+                from: None,
+            },
+            from,
+        ));
+        if stays || circle {
+            break;
+        }
+        source = Some(chosen);
+    }
+    let (mut settled, from) =
+        last.ok_or_else(|| IdentError::Internal("no round of weights".into()))?;
+    let chosen = settled.searched.scored[settled.choice.index].st;
+    settled.from = from.map(|from| WeightsFrom {
+        integrators: from.q,
+        poles: from.n,
+        zeros: from.m,
+        delay: from.has_delay(),
+        settled: from == chosen,
+        rounds: history.len(),
+        history,
+    });
+    Ok(settled)
 }
 
 /// The structure search: every structure fitted and scored ([`score`]), in parallel, in the
@@ -258,11 +356,15 @@ fn score(
             holdout: None,
             holdout_errors: None,
             rejected: Some("the fit failed (vector fitting or refinement)".into()),
+            beyond: Vec::new(),
         };
     };
     f.integrators_at_origin(set.f_lo);
-    let rejected = rejection(&f, opts, set);
-    let in_sample = Some(median(&f.relative_errors(data)));
+    let in_sample = median(&f.relative_errors(data));
+    let rejected = rejection(&f, opts, set, &data.hz, in_sample);
+    let (zeros, poles, _) = f.zpk();
+    let beyond = beyond_the_highest_line(&zeros, &poles, set.f_hi);
+    let in_sample = Some(in_sample);
     // the held-out error of a rejected candidate is not needed where there is a choice
     let holdout_errors = if rejected.is_some() && search_many {
         None
@@ -276,12 +378,25 @@ fn score(
         holdout: holdout_errors.as_deref().map(median),
         holdout_errors,
         rejected,
+        beyond,
     }
 }
 
-/// Why the fitted structure `f` is not a plausible model, or `None`: the rules of the module
-/// docs, in order.
-fn rejection(f: &Fitted, opts: &FitOptions, set: &Setting) -> Option<String> {
+/// Whether the delay is the fit's to choose (`auto`, `fitted`): then a delay can take the
+/// place of unstable zeros that imitate one ([`delay_like`]).
+fn delay_is_free(opts: &FitOptions) -> bool {
+    matches!(opts.delay, DelayChoice::Auto | DelayChoice::Fitted)
+}
+
+/// Why the fitted structure `f` (its median relative error `in_sample` over the lines `hz`)
+/// is not a plausible model, or `None`: the rules of the module docs, in order.
+fn rejection(
+    f: &Fitted,
+    opts: &FitOptions,
+    set: &Setting,
+    hz: &[f64],
+    in_sample: f64,
+) -> Option<String> {
     let qs = &set.qs;
     let (zeros, poles, _) = f.zpk();
     let mut rejected = implausible(&zeros, &poles, set.band);
@@ -302,16 +417,51 @@ fn rejection(f: &Fitted, opts: &FitOptions, set: &Setting) -> Option<String> {
             qs[0] - f.shape.integrators.min(qs[0]),
         );
     }
+    // unstable zeros beyond the lines whose phase a delay gives, where a delay may be fitted
+    if delay_is_free(opts) && rejected.is_none() {
+        rejected = delay_like(&zeros, hz, in_sample).map(|d| {
+            format!(
+                "{}: an all-pass a delay explains, an artefact for an inversion-based design",
+                d.text(set.f_hi)
+            )
+        });
+    }
     rejected
 }
 
-/// The structure chosen and how: the one asked for, or among the plausible ones the one with
-/// the fewest parameters whose held-out median is within one standard error of the best's
-/// ([`standard_error_of_difference`]). Refused where no structure is plausible, or where the one
-/// asked for failed.
-fn choose(searched: &Searched, set: &Setting) -> Result<(usize, String), IdentError> {
+/// The structure chosen, how, and what the choice says of each structure.
+struct Choice {
+    /// The structure chosen, in the order asked.
+    index: usize,
+    /// How (the record's `criterion`).
+    criterion: String,
+    /// The plausible structure with the best held-out median, where there was a choice.
+    best: Option<usize>,
+    /// Each structure's marks, in the order asked.
+    marks: Vec<Mark>,
+}
+
+/// What the choice says of one structure (the record's `candidates[]`).
+#[derive(Debug, Clone, Default)]
+struct Mark {
+    /// The standard error of its held-out median's difference from the best's.
+    standard_error: Option<f64>,
+    /// Within one standard error of the best.
+    within: bool,
+    /// Why it was chosen or passed over, where it is within one standard error.
+    tie_break: Option<String>,
+}
+
+/// The structure chosen and how: the one asked for, or among the plausible ones within one
+/// standard error of the best's held-out median ([`standard_error_of_difference`]) the one
+/// with the fewest parameters, those without a root beyond the highest line first (a pole or
+/// zero there is no part of what the lines measure, where a delay, the hold and the
+/// computation, is). Refused where no structure is plausible, or where the one asked for
+/// failed.
+fn choose(searched: &Searched, set: &Setting) -> Result<Choice, IdentError> {
     let scored = &searched.scored;
     let band = set.band;
+    let mut marks = vec![Mark::default(); scored.len()];
     if !searched.many {
         let s = &scored[0];
         if s.fitted.is_none() {
@@ -320,7 +470,12 @@ fn choose(searched: &Searched, set: &Setting) -> Result<(usize, String), IdentEr
                 s.st.n, s.st.m
             )));
         }
-        return Ok((0, "the structure asked for".to_string()));
+        return Ok(Choice {
+            index: 0,
+            criterion: "the structure asked for".to_string(),
+            best: None,
+            marks,
+        });
     }
     let ok: Vec<usize> = (0..scored.len())
         .filter(|&i| scored[i].rejected.is_none() && scored[i].holdout.is_some())
@@ -355,50 +510,88 @@ fn choose(searched: &Searched, set: &Setting) -> Result<(usize, String), IdentEr
         .min_by(|&a, &b| score(a).total_cmp(&score(b)))
         .unwrap_or(ok[0]);
     let best_errors = scored[best].holdout_errors.as_deref().unwrap_or(&[]);
-    let pick = ok
-        .iter()
-        .copied()
-        .filter(|&i| {
-            let e = scored[i].holdout_errors.as_deref().unwrap_or(&[]);
-            score(i) - score(best) <= standard_error_of_difference(e, best_errors)
-        })
-        .min_by(|&a, &b| {
+    for &i in &ok {
+        let e = scored[i].holdout_errors.as_deref().unwrap_or(&[]);
+        let se = standard_error_of_difference(e, best_errors);
+        marks[i].standard_error = Some(se);
+        marks[i].within = score(i) - score(best) <= se;
+    }
+    let within: Vec<usize> = ok.iter().copied().filter(|&i| marks[i].within).collect();
+    let fewest = |v: &[usize]| {
+        v.iter().copied().min_by(|&a, &b| {
             scored[a]
                 .st
                 .parameters()
                 .cmp(&scored[b].st.parameters())
                 .then(score(a).total_cmp(&score(b)))
         })
-        .unwrap_or(best);
-    Ok((
-        pick,
-        format!(
-            "the plausible structure with the fewest parameters whose median relative error on held-out lines ({FOLDS}-fold: every {FOLDS}th line held out in turn) is within one standard error of the best's ({})",
+    };
+    let physical: Vec<usize> = within
+        .iter()
+        .copied()
+        .filter(|&i| scored[i].beyond.is_empty())
+        .collect();
+    let plain = fewest(&within).unwrap_or(best);
+    let pick = fewest(&physical).unwrap_or(plain);
+    let top = sig(set.f_hi);
+    for &i in &within {
+        let s = &scored[i];
+        let (p, pp) = (s.st.parameters(), scored[pick].st.parameters());
+        marks[i].tie_break = Some(if i == pick && pick != plain {
+            format!(
+                "chosen: the fewest parameters among the structures within one standard error whose roots all lie below the highest line ({top} Hz); {} has fewer ({}) but {} beyond it, which the lines do not measure (a delay, the hold and the computation, is expected there; a pole or zero is not)",
+                scored[plain].st.text(),
+                scored[plain].st.parameters(),
+                scored[plain].beyond.join(", ")
+            )
+        } else if i == pick {
+            format!("chosen: the fewest parameters within one standard error ({p})")
+        } else if !s.beyond.is_empty() && !physical.is_empty() {
+            format!(
+                "passed over: {} beyond the highest line ({top} Hz), where {} has every root below it",
+                s.beyond.join(", "),
+                scored[pick].st.text()
+            )
+        } else if p > pp {
+            format!("passed over: {p} parameters, the chosen {pp}")
+        } else {
+            format!(
+                "passed over: {p} parameters as the chosen, and a higher held-out median ({} against {})",
+                sig(score(i)),
+                sig(score(pick))
+            )
+        });
+    }
+    Ok(Choice {
+        index: pick,
+        criterion: format!(
+            "the plausible structure with the fewest parameters whose median relative error on held-out lines ({FOLDS}-fold: every {FOLDS}th line held out in turn) is within one standard error of the best's ({}), those without a root beyond the highest line ({top} Hz) first",
             sig(scored[best].holdout.unwrap_or(f64::NAN))
         ),
-    ))
+        best: Some(best),
+        marks,
+    })
 }
 
-/// The lines' figures the outcome reads: the weights, the error levels they invert, and the
-/// spread over periods.
-struct Lines<'a> {
-    weights: &'a [f64],
-    sigma: Vec<f64>,
-    spread: &'a [f64],
-}
-
-/// The chosen model (the structure `chosen`, chosen by `criterion`) as the fit's result: its poles, zeros and modes, its
-/// errors over every line and held out, what the data do not determine, the structures tried
-/// (where there was a choice) and its uncertainty ([`uncertainty_of`]).
+/// The chosen model (of `settled`'s choice) as the fit's result: its poles, zeros and modes,
+/// its errors over every line and held out, what the data do not determine, the structures
+/// tried (where there was a choice), the structure its weights came from and its uncertainty
+/// ([`uncertainty_of`]).
 fn outcome(
     data: &FitData,
     opts: &FitOptions,
     set: &Setting,
-    searched: &Searched,
-    (chosen, criterion): (usize, String),
-    lines: Lines,
+    settled: Settled,
+    spread: &[f64],
 ) -> Result<Fit, IdentError> {
-    let s = &searched.scored[chosen];
+    let Settled {
+        weights,
+        sigma,
+        searched,
+        choice,
+        from,
+    } = settled;
+    let s = &searched.scored[choice.index];
     let f = s
         .fitted
         .as_ref()
@@ -407,7 +600,35 @@ fn outcome(
     let (zeros, poles, gain) = f.zpk();
     let q = poles.iter().filter(|p| p.norm() == 0.0).count();
     let roots = roots_of(&zeros, &poles, set.band, (set.f_lo, set.f_hi));
-    let notes = notes(s, q, &roots, set);
+    let mut notes = notes(s, q, &roots, set);
+    // unstable zeros that stand in for a delay the user fixed
+    if !delay_is_free(opts)
+        && let Some(d) = delay_like(&zeros, &data.hz, median(&rel))
+    {
+        notes.push(format!(
+            "{}: with the delay fixed ({}) the zeros imitate one; with `--delay auto` they are rejected as an artefact, which an inversion-based design would invert",
+            d.text(set.f_hi),
+            match opts.delay {
+                DelayChoice::WholeSamples(ts) => format!("whole samples of {} s", sig(ts)),
+                _ => format!("{} s", sig(f.delay_s())),
+            }
+        ));
+    }
+    if searched.many
+        && let Some(n) = beyond_note(&searched, &choice, set)
+    {
+        notes.push(n);
+    }
+    if let Some(w) = from.as_ref().filter(|w| !w.settled) {
+        notes.push(format!(
+            "the weights did not settle in {} rounds: they come from {} integrator(s), {} poles, {} zeros, {}, the structure chosen with them is another",
+            w.rounds,
+            w.integrators,
+            w.poles,
+            w.zeros,
+            if w.delay { "a delay" } else { "no delay" }
+        ));
+    }
     let mode = |v: &[Complex64]| -> Vec<Mode> {
         let mut out: Vec<Mode> = v
             .iter()
@@ -423,9 +644,9 @@ fn outcome(
     let pairs = |v: &[Complex64]| v.iter().map(|z| [z.re, z.im]).collect::<Vec<_>>();
     let holdout = match s.holdout {
         Some(h) => Some(h),
-        None => f.holdout_errors(data, lines.weights).map(|e| median(&e)),
+        None => f.holdout_errors(data, &weights).map(|e| median(&e)),
     };
-    let uncertainty = uncertainty_of(&data.hz, &rel, lines.spread);
+    let uncertainty = uncertainty_of(&data.hz, &rel, spread);
     Ok(Fit {
         resonances: mode(&poles),
         antiresonances: mode(&zeros),
@@ -448,35 +669,81 @@ fn outcome(
         fit: FitErrors::of(&rel),
         holdout_median_relative_error: holdout,
         relative_errors: rel,
-        noise: lines.sigma,
+        noise: sigma,
         band: set.band,
         integrator_estimate: set.estimate,
         weighting: opts.weighting,
+        weights_from: from,
         uncertainty,
         candidates: if searched.many {
-            candidates(&searched.scored)
+            candidates(&searched.scored, &choice)
         } else {
             Vec::new()
         },
-        criterion,
+        criterion: choice.criterion,
         notes,
     })
 }
 
-/// The structures tried, as the record lists them.
-fn candidates(scored: &[Scored]) -> Vec<Candidate> {
+/// Why the chosen structure keeps roots beyond the highest line, where it does: no structure
+/// without one is within one standard error of the best (the nearest named, with how far).
+fn beyond_note(searched: &Searched, choice: &Choice, set: &Setting) -> Option<String> {
+    let scored = &searched.scored;
+    let s = &scored[choice.index];
+    if s.beyond.is_empty() {
+        return None;
+    }
+    let score = |i: usize| scored[i].holdout.unwrap_or(f64::NAN);
+    let nearest = (0..scored.len())
+        .filter(|&i| {
+            scored[i].rejected.is_none()
+                && scored[i].holdout.is_some()
+                && scored[i].beyond.is_empty()
+        })
+        .min_by(|&a, &b| score(a).total_cmp(&score(b)));
+    let why = match (nearest, choice.best) {
+        (Some(i), Some(best)) => {
+            format!(
+                "the plausible structure nearest to it without one, {}, holds out {} against the best's {}, {} standard errors of the difference above it",
+                scored[i].st.text(),
+                sig(score(i)),
+                sig(score(best)),
+                choice.marks[i].standard_error.filter(|&e| e > 0.0).map_or(
+                    "many".into(),
+                    |e| format!("{:.1}", (score(i) - score(best)) / e)
+                )
+            )
+        }
+        _ => "no plausible structure is without one".into(),
+    };
+    Some(format!(
+        "kept beyond the highest line ({} Hz), where the lines do not measure it: {}; no structure with every root below that line is within one standard error of the best ({why})",
+        sig(set.f_hi),
+        s.beyond.join(", ")
+    ))
+}
+
+/// The structures tried, as the record lists them, with what the choice says of each.
+fn candidates(scored: &[Scored], choice: &Choice) -> Vec<Candidate> {
     scored
         .iter()
-        .map(|s| Candidate {
+        .zip(&choice.marks)
+        .enumerate()
+        .map(|(i, (s, mark))| Candidate {
             poles: s.st.n,
             zeros: s.st.m,
             integrators: s.st.q,
-            delay: s.st.tau != Tau::Fixed(0.0),
+            delay: s.st.has_delay(),
             parameters: s.st.parameters(),
             validation_median: s.holdout,
             in_sample_median: s.in_sample,
             plausible: s.fitted.is_some() && s.rejected.is_none(),
             rejected: s.rejected.clone(),
+            standard_error: mark.standard_error,
+            within_one_standard_error: mark.within,
+            beyond_the_lines: s.beyond.clone(),
+            chosen: i == choice.index,
+            tie_break: mark.tie_break.clone(),
         })
         .collect()
 }

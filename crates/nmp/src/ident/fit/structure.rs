@@ -34,9 +34,30 @@ impl Structure {
     pub(super) fn parameters(&self) -> usize {
         1 + self.n + self.m + usize::from(self.tau == Tau::Free)
     }
+
+    /// Whether it has an input delay (fitted or given).
+    pub(super) fn has_delay(&self) -> bool {
+        self.tau != Tau::Fixed(0.0)
+    }
+
+    /// As the record names it: `1 integrator(s), 3 poles, 2 zeros, a delay`.
+    pub(super) fn text(&self) -> String {
+        format!(
+            "{} integrator(s), {} poles, {} zeros, {}",
+            self.q,
+            self.n,
+            self.m,
+            if self.has_delay() {
+                "a delay"
+            } else {
+                "no delay"
+            }
+        )
+    }
 }
 
 /// One structure fitted to `data`: `n` poles, `m` zeros, the delay started at `tau0`.
+#[derive(Clone)]
 pub(super) struct Fitted {
     pub(super) shape: Shape,
     theta: Vec<f64>,
