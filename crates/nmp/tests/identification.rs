@@ -391,6 +391,83 @@ fn a_rigid_body_with_a_resonance_is_fitted_without_a_low_zero() {
     assert!(f.fit.median_relative_error < 0.021, "{:?}", f.fit);
 }
 
+/// The weights of `f` come from the structure chosen, and the rounds settled.
+fn assert_weights_from_the_chosen(f: &nmp::ident::Fit) {
+    let w = f
+        .weights_from
+        .as_ref()
+        .expect("total weights name their structure");
+    let chosen = f
+        .candidates
+        .iter()
+        .find(|c| c.chosen)
+        .expect("a chosen candidate");
+    assert!(w.settled, "{w:?}");
+    assert_eq!(
+        (w.integrators, w.poles, w.zeros, w.delay),
+        (chosen.integrators, chosen.poles, chosen.zeros, chosen.delay),
+        "{w:?}"
+    );
+    assert_eq!(w.history.len(), w.rounds);
+    assert!((1..=nmp::ident::MAX_WEIGHT_ROUNDS).contains(&w.rounds));
+}
+
+/// A plant with a delay (the motor side's structure: the viscous rigid body, an antiresonance
+/// at 54 Hz and a resonance at 76 Hz, 300 µs of delay) and noise of 2 %, fitted with no option:
+/// the delay is chosen, not a damped pole pair beyond the lines imitating its phase; the
+/// weights come from the structure chosen.
+#[test]
+fn a_delay_is_chosen_over_a_pole_pair_beyond_the_lines() {
+    let pair = |hz: f64, zeta: f64| {
+        let w = TAU * hz;
+        let wd = w * (1.0 - zeta * zeta).sqrt();
+        [c(-zeta * w, wd), c(-zeta * w, -wd)]
+    };
+    let [z1, z2] = pair(54.0, 0.02);
+    let [p1, p2] = pair(76.0, 0.018);
+    let truth = Zpk::new(
+        vec![z1, z2],
+        vec![p1, p2, c(-14.0, 0.0), c(0.0, 0.0)],
+        1.2e3,
+    )
+    .unwrap();
+    let tau = 3e-4;
+    let data = synthetic(&truth, tau, 0.02, 17);
+    let f = fit(&data, &FitOptions::default()).unwrap();
+    assert_plausible(&f);
+    assert_weights_from_the_chosen(&f);
+    assert!((f.model.delay - tau).abs() < 2e-5, "{}", f.model.delay);
+    for r in &f.model.roots {
+        assert!(r.hz <= 250.0, "{r:?} beyond the highest line");
+    }
+    assert_eq!(f.resonances.len(), 1, "{:?}", f.resonances);
+    assert_eq!(f.antiresonances.len(), 1, "{:?}", f.antiresonances);
+    // a structure within one standard error with a root beyond the lines is passed over, and
+    // says why
+    for c in f.candidates.iter().filter(|c| c.within_one_standard_error) {
+        let why = c.tie_break.as_deref().unwrap_or("");
+        if c.chosen {
+            assert!(why.starts_with("chosen"), "{why}");
+        } else if !c.beyond_the_lines.is_empty() {
+            assert!(why.contains("beyond the highest line"), "{why}");
+        }
+    }
+    // the pole pair beyond the lines holds out a little better on these lines, within the
+    // standard error of the best's median: the tie-break passes it over for the delay
+    assert!(
+        f.candidates.iter().any(|c| !c.chosen
+            && c.within_one_standard_error
+            && c.beyond_the_lines
+                .iter()
+                .any(|r| r.contains("complex pole"))
+            && c.tie_break
+                .as_deref()
+                .is_some_and(|t| t.contains("beyond the highest line"))),
+        "{:?}",
+        f.candidates
+    );
+}
+
 #[test]
 fn the_measured_rig_load_and_motor_sides() {
     let rec =
@@ -410,6 +487,13 @@ fn the_measured_rig_load_and_motor_sides() {
     assert_eq!((load.lines[0].hz, load.lines[239].hz), (11.0, 250.0));
     let f = fit(&FitData::from_frf(&load), &opts).unwrap();
     assert_plausible(&f);
+    assert_weights_from_the_chosen(&f);
+    // not worse held out than before the weights came from the chosen structure (6.83 %)
+    assert!(
+        f.holdout_median_relative_error.unwrap() <= 0.0684,
+        "{:?}",
+        f.holdout_median_relative_error
+    );
     assert_eq!(f.relative_degree, 4, "{:?}", f.model);
     assert!(f.fit.median_relative_error <= 0.073, "{:?}", f.fit);
     assert!(!f.uncertainty.is_empty());
@@ -438,7 +522,26 @@ fn the_measured_rig_load_and_motor_sides() {
     .unwrap();
     let f = fit(&FitData::from_frf(&motor), &opts).unwrap();
     assert_plausible(&f);
+    assert_weights_from_the_chosen(&f);
     assert!(f.fit.median_relative_error <= 0.038, "{:?}", f.fit);
+    // 3.64 % before, with the weights of a pilot of 2 integrators and a damped pair at 953 Hz
+    // chosen; the structure chosen with its own weights holds out 3.68 %
+    assert!(
+        f.holdout_median_relative_error.unwrap() <= 0.037,
+        "{:?}",
+        f.holdout_median_relative_error
+    );
+    // no pole beyond the highest line; a zero there only with the note that says why
+    for r in f.model.roots.iter().filter(|r| r.hz > 250.0) {
+        assert!(!r.kind.ends_with("pole"), "{r:?}");
+        assert!(
+            f.notes
+                .iter()
+                .any(|n| n.starts_with("kept beyond the highest line")),
+            "{:?}",
+            f.notes
+        );
+    }
     assert!(
         f.antiresonances.iter().any(|m| (m.hz - 54.0).abs() < 3.0),
         "{:?}",

@@ -234,3 +234,31 @@ pub(super) fn root_text(z: Complex64) -> String {
         format!("{} Hz ({}±{}j rad/s)", sig(hz), sig(z.re), sig(z.im.abs()))
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The load side's unstable pair at 397 Hz under `--delay 0` is a delay's phase on the
+    /// rig's lines (11-250 Hz); an unstable zero inside the lines, or a lightly damped pair
+    /// just beyond them, is not.
+    #[test]
+    fn unstable_zeros_beyond_the_lines_that_a_delay_explains() {
+        let hz: Vec<f64> = (11..=250).map(f64::from).collect();
+        let pair = [
+            Complex64::new(1375.5, 2081.0),
+            Complex64::new(1375.5, -2081.0),
+        ];
+        let d = delay_like(&pair, &hz, 0.069).expect("a delay's phase");
+        assert!((d.tau - 1.01e-3).abs() < 2e-5, "{}", d.tau);
+        assert!(d.deviation < 0.069, "{}", d.deviation);
+        assert!(d.text(250.0).starts_with("an unstable zero pair at 397"));
+        assert!(delay_like(&[Complex64::new(TAU * 30.0, 0.0)], &hz, 0.1).is_none());
+        let w = TAU * 260.0;
+        let light = [
+            Complex64::new(0.05 * w, w * 0.9987),
+            Complex64::new(0.05 * w, -w * 0.9987),
+        ];
+        assert!(delay_like(&light, &hz, 0.05).is_none());
+    }
+}

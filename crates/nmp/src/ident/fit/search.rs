@@ -532,8 +532,26 @@ fn choose(searched: &Searched, set: &Setting) -> Result<Choice, IdentError> {
         .filter(|&i| scored[i].beyond.is_empty())
         .collect();
     let plain = fewest(&within).unwrap_or(best);
-    let pick = fewest(&physical).unwrap_or(plain);
+    // where every structure within one standard error of the difference has a root beyond the
+    // highest line, the physical ones within the textbook rule's standard error (of the best's
+    // held-out median itself) are ties too
+    let se_best = standard_error_of_difference(best_errors, &vec![0.0; best_errors.len()]);
+    let loose: Vec<usize> = if physical.is_empty() {
+        ok.iter()
+            .copied()
+            .filter(|&i| scored[i].beyond.is_empty() && score(i) - score(best) <= se_best)
+            .collect()
+    } else {
+        Vec::new()
+    };
+    let pick = fewest(&physical).or(fewest(&loose)).unwrap_or(plain);
     let top = sig(set.f_hi);
+    if !loose.is_empty() {
+        marks[pick].tie_break = Some(format!(
+            "chosen: every structure within one standard error of the difference has a root beyond the highest line ({top} Hz), which the lines do not measure (a delay, the hold and the computation, is expected there; a pole or zero is not); this one has none and its held-out median is within the standard error of the best's median itself ({}, the textbook one-standard-error rule), the fewest parameters of those",
+            sig(se_best)
+        ));
+    }
     for &i in &within {
         let s = &scored[i];
         let (p, pp) = (s.st.parameters(), scored[pick].st.parameters());
@@ -546,7 +564,7 @@ fn choose(searched: &Searched, set: &Setting) -> Result<Choice, IdentError> {
             )
         } else if i == pick {
             format!("chosen: the fewest parameters within one standard error ({p})")
-        } else if !s.beyond.is_empty() && !physical.is_empty() {
+        } else if !s.beyond.is_empty() && scored[pick].beyond.is_empty() {
             format!(
                 "passed over: {} beyond the highest line ({top} Hz), where {} has every root below it",
                 s.beyond.join(", "),
@@ -565,8 +583,9 @@ fn choose(searched: &Searched, set: &Setting) -> Result<Choice, IdentError> {
     Ok(Choice {
         index: pick,
         criterion: format!(
-            "the plausible structure with the fewest parameters whose median relative error on held-out lines ({FOLDS}-fold: every {FOLDS}th line held out in turn) is within one standard error of the best's ({}), those without a root beyond the highest line ({top} Hz) first",
-            sig(scored[best].holdout.unwrap_or(f64::NAN))
+            "the plausible structure with the fewest parameters whose median relative error on held-out lines ({FOLDS}-fold: every {FOLDS}th line held out in turn) is within one standard error of the best's ({}), those without a root beyond the highest line ({top} Hz) first (where none is, those within the standard error of the best's median, {})",
+            sig(scored[best].holdout.unwrap_or(f64::NAN)),
+            sig(se_best)
         ),
         best: Some(best),
         marks,
