@@ -97,6 +97,14 @@
 //!   removes the artefact of the earlier fits of the rig: a third pole at the origin with a
 //!   zero at +14 rad/s (2.3 Hz, five times below the lowest line), which the data do not ask
 //!   for and which PPTC inverted as an unstable zero (2.45 s of preactuation for a 50 ms move).
+//! - where the delay is the fit's to choose ([`DelayChoice::Auto`], [`DelayChoice::Fitted`]),
+//!   no unstable zero above the highest line whose phase on the lines a delay explains: an
+//!   unstable zero is its stable mirror times an all-pass, whose phase a delay `τ` (least
+//!   squares over the lines) reproduces within the fit's own median relative error (the
+//!   median of `|e^{j(φ + ωτ)} - 1|`). With `--delay 0` the load side fitted such a pair at
+//!   397 Hz (damping -0.55, a delay's phase of 1.0 ms) beside a real zero at 435 Hz; an
+//!   inversion-based design would invert it. Where the delay is given (seconds, or whole
+//!   samples), such zeros in the chosen model are kept and a note says what they imitate.
 //!
 //! ## Integrators, order and delay from the data
 //!
@@ -116,7 +124,19 @@
 //!   parameters whose score is within one standard error of the best score (the "one standard
 //!   error" rule of cross-validation), the standard error of the difference of the two medians
 //!   taken by a paired bootstrap over the lines ([`BOOTSTRAP_RESAMPLES`] resamples, fixed
-//!   seed). An information criterion does not serve on real data: the nonlinear distortion of
+//!   seed). Within that rule the structures without a root above the highest line come first
+//!   (the physical tie-break, `candidates[].tie_break` says why each one within it was chosen
+//!   or passed over): a delay (the hold, the computation) is expected beyond the lines, a pole
+//!   or zero there is not what the lines measure; where every structure within one standard
+//!   error of the difference has such a root, the physical structures within the standard
+//!   error of the best's median itself (the textbook rule, by the same bootstrap) are ties too.
+//!   On synthetic lines of the motor side's structure with a 300 µs delay and 2 % noise
+//!   (`a_delay_is_chosen_over_a_pole_pair_beyond_the_lines`), a damped pair at 742 Hz
+//!   imitating the delay held out 0.01644 against the true structure's 0.01700, 1.7 standard
+//!   errors of the difference but within the standard error of the best's median: the delay
+//!   is chosen. A chosen
+//!   structure that keeps a root beyond the lines has a note naming the nearest structure
+//!   without one and how far it is. An information criterion does not serve on real data: the nonlinear distortion of
 //!   a measured rig is not noise, and the BIC of `dsmc`'s SML estimator on the FdiTools record
 //!   falls with every added pole up to the largest order tried. A fixed margin (1.3 times the
 //!   best score, as earlier) chose the load side's rigid body without the viscous pole, 8.3 %.
@@ -127,10 +147,21 @@
 //! every period. [`Weighting::Total`] (the default) takes each line's error level as the larger
 //! of that spread and the scatter of a pilot fit's residuals over neighbouring lines
 //! ([`residual_scatter`]: second differences over ±[`SCATTER_HALF_WIDTH`] lines, which a smooth
-//! misfit hardly enters); the pilot is the structure of 4 poles and 2 zeros with a fitted
-//! delay, weighted by the spread. Compared on held-out lines (`cargo run --release -p nmp
-//! --example fit_weights`: the median relative error of each weighting's chosen model on
-//! held-out lines, 4-fold):
+//! misfit hardly enters). The weights come from the structure chosen with them, in rounds
+//! (at most [`MAX_WEIGHT_ROUNDS`]): the first round's from a pilot, 4 poles and 2 zeros with a
+//! fitted delay and the integrators the lowest lines show, weighted by the spread; each round
+//! after it from the model the round before chose; the rounds end where the structure chosen
+//! is the one the weights came from (the record's `weights_from`, with each round in
+//! `history`; `settled` false, and a note, where they circle or run out). On the rig's motor
+//! side the pilot has 2 integrators where the structure chosen has 1: its weights chose a
+//! damped pair at 953 Hz (held out 0.0364), the weights of that structure chose 1
+//! integrator, 3 poles, 3 zeros and a delay, whose own weights choose it again (3 rounds, held
+//! out 0.0368, a real zero at 877 Hz kept with its note: the delay structure without it holds
+//! out 0.0395, 1.8 standard errors above). The load side settles in 2 rounds on the same
+//! structure as before, held out 0.0672 (0.0683 with the pilot's weights). Compared on
+//! held-out lines (`cargo run --release -p nmp --example fit_weights`: the median relative
+//! error of each weighting's chosen model on held-out lines, 4-fold; measured before the
+//! rounds):
 //!
 //! | case | total | spread | uniform |
 //! |---|---|---|---|

@@ -1,4 +1,7 @@
-//! The fit of a model to measured lines (the docs of `ident` say how).
+//! The fit of a model to measured lines (the docs of `ident` say how: the structures tried,
+//! the rules of a plausible model among them the unstable zeros a delay explains, the
+//! one-standard-error rule with its physical tie-break, and the weights taken from the
+//! structure chosen with them, in rounds until it stays).
 
 mod bootstrap;
 mod integrators;
