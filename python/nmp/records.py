@@ -310,6 +310,7 @@ class FitReport(_t.TypedDict):
     measured_band: _t.Dict[str, float]
     integrator_estimate: _t.Dict[str, _Any]
     weights: str
+    weights_from: _t.Optional[_t.Dict[str, _Any]]
     criterion: _Any
     candidates: _t.List[_t.Dict[str, _Any]]
     resonances: _t.List[_t.Dict[str, _Any]]
