@@ -1,6 +1,6 @@
 //! Dense linear algebra the lowest layers share: Parlett-Reinsch balancing, bounded; and the
 //! scans of long tables (`max_abs`, `first_non_finite`, `first_differing`, `last_unrepeated`)
-//! in lanes the compiler vectorizes; double-double numbers and matrices ([`dd`]). All of it is the crate's own machinery (`pub(crate)`):
+//! in lanes the compiler vectorizes; double-double numbers and matrices (`dd`). All of it is the crate's own machinery (`pub(crate)`):
 //! callers outside the crate reach it through the models and designs that use it.
 //!
 //! nalgebra's `balance_parlett_reinsch` loops until its sweep leaves every row alone, with no

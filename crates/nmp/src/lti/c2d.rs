@@ -129,7 +129,7 @@ pub fn c2d_zoh(tf: &Tf<Continuous>, ts: f64) -> Result<Tf<Discrete>, LtiError> {
 ///
 /// The zeros start as roots of the interpolated numerator and are then found on the sampled
 /// state-space `G(z)` itself, in double-double, by a simultaneous iteration
-/// ([`super::sampled_zeros`]), and the gain is `c Γ` (or `d`), also in double-double: with fast
+/// (`lti::sampled_zeros`), and the gain is `c Γ` (or `d`), also in double-double: with fast
 /// sampling the intrinsic zeros cluster within `|ζ|T` of `z = 1`, where roots of a `z`
 /// polynomial lose digits, but `G(z)` does not; and where the relative degree is high, `G(z)`
 /// in double precision is itself a cancellation. Checked against the exact response in
