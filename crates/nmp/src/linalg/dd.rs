@@ -23,20 +23,24 @@ pub(crate) struct Dd {
 impl Dd {
     pub(crate) const ZERO: Dd = Dd { hi: 0.0, lo: 0.0 };
 
+    #[inline]
     pub(crate) fn new(v: f64) -> Self {
         Dd { hi: v, lo: 0.0 }
     }
 
+    #[inline]
     pub(crate) fn to_f64(self) -> f64 {
         self.hi + self.lo
     }
 
+    #[inline]
     fn two_sum(a: f64, b: f64) -> (f64, f64) {
         let s = a + b;
         let bb = s - a;
         (s, (a - (s - bb)) + (b - bb))
     }
 
+    #[inline]
     fn quick(hi: f64, lo: f64) -> Self {
         let s = hi + lo;
         Dd {
@@ -45,6 +49,7 @@ impl Dd {
         }
     }
 
+    #[inline]
     pub(crate) fn add(self, o: Dd) -> Dd {
         let (s, e) = Self::two_sum(self.hi, o.hi);
         let (t, f) = Self::two_sum(self.lo, o.lo);
@@ -52,6 +57,7 @@ impl Dd {
         Self::quick(q.hi, q.lo + f)
     }
 
+    #[inline]
     pub(crate) fn neg(self) -> Dd {
         Dd {
             hi: -self.hi,
@@ -59,10 +65,12 @@ impl Dd {
         }
     }
 
+    #[inline]
     pub(crate) fn sub(self, o: Dd) -> Dd {
         self.add(o.neg())
     }
 
+    #[inline]
     pub(crate) fn mul(self, o: Dd) -> Dd {
         let p = self.hi * o.hi;
         let e = self.hi.mul_add(o.hi, -p);
@@ -70,6 +78,7 @@ impl Dd {
     }
 
     /// `self · v` for a double `v`.
+    #[inline]
     pub(crate) fn mul_f64(self, v: f64) -> Dd {
         let p = self.hi * v;
         let e = self.hi.mul_add(v, -p);
@@ -77,6 +86,7 @@ impl Dd {
     }
 
     /// `self / v` for a double `v ≠ 0`.
+    #[inline]
     pub(crate) fn div_f64(self, v: f64) -> Dd {
         let q = self.hi / v;
         let r = self.sub(Dd::new(v).mul_f64(q));
@@ -85,6 +95,7 @@ impl Dd {
 
     /// `self / o` (`o ≠ 0`): the quotient of the leading words, corrected once by the
     /// remainder computed in double-double.
+    #[inline]
     pub(crate) fn div(self, o: Dd) -> Dd {
         let q = self.hi / o.hi;
         let r = self.sub(o.mul_f64(q));
@@ -92,6 +103,7 @@ impl Dd {
     }
 
     /// `1/k` in double-double.
+    #[inline]
     pub(crate) fn recip(k: f64) -> Dd {
         let hi = 1.0 / k;
         // the residual 1 - k hi, exact by the fused multiply-add
@@ -113,6 +125,7 @@ impl Cdd {
         im: Dd::ZERO,
     };
 
+    #[inline]
     pub(crate) fn from_c64(z: Complex64) -> Self {
         Cdd {
             re: Dd::new(z.re),
@@ -120,19 +133,23 @@ impl Cdd {
         }
     }
 
+    #[inline]
     pub(crate) fn from_dd(re: Dd) -> Self {
         Cdd { re, im: Dd::ZERO }
     }
 
+    #[inline]
     pub(crate) fn to_c64(self) -> Complex64 {
         Complex64::new(self.re.to_f64(), self.im.to_f64())
     }
 
     /// `|re| + |im|` of the leading words (a size for pivoting).
+    #[inline]
     pub(crate) fn size(self) -> f64 {
         self.re.hi.abs() + self.im.hi.abs()
     }
 
+    #[inline]
     pub(crate) fn add(self, o: Cdd) -> Cdd {
         Cdd {
             re: self.re.add(o.re),
@@ -140,6 +157,7 @@ impl Cdd {
         }
     }
 
+    #[inline]
     pub(crate) fn sub(self, o: Cdd) -> Cdd {
         Cdd {
             re: self.re.sub(o.re),
@@ -147,6 +165,7 @@ impl Cdd {
         }
     }
 
+    #[inline]
     pub(crate) fn mul(self, o: Cdd) -> Cdd {
         Cdd {
             re: self.re.mul(o.re).sub(self.im.mul(o.im)),
@@ -155,6 +174,7 @@ impl Cdd {
     }
 
     /// `self · v` for a real double-double `v`.
+    #[inline]
     pub(crate) fn mul_dd(self, v: Dd) -> Cdd {
         Cdd {
             re: self.re.mul(v),
@@ -163,6 +183,7 @@ impl Cdd {
     }
 
     /// `self / o` (`o ≠ 0`), by the conjugate: `self · conj(o) / |o|²`.
+    #[inline]
     pub(crate) fn div(self, o: Cdd) -> Cdd {
         let den = o.re.mul(o.re).add(o.im.mul(o.im));
         let num = Cdd {
@@ -204,10 +225,12 @@ impl DdMat {
         out
     }
 
+    #[inline]
     pub(crate) fn at(&self, i: usize, j: usize) -> Dd {
         self.v[i * self.m + j]
     }
 
+    #[inline]
     pub(crate) fn set(&mut self, i: usize, j: usize, x: Dd) {
         self.v[i * self.m + j] = x;
     }
