@@ -117,7 +117,7 @@ fn check_exponents(roots: &[Complex64], what: &'static str, ts: f64) -> Result<(
 /// and any polynomial (`Tf`) form loses digits there (the denominator's value at `z ≈ 1` is a
 /// cancellation); [`c2d_zoh_zpk`] keeps the exact poles and evaluates accurately everywhere.
 pub fn c2d_zoh(tf: &Tf<Continuous>, ts: f64) -> Result<Tf<Discrete>, LtiError> {
-    let (num, zpoles, domain, _) = zoh_numerator(tf, &tf.poles()?, ts)?;
+    let (num, zpoles, domain) = zoh_numerator(tf, &tf.poles()?, ts)?;
     Tf::with_domain(num, Poly::from_roots(&zpoles)?, domain)
 }
 
@@ -141,7 +141,7 @@ pub fn c2d_zoh_zpk(zpk: &Zpk<Continuous>, ts: f64) -> Result<Zpk<Discrete>, LtiE
     let roots: Vec<Complex64> = zpk.zeros().iter().chain(zpk.poles()).copied().collect();
     check_period(&roots, "root", ts)?;
     let tf = zpk.to_tf()?;
-    let (num, zpoles, domain, _) = zoh_numerator(&tf, zpk.poles(), ts)?;
+    let (num, zpoles, domain) = zoh_numerator(&tf, zpk.poles(), ts)?;
     // the zeros are found on the sampled cascade realization where the model has one: the
     // companion form's G(z) loses the intrinsic zeros of a 12th-order stage (both unstable
     // ones, e^{60T} and e^{150T}, went to 1.0618), the block-modal one cancels where the
@@ -185,7 +185,7 @@ pub fn c2d_zoh_zpk(zpk: &Zpk<Continuous>, ts: f64) -> Result<Zpk<Discrete>, LtiE
         limits.extend(sampling.iter().copied());
     }
     mapped.extend(sampling);
-    let mut best: Option<(f64, Vec<Complex64>)> = None;
+    let mut best: Option<(f64, Zpk<Discrete>)> = None;
     for starts in [roots, mapped, limits] {
         let zeros = super::sampled_zeros::aberth(
             &starts,
@@ -193,19 +193,18 @@ pub fn c2d_zoh_zpk(zpk: &Zpk<Continuous>, ts: f64) -> Result<Zpk<Discrete>, LtiE
             |z| super::sampled_zeros::eval_f64(&coarse, z),
             |z| exact.eval(z),
         );
-        let candidate = Zpk::with_domain(zeros.clone(), zpoles.clone(), gain, domain)?;
+        let candidate = Zpk::with_domain(zeros, zpoles.clone(), gain, domain)?;
         // the double-precision model first: zeros that reproduce it to its rounding are right
         // (most plants; 24 double-double evaluations saved), the exact one where they do not
         let (_, close) = super::sampled_zeros::response_miss(&candidate, ts, |z| {
             super::sampled_zeros::eval_f64(&coarse, z)
         });
         if close <= 1.0 {
-            best = Some((0.0, zeros));
-            break;
+            return Ok(candidate);
         }
         let (miss, excess) = super::sampled_zeros::response_miss(&candidate, ts, |z| exact.eval(z));
         if best.as_ref().is_none_or(|b| miss < b.0) {
-            best = Some((miss, zeros));
+            best = Some((miss, candidate));
         }
         // the numerator's own roots reproduce G(z) to its rounding on most plants: the other
         // sets only where they do not
@@ -213,17 +212,19 @@ pub fn c2d_zoh_zpk(zpk: &Zpk<Continuous>, ts: f64) -> Result<Zpk<Discrete>, LtiE
             break;
         }
     }
-    let zeros = best.map(|b| b.1).unwrap_or_default();
-    Zpk::with_domain(zeros, zpoles, gain, domain)
+    match best {
+        Some((_, zpk)) => Ok(zpk),
+        None => Zpk::with_domain(Vec::new(), zpoles, gain, domain),
+    }
 }
 
-/// The discrete numerator (monic denominator), the exact discrete poles, the domain, and the
-/// sampled companion realization the numerator was interpolated on.
+/// The discrete numerator (monic denominator, interpolated on the sampled companion
+/// realization), the exact discrete poles and the domain.
 fn zoh_numerator(
     tf: &Tf<Continuous>,
     poles: &[Complex64],
     ts: f64,
-) -> Result<(Poly, Vec<Complex64>, Discrete, Ss<Discrete>), LtiError> {
+) -> Result<(Poly, Vec<Complex64>, Discrete), LtiError> {
     let domain = Discrete::new(ts)?;
     check_period(poles, "pole", ts)?;
     let zpoles: Vec<Complex64> = poles.iter().map(|p| (p * ts).exp()).collect();
@@ -235,7 +236,7 @@ fn zoh_numerator(
         tf.order()
     };
     let num = numerator_by_interpolation(|z| ss.eval(z), &den, degree, 1.0);
-    Ok((num, zpoles, domain, ss))
+    Ok((num, zpoles, domain))
 }
 
 /// The Tustin map's constant `k` of `s = k (z-1)/(z+1)`: `2/T`, or `ω/tan(ωT/2)` prewarped at

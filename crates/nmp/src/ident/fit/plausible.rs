@@ -147,6 +147,8 @@ pub(super) struct DelayLike {
     pub(super) zeros: String,
     /// How many (a pair is two).
     pub(super) count: usize,
+    /// Whether they are one complex pair.
+    pub(super) pair: bool,
     /// The delay \[s\] whose phase is nearest to their all-pass phase on the lines.
     pub(super) tau: f64,
     /// The median over the lines of `|e^{j(φ(ω) + ωτ)} - 1|`, `φ` the all-pass phase.
@@ -196,6 +198,7 @@ pub(super) fn delay_like(zeros: &[Complex64], hz: &[f64], tolerance: f64) -> Opt
             .collect::<Vec<_>>()
             .join(", "),
         count: unstable.len(),
+        pair: unstable.len() == 2 && unstable[0].im != 0.0,
         tau,
         deviation,
     })
@@ -207,7 +210,7 @@ impl DelayLike {
     pub(super) fn text(&self, f_hi: f64) -> String {
         let what = match self.count {
             1 => "an unstable real zero",
-            2 if !self.zeros.contains(',') => "an unstable zero pair",
+            2 if self.pair => "an unstable zero pair",
             _ => "unstable zeros",
         };
         format!(
